@@ -1,0 +1,39 @@
+# visarm — see README.md
+PYTHON ?= python3.11
+VENV   ?= .venv
+PY      = $(VENV)/bin/python
+STAMP   = $(VENV)/.installed
+
+.PHONY: venv demo test test-unit test-integration lock clean
+
+$(STAMP): requirements.lock pyproject.toml
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV) || python3 -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -r requirements.lock
+	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
+	@touch $(STAMP)
+
+venv: $(STAMP)
+
+demo: $(STAMP)
+	$(VENV)/bin/visarm run config/scenarios/default.yaml --record bags/demo.mcap --metrics demo_metrics.json
+
+test: $(STAMP)
+	$(PY) -m pytest tests
+
+test-unit: $(STAMP)
+	$(PY) -m pytest tests/unit
+
+test-integration: $(STAMP)
+	$(PY) -m pytest tests/integration
+
+# Re-resolve the pinned versions from pyproject.toml (needs the registry).
+lock:
+	rm -rf /tmp/visarm-lock && $(PYTHON) -m venv /tmp/visarm-lock
+	/tmp/visarm-lock/bin/pip install --quiet . pytest
+	/tmp/visarm-lock/bin/pip freeze --exclude visarm | grep -E '^(ros-|[A-Za-z][A-Za-z0-9.-]*==)' \
+	  | grep -vE '^[a-z]+(_[a-z]+)*_(msgs|interfaces)==|^(rclpy|rcutils|std_srvs|rosidl_[a-z_]+)==' > requirements.lock.new
+	@echo "review requirements.lock.new, then move it over requirements.lock"
+
+clean:
+	rm -rf $(VENV) build *.egg-info .pytest_cache

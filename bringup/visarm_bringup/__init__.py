@@ -1,0 +1,1 @@
+"""visarm_bringup — the process supervisor and the ``visarm`` command line."""

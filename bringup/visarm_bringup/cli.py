@@ -1,0 +1,299 @@
+"""The ``visarm`` command line.
+
+    visarm run SCENARIO.yaml [--duration S] [--record BAG.mcap] [--metrics OUT.json] [--seed N]
+    visarm up [SCENARIO.yaml] [--nodes a,b,...] [--params FILE] [--lockstep]
+    visarm check SCENARIO.yaml ...      validate scenario files
+    visarm topics                       print the topic table
+
+Exit codes: 0 success, 1 a node failed or the run timed out, 2 bad input
+(scenario, arguments), 130 interrupted.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import yaml
+
+from visarm_core.paths import config_dir, default_scenario
+from visarm_core.scenario import ScenarioError, dump_scenario, load_scenario
+
+from .supervisor import Supervisor, ros_environment
+
+NODESETS = Path(__file__).parent / "nodesets"
+
+
+class UsageError(Exception):
+    """A user mistake: printed as one line, exit code 2."""
+
+
+def load_nodeset(path: Path) -> list[dict]:
+    """Nodes of a node-set YAML (``nodes: [{name, module, lockstep, sim_time}]``)."""
+    try:
+        with open(path) as f:
+            d = yaml.safe_load(f) or {}
+    except FileNotFoundError:
+        raise UsageError(f"{path}: node-set file not found") from None
+    nodes = d.get("nodes")
+    if not isinstance(nodes, list) or not nodes:
+        raise UsageError(f"{path}: expected 'nodes:' with a list of nodes")
+    for i, n in enumerate(nodes):
+        if not isinstance(n, dict) or not {"name", "module"} <= set(n):
+            raise UsageError(f"{path}: nodes[{i}]: needs 'name' and 'module'")
+        unknown = set(n) - {"name", "module", "lockstep", "sim_time"}
+        if unknown:
+            raise UsageError(f"{path}: nodes[{i}]: unknown key(s) {sorted(unknown)}")
+    return nodes
+
+
+def load_params(path: Path | None) -> dict:
+    """A ROS 2 params file as ``{node_name: {param: value}}``."""
+    path = path or config_dir() / "params" / "default.yaml"
+    try:
+        with open(path) as f:
+            d = yaml.safe_load(f) or {}
+    except FileNotFoundError:
+        raise UsageError(f"{path}: parameter file not found") from None
+    except yaml.YAMLError as e:
+        raise UsageError(f"{path}: not valid YAML: {e}") from None
+    out = {}
+    for key, val in d.items():
+        if not isinstance(val, dict) or "ros__parameters" not in val:
+            raise UsageError(f"{path}: '{key}' must hold 'ros__parameters:'")
+        out[str(key).lstrip("/")] = dict(val["ros__parameters"] or {})
+    return out
+
+
+def write_params(params: dict, path: Path) -> None:
+    """Write ``{node: {param: value}}`` as a ROS 2 params file."""
+    with open(path, "w") as f:
+        yaml.safe_dump({f"/{k}": {"ros__parameters": v} for k, v in params.items()}, f, sort_keys=False)
+
+
+def plan(nodes: list[dict], scenario_path: Path, base_params: dict, lockstep: bool, end_action: str,
+         bag: Path | None, images: bool) -> dict:
+    """Per-node parameters of one bring-up."""
+    names = [n["name"] for n in nodes]
+    participants = [n["name"] for n in nodes if n.get("lockstep") and lockstep]
+    params = {}
+    for n in nodes:
+        p = dict(base_params.get(n["name"], {}))
+        p["scenario"] = str(scenario_path)
+        p["use_sim_time"] = bool(n.get("sim_time", True))
+        if n["name"] == "sim_hardware":
+            p.update(lockstep=lockstep, end_action=end_action, participants=participants or [""],
+                     observers=[x for x in ("recorder",) if x in names and lockstep] or [""])
+        elif n["name"] == "recorder":
+            p.update(path=str(bag), images=images)
+        else:
+            p["lockstep"] = n["name"] in participants
+        params[n["name"]] = p
+    return params
+
+
+def start_nodes(sup: Supervisor, nodes: list[dict], params_file: Path) -> None:
+    for n in nodes:
+        sup.start(n["name"], [sys.executable, "-m", n["module"], "--ros-args", "-r", f"__node:={n['name']}",
+                              "--params-file", str(params_file)])
+
+
+def _install_signal_stop() -> threading.Event:
+    stop = threading.Event()
+
+    def handler(signum, frame):
+        stop.set()
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
+    return stop
+
+
+def cmd_run(a) -> int:
+    overrides = {}
+    if a.duration is not None:
+        overrides["duration_s"] = a.duration
+    if a.seed is not None:
+        overrides["seed"] = a.seed
+    scenario = load_scenario(a.scenario, overrides)
+    nodes = load_nodeset(Path(a.nodeset) if a.nodeset else NODESETS / "default.yaml")
+    run_dir = Path(tempfile.mkdtemp(prefix=f"visarm_run_{scenario['name']}_"))
+    scen_file = run_dir / "scenario.yaml"
+    dump_scenario(scenario, scen_file)
+    bag = Path(a.record).resolve() if a.record else run_dir / "run.mcap"
+    if a.record and bag.exists():
+        bag.unlink()
+    params = plan(nodes, scen_file, load_params(Path(a.params) if a.params else None), lockstep=True,
+                  end_action="exit", bag=bag, images=bool(a.record))
+    if a.renderer:
+        params.setdefault("camera_sim", {})["renderer"] = a.renderer
+    params_file = run_dir / "params.yaml"
+    write_params(params, params_file)
+    env, lock = ros_environment()
+    print(f"visarm run: scenario '{scenario['name']}' ({scenario['robot']}, {scenario['duration_s']} s, "
+          f"seed {scenario['seed']}), ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, logs in {run_dir}", flush=True)
+    stop = _install_signal_stop()
+    sup = Supervisor(env, quiet=a.quiet, log_file=run_dir / "nodes.log")
+    t0 = time.monotonic()
+    code = 0
+    try:
+        start_nodes(sup, nodes, params_file)
+        timeout = a.timeout if a.timeout else max(300.0, 30.0 * scenario["duration_s"])
+        rc = sup.wait_for_exit("sim_hardware", timeout=timeout, stop=stop)
+        if stop.is_set():
+            print("visarm run: interrupted, stopping nodes", flush=True)
+            code = 130
+        elif rc is None and sup.failed:
+            name, c = sup.failed[0]
+            print(f"error: node '{name}' exited with code {c} before the scenario ended (log: {run_dir / 'nodes.log'})",
+                  file=sys.stderr, flush=True)
+            code = 1
+        elif rc is None:
+            print(f"error: scenario did not finish within {timeout:.0f} s wall time", file=sys.stderr)
+            code = 1
+        elif rc != 0:
+            print(f"error: node 'sim_hardware' exited with code {rc}", file=sys.stderr)
+            code = 1
+    finally:
+        codes = sup.stop_all()
+        if lock:
+            lock.release()
+    wall = time.monotonic() - t0
+    bad = {n: c for n, c in codes.items() if c not in (0, None) and not (code and n != "sim_hardware" and c < 0)}
+    if code == 0 and bad:
+        print("error: node(s) did not exit cleanly: " + ", ".join(f"{n} (exit {c})" for n, c in bad.items()),
+              file=sys.stderr)
+        code = 1
+    if code != 0:
+        return code
+    from .metrics_io import metrics_from_bag
+
+    m = metrics_from_bag(bag, scenario)
+    m["wall_time_s"] = round(wall, 2)
+    m["real_time_factor"] = round(scenario["duration_s"] / wall, 3)
+    if a.metrics:
+        Path(a.metrics).parent.mkdir(parents=True, exist_ok=True)
+        Path(a.metrics).write_text(json.dumps(m, indent=2) + "\n")
+    print(summary(m, bag if a.record else None, a.metrics), flush=True)
+    return 0
+
+
+def summary(m: dict, bag, metrics_path) -> str:
+    tr = m["tracking"]
+    lines = [f"visarm run: '{m['scenario']}' done: {m['duration_s']} s simulated in {m['wall_time_s']} s "
+             f"(real-time factor {m['real_time_factor']})",
+             "  tracking joint RMSE [deg]: " + " ".join(f"{x:.3f}" for x in tr["joint_rmse_deg"])
+             + (f", final end-effector error {1000 * tr['ee_final_error_m']:.1f} mm" if tr.get("ee_final_error_m") is not None else "")]
+    for name, c in m["cameras"].items():
+        lines.append(f"  camera {name}: {c['frames']}/{c['frames_expected']} frames, {c['rate_hz_measured']} Hz (sim time)")
+    lines.append(f"  commands: {m['sim']['accepted_commands']} accepted, {m['sim']['rejected_commands']} rejected; "
+                 f"events: {len(m['events'])}")
+    if bag:
+        lines.append(f"  bag: {bag}")
+    if metrics_path:
+        lines.append(f"  metrics: {metrics_path}")
+    return "\n".join(lines)
+
+
+def cmd_up(a) -> int:
+    scen_path = Path(a.scenario) if a.scenario else default_scenario()
+    scenario = load_scenario(scen_path)
+    nodes = load_nodeset(Path(a.nodeset) if a.nodeset else NODESETS / "default.yaml")
+    if a.nodes:
+        want = [x.strip() for x in a.nodes.split(",") if x.strip()]
+        known = [n["name"] for n in nodes]
+        unknown = [w for w in want if w not in known]
+        if unknown:
+            raise UsageError(f"unknown node(s) {unknown} (node set has: {', '.join(known)})")
+        nodes = [n for n in nodes if n["name"] in want]
+    elif not a.record:
+        nodes = [n for n in nodes if n["name"] != "recorder"]
+    run_dir = Path(tempfile.mkdtemp(prefix=f"visarm_up_{scenario['name']}_"))
+    scen_file = run_dir / "scenario.yaml"
+    dump_scenario(scenario, scen_file)
+    bag = Path(a.record).resolve() if a.record else run_dir / "up.mcap"
+    params = plan(nodes, scen_file, load_params(Path(a.params) if a.params else None), lockstep=a.lockstep,
+                  end_action="continue", bag=bag, images=True)
+    params_file = run_dir / "params.yaml"
+    write_params(params, params_file)
+    env, lock = ros_environment()
+    print(f"visarm up: {', '.join(n['name'] for n in nodes)} on scenario '{scenario['name']}', "
+          f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} ({'lockstep' if a.lockstep else 'real time'}); Ctrl-C to stop",
+          flush=True)
+    stop = _install_signal_stop()
+    sup = Supervisor(env, quiet=a.quiet, log_file=run_dir / "nodes.log")
+    code = 0
+    try:
+        start_nodes(sup, nodes, params_file)
+        dead = sup.wait_any(stop)
+        if dead is not None:
+            print(f"error: node '{dead.name}' exited with code {dead.proc.returncode}; stopping the rest",
+                  file=sys.stderr, flush=True)
+            code = 1
+    finally:
+        sup.stop_all()
+        if lock:
+            lock.release()
+    print("visarm up: all nodes stopped", flush=True)
+    return code
+
+
+def cmd_check(a) -> int:
+    for p in a.scenarios:
+        s = load_scenario(p)
+        print(f"{p}: ok ({s['name']}, {s['robot']}, {s['duration_s']} s, {len(s['cameras'])} camera(s), "
+              f"{len(s['markers'])} markers)")
+    return 0
+
+
+def cmd_topics(a) -> int:
+    from visarm_ros.topics import markdown_table
+
+    print(markdown_table())
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="visarm", description="visarm: camera-based control of arms without joint encoders")
+    sub = ap.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="bring up the node set, run a scenario to its end, stop cleanly")
+    r.add_argument("scenario")
+    r.add_argument("--duration", type=float, help="override duration_s [s]")
+    r.add_argument("--seed", type=int, help="override the scenario seed")
+    r.add_argument("--record", metavar="BAG.mcap", help="record every topic (images and ground truth) to MCAP")
+    r.add_argument("--metrics", metavar="OUT.json", help="write the run metrics as JSON")
+    r.add_argument("--params", metavar="FILE", help="node parameter file (default config/params/default.yaml)")
+    r.add_argument("--nodeset", metavar="FILE", help="node-set file (default: bringup nodesets/default.yaml)")
+    r.add_argument("--renderer", choices=("auto", "egl", "tiny"), help="camera renderer")
+    r.add_argument("--timeout", type=float, help="wall-time limit [s]")
+    r.add_argument("--quiet", action="store_true", help="only warnings and errors from the nodes")
+    r.set_defaults(func=cmd_run)
+    u = sub.add_parser("up", help="bring up (a subset of) the node set until Ctrl-C")
+    u.add_argument("scenario", nargs="?")
+    u.add_argument("--nodes", help="comma-separated subset, e.g. sim_hardware,camera_sim")
+    u.add_argument("--params", metavar="FILE")
+    u.add_argument("--nodeset", metavar="FILE")
+    u.add_argument("--record", metavar="BAG.mcap", help="also run the recorder")
+    u.add_argument("--lockstep", action="store_true", help="lockstep instead of real time")
+    u.add_argument("--quiet", action="store_true")
+    u.set_defaults(func=cmd_up)
+    c = sub.add_parser("check", help="validate scenario files")
+    c.add_argument("scenarios", nargs="+")
+    c.set_defaults(func=cmd_check)
+    t = sub.add_parser("topics", help="print the topic table")
+    t.set_defaults(func=cmd_topics)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    a = build_parser().parse_args(argv)
+    try:
+        return a.func(a)
+    except (ScenarioError, UsageError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2

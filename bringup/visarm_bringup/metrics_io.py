@@ -1,0 +1,55 @@
+"""Metrics of a run, read from its bag (ground truth, reference, commands, images)."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from visarm_core.bag import read_bag
+from visarm_core.metrics import camera_metrics, tracking_metrics
+from visarm_core.model import RobotModel
+from visarm_core.robots import get_robot
+from visarm_core.trajectory import make_trajectory
+from visarm_ros import topics
+
+
+def _t(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def metrics_from_bag(bag: Path, scenario: dict) -> dict:
+    """The ``visarm run --metrics`` JSON of a recorded run."""
+    spec = get_robot(scenario["robot"])
+    cams = {c["name"]: c for c in scenario["cameras"]}
+    info_topics = {topics.camera_info_topic(n): n for n in cams}
+    t_gt, q_gt, stamps, events, diag = [], [], {n: [] for n in cams}, [], {}
+    for m in read_bag(bag):
+        if m.topic == topics.GT_JOINTS:
+            order = [list(m.msg.name).index(n) for n in spec.joint_names]
+            t_gt.append(_t(m.msg.header.stamp))
+            q_gt.append(np.asarray(m.msg.position)[order])
+        elif m.topic in info_topics:
+            stamps[info_topics[m.topic]].append(_t(m.msg.header.stamp))
+        elif m.topic == "/sim/ground_truth/events":
+            events.append(json.loads(m.msg.data))
+        elif m.topic == topics.DIAGNOSTICS:
+            for st in m.msg.status:
+                if st.name == "sim_hardware":
+                    diag = {kv.key: kv.value for kv in st.values}
+    model = RobotModel(spec)
+    traj = make_trajectory(scenario, model)
+    t_gt, q_gt = np.asarray(t_gt), np.asarray(q_gt)
+    return {
+        "scenario": scenario["name"],
+        "robot": scenario["robot"],
+        "seed": scenario["seed"],
+        "duration_s": scenario["duration_s"],
+        "tracking": tracking_metrics(t_gt, q_gt, traj, model),
+        "cameras": {n: camera_metrics(stamps[n], c["rate_hz"], scenario["duration_s"], c["dropouts"])
+                    for n, c in cams.items()},
+        "sim": {"ticks": int(len(t_gt)), "accepted_commands": int(diag.get("accepted_commands", 0)),
+                "rejected_commands": int(diag.get("rejected_commands", 0)),
+                "sim_real_time_factor": float(diag.get("real_time_factor", 0.0))},
+        "events": events,
+    }

@@ -1,0 +1,178 @@
+"""Process supervisor: one OS process per node, prefixed logs, clean shutdown.
+
+* every child gets its own process group and dies with the supervisor
+  (``PR_SET_PDEATHSIG``), so nothing is orphaned even on a hard kill;
+* a private ``ROS_DOMAIN_ID`` per run (an exclusive lock under the temp
+  folder) and ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` unless the caller
+  set them: runs and tests on one machine never hear each other;
+* a child that exits unexpectedly is named with its exit code and the rest
+  are stopped (SIGINT, then SIGTERM, then SIGKILL).
+"""
+from __future__ import annotations
+
+import ctypes
+import fcntl
+import os
+import random
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+_PR_SET_PDEATHSIG = 1
+
+
+def _child_setup() -> None:  # runs in the child before exec
+    os.setsid()
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    except OSError:
+        pass
+
+
+class DomainLock:
+    """Hold an exclusive lock on a free ``ROS_DOMAIN_ID`` (1..100) for this run."""
+
+    def __init__(self, preferred: int | None = None):
+        folder = Path(tempfile.gettempdir()) / "visarm_domains"
+        folder.mkdir(exist_ok=True)
+        ids = list(range(1, 101))
+        random.Random(os.getpid() ^ time.monotonic_ns()).shuffle(ids)
+        if preferred is not None:
+            ids = [preferred] + ids
+        for i in ids:
+            f = open(folder / f"{i}.lock", "w")
+            try:
+                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                f.close()
+                continue
+            self.domain_id, self._f = i, f
+            return
+        raise RuntimeError("no free ROS_DOMAIN_ID in 1..100")
+
+    def release(self) -> None:
+        self._f.close()
+
+
+def ros_environment(base: dict | None = None) -> tuple[dict, DomainLock | None]:
+    """Environment for the nodes of one run (domain, discovery range, RMW)."""
+    env = dict(os.environ if base is None else base)
+    lock = None
+    if "ROS_DOMAIN_ID" not in env:
+        lock = DomainLock()
+        env["ROS_DOMAIN_ID"] = str(lock.domain_id)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+    env["PYTHONUNBUFFERED"] = "1"
+    env.setdefault("RCUTILS_CONSOLE_OUTPUT_FORMAT", "[{severity}] {message}")
+    return env, lock
+
+
+@dataclass
+class Child:
+    name: str
+    cmd: list[str]
+    proc: subprocess.Popen | None = None
+    expected_exit: bool = False
+    thread: threading.Thread | None = field(default=None, repr=False)
+
+
+class Supervisor:
+    """Start, watch and stop a set of node processes.
+
+    Args:
+        env: environment for every child.
+        log: where prefixed log lines go (default stdout).
+        quiet: only warnings/errors and lines of ``always_show`` nodes.
+    """
+
+    def __init__(self, env: dict, log=None, quiet: bool = False, log_file: Path | None = None):
+        self.env, self.out, self.quiet = env, log or sys.stdout, quiet
+        self.children: list[Child] = []
+        self._lock = threading.Lock()
+        self._log_file = open(log_file, "a") if log_file else None
+        self.failed: list[tuple[str, int]] = []
+
+    def start(self, name: str, cmd: list[str]) -> Child:
+        """Start one child; its output is printed as ``[name] line``."""
+        c = Child(name, cmd)
+        c.proc = subprocess.Popen(cmd, env=self.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                  stdin=subprocess.DEVNULL, preexec_fn=_child_setup, text=True, bufsize=1)
+        c.thread = threading.Thread(target=self._pump, args=(c,), daemon=True)
+        c.thread.start()
+        self.children.append(c)
+        return c
+
+    def _pump(self, c: Child) -> None:
+        width = max(len(x.name) for x in self.children) if self.children else len(c.name)
+        for line in c.proc.stdout:
+            line = line.rstrip("\n")
+            with self._lock:
+                if self._log_file:
+                    self._log_file.write(f"[{c.name}] {line}\n")
+                    self._log_file.flush()
+                if not self.quiet or any(w in line for w in ("[WARN]", "[ERROR]", "[FATAL]", "error:", "Traceback")):
+                    print(f"[{c.name:<{max(width, 12)}}] {line}", file=self.out, flush=True)
+
+    def poll(self) -> Child | None:
+        """The first child that has exited, or None."""
+        for c in self.children:
+            if c.proc.poll() is not None:
+                return c
+        return None
+
+    def wait_for_exit(self, name: str, timeout: float | None = None, stop: threading.Event | None = None) -> int | None:
+        """Watch until ``name`` exits (returns its code) or another child dies (returns None)."""
+        t_end = None if timeout is None else time.monotonic() + timeout
+        target = next(c for c in self.children if c.name == name)
+        while True:
+            if target.proc.poll() is not None:
+                return target.proc.returncode
+            for c in self.children:
+                if c is not target and c.proc.poll() is not None:
+                    self.failed.append((c.name, c.proc.returncode))
+                    return None
+            if (t_end is not None and time.monotonic() > t_end) or (stop is not None and stop.is_set()):
+                return None
+            time.sleep(0.05)
+
+    def wait_any(self, stop: threading.Event) -> Child | None:
+        """Block until a child exits or ``stop`` is set; returns the dead child."""
+        while not stop.is_set():
+            c = self.poll()
+            if c is not None:
+                self.failed.append((c.name, c.proc.returncode))
+                return c
+            stop.wait(0.1)
+        return None
+
+    def stop_all(self, grace_s: float = 5.0) -> dict[str, int]:
+        """SIGINT every running child, then SIGTERM, then SIGKILL; return exit codes."""
+        for sig, wait in ((signal.SIGINT, grace_s), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0)):
+            alive = [c for c in self.children if c.proc.poll() is None]
+            if not alive:
+                break
+            for c in alive:
+                try:
+                    os.killpg(c.proc.pid, sig)
+                except ProcessLookupError:
+                    pass
+            t_end = time.monotonic() + wait
+            while time.monotonic() < t_end and any(c.proc.poll() is None for c in alive):
+                time.sleep(0.05)
+            if sig != signal.SIGINT:
+                for c in alive:
+                    if c.proc.poll() is not None:
+                        print(f"[supervisor] {c.name} did not stop on SIGINT; sent {sig.name}", file=self.out)
+        for c in self.children:
+            if c.thread:
+                c.thread.join(timeout=2.0)
+        if self._log_file:
+            self._log_file.close()
+            self._log_file = None
+        return {c.name: c.proc.returncode for c in self.children}

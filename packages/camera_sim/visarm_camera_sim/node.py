@@ -1,0 +1,143 @@
+"""camera_sim — renders the simulated arm for every camera of the scenario.
+
+Keeps a kinematic PyBullet copy of the scene (robot, surfaces, textured
+ArUco plates), poses it from ``/sim/ground_truth/*`` at each tick, and when
+a camera's frame is due publishes ``/cameras/<cam>/image_raw`` (rgb8,
+sensor-data QoS) and ``camera_info``, stamped with the sim time of the
+rendered state. Per-camera pixel noise (seeded) and dropout windows (no
+image at all) come from the scenario.
+
+Parameters: ``scenario`` (path), ``renderer`` (``auto`` = EGL when the
+plugin loads, else TinyRenderer | ``egl`` | ``tiny``), ``lockstep`` (true).
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped
+from rclpy.node import Node
+from sensor_msgs.msg import CameraInfo, Image, JointState
+
+from visarm_core.camera import PinholeCamera
+from visarm_core.scenario import load_scenario
+from visarm_core.sim_world import World
+from visarm_ros import topics
+from visarm_ros.convert import T_from_pose, camera_info, from_time, image_from_rgb, stamp_ns
+from visarm_ros.lockstep import LockstepParticipant
+from visarm_ros.node_main import ConfigError, run
+
+
+def frame_due(t: float, rate_hz: float, last_index: int) -> int | None:
+    """Index of the frame due at time ``t`` [s] if a new one is, else None."""
+    idx = int(math.floor(t * rate_hz + 1e-6))
+    return idx if idx > last_index else None
+
+
+def in_dropout(t: float, dropouts: list[dict]) -> bool:
+    """True if ``t`` [s] falls in one of the ``{from_s, to_s}`` windows."""
+    return any(d["from_s"] <= t < d["to_s"] for d in dropouts)
+
+
+class CameraSimNode(Node):
+    """Renders every camera of the scenario from ground truth."""
+
+    def __init__(self):
+        super().__init__("camera_sim")
+        p = {k: self.declare_parameter(k, v).value for k, v in
+             {"scenario": "", "renderer": "auto", "lockstep": True}.items()}
+        if not p["scenario"]:
+            raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
+        if p["renderer"] not in ("auto", "egl", "tiny"):
+            raise ConfigError(f"parameter 'renderer' must be auto, egl or tiny, got '{p['renderer']}'")
+        self.scenario = load_scenario(p["scenario"])
+        self.world = World(self.scenario, markers=True, renderer=p["renderer"])
+        self.names = list(self.world.spec.joint_names)
+        self.cams = []
+        for i, c in enumerate(self.scenario["cameras"]):
+            cam = PinholeCamera.from_scenario(c)
+            self.cams.append({
+                "cfg": c, "cam": cam, "last": -1, "frames": 0, "frame_id": f"{c['name']}_optical",
+                "rng": np.random.default_rng([self.scenario["seed"], i]),
+                "pub_img": self.create_publisher(Image, topics.image_topic(c["name"]), topics.SENSOR),
+                "pub_info": self.create_publisher(CameraInfo, topics.camera_info_topic(c["name"]), topics.SENSOR)})
+        self._pending: dict[int, dict] = {}
+        self.last_image_stamp = None
+        self.render_s = 0.0
+        self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.RELIABLE)
+        subs = [self.create_subscription(JointState, topics.GT_JOINTS, self.on_joints, topics.RELIABLE),
+                self.create_subscription(PoseStamped, topics.GT_BASE, self.on_base, topics.RELIABLE)]
+        self.lockstep = LockstepParticipant(self, enabled=p["lockstep"], wait_for=subs)
+        self.get_logger().info(f"{len(self.cams)} camera(s), renderer {self.world.renderer_name}, "
+                               f"{len(self.scenario['markers'])} markers")
+
+    def on_joints(self, msg: JointState) -> None:
+        self._pending.setdefault(stamp_ns(msg.header.stamp), {})["joints"] = msg
+        self._try(stamp_ns(msg.header.stamp))
+
+    def on_base(self, msg: PoseStamped) -> None:
+        self._pending.setdefault(stamp_ns(msg.header.stamp), {})["base"] = msg
+        self._try(stamp_ns(msg.header.stamp))
+
+    def _try(self, key: int) -> None:
+        """Render once joints and base pose of the same stamp are both in (exact-time sync)."""
+        entry = self._pending.get(key, {})
+        if "joints" not in entry or "base" not in entry:
+            return
+        for k in [k for k in self._pending if k <= key]:
+            del self._pending[k]
+        js = entry["joints"]
+        t = from_time(js.header.stamp)
+        due = [(c, i) for c in self.cams if (i := frame_due(t, c["cfg"]["rate_hz"], c["last"])) is not None]
+        if due:
+            order = [js.name.index(n) for n in self.names]
+            self.world.set_joint_positions(np.array(js.position)[order])
+            self.world.set_base_pose(T_from_pose(entry["base"].pose))
+        for c, idx in due:
+            c["last"] = idx
+            if in_dropout(t, c["cfg"]["dropouts"]):
+                continue
+            self.publish_frame(c, t, js.header.stamp)
+        self.lockstep.done(js.header.stamp, self.last_image_stamp)
+
+    def publish_frame(self, c: dict, t: float, stamp) -> None:
+        t0 = time.perf_counter()
+        rgb = self.world.render(c["cam"])
+        std = c["cfg"]["pixel_noise_std"]
+        if std > 0:
+            noise = c["rng"].standard_normal(rgb.shape, dtype=np.float32)
+            rgb = np.clip(rgb + std * noise, 0, 255).astype(np.uint8)
+        img = image_from_rgb(rgb, t, c["frame_id"])
+        img.header.stamp = stamp
+        info = camera_info(c["cam"].K, c["cam"].width, c["cam"].height, t, c["frame_id"])
+        info.header.stamp = stamp
+        c["pub_info"].publish(info)
+        c["pub_img"].publish(img)
+        c["frames"] += 1
+        self.render_s += time.perf_counter() - t0
+        self.last_image_stamp = stamp
+        n = sum(x["frames"] for x in self.cams)
+        if n % 100 == 0:
+            self.publish_diagnostics()
+
+    def publish_diagnostics(self) -> None:
+        n = max(1, sum(x["frames"] for x in self.cams))
+        st = DiagnosticStatus(level=DiagnosticStatus.OK, name="camera_sim", message="rendering")
+        st.values = [KeyValue(key="renderer", value=self.world.renderer_name),
+                     KeyValue(key="mean_frame_ms", value=f"{1000 * self.render_s / n:.1f}")] + [
+            KeyValue(key=f"{c['cfg']['name']}_frames", value=str(c["frames"])) for c in self.cams]
+        self.pub_diag.publish(DiagnosticArray(status=[st]))
+
+    def close(self) -> None:
+        n = sum(x["frames"] for x in self.cams)
+        if n:
+            print(f"[INFO] {n} frames rendered ({self.world.renderer_name}, "
+                                   f"{1000 * self.render_s / n:.1f} ms/frame incl. noise)")
+        self.world.close()
+
+
+def main(argv=None) -> int:
+    """Entry point: ``python -m visarm_camera_sim --ros-args -p scenario:=FILE``."""
+    return run(CameraSimNode, argv)

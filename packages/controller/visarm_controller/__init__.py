@@ -1,0 +1,1 @@
+"""controller node: turns the scenario's reference into joint commands (see node.py)."""

@@ -1,0 +1,1 @@
+"""recorder node: writes topics to an MCAP bag (see node.py)."""

@@ -1,0 +1,98 @@
+"""recorder — records topics to MCAP (ROS 2 profile, CDR, zstd chunks).
+
+Subscribes *raw* (serialized) so messages are stored byte for byte as they
+travelled; log time = receive time [ns, wall], publish time = header stamp.
+
+Parameters: ``path`` (bag file), ``scenario`` (path: camera topics are
+added per camera), ``images`` (record camera streams, default true),
+``compression`` (zstd | lz4 | none), ``extra_topics`` (``name|type|qos``).
+"""
+from __future__ import annotations
+
+import importlib
+import time
+
+from rclpy.node import Node
+
+from visarm_core.bag import BagWriter, header_stamp_ns, msgdef
+from visarm_core.scenario import load_scenario
+from rosgraph_msgs.msg import Clock
+
+from visarm_ros import topics
+from visarm_ros.lockstep import LockstepParticipant
+from visarm_ros.node_main import ConfigError, run
+
+_QOS_YAML = {
+    "reliable": "- history: 1\n  depth: 200\n  reliability: 1\n  durability: 2\n",
+    "sensor": "- history: 1\n  depth: 5\n  reliability: 2\n  durability: 2\n",
+    "latched": "- history: 1\n  depth: 1\n  reliability: 1\n  durability: 1\n",
+    "clock": "- history: 1\n  depth: 1\n  reliability: 2\n  durability: 2\n",
+}
+
+
+def message_class(type_name: str):
+    """Python class of a ROS type name like ``sensor_msgs/msg/Image``."""
+    pkg, _, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.msg"), name)
+
+
+def topic_list(scenario: dict, images: bool) -> list[tuple[str, str, str]]:
+    """(topic, type, qos) of everything visarm records for a scenario."""
+    out = []
+    for t in topics.TOPICS:
+        if "<cam>" in t.name:
+            if images or "camera_info" in t.name:
+                out += [(t.name.replace("<cam>", c["name"]), t.type, t.qos) for c in scenario["cameras"]]
+        elif t.name != topics.TICK and t.name != topics.ACK:
+            out.append((t.name, t.type, t.qos))
+    out.append(("/sim/ground_truth/events", "std_msgs/msg/String", "reliable"))
+    return out
+
+
+class RecorderNode(Node):
+    """Raw subscriptions -> :class:`visarm_core.bag.BagWriter`."""
+
+    def __init__(self):
+        super().__init__("recorder")
+        p = {k: self.declare_parameter(k, v).value for k, v in {
+            "path": "", "scenario": "", "images": True, "compression": "zstd", "extra_topics": [""]}.items()}
+        if not p["path"]:
+            raise ConfigError("parameter 'path' (output .mcap file) is required")
+        if not p["scenario"]:
+            raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
+        self.scenario = load_scenario(p["scenario"])
+        self.writer = BagWriter(p["path"], p["compression"])
+        specs = topic_list(self.scenario, p["images"])
+        for extra in p["extra_topics"]:
+            if extra:
+                try:
+                    name, tname, q = extra.split("|")
+                except ValueError:
+                    raise ConfigError(f"extra_topics entry '{extra}' is not 'name|type|qos'") from None
+                specs.append((name, tname, q))
+        subs = []
+        for name, tname, q in specs:
+            self.writer.add_topic(name, tname, _QOS_YAML.get(q, ""))
+            stamped = msgdef(tname).split(None, 1)[0] in ("std_msgs/Header", "builtin_interfaces/Time")
+            sub = self.create_subscription(message_class(tname), name, self._cb(name, stamped), topics.qos(q), raw=True)
+            if name == topics.GT_JOINTS:
+                subs.append(sub)
+        # announce readiness to the simulator (an observer: waited for at start only)
+        self.lockstep = LockstepParticipant(self, enabled=True, wait_for=subs)
+        self.create_subscription(Clock, topics.TICK, lambda m: setattr(self.lockstep, "started", True),
+                                 topics.LATCHED)
+        self.get_logger().info(f"recording {len(specs)} topics to {p['path']}")
+
+    def _cb(self, topic: str, stamped: bool):
+        def cb(raw: bytes) -> None:
+            self.writer.write(topic, raw, time.time_ns(), header_stamp_ns(raw) if stamped else None)
+        return cb
+
+    def close(self) -> None:
+        self.writer.close()
+        print(f"[INFO] bag closed: {self.writer.count} messages in {self.writer.path}")
+
+
+def main(argv=None) -> int:
+    """Entry point: ``python -m visarm_recorder --ros-args -p path:=BAG -p scenario:=FILE``."""
+    return run(RecorderNode, argv)

@@ -1,0 +1,1 @@
+"""sim_hardware node: the simulated encoderless arm (see node.py)."""

@@ -1,0 +1,154 @@
+"""MCAP bags with the ROS 2 profile: plain functions and one writer class.
+
+Messages are stored as CDR (exactly the bytes that travelled over DDS) with
+``ros2msg`` schemas carrying the full dependency text, so Foxglove,
+``mcap_ros2`` and ``rosbags`` decode them. Log time = receive time, publish
+time = header stamp.
+"""
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+from typing import Iterator
+
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+from mcap.writer import CompressionType, Writer
+
+
+class BagError(RuntimeError):
+    """A bag cannot be read or written; the message names the file and the problem."""
+
+
+@lru_cache(maxsize=None)
+def _typestore():
+    from rosbags.typesys import Stores, get_typestore
+
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+def msgdef(type_name: str) -> str:
+    """Full ``ros2msg`` definition text (with dependencies) of e.g. ``sensor_msgs/msg/Image``."""
+    text, _ = _typestore().generate_msgdef(type_name, ros_version=2)
+    return text
+
+
+def header_stamp_ns(cdr: bytes) -> int | None:
+    """Stamp [ns] of a CDR message whose first field is a Header or a Time, else None."""
+    if len(cdr) < 12:
+        return None
+    little = cdr[1] == 1
+    sec, nsec = struct.unpack("<iI" if little else ">iI", cdr[4:12])
+    return sec * 1_000_000_000 + nsec
+
+
+class BagWriter:
+    """Write CDR messages to one MCAP file (ROS 2 profile, chunked, compressed).
+
+    Args:
+        path: output ``.mcap`` file (parent folders are created).
+        compression: ``zstd``, ``lz4`` or ``none``.
+        chunk_size: bytes per chunk; a crash loses at most the open chunk.
+    """
+
+    def __init__(self, path: str | Path, compression: str = "zstd", chunk_size: int = 4 * 1024 * 1024):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+        if compression not in comp:
+            raise BagError(f"{path}: unknown compression '{compression}' (zstd, lz4, none)")
+        self._f = open(self.path, "wb")
+        self._w = Writer(self._f, chunk_size=chunk_size, compression=comp[compression])
+        self._w.start(profile="ros2", library="visarm")
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[str, int] = {}
+        self._seq: dict[str, int] = {}
+        self.count = 0
+
+    def add_topic(self, topic: str, type_name: str, qos_yaml: str = "") -> int:
+        """Register a topic (idempotent); returns its channel id."""
+        if topic in self._channels:
+            return self._channels[topic]
+        if type_name not in self._schemas:
+            self._schemas[type_name] = self._w.register_schema(
+                name=type_name.replace("/msg/", "/"), encoding="ros2msg", data=msgdef(type_name).encode())
+        meta = {"offered_qos_profiles": qos_yaml} if qos_yaml else {}
+        cid = self._w.register_channel(topic=topic, message_encoding="cdr", schema_id=self._schemas[type_name],
+                                       metadata=meta)
+        self._channels[topic], self._seq[topic] = cid, 0
+        return cid
+
+    def write(self, topic: str, cdr: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
+        """Append one serialized message of a registered topic."""
+        cid = self._channels[topic]
+        self._w.add_message(channel_id=cid, log_time=log_time_ns, data=bytes(cdr),
+                            publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,
+                            sequence=self._seq[topic])
+        self._seq[topic] += 1
+        self.count += 1
+
+    def close(self) -> None:
+        """Write the summary and close the file."""
+        if self._f is not None:
+            self._w.finish()
+            self._f.close()
+            self._f = None
+
+
+@dataclass
+class BagMessage:
+    """One decoded message: topic, ROS type, log and publish time [ns], message object."""
+
+    topic: str
+    type: str
+    log_time_ns: int
+    publish_time_ns: int
+    msg: object
+
+
+def bag_topics(path: str | Path) -> dict[str, str]:
+    """``{topic: type}`` of a bag."""
+    out = {}
+    with _open(path) as f:
+        try:
+            summ = make_reader(f).get_summary()
+        except (McapError, Exception) as e:  # noqa: BLE001 - any decode error is a bad bag
+            raise BagError(f"{path}: not a readable MCAP file ({e})") from None
+        if summ is None:
+            raise BagError(f"{path}: MCAP file has no summary (truncated?)")
+        for ch in summ.channels.values():
+            out[ch.topic] = summ.schemas[ch.schema_id].name.replace("/", "/msg/", 1) \
+                if "/msg/" not in summ.schemas[ch.schema_id].name else summ.schemas[ch.schema_id].name
+    return out
+
+
+def read_bag(path: str | Path, topics: list[str] | None = None) -> Iterator[BagMessage]:
+    """Decode the messages of a bag (in log-time order) with the rosbags CDR decoder.
+
+    Raises:
+        BagError: missing file, not MCAP, or corrupt data (after the readable part).
+    """
+    ts = _typestore()
+    with _open(path) as f:
+        reader = make_reader(f)
+        try:
+            for schema, channel, message in reader.iter_messages(topics=topics, log_time_order=True):
+                tname = schema.name if "/msg/" in schema.name else schema.name.replace("/", "/msg/", 1)
+                yield BagMessage(channel.topic, tname, message.log_time, message.publish_time,
+                                 ts.deserialize_cdr(message.data, tname))
+        except (McapError, EOFError, struct.error, ValueError) as e:
+            raise BagError(f"{path}: corrupt or truncated MCAP data ({e})") from None
+
+
+def _open(path):
+    p = Path(path)
+    if not p.is_file():
+        raise BagError(f"{p}: bag file not found")
+    f = open(p, "rb")
+    if f.read(8) != b"\x89MCAP0\r\n":
+        f.close()
+        raise BagError(f"{p}: not an MCAP file (bad magic)")
+    f.seek(0)
+    return f

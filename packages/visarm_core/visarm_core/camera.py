@@ -1,0 +1,68 @@
+"""Pinhole camera model matching PyBullet's OpenGL projection.
+
+Intrinsics ``K`` follow OpenCV (pixel centres at integer coordinates).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .transforms import look_at
+
+
+@dataclass(frozen=True)
+class PinholeCamera:
+    """A camera of a scenario: size [px], vertical field of view [deg], pose.
+
+    ``T_world_cam`` is the optical frame (z forward, x right, y down) in the
+    world frame.
+    """
+
+    name: str
+    width: int
+    height: int
+    fov_deg: float
+    T_world_cam: np.ndarray
+    near: float = 0.02
+    far: float = 10.0
+
+    @classmethod
+    def from_scenario(cls, cam: dict) -> "PinholeCamera":
+        """Build from one validated ``cameras[]`` entry."""
+        return cls(cam["name"], cam["width"], cam["height"], cam["fov_deg"],
+                   look_at(cam["position"], cam["look_at"], cam["up"]))
+
+    @property
+    def K(self) -> np.ndarray:
+        """3x3 intrinsic matrix [px]."""
+        fy = 0.5 * self.height / np.tan(np.radians(self.fov_deg) / 2)
+        return np.array([[fy, 0.0, (self.width - 1) / 2], [0.0, fy, (self.height - 1) / 2], [0.0, 0.0, 1.0]])
+
+    def project(self, p_world: np.ndarray) -> np.ndarray:
+        """Pixel coordinates (N x 2) of world points (N x 3) [m]."""
+        p = np.atleast_2d(p_world)
+        T = np.linalg.inv(self.T_world_cam)
+        pc = p @ T[:3, :3].T + T[:3, 3]
+        uv = pc @ self.K.T
+        return uv[:, :2] / uv[:, 2:3]
+
+    def gl_view_matrix(self) -> list[float]:
+        """OpenGL view matrix (column-major, 16 floats) for pybullet.getCameraImage."""
+        T = self.T_world_cam
+        eye, fwd, down = T[:3, 3], T[:3, 2], T[:3, 1]
+        # OpenGL camera: -z forward, y up; rows are the camera axes in world
+        R = np.stack([T[:3, 0], -down, -fwd])
+        V = np.eye(4)
+        V[:3, :3] = R
+        V[:3, 3] = -R @ eye
+        return V.T.reshape(-1).tolist()
+
+    def gl_projection_matrix(self) -> list[float]:
+        """OpenGL projection matrix (column-major) with this camera's vertical FOV."""
+        f = 1.0 / np.tan(np.radians(self.fov_deg) / 2)
+        a = self.width / self.height
+        n, fa = self.near, self.far
+        P = np.array([[f / a, 0, 0, 0], [0, f, 0, 0],
+                      [0, 0, (fa + n) / (n - fa), 2 * fa * n / (n - fa)], [0, 0, -1, 0]])
+        return P.T.reshape(-1).tolist()

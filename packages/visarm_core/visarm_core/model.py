@@ -1,0 +1,67 @@
+"""Rigid-body model of a robot on Pinocchio: kinematics and dynamics.
+
+All quantities are expressed in the robot base frame (the URDF root),
+positions [m], angles [rad], Jacobians ``LOCAL_WORLD_ALIGNED``.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from .robots import RobotSpec
+
+
+class RobotModel:
+    """Pinocchio model of a :class:`RobotSpec` (no geometry, no meshes)."""
+
+    def __init__(self, spec: RobotSpec):
+        self.spec = spec
+        self.model = pin.buildModelFromUrdf(str(spec.urdf))
+        self.data = self.model.createData()
+        names = [self.model.names[i] for i in range(1, self.model.njoints)]
+        if tuple(names) != spec.joint_names:
+            raise ValueError(f"URDF joints {names} differ from the registry's {spec.joint_names}")
+        self.n = self.model.nq
+
+    def frame_id(self, frame: str) -> int:
+        """Pinocchio id of a frame (link or joint name); ValueError if unknown."""
+        if not self.model.existFrame(frame):
+            raise ValueError(f"robot '{self.spec.name}' has no frame '{frame}'")
+        return self.model.getFrameId(frame)
+
+    def frame_pose(self, q: np.ndarray, frame: str) -> np.ndarray:
+        """4x4 homogeneous pose of ``frame`` in the base frame at ``q`` [rad]."""
+        pin.framesForwardKinematics(self.model, self.data, np.asarray(q, float))
+        return self.data.oMf[self.frame_id(frame)].homogeneous.copy()
+
+    def ee_position(self, q: np.ndarray) -> np.ndarray:
+        """End-effector origin [m] in the base frame."""
+        return self.frame_pose(q, self.spec.ee_link)[:3, 3]
+
+    def frame_jacobian(self, q: np.ndarray, frame: str) -> np.ndarray:
+        """6 x n Jacobian of ``frame`` (linear rows first), world-aligned."""
+        q = np.asarray(q, float)
+        pin.computeJointJacobians(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        return pin.getFrameJacobian(self.model, self.data, self.frame_id(frame),
+                                    pin.LOCAL_WORLD_ALIGNED).copy()
+
+    def ik_position(self, target: np.ndarray, q0: np.ndarray, q_rest: np.ndarray | None = None,
+                    iters: int = 100, tol: float = 1e-6, damping: float = 1e-4) -> np.ndarray:
+        """Joint angles putting the end-effector origin at ``target`` [m].
+
+        Damped least squares from ``q0`` with a null-space pull toward
+        ``q_rest`` (default ``q0``), clipped to the joint limits.
+        """
+        q = np.asarray(q0, float).copy()
+        q_rest = q.copy() if q_rest is None else np.asarray(q_rest, float)
+        for _ in range(iters):
+            err = np.asarray(target, float) - self.ee_position(q)
+            if np.linalg.norm(err) < tol:
+                break
+            J = self.frame_jacobian(q, self.spec.ee_link)[:3]
+            JJt = J @ J.T + damping * np.eye(3)
+            Jp = J.T @ np.linalg.solve(JJt, np.eye(3))
+            dq = Jp @ err + 0.1 * (np.eye(self.n) - Jp @ J) @ (q_rest - q)
+            q = np.clip(q + dq, self.spec.lower, self.spec.upper)
+        return q

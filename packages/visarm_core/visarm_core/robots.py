@@ -1,0 +1,107 @@
+"""Registry of the robots visarm knows: URDF, joints, limits, defaults.
+
+Limits here are the *actuator* limits used by the simulator and the
+controllers; they may be tighter than the URDF's (the pybullet_data iiwa
+URDF allows 10 rad/s on every joint, the real arm does not).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .paths import config_dir
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """Static description of one robot.
+
+    Attributes:
+        name: registry key used in scenarios (``robot:``).
+        urdf: path of the URDF file.
+        joint_names: actuated joints in model order.
+        link_names: child link of each joint (same order).
+        ee_link: link whose origin is the end-effector point.
+        home_deg: default home configuration [deg].
+        lower / upper: joint position limits [rad].
+        velocity_limit: [rad/s]; torque_limit: [N m].
+        markers_file: default marker layout (YAML) for this robot.
+    """
+
+    name: str
+    urdf: Path
+    joint_names: tuple[str, ...]
+    link_names: tuple[str, ...]
+    ee_link: str
+    home_deg: tuple[float, ...]
+    lower: np.ndarray = field(repr=False)
+    upper: np.ndarray = field(repr=False)
+    velocity_limit: np.ndarray = field(repr=False)
+    torque_limit: np.ndarray = field(repr=False)
+    markers_file: Path
+    default_camera: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def n(self) -> int:
+        """Number of actuated joints."""
+        return len(self.joint_names)
+
+
+def _iiwa() -> RobotSpec:
+    import pybullet_data
+
+    urdf = Path(pybullet_data.getDataPath()) / "kuka_iiwa" / "model.urdf"
+    lim = np.array([2.96705972839, 2.09439510239, 2.96705972839, 2.09439510239,
+                    2.96705972839, 2.09439510239, 3.05432619099])
+    return RobotSpec(
+        name="iiwa",
+        urdf=urdf,
+        joint_names=tuple(f"lbr_iiwa_joint_{i}" for i in range(1, 8)),
+        link_names=tuple(f"lbr_iiwa_link_{i}" for i in range(1, 8)),
+        ee_link="lbr_iiwa_link_7",
+        home_deg=(0.0, 20.0, 0.0, -60.0, 0.0, 50.0, 0.0),
+        lower=-lim,
+        upper=lim,
+        velocity_limit=np.array([1.71, 1.71, 1.75, 2.27, 2.44, 3.14, 3.14]),
+        torque_limit=np.array([320.0, 320.0, 176.0, 176.0, 110.0, 40.0, 40.0]),
+        markers_file=config_dir() / "markers" / "iiwa.yaml",
+        default_camera={"name": "cam0", "position": [1.0, 1.5, 1.1],
+                        "look_at": [0.25, 0.0, 0.6]},
+    )
+
+
+def _planar3() -> RobotSpec:
+    lim = np.radians([170.0, 170.0, 170.0])
+    return RobotSpec(
+        name="planar3",
+        urdf=config_dir() / "robots" / "planar3.urdf",
+        joint_names=("planar_joint_1", "planar_joint_2", "planar_joint_3"),
+        link_names=("planar_link_1", "planar_link_2", "planar_link_3"),
+        ee_link="planar_ee",
+        home_deg=(30.0, 60.0, 30.0),
+        lower=-lim,
+        upper=lim,
+        velocity_limit=np.array([3.0, 3.0, 3.0]),
+        torque_limit=np.array([200.0, 200.0, 200.0]),
+        markers_file=config_dir() / "markers" / "planar3.yaml",
+        default_camera={"name": "cam0", "position": [1.0, 0.8, 4.0], "up": [0.0, 1.0, 0.0],
+                        "look_at": [1.0, 0.8, 0.0]},
+    )
+
+
+_FACTORIES = {"iiwa": _iiwa, "planar3": _planar3}
+ROBOT_NAMES = tuple(_FACTORIES)
+
+
+def get_robot(name: str) -> RobotSpec:
+    """Return the :class:`RobotSpec` registered under ``name``.
+
+    Raises:
+        KeyError: with the list of known robots when ``name`` is unknown.
+    """
+    try:
+        return _FACTORIES[name]()
+    except KeyError:
+        raise KeyError(f"unknown robot '{name}' (known: {', '.join(ROBOT_NAMES)})") from None

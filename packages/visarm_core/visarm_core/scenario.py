@@ -1,0 +1,300 @@
+"""Scenario files: one schema, validated with errors that name file and key.
+
+A scenario (YAML in ``config/scenarios/``) configures a whole run: robot,
+home pose, cameras, markers, reference trajectory, controller and the
+simulated environment (surfaces, brakes, pushes, base motion). The field
+names are a contract; see README "Scenario format".
+
+``load_scenario(path)`` returns a plain ``dict`` with every optional field
+filled with its default, so consumers never guess.
+"""
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+from typing import Any, Callable
+
+import yaml
+
+from .robots import ROBOT_NAMES, get_robot
+
+
+class ScenarioError(ValueError):
+    """A scenario file is invalid; the message names the file and the key."""
+
+
+_REQUIRED = object()
+CONTROLLER_MODES = ("open_loop",)
+TRAJECTORY_TYPES = ("sinusoid", "waypoints", "circle", "hold")
+MARKER_DICTIONARIES = ("DICT_4X4_50", "DICT_4X4_100", "DICT_5X5_50", "DICT_6X6_50", "DICT_ARUCO_ORIGINAL")
+
+
+# ---------------------------------------------------------------- checkers
+def _num(where: str, v: Any, lo: float | None = None, hi: float | None = None,
+         strict_lo: bool = False) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise ScenarioError(f"{where}: expected a finite number, got {v!r}")
+    v = float(v)
+    if lo is not None and (v <= lo if strict_lo else v < lo):
+        raise ScenarioError(f"{where}: must be {'>' if strict_lo else '>='} {lo}, got {v}")
+    if hi is not None and v > hi:
+        raise ScenarioError(f"{where}: must be <= {hi}, got {v}")
+    return v
+
+
+def _int(where: str, v: Any, lo: int | None = None, hi: int | None = None) -> int:
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise ScenarioError(f"{where}: expected an integer, got {v!r}")
+    if (lo is not None and v < lo) or (hi is not None and v > hi):
+        raise ScenarioError(f"{where}: must be in [{lo}, {hi}], got {v}")
+    return v
+
+
+def _vec(where: str, v: Any, n: int | None = None) -> list[float]:
+    if not isinstance(v, (list, tuple)):
+        raise ScenarioError(f"{where}: expected a list of numbers, got {v!r}")
+    if n is not None and len(v) != n:
+        raise ScenarioError(f"{where}: expected {n} numbers, got {len(v)}")
+    return [_num(f"{where}[{i}]", x) for i, x in enumerate(v)]
+
+
+def _str(where: str, v: Any, choices: tuple[str, ...] | None = None) -> str:
+    if not isinstance(v, str) or not v:
+        raise ScenarioError(f"{where}: expected a non-empty string, got {v!r}")
+    if choices is not None and v not in choices:
+        raise ScenarioError(f"{where}: '{v}' is not one of {', '.join(choices)}")
+    return v
+
+
+def _fields(where: str, d: Any, spec: dict[str, Any]) -> dict:
+    """Check a mapping against ``spec`` {key: default or _REQUIRED}; no unknown keys."""
+    if not isinstance(d, dict):
+        raise ScenarioError(f"{where}: expected a mapping, got {type(d).__name__}")
+    for k in d:
+        if k not in spec:
+            raise ScenarioError(f"{where}: unknown key '{k}' (allowed: {', '.join(spec)})")
+    out = {}
+    for k, default in spec.items():
+        if k in d and d[k] is not None:
+            out[k] = d[k]
+        elif default is _REQUIRED:
+            raise ScenarioError(f"{where}: missing required key '{k}'")
+        else:
+            out[k] = default() if callable(default) else default
+    return out
+
+
+def _list(where: str, v: Any, item: Callable[[str, Any], dict]) -> list:
+    if v is None:
+        return []
+    if not isinstance(v, list):
+        raise ScenarioError(f"{where}: expected a list, got {type(v).__name__}")
+    return [item(f"{where}[{i}]", x) for i, x in enumerate(v)]
+
+
+# ---------------------------------------------------------------- sections
+def _window(where, d):
+    w = _fields(where, d, {"from_s": _REQUIRED, "to_s": _REQUIRED})
+    w["from_s"], w["to_s"] = _num(f"{where}.from_s", w["from_s"], 0), _num(f"{where}.to_s", w["to_s"], 0)
+    if w["to_s"] <= w["from_s"]:
+        raise ScenarioError(f"{where}: to_s must be after from_s")
+    return w
+
+
+def _camera(where, d, default):
+    spec = {"name": _REQUIRED, "position": _REQUIRED, "look_at": _REQUIRED, "up": [0.0, 0.0, 1.0],
+            "width": 640, "height": 480, "fov_deg": 60.0, "rate_hz": 30.0,
+            "pixel_noise_std": 0.0, "dropouts": list}
+    merged = {**default, **d} if isinstance(d, dict) else d
+    c = _fields(where, merged, spec)
+    c["name"] = _str(f"{where}.name", c["name"])
+    if not re.fullmatch(r"[a-z][a-z0-9_]*", c["name"]):
+        raise ScenarioError(f"{where}.name: '{c['name']}' must match [a-z][a-z0-9_]* (it becomes a topic name)")
+    for k in ("position", "look_at", "up"):
+        c[k] = _vec(f"{where}.{k}", c[k], 3)
+    c["width"] = _int(f"{where}.width", c["width"], 16, 4096)
+    c["height"] = _int(f"{where}.height", c["height"], 16, 4096)
+    c["fov_deg"] = _num(f"{where}.fov_deg", c["fov_deg"], 1, 170)
+    c["rate_hz"] = _num(f"{where}.rate_hz", c["rate_hz"], 0, 200, strict_lo=True)
+    c["pixel_noise_std"] = _num(f"{where}.pixel_noise_std", c["pixel_noise_std"], 0)
+    c["dropouts"] = _list(f"{where}.dropouts", c["dropouts"], _window)
+    if sum((a - b) ** 2 for a, b in zip(c["position"], c["look_at"])) < 1e-12:
+        raise ScenarioError(f"{where}: position and look_at coincide")
+    return c
+
+
+def _marker(where, d, links):
+    m = _fields(where, d, {"id": _REQUIRED, "link": _REQUIRED, "size_m": _REQUIRED,
+                           "xyz": [0.0, 0.0, 0.0], "rpy": [0.0, 0.0, 0.0]})
+    m["id"] = _int(f"{where}.id", m["id"], 0, 999)
+    m["link"] = _str(f"{where}.link", m["link"])
+    if m["link"] not in links:
+        raise ScenarioError(f"{where}.link: unknown link '{m['link']}' (links: {', '.join(links)})")
+    m["size_m"] = _num(f"{where}.size_m", m["size_m"], 0, 1, strict_lo=True)
+    m["xyz"], m["rpy"] = _vec(f"{where}.xyz", m["xyz"], 3), _vec(f"{where}.rpy", m["rpy"], 3)
+    return m
+
+
+def _trajectory(where, d, n, duration):
+    if d is None:
+        d = {}
+    if not isinstance(d, dict):
+        raise ScenarioError(f"{where}: expected a mapping, got {type(d).__name__}")
+    kind = _str(f"{where}.type", d.get("type", "hold"), TRAJECTORY_TYPES)
+    spec = {"type": "hold"}
+    if kind == "sinusoid":
+        spec.update(amplitude_deg=_REQUIRED, period_s=_REQUIRED)
+    elif kind == "waypoints":
+        spec.update(times_s=_REQUIRED, joints_deg=_REQUIRED)
+    elif kind == "circle":
+        spec.update(center=_REQUIRED, radius_m=_REQUIRED, normal=[0.0, 0.0, 1.0], period_s=_REQUIRED,
+                    approach_s=1.0)
+    t = _fields(where, d or {}, spec)
+    if kind == "sinusoid":
+        t["amplitude_deg"] = _vec(f"{where}.amplitude_deg", t["amplitude_deg"], n)
+        p = t["period_s"]
+        p = [p] * n if isinstance(p, (int, float)) and not isinstance(p, bool) else p
+        t["period_s"] = [_num(f"{where}.period_s[{i}]", x, 0, strict_lo=True)
+                         for i, x in enumerate(_vec(f"{where}.period_s", p, n))]
+    elif kind == "waypoints":
+        t["times_s"] = _vec(f"{where}.times_s", t["times_s"])
+        if len(t["times_s"]) < 1 or any(b <= a for a, b in zip(t["times_s"], t["times_s"][1:])):
+            raise ScenarioError(f"{where}.times_s: must be a non-empty, strictly increasing list")
+        if not isinstance(t["joints_deg"], list) or len(t["joints_deg"]) != len(t["times_s"]):
+            raise ScenarioError(f"{where}.joints_deg: need one row per time ({len(t['times_s'])})")
+        t["joints_deg"] = [_vec(f"{where}.joints_deg[{i}]", r, n) for i, r in enumerate(t["joints_deg"])]
+    elif kind == "circle":
+        t["center"], t["normal"] = _vec(f"{where}.center", t["center"], 3), _vec(f"{where}.normal", t["normal"], 3)
+        if sum(x * x for x in t["normal"]) < 1e-12:
+            raise ScenarioError(f"{where}.normal: must be non-zero")
+        t["radius_m"] = _num(f"{where}.radius_m", t["radius_m"], 0, strict_lo=True)
+        t["period_s"] = _num(f"{where}.period_s", t["period_s"], 0, strict_lo=True)
+        t["approach_s"] = _num(f"{where}.approach_s", t["approach_s"], 0)
+    return t
+
+
+def _environment(where, d, n, links, duration):
+    e = _fields(where, d or {}, {"surfaces": list, "brakes": list, "pushes": list, "base_motion": None})
+
+    def surface(w, s):
+        s = _fields(w, s, {"point": _REQUIRED, "normal": _REQUIRED, "size_m": 2.0})
+        s["point"], s["normal"] = _vec(f"{w}.point", s["point"], 3), _vec(f"{w}.normal", s["normal"], 3)
+        if sum(x * x for x in s["normal"]) < 1e-12:
+            raise ScenarioError(f"{w}.normal: must be non-zero")
+        s["size_m"] = _num(f"{w}.size_m", s["size_m"], 0, strict_lo=True)
+        return s
+
+    def brake(w, b):
+        b = _fields(w, b, {"joint": _REQUIRED, "angle_deg": _REQUIRED, "kind": "unilateral",
+                           "from_s": 0.0, "to_s": None, "side": "auto"})
+        b["joint"] = _int(f"{w}.joint", b["joint"], 1, n)
+        b["angle_deg"] = _num(f"{w}.angle_deg", b["angle_deg"])
+        b["kind"] = _str(f"{w}.kind", b["kind"], ("unilateral", "bilateral"))
+        b["side"] = _str(f"{w}.side", b["side"], ("auto", "lower", "upper"))
+        b["from_s"] = _num(f"{w}.from_s", b["from_s"], 0)
+        if b["to_s"] is not None:
+            b["to_s"] = _num(f"{w}.to_s", b["to_s"], b["from_s"], strict_lo=True)
+        return b
+
+    def push(w, p):
+        p = _fields(w, p, {"time_s": _REQUIRED, "link": _REQUIRED, "force_n": _REQUIRED, "duration_s": 0.2})
+        p["time_s"] = _num(f"{w}.time_s", p["time_s"], 0)
+        p["link"] = _str(f"{w}.link", p["link"])
+        if p["link"] not in links:
+            raise ScenarioError(f"{w}.link: unknown link '{p['link']}' (links: {', '.join(links)})")
+        p["force_n"] = _vec(f"{w}.force_n", p["force_n"], 3)
+        p["duration_s"] = _num(f"{w}.duration_s", p["duration_s"], 0, strict_lo=True)
+        return p
+
+    e["surfaces"] = _list(f"{where}.surfaces", e["surfaces"], surface)
+    e["brakes"] = _list(f"{where}.brakes", e["brakes"], brake)
+    e["pushes"] = _list(f"{where}.pushes", e["pushes"], push)
+    if e["base_motion"] is not None:
+        bm = _fields(f"{where}.base_motion", e["base_motion"], {"amplitude_m": _REQUIRED, "frequency_hz": _REQUIRED})
+        bm["amplitude_m"] = _vec(f"{where}.base_motion.amplitude_m", bm["amplitude_m"], 3)
+        bm["frequency_hz"] = _num(f"{where}.base_motion.frequency_hz", bm["frequency_hz"], 0)
+        e["base_motion"] = bm
+    return e
+
+
+def load_markers_file(path: Path, links) -> list[dict]:
+    """Read a marker layout YAML (``markers: [...]``) and validate it."""
+    with open(path) as f:
+        d = yaml.safe_load(f) or {}
+    return _list(f"{path}: markers", d.get("markers"), lambda w, m: _marker(w, m, links))
+
+
+def validate_scenario(d: Any, source: str = "<scenario>") -> dict:
+    """Validate a scenario mapping and return it with every default filled.
+
+    Raises:
+        ScenarioError: naming ``source`` and the offending key.
+    """
+    top = {"name": _REQUIRED, "robot": _REQUIRED, "duration_s": _REQUIRED, "seed": 0, "home_deg": None,
+           "cameras": None, "markers": None, "marker_dictionary": "DICT_4X4_50",
+           "trajectory": None, "controller": None, "environment": None, "description": ""}
+    try:
+        s = _fields(source, d, top)
+        s["name"] = _str(f"{source}: name", s["name"])
+        s["robot"] = _str(f"{source}: robot", s["robot"], ROBOT_NAMES)
+        spec = get_robot(s["robot"])
+        n = spec.n
+        links = ("base",) + spec.link_names + ((spec.ee_link,) if spec.ee_link not in spec.link_names else ())
+        s["duration_s"] = _num(f"{source}: duration_s", s["duration_s"], 0, 3600, strict_lo=True)
+        s["seed"] = _int(f"{source}: seed", s["seed"], 0, 2**31 - 1)
+        s["home_deg"] = _vec(f"{source}: home_deg", list(spec.home_deg) if s["home_deg"] is None else s["home_deg"], n)
+        for i, (v, lo, hi) in enumerate(zip(s["home_deg"], spec.lower, spec.upper)):
+            if not lo <= math.radians(v) <= hi:
+                raise ScenarioError(f"{source}: home_deg[{i}]: {v} deg is outside the joint limits")
+        s["description"] = str(s["description"])
+        cams = s["cameras"] if s["cameras"] is not None else [spec.default_camera]
+        s["cameras"] = _list(f"{source}: cameras", cams, lambda w, c: _camera(w, c, {}))
+        if not s["cameras"]:
+            raise ScenarioError(f"{source}: cameras: at least one camera is required")
+        names = [c["name"] for c in s["cameras"]]
+        if len(set(names)) != len(names):
+            raise ScenarioError(f"{source}: cameras: duplicate camera names {names}")
+        s["marker_dictionary"] = _str(f"{source}: marker_dictionary", s["marker_dictionary"], MARKER_DICTIONARIES)
+        if s["markers"] is None:
+            s["markers"] = load_markers_file(spec.markers_file, links)
+        else:
+            s["markers"] = _list(f"{source}: markers", s["markers"], lambda w, m: _marker(w, m, links))
+        ids = [m["id"] for m in s["markers"]]
+        if len(set(ids)) != len(ids):
+            raise ScenarioError(f"{source}: markers: duplicate marker ids {ids}")
+        s["trajectory"] = _trajectory(f"{source}: trajectory", s["trajectory"], n, s["duration_s"])
+        c = _fields(f"{source}: controller", s["controller"] or {}, {"mode": "open_loop", "rate_hz": 100.0})
+        c["mode"] = _str(f"{source}: controller.mode", c["mode"], CONTROLLER_MODES)
+        c["rate_hz"] = _num(f"{source}: controller.rate_hz", c["rate_hz"], 1, 1000)
+        s["controller"] = c
+        s["environment"] = _environment(f"{source}: environment", s["environment"], n, links, s["duration_s"])
+    except KeyError as e:  # unknown robot from get_robot
+        raise ScenarioError(f"{source}: {e.args[0]}") from None
+    return s
+
+
+def load_scenario(path: str | Path, overrides: dict | None = None) -> dict:
+    """Load and validate a scenario YAML file; ``overrides`` replace top-level keys.
+
+    Raises:
+        ScenarioError: file missing, not YAML, or invalid (message names file and key).
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise ScenarioError(f"{p}: scenario file not found")
+    try:
+        with open(p) as f:
+            d = yaml.safe_load(f)
+    except yaml.YAMLError as e:
+        raise ScenarioError(f"{p}: not valid YAML: {e}") from None
+    if not isinstance(d, dict):
+        raise ScenarioError(f"{p}: expected a mapping at the top level")
+    d = {**d, **(overrides or {})}
+    return validate_scenario(d, str(p))
+
+
+def dump_scenario(s: dict, path: str | Path) -> None:
+    """Write a validated scenario (defaults filled) to ``path``."""
+    with open(path, "w") as f:
+        yaml.safe_dump(s, f, sort_keys=False)

@@ -1,0 +1,196 @@
+"""The simulated encoderless arm: PyBullet physics behind a command interface.
+
+``SimArm`` owns a :class:`~visarm_core.sim_world.World` and advances it in
+fixed physics steps. Actuators are stiff position servos with velocity and
+torque limits (like a hydraulic arm: the commanded target moves toward the
+command at most at the joint's velocity limit; the servo torque saturates
+at the torque limit), or direct torque inputs (``effort`` mode). The
+scenario's environment is applied for real: surfaces are collision bodies,
+brakes are joint limits switched on at a time, pushes are external forces,
+base motion moves the robot's base.
+
+Nothing here is visible to the estimation/control pipeline: the node
+publishes :meth:`SimArm.state` only on the ground-truth topics.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as pb
+
+from .sim_world import World
+from .transforms import make_T
+
+
+@dataclass
+class Event:
+    """A ground-truth event: ``kind`` in push_start | brake_engaged | brake_blocking | surface_contact."""
+
+    t: float
+    kind: str
+    detail: dict
+
+
+class SimArm:
+    """Physics of one scenario.
+
+    Args:
+        scenario: validated scenario dict.
+        time_step: physics step [s] (default 1 ms).
+        servo_gain: position servo gain Kp [1/s].
+        accel_limit: servo acceleration limit a_max [rad/s^2].
+    """
+
+    def __init__(self, scenario: dict, time_step: float = 1e-3, servo_gain: float = 15.0,
+                 accel_limit: float = 12.0):
+        self.s = scenario
+        self.world = World(scenario, markers=False, time_step=time_step)
+        self.spec = self.world.spec
+        self.dt = float(time_step)
+        self.kp, self.amax = float(servo_gain), float(accel_limit)
+        self._v_des = np.zeros(self.spec.n)
+        self.n = self.spec.n
+        self.t = 0.0
+        self.steps = 0
+        self.q_home = np.radians(scenario["home_deg"])
+        self.mode = "position"
+        self.q_cmd = self.q_home.copy()      # last accepted position command [rad]
+        self.tau_cmd = np.zeros(self.n)      # last accepted torque command [N m]
+        self.events: list[Event] = []
+        self._brakes = [dict(b, active=False, blocking=False) for b in scenario["environment"]["brakes"]]
+        self._pushes = [dict(p, started=False) for p in scenario["environment"]["pushes"]]
+        self._surface_contact = [False] * len(self.world.surfaces)
+        self._base = scenario["environment"]["base_motion"]
+        self._apply_base(0.0)
+        self.world.set_joint_positions(self.q_home)
+        for j in self.world.joints:  # default joint damping off, motors set each step
+            pb.changeDynamics(self.world.robot, j, linearDamping=0, angularDamping=0, jointDamping=0.0,
+                              physicsClientId=self.world.cid)
+
+    # ------------------------------------------------------------ commands
+    def command_position(self, q: np.ndarray) -> None:
+        """Set the position command [rad] (already validated against the limits)."""
+        if self.mode != "position":
+            self._v_des = self.state()[1]
+        self.mode, self.q_cmd = "position", np.asarray(q, float).copy()
+
+    def command_effort(self, tau: np.ndarray) -> None:
+        """Set joint torques [N m] (already validated against the limits)."""
+        self.mode, self.tau_cmd = "effort", np.asarray(tau, float).copy()
+
+    def hold(self) -> None:
+        """Hold the current position (watchdog, stop)."""
+        q = self.state()[0]
+        if self.mode != "position":
+            self._v_des = self.state()[1]
+        self.mode, self.q_cmd = "position", q.copy()
+
+    # ------------------------------------------------------------ state
+    def state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """TRUE joint positions [rad], velocities [rad/s], applied torques [N m]."""
+        return self.world.joint_states()
+
+    def base_pose(self) -> np.ndarray:
+        """TRUE base pose (4x4) in the world."""
+        return self.world.T_world_base.copy()
+
+    # ------------------------------------------------------------ stepping
+    def _apply_base(self, t: float) -> None:
+        if self._base is None:
+            return
+        off = np.asarray(self._base["amplitude_m"]) * math.sin(2 * math.pi * self._base["frequency_hz"] * t)
+        self.world.set_base_pose(make_T(off))
+
+    def _update_brakes(self) -> None:
+        q = self.state()[0]
+        for b in self._brakes:
+            j = b["joint"] - 1
+            on = self.t >= b["from_s"] - 1e-12 and (b["to_s"] is None or self.t < b["to_s"])
+            a = math.radians(b["angle_deg"])
+            if on and not b["active"]:
+                lo, hi = self.spec.lower[j], self.spec.upper[j]
+                if b["kind"] == "bilateral":
+                    lo = hi = q[j]
+                    b["side"] = "lock"
+                else:
+                    side = b["side"]
+                    if side == "auto":
+                        side = "lower" if q[j] >= a else "upper"
+                    b["side"] = side
+                    lo, hi = (a, hi) if side == "lower" else (lo, a)
+                pb.changeDynamics(self.world.robot, self.world.joints[j], jointLowerLimit=lo, jointUpperLimit=hi,
+                                  physicsClientId=self.world.cid)
+                b["active"] = True
+                self.events.append(Event(self.t, "brake_engaged", {"joint": b["joint"], "side": b["side"],
+                                                                   "angle_deg": b["angle_deg"]}))
+            elif not on and b["active"]:
+                pb.changeDynamics(self.world.robot, self.world.joints[j], jointLowerLimit=self.spec.lower[j],
+                                  jointUpperLimit=self.spec.upper[j], physicsClientId=self.world.cid)
+                b["active"] = False
+            if b["active"] and not b["blocking"] and self.mode == "position":
+                # blocking = the command asks to go past the brake and the joint sits at it
+                past = {"lower": self.q_cmd[j] < a - 1e-3, "upper": self.q_cmd[j] > a + 1e-3,
+                        "lock": abs(self.q_cmd[j] - q[j]) > 1e-3}[b["side"]]
+                if past and abs(q[j] - (a if b["side"] != "lock" else q[j])) < math.radians(0.5):
+                    b["blocking"] = True
+                    self.events.append(Event(self.t, "brake_blocking", {"joint": b["joint"]}))
+
+    def _apply_pushes(self) -> None:
+        for p in self._pushes:
+            if p["time_s"] - 1e-12 <= self.t < p["time_s"] + p["duration_s"]:
+                if not p["started"]:
+                    p["started"] = True
+                    self.events.append(Event(self.t, "push_start", {"link": p["link"], "force_n": p["force_n"]}))
+                com = self.world.link_com(p["link"])
+                pb.applyExternalForce(self.world.robot, self.world.link_index[p["link"]], p["force_n"],
+                                      com.tolist(), pb.WORLD_FRAME, physicsClientId=self.world.cid)
+
+    def _check_surfaces(self) -> None:
+        for i, body in enumerate(self.world.surfaces):
+            if not self._surface_contact[i] and pb.getContactPoints(self.world.robot, body,
+                                                                    physicsClientId=self.world.cid):
+                self._surface_contact[i] = True
+                self.events.append(Event(self.t, "surface_contact", {"surface": i}))
+
+    def step(self, duration: float) -> None:
+        """Advance the physics by ``duration`` [s] (a whole number of physics steps)."""
+        n = max(1, int(round(duration / self.dt)))
+        vmax, dv = self.spec.velocity_limit, self.amax * self.dt
+        for _ in range(n):
+            self._apply_base(self.t)
+            self._update_brakes()
+            self._apply_pushes()
+            if self.mode == "position":
+                q = self.state()[0]
+                v = np.clip(self.kp * (self.q_cmd - q), -vmax, vmax)
+                # deceleration-aware: never ask for more speed than can be braked within the error
+                v = np.sign(v) * np.minimum(np.abs(v), np.sqrt(2 * self.amax * np.abs(self.q_cmd - q)))
+                self._v_des = self._v_des + np.clip(v - self._v_des, -dv, dv)
+                pb.setJointMotorControlArray(self.world.robot, self.world.joints, pb.VELOCITY_CONTROL,
+                                             targetVelocities=self._v_des.tolist(),
+                                             forces=self.spec.torque_limit.tolist(),
+                                             physicsClientId=self.world.cid)
+            else:
+                pb.setJointMotorControlArray(self.world.robot, self.world.joints, pb.VELOCITY_CONTROL,
+                                             forces=[0.0] * self.n, physicsClientId=self.world.cid)
+                tau = np.clip(self.tau_cmd, -self.spec.torque_limit, self.spec.torque_limit)
+                # torque mode still respects the velocity limit: no torque that accelerates past it
+                qd = self.state()[1]
+                tau = np.where((np.abs(qd) > self.spec.velocity_limit) & (np.sign(tau) == np.sign(qd)), 0.0, tau)
+                pb.setJointMotorControlArray(self.world.robot, self.world.joints, pb.TORQUE_CONTROL,
+                                             forces=tau.tolist(), physicsClientId=self.world.cid)
+            pb.stepSimulation(physicsClientId=self.world.cid)
+            self.steps += 1
+            self.t = self.steps * self.dt
+            self._check_surfaces()
+
+    def pop_events(self) -> list[Event]:
+        """Events since the last call."""
+        ev, self.events = self.events, []
+        return ev
+
+    def close(self) -> None:
+        """Release the PyBullet client."""
+        self.world.close()

@@ -1,0 +1,139 @@
+"""Reference trajectories the controller follows (joint space).
+
+Every trajectory is a pure function of time: ``sample(t) -> (q, qd)`` in
+[rad] and [rad/s]. Cartesian references (``circle``) are converted to joint
+space once, at construction, by inverse kinematics on a fixed time grid, so
+the same scenario always gives the same reference.
+"""
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+
+class Trajectory(ABC):
+    """Joint-space reference ``q_des(t)`` [rad], ``qd_des(t)`` [rad/s]."""
+
+    @abstractmethod
+    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Desired joint position and velocity at time ``t`` [s]."""
+
+
+class Hold(Trajectory):
+    """Stay at ``q0``."""
+
+    def __init__(self, q0: np.ndarray):
+        self.q0 = np.asarray(q0, float)
+
+    def sample(self, t):
+        return self.q0.copy(), np.zeros_like(self.q0)
+
+
+class Sinusoid(Trajectory):
+    """``q(t) = q0 + A sin(2 pi t / T)`` per joint (starts at home, at rest in position)."""
+
+    def __init__(self, q0, amplitude, period):
+        self.q0 = np.asarray(q0, float)
+        self.a = np.asarray(amplitude, float)
+        self.w = 2 * np.pi / np.asarray(period, float)
+
+    def sample(self, t):
+        return self.q0 + self.a * np.sin(self.w * t), self.a * self.w * np.cos(self.w * t)
+
+
+class Waypoints(Trajectory):
+    """Piecewise cubic (zero velocity at each waypoint) through ``(times, q)``.
+
+    Before the first time the first waypoint is held; after the last, the last.
+    """
+
+    def __init__(self, times, joints):
+        self.t = np.asarray(times, float)
+        self.q = np.asarray(joints, float)
+
+    def sample(self, t):
+        if t <= self.t[0]:
+            return self.q[0].copy(), np.zeros(self.q.shape[1])
+        if t >= self.t[-1]:
+            return self.q[-1].copy(), np.zeros(self.q.shape[1])
+        i = int(np.searchsorted(self.t, t, side="right") - 1)
+        h = self.t[i + 1] - self.t[i]
+        s = (t - self.t[i]) / h
+        b = 3 * s**2 - 2 * s**3
+        db = (6 * s - 6 * s**2) / h
+        dq = self.q[i + 1] - self.q[i]
+        return self.q[i] + b * dq, db * dq
+
+
+class Sampled(Trajectory):
+    """Linear interpolation of joint samples on a uniform grid of step ``dt``."""
+
+    def __init__(self, dt: float, q: np.ndarray):
+        self.dt = float(dt)
+        self.q = np.asarray(q, float)
+        self.qd = np.gradient(self.q, self.dt, axis=0)
+
+    def sample(self, t):
+        x = min(max(t / self.dt, 0.0), len(self.q) - 1.0)
+        i = min(int(x), len(self.q) - 2)
+        s = x - i
+        return (1 - s) * self.q[i] + s * self.q[i + 1], (1 - s) * self.qd[i] + s * self.qd[i + 1]
+
+
+def circle_points(center, radius, normal, period, times, start=None) -> np.ndarray:
+    """End-effector points [m] on a circle at ``times`` [s].
+
+    The circle lies in the plane through ``center`` with unit ``normal``;
+    ``start`` (optional) is a point whose projection gives the phase origin.
+    """
+    c = np.asarray(center, float)
+    nrm = np.asarray(normal, float) / np.linalg.norm(normal)
+    ref = np.array([1.0, 0, 0]) if abs(nrm[0]) < 0.9 else np.array([0, 1.0, 0])
+    if start is not None:
+        d = np.asarray(start, float) - c
+        d -= nrm * (d @ nrm)
+        if np.linalg.norm(d) > 1e-9:
+            ref = d
+    u = ref - nrm * (ref @ nrm)
+    u /= np.linalg.norm(u)
+    v = np.cross(nrm, u)
+    ph = 2 * np.pi * np.asarray(times, float) / period
+    return c + radius * (np.cos(ph)[:, None] * u + np.sin(ph)[:, None] * v)
+
+
+def make_trajectory(scenario: dict, model=None) -> Trajectory:
+    """Build the reference of a validated scenario (``scenario['trajectory']``).
+
+    ``model`` (a :class:`visarm_core.model.RobotModel`) is needed for
+    ``circle``; it is created from the scenario's robot when omitted.
+    """
+    tr = scenario["trajectory"]
+    q0 = np.radians(scenario["home_deg"])
+    kind = tr["type"]
+    if kind == "hold":
+        return Hold(q0)
+    if kind == "sinusoid":
+        return Sinusoid(q0, np.radians(tr["amplitude_deg"]), tr["period_s"])
+    if kind == "waypoints":
+        return Waypoints(tr["times_s"], np.radians(tr["joints_deg"]))
+    if kind == "circle":
+        if model is None:
+            from .model import RobotModel
+            from .robots import get_robot
+            model = RobotModel(get_robot(scenario["robot"]))
+        dt = 0.01
+        times = np.arange(0.0, scenario["duration_s"] + 2 * dt, dt)
+        ease = float(tr.get("approach_s", 1.0))
+        pts = circle_points(tr["center"], tr["radius_m"], tr["normal"], tr["period_s"],
+                            np.maximum(times - ease, 0.0), start=model.ee_position(q0))
+        p_home = model.ee_position(q0)
+        qs, q = [], q0.copy()
+        for t, p in zip(times, pts):
+            if t < ease:  # smooth approach from home to the circle's start point
+                s = t / ease
+                p = p_home + (3 * s**2 - 2 * s**3) * (pts[0] - p_home) if ease > 0 else pts[0]
+            q = model.ik_position(p, q, q_rest=q0)
+            qs.append(q)
+        return Sampled(dt, np.array(qs))
+    raise ValueError(f"unknown trajectory type '{kind}'")

@@ -1,0 +1,153 @@
+"""numpy <-> message conversions (no cv_bridge on PyPI: this is ours)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Pose, PoseStamped
+from sensor_msgs.msg import CameraInfo, Image, JointState
+
+from visarm_core.transforms import T_from_pos_quat, pos_quat_from_T
+
+
+def to_time(t: float) -> Time:
+    """builtin_interfaces/Time from seconds (rounded to the nanosecond)."""
+    ns = int(round(t * 1e9))
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def from_time(stamp: Time) -> float:
+    """Seconds from builtin_interfaces/Time."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def stamp_ns(stamp: Time) -> int:
+    """Integer nanoseconds of a stamp (exact comparisons between nodes)."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def image_from_rgb(rgb: np.ndarray, t: float, frame_id: str) -> Image:
+    """sensor_msgs/Image (rgb8) from an H x W x 3 uint8 array."""
+    h, w = rgb.shape[:2]
+    msg = Image(height=h, width=w, encoding="rgb8", is_bigendian=0, step=3 * w)
+    msg.header.stamp, msg.header.frame_id = to_time(t), frame_id
+    msg.data = np.ascontiguousarray(rgb, dtype=np.uint8).tobytes()
+    return msg
+
+
+def rgb_from_image(msg: Image) -> np.ndarray:
+    """H x W x 3 uint8 RGB array from an rgb8/bgr8/mono8 Image.
+
+    Raises:
+        ValueError: on an unsupported encoding or a size mismatch.
+    """
+    ch = {"rgb8": 3, "bgr8": 3, "mono8": 1}.get(msg.encoding)
+    if ch is None:
+        raise ValueError(f"unsupported image encoding '{msg.encoding}'")
+    if msg.step < msg.width * ch or len(msg.data) < msg.step * msg.height:
+        raise ValueError(f"image data ({len(msg.data)} B) too short for {msg.width}x{msg.height} {msg.encoding}")
+    a = np.frombuffer(bytes(msg.data), np.uint8).reshape(msg.height, msg.step)[:, : msg.width * ch]
+    a = a.reshape(msg.height, msg.width, ch)
+    if msg.encoding == "bgr8":
+        a = a[:, :, ::-1]
+    elif ch == 1:
+        a = np.repeat(a, 3, axis=2)
+    return np.ascontiguousarray(a)
+
+
+def camera_info(K: np.ndarray, width: int, height: int, t: float, frame_id: str) -> CameraInfo:
+    """CameraInfo with intrinsics ``K`` [px], no distortion, P = [K | 0]."""
+    msg = CameraInfo(width=width, height=height, distortion_model="plumb_bob")
+    msg.header.stamp, msg.header.frame_id = to_time(t), frame_id
+    msg.k = [float(x) for x in np.asarray(K).reshape(-1)]
+    msg.d = [0.0] * 5
+    msg.r = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    P = np.zeros((3, 4))
+    P[:, :3] = K
+    msg.p = [float(x) for x in P.reshape(-1)]
+    return msg
+
+
+def joint_state(names, t: float, position=None, velocity=None, effort=None, frame_id: str = "") -> JointState:
+    """sensor_msgs/JointState from arrays (omitted fields stay empty)."""
+    msg = JointState(name=list(names))
+    msg.header.stamp, msg.header.frame_id = to_time(t), frame_id
+    if position is not None:
+        msg.position = [float(x) for x in position]
+    if velocity is not None:
+        msg.velocity = [float(x) for x in velocity]
+    if effort is not None:
+        msg.effort = [float(x) for x in effort]
+    return msg
+
+
+def pose_from_T(T: np.ndarray) -> Pose:
+    """geometry_msgs/Pose from a 4x4 transform."""
+    p, q = pos_quat_from_T(T)
+    pose = Pose()
+    pose.position.x, pose.position.y, pose.position.z = (float(v) for v in p)
+    pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = (float(v) for v in q)
+    return pose
+
+
+def T_from_pose(pose: Pose) -> np.ndarray:
+    """4x4 transform from geometry_msgs/Pose."""
+    o = pose.orientation
+    return T_from_pos_quat([pose.position.x, pose.position.y, pose.position.z], [o.x, o.y, o.z, o.w])
+
+
+def pose_stamped(T: np.ndarray, t: float, frame_id: str) -> PoseStamped:
+    """geometry_msgs/PoseStamped from a 4x4 transform."""
+    msg = PoseStamped(pose=pose_from_T(T))
+    msg.header.stamp, msg.header.frame_id = to_time(t), frame_id
+    return msg
+
+
+class CommandError(ValueError):
+    """A joint command was rejected; the message says why."""
+
+
+def parse_joint_command(msg: JointState, joint_names, lower, upper, torque_limit) -> tuple[str, np.ndarray]:
+    """Validate a JointState command; return ``("position"|"effort", values in model order)``.
+
+    Rules: exactly one of ``position``/``effort`` filled; ``name`` empty (then
+    values are in model order) or a permutation of the robot's joints; one
+    value per joint; all finite; positions within [lower, upper] [rad];
+    efforts within +-torque_limit [N m].
+
+    Raises:
+        CommandError: naming the first broken rule.
+    """
+    n = len(joint_names)
+    has_p, has_e = len(msg.position) > 0, len(msg.effort) > 0
+    if has_p == has_e:
+        raise CommandError("exactly one of position or effort must be set" if has_p else "command has neither position nor effort")
+    mode = "position" if has_p else "effort"
+    vals = np.array(msg.position if has_p else msg.effort, dtype=float)
+    if msg.name:
+        names = list(msg.name)
+        unknown = [x for x in names if x not in joint_names]
+        if unknown:
+            raise CommandError(f"unknown joint name(s) {unknown}")
+        if len(set(names)) != len(names) or len(names) != n:
+            raise CommandError(f"names must list each of the {n} joints once, got {len(names)}")
+        if len(vals) != n:
+            raise CommandError(f"{len(names)} names but {len(vals)} {mode} values")
+        vals = vals[[names.index(j) for j in joint_names]]
+    elif len(vals) != n:
+        raise CommandError(f"expected {n} {mode} values, got {len(vals)}")
+    if not np.all(np.isfinite(vals)):
+        raise CommandError(f"non-finite {mode} value(s): {vals.tolist()}")
+    if mode == "position":
+        bad = np.nonzero((vals < lower - 1e-9) | (vals > upper + 1e-9))[0]
+        if len(bad):
+            j = int(bad[0])
+            raise CommandError(f"{joint_names[j]} position {math.degrees(vals[j]):.1f} deg outside "
+                               f"[{math.degrees(lower[j]):.1f}, {math.degrees(upper[j]):.1f}] deg")
+    else:
+        bad = np.nonzero(np.abs(vals) > torque_limit + 1e-9)[0]
+        if len(bad):
+            j = int(bad[0])
+            raise CommandError(f"{joint_names[j]} effort {vals[j]:.1f} N m beyond limit {torque_limit[j]:.1f} N m")
+    return mode, vals

@@ -1,0 +1,104 @@
+"""Lockstep: the simulator advances only when every participant is done.
+
+Protocol (topics in :mod:`visarm_ros.topics`):
+
+1. Each participant announces itself on ``/sim/lockstep/ack`` with
+   ``header.frame_id = "ready"`` and ``source = <node name>`` until it sees
+   the first tick.
+2. sim_hardware publishes tick ``k`` (``/sim/lockstep/tick``, plus ``/clock``
+   and ground truth stamped ``t_k``) once every participant is ready.
+3. A participant does its work for ``t_k`` and answers with
+   ``frame_id = "done"``, ``header.stamp = t_k`` and ``time_ref`` = stamp of
+   the last message it published (so the simulator can also wait for that
+   message itself, e.g. the controller's command for ``t_k``).
+4. When all ``done`` for ``t_k`` are in, the simulator steps to ``t_{k+1}``.
+
+Lost messages cannot stall the run: the simulator re-publishes the current
+tick every ``resend_s`` of wall time and participants answer repeated
+ticks again. Results depend only on the scenario and seed, not on how fast
+each process runs.
+"""
+from __future__ import annotations
+
+from rclpy.node import Node
+from sensor_msgs.msg import TimeReference
+
+from . import topics
+from .convert import stamp_ns
+
+
+class LockstepParticipant:
+    """The participant's side: announce readiness, acknowledge ticks."""
+
+    def __init__(self, node: Node, enabled: bool = True, name: str | None = None, wait_for=()):
+        """``wait_for``: subscriptions that must see a publisher before announcing readiness."""
+        self.node, self.enabled, self.wait_for = node, enabled, list(wait_for)
+        self.name = name or node.get_name()
+        self.pub = node.create_publisher(TimeReference, topics.ACK, topics.RELIABLE)
+        self.started = False
+        self._timer = node.create_timer(0.2, self._announce, clock=_wall(node)) if enabled else None
+
+    def _announce(self) -> None:
+        if self.started:
+            self._timer.cancel()
+            return
+        if any(s.get_publisher_count() == 0 for s in self.wait_for):
+            return
+        msg = TimeReference(source=self.name)
+        msg.header.frame_id = "ready"
+        self.pub.publish(msg)
+
+    def done(self, tick_stamp, last_output_stamp=None) -> None:
+        """Acknowledge the tick stamped ``tick_stamp`` (a builtin Time)."""
+        self.started = True
+        if not self.enabled:
+            return
+        msg = TimeReference(source=self.name)
+        msg.header.frame_id, msg.header.stamp = "done", tick_stamp
+        if last_output_stamp is not None:
+            msg.time_ref = last_output_stamp
+        self.pub.publish(msg)
+
+
+class LockstepCoordinator:
+    """The simulator's side: who is ready, who is done with which tick."""
+
+    def __init__(self, node: Node, participants: list[str], observers: list[str] = (), on_ack=None):
+        """``observers`` must be ready before the first tick but are not waited for afterwards."""
+        self.participants = list(participants)
+        self.observers = [o for o in observers if o]
+        self.ready: set[str] = set()
+        self.done_ns: dict[str, int] = {p: -1 for p in self.participants}
+        self.output_ns: dict[str, int] = {p: -1 for p in self.participants}
+        self._on_ack = on_ack
+        node.create_subscription(TimeReference, topics.ACK, self._ack, topics.RELIABLE)
+
+    def _ack(self, msg: TimeReference) -> None:
+        if msg.source in self.observers:
+            self.ready.add(msg.source)
+        if msg.source not in self.done_ns:
+            return
+        self.ready.add(msg.source)
+        if msg.header.frame_id == "done":
+            self.done_ns[msg.source] = max(self.done_ns[msg.source], stamp_ns(msg.header.stamp))
+            self.output_ns[msg.source] = max(self.output_ns[msg.source], stamp_ns(msg.time_ref))
+        if self._on_ack:
+            self._on_ack()
+
+    def all_ready(self) -> bool:
+        """Every participant has announced itself."""
+        return self.ready.issuperset(self.participants + self.observers)
+
+    def missing(self) -> list[str]:
+        """Participants not yet heard from."""
+        return [p for p in self.participants + self.observers if p not in self.ready]
+
+    def all_done(self, tick_ns: int) -> bool:
+        """Every participant acknowledged the tick ``tick_ns``."""
+        return all(v >= tick_ns for v in self.done_ns.values())
+
+
+def _wall(node: Node):
+    from rclpy.clock import Clock, ClockType
+
+    return Clock(clock_type=ClockType.STEADY_TIME)

@@ -1,0 +1,94 @@
+"""Topic names, types and QoS of the visarm graph — the single source of truth.
+
+The README topic table is generated from :data:`TOPICS` (``visarm topics``).
+Sensor streams (images, camera info) use the sensor-data QoS (best effort)
+on both ends; state, commands and ground truth are reliable.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
+                       qos_profile_sensor_data)
+
+#: reliable, volatile, deep queue: state, commands, ground truth
+RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+#: sensor data: best effort, shallow queue (images, camera info)
+SENSOR = qos_profile_sensor_data
+#: lockstep tick: reliable and transient-local so a late joiner sees the current tick
+LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: /clock as rclpy's TimeSource subscribes to it
+CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+QOS = {"reliable": RELIABLE, "sensor": SENSOR, "latched": LATCHED, "clock": CLOCK}
+
+GROUND_TRUTH_PREFIX = "/sim/ground_truth/"
+JOINT_COMMANDS = "/arm/joint_commands"
+REFERENCE = "/controller/reference"
+GT_JOINTS = "/sim/ground_truth/joint_states"
+GT_BASE = "/sim/ground_truth/base_pose"
+TICK = "/sim/lockstep/tick"
+ACK = "/sim/lockstep/ack"
+DIAGNOSTICS = "/diagnostics"
+CLOCK_TOPIC = "/clock"
+
+
+def image_topic(camera: str) -> str:
+    """Raw image topic of a camera."""
+    return f"/cameras/{camera}/image_raw"
+
+
+def camera_info_topic(camera: str) -> str:
+    """CameraInfo topic of a camera."""
+    return f"/cameras/{camera}/camera_info"
+
+
+@dataclass(frozen=True)
+class TopicSpec:
+    """One row of the topic table."""
+
+    name: str
+    type: str
+    qos: str
+    publisher: str
+    subscribers: str
+    about: str
+
+
+TOPICS: tuple[TopicSpec, ...] = (
+    TopicSpec(CLOCK_TOPIC, "rosgraph_msgs/msg/Clock", "clock", "sim_hardware", "every node (use_sim_time)",
+              "simulation time, one message per control tick"),
+    TopicSpec(TICK, "rosgraph_msgs/msg/Clock", "latched", "sim_hardware", "lockstep participants",
+              "the tick the simulator waits on (lockstep)"),
+    TopicSpec(ACK, "sensor_msgs/msg/TimeReference", "reliable", "lockstep participants", "sim_hardware",
+              "'done with tick': header.stamp = tick, time_ref = stamp of last output, source = node"),
+    TopicSpec(GT_JOINTS, "sensor_msgs/msg/JointState", "reliable", "sim_hardware", "camera_sim, recorder, metrics",
+              "TRUE joint position/velocity/effort - never for the pipeline"),
+    TopicSpec(GT_BASE, "geometry_msgs/msg/PoseStamped", "reliable", "sim_hardware", "camera_sim, recorder, metrics",
+              "TRUE robot base pose in the world (base motion)"),
+    TopicSpec("/cameras/<cam>/image_raw", "sensor_msgs/msg/Image", "sensor", "camera_sim", "recorder (later: marker_tracker)",
+              "rgb8 image, stamped in sim time, frame_id <cam>_optical"),
+    TopicSpec("/cameras/<cam>/camera_info", "sensor_msgs/msg/CameraInfo", "sensor", "camera_sim", "recorder (later: marker_tracker)",
+              "K, P, plumb_bob with zero distortion"),
+    TopicSpec(JOINT_COMMANDS, "sensor_msgs/msg/JointState", "reliable", "controller", "sim_hardware, recorder",
+              "position [rad] or effort [N m] command, header.stamp = tick it answers"),
+    TopicSpec(REFERENCE, "sensor_msgs/msg/JointState", "reliable", "controller", "recorder",
+              "desired q [rad], qd [rad/s] at the stamp"),
+    TopicSpec(DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", "reliable", "sim_hardware, camera_sim", "recorder, operators",
+              "status: rejected commands, real-time factor, renderer, frames"),
+)
+
+
+def qos(name: str) -> QoSProfile:
+    """QoS profile by its table name (``reliable``, ``sensor``, ``latched``, ``clock``)."""
+    return QOS[name]
+
+
+def markdown_table() -> str:
+    """The README topic table."""
+    rows = ["| topic | type | QoS | publisher | subscribers | content |", "|---|---|---|---|---|---|"]
+    for t in TOPICS:
+        rows.append(f"| `{t.name}` | `{t.type}` | {t.qos} | {t.publisher} | {t.subscribers} | {t.about} |")
+    return "\n".join(rows)
