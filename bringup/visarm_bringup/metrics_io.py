@@ -23,14 +23,18 @@ def metrics_from_bag(bag: Path, scenario: dict) -> dict:
     spec = get_robot(scenario["robot"])
     cams = {c["name"]: c for c in scenario["cameras"]}
     info_topics = {topics.camera_info_topic(n): n for n in cams}
-    t_gt, q_gt, stamps, events, diag = [], [], {n: [] for n in cams}, [], {}
+    t_gt, q_gt, stamps, events, diag, n_cmd = [], [], {n: [] for n in cams}, [], {}, set()
     for m in read_bag(bag):
         if m.topic == topics.GT_JOINTS:
+            if t_gt and _t(m.msg.header.stamp) <= t_gt[-1]:
+                continue  # re-sent state (lockstep resend): same stamp, same content
             order = [list(m.msg.name).index(n) for n in spec.joint_names]
             t_gt.append(_t(m.msg.header.stamp))
             q_gt.append(np.asarray(m.msg.position)[order])
         elif m.topic in info_topics:
             stamps[info_topics[m.topic]].append(_t(m.msg.header.stamp))
+        elif m.topic == topics.JOINT_COMMANDS:
+            n_cmd.add((m.msg.header.stamp.sec, m.msg.header.stamp.nanosec))
         elif m.topic == "/sim/ground_truth/events":
             events.append(json.loads(m.msg.data))
         elif m.topic == topics.DIAGNOSTICS:
@@ -48,7 +52,7 @@ def metrics_from_bag(bag: Path, scenario: dict) -> dict:
         "tracking": tracking_metrics(t_gt, q_gt, traj, model),
         "cameras": {n: camera_metrics(stamps[n], c["rate_hz"], scenario["duration_s"], c["dropouts"])
                     for n, c in cams.items()},
-        "sim": {"ticks": int(len(t_gt)), "accepted_commands": int(diag.get("accepted_commands", 0)),
+        "sim": {"ticks": int(len(t_gt)), "commands_recorded": len(n_cmd), "accepted_commands": int(diag.get("accepted_commands", 0)),
                 "rejected_commands": int(diag.get("rejected_commands", 0)),
                 "sim_real_time_factor": float(diag.get("real_time_factor", 0.0))},
         "events": events,

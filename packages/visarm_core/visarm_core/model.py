@@ -47,7 +47,7 @@ class RobotModel:
                                     pin.LOCAL_WORLD_ALIGNED).copy()
 
     def ik_position(self, target: np.ndarray, q0: np.ndarray, q_rest: np.ndarray | None = None,
-                    iters: int = 100, tol: float = 1e-6, damping: float = 1e-4) -> np.ndarray:
+                    iters: int = 200, tol: float = 1e-7, damping: float = 1e-6) -> np.ndarray:
         """Joint angles putting the end-effector origin at ``target`` [m].
 
         Damped least squares from ``q0`` with a null-space pull toward

@@ -81,11 +81,9 @@ class SimArm:
         self.mode, self.tau_cmd = "effort", np.asarray(tau, float).copy()
 
     def hold(self) -> None:
-        """Hold the current position (watchdog, stop)."""
-        q = self.state()[0]
-        if self.mode != "position":
-            self._v_des = self.state()[1]
-        self.mode, self.q_cmd = "position", q.copy()
+        """Stop with full servo torque and hold where the arm is (watchdog, safety stop)."""
+        self._v_des = np.zeros(self.n)
+        self.mode, self.q_cmd = "position", self.state()[0].copy()
 
     # ------------------------------------------------------------ state
     def state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

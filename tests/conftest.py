@@ -1,0 +1,22 @@
+"""Shared fixtures: paths and small scenarios."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from visarm_core.scenario import validate_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = sorted((ROOT / "config" / "scenarios").glob("*.yaml"))
+
+
+@pytest.fixture
+def iiwa_scenario():
+    """A minimal valid iiwa scenario (defaults filled)."""
+    return validate_scenario({"name": "t", "robot": "iiwa", "duration_s": 2.0})
+
+
+@pytest.fixture
+def planar_scenario():
+    return validate_scenario({"name": "t", "robot": "planar3", "duration_s": 2.0})

@@ -1,0 +1,67 @@
+import pytest
+import yaml
+
+from visarm_core.scenario import ScenarioError, load_scenario, validate_scenario
+from tests.conftest import SCENARIOS
+
+BASE = {"name": "t", "robot": "iiwa", "duration_s": 1.0}
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
+def test_shipped_scenarios_validate(path):
+    s = load_scenario(path)
+    assert s["name"] and s["cameras"] and s["markers"]
+
+
+def test_defaults_filled():
+    s = validate_scenario(dict(BASE))
+    assert s["seed"] == 0 and len(s["home_deg"]) == 7
+    assert s["controller"]["mode"] == "open_loop" and s["trajectory"]["type"] == "hold"
+    assert s["environment"] == {"surfaces": [], "brakes": [], "pushes": [], "base_motion": None}
+    assert len(s["markers"]) >= 4 and s["cameras"][0]["rate_hz"] == 30.0
+
+
+def test_unknown_key_names_key_and_file(tmp_path):
+    p = tmp_path / "bad.yaml"
+    p.write_text(yaml.safe_dump({**BASE, "camras": []}))
+    with pytest.raises(ScenarioError, match=r"bad\.yaml.*unknown key 'camras'"):
+        load_scenario(p)
+
+
+@pytest.mark.parametrize("patch, pattern", [
+    ({"duration_s": None}, "missing required key 'duration_s'"),
+    ({"robot": "ur5"}, "'ur5' is not one of iiwa, planar3"),
+    ({"home_deg": [0, 0]}, r"home_deg: expected 7 numbers"),
+    ({"home_deg": [0, 200, 0, 0, 0, 0, 0]}, r"home_deg\[1\].*outside the joint limits"),
+    ({"cameras": [{"name": "Cam 0", "position": [1, 0, 0], "look_at": [0, 0, 0]}]}, "must match"),
+    ({"cameras": [{"name": "c", "position": [1, 0, 0], "look_at": [0, 0, 0], "fps": 3}]}, "unknown key 'fps'"),
+    ({"environment": {"brakes": [{"joint": 9, "angle_deg": 3}]}}, r"brakes\[0\]\.joint: must be in \[1, 7\]"),
+    ({"environment": {"pushes": [{"time_s": 1, "link": "nope", "force_n": [1, 0, 0]}]}}, "unknown link 'nope'"),
+    ({"trajectory": {"type": "sinusoid", "amplitude_deg": [1] * 7}}, "missing required key 'period_s'"),
+    ({"trajectory": {"type": "spiral"}}, "'spiral' is not one of"),
+    ({"controller": {"mode": "magic"}}, "'magic' is not one of"),
+    ({"markers": [{"id": 1, "link": "lbr_iiwa_link_2", "size_m": 0.08}] * 2}, "duplicate marker ids"),
+    ({"duration_s": float("nan")}, "finite number"),
+])
+def test_errors_name_the_problem(patch, pattern):
+    d = {**BASE, **patch}
+    d = {k: v for k, v in d.items() if v is not None}
+    with pytest.raises(ScenarioError, match=pattern):
+        validate_scenario(d, "x.yaml")
+
+
+def test_missing_and_non_yaml_files(tmp_path):
+    with pytest.raises(ScenarioError, match="not found"):
+        load_scenario(tmp_path / "nope.yaml")
+    p = tmp_path / "x.yaml"
+    p.write_text("name: [unclosed")
+    with pytest.raises(ScenarioError, match="not valid YAML"):
+        load_scenario(p)
+
+
+def test_overrides_are_validated(tmp_path):
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump(BASE))
+    assert load_scenario(p, {"seed": 7})["seed"] == 7
+    with pytest.raises(ScenarioError, match="duration_s"):
+        load_scenario(p, {"duration_s": -1.0})
