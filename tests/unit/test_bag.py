@@ -1,0 +1,84 @@
+"""MCAP bag round trip: our writer, read back with rosbags and with mcap_ros2."""
+import numpy as np
+import pytest
+
+from visarm_core.bag import BagError, BagWriter, _typestore, bag_topics, header_stamp_ns, read_bag
+
+# Serialized with rosbags' own CDR serializer. (rclpy.serialization pads some
+# messages with 4 trailing bytes that rosbags' strict size check refuses; the
+# bytes received over DDS do not have them — the integration test reads a
+# live recording with rosbags.)
+TS = _typestore()
+
+
+def serialize_message(m):
+    return bytes(TS.serialize_cdr(m, m.__msgtype__))
+
+
+def joint_state(names, t, pos, vel):
+    JS, H, T = (TS.types[x] for x in ("sensor_msgs/msg/JointState", "std_msgs/msg/Header", "builtin_interfaces/msg/Time"))
+    ns = int(round(t * 1e9))
+    return JS(header=H(stamp=T(sec=ns // 10**9, nanosec=ns % 10**9), frame_id=""), name=names,
+              position=np.array(pos, float), velocity=np.array(vel, float), effort=np.array([], float))
+
+
+def image_from_rgb(rgb, t, frame):
+    Img, H, T = (TS.types[x] for x in ("sensor_msgs/msg/Image", "std_msgs/msg/Header", "builtin_interfaces/msg/Time"))
+    ns = int(round(t * 1e9))
+    return Img(header=H(stamp=T(sec=ns // 10**9, nanosec=ns % 10**9), frame_id=frame), height=rgb.shape[0],
+               width=rgb.shape[1], encoding="rgb8", is_bigendian=0, step=3 * rgb.shape[1], data=rgb.reshape(-1))
+
+
+def _write(path, n=20):
+    w = BagWriter(path, "zstd", chunk_size=4096)
+    w.add_topic("/js", "sensor_msgs/msg/JointState", "- history: 1\n")
+    w.add_topic("/img", "sensor_msgs/msg/Image")
+    for i in range(n):
+        cdr = serialize_message(joint_state(["a", "b"], i * 0.01, [i, -i], [0.5, 0.5]))
+        w.write("/js", cdr, 1000 + i, header_stamp_ns(cdr))
+        img = image_from_rgb(np.full((4, 5, 3), i, np.uint8), i * 0.01, "cam")
+        w.write("/img", serialize_message(img), 1000 + i)
+    w.close()
+
+
+def test_round_trip_rosbags_decoder(tmp_path):
+    p = tmp_path / "b.mcap"
+    _write(p)
+    assert bag_topics(p) == {"/js": "sensor_msgs/msg/JointState", "/img": "sensor_msgs/msg/Image"}
+    msgs = list(read_bag(p))
+    js = [m for m in msgs if m.topic == "/js"]
+    assert len(js) == 20 and len(msgs) == 40
+    assert list(js[7].msg.position) == [7.0, -7.0] and js[7].publish_time_ns == 70_000_000
+    assert bytes(msgs[-1].msg.data[:1]) == bytes([19])
+
+
+def test_round_trip_mcap_ros2_decoder_and_foxglove_fields(tmp_path):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    p = tmp_path / "b.mcap"
+    _write(p)
+    with open(p, "rb") as f:
+        r = make_reader(f, decoder_factories=[DecoderFactory()])
+        header = r.get_header()
+        assert header.profile == "ros2"
+        summ = r.get_summary()
+        assert {s.encoding for s in summ.schemas.values()} == {"ros2msg"}
+        assert {c.message_encoding for c in summ.channels.values()} == {"cdr"}
+        assert "offered_qos_profiles" in next(c for c in summ.channels.values() if c.topic == "/js").metadata
+        n = sum(1 for _ in r.iter_decoded_messages(topics=["/js"]))
+    assert n == 20
+
+
+def test_bad_files_give_clear_errors(tmp_path):
+    with pytest.raises(BagError, match="not found"):
+        list(read_bag(tmp_path / "missing.mcap"))
+    (tmp_path / "x.mcap").write_text("hello")
+    with pytest.raises(BagError, match="not an MCAP file"):
+        list(read_bag(tmp_path / "x.mcap"))
+    p = tmp_path / "b.mcap"
+    _write(p, n=200)
+    data = p.read_bytes()
+    (tmp_path / "cut.mcap").write_bytes(data[: len(data) // 2])
+    with pytest.raises(BagError):
+        list(read_bag(tmp_path / "cut.mcap"))
