@@ -145,6 +145,8 @@ def cmd_run(a) -> int:
         start_nodes(sup, nodes, params_file)
         timeout = a.timeout if a.timeout else max(300.0, 30.0 * scenario["duration_s"])
         rc = sup.wait_for_exit("sim_hardware", timeout=timeout, stop=stop)
+        if rc == 0:
+            time.sleep(a.drain)  # let the recorder receive the last messages in flight
         if stop.is_set():
             print("visarm run: interrupted, stopping nodes", flush=True)
             code = 130
@@ -271,6 +273,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--nodeset", metavar="FILE", help="node-set file (default: bringup nodesets/default.yaml)")
     r.add_argument("--renderer", choices=("auto", "egl", "tiny"), help="camera renderer")
     r.add_argument("--timeout", type=float, help="wall-time limit [s]")
+    r.add_argument("--drain", type=float, default=0.5, help="wait after the scenario ends before stopping [s]")
     r.add_argument("--quiet", action="store_true", help="only warnings and errors from the nodes")
     r.set_defaults(func=cmd_run)
     u = sub.add_parser("up", help="bring up (a subset of) the node set until Ctrl-C")

@@ -2,6 +2,8 @@
 
 * every child gets its own process group and dies with the supervisor
   (``PR_SET_PDEATHSIG``), so nothing is orphaned even on a hard kill;
+* the Fast DDS profile ``config/fastdds.xml`` (large shared-memory segment
+  for images) unless the caller set one;
 * a private ``ROS_DOMAIN_ID`` per run (an exclusive lock under the temp
   folder) and ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` unless the caller
   set them: runs and tests on one machine never hear each other;
@@ -68,6 +70,10 @@ def ros_environment(base: dict | None = None) -> tuple[dict, DomainLock | None]:
         env["ROS_DOMAIN_ID"] = str(lock.domain_id)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+    if "FASTRTPS_DEFAULT_PROFILES_FILE" not in env and "FASTDDS_DEFAULT_PROFILES_FILE" not in env:
+        from visarm_core.paths import config_dir
+
+        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(config_dir() / "fastdds.xml")  # 1 MB images over SHM
     env["PYTHONUNBUFFERED"] = "1"
     env.setdefault("RCUTILS_CONSOLE_OUTPUT_FORMAT", "[{severity}] {message}")
     return env, lock

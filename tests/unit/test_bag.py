@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from visarm_core.bag import BagError, BagWriter, _typestore, bag_topics, header_stamp_ns, read_bag
+from visarm_core.bag import BagError, BagWriter, _typestore, bag_topics, header_stamp_ns, qos_metadata, read_bag
 
 # Serialized with rosbags' own CDR serializer. (rclpy.serialization pads some
 # messages with 4 trailing bytes that rosbags' strict size check refuses; the
@@ -31,7 +31,7 @@ def image_from_rgb(rgb, t, frame):
 
 def _write(path, n=20):
     w = BagWriter(path, "zstd", chunk_size=4096)
-    w.add_topic("/js", "sensor_msgs/msg/JointState", "- history: 1\n")
+    w.add_topic("/js", "sensor_msgs/msg/JointState", qos_metadata(True, False, 10))
     w.add_topic("/img", "sensor_msgs/msg/Image")
     for i in range(n):
         cdr = serialize_message(joint_state(["a", "b"], i * 0.01, [i, -i], [0.5, 0.5]))
@@ -82,3 +82,14 @@ def test_bad_files_give_clear_errors(tmp_path):
     (tmp_path / "cut.mcap").write_bytes(data[: len(data) // 2])
     with pytest.raises(BagError):
         list(read_bag(tmp_path / "cut.mcap"))
+
+
+def test_rosbags_anyreader_reads_our_mcap(tmp_path):
+    from rosbags.highlevel import AnyReader
+
+    p = tmp_path / "b.mcap"
+    _write(p)
+    with AnyReader([p]) as r:
+        assert r.message_count == 40
+        js = [r.deserialize(raw, c.msgtype) for c, _, raw in r.messages() if c.topic == "/js"]
+    assert list(js[3].position) == [3.0, -3.0]

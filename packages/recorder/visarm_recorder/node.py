@@ -13,8 +13,9 @@ import importlib
 import time
 
 from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile
 
-from visarm_core.bag import BagWriter, header_stamp_ns, msgdef
+from visarm_core.bag import BagWriter, header_stamp_ns, msgdef, qos_metadata
 from visarm_core.scenario import load_scenario
 from rosgraph_msgs.msg import Clock
 
@@ -23,10 +24,10 @@ from visarm_ros.lockstep import LockstepParticipant
 from visarm_ros.node_main import ConfigError, run
 
 _QOS_YAML = {
-    "reliable": "- history: 1\n  depth: 200\n  reliability: 1\n  durability: 2\n",
-    "sensor": "- history: 1\n  depth: 5\n  reliability: 2\n  durability: 2\n",
-    "latched": "- history: 1\n  depth: 1\n  reliability: 1\n  durability: 1\n",
-    "clock": "- history: 1\n  depth: 1\n  reliability: 2\n  durability: 2\n",
+    "reliable": qos_metadata(True, False, 200),
+    "sensor": qos_metadata(False, False, 5),
+    "latched": qos_metadata(True, True, 1),
+    "clock": qos_metadata(False, False, 1),
 }
 
 
@@ -74,8 +75,12 @@ class RecorderNode(Node):
         for name, tname, q in specs:
             self.writer.add_topic(name, tname, _QOS_YAML.get(q, ""))
             stamped = msgdef(tname).split(None, 1)[0] in ("std_msgs/Header", "builtin_interfaces/Time")
-            sub = self.create_subscription(message_class(tname), name, self._cb(name, stamped), topics.qos(q), raw=True)
-            if name == topics.GT_JOINTS:
+            qos = topics.qos(q)
+            if q == "sensor":  # same (best-effort) policy as the publisher, deeper local queue for bursts
+                qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=qos.reliability,
+                                 durability=qos.durability)
+            sub = self.create_subscription(message_class(tname), name, self._cb(name, stamped), qos, raw=True)
+            if name == topics.GT_JOINTS or name.endswith("/camera_info"):
                 subs.append(sub)
         # announce readiness to the simulator (an observer: waited for at start only)
         self.lockstep = LockstepParticipant(self, enabled=True, wait_for=subs)

@@ -35,6 +35,16 @@ def msgdef(type_name: str) -> str:
     return text
 
 
+_INF = "    sec: 2147483647\n    nsec: 4294967295\n"
+
+
+def qos_metadata(reliable: bool, transient_local: bool, depth: int) -> str:
+    """``offered_qos_profiles`` channel metadata in rosbag2's YAML layout (rosbags reads it)."""
+    return (f"- history: 1\n  depth: {depth}\n  reliability: {1 if reliable else 2}\n"
+            f"  durability: {1 if transient_local else 2}\n  deadline:\n{_INF}  lifespan:\n{_INF}"
+            f"  liveliness: 1\n  liveliness_lease_duration:\n{_INF}  avoid_ros_namespace_conventions: false\n")
+
+
 def header_stamp_ns(cdr: bytes) -> int | None:
     """Stamp [ns] of a CDR message whose first field is a Header or a Time, else None."""
     if len(cdr) < 12:
@@ -73,7 +83,7 @@ class BagWriter:
             return self._channels[topic]
         if type_name not in self._schemas:
             self._schemas[type_name] = self._w.register_schema(
-                name=type_name.replace("/msg/", "/"), encoding="ros2msg", data=msgdef(type_name).encode())
+                name=type_name, encoding="ros2msg", data=msgdef(type_name).encode())
         meta = {"offered_qos_profiles": qos_yaml} if qos_yaml else {}
         cid = self._w.register_channel(topic=topic, message_encoding="cdr", schema_id=self._schemas[type_name],
                                        metadata=meta)

@@ -9,8 +9,9 @@ Protocol (topics in :mod:`visarm_ros.topics`):
    and ground truth stamped ``t_k``) once every participant is ready.
 3. A participant does its work for ``t_k`` and answers with
    ``frame_id = "done"``, ``header.stamp = t_k`` and ``time_ref`` = stamp of
-   the last message it published (so the simulator can also wait for that
-   message itself, e.g. the controller's command for ``t_k``).
+   the last message it published, ``sec = -1`` if none yet (so the simulator
+   can also wait for that message itself, e.g. the controller's command for
+   ``t_k``).
 4. When all ``done`` for ``t_k`` are in, the simulator steps to ``t_{k+1}``.
 
 Lost messages cannot stall the run: the simulator re-publishes the current
@@ -57,6 +58,8 @@ class LockstepParticipant:
         msg.header.frame_id, msg.header.stamp = "done", tick_stamp
         if last_output_stamp is not None:
             msg.time_ref = last_output_stamp
+        else:
+            msg.time_ref.sec = -1  # nothing published yet
         self.pub.publish(msg)
 
 

@@ -1,0 +1,87 @@
+"""Helpers for integration tests: bring up real node processes on a private
+ROS domain and own a test node in this process to talk to them over DDS."""
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+
+import rclpy
+import yaml
+from rclpy.executors import SingleThreadedExecutor
+
+from visarm_bringup.cli import load_params, write_params
+from visarm_bringup.supervisor import Supervisor, ros_environment
+from visarm_core.scenario import dump_scenario, validate_scenario
+
+ROOT = Path(__file__).resolve().parents[2]
+MODULES = {"sim_hardware": "visarm_sim_hardware", "camera_sim": "visarm_camera_sim",
+           "controller": "visarm_controller", "recorder": "visarm_recorder"}
+
+
+class Graph:
+    """A set of node processes plus a test node, on one private domain."""
+
+    def __init__(self, tmp: Path, scenario: dict, nodes: dict[str, dict], test_node: str = "visarm_test"):
+        self.tmp = Path(tmp)
+        self.scenario = validate_scenario(scenario)
+        self.scen_file = self.tmp / "scenario.yaml"
+        dump_scenario(self.scenario, self.scen_file)
+        base = load_params(None)
+        params = {}
+        for name, extra in nodes.items():
+            p = dict(base.get(name, {}))
+            p.update(scenario=str(self.scen_file), use_sim_time=name != "sim_hardware")
+            p.update(extra)
+            params[name] = p
+        self.params_file = self.tmp / "params.yaml"
+        write_params(params, self.params_file)
+        self.env, self.lock = ros_environment({k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"})
+        for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION", "FASTRTPS_DEFAULT_PROFILES_FILE"):
+            os.environ[k] = self.env[k]
+        self.domain = int(self.env["ROS_DOMAIN_ID"])
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx, domain_id=self.domain)
+        self.node = rclpy.create_node(test_node, context=self.ctx)
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.executor.add_node(self.node)
+        self.sup = Supervisor(self.env, log_file=self.tmp / "nodes.log", quiet=True)
+        self.names = list(nodes)
+
+    def start(self) -> None:
+        for name in self.names:
+            self.sup.start(name, [sys.executable, "-m", MODULES[name], "--ros-args", "-r", f"__node:={name}",
+                                  "--params-file", str(self.params_file)])
+
+    def spin_until(self, pred, timeout: float, what: str = "condition") -> None:
+        """Spin the test node until ``pred()`` or fail after ``timeout`` wall seconds."""
+        t_end = time.monotonic() + timeout
+        while not pred():
+            if time.monotonic() > t_end:
+                raise AssertionError(f"timed out after {timeout} s waiting for {what}; logs:\n{self.logs()[-3000:]}")
+            dead = self.sup.poll()
+            if dead is not None and dead.proc.returncode != 0:
+                raise AssertionError(f"node {dead.name} died with {dead.proc.returncode}:\n{self.logs()[-3000:]}")
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def logs(self) -> str:
+        p = self.tmp / "nodes.log"
+        return p.read_text() if p.exists() else ""
+
+    def stop(self) -> dict[str, int]:
+        codes = self.sup.stop_all()
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.ctx)
+        if self.lock:
+            self.lock.release()
+        return codes
+
+
+def visarm(*args, env=None, timeout=600):
+    """Run the visarm CLI as a subprocess; returns CompletedProcess (text)."""
+    import subprocess
+
+    return subprocess.run([sys.executable, "-m", "visarm_bringup", *map(str, args)], capture_output=True,
+                          text=True, timeout=timeout, env=env, cwd=ROOT)
