@@ -225,7 +225,7 @@ def cmd_up(a) -> int:
     write_params(params, params_file)
     env, lock = ros_environment()
     print(f"visarm up: {', '.join(n['name'] for n in nodes)} on scenario '{scenario['name']}', "
-          f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} ({'lockstep' if a.lockstep else 'real time'}); Ctrl-C to stop",
+          f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} ({'lockstep' if a.lockstep else 'real time'}), logs in {run_dir}; Ctrl-C to stop",
           flush=True)
     stop = _install_signal_stop()
     sup = Supervisor(env, quiet=a.quiet, log_file=run_dir / "nodes.log")

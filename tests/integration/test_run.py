@@ -1,0 +1,145 @@
+"""`visarm run` / `visarm up` end to end: real processes, real DDS, real files."""
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+
+from visarm_bringup.supervisor import DomainLock
+from visarm_core.bag import read_bag
+from visarm_ros import topics
+
+from .graph import ROOT, visarm
+
+pytestmark = pytest.mark.integration
+SCEN = ROOT / "config" / "scenarios"
+ALLOWED_GT_SUBSCRIBERS = {"camera_sim", "recorder", "visarm_test"}  # never a pipeline node
+
+
+def _gt(bag):
+    rows = {}
+    for m in read_bag(bag, [topics.GT_JOINTS]):
+        rows.setdefault((m.msg.header.stamp.sec, m.msg.header.stamp.nanosec), np.array(m.msg.position))
+    return np.array([rows[k] for k in sorted(rows)])
+
+
+@pytest.fixture(scope="module")
+def two_runs(tmp_path_factory):
+    """The push scenario twice with the same seed; the graph is inspected during the first."""
+    tmp = tmp_path_factory.mktemp("runs")
+    lock = DomainLock()
+    env = {**os.environ, "ROS_DOMAIN_ID": str(lock.domain_id), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    cmd = [sys.executable, "-m", "visarm_bringup", "run", str(SCEN / "push.yaml"), "--duration", "3",
+           "--seed", "5", "--quiet"]
+    p1 = subprocess.Popen(cmd + ["--record", str(tmp / "a.mcap"), "--metrics", str(tmp / "a.json")], env=env,
+                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=ROOT)
+    graph = {}
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=lock.domain_id)
+    node = rclpy.create_node("visarm_test", context=ctx)
+    try:
+        t_end = time.monotonic() + 120
+        while time.monotonic() < t_end and p1.poll() is None:
+            names = {i.node_name for i in node.get_subscriptions_info_by_topic(topics.GT_JOINTS)}
+            nodes = set(node.get_node_names())
+            if {"camera_sim", "recorder", "controller", "sim_hardware"} <= nodes and {"camera_sim", "recorder"} <= names:
+                for t in (topics.GT_JOINTS, topics.GT_BASE, "/sim/ground_truth/events"):
+                    graph[t] = {i.node_name for i in node.get_subscriptions_info_by_topic(t)}
+                graph["controller"] = [n for n, _ in node.get_subscriber_names_and_types_by_node("controller", "/")]
+                break
+            time.sleep(0.1)
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+    out1 = p1.communicate(timeout=300)[0]
+    lock.release()
+    r2 = visarm(*cmd[3:], "--record", tmp / "b.mcap", "--metrics", tmp / "b.json")
+    return {"tmp": tmp, "rc": (p1.returncode, r2.returncode), "out": (out1, r2.stdout + r2.stderr), "graph": graph}
+
+
+def test_runs_exit_zero_with_summary(two_runs):
+    assert two_runs["rc"] == (0, 0), two_runs["out"]
+    assert "real-time factor" in two_runs["out"][0] and "tracking joint RMSE" in two_runs["out"][0]
+
+
+def test_no_pipeline_node_subscribes_to_ground_truth(two_runs):
+    g = two_runs["graph"]
+    assert g, "graph was never complete during the run"
+    for t in (topics.GT_JOINTS, topics.GT_BASE):
+        assert g[t] and g[t] <= ALLOWED_GT_SUBSCRIBERS, (t, g[t])
+    assert topics.JOINT_COMMANDS not in g["controller"] and topics.TICK in g["controller"]
+    assert not [t for t in g["controller"] if t.startswith(topics.GROUND_TRUTH_PREFIX)]
+
+
+def test_same_seed_same_ground_truth(two_runs):
+    a, b = _gt(two_runs["tmp"] / "a.mcap"), _gt(two_runs["tmp"] / "b.mcap")
+    assert a.shape == (301, 7)
+    assert np.array_equal(a, b)
+    ja, jb = ((two_runs["tmp"] / f"{x}.json").read_text() for x in "ab")
+    strip = lambda s: re.sub(r'"(wall_time_s|real_time_factor|sim_real_time_factor)": [0-9.]+', "", s)
+    assert strip(ja) == strip(jb)
+
+
+def test_bag_read_by_rosbags_with_ground_truth_and_images(two_runs):
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([two_runs["tmp"] / "a.mcap"]) as r:
+        found = {c.topic for c in r.connections}
+        n = sum(1 for c, _, raw in r.messages() if r.deserialize(raw, c.msgtype) is not None)
+    assert {topics.GT_JOINTS, topics.GT_BASE, "/cameras/cam0/image_raw", topics.JOINT_COMMANDS} <= found
+    assert n > 1000
+
+
+def test_bad_scenario_key_is_a_clear_error(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text((SCEN / "push.yaml").read_text() + "colour: red\n")
+    r = visarm("run", bad)
+    assert r.returncode == 2
+    assert "unknown key 'colour'" in r.stderr and "bad.yaml" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_failing_node_is_named_and_the_rest_stopped(tmp_path):
+    params = tmp_path / "p.yaml"
+    params.write_text("/camera_sim:\n  ros__parameters:\n    renderer: bogus\n")
+    r = visarm("run", SCEN / "push.yaml", "--duration", "1", "--params", params, timeout=120)
+    assert r.returncode == 1
+    assert "node 'camera_sim' exited with code 2" in r.stderr
+    assert "parameter 'renderer' must be auto, egl or tiny" in r.stdout
+
+
+@pytest.mark.parametrize("path", sorted(SCEN.glob("*.yaml")), ids=lambda p: p.stem)
+def test_every_shipped_scenario_runs(path, tmp_path):
+    r = visarm("run", path, "--duration", "1", "--metrics", tmp_path / "m.json", "--quiet", timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    import json
+
+    m = json.loads((tmp_path / "m.json").read_text())
+    assert m["sim"]["ticks"] == 101 and m["sim"]["rejected_commands"] == 0
+    for c in m["cameras"].values():
+        assert c["frames"] == c["frames_expected"]
+
+
+def test_up_stops_on_sigint_without_orphans():
+    p = subprocess.Popen([sys.executable, "-m", "visarm_bringup", "up", "--nodes", "sim_hardware,camera_sim,controller"],
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=ROOT)
+    first = p.stdout.readline()
+    run_dir = re.search(r"logs in (\S+);", first).group(1)
+    log = Path(run_dir) / "nodes.log"
+    t_end = time.monotonic() + 60
+    while time.monotonic() < t_end and "renderer" not in (log.read_text() if log.exists() else ""):
+        time.sleep(0.2)
+    time.sleep(1.0)
+    assert p.poll() is None, p.stdout.read()
+    t0 = time.monotonic()
+    p.send_signal(signal.SIGINT)
+    out = p.communicate(timeout=20)[0]
+    assert time.monotonic() - t0 < 10
+    assert p.returncode == 0, out
+    left = subprocess.run(["pgrep", "-f", run_dir], capture_output=True, text=True).stdout.split()
+    assert not left, f"orphans: {left}"
