@@ -16,7 +16,7 @@ $(STAMP): requirements.lock pyproject.toml
 venv: $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/visarm run config/scenarios/default.yaml --record bags/demo.mcap --metrics demo_metrics.json
+	$(VENV)/bin/visarm run config/scenarios/default.yaml --record bags/demo.mcap --metrics demo_metrics.json --quiet
 
 test: $(STAMP)
 	$(PY) -m pytest tests

@@ -122,7 +122,8 @@ class Supervisor:
                 if self._log_file:
                     self._log_file.write(f"[{c.name}] {line}\n")
                     self._log_file.flush()
-                if not self.quiet or any(w in line for w in ("[WARN]", "[ERROR]", "[FATAL]", "error:", "Traceback")):
+                if not self.quiet or any(w in line for w in ("[WARN]", "[ERROR]", "[FATAL]", "error:", "Traceback",
+                                                             "progress:", "scenario done")):
                     print(f"[{c.name:<{max(width, 12)}}] {line}", file=self.out, flush=True)
 
     def poll(self) -> Child | None:

@@ -51,7 +51,14 @@ def run(tmp_path_factory):
     rec = {"gt": {}, "images": [], "infos": [], "diag": [], "first_image": None}
     pub = g.node.create_publisher(JointState, topics.JOINT_COMMANDS, topics.RELIABLE)
 
+    last = {"ns": -1}
+
     def on_tick(msg):
+        ns = msg.clock.sec * 10**9 + msg.clock.nanosec
+        if ns <= last["ns"]:  # a re-sent tick (lockstep resend): answer again, send nothing new
+            part.done(msg.clock, None)
+            return
+        last["ns"] = ns
         t = from_time(msg.clock)
         cmd = None
         if 0.5 <= t < 3.0 - 1e-9:

@@ -1,0 +1,121 @@
+"""Marker tracking: ArUco detection with sub-pixel corners and planar pose.
+
+Each marker's pose in the camera frame comes from its 4 corners with
+``cv2.solvePnPGeneric(..., SOLVEPNP_IPPE_SQUARE)``, which returns both
+solutions of the planar ambiguity. The flip is resolved by the ratio of
+their reprojection errors and, when that is not decisive, by consistency
+with the marker's previous pose; a pose that stays ambiguous is reported
+as such (``Detection.ambiguous``), never silently emitted as certain.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from .markers import corners_local, dictionary
+
+
+@dataclass
+class Detection:
+    """One detected marker.
+
+    Attributes:
+        marker_id: ArUco id.
+        corners: 4 x 2 refined corners [px] (top-left, top-right, bottom-right, bottom-left).
+        T_cam_marker: 4x4 pose of the marker in the camera (optical) frame [m].
+        reproj_px: RMS reprojection error of the chosen solution [px].
+        ratio: reprojection error ratio (other / chosen) of the two IPPE solutions.
+        ambiguous: True when neither the ratio nor the previous pose decided the flip.
+    """
+
+    marker_id: int
+    corners: np.ndarray
+    T_cam_marker: np.ndarray
+    reproj_px: float
+    ratio: float
+    ambiguous: bool
+
+
+def _T(rvec, tvec) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = cv2.Rodrigues(rvec)[0]
+    T[:3, 3] = np.asarray(tvec).ravel()
+    return T
+
+
+def rotation_angle(Ra: np.ndarray, Rb: np.ndarray) -> float:
+    """Angle [rad] of the rotation between two rotation matrices."""
+    c = (np.trace(Ra.T @ Rb) - 1) / 2
+    return float(np.arccos(np.clip(c, -1.0, 1.0)))
+
+
+def choose_flip(T1, e1, T2, e2, previous: np.ndarray | None, ratio_min: float = 2.0,
+                max_jump_rad: float = 0.5) -> tuple[np.ndarray, float, float, bool]:
+    """Pick one of the two IPPE solutions.
+
+    Rules: a reprojection-error ratio ``>= ratio_min`` decides; otherwise the
+    solution closest in rotation to ``previous`` (if it is within
+    ``max_jump_rad``); otherwise the lower-error one, flagged ambiguous.
+    Returns ``(T, err, ratio, ambiguous)``.
+    """
+    if e2 < e1:
+        T1, e1, T2, e2 = T2, e2, T1, e1
+    ratio = float(e2 / max(e1, 1e-9))
+    if ratio >= ratio_min:
+        return T1, e1, ratio, False
+    if previous is not None:
+        a1, a2 = rotation_angle(previous[:3, :3], T1[:3, :3]), rotation_angle(previous[:3, :3], T2[:3, :3])
+        best, eb, ab = (T1, e1, a1) if a1 <= a2 else (T2, e2, a2)
+        if ab <= max_jump_rad:
+            return best, eb, ratio, False
+    return T1, e1, ratio, True
+
+
+class MarkerTracker:
+    """Detect the configured markers in an image and estimate their poses.
+
+    Args:
+        dict_name: OpenCV ArUco dictionary name.
+        sizes: ``{marker_id: black-square side [m]}`` of the markers to track
+            (other ids are ignored).
+        K: 3x3 intrinsics [px]; dist: distortion coefficients (None = none).
+    """
+
+    def __init__(self, dict_name: str, sizes: dict[int, float], K: np.ndarray, dist=None):
+        params = cv2.aruco.DetectorParameters()
+        params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+        params.cornerRefinementWinSize = 3
+        params.cornerRefinementMaxIterations = 50
+        params.cornerRefinementMinAccuracy = 0.01
+        self.detector = cv2.aruco.ArucoDetector(dictionary(dict_name), params)
+        self.sizes = dict(sizes)
+        self.K = np.asarray(K, float)
+        self.dist = np.zeros(5) if dist is None else np.asarray(dist, float)
+        self.previous: dict[int, np.ndarray] = {}
+
+    def detect(self, image: np.ndarray) -> dict[int, Detection]:
+        """Detections of the configured markers in an RGB or grey image."""
+        gray = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) if image.ndim == 3 else image
+        corners, ids, _ = self.detector.detectMarkers(gray)
+        out: dict[int, Detection] = {}
+        if ids is None:
+            self.previous = {}
+            return out
+        for c, i in zip(corners, ids.ravel()):
+            i = int(i)
+            if i not in self.sizes or i in out:
+                continue
+            img_pts = c.reshape(4, 2).astype(np.float64)
+            n, rvecs, tvecs, errs = cv2.solvePnPGeneric(corners_local(self.sizes[i]), img_pts, self.K, self.dist,
+                                                        flags=cv2.SOLVEPNP_IPPE_SQUARE)
+            errs = np.asarray(errs).ravel()
+            if n == 1:
+                T, e, ratio, amb = _T(rvecs[0], tvecs[0]), float(errs[0]), np.inf, False
+            else:
+                T, e, ratio, amb = choose_flip(_T(rvecs[0], tvecs[0]), float(errs[0]), _T(rvecs[1], tvecs[1]),
+                                               float(errs[1]), self.previous.get(i))
+            out[i] = Detection(i, img_pts, T, e, ratio, amb)
+        self.previous = {i: d.T_cam_marker for i, d in out.items() if not d.ambiguous}
+        return out
