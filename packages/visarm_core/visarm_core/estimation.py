@@ -1,0 +1,385 @@
+"""Joint-state estimation from camera observations of markers (no encoders).
+
+Three estimators behind one interface (:class:`Estimator`), chosen by name
+with :func:`make_estimator`:
+
+* ``full`` — published baseline: one bounded COBYLA problem over all joints,
+  cost ``sum_i ||cM_i - cT_0 0T_i(q)||_F^2`` on the marker poses (3x4 part).
+* ``chained`` — published baseline: joint subsets solved in kinematic order,
+  each from the first marker that depends on them, earlier joints fixed.
+* ``reprojection`` — ours: robust (Huber) least squares of the reprojection
+  error of every marker corner of every camera over ``q``, analytic Jacobians
+  from Pinocchio, joint limits as bounds, warm start, a few Gauss-Newton
+  iterations per frame. Also returns a per-joint uncertainty and flags joints
+  the current view cannot observe.
+
+Units: q [rad], lengths [m], pixels [px].
+"""
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+from scipy.optimize import minimize
+
+from .markers import corners_local
+from .model import RobotModel
+from .transforms import make_T
+
+
+@dataclass
+class Observation:
+    """What one camera saw in one frame.
+
+    Attributes:
+        camera: camera name.
+        K: 3x3 intrinsics [px].
+        T_cam_base: 4x4 camera <- robot base extrinsic [m].
+        corners: ``{marker_id: 4 x 2 corners [px]}``.
+        poses: ``{marker_id: 4x4 T_cam_marker}`` (unambiguous PnP poses only).
+    """
+
+    camera: str
+    K: np.ndarray
+    T_cam_base: np.ndarray
+    corners: dict[int, np.ndarray] = field(default_factory=dict)
+    poses: dict[int, np.ndarray] = field(default_factory=dict)
+
+
+@dataclass
+class Estimate:
+    """Result of one estimation.
+
+    Attributes:
+        q: joint angles [rad].
+        std: per-joint 1-sigma uncertainty [rad] (``inf`` where not observable).
+        observable: per-joint flag; an unobservable joint keeps its previous value.
+        residual_px: RMS corner reprojection error at ``q`` [px].
+        markers: number of markers used.
+    """
+
+    q: np.ndarray
+    std: np.ndarray
+    observable: np.ndarray
+    residual_px: float
+    markers: int
+
+
+class MarkerModel:
+    """The robot's kinematics plus its markers: predicted marker poses and corners.
+
+    Args:
+        model: Pinocchio robot model.
+        markers: scenario marker list (``id``, ``link``, ``size_m``, ``xyz``, ``rpy``).
+    """
+
+    def __init__(self, model: RobotModel, markers: list[dict]):
+        self.model = model
+        self.n = model.n
+        self.ids = [m["id"] for m in markers]
+        self.link = {m["id"]: m["link"] for m in markers}
+        self.T_link_marker = {m["id"]: make_T(m["xyz"], m["rpy"]) for m in markers}
+        self.corners_marker = {m["id"]: corners_local(m["size_m"]) for m in markers}
+        self.size = {m["id"]: m["size_m"] for m in markers}
+        self._fid = {m["id"]: (model.frame_id(m["link"]) if m["link"] != "base" else None) for m in markers}
+        # joints that move each marker (a link depends on the joints up to its parent joint)
+        self.depends = {}
+        for m in markers:
+            fid = self._fid[m["id"]]
+            jid = model.model.frames[fid].parentJoint if fid is not None else 0
+            self.depends[m["id"]] = jid  # joint index 1..n (0 = base)
+
+    def _update(self, q, jacobians: bool) -> None:
+        if jacobians:
+            pin.computeJointJacobians(self.model.model, self.model.data, q)
+        else:
+            pin.forwardKinematics(self.model.model, self.model.data, q)
+        pin.updateFramePlacements(self.model.model, self.model.data)
+
+    def link_pose(self, mid: int) -> np.ndarray:
+        fid = self._fid[mid]
+        return np.eye(4) if fid is None else self.model.data.oMf[fid].homogeneous
+
+    def marker_poses(self, q: np.ndarray, ids=None) -> dict[int, np.ndarray]:
+        """``{id: T_base_marker}`` at ``q``."""
+        self._update(np.asarray(q, float), False)
+        return {i: self.link_pose(i) @ self.T_link_marker[i] for i in (ids if ids is not None else self.ids)}
+
+    def corners_and_jacobian(self, q: np.ndarray, ids) -> tuple[np.ndarray, np.ndarray]:
+        """Corner points in the base frame (4k x 3) and d(points)/dq (4k x 3 x n)."""
+        self._update(np.asarray(q, float), True)
+        P, J = [], []
+        for i in ids:
+            T = self.link_pose(i) @ self.T_link_marker[i]
+            p = self.corners_marker[i] @ T[:3, :3].T + T[:3, 3]
+            fid = self._fid[i]
+            if fid is None:
+                Jp = np.zeros((4, 3, self.n))
+            else:
+                Jl = pin.getFrameJacobian(self.model.model, self.model.data, fid, pin.LOCAL_WORLD_ALIGNED)
+                o = self.model.data.oMf[fid].translation
+                d = p - o  # 4 x 3
+                # dp/dq = Jv + w x d = Jv - [d]x Jw
+                Jp = Jl[None, :3, :] + np.cross(Jl[None, 3:, :].transpose(0, 2, 1), d[:, None, :]).transpose(0, 2, 1)
+            P.append(p)
+            J.append(Jp)
+        return np.concatenate(P), np.concatenate(J)
+
+
+def project(K: np.ndarray, T_cam_base: np.ndarray, p_base: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pixels (N x 2) of base-frame points and d(uv)/d(p_base) (N x 2 x 3)."""
+    R, t = T_cam_base[:3, :3], T_cam_base[:3, 3]
+    pc = p_base @ R.T + t
+    x, y, z = pc[:, 0], pc[:, 1], pc[:, 2]
+    fx, fy, cx, cy = K[0, 0], K[1, 1], K[0, 2], K[1, 2]
+    uv = np.stack([fx * x / z + cx, fy * y / z + cy], 1)
+    D = np.zeros((len(pc), 2, 3))
+    D[:, 0, 0], D[:, 0, 2] = fx / z, -fx * x / z**2
+    D[:, 1, 1], D[:, 1, 2] = fy / z, -fy * y / z**2
+    return uv, D @ R
+
+
+class Estimator(ABC):
+    """Joint angles from one frame's observations, warm-started at ``q0``."""
+
+    name = "abstract"
+
+    def __init__(self, mm: MarkerModel, lower: np.ndarray, upper: np.ndarray):
+        self.mm, self.lower, self.upper = mm, np.asarray(lower, float), np.asarray(upper, float)
+
+    @abstractmethod
+    def estimate(self, obs: list[Observation], q0: np.ndarray) -> Estimate:
+        """Estimate ``q`` [rad]; raises ValueError when too few markers are seen."""
+
+    # shared: residual statistics for every estimator (same metric for all)
+    def reprojection_rms(self, obs, q) -> float:
+        sq, n = 0.0, 0
+        for o in obs:
+            ids = [i for i in o.corners if i in self.mm.link]
+            if not ids:
+                continue
+            P, _ = self.mm.corners_and_jacobian(q, ids)
+            uv, _ = project(o.K, o.T_cam_base, P)
+            sq += float(np.sum((uv - np.concatenate([o.corners[i] for i in ids])) ** 2))
+            n += 4 * len(ids)
+        return float(np.sqrt(sq / max(n, 1)))
+
+
+class ReprojectionEstimator(Estimator):
+    """Robust Gauss-Newton on corner reprojection errors (ours).
+
+    Args:
+        iterations: Gauss-Newton iterations per frame (warm start makes a few enough).
+        huber_px: Huber threshold [px].
+        pixel_std: assumed corner noise [px] for the uncertainty.
+        prior_std: weak prior toward ``q0`` [rad] that keeps unobservable joints still.
+        max_std: joints with a larger 1-sigma [rad] are flagged unobservable.
+        min_markers: fewer markers seen (all cameras) => no estimate.
+    """
+
+    name = "reprojection"
+
+    def __init__(self, mm, lower, upper, iterations: int = 6, huber_px: float = 2.0, pixel_std: float = 0.5,
+                 prior_std: float = 0.5, max_std: float = np.radians(5.0), min_markers: int = 2, tol: float = 1e-7):
+        super().__init__(mm, lower, upper)
+        self.iterations, self.huber, self.pixel_std = iterations, huber_px, pixel_std
+        self.prior_w, self.max_std, self.min_markers, self.tol = 1.0 / prior_std**2, max_std, min_markers, tol
+
+    def _system(self, obs, q):
+        rs, Js = [], []
+        for o in obs:
+            ids = [i for i in o.corners if i in self.mm.link]
+            if not ids:
+                continue
+            P, JP = self.mm.corners_and_jacobian(q, ids)
+            uv, D = project(o.K, o.T_cam_base, P)
+            rs.append((uv - np.concatenate([o.corners[i] for i in ids])).reshape(-1))
+            Js.append(np.einsum("kij,kjn->kin", D, JP).reshape(-1, self.mm.n))
+        return np.concatenate(rs), np.concatenate(Js)
+
+    def estimate(self, obs, q0):
+        n_markers = sum(len([i for i in o.corners if i in self.mm.link]) for o in obs)
+        if n_markers < self.min_markers:
+            raise ValueError(f"{n_markers} marker(s) seen, need {self.min_markers}")
+        q0 = np.clip(np.asarray(q0, float), self.lower, self.upper)
+        q = q0.copy()
+        prior = self.prior_w * self.pixel_std**2
+        for _ in range(self.iterations):
+            r, J = self._system(obs, q)
+            a = np.abs(r)
+            w = np.where(a <= self.huber, 1.0, self.huber / np.maximum(a, 1e-12))
+            JtW = J.T * w
+            H = JtW @ J + prior * np.eye(self.mm.n)
+            g = JtW @ r + prior * (q - q0)
+            dq = -np.linalg.solve(H, g)
+            q = np.clip(q + dq, self.lower, self.upper)
+            if np.linalg.norm(dq) < self.tol:
+                break
+        r, J = self._system(obs, q)
+        Hd = J.T @ J
+        eps = 1e-9 * max(float(np.max(np.diag(Hd))), 1e-12)  # unseen directions -> huge variance
+        cov = np.linalg.inv(Hd + eps * np.eye(self.mm.n)) * self.pixel_std**2
+        std = np.sqrt(np.clip(np.diag(cov), 0, None))
+        observable = std <= self.max_std
+        q = np.where(observable, q, q0)
+        std = np.where(observable, std, np.inf)
+        return Estimate(q, std, observable, float(np.sqrt(np.mean(r**2))), n_markers)
+
+
+def _pose_cost(mm: MarkerModel, obs: list[Observation], q: np.ndarray, ids_by_cam) -> float:
+    poses = mm.marker_poses(q)
+    c = 0.0
+    for o, ids in zip(obs, ids_by_cam):
+        for i in ids:
+            d = (o.T_cam_base @ poses[i])[:3, :] - o.poses[i][:3, :]
+            c += float(np.sum(d * d))
+    return c
+
+
+class FullEstimator(Estimator):
+    """Published baseline: COBYLA over all joints on the marker-pose cost."""
+
+    name = "full"
+
+    def __init__(self, mm, lower, upper, maxiter: int = 400, rhobeg: float = 0.05, min_markers: int = 2):
+        super().__init__(mm, lower, upper)
+        self.maxiter, self.rhobeg, self.min_markers = maxiter, rhobeg, min_markers
+
+    def _ids(self, obs):
+        return [[i for i in o.poses if i in self.mm.link] for o in obs]
+
+    def _solve(self, f, x0, lo, hi):
+        res = minimize(f, x0, method="COBYLA", bounds=list(zip(lo, hi)),
+                       options={"maxiter": self.maxiter, "rhobeg": self.rhobeg, "tol": 1e-8})
+        return np.clip(res.x, lo, hi)
+
+    def _finish(self, obs, q, n_markers):
+        n = self.mm.n
+        return Estimate(q, np.full(n, np.nan), np.ones(n, bool), self.reprojection_rms(obs, q), n_markers)
+
+    def estimate(self, obs, q0):
+        ids = self._ids(obs)
+        n_markers = sum(map(len, ids))
+        if n_markers < self.min_markers:
+            raise ValueError(f"{n_markers} marker pose(s) seen, need {self.min_markers}")
+        q0 = np.clip(np.asarray(q0, float), self.lower, self.upper)
+        q = self._solve(lambda x: _pose_cost(self.mm, obs, x, ids), q0, self.lower, self.upper)
+        return self._finish(obs, q, n_markers)
+
+
+class ChainedEstimator(FullEstimator):
+    """Published baseline: joint subsets in kinematic order, one marker each."""
+
+    name = "chained"
+
+    def estimate(self, obs, q0):
+        ids = self._ids(obs)
+        seen = sorted({i for s in ids for i in s}, key=lambda i: self.mm.depends[i])
+        if len(seen) < self.min_markers:
+            raise ValueError(f"{len(seen)} marker pose(s) seen, need {self.min_markers}")
+        q = np.clip(np.asarray(q0, float), self.lower, self.upper).copy()
+        done = 0  # joints 1..done are fixed
+        for i in seen:
+            last = self.mm.depends[i]
+            if last <= done:
+                continue
+            sub = np.arange(done, last)
+            one = [[i] if i in s else [] for s in ids]
+
+            def f(x, sub=sub, one=one):
+                qq = q.copy()
+                qq[sub] = x
+                return _pose_cost(self.mm, obs, qq, one)
+
+            q[sub] = self._solve(f, q[sub], self.lower[sub], self.upper[sub])
+            done = last
+        return self._finish(obs, q, len(seen))
+
+
+ESTIMATORS = {"full": FullEstimator, "chained": ChainedEstimator, "reprojection": ReprojectionEstimator}
+
+
+def make_estimator(name: str, mm: MarkerModel, lower, upper, **kw) -> Estimator:
+    """Estimator by name (``full`` | ``chained`` | ``reprojection``)."""
+    try:
+        cls = ESTIMATORS[name]
+    except KeyError:
+        raise ValueError(f"unknown estimator '{name}' (known: {', '.join(ESTIMATORS)})") from None
+    return cls(mm, lower, upper, **kw)
+
+
+def calibrate_extrinsic(mm: MarkerModel, q_home: np.ndarray, K: np.ndarray, corners: dict[int, np.ndarray],
+                        poses: dict[int, np.ndarray], iterations: int = 20) -> tuple[np.ndarray, float]:
+    """Camera <- base transform from one view of the arm at its known home ``q``.
+
+    Initial guess from the markers' PnP poses (``cT_0 = cM_i 0T_i^-1``, the
+    best one by reprojection), refined by Gauss-Newton on all corners over the
+    6-DOF camera pose. Returns ``(T_cam_base, rms_px)``.
+    """
+    ids = [i for i in corners if i in mm.link]
+    if not ids:
+        raise ValueError("no known marker visible for extrinsic calibration")
+    T_bm = mm.marker_poses(q_home, ids)
+    P, _ = mm.corners_and_jacobian(q_home, ids)
+    uv_obs = np.concatenate([corners[i] for i in ids])
+
+    def rms(T):
+        uv, _ = project(K, T, P)
+        return float(np.sqrt(np.mean(np.sum((uv - uv_obs) ** 2, 1))))
+
+    cands = [poses[i] @ np.linalg.inv(T_bm[i]) for i in ids if i in poses]
+    if not cands:
+        raise ValueError("no unambiguous marker pose for the initial extrinsic")
+    T = min(cands, key=rms)
+    for _ in range(iterations):
+        uv, D = project(K, T, P)
+        pc = P @ T[:3, :3].T + T[:3, 3]
+        # left perturbation T <- exp(xi) T, xi = (v, w): d(pc) = v + w x pc
+        Dc = D @ T[:3, :3].T  # d(uv)/d(pc)
+        Jxi = np.zeros((len(pc), 2, 6))
+        Jxi[:, :, :3] = Dc
+        for k in range(len(pc)):
+            x, y, z = pc[k]
+            Jxi[k, :, 3:] = Dc[k] @ np.array([[0, z, -y], [-z, 0, x], [y, -x, 0]])
+        Jm = Jxi.reshape(-1, 6)
+        r = (uv - uv_obs).reshape(-1)
+        xi = -np.linalg.lstsq(Jm, r, rcond=None)[0]
+        dT = np.eye(4)
+        dT[:3, :3] = pin.exp3(xi[3:])
+        dT[:3, 3] = xi[:3]
+        T = dT @ T
+        if np.linalg.norm(xi) < 1e-10:
+            break
+    return T, rms(T)
+
+
+class VelocityFilter:
+    """Constant-velocity (alpha-beta) filter per joint on position estimates.
+
+    Args:
+        alpha, beta: position and velocity correction gains (0..1).
+    """
+
+    def __init__(self, n: int, alpha: float = 0.6, beta: float = 0.15):
+        self.alpha, self.beta = alpha, beta
+        self.q = None
+        self.qd = np.zeros(n)
+        self.t = None
+
+    def reset(self, q: np.ndarray, t: float) -> None:
+        self.q, self.qd, self.t = np.asarray(q, float).copy(), np.zeros_like(q, dtype=float), t
+
+    def update(self, q: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Filtered position [rad] and velocity [rad/s] after a measurement at ``t`` [s]."""
+        if self.q is None or t <= self.t:
+            self.reset(q, t)
+            return self.q.copy(), self.qd.copy()
+        dt = t - self.t
+        pred = self.q + dt * self.qd
+        r = np.asarray(q, float) - pred
+        self.q = pred + self.alpha * r
+        self.qd = self.qd + self.beta / dt * r
+        self.t = t
+        return self.q.copy(), self.qd.copy()

@@ -1,0 +1,127 @@
+"""Estimators on synthetic exact observations; Jacobians vs finite differences."""
+import numpy as np
+import pytest
+
+from visarm_core.camera import PinholeCamera
+from visarm_core.estimation import (MarkerModel, Observation, VelocityFilter, calibrate_extrinsic, make_estimator,
+                                    project)
+from visarm_core.model import RobotModel
+from visarm_core.scenario import validate_scenario
+
+
+@pytest.fixture(scope="module")
+def setup():
+    s = validate_scenario({"name": "t", "robot": "iiwa", "duration_s": 1.0})
+    model = RobotModel(__import__("visarm_core.robots", fromlist=["get_robot"]).get_robot("iiwa"))
+    mm = MarkerModel(model, s["markers"])
+    cam = PinholeCamera.from_scenario(s["cameras"][0])
+    T_cam_base = np.linalg.inv(cam.T_world_cam)
+    return s, model, mm, cam, T_cam_base
+
+
+def synth(mm, cam, T_cam_base, q, noise=0.0, rng=None):
+    corners, poses = {}, {}
+    Tb = mm.marker_poses(q)
+    for i in mm.ids:
+        P, _ = mm.corners_and_jacobian(q, [i])
+        uv, _ = project(cam.K, T_cam_base, P)
+        if noise:
+            uv = uv + rng.normal(0, noise, uv.shape)
+        corners[i] = uv
+        poses[i] = T_cam_base @ Tb[i]
+    return Observation("cam0", cam.K, T_cam_base, corners, poses)
+
+
+def test_corner_jacobian_matches_finite_differences(setup):
+    s, model, mm, cam, T = setup
+    rng = np.random.default_rng(4)
+    spec = model.spec
+    for _ in range(3):
+        q = rng.uniform(spec.lower * 0.5, spec.upper * 0.5)
+        P, J = mm.corners_and_jacobian(q, mm.ids)
+        h = 1e-6
+        for j in range(model.n):
+            e = np.zeros(model.n)
+            e[j] = h
+            Pp, _ = mm.corners_and_jacobian(q + e, mm.ids)
+            Pm, _ = mm.corners_and_jacobian(q - e, mm.ids)
+            np.testing.assert_allclose(J[:, :, j], (Pp - Pm) / (2 * h), atol=1e-7)
+
+
+def test_projection_jacobian_matches_finite_differences(setup):
+    s, model, mm, cam, T = setup
+    p = np.array([[0.3, 0.1, 0.7], [0.5, -0.2, 0.9]])
+    _, D = project(cam.K, T, p)
+    h = 1e-7
+    for k in range(3):
+        e = np.zeros(3)
+        e[k] = h
+        fd = (project(cam.K, T, p + e)[0] - project(cam.K, T, p - e)[0]) / (2 * h)
+        np.testing.assert_allclose(D[:, :, k], fd, rtol=1e-5, atol=1e-4)
+
+
+@pytest.mark.parametrize("name, tol_deg", [("reprojection", 1e-4), ("full", 0.05), ("chained", 0.05)])
+def test_estimators_recover_q_from_exact_observations(setup, name, tol_deg):
+    s, model, mm, cam, T = setup
+    q_home = np.radians(s["home_deg"])
+    q_true = q_home + np.radians([4, -3, 2, 5, -3, 4, 6])
+    est = make_estimator(name, mm, model.spec.lower, model.spec.upper)
+    e = est.estimate([synth(mm, cam, T, q_true)], q_home)
+    if name == "reprojection":
+        for _ in range(3):  # warm start from the previous estimate, as in a running tracker
+            e = est.estimate([synth(mm, cam, T, q_true)], e.q)
+        assert e.observable.all() and np.all(e.std < np.radians(3))  # 1-sigma at 0.5 px, one camera
+    np.testing.assert_allclose(np.degrees(e.q), np.degrees(q_true), atol=tol_deg)
+
+
+def test_reprojection_with_pixel_noise_is_accurate(setup):
+    s, model, mm, cam, T = setup
+    rng = np.random.default_rng(5)
+    q_true = np.radians(s["home_deg"]) + np.radians([2, 2, -2, 3, 1, -2, 3])
+    est = make_estimator("reprojection", mm, model.spec.lower, model.spec.upper)
+    errs = []
+    q = np.radians(s["home_deg"])
+    for _ in range(20):
+        e = est.estimate([synth(mm, cam, T, q_true, noise=0.3, rng=rng)], q)
+        q = e.q
+        errs.append(e.q - q_true)
+    rmse = np.degrees(np.sqrt(np.mean(np.square(errs[5:]), axis=0)))
+    assert np.all(rmse < 1.5), rmse
+
+
+def test_too_few_markers_is_an_error_not_a_guess(setup):
+    s, model, mm, cam, T = setup
+    obs = synth(mm, cam, T, np.radians(s["home_deg"]))
+    obs.corners = {0: obs.corners[0]}
+    obs.poses = {0: obs.poses[0]}
+    for name in ("reprojection", "full", "chained"):
+        with pytest.raises(ValueError, match="need 2"):
+            make_estimator(name, mm, model.spec.lower, model.spec.upper).estimate([obs], np.radians(s["home_deg"]))
+
+
+def test_unobservable_joints_are_flagged_and_kept(setup):
+    s, model, mm, cam, T = setup
+    q_home = np.radians(s["home_deg"])
+    obs = synth(mm, cam, T, q_home + np.radians([0, 0, 0, 0, 0, 0, 10]))
+    obs.corners = {i: obs.corners[i] for i in (0, 1)}  # nothing beyond link 4 seen
+    e = make_estimator("reprojection", mm, model.spec.lower, model.spec.upper).estimate([obs], q_home)
+    assert not e.observable[6] and e.q[6] == q_home[6] and np.isinf(e.std[6])
+
+
+def test_extrinsic_calibration_from_home(setup):
+    s, model, mm, cam, T = setup
+    q_home = np.radians(s["home_deg"])
+    obs = synth(mm, cam, T, q_home, noise=0.2, rng=np.random.default_rng(6))
+    rng = np.random.default_rng(7)
+    poses = {i: P @ __import__("visarm_core.transforms", fromlist=["make_T"]).make_T(rng.normal(0, 0.01, 3),
+                                                                                       rng.normal(0, 0.03, 3))
+             for i, P in obs.poses.items()}
+    Tc, rms = calibrate_extrinsic(mm, q_home, cam.K, obs.corners, poses)
+    assert np.linalg.norm(Tc[:3, 3] - T[:3, 3]) < 5e-3 and rms < 0.5
+
+
+def test_velocity_filter_tracks_a_ramp():
+    f = VelocityFilter(1)
+    for k in range(60):
+        q, qd = f.update(np.array([0.5 * k / 30]), k / 30)
+    assert qd[0] == pytest.approx(0.5, rel=1e-3) and q[0] == pytest.approx(0.5 * 59 / 30, abs=1e-3)
