@@ -191,6 +191,10 @@ def summary(m: dict, bag, metrics_path) -> str:
              f"(real-time factor {m['real_time_factor']})",
              "  tracking joint RMSE [deg]: " + " ".join(f"{x:.3f}" for x in tr["joint_rmse_deg"])
              + (f", final end-effector error {1000 * tr['ee_final_error_m']:.1f} mm" if tr.get("ee_final_error_m") is not None else "")]
+    es = m.get("estimation", {})
+    if es.get("joint_rmse_deg"):
+        lines.append("  estimation joint RMSE [deg]: " + " ".join(f"{x:.3f}" for x in es["joint_rmse_deg"])
+                     + f" ({es['frames_with_estimate']}/{es['frames']} frames, latency p50 {es['latency_ms']['p50']} ms)")
     for name, c in m["cameras"].items():
         lines.append(f"  camera {name}: {c['frames']}/{c['frames_expected']} frames, {c['rate_hz_measured']} Hz (sim time)")
     lines.append(f"  commands: {m['sim']['accepted_commands']} accepted, {m['sim']['rejected_commands']} rejected; "

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from visarm_core.bag import read_bag
-from visarm_core.metrics import camera_metrics, tracking_metrics
+from visarm_core.metrics import camera_metrics, rmse_deg, tracking_metrics
 from visarm_core.model import RobotModel
 from visarm_core.robots import get_robot
 from visarm_core.trajectory import make_trajectory
@@ -24,6 +24,7 @@ def metrics_from_bag(bag: Path, scenario: dict) -> dict:
     cams = {c["name"]: c for c in scenario["cameras"]}
     info_topics = {topics.camera_info_topic(n): n for n in cams}
     t_gt, q_gt, stamps, events, diag, n_cmd = [], [], {n: [] for n in cams}, [], {}, set()
+    est, frame_log, gt_by_key = {}, {}, {}
     for m in read_bag(bag):
         if m.topic == topics.GT_JOINTS:
             if t_gt and _t(m.msg.header.stamp) <= t_gt[-1]:
@@ -31,8 +32,16 @@ def metrics_from_bag(bag: Path, scenario: dict) -> dict:
             order = [list(m.msg.name).index(n) for n in spec.joint_names]
             t_gt.append(_t(m.msg.header.stamp))
             q_gt.append(np.asarray(m.msg.position)[order])
+            gt_by_key[(m.msg.header.stamp.sec, m.msg.header.stamp.nanosec)] = q_gt[-1]
         elif m.topic in info_topics:
             stamps[info_topics[m.topic]].append(_t(m.msg.header.stamp))
+            key = (m.msg.header.stamp.sec, m.msg.header.stamp.nanosec)
+            frame_log.setdefault(key, m.log_time_ns)
+        elif m.topic == topics.ESTIMATE:
+            key = (m.msg.header.stamp.sec, m.msg.header.stamp.nanosec)
+            if key not in est:
+                order = [list(m.msg.name).index(n) for n in spec.joint_names]
+                est[key] = (np.asarray(m.msg.position)[order], m.log_time_ns)
         elif m.topic == topics.JOINT_COMMANDS:
             n_cmd.add((m.msg.header.stamp.sec, m.msg.header.stamp.nanosec))
         elif m.topic == "/sim/ground_truth/events":
@@ -50,6 +59,7 @@ def metrics_from_bag(bag: Path, scenario: dict) -> dict:
         "seed": scenario["seed"],
         "duration_s": scenario["duration_s"],
         "tracking": tracking_metrics(t_gt, q_gt, traj, model),
+        "estimation": estimation_metrics(est, frame_log, gt_by_key),
         "cameras": {n: camera_metrics(stamps[n], c["rate_hz"], scenario["duration_s"], c["dropouts"])
                     for n, c in cams.items()},
         "sim": {"ticks": int(len(t_gt)), "commands_recorded": len(n_cmd), "accepted_commands": int(diag.get("accepted_commands", 0)),
@@ -57,3 +67,20 @@ def metrics_from_bag(bag: Path, scenario: dict) -> dict:
                 "sim_real_time_factor": float(diag.get("real_time_factor", 0.0))},
         "events": events,
     }
+
+
+def estimation_metrics(est: dict, frame_log: dict, gt: dict) -> dict:
+    """Estimates vs ground truth at the image stamps; latency image -> estimate (wall, recorder clock)."""
+    keys = sorted(k for k in est if k in gt)
+    out = {"frames": len(frame_log), "frames_with_estimate": len(est)}
+    if keys:
+        e = np.array([est[k][0] for k in keys])
+        g = np.array([gt[k] for k in keys])
+        out["joint_rmse_deg"] = rmse_deg(e, g)
+        out["joint_max_error_deg"] = np.degrees(np.max(np.abs(e - g), axis=0)).round(4).tolist()
+    else:
+        out["joint_rmse_deg"], out["joint_max_error_deg"] = [], []
+    lat = [(est[k][1] - frame_log[k]) / 1e6 for k in est if k in frame_log]
+    out["latency_ms"] = ({"p50": round(float(np.percentile(lat, 50)), 2), "p95": round(float(np.percentile(lat, 95)), 2)}
+                         if lat else {"p50": None, "p95": None})
+    return out

@@ -11,7 +11,20 @@
     real_time_factor: 1.0     # pace when not in lockstep (visarm up)
 /camera_sim:
   ros__parameters:
-    renderer: auto            # auto (EGL if it loads, else TinyRenderer) | egl | tiny
+    # tiny: measured here 17 ms/frame vs 49 ms for EGL (Mesa llvmpipe, 2 cores) and
+    # sharper marker corners; auto = EGL when the plugin loads, else TinyRenderer
+    renderer: tiny            # tiny | egl | auto
 /recorder:
   ros__parameters:
     compression: zstd
+/marker_tracker:
+  ros__parameters:
+    annotate_every: 1         # annotated image every N frames (only while subscribed); 0 = off
+/state_estimator:
+  ros__parameters:
+    method: reprojection      # reprojection | full | chained
+    calibration_frames: 10    # home views averaged for the camera extrinsic
+    extrinsics_file: ""       # save/load cT_0 here to reuse it across runs
+    iterations: 6             # Gauss-Newton iterations per frame
+    huber_px: 2.0
+    pixel_std: 0.5            # [px] assumed corner noise (uncertainty output)

@@ -112,11 +112,7 @@ def test_extrinsic_calibration_from_home(setup):
     s, model, mm, cam, T = setup
     q_home = np.radians(s["home_deg"])
     obs = synth(mm, cam, T, q_home, noise=0.2, rng=np.random.default_rng(6))
-    rng = np.random.default_rng(7)
-    poses = {i: P @ __import__("visarm_core.transforms", fromlist=["make_T"]).make_T(rng.normal(0, 0.01, 3),
-                                                                                       rng.normal(0, 0.03, 3))
-             for i, P in obs.poses.items()}
-    Tc, rms = calibrate_extrinsic(mm, q_home, cam.K, obs.corners, poses)
+    Tc, rms = calibrate_extrinsic(mm, q_home, cam.K, obs.corners)
     assert np.linalg.norm(Tc[:3, 3] - T[:3, 3]) < 5e-3 and rms < 0.5
 
 

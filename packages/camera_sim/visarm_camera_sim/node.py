@@ -47,7 +47,7 @@ class CameraSimNode(Node):
     def __init__(self):
         super().__init__("camera_sim")
         p = {k: self.declare_parameter(k, v).value for k, v in
-             {"scenario": "", "renderer": "auto", "lockstep": True}.items()}
+             {"scenario": "", "renderer": "tiny", "lockstep": True}.items()}
         if not p["scenario"]:
             raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
         if p["renderer"] not in ("auto", "egl", "tiny"):
@@ -65,6 +65,7 @@ class CameraSimNode(Node):
                 "pub_info": self.create_publisher(CameraInfo, topics.camera_info_topic(c["name"]), topics.SENSOR)})
         self._pending: dict[int, dict] = {}
         self.last_image_stamp = None
+        self.images_sent = 0  # cumulative, announced in lockstep acks
         self.render_s = 0.0
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.RELIABLE)
         subs = [self.create_subscription(JointState, topics.GT_JOINTS, self.on_joints, topics.RELIABLE),
@@ -100,7 +101,7 @@ class CameraSimNode(Node):
             if in_dropout(t, c["cfg"]["dropouts"]):
                 continue
             self.publish_frame(c, t, js.header.stamp)
-        self.lockstep.done(js.header.stamp, self.last_image_stamp)
+        self.lockstep.done(js.header.stamp, self.last_image_stamp, outputs=self.images_sent)
 
     def publish_frame(self, c: dict, t: float, stamp) -> None:
         t0 = time.perf_counter()
@@ -116,6 +117,7 @@ class CameraSimNode(Node):
         c["pub_info"].publish(info)
         c["pub_img"].publish(img)
         c["frames"] += 1
+        self.images_sent += 1
         self.render_s += time.perf_counter() - t0
         self.last_image_stamp = stamp
         n = sum(x["frames"] for x in self.cams)

@@ -4,13 +4,19 @@ Modes (``controller.mode`` in the scenario):
 
 * ``open_loop`` — the reference is sent straight as position commands
   (no estimates: the arm's own servo does the tracking).
+* ``kinematic`` — closed loop on the camera estimates (METHOD.md section 1),
+  position-commanded: joint space ``qd_ref = Kp (q_des - q~) + qd_des`` or
+  Cartesian ``qd_ref = J^+(q~) (Kp e + yd_des) - Kd qd~`` with
+  ``e = y_des - f(q~)``, then ``q_cmd = q~ + horizon_s * qd_ref`` (the servo
+  turns a position offset into velocity: ``horizon_s`` = 1 / servo gain makes
+  it realise ``qd_ref``), within velocity and joint limits.
+  **Safety**: before the first estimate, or when the newest estimate is older
+  than ``stale_timeout_s``, the command holds the last good estimate (never
+  extrapolates); it resumes by itself when fresh estimates return.
 
-Every tick (``/sim/lockstep/tick``) the node publishes the reference at
-the tick time on ``/controller/reference`` (q_des [rad], qd_des [rad/s]) and
-a command on ``/arm/joint_commands`` stamped with the tick time, clipped
-to the joint limits and to the velocity limit over one tick.
-
-Parameters: ``scenario`` (path), ``lockstep`` (true).
+Every tick the node publishes the reference (``/controller/reference``) and
+a command (``/arm/joint_commands``) stamped with the tick time.
+Core: :mod:`visarm_core.kinematic_control`.
 """
 from __future__ import annotations
 
@@ -19,51 +25,90 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from visarm_core.kinematic_control import KinematicController
+from visarm_core.model import RobotModel
 from visarm_core.robots import get_robot
 from visarm_core.scenario import load_scenario
 from visarm_core.trajectory import make_trajectory
 from visarm_ros import topics
 from visarm_ros.convert import from_time, joint_state, stamp_ns
-from visarm_ros.lockstep import LockstepParticipant
+from visarm_ros.lockstep import LockstepParticipant, UpstreamGate
 from visarm_ros.node_main import ConfigError, run
 
 
 class ControllerNode(Node):
-    """Reference -> commands, at the simulator's tick."""
+    """Reference (+ estimates) -> commands, at the simulator's tick."""
 
     def __init__(self):
         super().__init__("controller")
-        p = {k: self.declare_parameter(k, v).value for k, v in {"scenario": "", "lockstep": True}.items()}
+        p = {k: self.declare_parameter(k, v).value for k, v in
+             {"scenario": "", "lockstep": True, "upstream": "state_estimator"}.items()}
         if not p["scenario"]:
             raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
         self.scenario = load_scenario(p["scenario"])
         self.spec = get_robot(self.scenario["robot"])
-        self.mode = self.scenario["controller"]["mode"]
-        self.traj = make_trajectory(self.scenario)
+        cfg = self.scenario["controller"]
+        self.mode = cfg["mode"]
+        model = RobotModel(self.spec)
+        self.traj = make_trajectory(self.scenario, model)
         self.names = list(self.spec.joint_names)
-        self.dt = 1.0 / self.scenario["controller"]["rate_hz"]
+        self.dt = 1.0 / cfg["rate_hz"]
         self.q_prev = np.radians(self.scenario["home_deg"])
+        self.kin = KinematicController(model, self.traj, cfg, self.q_prev)
         self.last_tick = -1
+        self.pending = None  # tick waiting for the estimator (lockstep)
         self.pub_cmd = self.create_publisher(JointState, topics.JOINT_COMMANDS, topics.RELIABLE)
         self.pub_ref = self.create_publisher(JointState, topics.REFERENCE, topics.RELIABLE)
         sub = self.create_subscription(Clock, topics.TICK, self.on_tick, topics.LATCHED)
         self.lockstep = LockstepParticipant(self, enabled=p["lockstep"], wait_for=[sub])
-        self.get_logger().info(f"mode {self.mode}, trajectory {self.scenario['trajectory']['type']}")
+        self.gate = None
+        if self.mode == "kinematic":
+            self.create_subscription(JointState, topics.ESTIMATE, self.on_estimate, topics.RELIABLE)
+            if p["lockstep"]:
+                self.gate = UpstreamGate(self, [p["upstream"]], lambda stamp: self.try_step())
+        self.get_logger().info(f"mode {self.mode}" + (f" ({cfg['space']} space)" if self.mode == "kinematic" else "")
+                               + f", trajectory {self.scenario['trajectory']['type']}")
+
+    def on_estimate(self, msg: JointState) -> None:
+        try:
+            order = [list(msg.name).index(n) for n in self.names]
+            q, qd = np.array(msg.position)[order], np.array(msg.velocity)[order]
+        except (ValueError, IndexError):
+            self.get_logger().warn("malformed estimate ignored", throttle_duration_sec=2.0)
+            q = None
+        if q is not None:
+            self.kin.set_estimate(from_time(msg.header.stamp), q, qd)
+        if self.gate:
+            self.gate.processed(self.gate.upstream[0])
 
     def on_tick(self, msg: Clock) -> None:
         ns = stamp_ns(msg.clock)
         if ns <= self.last_tick:  # a re-sent tick: answer again, compute nothing new
             self.lockstep.done(msg.clock, msg.clock)
             return
-        self.last_tick = ns
-        t = from_time(msg.clock)
+        self.pending = msg.clock
+        self.try_step()
+
+    def try_step(self) -> None:
+        if self.pending is None:
+            return
+        ns = stamp_ns(self.pending)
+        if self.gate is not None and self.gate.last_ready < ns:
+            return  # the estimate for this tick is not in yet
+        stamp, self.pending, self.last_tick = self.pending, None, ns
+        t = from_time(stamp)
         q_des, qd_des = self.traj.sample(t)
         self.pub_ref.publish(joint_state(self.names, t, q_des, qd_des, frame_id="reference"))
-        q_cmd = self.open_loop(t)
+        if self.mode == "open_loop":
+            q_cmd = self.open_loop(t)
+        else:
+            q_cmd, event = self.kin.command(t)
+            if event:
+                self.get_logger().warn(event) if "hold" in event else self.get_logger().info(event)
         cmd = joint_state(self.names, t, position=q_cmd)
-        cmd.header.stamp = msg.clock
+        cmd.header.stamp = stamp
         self.pub_cmd.publish(cmd)
-        self.lockstep.done(msg.clock, msg.clock)
+        self.lockstep.done(stamp, stamp)
 
     def open_loop(self, t: float) -> np.ndarray:
         """Reference one tick ahead, within joint and velocity limits [rad]."""

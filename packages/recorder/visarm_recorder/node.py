@@ -42,7 +42,9 @@ def topic_list(scenario: dict, images: bool) -> list[tuple[str, str, str]]:
     out = []
     for t in topics.TOPICS:
         if "<cam>" in t.name:
-            if images or "camera_info" in t.name:
+            if "image_annotated" in t.name:
+                continue  # operators' view: published only while someone watches it
+            if images or "image_raw" not in t.name:
                 out += [(t.name.replace("<cam>", c["name"]), t.type, t.qos) for c in scenario["cameras"]]
         elif t.name != topics.TICK and t.name != topics.ACK:
             out.append((t.name, t.type, t.qos))

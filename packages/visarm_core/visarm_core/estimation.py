@@ -311,13 +311,15 @@ def make_estimator(name: str, mm: MarkerModel, lower, upper, **kw) -> Estimator:
 
 
 def calibrate_extrinsic(mm: MarkerModel, q_home: np.ndarray, K: np.ndarray, corners: dict[int, np.ndarray],
-                        poses: dict[int, np.ndarray], iterations: int = 20) -> tuple[np.ndarray, float]:
+                        iterations: int = 20) -> tuple[np.ndarray, float]:
     """Camera <- base transform from one view of the arm at its known home ``q``.
 
-    Initial guess from the markers' PnP poses (``cT_0 = cM_i 0T_i^-1``, the
-    best one by reprojection), refined by Gauss-Newton on all corners over the
-    6-DOF camera pose. Returns ``(T_cam_base, rms_px)``.
+    Candidates ``cT_0 = cM_i 0T_i^-1`` from both planar-PnP solutions of every
+    marker (so no flip decision is needed); the one with the lowest
+    reprojection error over all corners is refined by Gauss-Newton on all
+    corners over the 6-DOF camera pose. Returns ``(T_cam_base, rms_px)``.
     """
+    import cv2
     ids = [i for i in corners if i in mm.link]
     if not ids:
         raise ValueError("no known marker visible for extrinsic calibration")
@@ -329,9 +331,14 @@ def calibrate_extrinsic(mm: MarkerModel, q_home: np.ndarray, K: np.ndarray, corn
         uv, _ = project(K, T, P)
         return float(np.sqrt(np.mean(np.sum((uv - uv_obs) ** 2, 1))))
 
-    cands = [poses[i] @ np.linalg.inv(T_bm[i]) for i in ids if i in poses]
-    if not cands:
-        raise ValueError("no unambiguous marker pose for the initial extrinsic")
+    cands = []
+    for i in ids:
+        _, rvecs, tvecs, _ = cv2.solvePnPGeneric(mm.corners_marker[i], np.asarray(corners[i], float), K, np.zeros(5),
+                                                 flags=cv2.SOLVEPNP_IPPE_SQUARE)
+        for rv, tv in zip(rvecs, tvecs):
+            Tm = np.eye(4)
+            Tm[:3, :3], Tm[:3, 3] = cv2.Rodrigues(rv)[0], np.asarray(tv).ravel()
+            cands.append(Tm @ np.linalg.inv(T_bm[i]))
     T = min(cands, key=rms)
     for _ in range(iterations):
         uv, D = project(K, T, P)

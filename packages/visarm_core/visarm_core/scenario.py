@@ -25,7 +25,7 @@ class ScenarioError(ValueError):
 
 
 _REQUIRED = object()
-CONTROLLER_MODES = ("open_loop",)
+CONTROLLER_MODES = ("open_loop", "kinematic")
 TRAJECTORY_TYPES = ("sinusoid", "waypoints", "circle", "hold")
 MARKER_DICTIONARIES = ("DICT_4X4_50", "DICT_4X4_100", "DICT_5X5_50", "DICT_6X6_50", "DICT_ARUCO_ORIGINAL")
 
@@ -233,7 +233,8 @@ def validate_scenario(d: Any, source: str = "<scenario>") -> dict:
     """
     top = {"name": _REQUIRED, "robot": _REQUIRED, "duration_s": _REQUIRED, "seed": 0, "home_deg": None,
            "cameras": None, "markers": None, "marker_dictionary": "DICT_4X4_50",
-           "trajectory": None, "controller": None, "environment": None, "description": ""}
+           "trajectory": None, "controller": None, "environment": None, "description": "",
+           "home_hold_s": 0.5}
     try:
         s = _fields(source, d, top)
         s["name"] = _str(f"{source}: name", s["name"])
@@ -248,6 +249,7 @@ def validate_scenario(d: Any, source: str = "<scenario>") -> dict:
             if not lo <= math.radians(v) <= hi:
                 raise ScenarioError(f"{source}: home_deg[{i}]: {v} deg is outside the joint limits")
         s["description"] = str(s["description"])
+        s["home_hold_s"] = _num(f"{source}: home_hold_s", s["home_hold_s"], 0, s["duration_s"])
         cams = s["cameras"] if s["cameras"] is not None else [spec.default_camera]
         s["cameras"] = _list(f"{source}: cameras", cams, lambda w, c: _camera(w, c, {}))
         if not s["cameras"]:
@@ -264,9 +266,17 @@ def validate_scenario(d: Any, source: str = "<scenario>") -> dict:
         if len(set(ids)) != len(ids):
             raise ScenarioError(f"{source}: markers: duplicate marker ids {ids}")
         s["trajectory"] = _trajectory(f"{source}: trajectory", s["trajectory"], n, s["duration_s"])
-        c = _fields(f"{source}: controller", s["controller"] or {}, {"mode": "open_loop", "rate_hz": 100.0})
+        c = _fields(f"{source}: controller", s["controller"] or {},
+                    {"mode": "open_loop", "rate_hz": 100.0, "space": "joint", "kp": 4.0, "kd": 0.0,
+                     "horizon_s": 0.0667, "stale_timeout_s": 0.1})
         c["mode"] = _str(f"{source}: controller.mode", c["mode"], CONTROLLER_MODES)
+        c["space"] = _str(f"{source}: controller.space", c["space"], ("joint", "cartesian"))
         c["rate_hz"] = _num(f"{source}: controller.rate_hz", c["rate_hz"], 1, 1000)
+        c["kp"] = _num(f"{source}: controller.kp", c["kp"], 0)
+        c["kd"] = _num(f"{source}: controller.kd", c["kd"], 0)
+        c["horizon_s"] = _num(f"{source}: controller.horizon_s", c["horizon_s"], 0, 1, strict_lo=True)
+        c["stale_timeout_s"] = _num(f"{source}: controller.stale_timeout_s", c["stale_timeout_s"], 0, 10,
+                                    strict_lo=True)
         s["controller"] = c
         s["environment"] = _environment(f"{source}: environment", s["environment"], n, links, s["duration_s"])
     except KeyError as e:  # unknown robot from get_robot

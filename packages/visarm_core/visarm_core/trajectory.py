@@ -102,7 +102,27 @@ def circle_points(center, radius, normal, period, times, start=None) -> np.ndarr
     return c + radius * (np.cos(ph)[:, None] * u + np.sin(ph)[:, None] * v)
 
 
+class Delayed(Trajectory):
+    """Hold ``q0`` until ``t0`` [s], then play ``inner`` from its own time 0."""
+
+    def __init__(self, inner: Trajectory, t0: float, q0: np.ndarray):
+        self.inner, self.t0, self.q0 = inner, float(t0), np.asarray(q0, float)
+
+    def sample(self, t):
+        if t < self.t0:
+            return self.q0.copy(), np.zeros_like(self.q0)
+        return self.inner.sample(t - self.t0)
+
+
 def make_trajectory(scenario: dict, model=None) -> Trajectory:
+    """The scenario's reference: home for ``home_hold_s`` (the start-up view the
+    estimator calibrates its cameras from), then ``trajectory`` from its time 0."""
+    inner = _make(scenario, model)
+    t0 = scenario.get("home_hold_s", 0.0)
+    return Delayed(inner, t0, np.radians(scenario["home_deg"])) if t0 > 0 else inner
+
+
+def _make(scenario: dict, model=None) -> Trajectory:
     """Build the reference of a validated scenario (``scenario['trajectory']``).
 
     ``model`` (a :class:`visarm_core.model.RobotModel`) is needed for

@@ -49,13 +49,18 @@ class LockstepParticipant:
         msg.header.frame_id = "ready"
         self.pub.publish(msg)
 
-    def done(self, tick_stamp, last_output_stamp=None) -> None:
-        """Acknowledge the tick stamped ``tick_stamp`` (a builtin Time)."""
+    def done(self, tick_stamp, last_output_stamp=None, outputs: int | None = None) -> None:
+        """Acknowledge the tick stamped ``tick_stamp`` (a builtin Time).
+
+        ``outputs``: cumulative number of data messages published so far, for
+        downstream participants that must have received them (see :class:`UpstreamGate`).
+        """
         self.started = True
         if not self.enabled:
             return
         msg = TimeReference(source=self.name)
-        msg.header.frame_id, msg.header.stamp = "done", tick_stamp
+        msg.header.frame_id = "done" if outputs is None else f"done:{outputs}"
+        msg.header.stamp = tick_stamp
         if last_output_stamp is not None:
             msg.time_ref = last_output_stamp
         else:
@@ -82,7 +87,7 @@ class LockstepCoordinator:
         if msg.source not in self.done_ns:
             return
         self.ready.add(msg.source)
-        if msg.header.frame_id == "done":
+        if msg.header.frame_id.startswith("done"):
             self.done_ns[msg.source] = max(self.done_ns[msg.source], stamp_ns(msg.header.stamp))
             self.output_ns[msg.source] = max(self.output_ns[msg.source], stamp_ns(msg.time_ref))
         if self._on_ack:
@@ -105,3 +110,67 @@ def _wall(node: Node):
     from rclpy.clock import Clock, ClockType
 
     return Clock(clock_type=ClockType.STEADY_TIME)
+
+
+class UpstreamGate:
+    """A participant downstream of other participants (tracker after camera, ...).
+
+    It is done with tick ``k`` when every upstream node has acknowledged ``k``
+    and every data message those acks announce (the ``done:<count>``
+    cumulative count) has been received and processed here. ``on_ready(stamp)``
+    is called once per such tick, in order. A message lost in transport must
+    not stall the run: after ``timeout_s`` of wall time the gate proceeds and
+    logs a warning.
+    """
+
+    def __init__(self, node: Node, upstream: list[str], on_ready, timeout_s: float = 3.0):
+        self.node, self.upstream, self.on_ready, self.timeout_s = node, list(upstream), on_ready, timeout_s
+        self.acked: dict[str, tuple[int, int]] = {u: (-1, 0) for u in self.upstream}  # tick ns, count
+        self.stamps: dict[int, object] = {}
+        self.received: dict[str, int] = {u: 0 for u in self.upstream}
+        self.last_ready = -1
+        self._waiting_since = None
+        node.create_subscription(TimeReference, topics.ACK, self._ack, topics.RELIABLE)
+        node.create_timer(0.5, self._watchdog, clock=_wall(node))
+
+    def _ack(self, msg: TimeReference) -> None:
+        if msg.source not in self.acked or not msg.header.frame_id.startswith("done"):
+            return
+        ns = stamp_ns(msg.header.stamp)
+        parts = msg.header.frame_id.split(":")
+        count = int(parts[1]) if len(parts) > 1 else 0
+        old = self.acked[msg.source]
+        self.acked[msg.source] = (max(old[0], ns), max(old[1], count))
+        self.stamps[ns] = msg.header.stamp
+        self.check()
+
+    def processed(self, upstream: str) -> None:
+        """Count one data message from ``upstream`` as received and processed."""
+        self.received[upstream] += 1
+        self.check()
+
+    def check(self, force: bool = False) -> None:
+        tick = min(a[0] for a in self.acked.values())
+        if tick <= self.last_ready:
+            return
+        if not force and any(self.received[u] < self.acked[u][1] for u in self.upstream):
+            if self._waiting_since is None:
+                import time
+
+                self._waiting_since = time.monotonic()
+            return
+        self._waiting_since = None
+        self.last_ready = tick
+        stamp = self.stamps.get(tick)
+        self.stamps = {k: v for k, v in self.stamps.items() if k > tick}
+        self.on_ready(stamp)
+
+    def _watchdog(self) -> None:
+        import time
+
+        if self._waiting_since is not None and time.monotonic() - self._waiting_since > self.timeout_s:
+            missing = {u: self.acked[u][1] - self.received[u] for u in self.upstream}
+            self.node.get_logger().warn(f"lockstep: messages never arrived from {missing}; going on without them")
+            for u in self.upstream:
+                self.received[u] = max(self.received[u], self.acked[u][1])
+            self.check(force=True)

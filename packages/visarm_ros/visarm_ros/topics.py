@@ -33,6 +33,9 @@ TICK = "/sim/lockstep/tick"
 ACK = "/sim/lockstep/ack"
 DIAGNOSTICS = "/diagnostics"
 CLOCK_TOPIC = "/clock"
+ESTIMATE = "/state_estimator/joint_states"
+ESTIMATE_STD = "/state_estimator/joint_std"
+EXTRINSICS = "/state_estimator/extrinsics"
 
 
 def image_topic(camera: str) -> str:
@@ -43,6 +46,26 @@ def image_topic(camera: str) -> str:
 def camera_info_topic(camera: str) -> str:
     """CameraInfo topic of a camera."""
     return f"/cameras/{camera}/camera_info"
+
+
+def marker_poses_topic(camera: str) -> str:
+    """Per-camera marker poses (PoseArray, scenario marker order)."""
+    return f"/cameras/{camera}/marker_poses"
+
+
+def marker_corners_topic(camera: str) -> str:
+    """Per-camera refined marker corners (PolygonStamped)."""
+    return f"/cameras/{camera}/marker_corners"
+
+
+def tracker_info_topic(camera: str) -> str:
+    """CameraInfo the tracker used for a frame (reliable, same stamp as the detections)."""
+    return f"/cameras/{camera}/marker_camera_info"
+
+
+def annotated_topic(camera: str) -> str:
+    """Per-camera annotated image for operators."""
+    return f"/cameras/{camera}/image_annotated"
 
 
 @dataclass(frozen=True)
@@ -72,6 +95,20 @@ TOPICS: tuple[TopicSpec, ...] = (
               "rgb8 image, stamped in sim time, frame_id <cam>_optical"),
     TopicSpec("/cameras/<cam>/camera_info", "sensor_msgs/msg/CameraInfo", "sensor", "camera_sim", "recorder (later: marker_tracker)",
               "K, P, plumb_bob with zero distortion"),
+    TopicSpec("/cameras/<cam>/marker_poses", "geometry_msgs/msg/PoseArray", "reliable", "marker_tracker",
+              "state_estimator, recorder", "one pose per configured marker (scenario order); zero quaternion = not seen"),
+    TopicSpec("/cameras/<cam>/marker_corners", "geometry_msgs/msg/PolygonStamped", "reliable", "marker_tracker",
+              "state_estimator, recorder", "4 corners [px] per configured marker; z = id, or -1 if not seen"),
+    TopicSpec("/cameras/<cam>/marker_camera_info", "sensor_msgs/msg/CameraInfo", "reliable", "marker_tracker",
+              "state_estimator", "the CameraInfo each detection used (same stamp)"),
+    TopicSpec("/cameras/<cam>/image_annotated", "sensor_msgs/msg/Image", "sensor", "marker_tracker", "operators",
+              "detections, marker axes, estimated skeleton"),
+    TopicSpec(ESTIMATE, "sensor_msgs/msg/JointState", "reliable", "state_estimator", "controller, recorder",
+              "estimated q [rad], qd [rad/s], stamped with the image time; only fresh estimates"),
+    TopicSpec(ESTIMATE_STD, "sensor_msgs/msg/JointState", "reliable", "state_estimator", "recorder",
+              "position = 1-sigma [rad], velocity = 1-sigma [rad/s], effort = 1 observable / 0 not"),
+    TopicSpec(EXTRINSICS, "geometry_msgs/msg/PoseArray", "latched", "state_estimator", "marker_tracker, recorder",
+              "camera <- base transform per camera (scenario camera order), from the home view"),
     TopicSpec(JOINT_COMMANDS, "sensor_msgs/msg/JointState", "reliable", "controller", "sim_hardware, recorder",
               "position [rad] or effort [N m] command, header.stamp = tick it answers"),
     TopicSpec(REFERENCE, "sensor_msgs/msg/JointState", "reliable", "controller", "recorder",

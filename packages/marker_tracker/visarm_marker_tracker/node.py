@@ -1,0 +1,184 @@
+"""marker_tracker — detects the configured ArUco markers in every camera.
+
+Per camera it subscribes to ``image_raw`` + ``camera_info`` (sensor QoS) and
+publishes, stamped with the image stamp and frame:
+
+* ``/cameras/<cam>/marker_poses`` (``geometry_msgs/PoseArray``): one pose per
+  configured marker, **in the scenario's marker order**; a marker not seen,
+  or whose planar flip could not be resolved, has the all-zero quaternion
+  (0, 0, 0, 0) — not a rotation, so it cannot be mistaken for a pose.
+* ``/cameras/<cam>/marker_corners`` (``geometry_msgs/PolygonStamped``): 4
+  points per configured marker in the same order, ``x, y`` = refined corner
+  [px] (top-left, top-right, bottom-right, bottom-left), ``z`` = the marker
+  id when seen, -1 when not.
+* ``/cameras/<cam>/marker_camera_info`` (``sensor_msgs/CameraInfo``,
+  reliable): the CameraInfo the detections were computed with, so the
+  estimator gets intrinsics with every frame, reliably.
+* ``/cameras/<cam>/image_annotated`` (``sensor_msgs/Image``, every
+  ``annotate_every``-th frame, 0 = off): detections, marker axes and the
+  estimated arm skeleton reprojected.
+
+Core: :mod:`visarm_core.tracking`.
+"""
+from __future__ import annotations
+
+import time
+
+import cv2
+import numpy as np
+from geometry_msgs.msg import Point32, PolygonStamped, Pose, PoseArray
+from rclpy.node import Node
+from sensor_msgs.msg import CameraInfo, Image, JointState
+
+from visarm_core.model import RobotModel
+from visarm_core.robots import get_robot
+from visarm_core.scenario import load_scenario
+from visarm_core.tracking import MarkerTracker
+from visarm_ros import topics
+from visarm_ros.convert import T_from_pose, image_from_rgb, pose_from_T, rgb_from_image, stamp_ns
+from visarm_ros.lockstep import LockstepParticipant, UpstreamGate
+from visarm_ros.node_main import ConfigError, run
+
+
+class MarkerTrackerNode(Node):
+    """Images -> marker poses and corners."""
+
+    def __init__(self):
+        super().__init__("marker_tracker")
+        p = {k: self.declare_parameter(k, v).value for k, v in
+             {"scenario": "", "lockstep": True, "annotate_every": 1, "upstream": "camera_sim"}.items()}
+        if not p["scenario"]:
+            raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
+        self.scenario = load_scenario(p["scenario"])
+        self.markers = self.scenario["markers"]
+        self.sizes = {m["id"]: m["size_m"] for m in self.markers}
+        self.annotate_every = int(p["annotate_every"])
+        self.model = RobotModel(get_robot(self.scenario["robot"]))
+        self.cams = {}
+        for c in self.scenario["cameras"]:
+            n = c["name"]
+            self.cams[n] = {
+                "tracker": None, "K": None, "frames": 0, "infos": {}, "waiting": {},
+                "pub_poses": self.create_publisher(PoseArray, topics.marker_poses_topic(n), topics.RELIABLE),
+                "pub_corners": self.create_publisher(PolygonStamped, topics.marker_corners_topic(n), topics.RELIABLE),
+                "pub_annot": self.create_publisher(Image, topics.annotated_topic(n), topics.SENSOR),
+                "pub_info": self.create_publisher(CameraInfo, topics.tracker_info_topic(n), topics.RELIABLE)}
+            self.create_subscription(CameraInfo, topics.camera_info_topic(n), self._info_cb(n), topics.SENSOR)
+            self.create_subscription(Image, topics.image_topic(n), self._image_cb(n), topics.SENSOR)
+        self.estimate = None
+        self.extrinsics: dict[str, np.ndarray] = {}
+        self.create_subscription(JointState, topics.ESTIMATE, lambda m: setattr(self, "estimate", m), topics.RELIABLE)
+        self.create_subscription(PoseArray, topics.EXTRINSICS, self.on_extrinsics, topics.LATCHED)
+        self.outputs = 0
+        self.cpu_ms: list[float] = []
+        self.lockstep = LockstepParticipant(self, enabled=p["lockstep"])
+        self.gate = UpstreamGate(self, [p["upstream"]], self.on_tick_done) if p["lockstep"] else None
+        self.get_logger().info(f"tracking {len(self.markers)} markers ({self.scenario['marker_dictionary']}) "
+                               f"in {len(self.cams)} camera(s)")
+
+    def _info_cb(self, name):
+        def cb(msg: CameraInfo) -> None:
+            c = self.cams[name]
+            key = stamp_ns(msg.header.stamp)
+            c["infos"][key] = msg
+            for k in [k for k in c["infos"] if k < key - 2_000_000_000]:
+                del c["infos"][k]
+            if key in c["waiting"]:
+                self._handle(name, c["waiting"].pop(key), msg)
+        return cb
+
+    def _image_cb(self, name):
+        def cb(msg: Image) -> None:
+            """Images are processed with the CameraInfo of the same stamp (exact-time pairing)."""
+            c = self.cams[name]
+            info = c["infos"].get(stamp_ns(msg.header.stamp))
+            if info is None:
+                c["waiting"][stamp_ns(msg.header.stamp)] = msg
+                return
+            self._handle(name, msg, info)
+        return cb
+
+    def _handle(self, name: str, msg: Image, info: CameraInfo) -> None:
+        c = self.cams[name]
+        K = np.array(info.k, float).reshape(3, 3)
+        if c["K"] is None or not np.allclose(K, c["K"]):
+            if not np.all(np.isfinite(K)) or K[0, 0] <= 0 or K[2, 2] != 1.0:
+                self.get_logger().warn(f"{name}: invalid camera_info K {K.ravel().tolist()}; image dropped")
+                K = None
+            else:
+                c["K"] = K
+                c["tracker"] = MarkerTracker(self.scenario["marker_dictionary"], self.sizes, K,
+                                             np.array(info.d, float) if len(info.d) else None)
+        if K is not None:
+            try:
+                self.process(name, msg, info)
+            except ValueError as e:
+                self.get_logger().warn(f"{name}: bad image dropped: {e}")
+        if self.gate:
+            self.gate.processed(self.gate.upstream[0])
+
+    def process(self, name: str, msg: Image, info: CameraInfo) -> None:
+        c = self.cams[name]
+        t0 = time.perf_counter()
+        rgb = rgb_from_image(msg)
+        det = c["tracker"].detect(rgb)
+        poses = PoseArray(header=msg.header)
+        poly = PolygonStamped(header=msg.header)
+        for m in self.markers:
+            d = det.get(m["id"])
+            if d is not None and not d.ambiguous:
+                poses.poses.append(pose_from_T(d.T_cam_marker))
+            else:
+                pz = Pose()
+                pz.orientation.w = 0.0  # all-zero quaternion: "no pose"
+                poses.poses.append(pz)
+            for k in range(4):
+                if d is not None:
+                    poly.polygon.points.append(Point32(x=float(d.corners[k, 0]), y=float(d.corners[k, 1]),
+                                                       z=float(m["id"])))
+                else:
+                    poly.polygon.points.append(Point32(x=0.0, y=0.0, z=-1.0))
+        c["pub_info"].publish(info)
+        c["pub_corners"].publish(poly)
+        c["pub_poses"].publish(poses)
+        self.outputs += 1
+        self.cpu_ms.append(1000 * (time.perf_counter() - t0))
+        c["frames"] += 1
+        if self.annotate_every > 0 and c["frames"] % self.annotate_every == 0 and c["pub_annot"].get_subscription_count():
+            c["pub_annot"].publish(self.annotate(name, rgb, det, msg))
+
+    def on_extrinsics(self, msg: PoseArray) -> None:
+        for c, pose in zip(self.scenario["cameras"], msg.poses):
+            self.extrinsics[c["name"]] = T_from_pose(pose)
+
+    def annotate(self, name, rgb, det, msg) -> Image:
+        img = np.ascontiguousarray(rgb.copy())
+        K = self.cams[name]["K"]
+        for d in det.values():
+            cv2.polylines(img, [d.corners.astype(np.int32)], True, (255, 0, 0) if d.ambiguous else (0, 255, 0), 1)
+            rvec = cv2.Rodrigues(d.T_cam_marker[:3, :3])[0]
+            cv2.drawFrameAxes(img, K, np.zeros(5), rvec, d.T_cam_marker[:3, 3], self.sizes[d.marker_id] * 0.75, 1)
+        T = self.extrinsics.get(name)
+        if self.estimate is not None and T is not None:
+            q = np.array(self.estimate.position)
+            pts = [self.model.frame_pose(q, link)[:3, 3] for link in self.model.spec.link_names]
+            pc = np.array(pts) @ T[:3, :3].T + T[:3, 3]
+            uv = (pc @ K.T)[:, :2] / pc[:, 2:3]
+            cv2.polylines(img, [uv.astype(np.int32)], False, (255, 200, 0), 2)
+        out = image_from_rgb(img, 0.0, msg.header.frame_id)
+        out.header = msg.header
+        return out
+
+    def on_tick_done(self, stamp) -> None:
+        self.lockstep.done(stamp, None, outputs=self.outputs)
+
+    def close(self) -> None:
+        if self.cpu_ms:
+            a = np.array(self.cpu_ms)
+            print(f"[INFO] marker_tracker: {len(a)} frames, CPU per frame p50 {np.median(a):.2f} ms, "
+                  f"p95 {np.percentile(a, 95):.2f} ms")
+
+
+def main(argv=None) -> int:
+    """Entry point: ``python -m visarm_marker_tracker --ros-args -p scenario:=FILE``."""
+    return run(MarkerTrackerNode, argv)

@@ -1,0 +1,1 @@
+"""state_estimator node: joint angles from marker observations (see node.py)."""

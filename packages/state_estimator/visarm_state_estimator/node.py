@@ -1,0 +1,277 @@
+"""state_estimator — joint angles and velocities of the encoderless arm from the cameras.
+
+Subscribes to every camera's ``marker_corners`` and ``marker_poses``; at
+start-up recovers each camera's extrinsic ``cT_0`` from the first view, in
+which the arm is at its known home (METHOD.md section 1; saved to / loaded
+from ``extrinsics_file`` when given, so it is re-usable across runs), then
+per frame fuses all cameras with the chosen estimator (parameter
+``method``: ``reprojection`` | ``full`` | ``chained``) and publishes:
+
+* ``/state_estimator/joint_states`` — position [rad] and velocity [rad/s]
+  (alpha-beta filter), stamped with the image time. Never NaN. When too few
+  markers are seen (or images stop), **nothing** is published: consumers
+  judge freshness by the stamp.
+* ``/state_estimator/joint_std`` — 1-sigma per joint; joints the view cannot
+  observe are flagged (effort 0) and keep their previous value.
+* ``/state_estimator/extrinsics`` (latched) — cT_0 per camera.
+
+Recovery: after a loss the solve restarts from the last good estimate; if
+its reprojection error stays above ``reinit_px``, a coarse global search
+(several starts) picks the best.
+
+Core: :mod:`visarm_core.estimation`.
+"""
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+from geometry_msgs.msg import PolygonStamped, PoseArray
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from visarm_core.estimation import (ESTIMATORS, MarkerModel, Observation, VelocityFilter, calibrate_extrinsic,
+                                    make_estimator)
+from visarm_core.model import RobotModel
+from visarm_core.robots import get_robot
+from visarm_core.scenario import load_scenario
+from visarm_ros import topics
+from visarm_ros.convert import T_from_pose, from_time, joint_state, pose_from_T, stamp_ns
+from visarm_ros.lockstep import LockstepParticipant, UpstreamGate
+from visarm_ros.node_main import ConfigError, run
+
+
+def corners_from_msg(msg: PolygonStamped, marker_ids: list[int]) -> dict[int, np.ndarray]:
+    """``{id: 4x2}`` of the markers seen in a marker_corners message (layout: see marker_tracker)."""
+    pts = msg.polygon.points
+    if len(pts) != 4 * len(marker_ids):
+        raise ValueError(f"marker_corners has {len(pts)} points, expected {4 * len(marker_ids)}")
+    out = {}
+    for k, mid in enumerate(marker_ids):
+        p = pts[4 * k: 4 * k + 4]
+        if all(int(round(x.z)) == mid for x in p):
+            c = np.array([[x.x, x.y] for x in p], float)
+            if np.all(np.isfinite(c)):
+                out[mid] = c
+    return out
+
+
+def poses_from_msg(msg: PoseArray, marker_ids: list[int]) -> dict[int, np.ndarray]:
+    """``{id: T_cam_marker}`` of the valid poses (non-zero quaternion) of a marker_poses message."""
+    if len(msg.poses) != len(marker_ids):
+        raise ValueError(f"marker_poses has {len(msg.poses)} poses, expected {len(marker_ids)}")
+    out = {}
+    for mid, p in zip(marker_ids, msg.poses):
+        o = p.orientation
+        n = math.sqrt(o.x**2 + o.y**2 + o.z**2 + o.w**2)
+        if abs(n - 1.0) < 1e-3:
+            out[mid] = T_from_pose(p)
+    return out
+
+
+class StateEstimatorNode(Node):
+    """Marker observations -> joint state estimate."""
+
+    def __init__(self):
+        super().__init__("state_estimator")
+        p = {k: self.declare_parameter(k, v).value for k, v in {
+            "scenario": "", "method": "reprojection", "lockstep": True, "upstream": "marker_tracker",
+            "extrinsics_file": "", "min_markers": 2, "iterations": 6, "huber_px": 2.0, "pixel_std": 0.5,
+            "reinit_px": 5.0, "alpha": 0.6, "beta": 0.15, "calibration_frames": 10}.items()}
+        if not p["scenario"]:
+            raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
+        if p["method"] not in ESTIMATORS:
+            raise ConfigError(f"parameter 'method' must be one of {', '.join(ESTIMATORS)}, got '{p['method']}'")
+        self.p = p
+        self.scenario = load_scenario(p["scenario"])
+        self.spec = get_robot(self.scenario["robot"])
+        self.names = list(self.spec.joint_names)
+        self.marker_ids = [m["id"] for m in self.scenario["markers"]]
+        self.mm = MarkerModel(RobotModel(self.spec), self.scenario["markers"])
+        kw = {"min_markers": p["min_markers"]}
+        if p["method"] == "reprojection":
+            kw.update(iterations=p["iterations"], huber_px=p["huber_px"], pixel_std=p["pixel_std"])
+        self.est = make_estimator(p["method"], self.mm, self.spec.lower, self.spec.upper, **kw)
+        self.q_home = np.radians(self.scenario["home_deg"])
+        self.q_last = self.q_home.copy()
+        self.lost = False
+        self.filter = VelocityFilter(self.spec.n, p["alpha"], p["beta"])
+        self.cam_names = [c["name"] for c in self.scenario["cameras"]]
+        self.K: dict[str, np.ndarray] = {}
+        self.T_cam_base: dict[str, np.ndarray] = self._load_extrinsics()
+        self.calib_buf: dict[str, list] = {n: [] for n in self.cam_names}
+        self.pending: dict[int, dict] = {}  # stamp ns -> {cam: {"corners": msg, "poses": msg}}
+        self.outputs = 0
+        self.cpu_ms: list[float] = []
+        self.pub = self.create_publisher(JointState, topics.ESTIMATE, topics.RELIABLE)
+        self.pub_std = self.create_publisher(JointState, topics.ESTIMATE_STD, topics.RELIABLE)
+        self.pub_ext = self.create_publisher(PoseArray, topics.EXTRINSICS, topics.LATCHED)
+        from sensor_msgs.msg import CameraInfo
+
+        for n in self.cam_names:
+            self.create_subscription(PolygonStamped, topics.marker_corners_topic(n), self._cb(n, "corners"),
+                                     topics.RELIABLE)
+            self.create_subscription(PoseArray, topics.marker_poses_topic(n), self._cb(n, "poses"), topics.RELIABLE)
+            self.create_subscription(CameraInfo, topics.tracker_info_topic(n), self._cb(n, "info"), topics.RELIABLE)
+        self.lockstep = LockstepParticipant(self, enabled=p["lockstep"])
+        self.gate = UpstreamGate(self, [p["upstream"]], self.on_tick_done) if p["lockstep"] else None
+        if len(self.T_cam_base) == len(self.cam_names):
+            self.publish_extrinsics()
+        self.get_logger().info(f"method {p['method']}, {len(self.marker_ids)} markers, {len(self.cam_names)} camera(s)")
+
+    # ------------------------------------------------------------ extrinsics
+    def _load_extrinsics(self) -> dict[str, np.ndarray]:
+        f = self.p["extrinsics_file"]
+        if not f or not Path(f).is_file():
+            return {}
+        d = yaml.safe_load(Path(f).read_text()) or {}
+        out = {n: np.array(d[n], float).reshape(4, 4) for n in self.cam_names if n in d}
+        self.get_logger().info(f"extrinsics of {sorted(out)} loaded from {f}")
+        return out
+
+    def _save_extrinsics(self) -> None:
+        f = self.p["extrinsics_file"]
+        if f:
+            Path(f).write_text(yaml.safe_dump({n: T.round(9).tolist() for n, T in self.T_cam_base.items()}))
+
+    def publish_extrinsics(self) -> None:
+        msg = PoseArray()
+        msg.header.frame_id = "base"
+        msg.poses = [pose_from_T(self.T_cam_base[n]) for n in self.cam_names]
+        self.pub_ext.publish(msg)
+
+    # ------------------------------------------------------------ data
+    def _cb(self, cam: str, kind: str):
+        def cb(msg) -> None:
+            key = stamp_ns(msg.header.stamp)
+            entry = self.pending.setdefault(key, {}).setdefault(cam, {})
+            entry[kind] = msg
+            if len(entry) == 3:  # info + corners + poses of one image: one tracker output
+                if self.gate:
+                    self.gate.processed(self.gate.upstream[0])
+                else:  # free-running: a frame is complete, or superseded by a newer one
+                    self.flush(key, final=False)
+                    self.flush(key - 1, final=True)
+        return cb
+
+    def flush(self, upto_ns: int, final: bool = True) -> None:
+        """Estimate every pending frame up to ``upto_ns`` (complete frames only unless ``final``)."""
+        for key in sorted(k for k in self.pending if k <= upto_ns):
+            frame = self.pending[key]
+            complete = all(len(v) == 3 for v in frame.values()) and len(frame) == len(self.cam_names)
+            if not (complete or final):
+                continue
+            del self.pending[key]
+            self.process(key, {c: v for c, v in frame.items() if len(v) == 3})
+
+    def process(self, key: int, frame: dict) -> None:
+        t0 = time.perf_counter()
+        obs = []
+        stamp = None
+        for cam, msgs in frame.items():
+            stamp = msgs["corners"].header.stamp
+            try:
+                corners = corners_from_msg(msgs["corners"], self.marker_ids)
+                poses = poses_from_msg(msgs["poses"], self.marker_ids)
+            except ValueError as e:
+                self.get_logger().warn(f"{cam}: malformed marker message dropped: {e}", throttle_duration_sec=2.0)
+                continue
+            self.K[cam] = np.array(msgs["info"].k, float).reshape(3, 3)
+            if cam not in self.T_cam_base:
+                if not self.calibrate(cam, corners, from_time(stamp)):
+                    continue
+            obs.append(Observation(cam, self.K[cam], self.T_cam_base[cam], corners, poses))
+        if not obs or stamp is None:
+            return
+        try:
+            e = self.est.estimate(obs, self.q_last)
+            if self.lost and e.residual_px > self.p["reinit_px"]:
+                e = self.global_search(obs, e)
+        except ValueError as err:
+            if not self.lost:
+                self.get_logger().warn(f"estimate lost at t={from_time(stamp):.3f} s: {err}")
+            self.lost = True
+            return
+        if not np.all(np.isfinite(e.q)):
+            self.lost = True
+            return
+        if self.lost:
+            self.get_logger().info(f"estimate recovered at t={from_time(stamp):.3f} s "
+                                   f"(reprojection {e.residual_px:.2f} px)")
+            self.filter.reset(e.q, from_time(stamp))
+        self.lost = False
+        self.q_last = e.q
+        q, qd = self.filter.update(e.q, from_time(stamp))
+        msg = joint_state(self.names, 0.0, q, qd, frame_id="estimate")
+        msg.header.stamp = stamp
+        self.pub.publish(msg)
+        std = np.where(np.isfinite(e.std), e.std, 1e3)
+        sm = joint_state(self.names, 0.0, std, std * self.p["beta"] * 30, e.observable.astype(float), frame_id="std")
+        sm.header.stamp = stamp
+        self.pub_std.publish(sm)
+        self.outputs += 1
+        self.cpu_ms.append(1000 * (time.perf_counter() - t0))
+
+    def global_search(self, obs, best):
+        """Coarse multi-start search when the warm start is far off."""
+        rng = np.random.default_rng(0)
+        starts = [self.q_home] + [rng.uniform(self.spec.lower * 0.5, self.spec.upper * 0.5) for _ in range(8)]
+        for q0 in starts:
+            try:
+                e = self.est.estimate(obs, q0)
+                for _ in range(3):
+                    e = self.est.estimate(obs, e.q)
+            except ValueError:
+                continue
+            if e.residual_px < best.residual_px:
+                best = e
+        return best
+
+    def calibrate(self, cam, corners, t: float) -> bool:
+        """Collect up to ``calibration_frames`` home views (before ``home_hold_s``), average, solve cT_0."""
+        buf = self.calib_buf[cam]
+        at_home = t < self.scenario["home_hold_s"] - 1e-9 or self.scenario["home_hold_s"] == 0 and not buf
+        if at_home:
+            buf.append(corners)
+        if at_home and len(buf) < self.p["calibration_frames"]:
+            return False
+        if not buf:
+            self.get_logger().error(f"{cam}: no view of the arm at home (before home_hold_s = "
+                                    f"{self.scenario['home_hold_s']} s): cannot calibrate this camera",
+                                    throttle_duration_sec=10.0)
+            return False
+        ids = {i for c in buf for i in c}
+        mean = {i: np.mean([c[i] for c in buf if i in c], axis=0) for i in ids}
+        n_views = len(buf)
+        buf.clear()
+        try:
+            T, rms = calibrate_extrinsic(self.mm, self.q_home, self.K[cam], mean)
+        except ValueError as e:
+            self.get_logger().warn(f"{cam}: cannot calibrate the extrinsic yet: {e}", throttle_duration_sec=2.0)
+            return False
+        self.T_cam_base[cam] = T
+        self.get_logger().info(f"{cam}: extrinsic from {n_views} home views, "
+                               f"{len(mean)} markers, reprojection {rms:.2f} px")
+        if len(self.T_cam_base) == len(self.cam_names):
+            self.publish_extrinsics()
+            self._save_extrinsics()
+        return True
+
+    def on_tick_done(self, stamp) -> None:
+        if stamp is not None:
+            self.flush(stamp_ns(stamp))
+        self.lockstep.done(stamp, None, outputs=self.outputs)
+
+    def close(self) -> None:
+        if self.cpu_ms:
+            a = np.array(self.cpu_ms)
+            print(f"[INFO] state_estimator ({self.p['method']}): {len(a)} estimates, CPU per frame "
+                  f"p50 {np.median(a):.2f} ms, p95 {np.percentile(a, 95):.2f} ms")
+
+
+def main(argv=None) -> int:
+    """Entry point: ``python -m visarm_state_estimator --ros-args -p scenario:=FILE``."""
+    return run(StateEstimatorNode, argv)

@@ -1,0 +1,75 @@
+"""Kinematic (velocity-resolved, position-commanded) control on estimates.
+
+METHOD.md section 1: joint space ``qd_ref = Kp (q_des - q~) + qd_des``;
+Cartesian ``qd_ref = J^+(q~) (Kp e + yd_des) - Kd qd~``, ``e = y_des - f(q~)``
+(end-effector position [m]); command ``q_cmd = q~ + horizon * qd_ref``.
+Velocity and joint limits always apply. Stale or missing estimates mean
+hold at the last good estimate, never extrapolation.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .model import RobotModel
+from .trajectory import Trajectory
+
+
+class KinematicController:
+    """One command per tick from the latest estimate.
+
+    Args:
+        model: Pinocchio model; traj: joint reference.
+        cfg: scenario ``controller`` section (space, kp [1/s], kd, horizon_s [s],
+            stale_timeout_s [s]).
+        q_home: hold position before the first estimate [rad].
+    """
+
+    def __init__(self, model: RobotModel, traj: Trajectory, cfg: dict, q_home: np.ndarray):
+        self.model, self.traj, self.cfg = model, traj, cfg
+        self.spec = model.spec
+        self.q_hold = np.asarray(q_home, float).copy()
+        self.t_est = None
+        self.q_est = None
+        self.qd_est = None
+        self.holding = True
+
+    def set_estimate(self, t: float, q: np.ndarray, qd: np.ndarray) -> None:
+        """Latest estimate at image time ``t`` [s]: q [rad], qd [rad/s]."""
+        if self.t_est is None or t >= self.t_est:
+            self.t_est, self.q_est, self.qd_est = t, np.asarray(q, float), np.asarray(qd, float)
+
+    def fresh(self, t: float) -> bool:
+        return self.t_est is not None and t - self.t_est <= self.cfg["stale_timeout_s"] + 1e-9
+
+    def qd_ref(self, t: float) -> np.ndarray:
+        """Reference joint velocity [rad/s] from the estimate."""
+        q, qd = self.q_est, self.qd_est
+        q_des, qd_des = self.traj.sample(t)
+        if self.cfg["space"] == "joint":
+            return self.cfg["kp"] * (q_des - q) + qd_des
+        ee = self.spec.ee_link
+        J = self.model.frame_jacobian(q, ee)[:3]
+        y_des = self.model.ee_position(q_des)
+        yd_des = self.model.frame_jacobian(q_des, ee)[:3] @ qd_des
+        e = y_des - self.model.ee_position(q)
+        Jp = J.T @ np.linalg.solve(J @ J.T + 1e-6 * np.eye(3), np.eye(3))
+        v = Jp @ (self.cfg["kp"] * e + yd_des) - self.cfg["kd"] * qd
+        # null space: stay near the joint reference (redundant arms)
+        return v + (np.eye(self.model.n) - Jp @ J) @ (self.cfg["kp"] * (q_des - q))
+
+    def command(self, t: float) -> tuple[np.ndarray, str | None]:
+        """Position command [rad] for tick time ``t`` [s], and a state-change message or None."""
+        event = None
+        if not self.fresh(t):
+            if not self.holding:
+                event = f"estimate stale at t={t:.3f} s (last {self.t_est:.3f} s): holding the last good estimate"
+                if self.q_est is not None:
+                    self.q_hold = self.q_est.copy()
+            self.holding = True
+            return self.q_hold.copy(), event
+        if self.holding:
+            event = f"fresh estimates at t={t:.3f} s: tracking"
+            self.holding = False
+        v = np.clip(self.qd_ref(t), -self.spec.velocity_limit, self.spec.velocity_limit)
+        q_cmd = np.clip(self.q_est + self.cfg["horizon_s"] * v, self.spec.lower, self.spec.upper)
+        return q_cmd, event
