@@ -1,6 +1,7 @@
 """Shared fixtures: paths and small scenarios."""
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -8,6 +9,10 @@ import pytest
 from visarm_core.scenario import validate_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
+# Before anything in this process creates a DDS participant: the same Fast DDS
+# profile (1 MB images over shared memory) and discovery range as the nodes.
+os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(ROOT / "config" / "fastdds.xml"))
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 SCENARIOS = sorted((ROOT / "config" / "scenarios").glob("*.yaml"))
 
 

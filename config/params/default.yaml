@@ -20,6 +20,7 @@
 /marker_tracker:
   ros__parameters:
     annotate_every: 1         # annotated image every N frames (only while subscribed); 0 = off
+    corner_offset_px: 0.2     # [px] corner edge-bias correction (measured on the TinyRenderer images)
 /state_estimator:
   ros__parameters:
     method: reprojection      # reprojection | full | chained
@@ -27,4 +28,5 @@
     extrinsics_file: ""       # save/load cT_0 here to reuse it across runs
     iterations: 6             # Gauss-Newton iterations per frame
     huber_px: 2.0
-    pixel_std: 0.5            # [px] assumed corner noise (uncertainty output)
+    pixel_std: 1.0            # [px] assumed corner noise (filter weight, uncertainty)
+    accel_std: 0.5            # [rad/s^2] constant-velocity model acceleration noise

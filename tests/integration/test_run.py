@@ -82,8 +82,8 @@ def test_same_seed_same_ground_truth(two_runs):
     assert a.shape == (301, 7)
     assert np.array_equal(a, b)
     ja, jb = ((two_runs["tmp"] / f"{x}.json").read_text() for x in "ab")
-    strip = lambda s: re.sub(r'"(wall_time_s|real_time_factor|sim_real_time_factor)": [0-9.]+', "", s)
-    assert strip(ja) == strip(jb)
+    strip = lambda s: re.sub(r'"(wall_time_s|real_time_factor|sim_real_time_factor|p50|p95)": [0-9.]+', "", s)
+    assert strip(ja) == strip(jb)  # everything but wall-clock figures
 
 
 def test_bag_read_by_rosbags_with_ground_truth_and_images(two_runs):

@@ -112,7 +112,7 @@ class CameraSimNode(Node):
             rgb = np.clip(rgb + std * noise, 0, 255).astype(np.uint8)
         img = image_from_rgb(rgb, t, c["frame_id"])
         img.header.stamp = stamp
-        info = camera_info(c["cam"].K, c["cam"].width, c["cam"].height, t, c["frame_id"])
+        info = camera_info(c["cam"].K_rendered(self.world.renderer_name), c["cam"].width, c["cam"].height, t, c["frame_id"])
         info.header.stamp = stamp
         c["pub_info"].publish(info)
         c["pub_img"].publish(img)

@@ -46,13 +46,15 @@ class MarkerTrackerNode(Node):
     def __init__(self):
         super().__init__("marker_tracker")
         p = {k: self.declare_parameter(k, v).value for k, v in
-             {"scenario": "", "lockstep": True, "annotate_every": 1, "upstream": "camera_sim"}.items()}
+             {"scenario": "", "lockstep": True, "annotate_every": 1, "upstream": "camera_sim",
+              "corner_offset_px": 0.2}.items()}
         if not p["scenario"]:
             raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
         self.scenario = load_scenario(p["scenario"])
         self.markers = self.scenario["markers"]
         self.sizes = {m["id"]: m["size_m"] for m in self.markers}
         self.annotate_every = int(p["annotate_every"])
+        self.corner_offset = float(p["corner_offset_px"])
         self.model = RobotModel(get_robot(self.scenario["robot"]))
         self.cams = {}
         for c in self.scenario["cameras"]:
@@ -108,7 +110,8 @@ class MarkerTrackerNode(Node):
             else:
                 c["K"] = K
                 c["tracker"] = MarkerTracker(self.scenario["marker_dictionary"], self.sizes, K,
-                                             np.array(info.d, float) if len(info.d) else None)
+                                             np.array(info.d, float) if len(info.d) else None,
+                                             corner_offset_px=self.corner_offset)
         if K is not None:
             try:
                 self.process(name, msg, info)

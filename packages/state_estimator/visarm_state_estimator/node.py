@@ -5,7 +5,9 @@ start-up recovers each camera's extrinsic ``cT_0`` from the first view, in
 which the arm is at its known home (METHOD.md section 1; saved to / loaded
 from ``extrinsics_file`` when given, so it is re-usable across runs), then
 per frame fuses all cameras with the chosen estimator (parameter
-``method``: ``reprojection`` | ``full`` | ``chained``) and publishes:
+``method``: ``reprojection`` | ``full`` | ``chained``; ``reprojection`` is an
+iterated Kalman update of a constant-velocity joint model on all corners,
+``accel_std`` [rad/s^2]) and publishes:
 
 * ``/state_estimator/joint_states`` — position [rad] and velocity [rad/s]
   (alpha-beta filter), stamped with the image time. Never NaN. When too few
@@ -79,7 +81,8 @@ class StateEstimatorNode(Node):
         super().__init__("state_estimator")
         p = {k: self.declare_parameter(k, v).value for k, v in {
             "scenario": "", "method": "reprojection", "lockstep": True, "upstream": "marker_tracker",
-            "extrinsics_file": "", "min_markers": 2, "iterations": 6, "huber_px": 2.0, "pixel_std": 0.5,
+            "extrinsics_file": "", "min_markers": 2, "iterations": 6, "huber_px": 2.0, "pixel_std": 1.0,
+            "accel_std": 0.5,
             "reinit_px": 5.0, "alpha": 0.6, "beta": 0.15, "calibration_frames": 10}.items()}
         if not p["scenario"]:
             raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
@@ -93,7 +96,8 @@ class StateEstimatorNode(Node):
         self.mm = MarkerModel(RobotModel(self.spec), self.scenario["markers"])
         kw = {"min_markers": p["min_markers"]}
         if p["method"] == "reprojection":
-            kw.update(iterations=p["iterations"], huber_px=p["huber_px"], pixel_std=p["pixel_std"])
+            kw.update(iterations=p["iterations"], huber_px=p["huber_px"], pixel_std=p["pixel_std"],
+                      accel_std=p["accel_std"])
         self.est = make_estimator(p["method"], self.mm, self.spec.lower, self.spec.upper, **kw)
         self.q_home = np.radians(self.scenario["home_deg"])
         self.q_last = self.q_home.copy()
@@ -186,8 +190,10 @@ class StateEstimatorNode(Node):
             obs.append(Observation(cam, self.K[cam], self.T_cam_base[cam], corners, poses))
         if not obs or stamp is None:
             return
+        if self.lost:
+            self.est.reset()
         try:
-            e = self.est.estimate(obs, self.q_last)
+            e = self.est.estimate(obs, self.q_last, from_time(stamp))
             if self.lost and e.residual_px > self.p["reinit_px"]:
                 e = self.global_search(obs, e)
         except ValueError as err:
@@ -205,6 +211,8 @@ class StateEstimatorNode(Node):
         self.lost = False
         self.q_last = e.q
         q, qd = self.filter.update(e.q, from_time(stamp))
+        if e.qd is not None:  # the estimator tracks velocity itself (Kalman state)
+            q, qd = e.q, e.qd
         msg = joint_state(self.names, 0.0, q, qd, frame_id="estimate")
         msg.header.stamp = stamp
         self.pub.publish(msg)
@@ -216,7 +224,7 @@ class StateEstimatorNode(Node):
         self.cpu_ms.append(1000 * (time.perf_counter() - t0))
 
     def global_search(self, obs, best):
-        """Coarse multi-start search when the warm start is far off."""
+        """Coarse multi-start search when the warm start is far off (memoryless solves)."""
         rng = np.random.default_rng(0)
         starts = [self.q_home] + [rng.uniform(self.spec.lower * 0.5, self.spec.upper * 0.5) for _ in range(8)]
         for q0 in starts:

@@ -39,6 +39,18 @@ class PinholeCamera:
         fy = 0.5 * self.height / np.tan(np.radians(self.fov_deg) / 2)
         return np.array([[fy, 0.0, (self.width - 1) / 2], [0.0, fy, (self.height - 1) / 2], [0.0, 0.0, 1.0]])
 
+    def K_rendered(self, renderer: str) -> np.ndarray:
+        """Intrinsics of the images PyBullet's ``renderer`` actually produces.
+
+        TinyRenderer rasterises half a pixel off OpenGL's convention (measured:
+        +0.5 px in u, -0.5 px in v); the EGL (OpenGL) renderer follows it.
+        """
+        K = self.K
+        if renderer == "tiny":
+            K[0, 2] += 0.5
+            K[1, 2] -= 0.5
+        return K
+
     def project(self, p_world: np.ndarray) -> np.ndarray:
         """Pixel coordinates (N x 2) of world points (N x 3) [m]."""
         p = np.atleast_2d(p_world)

@@ -65,6 +65,7 @@ class Estimate:
     observable: np.ndarray
     residual_px: float
     markers: int
+    qd: np.ndarray | None = None  # [rad/s], when the estimator tracks velocity
 
 
 class MarkerModel:
@@ -150,8 +151,11 @@ class Estimator(ABC):
         self.mm, self.lower, self.upper = mm, np.asarray(lower, float), np.asarray(upper, float)
 
     @abstractmethod
-    def estimate(self, obs: list[Observation], q0: np.ndarray) -> Estimate:
-        """Estimate ``q`` [rad]; raises ValueError when too few markers are seen."""
+    def estimate(self, obs: list[Observation], q0: np.ndarray, t: float | None = None) -> Estimate:
+        """Estimate ``q`` [rad] at image time ``t`` [s]; ValueError when too few markers are seen."""
+
+    def reset(self) -> None:
+        """Forget any temporal state (after a loss); memoryless estimators have none."""
 
     # shared: residual statistics for every estimator (same metric for all)
     def reprojection_rms(self, obs, q) -> float:
@@ -177,13 +181,19 @@ class ReprojectionEstimator(Estimator):
         prior_std: weak prior toward ``q0`` [rad] that keeps unobservable joints still.
         max_std: joints with a larger 1-sigma [rad] are flagged unobservable.
         min_markers: fewer markers seen (all cameras) => no estimate.
+        accel_std: with a time ``t`` given to :meth:`estimate`, the update is an
+            iterated Kalman update of a constant-velocity model with this
+            acceleration noise [rad/s^2] (0 = memoryless, frame by frame).
     """
 
     name = "reprojection"
 
     def __init__(self, mm, lower, upper, iterations: int = 6, huber_px: float = 2.0, pixel_std: float = 0.5,
-                 prior_std: float = 0.5, max_std: float = np.radians(5.0), min_markers: int = 2, tol: float = 1e-7):
+                 prior_std: float = 0.5, max_std: float = np.radians(5.0), min_markers: int = 2, tol: float = 1e-7,
+                 accel_std: float = 0.0):
         super().__init__(mm, lower, upper)
+        self.accel_std = accel_std
+        self.filter: JointFilter | None = None
         self.iterations, self.huber, self.pixel_std = iterations, huber_px, pixel_std
         self.prior_w, self.max_std, self.min_markers, self.tol = 1.0 / prior_std**2, max_std, min_markers, tol
 
@@ -199,10 +209,16 @@ class ReprojectionEstimator(Estimator):
             Js.append(np.einsum("kij,kjn->kin", D, JP).reshape(-1, self.mm.n))
         return np.concatenate(rs), np.concatenate(Js)
 
-    def estimate(self, obs, q0):
+    def reset(self) -> None:
+        """Forget the temporal state (after a loss)."""
+        self.filter = None
+
+    def estimate(self, obs, q0, t: float | None = None):
         n_markers = sum(len([i for i in o.corners if i in self.mm.link]) for o in obs)
         if n_markers < self.min_markers:
             raise ValueError(f"{n_markers} marker(s) seen, need {self.min_markers}")
+        if t is not None and self.accel_std > 0:
+            return self._filtered(obs, q0, t, n_markers)
         q0 = np.clip(np.asarray(q0, float), self.lower, self.upper)
         q = q0.copy()
         prior = self.prior_w * self.pixel_std**2
@@ -226,6 +242,52 @@ class ReprojectionEstimator(Estimator):
         q = np.where(observable, q, q0)
         std = np.where(observable, std, np.inf)
         return Estimate(q, std, observable, float(np.sqrt(np.mean(r**2))), n_markers)
+
+
+def _filtered_impl(self, obs, q0, t, n_markers):
+    """Iterated Kalman update (information form) on all corners."""
+    n = self.mm.n
+    if self.filter is None:
+        self.filter = JointFilter(n, self.accel_std, np.clip(q0, self.lower, self.upper), t)
+        self.filter.P[:n, :n] = np.eye(n) * 1.0  # first frame: let the image decide
+    x_pred, P_pred = self.filter.predict(t)
+    Pinv = np.linalg.inv(P_pred)
+    x = x_pred.copy()
+    s2 = self.pixel_std**2
+    for _ in range(self.iterations):
+        r, J = self._system(obs, x[:n])
+        a = np.abs(r)
+        w = np.where(a <= self.huber, 1.0, self.huber / np.maximum(a, 1e-12)) / s2
+        H = np.zeros((len(r), 2 * n))
+        H[:, :n] = J
+        HtW = H.T * w
+        A = Pinv + HtW @ H
+        # x_{i+1} = x_pred + A^-1 H^T W (z - h(x_i) - H (x_pred - x_i)), with z - h = -r
+        x_new = x_pred + np.linalg.solve(A, HtW @ (-r - H @ (x_pred - x)))
+        x_new[:n] = np.clip(x_new[:n], self.lower, self.upper)
+        done = np.linalg.norm(x_new - x) < self.tol
+        x = x_new
+        if done:
+            break
+    r, J = self._system(obs, x[:n])
+    a = np.abs(r)
+    w = np.where(a <= self.huber, 1.0, self.huber / np.maximum(a, 1e-12)) / s2
+    H = np.zeros((len(r), 2 * n))
+    H[:, :n] = J
+    P = np.linalg.inv(Pinv + (H.T * w) @ H)
+    P = (P + P.T) / 2
+    self.filter.x, self.filter.P, self.filter.t = x, P, t
+    std = np.sqrt(np.clip(np.diag(P)[:n], 0, None))
+    # observability from this frame alone (the motion model must not hide a blind joint)
+    Hd = J.T @ J
+    eps = 1e-9 * max(float(np.max(np.diag(Hd))), 1e-12)
+    frame_std = np.sqrt(np.clip(np.diag(np.linalg.inv(Hd + eps * np.eye(n))), 0, None)) * self.pixel_std
+    observable = frame_std <= self.max_std
+    std = np.where(observable, std, np.inf)
+    return Estimate(x[:n].copy(), std, observable, float(np.sqrt(np.mean(r**2))), n_markers, qd=x[n:].copy())
+
+
+ReprojectionEstimator._filtered = _filtered_impl
 
 
 def _pose_cost(mm: MarkerModel, obs: list[Observation], q: np.ndarray, ids_by_cam) -> float:
@@ -259,7 +321,7 @@ class FullEstimator(Estimator):
         n = self.mm.n
         return Estimate(q, np.full(n, np.nan), np.ones(n, bool), self.reprojection_rms(obs, q), n_markers)
 
-    def estimate(self, obs, q0):
+    def estimate(self, obs, q0, t: float | None = None):
         ids = self._ids(obs)
         n_markers = sum(map(len, ids))
         if n_markers < self.min_markers:
@@ -274,7 +336,7 @@ class ChainedEstimator(FullEstimator):
 
     name = "chained"
 
-    def estimate(self, obs, q0):
+    def estimate(self, obs, q0, t: float | None = None):
         ids = self._ids(obs)
         seen = sorted({i for s in ids for i in s}, key=lambda i: self.mm.depends[i])
         if len(seen) < self.min_markers:
@@ -296,6 +358,34 @@ class ChainedEstimator(FullEstimator):
             q[sub] = self._solve(f, q[sub], self.lower[sub], self.upper[sub])
             done = last
         return self._finish(obs, q, len(seen))
+
+
+class JointFilter:
+    """Constant-velocity Kalman state ``x = [q, qd]`` for the iterated update of
+    :class:`ReprojectionEstimator` (white-noise acceleration model).
+
+    Args:
+        n: joints; accel_std: acceleration noise [rad/s^2]; q0: initial q [rad];
+        q_std0 / qd_std0: initial 1-sigma [rad], [rad/s].
+    """
+
+    def __init__(self, n: int, accel_std: float, q0: np.ndarray, t0: float, q_std0: float = np.radians(2.0),
+                 qd_std0: float = 0.5):
+        self.n, self.qa = n, accel_std**2
+        self.x = np.concatenate([np.asarray(q0, float), np.zeros(n)])
+        self.P = np.diag(np.r_[np.full(n, q_std0**2), np.full(n, qd_std0**2)])
+        self.t = t0
+
+    def predict(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Prior mean and covariance at time ``t`` [s]."""
+        dt = max(t - self.t, 0.0)
+        n = self.n
+        F = np.eye(2 * n)
+        F[:n, n:] = dt * np.eye(n)
+        Q = np.zeros((2 * n, 2 * n))
+        Q[:n, :n], Q[:n, n:], Q[n:, :n], Q[n:, n:] = (self.qa * dt**3 / 3 * np.eye(n), self.qa * dt**2 / 2 * np.eye(n),
+                                                      self.qa * dt**2 / 2 * np.eye(n), self.qa * dt * np.eye(n))
+        return F @ self.x, F @ self.P @ F.T + Q
 
 
 ESTIMATORS = {"full": FullEstimator, "chained": ChainedEstimator, "reprojection": ReprojectionEstimator}

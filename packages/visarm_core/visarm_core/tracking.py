@@ -81,12 +81,18 @@ class MarkerTracker:
         sizes: ``{marker_id: black-square side [m]}`` of the markers to track
             (other ids are ignored).
         K: 3x3 intrinsics [px]; dist: distortion coefficients (None = none).
+        corner_offset_px: detector edge-bias correction: every corner is moved this
+            far [px] outward along both of its edges (the sub-pixel refinement
+            of an L-corner next to the data cells is biased inward; measured
+            about 0.2 px on our renders).
     """
 
-    def __init__(self, dict_name: str, sizes: dict[int, float], K: np.ndarray, dist=None):
+    def __init__(self, dict_name: str, sizes: dict[int, float], K: np.ndarray, dist=None,
+                 corner_offset_px: float = 0.0):
         params = cv2.aruco.DetectorParameters()
         params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
-        params.cornerRefinementWinSize = 3
+        params.cornerRefinementWinSize = 5
+        params.relativeCornerRefinmentWinSize = 0.5
         params.cornerRefinementMaxIterations = 50
         params.cornerRefinementMinAccuracy = 0.01
         self.detector = cv2.aruco.ArucoDetector(dictionary(dict_name), params)
@@ -94,6 +100,7 @@ class MarkerTracker:
         self.K = np.asarray(K, float)
         self.dist = np.zeros(5) if dist is None else np.asarray(dist, float)
         self.previous: dict[int, np.ndarray] = {}
+        self.corner_offset = float(corner_offset_px)
 
     def detect(self, image: np.ndarray) -> dict[int, Detection]:
         """Detections of the configured markers in an RGB or grey image."""
@@ -108,6 +115,12 @@ class MarkerTracker:
             if i not in self.sizes or i in out:
                 continue
             img_pts = c.reshape(4, 2).astype(np.float64)
+            if self.corner_offset:
+                # detector edge bias: move each corner outward along both adjacent edges
+                for k in range(4):
+                    e1 = img_pts[k] - img_pts[(k + 1) % 4]
+                    e2 = img_pts[k] - img_pts[(k - 1) % 4]
+                    img_pts[k] = img_pts[k] + self.corner_offset * (e1 / np.linalg.norm(e1) + e2 / np.linalg.norm(e2))
             n, rvecs, tvecs, errs = cv2.solvePnPGeneric(corners_local(self.sizes[i]), img_pts, self.K, self.dist,
                                                         flags=cv2.SOLVEPNP_IPPE_SQUARE)
             errs = np.asarray(errs).ravel()
