@@ -4,6 +4,7 @@
     visarm up [SCENARIO.yaml] [--nodes a,b,...] [--params FILE] [--lockstep]
     visarm check SCENARIO.yaml ...      validate scenario files
     visarm topics                       print the topic table
+    visarm bench estimation [--quick]   the estimation benchmark
 
 Exit codes: 0 success, 1 a node failed or the run timed out, 2 bad input
 (scenario, arguments), 130 interrupted.
@@ -264,6 +265,17 @@ def cmd_topics(a) -> int:
     return 0
 
 
+def cmd_bench(a) -> int:
+    from .bench import RESULTS, run_estimation_bench
+
+    if a.what == "estimation":
+        stem = "estimation_quick" if a.quick else "estimation"
+        run_estimation_bench(a.quick, Path(a.json) if a.json else RESULTS / f"{stem}.json",
+                             Path(a.report) if a.report else RESULTS / f"{stem}.md", closed=not a.no_closed_loop)
+        return 0
+    raise UsageError(f"unknown benchmark '{a.what}'")
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="visarm", description="visarm: camera-based control of arms without joint encoders")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -292,6 +304,13 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("check", help="validate scenario files")
     c.add_argument("scenarios", nargs="+")
     c.set_defaults(func=cmd_check)
+    b = sub.add_parser("bench", help="benchmarks (figures and ratios against baselines)")
+    b.add_argument("what", choices=("estimation",))
+    b.add_argument("--quick", action="store_true", help="3 short trajectories (smoke run)")
+    b.add_argument("--json", metavar="OUT.json", help="default bringup/results/<bench>.json")
+    b.add_argument("--report", metavar="OUT.md", help="default bringup/results/<bench>.md")
+    b.add_argument("--no-closed-loop", action="store_true", help="skip the closed-loop runs")
+    b.set_defaults(func=cmd_bench)
     t = sub.add_parser("topics", help="print the topic table")
     t.set_defaults(func=cmd_topics)
     return ap

@@ -38,7 +38,10 @@ class Observation:
         K: 3x3 intrinsics [px].
         T_cam_base: 4x4 camera <- robot base extrinsic [m].
         corners: ``{marker_id: 4 x 2 corners [px]}``.
-        poses: ``{marker_id: 4x4 T_cam_marker}`` (unambiguous PnP poses only).
+        poses: ``{marker_id: 4x4 T_cam_marker}`` (unambiguous PnP poses).
+        ambiguous: ``{marker_id: (T_a, T_b)}`` both planar-PnP solutions of markers
+            whose flip the tracker could not resolve; the pose-based estimators
+            pick the one closer to the kinematic prediction at the warm start.
     """
 
     camera: str
@@ -46,6 +49,7 @@ class Observation:
     T_cam_base: np.ndarray
     corners: dict[int, np.ndarray] = field(default_factory=dict)
     poses: dict[int, np.ndarray] = field(default_factory=dict)
+    ambiguous: dict[int, tuple] = field(default_factory=dict)
 
 
 @dataclass
@@ -312,6 +316,21 @@ class FullEstimator(Estimator):
     def _ids(self, obs):
         return [[i for i in o.poses if i in self.mm.link] for o in obs]
 
+    def _resolve(self, obs, q0) -> list[Observation]:
+        """Pick, for each ambiguous marker, the PnP solution closest to the model's prediction at ``q0``."""
+        if not any(o.ambiguous for o in obs):
+            return obs
+        pred = self.mm.marker_poses(q0)
+        out = []
+        for o in obs:
+            poses = dict(o.poses)
+            for i, cands in o.ambiguous.items():
+                if i in self.mm.link and i not in poses:
+                    P = o.T_cam_base @ pred[i]
+                    poses[i] = min(cands, key=lambda T: float(np.sum((T[:3, :] - P[:3, :]) ** 2)))
+            out.append(Observation(o.camera, o.K, o.T_cam_base, o.corners, poses))
+        return out
+
     def _solve(self, f, x0, lo, hi):
         res = minimize(f, x0, method="COBYLA", bounds=list(zip(lo, hi)),
                        options={"maxiter": self.maxiter, "rhobeg": self.rhobeg, "tol": 1e-8})
@@ -322,6 +341,7 @@ class FullEstimator(Estimator):
         return Estimate(q, np.full(n, np.nan), np.ones(n, bool), self.reprojection_rms(obs, q), n_markers)
 
     def estimate(self, obs, q0, t: float | None = None):
+        obs = self._resolve(obs, np.clip(np.asarray(q0, float), self.lower, self.upper))
         ids = self._ids(obs)
         n_markers = sum(map(len, ids))
         if n_markers < self.min_markers:
@@ -337,6 +357,7 @@ class ChainedEstimator(FullEstimator):
     name = "chained"
 
     def estimate(self, obs, q0, t: float | None = None):
+        obs = self._resolve(obs, np.clip(np.asarray(q0, float), self.lower, self.upper))
         ids = self._ids(obs)
         seen = sorted({i for s in ids for i in s}, key=lambda i: self.mm.depends[i])
         if len(seen) < self.min_markers:

@@ -28,6 +28,7 @@ class Detection:
         reproj_px: RMS reprojection error of the chosen solution [px].
         ratio: reprojection error ratio (other / chosen) of the two IPPE solutions.
         ambiguous: True when neither the ratio nor the previous pose decided the flip.
+        T_alt: the other IPPE solution (None when there was only one).
     """
 
     marker_id: int
@@ -36,6 +37,7 @@ class Detection:
     reproj_px: float
     ratio: float
     ambiguous: bool
+    T_alt: np.ndarray | None = None
 
 
 def _T(rvec, tvec) -> np.ndarray:
@@ -124,11 +126,13 @@ class MarkerTracker:
             n, rvecs, tvecs, errs = cv2.solvePnPGeneric(corners_local(self.sizes[i]), img_pts, self.K, self.dist,
                                                         flags=cv2.SOLVEPNP_IPPE_SQUARE)
             errs = np.asarray(errs).ravel()
+            alt = None
             if n == 1:
                 T, e, ratio, amb = _T(rvecs[0], tvecs[0]), float(errs[0]), np.inf, False
             else:
-                T, e, ratio, amb = choose_flip(_T(rvecs[0], tvecs[0]), float(errs[0]), _T(rvecs[1], tvecs[1]),
-                                               float(errs[1]), self.previous.get(i))
-            out[i] = Detection(i, img_pts, T, e, ratio, amb)
+                Ta, Tb = _T(rvecs[0], tvecs[0]), _T(rvecs[1], tvecs[1])
+                T, e, ratio, amb = choose_flip(Ta, float(errs[0]), Tb, float(errs[1]), self.previous.get(i))
+                alt = Tb if T is Ta else Ta
+            out[i] = Detection(i, img_pts, T, e, ratio, amb, alt)
         self.previous = {i: d.T_cam_marker for i, d in out.items() if not d.ambiguous}
         return out

@@ -1,0 +1,334 @@
+"""``visarm bench estimation`` — the published estimation protocol, in process.
+
+Renders each trajectory once per condition (real PyBullet rendering, real
+OpenCV tracking), then runs ``full``, ``chained`` and ``reprojection`` side by
+side on the same detections. Conditions: ``clean`` (no pixel noise, exact
+marker model) and ``noisy`` (pixel noise + 2 mm marker-placement error in the
+estimator's model), 1 and 2 cameras. Closed-loop runs (Cartesian regulation
+and joint-space tracking on estimates) step the real physics (SimArm) with
+the camera, tracker, estimator and kinematic controller in one process, in
+lockstep, exactly as the node graph does.
+"""
+from __future__ import annotations
+
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from visarm_core.camera import PinholeCamera
+from visarm_core.estimation import MarkerModel, Observation, calibrate_extrinsic, make_estimator
+from visarm_core.kinematic_control import KinematicController
+from visarm_core.model import RobotModel
+from visarm_core.robots import get_robot
+from visarm_core.scenario import validate_scenario
+from visarm_core.sim_arm import SimArm
+from visarm_core.sim_world import World
+from visarm_core.tracking import MarkerTracker
+from visarm_core.trajectory import make_trajectory
+
+RESULTS = Path(__file__).resolve().parents[1] / "results"
+HOME = [0, 20, 0, -60, 0, 50, 0]
+CAMERAS = [{"name": "cam0", "position": [1.0, 1.5, 1.1], "look_at": [0.25, 0.0, 0.6]},
+           {"name": "cam1", "position": [1.8, 0.6, 1.0], "look_at": [0.25, 0.0, 0.6]}]
+LEVELS = {"clean": {"pixel_noise_std": 0.0, "marker_error_m": 0.0},
+          "noisy": {"pixel_noise_std": 2.0, "marker_error_m": 0.002}}
+CALIB_FRAMES = 10
+METHODS = ("full", "chained", "reprojection")
+BASELINE_KW = {"maxiter": 100, "rhobeg": 0.01}
+OURS_KW = {"accel_std": 0.5, "pixel_std": 1.0}
+CORNER_OFFSET_PX = 0.2
+
+
+def trajectories(duration: float, quick: bool) -> list[dict]:
+    """The 14 published-style trajectories: 7 moving one joint, 7 moving several."""
+    out = []
+    for j in range(7):
+        amp = [0.0] * 7
+        amp[j] = 25.0 if j == 6 else 20.0
+        out.append({"name": f"q{j + 1}", "amplitude_deg": amp, "period_s": duration})
+    rng = np.random.default_rng(2024)
+    for k in range(7):
+        joints = rng.choice(7, size=int(rng.integers(2, 5)), replace=False)
+        amp = [0.0] * 7
+        for j in joints:
+            amp[int(j)] = float(rng.uniform(8, 20))
+        out.append({"name": "multi" + "".join(str(int(j) + 1) for j in sorted(joints)), "amplitude_deg": amp,
+                    "period_s": duration})
+    return [out[0], out[6], out[9]] if quick else out
+
+
+def scenario_for(tr: dict, duration: float, ncams: int, level: str) -> dict:
+    cams = [dict(c, rate_hz=30, pixel_noise_std=LEVELS[level]["pixel_noise_std"]) for c in CAMERAS[:ncams]]
+    hold = CALIB_FRAMES / 30 + 1e-3
+    return validate_scenario({"name": f"bench_{tr['name']}", "robot": "iiwa", "duration_s": duration + hold,
+                              "seed": 1, "home_deg": HOME, "cameras": cams, "home_hold_s": hold,
+                              "trajectory": {"type": "sinusoid", "amplitude_deg": tr["amplitude_deg"],
+                                             "period_s": tr["period_s"]}})
+
+
+def perturbed_markers(markers: list[dict], err_m: float, seed: int) -> list[dict]:
+    """The estimator's (imperfect) marker model: each marker moved ``err_m`` in a random direction."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for m in markers:
+        d = rng.normal(size=3)
+        out.append(dict(m, xyz=(np.asarray(m["xyz"]) + err_m * d / np.linalg.norm(d)).tolist()))
+    return out
+
+
+def render_and_track(s: dict, seed: int) -> dict:
+    """Frames of a scenario: true q, and per camera the tracker's corners and poses."""
+    world = World(s, markers=True, renderer="tiny")
+    traj = make_trajectory(s)
+    cams = [PinholeCamera.from_scenario(c) for c in s["cameras"]]
+    Ks = [c.K_rendered(world.renderer_name) for c in cams]
+    sizes = {m["id"]: m["size_m"] for m in s["markers"]}
+    trackers = [MarkerTracker(s["marker_dictionary"], sizes, K, corner_offset_px=CORNER_OFFSET_PX) for K in Ks]
+    rng = np.random.default_rng(seed)
+    frames, track_ms = [], []
+    n = int(np.floor(s["duration_s"] * 30 + 1e-6)) + 1
+    for k in range(n):
+        t = k / 30
+        q = traj.sample(t)[0]
+        world.set_joint_positions(q)
+        views = []
+        for cam, cfg, tr in zip(cams, s["cameras"], trackers):
+            img = world.render(cam)
+            if cfg["pixel_noise_std"] > 0:
+                img = np.clip(img + cfg["pixel_noise_std"] * rng.standard_normal(img.shape, dtype=np.float32),
+                              0, 255).astype(np.uint8)
+            t0 = time.perf_counter()
+            det = tr.detect(img)
+            track_ms.append(1000 * (time.perf_counter() - t0))
+            views.append(({i: d.corners for i, d in det.items()},
+                          {i: d.T_cam_marker for i, d in det.items() if not d.ambiguous},
+                          {i: (d.T_cam_marker, d.T_alt) for i, d in det.items() if d.ambiguous}))
+        frames.append((t, q, views))
+    world.close()
+    return {"frames": frames, "K": Ks, "track_ms": track_ms}
+
+
+def estimate_all(s: dict, data: dict, markers_model: list[dict], methods) -> dict:
+    spec = get_robot("iiwa")
+    mm = MarkerModel(RobotModel(spec), markers_model)
+    q_home = np.radians(s["home_deg"])
+    frames = data["frames"]
+    T = []
+    for c in range(len(s["cameras"])):
+        ids = {i for f in frames[:CALIB_FRAMES] for i in f[2][c][0]}
+        mean = {i: np.mean([f[2][c][0][i] for f in frames[:CALIB_FRAMES] if i in f[2][c][0]], axis=0) for i in ids}
+        T.append(calibrate_extrinsic(mm, q_home, data["K"][c], mean)[0])
+    out = {}
+    for name in methods:
+        est = make_estimator(name, mm, spec.lower, spec.upper, **(OURS_KW if name == "reprojection" else BASELINE_KW))
+        q, errs, ms, missed = q_home.copy(), [], [], 0
+        for t, q_true, views in frames[CALIB_FRAMES:]:
+            obs = [Observation(cfg["name"], data["K"][c], T[c], views[c][0], views[c][1], views[c][2])
+                   for c, cfg in enumerate(s["cameras"])]
+            t0 = time.perf_counter()
+            try:
+                e = est.estimate(obs, q, t)
+            except ValueError:
+                missed += 1
+                continue
+            ms.append(1000 * (time.perf_counter() - t0))
+            q = e.q
+            errs.append(e.q - q_true)
+        errs = np.array(errs)
+        if not len(errs):
+            out[name] = {"joint_rmse_deg": [float("nan")] * 7, "frames": 0, "missed": missed,
+                         "cpu_ms": {"p50": float("nan"), "p95": float("nan")}}
+            continue
+        out[name] = {"joint_rmse_deg": np.degrees(np.sqrt(np.mean(errs**2, axis=0))).round(3).tolist(),
+                     "frames": len(errs), "missed": missed,
+                     "cpu_ms": {"p50": round(float(np.median(ms)), 2), "p95": round(float(np.percentile(ms, 95)), 2)}}
+    return out
+
+
+def closed_loop(s: dict, seed: int, goal=None) -> dict:
+    """Physics + camera + tracker + estimator + kinematic controller, in lockstep, in one process."""
+    arm = SimArm(s)
+    world = World(s, markers=True, renderer="tiny")
+    model = RobotModel(arm.spec)
+    traj = make_trajectory(s, model)
+    mm = MarkerModel(model, s["markers"])
+    cams = [PinholeCamera.from_scenario(c) for c in s["cameras"]]
+    Ks = [c.K_rendered(world.renderer_name) for c in cams]
+    sizes = {m["id"]: m["size_m"] for m in s["markers"]}
+    trackers = [MarkerTracker(s["marker_dictionary"], sizes, K, corner_offset_px=CORNER_OFFSET_PX) for K in Ks]
+    est = make_estimator("reprojection", mm, arm.spec.lower, arm.spec.upper, **OURS_KW)
+    ctl = KinematicController(model, traj, s["controller"], np.radians(s["home_deg"]))
+    rng = np.random.default_rng(seed)
+    dt = 0.01
+    q_est, T, calib, last_frame = np.radians(s["home_deg"]), None, [], -1
+    ticks = int(round(s["duration_s"] / dt))
+    q_true_log, q_ref_log = [], []
+    for k in range(ticks + 1):
+        t = k * dt
+        q_true = arm.state()[0]
+        fi = int(np.floor(t * 30 + 1e-6))
+        if fi > last_frame:
+            last_frame = fi
+            world.set_joint_positions(q_true)
+            img = world.render(cams[0])
+            img = np.clip(img + s["cameras"][0]["pixel_noise_std"] * rng.standard_normal(img.shape, dtype=np.float32),
+                          0, 255).astype(np.uint8)
+            corners = {i: d.corners for i, d in trackers[0].detect(img).items()}
+            if T is None:
+                calib.append(corners)
+                if len(calib) == CALIB_FRAMES:
+                    ids = {i for c in calib for i in c}
+                    T = calibrate_extrinsic(mm, np.radians(s["home_deg"]), Ks[0],
+                                            {i: np.mean([c[i] for c in calib if i in c], 0) for i in ids})[0]
+            else:
+                try:
+                    e = est.estimate([Observation("cam0", Ks[0], T, corners, {})], q_est, t)
+                    q_est = e.q
+                    ctl.set_estimate(t, e.q, e.qd)
+                except ValueError:
+                    pass
+        q_cmd, _ = ctl.command(t)
+        arm.command_position(q_cmd)
+        q_true_log.append(q_true)
+        q_ref_log.append(traj.sample(t)[0])
+        arm.step(dt)
+    q_true_log, q_ref_log = np.array(q_true_log), np.array(q_ref_log)
+    out = {"joint_rmse_deg": np.degrees(np.sqrt(np.mean((q_true_log - q_ref_log) ** 2, axis=0))).round(3).tolist()}
+    if goal is not None:
+        ee = model.ee_position(arm.state()[0])
+        out["final_error_mm"] = round(float(1000 * np.linalg.norm(ee - goal)), 2)
+        out["final_error_axis_mm"] = (1000 * (ee - goal)).round(2).tolist()
+    arm.close()
+    world.close()
+    return out
+
+
+def closed_loop_suite(quick: bool) -> dict:
+    model = RobotModel(get_robot("iiwa"))
+    q_home = np.radians(HOME)
+    p_home = model.ee_position(q_home)
+    offsets = [[0.08, 0.0, 0.0], [0.0, 0.1, 0.0], [0.0, -0.1, -0.05], [-0.06, 0.06, 0.05], [0.05, -0.05, -0.08]]
+    offsets = offsets[:2] if quick else offsets
+    hold = CALIB_FRAMES / 30 + 0.05
+    res = {"cartesian_regulation": [], "joint_tracking": []}
+    cam = [dict(CAMERAS[0], rate_hz=30, pixel_noise_std=2.0)]
+    for off in offsets:
+        goal = p_home + np.array(off)
+        q_goal = model.ik_position(goal, q_home)
+        s = validate_scenario({"name": "bench_goal", "robot": "iiwa", "duration_s": 5.0, "home_deg": HOME,
+                               "cameras": cam, "home_hold_s": hold, "seed": 3,
+                               "trajectory": {"type": "waypoints", "times_s": [0.0, 2.0],
+                                              "joints_deg": [HOME, np.degrees(q_goal).tolist()]},
+                               "controller": {"mode": "kinematic", "space": "cartesian", "kp": 4.0, "kd": 0.0}})
+        r = closed_loop(s, 3, goal)
+        r["goal_offset_m"] = off
+        res["cartesian_regulation"].append(r)
+        print(f"  cartesian goal {off}: final error {r['final_error_mm']} mm", flush=True)
+    for amp in ([15, 10, 0, 10, 0, 0, 0], [0, 0, 15, 0, 15, 0, 20], [10, 8, 8, 8, 8, 8, 8])[: 1 if quick else 3]:
+        s = validate_scenario({"name": "bench_joint", "robot": "iiwa", "duration_s": 8.0, "home_deg": HOME,
+                               "cameras": cam, "home_hold_s": hold, "seed": 4,
+                               "trajectory": {"type": "sinusoid", "amplitude_deg": amp, "period_s": 6.0},
+                               "controller": {"mode": "kinematic", "space": "joint", "kp": 4.0}})
+        r = closed_loop(s, 4)
+        r["amplitude_deg"] = amp
+        res["joint_tracking"].append(r)
+        print(f"  joint trajectory {amp}: RMSE vs reference {r['joint_rmse_deg']} deg", flush=True)
+    return res
+
+
+def summarize(results: list[dict]) -> dict:
+    """Per condition and method: mean and max (over trajectories) joint RMSE, CPU."""
+    out = {}
+    for r in results:
+        for name, m in r["methods"].items():
+            key = (r["level"], r["cameras"], name)
+            out.setdefault(key, []).append(m)
+    summ = {}
+    for (level, ncam, name), ms in out.items():
+        rm = np.array([m["joint_rmse_deg"] for m in ms])
+        summ.setdefault(f"{level}/{ncam}cam", {})[name] = {
+            "mean_joint_rmse_deg": rm.mean(0).round(3).tolist(), "max_joint_rmse_deg": rm.max(0).round(3).tolist(),
+            "cpu_ms_p50": round(float(np.median([m["cpu_ms"]["p50"] for m in ms])), 2),
+            "cpu_ms_p95": round(float(np.max([m["cpu_ms"]["p95"] for m in ms])), 2),
+            "trajectories": len(ms)}
+    return summ
+
+
+def markdown(report: dict) -> str:
+    L = [f"# visarm bench estimation ({report['date']})", "",
+         f"Machine: {report['machine']}. Trajectories: {report['n_trajectories']} x {report['duration_s']} s at "
+         f"30 Hz, 640x480, 8 cm markers (4: links 2, 4, 6, 7). Noisy = pixel noise sigma 2 + 2 mm marker-placement "
+         f"error in the estimator's model. Per-joint RMSE [deg], mean over trajectories (max in brackets).", ""]
+    for cond, methods in report["summary"].items():
+        L += [f"## {cond}", "", "| method | " + " | ".join(f"q{j}" for j in range(1, 8)) + " | CPU p50 / p95 [ms] |",
+              "|---|" + "---|" * 8]
+        for name, m in methods.items():
+            L.append(f"| {name} | " + " | ".join(f"{a:.2f} ({b:.2f})" for a, b in
+                                               zip(m["mean_joint_rmse_deg"], m["max_joint_rmse_deg"]))
+                     + f" | {m['cpu_ms_p50']} / {m['cpu_ms_p95']} |")
+        if "reprojection" in methods and ("full" in methods or "chained" in methods):
+            best = np.minimum.reduce([np.array(methods[b]["mean_joint_rmse_deg"]) for b in ("full", "chained")
+                                      if b in methods])
+            ratio = np.array(methods["reprojection"]["mean_joint_rmse_deg"]) / np.maximum(best, 1e-9)
+            L.append("| ours / best baseline | " + " | ".join(f"{x:.2f}" for x in ratio) + " | |")
+        L.append("")
+    t = report["tracker_cpu_ms"]
+    L += [f"Tracker CPU per frame: p50 {t['p50']} ms, p95 {t['p95']} ms (one camera image).", ""]
+    cl = report.get("closed_loop")
+    if cl:
+        L += ["## Closed loop on estimates (1 camera, noisy)", "", "| Cartesian goal offset [m] | final error [mm] | per axis [mm] |",
+              "|---|---|---|"]
+        for r in cl["cartesian_regulation"]:
+            L.append(f"| {r['goal_offset_m']} | {r['final_error_mm']} | {r['final_error_axis_mm']} |")
+        L += ["", "| joint trajectory amplitudes [deg] | joint RMSE vs reference [deg] |", "|---|---|"]
+        for r in cl["joint_tracking"]:
+            L.append(f"| {r['amplitude_deg']} | {' '.join(f'{x:.2f}' for x in r['joint_rmse_deg'])} |")
+    L += ["", "Targets (noisy, 1 camera): reprojection <= 1.0 deg on every joint of every trajectory; 2 cameras "
+          "<= 0.5 deg; tracker + estimator <= 10 ms p50; Cartesian regulation within 3 mm.", ""]
+    return "\n".join(L)
+
+
+def run_estimation_bench(quick: bool, json_path: Path | None, md_path: Path | None, methods=METHODS,
+                         closed: bool = True) -> dict:
+    duration = 2.0 if quick else 4.0
+    trajs = trajectories(duration, quick)
+    results, track_ms = [], []
+    t_start = time.monotonic()
+    total = len(trajs) * len(LEVELS) * 2
+    done = 0
+    for level, lv in LEVELS.items():
+        for ncam in (1, 2):
+            for i, tr in enumerate(trajs):
+                s = scenario_for(tr, duration, ncam, level)
+                data = render_and_track(s, seed=100 + i)
+                track_ms += data["track_ms"]
+                model_markers = perturbed_markers(s["markers"], lv["marker_error_m"], seed=200 + i)
+                ms = methods if (ncam == 1 or not quick) else ("reprojection",)
+                res = estimate_all(s, data, model_markers, ms)
+                results.append({"trajectory": tr["name"], "level": level, "cameras": ncam, "methods": res})
+                done += 1
+                worst = max(res["reprojection"]["joint_rmse_deg"]) if "reprojection" in res else float("nan")
+                print(f"[{done}/{total}] {level} {ncam} cam {tr['name']:<10} reprojection max RMSE {worst:.2f} deg"
+                      f"  ({time.monotonic() - t_start:.0f} s)", flush=True)
+    report = {"date": time.strftime("%Y-%m-%d %H:%M"), "machine": f"{platform.processor() or platform.machine()}, "
+              f"{__import__('os').cpu_count()} cores, Python {sys.version.split()[0]}",
+              "quick": quick, "duration_s": duration, "n_trajectories": len(trajs),
+              "tracker_cpu_ms": {"p50": round(float(np.median(track_ms)), 2),
+                                 "p95": round(float(np.percentile(track_ms, 95)), 2)},
+              "summary": None, "results": results}
+    report["summary"] = summarize(results)
+    if closed:
+        print("closed loop on estimates:", flush=True)
+        report["closed_loop"] = closed_loop_suite(quick)
+    if json_path:
+        Path(json_path).parent.mkdir(parents=True, exist_ok=True)
+        Path(json_path).write_text(json.dumps(report, indent=1) + "\n")
+    text = markdown(report)
+    if md_path:
+        Path(md_path).write_text(text)
+    print(text)
+    return report
