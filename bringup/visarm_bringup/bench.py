@@ -200,6 +200,9 @@ def closed_loop(s: dict, seed: int, goal=None) -> dict:
     out = {"joint_rmse_deg": np.degrees(np.sqrt(np.mean((q_true_log - q_ref_log) ** 2, axis=0))).round(3).tolist()}
     if goal is not None:
         ee = model.ee_position(arm.state()[0])
+        if __import__("os").environ.get("VISARM_BENCH_DEBUG"):
+            print("DEBUG q_true-q_goal", np.degrees(arm.state()[0] - traj.sample(s["duration_s"])[0]).round(2),
+                  "q_est-q_true", np.degrees(q_est - arm.state()[0]).round(2), "holding", ctl.holding)
         out["final_error_mm"] = round(float(1000 * np.linalg.norm(ee - goal)), 2)
         out["final_error_axis_mm"] = (1000 * (ee - goal)).round(2).tolist()
     arm.close()

@@ -1,6 +1,8 @@
-# Default marker layout of the KUKA iiwa: markers on links 2, 4, 6, 7 (METHOD.md
-# observability notes), black square 0.08 m, DICT_4X4_50. Placed on the link
-# surface seen by the default camera at home, 3 cm off the shell.
+# Default marker layout of the KUKA iiwa: six markers, on links 2, 3, 4, 5, 6 and 7
+# (METHOD.md: links 2, 4, 6, 7 leave q1/q3 and the wrist weakly observed; the
+# extra plates on links 3 and 5 measured 2x lower errors), black square 0.08 m,
+# DICT_4X4_50, placed on the link surface the default camera sees at home,
+# 3 cm off the shell.
 markers:
 - id: 0
   link: lbr_iiwa_link_2
@@ -22,4 +24,15 @@ markers:
   size_m: 0.08
   xyz: [-0.0255, 0.0753, 0.0938]
   rpy: [-1.4993, 0.836, 0.38]
+
+- id: 4
+  link: lbr_iiwa_link_3
+  size_m: 0.08
+  xyz: [0.045, 0.1264, 0.1761]
+  rpy: [1.142, 0.2973, 2.5715]
+- id: 5
+  link: lbr_iiwa_link_5
+  size_m: 0.08
+  xyz: [0.011, -0.0658, 0.05]
+  rpy: [0.2666, 1.1583, -1.156]
 

@@ -15,6 +15,7 @@ markers:
   - {id: 1, link: lbr_iiwa_link_4, size_m: 0.08, xyz: [-0.0141, 0.1287, -0.0793], rpy: [2.9506, 0.4758, -1.7453]}
   - {id: 2, link: lbr_iiwa_link_6, size_m: 0.08, xyz: [0.0308, 0.0113, 0.0911], rpy: [-0.1743, -0.2988, -2.2689]}
   - {id: 3, link: lbr_iiwa_link_7, size_m: 0.08, xyz: [-0.0255, 0.0753, 0.0938], rpy: [-1.4993, 0.836, 0.38]}
+  # (the published 4-marker layout; the default layout adds links 3 and 5)
 trajectory:
   type: sinusoid
   amplitude_deg: [20, 0, 0, 0, 0, 0, 0]

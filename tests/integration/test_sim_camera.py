@@ -15,6 +15,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
 from visarm_core import markers as mk
+from visarm_core.scenario import validate_scenario
 from visarm_ros import topics
 from visarm_ros.convert import from_time, joint_state, rgb_from_image
 from visarm_ros.lockstep import LockstepParticipant
@@ -144,7 +145,9 @@ def test_every_marker_detected_at_home(run):
     img = rgb_from_image(run["first_image"])
     det = cv2.aruco.ArucoDetector(mk.dictionary("DICT_4X4_50"), cv2.aruco.DetectorParameters())
     _, ids, _ = det.detectMarkers(cv2.cvtColor(img, cv2.COLOR_RGB2GRAY))
-    assert ids is not None and sorted(ids.ravel().tolist()) == [0, 1, 2, 3]
+    configured = sorted(m["id"] for m in validate_scenario(SCENARIO)["markers"])
+    assert len(configured) >= 4
+    assert ids is not None and sorted(ids.ravel().tolist()) == configured
 
 
 def test_processes_exit_cleanly(run):

@@ -7,9 +7,10 @@ Modes (``controller.mode`` in the scenario):
 * ``kinematic`` — closed loop on the camera estimates (METHOD.md section 1),
   position-commanded: joint space ``qd_ref = Kp (q_des - q~) + qd_des`` or
   Cartesian ``qd_ref = J^+(q~) (Kp e + yd_des) - Kd qd~`` with
-  ``e = y_des - f(q~)``, then ``q_cmd = q~ + horizon_s * qd_ref`` (the servo
-  turns a position offset into velocity: ``horizon_s`` = 1 / servo gain makes
-  it realise ``qd_ref``), within velocity and joint limits.
+  ``e = y_des - f(q~)``, integrated into the position command
+  (``q_cmd += dt qd_ref``, within ``max_lead_deg`` of the estimate; see
+  :mod:`visarm_core.kinematic_control` for why not ``q~ + dt qd_ref``),
+  within velocity and joint limits.
   **Safety**: before the first estimate, or when the newest estimate is older
   than ``stale_timeout_s``, the command holds the last good estimate (never
   extrapolates); it resumes by itself when fresh estimates return.

@@ -268,13 +268,13 @@ def validate_scenario(d: Any, source: str = "<scenario>") -> dict:
         s["trajectory"] = _trajectory(f"{source}: trajectory", s["trajectory"], n, s["duration_s"])
         c = _fields(f"{source}: controller", s["controller"] or {},
                     {"mode": "open_loop", "rate_hz": 100.0, "space": "joint", "kp": 4.0, "kd": 0.0,
-                     "horizon_s": 0.0667, "stale_timeout_s": 0.1})
+                     "max_lead_deg": 5.0, "stale_timeout_s": 0.1})
         c["mode"] = _str(f"{source}: controller.mode", c["mode"], CONTROLLER_MODES)
         c["space"] = _str(f"{source}: controller.space", c["space"], ("joint", "cartesian"))
         c["rate_hz"] = _num(f"{source}: controller.rate_hz", c["rate_hz"], 1, 1000)
         c["kp"] = _num(f"{source}: controller.kp", c["kp"], 0)
         c["kd"] = _num(f"{source}: controller.kd", c["kd"], 0)
-        c["horizon_s"] = _num(f"{source}: controller.horizon_s", c["horizon_s"], 0, 1, strict_lo=True)
+        c["max_lead_deg"] = _num(f"{source}: controller.max_lead_deg", c["max_lead_deg"], 0, 90, strict_lo=True)
         c["stale_timeout_s"] = _num(f"{source}: controller.stale_timeout_s", c["stale_timeout_s"], 0, 10,
                                     strict_lo=True)
         s["controller"] = c
