@@ -33,7 +33,7 @@ from visarm_core.trajectory import make_trajectory
 RESULTS = Path(__file__).resolve().parents[1] / "results"
 HOME = [0, 20, 0, -60, 0, 50, 0]
 CAMERAS = [{"name": "cam0", "position": [1.0, 1.5, 1.1], "look_at": [0.25, 0.0, 0.6]},
-           {"name": "cam1", "position": [1.8, 0.6, 1.0], "look_at": [0.25, 0.0, 0.6]}]
+           {"name": "cam1", "position": [0.0, 1.5, 1.4], "look_at": [0.25, 0.0, 0.6]}]
 LEVELS = {"clean": {"pixel_noise_std": 0.0, "marker_error_m": 0.0},
           "noisy": {"pixel_noise_std": 2.0, "marker_error_m": 0.002}}
 CALIB_FRAMES = 10
