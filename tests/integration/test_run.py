@@ -20,6 +20,7 @@ from .graph import ROOT, visarm
 pytestmark = pytest.mark.integration
 SCEN = ROOT / "config" / "scenarios"
 ALLOWED_GT_SUBSCRIBERS = {"camera_sim", "recorder", "visarm_test"}  # never a pipeline node
+PIPELINE = ("marker_tracker", "state_estimator", "controller")
 
 
 def _gt(bag):
@@ -48,10 +49,11 @@ def two_runs(tmp_path_factory):
         while time.monotonic() < t_end and p1.poll() is None:
             names = {i.node_name for i in node.get_subscriptions_info_by_topic(topics.GT_JOINTS)}
             nodes = set(node.get_node_names())
-            if {"camera_sim", "recorder", "controller", "sim_hardware"} <= nodes and {"camera_sim", "recorder"} <= names:
+            if {"camera_sim", "recorder", "sim_hardware", *PIPELINE} <= nodes and {"camera_sim", "recorder"} <= names:
                 for t in (topics.GT_JOINTS, topics.GT_BASE, "/sim/ground_truth/events"):
                     graph[t] = {i.node_name for i in node.get_subscriptions_info_by_topic(t)}
-                graph["controller"] = [n for n, _ in node.get_subscriber_names_and_types_by_node("controller", "/")]
+                for pn in PIPELINE:
+                    graph[pn] = [n for n, _ in node.get_subscriber_names_and_types_by_node(pn, "/")]
                 break
             time.sleep(0.1)
     finally:
@@ -74,7 +76,9 @@ def test_no_pipeline_node_subscribes_to_ground_truth(two_runs):
     for t in (topics.GT_JOINTS, topics.GT_BASE):
         assert g[t] and g[t] <= ALLOWED_GT_SUBSCRIBERS, (t, g[t])
     assert topics.JOINT_COMMANDS not in g["controller"] and topics.TICK in g["controller"]
-    assert not [t for t in g["controller"] if t.startswith(topics.GROUND_TRUTH_PREFIX)]
+    for pn in PIPELINE:
+        assert g[pn], pn
+        assert not [t for t in g[pn] if t.startswith(topics.GROUND_TRUTH_PREFIX)], (pn, g[pn])
 
 
 def test_same_seed_same_ground_truth(two_runs):

@@ -121,3 +121,42 @@ def test_velocity_filter_tracks_a_ramp():
     for k in range(60):
         q, qd = f.update(np.array([0.5 * k / 30]), k / 30)
     assert qd[0] == pytest.approx(0.5, rel=1e-3) and q[0] == pytest.approx(0.5 * 59 / 30, abs=1e-3)
+
+
+def test_flip_resolution_on_a_near_fronto_parallel_marker():
+    """IPPE's two solutions of a small, nearly fronto-parallel marker are close in error:
+    the previous pose decides; with no previous pose the result is flagged ambiguous."""
+    import cv2
+
+    from visarm_core.markers import corners_local
+    from visarm_core.tracking import choose_flip, rotation_angle
+    from visarm_core.transforms import make_T
+
+    K = np.array([[600.0, 0, 320], [0, 600, 240], [0, 0, 1]])
+    T_true = make_T([0.05, -0.02, 1.5], [np.radians(8), np.radians(-6), 0.3])
+    obj = corners_local(0.08)
+    pc = obj @ T_true[:3, :3].T + T_true[:3, 3]
+    uv = pc @ K.T
+    uv = uv[:, :2] / uv[:, 2:3]
+    rng = np.random.default_rng(8)
+    flipped_first, decided = 0, 0
+    for _ in range(50):
+        noisy = uv + rng.normal(0, 0.3, uv.shape)
+        n, rvecs, tvecs, errs = cv2.solvePnPGeneric(obj, noisy, K, np.zeros(5), flags=cv2.SOLVEPNP_IPPE_SQUARE)
+        Ts = []
+        for rv, tv in zip(rvecs, tvecs):
+            T = np.eye(4)
+            T[:3, :3], T[:3, 3] = cv2.Rodrigues(rv)[0], tv.ravel()
+            Ts.append(T)
+        e = np.asarray(errs).ravel()
+        if rotation_angle(Ts[0][:3, :3], T_true[:3, :3]) > np.radians(5):
+            flipped_first += 1  # the lower-error solution is the wrong one: the case that matters
+        T, _, _, amb = choose_flip(Ts[0], e[0], Ts[1], e[1], previous=T_true)
+        assert not amb and rotation_angle(T[:3, :3], T_true[:3, :3]) < np.radians(5)
+        T, _, ratio, amb = choose_flip(Ts[0], e[0], Ts[1], e[1], previous=None)
+        if not amb:
+            decided += 1
+            assert rotation_angle(T[:3, :3], T_true[:3, :3]) < np.radians(5)  # a decided flip is right
+        else:
+            assert ratio < 4.0
+    assert flipped_first > 0  # the test really exercises the ambiguity

@@ -53,25 +53,28 @@ def rotation_angle(Ra: np.ndarray, Rb: np.ndarray) -> float:
     return float(np.arccos(np.clip(c, -1.0, 1.0)))
 
 
-def choose_flip(T1, e1, T2, e2, previous: np.ndarray | None, ratio_min: float = 2.0,
-                max_jump_rad: float = 0.5) -> tuple[np.ndarray, float, float, bool]:
+def choose_flip(T1, e1, T2, e2, previous: np.ndarray | None, ratio_min: float = 4.0,
+                max_jump_rad: float = 0.35, ratio_strong: float = 20.0) -> tuple[np.ndarray, float, float, bool]:
     """Pick one of the two IPPE solutions.
 
-    Rules: a reprojection-error ratio ``>= ratio_min`` decides; otherwise the
-    solution closest in rotation to ``previous`` (if it is within
-    ``max_jump_rad``); otherwise the lower-error one, flagged ambiguous.
-    Returns ``(T, err, ratio, ambiguous)``.
+    Rules, in order: (1) with a ``previous`` pose, the solution within
+    ``max_jump_rad`` of it wins, unless the other one's reprojection error is
+    ``ratio_strong`` times lower; (2) otherwise a reprojection-error ratio
+    ``>= ratio_min`` decides (on small markers a ratio of 2 still picks the
+    wrong flip under 0.3 px noise: measured); (3) otherwise the lower-error
+    solution, flagged ambiguous. Returns ``(T, err, ratio, ambiguous)``.
     """
     if e2 < e1:
         T1, e1, T2, e2 = T2, e2, T1, e1
     ratio = float(e2 / max(e1, 1e-9))
-    if ratio >= ratio_min:
-        return T1, e1, ratio, False
     if previous is not None:
         a1, a2 = rotation_angle(previous[:3, :3], T1[:3, :3]), rotation_angle(previous[:3, :3], T2[:3, :3])
-        best, eb, ab = (T1, e1, a1) if a1 <= a2 else (T2, e2, a2)
-        if ab <= max_jump_rad:
-            return best, eb, ratio, False
+        if a2 < a1 and a2 <= max_jump_rad and ratio < ratio_strong:
+            return T2, e2, ratio, False
+        if a1 <= max_jump_rad:
+            return T1, e1, ratio, False
+    if ratio >= ratio_min:
+        return T1, e1, ratio, False
     return T1, e1, ratio, True
 
 
