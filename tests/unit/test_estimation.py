@@ -149,14 +149,15 @@ def test_flip_resolution_on_a_near_fronto_parallel_marker():
             T[:3, :3], T[:3, 3] = cv2.Rodrigues(rv)[0], tv.ravel()
             Ts.append(T)
         e = np.asarray(errs).ravel()
-        if rotation_angle(Ts[0][:3, :3], T_true[:3, :3]) > np.radians(5):
+        right = min(Ts, key=lambda T: rotation_angle(T[:3, :3], T_true[:3, :3]))
+        if (e[0] <= e[1]) != (right is Ts[0]):
             flipped_first += 1  # the lower-error solution is the wrong one: the case that matters
         T, _, _, amb = choose_flip(Ts[0], e[0], Ts[1], e[1], previous=T_true)
-        assert not amb and rotation_angle(T[:3, :3], T_true[:3, :3]) < np.radians(5)
+        assert not amb and T is right
         T, _, ratio, amb = choose_flip(Ts[0], e[0], Ts[1], e[1], previous=None)
         if not amb:
             decided += 1
-            assert rotation_angle(T[:3, :3], T_true[:3, :3]) < np.radians(5)  # a decided flip is right
+            assert T is right  # a decided flip is the right one
         else:
-            assert ratio < 4.0
+            assert ratio < 25.0
     assert flipped_first > 0  # the test really exercises the ambiguity

@@ -34,6 +34,7 @@ from visarm_core.model import RobotModel
 from visarm_core.robots import get_robot
 from visarm_core.scenario import load_scenario
 from visarm_core.tracking import MarkerTracker
+from visarm_core.transforms import make_T
 from visarm_ros import topics
 from visarm_ros.convert import T_from_pose, image_from_rgb, pose_from_T, rgb_from_image, stamp_ns
 from visarm_ros.lockstep import LockstepParticipant, UpstreamGate
@@ -53,6 +54,7 @@ class MarkerTrackerNode(Node):
         self.scenario = load_scenario(p["scenario"])
         self.markers = self.scenario["markers"]
         self.sizes = {m["id"]: m["size_m"] for m in self.markers}
+        self.T_link_marker = {m["id"]: make_T(m["xyz"], m["rpy"]) for m in self.markers}
         self.annotate_every = int(p["annotate_every"])
         self.corner_offset = float(p["corner_offset_px"])
         self.model = RobotModel(get_robot(self.scenario["robot"]))
@@ -124,7 +126,7 @@ class MarkerTrackerNode(Node):
         c = self.cams[name]
         t0 = time.perf_counter()
         rgb = rgb_from_image(msg)
-        det = c["tracker"].detect(rgb)
+        det = c["tracker"].detect(rgb, self.predicted(name))
         poses = PoseArray(header=msg.header)
         poly = PolygonStamped(header=msg.header)
         for m in self.markers:
@@ -149,6 +151,21 @@ class MarkerTrackerNode(Node):
         c["frames"] += 1
         if self.annotate_every > 0 and c["frames"] % self.annotate_every == 0 and c["pub_annot"].get_subscription_count():
             c["pub_annot"].publish(self.annotate(name, rgb, det, msg))
+
+    def predicted(self, name: str) -> dict | None:
+        """Marker poses the latest estimate predicts in this camera (flip resolution)."""
+        T = self.extrinsics.get(name)
+        if self.estimate is None or T is None:
+            return None
+        try:
+            q = np.array(self.estimate.position)[[list(self.estimate.name).index(n) for n in self.model.spec.joint_names]]
+        except ValueError:
+            return None
+        out = {}
+        for m in self.markers:
+            T_bl = np.eye(4) if m["link"] == "base" else self.model.frame_pose(q, m["link"])
+            out[m["id"]] = T @ T_bl @ self.T_link_marker[m["id"]]
+        return out
 
     def on_extrinsics(self, msg: PoseArray) -> None:
         for c, pose in zip(self.scenario["cameras"], msg.poses):

@@ -7,7 +7,9 @@ naming the problem and exits with status 2 — no traceback wall.
 """
 from __future__ import annotations
 
+import os
 import sys
+import threading
 from typing import Callable
 
 import rclpy
@@ -21,28 +23,44 @@ class ConfigError(ValueError):
     """A node's parameters are invalid (message names the parameter)."""
 
 
+def _exit_soon(code: int, after_s: float = 3.0) -> None:
+    """Guarantee the process ends: a library stuck in teardown must not leave it hanging."""
+    def bail():
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+
+    t = threading.Timer(after_s, bail)
+    t.daemon = True
+    t.start()
+
+
 def run(make_node: Callable[[], Node], argv: list[str] | None = None) -> int:
     """Create the node with ``make_node`` and spin it; return the exit code."""
     node = None
+    code = 0
     rclpy.init(args=argv if argv is not None else sys.argv)  # Jazzy's init is not a context manager
     try:
         try:
             node = make_node()
         except (ScenarioError, ConfigError, FileNotFoundError) as e:
             print(f"error: {e}", file=sys.stderr)
-            return 2
+            code = 2
+            return code
         finished = getattr(node, "finished", None)
         if finished is not None:
             rclpy.spin_until_future_complete(node, finished)
-            return int(finished.result() or 0) if finished.done() else 0
+            code = int(finished.result() or 0) if finished.done() else 0
+            return code
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        _exit_soon(code)
         if node is not None:
             close = getattr(node, "close", None)
             if close:
                 close()
             node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return code
