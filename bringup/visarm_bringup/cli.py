@@ -5,6 +5,7 @@
     visarm check SCENARIO.yaml ...      validate scenario files
     visarm topics                       print the topic table
     visarm bench estimation [--quick]   the estimation benchmark
+    visarm replay BAG.mcap [--method M] [--metrics OUT.json] [--plots DIR]
 
 Exit codes: 0 success, 1 a node failed or the run timed out, 2 bad input
 (scenario, arguments), 130 interrupted.
@@ -276,6 +277,26 @@ def cmd_bench(a) -> int:
     raise UsageError(f"unknown benchmark '{a.what}'")
 
 
+def cmd_replay(a) -> int:
+    from visarm_core.bag import BagError
+
+    from .replay import plot, replay
+
+    try:
+        metrics, series = replay(Path(a.bag), a.scenario, a.method, a.corner_offset)
+    except BagError as e:
+        raise UsageError(str(e)) from None
+    if a.metrics:
+        Path(a.metrics).write_text(json.dumps(metrics, indent=2) + "\n")
+    if a.plots and len(series["t"]):
+        for p in plot(series, Path(a.plots)):
+            print(f"  plot: {p}")
+    e = metrics["estimation"]
+    print(f"visarm replay: {metrics['scenario']} ({a.method}): {e['frames_with_estimate']}/{e['frames']} frames "
+          "estimated; joint RMSE [deg]: " + " ".join(f"{x:.3f}" for x in e["joint_rmse_deg"]))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="visarm", description="visarm: camera-based control of arms without joint encoders")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -304,6 +325,14 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("check", help="validate scenario files")
     c.add_argument("scenarios", nargs="+")
     c.set_defaults(func=cmd_check)
+    rp = sub.add_parser("replay", help="run tracker + estimator offline on a recorded bag")
+    rp.add_argument("bag")
+    rp.add_argument("--scenario", help="scenario file (default: the one stored in the bag)")
+    rp.add_argument("--method", default="reprojection", choices=("reprojection", "full", "chained"))
+    rp.add_argument("--corner-offset", type=float, default=0.2, help="tracker corner bias correction [px]")
+    rp.add_argument("--metrics", metavar="OUT.json")
+    rp.add_argument("--plots", metavar="DIR", help="write PNG plots here")
+    rp.set_defaults(func=cmd_replay)
     b = sub.add_parser("bench", help="benchmarks (figures and ratios against baselines)")
     b.add_argument("what", choices=("estimation",))
     b.add_argument("--quick", action="store_true", help="3 short trajectories (smoke run)")

@@ -65,6 +65,7 @@ class RecorderNode(Node):
             raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
         self.scenario = load_scenario(p["scenario"])
         self.writer = BagWriter(p["path"], p["compression"])
+        self.writer.attach("scenario.yaml", open(p["scenario"], "rb").read(), log_time_ns=time.time_ns())
         specs = topic_list(self.scenario, p["images"])
         for extra in p["extra_topics"]:
             if extra:

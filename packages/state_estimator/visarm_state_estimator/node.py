@@ -35,9 +35,8 @@ from geometry_msgs.msg import PolygonStamped, PoseArray
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from visarm_core.estimation import (ESTIMATORS, MarkerModel, Observation, VelocityFilter, calibrate_extrinsic,
-                                    make_estimator)
-from visarm_core.model import RobotModel
+from visarm_core.estimation import ESTIMATORS, VelocityFilter
+from visarm_core.pipeline import FramePipeline, View
 from visarm_core.robots import get_robot
 from visarm_core.scenario import load_scenario
 from visarm_ros import topics
@@ -93,20 +92,15 @@ class StateEstimatorNode(Node):
         self.spec = get_robot(self.scenario["robot"])
         self.names = list(self.spec.joint_names)
         self.marker_ids = [m["id"] for m in self.scenario["markers"]]
-        self.mm = MarkerModel(RobotModel(self.spec), self.scenario["markers"])
+        self.cam_names = [c["name"] for c in self.scenario["cameras"]]
         kw = {"min_markers": p["min_markers"]}
         if p["method"] == "reprojection":
             kw.update(iterations=p["iterations"], huber_px=p["huber_px"], pixel_std=p["pixel_std"],
                       accel_std=p["accel_std"])
-        self.est = make_estimator(p["method"], self.mm, self.spec.lower, self.spec.upper, **kw)
-        self.q_home = np.radians(self.scenario["home_deg"])
-        self.q_last = self.q_home.copy()
-        self.lost = False
+        self.pipe = FramePipeline(self.scenario, p["method"], calibration_frames=p["calibration_frames"],
+                                  reinit_px=p["reinit_px"], extrinsics=self._load_extrinsics(), **kw)
+        self.was_calibrated = self.pipe.calibrated
         self.filter = VelocityFilter(self.spec.n, p["alpha"], p["beta"])
-        self.cam_names = [c["name"] for c in self.scenario["cameras"]]
-        self.K: dict[str, np.ndarray] = {}
-        self.T_cam_base: dict[str, np.ndarray] = self._load_extrinsics()
-        self.calib_buf: dict[str, list] = {n: [] for n in self.cam_names}
         self.pending: dict[int, dict] = {}  # stamp ns -> {cam: {"corners": msg, "poses": msg}}
         self.outputs = 0
         self.cpu_ms: list[float] = []
@@ -122,7 +116,7 @@ class StateEstimatorNode(Node):
             self.create_subscription(CameraInfo, topics.tracker_info_topic(n), self._cb(n, "info"), topics.RELIABLE)
         self.lockstep = LockstepParticipant(self, enabled=p["lockstep"])
         self.gate = UpstreamGate(self, [p["upstream"]], self.on_tick_done) if p["lockstep"] else None
-        if len(self.T_cam_base) == len(self.cam_names):
+        if self.pipe.calibrated:
             self.publish_extrinsics()
         self.get_logger().info(f"method {p['method']}, {len(self.marker_ids)} markers, {len(self.cam_names)} camera(s)")
 
@@ -139,12 +133,12 @@ class StateEstimatorNode(Node):
     def _save_extrinsics(self) -> None:
         f = self.p["extrinsics_file"]
         if f:
-            Path(f).write_text(yaml.safe_dump({n: T.round(9).tolist() for n, T in self.T_cam_base.items()}))
+            Path(f).write_text(yaml.safe_dump({n: T.round(9).tolist() for n, T in self.pipe.T.items()}))
 
     def publish_extrinsics(self) -> None:
         msg = PoseArray()
         msg.header.frame_id = "base"
-        msg.poses = [pose_from_T(self.T_cam_base[n]) for n in self.cam_names]
+        msg.poses = [pose_from_T(self.pipe.T[n]) for n in self.cam_names]
         self.pub_ext.publish(msg)
 
     # ------------------------------------------------------------ data
@@ -173,44 +167,32 @@ class StateEstimatorNode(Node):
 
     def process(self, key: int, frame: dict) -> None:
         t0 = time.perf_counter()
-        obs = []
-        stamp = None
+        views, stamp = {}, None
         for cam, msgs in frame.items():
             stamp = msgs["corners"].header.stamp
             try:
-                corners = corners_from_msg(msgs["corners"], self.marker_ids)
-                poses = poses_from_msg(msgs["poses"], self.marker_ids)
+                views[cam] = View(np.array(msgs["info"].k, float).reshape(3, 3),
+                                  corners_from_msg(msgs["corners"], self.marker_ids),
+                                  poses_from_msg(msgs["poses"], self.marker_ids))
             except ValueError as e:
                 self.get_logger().warn(f"{cam}: malformed marker message dropped: {e}", throttle_duration_sec=2.0)
-                continue
-            self.K[cam] = np.array(msgs["info"].k, float).reshape(3, 3)
-            if cam not in self.T_cam_base:
-                if not self.calibrate(cam, corners, from_time(stamp)):
-                    continue
-            obs.append(Observation(cam, self.K[cam], self.T_cam_base[cam], corners, poses))
-        if not obs or stamp is None:
+        if not views:
             return
-        if self.lost:
-            self.est.reset()
-        try:
-            e = self.est.estimate(obs, self.q_last, from_time(stamp))
-            if self.lost and e.residual_px > self.p["reinit_px"]:
-                e = self.global_search(obs, e)
-        except ValueError as err:
-            if not self.lost:
-                self.get_logger().warn(f"estimate lost at t={from_time(stamp):.3f} s: {err}")
-            self.lost = True
+        t = from_time(stamp)
+        was_lost = self.pipe.lost
+        e = self.pipe.add_frame(t, views)
+        for line in self.pipe.pop_log():
+            level, _, text = line.partition(": ")
+            {"error": self.get_logger().error, "warn": self.get_logger().warn}.get(level, self.get_logger().info)(text)
+        if self.pipe.calibrated and not self.was_calibrated:
+            self.was_calibrated = True
+            self.publish_extrinsics()
+            self._save_extrinsics()
+        if e is None:
             return
-        if not np.all(np.isfinite(e.q)):
-            self.lost = True
-            return
-        if self.lost:
-            self.get_logger().info(f"estimate recovered at t={from_time(stamp):.3f} s "
-                                   f"(reprojection {e.residual_px:.2f} px)")
-            self.filter.reset(e.q, from_time(stamp))
-        self.lost = False
-        self.q_last = e.q
-        q, qd = self.filter.update(e.q, from_time(stamp))
+        if was_lost:
+            self.filter.reset(e.q, t)
+        q, qd = self.filter.update(e.q, t)
         if e.qd is not None:  # the estimator tracks velocity itself (Kalman state)
             q, qd = e.q, e.qd
         msg = joint_state(self.names, 0.0, q, qd, frame_id="estimate")
@@ -222,51 +204,6 @@ class StateEstimatorNode(Node):
         self.pub_std.publish(sm)
         self.outputs += 1
         self.cpu_ms.append(1000 * (time.perf_counter() - t0))
-
-    def global_search(self, obs, best):
-        """Coarse multi-start search when the warm start is far off (memoryless solves)."""
-        rng = np.random.default_rng(0)
-        starts = [self.q_home] + [rng.uniform(self.spec.lower * 0.5, self.spec.upper * 0.5) for _ in range(8)]
-        for q0 in starts:
-            try:
-                e = self.est.estimate(obs, q0)
-                for _ in range(3):
-                    e = self.est.estimate(obs, e.q)
-            except ValueError:
-                continue
-            if e.residual_px < best.residual_px:
-                best = e
-        return best
-
-    def calibrate(self, cam, corners, t: float) -> bool:
-        """Collect up to ``calibration_frames`` home views (before ``home_hold_s``), average, solve cT_0."""
-        buf = self.calib_buf[cam]
-        at_home = t < self.scenario["home_hold_s"] - 1e-9 or self.scenario["home_hold_s"] == 0 and not buf
-        if at_home:
-            buf.append(corners)
-        if at_home and len(buf) < self.p["calibration_frames"]:
-            return False
-        if not buf:
-            self.get_logger().error(f"{cam}: no view of the arm at home (before home_hold_s = "
-                                    f"{self.scenario['home_hold_s']} s): cannot calibrate this camera",
-                                    throttle_duration_sec=10.0)
-            return False
-        ids = {i for c in buf for i in c}
-        mean = {i: np.mean([c[i] for c in buf if i in c], axis=0) for i in ids}
-        n_views = len(buf)
-        buf.clear()
-        try:
-            T, rms = calibrate_extrinsic(self.mm, self.q_home, self.K[cam], mean)
-        except ValueError as e:
-            self.get_logger().warn(f"{cam}: cannot calibrate the extrinsic yet: {e}", throttle_duration_sec=2.0)
-            return False
-        self.T_cam_base[cam] = T
-        self.get_logger().info(f"{cam}: extrinsic from {n_views} home views, "
-                               f"{len(mean)} markers, reprojection {rms:.2f} px")
-        if len(self.T_cam_base) == len(self.cam_names):
-            self.publish_extrinsics()
-            self._save_extrinsics()
-        return True
 
     def on_tick_done(self, stamp) -> None:
         if stamp is not None:

@@ -99,6 +99,11 @@ class BagWriter:
         self._seq[topic] += 1
         self.count += 1
 
+    def attach(self, name: str, data: bytes, media_type: str = "application/yaml", log_time_ns: int = 0) -> None:
+        """Store a file (e.g. the run's resolved scenario) as an MCAP attachment."""
+        self._w.add_attachment(create_time=log_time_ns, log_time=log_time_ns, name=name, media_type=media_type,
+                               data=data)
+
     def close(self) -> None:
         """Write the summary and close the file."""
         if self._f is not None:
@@ -132,6 +137,18 @@ def bag_topics(path: str | Path) -> dict[str, str]:
             out[ch.topic] = summ.schemas[ch.schema_id].name.replace("/", "/msg/", 1) \
                 if "/msg/" not in summ.schemas[ch.schema_id].name else summ.schemas[ch.schema_id].name
     return out
+
+
+def bag_attachment(path: str | Path, name: str) -> bytes | None:
+    """The data of the attachment called ``name``, or None."""
+    with _open(path) as f:
+        try:
+            for a in make_reader(f).iter_attachments():
+                if a.name == name:
+                    return bytes(a.data)
+        except (McapError, EOFError, struct.error, ValueError) as e:
+            raise BagError(f"{path}: corrupt or truncated MCAP data ({e})") from None
+    return None
 
 
 def read_bag(path: str | Path, topics: list[str] | None = None) -> Iterator[BagMessage]:

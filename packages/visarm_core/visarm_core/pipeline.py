@@ -1,0 +1,134 @@
+"""The estimation pipeline of one run, ROS-free: camera calibration from the
+home views, per-frame estimation over all cameras, loss and recovery.
+
+Used by the state_estimator node, by ``visarm replay`` and by the benchmark,
+so the three behave identically.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .estimation import Estimate, MarkerModel, Observation, calibrate_extrinsic, make_estimator
+from .model import RobotModel
+from .robots import get_robot
+
+
+@dataclass
+class View:
+    """One camera's detections in one frame: intrinsics [px], corners, unambiguous poses, flip candidates."""
+
+    K: np.ndarray
+    corners: dict[int, np.ndarray]
+    poses: dict[int, np.ndarray] = field(default_factory=dict)
+    ambiguous: dict[int, tuple] = field(default_factory=dict)
+
+
+class FramePipeline:
+    """Frames in, estimates out.
+
+    Args:
+        scenario: validated scenario (robot, markers, cameras, home, home_hold_s).
+        method: ``reprojection`` | ``full`` | ``chained``.
+        markers: the estimator's marker model (default: the scenario's).
+        calibration_frames: home views averaged per camera for ``cT_0``.
+        reinit_px: after a loss, a reprojection error above this triggers a
+            multi-start search.
+        extrinsics: known ``{camera: T_cam_base}`` (skips calibration).
+        est_kw: estimator options.
+    """
+
+    def __init__(self, scenario: dict, method: str = "reprojection", markers: list[dict] | None = None,
+                 calibration_frames: int = 10, reinit_px: float = 5.0,
+                 extrinsics: dict[str, np.ndarray] | None = None, **est_kw):
+        self.s = scenario
+        self.spec = get_robot(scenario["robot"])
+        self.mm = MarkerModel(RobotModel(self.spec), markers if markers is not None else scenario["markers"])
+        self.est = make_estimator(method, self.mm, self.spec.lower, self.spec.upper, **est_kw)
+        self.q_home = np.radians(scenario["home_deg"])
+        self.q_last = self.q_home.copy()
+        self.cams = [c["name"] for c in scenario["cameras"]]
+        self.T = dict(extrinsics or {})
+        self.calib_frames, self.reinit_px = int(calibration_frames), float(reinit_px)
+        self._buf: dict[str, list] = {n: [] for n in self.cams}
+        self.lost = False
+        self.log: list[str] = []  # human-readable events since the last call to pop_log()
+
+    @property
+    def calibrated(self) -> bool:
+        return all(n in self.T for n in self.cams)
+
+    def pop_log(self) -> list[str]:
+        out, self.log = self.log, []
+        return out
+
+    def _calibrate(self, cam: str, view: View, t: float) -> None:
+        hold = self.s["home_hold_s"]
+        buf = self._buf[cam]
+        at_home = t < hold - 1e-9 or (hold == 0 and not buf)
+        if at_home:
+            buf.append(view.corners)
+        if at_home and len(buf) < self.calib_frames:
+            return
+        if not buf:
+            self.log.append(f"error: {cam}: no view of the arm at home (before home_hold_s = {hold} s); "
+                            "cannot calibrate this camera")
+            return
+        ids = {i for c in buf for i in c}
+        mean = {i: np.mean([c[i] for c in buf if i in c], axis=0) for i in ids}
+        try:
+            T, rms = calibrate_extrinsic(self.mm, self.q_home, view.K, mean)
+        except ValueError as e:
+            self.log.append(f"warn: {cam}: cannot calibrate the extrinsic yet: {e}")
+            buf.clear()
+            return
+        self.T[cam] = T
+        self.log.append(f"info: {cam}: extrinsic from {len(buf)} home views, {len(mean)} markers, "
+                        f"reprojection {rms:.2f} px")
+        buf.clear()
+
+    def add_frame(self, t: float, views: dict[str, View]) -> Estimate | None:
+        """Estimate at image time ``t`` [s] from the cameras' views; None when there is none."""
+        obs = []
+        for cam, v in views.items():
+            if cam not in self.T:
+                self._calibrate(cam, v, t)
+                continue
+            obs.append(Observation(cam, v.K, self.T[cam], v.corners, v.poses, v.ambiguous))
+        if not obs:
+            return None
+        if self.lost:
+            self.est.reset()
+        try:
+            e = self.est.estimate(obs, self.q_last, t)
+            if self.lost and e.residual_px > self.reinit_px:
+                e = self._global_search(obs, e)
+        except ValueError as err:
+            if not self.lost:
+                self.log.append(f"warn: estimate lost at t={t:.3f} s: {err}")
+            self.lost = True
+            return None
+        if not np.all(np.isfinite(e.q)):
+            self.lost = True
+            return None
+        if self.lost:
+            self.log.append(f"info: estimate recovered at t={t:.3f} s (reprojection {e.residual_px:.2f} px)")
+        self.lost = False
+        self.q_last = e.q
+        return e
+
+    def _global_search(self, obs, best: Estimate) -> Estimate:
+        """Coarse multi-start search (memoryless solves) when the warm start is far off."""
+        rng = np.random.default_rng(0)
+        starts = [self.q_home] + [rng.uniform(self.spec.lower * 0.5, self.spec.upper * 0.5) for _ in range(8)]
+        for q0 in starts:
+            try:
+                e = self.est.estimate(obs, q0)
+                for _ in range(3):
+                    e = self.est.estimate(obs, e.q)
+            except ValueError:
+                continue
+            if e.residual_px < best.residual_px:
+                best = e
+        return best
