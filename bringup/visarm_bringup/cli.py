@@ -6,6 +6,7 @@
     visarm topics                       print the topic table
     visarm bench estimation [--quick]   the estimation benchmark
     visarm replay BAG.mcap [--method M] [--metrics OUT.json] [--plots DIR]
+    visarm play BAG.mcap [--rate R] [--loop] [--start-offset S] [--topics a,b] [--remap old:=new]
 
 Exit codes: 0 success, 1 a node failed or the run timed out, 2 bad input
 (scenario, arguments), 130 interrupted.
@@ -297,6 +298,39 @@ def cmd_replay(a) -> int:
     return 0
 
 
+def cmd_play(a) -> int:
+    import rclpy
+
+    from visarm_core.bag import BagError
+
+    from .play import play
+
+    remap = {}
+    for r in a.remap or []:
+        if ":=" not in r:
+            raise UsageError(f"--remap expects old:=new, got '{r}'")
+        old, new = r.split(":=", 1)
+        remap[old] = new
+    env, lock = ros_environment()
+    import os
+
+    for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION", "FASTRTPS_DEFAULT_PROFILES_FILE"):
+        os.environ[k] = env[k]
+    print(f"visarm play: {a.bag} on ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} at rate {a.rate}", flush=True)
+    stop = _install_signal_stop()
+    rclpy.init(args=[], signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    try:
+        play(Path(a.bag), a.rate, a.loop, a.start_offset, [t for t in (a.topics or "").split(",") if t] or None,
+             remap, stop)
+    except BagError as e:
+        raise UsageError(str(e)) from None
+    finally:
+        rclpy.try_shutdown()
+        if lock:
+            lock.release()
+    return 130 if stop.is_set() else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="visarm", description="visarm: camera-based control of arms without joint encoders")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -333,6 +367,14 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--metrics", metavar="OUT.json")
     rp.add_argument("--plots", metavar="DIR", help="write PNG plots here")
     rp.set_defaults(func=cmd_replay)
+    pl = sub.add_parser("play", help="republish a bag onto live topics (with /clock)")
+    pl.add_argument("bag")
+    pl.add_argument("--rate", type=float, default=1.0)
+    pl.add_argument("--loop", action="store_true")
+    pl.add_argument("--start-offset", type=float, default=0.0, metavar="S")
+    pl.add_argument("--topics", help="comma-separated topics to play (default: all)")
+    pl.add_argument("--remap", action="append", metavar="OLD:=NEW")
+    pl.set_defaults(func=cmd_play)
     b = sub.add_parser("bench", help="benchmarks (figures and ratios against baselines)")
     b.add_argument("what", choices=("estimation",))
     b.add_argument("--quick", action="store_true", help="3 short trajectories (smoke run)")

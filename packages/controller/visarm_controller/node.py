@@ -60,11 +60,12 @@ class ControllerNode(Node):
         self.pending = None  # tick waiting for the estimator (lockstep)
         self.pub_cmd = self.create_publisher(JointState, topics.JOINT_COMMANDS, topics.RELIABLE)
         self.pub_ref = self.create_publisher(JointState, topics.REFERENCE, topics.RELIABLE)
-        sub = self.create_subscription(Clock, topics.TICK, self.on_tick, topics.LATCHED)
-        self.lockstep = LockstepParticipant(self, enabled=p["lockstep"], wait_for=[sub])
+        subs = [self.create_subscription(Clock, topics.TICK, self.on_tick, topics.LATCHED)]
         self.gate = None
         if self.mode == "kinematic":
-            self.create_subscription(JointState, topics.ESTIMATE, self.on_estimate, topics.RELIABLE)
+            subs.append(self.create_subscription(JointState, topics.ESTIMATE, self.on_estimate, topics.RELIABLE))
+        self.lockstep = LockstepParticipant(self, enabled=p["lockstep"], wait_for=subs)
+        if self.mode == "kinematic":
             if p["lockstep"]:
                 self.gate = UpstreamGate(self, [p["upstream"]], lambda stamp: self.try_step())
         self.get_logger().info(f"mode {self.mode}" + (f" ({cfg['space']} space)" if self.mode == "kinematic" else "")

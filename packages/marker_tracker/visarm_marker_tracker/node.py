@@ -59,6 +59,7 @@ class MarkerTrackerNode(Node):
         self.corner_offset = float(p["corner_offset_px"])
         self.model = RobotModel(get_robot(self.scenario["robot"]))
         self.cams = {}
+        self._data_subs = []
         for c in self.scenario["cameras"]:
             n = c["name"]
             self.cams[n] = {
@@ -67,15 +68,17 @@ class MarkerTrackerNode(Node):
                 "pub_corners": self.create_publisher(PolygonStamped, topics.marker_corners_topic(n), topics.RELIABLE),
                 "pub_annot": self.create_publisher(Image, topics.annotated_topic(n), topics.SENSOR),
                 "pub_info": self.create_publisher(CameraInfo, topics.tracker_info_topic(n), topics.RELIABLE)}
-            self.create_subscription(CameraInfo, topics.camera_info_topic(n), self._info_cb(n), topics.SENSOR)
-            self.create_subscription(Image, topics.image_topic(n), self._image_cb(n), topics.SENSOR)
+            self._data_subs += [
+                self.create_subscription(CameraInfo, topics.camera_info_topic(n), self._info_cb(n), topics.SENSOR),
+                self.create_subscription(Image, topics.image_topic(n), self._image_cb(n), topics.SENSOR)]
         self.estimate = None
         self.extrinsics: dict[str, np.ndarray] = {}
         self.create_subscription(JointState, topics.ESTIMATE, lambda m: setattr(self, "estimate", m), topics.RELIABLE)
         self.create_subscription(PoseArray, topics.EXTRINSICS, self.on_extrinsics, topics.LATCHED)
         self.outputs = 0
         self.cpu_ms: list[float] = []
-        self.lockstep = LockstepParticipant(self, enabled=p["lockstep"])
+        # ready only once the camera streams are matched (no frame lost to discovery)
+        self.lockstep = LockstepParticipant(self, enabled=p["lockstep"], wait_for=self._data_subs)
         self.gate = UpstreamGate(self, [p["upstream"]], self.on_tick_done) if p["lockstep"] else None
         self.get_logger().info(f"tracking {len(self.markers)} markers ({self.scenario['marker_dictionary']}) "
                                f"in {len(self.cams)} camera(s)")

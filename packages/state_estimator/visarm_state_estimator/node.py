@@ -109,12 +109,14 @@ class StateEstimatorNode(Node):
         self.pub_ext = self.create_publisher(PoseArray, topics.EXTRINSICS, topics.LATCHED)
         from sensor_msgs.msg import CameraInfo
 
+        subs = []
         for n in self.cam_names:
-            self.create_subscription(PolygonStamped, topics.marker_corners_topic(n), self._cb(n, "corners"),
-                                     topics.RELIABLE)
-            self.create_subscription(PoseArray, topics.marker_poses_topic(n), self._cb(n, "poses"), topics.RELIABLE)
-            self.create_subscription(CameraInfo, topics.tracker_info_topic(n), self._cb(n, "info"), topics.RELIABLE)
-        self.lockstep = LockstepParticipant(self, enabled=p["lockstep"])
+            subs += [
+                self.create_subscription(PolygonStamped, topics.marker_corners_topic(n), self._cb(n, "corners"),
+                                         topics.RELIABLE),
+                self.create_subscription(PoseArray, topics.marker_poses_topic(n), self._cb(n, "poses"), topics.RELIABLE),
+                self.create_subscription(CameraInfo, topics.tracker_info_topic(n), self._cb(n, "info"), topics.RELIABLE)]
+        self.lockstep = LockstepParticipant(self, enabled=p["lockstep"], wait_for=subs)
         self.gate = UpstreamGate(self, [p["upstream"]], self.on_tick_done) if p["lockstep"] else None
         if self.pipe.calibrated:
             self.publish_extrinsics()

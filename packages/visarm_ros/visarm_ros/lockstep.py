@@ -129,6 +129,7 @@ class UpstreamGate:
         self.stamps: dict[int, object] = {}
         self.received: dict[str, int] = {u: 0 for u in self.upstream}
         self.last_ready = -1
+        self._last_stamp = None
         self._waiting_since = None
         node.create_subscription(TimeReference, topics.ACK, self._ack, topics.RELIABLE)
         node.create_timer(0.5, self._watchdog, clock=_wall(node))
@@ -140,6 +141,12 @@ class UpstreamGate:
         parts = msg.header.frame_id.split(":")
         count = int(parts[1]) if len(parts) > 1 else 0
         old = self.acked[msg.source]
+        if ns <= self.last_ready:
+            # a re-sent ack (the simulator re-sends its tick when stuck): answer again, so an
+            # ack of ours that a late-matching downstream missed is repeated too
+            if self._last_stamp is not None:
+                self.on_ready(self._last_stamp)
+            return
         self.acked[msg.source] = (max(old[0], ns), max(old[1], count))
         self.stamps[ns] = msg.header.stamp
         self.check()
@@ -162,6 +169,7 @@ class UpstreamGate:
         self._waiting_since = None
         self.last_ready = tick
         stamp = self.stamps.get(tick)
+        self._last_stamp = stamp
         self.stamps = {k: v for k, v in self.stamps.items() if k > tick}
         self.on_ready(stamp)
 

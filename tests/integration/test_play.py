@@ -1,0 +1,54 @@
+"""`visarm play`: a test subscriber receives the bag's messages, remapped, at the requested rate."""
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from sensor_msgs.msg import JointState
+
+from visarm_bringup.supervisor import DomainLock
+from visarm_core.bag import read_bag
+from visarm_ros import topics
+
+from .graph import ROOT
+
+pytestmark = pytest.mark.integration
+
+
+def test_play_remapped_at_rate():
+    lock = DomainLock()
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=lock.domain_id)
+    node = rclpy.create_node("visarm_test", context=ctx)
+    got = []
+    node.create_subscription(JointState, "/replayed", lambda m: got.append((time.monotonic(), m)), topics.RELIABLE)
+    env = {**os.environ, "ROS_DOMAIN_ID": str(lock.domain_id)}
+    p = subprocess.Popen([sys.executable, "-m", "visarm_bringup", "play", str(ROOT / "bags/sample.mcap"), "--rate", "2",
+                          "--topics", topics.GT_JOINTS, "--remap", f"{topics.GT_JOINTS}:=/replayed"],
+                         env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    n_bag = sum(1 for _ in read_bag(ROOT / "bags/sample.mcap", [topics.GT_JOINTS]))
+    ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    try:
+        t_end = time.monotonic() + 60
+        while time.monotonic() < t_end and not (p.poll() is not None and len(got) >= n_bag):
+            ex.spin_once(timeout_sec=0.05)
+            if p.poll() is not None and time.monotonic() > t_end - 55 and len(got) >= n_bag:
+                break
+        for _ in range(20):
+            ex.spin_once(timeout_sec=0.02)
+        out = p.communicate(timeout=30)[0]
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+        lock.release()
+    assert p.returncode == 0, out
+    assert len(got) == n_bag >= 301, out  # every recorded message, lockstep re-sends included
+    stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for _, m in got]
+    assert stamps == sorted(stamps) and abs(stamps[-1] - 3.0) < 1e-6
+    wall = got[-1][0] - got[0][0]
+    assert 1.2 < wall < 2.2  # 3 s of sim time at rate 2
+    assert np.all(np.isfinite(got[0][1].position))
