@@ -295,6 +295,9 @@ def cmd_replay(a) -> int:
     e = metrics["estimation"]
     print(f"visarm replay: {metrics['scenario']} ({a.method}): {e['frames_with_estimate']}/{e['frames']} frames "
           "estimated; joint RMSE [deg]: " + " ".join(f"{x:.3f}" for x in e["joint_rmse_deg"]))
+    if metrics.get("bag_damage"):
+        print(f"error: {metrics['bag_damage']}", file=sys.stderr)
+        return 2
     return 0
 
 

@@ -42,6 +42,14 @@ def scenario_of(bag: Path, scenario_path: str | None) -> dict:
     return validate_scenario(yaml.safe_load(data), f"{bag} (scenario.yaml)")
 
 
+def _readable(bag, topics_):
+    """Messages of the readable part; a BagError at the end marks damage."""
+    try:
+        yield from read_bag(bag, topics_)
+    except BagError as e:
+        yield e
+
+
 def image_array(msg) -> np.ndarray:
     """RGB array of a decoded sensor_msgs/Image (rgb8/bgr8/mono8) or CompressedImage."""
     if hasattr(msg, "format"):  # CompressedImage
@@ -95,7 +103,15 @@ def replay(bag: Path, scenario_path: str | None = None, method: str = "reproject
 
     waiting = {}  # images whose CameraInfo (same stamp) was logged after them
     todo = []
-    for m in read_bag(bag, wanted):
+    damage = None
+    try:
+        messages = list(_readable(bag, wanted))
+    except BagError as e:  # pragma: no cover - _readable never raises
+        raise
+    if messages and isinstance(messages[-1], BagError):
+        damage = messages.pop()
+        print(f"replay: warning: {damage}; replaying the readable part", file=sys.stderr)
+    for m in messages:
         if m.topic in info_topics:
             ck = (info_topics[m.topic], _key(m.msg.header.stamp))
             infos[ck] = m.msg
@@ -148,6 +164,7 @@ def replay(bag: Path, scenario_path: str | None = None, method: str = "reproject
         e["joint_max_error_deg"] = np.degrees(np.max(np.abs(E - G), 0)).round(4).tolist()
     if cpu:
         e["estimator_cpu_ms"] = {"p50": round(float(np.median(cpu)), 2), "p95": round(float(np.percentile(cpu, 95)), 2)}
+    metrics["bag_damage"] = str(damage) if damage else None
     series = {"t": np.array([_t(k) for k in keys]), "est": np.array([est[k] for k in keys]),
               "true": np.array([gt[k] for k in keys]), "names": pipe.spec.joint_names}
     return metrics, series

@@ -93,3 +93,17 @@ def test_rosbags_anyreader_reads_our_mcap(tmp_path):
         assert r.message_count == 40
         js = [r.deserialize(raw, c.msgtype) for c, _, raw in r.messages() if c.topic == "/js"]
     assert list(js[3].position) == [3.0, -3.0]
+
+
+def test_truncated_bag_yields_its_readable_part_then_a_clear_error(tmp_path):
+    p = tmp_path / "b.mcap"
+    _write(p, n=200)
+    data = p.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: int(len(data) * 0.6)])
+    got = []
+    with pytest.raises(BagError, match="truncated|corrupt"):
+        for m in read_bag(cut):
+            got.append(m)
+    assert 20 < len(got) < 400  # whole chunks before the cut are recovered
+    assert bag_topics(cut) == {"/js": "sensor_msgs/msg/JointState", "/img": "sensor_msgs/msg/Image"}

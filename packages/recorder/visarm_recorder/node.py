@@ -58,13 +58,14 @@ class RecorderNode(Node):
     def __init__(self):
         super().__init__("recorder")
         p = {k: self.declare_parameter(k, v).value for k, v in {
-            "path": "", "scenario": "", "images": True, "compression": "zstd", "extra_topics": [""]}.items()}
+            "path": "", "scenario": "", "images": True, "compression": "zstd", "extra_topics": [""],
+            "chunk_size_bytes": 1048576}.items()}
         if not p["path"]:
             raise ConfigError("parameter 'path' (output .mcap file) is required")
         if not p["scenario"]:
             raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
         self.scenario = load_scenario(p["scenario"])
-        self.writer = BagWriter(p["path"], p["compression"])
+        self.writer = BagWriter(p["path"], p["compression"], int(p["chunk_size_bytes"]))
         self.writer.attach("scenario.yaml", open(p["scenario"], "rb").read(), log_time_ns=time.time_ns())
         specs = topic_list(self.scenario, p["images"])
         for extra in p["extra_topics"]:

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Iterator
 
 from mcap.exceptions import McapError
-from mcap.reader import make_reader
+from mcap.reader import NonSeekingReader, make_reader
 from mcap.writer import CompressionType, Writer
 
 
@@ -123,50 +123,77 @@ class BagMessage:
     msg: object
 
 
+def _type_name(schema_name: str) -> str:
+    return schema_name if "/msg/" in schema_name else schema_name.replace("/", "/msg/", 1)
+
+
+def _summary(f):
+    try:
+        return make_reader(f).get_summary()
+    except Exception:  # noqa: BLE001 - a damaged summary section: treat as missing
+        return None
+
+
 def bag_topics(path: str | Path) -> dict[str, str]:
-    """``{topic: type}`` of a bag."""
-    out = {}
+    """``{topic: type}`` of a bag (of its readable part when it is truncated)."""
     with _open(path) as f:
+        summ = _summary(f)
+        if summ is not None:
+            return {ch.topic: _type_name(summ.schemas[ch.schema_id].name) for ch in summ.channels.values()}
+        f.seek(0)
+        out = {}
         try:
-            summ = make_reader(f).get_summary()
-        except (McapError, Exception) as e:  # noqa: BLE001 - any decode error is a bad bag
-            raise BagError(f"{path}: not a readable MCAP file ({e})") from None
-        if summ is None:
-            raise BagError(f"{path}: MCAP file has no summary (truncated?)")
-        for ch in summ.channels.values():
-            out[ch.topic] = summ.schemas[ch.schema_id].name.replace("/", "/msg/", 1) \
-                if "/msg/" not in summ.schemas[ch.schema_id].name else summ.schemas[ch.schema_id].name
-    return out
+            for schema, channel, _ in NonSeekingReader(f).iter_messages():
+                out.setdefault(channel.topic, _type_name(schema.name))
+        except Exception:  # noqa: BLE001 - stop at the damage
+            pass
+        if not out:
+            raise BagError(f"{path}: no readable messages (not a complete MCAP file)")
+        return out
 
 
 def bag_attachment(path: str | Path, name: str) -> bytes | None:
     """The data of the attachment called ``name``, or None."""
     with _open(path) as f:
+        reader = make_reader(f) if _summary(f) is not None else None
+        f.seek(0)
         try:
-            for a in make_reader(f).iter_attachments():
+            it = reader.iter_attachments() if reader is not None else NonSeekingReader(f).iter_attachments()
+            for a in it:
                 if a.name == name:
                     return bytes(a.data)
-        except (McapError, EOFError, struct.error, ValueError) as e:
-            raise BagError(f"{path}: corrupt or truncated MCAP data ({e})") from None
+        except Exception:  # noqa: BLE001
+            return None
     return None
 
 
 def read_bag(path: str | Path, topics: list[str] | None = None) -> Iterator[BagMessage]:
     """Decode the messages of a bag (in log-time order) with the rosbags CDR decoder.
 
+    A truncated bag (a crashed recorder) yields every message up to the
+    damage, then raises :class:`BagError` saying how many were readable.
+
     Raises:
         BagError: missing file, not MCAP, or corrupt data (after the readable part).
     """
     ts = _typestore()
+    n = 0
     with _open(path) as f:
-        reader = make_reader(f)
+        complete = _summary(f) is not None
+        f.seek(0)
+        it = (make_reader(f).iter_messages(topics=topics, log_time_order=True) if complete
+              else NonSeekingReader(f).iter_messages(topics=topics))
         try:
-            for schema, channel, message in reader.iter_messages(topics=topics, log_time_order=True):
-                tname = schema.name if "/msg/" in schema.name else schema.name.replace("/", "/msg/", 1)
+            for schema, channel, message in it:
+                tname = _type_name(schema.name)
                 yield BagMessage(channel.topic, tname, message.log_time, message.publish_time,
                                  ts.deserialize_cdr(message.data, tname))
-        except (McapError, EOFError, struct.error, ValueError) as e:
-            raise BagError(f"{path}: corrupt or truncated MCAP data ({e})") from None
+                n += 1
+        except Exception as e:  # noqa: BLE001 - any decode failure is a damaged bag
+            raise BagError(f"{path}: corrupt or truncated MCAP data after {n} readable messages "
+                           f"({type(e).__name__}: {e})") from None
+        if not complete:
+            raise BagError(f"{path}: truncated MCAP file (no summary): {n} messages were readable")
 
 
 def _open(path):
