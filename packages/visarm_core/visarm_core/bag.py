@@ -127,6 +127,23 @@ def _type_name(schema_name: str) -> str:
     return schema_name if "/msg/" in schema_name else schema_name.replace("/", "/msg/", 1)
 
 
+def _stream_messages(f, topics=None):
+    """(schema, channel, message) records of a damaged file, in file order, until the damage."""
+    from mcap.records import Channel, Message, Schema
+    from mcap.stream_reader import StreamReader
+
+    schemas, channels = {}, {}
+    for r in StreamReader(f, skip_magic=False).records:
+        if isinstance(r, Schema):
+            schemas[r.id] = r
+        elif isinstance(r, Channel):
+            channels[r.id] = r
+        elif isinstance(r, Message):
+            ch = channels.get(r.channel_id)
+            if ch is not None and (topics is None or ch.topic in topics) and ch.schema_id in schemas:
+                yield schemas[ch.schema_id], ch, r
+
+
 def _summary(f):
     try:
         return make_reader(f).get_summary()
@@ -143,7 +160,7 @@ def bag_topics(path: str | Path) -> dict[str, str]:
         f.seek(0)
         out = {}
         try:
-            for schema, channel, _ in NonSeekingReader(f).iter_messages():
+            for schema, channel, _ in _stream_messages(f):
                 out.setdefault(channel.topic, _type_name(schema.name))
         except Exception:  # noqa: BLE001 - stop at the damage
             pass
@@ -182,7 +199,7 @@ def read_bag(path: str | Path, topics: list[str] | None = None) -> Iterator[BagM
         complete = _summary(f) is not None
         f.seek(0)
         it = (make_reader(f).iter_messages(topics=topics, log_time_order=True) if complete
-              else NonSeekingReader(f).iter_messages(topics=topics))
+              else _stream_messages(f, topics))
         try:
             for schema, channel, message in it:
                 tname = _type_name(schema.name)
