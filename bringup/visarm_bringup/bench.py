@@ -20,9 +20,9 @@ from pathlib import Path
 import numpy as np
 
 from visarm_core.camera import PinholeCamera
-from visarm_core.estimation import MarkerModel, Observation, calibrate_extrinsic, make_estimator
 from visarm_core.kinematic_control import KinematicController
 from visarm_core.model import RobotModel
+from visarm_core.pipeline import FramePipeline, View
 from visarm_core.robots import get_robot
 from visarm_core.scenario import validate_scenario
 from visarm_core.sim_arm import SimArm
@@ -113,30 +113,23 @@ def render_and_track(s: dict, seed: int) -> dict:
 
 
 def estimate_all(s: dict, data: dict, markers_model: list[dict], methods) -> dict:
-    spec = get_robot("iiwa")
-    mm = MarkerModel(RobotModel(spec), markers_model)
-    q_home = np.radians(s["home_deg"])
-    frames = data["frames"]
-    T = []
-    for c in range(len(s["cameras"])):
-        ids = {i for f in frames[:CALIB_FRAMES] for i in f[2][c][0]}
-        mean = {i: np.mean([f[2][c][0][i] for f in frames[:CALIB_FRAMES] if i in f[2][c][0]], axis=0) for i in ids}
-        T.append(calibrate_extrinsic(mm, q_home, data["K"][c], mean)[0])
+    """Every method on the same detections, through the same FramePipeline as the live node."""
     out = {}
     for name in methods:
-        est = make_estimator(name, mm, spec.lower, spec.upper, **(OURS_KW if name == "reprojection" else BASELINE_KW))
-        q, errs, ms, missed = q_home.copy(), [], [], 0
-        for t, q_true, views in frames[CALIB_FRAMES:]:
-            obs = [Observation(cfg["name"], data["K"][c], T[c], views[c][0], views[c][1], views[c][2])
-                   for c, cfg in enumerate(s["cameras"])]
+        pipe = FramePipeline(s, name, markers=markers_model, calibration_frames=CALIB_FRAMES,
+                             **(OURS_KW if name == "reprojection" else BASELINE_KW))
+        errs, ms, missed = [], [], 0
+        for t, q_true, views in data["frames"]:
+            vs = {cfg["name"]: View(data["K"][c], *views[c]) for c, cfg in enumerate(s["cameras"])}
+            calibrating = not pipe.calibrated
             t0 = time.perf_counter()
-            try:
-                e = est.estimate(obs, q, t)
-            except ValueError:
+            e = pipe.add_frame(t, vs)
+            if calibrating:
+                continue
+            if e is None:
                 missed += 1
                 continue
             ms.append(1000 * (time.perf_counter() - t0))
-            q = e.q
             errs.append(e.q - q_true)
         errs = np.array(errs)
         if not len(errs):
@@ -155,42 +148,28 @@ def closed_loop(s: dict, seed: int, goal=None) -> dict:
     world = World(s, markers=True, renderer="tiny")
     model = RobotModel(arm.spec)
     traj = make_trajectory(s, model)
-    mm = MarkerModel(model, s["markers"])
-    cams = [PinholeCamera.from_scenario(c) for c in s["cameras"]]
-    Ks = [c.K_rendered(world.renderer_name) for c in cams]
-    sizes = {m["id"]: m["size_m"] for m in s["markers"]}
-    trackers = [MarkerTracker(s["marker_dictionary"], sizes, K, corner_offset_px=CORNER_OFFSET_PX) for K in Ks]
-    est = make_estimator("reprojection", mm, arm.spec.lower, arm.spec.upper, **OURS_KW)
+    cam = PinholeCamera.from_scenario(s["cameras"][0])
+    K = cam.K_rendered(world.renderer_name)
+    tracker = MarkerTracker(s["marker_dictionary"], {m["id"]: m["size_m"] for m in s["markers"]}, K,
+                            corner_offset_px=CORNER_OFFSET_PX)
+    pipe = FramePipeline(s, "reprojection", calibration_frames=CALIB_FRAMES, **OURS_KW)
     ctl = KinematicController(model, traj, s["controller"], np.radians(s["home_deg"]))
     rng = np.random.default_rng(seed)
-    dt = 0.01
-    q_est, T, calib, last_frame = np.radians(s["home_deg"]), None, [], -1
-    ticks = int(round(s["duration_s"] / dt))
+    dt, last_frame = 0.01, -1
     q_true_log, q_ref_log = [], []
-    for k in range(ticks + 1):
+    for k in range(int(round(s["duration_s"] / dt)) + 1):
         t = k * dt
         q_true = arm.state()[0]
         fi = int(np.floor(t * 30 + 1e-6))
         if fi > last_frame:
             last_frame = fi
             world.set_joint_positions(q_true)
-            img = world.render(cams[0])
+            img = world.render(cam)
             img = np.clip(img + s["cameras"][0]["pixel_noise_std"] * rng.standard_normal(img.shape, dtype=np.float32),
                           0, 255).astype(np.uint8)
-            corners = {i: d.corners for i, d in trackers[0].detect(img).items()}
-            if T is None:
-                calib.append(corners)
-                if len(calib) == CALIB_FRAMES:
-                    ids = {i for c in calib for i in c}
-                    T = calibrate_extrinsic(mm, np.radians(s["home_deg"]), Ks[0],
-                                            {i: np.mean([c[i] for c in calib if i in c], 0) for i in ids})[0]
-            else:
-                try:
-                    e = est.estimate([Observation("cam0", Ks[0], T, corners, {})], q_est, t)
-                    q_est = e.q
-                    ctl.set_estimate(t, e.q, e.qd)
-                except ValueError:
-                    pass
+            e = pipe.add_frame(t, {"cam0": View(K, {i: d.corners for i, d in tracker.detect(img).items()})})
+            if e is not None:
+                ctl.set_estimate(t, e.q, e.qd)
         q_cmd, _ = ctl.command(t)
         arm.command_position(q_cmd)
         q_true_log.append(q_true)
@@ -200,9 +179,6 @@ def closed_loop(s: dict, seed: int, goal=None) -> dict:
     out = {"joint_rmse_deg": np.degrees(np.sqrt(np.mean((q_true_log - q_ref_log) ** 2, axis=0))).round(3).tolist()}
     if goal is not None:
         ee = model.ee_position(arm.state()[0])
-        if __import__("os").environ.get("VISARM_BENCH_DEBUG"):
-            print("DEBUG q_true-q_goal", np.degrees(arm.state()[0] - traj.sample(s["duration_s"])[0]).round(2),
-                  "q_est-q_true", np.degrees(q_est - arm.state()[0]).round(2), "holding", ctl.holding)
         out["final_error_mm"] = round(float(1000 * np.linalg.norm(ee - goal)), 2)
         out["final_error_axis_mm"] = (1000 * (ee - goal)).round(2).tolist()
     arm.close()
