@@ -1,0 +1,164 @@
+"""Projected dynamics (METHOD.md section 4): constraint projector, constrained
+dynamics, recovered constraint torques, and the controllers built on them.
+
+Notation: ``M`` inertia, ``h`` Coriolis + centrifugal + gravity, ``g`` gravity,
+``Jc`` constraint Jacobian (``Jc qd = 0``), ``P = I - Jc^+ Jc``,
+``C = -Jc^+ Jcd``, ``Mc = M + P M - (P M)^T``, ``Cc = M C``.
+Units: q [rad], qd [rad/s], torques [N m], task positions [m], forces [N].
+All dynamics come from Pinocchio (no hand-written dynamics).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .model import RobotModel
+
+
+def pinv(A: np.ndarray, rcond: float = 1e-10) -> np.ndarray:
+    """Moore-Penrose pseudo-inverse."""
+    return np.linalg.pinv(A, rcond=rcond)
+
+
+def projector(Jc: np.ndarray) -> np.ndarray:
+    """``P = I - Jc^+ Jc``: the orthogonal projector onto the motions the constraint allows."""
+    n = Jc.shape[1]
+    if Jc.size == 0:
+        return np.eye(n)
+    return np.eye(n) - pinv(Jc) @ Jc
+
+
+@dataclass
+class ConstrainedTerms:
+    """Everything the projected controllers need at one state."""
+
+    M: np.ndarray
+    h: np.ndarray
+    g: np.ndarray
+    P: np.ndarray
+    C: np.ndarray
+    Mc: np.ndarray
+    Cc: np.ndarray
+    Jc: np.ndarray
+    Jcd: np.ndarray
+
+
+def constrained_terms(M, h, g, Jc, Jcd) -> ConstrainedTerms:
+    """``P, C, Mc, Cc`` from the dynamics and the constraint Jacobian and its derivative."""
+    Jc, Jcd = np.atleast_2d(Jc), np.atleast_2d(Jcd)
+    P = projector(Jc)
+    C = -pinv(Jc) @ Jcd if Jc.size else np.zeros_like(M)
+    PM = P @ M
+    Mc = M + PM - PM.T
+    return ConstrainedTerms(M, h, g, P, C, Mc, M @ C, Jc, Jcd)
+
+
+def forward_dynamics(ct: ConstrainedTerms, tau: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """Constrained forward dynamics ``qdd = Mc^-1 (P tau - P h + Cc qd)`` [rad/s^2]."""
+    return np.linalg.solve(ct.Mc, ct.P @ tau - ct.P @ ct.h + ct.Cc @ qd)
+
+
+def constraint_torques(ct: ConstrainedTerms, tau: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """``Jc^T lambda`` [N m]: the joint torques the constraint takes.
+
+    ``(I-P) tau - (I-P) h - mu (P tau - P h + Cc qd)``, ``mu = (I-P) M Mc^-1``.
+    METHOD.md prints ``- Cc qd`` inside the bracket; substituting the
+    constrained forward dynamics into ``M qdd + h = tau - Jc^T lambda`` gives
+    ``+ Cc qd`` (the unit test checks exactly that identity).
+    """
+    n = len(tau)
+    I = np.eye(n)
+    mu = (I - ct.P) @ ct.M @ np.linalg.inv(ct.Mc)
+    return (I - ct.P) @ tau - (I - ct.P) @ ct.h - mu @ (ct.P @ tau - ct.P @ ct.h + ct.Cc @ qd)
+
+
+class Dynamics:
+    """Pinocchio dynamics of a robot at a state, with end-effector kinematics.
+
+    Args:
+        model: :class:`RobotModel`; frame: task frame (default the end effector).
+    """
+
+    def __init__(self, model: RobotModel, frame: str | None = None):
+        self.model = model
+        self.fid = model.frame_id(frame or model.spec.ee_link)
+        self.n = model.n
+
+    def at(self, q: np.ndarray, qd: np.ndarray) -> dict:
+        """``M, h, g`` and the task ``y`` [m], ``J`` (3 x n), ``Jd`` (3 x n), ``Jd qd``."""
+        m, d = self.model.model, self.model.data
+        q, qd = np.asarray(q, float), np.asarray(qd, float)
+        M = pin.crba(m, d, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        h = pin.nonLinearEffects(m, d, q, qd).copy()
+        g = pin.computeGeneralizedGravity(m, d, q).copy()
+        pin.computeJointJacobiansTimeVariation(m, d, q, qd)
+        pin.forwardKinematics(m, d, q, qd)
+        pin.updateFramePlacements(m, d)
+        J = pin.getFrameJacobian(m, d, self.fid, pin.LOCAL_WORLD_ALIGNED)[:3].copy()
+        Jd = pin.getFrameJacobianTimeVariation(m, d, self.fid, pin.LOCAL_WORLD_ALIGNED)[:3].copy()
+        y = d.oMf[self.fid].translation.copy()
+        return {"M": M, "h": h, "g": g, "y": y, "J": J, "Jd": Jd, "Jdqd": Jd @ qd}
+
+
+def cartesian_constraint(L: np.ndarray, J: np.ndarray, Jd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``Jc = L J``, ``Jcd = L Jd`` for task-space constraints ``L yd = 0`` (rows of L: constrained directions)."""
+    L = np.atleast_2d(L)
+    return L @ J, L @ Jd
+
+
+# ---------------------------------------------------------------- controllers (METHOD.md 4.1-4.6)
+def pd_gravity(J, e, qd, g, Kp: float, Kd: float) -> np.ndarray:
+    """1. kinematic (PD + gravity): ``tau = J^T Kp e - Kd qd + g``."""
+    return J.T @ (Kp * e) - Kd * qd + g
+
+
+def classical_id(M, J, Jdqd, yr_dd, h) -> np.ndarray:
+    """2. classical inverse dynamics: ``tau = M J^+ (yr_dd - Jd qd) + h``."""
+    return M @ pinv(J) @ (yr_dd - Jdqd) + h
+
+
+def projected_id(ct: ConstrainedTerms, J, Jdqd, yr_dd) -> np.ndarray:
+    """3. projected inverse dynamics: ``tau = P (M J^+ (yr_dd - Jd qd) + h)``."""
+    return ct.P @ (ct.M @ pinv(J) @ (yr_dd - Jdqd) + ct.h)
+
+
+def projected_osc(ct: ConstrainedTerms, J, Jd, qd, yr_dd, tau0=None, lambda_des=None) -> np.ndarray:
+    """5. projected operational-space control ``tau = P J^T F + P N tau_0 + tau_C``.
+
+    ``tau_0`` (n) is a null-space torque (e.g. ``-Kd qd + Kp (q_d - q)``);
+    ``lambda_des`` (rows of Jc) a desired contact force [N] (adds ``tau_C``).
+    """
+    n = ct.M.shape[0]
+    Mci = np.linalg.inv(ct.Mc)
+    A = J @ Mci @ ct.P @ J.T
+    Lc = pinv(A)
+    F = Lc @ yr_dd + Lc @ (J @ Mci @ ct.P @ ct.h - (Jd + J @ Mci @ ct.Cc) @ qd)
+    tau = ct.P @ J.T @ F
+    if tau0 is not None:
+        JTsharp = Lc @ J @ Mci @ ct.P
+        N = np.eye(n) - J.T @ JTsharp
+        tau = tau + ct.P @ N @ tau0
+    if lambda_des is not None:
+        I = np.eye(n)
+        tau_m = tau
+        tau_c = (I - ct.P) @ ct.h + (I - ct.P) @ ct.M @ Mci @ (ct.P @ tau_m - ct.P @ ct.h + ct.Cc @ qd) \
+            + ct.Jc.T @ np.atleast_1d(lambda_des)
+        tau = tau + tau_c
+    return tau
+
+
+def selection_osc(M, J, Jd, qd, h, yr_dd, S: np.ndarray, F_d: np.ndarray) -> np.ndarray:
+    """6. selection-matrix operational-space control ``tau = J^T (F_m + F_a + F_cpg)``.
+
+    ``S`` (3x3) selects the force-controlled directions; ``F_d`` the desired force [N].
+    """
+    Mi = np.linalg.inv(M)
+    L = pinv(J @ Mi @ J.T)
+    I = np.eye(len(yr_dd))
+    F_m = L @ (I - S) @ yr_dd
+    F_a = S @ F_d
+    F_cpg = (Mi @ J.T @ L).T @ h - L @ Jd @ qd
+    return J.T @ (F_m + F_a + F_cpg)
