@@ -161,18 +161,25 @@ class Estimator(ABC):
     def reset(self) -> None:
         """Forget any temporal state (after a loss); memoryless estimators have none."""
 
-    # shared: residual statistics for every estimator (same metric for all)
-    def reprojection_rms(self, obs, q) -> float:
-        sq, n = 0.0, 0
+    def _system(self, obs, q) -> tuple[np.ndarray, np.ndarray]:
+        """Corner reprojection residuals [px] of all cameras (stacked u, v) and d(residual)/dq."""
+        rs, Js = [], []
         for o in obs:
             ids = [i for i in o.corners if i in self.mm.link]
             if not ids:
                 continue
-            P, _ = self.mm.corners_and_jacobian(q, ids)
-            uv, _ = project(o.K, o.T_cam_base, P)
-            sq += float(np.sum((uv - np.concatenate([o.corners[i] for i in ids])) ** 2))
-            n += 4 * len(ids)
-        return float(np.sqrt(sq / max(n, 1)))
+            P, JP = self.mm.corners_and_jacobian(q, ids)
+            uv, D = project(o.K, o.T_cam_base, P)
+            rs.append((uv - np.concatenate([o.corners[i] for i in ids])).reshape(-1))
+            Js.append(np.einsum("kij,kjn->kin", D, JP).reshape(-1, self.mm.n))
+        if not rs:
+            return np.zeros(0), np.zeros((0, self.mm.n))
+        return np.concatenate(rs), np.concatenate(Js)
+
+    def reprojection_rms(self, obs, q) -> float:
+        """RMS corner reprojection error [px] at ``q`` (the same figure for every estimator)."""
+        r, _ = self._system(obs, q)
+        return float(np.sqrt(np.mean(r**2))) if len(r) else 0.0
 
 
 class ReprojectionEstimator(Estimator):
@@ -201,17 +208,6 @@ class ReprojectionEstimator(Estimator):
         self.iterations, self.huber, self.pixel_std = iterations, huber_px, pixel_std
         self.prior_w, self.max_std, self.min_markers, self.tol = 1.0 / prior_std**2, max_std, min_markers, tol
 
-    def _system(self, obs, q):
-        rs, Js = [], []
-        for o in obs:
-            ids = [i for i in o.corners if i in self.mm.link]
-            if not ids:
-                continue
-            P, JP = self.mm.corners_and_jacobian(q, ids)
-            uv, D = project(o.K, o.T_cam_base, P)
-            rs.append((uv - np.concatenate([o.corners[i] for i in ids])).reshape(-1))
-            Js.append(np.einsum("kij,kjn->kin", D, JP).reshape(-1, self.mm.n))
-        return np.concatenate(rs), np.concatenate(Js)
 
     def reset(self) -> None:
         """Forget the temporal state (after a loss)."""
