@@ -39,7 +39,8 @@ LEVELS = {"clean": {"pixel_noise_std": 0.0, "marker_error_m": 0.0},
 CALIB_FRAMES = 10
 METHODS = ("full", "chained", "reprojection")
 BASELINE_KW = {"maxiter": 100, "rhobeg": 0.01}
-OURS_KW = {"accel_std": 0.5, "pixel_std": 1.0}
+OURS_KW = {"accel_std": 0.5, "pixel_std": 1.0, "view_weighting": True}
+REFINE_FRAMES = 30
 CORNER_OFFSET_PX = 0.2
 
 
@@ -116,8 +117,9 @@ def estimate_all(s: dict, data: dict, markers_model: list[dict], methods) -> dic
     """Every method on the same detections, through the same FramePipeline as the live node."""
     out = {}
     for name in methods:
+        ours = name == "reprojection"
         pipe = FramePipeline(s, name, markers=markers_model, calibration_frames=CALIB_FRAMES,
-                             **(OURS_KW if name == "reprojection" else BASELINE_KW))
+                             refine_frames=REFINE_FRAMES if ours else 0, **(OURS_KW if ours else BASELINE_KW))
         errs, ms, missed = [], [], 0
         for t, q_true, views in data["frames"]:
             vs = {cfg["name"]: View(data["K"][c], *views[c]) for c, cfg in enumerate(s["cameras"])}
@@ -152,7 +154,7 @@ def closed_loop(s: dict, seed: int, goal=None) -> dict:
     K = cam.K_rendered(world.renderer_name)
     tracker = MarkerTracker(s["marker_dictionary"], {m["id"]: m["size_m"] for m in s["markers"]}, K,
                             corner_offset_px=CORNER_OFFSET_PX)
-    pipe = FramePipeline(s, "reprojection", calibration_frames=CALIB_FRAMES, **OURS_KW)
+    pipe = FramePipeline(s, "reprojection", calibration_frames=CALIB_FRAMES, refine_frames=REFINE_FRAMES, **OURS_KW)
     ctl = KinematicController(model, traj, s["controller"], np.radians(s["home_deg"]))
     rng = np.random.default_rng(seed)
     dt, last_frame = 0.01, -1

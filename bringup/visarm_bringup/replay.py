@@ -82,7 +82,8 @@ def replay(bag: Path, scenario_path: str | None = None, method: str = "reproject
     info_topics = {topics.camera_info_topic(n): n for n in cams if topics.camera_info_topic(n) in have}
     sizes = {m["id"]: m["size_m"] for m in s["markers"]}
     trackers: dict[str, MarkerTracker] = {}
-    kw = {"accel_std": 0.5, "pixel_std": 1.0} if method == "reprojection" else {}
+    kw = {"accel_std": 0.5, "pixel_std": 1.0, "view_weighting": True, "refine_frames": 30} \
+        if method == "reprojection" else {}
     kw.update(est_kw or {})
     pipe = FramePipeline(s, method, **kw)
     infos, images, gt, est, cpu = {}, {}, {}, {}, []

@@ -30,3 +30,5 @@
     huber_px: 2.0
     pixel_std: 1.0            # [px] assumed corner noise (filter weight, uncertainty)
     accel_std: 0.5            # [rad/s^2] constant-velocity model acceleration noise
+    view_weighting: true      # weight corners by the cosine of the marker viewing angle
+    refine_frames: 30         # bundle-adjust the extrinsics over home views + 30 moving frames (0 = off)

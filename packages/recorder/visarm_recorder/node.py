@@ -24,7 +24,7 @@ from visarm_ros.lockstep import LockstepParticipant
 from visarm_ros.node_main import ConfigError, run
 
 _QOS_YAML = {
-    "reliable": qos_metadata(True, False, 200),
+    "reliable": qos_metadata(True, False, 1000),
     "sensor": qos_metadata(False, False, 5),
     "latched": qos_metadata(True, True, 1),
     "clock": qos_metadata(False, False, 1),

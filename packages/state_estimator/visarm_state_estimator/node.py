@@ -81,7 +81,7 @@ class StateEstimatorNode(Node):
         p = {k: self.declare_parameter(k, v).value for k, v in {
             "scenario": "", "method": "reprojection", "lockstep": True, "upstream": "marker_tracker",
             "extrinsics_file": "", "min_markers": 2, "iterations": 6, "huber_px": 2.0, "pixel_std": 1.0,
-            "accel_std": 0.5,
+            "accel_std": 0.5, "view_weighting": True, "refine_frames": 30,
             "reinit_px": 5.0, "alpha": 0.6, "beta": 0.15, "calibration_frames": 10}.items()}
         if not p["scenario"]:
             raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
@@ -96,9 +96,10 @@ class StateEstimatorNode(Node):
         kw = {"min_markers": p["min_markers"]}
         if p["method"] == "reprojection":
             kw.update(iterations=p["iterations"], huber_px=p["huber_px"], pixel_std=p["pixel_std"],
-                      accel_std=p["accel_std"])
+                      accel_std=p["accel_std"], view_weighting=p["view_weighting"])
         self.pipe = FramePipeline(self.scenario, p["method"], calibration_frames=p["calibration_frames"],
-                                  reinit_px=p["reinit_px"], extrinsics=self._load_extrinsics(), **kw)
+                                  reinit_px=p["reinit_px"], extrinsics=self._load_extrinsics(),
+                                  refine_frames=p["refine_frames"] if p["method"] == "reprojection" else 0, **kw)
         self.was_calibrated = self.pipe.calibrated
         self.filter = VelocityFilter(self.spec.n, p["alpha"], p["beta"])
         self.pending: dict[int, dict] = {}  # stamp ns -> {cam: {"corners": msg, "poses": msg}}
@@ -186,6 +187,9 @@ class StateEstimatorNode(Node):
         for line in self.pipe.pop_log():
             level, _, text = line.partition(": ")
             {"error": self.get_logger().error, "warn": self.get_logger().warn}.get(level, self.get_logger().info)(text)
+        if self.pipe.refined_now:
+            self.publish_extrinsics()
+            self._save_extrinsics()
         if self.pipe.calibrated and not self.was_calibrated:
             self.was_calibrated = True
             self.publish_extrinsics()

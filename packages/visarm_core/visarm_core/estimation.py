@@ -151,6 +151,8 @@ class Estimator(ABC):
 
     name = "abstract"
 
+    view_weighting = False
+
     def __init__(self, mm: MarkerModel, lower: np.ndarray, upper: np.ndarray):
         self.mm, self.lower, self.upper = mm, np.asarray(lower, float), np.asarray(upper, float)
 
@@ -170,8 +172,18 @@ class Estimator(ABC):
                 continue
             P, JP = self.mm.corners_and_jacobian(q, ids)
             uv, D = project(o.K, o.T_cam_base, P)
-            rs.append((uv - np.concatenate([o.corners[i] for i in ids])).reshape(-1))
-            Js.append(np.einsum("kij,kjn->kin", D, JP).reshape(-1, self.mm.n))
+            r = (uv - np.concatenate([o.corners[i] for i in ids])).reshape(-1)
+            J = np.einsum("kij,kjn->kin", D, JP).reshape(-1, self.mm.n)
+            if self.view_weighting:
+                # corners of a marker seen edge-on are less precise: weight by |cos| of the viewing angle
+                pc = (P @ o.T_cam_base[:3, :3].T + o.T_cam_base[:3, 3]).reshape(-1, 4, 3)
+                nrm = np.cross(pc[:, 1] - pc[:, 0], pc[:, 3] - pc[:, 0])
+                ray = pc.mean(1)
+                cos = np.abs(np.sum(nrm * ray, 1)) / (np.linalg.norm(nrm, axis=1) * np.linalg.norm(ray, axis=1))
+                w = np.repeat(np.clip(cos, 0.05, 1.0), 8)
+                r, J = r * w, J * w[:, None]
+            rs.append(r)
+            Js.append(J)
         if not rs:
             return np.zeros(0), np.zeros((0, self.mm.n))
         return np.concatenate(rs), np.concatenate(Js)
@@ -195,15 +207,17 @@ class ReprojectionEstimator(Estimator):
         accel_std: with a time ``t`` given to :meth:`estimate`, the update is an
             iterated Kalman update of a constant-velocity model with this
             acceleration noise [rad/s^2] (0 = memoryless, frame by frame).
+        view_weighting: weight each marker's corners by the cosine of its
+            viewing angle (edge-on markers give biased corners).
     """
 
     name = "reprojection"
 
     def __init__(self, mm, lower, upper, iterations: int = 6, huber_px: float = 2.0, pixel_std: float = 0.5,
                  prior_std: float = 0.5, max_std: float = np.radians(5.0), min_markers: int = 2, tol: float = 1e-7,
-                 accel_std: float = 0.0):
+                 accel_std: float = 0.0, view_weighting: bool = False):
         super().__init__(mm, lower, upper)
-        self.accel_std = accel_std
+        self.accel_std, self.view_weighting = accel_std, view_weighting
         self.filter: JointFilter | None = None
         self.iterations, self.huber, self.pixel_std = iterations, huber_px, pixel_std
         self.prior_w, self.max_std, self.min_markers, self.tol = 1.0 / prior_std**2, max_std, min_markers, tol
@@ -497,3 +511,61 @@ class VelocityFilter:
         self.qd = self.qd + self.beta / dt * r
         self.t = t
         return self.q.copy(), self.qd.copy()
+
+
+def refine_extrinsics(mm: MarkerModel, T0: dict[str, np.ndarray], K: dict[str, np.ndarray],
+                      home_views: dict[str, dict[int, np.ndarray]], q_home: np.ndarray,
+                      frames: list[tuple[np.ndarray, dict[str, dict[int, np.ndarray]]]], lower, upper,
+                      iterations: int = 8) -> tuple[dict[str, np.ndarray], list[np.ndarray]]:
+    """Bundle adjustment of the camera extrinsics over the home views and a few moving frames.
+
+    Unknowns: a 6-DOF correction per camera and the joint angles of every
+    moving frame; the home views have their known ``q_home`` (the anchor).
+    ``frames``: ``[(q_guess, {camera: {marker_id: 4x2 corners}})]``.
+    Returns the refined ``{camera: T_cam_base}`` and the refined q of each frame.
+    """
+    cams = list(T0)
+    n, nc, nf = mm.n, len(cams), len(frames)
+    T = {c: T0[c].copy() for c in cams}
+    qs = [np.asarray(q, float).copy() for q, _ in frames]
+    all_frames = [(q_home, home_views, None)] + [(qs[k], v, k) for k, (_, v) in enumerate(frames)]
+    for _ in range(iterations):
+        rows, res = [], []
+        for q, views, k in all_frames:
+            qq = q if k is None else qs[k]
+            for ci, c in enumerate(cams):
+                corners = views.get(c, {})
+                ids = [i for i in corners if i in mm.link]
+                if not ids:
+                    continue
+                P, JP = mm.corners_and_jacobian(qq, ids)
+                uv, D = project(K[c], T[c], P)
+                pc = P @ T[c][:3, :3].T + T[c][:3, 3]
+                Dc = D @ T[c][:3, :3].T
+                r = (uv - np.concatenate([corners[i] for i in ids])).reshape(-1)
+                J = np.zeros((len(r), 6 * nc + n * nf))
+                Jxi = np.zeros((len(pc), 2, 6))
+                Jxi[:, :, :3] = Dc
+                for m in range(len(pc)):
+                    x, y, z = pc[m]
+                    Jxi[m, :, 3:] = Dc[m] @ np.array([[0, z, -y], [-z, 0, x], [y, -x, 0]])
+                J[:, 6 * ci: 6 * ci + 6] = Jxi.reshape(-1, 6)
+                if k is not None:
+                    J[:, 6 * nc + n * k: 6 * nc + n * (k + 1)] = np.einsum("kij,kjn->kin", D, JP).reshape(-1, n)
+                rows.append(J)
+                res.append(r)
+        J, r = np.concatenate(rows), np.concatenate(res)
+        w = np.where(np.abs(r) <= 2.0, 1.0, 2.0 / np.maximum(np.abs(r), 1e-12))
+        H = (J.T * w) @ J + 1e-6 * np.eye(J.shape[1])
+        dx = -np.linalg.solve(H, (J.T * w) @ r)
+        for ci, c in enumerate(cams):
+            xi = dx[6 * ci: 6 * ci + 6]
+            dT = np.eye(4)
+            dT[:3, :3] = pin.exp3(xi[3:])
+            dT[:3, 3] = xi[:3]
+            T[c] = dT @ T[c]
+        for k in range(nf):
+            qs[k] = np.clip(qs[k] + dx[6 * nc + n * k: 6 * nc + n * (k + 1)], lower, upper)
+        if np.linalg.norm(dx) < 1e-9:
+            break
+    return T, qs

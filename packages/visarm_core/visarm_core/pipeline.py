@@ -36,12 +36,14 @@ class FramePipeline:
         reinit_px: after a loss, a reprojection error above this triggers a
             multi-start search.
         extrinsics: known ``{camera: T_cam_base}`` (skips calibration).
+        refine_frames: after calibration, bundle-adjust the extrinsics over the
+            home views and this many moving frames (0 = off).
         est_kw: estimator options.
     """
 
     def __init__(self, scenario: dict, method: str = "reprojection", markers: list[dict] | None = None,
                  calibration_frames: int = 10, reinit_px: float = 5.0,
-                 extrinsics: dict[str, np.ndarray] | None = None, **est_kw):
+                 extrinsics: dict[str, np.ndarray] | None = None, refine_frames: int = 0, **est_kw):
         self.s = scenario
         self.spec = get_robot(scenario["robot"])
         self.mm = MarkerModel(RobotModel(self.spec), markers if markers is not None else scenario["markers"])
@@ -53,6 +55,11 @@ class FramePipeline:
         self.calib_frames, self.reinit_px = int(calibration_frames), float(reinit_px)
         self._buf: dict[str, list] = {n: [] for n in self.cams}
         self.lost = False
+        self.refine_frames = int(refine_frames)
+        self.refined_now = False  # True right after the extrinsics were refined (for publishing)
+        self._home_views: dict[str, dict] = {}
+        self._refine_buf: list = []
+        self._K: dict[str, np.ndarray] = {}
         self.log: list[str] = []  # human-readable events since the last call to pop_log()
 
     @property
@@ -77,6 +84,8 @@ class FramePipeline:
             return
         ids = {i for c in buf for i in c}
         mean = {i: np.mean([c[i] for c in buf if i in c], axis=0) for i in ids}
+        self._home_views[cam] = mean
+        self._K[cam] = view.K
         try:
             T, rms = calibrate_extrinsic(self.mm, self.q_home, view.K, mean)
         except ValueError as e:
@@ -90,6 +99,7 @@ class FramePipeline:
 
     def add_frame(self, t: float, views: dict[str, View]) -> Estimate | None:
         """Estimate at image time ``t`` [s] from the cameras' views; None when there is none."""
+        self.refined_now = False
         obs = []
         for cam, v in views.items():
             if cam not in self.T:
@@ -116,7 +126,25 @@ class FramePipeline:
             self.log.append(f"info: estimate recovered at t={t:.3f} s (reprojection {e.residual_px:.2f} px)")
         self.lost = False
         self.q_last = e.q
+        if self.refine_frames and len(self._refine_buf) < self.refine_frames and self.calibrated:
+            self._refine_buf.append((e.q, {c: v.corners for c, v in views.items()}))
+            if len(self._refine_buf) == self.refine_frames:
+                self._refine()
         return e
+
+    def _refine(self) -> None:
+        from .estimation import refine_extrinsics
+
+        T, qs = refine_extrinsics(self.mm, self.T, self._K, self._home_views, self.q_home, self._refine_buf,
+                                  self.spec.lower, self.spec.upper)
+        moved = {c: float(1000 * np.linalg.norm(T[c][:3, 3] - self.T[c][:3, 3])) for c in T}
+        self.T = T
+        self.refined_now = True
+        self.q_last = qs[-1]
+        self.est.reset()
+        self.log.append("info: extrinsics refined over the home views and "
+                        f"{len(self._refine_buf)} moving frames (moved " +
+                        ", ".join(f"{c} {d:.1f} mm" for c, d in moved.items()) + ")")
 
     def _global_search(self, obs, best: Estimate) -> Estimate:
         """Coarse multi-start search (memoryless solves) when the warm start is far off."""

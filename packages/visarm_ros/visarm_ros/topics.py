@@ -11,8 +11,8 @@ from dataclasses import dataclass
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
                        qos_profile_sensor_data)
 
-#: reliable, volatile, deep queue: state, commands, ground truth
-RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200, reliability=ReliabilityPolicy.RELIABLE,
+#: reliable, volatile, deep queue (10 s of ticks, so a busy recorder loses nothing): state, commands, ground truth
+RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 #: sensor data: best effort, shallow queue (images, camera info)
 SENSOR = qos_profile_sensor_data
