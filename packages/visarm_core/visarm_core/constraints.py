@@ -1,0 +1,123 @@
+"""Constraint estimation by exploration (METHOD.md section 3), ROS-free.
+
+Command exploratory velocities ``v_cmd`` (rows), observe ``v_obs``. Moves
+whose observed velocity differs from the command were blocked: stack their
+*observed* velocities into ``B``; the right singular vectors of ``B`` with
+near-zero singular values span the constrained directions ``L^T`` (their
+number, the number of constraints, comes from the singular-value gap). The
+moves that matched decide unilateral vs bilateral and the sign, by a
+weighted vote over all of them (robust to estimation noise), not by any
+single move.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import subspace_angles
+
+
+@dataclass
+class ConstraintEstimate:
+    """Estimated constraint ``L v = 0`` (bilateral) or ``L v >= 0`` (unilateral).
+
+    Attributes:
+        L: k x d, orthonormal rows (constrained directions); k = 0 means none found.
+        kind: ``bilateral`` | ``unilateral`` | ``none``.
+        confidence: 0..1 (singular-value gap and sign-vote agreement).
+        singular_values: of the blocked moves' observed velocities (normalised).
+        matched: per move, True if it was executed as commanded.
+    """
+
+    L: np.ndarray
+    kind: str
+    confidence: float
+    singular_values: np.ndarray
+    matched: np.ndarray
+
+
+def exploration_directions(d: int, n_azimuth: int = 8, n_elevation: int = 8) -> np.ndarray:
+    """Unit exploratory directions: a circle (d = 2), a sphere grid (d = 3), or +-axes and diagonals (d > 3)."""
+    if d == 2:
+        a = np.linspace(0, 2 * np.pi, n_azimuth * 2, endpoint=False)
+        return np.stack([np.cos(a), np.sin(a)], 1)
+    if d == 3:
+        az = np.linspace(0, 2 * np.pi, n_azimuth, endpoint=False)
+        el = np.linspace(-np.pi / 2, np.pi / 2, n_elevation + 2)[1:-1]
+        return np.array([[np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)] for e in el for a in az])
+    eye = np.eye(d)
+    dirs = [s * eye[i] for i in range(d) for s in (1, -1)]
+    dirs += [s * (eye[i] + eye[j]) / np.sqrt(2) for i in range(d) for j in range(i + 1, d) for s in (1, -1)]
+    return np.array(dirs)
+
+
+def estimate_constraint(v_cmd: np.ndarray, v_obs: np.ndarray, mismatch: float = 0.3, sv_ratio: float = 0.25,
+                        unilateral_margin: float = 0.5) -> ConstraintEstimate:
+    """Constraint from exploratory moves.
+
+    Args:
+        v_cmd, v_obs: m x d commanded and observed velocities.
+        mismatch: a move is blocked when ``|v_obs - v_cmd| > mismatch |v_cmd|``.
+        sv_ratio: directions whose singular value is below ``sv_ratio`` x the largest are constrained.
+        unilateral_margin: matched moves with ``|L v_cmd| > margin |v_cmd|`` make it unilateral
+            (must exceed ``mismatch``: under a bilateral constraint a matched move has
+            ``|L v_cmd| <= mismatch |v_cmd|``).
+    """
+    v_cmd, v_obs = np.atleast_2d(v_cmd).astype(float), np.atleast_2d(v_obs).astype(float)
+    if v_cmd.shape != v_obs.shape:
+        raise ValueError(f"v_cmd {v_cmd.shape} and v_obs {v_obs.shape} differ")
+    m, d = v_cmd.shape
+    norm = np.linalg.norm(v_cmd, axis=1)
+    matched = np.linalg.norm(v_obs - v_cmd, axis=1) <= mismatch * np.maximum(norm, 1e-12)
+    B = v_obs[~matched]
+    if len(B) == 0:
+        return ConstraintEstimate(np.zeros((0, d)), "none", 1.0, np.ones(d), matched)
+    _, s, Vt = np.linalg.svd(B, full_matrices=True)
+    s_full = np.zeros(d)
+    s_full[: len(s)] = s
+    s_n = s_full / max(s_full[0], 1e-12)
+    null = s_n < sv_ratio
+    if not null.any():  # blocked moves span everything: pick the weakest direction
+        null[-1] = True
+    k_first = int(np.argmax(null))
+    null[k_first:] = True
+    L = Vt[null]
+    gap = float(1.0 - (s_n[null].max() / max(s_n[~null].min(), 1e-12))) if (~null).any() else 0.0
+    # unilateral vs bilateral, and the sign, from the matched moves (weighted vote)
+    kind, vote_conf = "bilateral", 1.0
+    if matched.any():
+        proj = v_cmd[matched] @ L.T / np.maximum(norm[matched], 1e-12)[:, None]  # (m_matched, k)
+        strong = np.abs(proj) > unilateral_margin
+        if strong.any():
+            kind = "unilateral"
+            for j in range(L.shape[0]):
+                w = proj[:, j][strong[:, j]]
+                if len(w):
+                    if w.sum() < 0:
+                        L[j] = -L[j]
+                    vote_conf = min(vote_conf, float(abs(w.sum()) / np.abs(w).sum()))
+    return ConstraintEstimate(L, kind, float(np.clip(gap, 0, 1) * vote_conf), s_n, matched)
+
+
+def subspace_error_deg(L_true: np.ndarray, L_est: np.ndarray) -> float:
+    """Largest principal angle [deg] between the row spaces of two constraint matrices."""
+    A, B = np.atleast_2d(L_true).T, np.atleast_2d(L_est).T
+    if A.shape[1] != B.shape[1]:
+        return 90.0
+    return float(np.degrees(np.max(subspace_angles(A, B))))
+
+
+def sign_ok(L_true: np.ndarray, L_est: np.ndarray) -> bool:
+    """For unilateral constraints: every estimated row points to the allowed side of the true one."""
+    return bool(np.all(np.sum(np.atleast_2d(L_true) * np.atleast_2d(L_est), axis=1) > 0))
+
+
+def blocked_velocity(v_cmd: np.ndarray, L: np.ndarray, unilateral: bool) -> np.ndarray:
+    """What a constraint does to commanded velocities (for simulation/tests): the projection onto
+    ``L v = 0`` (bilateral), or only when ``L v < 0`` (unilateral)."""
+    L = np.atleast_2d(L)
+    P = np.eye(L.shape[1]) - np.linalg.pinv(L) @ L
+    out = []
+    for v in np.atleast_2d(v_cmd):
+        out.append(P @ v if (not unilateral or np.any(L @ v < 0)) else v)
+    return np.array(out)

@@ -1,0 +1,127 @@
+"""Contact detection from kinematics only (METHOD.md section 2), ROS-free.
+
+* :class:`KinematicResidual` — ``r = K [ integral (qd_des - qd~) dt - q~ ]``
+  (joint or task space; ``r(0) = 0``), i.e. ``rd = -K r + K qd_C``: a
+  first-order filter of the velocity the contact "takes away".
+* :class:`ThresholdCalibrator` — thresholds from the residual statistics of a
+  contact-free window at start-up (per component: ``mean|r| + k * std``),
+  not hand-tuned per trajectory; two levels (contact, collision stop).
+* :class:`ContactDetector` — combines the residual test with the sheer
+  difference ``|q~ - q_des| > q_thresh`` (default: both must fire), with
+  hysteresis and a refractory time so one push is one detection.
+
+Units: q [rad], time [s]; task-space variants use [m].
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+class KinematicResidual:
+    """``r = K (integral_0^t (v_des - v_est) dt - (x_est - x_est(0)))`` (per component).
+
+    Args:
+        K: gain [1/s] (bandwidth of the residual).
+    """
+
+    def __init__(self, n: int, K: float = 10.0):
+        self.K = float(K)
+        self.n = n
+        self.integral = np.zeros(n)
+        self.x0 = None
+        self.r = np.zeros(n)
+        self.t = None
+
+    def update(self, t: float, x_est: np.ndarray, v_des: np.ndarray) -> np.ndarray:
+        """Residual after a new estimate ``x_est`` at time ``t`` with desired velocity ``v_des``.
+
+        ``r = K [ integral (v_des - r) dt - (x - x0) ]`` so ``rd = -K r + K (v_des - xd)``:
+        ``r`` tends to the velocity a contact takes away and is 0 for a tracked,
+        contact-free motion. Discretised implicitly (stable for any ``K dt``).
+        """
+        x_est = np.asarray(x_est, float)
+        if self.x0 is None:
+            self.x0, self.t = x_est.copy(), t
+            return self.r.copy()
+        dt = max(t - self.t, 0.0)
+        self.t = t
+        v = np.asarray(v_des, float)
+        self.r = self.K * (self.integral + dt * v - (x_est - self.x0)) / (1.0 + self.K * dt)
+        self.integral += dt * (v - self.r)
+        return self.r.copy()
+
+
+@dataclass
+class Thresholds:
+    """Per-component thresholds: ``contact`` and ``stop`` (collision-stop) levels."""
+
+    contact: np.ndarray
+    stop: np.ndarray
+
+
+class ThresholdCalibrator:
+    """Collect ``|r|`` over a contact-free window; thresholds = mean + k * std (+ a floor).
+
+    Args:
+        k_contact / k_stop: multiples of the observed spread for the two levels.
+        floor: minimum threshold per component (units of r).
+    """
+
+    def __init__(self, k_contact: float = 6.0, k_stop: float = 12.0, floor: float = 1e-3):
+        self.k_contact, self.k_stop, self.floor = k_contact, k_stop, floor
+        self.samples: list[np.ndarray] = []
+
+    def add(self, r: np.ndarray) -> None:
+        self.samples.append(np.abs(np.asarray(r, float)))
+
+    def thresholds(self) -> Thresholds:
+        if len(self.samples) < 5:
+            raise ValueError(f"only {len(self.samples)} calibration samples (need 5)")
+        a = np.array(self.samples)
+        m, s = a.mean(0), a.std(0)
+        return Thresholds(np.maximum(m + self.k_contact * s, self.floor),
+                          np.maximum(m + self.k_stop * s, 2 * self.floor))
+
+
+class ContactDetector:
+    """Declares contact events from residual and sheer-difference tests.
+
+    Args:
+        thresholds: residual thresholds; q_thresh: sheer-difference threshold (per component).
+        combine: ``both`` (default), ``residual`` or ``sheer``.
+        release: hysteresis — the contact ends when every test is below ``release`` x its threshold.
+        refractory_s: no new event within this time after a contact ended.
+    """
+
+    def __init__(self, thresholds: Thresholds, q_thresh: np.ndarray, combine: str = "both", release: float = 0.5,
+                 refractory_s: float = 0.5):
+        if combine not in ("both", "residual", "sheer"):
+            raise ValueError(f"combine must be both, residual or sheer, got '{combine}'")
+        self.th, self.q_thresh, self.combine = thresholds, np.asarray(q_thresh, float), combine
+        self.release, self.refractory = release, refractory_s
+        self.in_contact = False
+        self.stop = False
+        self.t_end = -np.inf
+        self.events: list[dict] = []
+
+    def update(self, t: float, r: np.ndarray, sheer: np.ndarray) -> dict | None:
+        """Feed one sample; returns the new event (dict) when a contact starts, else None."""
+        ar, asd = np.abs(r), np.abs(sheer)
+        res_hi, sh_hi = ar > self.th.contact, asd > self.q_thresh
+        fire = {"both": res_hi.any() and sh_hi.any(), "residual": res_hi.any(), "sheer": sh_hi.any()}[self.combine]
+        if self.in_contact:
+            self.stop = self.stop or bool((ar > self.th.stop).any())
+            if (ar < self.release * self.th.contact).all() and (asd < self.release * self.q_thresh).all():
+                self.in_contact, self.stop, self.t_end = False, False, t
+            return None
+        if fire and t - self.t_end >= self.refractory:
+            self.in_contact = True
+            self.stop = bool((ar > self.th.stop).any())
+            joints = np.argsort(-(ar / self.th.contact))
+            ev = {"t": t, "joints": [int(j) for j in joints if ar[j] > self.th.contact[j]],
+                  "first": int(joints[0]), "stop": self.stop}
+            self.events.append(ev)
+            return ev
+        return None

@@ -1,0 +1,56 @@
+"""Constraint estimation from exploratory moves: exact, noisy, two constraints, sign test."""
+import numpy as np
+import pytest
+
+from visarm_core.constraints import (blocked_velocity, estimate_constraint, exploration_directions, sign_ok,
+                                     subspace_error_deg)
+
+RNG = np.random.default_rng(7)
+
+
+def _unit(v):
+    v = np.asarray(v, float)
+    return v / np.linalg.norm(v)
+
+
+@pytest.mark.parametrize("unilateral", [True, False])
+def test_2d_random_tilted_lines_exact(unilateral):
+    V = exploration_directions(2, n_azimuth=9)  # 18 moves as published
+    for _ in range(10):
+        L = _unit(RNG.normal(size=2))[None]
+        est = estimate_constraint(V, blocked_velocity(V, L, unilateral))
+        assert est.L.shape == (1, 2) and subspace_error_deg(L, est.L) < 1e-6
+        assert est.kind == ("unilateral" if unilateral else "bilateral")
+        if unilateral:
+            assert sign_ok(L, est.L)
+
+
+def test_3d_plane_with_estimation_noise_keeps_sign():
+    V = exploration_directions(3)  # 64 moves
+    L = np.array([[0.0, -0.7314, 0.6820]])  # the published 47 deg board
+    errs = []
+    for _ in range(10):
+        obs = blocked_velocity(V, L, True) + RNG.normal(0, 0.1, V.shape)  # noise 10 % of |v|
+        est = estimate_constraint(V, obs)
+        errs.append(subspace_error_deg(L, est.L))
+        assert est.kind == "unilateral" and sign_ok(L, est.L)
+    assert np.mean(errs) < 6.0
+
+
+def test_two_simultaneous_constraints_recovered_as_subspace():
+    V = exploration_directions(7)
+    L = np.zeros((2, 7))
+    L[0, 0], L[1, 1] = 1.0, 1.0  # brakes on q1 and q2 (bilateral locks)
+    est = estimate_constraint(V, blocked_velocity(V, L, False))
+    assert est.L.shape[0] == 2 and subspace_error_deg(L, est.L) < 1e-6
+
+
+def test_no_constraint_when_everything_matches():
+    V = exploration_directions(3)
+    est = estimate_constraint(V, V.copy())
+    assert est.kind == "none" and est.L.shape == (0, 3)
+
+
+def test_shape_mismatch_is_an_error():
+    with pytest.raises(ValueError, match="differ"):
+        estimate_constraint(np.zeros((3, 2)), np.zeros((3, 3)))

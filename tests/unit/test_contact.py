@@ -1,0 +1,55 @@
+"""Contact residuals and detection on synthetic signals."""
+import numpy as np
+import pytest
+
+from visarm_core.contact import ContactDetector, KinematicResidual, ThresholdCalibrator, Thresholds
+
+
+def test_residual_zero_when_tracking_and_rises_on_blocked_joint():
+    res = KinematicResidual(2, K=10.0)
+    dt, v = 1 / 30, np.array([0.2, -0.1])
+    x = np.zeros(2)
+    r = res.update(0.0, x, v)
+    for k in range(1, 60):  # free motion, perfectly tracked
+        x = x + dt * v
+        r = res.update(k * dt, x, v)
+    assert np.max(np.abs(r)) < 1e-9
+    for k in range(60, 120):  # joint 0 blocked: the contact takes its velocity away
+        x = x + dt * np.array([0.0, -0.1])
+        r = res.update(k * dt, x, v)
+    assert r[0] == pytest.approx(0.2, rel=0.05)  # rd = -K r + K qd_C  ->  r -> qd_C
+    assert abs(r[1]) < 1e-9
+
+
+def test_thresholds_from_contact_free_statistics():
+    rng = np.random.default_rng(0)
+    cal = ThresholdCalibrator(k_contact=6, k_stop=12)
+    for _ in range(200):
+        cal.add(rng.normal(0, [0.01, 0.02], 2))
+    th = cal.thresholds()
+    assert np.all(th.contact > 3 * np.array([0.01, 0.02])) and np.all(th.stop > th.contact)
+    with pytest.raises(ValueError, match="calibration samples"):
+        ThresholdCalibrator().thresholds()
+
+
+def test_one_push_is_one_detection_with_hysteresis_and_refractory():
+    th = Thresholds(np.array([0.1, 0.1]), np.array([0.5, 0.5]))
+    det = ContactDetector(th, np.array([0.02, 0.02]), combine="both", refractory_s=0.5)
+    t, events = 0.0, []
+    for k in range(300):
+        t = k / 30
+        bump = 0.3 * np.exp(-((t - 3.0) / 0.15) ** 2) + 0.15 * np.exp(-((t - 3.4) / 0.1) ** 2)  # push + bounce
+        r = np.array([bump, 0.0])
+        ev = det.update(t, r, np.array([bump / 3, 0.0]))
+        if ev:
+            events.append(ev)
+    assert len(events) == 1 and events[0]["first"] == 0 and 2.8 < events[0]["t"] < 3.1
+
+
+def test_combination_rule_needs_both_by_default():
+    th = Thresholds(np.array([0.1]), np.array([0.5]))
+    det = ContactDetector(th, np.array([0.05]))
+    assert det.update(0.0, np.array([0.3]), np.array([0.0])) is None  # residual only (e.g. estimation error)
+    assert det.update(0.1, np.array([0.3]), np.array([0.1])) is not None
+    with pytest.raises(ValueError):
+        ContactDetector(th, np.array([0.05]), combine="either")
