@@ -202,6 +202,10 @@ def summary(m: dict, bag, metrics_path) -> str:
         lines.append(f"  camera {name}: {c['frames']}/{c['frames_expected']} frames, {c['rate_hz_measured']} Hz (sim time)")
     lines.append(f"  commands: {m['sim']['accepted_commands']} accepted, {m['sim']['rejected_commands']} rejected; "
                  f"events: {len(m['events'])}")
+    c = m.get("contacts")
+    if c and (c["events_s"] or c["detections_s"]):
+        lines.append(f"  contacts: {c['detected']}/{len(c['events_s'])} detected, {c['false_positives']} false "
+                     f"positive(s), median latency {c['latency_ms_median']} ms")
     if bag:
         lines.append(f"  bag: {bag}")
     if metrics_path:

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from visarm_core.bag import read_bag
-from visarm_core.metrics import camera_metrics, rmse_deg, tracking_metrics
+from visarm_core.metrics import camera_metrics, contact_metrics, rmse_deg, tracking_metrics
 from visarm_core.model import RobotModel
 from visarm_core.robots import get_robot
 from visarm_core.trajectory import make_trajectory
@@ -24,7 +24,7 @@ def metrics_from_bag(bag: Path, scenario: dict) -> dict:
     cams = {c["name"]: c for c in scenario["cameras"]}
     info_topics = {topics.camera_info_topic(n): n for n in cams}
     t_gt, q_gt, stamps, events, diag, n_cmd = [], [], {n: [] for n in cams}, [], {}, set()
-    est, frame_log, gt_by_key = {}, {}, {}
+    est, frame_log, gt_by_key, detections = {}, {}, {}, []
     for m in read_bag(bag):
         if m.topic == topics.GT_JOINTS:
             if t_gt and _t(m.msg.header.stamp) <= t_gt[-1]:
@@ -46,6 +46,8 @@ def metrics_from_bag(bag: Path, scenario: dict) -> dict:
             n_cmd.add((m.msg.header.stamp.sec, m.msg.header.stamp.nanosec))
         elif m.topic == "/sim/ground_truth/events":
             events.append(json.loads(m.msg.data))
+        elif m.topic == topics.CONTACT_EVENTS:
+            detections.append(json.loads(m.msg.data)["t"])
         elif m.topic == topics.DIAGNOSTICS:
             for st in m.msg.status:
                 if st.name == "sim_hardware":
@@ -66,6 +68,7 @@ def metrics_from_bag(bag: Path, scenario: dict) -> dict:
                 "rejected_commands": int(diag.get("rejected_commands", 0)),
                 "sim_real_time_factor": float(diag.get("real_time_factor", 0.0))},
         "events": events,
+        "contacts": contact_metrics(events, detections),
     }
 
 

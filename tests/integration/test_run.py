@@ -20,7 +20,7 @@ from .graph import ROOT, visarm
 pytestmark = pytest.mark.integration
 SCEN = ROOT / "config" / "scenarios"
 ALLOWED_GT_SUBSCRIBERS = {"camera_sim", "recorder", "visarm_test"}  # never a pipeline node
-PIPELINE = ("marker_tracker", "state_estimator", "controller")
+PIPELINE = ("marker_tracker", "state_estimator", "contact_detector", "controller")
 
 
 def _gt(bag):
@@ -36,7 +36,7 @@ def two_runs(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("runs")
     lock = DomainLock()
     env = {**os.environ, "ROS_DOMAIN_ID": str(lock.domain_id), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
-    cmd = [sys.executable, "-m", "visarm_bringup", "run", str(SCEN / "push.yaml"), "--duration", "3",
+    cmd = [sys.executable, "-m", "visarm_bringup", "run", str(SCEN / "push.yaml"), "--duration", "4",
            "--seed", "5", "--quiet"]
     p1 = subprocess.Popen(cmd + ["--record", str(tmp / "a.mcap"), "--metrics", str(tmp / "a.json")], env=env,
                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=ROOT)
@@ -83,7 +83,7 @@ def test_no_pipeline_node_subscribes_to_ground_truth(two_runs):
 
 def test_same_seed_same_ground_truth(two_runs):
     a, b = _gt(two_runs["tmp"] / "a.mcap"), _gt(two_runs["tmp"] / "b.mcap")
-    assert a.shape == (301, 7)
+    assert a.shape == (401, 7)
     assert np.array_equal(a, b)
     ja, jb = ((two_runs["tmp"] / f"{x}.json").read_text() for x in "ab")
     strip = lambda s: re.sub(r'"(wall_time_s|real_time_factor|sim_real_time_factor|p50|p95)": [0-9.]+', "", s)
@@ -147,3 +147,13 @@ def test_up_stops_on_sigint_without_orphans():
     assert p.returncode == 0, out
     left = subprocess.run(["pgrep", "-f", run_dir], capture_output=True, text=True).stdout.split()
     assert not left, f"orphans: {left}"
+
+
+def test_push_detected_once_each(two_runs):
+    """The push scenario (first 3 s of it here) is recorded with the contact detector running."""
+    import json as _json
+
+    m = _json.loads((two_runs["tmp"] / "a.json").read_text())
+    c = m["contacts"]
+    assert c["events_s"] == [3.0] and c["detected"] == 1 and c["false_positives"] == 0, c
+    assert c["latency_ms_median"] <= 150

@@ -53,3 +53,12 @@ def test_combination_rule_needs_both_by_default():
     assert det.update(0.1, np.array([0.3]), np.array([0.1])) is not None
     with pytest.raises(ValueError):
         ContactDetector(th, np.array([0.05]), combine="either")
+
+
+def test_contact_metrics_matching():
+    from visarm_core.metrics import contact_metrics
+
+    ev = [{"t": 3.0, "kind": "push_start"}, {"t": 5.0, "kind": "push_start"}, {"t": 1.0, "kind": "brake_engaged"}]
+    m = contact_metrics(ev, [3.04, 3.2, 7.0])
+    assert m["detected"] == 1 and m["missed"] == 1 and m["false_positives"] == 2
+    assert m["latency_ms_median"] == 40.0 and m["events_s"] == [3.0, 5.0]

@@ -91,7 +91,7 @@ class ContactDetector:
     Args:
         thresholds: residual thresholds; q_thresh: sheer-difference threshold (per component).
         combine: ``both`` (default), ``residual`` or ``sheer``.
-        release: hysteresis — the contact ends when every test is below ``release`` x its threshold.
+        release: hysteresis — the contact ends when every residual is below ``release`` x its threshold.
         refractory_s: no new event within this time after a contact ended.
     """
 
@@ -113,7 +113,9 @@ class ContactDetector:
         fire = {"both": res_hi.any() and sh_hi.any(), "residual": res_hi.any(), "sheer": sh_hi.any()}[self.combine]
         if self.in_contact:
             self.stop = self.stop or bool((ar > self.th.stop).any())
-            if (ar < self.release * self.th.contact).all() and (asd < self.release * self.q_thresh).all():
+            # release on the residual alone: after a push the sheer difference can stay near its
+            # threshold (estimation error), the residual decays back to its noise level
+            if (ar < self.release * self.th.contact).all():
                 self.in_contact, self.stop, self.t_end = False, False, t
             return None
         if fire and t - self.t_end >= self.refractory:

@@ -40,3 +40,23 @@ def camera_metrics(stamps_s: list[float], rate_hz: float, duration_s: float, dro
     dropped = sum(1 for i in range(expected) if any(d["from_s"] <= i / rate_hz < d["to_s"] for d in dropouts))
     return {"frames": int(len(s)), "frames_expected": expected - dropped,
             "rate_hz_measured": round(float((len(s) - 1) / (s[-1] - s[0])), 3) if len(s) > 1 else 0.0}
+
+
+TRUE_EVENT_KINDS = ("push_start", "brake_blocking", "surface_contact")
+
+
+def contact_metrics(events: list[dict], detections_s: list[float], window_s: float = 0.5) -> dict:
+    """True contact events (sim) vs detections: a detection within ``window_s`` [s] after an
+    event detects it (each detection counts once); the others are false positives."""
+    ev = sorted(e["t"] for e in events if e.get("kind") in TRUE_EVENT_KINDS)
+    det = sorted(detections_s)
+    used, lat, detected = set(), [], 0
+    for t in ev:
+        hit = next((i for i, d in enumerate(det) if i not in used and t - 1e-9 <= d <= t + window_s), None)
+        if hit is not None:
+            used.add(hit)
+            detected += 1
+            lat.append(1000 * (det[hit] - t))
+    return {"events_s": [round(t, 4) for t in ev], "detections_s": [round(d, 4) for d in det],
+            "detected": detected, "missed": len(ev) - detected, "false_positives": len(det) - len(used),
+            "latency_ms_median": round(float(np.median(lat)), 1) if lat else None}

@@ -34,6 +34,9 @@ ACK = "/sim/lockstep/ack"
 DIAGNOSTICS = "/diagnostics"
 CLOCK_TOPIC = "/clock"
 ESTIMATE = "/state_estimator/joint_states"
+CONTACT_STATE = "/contact/state"
+CONTACT_RESIDUAL = "/contact/residual"
+CONTACT_EVENTS = "/contact/events"
 ESTIMATE_STD = "/state_estimator/joint_std"
 EXTRINSICS = "/state_estimator/extrinsics"
 
@@ -109,6 +112,11 @@ TOPICS: tuple[TopicSpec, ...] = (
               "position = 1-sigma [rad], velocity = 1-sigma [rad/s], effort = 1 observable / 0 not"),
     TopicSpec(EXTRINSICS, "geometry_msgs/msg/PoseArray", "latched", "state_estimator", "marker_tracker, recorder",
               "camera <- base transform per camera (scenario camera order), from the home view"),
+    TopicSpec(CONTACT_STATE, "std_msgs/msg/Bool", "reliable", "contact_detector", "recorder", "in contact"),
+    TopicSpec(CONTACT_RESIDUAL, "sensor_msgs/msg/JointState", "reliable", "contact_detector", "recorder",
+              "position = kinematic residual [rad/s], velocity = sheer difference q~ - q_des [rad]"),
+    TopicSpec(CONTACT_EVENTS, "std_msgs/msg/String", "reliable", "contact_detector", "recorder",
+              "JSON {t, joints (1-based), first, stop} once per contact"),
     TopicSpec(JOINT_COMMANDS, "sensor_msgs/msg/JointState", "reliable", "controller", "sim_hardware, recorder",
               "position [rad] or effort [N m] command, header.stamp = tick it answers"),
     TopicSpec(REFERENCE, "sensor_msgs/msg/JointState", "reliable", "controller", "recorder",

@@ -1,0 +1,1 @@
+"""contact_detector node: contacts from camera estimates alone (see node.py)."""
