@@ -1,8 +1,10 @@
 """contact_detector — declares contacts from the estimated joint state and the reference.
 
 Inputs: ``/state_estimator/joint_states`` (q~, qd~) and
-``/controller/reference`` (q_des, qd_des). Per estimate it updates the
-joint-space kinematic residual (:class:`visarm_core.contact.KinematicResidual`,
+``/controller/reference`` (q_des, qd_des). The expected motion is the
+reference through a first-order actuator lag (``actuator_bandwidth`` [1/s],
+the position servos' bandwidth). Per estimate it updates the joint-space
+kinematic residual (:class:`visarm_core.contact.KinematicResidual`,
 gain ``K``), the sheer difference ``q~ - q_des``, and after a contact-free
 calibration window (``calibration_s`` long, starting ``calibration_delay_s``
 after ``home_hold_s``; the scenario must keep it contact-free) the thresholds
@@ -10,7 +12,8 @@ after ``home_hold_s``; the scenario must keep it contact-free) the thresholds
 
 * ``/contact/state`` (``std_msgs/Bool``): in contact;
 * ``/contact/residual`` (``sensor_msgs/JointState``): position = residual
-  [rad/s], velocity = sheer difference [rad], stamped with the estimate;
+  [rad/s], velocity = sheer difference to the expected motion [rad],
+  stamped with the estimate;
 * ``/contact/events`` (``std_msgs/String``, JSON): ``{"t", "joints",
   "first", "stop"}`` once per contact (hysteresis + refractory time).
 """
@@ -39,7 +42,7 @@ class ContactDetectorNode(Node):
         p = {k: self.declare_parameter(k, v).value for k, v in {
             "scenario": "", "K": 10.0, "calibration_s": 1.0, "calibration_delay_s": 1.0, "k_contact": 6.0, "k_stop": 12.0,
             "sheer_k": 6.0, "sheer_floor_deg": 0.5, "residual_floor": 0.01, "combine": "both",
-            "refractory_s": 0.5}.items()}
+            "refractory_s": 0.5, "actuator_bandwidth": 15.0}.items()}
         if not p["scenario"]:
             raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
         if p["combine"] not in ("both", "residual", "sheer"):
@@ -54,6 +57,7 @@ class ContactDetectorNode(Node):
         self.t_cal_start = self.scenario["home_hold_s"] + p["calibration_delay_s"]
         self.det = None
         self.ref = []  # (t, q_des, qd_des), newest last
+        self.q_exp, self.t_exp = None, None  # expected motion of the actuators (first-order lag model)
         self.pub_state = self.create_publisher(Bool, topics.CONTACT_STATE, topics.RELIABLE)
         self.pub_res = self.create_publisher(JointState, topics.CONTACT_RESIDUAL, topics.RELIABLE)
         self.pub_ev = self.create_publisher(String, topics.CONTACT_EVENTS, topics.RELIABLE)
@@ -93,8 +97,17 @@ class ContactDetectorNode(Node):
         if ref is None:
             return
         q_des, qd_des = ref
-        r = self.res.update(t, q, qd_des)
-        sheer = q - q_des
+        # the position servos follow the reference with a first-order lag (bandwidth a [1/s]):
+        # compare the estimate with that expected motion, so accelerating is not a "contact"
+        a = self.p["actuator_bandwidth"]
+        if self.q_exp is None:
+            self.q_exp, self.t_exp = q.copy(), t
+        dt = max(t - self.t_exp, 0.0)
+        self.q_exp = (self.q_exp + a * dt * q_des) / (1 + a * dt)
+        self.t_exp = t
+        v_exp = a * (q_des - self.q_exp)
+        r = self.res.update(t, q, v_exp)
+        sheer = q - self.q_exp
         out = joint_state(self.names, t, r, sheer, frame_id="contact_residual")
         out.header.stamp = msg.header.stamp
         self.pub_res.publish(out)
