@@ -328,7 +328,7 @@ def cmd_play(a) -> int:
     rclpy.init(args=[], signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     try:
         play(Path(a.bag), a.rate, a.loop, a.start_offset, [t for t in (a.topics or "").split(",") if t] or None,
-             remap, stop)
+             remap, stop, wait_s=a.wait)
     except BagError as e:
         raise UsageError(str(e)) from None
     finally:
@@ -381,6 +381,8 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--start-offset", type=float, default=0.0, metavar="S")
     pl.add_argument("--topics", help="comma-separated topics to play (default: all)")
     pl.add_argument("--remap", action="append", metavar="OLD:=NEW")
+    pl.add_argument("--wait", type=float, default=1.0, metavar="S",
+                    help="wait up to S seconds for every topic to have a subscriber before playing")
     pl.set_defaults(func=cmd_play)
     b = sub.add_parser("bench", help="benchmarks (figures and ratios against baselines)")
     b.add_argument("what", choices=("estimation",))

@@ -34,7 +34,7 @@ def _cls(type_name: str):
 
 
 def play(bag: Path, rate: float = 1.0, loop: bool = False, start_offset: float = 0.0, only: list[str] | None = None,
-         remap: dict[str, str] | None = None, stop=None, progress: bool = True) -> int:
+         remap: dict[str, str] | None = None, stop=None, progress: bool = True, wait_s: float = 1.0) -> int:
     """Publish the bag's messages; returns the number published."""
     if rate <= 0:
         raise BagError(f"--rate must be > 0, got {rate}")
@@ -52,7 +52,11 @@ def play(bag: Path, rate: float = 1.0, loop: bool = False, start_offset: float =
             pubs[t] = node.create_publisher(_cls(ty), remap.get(t, t), _qos(t))
         except (ImportError, AttributeError):
             print(f"play: skipping {t}: unknown message type {ty}")
-    time.sleep(0.5)  # let subscribers match
+    # let subscribers match: until every topic has one, or wait_s
+    t_end = time.monotonic() + wait_s
+    while time.monotonic() < t_end and not all(p.get_subscription_count() > 0 for p in pubs.values()):
+        time.sleep(0.05)
+    time.sleep(0.2)
     n = 0
     try:
         while True:
