@@ -9,9 +9,7 @@ recorder stores it) or ``--scenario``.
 """
 from __future__ import annotations
 
-import json
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -86,7 +84,7 @@ def replay(bag: Path, scenario_path: str | None = None, method: str = "reproject
         if method == "reprojection" else {}
     kw.update(est_kw or {})
     pipe = FramePipeline(s, method, **kw)
-    infos, images, gt, est, cpu = {}, {}, {}, {}, []
+    infos, gt, est, cpu = {}, {}, {}, []
     frames = 0
     wanted = list(img_topics) + list(info_topics) + [topics.GT_JOINTS]
     t_start = time.monotonic()
@@ -105,14 +103,11 @@ def replay(bag: Path, scenario_path: str | None = None, method: str = "reproject
     waiting = {}  # images whose CameraInfo (same stamp) was logged after them
     todo = []
     damage = None
-    try:
-        messages = list(_readable(bag, wanted))
-    except BagError as e:  # pragma: no cover - _readable never raises
-        raise
-    if messages and isinstance(messages[-1], BagError):
-        damage = messages.pop()
-        print(f"replay: warning: {damage}; replaying the readable part", file=sys.stderr)
-    for m in messages:
+    for m in _readable(bag, wanted):  # streamed: a long bag is never held in memory
+        if isinstance(m, BagError):
+            damage = m
+            print(f"\nreplay: warning: {damage}; replaying the readable part", file=sys.stderr)
+            break
         if m.topic in info_topics:
             ck = (info_topics[m.topic], _key(m.msg.header.stamp))
             infos[ck] = m.msg

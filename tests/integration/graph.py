@@ -8,7 +8,6 @@ import time
 from pathlib import Path
 
 import rclpy
-import yaml
 from rclpy.executors import SingleThreadedExecutor
 
 from visarm_bringup.cli import load_params, write_params

@@ -14,7 +14,6 @@ for), ``command_source`` (participant whose output is the command),
 from __future__ import annotations
 
 import json
-import math
 import time
 
 import numpy as np
