@@ -107,3 +107,23 @@ def test_truncated_bag_yields_its_readable_part_then_a_clear_error(tmp_path):
             got.append(m)
     assert 20 < len(got) < 400  # whole chunks before the cut are recovered
     assert bag_topics(cut) == {"/js": "sensor_msgs/msg/JointState", "/img": "sensor_msgs/msg/Image"}
+
+
+def test_split_by_size_gives_complete_bags(tmp_path):
+    p = tmp_path / "s.mcap"
+    w = BagWriter(p, "none", chunk_size=2048, split_bytes=6000)
+    w.add_topic("/js", "sensor_msgs/msg/JointState", qos_metadata(True, False, 10))
+    w.attach("scenario.yaml", b"name: x\n")
+    for i in range(300):
+        cdr = serialize_message(joint_state(["a", "b"], i * 0.01, [i, -i], [0.5, 0.5]))
+        w.write("/js", cdr, 1000 + i, header_stamp_ns(cdr))
+    w.close()
+    assert len(w.files) > 2 and w.files[1].name == "s_001.mcap"
+    total = 0
+    from visarm_core.bag import bag_attachment
+
+    for f in w.files:
+        assert bag_topics(f) == {"/js": "sensor_msgs/msg/JointState"}
+        assert bag_attachment(f, "scenario.yaml") == b"name: x\n"
+        total += sum(1 for _ in read_bag(f))
+    assert total == 300

@@ -5,7 +5,10 @@ travelled; log time = receive time [ns, wall], publish time = header stamp.
 
 Parameters: ``path`` (bag file), ``scenario`` (path: camera topics are
 added per camera), ``images`` (record camera streams, default true),
-``compression`` (zstd | lz4 | none), ``extra_topics`` (``name|type|qos``).
+``compression`` (zstd | lz4 | none), ``extra_topics`` (``name|type|qos``),
+``chunk_size_bytes`` (a crash loses at most the open chunk), ``split_size_mb``
+/ ``split_duration_s`` (new file ``name_001.mcap``... ; 0 = one file),
+``max_size_mb`` (stop recording cleanly with a message; 0 = no limit).
 """
 from __future__ import annotations
 
@@ -59,13 +62,17 @@ class RecorderNode(Node):
         super().__init__("recorder")
         p = {k: self.declare_parameter(k, v).value for k, v in {
             "path": "", "scenario": "", "images": True, "compression": "zstd", "extra_topics": [""],
-            "chunk_size_bytes": 1048576}.items()}
+            "chunk_size_bytes": 1048576, "split_size_mb": 0.0, "split_duration_s": 0.0,
+            "max_size_mb": 0.0}.items()}
         if not p["path"]:
             raise ConfigError("parameter 'path' (output .mcap file) is required")
         if not p["scenario"]:
             raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
         self.scenario = load_scenario(p["scenario"])
-        self.writer = BagWriter(p["path"], p["compression"], int(p["chunk_size_bytes"]))
+        self.writer = BagWriter(p["path"], p["compression"], int(p["chunk_size_bytes"]),
+                                split_bytes=int(p["split_size_mb"] * 1e6), split_s=float(p["split_duration_s"]))
+        self.max_bytes = int(p["max_size_mb"] * 1e6)
+        self.stopped = False
         self.writer.attach("scenario.yaml", open(p["scenario"], "rb").read(), log_time_ns=time.time_ns())
         specs = topic_list(self.scenario, p["images"])
         for extra in p["extra_topics"]:
@@ -94,7 +101,14 @@ class RecorderNode(Node):
 
     def _cb(self, topic: str, stamped: bool):
         def cb(raw: bytes) -> None:
+            if self.stopped:
+                return
             self.writer.write(topic, raw, time.time_ns(), header_stamp_ns(raw) if stamped else None)
+            if self.max_bytes and self.writer.bytes_written() >= self.max_bytes and len(self.writer.files) == 1:
+                self.stopped = True
+                self.writer.close()
+                self.get_logger().warn(f"size limit {self.max_bytes / 1e6:.0f} MB reached: recording stopped, "
+                                       f"{self.writer.count} messages in {self.writer.path}")
         return cb
 
     def close(self) -> None:

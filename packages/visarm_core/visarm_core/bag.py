@@ -54,43 +54,83 @@ def header_stamp_ns(cdr: bytes) -> int | None:
 
 
 class BagWriter:
-    """Write CDR messages to one MCAP file (ROS 2 profile, chunked, compressed).
+    """Write CDR messages to MCAP (ROS 2 profile, chunked, compressed).
 
     Args:
         path: output ``.mcap`` file (parent folders are created).
         compression: ``zstd``, ``lz4`` or ``none``.
         chunk_size: bytes per chunk; a crash loses at most the open chunk.
+        split_bytes / split_s: start a new file (``name_001.mcap``, ...) after this
+            many bytes or seconds of log time (0 = never); every file is a
+            complete bag with all schemas and channels.
     """
 
-    def __init__(self, path: str | Path, compression: str = "zstd", chunk_size: int = 4 * 1024 * 1024):
+    def __init__(self, path: str | Path, compression: str = "zstd", chunk_size: int = 4 * 1024 * 1024,
+                 split_bytes: int = 0, split_s: float = 0.0):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
-        if compression not in comp:
+        self._comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+        if compression not in self._comp:
             raise BagError(f"{path}: unknown compression '{compression}' (zstd, lz4, none)")
-        self._f = open(self.path, "wb")
-        self._w = Writer(self._f, chunk_size=chunk_size, compression=comp[compression])
+        self._compression, self._chunk = compression, chunk_size
+        self.split_bytes, self.split_ns = int(split_bytes), int(split_s * 1e9)
+        self.files: list[Path] = []
+        self._topics: dict[str, tuple[str, str]] = {}
+        self._attachments: list[tuple] = []
+        self._f = None
+        self._seq: dict[str, int] = {}
+        self.count = 0
+        self._open(self.path)
+
+    def _open(self, path: Path) -> None:
+        self._f = open(path, "wb")
+        self.files.append(path)
+        self._w = Writer(self._f, chunk_size=self._chunk, compression=self._comp[self._compression])
         self._w.start(profile="ros2", library="visarm")
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
-        self._seq: dict[str, int] = {}
-        self.count = 0
+        self._t0_ns = None
+        for topic, (type_name, qos) in self._topics.items():
+            self._register(topic, type_name, qos)
+        for a in self._attachments:
+            self._w.add_attachment(*a)
+
+    def bytes_written(self) -> int:
+        """Bytes in the current file so far (finished chunks)."""
+        return self._f.tell() if self._f else 0
+
+    def _maybe_split(self, log_time_ns: int) -> None:
+        if self._t0_ns is None:
+            self._t0_ns = log_time_ns
+        over = (self.split_bytes and self.bytes_written() >= self.split_bytes) or \
+            (self.split_ns and log_time_ns - self._t0_ns >= self.split_ns)
+        if over:
+            self._w.finish()
+            self._f.close()
+            self._open(self.path.with_name(f"{self.path.stem}_{len(self.files):03d}{self.path.suffix}"))
 
     def add_topic(self, topic: str, type_name: str, qos_yaml: str = "") -> int:
         """Register a topic (idempotent); returns its channel id."""
         if topic in self._channels:
             return self._channels[topic]
+        self._topics[topic] = (type_name, qos_yaml)
+        self._seq.setdefault(topic, 0)
+        return self._register(topic, type_name, qos_yaml)
+
+    def _register(self, topic: str, type_name: str, qos_yaml: str) -> int:
         if type_name not in self._schemas:
             self._schemas[type_name] = self._w.register_schema(
                 name=type_name, encoding="ros2msg", data=msgdef(type_name).encode())
         meta = {"offered_qos_profiles": qos_yaml} if qos_yaml else {}
         cid = self._w.register_channel(topic=topic, message_encoding="cdr", schema_id=self._schemas[type_name],
                                        metadata=meta)
-        self._channels[topic], self._seq[topic] = cid, 0
+        self._channels[topic] = cid
         return cid
 
     def write(self, topic: str, cdr: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
         """Append one serialized message of a registered topic."""
+        if self.split_bytes or self.split_ns:
+            self._maybe_split(log_time_ns)
         cid = self._channels[topic]
         self._w.add_message(channel_id=cid, log_time=log_time_ns, data=bytes(cdr),
                             publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,
@@ -100,11 +140,12 @@ class BagWriter:
 
     def attach(self, name: str, data: bytes, media_type: str = "application/yaml", log_time_ns: int = 0) -> None:
         """Store a file (e.g. the run's resolved scenario) as an MCAP attachment."""
-        self._w.add_attachment(create_time=log_time_ns, log_time=log_time_ns, name=name, media_type=media_type,
-                               data=data)
+        a = (log_time_ns, log_time_ns, name, media_type, data)
+        self._attachments.append(a)
+        self._w.add_attachment(*a)
 
     def close(self) -> None:
-        """Write the summary and close the file."""
+        """Write the summary and close the file (idempotent)."""
         if self._f is not None:
             self._w.finish()
             self._f.close()
