@@ -91,10 +91,10 @@ class RecorderNode(Node):
                 qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=qos.reliability,
                                  durability=qos.durability)
             sub = self.create_subscription(message_class(tname), name, self._cb(name, stamped), qos, raw=True)
-            if name == topics.GT_JOINTS or name.endswith("/camera_info"):
-                subs.append(sub)
-        # announce readiness to the simulator (an observer: waited for at start only)
-        self.lockstep = LockstepParticipant(self, enabled=True, wait_for=subs)
+            subs.append(sub)
+        # announce readiness to the simulator (an observer: waited for at start only) once every
+        # recorded topic's publisher is matched, so the first messages are not lost to discovery
+        self.lockstep = LockstepParticipant(self, enabled=True, wait_for=subs, wait_timeout_s=10.0)
         self.create_subscription(Clock, topics.TICK, lambda m: setattr(self.lockstep, "started", True),
                                  topics.LATCHED)
         self.get_logger().info(f"recording {len(specs)} topics to {p['path']}")

@@ -31,9 +31,14 @@ from .convert import stamp_ns
 class LockstepParticipant:
     """The participant's side: announce readiness, acknowledge ticks."""
 
-    def __init__(self, node: Node, enabled: bool = True, name: str | None = None, wait_for=()):
-        """``wait_for``: subscriptions that must see a publisher before announcing readiness."""
+    def __init__(self, node: Node, enabled: bool = True, name: str | None = None, wait_for=(),
+                 wait_timeout_s: float | None = None):
+        """``wait_for``: subscriptions that must see a publisher before announcing readiness;
+        after ``wait_timeout_s`` (if given) readiness is announced anyway, with a warning."""
+        import time
+
         self.node, self.enabled, self.wait_for = node, enabled, list(wait_for)
+        self.wait_timeout_s, self._t0 = wait_timeout_s, time.monotonic()
         self.name = name or node.get_name()
         self.pub = node.create_publisher(TimeReference, topics.ACK, topics.RELIABLE)
         self.started = False
@@ -43,8 +48,15 @@ class LockstepParticipant:
         if self.started:
             self._timer.cancel()
             return
-        if any(s.get_publisher_count() == 0 for s in self.wait_for):
-            return
+        missing = [s.topic_name for s in self.wait_for if s.get_publisher_count() == 0]
+        if missing:
+            import time
+
+            if self.wait_timeout_s is None or time.monotonic() - self._t0 < self.wait_timeout_s:
+                return
+            if not getattr(self, "_warned", False):
+                self._warned = True
+                self.node.get_logger().warn(f"no publisher yet on {missing}; ready anyway")
         msg = TimeReference(source=self.name)
         msg.header.frame_id = "ready"
         self.pub.publish(msg)
