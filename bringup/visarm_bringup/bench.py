@@ -242,8 +242,12 @@ def summarize(results: list[dict]) -> dict:
 def markdown(report: dict) -> str:
     L = [f"# visarm bench estimation ({report['date']})", "",
          f"Machine: {report['machine']}. Trajectories: {report['n_trajectories']} x {report['duration_s']} s at "
-         f"30 Hz, 640x480, 8 cm markers (4: links 2, 4, 6, 7). Noisy = pixel noise sigma 2 + 2 mm marker-placement "
-         f"error in the estimator's model. Per-joint RMSE [deg], mean over trajectories (max in brackets).", ""]
+         f"30 Hz, 640x480, the default marker layout ({report.get('markers', 'six 8 cm markers, links 2-7')}), "
+         "one camera at ~1.7 m (+ a second one above-left). Noisy = pixel noise sigma 2 + 2 mm marker-placement "
+         "error in the estimator's model. Per-joint RMSE [deg], mean over trajectories (max in brackets). "
+         "Baselines (full, chained: COBYLA on the tracker's IPPE marker poses, ambiguous flips resolved against "
+         "the model) are run on exactly the same detections. CPU p95 of reprojection includes the one frame "
+         "that bundle-adjusts the extrinsics.", ""]
     for cond, methods in report["summary"].items():
         L += [f"## {cond}", "", "| method | " + " | ".join(f"q{j}" for j in range(1, 8)) + " | CPU p50 / p95 [ms] |",
               "|---|" + "---|" * 8]
@@ -295,7 +299,9 @@ def run_estimation_bench(quick: bool, json_path: Path | None, md_path: Path | No
                 worst = max(res["reprojection"]["joint_rmse_deg"]) if "reprojection" in res else float("nan")
                 print(f"[{done}/{total}] {level} {ncam} cam {tr['name']:<10} reprojection max RMSE {worst:.2f} deg"
                       f"  ({time.monotonic() - t_start:.0f} s)", flush=True)
-    report = {"date": time.strftime("%Y-%m-%d %H:%M"), "machine": f"{platform.processor() or platform.machine()}, "
+    report = {"date": time.strftime("%Y-%m-%d %H:%M"),
+              "markers": f"{len(scenario_for(trajs[0], duration, 1, 'clean')['markers'])} x 8 cm markers on links "
+                         + ", ".join(sorted({m['link'][-1] for m in scenario_for(trajs[0], duration, 1, 'clean')['markers']})), "machine": f"{platform.processor() or platform.machine()}, "
               f"{__import__('os').cpu_count()} cores, Python {sys.version.split()[0]}",
               "quick": quick, "duration_s": duration, "n_trajectories": len(trajs),
               "tracker_cpu_ms": {"p50": round(float(np.median(track_ms)), 2),
