@@ -6,6 +6,6 @@ nodes:
   - {name: camera_sim,      module: visarm_camera_sim,      lockstep: true,  sim_time: true}
   - {name: marker_tracker,  module: visarm_marker_tracker,  lockstep: true,  sim_time: true}
   - {name: state_estimator, module: visarm_state_estimator, lockstep: true,  sim_time: true}
-  - {name: contact_detector, module: visarm_contact_detector, lockstep: false, sim_time: true}
+  - {name: contact_detector, module: visarm_contact_detector, lockstep: true, sim_time: true}
   - {name: controller,      module: visarm_controller,      lockstep: true,  sim_time: true}
   - {name: recorder,        module: visarm_recorder,        lockstep: false, sim_time: true}

@@ -31,6 +31,7 @@ from visarm_core.robots import get_robot
 from visarm_core.scenario import load_scenario
 from visarm_ros import topics
 from visarm_ros.convert import from_time, joint_state
+from visarm_ros.lockstep import LockstepParticipant, UpstreamGate
 from visarm_ros.node_main import ConfigError, run
 
 
@@ -42,7 +43,7 @@ class ContactDetectorNode(Node):
         p = {k: self.declare_parameter(k, v).value for k, v in {
             "scenario": "", "K": 10.0, "calibration_s": 1.0, "calibration_delay_s": 1.0, "k_contact": 6.0, "k_stop": 12.0,
             "sheer_k": 6.0, "sheer_floor_deg": 0.5, "residual_floor": 0.01, "combine": "both",
-            "refractory_s": 0.5, "actuator_bandwidth": 15.0}.items()}
+            "refractory_s": 0.5, "actuator_bandwidth": 15.0, "lockstep": True}.items()}
         if not p["scenario"]:
             raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
         if p["combine"] not in ("both", "residual", "sheer"):
@@ -61,8 +62,13 @@ class ContactDetectorNode(Node):
         self.pub_state = self.create_publisher(Bool, topics.CONTACT_STATE, topics.RELIABLE)
         self.pub_res = self.create_publisher(JointState, topics.CONTACT_RESIDUAL, topics.RELIABLE)
         self.pub_ev = self.create_publisher(String, topics.CONTACT_EVENTS, topics.RELIABLE)
-        self.create_subscription(JointState, topics.REFERENCE, self.on_reference, topics.RELIABLE)
-        self.create_subscription(JointState, topics.ESTIMATE, self.on_estimate, topics.RELIABLE)
+        subs = [self.create_subscription(JointState, topics.REFERENCE, self.on_reference, topics.RELIABLE),
+                self.create_subscription(JointState, topics.ESTIMATE, self.on_estimate, topics.RELIABLE)]
+        # lockstep: process every estimate of a tick once the estimator and the controller (reference)
+        # are done with it, so results do not depend on message arrival order or machine load
+        self.pending_est: list[JointState] = []
+        self.lockstep = LockstepParticipant(self, enabled=p["lockstep"], wait_for=subs)
+        self.gate = UpstreamGate(self, ["state_estimator", "controller"], self.on_tick_done) if p["lockstep"] else None
         self.get_logger().info(f"residual gain {p['K']} 1/s, calibration {p['calibration_s']} s, "
                                f"combine {p['combine']}")
 
@@ -70,6 +76,8 @@ class ContactDetectorNode(Node):
         return [list(msg.name).index(n) for n in self.names]
 
     def on_reference(self, msg: JointState) -> None:
+        if self.gate:
+            self.gate.processed("controller")
         try:
             o = self._order(msg)
             self.ref.append((from_time(msg.header.stamp), np.array(msg.position)[o], np.array(msg.velocity)[o]))
@@ -86,6 +94,23 @@ class ContactDetectorNode(Node):
         return best
 
     def on_estimate(self, msg: JointState) -> None:
+        if self.gate is None:
+            self.process(msg)
+            return
+        self.pending_est.append(msg)
+        self.gate.processed("state_estimator")
+
+    def on_tick_done(self, stamp) -> None:
+        if stamp is not None:
+            t = from_time(stamp)
+            ready = sorted((m for m in self.pending_est if from_time(m.header.stamp) <= t + 1e-9),
+                           key=lambda m: from_time(m.header.stamp))
+            self.pending_est = [m for m in self.pending_est if from_time(m.header.stamp) > t + 1e-9]
+            for m in ready:
+                self.process(m)
+        self.lockstep.done(stamp, None, outputs=0)
+
+    def process(self, msg: JointState) -> None:
         try:
             o = self._order(msg)
             q = np.array(msg.position)[o]

@@ -57,6 +57,7 @@ class ControllerNode(Node):
         self.q_prev = np.radians(self.scenario["home_deg"])
         self.kin = KinematicController(model, self.traj, cfg, self.q_prev)
         self.last_tick = -1
+        self.n_refs = 0  # references published (announced in lockstep acks)
         self.pending = None  # tick waiting for the estimator (lockstep)
         self.pub_cmd = self.create_publisher(JointState, topics.JOINT_COMMANDS, topics.RELIABLE)
         self.pub_ref = self.create_publisher(JointState, topics.REFERENCE, topics.RELIABLE)
@@ -86,7 +87,7 @@ class ControllerNode(Node):
     def on_tick(self, msg: Clock) -> None:
         ns = stamp_ns(msg.clock)
         if ns <= self.last_tick:  # a re-sent tick: answer again, compute nothing new
-            self.lockstep.done(msg.clock, msg.clock)
+            self.lockstep.done(msg.clock, msg.clock, outputs=self.n_refs)
             return
         self.pending = msg.clock
         self.try_step()
@@ -101,6 +102,7 @@ class ControllerNode(Node):
         t = from_time(stamp)
         q_des, qd_des = self.traj.sample(t)
         self.pub_ref.publish(joint_state(self.names, t, q_des, qd_des, frame_id="reference"))
+        self.n_refs += 1
         if self.mode == "open_loop":
             q_cmd = self.open_loop(t)
         else:
@@ -110,7 +112,7 @@ class ControllerNode(Node):
         cmd = joint_state(self.names, t, position=q_cmd)
         cmd.header.stamp = stamp
         self.pub_cmd.publish(cmd)
-        self.lockstep.done(stamp, stamp)
+        self.lockstep.done(stamp, stamp, outputs=self.n_refs)
 
     def open_loop(self, t: float) -> np.ndarray:
         """Reference one tick ahead, within joint and velocity limits [rad]."""
