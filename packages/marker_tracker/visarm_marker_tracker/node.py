@@ -38,7 +38,7 @@ from visarm_core.transforms import make_T
 from visarm_ros import topics
 from visarm_ros.convert import T_from_pose, image_from_rgb, pose_from_T, rgb_from_image, stamp_ns
 from visarm_ros.lockstep import LockstepParticipant, UpstreamGate
-from visarm_ros.node_main import ConfigError, run
+from visarm_ros.node_main import ConfigError, print_cpu_summary, run
 
 
 class MarkerTrackerNode(Node):
@@ -196,10 +196,7 @@ class MarkerTrackerNode(Node):
         self.lockstep.done(stamp, None, outputs=self.outputs)
 
     def close(self) -> None:
-        if self.cpu_ms:
-            a = np.array(self.cpu_ms)
-            print(f"[INFO] marker_tracker: {len(a)} frames, CPU per frame p50 {np.median(a):.2f} ms, "
-                  f"p95 {np.percentile(a, 95):.2f} ms")
+        print_cpu_summary("marker_tracker", self.cpu_ms)
 
 
 def main(argv=None) -> int:

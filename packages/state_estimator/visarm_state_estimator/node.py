@@ -42,7 +42,7 @@ from visarm_core.scenario import load_scenario
 from visarm_ros import topics
 from visarm_ros.convert import T_from_pose, from_time, joint_state, pose_from_T, stamp_ns
 from visarm_ros.lockstep import LockstepParticipant, UpstreamGate
-from visarm_ros.node_main import ConfigError, run
+from visarm_ros.node_main import ConfigError, print_cpu_summary, run
 
 
 def corners_from_msg(msg: PolygonStamped, marker_ids: list[int]) -> dict[int, np.ndarray]:
@@ -217,10 +217,7 @@ class StateEstimatorNode(Node):
         self.lockstep.done(stamp, None, outputs=self.outputs)
 
     def close(self) -> None:
-        if self.cpu_ms:
-            a = np.array(self.cpu_ms)
-            print(f"[INFO] state_estimator ({self.p['method']}): {len(a)} estimates, CPU per frame "
-                  f"p50 {np.median(a):.2f} ms, p95 {np.percentile(a, 95):.2f} ms")
+        print_cpu_summary(f"state_estimator ({self.p['method']})", self.cpu_ms, "estimates")
 
 
 def main(argv=None) -> int:

@@ -23,6 +23,16 @@ class ConfigError(ValueError):
     """A node's parameters are invalid (message names the parameter)."""
 
 
+def print_cpu_summary(label: str, samples_ms: list[float], unit: str = "frames") -> None:
+    """One line of per-frame CPU statistics at shutdown (printed: the ROS logger may be gone)."""
+    if samples_ms:
+        import numpy as np
+
+        a = np.asarray(samples_ms)
+        print(f"[INFO] {label}: {len(a)} {unit}, CPU per frame p50 {np.median(a):.2f} ms, "
+              f"p95 {np.percentile(a, 95):.2f} ms")
+
+
 def _exit_soon(code: int, after_s: float = 3.0) -> None:
     """Guarantee the process ends: a library stuck in teardown must not leave it hanging."""
     def bail():
