@@ -73,7 +73,11 @@ def metrics_from_bag(bag: Path, scenario: dict) -> dict:
 
 
 def estimation_metrics(est: dict, frame_log: dict, gt: dict) -> dict:
-    """Estimates vs ground truth at the image stamps; latency image -> estimate (wall, recorder clock)."""
+    """Estimates vs ground truth at the image stamps; latency image -> estimate (wall, recorder clock).
+
+    ``est``: ``{stamp: (q, log_time_ns or None)}``; ``frame_log``: ``{stamp: log_time_ns or None}``
+    of the frames; latency is reported where both log times are known (live runs, not replay).
+    """
     keys = sorted(k for k in est if k in gt)
     out = {"frames": len(frame_log), "frames_with_estimate": len(est)}
     if keys:
@@ -83,7 +87,8 @@ def estimation_metrics(est: dict, frame_log: dict, gt: dict) -> dict:
         out["joint_max_error_deg"] = np.degrees(np.max(np.abs(e - g), axis=0)).round(4).tolist()
     else:
         out["joint_rmse_deg"], out["joint_max_error_deg"] = [], []
-    lat = [(est[k][1] - frame_log[k]) / 1e6 for k in est if k in frame_log]
+    lat = [(est[k][1] - frame_log[k]) / 1e6 for k in est
+           if frame_log.get(k) is not None and est[k][1] is not None]
     out["latency_ms"] = ({"p50": round(float(np.percentile(lat, 50)), 2), "p95": round(float(np.percentile(lat, 95)), 2)}
                          if lat else {"p50": None, "p95": None})
     return out

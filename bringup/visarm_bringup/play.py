@@ -9,7 +9,6 @@ follow the recording. Options: ``--loop``, ``--start-offset S``,
 """
 from __future__ import annotations
 
-import importlib
 import time
 from pathlib import Path
 
@@ -18,19 +17,6 @@ from mcap.reader import make_reader
 
 from visarm_core.bag import BagError, bag_topics
 from visarm_ros import topics as T
-
-
-def _qos(topic: str):
-    for t in T.TOPICS:
-        pat = t.name.replace("<cam>", "")
-        if t.name == topic or ("<cam>" in t.name and topic.startswith("/cameras/") and topic.endswith(pat.split("/")[-1])):
-            return T.qos(t.qos)
-    return T.RELIABLE
-
-
-def _cls(type_name: str):
-    pkg, _, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{pkg}.msg"), name)
 
 
 def play(bag: Path, rate: float = 1.0, loop: bool = False, start_offset: float = 0.0, only: list[str] | None = None,
@@ -49,7 +35,9 @@ def play(bag: Path, rate: float = 1.0, loop: bool = False, start_offset: float =
     pubs = {}
     for t, ty in sel.items():
         try:
-            pubs[t] = node.create_publisher(_cls(ty), remap.get(t, t), _qos(t))
+            spec = T.spec_of(t)
+            pubs[t] = node.create_publisher(T.message_class(ty), remap.get(t, t),
+                                            T.qos(spec.qos) if spec else T.RELIABLE)
         except (ImportError, AttributeError):
             print(f"play: skipping {t}: unknown message type {ty}")
     # let subscribers match: until every topic has one, or wait_s

@@ -20,6 +20,8 @@ from visarm_core.bag import BagError, bag_attachment, bag_topics, read_bag
 from visarm_core.pipeline import FramePipeline, View
 from visarm_core.scenario import load_scenario, validate_scenario
 from visarm_core.tracking import MarkerTracker
+
+from .metrics_io import estimation_metrics
 from visarm_ros import topics
 
 
@@ -149,15 +151,9 @@ def replay(bag: Path, scenario_path: str | None = None, method: str = "reproject
     for line in pipe.pop_log():
         print(f"replay: {line}", file=sys.stderr)
     keys = sorted(k for k in est if k in gt)
-    metrics = {"scenario": s["name"], "bag": str(bag), "method": method,
-               "estimation": {"frames": len({k for (_, k) in infos}), "frames_with_estimate": len(est),
-                              "joint_rmse_deg": [], "estimator_cpu_ms": {}}}
-    e = metrics["estimation"]
-    if keys:
-        E = np.array([est[k] for k in keys])
-        G = np.array([gt[k] for k in keys])
-        e["joint_rmse_deg"] = np.degrees(np.sqrt(np.mean((E - G) ** 2, 0))).round(4).tolist()
-        e["joint_max_error_deg"] = np.degrees(np.max(np.abs(E - G), 0)).round(4).tolist()
+    e = estimation_metrics({k: (q, None) for k, q in est.items()}, {k: None for (_, k) in infos}, gt)
+    e["estimator_cpu_ms"] = {}
+    metrics = {"scenario": s["name"], "bag": str(bag), "method": method, "estimation": e}
     if cpu:
         e["estimator_cpu_ms"] = {"p50": round(float(np.median(cpu)), 2), "p95": round(float(np.percentile(cpu, 95)), 2)}
     metrics["bag_damage"] = str(damage) if damage else None

@@ -34,10 +34,8 @@ def test_play_remapped_at_rate():
     ex.add_node(node)
     try:
         t_end = time.monotonic() + 60
-        while time.monotonic() < t_end and not (p.poll() is not None and len(got) >= n_bag):
+        while time.monotonic() < t_end and (p.poll() is None or len(got) < n_bag):
             ex.spin_once(timeout_sec=0.05)
-            if p.poll() is not None and time.monotonic() > t_end - 55 and len(got) >= n_bag:
-                break
         for _ in range(20):
             ex.spin_once(timeout_sec=0.02)
         out = p.communicate(timeout=30)[0]

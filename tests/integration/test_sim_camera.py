@@ -72,22 +72,24 @@ def run(tmp_path_factory):
         part.done(msg.clock, msg.clock if cmd is not None else None)
 
     tick_sub = g.node.create_subscription(Clock, topics.TICK, on_tick, topics.LATCHED)
-    part = LockstepParticipant(g.node, name="visarm_test", wait_for=[tick_sub])
-    g.node.create_subscription(JointState, topics.GT_JOINTS,
+    subs = [tick_sub]
+    subs.append(g.node.create_subscription(JointState, topics.GT_JOINTS,
                                lambda m: rec["gt"].setdefault(from_time(m.header.stamp), np.array(m.position)),
-                               topics.RELIABLE)
+                               topics.RELIABLE))
 
     def on_image(m):
         rec["images"].append(from_time(m.header.stamp))
         if rec["first_image"] is None:
             rec["first_image"] = m
 
-    g.node.create_subscription(Image, topics.image_topic("cam0"), on_image, topics.SENSOR)
-    g.node.create_subscription(CameraInfo, topics.camera_info_topic("cam0"), lambda m: rec["infos"].append(m),
-                               topics.SENSOR)
+    subs.append(g.node.create_subscription(Image, topics.image_topic("cam0"), on_image, topics.SENSOR))
+    subs.append(g.node.create_subscription(CameraInfo, topics.camera_info_topic("cam0"),
+                                           lambda m: rec["infos"].append(m), topics.SENSOR))
     g.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS,
                                lambda m: rec["diag"].extend(s for s in m.status if s.name == "sim_hardware"),
                                topics.RELIABLE)
+    # ready (the simulator may start) only once every stream this test checks is matched
+    part = LockstepParticipant(g.node, name="visarm_test", wait_for=subs)
     g.start()
     try:
         g.spin_until(lambda: g.sup.poll() is not None and g.sup.poll().name == "sim_hardware", 240,

@@ -30,11 +30,11 @@ from geometry_msgs.msg import Point32, PolygonStamped, Pose, PoseArray
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
+from visarm_core.estimation import MarkerModel
 from visarm_core.model import RobotModel
 from visarm_core.robots import get_robot
 from visarm_core.scenario import load_scenario
 from visarm_core.tracking import MarkerTracker
-from visarm_core.transforms import make_T
 from visarm_ros import topics
 from visarm_ros.convert import T_from_pose, image_from_rgb, pose_from_T, rgb_from_image, stamp_ns
 from visarm_ros.lockstep import LockstepParticipant, UpstreamGate
@@ -54,7 +54,7 @@ class MarkerTrackerNode(Node):
         self.scenario = load_scenario(p["scenario"])
         self.markers = self.scenario["markers"]
         self.sizes = {m["id"]: m["size_m"] for m in self.markers}
-        self.T_link_marker = {m["id"]: make_T(m["xyz"], m["rpy"]) for m in self.markers}
+        self.mm = MarkerModel(RobotModel(get_robot(self.scenario["robot"])), self.markers)
         self.annotate_every = int(p["annotate_every"])
         self.corner_offset = float(p["corner_offset_px"])
         self.model = RobotModel(get_robot(self.scenario["robot"]))
@@ -164,11 +164,7 @@ class MarkerTrackerNode(Node):
             q = np.array(self.estimate.position)[[list(self.estimate.name).index(n) for n in self.model.spec.joint_names]]
         except ValueError:
             return None
-        out = {}
-        for m in self.markers:
-            T_bl = np.eye(4) if m["link"] == "base" else self.model.frame_pose(q, m["link"])
-            out[m["id"]] = T @ T_bl @ self.T_link_marker[m["id"]]
-        return out
+        return {i: T @ T_bm for i, T_bm in self.mm.marker_poses(q).items()}  # one FK for all markers
 
     def on_extrinsics(self, msg: PoseArray) -> None:
         for c, pose in zip(self.scenario["cameras"], msg.poses):

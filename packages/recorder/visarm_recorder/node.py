@@ -12,7 +12,6 @@ added per camera), ``images`` (record camera streams, default true),
 """
 from __future__ import annotations
 
-import importlib
 import time
 
 from rclpy.node import Node
@@ -32,12 +31,6 @@ _QOS_YAML = {
     "latched": qos_metadata(True, True, 1),
     "clock": qos_metadata(False, False, 1),
 }
-
-
-def message_class(type_name: str):
-    """Python class of a ROS type name like ``sensor_msgs/msg/Image``."""
-    pkg, _, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{pkg}.msg"), name)
 
 
 def topic_list(scenario: dict, images: bool) -> list[tuple[str, str, str]]:
@@ -90,7 +83,7 @@ class RecorderNode(Node):
             if q == "sensor":  # same (best-effort) policy as the publisher, deeper local queue for bursts
                 qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=qos.reliability,
                                  durability=qos.durability)
-            sub = self.create_subscription(message_class(tname), name, self._cb(name, stamped), qos, raw=True)
+            sub = self.create_subscription(topics.message_class(tname), name, self._cb(name, stamped), qos, raw=True)
             subs.append(sub)
         # announce readiness to the simulator (an observer: waited for at start only) once every
         # recorded topic's publisher is matched, so the first messages are not lost to discovery

@@ -146,6 +146,27 @@ def project(K: np.ndarray, T_cam_base: np.ndarray, p_base: np.ndarray) -> tuple[
     return uv, D @ R
 
 
+def camera_pose_jacobian(K: np.ndarray, T_cam_base: np.ndarray, p_base: np.ndarray):
+    """Pixels of base-frame points, d(uv)/d(p_base) (N x 2 x 3), and d(uv)/d(xi) (2N x 6) for a
+    left perturbation of the camera pose ``T <- exp(xi) T``, ``xi = (v, w)``: ``d(pc) = v + w x pc``."""
+    uv, D = project(K, T_cam_base, p_base)
+    pc = p_base @ T_cam_base[:3, :3].T + T_cam_base[:3, 3]
+    Dc = D @ T_cam_base[:3, :3].T  # d(uv)/d(pc)
+    x, y, z = pc[:, 0], pc[:, 1], pc[:, 2]
+    o = np.zeros_like(x)
+    minus_skew = np.stack([np.stack([o, z, -y], 1), np.stack([-z, o, x], 1), np.stack([y, -x, o], 1)], 1)
+    Jxi = np.concatenate([Dc, np.einsum("kij,kjl->kil", Dc, minus_skew)], 2)
+    return uv, D, Jxi.reshape(-1, 6)
+
+
+def apply_pose_step(T: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    """``exp(xi) T`` (first order in the translation), ``xi = (v, w)``."""
+    dT = np.eye(4)
+    dT[:3, :3] = pin.exp3(xi[3:])
+    dT[:3, 3] = xi[:3]
+    return dT @ T
+
+
 class Estimator(ABC):
     """Joint angles from one frame's observations, warm-started at ``q0``."""
 
@@ -462,22 +483,10 @@ def calibrate_extrinsic(mm: MarkerModel, q_home: np.ndarray, K: np.ndarray, corn
             cands.append(Tm @ np.linalg.inv(T_bm[i]))
     T = min(cands, key=rms)
     for _ in range(iterations):
-        uv, D = project(K, T, P)
-        pc = P @ T[:3, :3].T + T[:3, 3]
-        # left perturbation T <- exp(xi) T, xi = (v, w): d(pc) = v + w x pc
-        Dc = D @ T[:3, :3].T  # d(uv)/d(pc)
-        Jxi = np.zeros((len(pc), 2, 6))
-        Jxi[:, :, :3] = Dc
-        for k in range(len(pc)):
-            x, y, z = pc[k]
-            Jxi[k, :, 3:] = Dc[k] @ np.array([[0, z, -y], [-z, 0, x], [y, -x, 0]])
-        Jm = Jxi.reshape(-1, 6)
+        uv, _, Jm = camera_pose_jacobian(K, T, P)
         r = (uv - uv_obs).reshape(-1)
         xi = -np.linalg.lstsq(Jm, r, rcond=None)[0]
-        dT = np.eye(4)
-        dT[:3, :3] = pin.exp3(xi[3:])
-        dT[:3, 3] = xi[:3]
-        T = dT @ T
+        T = apply_pose_step(T, xi)
         if np.linalg.norm(xi) < 1e-10:
             break
     return T, rms(T)
@@ -539,17 +548,10 @@ def refine_extrinsics(mm: MarkerModel, T0: dict[str, np.ndarray], K: dict[str, n
                 if not ids:
                     continue
                 P, JP = mm.corners_and_jacobian(qq, ids)
-                uv, D = project(K[c], T[c], P)
-                pc = P @ T[c][:3, :3].T + T[c][:3, 3]
-                Dc = D @ T[c][:3, :3].T
+                uv, D, Jxi = camera_pose_jacobian(K[c], T[c], P)
                 r = (uv - np.concatenate([corners[i] for i in ids])).reshape(-1)
                 J = np.zeros((len(r), 6 * nc + n * nf))
-                Jxi = np.zeros((len(pc), 2, 6))
-                Jxi[:, :, :3] = Dc
-                for m in range(len(pc)):
-                    x, y, z = pc[m]
-                    Jxi[m, :, 3:] = Dc[m] @ np.array([[0, z, -y], [-z, 0, x], [y, -x, 0]])
-                J[:, 6 * ci: 6 * ci + 6] = Jxi.reshape(-1, 6)
+                J[:, 6 * ci: 6 * ci + 6] = Jxi
                 if k is not None:
                     J[:, 6 * nc + n * k: 6 * nc + n * (k + 1)] = np.einsum("kij,kjn->kin", D, JP).reshape(-1, n)
                 rows.append(J)
@@ -559,11 +561,7 @@ def refine_extrinsics(mm: MarkerModel, T0: dict[str, np.ndarray], K: dict[str, n
         H = (J.T * w) @ J + 1e-6 * np.eye(J.shape[1])
         dx = -np.linalg.solve(H, (J.T * w) @ r)
         for ci, c in enumerate(cams):
-            xi = dx[6 * ci: 6 * ci + 6]
-            dT = np.eye(4)
-            dT[:3, :3] = pin.exp3(xi[3:])
-            dT[:3, 3] = xi[:3]
-            T[c] = dT @ T[c]
+            T[c] = apply_pose_step(T[c], dx[6 * ci: 6 * ci + 6])
         for k in range(nf):
             qs[k] = np.clip(qs[k] + dx[6 * nc + n * k: 6 * nc + n * (k + 1)], lower, upper)
         if np.linalg.norm(dx) < 1e-9:

@@ -21,6 +21,8 @@ each process runs.
 """
 from __future__ import annotations
 
+import time
+
 from rclpy.node import Node
 from sensor_msgs.msg import TimeReference
 
@@ -35,8 +37,6 @@ class LockstepParticipant:
                  wait_timeout_s: float | None = None):
         """``wait_for``: subscriptions that must see a publisher before announcing readiness;
         after ``wait_timeout_s`` (if given) readiness is announced anyway, with a warning."""
-        import time
-
         self.node, self.enabled, self.wait_for = node, enabled, list(wait_for)
         self.wait_timeout_s, self._t0 = wait_timeout_s, time.monotonic()
         self.name = name or node.get_name()
@@ -50,8 +50,6 @@ class LockstepParticipant:
             return
         missing = [s.topic_name for s in self.wait_for if s.get_publisher_count() == 0]
         if missing:
-            import time
-
             if self.wait_timeout_s is None or time.monotonic() - self._t0 < self.wait_timeout_s:
                 return
             if not getattr(self, "_warned", False):
@@ -174,8 +172,6 @@ class UpstreamGate:
             return
         if not force and any(self.received[u] < self.acked[u][1] for u in self.upstream):
             if self._waiting_since is None:
-                import time
-
                 self._waiting_since = time.monotonic()
             return
         self._waiting_since = None
@@ -186,8 +182,6 @@ class UpstreamGate:
         self.on_ready(stamp)
 
     def _watchdog(self) -> None:
-        import time
-
         if self._waiting_since is not None and time.monotonic() - self._waiting_since > self.timeout_s:
             missing = {u: self.acked[u][1] - self.received[u] for u in self.upstream}
             self.node.get_logger().warn(f"lockstep: messages never arrived from {missing}; going on without them")

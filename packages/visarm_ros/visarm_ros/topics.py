@@ -6,6 +6,8 @@ on both ends; state, commands and ground truth are reliable.
 """
 from __future__ import annotations
 
+import importlib
+import re
 from dataclasses import dataclass
 
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
@@ -41,34 +43,39 @@ ESTIMATE_STD = "/state_estimator/joint_std"
 EXTRINSICS = "/state_estimator/extrinsics"
 
 
+def camera_topic(camera: str, leaf: str) -> str:
+    """``/cameras/<camera>/<leaf>``: every per-camera topic."""
+    return f"/cameras/{camera}/{leaf}"
+
+
 def image_topic(camera: str) -> str:
-    """Raw image topic of a camera."""
-    return f"/cameras/{camera}/image_raw"
+    """Raw image (Image, sensor QoS)."""
+    return camera_topic(camera, "image_raw")
 
 
 def camera_info_topic(camera: str) -> str:
-    """CameraInfo topic of a camera."""
-    return f"/cameras/{camera}/camera_info"
+    """CameraInfo published with each image."""
+    return camera_topic(camera, "camera_info")
 
 
 def marker_poses_topic(camera: str) -> str:
-    """Per-camera marker poses (PoseArray, scenario marker order)."""
-    return f"/cameras/{camera}/marker_poses"
+    """Marker poses (PoseArray, scenario marker order)."""
+    return camera_topic(camera, "marker_poses")
 
 
 def marker_corners_topic(camera: str) -> str:
-    """Per-camera refined marker corners (PolygonStamped)."""
-    return f"/cameras/{camera}/marker_corners"
+    """Refined marker corners (PolygonStamped)."""
+    return camera_topic(camera, "marker_corners")
 
 
 def tracker_info_topic(camera: str) -> str:
     """CameraInfo the tracker used for a frame (reliable, same stamp as the detections)."""
-    return f"/cameras/{camera}/marker_camera_info"
+    return camera_topic(camera, "marker_camera_info")
 
 
 def annotated_topic(camera: str) -> str:
-    """Per-camera annotated image for operators."""
-    return f"/cameras/{camera}/image_annotated"
+    """Annotated image for operators."""
+    return camera_topic(camera, "image_annotated")
 
 
 @dataclass(frozen=True)
@@ -124,6 +131,20 @@ TOPICS: tuple[TopicSpec, ...] = (
     TopicSpec(DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", "reliable", "sim_hardware, camera_sim", "recorder, operators",
               "status: rejected commands, real-time factor, renderer, frames"),
 )
+
+
+def spec_of(topic: str) -> TopicSpec | None:
+    """The table row of a concrete topic name (``<cam>`` rows match any camera), or None."""
+    for t in TOPICS:
+        if t.name == topic or ("<cam>" in t.name and re.fullmatch(t.name.replace("<cam>", "[^/]+"), topic)):
+            return t
+    return None
+
+
+def message_class(type_name: str):
+    """Python message class of a ROS type name like ``sensor_msgs/msg/Image``."""
+    pkg, _, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.msg"), name)
 
 
 def qos(name: str) -> QoSProfile:
