@@ -5,7 +5,7 @@
     visarm check SCENARIO.yaml ...      validate scenario files
     visarm topics                       print the topic table
     visarm bench estimation [--quick]   the estimation benchmark
-    visarm replay BAG.mcap [--method M] [--metrics OUT.json] [--plots DIR]
+    visarm replay BAG.mcap [--method M] [--set NAME=VALUE] [--metrics OUT.json] [--plots DIR]
     visarm play BAG.mcap [--rate R] [--loop] [--start-offset S] [--topics a,b] [--remap old:=new]
 
 Exit codes: 0 success, 1 a node failed or the run timed out, 2 bad input
@@ -24,9 +24,10 @@ from pathlib import Path
 
 import yaml
 
-from visarm_core.paths import config_dir, default_scenario
+from visarm_core.paths import default_scenario
 from visarm_core.scenario import ScenarioError, dump_scenario, load_scenario
 
+from .params import ParamsError, load_params, write_params
 from .supervisor import Supervisor, ros_environment
 
 NODESETS = Path(__file__).parent / "nodesets"
@@ -55,30 +56,6 @@ def load_nodeset(path: Path) -> list[dict]:
     return nodes
 
 
-def load_params(path: Path | None) -> dict:
-    """A ROS 2 params file as ``{node_name: {param: value}}``."""
-    path = path or config_dir() / "params" / "default.yaml"
-    try:
-        with open(path) as f:
-            d = yaml.safe_load(f) or {}
-    except FileNotFoundError:
-        raise UsageError(f"{path}: parameter file not found") from None
-    except yaml.YAMLError as e:
-        raise UsageError(f"{path}: not valid YAML: {e}") from None
-    out = {}
-    for key, val in d.items():
-        if not isinstance(val, dict) or "ros__parameters" not in val:
-            raise UsageError(f"{path}: '{key}' must hold 'ros__parameters:'")
-        out[str(key).lstrip("/")] = dict(val["ros__parameters"] or {})
-    return out
-
-
-def write_params(params: dict, path: Path) -> None:
-    """Write ``{node: {param: value}}`` as a ROS 2 params file."""
-    with open(path, "w") as f:
-        yaml.safe_dump({f"/{k}": {"ros__parameters": v} for k, v in params.items()}, f, sort_keys=False)
-
-
 def plan(nodes: list[dict], scenario_path: Path, base_params: dict, lockstep: bool, end_action: str,
          bag: Path | None, images: bool) -> dict:
     """Per-node parameters of one bring-up."""
@@ -92,8 +69,8 @@ def plan(nodes: list[dict], scenario_path: Path, base_params: dict, lockstep: bo
         if n["name"] == "sim_hardware":
             p.update(lockstep=lockstep, end_action=end_action, participants=participants or [""],
                      observers=[x for x in ("recorder",) if x in names and lockstep] or [""])
-        elif n["name"] == "recorder":
-            p.update(path=str(bag), images=images)
+        elif n["name"] == "recorder":  # the bag keeps the run's parameters (params.yaml beside the scenario)
+            p.update(path=str(bag), images=images, params_file=str(Path(scenario_path).parent / "params.yaml"))
         else:
             p["lockstep"] = n["name"] in participants
         params[n["name"]] = p
@@ -287,8 +264,18 @@ def cmd_replay(a) -> int:
 
     from .replay import plot, replay
 
+    overrides = {}
+    for item in a.set or []:
+        name, eq, value = item.partition("=")
+        if not eq or not name:
+            raise UsageError(f"--set expects NAME=VALUE, got '{item}'")
+        overrides[name] = value
+    if a.method:
+        overrides["state_estimator.method"] = a.method
+    if a.corner_offset is not None:
+        overrides["corner_offset_px"] = a.corner_offset
     try:
-        metrics, series = replay(Path(a.bag), a.scenario, a.method, a.corner_offset)
+        metrics, series = replay(Path(a.bag), a.scenario, overrides)
     except BagError as e:
         raise UsageError(str(e)) from None
     if a.metrics:
@@ -297,8 +284,14 @@ def cmd_replay(a) -> int:
         for p in plot(series, Path(a.plots)):
             print(f"  plot: {p}")
     e = metrics["estimation"]
-    print(f"visarm replay: {metrics['scenario']} ({a.method}): {e['frames_with_estimate']}/{e['frames']} frames "
-          "estimated; joint RMSE [deg]: " + " ".join(f"{x:.3f}" for x in e["joint_rmse_deg"]))
+    print(f"visarm replay: {metrics['scenario']} ({metrics['method']}): {e['frames_with_estimate']}/{e['frames']} "
+          "frames estimated; joint RMSE [deg]: " + " ".join(f"{x:.3f}" for x in e["joint_rmse_deg"]))
+    c = metrics.get("contacts")
+    if c:
+        print(f"  contacts: {c['detected']}/{c['detected'] + c['missed']} events detected, "
+              f"{c['false_positives']} false positive(s), detections at "
+              + (", ".join(f"{t:.2f}" for t in c["detections_s"]) or "-") + " s (live run: "
+              + (", ".join(f"{t:.2f}" for t in c["live_detections_s"]) or "-") + ")")
     if metrics.get("bag_damage"):
         print(f"error: {metrics['bag_damage']}", file=sys.stderr)
         return 2
@@ -369,8 +362,12 @@ def build_parser() -> argparse.ArgumentParser:
     rp = sub.add_parser("replay", help="run tracker + estimator offline on a recorded bag")
     rp.add_argument("bag")
     rp.add_argument("--scenario", help="scenario file (default: the one stored in the bag)")
-    rp.add_argument("--method", default="reprojection", choices=("reprojection", "full", "chained"))
-    rp.add_argument("--corner-offset", type=float, default=0.2, help="tracker corner bias correction [px]")
+    rp.add_argument("--method", choices=("reprojection", "full", "chained"),
+                    help="estimator (default: the live run's)")
+    rp.add_argument("--corner-offset", type=float, help="tracker corner bias correction [px] (default: the live run's)")
+    rp.add_argument("--set", action="append", metavar="NAME=VALUE",
+                    help="override a state_estimator / contact_detector / marker_tracker parameter "
+                         "(e.g. --set k_contact=8 --set huber_px=3); repeatable")
     rp.add_argument("--metrics", metavar="OUT.json")
     rp.add_argument("--plots", metavar="DIR", help="write PNG plots here")
     rp.set_defaults(func=cmd_replay)
@@ -400,6 +397,6 @@ def main(argv: list[str] | None = None) -> int:
     a = build_parser().parse_args(argv)
     try:
         return a.func(a)
-    except (ScenarioError, UsageError) as e:
+    except (ScenarioError, UsageError, ParamsError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

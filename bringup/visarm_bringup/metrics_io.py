@@ -44,7 +44,7 @@ def metrics_from_bag(bag: Path, scenario: dict) -> dict:
                 est[key] = (np.asarray(m.msg.position)[order], m.log_time_ns)
         elif m.topic == topics.JOINT_COMMANDS:
             n_cmd.add((m.msg.header.stamp.sec, m.msg.header.stamp.nanosec))
-        elif m.topic == "/sim/ground_truth/events":
+        elif m.topic == topics.GT_EVENTS:
             events.append(json.loads(m.msg.data))
         elif m.topic == topics.CONTACT_EVENTS:
             detections.append(json.loads(m.msg.data)["t"])

@@ -1,14 +1,18 @@
-"""``visarm replay BAG.mcap`` — tracker + estimator offline on a recording.
+"""``visarm replay BAG.mcap`` — tracker + estimator + contact detector offline on a recording.
 
-Reads the recorded images with their CameraInfo (and ground truth, when the
-bag has it), runs :class:`visarm_core.tracking.MarkerTracker` and
-:class:`visarm_core.pipeline.FramePipeline` in process as fast as the CPU
-allows, and writes the same estimation metrics as ``visarm run`` plus
-plots. The scenario comes from the bag's ``scenario.yaml`` attachment (the
-recorder stores it) or ``--scenario``.
+Reads the recorded images with their CameraInfo (and the controller's
+reference, ground truth and true events, when the bag has them), runs
+:class:`visarm_core.tracking.MarkerTracker`,
+:class:`visarm_core.pipeline.FramePipeline` and
+:class:`visarm_core.contact.ContactMonitor` — the nodes' own cores — in
+process as fast as the CPU allows, and writes the same estimation and
+contact metrics as ``visarm run`` plus plots. The scenario and the node
+parameters come from the bag's ``scenario.yaml`` / ``params.yaml``
+attachments (the recorder stores them; ``--scenario`` and ``--set`` override).
 """
 from __future__ import annotations
 
+import json
 import sys
 import time
 from pathlib import Path
@@ -17,12 +21,16 @@ import numpy as np
 import yaml
 
 from visarm_core.bag import BagError, bag_attachment, bag_topics, read_bag
-from visarm_core.pipeline import FramePipeline, View
+from visarm_core.contact import CONTACT_DEFAULTS, ContactMonitor
+from visarm_core.metrics import TRUE_EVENT_KINDS, contact_metrics
+from visarm_core.pipeline import PIPELINE_DEFAULTS, View, pipeline_from_params
+from visarm_core.robots import get_robot
 from visarm_core.scenario import load_scenario, validate_scenario
 from visarm_core.tracking import MarkerTracker
+from visarm_ros import topics
 
 from .metrics_io import estimation_metrics
-from visarm_ros import topics
+from .params import ParamsError, load_params, parse_params
 
 
 def _key(stamp) -> tuple[int, int]:
@@ -66,10 +74,53 @@ def image_array(msg) -> np.ndarray:
     return a[:, :, ::-1] if msg.encoding == "bgr8" else (np.repeat(a, 3, 2) if ch == 1 else a)
 
 
-def replay(bag: Path, scenario_path: str | None = None, method: str = "reprojection", corner_offset_px: float = 0.2,
-           est_kw: dict | None = None, progress=True) -> tuple[dict, dict]:
-    """Run tracker + estimator over a bag; returns ``(metrics, series)``."""
+#: the nodes whose parameters replay applies, and the ones each takes
+REPLAY_PARAMS = {"state_estimator": PIPELINE_DEFAULTS, "contact_detector": CONTACT_DEFAULTS,
+                 "marker_tracker": {"corner_offset_px": 0.2}}
+
+
+def params_of(bag: Path, overrides: dict | None = None) -> dict:
+    """The parameters replay runs with: the bag's ``params.yaml`` attachment (the live run's) or
+    the shipped defaults, then ``overrides`` (``{name: value}``; a name is unique across nodes,
+    or ``node.name``). Raises BagError naming an unknown parameter."""
+    data = bag_attachment(bag, "params.yaml")
+    try:
+        base = parse_params(data, f"{bag} (params.yaml)") if data is not None else load_params(None)
+    except ParamsError as e:
+        raise BagError(str(e)) from None
+    out = {node: {**d, **{k: v for k, v in base.get(node, {}).items() if k in d}} for node, d in REPLAY_PARAMS.items()}
+    for name, value in (overrides or {}).items():
+        node, _, key = name.rpartition(".")
+        owners = [n for n, d in REPLAY_PARAMS.items() if key in d and node in ("", n)]
+        if not owners:
+            known = ", ".join(sorted({k for d in REPLAY_PARAMS.values() for k in d}))
+            raise BagError(f"unknown parameter '{name}' (known: {known})")
+        out[owners[0]][key] = _coerce(name, value, REPLAY_PARAMS[owners[0]][key])
+    return out
+
+
+def _coerce(name: str, value, default):
+    """``value`` (a command-line string or a typed value) as the type of the parameter's default."""
+    if not isinstance(value, str) or isinstance(default, str):
+        return value
+    try:
+        if isinstance(default, bool):
+            if value.lower() not in ("true", "false", "1", "0"):
+                raise ValueError
+            return value.lower() in ("true", "1")
+        return type(default)(float(value)) if isinstance(default, (int, float)) else value
+    except ValueError:
+        raise BagError(f"parameter '{name}': '{value}' is not a {type(default).__name__}") from None
+
+
+def replay(bag: Path, scenario_path: str | None = None, overrides: dict | None = None,
+           progress=True) -> tuple[dict, dict]:
+    """Run tracker + estimator + contact detector over a bag; returns ``(metrics, series)``.
+
+    ``overrides``: parameter values over the live run's (see :func:`params_of`).
+    """
     s = scenario_of(bag, scenario_path)
+    prm = params_of(bag, overrides)
     have = bag_topics(bag)
     cams = [c["name"] for c in s["cameras"]]
     img_topics = {}
@@ -82,13 +133,15 @@ def replay(bag: Path, scenario_path: str | None = None, method: str = "reproject
     info_topics = {topics.camera_info_topic(n): n for n in cams if topics.camera_info_topic(n) in have}
     sizes = {m["id"]: m["size_m"] for m in s["markers"]}
     trackers: dict[str, MarkerTracker] = {}
-    kw = {"accel_std": 0.5, "pixel_std": 1.0, "view_weighting": True, "refine_frames": 30} \
-        if method == "reprojection" else {}
-    kw.update(est_kw or {})
-    pipe = FramePipeline(s, method, **kw)
-    infos, gt, est, cpu = {}, {}, {}, []
+    try:
+        pipe = pipeline_from_params(s, prm["state_estimator"])
+        monitor = ContactMonitor(len(get_robot(s["robot"]).joint_names), s["home_hold_s"], prm["contact_detector"])
+    except ValueError as e:
+        raise BagError(f"parameter {e}") from None
+    infos, gt, est, cpu, refs, true_events, live_det = {}, {}, {}, [], [], [], []
     frames = 0
-    wanted = list(img_topics) + list(info_topics) + [topics.GT_JOINTS]
+    wanted = list(img_topics) + list(info_topics) + [topics.GT_JOINTS, topics.REFERENCE, topics.GT_EVENTS,
+                                                      topics.CONTACT_EVENTS]
     t_start = time.monotonic()
     last_print = 0.0
     pending: dict[tuple, dict] = {}
@@ -118,6 +171,13 @@ def replay(bag: Path, scenario_path: str | None = None, method: str = "reproject
         elif m.topic == topics.GT_JOINTS:
             order = [list(m.msg.name).index(j) for j in pipe.spec.joint_names]
             gt.setdefault(_key(m.msg.header.stamp), np.asarray(m.msg.position)[order])
+        elif m.topic == topics.REFERENCE:
+            order = [list(m.msg.name).index(j) for j in pipe.spec.joint_names]
+            refs.append((_t(_key(m.msg.header.stamp)), np.asarray(m.msg.position)[order]))
+        elif m.topic == topics.GT_EVENTS:
+            true_events.append(json.loads(m.msg.data))
+        elif m.topic == topics.CONTACT_EVENTS:
+            live_det.append(json.loads(m.msg.data)["t"])
         else:
             cam, k = img_topics[m.topic], _key(m.msg.header.stamp)
             if (cam, k) in infos:
@@ -127,7 +187,8 @@ def replay(bag: Path, scenario_path: str | None = None, method: str = "reproject
         for cam, k, img_msg, info in todo:
             K = np.asarray(info.k, float).reshape(3, 3)
             if cam not in trackers:
-                trackers[cam] = MarkerTracker(s["marker_dictionary"], sizes, K, corner_offset_px=corner_offset_px)
+                trackers[cam] = MarkerTracker(s["marker_dictionary"], sizes, K,
+                                              corner_offset_px=float(prm["marker_tracker"]["corner_offset_px"]))
             t0 = time.perf_counter()
             try:
                 det = trackers[cam].detect(image_array(img_msg))
@@ -150,20 +211,49 @@ def replay(bag: Path, scenario_path: str | None = None, method: str = "reproject
         print(f"\rreplay: {frames} images in {time.monotonic() - t_start:.1f} s" + " " * 30, file=sys.stderr)
     for line in pipe.pop_log():
         print(f"replay: {line}", file=sys.stderr)
+    contact = run_contacts(monitor, est, refs)
     keys = sorted(k for k in est if k in gt)
     e = estimation_metrics({k: (q, None) for k, q in est.items()}, {k: None for (_, k) in infos}, gt)
     e["estimator_cpu_ms"] = {}
-    metrics = {"scenario": s["name"], "bag": str(bag), "method": method, "estimation": e}
+    metrics = {"scenario": s["name"], "bag": str(bag), "method": prm["state_estimator"]["method"],
+               "parameters": prm, "estimation": e}
     if cpu:
         e["estimator_cpu_ms"] = {"p50": round(float(np.median(cpu)), 2), "p95": round(float(np.percentile(cpu, 95)), 2)}
+    if refs:
+        metrics["contacts"] = contact_metrics(true_events, contact["detections"])
+        metrics["contacts"]["live_detections_s"] = [round(t, 4) for t in sorted(live_det)]
     metrics["bag_damage"] = str(damage) if damage else None
     series = {"t": np.array([_t(k) for k in keys]), "est": np.array([est[k] for k in keys]),
-              "true": np.array([gt[k] for k in keys]), "names": pipe.spec.joint_names}
+              "true": np.array([gt[k] for k in keys]), "names": pipe.spec.joint_names, "contact": contact,
+              "true_events": sorted(ev["t"] for ev in true_events if ev.get("kind") in TRUE_EVENT_KINDS)}
     return metrics, series
 
 
+def run_contacts(monitor: ContactMonitor, est: dict, refs: list) -> dict:
+    """The contact chain over the estimates in time order, each seeing the references up to its stamp
+    (what the lockstep node sees); residual series, thresholds and detection times."""
+    refs = sorted(refs, key=lambda r: r[0])
+    i, t_s, r_s, detections, th = 0, [], [], [], None
+    for k in sorted(est):
+        t = _t(k)
+        while i < len(refs) and refs[i][0] <= t + 1e-9:
+            monitor.add_reference(*refs[i])
+            i += 1
+        out = monitor.update(t, est[k])
+        if out is None:
+            continue
+        t_s.append(t)
+        r_s.append(out.r)
+        if out.thresholds is not None:
+            th = out.thresholds[0].contact
+        if out.event is not None:
+            detections.append(t)
+    return {"t": np.array(t_s), "r": np.array(r_s), "threshold": th, "detections": detections}
+
+
 def plot(series: dict, out_dir: Path) -> list[Path]:
-    """PNG plots: estimated vs true joint angles, and the estimation error, per joint."""
+    """PNG plots: estimated vs true joint angles, the estimation error per joint, and the contact
+    residuals (relative to their thresholds) with detections and true events."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -195,4 +285,23 @@ def plot(series: dict, out_dir: Path) -> list[Path]:
     paths.append(out_dir / "error.png")
     fig.savefig(paths[-1], dpi=90)
     plt.close(fig)
+    c = series.get("contact")
+    if c is not None and len(c["t"]):
+        fig, ax = plt.subplots(figsize=(9, 3))
+        ratio = np.abs(c["r"]) / c["threshold"] if c["threshold"] is not None else np.abs(c["r"])
+        for j in range(ratio.shape[1]):
+            ax.plot(c["t"], ratio[:, j], lw=1, label=f"q{j + 1}")
+        if c["threshold"] is not None:
+            ax.axhline(1.0, color="k", ls=":", lw=1, label="threshold")
+        for k, t in enumerate(series.get("true_events", [])):
+            ax.axvline(t, color="k", lw=1.5, label="true event" if k == 0 else None)
+        for k, t in enumerate(c["detections"]):
+            ax.axvline(t, color="r", ls="--", lw=1.5, label="detection" if k == 0 else None)
+        ax.set_xlabel("sim time [s]")
+        ax.set_ylabel("|residual| / threshold" if c["threshold"] is not None else "|residual| [rad/s]")
+        ax.legend(ncol=5, fontsize=7)
+        fig.tight_layout()
+        paths.append(out_dir / "contact.png")
+        fig.savefig(paths[-1], dpi=90)
+        plt.close(fig)
     return paths

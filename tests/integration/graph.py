@@ -10,7 +10,7 @@ from pathlib import Path
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
-from visarm_bringup.cli import load_params, write_params
+from visarm_bringup.params import load_params, write_params
 from visarm_bringup.supervisor import Supervisor, ros_environment
 from visarm_core.scenario import dump_scenario, validate_scenario
 

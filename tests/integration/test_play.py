@@ -29,7 +29,9 @@ def test_play_remapped_at_rate():
     p = subprocess.Popen([sys.executable, "-m", "visarm_bringup", "play", str(ROOT / "bags/sample.mcap"), "--rate", "2",
                           "--topics", topics.GT_JOINTS, "--remap", f"{topics.GT_JOINTS}:=/replayed", "--wait", "20"],
                          env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    n_bag = sum(1 for _ in read_bag(ROOT / "bags/sample.mcap", [topics.GT_JOINTS]))
+    bag_msgs = list(read_bag(ROOT / "bags/sample.mcap", [topics.GT_JOINTS]))
+    n_bag = len(bag_msgs)
+    t_last = max(m.msg.header.stamp.sec + m.msg.header.stamp.nanosec * 1e-9 for m in bag_msgs)
     ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     try:
@@ -46,7 +48,7 @@ def test_play_remapped_at_rate():
     assert p.returncode == 0, out
     assert len(got) == n_bag >= 301, out  # every recorded message, lockstep re-sends included
     stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for _, m in got]
-    assert stamps == sorted(stamps) and abs(stamps[-1] - 3.0) < 1e-6
+    assert stamps == sorted(stamps) and abs(stamps[-1] - t_last) < 1e-6
     wall = got[-1][0] - got[0][0]
-    assert 1.2 < wall < 3.5  # 3 s of sim time at rate 2 (1.5 s), with slack for a loaded machine
+    assert 0.8 * t_last / 2 < wall < t_last  # sim time at rate 2, with slack for a loaded machine
     assert np.all(np.isfinite(got[0][1].position))

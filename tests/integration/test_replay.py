@@ -12,13 +12,31 @@ SAMPLE = ROOT / "bags" / "sample.mcap"
 def test_replay_reproduces_the_live_run(tmp_path):
     r = visarm("replay", SAMPLE, "--metrics", tmp_path / "m.json", "--plots", tmp_path / "plots", timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
-    live = json.loads((ROOT / "bags" / "sample_metrics.json").read_text())["estimation"]
-    off = json.loads((tmp_path / "m.json").read_text())["estimation"]
+    live_all = json.loads((ROOT / "bags" / "sample_metrics.json").read_text())
+    off_all = json.loads((tmp_path / "m.json").read_text())
+    live, off = live_all["estimation"], off_all["estimation"]
     assert off["frames_with_estimate"] == live["frames_with_estimate"]
     for a, b in zip(off["joint_rmse_deg"], live["joint_rmse_deg"]):
         assert abs(a - b) < 0.05
-    assert (tmp_path / "plots" / "joints.png").stat().st_size > 1000
-    assert (tmp_path / "plots" / "error.png").stat().st_size > 1000
+    # the contact detector replayed on the replayed estimates: the live run's events, to the frame
+    assert off_all["contacts"]["events_s"] == live_all["contacts"]["events_s"] == [3.5]
+    assert off_all["contacts"]["detections_s"] == live_all["contacts"]["detections_s"]
+    assert off_all["contacts"]["detected"] == 1
+    assert off_all["parameters"]["state_estimator"]["method"] == "reprojection"  # the live run's, from the bag
+    for name in ("joints", "error", "contact"):
+        assert (tmp_path / "plots" / f"{name}.png").stat().st_size > 1000
+
+
+def test_replay_parameter_overrides(tmp_path):
+    r = visarm("replay", SAMPLE, "--set", "k_contact=1e6", "--set", "state_estimator.huber_px=3",
+               "--metrics", tmp_path / "m.json", timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    m = json.loads((tmp_path / "m.json").read_text())
+    assert m["parameters"]["contact_detector"]["k_contact"] == 1e6
+    assert m["parameters"]["state_estimator"]["huber_px"] == 3
+    assert m["contacts"]["detections_s"] == []  # thresholds out of reach: nothing detected
+    r = visarm("replay", SAMPLE, "--set", "no_such_param=1", timeout=120)
+    assert r.returncode == 2 and "unknown parameter 'no_such_param'" in r.stderr and "Traceback" not in r.stderr
 
 
 @pytest.mark.parametrize("kind", ["missing", "not_mcap", "truncated"])

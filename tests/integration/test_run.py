@@ -50,7 +50,7 @@ def two_runs(tmp_path_factory):
             names = {i.node_name for i in node.get_subscriptions_info_by_topic(topics.GT_JOINTS)}
             nodes = set(node.get_node_names())
             if {"camera_sim", "recorder", "sim_hardware", *PIPELINE} <= nodes and {"camera_sim", "recorder"} <= names:
-                for t in (topics.GT_JOINTS, topics.GT_BASE, "/sim/ground_truth/events"):
+                for t in (topics.GT_JOINTS, topics.GT_BASE, topics.GT_EVENTS):
                     graph[t] = {i.node_name for i in node.get_subscriptions_info_by_topic(t)}
                 for pn in PIPELINE:
                     graph[pn] = [n for n, _ in node.get_subscriber_names_and_types_by_node(pn, "/")]

@@ -127,3 +127,35 @@ def test_split_by_size_gives_complete_bags(tmp_path):
         assert bag_attachment(f, "scenario.yaml") == b"name: x\n"
         total += sum(1 for _ in read_bag(f))
     assert total == 300
+
+
+def test_shipped_sample_bag_decodes_everywhere_foxglove_style():
+    """The recorder's own output (bags/sample.mcap): every message decodes with mcap_ros2 (what
+    Foxglove's ROS 2 decoding does from the embedded ros2msg text) and with rosbags; schemas carry
+    their full dependency text, channels their QoS metadata, images the fields the Image panel reads."""
+    from pathlib import Path
+
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from rosbags.highlevel import AnyReader
+
+    sample = Path(__file__).resolve().parents[2] / "bags" / "sample.mcap"
+    with open(sample, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        assert reader.get_header().profile == "ros2"
+        summ = reader.get_summary()
+        for sch in summ.schemas.values():
+            assert sch.encoding == "ros2msg" and "/msg/" in sch.name
+        for ch in summ.channels.values():
+            assert ch.message_encoding == "cdr" and "offered_qos_profiles" in ch.metadata
+        img = next(s for s in summ.schemas.values() if s.name == "sensor_msgs/msg/Image").data.decode()
+        assert "MSG: std_msgs/Header" in img and "MSG: builtin_interfaces/Time" in img
+        n_mcap, img_seen = 0, False
+        for _, ch, _, msg in reader.iter_decoded_messages():
+            n_mcap += 1
+            if ch.topic == "/cameras/cam0/image_raw" and not img_seen:
+                img_seen = True
+                assert msg.encoding == "rgb8" and len(msg.data) == msg.step * msg.height == 640 * 3 * 480
+    with AnyReader([sample]) as r:
+        n_rosbags = sum(1 for c, _, raw in r.messages() if r.deserialize(raw, c.msgtype) is not None)
+    assert img_seen and n_mcap == n_rosbags == summ.statistics.message_count > 3000

@@ -62,3 +62,34 @@ def test_contact_metrics_matching():
     m = contact_metrics(ev, [3.04, 3.2, 7.0])
     assert m["detected"] == 1 and m["missed"] == 1 and m["false_positives"] == 2
     assert m["latency_ms_median"] == 40.0 and m["events_s"] == [3.0, 5.0]
+
+
+def test_monitor_calibrates_then_detects_a_blocked_joint_once():
+    from visarm_core.contact import ContactMonitor
+
+    rng = np.random.default_rng(3)
+    mon = ContactMonitor(2, home_hold_s=0.5, params={"calibration_s": 1.0, "calibration_delay_s": 0.5})
+    events, calibrated_at = [], None
+    q_block = None
+    for k in range(400):
+        t = k / 100
+        q_des = np.array([0.3 * np.sin(t), 0.0])
+        mon.add_reference(t, q_des)
+        q = q_des + rng.normal(0, 1e-4, 2)
+        if t >= 3.0:  # joint 1 blocked from 3 s on while the reference moves on
+            q_block = q[0] if q_block is None else q_block
+            q[0] = q_block
+        out = mon.update(t, q)
+        if out.thresholds is not None:
+            calibrated_at = t
+        if out.event is not None:
+            events.append(out.event)
+    assert calibrated_at is not None and 2.0 <= calibrated_at < 2.1
+    assert len(events) == 1 and events[0]["first"] == 1 and 3.0 <= events[0]["t"] < 3.2
+
+
+def test_monitor_rejects_unknown_parameters():
+    from visarm_core.contact import ContactMonitor
+
+    with pytest.raises(ValueError, match="unknown contact parameter"):
+        ContactMonitor(2, 0.5, {"k_contactt": 3})

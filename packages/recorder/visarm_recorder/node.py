@@ -8,11 +8,15 @@ added per camera), ``images`` (record camera streams, default true),
 ``compression`` (zstd | lz4 | none), ``extra_topics`` (``name|type|qos``),
 ``chunk_size_bytes`` (a crash loses at most the open chunk), ``split_size_mb``
 / ``split_duration_s`` (new file ``name_001.mcap``... ; 0 = one file),
-``max_size_mb`` (stop recording cleanly with a message; 0 = no limit).
+``max_size_mb`` (stop recording cleanly with a message; 0 = no limit),
+``params_file`` (the run's node parameters). Attachments: ``scenario.yaml``
+(the resolved scenario) and ``params.yaml`` (when given), which ``visarm
+replay`` applies.
 """
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile
@@ -44,7 +48,6 @@ def topic_list(scenario: dict, images: bool) -> list[tuple[str, str, str]]:
                 out += [(t.name.replace("<cam>", c["name"]), t.type, t.qos) for c in scenario["cameras"]]
         elif t.name != topics.TICK and t.name != topics.ACK:
             out.append((t.name, t.type, t.qos))
-    out.append(("/sim/ground_truth/events", "std_msgs/msg/String", "reliable"))
     return out
 
 
@@ -56,7 +59,7 @@ class RecorderNode(Node):
         p = {k: self.declare_parameter(k, v).value for k, v in {
             "path": "", "scenario": "", "images": True, "compression": "zstd", "extra_topics": [""],
             "chunk_size_bytes": 1048576, "split_size_mb": 0.0, "split_duration_s": 0.0,
-            "max_size_mb": 0.0}.items()}
+            "max_size_mb": 0.0, "params_file": ""}.items()}
         if not p["path"]:
             raise ConfigError("parameter 'path' (output .mcap file) is required")
         if not p["scenario"]:
@@ -67,6 +70,8 @@ class RecorderNode(Node):
         self.max_bytes = int(p["max_size_mb"] * 1e6)
         self.stopped = False
         self.writer.attach("scenario.yaml", open(p["scenario"], "rb").read(), log_time_ns=time.time_ns())
+        if p["params_file"] and Path(p["params_file"]).is_file():  # the run's node parameters, for replay
+            self.writer.attach("params.yaml", Path(p["params_file"]).read_bytes(), log_time_ns=time.time_ns())
         specs = topic_list(self.scenario, p["images"])
         for extra in p["extra_topics"]:
             if extra:

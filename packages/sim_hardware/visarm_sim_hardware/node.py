@@ -31,7 +31,6 @@ from visarm_ros.convert import CommandError, joint_state, parse_joint_command, p
 from visarm_ros.lockstep import LockstepCoordinator
 from visarm_ros.node_main import ConfigError, run
 
-EVENTS = "/sim/ground_truth/events"
 
 
 class SimHardwareNode(Node):
@@ -68,7 +67,7 @@ class SimHardwareNode(Node):
         self.pub_tick = self.create_publisher(Clock, topics.TICK, topics.LATCHED)
         self.pub_gt = self.create_publisher(JointState, topics.GT_JOINTS, topics.RELIABLE)
         self.pub_base = self.create_publisher(type(pose_stamped(np.eye(4), 0, "")), topics.GT_BASE, topics.RELIABLE)
-        self.pub_events = self.create_publisher(String, EVENTS, topics.RELIABLE)
+        self.pub_events = self.create_publisher(String, topics.GT_EVENTS, topics.RELIABLE)
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.RELIABLE)
         self.create_subscription(JointState, topics.JOINT_COMMANDS, self.on_command, topics.RELIABLE)
         self.lockstep = None

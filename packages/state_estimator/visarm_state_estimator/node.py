@@ -36,7 +36,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from visarm_core.estimation import ESTIMATORS, VelocityFilter
-from visarm_core.pipeline import FramePipeline, View
+from visarm_core.pipeline import PIPELINE_DEFAULTS, View, pipeline_from_params
 from visarm_core.robots import get_robot
 from visarm_core.scenario import load_scenario
 from visarm_ros import topics
@@ -79,10 +79,8 @@ class StateEstimatorNode(Node):
     def __init__(self):
         super().__init__("state_estimator")
         p = {k: self.declare_parameter(k, v).value for k, v in {
-            "scenario": "", "method": "reprojection", "lockstep": True, "upstream": "marker_tracker",
-            "extrinsics_file": "", "min_markers": 2, "iterations": 6, "huber_px": 2.0, "pixel_std": 1.0,
-            "accel_std": 0.5, "view_weighting": True, "refine_frames": 30,
-            "reinit_px": 5.0, "alpha": 0.6, "beta": 0.15, "calibration_frames": 10}.items()}
+            "scenario": "", "lockstep": True, "upstream": "marker_tracker", "extrinsics_file": "",
+            "alpha": 0.6, "beta": 0.15, **PIPELINE_DEFAULTS}.items()}
         if not p["scenario"]:
             raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
         if p["method"] not in ESTIMATORS:
@@ -93,13 +91,7 @@ class StateEstimatorNode(Node):
         self.names = list(self.spec.joint_names)
         self.marker_ids = [m["id"] for m in self.scenario["markers"]]
         self.cam_names = [c["name"] for c in self.scenario["cameras"]]
-        kw = {"min_markers": p["min_markers"]}
-        if p["method"] == "reprojection":
-            kw.update(iterations=p["iterations"], huber_px=p["huber_px"], pixel_std=p["pixel_std"],
-                      accel_std=p["accel_std"], view_weighting=p["view_weighting"])
-        self.pipe = FramePipeline(self.scenario, p["method"], calibration_frames=p["calibration_frames"],
-                                  reinit_px=p["reinit_px"], extrinsics=self._load_extrinsics(),
-                                  refine_frames=p["refine_frames"] if p["method"] == "reprojection" else 0, **kw)
+        self.pipe = pipeline_from_params(self.scenario, p, self._load_extrinsics())
         self.was_calibrated = self.pipe.calibrated
         self.filter = VelocityFilter(self.spec.n, p["alpha"], p["beta"])
         self.pending: dict[int, dict] = {}  # stamp ns -> {cam: {"corners": msg, "poses": msg}}

@@ -9,6 +9,9 @@
 * :class:`ContactDetector` — combines the residual test with the sheer
   difference ``|q~ - q_des| > q_thresh`` (default: both must fire), with
   hysteresis and a refractory time so one push is one detection.
+* :class:`ContactMonitor` — the whole per-estimate chain of the
+  contact_detector node (expected actuator motion, residual, calibration
+  window, detector), shared with ``visarm replay`` so both give the same events.
 
 Units: q [rad], time [s]; task-space variants use [m].
 """
@@ -127,3 +130,94 @@ class ContactDetector:
             self.events.append(ev)
             return ev
         return None
+
+
+#: contact_detector parameters with their defaults (the node declares these; replay applies the same set)
+CONTACT_DEFAULTS = {"K": 10.0, "calibration_s": 1.0, "calibration_delay_s": 1.0, "k_contact": 6.0, "k_stop": 12.0,
+                    "sheer_k": 6.0, "sheer_floor_deg": 0.5, "residual_floor": 0.01, "combine": "both",
+                    "refractory_s": 0.5, "actuator_bandwidth": 15.0}
+
+
+@dataclass
+class ContactSample:
+    """What one estimate gave: residual [rad/s], sheer difference [rad], the new event (or None),
+    the thresholds when they were calibrated by this very sample, and the contact state (None
+    while calibrating)."""
+
+    t: float
+    r: np.ndarray
+    sheer: np.ndarray
+    event: dict | None = None
+    thresholds: tuple[Thresholds, Thresholds] | None = None
+    in_contact: bool | None = None
+
+
+class ContactMonitor:
+    """Estimated joint positions + the controller's reference -> contact residuals and events.
+
+    The expected motion is the reference through a first-order actuator lag (bandwidth
+    ``actuator_bandwidth`` [1/s], the position servos'), so accelerating is not a contact.
+    Thresholds come from a contact-free window of ``calibration_s`` starting
+    ``calibration_delay_s`` after ``home_hold_s`` (``k_contact`` / ``k_stop`` x the observed
+    spread per joint, floors ``residual_floor`` [rad/s] and ``sheer_floor_deg``).
+
+    Args:
+        n: joints; home_hold_s: the scenario's home hold [s]; params: :data:`CONTACT_DEFAULTS` overrides.
+    Event joints are 1-based (``q1`` = 1) as published.
+    """
+
+    def __init__(self, n: int, home_hold_s: float, params: dict | None = None):
+        unknown = set(params or {}) - set(CONTACT_DEFAULTS)
+        if unknown:
+            raise ValueError(f"unknown contact parameter(s) {sorted(unknown)}; known: {', '.join(CONTACT_DEFAULTS)}")
+        self.p = p = {**CONTACT_DEFAULTS, **(params or {})}
+        if p["combine"] not in ("both", "residual", "sheer"):
+            raise ValueError(f"combine must be both, residual or sheer, got '{p['combine']}'")
+        self.res = KinematicResidual(n, p["K"])
+        self.cal_r = ThresholdCalibrator(p["k_contact"], p["k_stop"], p["residual_floor"])
+        self.cal_s = ThresholdCalibrator(p["sheer_k"], 2 * p["sheer_k"], np.radians(p["sheer_floor_deg"]))
+        self.t_cal_start = float(home_hold_s) + p["calibration_delay_s"]
+        self.det: ContactDetector | None = None
+        self.ref: list[tuple[float, np.ndarray]] = []  # (t, q_des), newest last
+        self.q_exp, self.t_exp = None, None
+
+    def add_reference(self, t: float, q_des: np.ndarray) -> None:
+        """The controller's reference at ``t`` [s] (in time order)."""
+        self.ref.append((float(t), np.asarray(q_des, float)))
+        del self.ref[:-500]
+
+    def _reference_at(self, t: float):
+        for tr, q in reversed(self.ref):
+            if tr <= t + 1e-9:
+                return q
+        return None
+
+    def update(self, t: float, q: np.ndarray) -> ContactSample | None:
+        """One estimate ``q`` [rad] at ``t`` [s]; None while no reference at or before ``t`` is known."""
+        q_des = self._reference_at(t)
+        if q_des is None:
+            return None
+        q = np.asarray(q, float)
+        a = self.p["actuator_bandwidth"]
+        if self.q_exp is None:
+            self.q_exp, self.t_exp = q.copy(), t
+        dt = max(t - self.t_exp, 0.0)
+        self.q_exp = (self.q_exp + a * dt * q_des) / (1 + a * dt)
+        self.t_exp = t
+        r = self.res.update(t, q, a * (q_des - self.q_exp))
+        out = ContactSample(t, r, q - self.q_exp)
+        if self.det is None:
+            if t >= self.t_cal_start:
+                self.cal_r.add(r)
+                self.cal_s.add(out.sheer)
+            if t >= self.t_cal_start + self.p["calibration_s"] and len(self.cal_r.samples) >= 5:
+                th, sh = self.cal_r.thresholds(), self.cal_s.thresholds()
+                self.det = ContactDetector(th, sh.contact, self.p["combine"], refractory_s=self.p["refractory_s"])
+                out.thresholds = (th, sh)
+            return out
+        ev = self.det.update(t, r, out.sheer)
+        if ev is not None:
+            ev["joints"] = [j + 1 for j in ev["joints"]]
+            ev["first"] += 1
+        out.event, out.in_contact = ev, self.det.in_contact
+        return out

@@ -25,6 +25,31 @@ class View:
     ambiguous: dict[int, tuple] = field(default_factory=dict)
 
 
+#: the state_estimator parameters that shape the pipeline, with their defaults: the node declares
+#: these, ``visarm replay`` applies the same set (so one change reaches both)
+PIPELINE_DEFAULTS = {"method": "reprojection", "min_markers": 2, "iterations": 6, "huber_px": 2.0, "pixel_std": 1.0,
+                     "accel_std": 0.5, "view_weighting": True, "refine_frames": 30, "reinit_px": 5.0,
+                     "calibration_frames": 10}
+
+
+def pipeline_from_params(scenario: dict, params: dict, extrinsics: dict | None = None) -> "FramePipeline":
+    """The :class:`FramePipeline` of state_estimator parameters (missing keys: :data:`PIPELINE_DEFAULTS`).
+
+    Raises ValueError on an unknown method.
+    """
+    p = {**PIPELINE_DEFAULTS, **{k: v for k, v in params.items() if k in PIPELINE_DEFAULTS}}
+    if p["method"] not in ("reprojection", "full", "chained"):
+        raise ValueError(f"method must be reprojection, full or chained, got '{p['method']}'")
+    ours = p["method"] == "reprojection"
+    kw = {"min_markers": int(p["min_markers"])}
+    if ours:
+        kw.update(iterations=int(p["iterations"]), huber_px=float(p["huber_px"]), pixel_std=float(p["pixel_std"]),
+                  accel_std=float(p["accel_std"]), view_weighting=bool(p["view_weighting"]))
+    return FramePipeline(scenario, p["method"], calibration_frames=int(p["calibration_frames"]),
+                         reinit_px=float(p["reinit_px"]), extrinsics=extrinsics,
+                         refine_frames=int(p["refine_frames"]) if ours else 0, **kw)
+
+
 class FramePipeline:
     """Frames in, estimates out.
 

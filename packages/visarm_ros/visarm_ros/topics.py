@@ -31,6 +31,7 @@ JOINT_COMMANDS = "/arm/joint_commands"
 REFERENCE = "/controller/reference"
 GT_JOINTS = "/sim/ground_truth/joint_states"
 GT_BASE = "/sim/ground_truth/base_pose"
+GT_EVENTS = "/sim/ground_truth/events"
 TICK = "/sim/lockstep/tick"
 ACK = "/sim/lockstep/ack"
 DIAGNOSTICS = "/diagnostics"
@@ -101,6 +102,8 @@ TOPICS: tuple[TopicSpec, ...] = (
               "TRUE joint position/velocity/effort - never for the pipeline"),
     TopicSpec(GT_BASE, "geometry_msgs/msg/PoseStamped", "reliable", "sim_hardware", "camera_sim, recorder, metrics",
               "TRUE robot base pose in the world (base motion)"),
+    TopicSpec(GT_EVENTS, "std_msgs/msg/String", "reliable", "sim_hardware", "recorder, metrics",
+              "TRUE events, JSON {t, kind, ...}: push_start, brake_engaged, brake_blocking, surface_contact"),
     TopicSpec("/cameras/<cam>/image_raw", "sensor_msgs/msg/Image", "sensor", "camera_sim", "recorder (later: marker_tracker)",
               "rgb8 image, stamped in sim time, frame_id <cam>_optical"),
     TopicSpec("/cameras/<cam>/camera_info", "sensor_msgs/msg/CameraInfo", "sensor", "camera_sim", "recorder (later: marker_tracker)",

@@ -1,0 +1,44 @@
+"""Node parameter files (ROS 2 params-file format: ``/node: ros__parameters: {...}``)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+
+from visarm_core.paths import config_dir
+
+
+class ParamsError(ValueError):
+    """A malformed parameter file: the message names the file and the key."""
+
+
+def parse_params(text: str | bytes, origin: str) -> dict:
+    """``{node_name: {param: value}}`` of a params-file text; ``origin`` names it in errors."""
+    try:
+        d = yaml.safe_load(text) or {}
+    except yaml.YAMLError as e:
+        raise ParamsError(f"{origin}: not valid YAML: {e}") from None
+    if not isinstance(d, dict):
+        raise ParamsError(f"{origin}: expected '/node_name: ros__parameters:' entries")
+    out = {}
+    for key, val in d.items():
+        if not isinstance(val, dict) or "ros__parameters" not in val:
+            raise ParamsError(f"{origin}: '{key}' must hold 'ros__parameters:'")
+        out[str(key).lstrip("/")] = dict(val["ros__parameters"] or {})
+    return out
+
+
+def load_params(path: Path | None) -> dict:
+    """A params file (default: ``config/params/default.yaml``) as ``{node_name: {param: value}}``."""
+    path = Path(path) if path else config_dir() / "params" / "default.yaml"
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ParamsError(f"{path}: parameter file not found") from None
+    return parse_params(text, str(path))
+
+
+def write_params(params: dict, path: Path) -> None:
+    """Write ``{node: {param: value}}`` as a ROS 2 params file."""
+    with open(path, "w") as f:
+        yaml.safe_dump({f"/{k}": {"ros__parameters": v} for k, v in params.items()}, f, sort_keys=False)
