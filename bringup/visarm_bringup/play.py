@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 import rclpy
+from rclpy.duration import Duration
 from mcap.reader import make_reader
 
 from visarm_core.bag import BagError, bag_topics
@@ -75,6 +76,9 @@ def play(bag: Path, rate: float = 1.0, loop: bool = False, start_offset: float =
                               flush=True)
             if not loop:
                 break
+        # reliable topics: the last messages are delivered only while their writer lives
+        for pub in pubs.values():
+            pub.wait_for_all_acked(Duration(seconds=5.0))
     finally:
         node.destroy_node()
     if progress:

@@ -39,13 +39,22 @@ def test_replay_parameter_overrides(tmp_path):
     assert r.returncode == 2 and "unknown parameter 'no_such_param'" in r.stderr and "Traceback" not in r.stderr
 
 
-@pytest.mark.parametrize("kind", ["missing", "not_mcap", "truncated"])
+@pytest.mark.parametrize("kind", ["missing", "not_mcap", "truncated", "no_images"])
 def test_bad_bags_give_a_clear_error(tmp_path, kind):
     p = tmp_path / "x.mcap"
-    if kind == "not_mcap":
+    if kind == "no_images":  # a complete bag, scenario attached, but no camera stream
+        from visarm_core.bag import BagWriter, bag_attachment
+
+        w = BagWriter(p, "zstd")
+        w.attach("scenario.yaml", bag_attachment(SAMPLE, "scenario.yaml"), log_time_ns=0)
+        w.add_topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray")
+        w.close()
+    elif kind == "not_mcap":
         p.write_text("this is not a bag")
     elif kind == "truncated":
         p.write_bytes(SAMPLE.read_bytes()[: SAMPLE.stat().st_size // 3])
     r = visarm("replay", p, timeout=120)
     assert r.returncode == 2, r.stdout + r.stderr
     assert "Traceback" not in r.stderr and str(p.name) in r.stderr
+    if kind == "no_images":
+        assert "no camera images recorded" in r.stderr

@@ -157,3 +157,18 @@ def test_push_detected_once_each(two_runs):
     c = m["contacts"]
     assert c["events_s"] == [3.0] and c["detected"] == 1 and c["false_positives"] == 0, c
     assert c["latency_ms_median"] <= 150
+
+
+def test_recording_size_limit_stops_cleanly_with_a_readable_bag(tmp_path):
+    from visarm_bringup.params import load_params, write_params
+
+    params = load_params(None)
+    params["recorder"]["max_size_mb"] = 0.2
+    write_params(params, tmp_path / "p.yaml")
+    bag = tmp_path / "lim.mcap"
+    r = visarm("run", SCEN / "push.yaml", "--duration", "2", "--record", bag, "--params", tmp_path / "p.yaml",
+               timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "size limit 0.2 MB reached: recording stopped" in r.stdout + r.stderr
+    n = sum(1 for _ in read_bag(bag))  # complete (summary written): no BagError
+    assert n > 10 and bag.stat().st_size < 0.2e6 + 2**21  # at most one chunk past the limit

@@ -159,3 +159,28 @@ def test_shipped_sample_bag_decodes_everywhere_foxglove_style():
     with AnyReader([sample]) as r:
         n_rosbags = sum(1 for c, _, raw in r.messages() if r.deserialize(raw, c.msgtype) is not None)
     assert img_seen and n_mcap == n_rosbags == summ.statistics.message_count > 3000
+
+
+def test_nonstandard_types_decode_from_the_bag_schema_and_undecodable_ones_are_skipped(tmp_path, capsys):
+    from mcap.writer import Writer
+    from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+
+    text = "float64 value\nstring label\n"
+    own = get_typestore(Stores.ROS2_JAZZY)
+    own.register(get_types_from_msg(text, "my_pkg/msg/Reading"))
+    cdr = bytes(own.serialize_cdr(own.types["my_pkg/msg/Reading"](value=2.5, label="ok"), "my_pkg/msg/Reading"))
+    p = tmp_path / "c.mcap"
+    with open(p, "wb") as f:
+        w = Writer(f)
+        w.start(profile="ros2")
+        good = w.register_channel("/reading", "cdr", w.register_schema("my_pkg/msg/Reading", "ros2msg", text.encode()))
+        bad = w.register_channel("/bad", "cdr", w.register_schema("bad_pkg/msg/X", "ros2msg", b"::: not a msg :::"))
+        for i in range(3):
+            w.add_message(good, log_time=i, data=cdr, publish_time=i)
+            w.add_message(bad, log_time=i, data=b"\x00\x01\x00\x00", publish_time=i)
+        w.finish()
+    msgs = list(read_bag(p))
+    assert [m.topic for m in msgs] == ["/reading"] * 3
+    assert msgs[0].msg.value == 2.5 and msgs[0].msg.label == "ok"
+    err = capsys.readouterr().err
+    assert err.count("topic /bad: message type 'bad_pkg/msg/X' cannot be decoded") == 1

@@ -105,7 +105,7 @@ class RecorderNode(Node):
             if self.max_bytes and self.writer.bytes_written() >= self.max_bytes and len(self.writer.files) == 1:
                 self.stopped = True
                 self.writer.close()
-                self.get_logger().warn(f"size limit {self.max_bytes / 1e6:.0f} MB reached: recording stopped, "
+                self.get_logger().warn(f"size limit {self.max_bytes / 1e6:g} MB reached: recording stopped, "
                                        f"{self.writer.count} messages in {self.writer.path}")
         return cb
 

@@ -8,6 +8,7 @@ time = header stamp.
 from __future__ import annotations
 
 import struct
+import sys
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -229,6 +230,9 @@ def read_bag(path: str | Path, topics: list[str] | None = None) -> Iterator[BagM
 
     A truncated bag (a crashed recorder) yields every message up to the
     damage, then raises :class:`BagError` saying how many were readable.
+    Types outside ROS 2 Jazzy's standard set are decoded from the bag's own
+    ``ros2msg`` schema text; a topic whose type cannot be decoded at all is
+    skipped with one warning on stderr naming it (the other topics are read).
 
     Raises:
         BagError: missing file, not MCAP, or corrupt data (after the readable part).
@@ -240,9 +244,16 @@ def read_bag(path: str | Path, topics: list[str] | None = None) -> Iterator[BagM
         f.seek(0)
         it = (make_reader(f).iter_messages(topics=topics, log_time_order=True) if complete
               else _stream_messages(f, topics))
+        skipped: set[str] = set()
         try:
             for schema, channel, message in it:
                 tname = _type_name(schema.name)
+                if not _known_type(ts, schema, tname):
+                    if channel.topic not in skipped:
+                        skipped.add(channel.topic)
+                        print(f"warning: {path}: topic {channel.topic}: message type '{tname}' cannot be decoded "
+                              "(not a standard type and no usable schema in the bag); skipped", file=sys.stderr)
+                    continue
                 yield BagMessage(channel.topic, tname, message.log_time, message.publish_time,
                                  ts.deserialize_cdr(message.data, tname))
                 n += 1
@@ -251,6 +262,21 @@ def read_bag(path: str | Path, topics: list[str] | None = None) -> Iterator[BagM
                            f"({type(e).__name__}: {e})") from None
         if not complete:
             raise BagError(f"{path}: truncated MCAP file (no summary): {n} messages were readable")
+
+
+def _known_type(ts, schema, tname: str) -> bool:
+    """Whether ``tname`` decodes: a standard type, or registered now from the schema's ros2msg text."""
+    if tname in ts.types:
+        return True
+    if schema.encoding != "ros2msg" or not schema.data:
+        return False
+    from rosbags.typesys import get_types_from_msg
+
+    try:
+        ts.register(get_types_from_msg(schema.data.decode(), tname))
+    except Exception:  # noqa: BLE001 - an unparsable schema: the topic is skipped
+        return False
+    return tname in ts.types
 
 
 def _open(path):
