@@ -311,10 +311,14 @@ def run_estimation_bench(quick: bool, json_path: Path | None, md_path: Path | No
     if closed:
         print("closed loop on estimates:", flush=True)
         report["closed_loop"] = closed_loop_suite(quick)
+    return write_report(report, markdown(report), json_path, md_path)
+
+
+def write_report(report: dict, text: str, json_path: Path | None, md_path: Path | None) -> dict:
+    """A benchmark's results: the JSON (numbers) and the markdown summary, which is also printed."""
     if json_path:
         Path(json_path).parent.mkdir(parents=True, exist_ok=True)
         Path(json_path).write_text(json.dumps(report, indent=1) + "\n")
-    text = markdown(report)
     if md_path:
         Path(md_path).write_text(text)
     print(text)

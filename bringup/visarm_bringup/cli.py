@@ -1,10 +1,10 @@
 """The ``visarm`` command line.
 
-    visarm run SCENARIO.yaml [--duration S] [--record BAG.mcap] [--metrics OUT.json] [--seed N]
+    visarm run SCENARIO.yaml [--duration S] [--record BAG.mcap [--no-images]] [--metrics OUT.json] [--seed N]
     visarm up [SCENARIO.yaml] [--nodes a,b,...] [--params FILE] [--lockstep]
     visarm check SCENARIO.yaml ...      validate scenario files
     visarm topics                       print the topic table
-    visarm bench estimation [--quick]   the estimation benchmark
+    visarm bench estimation|contact [--quick]   the benchmarks
     visarm replay BAG.mcap [--method M] [--set NAME=VALUE] [--metrics OUT.json] [--plots DIR]
     visarm play BAG.mcap [--rate R] [--loop] [--start-offset S] [--topics a,b] [--remap old:=new]
 
@@ -109,7 +109,7 @@ def cmd_run(a) -> int:
     if a.record and bag.exists():
         bag.unlink()
     params = plan(nodes, scen_file, load_params(Path(a.params) if a.params else None), lockstep=True,
-                  end_action="exit", bag=bag, images=bool(a.record))
+                  end_action="exit", bag=bag, images=bool(a.record) and not a.no_images)
     if a.renderer:
         params.setdefault("camera_sim", {})["renderer"] = a.renderer
     params_file = run_dir / "params.yaml"
@@ -256,6 +256,13 @@ def cmd_bench(a) -> int:
         run_estimation_bench(a.quick, Path(a.json) if a.json else RESULTS / f"{stem}.json",
                              Path(a.report) if a.report else RESULTS / f"{stem}.md", closed=not a.no_closed_loop)
         return 0
+    if a.what == "contact":
+        from .bench_contact import run_contact_bench
+
+        stem = "contact_quick" if a.quick else "contact"
+        run_contact_bench(a.quick, Path(a.json) if a.json else RESULTS / f"{stem}.json",
+                          Path(a.report) if a.report else RESULTS / f"{stem}.md")
+        return 0
     raise UsageError(f"unknown benchmark '{a.what}'")
 
 
@@ -339,6 +346,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--duration", type=float, help="override duration_s [s]")
     r.add_argument("--seed", type=int, help="override the scenario seed")
     r.add_argument("--record", metavar="BAG.mcap", help="record every topic (images and ground truth) to MCAP")
+    r.add_argument("--no-images", action="store_true",
+                   help="record without the camera streams (small bags: estimates, contacts, ground truth)")
     r.add_argument("--metrics", metavar="OUT.json", help="write the run metrics as JSON")
     r.add_argument("--params", metavar="FILE", help="node parameter file (default config/params/default.yaml)")
     r.add_argument("--nodeset", metavar="FILE", help="node-set file (default: bringup nodesets/default.yaml)")
@@ -382,8 +391,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="wait up to S seconds for every topic to have a subscriber before playing")
     pl.set_defaults(func=cmd_play)
     b = sub.add_parser("bench", help="benchmarks (figures and ratios against baselines)")
-    b.add_argument("what", choices=("estimation",))
-    b.add_argument("--quick", action="store_true", help="3 short trajectories (smoke run)")
+    b.add_argument("what", choices=("estimation", "contact"))
+    b.add_argument("--quick", action="store_true", help="smoke run (estimation: 3 short trajectories; "
+                                                        "contact: one 25 s push trial)")
     b.add_argument("--json", metavar="OUT.json", help="default bringup/results/<bench>.json")
     b.add_argument("--report", metavar="OUT.md", help="default bringup/results/<bench>.md")
     b.add_argument("--no-closed-loop", action="store_true", help="skip the closed-loop runs")

@@ -47,7 +47,7 @@ def metrics_from_bag(bag: Path, scenario: dict) -> dict:
         elif m.topic == topics.GT_EVENTS:
             events.append(json.loads(m.msg.data))
         elif m.topic == topics.CONTACT_EVENTS:
-            detections.append(json.loads(m.msg.data)["t"])
+            detections.append(json.loads(m.msg.data))
         elif m.topic == topics.DIAGNOSTICS:
             for st in m.msg.status:
                 if st.name == "sim_hardware":

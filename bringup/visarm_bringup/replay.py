@@ -177,7 +177,7 @@ def replay(bag: Path, scenario_path: str | None = None, overrides: dict | None =
         elif m.topic == topics.GT_EVENTS:
             true_events.append(json.loads(m.msg.data))
         elif m.topic == topics.CONTACT_EVENTS:
-            live_det.append(json.loads(m.msg.data)["t"])
+            live_det.append(json.loads(m.msg.data))
         else:
             cam, k = img_topics[m.topic], _key(m.msg.header.stamp)
             if (cam, k) in infos:
@@ -221,12 +221,37 @@ def replay(bag: Path, scenario_path: str | None = None, overrides: dict | None =
         e["estimator_cpu_ms"] = {"p50": round(float(np.median(cpu)), 2), "p95": round(float(np.percentile(cpu, 95)), 2)}
     if refs:
         metrics["contacts"] = contact_metrics(true_events, contact["detections"])
-        metrics["contacts"]["live_detections_s"] = [round(t, 4) for t in sorted(live_det)]
+        metrics["contacts"]["live_detections_s"] = contact_metrics(true_events, live_det)["detections_s"]
     metrics["bag_damage"] = str(damage) if damage else None
     series = {"t": np.array([_t(k) for k in keys]), "est": np.array([est[k] for k in keys]),
               "true": np.array([gt[k] for k in keys]), "names": pipe.spec.joint_names, "contact": contact,
               "true_events": sorted(ev["t"] for ev in true_events if ev.get("kind") in TRUE_EVENT_KINDS)}
     return metrics, series
+
+
+def contacts_from_bag(bag: Path, overrides: dict | None = None) -> tuple[dict, dict]:
+    """The contact detector alone on a bag's *recorded* estimates and reference (no images needed):
+    ``(contact metrics, series)``; ``overrides`` as in :func:`params_of`. Seconds per minute of bag,
+    so detector settings can be compared side by side on the same estimates."""
+    s = scenario_of(bag, None)
+    prm = params_of(bag, overrides)
+    names = list(get_robot(s["robot"]).joint_names)
+    try:
+        monitor = ContactMonitor(len(names), s["home_hold_s"], prm["contact_detector"])
+    except ValueError as e:
+        raise BagError(f"parameter {e}") from None
+    est, refs, true_events = {}, [], []
+    for m in read_bag(bag, [topics.ESTIMATE, topics.REFERENCE, topics.GT_EVENTS]):
+        if m.topic == topics.GT_EVENTS:
+            true_events.append(json.loads(m.msg.data))
+            continue
+        q = np.asarray(m.msg.position)[[list(m.msg.name).index(n) for n in names]]
+        if m.topic == topics.ESTIMATE:
+            est.setdefault(_key(m.msg.header.stamp), q)
+        else:
+            refs.append((_t(_key(m.msg.header.stamp)), q))
+    series = run_contacts(monitor, est, refs)
+    return contact_metrics(true_events, series["detections"]), series
 
 
 def run_contacts(monitor: ContactMonitor, est: dict, refs: list) -> dict:
@@ -247,7 +272,7 @@ def run_contacts(monitor: ContactMonitor, est: dict, refs: list) -> dict:
         if out.thresholds is not None:
             th = out.thresholds[0].contact
         if out.event is not None:
-            detections.append(t)
+            detections.append(out.event)
     return {"t": np.array(t_s), "r": np.array(r_s), "threshold": th, "detections": detections}
 
 
@@ -295,7 +320,7 @@ def plot(series: dict, out_dir: Path) -> list[Path]:
             ax.axhline(1.0, color="k", ls=":", lw=1, label="threshold")
         for k, t in enumerate(series.get("true_events", [])):
             ax.axvline(t, color="k", lw=1.5, label="true event" if k == 0 else None)
-        for k, t in enumerate(c["detections"]):
+        for k, t in enumerate(d["t"] for d in c["detections"] if not d["extends"]):
             ax.axvline(t, color="r", ls="--", lw=1.5, label="detection" if k == 0 else None)
         ax.set_xlabel("sim time [s]")
         ax.set_ylabel("|residual| / threshold" if c["threshold"] is not None else "|residual| [rad/s]")

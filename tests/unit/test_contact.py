@@ -64,6 +64,29 @@ def test_contact_metrics_matching():
     assert m["latency_ms_median"] == 40.0 and m["events_s"] == [3.0, 5.0]
 
 
+def test_a_joint_joining_an_ongoing_contact_extends_it():
+    th = Thresholds(np.array([0.1, 0.1, 0.1]), np.array([0.5, 0.5, 0.5]))
+    det = ContactDetector(th, np.array([0.02, 0.02, 0.02]))
+    out = [det.update(0.0, np.array([0.3, 0.0, 0.0]), np.array([0.05, 0, 0])),
+           det.update(0.1, np.array([0.3, 0.2, 0.0]), np.array([0.05, 0.05, 0])),
+           det.update(0.2, np.array([0.3, 0.2, 0.0]), np.array([0.05, 0.05, 0]))]
+    assert out[0]["joints"] == [0] and not out[0]["extends"]
+    assert out[1]["joints"] == [1] and out[1]["extends"] and out[2] is None
+
+
+def test_brake_events_are_matched_by_the_joints_a_detection_implicates():
+    from visarm_core.metrics import contact_metrics
+
+    ev = [{"t": 2.67, "kind": "brake_blocking", "joint": 2}, {"t": 2.70, "kind": "brake_blocking", "joint": 3},
+          {"t": 2.75, "kind": "brake_blocking", "joint": 1}]
+    det = [{"t": 2.72, "joints": [2], "extends": False}, {"t": 2.80, "joints": [1], "extends": True}]
+    m = contact_metrics(ev, det)
+    assert m["detected"] == 2 and m["missed"] == 1 and m["false_positives"] == 0  # q3 missed
+    assert m["detections_s"] == [2.72]  # extensions are not new contacts
+    det.append({"t": 2.9, "joints": [3], "extends": True})
+    assert contact_metrics(ev, det)["detected"] == 3
+
+
 def test_monitor_calibrates_then_detects_a_blocked_joint_once():
     from visarm_core.contact import ContactMonitor
 

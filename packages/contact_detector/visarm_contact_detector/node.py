@@ -15,7 +15,9 @@ after ``home_hold_s``; the scenario must keep it contact-free) the thresholds
   [rad/s], velocity = sheer difference to the expected motion [rad],
   stamped with the estimate;
 * ``/contact/events`` (``std_msgs/String``, JSON): ``{"t", "joints",
-  "first", "stop"}`` once per contact (hysteresis + refractory time).
+  "first", "stop", "extends"}`` once per contact (hysteresis + refractory
+  time), and with ``"extends": true`` when a further joint joins an ongoing
+  contact. Thresholds add ``motion_margin`` x the expected joint speed.
 """
 from __future__ import annotations
 

@@ -107,26 +107,44 @@ class ContactDetector:
         self.in_contact = False
         self.stop = False
         self.t_end = -np.inf
+        self.joints: set[int] = set()  # joints implicated in the ongoing contact
         self.events: list[dict] = []
 
-    def update(self, t: float, r: np.ndarray, sheer: np.ndarray) -> dict | None:
-        """Feed one sample; returns the new event (dict) when a contact starts, else None."""
+    def update(self, t: float, r: np.ndarray, sheer: np.ndarray, margin_r: float = 0.0,
+               margin_sheer: float = 0.0) -> dict | None:
+        """Feed one sample; returns the new event (dict) when a contact starts, else None.
+
+        ``margin_r`` [rad/s] / ``margin_sheer`` [rad] raise every threshold for this sample (the
+        motion-dependent part of the expected error, see :class:`ContactMonitor`).
+        While a contact lasts, a joint whose residual newly crosses its threshold is added to it
+        and reported as an event with ``"extends": True`` (e.g. a second brake engaging during
+        the first one's contact); such events are not new contacts.
+        """
+        th_c, th_s = self.th.contact + margin_r, self.th.stop + margin_r
         ar, asd = np.abs(r), np.abs(sheer)
-        res_hi, sh_hi = ar > self.th.contact, asd > self.q_thresh
+        res_hi, sh_hi = ar > th_c, asd > self.q_thresh + margin_sheer
         fire = {"both": res_hi.any() and sh_hi.any(), "residual": res_hi.any(), "sheer": sh_hi.any()}[self.combine]
         if self.in_contact:
-            self.stop = self.stop or bool((ar > self.th.stop).any())
+            self.stop = self.stop or bool((ar > th_s).any())
             # release on the residual alone: after a push the sheer difference can stay near its
             # threshold (estimation error), the residual decays back to its noise level
-            if (ar < self.release * self.th.contact).all():
+            if (ar < self.release * th_c).all():
                 self.in_contact, self.stop, self.t_end = False, False, t
+                return None
+            new = [int(j) for j in np.argsort(-(ar / th_c)) if res_hi[j] and int(j) not in self.joints]
+            if new:
+                self.joints |= set(new)
+                ev = {"t": t, "joints": new, "first": new[0], "stop": self.stop, "extends": True}
+                self.events.append(ev)
+                return ev
             return None
         if fire and t - self.t_end >= self.refractory:
             self.in_contact = True
-            self.stop = bool((ar > self.th.stop).any())
-            joints = np.argsort(-(ar / self.th.contact))
-            ev = {"t": t, "joints": [int(j) for j in joints if ar[j] > self.th.contact[j]],
-                  "first": int(joints[0]), "stop": self.stop}
+            self.stop = bool((ar > th_s).any())
+            joints = np.argsort(-(ar / th_c))
+            ev = {"t": t, "joints": [int(j) for j in joints if res_hi[j]],
+                  "first": int(joints[0]), "stop": self.stop, "extends": False}
+            self.joints = set(ev["joints"])
             self.events.append(ev)
             return ev
         return None
@@ -135,7 +153,7 @@ class ContactDetector:
 #: contact_detector parameters with their defaults (the node declares these; replay applies the same set)
 CONTACT_DEFAULTS = {"K": 10.0, "calibration_s": 1.0, "calibration_delay_s": 1.0, "k_contact": 6.0, "k_stop": 12.0,
                     "sheer_k": 6.0, "sheer_floor_deg": 0.5, "residual_floor": 0.01, "combine": "both",
-                    "refractory_s": 0.5, "actuator_bandwidth": 15.0}
+                    "refractory_s": 0.5, "actuator_bandwidth": 15.0, "motion_margin": 0.25}
 
 
 @dataclass
@@ -159,7 +177,12 @@ class ContactMonitor:
     ``actuator_bandwidth`` [1/s], the position servos'), so accelerating is not a contact.
     Thresholds come from a contact-free window of ``calibration_s`` starting
     ``calibration_delay_s`` after ``home_hold_s`` (``k_contact`` / ``k_stop`` x the observed
-    spread per joint, floors ``residual_floor`` [rad/s] and ``sheer_floor_deg``).
+    spread per joint, floors ``residual_floor`` [rad/s] and ``sheer_floor_deg``), plus a
+    motion term: while the arm is expected to move at speed ``v = max_j |qd_exp_j|`` every
+    residual threshold rises by ``motion_margin * v`` and every sheer threshold by
+    ``motion_margin * v / actuator_bandwidth`` — fast motions excite servo-model and
+    estimation errors (estimator lag, cross-talk into other joints) the rest-time window
+    cannot show, while a blocked joint loses all of its commanded speed.
 
     Args:
         n: joints; home_hold_s: the scenario's home hold [s]; params: :data:`CONTACT_DEFAULTS` overrides.
@@ -215,9 +238,10 @@ class ContactMonitor:
                 self.det = ContactDetector(th, sh.contact, self.p["combine"], refractory_s=self.p["refractory_s"])
                 out.thresholds = (th, sh)
             return out
-        ev = self.det.update(t, r, out.sheer)
+        v = float(np.max(np.abs(a * (q_des - self.q_exp))))
+        m = self.p["motion_margin"] * v
+        ev = self.det.update(t, r, out.sheer, m, m / a)
         if ev is not None:
-            ev["joints"] = [j + 1 for j in ev["joints"]]
-            ev["first"] += 1
+            ev = dict(ev, joints=[j + 1 for j in ev["joints"]], first=ev["first"] + 1)
         out.event, out.in_contact = ev, self.det.in_contact
         return out

@@ -45,18 +45,31 @@ def camera_metrics(stamps_s: list[float], rate_hz: float, duration_s: float, dro
 TRUE_EVENT_KINDS = ("push_start", "brake_blocking", "surface_contact")
 
 
-def contact_metrics(events: list[dict], detections_s: list[float], window_s: float = 0.5) -> dict:
-    """True contact events (sim) vs detections: a detection within ``window_s`` [s] after an
-    event detects it (each detection counts once); the others are false positives."""
-    ev = sorted(e["t"] for e in events if e.get("kind") in TRUE_EVENT_KINDS)
-    det = sorted(detections_s)
+def contact_metrics(events: list[dict], detections: list, window_s: float = 0.5) -> dict:
+    """True contact events (sim) vs detections.
+
+    ``detections``: the contact detector's events (``{"t", "joints" (1-based), "extends"}``) or
+    bare times [s]. A push or surface event is detected by a new contact (not an extension)
+    within ``window_s`` [s] after it; a brake event (``brake_blocking`` of joint J) by any
+    detection within the window that implicates J (a contact start or its extension). Each
+    contact start counts once; starts that detect nothing are false positives.
+    """
+    dets = sorted(({"t": d, "joints": [], "extends": False} if isinstance(d, (int, float)) else d
+                   for d in detections), key=lambda d: d["t"])
+    ev = sorted((e for e in events if e.get("kind") in TRUE_EVENT_KINDS), key=lambda e: e["t"])
     used, lat, detected = set(), [], 0
-    for t in ev:
-        hit = next((i for i, d in enumerate(det) if i not in used and t - 1e-9 <= d <= t + window_s), None)
+    for e in ev:
+        t, joint = e["t"], e.get("joint") if e["kind"] == "brake_blocking" else None
+        hit = next((i for i, d in enumerate(dets) if t - 1e-9 <= d["t"] <= t + window_s and (
+            joint in d["joints"] if joint is not None else (i not in used and not d.get("extends")))), None)
         if hit is not None:
             used.add(hit)
             detected += 1
-            lat.append(1000 * (det[hit] - t))
-    return {"events_s": [round(t, 4) for t in ev], "detections_s": [round(d, 4) for d in det],
-            "detected": detected, "missed": len(ev) - detected, "false_positives": len(det) - len(used),
-            "latency_ms_median": round(float(np.median(lat)), 1) if lat else None}
+            lat.append(1000 * (dets[hit]["t"] - t))
+    starts = [i for i, d in enumerate(dets) if not d.get("extends")]
+    return {"events_s": [round(e["t"], 4) for e in ev],
+            "detections_s": [round(dets[i]["t"], 4) for i in starts],
+            "detected": detected, "missed": len(ev) - detected,
+            "false_positives": sum(1 for i in starts if i not in used),
+            "latency_ms_median": round(float(np.median(lat)), 1) if lat else None,
+            "latencies_ms": [round(x, 1) for x in lat]}

@@ -126,7 +126,7 @@ TOPICS: tuple[TopicSpec, ...] = (
     TopicSpec(CONTACT_RESIDUAL, "sensor_msgs/msg/JointState", "reliable", "contact_detector", "recorder",
               "position = kinematic residual [rad/s], velocity = sheer difference q~ - q_des [rad]"),
     TopicSpec(CONTACT_EVENTS, "std_msgs/msg/String", "reliable", "contact_detector", "recorder",
-              "JSON {t, joints (1-based), first, stop} once per contact"),
+              "JSON {t, joints (1-based), first, stop, extends} once per contact (+ once per joint joining it)"),
     TopicSpec(JOINT_COMMANDS, "sensor_msgs/msg/JointState", "reliable", "controller", "sim_hardware, recorder",
               "position [rad] or effort [N m] command, header.stamp = tick it answers"),
     TopicSpec(REFERENCE, "sensor_msgs/msg/JointState", "reliable", "controller", "recorder",
