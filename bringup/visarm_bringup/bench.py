@@ -25,10 +25,11 @@ from visarm_core.model import RobotModel
 from visarm_core.pipeline import FramePipeline, View
 from visarm_core.robots import get_robot
 from visarm_core.scenario import validate_scenario
-from visarm_core.sim_arm import SimArm
 from visarm_core.sim_world import World
 from visarm_core.tracking import MarkerTracker
 from visarm_core.trajectory import make_trajectory
+
+from .vision_loop import CALIB_FRAMES, CORNER_OFFSET_PX, OURS_KW, REFINE_FRAMES, VisionLoop
 
 RESULTS = Path(__file__).resolve().parents[1] / "results"
 HOME = [0, 20, 0, -60, 0, 50, 0]
@@ -36,12 +37,8 @@ CAMERAS = [{"name": "cam0", "position": [1.0, 1.5, 1.1], "look_at": [0.25, 0.0, 
            {"name": "cam1", "position": [0.0, 1.5, 1.4], "look_at": [0.25, 0.0, 0.6]}]
 LEVELS = {"clean": {"pixel_noise_std": 0.0, "marker_error_m": 0.0},
           "noisy": {"pixel_noise_std": 2.0, "marker_error_m": 0.002}}
-CALIB_FRAMES = 10
 METHODS = ("full", "chained", "reprojection")
 BASELINE_KW = {"maxiter": 100, "rhobeg": 0.01}
-OURS_KW = {"accel_std": 0.5, "pixel_std": 1.0, "view_weighting": True}
-REFINE_FRAMES = 30
-CORNER_OFFSET_PX = 0.2
 
 
 def trajectories(duration: float, quick: bool) -> list[dict]:
@@ -146,45 +143,26 @@ def estimate_all(s: dict, data: dict, markers_model: list[dict], methods) -> dic
 
 def closed_loop(s: dict, seed: int, goal=None) -> dict:
     """Physics + camera + tracker + estimator + kinematic controller, in lockstep, in one process."""
-    arm = SimArm(s)
-    world = World(s, markers=True, renderer="tiny")
-    model = RobotModel(arm.spec)
+    loop = VisionLoop(s, seed)
+    model = RobotModel(loop.arm.spec)
     traj = make_trajectory(s, model)
-    cam = PinholeCamera.from_scenario(s["cameras"][0])
-    K = cam.K_rendered(world.renderer_name)
-    tracker = MarkerTracker(s["marker_dictionary"], {m["id"]: m["size_m"] for m in s["markers"]}, K,
-                            corner_offset_px=CORNER_OFFSET_PX)
-    pipe = FramePipeline(s, "reprojection", calibration_frames=CALIB_FRAMES, refine_frames=REFINE_FRAMES, **OURS_KW)
     ctl = KinematicController(model, traj, s["controller"], np.radians(s["home_deg"]))
-    rng = np.random.default_rng(seed)
-    dt, last_frame = 0.01, -1
     q_true_log, q_ref_log = [], []
-    for k in range(int(round(s["duration_s"] / dt)) + 1):
-        t = k * dt
-        q_true = arm.state()[0]
-        fi = int(np.floor(t * 30 + 1e-6))
-        if fi > last_frame:
-            last_frame = fi
-            world.set_joint_positions(q_true)
-            img = world.render(cam)
-            img = np.clip(img + s["cameras"][0]["pixel_noise_std"] * rng.standard_normal(img.shape, dtype=np.float32),
-                          0, 255).astype(np.uint8)
-            e = pipe.add_frame(t, {"cam0": View(K, {i: d.corners for i, d in tracker.detect(img).items()})})
-            if e is not None:
-                ctl.set_estimate(t, e.q, e.qd)
-        q_cmd, _ = ctl.command(t)
-        arm.command_position(q_cmd)
-        q_true_log.append(q_true)
+    for _ in range(int(round(s["duration_s"] / loop.dt)) + 1):
+        t = loop.t
+        e = loop.sense()
+        if e is not None:
+            ctl.set_estimate(t, e.q, e.qd)
+        q_true_log.append(loop.q_true)
         q_ref_log.append(traj.sample(t)[0])
-        arm.step(dt)
+        loop.act(ctl.command(t)[0])
     q_true_log, q_ref_log = np.array(q_true_log), np.array(q_ref_log)
     out = {"joint_rmse_deg": np.degrees(np.sqrt(np.mean((q_true_log - q_ref_log) ** 2, axis=0))).round(3).tolist()}
     if goal is not None:
-        ee = model.ee_position(arm.state()[0])
+        ee = model.ee_position(loop.q_true)
         out["final_error_mm"] = round(float(1000 * np.linalg.norm(ee - goal)), 2)
         out["final_error_axis_mm"] = (1000 * (ee - goal)).round(2).tolist()
-    arm.close()
-    world.close()
+    loop.close()
     return out
 
 

@@ -4,7 +4,7 @@
     visarm up [SCENARIO.yaml] [--nodes a,b,...] [--params FILE] [--lockstep]
     visarm check SCENARIO.yaml ...      validate scenario files
     visarm topics                       print the topic table
-    visarm bench estimation|contact [--quick]   the benchmarks
+    visarm bench estimation|contact|constraints [--quick]   the benchmarks
     visarm replay BAG.mcap [--method M] [--set NAME=VALUE] [--metrics OUT.json] [--plots DIR]
     visarm play BAG.mcap [--rate R] [--loop] [--start-offset S] [--topics a,b] [--remap old:=new]
 
@@ -256,6 +256,13 @@ def cmd_bench(a) -> int:
         run_estimation_bench(a.quick, Path(a.json) if a.json else RESULTS / f"{stem}.json",
                              Path(a.report) if a.report else RESULTS / f"{stem}.md", closed=not a.no_closed_loop)
         return 0
+    if a.what == "constraints":
+        from .bench_constraints import run_constraints_bench
+
+        stem = "constraints_quick" if a.quick else "constraints"
+        run_constraints_bench(a.quick, Path(a.json) if a.json else RESULTS / f"{stem}.json",
+                              Path(a.report) if a.report else RESULTS / f"{stem}.md")
+        return 0
     if a.what == "contact":
         from .bench_contact import run_contact_bench
 
@@ -391,9 +398,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="wait up to S seconds for every topic to have a subscriber before playing")
     pl.set_defaults(func=cmd_play)
     b = sub.add_parser("bench", help="benchmarks (figures and ratios against baselines)")
-    b.add_argument("what", choices=("estimation", "contact"))
+    b.add_argument("what", choices=("estimation", "contact", "constraints"))
     b.add_argument("--quick", action="store_true", help="smoke run (estimation: 3 short trajectories; "
-                                                        "contact: one 25 s push trial)")
+                                                        "contact: one 25 s push trial; constraints: 2 plane trials)")
     b.add_argument("--json", metavar="OUT.json", help="default bringup/results/<bench>.json")
     b.add_argument("--report", metavar="OUT.md", help="default bringup/results/<bench>.md")
     b.add_argument("--no-closed-loop", action="store_true", help="skip the closed-loop runs")

@@ -52,13 +52,24 @@ def exploration_directions(d: int, n_azimuth: int = 8, n_elevation: int = 8) -> 
 
 
 def estimate_constraint(v_cmd: np.ndarray, v_obs: np.ndarray, mismatch: float = 0.3, sv_ratio: float = 0.25,
-                        unilateral_margin: float = 0.5) -> ConstraintEstimate:
+                        unilateral_margin: float = 0.5, refine: int = 5, refine_margin: float = 0.2
+                        ) -> ConstraintEstimate:
     """Constraint from exploratory moves.
 
+    1. Moves with ``|v_obs - v_cmd| > mismatch |v_cmd|`` are blocked; the SVD of their observed
+       velocities gives ``L`` (directions below ``sv_ratio`` x the largest singular value; their
+       number from that gap), the matched moves the kind and the sign (weighted vote).
+    2. ``refine`` iterations make it robust to estimation noise: re-classify every move by the
+       physics of the current estimate (blocked iff it pushes into the constraint,
+       ``L v_cmd < -refine_margin |v_cmd|``, or for a bilateral one ``|L v_cmd| > refine_margin
+       |v_cmd|``) instead of by a noisy mismatch threshold, and take ``L`` as the ``k``
+       eigenvectors of ``sum(v_obs v_obs^T - d d^T)`` over the blocked moves with the lowest
+       eigenvalues, ``d = v_cmd - v_obs`` the removed part (in ``span(L^T)``): the noise terms
+       ``sigma^2 I`` of the two sums cancel, so the estimate is unbiased where the plain null
+       space of noisy ``v_obs`` is not.
+
     Args:
-        v_cmd, v_obs: m x d commanded and observed velocities.
-        mismatch: a move is blocked when ``|v_obs - v_cmd| > mismatch |v_cmd|``.
-        sv_ratio: directions whose singular value is below ``sv_ratio`` x the largest are constrained.
+        v_cmd, v_obs: m x d commanded and observed velocities (or displacements).
         unilateral_margin: matched moves with ``|L v_cmd| > margin |v_cmd|`` make it unilateral
             (must exceed ``mismatch``: under a bilateral constraint a matched move has
             ``|L v_cmd| <= mismatch |v_cmd|``).
@@ -96,7 +107,62 @@ def estimate_constraint(v_cmd: np.ndarray, v_obs: np.ndarray, mismatch: float = 
                     if w.sum() < 0:
                         L[j] = -L[j]
                     vote_conf = min(vote_conf, float(abs(w.sum()) / np.abs(w).sum()))
+    for _ in range(refine):
+        kind, L, vote_conf = _kind_and_sign(v_cmd, v_obs, norm, L, refine_margin, kind, vote_conf)
+        k = L.shape[0]
+        a = v_cmd @ L.T / np.maximum(norm, 1e-12)[:, None]
+        blocked = (a < -refine_margin).any(1) if kind == "unilateral" else (np.abs(a) > refine_margin).any(1)
+        if blocked.sum() < k + 1:
+            break
+        Vb, Db = v_obs[blocked], (v_cmd - v_obs)[blocked]
+        _, U = np.linalg.eigh(Vb.T @ Vb - Db.T @ Db)
+        L_new = U[:, :k].T
+        if k == 1 and L_new[0] @ L[0] < 0:  # keep the orientation of the previous estimate
+            L_new = -L_new
+        if k > 1:  # a rotated basis of the same subspace: express it closest to the previous rows
+            u, _, vt = np.linalg.svd(L @ L_new.T)
+            L_new = (u @ vt) @ L_new
+        matched = ~blocked
+        converged = np.allclose(L, L_new, atol=1e-9)
+        L = L_new
+        if converged:
+            break
+    if refine:
+        kind, L, vote_conf = _kind_and_sign(v_cmd, v_obs, norm, L, refine_margin, kind, vote_conf)
     return ConstraintEstimate(L, kind, float(np.clip(gap, 0, 1) * vote_conf), s_n, matched)
+
+
+def _kind_and_sign(v_cmd, v_obs, norm, L, margin, kind, conf):
+    """Unilateral vs bilateral and the sign of each row, from how much of the commanded motion
+    along ``L_j`` survives on each side: ``s+ = sum L v_obs / sum L v_cmd`` over the moves with
+    ``L v_cmd > margin |v_cmd|`` and ``s-`` over those below ``-margin``: a unilateral constraint
+    passes one side (s ~ 1) and blocks the other (s ~ 0), a bilateral one blocks both, and a row
+    that passes both sides (``min(s+, s-) > 0.5``) is no constraint and is dropped (the most
+    blocked row is always kept: exploration follows a contact). Sums over all such moves, so one
+    noisy move cannot flip the decision."""
+    stats = []
+    for j in range(L.shape[0]):
+        a, b = v_cmd @ L[j], v_obs @ L[j]
+        pos, neg = a > margin * norm, a < -margin * norm
+        if not pos.any() or not neg.any():
+            return kind, L, conf
+        stats.append((b[pos].sum() / a[pos].sum(), b[neg].sum() / a[neg].sum()))
+    keep = [j for j, (sp, sn) in enumerate(stats) if min(sp, sn) <= 0.5]
+    if not keep:
+        keep = [int(np.argmin([min(x) for x in stats]))]
+    rows, kinds, confs = [], [], []
+    for j in keep:
+        sp, sn = stats[j]
+        row = L[j].copy()
+        if abs(sp - sn) > 0.5:
+            kinds.append("unilateral")
+            if sn > sp:
+                row = -row
+        else:
+            kinds.append("bilateral")
+        rows.append(row)
+        confs.append(float(np.clip(abs(sp - sn) if kinds[-1] == "unilateral" else 1 - max(abs(sp), abs(sn)), 0, 1)))
+    return ("unilateral" if "unilateral" in kinds else "bilateral"), np.array(rows), min(confs)
 
 
 def subspace_error_deg(L_true: np.ndarray, L_est: np.ndarray) -> float:

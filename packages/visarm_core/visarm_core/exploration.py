@@ -1,0 +1,158 @@
+"""Online constraint exploration (METHOD.md section 3), ROS-free.
+
+From a hold pose the :class:`Explorer` commands one small exploratory move
+per direction — out, settle, back, rest — in joint space (``x = q``) or
+Cartesian space (``x`` = end-effector position, moves through the position
+Jacobian at the hold pose), and records per move the commanded displacement
+and the displacement *observed in the estimates* (mean of the estimates at
+the end of the settle phase minus the mean at the end of the previous rest:
+a constant estimation bias cancels). :meth:`Explorer.result` runs
+:func:`visarm_core.constraints.estimate_constraint` on them.
+
+It only turns estimates into position commands: the caller (the
+constraint_explorer node, the benchmark) feeds estimates and sends commands.
+Units: q [rad], x [m], t [s].
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .constraints import ConstraintEstimate, estimate_constraint, exploration_directions
+from .model import RobotModel
+
+
+@dataclass
+class ExplorationConfig:
+    """Exploration settings.
+
+    Attributes:
+        space: ``joint`` | ``cartesian``.
+        amplitude: move size ([rad] joint space, [m] Cartesian).
+        move_s / settle_s / rest_s: duration of the out (and back) ramp, the wait at the
+            far end before observing, and the wait at the hold pose between moves [s].
+        directions: explicit unit directions (m x d); default :func:`joint_directions` /
+            the 8 x 8 sphere of :func:`exploration_directions`.
+        average: estimates averaged at each end of a move.
+    """
+
+    space: str = "cartesian"
+    amplitude: float = 0.05
+    move_s: float = 0.3
+    settle_s: float = 0.25
+    rest_s: float = 0.25
+    directions: np.ndarray | None = None
+    average: int = 3
+
+
+def joint_directions(n: int, n_mixed: int = 14, seed: int = 0) -> np.ndarray:
+    """Joint-space exploration: +- every joint, plus ``n_mixed`` random mixed unit directions."""
+    eye = np.eye(n)
+    rng = np.random.default_rng(seed)
+    mixed = rng.normal(size=(n_mixed, n))
+    return np.vstack([eye, -eye, mixed / np.linalg.norm(mixed, axis=1, keepdims=True)])
+
+
+@dataclass
+class _Move:
+    direction: np.ndarray
+    x_start: list = field(default_factory=list)
+    x_end: list = field(default_factory=list)
+
+
+class Explorer:
+    """Exploratory moves from ``q_hold`` and the constraint they reveal.
+
+    Args:
+        model: the robot's kinematics; q_hold: hold pose [rad] (the last good estimate);
+        t0: start time [s]; config: :class:`ExplorationConfig`.
+    """
+
+    def __init__(self, model: RobotModel, q_hold: np.ndarray, t0: float, config: ExplorationConfig | None = None):
+        self.cfg = c = config or ExplorationConfig()
+        if c.space not in ("joint", "cartesian"):
+            raise ValueError(f"space must be joint or cartesian, got '{c.space}'")
+        self.model, self.q_hold, self.t0 = model, np.asarray(q_hold, float).copy(), float(t0)
+        n = model.n
+        dirs = c.directions if c.directions is not None else (
+            joint_directions(n) if c.space == "joint" else exploration_directions(3, 8, 8))
+        self.moves = [_Move(np.asarray(d, float) / np.linalg.norm(d)) for d in np.atleast_2d(dirs)]
+        if c.space == "cartesian":  # position moves, minimal-norm joint motion (orientation free)
+            self._Jpinv = np.linalg.pinv(model.frame_jacobian(self.q_hold, model.spec.ee_link)[:3])
+        self.period = 2 * c.move_s + c.settle_s + c.rest_s
+
+    @property
+    def duration_s(self) -> float:
+        """Total exploration time [s] (one rest first, then every move)."""
+        return self.cfg.rest_s + len(self.moves) * self.period
+
+    def x_of(self, q: np.ndarray) -> np.ndarray:
+        """The explored coordinates of ``q``: q itself or the end-effector position [m]."""
+        return np.asarray(q, float) if self.cfg.space == "joint" else self.model.ee_position(q)
+
+    def _phase(self, t: float) -> tuple[int, str, float]:
+        """(move index, phase, fraction of the phase) at ``t``; index -1 = initial rest."""
+        c = self.cfg
+        tau = t - self.t0 - c.rest_s
+        if tau < 0:
+            return -1, "rest", 0.0
+        k = int(tau // self.period)
+        if k >= len(self.moves):
+            return len(self.moves), "done", 1.0
+        r = tau - k * self.period
+        for name, d in (("out", c.move_s), ("settle", c.settle_s), ("back", c.move_s), ("rest", c.rest_s)):
+            if r < d:
+                return k, name, r / d
+            r -= d
+        return k, "rest", 1.0
+
+    def finished(self, t: float) -> bool:
+        """Whether every move is over at ``t`` [s]."""
+        return self._phase(t)[1] == "done"
+
+    def command(self, t: float) -> np.ndarray:
+        """Joint position command [rad] at ``t`` (the hold pose outside the moves and once done)."""
+        k, phase, f = self._phase(t)
+        if phase in ("rest", "done") or k < 0:
+            return self.q_hold.copy()
+        s = {"out": f, "settle": 1.0, "back": 1.0 - f}[phase]
+        return self.q_hold + s * (self._far(k) - self.q_hold)
+
+    def observe(self, t: float, q_est: np.ndarray) -> None:
+        """Feed one estimate [rad] at ``t``: the last ones of each rest / settle phase are kept."""
+        k, phase, _ = self._phase(t)
+        x = self.x_of(q_est)
+        n = self.cfg.average
+        if phase == "rest" and k + 1 < len(self.moves):  # the start of the next move
+            buf = self.moves[k + 1].x_start
+            buf.append(x)
+            del buf[:-n]
+        elif phase == "settle":
+            buf = self.moves[k].x_end
+            buf.append(x)
+            del buf[:-n]
+
+    def _far(self, k: int) -> np.ndarray:
+        """Joint command [rad] at the far end of move ``k``."""
+        dx = self.cfg.amplitude * self.moves[k].direction
+        return self.q_hold + (dx if self.cfg.space == "joint" else self._Jpinv @ dx)
+
+    def displacements(self) -> tuple[np.ndarray, np.ndarray]:
+        """Expected (free-motion, through the exact kinematics) and observed displacements (m x d)
+        of the moves observed at both ends."""
+        cmd, obs = [], []
+        x_hold = self.x_of(self.q_hold)
+        for k, m in enumerate(self.moves):
+            if m.x_start and m.x_end:
+                cmd.append(self.x_of(self._far(k)) - x_hold)
+                obs.append(np.mean(m.x_end, 0) - np.mean(m.x_start, 0))
+        d = self.model.n if self.cfg.space == "joint" else 3
+        return np.array(cmd).reshape(-1, d), np.array(obs).reshape(-1, d)
+
+    def result(self, **kw) -> ConstraintEstimate:
+        """The constraint from the observed moves (``kw``: :func:`estimate_constraint` options)."""
+        cmd, obs = self.displacements()
+        if len(cmd) < 2:
+            raise ValueError(f"only {len(cmd)} exploratory moves were observed")
+        return estimate_constraint(cmd, obs, **kw)

@@ -1,0 +1,65 @@
+"""Explorer: the move schedule and the constraint it recovers on a synthetic constrained arm."""
+import numpy as np
+import pytest
+
+from visarm_core.constraints import blocked_velocity, sign_ok, subspace_error_deg
+from visarm_core.exploration import ExplorationConfig, Explorer, joint_directions
+from visarm_core.model import RobotModel
+from visarm_core.robots import get_robot
+
+MODEL = RobotModel(get_robot("iiwa"))
+Q0 = np.radians([0, 20, 0, -60, 0, 50, 0])
+
+
+def _run(cfg, plant, noise=0.0, seed=0):
+    """Feed the explorer estimates of a plant: ``q = plant(q_cmd)`` (+ noise), at 30 Hz."""
+    rng = np.random.default_rng(seed)
+    ex = Explorer(MODEL, Q0, 1.0, cfg)
+    t = 1.0
+    while not ex.finished(t):
+        q = plant(ex.command(t))
+        ex.observe(t, q + rng.normal(0, noise, 7))
+        t += 1 / 30
+    return ex
+
+
+def test_schedule_returns_to_hold_and_lasts_as_announced():
+    cfg = ExplorationConfig(space="joint", amplitude=0.05, directions=np.eye(7)[:2])
+    ex = Explorer(MODEL, Q0, 2.0, cfg)
+    assert ex.duration_s == pytest.approx(cfg.rest_s + 2 * (2 * cfg.move_s + cfg.settle_s + cfg.rest_s))
+    far = ex.command(2.0 + cfg.rest_s + cfg.move_s + 0.01)  # settle of move 1: fully out
+    assert far[0] == pytest.approx(Q0[0] + 0.05) and np.allclose(far[1:], Q0[1:])
+    assert np.allclose(ex.command(2.0 + ex.duration_s + 0.1), Q0) and ex.finished(2.0 + ex.duration_s + 0.1)
+    with pytest.raises(ValueError):
+        Explorer(MODEL, Q0, 0.0, ExplorationConfig(space="task"))
+
+
+@pytest.mark.parametrize("joints", [[0], [0, 1]])
+def test_joint_space_brakes_recovered(joints):
+    L = np.eye(7)[joints]  # unilateral: q_j may only increase from the hold pose
+
+    def plant(q_cmd):
+        return Q0 + blocked_velocity((q_cmd - Q0)[None], L, True)[0] if np.any(L @ (q_cmd - Q0) < 0) else q_cmd
+
+    est = _run(ExplorationConfig(space="joint", amplitude=np.radians(3), directions=joint_directions(7, 28)),
+               plant, noise=np.radians(0.05))
+    assert est.result().L.shape[0] == len(joints)
+    assert subspace_error_deg(L, est.result().L) < 3.0
+    assert est.result().kind == "unilateral" and sign_ok(L, est.result().L)
+
+
+def test_cartesian_plane_recovered_through_the_kinematics():
+    n = np.array([0.0, -np.sin(np.radians(47)), np.cos(np.radians(47))])
+    x0 = MODEL.ee_position(Q0)
+
+    def plant(q_cmd):  # the end effector slides on the plane through x0 (no friction): project the motion
+        dx = MODEL.ee_position(q_cmd) - x0
+        if dx @ n >= 0:
+            return q_cmd
+        return MODEL.ik_position(x0 + dx - (dx @ n) * n, q_cmd)
+
+    ex = _run(ExplorationConfig(space="cartesian", amplitude=0.05), plant)
+    est = ex.result()
+    assert subspace_error_deg(n[None], est.L) < 1.0 and est.kind == "unilateral" and sign_ok(n[None], est.L)
+    cmd, obs = ex.displacements()
+    assert cmd.shape == obs.shape == (64, 3)
