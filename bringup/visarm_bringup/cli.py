@@ -69,6 +69,8 @@ def plan(nodes: list[dict], scenario_path: Path, base_params: dict, lockstep: bo
         if n["name"] == "sim_hardware":
             p.update(lockstep=lockstep, end_action=end_action, participants=participants or [""],
                      observers=[x for x in ("recorder",) if x in names and lockstep] or [""])
+        elif n["name"] == "controller":
+            p.update(lockstep=n["name"] in participants, explorer="constraint_explorer" in names)
         elif n["name"] == "recorder":  # the bag keeps the run's parameters (params.yaml beside the scenario)
             p.update(path=str(bag), images=images, params_file=str(Path(scenario_path).parent / "params.yaml"))
         else:

@@ -2,7 +2,12 @@
 # (METHOD.md: links 2, 4, 6, 7 leave q1/q3 and the wrist weakly observed; the
 # extra plates on links 3 and 5 measured 2x lower errors), black square 0.08 m,
 # DICT_4X4_50, placed on the link surface the default camera sees at home,
-# 3 cm off the shell.
+# 3 cm off the shell; the flange plate (link 7) sits on a bracket 16 cm off the
+# joint axis (twice the shell offset): the wrist roll q7 is seen through the
+# plate's lever arm, and the bracket halved the q7 error (bench, noisy, 1 camera:
+# 1.38 -> 0.67 deg mean RMSE; the 1-sigma prediction from the corner Jacobian,
+# 0.35 px corners, went 1.02 -> 0.54 deg). Longer brackets on the other links
+# made the plates occlude each other in the default view.
 markers:
 - id: 0
   link: lbr_iiwa_link_2
@@ -22,7 +27,7 @@ markers:
 - id: 3
   link: lbr_iiwa_link_7
   size_m: 0.08
-  xyz: [-0.0255, 0.0753, 0.0938]
+  xyz: [-0.051, 0.1506, 0.0938]
   rpy: [-1.4993, 0.836, 0.38]
 
 - id: 4

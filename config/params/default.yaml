@@ -32,3 +32,15 @@
     accel_std: 0.5            # [rad/s^2] constant-velocity model acceleration noise
     view_weighting: true      # weight corners by the cosine of the marker viewing angle
     refine_frames: 30         # bundle-adjust the extrinsics over home views + 30 moving frames (0 = off)
+/contact_detector:
+  ros__parameters:
+    K: 10.0                   # [1/s] residual gain (bandwidth)
+    calibration_s: 1.0        # [s] contact-free window for the thresholds ...
+    calibration_delay_s: 1.0  # [s] ... starting this long after the home hold
+    k_contact: 6.0            # thresholds: mean + k x spread of |r| per joint (contact / collision stop)
+    k_stop: 12.0
+    motion_margin: 0.25       # thresholds rise by this x the expected joint speed
+/constraint_explorer:
+  ros__parameters:
+    start_delay_s: 0.3        # [s] hold before the first exploratory move
+    cooldown_s: 2.0           # [s] contacts this soon after an exploration do not start another

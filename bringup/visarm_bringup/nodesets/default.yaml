@@ -7,5 +7,6 @@ nodes:
   - {name: marker_tracker,  module: visarm_marker_tracker,  lockstep: true,  sim_time: true}
   - {name: state_estimator, module: visarm_state_estimator, lockstep: true,  sim_time: true}
   - {name: contact_detector, module: visarm_contact_detector, lockstep: true, sim_time: true}
+  - {name: constraint_explorer, module: visarm_constraint_explorer, lockstep: true, sim_time: true}
   - {name: controller,      module: visarm_controller,      lockstep: true,  sim_time: true}
   - {name: recorder,        module: visarm_recorder,        lockstep: false, sim_time: true}

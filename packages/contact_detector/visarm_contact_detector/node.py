@@ -33,7 +33,7 @@ from visarm_core.robots import get_robot
 from visarm_core.scenario import load_scenario
 from visarm_ros import topics
 from visarm_ros.convert import from_time, joint_state
-from visarm_ros.lockstep import LockstepParticipant, UpstreamGate
+from visarm_ros.lockstep import LockstepParticipant, UpstreamGate, split_due
 from visarm_ros.node_main import ConfigError, run
 
 
@@ -61,6 +61,7 @@ class ContactDetectorNode(Node):
         # lockstep: process every estimate of a tick once the estimator and the controller (reference)
         # are done with it, so results do not depend on message arrival order or machine load
         self.pending_est: list[JointState] = []
+        self.n_events = 0
         self.lockstep = LockstepParticipant(self, enabled=p["lockstep"], wait_for=subs)
         self.gate = UpstreamGate(self, ["state_estimator", "controller"], self.on_tick_done) if p["lockstep"] else None
         self.get_logger().info(f"residual gain {p['K']} 1/s, calibration {p['calibration_s']} s, "
@@ -87,12 +88,10 @@ class ContactDetectorNode(Node):
     def on_tick_done(self, stamp) -> None:
         if stamp is not None:
             t = from_time(stamp)
-            ready = sorted((m for m in self.pending_est if from_time(m.header.stamp) <= t + 1e-9),
-                           key=lambda m: from_time(m.header.stamp))
-            self.pending_est = [m for m in self.pending_est if from_time(m.header.stamp) > t + 1e-9]
+            ready, self.pending_est = split_due(self.pending_est, t)
             for m in ready:
                 self.process(m)
-        self.lockstep.done(stamp, None, outputs=0)
+        self.lockstep.done(stamp, None, outputs=self.n_events)  # events, for the constraint explorer's gate
 
     def process(self, msg: JointState) -> None:
         try:
@@ -117,6 +116,7 @@ class ContactDetectorNode(Node):
         self.pub_state.publish(Bool(data=out.in_contact))
         if out.event is not None:
             self.pub_ev.publish(String(data=json.dumps(out.event)))
+            self.n_events += 1
             self.get_logger().info(f"contact at t={t:.3f} s, joints {out.event['joints']}"
                                    + (" (collision-stop level)" if out.event["stop"] else ""))
 

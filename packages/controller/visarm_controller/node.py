@@ -15,9 +15,19 @@ Modes (``controller.mode`` in the scenario):
   than ``stale_timeout_s``, the command holds the last good estimate (never
   extrapolates); it resumes by itself when fresh estimates return.
 
-Every tick the node publishes the reference (``/controller/reference``) and
-a command (``/arm/joint_commands``) stamped with the tick time.
-Core: :mod:`visarm_core.kinematic_control`.
+Every tick the node publishes the reference (``/controller/reference``; the
+explorer's command while it explores) and a command (``/arm/joint_commands``)
+stamped with the tick time.
+
+With ``explorer: true`` (the bringup sets it when the node set has the
+constraint_explorer) it also waits each tick for ``/constraint_explorer/command``
+of that tick: while the explorer explores, its command is sent instead (within
+joint and velocity limits); after each exploration the published constraint
+(``/constraint_explorer/constraint``) is applied to every later command step
+``dq``: ``P dq`` with ``P = I - Lq^+ Lq`` (``Lq = L`` in joint space, ``L J(q)``
+in Cartesian space) whenever ``dq`` would violate it — unilateral: only when
+it pushes into the constraint, so moving away from a surface is free.
+Core: :mod:`visarm_core.kinematic_control`, :func:`visarm_core.constraints.project_step`.
 """
 from __future__ import annotations
 
@@ -26,13 +36,16 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from std_msgs.msg import Float64MultiArray
+
+from visarm_core.constraints import project_step
 from visarm_core.kinematic_control import KinematicController
 from visarm_core.model import RobotModel
 from visarm_core.robots import get_robot
 from visarm_core.scenario import load_scenario
 from visarm_core.trajectory import make_trajectory
 from visarm_ros import topics
-from visarm_ros.convert import from_time, joint_state, stamp_ns
+from visarm_ros.convert import from_time, joint_state, parse_constraint, stamp_ns
 from visarm_ros.lockstep import LockstepParticipant, UpstreamGate
 from visarm_ros.node_main import ConfigError, run
 
@@ -43,14 +56,14 @@ class ControllerNode(Node):
     def __init__(self):
         super().__init__("controller")
         p = {k: self.declare_parameter(k, v).value for k, v in
-             {"scenario": "", "lockstep": True, "upstream": "state_estimator"}.items()}
+             {"scenario": "", "lockstep": True, "upstream": "state_estimator", "explorer": False}.items()}
         if not p["scenario"]:
             raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
         self.scenario = load_scenario(p["scenario"])
         self.spec = get_robot(self.scenario["robot"])
         cfg = self.scenario["controller"]
         self.mode = cfg["mode"]
-        model = RobotModel(self.spec)
+        self.model = model = RobotModel(self.spec)
         self.traj = make_trajectory(self.scenario, model)
         self.names = list(self.spec.joint_names)
         self.dt = 1.0 / cfg["rate_hz"]
@@ -58,13 +71,22 @@ class ControllerNode(Node):
         self.kin = KinematicController(model, self.traj, cfg, self.q_prev)
         self.last_tick = -1
         self.n_refs = 0  # references published (announced in lockstep acks)
-        self.pending = None  # tick waiting for the estimator (lockstep)
+        self.pending = None  # tick waiting for the estimator / the explorer (lockstep)
+        self.explorer = bool(p["explorer"])
+        self.explorer_cmds: dict[int, JointState] = {}  # tick ns -> the explorer's command for it
+        self.constraints: list[tuple[str, str, np.ndarray]] = []  # (space, kind, L) in force
+        self.q_last_cmd = self.q_prev.copy()
+        self.exploring = False
         self.pub_cmd = self.create_publisher(JointState, topics.JOINT_COMMANDS, topics.RELIABLE)
         self.pub_ref = self.create_publisher(JointState, topics.REFERENCE, topics.RELIABLE)
         subs = [self.create_subscription(Clock, topics.TICK, self.on_tick, topics.LATCHED)]
         self.gate = None
         if self.mode == "kinematic":
             subs.append(self.create_subscription(JointState, topics.ESTIMATE, self.on_estimate, topics.RELIABLE))
+        if self.explorer:
+            subs.append(self.create_subscription(JointState, topics.EXPLORER_COMMAND, self.on_explorer_command,
+                                                 topics.RELIABLE))
+            self.create_subscription(Float64MultiArray, topics.EXPLORER_CONSTRAINT, self.on_constraint, topics.LATCHED)
         self.lockstep = LockstepParticipant(self, enabled=p["lockstep"], wait_for=subs)
         if self.mode == "kinematic":
             if p["lockstep"]:
@@ -84,6 +106,51 @@ class ControllerNode(Node):
         if self.gate:
             self.gate.processed(self.gate.upstream[0])
 
+    def on_explorer_command(self, msg: JointState) -> None:
+        ns = stamp_ns(msg.header.stamp)
+        if ns > self.last_tick:
+            self.explorer_cmds[ns] = msg
+        self.try_step()
+
+    def on_constraint(self, msg: Float64MultiArray) -> None:
+        try:
+            space, kind, L, conf = parse_constraint(msg)
+        except ValueError as e:
+            self.get_logger().warn(f"constraint ignored: {e}")
+            space, kind, L = "joint", "none", np.zeros((0, self.spec.n))
+        self.constraints.append((space, kind, L))
+        self.get_logger().info(f"{space} constraint in force: {kind}, {L.shape[0]} row(s)")
+        self.try_step()
+
+    def _explorer_command(self, ns: int):
+        """(ready, joint command or None) of the explorer for tick ``ns``."""
+        msg = self.explorer_cmds.get(ns)
+        if msg is None:
+            return False, None
+        frame, _, n = msg.header.frame_id.partition(":")
+        if int(n or 0) > len(self.constraints):
+            return False, None  # a constraint it published is not in yet
+        if frame != "explore" or len(msg.position) != self.spec.n:
+            return True, None
+        try:
+            q = np.array(msg.position)[[list(msg.name).index(x) for x in self.names]]
+        except (ValueError, IndexError):
+            self.get_logger().warn("malformed explorer command ignored", throttle_duration_sec=2.0)
+            return True, None
+        return (True, q) if np.all(np.isfinite(q)) else (True, None)
+
+    def _project(self, q_cmd: np.ndarray) -> np.ndarray:
+        """The command step respecting the constraints in force."""
+        if not self.constraints:
+            return q_cmd
+        dq = q_cmd - self.q_last_cmd
+        for space, kind, L in self.constraints:
+            if kind == "none" or not L.size:
+                continue
+            Lq = L if space == "joint" else L @ self.model.frame_jacobian(self.q_last_cmd, self.spec.ee_link)[:3]
+            dq = project_step(dq, Lq, kind == "unilateral")
+        return self.q_last_cmd + dq
+
     def on_tick(self, msg: Clock) -> None:
         ns = stamp_ns(msg.clock)
         if ns <= self.last_tick:  # a re-sent tick: answer again, compute nothing new
@@ -98,17 +165,44 @@ class ControllerNode(Node):
         ns = stamp_ns(self.pending)
         if self.gate is not None and self.gate.last_ready < ns:
             return  # the estimate for this tick is not in yet
+        q_explore = None
+        if self.explorer:
+            ready, q_explore = self._explorer_command(ns)
+            if not ready:
+                return  # the explorer's command for this tick is not in yet
+            self.explorer_cmds = {k: v for k, v in self.explorer_cmds.items() if k > ns}
         stamp, self.pending, self.last_tick = self.pending, None, ns
         t = from_time(stamp)
         q_des, qd_des = self.traj.sample(t)
+        if q_explore is not None:  # the desired motion is the explorer's (the contact detector compares to it)
+            q_des, qd_des = q_explore, (q_explore - self.q_last_cmd) / self.dt
         self.pub_ref.publish(joint_state(self.names, t, q_des, qd_des, frame_id="reference"))
         self.n_refs += 1
-        if self.mode == "open_loop":
-            q_cmd = self.open_loop(t)
+        if q_explore is not None:  # the explorer holds the command stream
+            if not self.exploring:
+                self.get_logger().info(f"t={t:.3f} s: constraint explorer takes over the commands")
+            self.exploring = True
+            step = self.spec.velocity_limit * self.dt
+            q_cmd = np.clip(np.clip(q_explore, self.q_last_cmd - step, self.q_last_cmd + step),
+                            self.spec.lower, self.spec.upper)
+            self.q_prev = q_cmd
+            self.kin.q_cmd = q_cmd.copy()
         else:
-            q_cmd, event = self.kin.command(t)
-            if event:
-                self.get_logger().warn(event) if "hold" in event else self.get_logger().info(event)
+            if self.exploring:
+                self.exploring = False
+                self.get_logger().info(f"t={t:.3f} s: task resumed" +
+                                       (" with the estimated constraint(s) projected out" if self.constraints else ""))
+            if self.mode == "open_loop":
+                q_cmd = self.open_loop(t)
+            else:
+                q_cmd, event = self.kin.command(t)
+                if event:
+                    self.get_logger().warn(event) if "hold" in event else self.get_logger().info(event)
+            q_cmd = self._project(q_cmd)
+            self.q_prev = q_cmd
+            if self.mode == "kinematic":
+                self.kin.q_cmd = q_cmd.copy()
+        self.q_last_cmd = q_cmd
         cmd = joint_state(self.names, t, position=q_cmd)
         cmd.header.stamp = stamp
         self.pub_cmd.publish(cmd)

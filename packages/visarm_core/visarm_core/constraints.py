@@ -187,3 +187,14 @@ def blocked_velocity(v_cmd: np.ndarray, L: np.ndarray, unilateral: bool) -> np.n
     for v in np.atleast_2d(v_cmd):
         out.append(P @ v if (not unilateral or np.any(L @ v < 0)) else v)
     return np.array(out)
+
+
+def project_step(dq: np.ndarray, Lq: np.ndarray, unilateral: bool, eps: float = 1e-12) -> np.ndarray:
+    """A joint step [rad] made to respect the constraint ``Lq dq = 0`` (``>= 0`` if unilateral):
+    ``P dq`` with ``P = I - Lq^+ Lq`` when it would violate it, else ``dq`` unchanged (a step
+    away from a unilateral surface is free). ``Lq``: k x n (joint space ``L``; Cartesian ``L J``)."""
+    dq = np.asarray(dq, float)
+    Lq = np.atleast_2d(Lq)
+    if Lq.size == 0 or (unilateral and np.all(Lq @ dq >= -eps)):
+        return dq
+    return dq - np.linalg.pinv(Lq) @ (Lq @ dq)

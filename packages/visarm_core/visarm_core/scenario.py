@@ -234,7 +234,7 @@ def validate_scenario(d: Any, source: str = "<scenario>") -> dict:
     top = {"name": _REQUIRED, "robot": _REQUIRED, "duration_s": _REQUIRED, "seed": 0, "home_deg": None,
            "cameras": None, "markers": None, "marker_dictionary": "DICT_4X4_50",
            "trajectory": None, "controller": None, "environment": None, "description": "",
-           "home_hold_s": 0.5}
+           "home_hold_s": 0.5, "exploration": None}
     try:
         s = _fields(source, d, top)
         s["name"] = _str(f"{source}: name", s["name"])
@@ -278,6 +278,22 @@ def validate_scenario(d: Any, source: str = "<scenario>") -> dict:
         c["stale_timeout_s"] = _num(f"{source}: controller.stale_timeout_s", c["stale_timeout_s"], 0, 10,
                                     strict_lo=True)
         s["controller"] = c
+        x = _fields(f"{source}: exploration", s["exploration"] or {},
+                    {"on_contact": False, "space": "both", "joint_amplitude_deg": 5.0, "joint_mixed_moves": 28,
+                     "cartesian_amplitude_m": 0.05, "cartesian_grid": 8, "move_s": 0.3, "settle_s": 0.3,
+                     "rest_s": 0.3})
+        if not isinstance(x["on_contact"], bool):
+            raise ScenarioError(f"{source}: exploration.on_contact: expected true or false, got {x['on_contact']!r}")
+        x["space"] = _str(f"{source}: exploration.space", x["space"], ("both", "joint", "cartesian"))
+        x["joint_amplitude_deg"] = _num(f"{source}: exploration.joint_amplitude_deg", x["joint_amplitude_deg"], 0, 30,
+                                        strict_lo=True)
+        x["joint_mixed_moves"] = _int(f"{source}: exploration.joint_mixed_moves", x["joint_mixed_moves"], 0, 500)
+        x["cartesian_amplitude_m"] = _num(f"{source}: exploration.cartesian_amplitude_m", x["cartesian_amplitude_m"],
+                                          0, 0.5, strict_lo=True)
+        x["cartesian_grid"] = _int(f"{source}: exploration.cartesian_grid", x["cartesian_grid"], 2, 32)
+        for k in ("move_s", "settle_s", "rest_s"):
+            x[k] = _num(f"{source}: exploration.{k}", x[k], 0, 10, strict_lo=True)
+        s["exploration"] = x
         s["environment"] = _environment(f"{source}: environment", s["environment"], n, links, s["duration_s"])
     except KeyError as e:  # unknown robot from get_robot
         raise ScenarioError(f"{source}: {e.args[0]}") from None

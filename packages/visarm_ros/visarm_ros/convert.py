@@ -7,6 +7,7 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose, PoseStamped
 from sensor_msgs.msg import CameraInfo, Image, JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from visarm_core.transforms import T_from_pos_quat, pos_quat_from_T
 
@@ -151,3 +152,40 @@ def parse_joint_command(msg: JointState, joint_names, lower, upper, torque_limit
             j = int(bad[0])
             raise CommandError(f"{joint_names[j]} effort {vals[j]:.1f} N m beyond limit {torque_limit[j]:.1f} N m")
     return mode, vals
+
+
+SPACES, KINDS = ("joint", "cartesian"), ("none", "bilateral", "unilateral")
+CONSTRAINT_HEADER = 5
+
+
+def constraint_msg(space: str, kind: str, L: np.ndarray, confidence: float) -> Float64MultiArray:
+    """An estimated constraint as ``std_msgs/Float64MultiArray``.
+
+    Layout: ``data = [space, kind, k, d, confidence, L (k x d, row-major)]`` with
+    ``space`` 0 = joint, 1 = cartesian; ``kind`` 0 = none, 1 = bilateral (``L v = 0``),
+    2 = unilateral (``L v >= 0``); ``layout.dim`` = ``header`` (5) and ``L`` (k x d).
+    """
+    L = np.atleast_2d(np.asarray(L, float))
+    k, d = (0, L.shape[1]) if L.size == 0 else L.shape
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label="header:space,kind,k,d,confidence", size=CONSTRAINT_HEADER,
+                                          stride=CONSTRAINT_HEADER + k * d),
+                      MultiArrayDimension(label="L", size=k, stride=k * d),
+                      MultiArrayDimension(label="d", size=d, stride=d)]
+    msg.data = [float(SPACES.index(space)), float(KINDS.index(kind)), float(k), float(d), float(confidence),
+                *L.ravel().tolist()]
+    return msg
+
+
+def parse_constraint(msg: Float64MultiArray) -> tuple[str, str, np.ndarray, float]:
+    """``(space, kind, L, confidence)`` of a :func:`constraint_msg`; ValueError naming the problem."""
+    x = list(msg.data)
+    if len(x) < CONSTRAINT_HEADER:
+        raise ValueError(f"constraint message has {len(x)} values, needs at least {CONSTRAINT_HEADER}")
+    sp, kd, k, d = (int(round(v)) for v in x[:4])
+    if sp not in (0, 1) or kd not in (0, 1, 2) or k < 0 or d <= 0 or len(x) != CONSTRAINT_HEADER + k * d:
+        raise ValueError(f"malformed constraint message (space {sp}, kind {kd}, k {k}, d {d}, {len(x)} values)")
+    L = np.array(x[CONSTRAINT_HEADER:], float).reshape(k, d)
+    if not np.all(np.isfinite(L)):
+        raise ValueError("constraint message holds non-finite values")
+    return SPACES[sp], KINDS[kd], L, float(x[4])

@@ -30,6 +30,16 @@ from . import topics
 from .convert import stamp_ns
 
 
+def split_due(msgs: list, t: float) -> tuple[list, list]:
+    """Stamped messages due at tick ``t`` [s] (stamp <= t, in stamp order) and the rest."""
+    due = sorted((m for m in msgs if _t(m.header.stamp) <= t + 1e-9), key=lambda m: _t(m.header.stamp))
+    return due, [m for m in msgs if _t(m.header.stamp) > t + 1e-9]
+
+
+def _t(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
 class LockstepParticipant:
     """The participant's side: announce readiness, acknowledge ticks."""
 

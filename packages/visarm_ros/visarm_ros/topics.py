@@ -40,6 +40,9 @@ ESTIMATE = "/state_estimator/joint_states"
 CONTACT_STATE = "/contact/state"
 CONTACT_RESIDUAL = "/contact/residual"
 CONTACT_EVENTS = "/contact/events"
+EXPLORER_COMMAND = "/constraint_explorer/command"
+EXPLORER_CONSTRAINT = "/constraint_explorer/constraint"
+EXPLORER_SERVICE = "/constraint_explorer/explore"
 ESTIMATE_STD = "/state_estimator/joint_std"
 EXTRINSICS = "/state_estimator/extrinsics"
 
@@ -127,6 +130,12 @@ TOPICS: tuple[TopicSpec, ...] = (
               "position = kinematic residual [rad/s], velocity = sheer difference q~ - q_des [rad]"),
     TopicSpec(CONTACT_EVENTS, "std_msgs/msg/String", "reliable", "contact_detector", "recorder",
               "JSON {t, joints (1-based), first, stop, extends} once per contact (+ once per joint joining it)"),
+    TopicSpec(EXPLORER_COMMAND, "sensor_msgs/msg/JointState", "reliable", "constraint_explorer", "controller, recorder",
+              "per tick: position = exploratory command [rad] while exploring, empty when idle; "
+              "frame_id = explore|idle:<constraints published>"),
+    TopicSpec(EXPLORER_CONSTRAINT, "std_msgs/msg/Float64MultiArray", "latched", "constraint_explorer",
+              "controller, recorder", "[space 0 joint/1 cartesian, kind 0 none/1 bilateral/2 unilateral, k, d, "
+              "confidence, L (k x d row-major)]; one per exploration space"),
     TopicSpec(JOINT_COMMANDS, "sensor_msgs/msg/JointState", "reliable", "controller", "sim_hardware, recorder",
               "position [rad] or effort [N m] command, header.stamp = tick it answers"),
     TopicSpec(REFERENCE, "sensor_msgs/msg/JointState", "reliable", "controller", "recorder",

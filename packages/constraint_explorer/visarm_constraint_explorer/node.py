@@ -1,0 +1,205 @@
+"""constraint_explorer — explores a contact and publishes the constraint it finds.
+
+Settings: the scenario's ``exploration`` section (``on_contact``, ``space``,
+amplitudes, move timing). On a detected contact (``/contact/events``, when
+``exploration.on_contact``) or on request (``std_srvs/Trigger`` service ``/constraint_explorer/explore``) it
+takes over the command stream: from the last estimate it holds the arm and
+runs the exploratory moves of :class:`visarm_core.exploration.Explorer` in
+joint space and/or Cartesian space (``space``: ``both`` | ``joint`` |
+``cartesian``; ``both`` runs joint space first), then publishes each
+estimate on ``/constraint_explorer/constraint`` (layout:
+:func:`visarm_ros.convert.constraint_msg`) and hands control back; the
+controller then projects its commands onto the allowed motions.
+
+Command stream: for every tick ``t`` it publishes ``/constraint_explorer/command``
+stamped ``t`` right when the tick arrives (``position`` = the exploratory
+command while exploring, empty when idle; ``frame_id`` = ``explore:<n>`` /
+``idle:<n>`` with ``n`` constraints published so far), computed from what it
+knew at the end of the previous tick, so the controller can wait for it
+without a cycle. In lockstep it processes each tick's estimates and contact
+events once the estimator and the contact detector are done with the tick
+(deterministic). Estimates never come from ground truth.
+"""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, String
+from std_srvs.srv import Trigger
+
+from visarm_core.constraints import exploration_directions
+from visarm_core.exploration import ExplorationConfig, Explorer, joint_directions
+from visarm_core.model import RobotModel
+from visarm_core.robots import get_robot
+from visarm_core.scenario import load_scenario
+from visarm_ros import topics
+from visarm_ros.convert import constraint_msg, from_time, joint_state, stamp_ns
+from visarm_ros.lockstep import LockstepParticipant, UpstreamGate, split_due
+from visarm_ros.node_main import ConfigError, run
+
+
+class ConstraintExplorerNode(Node):
+    """Contact -> exploration (command takeover) -> constraint estimate."""
+
+    def __init__(self):
+        super().__init__("constraint_explorer")
+        p = {k: self.declare_parameter(k, v).value for k, v in {
+            "scenario": "", "lockstep": True, "start_delay_s": 0.3, "cooldown_s": 2.0,
+            "upstream": ["state_estimator", "contact_detector"]}.items()}
+        if not p["scenario"]:
+            raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
+        self.scenario = load_scenario(p["scenario"])
+        self.p = p = {**p, **self.scenario["exploration"]}
+        p["trigger_on_contact"] = p["on_contact"]
+        self.spec = get_robot(self.scenario["robot"])
+        self.names = list(self.spec.joint_names)
+        self.model = RobotModel(self.spec)
+        self.q_last = None  # last estimate [rad]
+        self.explorer: Explorer | None = None
+        self.todo: list[str] = []  # spaces still to explore in this exploration
+        self.requested = False
+        self.cooldown_until = -np.inf
+        self.n_published = 0
+        self.pending_est: list[JointState] = []
+        self.pending_ev: list[tuple[float, dict]] = []
+        self.last_cmd_tick = -1
+        self.pub_cmd = self.create_publisher(JointState, topics.EXPLORER_COMMAND, topics.RELIABLE)
+        self.pub_constraint = self.create_publisher(Float64MultiArray, topics.EXPLORER_CONSTRAINT, topics.LATCHED)
+        subs = [self.create_subscription(Clock, topics.TICK, self.on_tick, topics.LATCHED),
+                self.create_subscription(JointState, topics.ESTIMATE, self.on_estimate, topics.RELIABLE),
+                self.create_subscription(String, topics.CONTACT_EVENTS, self.on_event, topics.RELIABLE)]
+        self.create_service(Trigger, topics.EXPLORER_SERVICE, self.on_request)
+        upstream = [u for u in p["upstream"] if u]
+        self.lockstep = LockstepParticipant(self, enabled=p["lockstep"], wait_for=subs[:2])
+        self.gate = UpstreamGate(self, upstream, self.on_tick_done) if p["lockstep"] else None
+        self.get_logger().info(f"space {p['space']}, trigger on contact {p['trigger_on_contact']}, "
+                               f"service {topics.EXPLORER_SERVICE}")
+
+    # ------------------------------------------------------------ inputs
+    def on_estimate(self, msg: JointState) -> None:
+        self.pending_est.append(msg)
+        if self.gate:
+            self.gate.processed("state_estimator")
+        else:
+            self.on_tick_done(msg.header.stamp)
+
+    def on_event(self, msg: String) -> None:
+        try:
+            ev = json.loads(msg.data)
+            self.pending_ev.append((float(ev["t"]), ev))
+        except (ValueError, KeyError, TypeError):
+            self.get_logger().warn("malformed contact event ignored", throttle_duration_sec=2.0)
+        if self.gate and "contact_detector" in self.gate.upstream:
+            self.gate.processed("contact_detector")
+
+    def on_request(self, request, response):
+        if self.explorer is not None:
+            response.success, response.message = False, "an exploration is already running"
+        elif self.q_last is None:
+            response.success, response.message = False, "no estimate yet: cannot hold the arm"
+        else:
+            self.requested = True
+            response.success, response.message = True, f"exploration ({self.p['space']}) starts at the next tick"
+        return response
+
+    # ------------------------------------------------------------ command stream
+    def on_tick(self, msg: Clock) -> None:
+        ns = stamp_ns(msg.clock)
+        t = from_time(msg.clock)
+        if ns > self.last_cmd_tick:
+            self.last_cmd_tick = ns
+            self._cmd = self._command(t)
+        cmd = self._cmd
+        cmd.header.stamp = msg.clock
+        self.pub_cmd.publish(cmd)
+        if self.gate is None:
+            self.lockstep.done(msg.clock, msg.clock)
+
+    def _command(self, t: float) -> JointState:
+        if self.explorer is None:
+            return joint_state(self.names, t, frame_id=f"idle:{self.n_published}")
+        return joint_state(self.names, t, position=self.explorer.command(t), frame_id=f"explore:{self.n_published}")
+
+    # ------------------------------------------------------------ per tick
+    def on_tick_done(self, stamp) -> None:
+        if stamp is not None:
+            t = from_time(stamp)
+            ready, self.pending_est = split_due(self.pending_est, t)
+            for m in ready:
+                self._observe(m)
+            events = sorted(e for e in self.pending_ev if e[0] <= t + 1e-9)
+            self.pending_ev = [e for e in self.pending_ev if e[0] > t + 1e-9]
+            for te, ev in events:
+                if (self.p["trigger_on_contact"] and not ev.get("extends") and self.explorer is None
+                        and te >= self.cooldown_until):
+                    self.get_logger().info(f"contact at t={te:.3f} s (joints {ev.get('joints')}): exploring")
+                    self.requested = True
+            self._advance(t)
+        if self.gate is not None:
+            self.lockstep.done(stamp, stamp)
+
+    def _observe(self, msg: JointState) -> None:
+        try:
+            q = np.array(msg.position)[[list(msg.name).index(n) for n in self.names]]
+        except (ValueError, IndexError):
+            self.get_logger().warn("malformed estimate ignored", throttle_duration_sec=2.0)
+            return
+        if not np.all(np.isfinite(q)):
+            return
+        self.q_last = q
+        if self.explorer is not None:
+            self.explorer.observe(from_time(msg.header.stamp), q)
+
+    def _config(self, space: str) -> ExplorationConfig:
+        p = self.p
+        if space == "joint":
+            return ExplorationConfig(space="joint", amplitude=np.radians(p["joint_amplitude_deg"]), move_s=p["move_s"],
+                                     settle_s=p["settle_s"], rest_s=p["rest_s"], average=5,
+                                     directions=joint_directions(self.spec.n, int(p["joint_mixed_moves"])))
+        g = int(p["cartesian_grid"])
+        return ExplorationConfig(space="cartesian", amplitude=p["cartesian_amplitude_m"], move_s=p["move_s"],
+                                 settle_s=p["settle_s"], rest_s=p["rest_s"], directions=exploration_directions(3, g, g))
+
+    def _advance(self, t: float) -> None:
+        if self.explorer is None and self.requested:
+            self.requested = False
+            if self.q_last is None:
+                self.get_logger().warn("exploration requested before any estimate: ignored")
+                return
+            self.todo = ["joint", "cartesian"] if self.p["space"] == "both" else [self.p["space"]]
+            self._start(t + self.p["start_delay_s"], self.q_last)
+            return
+        if self.explorer is not None and self.explorer.finished(t):
+            space = self.explorer.cfg.space
+            try:
+                est = self.explorer.result()
+                msg = constraint_msg(space, est.kind, est.L, est.confidence)
+                self.get_logger().info(f"{space} constraint: {est.kind}, {est.L.shape[0]} row(s), L = "
+                                       f"{np.round(est.L, 3).tolist()}, confidence {est.confidence:.2f}")
+            except ValueError as e:
+                self.get_logger().warn(f"{space} exploration gave no estimate: {e}")
+                msg = constraint_msg(space, "none", np.zeros((0, 7 if space == 'joint' else 3)), 0.0)
+            self.pub_constraint.publish(msg)
+            self.n_published += 1
+            q_hold = self.explorer.q_hold
+            self.explorer = None
+            if self.todo:
+                self._start(t, q_hold)
+            else:
+                self.cooldown_until = t + self.p["cooldown_s"]
+                self.get_logger().info("exploration done: control back to the controller")
+
+    def _start(self, t0: float, q_hold: np.ndarray) -> None:
+        space = self.todo.pop(0)
+        self.explorer = Explorer(self.model, q_hold, t0, self._config(space))
+        self.get_logger().info(f"{space}-space exploration: {len(self.explorer.moves)} moves, "
+                               f"{self.explorer.duration_s:.1f} s from t={t0:.2f} s")
+
+
+def main(argv=None) -> int:
+    """Entry point: ``python -m visarm_constraint_explorer --ros-args -p scenario:=FILE``."""
+    return run(ConstraintExplorerNode, argv)
