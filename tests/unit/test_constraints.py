@@ -78,3 +78,19 @@ def test_bilateral_is_not_mistaken_for_unilateral_under_noise():
     for _ in range(10):
         est = estimate_constraint(V, blocked_velocity(V, L, False) + rng.normal(0, 0.1, V.shape))
         assert est.kind == "bilateral" and subspace_error_deg(L, est.L) < 5.0
+
+
+def test_project_step_respects_the_constraint_and_never_grows_the_step():
+    from visarm_core.constraints import project_step
+
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        Lq = rng.normal(size=(2, 7))
+        dq = rng.normal(size=7)
+        p = project_step(dq, Lq, unilateral=False)
+        assert np.allclose(Lq @ p, 0, atol=1e-9) and np.linalg.norm(p) <= np.linalg.norm(dq) + 1e-12
+        u = project_step(dq, Lq[:1], unilateral=True)
+        if Lq[0] @ dq >= 0:
+            assert np.array_equal(u, dq)  # moving away from a unilateral constraint is free
+        else:
+            assert abs(Lq[0] @ u) < 1e-9

@@ -58,3 +58,17 @@ def test_time_and_pose_round_trip():
         assert abs(from_time(to_time(t)) - t) < 1e-9
     T = make_T([0.1, -0.2, 0.3], [0.4, -0.5, 0.6])
     np.testing.assert_allclose(T_from_pose(pose_from_T(T)), T, atol=1e-12)
+
+
+def test_constraint_message_round_trip_and_bad_layouts():
+    from std_msgs.msg import Float64MultiArray
+
+    from visarm_ros.convert import constraint_msg, parse_constraint
+
+    L = np.array([[1.0, 0, 0, 0, 0, 0, 0], [0, 0.6, 0.8, 0, 0, 0, 0]])
+    space, kind, L2, conf = parse_constraint(constraint_msg("joint", "unilateral", L, 0.75))
+    assert (space, kind, conf) == ("joint", "unilateral", 0.75) and np.array_equal(L, L2)
+    assert parse_constraint(constraint_msg("cartesian", "none", np.zeros((0, 3)), 1.0))[2].shape == (0, 3)
+    for data in ([1.0, 2.0], [0, 2, 1, 3, 0.5, 1.0, 0.0], [0, 7, 1, 1, 0.5, 1.0], [0, 2, 1, 1, 0.5, float("nan")]):
+        with pytest.raises(ValueError):
+            parse_constraint(Float64MultiArray(data=data))
