@@ -6,8 +6,8 @@ lockstep) recorded without images; its metrics are the ``contacts`` block of
 contact_detector node). Side by side on the *same recorded estimates*, the
 detector's combination rules and its motion margin are replayed offline
 (:func:`visarm_bringup.replay.contacts_from_bag`) as baselines/ablations:
-``residual`` only (the published test), ``sheer`` only, and ``both`` without
-the motion term.
+``residual`` only (the published test), ``sheer`` only, both tests on any
+joints (``both``) instead of on the same joint, and no motion term.
 
 * Push protocol (``config/scenarios/push_protocol.yaml``): 65 s holding a
   pose, pushes at 20, 30, 40, 50, 60 s, seeds 1-5.
@@ -35,7 +35,7 @@ from .replay import contacts_from_bag
 PUSH_SEEDS = (1, 2, 3, 4, 5)
 #: offline variants on the same estimates: name -> contact_detector overrides
 VARIANTS = {"residual only": {"combine": "residual"}, "sheer only": {"combine": "sheer"},
-            "both, no motion margin": {"motion_margin": 0.0}}
+            "both on any joints": {"combine": "both"}, "no motion margin": {"motion_margin": 0.0}}
 
 
 def run_trial(scenario: Path, seed: int | None, out_dir: Path, duration: float | None = None) -> tuple[dict, Path]:
@@ -112,8 +112,8 @@ def markdown(report: dict) -> str:
          "A detection within 0.5 s after a true event detects it; other new contacts are false positives. "
          "Variants are the same detector replayed offline on the same recorded estimates.", "",
          "## Push protocol (hold, pushes at 20, 30, 40, 50, 60 s)", "",
-         "| seed | detected | false positives | median latency [ms] | residual only (det / FP) | sheer only (det / FP) | no motion margin (det / FP) |",
-         "|---|---|---|---|---|---|---|"]
+         "| seed | detected | false positives | median latency [ms] | " + " | ".join(f"{n} (det / FP)" for n in VARIANTS)
+         + " |", "|---|---|---|---|" + "---|" * len(VARIANTS)]
     for r in report["push"]:
         c, v = r["live"], r["variants"]
         L.append(f"| {r['seed']} | {c['detected']}/{len(c['events_s'])} | {c['false_positives']} | "

@@ -116,3 +116,12 @@ def test_monitor_rejects_unknown_parameters():
 
     with pytest.raises(ValueError, match="unknown contact parameter"):
         ContactMonitor(2, 0.5, {"k_contactt": 3})
+
+
+def test_same_joint_rule_ignores_cross_talk_split_over_joints():
+    th = Thresholds(np.array([0.1, 0.1]), np.array([0.5, 0.5]))
+    det = ContactDetector(th, np.array([0.05, 0.05]), combine="same_joint")
+    # residual high on joint 2 (estimation cross-talk), sheer high on joint 1 (a slow joint lagging): no contact
+    assert det.update(0.0, np.array([0.0, 0.3]), np.array([0.1, 0.0])) is None
+    ev = det.update(0.1, np.array([0.3, 0.0]), np.array([0.1, 0.0]))
+    assert ev is not None and ev["joints"] == [0]

@@ -7,7 +7,10 @@
   contact-free window at start-up (per component: ``mean|r| + k * std``),
   not hand-tuned per trajectory; two levels (contact, collision stop).
 * :class:`ContactDetector` — combines the residual test with the sheer
-  difference ``|q~ - q_des| > q_thresh`` (default: both must fire), with
+  difference ``|q~ - q_des| > q_thresh`` (``same_joint``, the node's default:
+  both must fire on one joint — estimation cross-talk at a motion start lifts
+  the wrist residuals but not their sheer differences; ``both``: on any
+  joints; or one test alone), with
   hysteresis and a refractory time so one push is one detection.
 * :class:`ContactMonitor` — the whole per-estimate chain of the
   contact_detector node (expected actuator motion, residual, calibration
@@ -20,6 +23,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+
+#: contact rules: both tests on any joints, both on the same joint, one test alone
+COMBINE = ("both", "same_joint", "residual", "sheer")
 
 
 class KinematicResidual:
@@ -100,8 +107,8 @@ class ContactDetector:
 
     def __init__(self, thresholds: Thresholds, q_thresh: np.ndarray, combine: str = "both", release: float = 0.5,
                  refractory_s: float = 0.5):
-        if combine not in ("both", "residual", "sheer"):
-            raise ValueError(f"combine must be both, residual or sheer, got '{combine}'")
+        if combine not in COMBINE:
+            raise ValueError(f"combine must be {', '.join(COMBINE)}, got '{combine}'")
         self.th, self.q_thresh, self.combine = thresholds, np.asarray(q_thresh, float), combine
         self.release, self.refractory = release, refractory_s
         self.in_contact = False
@@ -123,7 +130,8 @@ class ContactDetector:
         th_c, th_s = self.th.contact + margin_r, self.th.stop + margin_r
         ar, asd = np.abs(r), np.abs(sheer)
         res_hi, sh_hi = ar > th_c, asd > self.q_thresh + margin_sheer
-        fire = {"both": res_hi.any() and sh_hi.any(), "residual": res_hi.any(), "sheer": sh_hi.any()}[self.combine]
+        fire = {"both": res_hi.any() and sh_hi.any(), "same_joint": (res_hi & sh_hi).any(), "residual": res_hi.any(),
+                "sheer": sh_hi.any()}[self.combine]
         if self.in_contact:
             self.stop = self.stop or bool((ar > th_s).any())
             # release on the residual alone: after a push the sheer difference can stay near its
@@ -152,7 +160,7 @@ class ContactDetector:
 
 #: contact_detector parameters with their defaults (the node declares these; replay applies the same set)
 CONTACT_DEFAULTS = {"K": 10.0, "calibration_s": 1.0, "calibration_delay_s": 1.0, "k_contact": 6.0, "k_stop": 12.0,
-                    "sheer_k": 6.0, "sheer_floor_deg": 0.5, "residual_floor": 0.01, "combine": "both",
+                    "sheer_k": 6.0, "sheer_floor_deg": 0.5, "residual_floor": 0.01, "combine": "same_joint",
                     "refractory_s": 0.5, "actuator_bandwidth": 15.0, "motion_margin": 0.25}
 
 
@@ -194,8 +202,8 @@ class ContactMonitor:
         if unknown:
             raise ValueError(f"unknown contact parameter(s) {sorted(unknown)}; known: {', '.join(CONTACT_DEFAULTS)}")
         self.p = p = {**CONTACT_DEFAULTS, **(params or {})}
-        if p["combine"] not in ("both", "residual", "sheer"):
-            raise ValueError(f"combine must be both, residual or sheer, got '{p['combine']}'")
+        if p["combine"] not in COMBINE:
+            raise ValueError(f"combine must be {', '.join(COMBINE)}, got '{p['combine']}'")
         self.res = KinematicResidual(n, p["K"])
         self.cal_r = ThresholdCalibrator(p["k_contact"], p["k_stop"], p["residual_floor"])
         self.cal_s = ThresholdCalibrator(p["sheer_k"], 2 * p["sheer_k"], np.radians(p["sheer_floor_deg"]))
