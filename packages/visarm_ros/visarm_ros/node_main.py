@@ -70,7 +70,11 @@ def run(make_node: Callable[[], Node], argv: list[str] | None = None) -> int:
         if node is not None:
             close = getattr(node, "close", None)
             if close:
-                close()
-            node.destroy_node()
-        rclpy.try_shutdown()
+                close()  # the node's own results (a bag's summary, CPU statistics) are written here
+        # End the process now rather than through rclpy/DDS teardown: that teardown was seen to
+        # hang holding the GIL (so no Python-level guard could fire) after a run; the OS releases
+        # the DDS resources of an exiting process and peers drop it by its liveliness lease.
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
     return code
