@@ -20,7 +20,7 @@ from .graph import ROOT, visarm
 pytestmark = pytest.mark.integration
 SCEN = ROOT / "config" / "scenarios"
 ALLOWED_GT_SUBSCRIBERS = {"camera_sim", "recorder", "visarm_test"}  # never a pipeline node
-PIPELINE = ("marker_tracker", "state_estimator", "contact_detector", "controller")
+PIPELINE = ("marker_tracker", "state_estimator", "contact_detector", "constraint_explorer", "controller")
 
 
 def _gt(bag):

@@ -5,10 +5,12 @@
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
-PIPELINE_SOURCES = [p for d in ("marker_tracker", "state_estimator", "controller")
+PIPELINE_SOURCES = [p for d in ("marker_tracker", "state_estimator", "contact_detector", "constraint_explorer",
+                                 "controller")
                     for p in (ROOT / "packages" / d).rglob("*.py")]
 CORE_PIPELINE = [ROOT / "packages/visarm_core/visarm_core" / f for f in
-                 ("tracking.py", "estimation.py", "kinematic_control.py")]
+                 ("tracking.py", "estimation.py", "kinematic_control.py", "pipeline.py", "contact.py",
+                  "constraints.py", "exploration.py")]
 
 
 def test_pipeline_code_never_mentions_ground_truth():
