@@ -158,10 +158,25 @@ class Supervisor:
             stop.wait(0.1)
         return None
 
-    def stop_all(self, grace_s: float = 5.0) -> dict[str, int]:
-        """SIGINT every running child, then SIGTERM, then SIGKILL; return exit codes."""
+    def stop_all(self, grace_s: float = 5.0, last: tuple[str, ...] = ("recorder",)) -> dict[str, int]:
+        """SIGINT every running child, then SIGTERM, then SIGKILL; return exit codes.
+
+        The children named in ``last`` (the recorder) are stopped only once the others have
+        exited, so the messages those publish on their way out are still recorded.
+        """
+        for group in ([c for c in self.children if c.name not in last], [c for c in self.children if c.name in last]):
+            self._stop(group, grace_s)
+        for c in self.children:
+            if c.thread:
+                c.thread.join(timeout=2.0)
+        if self._log_file:
+            self._log_file.close()
+            self._log_file = None
+        return {c.name: c.proc.returncode for c in self.children}
+
+    def _stop(self, children: list, grace_s: float) -> None:
         for sig, wait in ((signal.SIGINT, grace_s), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0)):
-            alive = [c for c in self.children if c.proc.poll() is None]
+            alive = [c for c in children if c.proc.poll() is None]
             if not alive:
                 break
             for c in alive:
@@ -176,10 +191,3 @@ class Supervisor:
                 for c in alive:
                     if c.proc.poll() is not None:
                         print(f"[supervisor] {c.name} did not stop on SIGINT; sent {sig.name}", file=self.out)
-        for c in self.children:
-            if c.thread:
-                c.thread.join(timeout=2.0)
-        if self._log_file:
-            self._log_file.close()
-            self._log_file = None
-        return {c.name: c.proc.returncode for c in self.children}

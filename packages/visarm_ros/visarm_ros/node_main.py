@@ -45,6 +45,17 @@ def _exit_soon(code: int, after_s: float = 3.0) -> None:
     t.start()
 
 
+def _drain(node: Node, timeout_s: float = 1.0) -> None:
+    """Let reliable publishers deliver what they published last (their writer must outlive it)."""
+    from rclpy.duration import Duration
+
+    try:
+        for pub in list(node.publishers):
+            pub.wait_for_all_acked(Duration(nanoseconds=int(timeout_s * 1e9)))
+    except Exception:  # noqa: BLE001 - a context already shut down: nothing left to deliver
+        pass
+
+
 def run(make_node: Callable[[], Node], argv: list[str] | None = None) -> int:
     """Create the node with ``make_node`` and spin it; return the exit code."""
     node = None
@@ -71,6 +82,7 @@ def run(make_node: Callable[[], Node], argv: list[str] | None = None) -> int:
             close = getattr(node, "close", None)
             if close:
                 close()  # the node's own results (a bag's summary, CPU statistics) are written here
+            _drain(node)
         # End the process now rather than through rclpy/DDS teardown: that teardown was seen to
         # hang holding the GIL (so no Python-level guard could fire) after a run; the OS releases
         # the DDS resources of an exiting process and peers drop it by its liveliness lease.
