@@ -83,10 +83,6 @@ def run(make_node: Callable[[], Node], argv: list[str] | None = None) -> int:
             if close:
                 close()  # the node's own results (a bag's summary, CPU statistics) are written here
             _drain(node)
-        # End the process now rather than through rclpy/DDS teardown: that teardown was seen to
-        # hang holding the GIL (so no Python-level guard could fire) after a run; the OS releases
-        # the DDS resources of an exiting process and peers drop it by its liveliness lease.
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(code)
+            node.destroy_node()  # releases the DDS participant's shared-memory segments
+        rclpy.try_shutdown()
     return code
