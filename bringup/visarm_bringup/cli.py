@@ -4,7 +4,7 @@
     visarm up [SCENARIO.yaml] [--nodes a,b,...] [--params FILE] [--lockstep]
     visarm check SCENARIO.yaml ...      validate scenario files
     visarm topics                       print the topic table
-    visarm bench estimation|contact|constraints [--quick]   the benchmarks
+    visarm bench estimation|contact|constraints|control [--quick]   the benchmarks
     visarm replay BAG.mcap [--method M] [--set NAME=VALUE] [--metrics OUT.json] [--plots DIR]
     visarm play BAG.mcap [--rate R] [--loop] [--start-offset S] [--topics a,b] [--remap old:=new]
 
@@ -251,28 +251,29 @@ def cmd_topics(a) -> int:
 
 
 def cmd_bench(a) -> int:
-    from .bench import RESULTS, run_estimation_bench
+    from .bench import RESULTS
 
+    stem = f"{a.what}_quick" if a.quick else a.what
+    out = (Path(a.json) if a.json else RESULTS / f"{stem}.json", Path(a.report) if a.report else RESULTS / f"{stem}.md")
     if a.what == "estimation":
-        stem = "estimation_quick" if a.quick else "estimation"
-        run_estimation_bench(a.quick, Path(a.json) if a.json else RESULTS / f"{stem}.json",
-                             Path(a.report) if a.report else RESULTS / f"{stem}.md", closed=not a.no_closed_loop)
-        return 0
-    if a.what == "constraints":
+        from .bench import run_estimation_bench
+
+        run_estimation_bench(a.quick, *out, closed=not a.no_closed_loop)
+    elif a.what == "constraints":
         from .bench_constraints import run_constraints_bench
 
-        stem = "constraints_quick" if a.quick else "constraints"
-        run_constraints_bench(a.quick, Path(a.json) if a.json else RESULTS / f"{stem}.json",
-                              Path(a.report) if a.report else RESULTS / f"{stem}.md")
-        return 0
-    if a.what == "contact":
+        run_constraints_bench(a.quick, *out)
+    elif a.what == "contact":
         from .bench_contact import run_contact_bench
 
-        stem = "contact_quick" if a.quick else "contact"
-        run_contact_bench(a.quick, Path(a.json) if a.json else RESULTS / f"{stem}.json",
-                          Path(a.report) if a.report else RESULTS / f"{stem}.md")
-        return 0
-    raise UsageError(f"unknown benchmark '{a.what}'")
+        run_contact_bench(a.quick, *out)
+    elif a.what == "control":
+        from .bench_control import run_control_bench
+
+        run_control_bench(a.quick, *out)
+    else:
+        raise UsageError(f"unknown benchmark '{a.what}'")
+    return 0
 
 
 def cmd_replay(a) -> int:
@@ -400,9 +401,10 @@ def build_parser() -> argparse.ArgumentParser:
                     help="wait up to S seconds for every topic to have a subscriber before playing")
     pl.set_defaults(func=cmd_play)
     b = sub.add_parser("bench", help="benchmarks (figures and ratios against baselines)")
-    b.add_argument("what", choices=("estimation", "contact", "constraints"))
+    b.add_argument("what", choices=("estimation", "contact", "constraints", "control"))
     b.add_argument("--quick", action="store_true", help="smoke run (estimation: 3 short trajectories; "
-                                                        "contact: one 25 s push trial; constraints: 2 plane trials)")
+                                                        "contact: one 25 s push trial; constraints: 2 plane trials; "
+                                                        "control: wall slide only)")
     b.add_argument("--json", metavar="OUT.json", help="default bringup/results/<bench>.json")
     b.add_argument("--report", metavar="OUT.md", help="default bringup/results/<bench>.md")
     b.add_argument("--no-closed-loop", action="store_true", help="skip the closed-loop runs")

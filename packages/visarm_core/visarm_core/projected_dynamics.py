@@ -142,18 +142,41 @@ def projected_osc(ct: ConstrainedTerms, J, Jd, qd, yr_dd, tau0=None, lambda_des=
         N = np.eye(n) - J.T @ JTsharp
         tau = tau + ct.P @ N @ tau0
     if lambda_des is not None:
-        I = np.eye(n)
-        tau_m = tau
-        tau_c = (I - ct.P) @ ct.h + (I - ct.P) @ ct.M @ Mci @ (ct.P @ tau_m - ct.P @ ct.h + ct.Cc @ qd) \
-            + ct.Jc.T @ np.atleast_1d(lambda_des)
-        tau = tau + tau_c
+        tau = tau + contact_force_torque(ct, tau, qd, lambda_des)
     return tau
 
 
-def selection_osc(M, J, Jd, qd, h, yr_dd, S: np.ndarray, F_d: np.ndarray) -> np.ndarray:
+def contact_force_torque(ct: ConstrainedTerms, tau_m: np.ndarray, qd: np.ndarray, lambda_des) -> np.ndarray:
+    """``tau_C`` [N m]: added to a motion torque ``tau_m`` it makes the constraint force ``lambda_des``.
+
+    ``tau_C = (I-P) h + (I-P) M Mc^-1 (P tau_m - P h + Cc qd) + Jc^T lambda_des``
+    (METHOD.md 4.5, with ``+ Cc qd`` as in :func:`constraint_torques`): it
+    cancels the torque the constraint would take and adds ``Jc^T lambda_des``;
+    it lies in the constrained directions only, so the motion is unchanged.
+    Sign: ``M qdd + h = tau - Jc^T lambda``, so a surface pushing back on the
+    end effector with ``f`` [N] along the constraint row is ``lambda = -f``.
+    """
+    I = np.eye(ct.M.shape[0])
+    Q = I - ct.P
+    return Q @ ct.h + Q @ ct.M @ np.linalg.solve(ct.Mc, ct.P @ tau_m - ct.P @ ct.h + ct.Cc @ qd) \
+        + ct.Jc.T @ np.atleast_1d(np.asarray(lambda_des, float))
+
+
+def task_acceleration(y_des, yd_des, ydd_des, y, yd, Kp: float, Kd: float) -> np.ndarray:
+    """Reference task acceleration ``ydd_des + Kd (yd_des - yd) + Kp (y_des - y)`` [m/s^2] (METHOD.md 4:
+    ``yr_dd``); ``y`` [m] and ``yd`` [m/s] are the measured task position and velocity."""
+    return np.asarray(ydd_des) + Kd * (np.asarray(yd_des) - yd) + Kp * (np.asarray(y_des) - y)
+
+
+def selection_osc(M, J, Jd, qd, h, yr_dd, S: np.ndarray, F_d: np.ndarray, tau_null=None) -> np.ndarray:
     """6. selection-matrix operational-space control ``tau = J^T (F_m + F_a + F_cpg)``.
 
-    ``S`` (3x3) selects the force-controlled directions; ``F_d`` the desired force [N].
+    ``S`` (3x3) selects the force-controlled directions; ``F_d`` the force the
+    end effector applies [N]. ``tau_null`` (n, optional) is added through the
+    dynamically consistent null-space projector ``I - J^T J^T#``,
+    ``J^T# = L J M^-1``: a redundant arm needs it (e.g. ``h - Kd qd``), as
+    ``J^T F_cpg`` compensates only the task-space part of ``h`` and the null
+    space would otherwise fall under gravity.
     """
     Mi = np.linalg.inv(M)
     L = pinv(J @ Mi @ J.T)
@@ -161,4 +184,7 @@ def selection_osc(M, J, Jd, qd, h, yr_dd, S: np.ndarray, F_d: np.ndarray) -> np.
     F_m = L @ (I - S) @ yr_dd
     F_a = S @ F_d
     F_cpg = (Mi @ J.T @ L).T @ h - L @ Jd @ qd
-    return J.T @ (F_m + F_a + F_cpg)
+    tau = J.T @ (F_m + F_a + F_cpg)
+    if tau_null is not None:
+        tau = tau + (np.eye(M.shape[0]) - J.T @ L @ J @ Mi) @ tau_null
+    return tau

@@ -91,7 +91,18 @@ def _planar3() -> RobotSpec:
     )
 
 
-_FACTORIES = {"iiwa": _iiwa, "planar3": _planar3}
+def _planar3_vertical() -> RobotSpec:
+    """The planar arm turned into the vertical x-z plane (gravity acts in its plane)."""
+    import dataclasses
+
+    return dataclasses.replace(
+        _planar3(), name="planar3_vertical", urdf=config_dir() / "robots" / "planar3_vertical.urdf",
+        home_deg=(-30.0, -60.0, -30.0),
+        default_camera={"name": "cam0", "position": [1.0, -4.5, -0.5], "up": [0.0, 0.0, 1.0],
+                        "look_at": [1.0, 0.0, -0.5]})
+
+
+_FACTORIES = {"iiwa": _iiwa, "planar3": _planar3, "planar3_vertical": _planar3_vertical}
 ROBOT_NAMES = tuple(_FACTORIES)
 
 

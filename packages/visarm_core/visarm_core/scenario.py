@@ -178,11 +178,12 @@ def _environment(where, d, n, links, duration):
     e = _fields(where, d or {}, {"surfaces": list, "brakes": list, "pushes": list, "base_motion": None})
 
     def surface(w, s):
-        s = _fields(w, s, {"point": _REQUIRED, "normal": _REQUIRED, "size_m": 2.0})
+        s = _fields(w, s, {"point": _REQUIRED, "normal": _REQUIRED, "size_m": 2.0, "friction": 0.2})
         s["point"], s["normal"] = _vec(f"{w}.point", s["point"], 3), _vec(f"{w}.normal", s["normal"], 3)
         if sum(x * x for x in s["normal"]) < 1e-12:
             raise ScenarioError(f"{w}.normal: must be non-zero")
         s["size_m"] = _num(f"{w}.size_m", s["size_m"], 0, strict_lo=True)
+        s["friction"] = _num(f"{w}.friction", s["friction"], 0, 10)
         return s
 
     def brake(w, b):

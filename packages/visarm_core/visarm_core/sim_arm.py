@@ -58,10 +58,12 @@ class SimArm:
         self.mode = "position"
         self.q_cmd = self.q_home.copy()      # last accepted position command [rad]
         self.tau_cmd = np.zeros(self.n)      # last accepted torque command [N m]
+        self.tau_applied = np.zeros(self.n)  # joint torques of the last physics step [N m] (servo or command)
         self.events: list[Event] = []
         self._brakes = [dict(b, active=False, blocking=False) for b in scenario["environment"]["brakes"]]
         self._pushes = [dict(p, started=False) for p in scenario["environment"]["pushes"]]
         self._surface_contact = [False] * len(self.world.surfaces)
+        self.contact_force = np.zeros(len(self.world.surfaces))  # mean normal force of the last step() [N]
         self._base = scenario["environment"]["base_motion"]
         self._apply_base(0.0)
         self.world.set_joint_positions(self.q_home)
@@ -145,17 +147,22 @@ class SimArm:
                 pb.applyExternalForce(self.world.robot, self.world.link_index[p["link"]], p["force_n"],
                                       com.tolist(), pb.WORLD_FRAME, physicsClientId=self.world.cid)
 
-    def _check_surfaces(self) -> None:
+    def _check_surfaces(self) -> np.ndarray:
+        """Total normal force [N] of the robot on each surface this physics step; logs first contacts."""
+        f = np.zeros(len(self.world.surfaces))
         for i, body in enumerate(self.world.surfaces):
-            if not self._surface_contact[i] and pb.getContactPoints(self.world.robot, body,
-                                                                    physicsClientId=self.world.cid):
+            pts = pb.getContactPoints(self.world.robot, body, physicsClientId=self.world.cid)
+            f[i] = sum(p[9] for p in pts)
+            if pts and not self._surface_contact[i]:
                 self._surface_contact[i] = True
                 self.events.append(Event(self.t, "surface_contact", {"surface": i}))
+        return f
 
     def step(self, duration: float) -> None:
         """Advance the physics by ``duration`` [s] (a whole number of physics steps)."""
         n = max(1, int(round(duration / self.dt)))
         vmax, dv = self.spec.velocity_limit, self.amax * self.dt
+        force = np.zeros(len(self.world.surfaces))
         for _ in range(n):
             self._apply_base(self.t)
             self._update_brakes()
@@ -179,10 +186,14 @@ class SimArm:
                 tau = np.where((np.abs(qd) > self.spec.velocity_limit) & (np.sign(tau) == np.sign(qd)), 0.0, tau)
                 pb.setJointMotorControlArray(self.world.robot, self.world.joints, pb.TORQUE_CONTROL,
                                              forces=tau.tolist(), physicsClientId=self.world.cid)
+                self.tau_applied = tau
             pb.stepSimulation(physicsClientId=self.world.cid)
+            if self.mode == "position":
+                self.tau_applied = self.state()[2]
             self.steps += 1
             self.t = self.steps * self.dt
-            self._check_surfaces()
+            force += self._check_surfaces()
+        self.contact_force = force / n
 
     def pop_events(self) -> list[Event]:
         """Events since the last call."""

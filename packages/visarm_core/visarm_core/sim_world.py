@@ -97,7 +97,7 @@ class World:
                                    physicsClientId=self.cid)
         pos, quat = pos_quat_from_T(surface_pose(s["point"], s["normal"], self.SLAB))
         body = pb.createMultiBody(0, col, vis, pos.tolist(), quat.tolist(), physicsClientId=self.cid)
-        pb.changeDynamics(body, -1, lateralFriction=0.2, physicsClientId=self.cid)
+        pb.changeDynamics(body, -1, lateralFriction=s["friction"], physicsClientId=self.cid)
         return body
 
     def _add_markers(self, asset_dir) -> None:

@@ -88,18 +88,66 @@ def circle_points(center, radius, normal, period, times, start=None) -> np.ndarr
     ``start`` (optional) is a point whose projection gives the phase origin.
     """
     c = np.asarray(center, float)
-    nrm = np.asarray(normal, float) / np.linalg.norm(normal)
-    ref = np.array([1.0, 0, 0]) if abs(nrm[0]) < 0.9 else np.array([0, 1.0, 0])
-    if start is not None:
-        d = np.asarray(start, float) - c
-        d -= nrm * (d @ nrm)
-        if np.linalg.norm(d) > 1e-9:
-            ref = d
-    u = ref - nrm * (ref @ nrm)
-    u /= np.linalg.norm(u)
-    v = np.cross(nrm, u)
+    u, v = circle_basis(normal, None if start is None else np.asarray(start, float) - c)
     ph = 2 * np.pi * np.asarray(times, float) / period
     return c + radius * (np.cos(ph)[:, None] * u + np.sin(ph)[:, None] * v)
+
+
+def circle_basis(normal, ref=None) -> tuple[np.ndarray, np.ndarray]:
+    """Orthonormal in-plane axes ``(u, v)`` of the plane with ``normal`` (``u`` along ``ref``'s projection)."""
+    nrm = np.asarray(normal, float) / np.linalg.norm(normal)
+    if ref is None or np.linalg.norm(np.asarray(ref, float) - nrm * (np.asarray(ref, float) @ nrm)) < 1e-9:
+        ref = np.array([1.0, 0, 0]) if abs(nrm[0]) < 0.9 else np.array([0, 1.0, 0])
+    u = np.asarray(ref, float) - nrm * (np.asarray(ref, float) @ nrm)
+    u /= np.linalg.norm(u)
+    return u, np.cross(nrm, u)
+
+
+def quintic(s: float) -> tuple[float, float, float]:
+    """Minimum-jerk blend ``10 s^3 - 15 s^4 + 6 s^5`` on [0, 1] and its first two derivatives (clamped)."""
+    if s <= 0.0:
+        return 0.0, 0.0, 0.0
+    if s >= 1.0:
+        return 1.0, 0.0, 0.0
+    return (10 * s**3 - 15 * s**4 + 6 * s**5, 30 * s**2 - 60 * s**3 + 30 * s**4, 60 * s - 180 * s**2 + 120 * s**3)
+
+
+class TaskReference(ABC):
+    """End-effector position reference: ``sample(t) -> (y [m], yd [m/s], ydd [m/s^2])``."""
+
+    @abstractmethod
+    def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Desired position, velocity and acceleration at time ``t`` [s]."""
+
+
+class TaskLine(TaskReference):
+    """Straight line ``p0 -> p1`` [m] with a minimum-jerk profile over ``duration`` [s] (rest to rest)."""
+
+    def __init__(self, p0, p1, duration: float):
+        self.p0, self.d, self.T = np.asarray(p0, float), np.asarray(p1, float) - np.asarray(p0, float), float(duration)
+
+    def sample(self, t):
+        s, sd, sdd = quintic(t / self.T)
+        return self.p0 + s * self.d, sd / self.T * self.d, sdd / self.T**2 * self.d
+
+
+class TaskCircle(TaskReference):
+    """One turn of a circle [m] in the plane with ``normal``, starting at ``start`` and back at ``duration`` [s].
+
+    The phase follows a minimum-jerk profile, so the motion starts and ends at rest.
+    """
+
+    def __init__(self, center, radius: float, normal, duration: float, start=None, turns: float = 1.0):
+        self.c, self.r, self.T = np.asarray(center, float), float(radius), float(duration)
+        self.u, self.v = circle_basis(normal, None if start is None else np.asarray(start, float) - self.c)
+        self.turns = float(turns)
+
+    def sample(self, t):
+        s, sd, sdd = quintic(t / self.T)
+        a = 2 * np.pi * self.turns
+        ph, w, wd = a * s, a * sd / self.T, a * sdd / self.T**2
+        e, de = np.cos(ph) * self.u + np.sin(ph) * self.v, -np.sin(ph) * self.u + np.cos(ph) * self.v
+        return self.c + self.r * e, self.r * w * de, self.r * (wd * de - w**2 * e)
 
 
 class Delayed(Trajectory):

@@ -1,0 +1,292 @@
+"""``visarm bench control`` — projected-dynamics control (METHOD.md section 4).
+
+Every run is simulated in PyBullet (:class:`visarm_core.sim_arm.SimArm`,
+effort mode, 1 ms physics) with the constraint as a **real contact**: a slab
+the end effector's collision sphere rests on. The control laws come from
+:mod:`visarm_core.projected_dynamics` and :mod:`visarm_core.optimal_control`
+with Pinocchio dynamics; the constraint (the surface normal) is known, as in
+the published set-ups. The laws run on the simulator's joint state here (like
+the published simulation study): this benchmark measures the control laws;
+the live graph runs them on the camera estimates (``controller.mode``).
+
+1. Wall slide, planar 3-DOF arm in a vertical plane (links 1 m, 1 kg), the end
+   effector sliding on a rigid wall (the floor ``z = const`` under it) from
+   ``x = 1.2`` to ``x = 2.0 m``, 200 steps of 0.01 s, Kp = 200, Kd = 50:
+   controllers 1-4 (PD + gravity, classical ID, projected ID, projected-dynamics
+   optimal control), then the same task with a desired contact force of 5 N
+   (projected ID + ``tau_C``; OC motion + projected force term).
+2. Decoupling: selection-matrix operational-space control vs the projector on
+   the pure motion task and the motion + 5 N force task.
+3. iiwa wiping a circle on a board (known normal): ``P J^T F``; ``+ null
+   space``; ``+ tau_C`` (lambda_des = -5 N); pure position control (the
+   servo tracking the circle's inverse kinematics); and ours: ``tau_C``
+   switched on only while the contact force is below a threshold.
+
+Targets (issue 5): projected ID total squared torque <= 0.5 x classical ID
+with the same path (max difference < 1 mm); OC <= 0.5 x projected; contact
+force within 2 % of 5 N; wiping RMS error <= 3 mm for the projected variants
+at lower torque than position control.
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from visarm_core import projected_dynamics as pd
+from visarm_core.model import RobotModel
+from visarm_core.optimal_control import solve_projected_oc
+from visarm_core.robots import get_robot
+from visarm_core.scenario import validate_scenario
+from visarm_core.sim_arm import SimArm
+from visarm_core.trajectory import TaskCircle, TaskLine
+
+from .bench import write_report
+
+WALL = {"start": [1.2, 0.0, -0.9], "goal": [2.0, 0.0, -0.9], "steps": 200, "dt": 0.01, "kp": 200.0, "kd": 50.0,
+        "force_n": 5.0, "posture_deg": [-10.0, -60.0, -60.0]}
+EE_RADIUS = 0.03  # collision sphere of the planar arm's end effector [m]
+NORMAL = np.array([0.0, 0.0, 1.0])
+KD_NULL = 5.0  # selection OSC null-space joint damping [N m s]; WALL kd = 50 is unstable at 100 Hz on link 3
+
+
+def _surface_scenario(robot: str, q0: np.ndarray, point, normal, duration: float, size: float,
+                      friction: float = 0.0) -> dict:
+    return validate_scenario({"name": f"bench_control_{robot}", "robot": robot, "duration_s": duration,
+                              "home_deg": np.degrees(q0).tolist(), "home_hold_s": 0.0,
+                              "environment": {"surfaces": [{"point": list(point), "normal": list(normal),
+                                                            "size_m": size, "friction": friction}]}})
+
+
+class TorqueRun:
+    """Closed-loop torque control of a :class:`SimArm` at ``dt``; logs path, torques and contact force.
+
+    ``law(k, t, q, qd, terms) -> tau`` where ``terms`` is :meth:`Dynamics.at` plus
+    ``yd`` (task velocity) and ``ct`` (constrained terms for the surface normal).
+    """
+
+    def __init__(self, scenario: dict, model: RobotModel, normal: np.ndarray, dt: float, frame: str | None = None):
+        self.arm = SimArm(scenario)
+        self.dyn = pd.Dynamics(model, frame)
+        self.normal, self.dt = np.atleast_2d(normal), dt
+
+    def terms(self, q, qd) -> dict:
+        a = self.dyn.at(q, qd)
+        a["yd"] = a["J"] @ qd
+        Jc, Jcd = pd.cartesian_constraint(self.normal, a["J"], a["Jd"])
+        a["ct"] = pd.constrained_terms(a["M"], a["h"], a["g"], Jc, Jcd)
+        return a
+
+    def run(self, law, steps: int) -> dict:
+        lim = self.arm.spec.torque_limit
+        ys, taus, forces, qs = [], [], [], []
+        for k in range(steps):
+            q, qd, _ = self.arm.state()
+            a = self.terms(q, qd)
+            tau = np.clip(law(k, k * self.dt, q, qd, a), -lim, lim)
+            self.arm.command_effort(tau)
+            self.arm.step(self.dt)
+            ys.append(a["y"])
+            qs.append(q)
+            taus.append(self.arm.tau_applied.copy())
+            forces.append(float(self.arm.contact_force.sum()))
+        q, qd, _ = self.arm.state()
+        ys.append(self.dyn.at(q, qd)["y"])
+        self.arm.close()
+        taus = np.array(taus)
+        return {"path": np.array(ys), "tau": taus, "sum_sq_per_step": (taus**2).sum(axis=1),
+                "sum_sq_total": float((taus**2).sum()), "force_n": np.array(forces), "q": np.array(qs)}
+
+
+# ---------------------------------------------------------------- 1 + 2: wall slide, decoupling
+def wall_setup():
+    model = RobotModel(get_robot("planar3_vertical"))
+    q0 = model.ik_position(np.array(WALL["start"]), np.radians(WALL["posture_deg"]))
+    wall_point = np.array(WALL["start"]) - EE_RADIUS * NORMAL  # the sphere rests on the wall
+    T = WALL["steps"] * WALL["dt"]
+    scen = _surface_scenario("planar3_vertical", q0, wall_point + [0.4, 0, 0], NORMAL, T + 0.5, 4.0)
+    return model, q0, scen, TaskLine(WALL["start"], WALL["goal"], T)
+
+
+def wall_laws(model, q0, ref, oc) -> dict:
+    kp, kd, f = WALL["kp"], WALL["kd"], WALL["force_n"]
+    S = np.outer(NORMAL, NORMAL)
+
+    def yr(t, a):
+        y_des, yd_des, ydd_des = ref.sample(t)
+        return pd.task_acceleration(y_des, yd_des, ydd_des, a["y"], a["yd"], kp, kd)
+
+    def pdg(k, t, q, qd, a):
+        return pd.pd_gravity(a["J"], ref.sample(t)[0] - a["y"], qd, a["g"], kp, kd)
+
+    def classical(k, t, q, qd, a):
+        return pd.classical_id(a["M"], a["J"], a["Jdqd"], yr(t, a), a["h"])
+
+    def projected(k, t, q, qd, a):
+        return pd.projected_id(a["ct"], a["J"], a["Jdqd"], yr(t, a))
+
+    def projected_force(k, t, q, qd, a):
+        tm = projected(k, t, q, qd, a)
+        return tm + pd.contact_force_torque(a["ct"], tm, qd, -f)
+
+    def optimal(k, t, q, qd, a):
+        return oc.feedback(k, q, qd)
+
+    def optimal_force(k, t, q, qd, a):
+        tm = a["ct"].P @ optimal(k, t, q, qd, a)
+        return tm + pd.contact_force_torque(a["ct"], tm, qd, -f)
+
+    def selection(k, t, q, qd, a, fd=0.0):
+        # force direction: the desired force plus damping (L S Kd yd, else a disturbance drifts it off
+        # the wall); null space: h compensated and damped (a redundant arm's null space falls otherwise)
+        Lam = pd.pinv(a["J"] @ np.linalg.solve(a["M"], a["J"].T))
+        F_d = -fd * NORMAL - Lam @ S @ (kd * a["yd"])
+        return pd.selection_osc(a["M"], a["J"], a["Jd"], qd, a["h"], yr(t, a), S, F_d, tau_null=a["h"] - KD_NULL * qd)
+
+    return {"pd_gravity": pdg, "classical_id": classical, "projected_id": projected, "optimal_control": optimal,
+            "projected_id_force": projected_force, "optimal_control_force": optimal_force,
+            "selection": selection, "selection_force": lambda k, t, q, qd, a: selection(k, t, q, qd, a, f)}
+
+
+def _path_stats(run: dict, ref, dt: float) -> dict:
+    t = np.arange(len(run["path"])) * dt
+    des = np.array([ref.sample(x)[0] for x in t])
+    err = np.linalg.norm(run["path"] - des, axis=1)
+    off = (run["path"] - des) @ NORMAL  # along the wall normal: + lifted off, - pressed in
+    return {"path_rms_m": float(np.sqrt(np.mean(err**2))), "path_max_m": float(err.max()),
+            "final_error_m": float(err[-1]), "off_wall_max_m": float(np.abs(off).max()),
+            "penetration_max_m": float(max(0.0, -off.min()))}
+
+
+def run_wall_slide(progress=print) -> dict:
+    model, q0, scen, ref = wall_setup()
+    T, dt = WALL["steps"] * WALL["dt"], WALL["dt"]
+    t0 = time.perf_counter()
+    oc = solve_projected_oc(model, q0, np.array(WALL["goal"]), T, dt, normal=NORMAL)
+    oc_s = time.perf_counter() - t0
+    progress(f"  optimal control: {'converged' if oc.converged else 'NOT converged'} in {oc.iterations} "
+             f"iterations, {oc_s:.2f} s, terminal goal error {oc.goal_error_m * 1e3:.2f} mm")
+    laws = wall_laws(model, q0, ref, oc)
+    runs = {}
+    for name, law in laws.items():
+        r = TorqueRun(scen, model, NORMAL, dt).run(law, WALL["steps"])
+        r.update(_path_stats(r, ref, dt))
+        runs[name] = r
+        progress(f"  {name:22s} sum tau^2 {r['sum_sq_total']:10.1f}  path rms {r['path_rms_m'] * 1e3:6.2f} mm  "
+                 f"final {r['final_error_m'] * 1e3:6.2f} mm  force {np.median(r['force_n']):6.2f} N")
+    return {"runs": runs, "oc": {"converged": oc.converged, "iterations": oc.iterations, "solve_s": oc_s,
+                                 "goal_error_m": oc.goal_error_m, "planned_sum_sq": float((oc.us**2).sum())},
+            "ref": ref, "model": model}
+
+
+# ---------------------------------------------------------------- reporting
+def _force_stats(f: np.ndarray, target: float, skip: int = 10) -> dict:
+    x = f[skip:]
+    return {"mean_n": float(x.mean()), "mean_error_pct": float(abs(x.mean() - target) / target * 100),
+            "max_error_pct": float(np.abs(x - target).max() / target * 100)}
+
+
+def summarize_wall(w: dict) -> dict:
+    r = w["runs"]
+    tot = {k: v["sum_sq_total"] for k, v in r.items()}
+    diff = float(np.linalg.norm(r["projected_id"]["path"] - r["classical_id"]["path"], axis=1).max())
+    below = int(np.sum(r["projected_id"]["sum_sq_per_step"] < r["classical_id"]["sum_sq_per_step"]))
+    out = {"totals": tot,
+           "projected_over_classical": tot["projected_id"] / tot["classical_id"],
+           "oc_over_projected": tot["optimal_control"] / tot["projected_id"],
+           "projected_below_classical_steps": below, "steps": WALL["steps"],
+           "path_difference_projected_classical_m": diff,
+           "paths": {k: {x: v[x] for x in ("path_rms_m", "path_max_m", "final_error_m", "off_wall_max_m",
+                                                                 "penetration_max_m")}
+                     for k, v in r.items()},
+           "force": {k: _force_stats(r[k]["force_n"], WALL["force_n"]) for k in
+                     ("projected_id_force", "optimal_control_force", "selection_force")},
+           "contact_force_median_n": {k: float(np.median(v["force_n"])) for k, v in r.items()},
+           "oc": w["oc"]}
+    out["force_over_motion"] = {"projected": tot["projected_id_force"] / tot["projected_id"],
+                                "oc_force_over_projected_force": tot["optimal_control_force"] / tot["projected_id_force"]}
+    out["decoupling"] = {
+        "motion": {"selection_sum_sq": tot["selection"], "projector_sum_sq": tot["projected_id"],
+                   "path_difference_m": float(np.linalg.norm(r["selection"]["path"] - r["projected_id"]["path"],
+                                                             axis=1).max()),
+                   "selection_force_n": float(np.median(r["selection"]["force_n"])),
+                   "projector_force_n": float(np.median(r["projected_id"]["force_n"]))},
+        "motion_force": {"selection_sum_sq": tot["selection_force"], "projector_sum_sq": tot["projected_id_force"],
+                         "path_difference_m": float(np.linalg.norm(r["selection_force"]["path"]
+                                                                   - r["projected_id_force"]["path"], axis=1).max()),
+                         "selection_force_n": float(np.median(r["selection_force"]["force_n"][10:])),
+                         "projector_force_n": float(np.median(r["projected_id_force"]["force_n"][10:]))}}
+    return out
+
+
+def markdown_wall(s: dict) -> str:
+    L = ["## 1. Wall slide (planar 3-DOF, vertical plane, real contact in PyBullet)", "",
+         "| controller | sum of squared torques [N^2 m^2] | path RMS vs reference [mm] | max off the wall line [mm] "
+         "| final error [mm] | contact force (median) [N] |",
+         "|---|---:|---:|---:|---:|---:|"]
+    for k, v in s["totals"].items():
+        p = s["paths"][k]
+        rms = "own timing" if k.startswith("optimal") else f"{p['path_rms_m'] * 1e3:.2f}"
+        L.append(f"| {k} | {v:.1f} | {rms} | {p['off_wall_max_m'] * 1e3:.2f} | {p['final_error_m'] * 1e3:.2f} | "
+                 f"{s['contact_force_median_n'][k]:.2f} |")
+    ok = lambda c: "MET" if c else "NOT met"  # noqa: E731
+    pc, op = s["projected_over_classical"], s["oc_over_projected"]
+    L += ["", f"* projected / classical ID total squared torque: **{pc:.3f}** (target <= 0.5: {ok(pc <= 0.5)}); "
+          f"lower at {s['projected_below_classical_steps']}/{s['steps']} steps; max path difference "
+          f"{s['path_difference_projected_classical_m'] * 1e3:.3f} mm (target < 1 mm: "
+          f"{ok(s['path_difference_projected_classical_m'] < 1e-3)})",
+          f"* OC / projected ID: **{op:.3f}** (target <= 0.5: {ok(op <= 0.5)}); OC solve "
+          f"{s['oc']['solve_s']:.2f} s, {s['oc']['iterations']} FDDP iterations, terminal goal error "
+          f"{s['oc']['goal_error_m'] * 1e3:.2f} mm",
+          "", "Desired contact force 5 N (first 0.1 s excluded):", "",
+          "| controller | mean force [N] | mean error [%] | max error [%] | sum sq torque |", "|---|---:|---:|---:|---:|"]
+    for k, f in s["force"].items():
+        L.append(f"| {k} | {f['mean_n']:.3f} | {f['mean_error_pct']:.2f} | {f['max_error_pct']:.2f} | "
+                 f"{s['totals'][k]:.1f} |")
+    fe = max(s["force"]["projected_id_force"]["mean_error_pct"], s["force"]["optimal_control_force"]["mean_error_pct"])
+    L += ["", f"* force within 2 % of 5 N: {ok(fe <= 2.0)} (worst mean error {fe:.2f} %); OC motion + force term "
+          f"needs {s['force_over_motion']['oc_force_over_projected_force']:.3f} x the torque of projected ID + tau_C",
+          "", "## 2. Decoupling: selection matrix vs projector", "",
+          "| task | selection sum sq | projector sum sq | path difference [mm] | selection force [N] | projector force [N] |",
+          "|---|---:|---:|---:|---:|---:|"]
+    for k, d in s["decoupling"].items():
+        L.append(f"| {k} | {d['selection_sum_sq']:.1f} | {d['projector_sum_sq']:.1f} | "
+                 f"{d['path_difference_m'] * 1e3:.2f} | {d['selection_force_n']:.2f} | {d['projector_force_n']:.2f} |")
+    return "\n".join(L) + "\n"
+
+
+def plot_wall(w: dict, out_dir: Path) -> list[Path]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    r, dt = w["runs"], WALL["dt"]
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 4.5))
+    for k in ("pd_gravity", "classical_id", "projected_id", "optimal_control"):
+        t = np.arange(len(r[k]["sum_sq_per_step"])) * dt
+        a1.semilogy(t, np.maximum(r[k]["sum_sq_per_step"], 1e-6), label=k)
+        a2.plot(r[k]["path"][:, 0], r[k]["path"][:, 2], label=k)
+    a1.set_xlabel("t [s]"), a1.set_ylabel("sum of squared torques [N^2 m^2]"), a1.legend(), a1.grid(True, which="both")
+    a2.axhline(WALL["start"][2] - EE_RADIUS, color="k", lw=2, label="wall (sphere centre - r)")
+    a2.set_xlabel("x [m]"), a2.set_ylabel("z [m]"), a2.legend(), a2.grid(True)
+    a1.set_title("wall slide: torque per step"), a2.set_title("end-effector paths")
+    fig.tight_layout()
+    p = out_dir / "control_wall.png"
+    fig.savefig(p, dpi=90)
+    plt.close(fig)
+    return [p]
+
+
+def run_control_bench(quick: bool, json_path: Path | None, md_path: Path | None) -> dict:
+    """Run the benchmark, print and write the report (JSON + markdown + PNG plots next to the markdown)."""
+    print("wall slide (planar 3-DOF, 200 steps of 0.01 s):")
+    w = run_wall_slide()
+    s = summarize_wall(w)
+    report = {"wall_slide": s, "projected_over_classical": s["projected_over_classical"],
+              "oc_over_projected": s["oc_over_projected"]}
+    text = "# visarm bench control\n\n" + markdown_wall(s)
+    out_dir = Path(md_path).parent if md_path else Path(".")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    plot_wall(w, out_dir)
+    return write_report(report, text, json_path, md_path)
