@@ -17,10 +17,12 @@ the live graph runs them on the camera estimates (``controller.mode``).
    (projected ID + ``tau_C``; OC motion + projected force term).
 2. Decoupling: selection-matrix operational-space control vs the projector on
    the pure motion task and the motion + 5 N force task.
-3. iiwa wiping a circle on a board (known normal): ``P J^T F``; ``+ null
-   space``; ``+ tau_C`` (lambda_des = -5 N); pure position control (the
-   servo tracking the circle's inverse kinematics); and ours: ``tau_C``
-   switched on only while the contact force is below a threshold.
+3. iiwa (with a spherical wiping tip) wiping a circle on a board (known
+   normal), a table under the tool and a whiteboard in front of it:
+   ``P J^T F``; ``+ null space``; ``+ tau_C`` (lambda_des = -5 N); pure
+   position control (joint-space computed torque on the circle's inverse
+   kinematics, pressed 2 mm into the board); and ours: ``tau_C`` switched on
+   only while the contact force the model predicts is below a threshold.
 
 Targets (issue 5): projected ID total squared torque <= 0.5 x classical ID
 with the same path (max difference < 1 mm); OC <= 0.5 x projected; contact
@@ -37,10 +39,10 @@ import numpy as np
 from visarm_core import projected_dynamics as pd
 from visarm_core.model import RobotModel
 from visarm_core.optimal_control import solve_projected_oc
-from visarm_core.robots import get_robot
+from visarm_core.robots import WIPER_RADIUS, get_robot
 from visarm_core.scenario import validate_scenario
 from visarm_core.sim_arm import SimArm
-from visarm_core.trajectory import TaskCircle, TaskLine
+from visarm_core.trajectory import TaskCircle, TaskLine, circle_basis
 
 from .bench import write_report
 
@@ -84,6 +86,7 @@ class TorqueRun:
         for k in range(steps):
             q, qd, _ = self.arm.state()
             a = self.terms(q, qd)
+            a["qd"] = qd
             tau = np.clip(law(k, k * self.dt, q, qd, a), -lim, lim)
             self.arm.command_effort(tau)
             self.arm.step(self.dt)
@@ -149,11 +152,11 @@ def wall_laws(model, q0, ref, oc) -> dict:
             "selection": selection, "selection_force": lambda k, t, q, qd, a: selection(k, t, q, qd, a, f)}
 
 
-def _path_stats(run: dict, ref, dt: float) -> dict:
+def _path_stats(run: dict, ref, dt: float, normal=NORMAL) -> dict:
     t = np.arange(len(run["path"])) * dt
     des = np.array([ref.sample(x)[0] for x in t])
     err = np.linalg.norm(run["path"] - des, axis=1)
-    off = (run["path"] - des) @ NORMAL  # along the wall normal: + lifted off, - pressed in
+    off = (run["path"] - des) @ normal  # along the wall normal: + lifted off, - pressed in
     return {"path_rms_m": float(np.sqrt(np.mean(err**2))), "path_max_m": float(err.max()),
             "final_error_m": float(err[-1]), "off_wall_max_m": float(np.abs(off).max()),
             "penetration_max_m": float(max(0.0, -off.min()))}
@@ -178,6 +181,143 @@ def run_wall_slide(progress=print) -> dict:
     return {"runs": runs, "oc": {"converged": oc.converged, "iterations": oc.iterations, "solve_s": oc_s,
                                  "goal_error_m": oc.goal_error_m, "planned_sum_sq": float((oc.us**2).sum())},
             "ref": ref, "model": model}
+
+
+# ---------------------------------------------------------------- 3: iiwa wiping a circle
+# boards: posture (tool axis along -normal), surface normal, circle centre offset from the start point [m]
+BOARDS = {"table": {"posture_deg": [0.0, 30.0, 0.0, -90.0, 0.0, 60.0, 0.0], "normal": [0.0, 0.0, 1.0],
+                    "center_offset": [0.1, 0.0, 0.0]},  # reaching out (inward, q4 hits its -120 deg limit)
+          "whiteboard": {"posture_deg": [0.0, 30.0, 0.0, -90.0, 0.0, -30.0, 0.0], "normal": [-1.0, 0.0, 0.0],
+                         "center_offset": [0.0, 0.1, 0.0]}}
+WIPE = {"radius_m": 0.1, "duration_s": 4.0,
+        "settle_s": 0.5, "rate_hz": 500.0, "kp": 400.0, "kd": 40.0, "kp_null": 25.0, "kd_null": 10.0,
+        "lambda_des": -5.0, "switch_below_n": 2.0}
+
+
+def wipe_setup(board: str = "table"):
+    b = BOARDS[board]
+    model = RobotModel(get_robot("iiwa_wiper"))
+    q0 = np.radians(b["posture_deg"])  # tool axis along -normal
+    normal = np.asarray(b["normal"], float)
+    start = model.ee_position(q0)
+    center = start + b["center_offset"]
+    T = WIPE["duration_s"] + WIPE["settle_s"]
+    surface = center - WIPER_RADIUS * normal  # the tip sphere rests on it
+    scen = _surface_scenario("iiwa_wiper", q0, surface, normal, T + 0.5, 0.4)  # clear of the arm's base
+    ref = TaskCircle(center, WIPE["radius_m"], normal, WIPE["duration_s"], start=start)
+    return model, q0, scen, ref, normal
+
+
+PRESS_M = 0.002  # position control: reference this far into the board [m]
+
+
+def joint_reference(model, ref, q0, dt: float, steps: int, offset=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """Inverse kinematics of the task reference (+ ``offset`` [m]) on the control grid: (steps+2) x n [rad]."""
+    qs, q = [], q0.copy()
+    for k in range(steps + 2):
+        q = model.ik_position(ref.sample(k * dt)[0] + offset, q, q_rest=q0, tol=1e-9)
+        qs.append(q)
+    return np.array(qs)
+
+
+def wipe_laws(model, q0, ref, q_ref, dt) -> dict:
+    """The wiping controllers. The task is the tip's position and the tool's orientation (held pointing
+    down, like a wiping tool): with a position-only task the 4-D null space let the wrist tilt 47 deg
+    until the flange hit the board."""
+    kp, kd, lam = WIPE["kp"], WIPE["kd"], WIPE["lambda_des"]
+    R_des = model.frame_pose(q0, model.spec.ee_link)[:3, :3]
+
+    def yr(t, a):
+        y_des, yd_des, ydd_des = ref.sample(t)
+        lin = pd.task_acceleration(y_des, yd_des, ydd_des, a["y"], a["yd"], kp, kd)
+        return np.concatenate([lin, pd.orientation_acceleration(R_des, a["R"], a["J6"][3:] @ a["qd"], kp, kd)])
+
+    def osc(a, qd, yr6, **kw):
+        return pd.projected_osc(a["ct"], a["J6"], a["Jd6"], qd, yr6, **kw)
+
+    def tau0(q, qd, a):
+        # h + (-Kd qd + Kp (q_d - q)) with inertia-scaled gains Kp = kp M, Kd = kd M: scalar joint gains are
+        # unstable at 500 Hz on the wrist's small inertias (link 7 spun up to 17 rad/s in 40 ms)
+        return a["h"] + a["M"] @ (WIPE["kp_null"] * (q0 - q) - WIPE["kd_null"] * qd)
+
+    def null_h(a):
+        # P N h: P J^T F compensates only the task-space part of h; without it the redundant arm's null
+        # space falls under gravity (q6 ran into its limit in 0.5 s) — a real LWR adds its own gravity
+        # compensation under the commanded torque
+        return a["h"]
+
+    def pjf(k, t, q, qd, a):
+        return osc(a, qd, yr(t, a), tau0=null_h(a))
+
+    def pjf_null(k, t, q, qd, a):
+        return osc(a, qd, yr(t, a), tau0=tau0(q, qd, a))
+
+    def pjf_force(k, t, q, qd, a):
+        return osc(a, qd, yr(t, a), tau0=tau0(q, qd, a), lambda_des=lam)
+
+    def pjf_switched(k, t, q, qd, a):
+        tm = pjf_null(k, t, q, qd, a)
+        # the contact force the model predicts for this torque (no force sensor): lambda of Jc^T lambda
+        f = -float(np.linalg.lstsq(a["ct"].Jc.T, pd.constraint_torques(a["ct"], tm, qd), rcond=None)[0][0])
+        if f >= WIPE["switch_below_n"]:
+            return tm
+        return tm + pd.contact_force_torque(a["ct"], tm, qd, -WIPE["switch_below_n"])
+
+    def position(k, t, q, qd, a):  # joint-space computed torque on the inverse kinematics of the circle
+        # pressed PRESS_M into the board (position control wipes by commanding the tool into the surface)
+        qr, qr1, qr2 = q_ref[k], q_ref[k + 1], q_ref[k + 2]
+        qd_r, qdd_r = (qr1 - qr) / dt, (qr2 - 2 * qr1 + qr) / dt**2
+        return a["M"] @ (qdd_r + kd * (qd_r - qd) + kp * (qr - q)) + a["h"]
+
+    return {"PJtF": pjf, "PJtF_null": pjf_null, "PJtF_null_tauC": pjf_force, "position": position,
+            "PJtF_null_tauC_switched": pjf_switched}
+
+
+def run_wiping(board: str = "table", progress=print) -> dict:
+    model, q0, scen, ref, normal = wipe_setup(board)
+    dt = 1.0 / WIPE["rate_hz"]
+    steps = int(round((WIPE["duration_s"] + WIPE["settle_s"]) / dt))
+    q_ref = joint_reference(model, ref, q0, dt, steps, offset=-PRESS_M * normal)
+    runs = {}
+    for name, law in wipe_laws(model, q0, ref, q_ref, dt).items():
+        r = TorqueRun(scen, model, normal, dt).run(law, steps)
+        r.update(_path_stats(r, ref, dt, normal))
+        r["contact_kept"] = float(np.mean(r["force_n"] > 0.0))
+        runs[name] = r
+        progress(f"  {board} {name:24s} RMS {r['path_rms_m'] * 1e3:6.2f} mm  sum tau^2 {r['sum_sq_total']:12.1f}  "
+                 f"force median {np.median(r['force_n']):6.2f} N  contact {r['contact_kept'] * 100:5.1f} %")
+    return {"runs": runs, "board": board}
+
+
+def summarize_wipe(w: dict) -> dict:
+    r = w["runs"]
+    out = {k: {"rms_error_m": v["path_rms_m"], "max_error_m": v["path_max_m"], "sum_sq_torque": v["sum_sq_total"],
+               "contact_force_median_n": float(np.median(v["force_n"])),
+               "contact_force_min_n": float(v["force_n"].min()), "contact_kept": v["contact_kept"],
+               "lift_off_max_m": v["off_wall_max_m"]} for k, v in r.items()}
+    pos = out["position"]["sum_sq_torque"]
+    for v in out.values():
+        v["torque_over_position"] = v["sum_sq_torque"] / pos
+    return out
+
+
+def markdown_wipe(s: dict, board: str) -> str:
+    b = BOARDS[board]
+    L = [f"### {board}: normal {b['normal']}, posture {b['posture_deg']} deg", "",
+         "| variant | RMS error [mm] | max error [mm] | sum sq torque | / position | contact force median (min) [N] "
+         "| in contact |", "|---|---:|---:|---:|---:|---:|---:|"]
+    for k, v in s.items():
+        L.append(f"| {k} | {v['rms_error_m'] * 1e3:.2f} | {v['max_error_m'] * 1e3:.2f} | {v['sum_sq_torque']:.0f} | "
+                 f"{v['torque_over_position']:.3f} | {v['contact_force_median_n']:.2f} ({v['contact_force_min_n']:.2f}) "
+                 f"| {v['contact_kept'] * 100:.1f} % |")
+    proj = [k for k in s if k.startswith("PJtF")]
+    ok = [k for k in proj if s[k]["rms_error_m"] <= 3e-3 and s[k]["torque_over_position"] < 1.0]
+    sw, on = s["PJtF_null_tauC_switched"], s["PJtF_null_tauC"]
+    L += ["", f"* RMS <= 3 mm at lower torque than position control: {len(ok)}/{len(proj)} projected variants "
+          f"({', '.join(ok) or 'none'}){'' if len(ok) == len(proj) else ' — target NOT met on this board'}",
+          f"* switched tau_C: {sw['sum_sq_torque'] / on['sum_sq_torque']:.3f} x the always-on tau_C torque, "
+          f"RMS {sw['rms_error_m'] * 1e3:.2f} mm, in contact {sw['contact_kept'] * 100:.1f} % of the steps", ""]
+    return "\n".join(L)
 
 
 # ---------------------------------------------------------------- reporting
@@ -289,4 +429,42 @@ def run_control_bench(quick: bool, json_path: Path | None, md_path: Path | None)
     out_dir = Path(md_path).parent if md_path else Path(".")
     out_dir.mkdir(parents=True, exist_ok=True)
     plot_wall(w, out_dir)
+    if not quick:
+        print("wiping (iiwa with a spherical tip, a circle on a board):")
+        report["wiping"] = {}
+        text += ("\n## 3. iiwa wiping a circle (r = 0.1 m, one turn in 4 s, 500 Hz, real frictionless contact)\n\n"
+                 f"Task: tip position + tool orientation, Kp {WIPE['kp']:g}, Kd {WIPE['kd']:g}; null space "
+                 f"inertia-scaled posture (kp {WIPE['kp_null']:g}, kd {WIPE['kd_null']:g}) + h; tau_C with "
+                 f"lambda_des = {WIPE['lambda_des']:g} N; switched: tau_C only while the contact force the model "
+                 f"predicts is below {WIPE['switch_below_n']:g} N. Position control: joint-space computed torque "
+                 f"on the inverse kinematics, {PRESS_M * 1e3:g} mm into the board.\n\n")
+        for board in BOARDS:
+            wp = run_wiping(board)
+            report["wiping"][board] = summarize_wipe(wp)
+            text += markdown_wipe(report["wiping"][board], board) + "\n"
+            plot_wipe(wp, out_dir)
     return write_report(report, text, json_path, md_path)
+
+
+def plot_wipe(w: dict, out_dir: Path) -> list[Path]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    r, dt = w["runs"], 1.0 / WIPE["rate_hz"]
+    u, vv = circle_basis(BOARDS[w["board"]]["normal"])
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 4.5))
+    for k, v in r.items():
+        t = np.arange(len(v["sum_sq_per_step"])) * dt
+        a1.semilogy(t, np.maximum(v["sum_sq_per_step"], 1e-6), label=k, lw=0.8)
+        a2.plot(v["path"] @ u, v["path"] @ vv, label=k, lw=0.8)
+    a1.set_xlabel("t [s]"), a1.set_ylabel("sum of squared torques [N^2 m^2]"), a1.legend(fontsize=7)
+    a1.grid(True, which="both")
+    a2.set_xlabel(f"along {np.round(u, 2).tolist()} [m]"), a2.set_ylabel(f"along {np.round(vv, 2).tolist()} [m]")
+    a2.set_aspect("equal"), a2.legend(fontsize=7), a2.grid(True)
+    a1.set_title(f"wiping ({w['board']}): torque per step"), a2.set_title("tool paths")
+    fig.tight_layout()
+    p = out_dir / f"control_wiping_{w['board']}.png"
+    fig.savefig(p, dpi=90)
+    plt.close(fig)
+    return [p]

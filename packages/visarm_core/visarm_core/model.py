@@ -29,6 +29,17 @@ class RobotModel:
             raise ValueError(f"robot '{self.spec.name}' has no frame '{frame}'")
         return self.model.getFrameId(frame)
 
+    def add_frame(self, name: str, parent: str, xyz) -> int:
+        """Add an operational frame ``name`` at ``xyz`` [m] in ``parent``'s frame (e.g. a tool tip); its id."""
+        if self.model.existFrame(name):
+            raise ValueError(f"robot '{self.spec.name}' already has a frame '{name}'")
+        pid = self.frame_id(parent)
+        pf = self.model.frames[pid]
+        placement = pf.placement * pin.SE3(np.eye(3), np.asarray(xyz, float))
+        fid = self.model.addFrame(pin.Frame(name, pf.parentJoint, pid, placement, pin.FrameType.OP_FRAME))
+        self.data = self.model.createData()
+        return fid
+
     def frame_pose(self, q: np.ndarray, frame: str) -> np.ndarray:
         """4x4 homogeneous pose of ``frame`` in the base frame at ``q`` [rad]."""
         pin.framesForwardKinematics(self.model, self.data, np.asarray(q, float))
@@ -47,19 +58,20 @@ class RobotModel:
                                     pin.LOCAL_WORLD_ALIGNED).copy()
 
     def ik_position(self, target: np.ndarray, q0: np.ndarray, q_rest: np.ndarray | None = None,
-                    iters: int = 200, tol: float = 1e-7, damping: float = 1e-6) -> np.ndarray:
-        """Joint angles putting the end-effector origin at ``target`` [m].
+                    iters: int = 200, tol: float = 1e-7, damping: float = 1e-6, frame: str | None = None) -> np.ndarray:
+        """Joint angles putting the end-effector origin (or ``frame``'s) at ``target`` [m].
 
         Damped least squares from ``q0`` with a null-space pull toward
         ``q_rest`` (default ``q0``), clipped to the joint limits.
         """
         q = np.asarray(q0, float).copy()
         q_rest = q.copy() if q_rest is None else np.asarray(q_rest, float)
+        frame = frame or self.spec.ee_link
         for _ in range(iters):
-            err = np.asarray(target, float) - self.ee_position(q)
+            err = np.asarray(target, float) - self.frame_pose(q, frame)[:3, 3]
             if np.linalg.norm(err) < tol:
                 break
-            J = self.frame_jacobian(q, self.spec.ee_link)[:3]
+            J = self.frame_jacobian(q, frame)[:3]
             JJt = J @ J.T + damping * np.eye(3)
             Jp = J.T @ np.linalg.solve(JJt, np.eye(3))
             dq = Jp @ err + 0.1 * (np.eye(self.n) - Jp @ J) @ (q_rest - q)

@@ -87,7 +87,9 @@ class Dynamics:
         self.n = model.n
 
     def at(self, q: np.ndarray, qd: np.ndarray) -> dict:
-        """``M, h, g`` and the task ``y`` [m], ``J`` (3 x n), ``Jd`` (3 x n), ``Jd qd``."""
+        """``M, h, g``; the task position ``y`` [m], ``J``, ``Jd`` (3 x n), ``Jdqd``; and for pose tasks the
+        frame's rotation ``R`` and the 6 x n ``J6``, ``Jd6`` (linear rows first, angular velocity in the
+        world frame), ``Jd6qd``."""
         m, d = self.model.model, self.model.data
         q, qd = np.asarray(q, float), np.asarray(qd, float)
         M = pin.crba(m, d, q)
@@ -97,10 +99,12 @@ class Dynamics:
         pin.computeJointJacobiansTimeVariation(m, d, q, qd)
         pin.forwardKinematics(m, d, q, qd)
         pin.updateFramePlacements(m, d)
-        J = pin.getFrameJacobian(m, d, self.fid, pin.LOCAL_WORLD_ALIGNED)[:3].copy()
-        Jd = pin.getFrameJacobianTimeVariation(m, d, self.fid, pin.LOCAL_WORLD_ALIGNED)[:3].copy()
+        J6 = pin.getFrameJacobian(m, d, self.fid, pin.LOCAL_WORLD_ALIGNED).copy()
+        Jd6 = pin.getFrameJacobianTimeVariation(m, d, self.fid, pin.LOCAL_WORLD_ALIGNED).copy()
         y = d.oMf[self.fid].translation.copy()
-        return {"M": M, "h": h, "g": g, "y": y, "J": J, "Jd": Jd, "Jdqd": Jd @ qd}
+        J, Jd = J6[:3], Jd6[:3]
+        return {"M": M, "h": h, "g": g, "y": y, "J": J, "Jd": Jd, "Jdqd": Jd @ qd,
+                "R": d.oMf[self.fid].rotation.copy(), "J6": J6, "Jd6": Jd6, "Jd6qd": Jd6 @ qd}
 
 
 def cartesian_constraint(L: np.ndarray, J: np.ndarray, Jd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -160,6 +164,12 @@ def contact_force_torque(ct: ConstrainedTerms, tau_m: np.ndarray, qd: np.ndarray
     Q = I - ct.P
     return Q @ ct.h + Q @ ct.M @ np.linalg.solve(ct.Mc, ct.P @ tau_m - ct.P @ ct.h + ct.Cc @ qd) \
         + ct.Jc.T @ np.atleast_1d(np.asarray(lambda_des, float))
+
+
+def orientation_acceleration(R_des: np.ndarray, R: np.ndarray, w: np.ndarray, Kp: float, Kd: float) -> np.ndarray:
+    """Reference angular acceleration [rad/s^2] holding a fixed orientation ``R_des``:
+    ``Kp log(R_des R^T) - Kd w`` (``w`` the world-frame angular velocity [rad/s])."""
+    return Kp * pin.log3(R_des @ R.T) - Kd * np.asarray(w)
 
 
 def task_acceleration(y_des, yd_des, ydd_des, y, yd, Kp: float, Kd: float) -> np.ndarray:

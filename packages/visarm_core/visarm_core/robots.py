@@ -72,6 +72,47 @@ def _iiwa() -> RobotSpec:
     )
 
 
+WIPER_RADIUS = 0.015  # wiping tip sphere [m]
+WIPER_OFFSET = 0.061  # sphere centre below the link-7 origin [m]: flange face (0.046 m) + radius
+
+
+def _iiwa_wiper_urdf() -> Path:
+    """The iiwa URDF with a wiping tip: a 1.5 cm sphere on the flange (link ``lbr_iiwa_wiper``).
+
+    Written once per user to ``$XDG_CACHE_HOME/visarm`` (meshes referenced by
+    absolute path into pybullet_data). A point contact, so a board constrains
+    only the tip's normal translation (the flat flange would also resist tilting).
+    """
+    import os
+    import pybullet_data
+
+    src = Path(pybullet_data.getDataPath()) / "kuka_iiwa" / "model.urdf"
+    text = src.read_text().replace('filename="meshes/', f'filename="{src.parent}/meshes/')
+    tip = (f'  <joint name="lbr_iiwa_wiper_joint" type="fixed">\n'
+           f'    <parent link="lbr_iiwa_link_7"/><child link="lbr_iiwa_wiper"/>\n'
+           f'    <origin rpy="0 0 0" xyz="0 0 {WIPER_OFFSET}"/>\n  </joint>\n'
+           f'  <link name="lbr_iiwa_wiper">\n'
+           f'    <inertial><origin xyz="0 0 0"/><mass value="0.05"/>'
+           f'<inertia ixx="5e-6" ixy="0" ixz="0" iyy="5e-6" iyz="0" izz="5e-6"/></inertial>\n'
+           f'    <visual><geometry><sphere radius="{WIPER_RADIUS}"/></geometry></visual>\n'
+           f'    <collision><geometry><sphere radius="{WIPER_RADIUS}"/></geometry></collision>\n  </link>\n')
+    text = text.replace("</robot>", tip + "</robot>")
+    out = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "visarm" / "iiwa_wiper.urdf"
+    if not out.exists() or out.read_text() != text:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = out.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(text)
+        os.replace(tmp, out)  # atomic: processes starting together never read half a file
+    return out
+
+
+def _iiwa_wiper() -> RobotSpec:
+    """The iiwa with a spherical wiping tip; its end effector is the sphere's centre."""
+    import dataclasses
+
+    return dataclasses.replace(_iiwa(), name="iiwa_wiper", urdf=_iiwa_wiper_urdf(), ee_link="lbr_iiwa_wiper")
+
+
 def _planar3() -> RobotSpec:
     lim = np.radians([170.0, 170.0, 170.0])
     return RobotSpec(
@@ -102,7 +143,7 @@ def _planar3_vertical() -> RobotSpec:
                         "look_at": [1.0, 0.0, -0.5]})
 
 
-_FACTORIES = {"iiwa": _iiwa, "planar3": _planar3, "planar3_vertical": _planar3_vertical}
+_FACTORIES = {"iiwa": _iiwa, "iiwa_wiper": _iiwa_wiper, "planar3": _planar3, "planar3_vertical": _planar3_vertical}
 ROBOT_NAMES = tuple(_FACTORIES)
 
 
