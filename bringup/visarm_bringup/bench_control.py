@@ -178,7 +178,14 @@ def run_wall_slide(progress=print) -> dict:
         runs[name] = r
         progress(f"  {name:22s} sum tau^2 {r['sum_sq_total']:10.1f}  path rms {r['path_rms_m'] * 1e3:6.2f} mm  "
                  f"final {r['final_error_m'] * 1e3:6.2f} mm  force {np.median(r['force_n']):6.2f} N")
-    return {"runs": runs, "oc": {"converged": oc.converged, "iterations": oc.iterations, "solve_s": oc_s,
+    # PD + gravity's joint damping Kd = 50 chatters at 100 Hz (sampled-data limit on link 3): also at 1 kHz
+    r = TorqueRun(scen, model, NORMAL, 1e-3).run(laws["pd_gravity"], 10 * WALL["steps"])
+    r.update(_path_stats(r, ref, 1e-3))
+    pd1k = {"sum_sq_total_per_10ms": r["sum_sq_total"] / 10, "path_rms_m": r["path_rms_m"],
+            "final_error_m": r["final_error_m"]}
+    progress(f"  pd_gravity at 1 kHz      sum tau^2 {pd1k['sum_sq_total_per_10ms']:10.1f} (per 10 ms)  path rms "
+             f"{r['path_rms_m'] * 1e3:6.2f} mm  final {r['final_error_m'] * 1e3:6.2f} mm")
+    return {"runs": runs, "pd_gravity_1khz": pd1k, "oc": {"converged": oc.converged, "iterations": oc.iterations, "solve_s": oc_s,
                                  "goal_error_m": oc.goal_error_m, "planned_sum_sq": float((oc.us**2).sum())},
             "ref": ref, "model": model}
 
@@ -343,7 +350,7 @@ def summarize_wall(w: dict) -> dict:
            "force": {k: _force_stats(r[k]["force_n"], WALL["force_n"]) for k in
                      ("projected_id_force", "optimal_control_force", "selection_force")},
            "contact_force_median_n": {k: float(np.median(v["force_n"])) for k, v in r.items()},
-           "oc": w["oc"]}
+           "oc": w["oc"], "pd_gravity_1khz": w["pd_gravity_1khz"]}
     out["force_over_motion"] = {"projected": tot["projected_id_force"] / tot["projected_id"],
                                 "oc_force_over_projected_force": tot["optimal_control_force"] / tot["projected_id_force"]}
     out["decoupling"] = {
@@ -371,8 +378,11 @@ def markdown_wall(s: dict) -> str:
         L.append(f"| {k} | {v:.1f} | {rms} | {p['off_wall_max_m'] * 1e3:.2f} | {p['final_error_m'] * 1e3:.2f} | "
                  f"{s['contact_force_median_n'][k]:.2f} |")
     ok = lambda c: "MET" if c else "NOT met"  # noqa: E731
-    pc, op = s["projected_over_classical"], s["oc_over_projected"]
-    L += ["", f"* projected / classical ID total squared torque: **{pc:.3f}** (target <= 0.5: {ok(pc <= 0.5)}); "
+    pc, op, p1 = s["projected_over_classical"], s["oc_over_projected"], s["pd_gravity_1khz"]
+    L += ["", f"* pd_gravity chatters at 100 Hz (joint damping Kd = 50 is at the sampled-data stability limit of "
+          f"link 3); at 1 kHz: {p1['sum_sq_total_per_10ms']:.1f} per 10 ms, path RMS {p1['path_rms_m'] * 1e3:.1f} mm, "
+          f"final error {p1['final_error_m'] * 1e3:.1f} mm (lags: the gains are too soft for the task)",
+          f"* projected / classical ID total squared torque: **{pc:.3f}** (target <= 0.5: {ok(pc <= 0.5)}); "
           f"lower at {s['projected_below_classical_steps']}/{s['steps']} steps; max path difference "
           f"{s['path_difference_projected_classical_m'] * 1e3:.3f} mm (target < 1 mm: "
           f"{ok(s['path_difference_projected_classical_m'] < 1e-3)})",

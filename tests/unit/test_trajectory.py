@@ -50,3 +50,25 @@ def test_sinusoid_starts_at_home():
                            "trajectory": {"type": "sinusoid", "amplitude_deg": [10, 0, 5], "period_s": 2.0}})
     q, _ = make_trajectory(s).sample(0.0)
     np.testing.assert_allclose(q, np.radians(s["home_deg"]))
+
+
+def test_task_references_derivatives_match_finite_differences():
+    from visarm_core.trajectory import TaskCircle, TaskLine
+
+    line = TaskLine([1.2, 0, -0.9], [2.0, 0, -0.9], 2.0)
+    circ = TaskCircle([0.5, 0.1, 0.4], 0.1, [0, 0, 1], 4.0, start=[0.6, 0.1, 0.4])
+    h = 1e-5
+    for ref, T in ((line, 2.0), (circ, 4.0)):
+        np.testing.assert_allclose(ref.sample(0.0)[1:], 0, atol=1e-12)  # rest to rest
+        np.testing.assert_allclose(ref.sample(T)[1:], 0, atol=1e-9)
+        for t in np.linspace(0.1, T - 0.1, 7):
+            y0, v0, a0 = ref.sample(t)
+            yp, vp, _ = ref.sample(t + h)
+            ym, vm, _ = ref.sample(t - h)
+            np.testing.assert_allclose(v0, (yp - ym) / (2 * h), atol=1e-6)
+            np.testing.assert_allclose(a0, (vp - vm) / (2 * h), atol=1e-5)
+    np.testing.assert_allclose(circ.sample(0.0)[0], [0.6, 0.1, 0.4], atol=1e-12)
+    np.testing.assert_allclose(circ.sample(4.0)[0], [0.6, 0.1, 0.4], atol=1e-9)
+    r = [np.linalg.norm(circ.sample(t)[0] - [0.5, 0.1, 0.4]) for t in np.linspace(0, 4, 9)]
+    np.testing.assert_allclose(r, 0.1, atol=1e-12)
+    np.testing.assert_allclose(line.sample(2.0)[0], [2.0, 0, -0.9], atol=1e-12)
