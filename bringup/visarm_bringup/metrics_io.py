@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from visarm_core.bag import read_bag
-from visarm_core.metrics import camera_metrics, contact_metrics, rmse_deg, tracking_metrics
+from visarm_core.metrics import camera_metrics, contact_metrics, control_metrics, rmse_deg, tracking_metrics
 from visarm_core.model import RobotModel
 from visarm_core.robots import get_robot
 from visarm_core.trajectory import make_trajectory
@@ -23,7 +23,7 @@ def metrics_from_bag(bag: Path, scenario: dict) -> dict:
     spec = get_robot(scenario["robot"])
     cams = {c["name"]: c for c in scenario["cameras"]}
     info_topics = {topics.camera_info_topic(n): n for n in cams}
-    t_gt, q_gt, stamps, events, diag, n_cmd = [], [], {n: [] for n in cams}, [], {}, set()
+    t_gt, q_gt, tau_gt, stamps, events, diag, n_cmd = [], [], [], {n: [] for n in cams}, [], {}, set()
     est, frame_log, gt_by_key, detections = {}, {}, {}, []
     for m in read_bag(bag):
         if m.topic == topics.GT_JOINTS:
@@ -32,6 +32,7 @@ def metrics_from_bag(bag: Path, scenario: dict) -> dict:
             order = [list(m.msg.name).index(n) for n in spec.joint_names]
             t_gt.append(_t(m.msg.header.stamp))
             q_gt.append(np.asarray(m.msg.position)[order])
+            tau_gt.append(np.asarray(m.msg.effort)[order] if len(m.msg.effort) else np.zeros(len(order)))
             gt_by_key[(m.msg.header.stamp.sec, m.msg.header.stamp.nanosec)] = q_gt[-1]
         elif m.topic in info_topics:
             stamps[info_topics[m.topic]].append(_t(m.msg.header.stamp))
@@ -61,6 +62,7 @@ def metrics_from_bag(bag: Path, scenario: dict) -> dict:
         "seed": scenario["seed"],
         "duration_s": scenario["duration_s"],
         "tracking": tracking_metrics(t_gt, q_gt, traj, model),
+        "control": control_metrics(t_gt, q_gt, np.asarray(tau_gt), traj, model),
         "estimation": estimation_metrics(est, frame_log, gt_by_key),
         "cameras": {n: camera_metrics(stamps[n], c["rate_hz"], scenario["duration_s"], c["dropouts"])
                     for n, c in cams.items()},

@@ -43,6 +43,7 @@ from visarm_core.kinematic_control import KinematicController
 from visarm_core.model import RobotModel
 from visarm_core.robots import get_robot
 from visarm_core.scenario import load_scenario
+from visarm_core.torque_control import TORQUE_MODES, TorqueController
 from visarm_core.trajectory import make_trajectory
 from visarm_ros import topics
 from visarm_ros.convert import from_time, joint_state, parse_constraint, stamp_ns
@@ -67,31 +68,33 @@ class ControllerNode(Node):
         self.traj = make_trajectory(self.scenario, model)
         self.names = list(self.spec.joint_names)
         self.dt = 1.0 / cfg["rate_hz"]
-        self.q_prev = np.radians(self.scenario["home_deg"])
-        self.kin = KinematicController(model, self.traj, cfg, self.q_prev)
+        self.q_last_cmd = np.radians(self.scenario["home_deg"])  # last position command (or estimate) [rad]
+        self.kin = KinematicController(model, self.traj, cfg, self.q_last_cmd)
+        self.torque = TorqueController(model, self.traj, cfg, self.q_last_cmd) if self.mode in TORQUE_MODES else None
+        self.closed_loop = self.mode != "open_loop"
         self.last_tick = -1
         self.n_refs = 0  # references published (announced in lockstep acks)
         self.pending = None  # tick waiting for the estimator / the explorer (lockstep)
         self.explorer = bool(p["explorer"])
         self.explorer_cmds: dict[int, JointState] = {}  # tick ns -> the explorer's command for it
         self.constraints: list[tuple[str, str, np.ndarray]] = []  # (space, kind, L) in force
-        self.q_last_cmd = self.q_prev.copy()
         self.exploring = False
         self.pub_cmd = self.create_publisher(JointState, topics.JOINT_COMMANDS, topics.RELIABLE)
         self.pub_ref = self.create_publisher(JointState, topics.REFERENCE, topics.RELIABLE)
         subs = [self.create_subscription(Clock, topics.TICK, self.on_tick, topics.LATCHED)]
         self.gate = None
-        if self.mode == "kinematic":
+        if self.closed_loop:
             subs.append(self.create_subscription(JointState, topics.ESTIMATE, self.on_estimate, topics.RELIABLE))
         if self.explorer:
             subs.append(self.create_subscription(JointState, topics.EXPLORER_COMMAND, self.on_explorer_command,
                                                  topics.RELIABLE))
             self.create_subscription(Float64MultiArray, topics.EXPLORER_CONSTRAINT, self.on_constraint, topics.LATCHED)
         self.lockstep = LockstepParticipant(self, enabled=p["lockstep"], wait_for=subs)
-        if self.mode == "kinematic":
+        if self.closed_loop:
             if p["lockstep"]:
                 self.gate = UpstreamGate(self, [p["upstream"]], lambda stamp: self.try_step())
         self.get_logger().info(f"mode {self.mode}" + (f" ({cfg['space']} space)" if self.mode == "kinematic" else "")
+                               + (f", constraint normal {cfg['constraint_normal']}" if cfg["constraint_normal"] else "")
                                + f", trajectory {self.scenario['trajectory']['type']}")
 
     def on_estimate(self, msg: JointState) -> None:
@@ -102,7 +105,7 @@ class ControllerNode(Node):
             self.get_logger().warn("malformed estimate ignored", throttle_duration_sec=2.0)
             q = None
         if q is not None:
-            self.kin.set_estimate(from_time(msg.header.stamp), q, qd)
+            (self.torque or self.kin).set_estimate(from_time(msg.header.stamp), q, qd)
         if self.gate:
             self.gate.processed(self.gate.upstream[0])
 
@@ -119,6 +122,8 @@ class ControllerNode(Node):
             self.get_logger().warn(f"constraint ignored: {e}")
             space, kind, L = "joint", "none", np.zeros((0, self.spec.n))
         self.constraints.append((space, kind, L))
+        if self.torque is not None:
+            self.torque.add_constraint(space, kind, L)
         self.get_logger().info(f"{space} constraint in force: {kind}, {L.shape[0]} row(s)")
         self.try_step()
 
@@ -185,37 +190,46 @@ class ControllerNode(Node):
             step = self.spec.velocity_limit * self.dt
             q_cmd = np.clip(np.clip(q_explore, self.q_last_cmd - step, self.q_last_cmd + step),
                             self.spec.lower, self.spec.upper)
-            self.q_prev = q_cmd
             self.kin.q_cmd = q_cmd.copy()
+            self.q_last_cmd = q_cmd
+            cmd = joint_state(self.names, t, position=q_cmd)
         else:
             if self.exploring:
                 self.exploring = False
                 self.get_logger().info(f"t={t:.3f} s: task resumed" +
                                        (" with the estimated constraint(s) projected out" if self.constraints else ""))
-            if self.mode == "open_loop":
-                q_cmd = self.open_loop(t)
-            else:
-                q_cmd, event = self.kin.command(t)
-                if event:
-                    self.get_logger().warn(event) if "hold" in event else self.get_logger().info(event)
-            q_cmd = self._project(q_cmd)
-            self.q_prev = q_cmd
-            if self.mode == "kinematic":
-                self.kin.q_cmd = q_cmd.copy()
-        self.q_last_cmd = q_cmd
-        cmd = joint_state(self.names, t, position=q_cmd)
+            cmd = self.command(t)
         cmd.header.stamp = stamp
         self.pub_cmd.publish(cmd)
         self.lockstep.done(stamp, stamp, outputs=self.n_refs)
+
+    def command(self, t: float) -> JointState:
+        """This tick's command of the task (not exploring)."""
+        if self.torque is not None:
+            kind, vals, event = self.torque.command(t)
+            if event:
+                self.get_logger().warn(event) if "hold" in event else self.get_logger().info(event)
+            if kind == "effort":
+                self.q_last_cmd = self.torque.q_est.copy()  # where the arm was seen: the explorer starts there
+                return joint_state(self.names, t, effort=vals)
+            q_cmd = vals
+        elif self.mode == "open_loop":
+            q_cmd = self._project(self.open_loop(t))
+        else:
+            q_cmd, event = self.kin.command(t)
+            if event:
+                self.get_logger().warn(event) if "hold" in event else self.get_logger().info(event)
+            q_cmd = self._project(q_cmd)
+            self.kin.q_cmd = q_cmd.copy()
+        self.q_last_cmd = q_cmd
+        return joint_state(self.names, t, position=q_cmd)
 
     def open_loop(self, t: float) -> np.ndarray:
         """Reference one tick ahead, within joint and velocity limits [rad]."""
         q = self.traj.sample(t + self.dt)[0]
         step = self.spec.velocity_limit * self.dt
-        q = np.clip(q, self.q_prev - step, self.q_prev + step)
-        q = np.clip(q, self.spec.lower, self.spec.upper)
-        self.q_prev = q
-        return q
+        q = np.clip(q, self.q_last_cmd - step, self.q_last_cmd + step)
+        return np.clip(q, self.spec.lower, self.spec.upper)
 
 
 def main(argv=None) -> int:

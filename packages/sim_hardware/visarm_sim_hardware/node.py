@@ -149,9 +149,9 @@ class SimHardwareNode(Node):
     def publish_state(self) -> None:
         """Ground truth of the current time (base pose first, then joints)."""
         t = self.arm.t
-        q, qd, tau = self.arm.state()
-        self.pub_base.publish(pose_stamped(self.arm.base_pose(), t, "world"))
-        self.pub_gt.publish(joint_state(self.names, t, q, qd, tau, frame_id="ground_truth"))
+        q, qd, _ = self.arm.state()
+        self.pub_base.publish(pose_stamped(self.arm.base_pose(), t, "world"))  # effort: the torques applied
+        self.pub_gt.publish(joint_state(self.names, t, q, qd, self.arm.tau_applied, frame_id="ground_truth"))
 
     def publish_tick(self) -> None:
         """Ground truth, events, /clock and the lockstep tick for the current time."""

@@ -42,7 +42,7 @@ from visarm_core.scenario import load_scenario
 from visarm_ros import topics
 from visarm_ros.convert import T_from_pose, from_time, joint_state, pose_from_T, stamp_ns
 from visarm_ros.lockstep import LockstepParticipant, UpstreamGate
-from visarm_ros.node_main import ConfigError, print_cpu_summary, run
+from visarm_ros.node_main import ConfigError, log_at, print_cpu_summary, run
 
 
 def corners_from_msg(msg: PolygonStamped, marker_ids: list[int]) -> dict[int, np.ndarray]:
@@ -178,7 +178,7 @@ class StateEstimatorNode(Node):
         e = self.pipe.add_frame(t, views)
         for line in self.pipe.pop_log():
             level, _, text = line.partition(": ")
-            {"error": self.get_logger().error, "warn": self.get_logger().warn}.get(level, self.get_logger().info)(text)
+            log_at(self.get_logger(), level, text)
         if self.pipe.refined_now:
             self.publish_extrinsics()
             self._save_extrinsics()

@@ -23,7 +23,30 @@ from .model import RobotModel
 from .trajectory import Trajectory
 
 
-class KinematicController:
+class LatestEstimate:
+    """The newest state estimate and whether it is fresh (shared by the kinematic and torque controllers).
+
+    Args:
+        stale_timeout_s: an estimate older than this [s] (image time vs tick time) is stale.
+    """
+
+    def __init__(self, stale_timeout_s: float):
+        self.stale_timeout_s = float(stale_timeout_s)
+        self.t_est = None
+        self.q_est = None
+        self.qd_est = None
+
+    def set_estimate(self, t: float, q: np.ndarray, qd: np.ndarray) -> None:
+        """Latest estimate at image time ``t`` [s]: q [rad], qd [rad/s]."""
+        if self.t_est is None or t >= self.t_est:
+            self.t_est, self.q_est, self.qd_est = t, np.asarray(q, float), np.asarray(qd, float)
+
+    def fresh(self, t: float) -> bool:
+        """Is there an estimate no older than the timeout at tick time ``t`` [s]?"""
+        return self.t_est is not None and t - self.t_est <= self.stale_timeout_s + 1e-9
+
+
+class KinematicController(LatestEstimate):
     """One command per tick from the latest estimate.
 
     Args:
@@ -34,23 +57,13 @@ class KinematicController:
     """
 
     def __init__(self, model: RobotModel, traj: Trajectory, cfg: dict, q_home: np.ndarray):
+        super().__init__(cfg["stale_timeout_s"])
         self.model, self.traj, self.cfg = model, traj, cfg
         self.spec = model.spec
         self.q_hold = np.asarray(q_home, float).copy()
-        self.t_est = None
-        self.q_est = None
-        self.qd_est = None
         self.holding = True
         self.q_cmd = self.q_hold.copy()
         self.dt = 1.0 / cfg["rate_hz"]
-
-    def set_estimate(self, t: float, q: np.ndarray, qd: np.ndarray) -> None:
-        """Latest estimate at image time ``t`` [s]: q [rad], qd [rad/s]."""
-        if self.t_est is None or t >= self.t_est:
-            self.t_est, self.q_est, self.qd_est = t, np.asarray(q, float), np.asarray(qd, float)
-
-    def fresh(self, t: float) -> bool:
-        return self.t_est is not None and t - self.t_est <= self.cfg["stale_timeout_s"] + 1e-9
 
     def qd_ref(self, t: float) -> np.ndarray:
         """Reference joint velocity [rad/s] from the estimate."""

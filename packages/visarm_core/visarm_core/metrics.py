@@ -33,6 +33,19 @@ def tracking_metrics(t: np.ndarray, q_true: np.ndarray, traj, model=None) -> dic
     return out
 
 
+def control_metrics(t: np.ndarray, q_true: np.ndarray, tau_true: np.ndarray, traj, model) -> dict:
+    """Effort and task accuracy: ``sum_sq_torque`` = sum over the samples of ``|tau|^2`` [N^2 m^2]
+    (the applied joint torques), ``task_rms_m`` = RMS end-effector distance to the reference's [m]."""
+    if len(t) == 0:
+        return {"sum_sq_torque": None, "task_rms_m": None, "samples": 0}
+    y = np.array([model.ee_position(q) for q in q_true])
+    y_ref = np.array([model.ee_position(traj.sample(float(x))[0]) for x in t])
+    e = np.linalg.norm(y - y_ref, axis=1)
+    tau = np.asarray(tau_true, float)
+    return {"sum_sq_torque": round(float((tau**2).sum()), 3), "task_rms_m": round(float(np.sqrt(np.mean(e**2))), 6),
+            "task_max_m": round(float(e.max()), 6), "samples": int(len(t))}
+
+
 def camera_metrics(stamps_s: list[float], rate_hz: float, duration_s: float, dropouts: list[dict]) -> dict:
     """Frames received and the rate measured in sim time."""
     s = np.asarray(sorted(stamps_s), float)

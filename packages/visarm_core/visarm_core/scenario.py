@@ -25,7 +25,7 @@ class ScenarioError(ValueError):
 
 
 _REQUIRED = object()
-CONTROLLER_MODES = ("open_loop", "kinematic")
+CONTROLLER_MODES = ("open_loop", "kinematic", "pd_gravity", "classical_id", "projected_id", "projected_osc")
 TRAJECTORY_TYPES = ("sinusoid", "waypoints", "circle", "hold")
 MARKER_DICTIONARIES = ("DICT_4X4_50", "DICT_4X4_100", "DICT_5X5_50", "DICT_6X6_50", "DICT_ARUCO_ORIGINAL")
 
@@ -269,7 +269,9 @@ def validate_scenario(d: Any, source: str = "<scenario>") -> dict:
         s["trajectory"] = _trajectory(f"{source}: trajectory", s["trajectory"], n, s["duration_s"])
         c = _fields(f"{source}: controller", s["controller"] or {},
                     {"mode": "open_loop", "rate_hz": 100.0, "space": "joint", "kp": 4.0, "kd": 0.0,
-                     "max_lead_deg": 5.0, "stale_timeout_s": 0.1})
+                     "max_lead_deg": 5.0, "stale_timeout_s": 0.1, "task_kp": 25.0, "task_kd": 10.0,
+                     "null_kp": 25.0, "null_kd": 10.0, "constraint_normal": None, "contact_force_n": 0.0,
+                     "task": "position"})
         c["mode"] = _str(f"{source}: controller.mode", c["mode"], CONTROLLER_MODES)
         c["space"] = _str(f"{source}: controller.space", c["space"], ("joint", "cartesian"))
         c["rate_hz"] = _num(f"{source}: controller.rate_hz", c["rate_hz"], 1, 1000)
@@ -278,6 +280,14 @@ def validate_scenario(d: Any, source: str = "<scenario>") -> dict:
         c["max_lead_deg"] = _num(f"{source}: controller.max_lead_deg", c["max_lead_deg"], 0, 90, strict_lo=True)
         c["stale_timeout_s"] = _num(f"{source}: controller.stale_timeout_s", c["stale_timeout_s"], 0, 10,
                                     strict_lo=True)
+        for k in ("task_kp", "task_kd", "null_kp", "null_kd"):  # torque modes [1/s^2], [1/s]
+            c[k] = _num(f"{source}: controller.{k}", c[k], 0, 1e4)
+        if c["constraint_normal"] is not None:
+            c["constraint_normal"] = _vec(f"{source}: controller.constraint_normal", c["constraint_normal"], 3)
+            if sum(x * x for x in c["constraint_normal"]) < 1e-12:
+                raise ScenarioError(f"{source}: controller.constraint_normal: must be non-zero")
+        c["task"] = _str(f"{source}: controller.task", c["task"], ("position", "pose"))
+        c["contact_force_n"] = _num(f"{source}: controller.contact_force_n", c["contact_force_n"], 0, 1000)
         s["controller"] = c
         x = _fields(f"{source}: exploration", s["exploration"] or {},
                     {"on_contact": False, "space": "both", "joint_amplitude_deg": 5.0, "joint_mixed_moves": 28,

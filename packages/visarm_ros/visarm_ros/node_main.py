@@ -23,6 +23,17 @@ class ConfigError(ValueError):
     """A node's parameters are invalid (message names the parameter)."""
 
 
+def log_at(logger, level: str, text: str) -> None:
+    """Log ``text`` at ``level`` (error|warn|info). One call site per severity: rclpy refuses a
+    call site whose severity changes between calls ("Logger severity cannot be changed")."""
+    if level == "error":
+        logger.error(text)
+    elif level == "warn":
+        logger.warning(text)
+    else:
+        logger.info(text)
+
+
 def print_cpu_summary(label: str, samples_ms: list[float], unit: str = "frames") -> None:
     """One line of per-frame CPU statistics at shutdown (printed: the ROS logger may be gone)."""
     if samples_ms:
