@@ -149,6 +149,12 @@ def cmd_run(a) -> int:
             lock.release()
     wall = time.monotonic() - t0
     bad = {n: c for n, c in codes.items() if c not in (0, None) and not (code and n != "sim_hardware" and c < 0)}
+    if code == 0:
+        hung = {n: c for n, c in bad.items() if teardown_hang(n, c)}
+        for n, c in hung.items():
+            print(f"warning: {n} hung after the scenario was complete ({'its teardown watchdog ended it' if c == -signal.SIGALRM else 'killed'}"
+                  f"; stacks in {run_dir / 'nodes.log'}); its outputs were recorded", file=sys.stderr)
+        bad = {n: c for n, c in bad.items() if n not in hung}
     if code == 0 and bad:
         print("error: node(s) did not exit cleanly: " + ", ".join(f"{n} (exit {c})" for n, c in bad.items()),
               file=sys.stderr)
@@ -248,6 +254,14 @@ def cmd_topics(a) -> int:
 
     print(markdown_table())
     return 0
+
+
+def teardown_hang(name: str, code: int) -> bool:
+    """A pipeline node that ended by its teardown watchdog (-SIGALRM) or had to be killed while the
+    supervisor stopped a *completed* run: the middleware's shutdown hung (rare, holds the GIL) after
+    the node's work was done and recorded. Not for the recorder (its bag would be incomplete) or
+    the simulator (it ends the scenario)."""
+    return name not in ("recorder", "sim_hardware") and code in (-signal.SIGALRM, -signal.SIGKILL)
 
 
 def cmd_bench(a) -> int:

@@ -179,6 +179,13 @@ class Supervisor:
             alive = [c for c in children if c.proc.poll() is None]
             if not alive:
                 break
+            if sig == signal.SIGKILL:  # first the stacks of whatever blocks it (faulthandler, no GIL needed)
+                for c in alive:
+                    try:
+                        os.kill(c.proc.pid, signal.SIGUSR1)
+                    except ProcessLookupError:
+                        pass
+                time.sleep(0.5)
             for c in alive:
                 try:
                     os.killpg(c.proc.pid, sig)

@@ -69,7 +69,16 @@ class Graph:
         return p.read_text() if p.exists() else ""
 
     def stop(self) -> dict[str, int]:
+        """Stop every node; exit codes. A node ended by its teardown watchdog (-SIGALRM: it had finished
+        and only the middleware's teardown hung, see visarm_ros.node_main) counts as clean, with a warning."""
+        import signal
+        import warnings
+
         codes = self.sup.stop_all()
+        for n, c in codes.items():
+            if c == -signal.SIGALRM:
+                warnings.warn(f"{n}: DDS teardown hung; ended by its watchdog after its work was done")
+                codes[n] = 0
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.shutdown(context=self.ctx)

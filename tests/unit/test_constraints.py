@@ -94,3 +94,23 @@ def test_project_step_respects_the_constraint_and_never_grows_the_step():
             assert np.array_equal(u, dq)  # moving away from a unilateral constraint is free
         else:
             assert abs(Lq[0] @ u) < 1e-9
+
+
+def test_project_step_with_a_gap_reaches_the_surface_then_slides():
+    from visarm_core.constraints import project_step
+
+    rng = np.random.default_rng(9)
+    for _ in range(50):
+        Lq = rng.normal(size=(1, 7))
+        dq = rng.normal(size=7)
+        gap = abs(rng.normal()) * abs(Lq[0] @ dq)
+        u = project_step(dq, Lq, True, gap=[gap])
+        if Lq[0] @ dq >= -gap:
+            assert np.array_equal(u, dq)  # off the surface: free while it does not cross it
+        else:
+            assert abs(Lq[0] @ u + gap) < 1e-9  # stops exactly on the surface
+            assert np.linalg.norm(u) <= np.linalg.norm(dq) + 1e-12
+    # two surfaces (a corner): both respected
+    Lq = np.array([[1.0, 0.2, 0, 0], [0.3, 1.0, 0, 0]])
+    u = project_step(np.array([-1.0, -1.0, 0.5, 0.0]), Lq, True)
+    assert np.all(Lq @ u >= -1e-9)

@@ -26,7 +26,11 @@ joint and velocity limits); after each exploration the published constraint
 (``/constraint_explorer/constraint``) is applied to every later command step
 ``dq``: ``P dq`` with ``P = I - Lq^+ Lq`` (``Lq = L`` in joint space, ``L J(q)``
 in Cartesian space) whenever ``dq`` would violate it — unilateral: only when
-it pushes into the constraint, so moving away from a surface is free.
+it pushes into the constraint, so moving away from a surface is free. The
+surface is where the exploration ended (its hold pose): a unilateral
+constraint acts only on it — a step approaching it stops on it and slides
+(a circle cut by a table gets a flat side); once the arm has moved off the
+surface its commands are free again until they would cross it.
 Core: :mod:`visarm_core.kinematic_control`, :func:`visarm_core.constraints.project_step`.
 """
 from __future__ import annotations
@@ -49,6 +53,9 @@ from visarm_ros import topics
 from visarm_ros.convert import from_time, joint_state, parse_constraint, stamp_ns
 from visarm_ros.lockstep import LockstepParticipant, UpstreamGate
 from visarm_ros.node_main import ConfigError, run
+
+
+GAP_RECOVERY = {"joint": np.radians(0.1), "cartesian": 0.001}  # [rad], [m] per tick
 
 
 class ControllerNode(Node):
@@ -77,7 +84,7 @@ class ControllerNode(Node):
         self.pending = None  # tick waiting for the estimator / the explorer (lockstep)
         self.explorer = bool(p["explorer"])
         self.explorer_cmds: dict[int, JointState] = {}  # tick ns -> the explorer's command for it
-        self.constraints: list[tuple[str, str, np.ndarray]] = []  # (space, kind, L) in force
+        self.constraints: list[tuple] = []  # (space, kind, L, a point on the surface) in force
         self.exploring = False
         self.pub_cmd = self.create_publisher(JointState, topics.JOINT_COMMANDS, topics.RELIABLE)
         self.pub_ref = self.create_publisher(JointState, topics.REFERENCE, topics.RELIABLE)
@@ -121,7 +128,8 @@ class ControllerNode(Node):
         except ValueError as e:
             self.get_logger().warn(f"constraint ignored: {e}")
             space, kind, L = "joint", "none", np.zeros((0, self.spec.n))
-        self.constraints.append((space, kind, L))
+        x = self.q_last_cmd if space == "joint" else self.model.ee_position(self.q_last_cmd)
+        self.constraints.append((space, kind, L, x))  # x: on the surface (the explorer ends at its hold pose)
         if self.torque is not None:
             self.torque.add_constraint(space, kind, L)
         self.get_logger().info(f"{space} constraint in force: {kind}, {L.shape[0]} row(s)")
@@ -149,11 +157,18 @@ class ControllerNode(Node):
         if not self.constraints:
             return q_cmd
         dq = q_cmd - self.q_last_cmd
-        for space, kind, L in self.constraints:
+        for space, kind, L, x0 in self.constraints:
             if kind == "none" or not L.size:
                 continue
-            Lq = L if space == "joint" else L @ self.model.frame_jacobian(self.q_last_cmd, self.spec.ee_link)[:3]
-            dq = project_step(dq, Lq, kind == "unilateral")
+            if space == "joint":
+                Lq, x = L, self.q_last_cmd
+            else:
+                Lq = L @ self.model.frame_jacobian(self.q_last_cmd, self.spec.ee_link)[:3]
+                x = self.model.ee_position(self.q_last_cmd)
+            # how far the command is from the surface: a step reaches it, then slides (off it: free);
+            # a command found inside is brought back by at most GAP_RECOVERY per tick
+            gap = np.maximum(L @ (x - x0), -GAP_RECOVERY[space])
+            dq = project_step(dq, Lq, kind == "unilateral", gap=gap)
         return self.q_last_cmd + dq
 
     def on_tick(self, msg: Clock) -> None:

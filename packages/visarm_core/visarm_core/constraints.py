@@ -189,12 +189,30 @@ def blocked_velocity(v_cmd: np.ndarray, L: np.ndarray, unilateral: bool) -> np.n
     return np.array(out)
 
 
-def project_step(dq: np.ndarray, Lq: np.ndarray, unilateral: bool, eps: float = 1e-12) -> np.ndarray:
-    """A joint step [rad] made to respect the constraint ``Lq dq = 0`` (``>= 0`` if unilateral):
-    ``P dq`` with ``P = I - Lq^+ Lq`` when it would violate it, else ``dq`` unchanged (a step
-    away from a unilateral surface is free). ``Lq``: k x n (joint space ``L``; Cartesian ``L J``)."""
+def project_step(dq: np.ndarray, Lq: np.ndarray, unilateral: bool, gap=None, eps: float = 1e-12) -> np.ndarray:
+    """A joint step [rad] made to respect the constraint ``Lq dq = 0`` (``>= -gap`` if unilateral):
+    ``dq - Lq^+ (Lq dq + gap)`` on the rows it would violate, else ``dq`` unchanged (a step away from
+    a unilateral surface is free). ``Lq``: k x n (joint space ``L``; Cartesian ``L J``).
+
+    ``gap`` (k, unilateral only; default 0): how far the current command is from the surface along
+    each row ([rad] or [m], ``L (x - x_surface)``): a step may approach the surface by that much
+    and then slides along it, so the projection applies only on the surface — off it (the arm has
+    moved away from a unilateral surface) commands are free until they would cross it again.
+    """
     dq = np.asarray(dq, float)
     Lq = np.atleast_2d(Lq)
-    if Lq.size == 0 or (unilateral and np.all(Lq @ dq >= -eps)):
+    if Lq.size == 0:
         return dq
-    return dq - np.linalg.pinv(Lq) @ (Lq @ dq)
+    if not unilateral:
+        return dq - np.linalg.pinv(Lq) @ (Lq @ dq)
+    g = np.zeros(len(Lq)) if gap is None else np.asarray(gap, float).reshape(len(Lq))
+    active = np.zeros(len(Lq), bool)
+    out = dq
+    for _ in range(len(Lq)):  # active set: rows it would violate slide along their surface
+        bad = (Lq @ out < -g - 1e-9 - eps) & ~active
+        if not np.any(bad):
+            break
+        active |= bad
+        A = Lq[active]
+        out = dq - np.linalg.pinv(A) @ (A @ dq + g[active])
+    return out

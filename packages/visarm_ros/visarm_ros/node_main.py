@@ -7,9 +7,7 @@ naming the problem and exits with status 2 — no traceback wall.
 """
 from __future__ import annotations
 
-import os
 import sys
-import threading
 from typing import Callable
 
 import rclpy
@@ -44,16 +42,23 @@ def print_cpu_summary(label: str, samples_ms: list[float], unit: str = "frames")
               f"p95 {np.percentile(a, 95):.2f} ms")
 
 
-def _exit_soon(code: int, after_s: float = 3.0) -> None:
-    """Guarantee the process ends: a library stuck in teardown must not leave it hanging."""
-    def bail():
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(code)
+TEARDOWN_S = 4.0  # [s] the DDS teardown gets this long before the kernel ends the process
 
-    t = threading.Timer(after_s, bail)
-    t.daemon = True
-    t.start()
+
+def _teardown_watchdog() -> None:
+    """Guarantee the process ends once its work is done, even if the middleware's teardown blocks.
+
+    A Python timer cannot do it: the observed hang (rare, in the Fast DDS participant's destruction)
+    holds the GIL. Both guards here need no GIL: faulthandler's C thread prints every thread's stack
+    (the diagnosis lands in the node's log), then SIGALRM's default action ends the process; the
+    supervisor reports that exit (-SIGALRM) as a teardown hang of a node whose work was complete.
+    """
+    import faulthandler
+    import signal
+
+    faulthandler.dump_traceback_later(TEARDOWN_S - 0.5, exit=False)
+    signal.signal(signal.SIGALRM, signal.SIG_DFL)
+    signal.alarm(int(TEARDOWN_S))
 
 
 def _drain(node: Node, timeout_s: float = 1.0) -> None:
@@ -69,6 +74,10 @@ def _drain(node: Node, timeout_s: float = 1.0) -> None:
 
 def run(make_node: Callable[[], Node], argv: list[str] | None = None) -> int:
     """Create the node with ``make_node`` and spin it; return the exit code."""
+    import faulthandler
+    import signal
+
+    faulthandler.register(signal.SIGUSR1, all_threads=True)  # the supervisor asks for stacks before SIGKILL
     node = None
     code = 0
     rclpy.init(args=argv if argv is not None else sys.argv)  # Jazzy's init is not a context manager
@@ -88,12 +97,13 @@ def run(make_node: Callable[[], Node], argv: list[str] | None = None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        _exit_soon(code)
         if node is not None:
             close = getattr(node, "close", None)
             if close:
                 close()  # the node's own results (a bag's summary, CPU statistics) are written here
             _drain(node)
+            sys.stdout.flush()
+            _teardown_watchdog()  # from here on only the middleware's teardown is left
             node.destroy_node()  # releases the DDS participant's shared-memory segments
         rclpy.try_shutdown()
     return code
