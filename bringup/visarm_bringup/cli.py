@@ -127,6 +127,10 @@ def cmd_run(a) -> int:
         start_nodes(sup, nodes, params_file)
         timeout = a.timeout if a.timeout else max(300.0, 30.0 * scenario["duration_s"])
         rc = sup.wait_for_exit("sim_hardware", timeout=timeout, stop=stop)
+        if rc is not None and teardown_hang("sim_hardware", rc):
+            print("warning: sim_hardware's DDS teardown hung after the scenario ended; its watchdog ended it",
+                  file=sys.stderr)
+            rc = 0
         if rc == 0:
             time.sleep(a.drain)  # let the recorder receive the last messages in flight
         if stop.is_set():
@@ -152,8 +156,9 @@ def cmd_run(a) -> int:
     if code == 0:
         hung = {n: c for n, c in bad.items() if teardown_hang(n, c)}
         for n, c in hung.items():
-            print(f"warning: {n} hung after the scenario was complete ({'its teardown watchdog ended it' if c == -signal.SIGALRM else 'killed'}"
-                  f"; stacks in {run_dir / 'nodes.log'}); its outputs were recorded", file=sys.stderr)
+            how = "its teardown watchdog ended it" if c == -signal.SIGALRM else "killed"
+            print(f"warning: {n} hung after the scenario was complete ({how}; stacks in {run_dir / 'nodes.log'}); "
+                  "its outputs were recorded", file=sys.stderr)
         bad = {n: c for n, c in bad.items() if n not in hung}
     if code == 0 and bad:
         print("error: node(s) did not exit cleanly: " + ", ".join(f"{n} (exit {c})" for n, c in bad.items()),
@@ -257,11 +262,13 @@ def cmd_topics(a) -> int:
 
 
 def teardown_hang(name: str, code: int) -> bool:
-    """A pipeline node that ended by its teardown watchdog (-SIGALRM) or had to be killed while the
-    supervisor stopped a *completed* run: the middleware's shutdown hung (rare, holds the GIL) after
-    the node's work was done and recorded. Not for the recorder (its bag would be incomplete) or
-    the simulator (it ends the scenario)."""
-    return name not in ("recorder", "sim_hardware") and code in (-signal.SIGALRM, -signal.SIGKILL)
+    """Did ``name`` hang only after its work was done? -SIGALRM: its teardown watchdog ended it (armed
+    once its outputs are written, see visarm_ros.node_main) — any node. -SIGKILL while the supervisor
+    stopped a *completed* run: a pipeline node that ignored SIGINT and SIGTERM; its outputs were already
+    recorded (not the recorder: its bag would be incomplete; not the simulator: it ends by itself)."""
+    if code == -signal.SIGALRM:
+        return True
+    return name not in ("recorder", "sim_hardware") and code == -signal.SIGKILL
 
 
 def cmd_bench(a) -> int:
