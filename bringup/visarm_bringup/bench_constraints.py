@@ -226,3 +226,101 @@ def markdown(r: dict) -> str:
           "4.18 (2.07) deg, 1/10 signs wrong each; joint space ~15 deg, 1 of 3 signs reversed. Targets: 3D <= 1.0 "
           "deg mean and 10/10 signs; joint space <= 3 deg, signs right, two simultaneous constraints recovered.", ""]
     return "\n".join(L)
+
+
+# ---------------------------------------------------------------- task adaptation (live graph)
+TASK_SCENARIO = Path(__file__).resolve().parents[2] / "config" / "scenarios" / "circle_table.yaml"
+
+
+def task_adaptation_from_bag(bag: Path, s: dict, from_s: float | None = None) -> dict:
+    """The circle-cut-by-a-table run of a bag: when the exploration handed back, the constraint it
+    found, and (from the end of the resume on, or from ``from_s`` [s]) the path error to the ideal
+    circle with a flat side and how deep the commands reach into the table."""
+    from visarm_core.bag import read_bag
+    from visarm_core.metrics import flat_side_metrics
+    from visarm_core.robots import WIPER_RADIUS
+    from visarm_core.trajectory import make_trajectory
+    from visarm_ros import topics
+    from visarm_ros.convert import parse_constraint
+
+    model = RobotModel(get_robot(s["robot"]))
+    traj = make_trajectory(s, model)
+    gt, cmd, explore_t, constraint = {}, {}, [], None
+    for m in read_bag(bag, [topics.GT_JOINTS, topics.JOINT_COMMANDS, topics.EXPLORER_COMMAND,
+                            topics.EXPLORER_CONSTRAINT]):
+        if m.topic == topics.EXPLORER_CONSTRAINT:
+            constraint = parse_constraint(m.msg)
+            continue
+        t = round(m.msg.header.stamp.sec + m.msg.header.stamp.nanosec * 1e-9, 3)
+        if m.topic == topics.GT_JOINTS:
+            gt.setdefault(t, np.array(m.msg.position))
+        elif m.topic == topics.JOINT_COMMANDS and len(m.msg.position):
+            cmd[t] = np.array(m.msg.position)
+        elif m.topic == topics.EXPLORER_COMMAND and m.msg.header.frame_id.startswith("explore"):
+            explore_t.append(t)
+    out = {"explored": bool(explore_t), "constraint": None}
+    if constraint is not None:
+        space, kind, L, conf = constraint
+        n_true = np.asarray(s["environment"]["surfaces"][0]["normal"], float)
+        out["constraint"] = {"space": space, "kind": kind, "L": np.round(L, 4).tolist(), "confidence": round(conf, 3),
+                             "error_deg": round(float(subspace_error_deg(n_true[None, :], L)), 3) if L.size else None}
+    if from_s is None and not explore_t:
+        return out
+    from visarm_controller.node import RESUME_S
+
+    t0 = from_s if from_s is not None else max(explore_t) + RESUME_S
+    ts = [t for t in sorted(gt) if t >= t0 and t in cmd]
+    surf = s["environment"]["surfaces"][0]
+    out["from_s"] = t0
+    out.update(flat_side_metrics(np.array([model.ee_position(gt[t]) for t in ts]),
+                                 np.array([model.ee_position(traj.sample(t)[0]) for t in ts]),
+                                 np.array([model.ee_position(cmd[t]) for t in ts]), surf["point"], surf["normal"],
+                                 offset=WIPER_RADIUS if s["robot"] == "iiwa_wiper" else 0.0))
+    return out
+
+
+def run_task_bench(quick: bool, json_path: Path | None, md_path: Path | None) -> dict:
+    """``visarm bench task``: the circle cut by a table on the live graph, with the online adaptation
+    (contact -> exploration -> flat side) and, side by side, without it (the same commands pushing on)."""
+    import tempfile
+
+    import yaml
+
+    from .bench import write_report
+    from .bench_contact import run_trial
+
+    s = validate_scenario(yaml.safe_load(TASK_SCENARIO.read_text()), str(TASK_SCENARIO))
+    report = {"date": time.strftime("%Y-%m-%d %H:%M"), "scenario": s["name"]}
+    with tempfile.TemporaryDirectory(prefix="visarm_bench_task_") as tmp:
+        t0 = time.monotonic()
+        m, bag = run_trial(TASK_SCENARIO, None, Path(tmp))
+        report["adapted"] = dict(task_adaptation_from_bag(bag, s), contacts=m["contacts"])
+        print(f"  adapted: {report['adapted']}  ({time.monotonic() - t0:.0f} s)", flush=True)
+        if not quick:
+            plain = dict(yaml.safe_load(TASK_SCENARIO.read_text()), name="circle_table_no_adaptation")
+            plain["exploration"] = dict(plain["exploration"], on_contact=False)
+            p = Path(tmp) / "circle_table_no_adaptation.yaml"
+            p.write_text(yaml.safe_dump(plain))
+            m2, bag2 = run_trial(p, None, Path(tmp))
+            # no exploration: judged over the same window as the adapted run
+            ta = task_adaptation_from_bag(bag2, validate_scenario(plain), report["adapted"].get("from_s", 0.0))
+            report["not_adapted"] = dict(ta, contacts=m2["contacts"])
+            print(f"  not adapted: {report['not_adapted']}", flush=True)
+    a, b = report["adapted"], report.get("not_adapted")
+    c = a.get("constraint") or {}
+    L = ["# visarm bench task (circle cut by a table, live graph, on estimates)", "",
+         f"Scenario `{s['name']}`: the reference dips {a.get('reference_depth_max_m', 0) * 1e3:.0f} mm into the table.",
+         "", "| run | constraint (error) | path RMS to the ideal flat-sided circle [mm] | max [mm] "
+         "| commands into the table, max (RMS) [mm] |", "|---|---|---:|---:|---:|"]
+    for name, r in (("adapted (ours)", a), ("not adapted", b)):
+        if not r or "path_rms_m" not in r:
+            continue
+        cc = r.get("constraint") or {}
+        con = f"{cc.get('kind')} L={cc.get('L')} ({cc.get('error_deg')} deg)" if cc else "none"
+        L.append(f"| {name} | {con} | {r['path_rms_m'] * 1e3:.1f} | {r['path_max_m'] * 1e3:.1f} | "
+                 f"{r['command_depth_max_m'] * 1e3:.1f} ({r['command_depth_rms_m'] * 1e3:.1f}) |")
+    L += ["", f"Evaluated from {a.get('from_s', 0):.1f} s (exploration handed back + the gentle resume) to the end. "
+          f"Contacts: {a['contacts']['detected']}/{len(a['contacts']['events_s'])} detected, latency "
+          f"{a['contacts']['latency_ms_median']} ms. Constraint error {c.get('error_deg')} deg."]
+    return write_report(report, "\n".join(L) + "\n", json_path, md_path)
+

@@ -4,7 +4,7 @@
     visarm up [SCENARIO.yaml] [--nodes a,b,...] [--params FILE] [--lockstep]
     visarm check SCENARIO.yaml ...      validate scenario files
     visarm topics                       print the topic table
-    visarm bench estimation|contact|constraints|control [--quick]   the benchmarks
+    visarm bench estimation|contact|constraints|task|control [--quick]   the benchmarks
     visarm replay BAG.mcap [--method M] [--set NAME=VALUE] [--metrics OUT.json] [--plots DIR]
     visarm play BAG.mcap [--rate R] [--loop] [--start-offset S] [--topics a,b] [--remap old:=new]
 
@@ -288,6 +288,10 @@ def cmd_bench(a) -> int:
         from .bench_contact import run_contact_bench
 
         run_contact_bench(a.quick, *out)
+    elif a.what == "task":
+        from .bench_constraints import run_task_bench
+
+        run_task_bench(a.quick, *out)
     elif a.what == "control":
         from .bench_control import run_control_bench
 
@@ -422,10 +426,10 @@ def build_parser() -> argparse.ArgumentParser:
                     help="wait up to S seconds for every topic to have a subscriber before playing")
     pl.set_defaults(func=cmd_play)
     b = sub.add_parser("bench", help="benchmarks (figures and ratios against baselines)")
-    b.add_argument("what", choices=("estimation", "contact", "constraints", "control"))
+    b.add_argument("what", choices=("estimation", "contact", "constraints", "task", "control"))
     b.add_argument("--quick", action="store_true", help="smoke run (estimation: 3 short trajectories; "
                                                         "contact: one 25 s push trial; constraints: 2 plane trials; "
-                                                        "control: wall slide only)")
+                                                        "control: wall slide only; task: the adapted run only)")
     b.add_argument("--json", metavar="OUT.json", help="default bringup/results/<bench>.json")
     b.add_argument("--report", metavar="OUT.md", help="default bringup/results/<bench>.md")
     b.add_argument("--no-closed-loop", action="store_true", help="skip the closed-loop runs")

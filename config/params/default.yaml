@@ -43,4 +43,3 @@
 /constraint_explorer:
   ros__parameters:
     start_delay_s: 0.3        # [s] hold before the first exploratory move
-    cooldown_s: 2.0           # [s] contacts this soon after an exploration do not start another

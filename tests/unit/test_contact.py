@@ -125,3 +125,17 @@ def test_same_joint_rule_ignores_cross_talk_split_over_joints():
     assert det.update(0.0, np.array([0.0, 0.3]), np.array([0.1, 0.0])) is None
     ev = det.update(0.1, np.array([0.3, 0.0]), np.array([0.1, 0.0]))
     assert ev is not None and ev["joints"] == [0]
+
+
+def test_flat_side_metrics():
+    from visarm_core.metrics import flat_side_metrics
+
+    th = np.linspace(0, 2 * np.pi, 200)
+    ref = np.c_[0.1 * np.cos(th), np.zeros_like(th), 0.5 + 0.1 * np.sin(th)]
+    ideal = ref.copy()
+    ideal[:, 2] = np.maximum(ideal[:, 2], 0.45)
+    m = flat_side_metrics(ideal, ref, ideal, [0, 0, 0.44], [0, 0, 1], offset=0.01)
+    assert m["path_rms_m"] < 1e-12 and m["command_depth_max_m"] < 1e-12
+    assert abs(m["reference_depth_max_m"] - 0.05) < 1e-3
+    m = flat_side_metrics(ref, ref, ref, [0, 0, 0.44], [0, 0, 1], offset=0.01)  # ignoring the table
+    assert abs(m["path_max_m"] - 0.05) < 1e-3 and abs(m["command_depth_max_m"] - 0.05) < 1e-3

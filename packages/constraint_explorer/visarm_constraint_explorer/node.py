@@ -48,7 +48,7 @@ class ConstraintExplorerNode(Node):
     def __init__(self):
         super().__init__("constraint_explorer")
         p = {k: self.declare_parameter(k, v).value for k, v in {
-            "scenario": "", "lockstep": True, "start_delay_s": 0.3, "cooldown_s": 2.0,
+            "scenario": "", "lockstep": True, "start_delay_s": 0.3,
             "upstream": ["state_estimator", "contact_detector"]}.items()}
         if not p["scenario"]:
             raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
@@ -190,7 +190,7 @@ class ConstraintExplorerNode(Node):
             if self.todo:
                 self._start(t, q_hold)
             else:
-                self.cooldown_until = t + self.p["cooldown_s"]
+                self.cooldown_until = t + self.p["repeat_after_s"]
                 self.get_logger().info("exploration done: control back to the controller")
 
     def _start(self, t0: float, q_hold: np.ndarray) -> None:

@@ -16,7 +16,9 @@ Modes (``controller.mode`` in the scenario):
   extrapolates); it resumes by itself when fresh estimates return.
 
 Every tick the node publishes the reference (``/controller/reference``; the
-explorer's command while it explores) and a command (``/arm/joint_commands``)
+explorer's command while it explores; with a constraint in force, the task's
+reference less what the projection took away — a known surface is not a new
+contact) and a command (``/arm/joint_commands``)
 stamped with the tick time.
 
 With ``explorer: true`` (the bringup sets it when the node set has the
@@ -30,7 +32,9 @@ it pushes into the constraint, so moving away from a surface is free. The
 surface is where the exploration ended (its hold pose): a unilateral
 constraint acts only on it — a step approaching it stops on it and slides
 (a circle cut by a table gets a flat side); once the arm has moved off the
-surface its commands are free again until they would cross it.
+surface its commands are free again until they would cross it. Back from an
+exploration, the commands approach the task at ``RESUME_SPEED`` of the
+velocity limits for ``RESUME_S``.
 Core: :mod:`visarm_core.kinematic_control`, :func:`visarm_core.constraints.project_step`.
 """
 from __future__ import annotations
@@ -56,6 +60,7 @@ from visarm_ros.node_main import ConfigError, run
 
 
 GAP_RECOVERY = {"joint": np.radians(0.1), "cartesian": 0.001}  # [rad], [m] per tick
+RESUME_S, RESUME_SPEED = 2.0, 0.2  # after an exploration: [s] at this fraction of the velocity limits
 
 
 class ControllerNode(Node):
@@ -86,6 +91,7 @@ class ControllerNode(Node):
         self.explorer_cmds: dict[int, JointState] = {}  # tick ns -> the explorer's command for it
         self.constraints: list[tuple] = []  # (space, kind, L, a point on the surface) in force
         self.exploring = False
+        self.resume_until = -1.0  # [s] the gentle approach back to the task ends then
         self.pub_cmd = self.create_publisher(JointState, topics.JOINT_COMMANDS, topics.RELIABLE)
         self.pub_ref = self.create_publisher(JointState, topics.REFERENCE, topics.RELIABLE)
         subs = [self.create_subscription(Clock, topics.TICK, self.on_tick, topics.LATCHED)]
@@ -194,10 +200,6 @@ class ControllerNode(Node):
         stamp, self.pending, self.last_tick = self.pending, None, ns
         t = from_time(stamp)
         q_des, qd_des = self.traj.sample(t)
-        if q_explore is not None:  # the desired motion is the explorer's (the contact detector compares to it)
-            q_des, qd_des = q_explore, (q_explore - self.q_last_cmd) / self.dt
-        self.pub_ref.publish(joint_state(self.names, t, q_des, qd_des, frame_id="reference"))
-        self.n_refs += 1
         if q_explore is not None:  # the explorer holds the command stream
             if not self.exploring:
                 self.get_logger().info(f"t={t:.3f} s: constraint explorer takes over the commands")
@@ -205,39 +207,55 @@ class ControllerNode(Node):
             step = self.spec.velocity_limit * self.dt
             q_cmd = np.clip(np.clip(q_explore, self.q_last_cmd - step, self.q_last_cmd + step),
                             self.spec.lower, self.spec.upper)
+            # the desired motion is the explorer's (the contact detector compares the estimates to it)
+            q_des, qd_des = q_explore, (q_explore - self.q_last_cmd) / self.dt
             self.kin.q_cmd = q_cmd.copy()
             self.q_last_cmd = q_cmd
             cmd = joint_state(self.names, t, position=q_cmd)
         else:
             if self.exploring:
                 self.exploring = False
+                self.resume_until = t + RESUME_S
                 self.get_logger().info(f"t={t:.3f} s: task resumed" +
                                        (" with the estimated constraint(s) projected out" if self.constraints else ""))
-            cmd = self.command(t)
+            cmd, adjust = self.command(t)
+            # what the controller gave up for the constraints (and the gentle resume) is not desired motion:
+            # a known surface must not look like a new contact
+            q_des = q_des + adjust
+        self.pub_ref.publish(joint_state(self.names, t, q_des, qd_des, frame_id="reference"))
+        self.n_refs += 1
         cmd.header.stamp = stamp
         self.pub_cmd.publish(cmd)
         self.lockstep.done(stamp, stamp, outputs=self.n_refs)
 
-    def command(self, t: float) -> JointState:
-        """This tick's command of the task (not exploring)."""
+    def command(self, t: float) -> tuple[JointState, np.ndarray]:
+        """This tick's command of the task (not exploring), and how far the constraints and the resume
+        limit moved a position command from the task's own [rad]."""
+        zero = np.zeros(self.spec.n)
         if self.torque is not None:
             kind, vals, event = self.torque.command(t)
             if event:
                 self.get_logger().warn(event) if "hold" in event else self.get_logger().info(event)
             if kind == "effort":
                 self.q_last_cmd = self.torque.q_est.copy()  # where the arm was seen: the explorer starts there
-                return joint_state(self.names, t, effort=vals)
-            q_cmd = vals
-        elif self.mode == "open_loop":
-            q_cmd = self._project(self.open_loop(t))
+                return joint_state(self.names, t, effort=vals), zero
+            self.q_last_cmd = vals
+            return joint_state(self.names, t, position=vals), zero
+        if self.mode == "open_loop":
+            q_raw = self.open_loop(t)
         else:
-            q_cmd, event = self.kin.command(t)
+            q_raw, event = self.kin.command(t)
             if event:
                 self.get_logger().warn(event) if "hold" in event else self.get_logger().info(event)
-            q_cmd = self._project(q_cmd)
+        q_cmd = q_raw
+        if t < self.resume_until:  # back from an exploration: approach the task gently
+            step = RESUME_SPEED * self.spec.velocity_limit * self.dt
+            q_cmd = np.clip(q_cmd, self.q_last_cmd - step, self.q_last_cmd + step)
+        q_cmd = self._project(q_cmd)
+        if self.mode == "kinematic":
             self.kin.q_cmd = q_cmd.copy()
         self.q_last_cmd = q_cmd
-        return joint_state(self.names, t, position=q_cmd)
+        return joint_state(self.names, t, position=q_cmd), q_cmd - q_raw
 
     def open_loop(self, t: float) -> np.ndarray:
         """Reference one tick ahead, within joint and velocity limits [rad]."""

@@ -46,6 +46,27 @@ def control_metrics(t: np.ndarray, q_true: np.ndarray, tau_true: np.ndarray, tra
             "task_max_m": round(float(e.max()), 6), "samples": int(len(t))}
 
 
+def flat_side_metrics(y_true: np.ndarray, y_ref: np.ndarray, y_cmd: np.ndarray, point, normal,
+                      offset: float = 0.0) -> dict:
+    """A reference cut by a surface vs the ideal path "with a flat side".
+
+    The ideal path is the reference with every point below the surface lifted onto it:
+    ``y_ideal = y_ref + n max(0, offset - n (y_ref - point))`` (``offset`` [m]: the end effector's
+    height above the surface when touching, e.g. a tip sphere's radius). Returns the RMS and max
+    distance of the true path to it [m] and how deep the *commands* ``y_cmd`` [m] reach into the
+    surface (the controller pushing into it; 0 when it respects the surface).
+    """
+    n = np.asarray(normal, float) / np.linalg.norm(normal)
+    h_ref = (np.asarray(y_ref) - point) @ n - offset
+    ideal = np.asarray(y_ref) + np.maximum(0.0, -h_ref)[:, None] * n
+    e = np.linalg.norm(np.asarray(y_true) - ideal, axis=1)
+    depth = np.maximum(0.0, -((np.asarray(y_cmd) - point) @ n - offset))
+    return {"path_rms_m": round(float(np.sqrt(np.mean(e**2))), 6), "path_max_m": round(float(e.max()), 6),
+            "command_depth_max_m": round(float(depth.max()), 6),
+            "command_depth_rms_m": round(float(np.sqrt(np.mean(depth**2))), 6),
+            "reference_depth_max_m": round(float(max(0.0, -h_ref.min())), 6), "samples": int(len(e))}
+
+
 def camera_metrics(stamps_s: list[float], rate_hz: float, duration_s: float, dropouts: list[dict]) -> dict:
     """Frames received and the rate measured in sim time."""
     s = np.asarray(sorted(stamps_s), float)

@@ -292,7 +292,7 @@ def validate_scenario(d: Any, source: str = "<scenario>") -> dict:
         x = _fields(f"{source}: exploration", s["exploration"] or {},
                     {"on_contact": False, "space": "both", "joint_amplitude_deg": 5.0, "joint_mixed_moves": 28,
                      "cartesian_amplitude_m": 0.05, "cartesian_grid": 8, "move_s": 0.3, "settle_s": 0.3,
-                     "rest_s": 0.3})
+                     "rest_s": 0.3, "repeat_after_s": 2.0})
         if not isinstance(x["on_contact"], bool):
             raise ScenarioError(f"{source}: exploration.on_contact: expected true or false, got {x['on_contact']!r}")
         x["space"] = _str(f"{source}: exploration.space", x["space"], ("both", "joint", "cartesian"))
@@ -304,6 +304,7 @@ def validate_scenario(d: Any, source: str = "<scenario>") -> dict:
         x["cartesian_grid"] = _int(f"{source}: exploration.cartesian_grid", x["cartesian_grid"], 2, 32)
         for k in ("move_s", "settle_s", "rest_s"):
             x[k] = _num(f"{source}: exploration.{k}", x[k], 0, 10, strict_lo=True)
+        x["repeat_after_s"] = _num(f"{source}: exploration.repeat_after_s", x["repeat_after_s"], 0, 3600)
         s["exploration"] = x
         s["environment"] = _environment(f"{source}: environment", s["environment"], n, links, s["duration_s"])
     except KeyError as e:  # unknown robot from get_robot
