@@ -52,8 +52,8 @@ def exploration_directions(d: int, n_azimuth: int = 8, n_elevation: int = 8) -> 
 
 
 def estimate_constraint(v_cmd: np.ndarray, v_obs: np.ndarray, mismatch: float = 0.3, sv_ratio: float = 0.25,
-                        unilateral_margin: float = 0.5, refine: int = 5, refine_margin: float = 0.2
-                        ) -> ConstraintEstimate:
+                        unilateral_margin: float = 0.5, refine: int = 5, refine_margin: float = 0.2,
+                        moment: str = "deficit") -> ConstraintEstimate:
     """Constraint from exploratory moves.
 
     1. Moves with ``|v_obs - v_cmd| > mismatch |v_cmd|`` are blocked; the SVD of their observed
@@ -66,7 +66,12 @@ def estimate_constraint(v_cmd: np.ndarray, v_obs: np.ndarray, mismatch: float = 
        eigenvectors of ``sum(v_obs v_obs^T - d d^T)`` over the blocked moves with the lowest
        eigenvalues, ``d = v_cmd - v_obs`` the removed part (in ``span(L^T)``): the noise terms
        ``sigma^2 I`` of the two sums cancel, so the estimate is unbiased where the plain null
-       space of noisy ``v_obs`` is not.
+       space of noisy ``v_obs`` is not. This assumes ``d`` lies along ``L`` — true in joint space
+       (a brake removes its own joint's motion) but not for Cartesian moves of a joint-servoed arm,
+       whose blocked deficit is ``J K^-1 J^T L^T lambda`` (the servo's joint-space metric: measured
+       27 deg off the table normal on circle_table). ``moment="observed"`` uses ``sum v_obs v_obs^T``
+       alone there (the blocked moves slide *in* the surface; isotropic noise leaves its
+       eigenvectors unchanged).
 
     Args:
         v_cmd, v_obs: m x d commanded and observed velocities (or displacements).
@@ -74,6 +79,8 @@ def estimate_constraint(v_cmd: np.ndarray, v_obs: np.ndarray, mismatch: float = 
             (must exceed ``mismatch``: under a bilateral constraint a matched move has
             ``|L v_cmd| <= mismatch |v_cmd|``).
     """
+    if moment not in ("deficit", "observed"):
+        raise ValueError(f"moment must be deficit or observed, got {moment!r}")
     v_cmd, v_obs = np.atleast_2d(v_cmd).astype(float), np.atleast_2d(v_obs).astype(float)
     if v_cmd.shape != v_obs.shape:
         raise ValueError(f"v_cmd {v_cmd.shape} and v_obs {v_obs.shape} differ")
@@ -115,7 +122,7 @@ def estimate_constraint(v_cmd: np.ndarray, v_obs: np.ndarray, mismatch: float = 
         if blocked.sum() < k + 1:
             break
         Vb, Db = v_obs[blocked], (v_cmd - v_obs)[blocked]
-        _, U = np.linalg.eigh(Vb.T @ Vb - Db.T @ Db)
+        _, U = np.linalg.eigh(Vb.T @ Vb - (Db.T @ Db if moment == "deficit" else 0.0))
         L_new = U[:, :k].T
         if k == 1 and L_new[0] @ L[0] < 0:  # keep the orientation of the previous estimate
             L_new = -L_new

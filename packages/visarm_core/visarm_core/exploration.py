@@ -151,8 +151,13 @@ class Explorer:
         return np.array(cmd).reshape(-1, d), np.array(obs).reshape(-1, d)
 
     def result(self, **kw) -> ConstraintEstimate:
-        """The constraint from the observed moves (``kw``: :func:`estimate_constraint` options)."""
+        """The constraint from the observed moves (``kw``: :func:`estimate_constraint` options).
+
+        Cartesian moves refine with ``moment="observed"``: the arm's joint servos make a blocked
+        move's deficit leave the surface normal (see :func:`estimate_constraint`)."""
         cmd, obs = self.displacements()
         if len(cmd) < 2:
             raise ValueError(f"only {len(cmd)} exploratory moves were observed")
+        if self.cfg.space == "cartesian":
+            kw.setdefault("moment", "observed")
         return estimate_constraint(cmd, obs, **kw)
