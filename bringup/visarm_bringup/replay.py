@@ -173,7 +173,8 @@ def replay(bag: Path, scenario_path: str | None = None, overrides: dict | None =
             gt.setdefault(_key(m.msg.header.stamp), np.asarray(m.msg.position)[order])
         elif m.topic == topics.REFERENCE:
             order = [list(m.msg.name).index(j) for j in pipe.spec.joint_names]
-            refs.append((_t(_key(m.msg.header.stamp)), np.asarray(m.msg.position)[order]))
+            refs.append((_t(_key(m.msg.header.stamp)), np.asarray(m.msg.position)[order],
+                         m.msg.header.frame_id == "exploring"))
         elif m.topic == topics.GT_EVENTS:
             true_events.append(json.loads(m.msg.data))
         elif m.topic == topics.CONTACT_EVENTS:
@@ -249,7 +250,7 @@ def contacts_from_bag(bag: Path, overrides: dict | None = None) -> tuple[dict, d
         if m.topic == topics.ESTIMATE:
             est.setdefault(_key(m.msg.header.stamp), q)
         else:
-            refs.append((_t(_key(m.msg.header.stamp)), q))
+            refs.append((_t(_key(m.msg.header.stamp)), q, m.msg.header.frame_id == "exploring"))
     series = run_contacts(monitor, est, refs)
     return contact_metrics(true_events, series["detections"]), series
 

@@ -74,7 +74,8 @@ class ContactDetectorNode(Node):
         if self.gate:
             self.gate.processed("controller")
         try:
-            self.monitor.add_reference(from_time(msg.header.stamp), np.array(msg.position)[self._order(msg)])
+            self.monitor.add_reference(from_time(msg.header.stamp), np.array(msg.position)[self._order(msg)],
+                                       probing=msg.header.frame_id == "exploring")
         except (ValueError, IndexError):
             self.get_logger().warn("malformed reference ignored", throttle_duration_sec=2.0)
 

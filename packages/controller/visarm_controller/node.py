@@ -222,7 +222,8 @@ class ControllerNode(Node):
             # what the controller gave up for the constraints (and the gentle resume) is not desired motion:
             # a known surface must not look like a new contact
             q_des = q_des + adjust
-        self.pub_ref.publish(joint_state(self.names, t, q_des, qd_des, frame_id="reference"))
+        self.pub_ref.publish(joint_state(self.names, t, q_des, qd_des,
+                                         frame_id="exploring" if q_explore is not None else "reference"))
         self.n_refs += 1
         cmd.header.stamp = stamp
         self.pub_cmd.publish(cmd)

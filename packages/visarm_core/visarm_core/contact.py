@@ -212,20 +212,21 @@ class ContactMonitor:
         self.ref: list[tuple[float, np.ndarray]] = []  # (t, q_des), newest last
         self.q_exp, self.t_exp = None, None
 
-    def add_reference(self, t: float, q_des: np.ndarray) -> None:
-        """The controller's reference at ``t`` [s] (in time order)."""
-        self.ref.append((float(t), np.asarray(q_des, float)))
+    def add_reference(self, t: float, q_des: np.ndarray, probing: bool = False) -> None:
+        """The controller's reference at ``t`` [s] (in time order); ``probing``: the constraint explorer
+        drives it (its moves seek contact on purpose: residuals go on, no events)."""
+        self.ref.append((float(t), np.asarray(q_des, float), bool(probing)))
         del self.ref[:-500]
 
     def _reference_at(self, t: float):
-        for tr, q in reversed(self.ref):
+        for tr, q, probing in reversed(self.ref):
             if tr <= t + 1e-9:
-                return q
-        return None
+                return q, probing
+        return None, False
 
     def update(self, t: float, q: np.ndarray) -> ContactSample | None:
         """One estimate ``q`` [rad] at ``t`` [s]; None while no reference at or before ``t`` is known."""
-        q_des = self._reference_at(t)
+        q_des, probing = self._reference_at(t)
         if q_des is None:
             return None
         q = np.asarray(q, float)
@@ -245,6 +246,9 @@ class ContactMonitor:
                 th, sh = self.cal_r.thresholds(), self.cal_s.thresholds()
                 self.det = ContactDetector(th, sh.contact, self.p["combine"], refractory_s=self.p["refractory_s"])
                 out.thresholds = (th, sh)
+            return out
+        if probing:  # exploring: contacts are the point of the moves, not events
+            out.in_contact = self.det.in_contact
             return out
         v = float(np.max(np.abs(a * (q_des - self.q_exp))))
         m = self.p["motion_margin"] * v
