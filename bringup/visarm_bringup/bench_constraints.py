@@ -37,6 +37,7 @@ from .vision_loop import CALIB_FRAMES, VisionLoop
 
 SIGMAS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)
 MOVE_COUNTS = (8, 18, 36, 72, 144)
+PLANE_ROBOT = "iiwa"  # (iiwa_wiper, a point contact at the EE, measured worse: 4.6 deg horizontal, 2 trials)
 PLANES = {"horizontal": [0.0, 0.0, 1.0], "incline_47deg": [0.0, -np.sin(np.radians(47)), np.cos(np.radians(47))]}
 BRAKES = {"q1": [1], "q2": [2], "q1+q2": [1, 2]}
 START_S = CALIB_FRAMES / 30 + 1.2  # after the home views and the extrinsic refinement frames
@@ -89,7 +90,7 @@ def noise_sweep(trials: int = 100) -> dict:
 def _touching_point(s: dict, normal, gap_m: float = 0.0005) -> list[float]:
     """A plane point for ``normal`` so that the arm at home just touches the plane (``gap_m`` off)."""
     n = np.asarray(normal, float) / np.linalg.norm(normal)
-    model = RobotModel(get_robot("iiwa"))
+    model = RobotModel(get_robot(s["robot"]))
     ee = model.ee_position(np.radians(s["home_deg"]))
     far = 0.3
     probe = validate_scenario({**s, "environment": {"surfaces": [{"point": (ee - far * n).tolist(),
@@ -102,9 +103,9 @@ def _touching_point(s: dict, normal, gap_m: float = 0.0005) -> list[float]:
     return (ee - (far - gap + gap_m) * n).tolist()
 
 
-def _scenario(seed: int, surfaces=(), brakes=(), duration: float = 10.0) -> dict:
+def _scenario(seed: int, surfaces=(), brakes=(), duration: float = 10.0, robot: str = "iiwa") -> dict:
     cam = [dict(CAMERAS[0], rate_hz=30, pixel_noise_std=2.0)]
-    return validate_scenario({"name": "bench_constraints", "robot": "iiwa", "duration_s": duration, "seed": seed,
+    return validate_scenario({"name": "bench_constraints", "robot": robot, "duration_s": duration, "seed": seed,
                               "home_deg": HOME, "cameras": cam, "home_hold_s": CALIB_FRAMES / 30 + 0.05,
                               "trajectory": {"type": "hold"}, "controller": {"mode": "open_loop"},
                               "environment": {"surfaces": list(surfaces), "brakes": list(brakes)}})
@@ -134,15 +135,15 @@ def explore_on_vision(s: dict, cfg: ExplorationConfig, seed: int) -> Explorer:
     return explorer
 
 
-def planes_3d(trials: int) -> dict:
+def planes_3d(trials: int, robot: str = PLANE_ROBOT) -> dict:
     out = {}
     cfg = ExplorationConfig(space="cartesian", amplitude=0.05, move_s=0.25, settle_s=0.3, rest_s=0.3)
     for name, n in PLANES.items():
         rows = []
-        base = _scenario(0)
+        base = _scenario(0, robot=robot)
         point = _touching_point(base, n)
         for k in range(trials):
-            s = _scenario(10 + k, surfaces=[{"point": point, "normal": n, "size_m": 0.3}], duration=80.0)
+            s = _scenario(10 + k, surfaces=[{"point": point, "normal": n, "size_m": 0.3}], duration=80.0, robot=robot)
             t0 = time.monotonic()
             est = explore_on_vision(s, cfg, seed=10 + k).result()
             L = np.array([n])
