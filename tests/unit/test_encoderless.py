@@ -10,7 +10,8 @@ PIPELINE_SOURCES = [p for d in ("marker_tracker", "state_estimator", "contact_de
                     for p in (ROOT / "packages" / d).rglob("*.py")]
 CORE_PIPELINE = [ROOT / "packages/visarm_core/visarm_core" / f for f in
                  ("tracking.py", "estimation.py", "kinematic_control.py", "pipeline.py", "contact.py",
-                  "constraints.py", "exploration.py")]
+                  "constraints.py", "exploration.py", "torque_control.py", "projected_dynamics.py",
+                  "optimal_control.py")]
 
 
 def test_pipeline_code_never_mentions_ground_truth():

@@ -58,7 +58,7 @@ class SimArm:
         self.mode = "position"
         self.q_cmd = self.q_home.copy()      # last accepted position command [rad]
         self.tau_cmd = np.zeros(self.n)      # last accepted torque command [N m]
-        self.tau_applied = np.zeros(self.n)  # joint torques of the last physics step [N m] (servo or command)
+        self._tau_effort = np.zeros(self.n)  # torques applied in the last effort-mode physics step [N m]
         self.events: list[Event] = []
         self._brakes = [dict(b, active=False, blocking=False) for b in scenario["environment"]["brakes"]]
         self._pushes = [dict(p, started=False) for p in scenario["environment"]["pushes"]]
@@ -91,6 +91,12 @@ class SimArm:
     def state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """TRUE joint positions [rad], velocities [rad/s], applied torques [N m]."""
         return self.world.joint_states()
+
+    @property
+    def tau_applied(self) -> np.ndarray:
+        """TRUE joint torques of the last physics step [N m]: the servo's (position mode, as PyBullet
+        reports its motors) or the clipped command (effort mode)."""
+        return self.state()[2] if self.mode == "position" else self._tau_effort.copy()
 
     def base_pose(self) -> np.ndarray:
         """TRUE base pose (4x4) in the world."""
@@ -186,10 +192,8 @@ class SimArm:
                 tau = np.where((np.abs(qd) > self.spec.velocity_limit) & (np.sign(tau) == np.sign(qd)), 0.0, tau)
                 pb.setJointMotorControlArray(self.world.robot, self.world.joints, pb.TORQUE_CONTROL,
                                              forces=tau.tolist(), physicsClientId=self.world.cid)
-                self.tau_applied = tau
+                self._tau_effort = tau
             pb.stepSimulation(physicsClientId=self.world.cid)
-            if self.mode == "position":
-                self.tau_applied = self.state()[2]
             self.steps += 1
             self.t = self.steps * self.dt
             force += self._check_surfaces()

@@ -75,7 +75,6 @@ class TorqueController(LatestEstimate):
         if n0 is not None:
             n0 = np.asarray(n0, float)
             self.constraints.append(("cartesian", "bilateral", (n0 / np.linalg.norm(n0))[None, :]))
-        self.last_tau = np.zeros(model.n)
 
     def add_constraint(self, space: str, kind: str, L: np.ndarray) -> None:
         """A constraint in force from now on (``space`` joint|cartesian, rows ``L``)."""
@@ -174,5 +173,4 @@ class TorqueController(LatestEstimate):
             self.holding = True
             self.q_hold = q.copy()
             return "position", self.q_hold.copy(), f"t={t:.3f} s: non-finite torque, position hold"
-        self.last_tau = tau
         return "effort", tau, event
