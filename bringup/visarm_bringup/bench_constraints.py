@@ -137,7 +137,8 @@ def explore_on_vision(s: dict, cfg: ExplorationConfig, seed: int) -> Explorer:
 
 def planes_3d(trials: int, robot: str = PLANE_ROBOT) -> dict:
     out = {}
-    cfg = ExplorationConfig(space="cartesian", amplitude=0.05, move_s=0.25, settle_s=0.3, rest_s=0.3)
+    # 5 estimates averaged at each end of a move (the 0.3 s settle holds 9 frames; 3: horizontal 1.066 deg)
+    cfg = ExplorationConfig(space="cartesian", amplitude=0.05, move_s=0.25, settle_s=0.3, rest_s=0.3, average=5)
     for name, n in PLANES.items():
         rows = []
         base = _scenario(0, robot=robot)
