@@ -235,8 +235,7 @@ class ControllerNode(Node):
         zero = np.zeros(self.spec.n)
         if self.torque is not None:
             kind, vals, event = self.torque.command(t)
-            if event:
-                self.get_logger().warn(event) if "hold" in event else self.get_logger().info(event)
+            self._log_event(event)
             if kind == "effort":
                 self.q_last_cmd = self.torque.q_est.copy()  # where the arm was seen: the explorer starts there
                 return joint_state(self.names, t, effort=vals), zero
@@ -246,8 +245,7 @@ class ControllerNode(Node):
             q_raw = self.open_loop(t)
         else:
             q_raw, event = self.kin.command(t)
-            if event:
-                self.get_logger().warn(event) if "hold" in event else self.get_logger().info(event)
+            self._log_event(event)
         q_cmd = q_raw
         if t < self.resume_until:  # back from an exploration: approach the task gently
             step = RESUME_SPEED * self.spec.velocity_limit * self.dt
@@ -257,6 +255,13 @@ class ControllerNode(Node):
             self.kin.q_cmd = q_cmd.copy()
         self.q_last_cmd = q_cmd
         return joint_state(self.names, t, position=q_cmd), q_cmd - q_raw
+
+    def _log_event(self, event: str | None) -> None:
+        """A controller state change: a hold is a warning, the rest information."""
+        if event and "hold" in event:
+            self.get_logger().warn(event)
+        elif event:
+            self.get_logger().info(event)
 
     def open_loop(self, t: float) -> np.ndarray:
         """Reference one tick ahead, within joint and velocity limits [rad]."""

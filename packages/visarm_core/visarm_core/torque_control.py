@@ -110,9 +110,10 @@ class TorqueController(LatestEstimate):
                 Jc.append(a), Jcd.append(b), normals.append(L)
         return np.vstack(Jc), np.vstack(Jcd), np.vstack(normals)
 
-    def torque(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """The mode's torque [N m] at state ``(q, qd)`` (before the safety limits)."""
-        c, d = self.cfg, self.dyn.at(q, qd)
+    def torque(self, t: float, q: np.ndarray, qd: np.ndarray, d: dict | None = None) -> np.ndarray:
+        """The mode's torque [N m] at state ``(q, qd)`` (before the safety limits); ``d``: the
+        :meth:`Dynamics.at` terms of that state when already computed."""
+        c, d = self.cfg, d if d is not None else self.dyn.at(q, qd)
         y_des, yd_des, ydd_des, R_des, w_des, wd_des = self.task_reference(t)
         yd = d["J"] @ qd
         if self.mode == "pd_gravity":
@@ -146,10 +147,9 @@ class TorqueController(LatestEstimate):
                 tau = tau + pd.contact_force_torque(ct, tau, qd, lam)
         return tau
 
-    def limit(self, tau: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    def limit(self, tau: np.ndarray, qd: np.ndarray, g: np.ndarray) -> np.ndarray:
         """Torque and velocity limits: clip to ``torque_limit``; a joint at its speed limit gets
-        no torque (beyond gravity) in the direction it is already moving."""
-        g = self.dyn.at(q, np.zeros_like(qd))["g"]
+        no torque (beyond gravity ``g`` [N m]) in the direction it is already moving."""
         fast = (np.abs(qd) >= self.spec.velocity_limit) & (np.sign(tau - g) == np.sign(qd))
         tau = np.where(fast, g, tau)
         return np.clip(tau, -self.spec.torque_limit, self.spec.torque_limit)
@@ -168,7 +168,8 @@ class TorqueController(LatestEstimate):
             event = f"fresh estimates at t={t:.3f} s: torque control ({self.mode})"
             self.holding = False
         q, qd = self.q_est, self.qd_est
-        tau = self.limit(self.torque(t, q, qd), q, qd)
+        d = self.dyn.at(q, qd)  # once per tick: the law and the limits share it
+        tau = self.limit(self.torque(t, q, qd, d), qd, d["g"])
         if not np.all(np.isfinite(tau)):  # never send NaN: hold instead
             self.holding = True
             self.q_hold = q.copy()
