@@ -29,7 +29,7 @@ from visarm_core.sim_world import World
 from visarm_core.tracking import MarkerTracker
 from visarm_core.trajectory import make_trajectory
 
-from .vision_loop import CALIB_FRAMES, CORNER_OFFSET_PX, OURS_KW, REFINE_FRAMES, VisionLoop
+from .vision_loop import CALIB_FRAMES, OURS_KW, REFINE_FRAMES, RENDERER, VisionLoop
 
 RESULTS = Path(__file__).resolve().parents[1] / "results"
 HOME = [0, 20, 0, -60, 0, 50, 0]
@@ -80,12 +80,12 @@ def perturbed_markers(markers: list[dict], err_m: float, seed: int) -> list[dict
 
 def render_and_track(s: dict, seed: int) -> dict:
     """Frames of a scenario: true q, and per camera the tracker's corners and poses."""
-    world = World(s, markers=True, renderer="tiny")
+    world = World(s, markers=True, renderer=RENDERER)
     traj = make_trajectory(s)
     cams = [PinholeCamera.from_scenario(c) for c in s["cameras"]]
     Ks = [c.K_rendered(world.renderer_name) for c in cams]
     sizes = {m["id"]: m["size_m"] for m in s["markers"]}
-    trackers = [MarkerTracker(s["marker_dictionary"], sizes, K, corner_offset_px=CORNER_OFFSET_PX) for K in Ks]
+    trackers = [MarkerTracker(s["marker_dictionary"], sizes, K) for K in Ks]
     rng = np.random.default_rng(seed)
     frames, track_ms = [], []
     n = int(np.floor(s["duration_s"] * 30 + 1e-6)) + 1
@@ -106,8 +106,9 @@ def render_and_track(s: dict, seed: int) -> dict:
                           {i: d.T_cam_marker for i, d in det.items() if not d.ambiguous},
                           {i: (d.T_cam_marker, d.T_alt) for i, d in det.items() if d.ambiguous}))
         frames.append((t, q, views))
+    renderer = world.renderer_name
     world.close()
-    return {"frames": frames, "K": Ks, "track_ms": track_ms}
+    return {"frames": frames, "K": Ks, "track_ms": track_ms, "renderer": renderer}
 
 
 def estimate_all(s: dict, data: dict, markers_model: list[dict], methods) -> dict:
@@ -220,7 +221,8 @@ def summarize(results: list[dict]) -> dict:
 def markdown(report: dict) -> str:
     L = [f"# visarm bench estimation ({report['date']})", "",
          f"Machine: {report['machine']}. Trajectories: {report['n_trajectories']} x {report['duration_s']} s at "
-         f"30 Hz, 640x480, the default marker layout ({report.get('markers', 'six 8 cm markers, links 2-7')}), "
+         f"30 Hz, 640x480 ({report.get('renderer', 'tiny')} renderer, corners from line fits to the marker edges), "
+         f"the default marker layout ({report.get('markers', 'six 8 cm markers, links 2-7')}), "
          "one camera at ~1.7 m (+ a second one above-left). Noisy = pixel noise sigma 2 + 2 mm marker-placement "
          "error in the estimator's model. Per-joint RMSE [deg], mean over trajectories (max in brackets). "
          "Baselines (full, chained: COBYLA on the tracker's IPPE marker poses, ambiguous flips resolved against "
@@ -259,7 +261,7 @@ def run_estimation_bench(quick: bool, json_path: Path | None, md_path: Path | No
                          closed: bool = True) -> dict:
     duration = 2.0 if quick else 4.0
     trajs = trajectories(duration, quick)
-    results, track_ms = [], []
+    results, track_ms, renderers = [], [], set()
     t_start = time.monotonic()
     total = len(trajs) * len(LEVELS) * 2
     done = 0
@@ -269,6 +271,7 @@ def run_estimation_bench(quick: bool, json_path: Path | None, md_path: Path | No
                 s = scenario_for(tr, duration, ncam, level)
                 data = render_and_track(s, seed=100 + i)
                 track_ms += data["track_ms"]
+                renderers.add(data["renderer"])
                 model_markers = perturbed_markers(s["markers"], lv["marker_error_m"], seed=200 + i)
                 ms = methods if (ncam == 1 or not quick) else ("reprojection",)
                 res = estimate_all(s, data, model_markers, ms)
@@ -281,7 +284,7 @@ def run_estimation_bench(quick: bool, json_path: Path | None, md_path: Path | No
               "markers": f"{len(scenario_for(trajs[0], duration, 1, 'clean')['markers'])} x 8 cm markers on links "
                          + ", ".join(sorted({m['link'][-1] for m in scenario_for(trajs[0], duration, 1, 'clean')['markers']})), "machine": f"{platform.processor() or platform.machine()}, "
               f"{__import__('os').cpu_count()} cores, Python {sys.version.split()[0]}",
-              "quick": quick, "duration_s": duration, "n_trajectories": len(trajs),
+              "renderer": "+".join(sorted(renderers)), "quick": quick, "duration_s": duration, "n_trajectories": len(trajs),
               "tracker_cpu_ms": {"p50": round(float(np.median(track_ms)), 2),
                                  "p95": round(float(np.percentile(track_ms, 95)), 2)},
               "summary": None, "results": results}

@@ -26,7 +26,7 @@ from visarm_core.metrics import TRUE_EVENT_KINDS, contact_metrics
 from visarm_core.pipeline import PIPELINE_DEFAULTS, View, pipeline_from_params
 from visarm_core.robots import get_robot
 from visarm_core.scenario import load_scenario, validate_scenario
-from visarm_core.tracking import MarkerTracker
+from visarm_core.tracking import TRACKER_DEFAULTS, MarkerTracker
 from visarm_ros import topics
 
 from .metrics_io import estimation_metrics
@@ -76,7 +76,7 @@ def image_array(msg) -> np.ndarray:
 
 #: the nodes whose parameters replay applies, and the ones each takes
 REPLAY_PARAMS = {"state_estimator": PIPELINE_DEFAULTS, "contact_detector": CONTACT_DEFAULTS,
-                 "marker_tracker": {"corner_offset_px": 0.2}}
+                 "marker_tracker": TRACKER_DEFAULTS}
 
 
 def params_of(bag: Path, overrides: dict | None = None) -> dict:
@@ -189,7 +189,8 @@ def replay(bag: Path, scenario_path: str | None = None, overrides: dict | None =
             K = np.asarray(info.k, float).reshape(3, 3)
             if cam not in trackers:
                 trackers[cam] = MarkerTracker(s["marker_dictionary"], sizes, K,
-                                              corner_offset_px=float(prm["marker_tracker"]["corner_offset_px"]))
+                                              corner_offset_px=float(prm["marker_tracker"]["corner_offset_px"]),
+                                              corner_refinement=str(prm["marker_tracker"]["corner_refinement"]))
             t0 = time.perf_counter()
             try:
                 det = trackers[cam].detect(image_array(img_msg))

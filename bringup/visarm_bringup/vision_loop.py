@@ -21,7 +21,7 @@ from visarm_core.tracking import MarkerTracker
 CALIB_FRAMES = 10
 REFINE_FRAMES = 30
 OURS_KW = {"accel_std": 0.5, "pixel_std": 1.0, "view_weighting": True}
-CORNER_OFFSET_PX = 0.2
+RENDERER = "auto"  # EGL when the plugin loads (sharper marker edges), else TinyRenderer
 
 
 class VisionLoop:
@@ -34,11 +34,10 @@ class VisionLoop:
     def __init__(self, s: dict, seed: int, dt: float = 0.01):
         self.s, self.dt = s, dt
         self.arm = SimArm(s)
-        self.world = World(s, markers=True, renderer="tiny")
+        self.world = World(s, markers=True, renderer=RENDERER)
         self.cam = PinholeCamera.from_scenario(s["cameras"][0])
         self.K = self.cam.K_rendered(self.world.renderer_name)
-        self.tracker = MarkerTracker(s["marker_dictionary"], {m["id"]: m["size_m"] for m in s["markers"]}, self.K,
-                                     corner_offset_px=CORNER_OFFSET_PX)
+        self.tracker = MarkerTracker(s["marker_dictionary"], {m["id"]: m["size_m"] for m in s["markers"]}, self.K)
         self.pipe = FramePipeline(s, "reprojection", calibration_frames=CALIB_FRAMES, refine_frames=REFINE_FRAMES,
                                   **OURS_KW)
         self.rng = np.random.default_rng(seed)

@@ -11,16 +11,18 @@
     real_time_factor: 1.0     # pace when not in lockstep (visarm up)
 /camera_sim:
   ros__parameters:
-    # tiny: measured here 17 ms/frame vs 49 ms for EGL (Mesa llvmpipe, 2 cores) and
-    # sharper marker corners; auto = EGL when the plugin loads, else TinyRenderer
-    renderer: tiny            # tiny | egl | auto
+    # auto = EGL when the plugin loads, else TinyRenderer. EGL (Mesa llvmpipe, 2 cores):
+    # 18 ms/frame vs 14 ms for TinyRenderer, and its marker edges fit to 0.03 px
+    # corners vs 0.37 px (TinyRenderer's rasteriser), 7x lower joint errors
+    renderer: auto            # auto | egl | tiny
 /recorder:
   ros__parameters:
     compression: zstd
 /marker_tracker:
   ros__parameters:
     annotate_every: 1         # annotated image every N frames (only while subscribed); 0 = off
-    corner_offset_px: 0.2     # [px] corner edge-bias correction (measured on the TinyRenderer images)
+    corner_refinement: edges  # edges (line fits to the square's edges) | subpix (OpenCV's corners only)
+    corner_offset_px: 0.0     # [px] outward corner correction (0.2 suits subpix: its corners sit inward)
 /state_estimator:
   ros__parameters:
     method: reprojection      # reprojection | full | chained

@@ -56,3 +56,48 @@ def test_marker_texture_decodes_to_its_id():
     for i in (0, 7, 42):
         tex = mk.marker_texture("DICT_4X4_50", i, px_per_cell=8)
         assert list(_detect(tex, "DICT_4X4_50")) == [i]
+
+
+def _synthetic_marker(corners: np.ndarray, size=(120, 120), ss=8, noise=0.0, seed=0) -> np.ndarray:
+    """A marker (id 3) warped onto ``corners`` [px] of a grey image, area-sampled ``ss`` x ``ss``."""
+    tex = cv2.cvtColor(mk.marker_texture("DICT_4X4_50", 3, px_per_cell=16), cv2.COLOR_RGB2GRAY)
+    cell = 16  # the black square spans [cell, 7 cell] of the 8-cell plate
+    src = np.float32([[cell, cell], [7 * cell, cell], [7 * cell, 7 * cell], [cell, 7 * cell]])
+    # supersampled: pixel centre (u, v) of the output covers [(u - 0.5) ss, (u + 0.5) ss)
+    dst = np.float32((corners + 0.5) * ss - 0.5)
+    H = cv2.getPerspectiveTransform(src - 0.5, dst)  # texture pixel centres at integers
+    big = cv2.warpPerspective(tex, H, (size[0] * ss, size[1] * ss), flags=cv2.INTER_LINEAR, borderValue=150)
+    img = big.reshape(size[1], ss, size[0], ss).mean((1, 3))
+    img = img + noise * np.random.default_rng(seed).standard_normal(img.shape)
+    return np.clip(img, 0, 255).astype(np.uint8)
+
+
+@pytest.mark.parametrize("noise", [0.0, 2.0])
+def test_edge_fit_corners_are_subpixel_exact(noise):
+    from visarm_core.tracking import MarkerTracker, refine_corners_by_edges
+    rng = np.random.default_rng(5)
+    errs_edge, errs_cv = [], []
+    for _ in range(10):
+        c0 = rng.uniform(45, 55, 2)
+        a, side = rng.uniform(0, np.pi / 2), rng.uniform(18, 26)
+        R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+        sq = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) * side / 2
+        true = c0 + sq @ R.T + rng.normal(0, 0.4, (4, 2))  # a little perspective
+        img = _synthetic_marker(true, noise=noise, seed=int(rng.integers(1000)))
+        for refinement, errs in (("edges", errs_edge), ("subpix", errs_cv)):
+            det = MarkerTracker("DICT_4X4_50", {3: 0.08}, np.eye(3), corner_refinement=refinement).detect(img)
+            assert 3 in det
+            errs.append(np.linalg.norm(det[3].corners - true, axis=1))
+    rms_edge, rms_cv = (float(np.sqrt(np.mean(np.square(e)))) for e in (errs_edge, errs_cv))
+    assert rms_edge < 0.08, rms_edge
+    assert rms_edge < 0.5 * rms_cv, (rms_edge, rms_cv)
+    # too small to fit: the detector's corners come back unchanged, flagged
+    tiny = np.array([[[10, 10], [15, 10], [15, 15], [10, 15]]], float)
+    out, ok = refine_corners_by_edges(np.zeros((40, 40), np.uint8), tiny)
+    assert not ok[0] and np.array_equal(out, tiny)
+
+
+def test_bad_corner_refinement_is_a_clear_error():
+    from visarm_core.tracking import MarkerTracker
+    with pytest.raises(ValueError, match="corner_refinement must be one of edges, subpix"):
+        MarkerTracker("DICT_4X4_50", {3: 0.08}, np.eye(3), corner_refinement="bogus")

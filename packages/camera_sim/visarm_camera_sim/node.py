@@ -47,7 +47,7 @@ class CameraSimNode(Node):
     def __init__(self):
         super().__init__("camera_sim")
         p = {k: self.declare_parameter(k, v).value for k, v in
-             {"scenario": "", "renderer": "tiny", "lockstep": True}.items()}
+             {"scenario": "", "renderer": "auto", "lockstep": True}.items()}
         if not p["scenario"]:
             raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
         if p["renderer"] not in ("auto", "egl", "tiny"):

@@ -34,7 +34,7 @@ from visarm_core.estimation import MarkerModel
 from visarm_core.model import RobotModel
 from visarm_core.robots import get_robot
 from visarm_core.scenario import load_scenario
-from visarm_core.tracking import MarkerTracker
+from visarm_core.tracking import TRACKER_DEFAULTS, MarkerTracker
 from visarm_ros import topics
 from visarm_ros.convert import T_from_pose, image_from_rgb, pose_from_T, rgb_from_image, stamp_ns
 from visarm_ros.lockstep import LockstepParticipant, UpstreamGate
@@ -48,7 +48,7 @@ class MarkerTrackerNode(Node):
         super().__init__("marker_tracker")
         p = {k: self.declare_parameter(k, v).value for k, v in
              {"scenario": "", "lockstep": True, "annotate_every": 1, "upstream": "camera_sim",
-              "corner_offset_px": 0.2}.items()}
+              **TRACKER_DEFAULTS}.items()}
         if not p["scenario"]:
             raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
         self.scenario = load_scenario(p["scenario"])
@@ -56,7 +56,11 @@ class MarkerTrackerNode(Node):
         self.sizes = {m["id"]: m["size_m"] for m in self.markers}
         self.mm = MarkerModel(RobotModel(get_robot(self.scenario["robot"])), self.markers)
         self.annotate_every = int(p["annotate_every"])
-        self.corner_offset = float(p["corner_offset_px"])
+        self.tracker_kw = {"corner_offset_px": float(p["corner_offset_px"]),
+                           "corner_refinement": str(p["corner_refinement"])}
+        if self.tracker_kw["corner_refinement"] not in MarkerTracker.REFINEMENTS:
+            raise ConfigError(f"parameter 'corner_refinement' must be one of {', '.join(MarkerTracker.REFINEMENTS)}, "
+                              f"got '{p['corner_refinement']}'")
         self.model = RobotModel(get_robot(self.scenario["robot"]))
         self.cams = {}
         self._data_subs = []
@@ -116,7 +120,7 @@ class MarkerTrackerNode(Node):
                 c["K"] = K
                 c["tracker"] = MarkerTracker(self.scenario["marker_dictionary"], self.sizes, K,
                                              np.array(info.d, float) if len(info.d) else None,
-                                             corner_offset_px=self.corner_offset)
+                                             **self.tracker_kw)
         if K is not None:
             try:
                 self.process(name, msg, info)

@@ -53,6 +53,81 @@ def rotation_angle(Ra: np.ndarray, Rb: np.ndarray) -> float:
     return float(np.arccos(np.clip(c, -1.0, 1.0)))
 
 
+def refine_corners_by_edges(gray: np.ndarray, quads: np.ndarray, passes: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """Corners [px] from straight-line fits to the 4 outer edges of each marker's black square.
+
+    ``quads``: M x 4 x 2 detector corners (any order around the square).
+    Each edge is sampled at about one point per pixel of the longest edge (its
+    middle 76 %); at each point a profile across the edge (bilinear, 13
+    samples, at most 0.6 of a cell and 3 px on either side, so it stays in the
+    black border and the white quiet zone) locates the dark-to-light step at
+    the centroid of its gradient. A weighted total-least-squares line is fitted
+    to each edge's points (points beyond 3 MADs dropped: a partly occluded
+    edge) and the corners are the intersections of adjacent lines. A second
+    pass re-centres the profiles on the first pass's lines, which removes the
+    pull of the noise floor toward the window centre. The whole edge is used,
+    not a few pixels around the corner: on our 20 px renders the corner error
+    fell 0.35 -> 0.03 px RMS (EGL) and 0.67 -> 0.36 px (TinyRenderer), pixel
+    noise sigma 2 included. All markers are fitted in one vectorised pass.
+    Returns ``(corners M x 4 x 2, ok M)``; where ``ok`` is False (sides under
+    8 px, degenerate lines, or a fit that left the quad by > 3 px) the
+    detector's corners are returned unchanged.
+    """
+    g = gray if gray.dtype == np.float32 else gray.astype(np.float32)
+    q0 = np.asarray(quads, float).reshape(-1, 4, 2)
+    M = len(q0)
+    pts, ok = q0.copy(), np.ones(M, bool)
+    if M == 0:
+        return pts, ok
+    sp_unit = np.linspace(-1.0, 1.0, 13)
+    for _ in range(passes):
+        a = pts
+        d = np.roll(pts, -1, axis=1) - a  # M x 4 x 2
+        length = np.linalg.norm(d, axis=2)
+        ok &= np.all(length >= 8.0, axis=1)
+        length = np.maximum(length, 1e-9)
+        nrm = np.stack([d[..., 1], -d[..., 0]], -1) / length[..., None]
+        outward = np.sum(nrm * (a + d / 2 - pts.mean(1, keepdims=True)), -1) >= 0
+        nrm = np.where(outward[..., None], nrm, -nrm)
+        h = np.clip(0.1 * length, 1.0, 3.0)  # 0.6 of a cell: the 4x4 square is 6 cells wide
+        sa = np.linspace(0.12, 0.88, int(np.clip(length.max(), 8, 64)))
+        sp = sp_unit * h[..., None]  # M x 4 x P
+        P = (a[:, :, None, None] + sa[None, None, :, None, None] * d[:, :, None, None]
+             + sp[:, :, None, :, None] * nrm[:, :, None, None])  # M x 4 x S x P x 2
+        S, Np = len(sa), len(sp_unit)
+        prof = cv2.remap(g, P[..., 0].reshape(-1, Np).astype(np.float32), P[..., 1].reshape(-1, Np).astype(np.float32),
+                         cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).reshape(M, 4, S, Np)
+        grad = np.clip(np.diff(prof, axis=-1), 0, None)
+        w = grad.sum(-1)  # M x 4 x S
+        mid = (sp[..., :-1] + sp[..., 1:]) / 2
+        off = np.einsum("mksp,mkp->mks", grad, mid) / np.maximum(w, 1e-9)
+        E = a[:, :, None] + sa[None, None, :, None] * d[:, :, None] + off[..., None] * nrm[:, :, None]
+        keep = w > 0.05 * np.maximum(w.max(-1, keepdims=True), 1e-9)
+        for _ in range(2):
+            ww = w * keep
+            wsum = np.maximum(ww.sum(-1), 1e-9)
+            mu = np.einsum("mks,mksc->mkc", ww, E) / wsum[..., None]
+            X = E - mu[:, :, None]
+            C = np.einsum("mks,mksi,mksj->mkij", ww, X, X)
+            n_line = np.linalg.eigh(C)[1][..., 0]  # M x 4 x 2, normal = smallest eigenvector
+            res = np.abs(np.einsum("mksc,mkc->mks", X, n_line))
+            cnt = np.maximum(keep.sum(-1), 1)
+            srt = np.sort(np.where(keep, res, np.inf), axis=-1)
+            mad = np.take_along_axis(srt, ((cnt - 1) // 2)[..., None], -1)[..., 0] + 1e-3  # (lower) median
+            keep = keep & (res <= 3.0 * 1.4826 * mad[..., None] + 0.05)
+        ok &= np.all(keep.sum(-1) >= 4, axis=1)
+        c = np.einsum("mkc,mkc->mk", n_line, mu)
+        A = np.stack([np.roll(n_line, 1, axis=1), n_line], 2)  # corner k: lines k-1 and k
+        rhs = np.stack([np.roll(c, 1, axis=1), c], 2)
+        det = np.abs(np.linalg.det(A))
+        ok &= np.all(det > 1e-3, axis=1)
+        A[det <= 1e-3] = np.eye(2)
+        out = np.linalg.solve(A, rhs[..., None])[..., 0]
+        ok &= np.all(np.linalg.norm(out - pts, axis=2) <= 3.0, axis=1) & np.all(np.isfinite(out), axis=(1, 2))
+        pts = np.where(ok[:, None, None], out, q0)
+    return pts, ok
+
+
 def choose_flip(T1, e1, T2, e2, previous: np.ndarray | None, ratio_min: float = 25.0,
                 max_jump_rad: float = 0.35, ratio_strong: float = 20.0) -> tuple[np.ndarray, float, float, bool]:
     """Pick one of the two IPPE solutions.
@@ -79,6 +154,11 @@ def choose_flip(T1, e1, T2, e2, previous: np.ndarray | None, ratio_min: float = 
     return T1, e1, ratio, True
 
 
+#: the marker_tracker parameters that shape detection, with their defaults (node, replay and the
+#: benchmark build their trackers from the same set)
+TRACKER_DEFAULTS = {"corner_refinement": "edges", "corner_offset_px": 0.0}
+
+
 class MarkerTracker:
     """Detect the configured markers in an image and estimate their poses.
 
@@ -87,14 +167,22 @@ class MarkerTracker:
         sizes: ``{marker_id: black-square side [m]}`` of the markers to track
             (other ids are ignored).
         K: 3x3 intrinsics [px]; dist: distortion coefficients (None = none).
-        corner_offset_px: detector edge-bias correction: every corner is moved this
-            far [px] outward along both of its edges (the sub-pixel refinement
-            of an L-corner next to the data cells is biased inward; measured
-            about 0.2 px on our renders).
+        corner_refinement: ``edges`` (default: OpenCV's sub-pixel corners, then
+            :func:`refine_corners_by_edges`) or ``subpix`` (OpenCV's only).
+        corner_offset_px: edge-bias correction after the refinement: every corner
+            is moved this far [px] outward along both of its edges (OpenCV's
+            sub-pixel L-corner is biased inward by about 0.2 px on our renders;
+            the edge fit is not, so use 0 with ``edges``).
     """
 
+    REFINEMENTS = ("edges", "subpix")
+
     def __init__(self, dict_name: str, sizes: dict[int, float], K: np.ndarray, dist=None,
-                 corner_offset_px: float = 0.0):
+                 corner_offset_px: float = 0.0, corner_refinement: str = "edges"):
+        if corner_refinement not in self.REFINEMENTS:
+            raise ValueError(f"corner_refinement must be one of {', '.join(self.REFINEMENTS)}, "
+                             f"got '{corner_refinement}'")
+        self.edges = corner_refinement == "edges"
         params = cv2.aruco.DetectorParameters()
         params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
         params.cornerRefinementWinSize = 5
@@ -122,11 +210,14 @@ class MarkerTracker:
         if ids is None:
             self.previous = {}
             return out
+        found = {}
         for c, i in zip(corners, ids.ravel()):
-            i = int(i)
-            if i not in self.sizes or i in out:
-                continue
-            img_pts = c.reshape(4, 2).astype(np.float64)
+            if int(i) in self.sizes and int(i) not in found:
+                found[int(i)] = c.reshape(4, 2).astype(np.float64)
+        if self.edges and found:
+            fitted, _ = refine_corners_by_edges(gray, np.array(list(found.values())))
+            found = dict(zip(found, fitted))
+        for i, img_pts in found.items():
             if self.corner_offset:
                 # detector edge bias: move each corner outward along both adjacent edges
                 for k in range(4):
