@@ -22,7 +22,7 @@ import numpy as np
 from visarm_core.camera import PinholeCamera
 from visarm_core.kinematic_control import KinematicController
 from visarm_core.model import RobotModel
-from visarm_core.pipeline import FramePipeline, View
+from visarm_core.pipeline import PIPELINE_DEFAULTS, FramePipeline, View, marker_std_of
 from visarm_core.robots import get_robot
 from visarm_core.scenario import validate_scenario
 from visarm_core.sim_world import World
@@ -117,7 +117,9 @@ def estimate_all(s: dict, data: dict, markers_model: list[dict], methods) -> dic
     for name in methods:
         ours = name == "reprojection"
         pipe = FramePipeline(s, name, markers=markers_model, calibration_frames=CALIB_FRAMES,
-                             refine_frames=REFINE_FRAMES if ours else 0, **(OURS_KW if ours else BASELINE_KW))
+                             refine_frames=REFINE_FRAMES if ours else 0,
+                             marker_std=marker_std_of(PIPELINE_DEFAULTS) if ours else None,
+                             **(OURS_KW if ours else BASELINE_KW))
         errs, ms, missed = [], [], 0
         for t, q_true, views in data["frames"]:
             vs = {cfg["name"]: View(data["K"][c], *views[c]) for c, cfg in enumerate(s["cameras"])}

@@ -79,6 +79,12 @@ REPLAY_PARAMS = {"state_estimator": PIPELINE_DEFAULTS, "contact_detector": CONTA
                  "marker_tracker": TRACKER_DEFAULTS}
 
 
+#: what a parameter missing from a bag's params.yaml meant when the bag was recorded (the parameter
+#: came later, and its old behaviour is not the new default)
+LEGACY = {"marker_tracker": {"corner_refinement": "subpix"},
+          "state_estimator": {"marker_std_mm": 0.0, "marker_std_deg": 0.0}}
+
+
 def params_of(bag: Path, overrides: dict | None = None) -> dict:
     """The parameters replay runs with: the bag's ``params.yaml`` attachment (the live run's) or
     the shipped defaults, then ``overrides`` (``{name: value}``; a name is unique across nodes,
@@ -88,7 +94,8 @@ def params_of(bag: Path, overrides: dict | None = None) -> dict:
         base = parse_params(data, f"{bag} (params.yaml)") if data is not None else load_params(None)
     except ParamsError as e:
         raise BagError(str(e)) from None
-    out = {node: {**d, **{k: v for k, v in base.get(node, {}).items() if k in d}} for node, d in REPLAY_PARAMS.items()}
+    out = {node: {**d, **({k: v for k, v in LEGACY.get(node, {}).items() if data is not None and node in base}),
+                  **{k: v for k, v in base.get(node, {}).items() if k in d}} for node, d in REPLAY_PARAMS.items()}
     for name, value in (overrides or {}).items():
         node, _, key = name.rpartition(".")
         owners = [n for n, d in REPLAY_PARAMS.items() if key in d and node in ("", n)]

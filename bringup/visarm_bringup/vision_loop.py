@@ -13,7 +13,7 @@ import numpy as np
 
 from visarm_core.camera import PinholeCamera
 from visarm_core.estimation import Estimate
-from visarm_core.pipeline import FramePipeline, View
+from visarm_core.pipeline import PIPELINE_DEFAULTS, FramePipeline, View, marker_std_of
 from visarm_core.sim_arm import SimArm
 from visarm_core.sim_world import World
 from visarm_core.tracking import MarkerTracker
@@ -39,6 +39,7 @@ class VisionLoop:
         self.K = self.cam.K_rendered(self.world.renderer_name)
         self.tracker = MarkerTracker(s["marker_dictionary"], {m["id"]: m["size_m"] for m in s["markers"]}, self.K)
         self.pipe = FramePipeline(s, "reprojection", calibration_frames=CALIB_FRAMES, refine_frames=REFINE_FRAMES,
+                                  marker_std=marker_std_of(PIPELINE_DEFAULTS),
                                   **OURS_KW)
         self.rng = np.random.default_rng(seed)
         self.k, self.last_frame = 0, -1

@@ -34,6 +34,8 @@
     accel_std: 0.5            # [rad/s^2] constant-velocity model acceleration noise
     view_weighting: true      # weight corners by the cosine of the marker viewing angle
     refine_frames: 30         # bundle-adjust the extrinsics over home views + 30 moving frames (0 = off)
+    marker_std_mm: 5.0        # [mm] ... and the marker placements, with this prior (0 = trust the marker model)
+    marker_std_deg: 3.0       # [deg] placement rotation prior (0 = off)
 /contact_detector:
   ros__parameters:
     K: 10.0                   # [1/s] residual gain (bandwidth)

@@ -4,7 +4,7 @@ import pytest
 
 from visarm_core.camera import PinholeCamera
 from visarm_core.estimation import (MarkerModel, Observation, VelocityFilter, calibrate_extrinsic, make_estimator,
-                                    project)
+                                    project, refine_extrinsics)
 from visarm_core.model import RobotModel
 from visarm_core.scenario import validate_scenario
 
@@ -114,6 +114,33 @@ def test_extrinsic_calibration_from_home(setup):
     obs = synth(mm, cam, T, q_home, noise=0.2, rng=np.random.default_rng(6))
     Tc, rms = calibrate_extrinsic(mm, q_home, cam.K, obs.corners)
     assert np.linalg.norm(Tc[:3, 3] - T[:3, 3]) < 5e-3 and rms < 0.5
+
+
+def test_bundle_adjustment_recovers_marker_placements(setup):
+    """Markers glued 2 mm / 1 deg off the model: the moving frames reveal it (the home anchors q)."""
+    from visarm_bringup.bench import perturbed_markers
+    s, model, mm, cam, T = setup
+    rng = np.random.default_rng(8)
+    bad = perturbed_markers(s["markers"], 0.002, seed=3)
+    for m in bad:
+        m["rpy"] = (np.asarray(m["rpy"]) + np.radians(1.0) * rng.normal(size=3) / np.sqrt(3)).tolist()
+    mm_bad = MarkerModel(model, bad)
+    q_home = np.radians(s["home_deg"])
+    home = synth(mm, cam, T, q_home, noise=0.1, rng=rng).corners
+    qs = [q_home + np.radians(15) * np.sin(2 * np.pi * k / 30 + np.arange(7)) for k in range(1, 31)]
+    frames = [(q + np.radians(0.5), {"cam0": synth(mm, cam, T, q, noise=0.1, rng=rng).corners}) for q in qs]
+    T0, _ = calibrate_extrinsic(mm_bad, q_home, cam.K, home)
+    before = {i: mm_bad.T_link_marker[i].copy() for i in mm_bad.ids}
+    spec = model.spec if hasattr(model, "spec") else __import__("visarm_core.robots", fromlist=["x"]).get_robot("iiwa")
+    args = (mm_bad, {"cam0": T0}, {"cam0": cam.K}, {"cam0": home}, q_home, frames, spec.lower, spec.upper)
+    _, q_plain, _ = refine_extrinsics(*args)
+    Tr, q_cal, D = refine_extrinsics(*args, marker_std=(0.003, np.radians(2.0)))
+    assert all(np.array_equal(mm_bad.T_link_marker[i], before[i]) for i in mm_bad.ids)  # the model is not modified
+    err = lambda qq: np.degrees(np.sqrt(np.mean((np.array(qq) - np.array(qs)) ** 2)))  # noqa: E731
+    assert err(q_cal) < 0.6 * err(q_plain), (err(q_cal), err(q_plain))  # measured 0.20 vs 0.42 deg
+    placed = [np.linalg.norm((before[i] @ D[i])[:3, 3] - mm.T_link_marker[i][:3, 3]) for i in mm.ids]
+    assert np.mean(placed) < 0.7 * 0.002, placed  # measured 1.2 mm (the prior holds some back)
+    assert np.linalg.norm(Tr["cam0"][:3, 3] - T[:3, 3]) < 3e-3  # plain: 4.9 mm, measured 2.0 mm
 
 
 def test_velocity_filter_tracks_a_ramp():

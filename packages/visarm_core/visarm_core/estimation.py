@@ -525,45 +525,87 @@ class VelocityFilter:
 def refine_extrinsics(mm: MarkerModel, T0: dict[str, np.ndarray], K: dict[str, np.ndarray],
                       home_views: dict[str, dict[int, np.ndarray]], q_home: np.ndarray,
                       frames: list[tuple[np.ndarray, dict[str, dict[int, np.ndarray]]]], lower, upper,
-                      iterations: int = 8) -> tuple[dict[str, np.ndarray], list[np.ndarray]]:
-    """Bundle adjustment of the camera extrinsics over the home views and a few moving frames.
+                      iterations: int = 8, marker_std: tuple[float, float] | None = None,
+                      pixel_std: float = 1.0) -> tuple[dict[str, np.ndarray], list[np.ndarray], dict[int, np.ndarray]]:
+    """Bundle adjustment of the camera extrinsics (and the marker placements) over the home views
+    and a few moving frames.
 
-    Unknowns: a 6-DOF correction per camera and the joint angles of every
-    moving frame; the home views have their known ``q_home`` (the anchor).
+    Unknowns: a 6-DOF correction per camera, the joint angles of every moving
+    frame and, with ``marker_std = (sigma_t [m], sigma_r [rad])``, a 6-DOF
+    correction of every marker's placement on its link with that Gaussian
+    prior (a marker glued 2 mm off is seen to move about the joint axes as the
+    arm moves). The home views have their known ``q_home`` (the anchor).
     ``frames``: ``[(q_guess, {camera: {marker_id: 4x2 corners}})]``.
-    Returns the refined ``{camera: T_cam_base}`` and the refined q of each frame.
+    Returns the refined ``{camera: T_cam_base}``, the refined q of each frame
+    and ``{marker_id: T_delta}`` (``T_link_marker <- T_link_marker @ T_delta``;
+    identities without ``marker_std``). ``mm`` is not modified.
     """
     cams = list(T0)
     n, nc, nf = mm.n, len(cams), len(frames)
+    mids = [i for i in mm.ids if mm._fid[i] is not None] if marker_std is not None else []
+    col_m = {i: 6 * nc + n * nf + 6 * k for k, i in enumerate(mids)}
+    nx = 6 * nc + n * nf + 6 * len(mids)
     T = {c: T0[c].copy() for c in cams}
     qs = [np.asarray(q, float).copy() for q, _ in frames]
+    D_m = {i: np.eye(4) for i in mm.ids}
+    base_T = dict(mm.T_link_marker)
+    prior = np.zeros(nx)
+    if mids:
+        st, sr = marker_std
+        for i in mids:
+            prior[col_m[i]: col_m[i] + 3] = (pixel_std / st) ** 2
+            prior[col_m[i] + 3: col_m[i] + 6] = (pixel_std / sr) ** 2
+    xm = np.zeros(nx)  # accumulated marker corrections (for the prior)
     all_frames = [(q_home, home_views, None)] + [(qs[k], v, k) for k, (_, v) in enumerate(frames)]
-    for _ in range(iterations):
-        rows, res = [], []
-        for q, views, k in all_frames:
-            qq = q if k is None else qs[k]
+    try:
+        for _ in range(iterations):
+            for i in mm.ids:
+                mm.T_link_marker[i] = base_T[i] @ D_m[i]
+            rows, res = [], []
+            for q, views, k in all_frames:
+                qq = q if k is None else qs[k]
+                for ci, c in enumerate(cams):
+                    corners = views.get(c, {})
+                    ids = [i for i in corners if i in mm.link]
+                    if not ids:
+                        continue
+                    P, JP = mm.corners_and_jacobian(qq, ids)
+                    uv, D, Jxi = camera_pose_jacobian(K[c], T[c], P)
+                    r = (uv - np.concatenate([corners[i] for i in ids])).reshape(-1)
+                    J = np.zeros((len(r), nx))
+                    J[:, 6 * ci: 6 * ci + 6] = Jxi
+                    if k is not None:
+                        J[:, 6 * nc + n * k: 6 * nc + n * (k + 1)] = np.einsum("kij,kjn->kin", D, JP).reshape(-1, n)
+                    for j, i in enumerate(ids):
+                        if i not in col_m:
+                            continue
+                        # corner p = T_base_marker (exp(xi) c): dp = R (v + w x c) = R v - R [c]x w
+                        R = (mm.link_pose(i) @ mm.T_link_marker[i])[:3, :3]
+                        cl = mm.corners_marker[i]
+                        Dj = D[4 * j: 4 * j + 4]  # 4 x 2 x 3 d(uv)/d(p_base)
+                        sk = np.zeros((4, 3, 3))
+                        sk[:, 0, 1], sk[:, 0, 2], sk[:, 1, 2] = -cl[:, 2], cl[:, 1], -cl[:, 0]
+                        sk = sk - sk.transpose(0, 2, 1)
+                        dv = np.einsum("kij,jl->kil", Dj, R)
+                        dw = -np.einsum("kij,kjl->kil", dv, sk)
+                        J[8 * j: 8 * j + 8, col_m[i]: col_m[i] + 6] = np.concatenate([dv, dw], 2).reshape(8, 6)
+                    rows.append(J)
+                    res.append(r)
+            J, r = np.concatenate(rows), np.concatenate(res)
+            w = np.where(np.abs(r) <= 2.0, 1.0, 2.0 / np.maximum(np.abs(r), 1e-12))
+            H = (J.T * w) @ J + np.diag(prior) + 1e-6 * np.eye(nx)
+            dx = -np.linalg.solve(H, (J.T * w) @ r + prior * xm)
             for ci, c in enumerate(cams):
-                corners = views.get(c, {})
-                ids = [i for i in corners if i in mm.link]
-                if not ids:
-                    continue
-                P, JP = mm.corners_and_jacobian(qq, ids)
-                uv, D, Jxi = camera_pose_jacobian(K[c], T[c], P)
-                r = (uv - np.concatenate([corners[i] for i in ids])).reshape(-1)
-                J = np.zeros((len(r), 6 * nc + n * nf))
-                J[:, 6 * ci: 6 * ci + 6] = Jxi
-                if k is not None:
-                    J[:, 6 * nc + n * k: 6 * nc + n * (k + 1)] = np.einsum("kij,kjn->kin", D, JP).reshape(-1, n)
-                rows.append(J)
-                res.append(r)
-        J, r = np.concatenate(rows), np.concatenate(res)
-        w = np.where(np.abs(r) <= 2.0, 1.0, 2.0 / np.maximum(np.abs(r), 1e-12))
-        H = (J.T * w) @ J + 1e-6 * np.eye(J.shape[1])
-        dx = -np.linalg.solve(H, (J.T * w) @ r)
-        for ci, c in enumerate(cams):
-            T[c] = apply_pose_step(T[c], dx[6 * ci: 6 * ci + 6])
-        for k in range(nf):
-            qs[k] = np.clip(qs[k] + dx[6 * nc + n * k: 6 * nc + n * (k + 1)], lower, upper)
-        if np.linalg.norm(dx) < 1e-9:
-            break
-    return T, qs
+                T[c] = apply_pose_step(T[c], dx[6 * ci: 6 * ci + 6])
+            for k in range(nf):
+                qs[k] = np.clip(qs[k] + dx[6 * nc + n * k: 6 * nc + n * (k + 1)], lower, upper)
+            for i in mids:
+                xm[col_m[i]: col_m[i] + 6] += dx[col_m[i]: col_m[i] + 6]
+                xi = xm[col_m[i]: col_m[i] + 6]
+                D_m[i] = np.eye(4)
+                D_m[i][:3, :3], D_m[i][:3, 3] = pin.exp3(xi[3:]), xi[:3]
+            if np.linalg.norm(dx) < 1e-9:
+                break
+    finally:
+        mm.T_link_marker.update(base_T)
+    return T, qs, D_m

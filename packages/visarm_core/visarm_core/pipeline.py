@@ -29,7 +29,15 @@ class View:
 #: these, ``visarm replay`` applies the same set (so one change reaches both)
 PIPELINE_DEFAULTS = {"method": "reprojection", "min_markers": 2, "iterations": 6, "huber_px": 2.0, "pixel_std": 1.0,
                      "accel_std": 0.5, "view_weighting": True, "refine_frames": 30, "reinit_px": 5.0,
-                     "calibration_frames": 10}
+                     "calibration_frames": 10, "marker_std_mm": 5.0, "marker_std_deg": 3.0}
+
+
+def marker_std_of(params: dict) -> tuple[float, float] | None:
+    """The marker-placement prior ``(sigma_t [m], sigma_r [rad])`` of state_estimator parameters
+    (``marker_std_mm`` / ``marker_std_deg``; either <= 0 turns the placement refinement off)."""
+    p = {**PIPELINE_DEFAULTS, **params}
+    mm_, deg = float(p["marker_std_mm"]), float(p["marker_std_deg"])
+    return (mm_ / 1000, float(np.radians(deg))) if mm_ > 0 and deg > 0 else None
 
 
 def pipeline_from_params(scenario: dict, params: dict, extrinsics: dict | None = None) -> "FramePipeline":
@@ -47,7 +55,8 @@ def pipeline_from_params(scenario: dict, params: dict, extrinsics: dict | None =
                   accel_std=float(p["accel_std"]), view_weighting=bool(p["view_weighting"]))
     return FramePipeline(scenario, p["method"], calibration_frames=int(p["calibration_frames"]),
                          reinit_px=float(p["reinit_px"]), extrinsics=extrinsics,
-                         refine_frames=int(p["refine_frames"]) if ours else 0, **kw)
+                         refine_frames=int(p["refine_frames"]) if ours else 0,
+                         marker_std=marker_std_of(p) if ours else None, **kw)
 
 
 class FramePipeline:
@@ -63,12 +72,16 @@ class FramePipeline:
         extrinsics: known ``{camera: T_cam_base}`` (skips calibration).
         refine_frames: after calibration, bundle-adjust the extrinsics over the
             home views and this many moving frames (0 = off).
+        marker_std: ``(sigma_t [m], sigma_r [rad])`` prior of the marker-placement
+            error: the bundle adjustment also corrects every marker's placement
+            on its link (None = trust the marker model).
         est_kw: estimator options.
     """
 
     def __init__(self, scenario: dict, method: str = "reprojection", markers: list[dict] | None = None,
                  calibration_frames: int = 10, reinit_px: float = 5.0,
-                 extrinsics: dict[str, np.ndarray] | None = None, refine_frames: int = 0, **est_kw):
+                 extrinsics: dict[str, np.ndarray] | None = None, refine_frames: int = 0,
+                 marker_std: tuple[float, float] | None = None, **est_kw):
         self.s = scenario
         self.spec = get_robot(scenario["robot"])
         self.mm = MarkerModel(RobotModel(self.spec), markers if markers is not None else scenario["markers"])
@@ -81,6 +94,7 @@ class FramePipeline:
         self._buf: dict[str, list] = {n: [] for n in self.cams}
         self.lost = False
         self.refine_frames = int(refine_frames)
+        self.marker_std = marker_std
         self.refined_now = False  # True right after the extrinsics were refined (for publishing)
         self._home_views: dict[str, dict] = {}
         self._refine_buf: list = []
@@ -160,8 +174,13 @@ class FramePipeline:
     def _refine(self) -> None:
         from .estimation import refine_extrinsics
 
-        T, qs = refine_extrinsics(self.mm, self.T, self._K, self._home_views, self.q_home, self._refine_buf,
-                                  self.spec.lower, self.spec.upper)
+        T, qs, D_m = refine_extrinsics(self.mm, self.T, self._K, self._home_views, self.q_home, self._refine_buf,
+                                       self.spec.lower, self.spec.upper, marker_std=self.marker_std)
+        if self.marker_std is not None:
+            for i, D in D_m.items():
+                self.mm.T_link_marker[i] = self.mm.T_link_marker[i] @ D
+            shift = max(1000 * float(np.linalg.norm(D[:3, 3])) for D in D_m.values())
+            self.log.append(f"info: marker placements refined (largest shift {shift:.1f} mm)")
         moved = {c: float(1000 * np.linalg.norm(T[c][:3, 3] - self.T[c][:3, 3])) for c in T}
         self.T = T
         self.refined_now = True
