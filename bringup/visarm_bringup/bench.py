@@ -25,6 +25,7 @@ from visarm_core.model import RobotModel
 from visarm_core.pipeline import PIPELINE_DEFAULTS, FramePipeline, View, marker_std_of
 from visarm_core.robots import get_robot
 from visarm_core.scenario import validate_scenario
+from visarm_core.sim_arm import base_motion_pose
 from visarm_core.sim_world import World
 from visarm_core.tracking import MarkerTracker
 from visarm_core.trajectory import make_trajectory
@@ -59,13 +60,14 @@ def trajectories(duration: float, quick: bool) -> list[dict]:
     return [out[0], out[6], out[9]] if quick else out
 
 
-def scenario_for(tr: dict, duration: float, ncams: int, level: str) -> dict:
+def scenario_for(tr: dict, duration: float, ncams: int, level: str, base_motion: dict | None = None) -> dict:
     cams = [dict(c, rate_hz=30, pixel_noise_std=LEVELS[level]["pixel_noise_std"]) for c in CAMERAS[:ncams]]
     hold = CALIB_FRAMES / 30 + 1e-3
     return validate_scenario({"name": f"bench_{tr['name']}", "robot": "iiwa", "duration_s": duration + hold,
                               "seed": 1, "home_deg": HOME, "cameras": cams, "home_hold_s": hold,
                               "trajectory": {"type": "sinusoid", "amplitude_deg": tr["amplitude_deg"],
-                                             "period_s": tr["period_s"]}})
+                                             "period_s": tr["period_s"]},
+                              "environment": {"base_motion": base_motion}})
 
 
 def perturbed_markers(markers: list[dict], err_m: float, seed: int) -> list[dict]:
@@ -93,6 +95,8 @@ def render_and_track(s: dict, seed: int) -> dict:
         t = k / 30
         q = traj.sample(t)[0]
         world.set_joint_positions(q)
+        if s["environment"]["base_motion"] is not None:
+            world.set_base_pose(base_motion_pose(s["environment"]["base_motion"], t))
         views = []
         for cam, cfg, tr in zip(cams, s["cameras"], trackers):
             img = world.render(cam)
@@ -111,16 +115,19 @@ def render_and_track(s: dict, seed: int) -> dict:
     return {"frames": frames, "K": Ks, "track_ms": track_ms, "renderer": renderer}
 
 
-def estimate_all(s: dict, data: dict, markers_model: list[dict], methods) -> dict:
+def estimate_all(s: dict, data: dict, markers_model: list[dict], methods, estimate_base: bool = False) -> dict:
     """Every method on the same detections, through the same FramePipeline as the live node."""
     out = {}
+    bm = s["environment"]["base_motion"]
     for name in methods:
         ours = name == "reprojection"
         pipe = FramePipeline(s, name, markers=markers_model, calibration_frames=CALIB_FRAMES,
                              refine_frames=REFINE_FRAMES if ours else 0,
                              marker_std=marker_std_of(PIPELINE_DEFAULTS) if ours else None,
-                             **(OURS_KW if ours else BASELINE_KW))
-        errs, ms, missed = [], [], 0
+                             estimate_base=estimate_base and ours, **(OURS_KW if ours else BASELINE_KW))
+        errs, ms, missed, base_errs = [], [], 0, []
+        if bm is not None:  # the true displacement is measured from the mean pose over the calibration views
+            p0 = np.mean([base_motion_pose(bm, t)[:3, 3] for t, _, _ in data["frames"][:CALIB_FRAMES]], 0)
         for t, q_true, views in data["frames"]:
             vs = {cfg["name"]: View(data["K"][c], *views[c]) for c, cfg in enumerate(s["cameras"])}
             calibrating = not pipe.calibrated
@@ -133,6 +140,8 @@ def estimate_all(s: dict, data: dict, markers_model: list[dict], methods) -> dic
                 continue
             ms.append(1000 * (time.perf_counter() - t0))
             errs.append(e.q - q_true)
+            if e.base is not None:
+                base_errs.append(e.base[:3] - (base_motion_pose(bm, t)[:3, 3] - p0))
         errs = np.array(errs)
         if not len(errs):
             out[name] = {"joint_rmse_deg": [float("nan")] * 7, "frames": 0, "missed": missed,
@@ -141,6 +150,34 @@ def estimate_all(s: dict, data: dict, markers_model: list[dict], methods) -> dic
         out[name] = {"joint_rmse_deg": np.degrees(np.sqrt(np.mean(errs**2, axis=0))).round(3).tolist(),
                      "frames": len(errs), "missed": missed,
                      "cpu_ms": {"p50": round(float(np.median(ms)), 2), "p95": round(float(np.percentile(ms, 95)), 2)}}
+        if base_errs:
+            out[name]["base_rmse_mm"] = round(1000 * float(np.sqrt(np.mean(np.sum(np.square(base_errs), 1)))), 3)
+    return out
+
+
+#: the shaking platform of the base-motion runs (as config/scenarios/base_shake.yaml)
+BASE_SHAKE = {"amplitude_m": [0.005, 0.005, 0.0], "frequency_hz": 2.0}
+
+
+def base_motion_suite(quick: bool) -> list[dict]:
+    """Noisy level on a shaking base: the fixed-base model vs the base estimated, on the same images."""
+    duration = 2.0 if quick else 4.0
+    trajs = trajectories(duration, quick)
+    trajs = trajs[:1] if quick else [trajs[0], trajs[3], trajs[10]]
+    out = []
+    for ncam in (1, 2):
+        for i, tr in enumerate(trajs):
+            s = scenario_for(tr, duration, ncam, "noisy", BASE_SHAKE)
+            data = render_and_track(s, seed=300 + i)
+            model_markers = perturbed_markers(s["markers"], LEVELS["noisy"]["marker_error_m"], seed=400 + i)
+            row = {"trajectory": tr["name"], "cameras": ncam}
+            for key, eb in (("fixed_base", False), ("base_estimated", True)):
+                row[key] = estimate_all(s, data, model_markers, ("reprojection",), estimate_base=eb)["reprojection"]
+            out.append(row)
+            print(f"[base motion] {ncam} cam {tr['name']:<10} worst joint RMSE fixed base "
+                  f"{max(row['fixed_base']['joint_rmse_deg']):.2f} deg, base estimated "
+                  f"{max(row['base_estimated']['joint_rmse_deg']):.2f} deg "
+                  f"(base {row['base_estimated']['base_rmse_mm']:.2f} mm)", flush=True)
     return out
 
 
@@ -243,6 +280,18 @@ def markdown(report: dict) -> str:
             ratio = np.array(methods["reprojection"]["mean_joint_rmse_deg"]) / np.maximum(best, 1e-9)
             L.append("| ours / best baseline | " + " | ".join(f"{x:.2f}" for x in ratio) + " | |")
         L.append("")
+    bm = report.get("base_motion")
+    if bm:
+        L += ["## Shaking base (noisy; 5 mm at 2 Hz in x and y, as `base_shake`)", "",
+              "Same images for both: the estimator with a fixed base vs with the base translation in its "
+              "state (`estimate_base`). Per-joint RMSE [deg].", "",
+              "| trajectory | cameras | fixed base | base estimated | base error [mm] |", "|---|---|---|---|---|"]
+        for r in bm:
+            L.append(f"| {r['trajectory']} | {r['cameras']} | "
+                     + " ".join(f"{x:.2f}" for x in r["fixed_base"]["joint_rmse_deg"]) + " | "
+                     + " ".join(f"{x:.2f}" for x in r["base_estimated"]["joint_rmse_deg"])
+                     + f" | {r['base_estimated']['base_rmse_mm']:.2f} |")
+        L.append("")
     t = report["tracker_cpu_ms"]
     L += [f"Tracker CPU per frame: p50 {t['p50']} ms, p95 {t['p95']} ms (one camera image).", ""]
     cl = report.get("closed_loop")
@@ -291,6 +340,8 @@ def run_estimation_bench(quick: bool, json_path: Path | None, md_path: Path | No
                                  "p95": round(float(np.percentile(track_ms, 95)), 2)},
               "summary": None, "results": results}
     report["summary"] = summarize(results)
+    print("base motion:", flush=True)
+    report["base_motion"] = base_motion_suite(quick)
     if closed:
         print("closed loop on estimates:", flush=True)
         report["closed_loop"] = closed_loop_suite(quick)

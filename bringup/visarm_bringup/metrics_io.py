@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from visarm_core.bag import read_bag
-from visarm_core.metrics import camera_metrics, contact_metrics, control_metrics, rmse_deg, tracking_metrics
+from visarm_core.metrics import base_metrics, camera_metrics, contact_metrics, control_metrics, rmse_deg, tracking_metrics
 from visarm_core.model import RobotModel
 from visarm_core.robots import get_robot
 from visarm_core.trajectory import make_trajectory
@@ -25,6 +25,7 @@ def metrics_from_bag(bag: Path, scenario: dict) -> dict:
     info_topics = {topics.camera_info_topic(n): n for n in cams}
     t_gt, q_gt, tau_gt, stamps, events, diag, n_cmd = [], [], [], {n: [] for n in cams}, [], {}, set()
     est, frame_log, gt_by_key, detections = {}, {}, {}, []
+    t_base, p_base, t_best, v_best = [], [], [], []
     for m in read_bag(bag):
         if m.topic == topics.GT_JOINTS:
             if t_gt and _t(m.msg.header.stamp) <= t_gt[-1]:
@@ -43,6 +44,13 @@ def metrics_from_bag(bag: Path, scenario: dict) -> dict:
             if key not in est:
                 order = [list(m.msg.name).index(n) for n in spec.joint_names]
                 est[key] = (np.asarray(m.msg.position)[order], m.log_time_ns)
+        elif m.topic == topics.GT_BASE:
+            t_base.append(_t(m.msg.header.stamp))
+            p_base.append([m.msg.pose.position.x, m.msg.pose.position.y, m.msg.pose.position.z])
+        elif m.topic == topics.BASE_ESTIMATE:
+            t_best.append(_t(m.msg.header.stamp))
+            p = m.msg.pose.pose.position
+            v_best.append([p.x, p.y, p.z])
         elif m.topic == topics.JOINT_COMMANDS:
             n_cmd.add((m.msg.header.stamp.sec, m.msg.header.stamp.nanosec))
         elif m.topic == topics.GT_EVENTS:
@@ -64,6 +72,7 @@ def metrics_from_bag(bag: Path, scenario: dict) -> dict:
         "tracking": tracking_metrics(t_gt, q_gt, traj, model),
         "control": control_metrics(t_gt, q_gt, np.asarray(tau_gt), traj, model),
         "estimation": estimation_metrics(est, frame_log, gt_by_key),
+        **({"base": base_metrics(t_base, p_base, t_best, v_best, scenario["home_hold_s"])} if t_best else {}),
         "cameras": {n: camera_metrics(stamps[n], c["rate_hz"], scenario["duration_s"], c["dropouts"])
                     for n, c in cams.items()},
         "sim": {"ticks": int(len(t_gt)), "commands_recorded": len(n_cmd), "accepted_commands": int(diag.get("accepted_commands", 0)),

@@ -7,7 +7,10 @@
 # plate's lever arm, and the bracket halved the q7 error (bench, noisy, 1 camera:
 # 1.38 -> 0.67 deg mean RMSE; the 1-sigma prediction from the corner Jacobian,
 # 0.35 px corners, went 1.02 -> 0.54 deg). Longer brackets on the other links
-# made the plates occlude each other in the default view.
+# made the plates occlude each other in the default view. The plates on links
+# 4, 5, 6 and 7 stand 1 cm further off their links than first placed: EGL's
+# renders showed the link shells piercing them (markers 1 and 5 were found in
+# 44 % and 60 % of bench views, now 99-100 %).
 markers:
 - id: 0
   link: lbr_iiwa_link_2
@@ -17,17 +20,17 @@ markers:
 - id: 1
   link: lbr_iiwa_link_4
   size_m: 0.08
-  xyz: [-0.0141, 0.1287, -0.0793]
+  xyz: [-0.0152, 0.1335, -0.088]
   rpy: [2.9506, 0.4758, -1.7453]
 - id: 2
   link: lbr_iiwa_link_6
   size_m: 0.08
-  xyz: [0.0308, 0.0113, 0.0911]
+  xyz: [0.034, 0.0124, 0.1005]
   rpy: [-0.1743, -0.2988, -2.2689]
 - id: 3
   link: lbr_iiwa_link_7
   size_m: 0.08
-  xyz: [-0.051, 0.1506, 0.0938]
+  xyz: [-0.0542, 0.1601, 0.0943]
   rpy: [-1.4993, 0.836, 0.38]
 
 - id: 4
@@ -38,6 +41,6 @@ markers:
 - id: 5
   link: lbr_iiwa_link_5
   size_m: 0.08
-  xyz: [0.011, -0.0658, 0.05]
+  xyz: [0.0122, -0.0749, 0.0539]
   rpy: [0.2666, 1.1583, -1.156]
 

@@ -143,6 +143,47 @@ def test_bundle_adjustment_recovers_marker_placements(setup):
     assert np.linalg.norm(Tr["cam0"][:3, 3] - T[:3, 3]) < 3e-3  # plain: 4.9 mm, measured 2.0 mm
 
 
+def test_base_displacement_is_estimated_not_blamed_on_the_joints(setup):
+    """A shaking base (5 mm at 2 Hz), two cameras: with the base translation in the filter state the
+    joints stay right. (Without a marker on the base its tilt is the shoulder joints' motion: only
+    translation is estimated.)"""
+    from visarm_core.estimation import base_transform
+    s, model, mm, cam, T = setup
+    cam2 = PinholeCamera.from_scenario({**s["cameras"][0], "position": [0.0, 1.5, 1.4]})
+    T2 = np.linalg.inv(cam2.T_world_cam)
+    rng = np.random.default_rng(9)
+    q_home = np.radians(s["home_deg"])
+    errs, base_err = {}, []
+    for dofs in ((), (0, 1, 2)):
+        est = make_estimator("reprojection", mm, model.spec.lower if hasattr(model, "spec") else -np.pi * np.ones(7),
+                             np.pi * np.ones(7), accel_std=0.5, pixel_std=0.3, base_dofs=dofs)
+        e_q, q_prev = [], q_home
+        for k in range(60):
+            t = k / 30
+            q = q_home + np.radians(5) * np.sin(2 * np.pi * t / 4 + np.arange(7))
+            b = np.r_[0.005 * np.sin(4 * np.pi * t), 0.005 * np.cos(4 * np.pi * t), 0.0,
+                      0.0, 0.0, 0.0]
+            R, v = base_transform(b)
+            Tb = np.eye(4)
+            Tb[:3, :3], Tb[:3, 3] = R, v
+            obs = [Observation(c.name, c.K, Tc, synth(mm, c, Tc @ Tb, q, noise=0.3, rng=rng).corners)
+                   for c, Tc in ((cam, T), (cam2, T2))]
+            e = est.estimate(obs, q_prev, t)
+            q_prev = e.q
+            if k >= 10:
+                e_q.append(e.q - q)
+                if dofs:
+                    base_err.append(e.base[:3] - b[:3])
+                    assert np.all(np.isinf(e.base_std[3:])) and np.all(np.isfinite(e.base_std[:3]))
+                else:
+                    assert e.base is None
+        errs[len(dofs)] = float(np.degrees(np.sqrt(np.mean(np.square(e_q)))))
+    assert errs[3] < 0.3 * errs[0], errs  # measured 0.20 vs 0.86 deg
+    assert 1000 * np.sqrt(np.mean(np.square(base_err))) < 1.5  # [mm], measured 0.72
+    with pytest.raises(ValueError, match="base estimation needs the filtered estimator"):
+        make_estimator("reprojection", mm, -np.ones(7), np.ones(7), base_dofs=(0, 1, 2))
+
+
 def test_velocity_filter_tracks_a_ramp():
     f = VelocityFilter(1)
     for k in range(60):
@@ -188,3 +229,28 @@ def test_flip_resolution_on_a_near_fronto_parallel_marker():
         else:
             assert ratio < 25.0
     assert flipped_first > 0  # the test really exercises the ambiguity
+
+
+def test_base_metrics_measure_from_the_calibration_pose():
+    from visarm_core.metrics import base_metrics
+    t = np.arange(0, 3, 0.01)
+    p = np.c_[0.005 * np.sin(4 * np.pi * t), np.zeros_like(t), np.zeros_like(t)] + [1.0, 2.0, 0.5]
+    te = t[::3]
+    hold = t < 0.5
+    v = np.c_[0.005 * np.sin(4 * np.pi * te), np.zeros_like(te), np.zeros_like(te)] - (p[hold].mean(0) - [1.0, 2.0, 0.5])
+    m = base_metrics(t, p, te, v + 0.001, 0.5)  # 1 mm off in x and y and z
+    assert abs(m["base_rmse_mm"] - np.sqrt(3.0)) < 1e-3 and abs(m["base_motion_rms_mm"] - 3.54) < 0.05
+    assert base_metrics(t, p, [], [], 0.5)["base_rmse_mm"] is None
+
+
+def test_estimate_base_parameter_is_checked():
+    from visarm_core.pipeline import FramePipeline, pipeline_from_params
+    s = validate_scenario({"name": "t", "robot": "iiwa", "duration_s": 1.0,
+                           "environment": {"base_motion": {"amplitude_m": [0.005, 0, 0], "frequency_hz": 2.0}}})
+    with pytest.raises(ValueError, match="estimate_base must be auto, always or never, got 'on'"):
+        pipeline_from_params(s, {"estimate_base": "on"})
+    assert pipeline_from_params(s, {}).base_dofs == (0, 1, 2)  # auto: the scenario's base moves
+    assert pipeline_from_params(s, {"estimate_base": "never"}).base_dofs == ()
+    assert pipeline_from_params(s, {"method": "full"}).base_dofs == ()  # baselines: fixed base
+    with pytest.raises(ValueError, match="needs the reprojection estimator"):
+        FramePipeline(s, "full", estimate_base=True)

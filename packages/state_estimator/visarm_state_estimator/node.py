@@ -16,6 +16,9 @@ iterated Kalman update of a constant-velocity joint model on all corners,
 * ``/state_estimator/joint_std`` — 1-sigma per joint; joints the view cannot
   observe are flagged (effort 0) and keep their previous value.
 * ``/state_estimator/extrinsics`` (latched) — cT_0 per camera.
+* ``/state_estimator/base_pose`` — on a moving platform (``estimate_base``:
+  ``auto`` = when the scenario declares base motion), the base's estimated
+  displacement from its calibrated pose, with its covariance.
 
 Recovery: after a loss the solve restarts from the last good estimate; if
 its reprojection error stays above ``reinit_px``, a coarse global search
@@ -31,11 +34,11 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from geometry_msgs.msg import PolygonStamped, PoseArray
+from geometry_msgs.msg import PolygonStamped, PoseArray, PoseWithCovarianceStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from visarm_core.estimation import ESTIMATORS, VelocityFilter
+from visarm_core.estimation import ESTIMATORS, VelocityFilter, base_transform
 from visarm_core.pipeline import PIPELINE_DEFAULTS, View, pipeline_from_params
 from visarm_core.robots import get_robot
 from visarm_core.scenario import load_scenario
@@ -73,6 +76,19 @@ def poses_from_msg(msg: PoseArray, marker_ids: list[int]) -> dict[int, np.ndarra
     return out
 
 
+def base_msg(b: np.ndarray, std: np.ndarray, stamp) -> PoseWithCovarianceStamped:
+    """The base displacement ``b = (v [m], w [rad])`` and its 1-sigma as a PoseWithCovarianceStamped
+    (covariance diagonal = sigma^2, -1 where not estimated)."""
+    R, v = base_transform(b)
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, v
+    msg = PoseWithCovarianceStamped()
+    msg.header.stamp, msg.header.frame_id = stamp, "base_calibrated"
+    msg.pose.pose = pose_from_T(T)
+    msg.pose.covariance = np.diag(np.where(np.isfinite(std), np.square(std), -1.0)).reshape(-1).tolist()
+    return msg
+
+
 class StateEstimatorNode(Node):
     """Marker observations -> joint state estimate."""
 
@@ -91,7 +107,10 @@ class StateEstimatorNode(Node):
         self.names = list(self.spec.joint_names)
         self.marker_ids = [m["id"] for m in self.scenario["markers"]]
         self.cam_names = [c["name"] for c in self.scenario["cameras"]]
-        self.pipe = pipeline_from_params(self.scenario, p, self._load_extrinsics())
+        try:
+            self.pipe = pipeline_from_params(self.scenario, p, self._load_extrinsics())
+        except ValueError as e:
+            raise ConfigError(f"parameter: {e}") from None
         self.was_calibrated = self.pipe.calibrated
         self.filter = VelocityFilter(self.spec.n, p["alpha"], p["beta"])
         self.pending: dict[int, dict] = {}  # stamp ns -> {cam: {"corners": msg, "poses": msg}}
@@ -100,6 +119,8 @@ class StateEstimatorNode(Node):
         self.pub = self.create_publisher(JointState, topics.ESTIMATE, topics.RELIABLE)
         self.pub_std = self.create_publisher(JointState, topics.ESTIMATE_STD, topics.RELIABLE)
         self.pub_ext = self.create_publisher(PoseArray, topics.EXTRINSICS, topics.LATCHED)
+        self.pub_base = (self.create_publisher(PoseWithCovarianceStamped, topics.BASE_ESTIMATE, topics.RELIABLE)
+                         if self.pipe.base_dofs else None)
         from sensor_msgs.msg import CameraInfo
 
         subs = []
@@ -200,6 +221,8 @@ class StateEstimatorNode(Node):
         sm = joint_state(self.names, 0.0, std, std * self.p["beta"] * 30, e.observable.astype(float), frame_id="std")
         sm.header.stamp = stamp
         self.pub_std.publish(sm)
+        if self.pub_base is not None and e.base is not None:
+            self.pub_base.publish(base_msg(e.base, e.base_std, stamp))
         self.outputs += 1
         self.cpu_ms.append(1000 * (time.perf_counter() - t0))
 

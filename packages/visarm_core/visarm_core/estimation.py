@@ -70,6 +70,8 @@ class Estimate:
     residual_px: float
     markers: int
     qd: np.ndarray | None = None  # [rad/s], when the estimator tracks velocity
+    base: np.ndarray | None = None  # base displacement (v [m], w [rad]) from its calibrated pose, when estimated
+    base_std: np.ndarray | None = None  # its 1-sigma (v [m], w [rad]); inf where not estimated
 
 
 class MarkerModel:
@@ -159,6 +161,18 @@ def camera_pose_jacobian(K: np.ndarray, T_cam_base: np.ndarray, p_base: np.ndarr
     return uv, D, Jxi.reshape(-1, 6)
 
 
+def skew_rows(P: np.ndarray) -> np.ndarray:
+    """``[p]x`` of every row of ``P`` (N x 3 -> N x 3 x 3)."""
+    S = np.zeros((len(P), 3, 3))
+    S[:, 0, 1], S[:, 0, 2], S[:, 1, 2] = -P[:, 2], P[:, 1], -P[:, 0]
+    return S - S.transpose(0, 2, 1)
+
+
+def base_transform(b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rotation and translation of a base displacement ``b = (v [m], w [rad])``: ``p -> exp(w) p + v``."""
+    return pin.exp3(np.asarray(b[3:], float)), np.asarray(b[:3], float)
+
+
 def apply_pose_step(T: np.ndarray, xi: np.ndarray) -> np.ndarray:
     """``exp(xi) T`` (first order in the translation), ``xi = (v, w)``."""
     dT = np.eye(4)
@@ -184,17 +198,31 @@ class Estimator(ABC):
     def reset(self) -> None:
         """Forget any temporal state (after a loss); memoryless estimators have none."""
 
-    def _system(self, obs, q) -> tuple[np.ndarray, np.ndarray]:
-        """Corner reprojection residuals [px] of all cameras (stacked u, v) and d(residual)/dq."""
+    def _system(self, obs, q, base: np.ndarray | None = None,
+                base_dofs=()) -> tuple[np.ndarray, np.ndarray]:
+        """Corner reprojection residuals [px] of all cameras (stacked u, v) and d(residual)/dq.
+
+        With a ``base`` displacement (6, see :func:`base_transform`) the corners are moved by it
+        and the Jacobian has a column per entry of ``base_dofs`` (indices into ``(v, w)``) after
+        the joints: a left perturbation ``dp = dv + dw x p``.
+        """
         rs, Js = [], []
+        ncol = self.mm.n + len(base_dofs)
         for o in obs:
             ids = [i for i in o.corners if i in self.mm.link]
             if not ids:
                 continue
             P, JP = self.mm.corners_and_jacobian(q, ids)
+            if base is not None:
+                Rb, tb = base_transform(base)
+                P = P @ Rb.T + tb
+                JP = np.einsum("ij,kjn->kin", Rb, JP)
             uv, D = project(o.K, o.T_cam_base, P)
             r = (uv - np.concatenate([o.corners[i] for i in ids])).reshape(-1)
             J = np.einsum("kij,kjn->kin", D, JP).reshape(-1, self.mm.n)
+            if len(base_dofs):
+                Jb = np.concatenate([D, -np.einsum("kij,kjl->kil", D, skew_rows(P))], 2)[:, :, list(base_dofs)]
+                J = np.concatenate([J, Jb.reshape(-1, len(base_dofs))], 1)
             if self.view_weighting:
                 # corners of a marker seen edge-on are less precise: weight by |cos| of the viewing angle
                 pc = (P @ o.T_cam_base[:3, :3].T + o.T_cam_base[:3, 3]).reshape(-1, 4, 3)
@@ -206,7 +234,7 @@ class Estimator(ABC):
             rs.append(r)
             Js.append(J)
         if not rs:
-            return np.zeros(0), np.zeros((0, self.mm.n))
+            return np.zeros(0), np.zeros((0, ncol))
         return np.concatenate(rs), np.concatenate(Js)
 
     def reprojection_rms(self, obs, q) -> float:
@@ -230,15 +258,28 @@ class ReprojectionEstimator(Estimator):
             acceleration noise [rad/s^2] (0 = memoryless, frame by frame).
         view_weighting: weight each marker's corners by the cosine of its
             viewing angle (edge-on markers give biased corners).
+        base_dofs: estimate the base's displacement from its calibrated pose too
+            (a mobile or shaking platform): indices into ``(vx, vy, vz, wx, wy, wz)``
+            [m, rad] of the base frame; () = a fixed base. Needs ``accel_std > 0``
+            (the base is a constant-velocity state of the filter).
+        base_accel_std: the base's acceleration noise (translation [m/s^2], rotation [rad/s^2]).
+        base_revert_s: the base displacement decays toward the calibrated pose with this time
+            constant [s] (a shaking platform moves about a fixed mean; ``inf``: a drifting one).
     """
 
     name = "reprojection"
 
     def __init__(self, mm, lower, upper, iterations: int = 6, huber_px: float = 2.0, pixel_std: float = 0.5,
                  prior_std: float = 0.5, max_std: float = np.radians(5.0), min_markers: int = 2, tol: float = 1e-7,
-                 accel_std: float = 0.0, view_weighting: bool = False):
+                 accel_std: float = 0.0, view_weighting: bool = False, base_dofs=(),
+                 base_accel_std: tuple[float, float] = (2.0, 1.0), base_revert_s: float = 0.5):
         super().__init__(mm, lower, upper)
         self.accel_std, self.view_weighting = accel_std, view_weighting
+        self.base_dofs = tuple(int(i) for i in base_dofs)
+        if self.base_dofs and not accel_std > 0:
+            raise ValueError("base estimation needs the filtered estimator (accel_std > 0)")
+        self.base_accel_std = tuple(float(a) for a in base_accel_std)
+        self.base_revert_s = float(base_revert_s)
         self.filter: JointFilter | None = None
         self.iterations, self.huber, self.pixel_std = iterations, huber_px, pixel_std
         self.prior_w, self.max_std, self.min_markers, self.tol = 1.0 / prior_std**2, max_std, min_markers, tol
@@ -280,21 +321,42 @@ class ReprojectionEstimator(Estimator):
 
 
 def _filtered_impl(self, obs, q0, t, n_markers):
-    """Iterated Kalman update (information form) on all corners."""
-    n = self.mm.n
+    """Iterated Kalman update (information form) on all corners; the state is
+    ``[q, b, qd, bd]`` (``b``: the estimated base displacement entries)."""
+    n, nb = self.mm.n, len(self.base_dofs)
+    m = n + nb
     if self.filter is None:
-        self.filter = JointFilter(n, self.accel_std, np.clip(q0, self.lower, self.upper), t)
+        at, ar = self.base_accel_std
+        accel = np.r_[np.full(n, self.accel_std), [at if i < 3 else ar for i in self.base_dofs]]
+        x0 = np.r_[np.clip(q0, self.lower, self.upper), np.zeros(nb)]
+        revert = np.r_[np.full(n, np.inf), np.full(nb, self.base_revert_s)]
+        self.filter = JointFilter(m, accel, x0, t, revert_s=revert)
         self.filter.P[:n, :n] = np.eye(n) * 1.0  # first frame: let the image decide
+        for k, i in enumerate(self.base_dofs):  # the base starts near its calibrated pose
+            self.filter.P[n + k, n + k] = 0.01**2 if i < 3 else np.radians(1.0) ** 2
+            self.filter.P[2 * m - nb + k, 2 * m - nb + k] = 0.05**2 if i < 3 else np.radians(5.0) ** 2
     x_pred, P_pred = self.filter.predict(t)
     Pinv = np.linalg.inv(P_pred)
     x = x_pred.copy()
     s2 = self.pixel_std**2
-    for _ in range(self.iterations):
-        r, J = self._system(obs, x[:n])
+
+    def system(x):
+        if not nb:
+            return self._system(obs, x[:n])
+        b6 = np.zeros(6)
+        b6[list(self.base_dofs)] = x[n:m]
+        return self._system(obs, x[:n], b6, self.base_dofs)
+
+    def measurement(x):
+        r, J = system(x)
         a = np.abs(r)
         w = np.where(a <= self.huber, 1.0, self.huber / np.maximum(a, 1e-12)) / s2
-        H = np.zeros((len(r), 2 * n))
-        H[:, :n] = J
+        H = np.zeros((len(r), 2 * m))
+        H[:, :m] = J
+        return r, J, w, H
+
+    for _ in range(self.iterations):
+        r, J, w, H = measurement(x)
         HtW = H.T * w
         A = Pinv + HtW @ H
         # x_{i+1} = x_pred + A^-1 H^T W (z - h(x_i) - H (x_pred - x_i)), with z - h = -r
@@ -304,22 +366,23 @@ def _filtered_impl(self, obs, q0, t, n_markers):
         x = x_new
         if done:
             break
-    r, J = self._system(obs, x[:n])
-    a = np.abs(r)
-    w = np.where(a <= self.huber, 1.0, self.huber / np.maximum(a, 1e-12)) / s2
-    H = np.zeros((len(r), 2 * n))
-    H[:, :n] = J
+    r, J, w, H = measurement(x)
     P = np.linalg.inv(Pinv + (H.T * w) @ H)
     P = (P + P.T) / 2
     self.filter.x, self.filter.P, self.filter.t = x, P, t
-    std = np.sqrt(np.clip(np.diag(P)[:n], 0, None))
+    std = np.sqrt(np.clip(np.diag(P)[:m], 0, None))
     # observability from this frame alone (the motion model must not hide a blind joint)
     Hd = J.T @ J
     eps = 1e-9 * max(float(np.max(np.diag(Hd))), 1e-12)
-    frame_std = np.sqrt(np.clip(np.diag(np.linalg.inv(Hd + eps * np.eye(n))), 0, None)) * self.pixel_std
-    observable = frame_std <= self.max_std
-    std = np.where(observable, std, np.inf)
-    return Estimate(x[:n].copy(), std, observable, float(np.sqrt(np.mean(r**2))), n_markers, qd=x[n:].copy())
+    frame_std = np.sqrt(np.clip(np.diag(np.linalg.inv(Hd + eps * np.eye(m))), 0, None)) * self.pixel_std
+    observable = frame_std[:n] <= self.max_std
+    q_std = np.where(observable, std[:n], np.inf)
+    base = base_std = None
+    if nb:
+        base, base_std = np.zeros(6), np.full(6, np.inf)
+        base[list(self.base_dofs)], base_std[list(self.base_dofs)] = x[n:m], std[n:m]
+    return Estimate(x[:n].copy(), q_std, observable, float(np.sqrt(np.mean(r**2))), n_markers, qd=x[m:m + n].copy(),
+                    base=base, base_std=base_std)
 
 
 ReprojectionEstimator._filtered = _filtered_impl
@@ -417,13 +480,16 @@ class JointFilter:
     :class:`ReprojectionEstimator` (white-noise acceleration model).
 
     Args:
-        n: joints; accel_std: acceleration noise [rad/s^2]; q0: initial q [rad];
+        n: coordinates; accel_std: acceleration noise [rad/s^2] (one, or one per coordinate); q0: initial q [rad];
+        revert_s: per coordinate, a time constant [s] with which it decays toward 0 (``inf``: none) —
+            a displacement known to be zero-mean, like a shaking base's;
         q_std0 / qd_std0: initial 1-sigma [rad], [rad/s].
     """
 
-    def __init__(self, n: int, accel_std: float, q0: np.ndarray, t0: float, q_std0: float = np.radians(2.0),
-                 qd_std0: float = 0.5):
-        self.n, self.qa = n, accel_std**2
+    def __init__(self, n: int, accel_std, q0: np.ndarray, t0: float, q_std0: float = np.radians(2.0),
+                 qd_std0: float = 0.5, revert_s=None):
+        self.n, self.qa = n, np.broadcast_to(np.asarray(accel_std, float) ** 2, (n,)).copy()
+        self.revert = None if revert_s is None else np.broadcast_to(np.asarray(revert_s, float), (n,)).copy()
         self.x = np.concatenate([np.asarray(q0, float), np.zeros(n)])
         self.P = np.diag(np.r_[np.full(n, q_std0**2), np.full(n, qd_std0**2)])
         self.t = t0
@@ -434,9 +500,13 @@ class JointFilter:
         n = self.n
         F = np.eye(2 * n)
         F[:n, n:] = dt * np.eye(n)
+        if self.revert is not None:  # mean-reverting coordinates: position and velocity decay toward 0
+            d = np.exp(-dt / self.revert)
+            F[:n, :n] = np.diag(d)
+            F[n:, n:] = np.diag(d)
         Q = np.zeros((2 * n, 2 * n))
-        Q[:n, :n], Q[:n, n:], Q[n:, :n], Q[n:, n:] = (self.qa * dt**3 / 3 * np.eye(n), self.qa * dt**2 / 2 * np.eye(n),
-                                                      self.qa * dt**2 / 2 * np.eye(n), self.qa * dt * np.eye(n))
+        qa = np.diag(self.qa)
+        Q[:n, :n], Q[:n, n:], Q[n:, :n], Q[n:, n:] = qa * dt**3 / 3, qa * dt**2 / 2, qa * dt**2 / 2, qa * dt
         return F @ self.x, F @ self.P @ F.T + Q
 
 
@@ -526,7 +596,9 @@ def refine_extrinsics(mm: MarkerModel, T0: dict[str, np.ndarray], K: dict[str, n
                       home_views: dict[str, dict[int, np.ndarray]], q_home: np.ndarray,
                       frames: list[tuple[np.ndarray, dict[str, dict[int, np.ndarray]]]], lower, upper,
                       iterations: int = 8, marker_std: tuple[float, float] | None = None,
-                      pixel_std: float = 1.0) -> tuple[dict[str, np.ndarray], list[np.ndarray], dict[int, np.ndarray]]:
+                      pixel_std: float = 1.0, base_dofs=(),
+                      base_std: tuple[float, float] = (0.02, np.radians(2.0))
+                      ) -> tuple[dict[str, np.ndarray], list[np.ndarray], dict[int, np.ndarray]]:
     """Bundle adjustment of the camera extrinsics (and the marker placements) over the home views
     and a few moving frames.
 
@@ -534,7 +606,9 @@ def refine_extrinsics(mm: MarkerModel, T0: dict[str, np.ndarray], K: dict[str, n
     frame and, with ``marker_std = (sigma_t [m], sigma_r [rad])``, a 6-DOF
     correction of every marker's placement on its link with that Gaussian
     prior (a marker glued 2 mm off is seen to move about the joint axes as the
-    arm moves). The home views have their known ``q_home`` (the anchor).
+    arm moves). The home views have their known ``q_home`` (the anchor). With
+    ``base_dofs`` (a moving base, see :meth:`Estimator._system`) every moving
+    frame also gets a base displacement, prior ``base_std`` ([m], [rad]).
     ``frames``: ``[(q_guess, {camera: {marker_id: 4x2 corners}})]``.
     Returns the refined ``{camera: T_cam_base}``, the refined q of each frame
     and ``{marker_id: T_delta}`` (``T_link_marker <- T_link_marker @ T_delta``;
@@ -544,7 +618,10 @@ def refine_extrinsics(mm: MarkerModel, T0: dict[str, np.ndarray], K: dict[str, n
     n, nc, nf = mm.n, len(cams), len(frames)
     mids = [i for i in mm.ids if mm._fid[i] is not None] if marker_std is not None else []
     col_m = {i: 6 * nc + n * nf + 6 * k for k, i in enumerate(mids)}
-    nx = 6 * nc + n * nf + 6 * len(mids)
+    nb = len(base_dofs)
+    col_b = 6 * nc + n * nf + 6 * len(mids)
+    nx = col_b + nb * nf
+    bs = [np.zeros(6) for _ in range(nf)]
     T = {c: T0[c].copy() for c in cams}
     qs = [np.asarray(q, float).copy() for q, _ in frames]
     D_m = {i: np.eye(4) for i in mm.ids}
@@ -555,7 +632,10 @@ def refine_extrinsics(mm: MarkerModel, T0: dict[str, np.ndarray], K: dict[str, n
         for i in mids:
             prior[col_m[i]: col_m[i] + 3] = (pixel_std / st) ** 2
             prior[col_m[i] + 3: col_m[i] + 6] = (pixel_std / sr) ** 2
-    xm = np.zeros(nx)  # accumulated marker corrections (for the prior)
+    for k in range(nf):
+        for j, i in enumerate(base_dofs):
+            prior[col_b + nb * k + j] = (pixel_std / base_std[0 if i < 3 else 1]) ** 2
+    xm = np.zeros(nx)  # accumulated marker and base corrections (for the prior)
     all_frames = [(q_home, home_views, None)] + [(qs[k], v, k) for k, (_, v) in enumerate(frames)]
     try:
         for _ in range(iterations):
@@ -570,12 +650,18 @@ def refine_extrinsics(mm: MarkerModel, T0: dict[str, np.ndarray], K: dict[str, n
                     if not ids:
                         continue
                     P, JP = mm.corners_and_jacobian(qq, ids)
-                    uv, D, Jxi = camera_pose_jacobian(K[c], T[c], P)
+                    Rb, tb = base_transform(bs[k]) if k is not None else (np.eye(3), np.zeros(3))
+                    Pb = P @ Rb.T + tb
+                    uv, Db, Jxi = camera_pose_jacobian(K[c], T[c], Pb)
+                    D = np.einsum("kij,jl->kil", Db, Rb)  # d(uv)/d(p) before the base displacement
                     r = (uv - np.concatenate([corners[i] for i in ids])).reshape(-1)
                     J = np.zeros((len(r), nx))
                     J[:, 6 * ci: 6 * ci + 6] = Jxi
                     if k is not None:
                         J[:, 6 * nc + n * k: 6 * nc + n * (k + 1)] = np.einsum("kij,kjn->kin", D, JP).reshape(-1, n)
+                    if k is not None and nb:
+                        Jb = np.concatenate([Db, -np.einsum("kij,kjl->kil", Db, skew_rows(Pb))], 2)[:, :, list(base_dofs)]
+                        J[:, col_b + nb * k: col_b + nb * (k + 1)] = Jb.reshape(-1, nb)
                     for j, i in enumerate(ids):
                         if i not in col_m:
                             continue
@@ -583,11 +669,8 @@ def refine_extrinsics(mm: MarkerModel, T0: dict[str, np.ndarray], K: dict[str, n
                         R = (mm.link_pose(i) @ mm.T_link_marker[i])[:3, :3]
                         cl = mm.corners_marker[i]
                         Dj = D[4 * j: 4 * j + 4]  # 4 x 2 x 3 d(uv)/d(p_base)
-                        sk = np.zeros((4, 3, 3))
-                        sk[:, 0, 1], sk[:, 0, 2], sk[:, 1, 2] = -cl[:, 2], cl[:, 1], -cl[:, 0]
-                        sk = sk - sk.transpose(0, 2, 1)
                         dv = np.einsum("kij,jl->kil", Dj, R)
-                        dw = -np.einsum("kij,kjl->kil", dv, sk)
+                        dw = -np.einsum("kij,kjl->kil", dv, skew_rows(cl))
                         J[8 * j: 8 * j + 8, col_m[i]: col_m[i] + 6] = np.concatenate([dv, dw], 2).reshape(8, 6)
                     rows.append(J)
                     res.append(r)
@@ -599,6 +682,9 @@ def refine_extrinsics(mm: MarkerModel, T0: dict[str, np.ndarray], K: dict[str, n
                 T[c] = apply_pose_step(T[c], dx[6 * ci: 6 * ci + 6])
             for k in range(nf):
                 qs[k] = np.clip(qs[k] + dx[6 * nc + n * k: 6 * nc + n * (k + 1)], lower, upper)
+            for k in range(nf):
+                bs[k][list(base_dofs)] += dx[col_b + nb * k: col_b + nb * (k + 1)]
+                xm[col_b + nb * k: col_b + nb * (k + 1)] = bs[k][list(base_dofs)]
             for i in mids:
                 xm[col_m[i]: col_m[i] + 6] += dx[col_m[i]: col_m[i] + 6]
                 xi = xm[col_m[i]: col_m[i] + 6]

@@ -14,6 +14,27 @@ def rmse_deg(a: np.ndarray, b: np.ndarray) -> list[float]:
     return np.degrees(np.sqrt(np.mean(d**2, axis=0))).round(4).tolist() if len(d) else []
 
 
+def base_metrics(t_gt: np.ndarray, p_gt: np.ndarray, t_est: np.ndarray, v_est: np.ndarray, hold_s: float) -> dict:
+    """The estimated base displacement vs the true one.
+
+    Args:
+        t_gt, p_gt: times [s] and true base positions [m] (T x 3, world);
+        t_est, v_est: stamps [s] and estimated displacements [m] (from the calibrated pose);
+        hold_s: the home hold [s] over which the extrinsics were calibrated: the true
+            displacement is measured from the mean true position over it.
+    Returns ``{"base_rmse_mm", "base_motion_rms_mm", "samples"}`` (the motion's own RMS for scale).
+    """
+    t_gt, p_gt = np.asarray(t_gt, float), np.asarray(p_gt, float).reshape(-1, 3)
+    if not len(t_est) or not len(t_gt):
+        return {"base_rmse_mm": None, "base_motion_rms_mm": None, "samples": 0}
+    p0 = p_gt[t_gt < hold_s].mean(0) if np.any(t_gt < hold_s) else p_gt[0]
+    d_true = np.array([np.interp(t_est, t_gt, p_gt[:, k]) for k in range(3)]).T - p0
+    e = np.asarray(v_est, float) - d_true
+    return {"base_rmse_mm": round(1000 * float(np.sqrt(np.mean(np.sum(e**2, 1)))), 3),
+            "base_motion_rms_mm": round(1000 * float(np.sqrt(np.mean(np.sum(d_true**2, 1)))), 3),
+            "samples": int(len(t_est))}
+
+
 def tracking_metrics(t: np.ndarray, q_true: np.ndarray, traj, model=None) -> dict:
     """Real joints vs the reference ``traj`` sampled at the same times.
 

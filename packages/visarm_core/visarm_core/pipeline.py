@@ -29,7 +29,8 @@ class View:
 #: these, ``visarm replay`` applies the same set (so one change reaches both)
 PIPELINE_DEFAULTS = {"method": "reprojection", "min_markers": 2, "iterations": 6, "huber_px": 2.0, "pixel_std": 1.0,
                      "accel_std": 0.5, "view_weighting": True, "refine_frames": 30, "reinit_px": 5.0,
-                     "calibration_frames": 10, "marker_std_mm": 5.0, "marker_std_deg": 3.0}
+                     "calibration_frames": 10, "marker_std_mm": 5.0, "marker_std_deg": 3.0,
+                     "estimate_base": "auto", "base_accel_std": 2.0}
 
 
 def marker_std_of(params: dict) -> tuple[float, float] | None:
@@ -48,15 +49,20 @@ def pipeline_from_params(scenario: dict, params: dict, extrinsics: dict | None =
     p = {**PIPELINE_DEFAULTS, **{k: v for k, v in params.items() if k in PIPELINE_DEFAULTS}}
     if p["method"] not in ("reprojection", "full", "chained"):
         raise ValueError(f"method must be reprojection, full or chained, got '{p['method']}'")
+    if p["estimate_base"] not in ("auto", "always", "never"):
+        raise ValueError(f"estimate_base must be auto, always or never, got '{p['estimate_base']}'")
     ours = p["method"] == "reprojection"
     kw = {"min_markers": int(p["min_markers"])}
     if ours:
         kw.update(iterations=int(p["iterations"]), huber_px=float(p["huber_px"]), pixel_std=float(p["pixel_std"]),
-                  accel_std=float(p["accel_std"]), view_weighting=bool(p["view_weighting"]))
+                  accel_std=float(p["accel_std"]), view_weighting=bool(p["view_weighting"]),
+                  base_accel_std=(float(p["base_accel_std"]), float(p["base_accel_std"]) / 2))
     return FramePipeline(scenario, p["method"], calibration_frames=int(p["calibration_frames"]),
                          reinit_px=float(p["reinit_px"]), extrinsics=extrinsics,
                          refine_frames=int(p["refine_frames"]) if ours else 0,
-                         marker_std=marker_std_of(p) if ours else None, **kw)
+                         marker_std=marker_std_of(p) if ours else None,
+                         estimate_base={"auto": None if ours else False, "always": True, "never": False}[p["estimate_base"]],
+                         **kw)
 
 
 class FramePipeline:
@@ -75,16 +81,30 @@ class FramePipeline:
         marker_std: ``(sigma_t [m], sigma_r [rad])`` prior of the marker-placement
             error: the bundle adjustment also corrects every marker's placement
             on its link (None = trust the marker model).
+        estimate_base: estimate the base's displacement from its calibrated pose
+            (``reprojection`` only; None = when the scenario declares base
+            motion, i.e. the arm stands on a moving platform). Its translation
+            always; its rotation only with a marker on the base (without one a
+            tilt of the base is indistinguishable from the shoulder joints).
         est_kw: estimator options.
     """
 
     def __init__(self, scenario: dict, method: str = "reprojection", markers: list[dict] | None = None,
                  calibration_frames: int = 10, reinit_px: float = 5.0,
                  extrinsics: dict[str, np.ndarray] | None = None, refine_frames: int = 0,
-                 marker_std: tuple[float, float] | None = None, **est_kw):
+                 marker_std: tuple[float, float] | None = None, estimate_base: bool | None = False, **est_kw):
         self.s = scenario
         self.spec = get_robot(scenario["robot"])
         self.mm = MarkerModel(RobotModel(self.spec), markers if markers is not None else scenario["markers"])
+        if estimate_base is None:
+            estimate_base = scenario["environment"]["base_motion"] is not None
+        self.base_dofs: tuple[int, ...] = ()
+        if estimate_base:
+            if method != "reprojection":
+                raise ValueError(f"base estimation needs the reprojection estimator, not '{method}'")
+            on_base = any(link == "base" for link in self.mm.link.values())
+            self.base_dofs = (0, 1, 2, 3, 4, 5) if on_base else (0, 1, 2)
+            est_kw["base_dofs"] = self.base_dofs
         self.est = make_estimator(method, self.mm, self.spec.lower, self.spec.upper, **est_kw)
         self.q_home = np.radians(scenario["home_deg"])
         self.q_last = self.q_home.copy()
@@ -175,7 +195,8 @@ class FramePipeline:
         from .estimation import refine_extrinsics
 
         T, qs, D_m = refine_extrinsics(self.mm, self.T, self._K, self._home_views, self.q_home, self._refine_buf,
-                                       self.spec.lower, self.spec.upper, marker_std=self.marker_std)
+                                       self.spec.lower, self.spec.upper, marker_std=self.marker_std,
+                                       base_dofs=self.base_dofs)
         if self.marker_std is not None:
             for i, D in D_m.items():
                 self.mm.T_link_marker[i] = self.mm.T_link_marker[i] @ D

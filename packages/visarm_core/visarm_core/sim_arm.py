@@ -33,6 +33,12 @@ class Event:
     detail: dict
 
 
+def base_motion_pose(base_motion: dict, t: float) -> np.ndarray:
+    """World pose (4x4) of the base at time ``t`` [s] under a scenario's ``environment.base_motion``
+    (a sinusoidal translation, ``amplitude_m`` [m] at ``frequency_hz`` [Hz])."""
+    return make_T(np.asarray(base_motion["amplitude_m"]) * math.sin(2 * math.pi * base_motion["frequency_hz"] * t))
+
+
 class SimArm:
     """Physics of one scenario.
 
@@ -104,10 +110,8 @@ class SimArm:
 
     # ------------------------------------------------------------ stepping
     def _apply_base(self, t: float) -> None:
-        if self._base is None:
-            return
-        off = np.asarray(self._base["amplitude_m"]) * math.sin(2 * math.pi * self._base["frequency_hz"] * t)
-        self.world.set_base_pose(make_T(off))
+        if self._base is not None:
+            self.world.set_base_pose(base_motion_pose(self._base, t))
 
     def _update_brakes(self) -> None:
         q = self.state()[0]

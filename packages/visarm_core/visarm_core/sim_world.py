@@ -7,7 +7,10 @@ the URDF link frames, so poses agree with Pinocchio.
 """
 from __future__ import annotations
 
+import contextlib
+import os
 import pkgutil
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +20,23 @@ from . import markers as mk
 from .camera import PinholeCamera
 from .robots import get_robot
 from .transforms import T_from_pos_quat, make_T, pos_quat_from_T
+
+
+@contextlib.contextmanager
+def _quiet_stdout(fds=(1,)):
+    """Silence C-level writes to these file descriptors (default: stdout) for the block."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(fd) for fd in fds]
+    try:
+        with open(os.devnull, "wb") as null:
+            for fd in fds:
+                os.dup2(null.fileno(), fd)
+        yield
+    finally:
+        for fd, sv in zip(fds, saved):
+            os.dup2(sv, fd)
+            os.close(sv)
 
 
 def surface_pose(point, normal, thickness: float) -> np.ndarray:
@@ -51,6 +71,7 @@ class World:
         self.spec = get_robot(scenario["robot"])
         self.cid = pb.connect(pb.DIRECT)
         self.renderer_name = "none"
+        self._renders = 0
         self._pb_renderer = pb.ER_TINY_RENDERER
         if renderer in ("auto", "egl"):
             self._load_egl(required=renderer == "egl")
@@ -82,7 +103,8 @@ class World:
         loader = pkgutil.get_loader("eglRenderer")
         plugin = -1
         if loader is not None:
-            plugin = pb.loadPlugin(loader.get_filename(), "_eglRendererPlugin", physicsClientId=self.cid)
+            with _quiet_stdout((1, 2)):  # the plugin prints its GL context details from C
+                plugin = pb.loadPlugin(loader.get_filename(), "_eglRendererPlugin", physicsClientId=self.cid)
         if plugin >= 0:
             self.renderer_name, self._pb_renderer = "egl", pb.ER_BULLET_HARDWARE_OPENGL
         elif required:
@@ -165,14 +187,18 @@ class World:
     def render(self, cam: PinholeCamera) -> np.ndarray:
         """Render an RGB image (uint8, H x W x 3) from ``cam``."""
         self.update_markers()
-        _, _, rgba, _, _ = pb.getCameraImage(cam.width, cam.height, cam.gl_view_matrix(),
-                                             cam.gl_projection_matrix(), renderer=self._pb_renderer,
-                                             shadow=0, lightDirection=[0.5, 0.3, 1.0],
-                                             flags=pb.ER_NO_SEGMENTATION_MASK, physicsClientId=self.cid)
+        quiet = self.renderer_name == "egl" and self._renders < 2  # EGL's first frames print GL details
+        self._renders += 1
+        with _quiet_stdout() if quiet else contextlib.nullcontext():
+            _, _, rgba, _, _ = pb.getCameraImage(cam.width, cam.height, cam.gl_view_matrix(),
+                                                 cam.gl_projection_matrix(), renderer=self._pb_renderer,
+                                                 shadow=0, lightDirection=[0.5, 0.3, 1.0],
+                                                 flags=pb.ER_NO_SEGMENTATION_MASK, physicsClientId=self.cid)
         return np.ascontiguousarray(np.reshape(rgba, (cam.height, cam.width, 4))[:, :, :3], dtype=np.uint8)
 
     def close(self) -> None:
         """Disconnect the PyBullet client."""
         if self.cid is not None and pb.isConnected(self.cid):
-            pb.disconnect(self.cid)
+            with _quiet_stdout():
+                pb.disconnect(self.cid)
         self.cid = None

@@ -45,6 +45,7 @@ EXPLORER_CONSTRAINT = "/constraint_explorer/constraint"
 EXPLORER_SERVICE = "/constraint_explorer/explore"
 ESTIMATE_STD = "/state_estimator/joint_std"
 EXTRINSICS = "/state_estimator/extrinsics"
+BASE_ESTIMATE = "/state_estimator/base_pose"
 
 
 def camera_topic(camera: str, leaf: str) -> str:
@@ -125,6 +126,9 @@ TOPICS: tuple[TopicSpec, ...] = (
               "position = 1-sigma [rad], velocity = 1-sigma [rad/s], effort = 1 observable / 0 not"),
     TopicSpec(EXTRINSICS, "geometry_msgs/msg/PoseArray", "latched", "state_estimator", "marker_tracker, recorder",
               "camera <- base transform per camera (scenario camera order), from the home view"),
+    TopicSpec(BASE_ESTIMATE, "geometry_msgs/msg/PoseWithCovarianceStamped", "reliable", "state_estimator", "recorder",
+              "estimated base displacement from its calibrated pose [m] (only when the base is estimated); "
+              "covariance: 1-sigma^2, -1 on the diagonal where not estimated"),
     TopicSpec(CONTACT_STATE, "std_msgs/msg/Bool", "reliable", "contact_detector", "recorder", "in contact"),
     TopicSpec(CONTACT_RESIDUAL, "sensor_msgs/msg/JointState", "reliable", "contact_detector", "recorder",
               "position = kinematic residual [rad/s], velocity = sheer difference q~ - q_des [rad]"),
