@@ -63,3 +63,19 @@ def test_cartesian_plane_recovered_through_the_kinematics():
     assert subspace_error_deg(n[None], est.L) < 1.0 and est.kind == "unilateral" and sign_ok(n[None], est.L)
     cmd, obs = ex.displacements()
     assert cmd.shape == obs.shape == (64, 3)
+
+
+def test_two_unilateral_brakes_with_per_joint_stops():
+    """Real brakes stop their own joint only: a move stopped by q1's brake still moves q2 freely,
+    so the rows' span comes from the deficits (see constraints._deficit_span)."""
+    L = np.eye(7)[[0, 1]]
+
+    def plant(q_cmd):
+        q = q_cmd.copy()
+        q[:2] = np.maximum(q[:2], Q0[:2])  # each brake: its joint may only increase from the hold pose
+        return q
+
+    est = _run(ExplorationConfig(space="joint", amplitude=np.radians(3), directions=joint_directions(7, 28)),
+               plant, noise=np.radians(0.05)).result()
+    assert est.L.shape[0] == 2 and est.kind == "unilateral" and sign_ok(L, est.L)
+    assert subspace_error_deg(L, est.L) < 3.0

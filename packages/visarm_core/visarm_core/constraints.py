@@ -136,7 +136,35 @@ def estimate_constraint(v_cmd: np.ndarray, v_obs: np.ndarray, mismatch: float = 
             break
     if refine:
         kind, L, vote_conf = _kind_and_sign(v_cmd, v_obs, norm, L, refine_margin, kind, vote_conf)
+    if refine and moment == "deficit" and kind == "unilateral" and L.shape[0] >= 2:
+        L = _deficit_span(v_cmd, v_obs, norm, L, refine_margin, mismatch)
     return ConstraintEstimate(L, kind, float(np.clip(gap, 0, 1) * vote_conf), s_n, matched)
+
+
+def _deficit_span(v_cmd, v_obs, norm, L, margin, mismatch) -> np.ndarray:
+    """Several unilateral constraints: their span from the blocked moves' deficits, each row kept.
+
+    A move stopped by one brake still moves along the other's row, so the observed
+    velocities of the blocked moves do not share a null space; their deficits
+    ``d = v_cmd - v_obs`` do share a span, ``span(L^T)``: the ``k`` eigenvectors with the
+    largest eigenvalues of ``sum d d^T - m S`` (``S`` the second moment of ``v_obs - v_cmd``
+    on the free moves that went as commanded: the noise and servo error a free move shows).
+    Each row is then
+    projected onto that span (its identity and sign stay)."""
+    k = L.shape[0]
+    a = v_cmd @ L.T / np.maximum(norm, 1e-12)[:, None]
+    # free: pushes into no row and went as commanded (a blocked move misread as free would put
+    # a deficit into the noise estimate)
+    free = ~(a < 0).any(1) & (np.linalg.norm(v_obs - v_cmd, axis=1) <= mismatch * norm)
+    blocked = (a < -margin).any(1)
+    if blocked.sum() < k + 1:
+        return L
+    D = (v_cmd - v_obs)[blocked]
+    R = (v_obs - v_cmd)[free]
+    S = R.T @ R / len(R) if len(R) >= 2 else 0.0
+    U = np.linalg.eigh(D.T @ D - len(D) * S)[1][:, -k:]
+    rows = L @ U @ U.T
+    return rows / np.maximum(np.linalg.norm(rows, axis=1, keepdims=True), 1e-12)
 
 
 def _kind_and_sign(v_cmd, v_obs, norm, L, margin, kind, conf):

@@ -11,6 +11,7 @@ import contextlib
 import os
 import pkgutil
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -72,6 +73,7 @@ class World:
         self.cid = pb.connect(pb.DIRECT)
         self.renderer_name = "none"
         self._renders = 0
+        self._asset_tmp: tempfile.TemporaryDirectory | None = None
         self._pb_renderer = pb.ER_TINY_RENDERER
         if renderer in ("auto", "egl"):
             self._load_egl(required=renderer == "egl")
@@ -124,6 +126,9 @@ class World:
 
     def _add_markers(self, asset_dir) -> None:
         dict_name = self.scenario["marker_dictionary"]
+        if asset_dir is None:  # a private folder, removed by close()
+            self._asset_tmp = tempfile.TemporaryDirectory(prefix="visarm_markers_")
+            asset_dir = self._asset_tmp.name
         assets = mk.write_assets(self.scenario["markers"], dict_name, asset_dir)
         scale = mk.plate_scale(dict_name)
         self.T_link_marker = {}
@@ -202,3 +207,6 @@ class World:
             with _quiet_stdout():
                 pb.disconnect(self.cid)
         self.cid = None
+        if self._asset_tmp is not None:
+            self._asset_tmp.cleanup()
+            self._asset_tmp = None
