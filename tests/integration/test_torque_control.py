@@ -44,13 +44,18 @@ def test_projected_id_follows_the_circle_on_the_table(wipe_run):
     s = load_scenario(SCENARIO)
     c = wipe_run["metrics"]["control"]
     assert c["samples"] > 800 and c["sum_sq_torque"] > 0
-    assert c["task_rms_m"] < 0.04, c  # measured 14 mm (on the true state 2.8 mm frictionless)
+    # measured 37 mm: the controller holds whenever the flange marker is lost (14 mm when it drove
+    # on with the wrist roll unseen, which then swung 38 deg); on the true state 2.8 mm frictionless
+    assert c["task_rms_m"] < 0.06, c
     # against the surface: the tip sphere stays on the table top (neither lifted off nor through it)
     model = RobotModel(get_robot(s["robot"]))
     top = s["environment"]["surfaces"][0]["point"][2] + WIPER_RADIUS
     z = np.array([model.ee_position(q)[2] for t, q in sorted(wipe_run["gt"].items()) if t >= s["home_hold_s"]])
     assert np.percentile(np.abs(z - top), 95) < 0.003
     assert z.min() > top - 0.003 and z.max() < top + 0.02
+    # a joint no camera sees is never driven blind: the wrist roll stays near its start (measured 9.4 deg)
+    q7 = np.array([q[6] for q in wipe_run["gt"].values()])
+    assert np.degrees(np.abs(q7).max()) < 20.0
     # and it goes round: the tip's path spans the circle's diameter in x and y
     xy = np.array([model.ee_position(q)[:2] for t, q in wipe_run["gt"].items() if t >= s["home_hold_s"]])
     d = 2 * s["trajectory"]["radius_m"]

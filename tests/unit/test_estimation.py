@@ -108,6 +108,29 @@ def test_unobservable_joints_are_flagged_and_kept(setup):
     assert not e.observable[6] and e.q[6] == q_home[6] and np.isinf(e.std[6])
 
 
+def test_filtered_estimator_holds_a_joint_it_stops_seeing(setup):
+    """q7 moving at 20 deg/s, then its marker hidden: q7 keeps its last value at zero velocity (the
+    constant-velocity model would extrapolate it)."""
+    s, model, mm, cam, T = setup
+    est = make_estimator("reprojection", mm, model.spec.lower, model.spec.upper, accel_std=0.5)
+    q0 = np.radians(s["home_deg"])
+    q_prev = q0
+    for k in range(40):
+        t = k / 30
+        q = q0 + np.r_[np.zeros(6), np.radians(20.0) * t]
+        obs = synth(mm, cam, T, q)
+        if k >= 30:
+            obs.corners = {i: c for i, c in obs.corners.items() if mm.link[i] != "lbr_iiwa_link_7"}
+        e = est.estimate([obs], q_prev, t)
+        if k == 29:
+            assert e.observable[6] and abs(e.qd[6] - np.radians(20.0)) < np.radians(2.0)
+            q7_last = e.q[6]
+        if k >= 30:
+            assert not e.observable[6] and e.q[6] == q7_last and e.qd[6] == 0.0 and np.isinf(e.std[6])
+            assert np.allclose(e.q[:6], q[:6], atol=np.radians(0.2))  # the others still tracked
+        q_prev = e.q
+
+
 def test_extrinsic_calibration_from_home(setup):
     s, model, mm, cam, T = setup
     q_home = np.radians(s["home_deg"])

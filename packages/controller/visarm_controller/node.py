@@ -114,11 +114,12 @@ class ControllerNode(Node):
         try:
             order = [list(msg.name).index(n) for n in self.names]
             q, qd = np.array(msg.position)[order], np.array(msg.velocity)[order]
+            seen = np.array(msg.effort)[order] if len(msg.effort) else None
         except (ValueError, IndexError):
             self.get_logger().warn("malformed estimate ignored", throttle_duration_sec=2.0)
             q = None
         if q is not None:
-            (self.torque or self.kin).set_estimate(from_time(msg.header.stamp), q, qd)
+            (self.torque or self.kin).set_estimate(from_time(msg.header.stamp), q, qd, seen)
         if self.gate:
             self.gate.processed(self.gate.upstream[0])
 

@@ -10,7 +10,8 @@ iterated Kalman update of a constant-velocity joint model on all corners,
 ``accel_std`` [rad/s^2]) and publishes:
 
 * ``/state_estimator/joint_states`` — position [rad] and velocity [rad/s]
-  (alpha-beta filter), stamped with the image time. Never NaN. When too few
+  (alpha-beta filter), stamped with the image time; effort = 1 observable / 0
+  not (that joint holds its previous value at zero velocity). Never NaN. When too few
   markers are seen (or images stop), **nothing** is published: consumers
   judge freshness by the stamp.
 * ``/state_estimator/joint_std`` — 1-sigma per joint; joints the view cannot
@@ -214,7 +215,7 @@ class StateEstimatorNode(Node):
         q, qd = self.filter.update(e.q, t)
         if e.qd is not None:  # the estimator tracks velocity itself (Kalman state)
             q, qd = e.q, e.qd
-        msg = joint_state(self.names, 0.0, q, qd, frame_id="estimate")
+        msg = joint_state(self.names, 0.0, q, qd, e.observable.astype(float), frame_id="estimate")
         msg.header.stamp = stamp
         self.pub.publish(msg)
         std = np.where(np.isfinite(e.std), e.std, 1e3)

@@ -376,6 +376,11 @@ def _filtered_impl(self, obs, q0, t, n_markers):
     eps = 1e-9 * max(float(np.max(np.diag(Hd))), 1e-12)
     frame_std = np.sqrt(np.clip(np.diag(np.linalg.inv(Hd + eps * np.eye(m))), 0, None)) * self.pixel_std
     observable = frame_std[:n] <= self.max_std
+    if not observable.all():  # a joint this view cannot see keeps its previous value: hold, never extrapolate
+        blind = np.flatnonzero(~observable)
+        x[blind] = np.clip(np.asarray(q0, float), self.lower, self.upper)[blind]
+        x[m + blind] = 0.0
+        self.filter.x = x
     q_std = np.where(observable, std[:n], np.inf)
     base = base_std = None
     if nb:

@@ -30,20 +30,31 @@ class LatestEstimate:
         stale_timeout_s: an estimate older than this [s] (image time vs tick time) is stale.
     """
 
+    #: whether an estimate with a joint the cameras cannot see counts as fresh (a position servo holds
+    #: that joint; a torque controller would leave it uncontrolled, so it holds instead)
+    blind_is_fresh = True
+
     def __init__(self, stale_timeout_s: float):
         self.stale_timeout_s = float(stale_timeout_s)
         self.t_est = None
         self.q_est = None
         self.qd_est = None
+        self.blind = False
+        self.q_seen = None  # the newest estimate with every joint observed [rad]
 
-    def set_estimate(self, t: float, q: np.ndarray, qd: np.ndarray) -> None:
-        """Latest estimate at image time ``t`` [s]: q [rad], qd [rad/s]."""
+    def set_estimate(self, t: float, q: np.ndarray, qd: np.ndarray, observable: np.ndarray | None = None) -> None:
+        """Latest estimate at image time ``t`` [s]: q [rad], qd [rad/s], per-joint observability."""
         if self.t_est is None or t >= self.t_est:
             self.t_est, self.q_est, self.qd_est = t, np.asarray(q, float), np.asarray(qd, float)
+            self.blind = observable is not None and not bool(np.all(np.asarray(observable) > 0.5))
+            if not self.blind:
+                self.q_seen = self.q_est
 
     def fresh(self, t: float) -> bool:
-        """Is there an estimate no older than the timeout at tick time ``t`` [s]?"""
-        return self.t_est is not None and t - self.t_est <= self.stale_timeout_s + 1e-9
+        """Is there an estimate no older than the timeout at tick time ``t`` [s] (and, unless
+        :attr:`blind_is_fresh`, with every joint observed)?"""
+        return (self.t_est is not None and t - self.t_est <= self.stale_timeout_s + 1e-9
+                and (self.blind_is_fresh or not self.blind))
 
 
 class KinematicController(LatestEstimate):

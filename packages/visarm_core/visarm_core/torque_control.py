@@ -58,6 +58,8 @@ class TorqueController(LatestEstimate):
         q_home: hold position before the first estimate [rad].
     """
 
+    blind_is_fresh = False  # a joint no camera sees would get torques from a frozen estimate: hold
+
     def __init__(self, model: RobotModel, traj: Trajectory, cfg: dict, q_home: np.ndarray):
         if cfg["mode"] not in TORQUE_MODES:
             raise ValueError(f"not a torque mode: {cfg['mode']!r} (known: {', '.join(TORQUE_MODES)})")
@@ -160,8 +162,14 @@ class TorqueController(LatestEstimate):
         event = None
         if not self.fresh(t):
             if not self.holding:
-                event = f"estimate stale at t={t:.3f} s (last {self.t_est:.3f} s): position hold at the last good estimate"
-                self.q_hold = self.q_est.copy()
+                blind = self.blind and self.t_est is not None and t - self.t_est <= self.stale_timeout_s + 1e-9
+                if blind:  # back to where every joint was last seen (the cameras saw it there a frame ago)
+                    event = f"a joint is not seen at t={t:.3f} s: position hold where all were last seen"
+                    self.q_hold = (self.q_seen if self.q_seen is not None else self.q_est).copy()
+                else:
+                    event = (f"estimate stale at t={t:.3f} s (last {self.t_est:.3f} s): "
+                             "position hold at the last good estimate")
+                    self.q_hold = self.q_est.copy()
             self.holding = True
             return "position", self.q_hold.copy(), event
         if self.holding:

@@ -121,7 +121,8 @@ TOPICS: tuple[TopicSpec, ...] = (
     TopicSpec("/cameras/<cam>/image_annotated", "sensor_msgs/msg/Image", "sensor", "marker_tracker", "operators",
               "detections, marker axes, estimated skeleton"),
     TopicSpec(ESTIMATE, "sensor_msgs/msg/JointState", "reliable", "state_estimator", "controller, recorder",
-              "estimated q [rad], qd [rad/s], stamped with the image time; only fresh estimates"),
+              "estimated q [rad], qd [rad/s], effort = 1 observable / 0 not (held), stamped with the image time; "
+              "only fresh estimates"),
     TopicSpec(ESTIMATE_STD, "sensor_msgs/msg/JointState", "reliable", "state_estimator", "recorder",
               "position = 1-sigma [rad], velocity = 1-sigma [rad/s], effort = 1 observable / 0 not"),
     TopicSpec(EXTRINSICS, "geometry_msgs/msg/PoseArray", "latched", "state_estimator", "marker_tracker, recorder",
