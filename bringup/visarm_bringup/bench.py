@@ -284,7 +284,8 @@ def markdown(report: dict) -> str:
     if bm:
         L += ["## Shaking base (noisy; 5 mm at 2 Hz in x and y, as `base_shake`)", "",
               "Same images for both: the estimator with a fixed base vs with the base translation in its "
-              "state (`estimate_base`). Per-joint RMSE [deg].", "",
+              "state (`estimate_base`; `auto` turns it on with two or more cameras only). Per-joint RMSE [deg].",
+              "",
               "| trajectory | cameras | fixed base | base estimated | base error [mm] |", "|---|---|---|---|---|"]
         for r in bm:
             L.append(f"| {r['trajectory']} | {r['cameras']} | "

@@ -268,12 +268,17 @@ def test_base_metrics_measure_from_the_calibration_pose():
 
 def test_estimate_base_parameter_is_checked():
     from visarm_core.pipeline import FramePipeline, pipeline_from_params
-    s = validate_scenario({"name": "t", "robot": "iiwa", "duration_s": 1.0,
+    cams = [{"name": "a", "position": [1.0, 1.5, 1.1], "look_at": [0.25, 0, 0.6]},
+            {"name": "b", "position": [0.0, 1.5, 1.4], "look_at": [0.25, 0, 0.6]}]
+    s = validate_scenario({"name": "t", "robot": "iiwa", "duration_s": 1.0, "cameras": cams,
                            "environment": {"base_motion": {"amplitude_m": [0.005, 0, 0], "frequency_hz": 2.0}}})
     with pytest.raises(ValueError, match="estimate_base must be auto, always or never, got 'on'"):
         pipeline_from_params(s, {"estimate_base": "on"})
     assert pipeline_from_params(s, {}).base_dofs == (0, 1, 2)  # auto: the scenario's base moves
     assert pipeline_from_params(s, {"estimate_base": "never"}).base_dofs == ()
     assert pipeline_from_params(s, {"method": "full"}).base_dofs == ()  # baselines: fixed base
+    one = validate_scenario({**s, "cameras": cams[:1]})
+    assert pipeline_from_params(one, {}).base_dofs == ()  # auto: one camera sees the base too weakly
+    assert pipeline_from_params(one, {"estimate_base": "always"}).base_dofs == (0, 1, 2)
     with pytest.raises(ValueError, match="needs the reprojection estimator"):
         FramePipeline(s, "full", estimate_base=True)

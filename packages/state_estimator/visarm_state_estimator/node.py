@@ -18,7 +18,7 @@ iterated Kalman update of a constant-velocity joint model on all corners,
   observe are flagged (effort 0) and keep their previous value.
 * ``/state_estimator/extrinsics`` (latched) — cT_0 per camera.
 * ``/state_estimator/base_pose`` — on a moving platform (``estimate_base``:
-  ``auto`` = when the scenario declares base motion), the base's estimated
+  ``auto`` = when the scenario declares base motion and has 2+ cameras), the base's estimated
   displacement from its calibrated pose, with its covariance.
 
 Recovery: after a loss the solve restarts from the last good estimate; if

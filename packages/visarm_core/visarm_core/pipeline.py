@@ -77,13 +77,16 @@ class FramePipeline:
             multi-start search.
         extrinsics: known ``{camera: T_cam_base}`` (skips calibration).
         refine_frames: after calibration, bundle-adjust the extrinsics over the
-            home views and this many moving frames (0 = off).
+            home views and the first moving frames, after 10, 20, 40, ... and
+            finally this many of them (0 = off).
         marker_std: ``(sigma_t [m], sigma_r [rad])`` prior of the marker-placement
             error: the bundle adjustment also corrects every marker's placement
             on its link (None = trust the marker model).
         estimate_base: estimate the base's displacement from its calibrated pose
             (``reprojection`` only; None = when the scenario declares base
-            motion, i.e. the arm stands on a moving platform). Its translation
+            motion, i.e. the arm stands on a moving platform, and has two or more
+            cameras: from one view the base translation is too weakly observable
+            and the joints came out worse, 0.56 -> 0.61..0.87 deg). Its translation
             always; its rotation only with a marker on the base (without one a
             tilt of the base is indistinguishable from the shoulder joints).
         est_kw: estimator options.
@@ -96,8 +99,8 @@ class FramePipeline:
         self.s = scenario
         self.spec = get_robot(scenario["robot"])
         self.mm = MarkerModel(RobotModel(self.spec), markers if markers is not None else scenario["markers"])
-        if estimate_base is None:
-            estimate_base = scenario["environment"]["base_motion"] is not None
+        if estimate_base is None:  # one camera sees the base translation too weakly (bench: worse joints)
+            estimate_base = scenario["environment"]["base_motion"] is not None and len(scenario["cameras"]) >= 2
         self.base_dofs: tuple[int, ...] = ()
         if estimate_base:
             if method != "reprojection":
@@ -114,6 +117,9 @@ class FramePipeline:
         self._buf: dict[str, list] = {n: [] for n in self.cams}
         self.lost = False
         self.refine_frames = int(refine_frames)
+        # refine early (the estimates of the frames before a refinement carry the uncorrected
+        # model), then again on more frames: after 10, 20, 40, ... up to refine_frames
+        self._refine_at = {min(self.refine_frames, 10 * 2**k) for k in range(12)} if self.refine_frames else set()
         self.marker_std = marker_std
         self.refined_now = False  # True right after the extrinsics were refined (for publishing)
         self._home_views: dict[str, dict] = {}
@@ -187,7 +193,7 @@ class FramePipeline:
         self.q_last = e.q
         if self.refine_frames and len(self._refine_buf) < self.refine_frames and self.calibrated:
             self._refine_buf.append((e.q, {c: v.corners for c, v in views.items()}))
-            if len(self._refine_buf) == self.refine_frames:
+            if len(self._refine_buf) in self._refine_at:
                 self._refine()
         return e
 
