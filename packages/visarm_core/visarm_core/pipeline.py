@@ -56,6 +56,8 @@ def pipeline_from_params(scenario: dict, params: dict, extrinsics: dict | None =
     if ours:
         kw.update(iterations=int(p["iterations"]), huber_px=float(p["huber_px"]), pixel_std=float(p["pixel_std"]),
                   accel_std=float(p["accel_std"]), view_weighting=bool(p["view_weighting"]),
+                  # the base's rotation (estimated only with a marker on the base) gets half the
+                  # translation's acceleration noise, in rad/s^2
                   base_accel_std=(float(p["base_accel_std"]), float(p["base_accel_std"]) / 2))
     return FramePipeline(scenario, p["method"], calibration_frames=int(p["calibration_frames"]),
                          reinit_px=float(p["reinit_px"]), extrinsics=extrinsics,
