@@ -154,8 +154,7 @@ def test_bundle_adjustment_recovers_marker_placements(setup):
     frames = [(q + np.radians(0.5), {"cam0": synth(mm, cam, T, q, noise=0.1, rng=rng).corners}) for q in qs]
     T0, _ = calibrate_extrinsic(mm_bad, q_home, cam.K, home)
     before = {i: mm_bad.T_link_marker[i].copy() for i in mm_bad.ids}
-    spec = model.spec if hasattr(model, "spec") else __import__("visarm_core.robots", fromlist=["x"]).get_robot("iiwa")
-    args = (mm_bad, {"cam0": T0}, {"cam0": cam.K}, {"cam0": home}, q_home, frames, spec.lower, spec.upper)
+    args = (mm_bad, {"cam0": T0}, {"cam0": cam.K}, {"cam0": home}, q_home, frames, model.spec.lower, model.spec.upper)
     _, q_plain, _ = refine_extrinsics(*args)
     Tr, q_cal, D = refine_extrinsics(*args, marker_std=(0.003, np.radians(2.0)))
     assert all(np.array_equal(mm_bad.T_link_marker[i], before[i]) for i in mm_bad.ids)  # the model is not modified
@@ -178,8 +177,8 @@ def test_base_displacement_is_estimated_not_blamed_on_the_joints(setup):
     q_home = np.radians(s["home_deg"])
     errs, base_err = {}, []
     for dofs in ((), (0, 1, 2)):
-        est = make_estimator("reprojection", mm, model.spec.lower if hasattr(model, "spec") else -np.pi * np.ones(7),
-                             np.pi * np.ones(7), accel_std=0.5, pixel_std=0.3, base_dofs=dofs)
+        est = make_estimator("reprojection", mm, model.spec.lower, model.spec.upper, accel_std=0.5, pixel_std=0.3,
+                             base_dofs=dofs)
         e_q, q_prev = [], q_home
         for k in range(60):
             t = k / 30
