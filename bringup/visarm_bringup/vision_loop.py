@@ -20,7 +20,8 @@ from visarm_core.tracking import MarkerTracker
 
 CALIB_FRAMES = 10
 REFINE_FRAMES = 30
-OURS_KW = {"accel_std": 0.5, "pixel_std": 1.0, "view_weighting": True}
+#: our estimator as the state_estimator node runs it by default
+OURS_KW = {k: PIPELINE_DEFAULTS[k] for k in ("accel_std", "pixel_std", "view_weighting")}
 RENDERER = "auto"  # EGL when the plugin loads (sharper marker edges), else TinyRenderer
 
 

@@ -31,7 +31,8 @@
     iterations: 6             # Gauss-Newton iterations per frame
     huber_px: 2.0
     pixel_std: 1.0            # [px] assumed corner noise (filter weight, uncertainty)
-    accel_std: 0.5            # [rad/s^2] constant-velocity model acceleration noise
+    accel_std: 3.0            # [rad/s^2] constant-velocity model acceleration noise (0.5 lagged
+                              # and overshot 2-4 mm on every stop: explored planes 1.9 -> 0.3 deg)
     view_weighting: true      # weight corners by the cosine of the marker viewing angle
     refine_frames: 30         # bundle-adjust the extrinsics over home views + 30 moving frames (0 = off)
     marker_std_mm: 5.0        # [mm] ... and the marker placements, with this prior (0 = trust the marker model)

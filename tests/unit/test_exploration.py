@@ -67,7 +67,7 @@ def test_cartesian_plane_recovered_through_the_kinematics():
 
 def test_two_unilateral_brakes_with_per_joint_stops():
     """Real brakes stop their own joint only: a move stopped by q1's brake still moves q2 freely,
-    so the rows' span comes from the deficits (see constraints._deficit_span)."""
+    so the blocked moves share no null space (see constraints._lost_motion_rows)."""
     L = np.eye(7)[[0, 1]]
 
     def plant(q_cmd):
@@ -79,3 +79,21 @@ def test_two_unilateral_brakes_with_per_joint_stops():
                plant, noise=np.radians(0.05)).result()
     assert est.L.shape[0] == 2 and est.kind == "unilateral" and sign_ok(L, est.L)
     assert subspace_error_deg(L, est.L) < 3.0
+
+
+def test_two_unilateral_brakes_robust_to_sag_of_the_other_joints():
+    """While a brake holds, a servoed arm's other joints fall short of their commands (measured
+    0.3-0.5 deg on q3 with brakes on q1 and q2): the rows must not lean toward q3."""
+    L = np.eye(7)[[0, 1]]
+
+    def plant(q_cmd):
+        q = q_cmd.copy()
+        q[:2] = np.maximum(q[:2], Q0[:2])
+        if np.any(q_cmd[:2] < Q0[:2]):  # a brake is holding: q3 keeps only 85 % of its move
+            q[2] = Q0[2] + 0.85 * (q_cmd[2] - Q0[2])
+        return q
+
+    est = _run(ExplorationConfig(space="joint", amplitude=np.radians(5), directions=joint_directions(7, 28)),
+               plant, noise=np.radians(0.05)).result()
+    assert est.L.shape[0] == 2 and est.kind == "unilateral" and sign_ok(L, est.L)
+    assert subspace_error_deg(L, est.L) < 1.0

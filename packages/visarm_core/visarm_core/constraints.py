@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import subspace_angles
+from scipy.linalg import eigh, subspace_angles
 
 
 @dataclass
@@ -72,6 +72,8 @@ def estimate_constraint(v_cmd: np.ndarray, v_obs: np.ndarray, mismatch: float = 
        27 deg off the table normal on circle_table). ``moment="observed"`` uses ``sum v_obs v_obs^T``
        alone there (the blocked moves slide *in* the surface; isotropic noise leaves its
        eigenvectors unchanged).
+    3. Several unilateral rows (joint space): each row from the moves that push into it, as the
+       direction in which they kept least of their commanded motion (:func:`_lost_motion_rows`).
 
     Args:
         v_cmd, v_obs: m x d commanded and observed velocities (or displacements).
@@ -137,34 +139,37 @@ def estimate_constraint(v_cmd: np.ndarray, v_obs: np.ndarray, mismatch: float = 
     if refine:
         kind, L, vote_conf = _kind_and_sign(v_cmd, v_obs, norm, L, refine_margin, kind, vote_conf)
     if refine and moment == "deficit" and kind == "unilateral" and L.shape[0] >= 2:
-        L = _deficit_span(v_cmd, v_obs, norm, L, refine_margin, mismatch)
+        for _ in range(3):
+            L = _lost_motion_rows(v_cmd, v_obs, norm, L, 0.0)
     return ConstraintEstimate(L, kind, float(np.clip(gap, 0, 1) * vote_conf), s_n, matched)
 
 
-def _deficit_span(v_cmd, v_obs, norm, L, margin, mismatch) -> np.ndarray:
-    """Several unilateral constraints: their span from the blocked moves' deficits, each row kept.
+def _lost_motion_rows(v_cmd, v_obs, norm, L, margin) -> np.ndarray:
+    """Several unilateral constraints: each row re-estimated from the moves that push into it.
 
-    A move stopped by one brake still moves along the other's row, so the observed
-    velocities of the blocked moves do not share a null space; their deficits
-    ``d = v_cmd - v_obs`` do share a span, ``span(L^T)``: the ``k`` eigenvectors with the
-    largest eigenvalues of ``sum d d^T - m S`` (``S`` the second moment of ``v_obs - v_cmd``
-    on the free moves that went as commanded: the noise and servo error a free move shows).
-    Each row is then
-    projected onto that span (its identity and sign stay)."""
-    k = L.shape[0]
+    A move stopped by one brake still moves along the other's row, so the blocked moves do not
+    share one null space; but every move pushing into row ``j`` (``L_j v_cmd < -margin |v_cmd|``)
+    slides along that row's surface. Row ``j`` is the direction in which those moves kept the
+    least of their commanded motion: the generalized eigenvector with the smallest eigenvalue of
+    ``sum (u.v_obs)^2 / sum (u.v_cmd)^2`` over them. Motion the other joints lose to servo sag
+    while a brake holds (measured 0.3-0.5 deg on q3 with brakes on q1 and q2) enters the numerator
+    only quadratically, so it does not tilt the row — it did tilt the span of the deficits
+    ``v_cmd - v_obs`` (4.3 deg on the benchmark, 0.9 with this). Each row keeps its sign."""
     a = v_cmd @ L.T / np.maximum(norm, 1e-12)[:, None]
-    # free: pushes into no row and went as commanded (a blocked move misread as free would put
-    # a deficit into the noise estimate)
-    free = ~(a < 0).any(1) & (np.linalg.norm(v_obs - v_cmd, axis=1) <= mismatch * norm)
-    blocked = (a < -margin).any(1)
-    if blocked.sum() < k + 1:
-        return L
-    D = (v_cmd - v_obs)[blocked]
-    R = (v_obs - v_cmd)[free]
-    S = R.T @ R / len(R) if len(R) >= 2 else 0.0
-    U = np.linalg.eigh(D.T @ D - len(D) * S)[1][:, -k:]
-    rows = L @ U @ U.T
-    return rows / np.maximum(np.linalg.norm(rows, axis=1, keepdims=True), 1e-12)
+    d = L.shape[1]
+    rows = []
+    for j in range(L.shape[0]):
+        B = a[:, j] < -margin
+        if B.sum() < d:  # too few moves to pin a direction in d dimensions: keep the row
+            rows.append(L[j])
+            continue
+        Vo, Vc = v_obs[B], v_cmd[B]
+        C = Vc.T @ Vc
+        C += 1e-9 * np.trace(C) * np.eye(d)
+        u = eigh(Vo.T @ Vo, C)[1][:, 0]
+        u /= np.linalg.norm(u)
+        rows.append(u if u @ L[j] >= 0 else -u)
+    return np.array(rows)
 
 
 def _kind_and_sign(v_cmd, v_obs, norm, L, margin, kind, conf):

@@ -28,7 +28,7 @@ class View:
 #: the state_estimator parameters that shape the pipeline, with their defaults: the node declares
 #: these, ``visarm replay`` applies the same set (so one change reaches both)
 PIPELINE_DEFAULTS = {"method": "reprojection", "min_markers": 2, "iterations": 6, "huber_px": 2.0, "pixel_std": 1.0,
-                     "accel_std": 0.5, "view_weighting": True, "refine_frames": 30, "reinit_px": 5.0,
+                     "accel_std": 3.0, "view_weighting": True, "refine_frames": 30, "reinit_px": 5.0,
                      "calibration_frames": 10, "marker_std_mm": 5.0, "marker_std_deg": 3.0,
                      "estimate_base": "auto", "base_accel_std": 2.0}
 
