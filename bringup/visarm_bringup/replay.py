@@ -82,7 +82,8 @@ REPLAY_PARAMS = {"state_estimator": PIPELINE_DEFAULTS, "contact_detector": CONTA
 #: what a parameter missing from a bag's params.yaml meant when the bag was recorded (the parameter
 #: came later, and its old behaviour is not the new default)
 LEGACY = {"marker_tracker": {"corner_refinement": "subpix"},
-          "state_estimator": {"marker_std_mm": 0.0, "marker_std_deg": 0.0}}
+          "state_estimator": {"marker_std_mm": 0.0, "marker_std_deg": 0.0},
+          "contact_detector": {"sheer_floor_deg": 0.5, "reacquire_s": 0.0, "max_gap_s": float("inf")}}
 
 
 def params_of(bag: Path, overrides: dict | None = None) -> dict:
@@ -145,7 +146,7 @@ def replay(bag: Path, scenario_path: str | None = None, overrides: dict | None =
         monitor = ContactMonitor(len(get_robot(s["robot"]).joint_names), s["home_hold_s"], prm["contact_detector"])
     except ValueError as e:
         raise BagError(f"parameter {e}") from None
-    infos, gt, est, cpu, refs, true_events, live_det = {}, {}, {}, [], [], [], []
+    infos, gt, est, seen, cpu, refs, true_events, live_det = {}, {}, {}, {}, [], [], [], []
     frames = 0
     wanted = list(img_topics) + list(info_topics) + [topics.GT_JOINTS, topics.REFERENCE, topics.GT_EVENTS,
                                                       topics.CONTACT_EVENTS]
@@ -161,6 +162,7 @@ def replay(bag: Path, scenario_path: str | None = None, overrides: dict | None =
             cpu.append(1000 * (time.perf_counter() - t0))
             if e is not None:
                 est[k] = e.q
+                seen[k] = e.observable
 
     waiting = {}  # images whose CameraInfo (same stamp) was logged after them
     todo = []
@@ -220,7 +222,7 @@ def replay(bag: Path, scenario_path: str | None = None, overrides: dict | None =
         print(f"\rreplay: {frames} images in {time.monotonic() - t_start:.1f} s" + " " * 30, file=sys.stderr)
     for line in pipe.pop_log():
         print(f"replay: {line}", file=sys.stderr)
-    contact = run_contacts(monitor, est, refs)
+    contact = run_contacts(monitor, est, refs, seen)
     keys = sorted(k for k in est if k in gt)
     e = estimation_metrics({k: (q, None) for k, q in est.items()}, {k: None for (_, k) in infos}, gt)
     e["estimator_cpu_ms"] = {}
@@ -249,23 +251,29 @@ def contacts_from_bag(bag: Path, overrides: dict | None = None) -> tuple[dict, d
         monitor = ContactMonitor(len(names), s["home_hold_s"], prm["contact_detector"])
     except ValueError as e:
         raise BagError(f"parameter {e}") from None
-    est, refs, true_events = {}, [], []
+    est, seen, refs, true_events = {}, {}, [], []
     for m in read_bag(bag, [topics.ESTIMATE, topics.REFERENCE, topics.GT_EVENTS]):
         if m.topic == topics.GT_EVENTS:
             true_events.append(json.loads(m.msg.data))
             continue
-        q = np.asarray(m.msg.position)[[list(m.msg.name).index(n) for n in names]]
+        order = [list(m.msg.name).index(n) for n in names]
+        q = np.asarray(m.msg.position)[order]
         if m.topic == topics.ESTIMATE:
-            est.setdefault(_key(m.msg.header.stamp), q)
+            k = _key(m.msg.header.stamp)
+            est.setdefault(k, q)
+            if len(m.msg.effort) == len(m.msg.name):  # observability flags (bags since the blind-joint hold)
+                seen.setdefault(k, np.asarray(m.msg.effort)[order] > 0.5)
         else:
             refs.append((_t(_key(m.msg.header.stamp)), q, m.msg.header.frame_id == "exploring"))
-    series = run_contacts(monitor, est, refs)
+    series = run_contacts(monitor, est, refs, seen)
     return contact_metrics(true_events, series["detections"]), series
 
 
-def run_contacts(monitor: ContactMonitor, est: dict, refs: list) -> dict:
+def run_contacts(monitor: ContactMonitor, est: dict, refs: list, seen: dict | None = None) -> dict:
     """The contact chain over the estimates in time order, each seeing the references up to its stamp
-    (what the lockstep node sees); residual series, thresholds and detection times."""
+    (what the lockstep node sees); residual series, thresholds and detection times. ``seen``: the
+    estimates' observability flags by stamp (missing: all observable)."""
+    seen = seen or {}
     refs = sorted(refs, key=lambda r: r[0])
     i, t_s, r_s, detections, th = 0, [], [], [], None
     for k in sorted(est):
@@ -273,7 +281,7 @@ def run_contacts(monitor: ContactMonitor, est: dict, refs: list) -> dict:
         while i < len(refs) and refs[i][0] <= t + 1e-9:
             monitor.add_reference(*refs[i])
             i += 1
-        out = monitor.update(t, est[k])
+        out = monitor.update(t, est[k], seen.get(k))
         if out is None:
             continue
         t_s.append(t)

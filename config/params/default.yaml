@@ -47,6 +47,9 @@
     k_contact: 6.0            # thresholds: mean + k x spread of |r| per joint (contact / collision stop)
     k_stop: 12.0
     motion_margin: 0.25       # thresholds rise by this x the expected joint speed
+    sheer_floor_deg: 0.2      # [deg] least sheer-difference threshold (was 0.5: push latency 140 -> 70-100 ms)
+    reacquire_s: 0.3          # [s] no new contact this long after a joint comes into / goes out of view
+    max_gap_s: 0.2            # [s] estimates resuming after a longer gap restart the residual (dropouts)
 /constraint_explorer:
   ros__parameters:
     start_delay_s: 0.3        # [s] hold before the first exploratory move

@@ -139,3 +139,62 @@ def test_flat_side_metrics():
     assert abs(m["reference_depth_max_m"] - 0.05) < 1e-3
     m = flat_side_metrics(ref, ref, ref, [0, 0, 0.44], [0, 0, 1], offset=0.01)  # ignoring the table
     assert abs(m["path_max_m"] - 0.05) < 1e-3 and abs(m["command_depth_max_m"] - 0.05) < 1e-3
+
+
+def _holding_monitor_events(step_at: float, seen_from: float | None, gap=None, n_steps: int = 400):
+    """A hold (reference constant), estimates at 30 Hz with noise; joint 2's estimate steps by
+    1 deg at ``step_at``; joint 1 is unobservable until ``seen_from``; no estimates within ``gap``."""
+    from visarm_core.contact import ContactMonitor
+
+    rng = np.random.default_rng(5)
+    mon = ContactMonitor(2, home_hold_s=0.5, params={"calibration_s": 1.0, "calibration_delay_s": 0.5})
+    events = []
+    for k in range(n_steps):
+        t = k / 30
+        mon.add_reference(t, np.zeros(2))
+        if gap is not None and gap[0] <= t < gap[1]:
+            continue
+        q = rng.normal(0, 2e-4, 2)
+        if t >= step_at:
+            q[1] += np.radians(1.0)
+        seen = np.array([seen_from is None or t >= seen_from, True])
+        out = mon.update(t, q, seen)
+        if out is not None and out.event is not None:
+            events.append(out.event)
+    return events
+
+
+def test_monitor_ignores_the_reconvergence_when_a_joint_comes_into_view():
+    # the same 1 deg step is a contact when nothing else happens ...
+    assert len(_holding_monitor_events(step_at=5.0, seen_from=None)) == 1
+    # ... but not when it comes with joint 1 coming into view (the estimate re-converging)
+    assert _holding_monitor_events(step_at=5.0, seen_from=5.0) == []
+
+
+def _dropout_events(params: dict) -> list:
+    """A joint tracking a moving reference through a servo (15 1/s), held while the camera is out
+    (3.0-3.5 s: the controller holds on a stale estimate), then catching up."""
+    from visarm_core.contact import ContactMonitor
+
+    rng = np.random.default_rng(6)
+    mon = ContactMonitor(1, home_hold_s=0.5, params={"calibration_s": 1.0, "calibration_delay_s": 0.5, **params})
+    q, q_cmd, dt, events = 0.0, 0.0, 1 / 300, []
+    for k in range(1800):
+        t = k * dt
+        q_des = 0.3 * np.sin(0.8 * max(t - 2.0, 0.0))
+        dark = 3.0 <= t < 3.5
+        if not dark:
+            q_cmd = q_des  # the controller follows the reference while it sees the arm, else holds
+        mon.add_reference(t, np.array([q_des]))
+        q += dt * 15.0 * (q_cmd - q)
+        if k % 10 == 0 and not dark:  # 30 Hz estimates
+            out = mon.update(t, np.array([q + rng.normal(0, 2e-4)]))
+            if out is not None and out.event is not None:
+                events.append(out.event)
+    return events
+
+
+def test_monitor_restarts_after_an_estimate_gap():
+    # without the restart, the arm held during a camera dropout reads as a contact when it returns
+    assert len(_dropout_events({"max_gap_s": float("inf"), "reacquire_s": 0.0})) >= 1
+    assert _dropout_events({}) == []

@@ -96,12 +96,14 @@ class ContactDetectorNode(Node):
 
     def process(self, msg: JointState) -> None:
         try:
-            q = np.array(msg.position)[self._order(msg)]
+            order = self._order(msg)
+            q = np.array(msg.position)[order]
+            seen = np.array(msg.effort)[order] > 0.5 if len(msg.effort) == len(msg.name) else None
         except (ValueError, IndexError):
             self.get_logger().warn("malformed estimate ignored", throttle_duration_sec=2.0)
             return
         t = from_time(msg.header.stamp)
-        out = self.monitor.update(t, q)
+        out = self.monitor.update(t, q, seen)
         if out is None:
             return
         res = joint_state(self.names, t, out.r, out.sheer, frame_id="contact_residual")

@@ -120,8 +120,9 @@ class StateEstimatorNode(Node):
         self.pub = self.create_publisher(JointState, topics.ESTIMATE, topics.RELIABLE)
         self.pub_std = self.create_publisher(JointState, topics.ESTIMATE_STD, topics.RELIABLE)
         self.pub_ext = self.create_publisher(PoseArray, topics.EXTRINSICS, topics.LATCHED)
-        self.pub_base = (self.create_publisher(PoseWithCovarianceStamped, topics.BASE_ESTIMATE, topics.RELIABLE)
-                         if self.pipe.base_dofs else None)
+        # always advertised (published only while the base is estimated): the recorder waits for a
+        # publisher on every recorded topic before the run starts
+        self.pub_base = self.create_publisher(PoseWithCovarianceStamped, topics.BASE_ESTIMATE, topics.RELIABLE)
         from sensor_msgs.msg import CameraInfo
 
         subs = []
@@ -222,7 +223,7 @@ class StateEstimatorNode(Node):
         sm = joint_state(self.names, 0.0, std, std * self.p["beta"] * 30, e.observable.astype(float), frame_id="std")
         sm.header.stamp = stamp
         self.pub_std.publish(sm)
-        if self.pub_base is not None and e.base is not None:
+        if e.base is not None:
             self.pub_base.publish(base_msg(e.base, e.base_std, stamp))
         self.outputs += 1
         self.cpu_ms.append(1000 * (time.perf_counter() - t0))

@@ -160,8 +160,9 @@ class ContactDetector:
 
 #: contact_detector parameters with their defaults (the node declares these; replay applies the same set)
 CONTACT_DEFAULTS = {"K": 10.0, "calibration_s": 1.0, "calibration_delay_s": 1.0, "k_contact": 6.0, "k_stop": 12.0,
-                    "sheer_k": 6.0, "sheer_floor_deg": 0.5, "residual_floor": 0.01, "combine": "same_joint",
-                    "refractory_s": 0.5, "actuator_bandwidth": 15.0, "motion_margin": 0.25}
+                    "sheer_k": 6.0, "sheer_floor_deg": 0.2, "residual_floor": 0.01, "combine": "same_joint",
+                    "refractory_s": 0.5, "actuator_bandwidth": 15.0, "motion_margin": 0.25, "reacquire_s": 0.3,
+                    "max_gap_s": 0.2}
 
 
 @dataclass
@@ -192,6 +193,12 @@ class ContactMonitor:
     estimation errors (estimator lag, cross-talk into other joints) the rest-time window
     cannot show, while a blocked joint loses all of its commanded speed.
 
+    Joints the estimator flags unobservable (held at their last value) take no part in the tests,
+    and for ``reacquire_s`` [s] after any joint's observability changes, or after estimates resume
+    from a gap longer than ``max_gap_s`` [s] (which also restarts the residual), no new contact is declared:
+    a joint seen again makes the estimate re-converge, which moves it (and the joints coupled with
+    it) like a push would (measured: a 1.3 deg step on q7 when q5 came into view, wave_q1).
+
     Args:
         n: joints; home_hold_s: the scenario's home hold [s]; params: :data:`CONTACT_DEFAULTS` overrides.
     Event joints are 1-based (``q1`` = 1) as published.
@@ -211,6 +218,8 @@ class ContactMonitor:
         self.det: ContactDetector | None = None
         self.ref: list[tuple[float, np.ndarray]] = []  # (t, q_des), newest last
         self.q_exp, self.t_exp = None, None
+        self.seen: np.ndarray | None = None  # observability of the previous estimate
+        self.quiet_until = -np.inf
 
     def add_reference(self, t: float, q_des: np.ndarray, probing: bool = False) -> None:
         """The controller's reference at ``t`` [s] (in time order); ``probing``: the constraint explorer
@@ -224,12 +233,23 @@ class ContactMonitor:
                 return q, probing
         return None, False
 
-    def update(self, t: float, q: np.ndarray) -> ContactSample | None:
-        """One estimate ``q`` [rad] at ``t`` [s]; None while no reference at or before ``t`` is known."""
+    def update(self, t: float, q: np.ndarray, observable: np.ndarray | None = None) -> ContactSample | None:
+        """One estimate ``q`` [rad] at ``t`` [s] (``observable``: the estimator's per-joint flags, None =
+        all); None while no reference at or before ``t`` is known."""
         q_des, probing = self._reference_at(t)
         if q_des is None:
             return None
         q = np.asarray(q, float)
+        seen = np.ones(len(q), bool) if observable is None else np.asarray(observable, bool)
+        if self.seen is not None and (seen != self.seen).any():
+            self.quiet_until = t + self.p["reacquire_s"]
+        self.seen = seen
+        if self.t_exp is not None and t - self.t_exp > self.p["max_gap_s"]:
+            # estimates resume after a gap (camera dropout, markers lost): the arm was held or moved
+            # unseen meanwhile; start the residual and the expected motion afresh from here
+            self.res = KinematicResidual(len(q), self.p["K"])
+            self.q_exp = None
+            self.quiet_until = t + self.p["reacquire_s"]
         a = self.p["actuator_bandwidth"]
         if self.q_exp is None:
             self.q_exp, self.t_exp = q.copy(), t
@@ -247,12 +267,12 @@ class ContactMonitor:
                 self.det = ContactDetector(th, sh.contact, self.p["combine"], refractory_s=self.p["refractory_s"])
                 out.thresholds = (th, sh)
             return out
-        if probing:  # exploring: contacts are the point of the moves, not events
-            out.in_contact = self.det.in_contact
+        if probing or t < self.quiet_until:  # exploring: contacts are the point of the moves, not events;
+            out.in_contact = self.det.in_contact  # re-acquiring: the estimate is re-converging
             return out
         v = float(np.max(np.abs(a * (q_des - self.q_exp))))
         m = self.p["motion_margin"] * v
-        ev = self.det.update(t, r, out.sheer, m, m / a)
+        ev = self.det.update(t, np.where(seen, r, 0.0), np.where(seen, out.sheer, 0.0), m, m / a)
         if ev is not None:
             ev = dict(ev, joints=[j + 1 for j in ev["joints"]], first=ev["first"] + 1)
         out.event, out.in_contact = ev, self.det.in_contact
