@@ -18,6 +18,17 @@ cameras:                              # two views: the wrist is seen well enough
      dropouts: [{from_s: 5.0, to_s: 5.4}]}   # safety: stale estimates -> position hold, then resume
   - {name: cam1, position: [0.0, 1.5, 1.4], look_at: [0.25, 0.0, 0.6],
      dropouts: [{from_s: 5.0, to_s: 5.4}]}
+# The default layout (config/markers/iiwa.yaml) with the flange plate (id 3) 7 cm higher up the
+# wrist axis: at its default height it dips to the table top while the tip wipes, and was lost in
+# both views whenever the wrist rolled a few degrees (the controller then held, blind, for good:
+# task RMS 65 mm; with this plate no joint went blind and the task RMS was 13 mm).
+markers:
+  - {id: 0, link: lbr_iiwa_link_2, size_m: 0.08, xyz: [-0.0386, 0.1144, 0.1245], rpy: [-0.3715, -0.5918, -0.3491]}
+  - {id: 1, link: lbr_iiwa_link_4, size_m: 0.08, xyz: [-0.0152, 0.1335, -0.088], rpy: [2.9506, 0.4758, -1.7453]}
+  - {id: 2, link: lbr_iiwa_link_6, size_m: 0.08, xyz: [0.034, 0.0124, 0.1005], rpy: [-0.1743, -0.2988, -2.2689]}
+  - {id: 3, link: lbr_iiwa_link_7, size_m: 0.08, xyz: [-0.0542, 0.1601, 0.0243], rpy: [-1.4993, 0.836, 0.38]}
+  - {id: 4, link: lbr_iiwa_link_3, size_m: 0.08, xyz: [0.045, 0.1264, 0.1761], rpy: [1.142, 0.2973, 2.5715]}
+  - {id: 5, link: lbr_iiwa_link_5, size_m: 0.08, xyz: [0.0122, -0.0749, 0.0539], rpy: [0.2666, 1.1583, -1.156]}
 trajectory:
   type: circle
   center: [0.5863, 0.0, 0.7329]

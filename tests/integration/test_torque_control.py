@@ -44,22 +44,23 @@ def test_projected_id_follows_the_circle_on_the_table(wipe_run):
     s = load_scenario(SCENARIO)
     c = wipe_run["metrics"]["control"]
     assert c["samples"] > 800 and c["sum_sq_torque"] > 0
-    # measured 37 mm: the controller holds whenever the flange marker is lost (14 mm when it drove
-    # on with the wrist roll unseen, which then swung 38 deg); on the true state 2.8 mm frictionless
-    assert c["task_rms_m"] < 0.06, c
+    # measured 13 mm (the scenario's flange plate stays in view); the controller holds whenever a
+    # joint is unseen (37 mm with the default plate, which dipped to the table: 65 mm once the
+    # faster filter held it blind for good); on the true state 2.8 mm frictionless
+    assert c["task_rms_m"] < 0.03, c
     # against the surface: the tip sphere stays on the table top (neither lifted off nor through it)
     model = RobotModel(get_robot(s["robot"]))
     top = s["environment"]["surfaces"][0]["point"][2] + WIPER_RADIUS
     z = np.array([model.ee_position(q)[2] for t, q in sorted(wipe_run["gt"].items()) if t >= s["home_hold_s"]])
     assert np.percentile(np.abs(z - top), 95) < 0.003
     assert z.min() > top - 0.003 and z.max() < top + 0.02
-    # a joint no camera sees is never driven blind: the wrist roll stays near its start (measured 9.4 deg)
+    # a joint no camera sees is never driven blind: the wrist roll stays near its start (measured 8.8 deg)
     q7 = np.array([q[6] for q in wipe_run["gt"].values()])
     assert np.degrees(np.abs(q7).max()) < 20.0
     # and it goes round: the tip's path spans the circle's diameter in x and y
     xy = np.array([model.ee_position(q)[:2] for t, q in wipe_run["gt"].items() if t >= s["home_hold_s"]])
     d = 2 * s["trajectory"]["radius_m"]
-    # measured 0.119 / 0.096 m of 0.12 (the holds while the flange marker is lost cut the path short)
+    # measured 0.114 / 0.101 m of 0.12
     assert np.all(np.ptp(xy, axis=0) > 0.7 * d)
 
 

@@ -18,6 +18,9 @@ after ``home_hold_s``; the scenario must keep it contact-free) the thresholds
   "first", "stop", "extends"}`` once per contact (hysteresis + refractory
   time), and with ``"extends": true`` when a further joint joins an ongoing
   contact. Thresholds add ``motion_margin`` x the expected joint speed.
+
+The estimate's ``effort`` (1 observable / 0 not) keeps blind joints out of the tests, and
+changes of it, like estimates resuming after a gap, mute new contacts for ``reacquire_s``.
 """
 from __future__ import annotations
 

@@ -31,7 +31,10 @@ class ExplorationConfig:
         space: ``joint`` | ``cartesian``.
         amplitude: move size ([rad] joint space, [m] Cartesian).
         move_s / settle_s / rest_s: duration of the out (and back) ramp, the wait at the
-            far end before observing, and the wait at the hold pose between moves [s].
+            far end before observing, and the wait at the hold pose between moves [s]. The
+            estimates must have settled by then: an estimate still overshooting the stop biases
+            every displacement along the move (a filter with ``accel_std`` 0.5 was 1-2 mm off
+            after 0.3 s, tilting explored planes by 2-4 deg).
         directions: explicit unit directions (m x d); default :func:`joint_directions` /
             the 8 x 8 sphere of :func:`exploration_directions`.
         average: estimates averaged at each end of a move.
