@@ -141,9 +141,9 @@ def test_flat_side_metrics():
     assert abs(m["path_max_m"] - 0.05) < 1e-3 and abs(m["command_depth_max_m"] - 0.05) < 1e-3
 
 
-def _holding_monitor_events(step_at: float, seen_from: float | None, gap=None, n_steps: int = 400):
+def _holding_monitor_events(step_at: float, seen_from: float | None, n_steps: int = 400):
     """A hold (reference constant), estimates at 30 Hz with noise; joint 2's estimate steps by
-    1 deg at ``step_at``; joint 1 is unobservable until ``seen_from``; no estimates within ``gap``."""
+    1 deg at ``step_at``; joint 1 is unobservable until ``seen_from``."""
     from visarm_core.contact import ContactMonitor
 
     rng = np.random.default_rng(5)
@@ -152,8 +152,6 @@ def _holding_monitor_events(step_at: float, seen_from: float | None, gap=None, n
     for k in range(n_steps):
         t = k / 30
         mon.add_reference(t, np.zeros(2))
-        if gap is not None and gap[0] <= t < gap[1]:
-            continue
         q = rng.normal(0, 2e-4, 2)
         if t >= step_at:
             q[1] += np.radians(1.0)
@@ -198,3 +196,30 @@ def test_monitor_restarts_after_an_estimate_gap():
     # without the restart, the arm held during a camera dropout reads as a contact when it returns
     assert len(_dropout_events({"max_gap_s": float("inf"), "reacquire_s": 0.0})) >= 1
     assert _dropout_events({}) == []
+
+
+def _blind_joint_events(flag_blind: bool) -> list:
+    """Joint 1's reference moves from 3 s on while its estimate stays frozen (the estimator holds a
+    joint it cannot see), flagged unobservable or not."""
+    from visarm_core.contact import ContactMonitor
+
+    rng = np.random.default_rng(7)
+    mon = ContactMonitor(2, home_hold_s=0.5, params={"calibration_s": 1.0, "calibration_delay_s": 0.5})
+    events = []
+    for k in range(180):
+        t = k / 30
+        q_des = np.array([0.2 * max(t - 3.0, 0.0), 0.0])
+        mon.add_reference(t, q_des)
+        q = q_des + rng.normal(0, 2e-4, 2)
+        blind = t >= 2.9
+        if blind:
+            q[0] = 0.0
+        out = mon.update(t, q, np.array([not (blind and flag_blind), True]))
+        if out is not None and out.event is not None:
+            events.append(out.event)
+    return events
+
+
+def test_monitor_leaves_blind_joints_out_of_the_tests():
+    assert len(_blind_joint_events(flag_blind=False)) == 1  # a frozen joint that is "seen" reads as blocked
+    assert _blind_joint_events(flag_blind=True) == []

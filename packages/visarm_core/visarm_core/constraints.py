@@ -140,26 +140,27 @@ def estimate_constraint(v_cmd: np.ndarray, v_obs: np.ndarray, mismatch: float = 
         kind, L, vote_conf = _kind_and_sign(v_cmd, v_obs, norm, L, refine_margin, kind, vote_conf)
     if refine and moment == "deficit" and kind == "unilateral" and L.shape[0] >= 2:
         for _ in range(3):
-            L = _lost_motion_rows(v_cmd, v_obs, norm, L, 0.0)
+            L = _lost_motion_rows(v_cmd, v_obs, L)
     return ConstraintEstimate(L, kind, float(np.clip(gap, 0, 1) * vote_conf), s_n, matched)
 
 
-def _lost_motion_rows(v_cmd, v_obs, norm, L, margin) -> np.ndarray:
+def _lost_motion_rows(v_cmd, v_obs, L) -> np.ndarray:
     """Several unilateral constraints: each row re-estimated from the moves that push into it.
 
     A move stopped by one brake still moves along the other's row, so the blocked moves do not
-    share one null space; but every move pushing into row ``j`` (``L_j v_cmd < -margin |v_cmd|``)
-    slides along that row's surface. Row ``j`` is the direction in which those moves kept the
+    share one null space; but every move pushing into row ``j`` (``L_j v_cmd < 0``, however
+    little: with a margin, 7 moves of 42 were too few to pin a row in 7D) slides along that row's
+    surface. Row ``j`` is the direction in which those moves kept the
     least of their commanded motion: the generalized eigenvector with the smallest eigenvalue of
     ``sum (u.v_obs)^2 / sum (u.v_cmd)^2`` over them. Motion the other joints lose to servo sag
     while a brake holds (measured 0.3-0.5 deg on q3 with brakes on q1 and q2) enters the numerator
     only quadratically, so it does not tilt the row — it did tilt the span of the deficits
-    ``v_cmd - v_obs`` (4.3 deg on the benchmark, 0.9 with this). Each row keeps its sign."""
-    a = v_cmd @ L.T / np.maximum(norm, 1e-12)[:, None]
+    ``v_cmd - v_obs`` (4.3 deg on the benchmark, 0.4 with this). Each row keeps its sign."""
+    a = v_cmd @ L.T
     d = L.shape[1]
     rows = []
     for j in range(L.shape[0]):
-        B = a[:, j] < -margin
+        B = a[:, j] < 0
         if B.sum() < d:  # too few moves to pin a direction in d dimensions: keep the row
             rows.append(L[j])
             continue
