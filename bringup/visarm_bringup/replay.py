@@ -28,6 +28,7 @@ from visarm_core.robots import get_robot
 from visarm_core.scenario import load_scenario, validate_scenario
 from visarm_core.tracking import TRACKER_DEFAULTS, MarkerTracker
 from visarm_ros import topics
+from visarm_ros.convert import observable_of
 
 from .metrics_io import estimation_metrics
 from .params import ParamsError, load_params, parse_params
@@ -261,8 +262,9 @@ def contacts_from_bag(bag: Path, overrides: dict | None = None) -> tuple[dict, d
         if m.topic == topics.ESTIMATE:
             k = _key(m.msg.header.stamp)
             est.setdefault(k, q)
-            if len(m.msg.effort) == len(m.msg.name):  # observability flags (bags since the blind-joint hold)
-                seen.setdefault(k, np.asarray(m.msg.effort)[order] > 0.5)
+            flags = observable_of(m.msg, order)
+            if flags is not None:
+                seen.setdefault(k, flags)
         else:
             refs.append((_t(_key(m.msg.header.stamp)), q, m.msg.header.frame_id == "exploring"))
     series = run_contacts(monitor, est, refs, seen)

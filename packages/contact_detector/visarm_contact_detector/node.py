@@ -35,7 +35,7 @@ from visarm_core.contact import CONTACT_DEFAULTS, ContactMonitor
 from visarm_core.robots import get_robot
 from visarm_core.scenario import load_scenario
 from visarm_ros import topics
-from visarm_ros.convert import from_time, joint_state
+from visarm_ros.convert import from_time, joint_state, observable_of
 from visarm_ros.lockstep import LockstepParticipant, UpstreamGate, split_due
 from visarm_ros.node_main import ConfigError, run
 
@@ -101,7 +101,7 @@ class ContactDetectorNode(Node):
         try:
             order = self._order(msg)
             q = np.array(msg.position)[order]
-            seen = np.array(msg.effort)[order] > 0.5 if len(msg.effort) == len(msg.name) else None
+            seen = observable_of(msg, order)
         except (ValueError, IndexError):
             self.get_logger().warn("malformed estimate ignored", throttle_duration_sec=2.0)
             return

@@ -54,7 +54,7 @@ from visarm_core.scenario import load_scenario
 from visarm_core.torque_control import TORQUE_MODES, TorqueController
 from visarm_core.trajectory import make_trajectory
 from visarm_ros import topics
-from visarm_ros.convert import from_time, joint_state, parse_constraint, stamp_ns
+from visarm_ros.convert import from_time, joint_state, observable_of, parse_constraint, stamp_ns
 from visarm_ros.lockstep import LockstepParticipant, UpstreamGate
 from visarm_ros.node_main import ConfigError, run
 
@@ -114,7 +114,7 @@ class ControllerNode(Node):
         try:
             order = [list(msg.name).index(n) for n in self.names]
             q, qd = np.array(msg.position)[order], np.array(msg.velocity)[order]
-            seen = np.array(msg.effort)[order] if len(msg.effort) else None
+            seen = observable_of(msg, order)
         except (ValueError, IndexError):
             self.get_logger().warn("malformed estimate ignored", throttle_duration_sec=2.0)
             q = None

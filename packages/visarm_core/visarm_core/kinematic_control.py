@@ -50,11 +50,13 @@ class LatestEstimate:
             if not self.blind:
                 self.q_seen = self.q_est
 
+    def recent(self, t: float) -> bool:
+        """Is there an estimate no older than the timeout at tick time ``t`` [s]?"""
+        return self.t_est is not None and t - self.t_est <= self.stale_timeout_s + 1e-9
+
     def fresh(self, t: float) -> bool:
-        """Is there an estimate no older than the timeout at tick time ``t`` [s] (and, unless
-        :attr:`blind_is_fresh`, with every joint observed)?"""
-        return (self.t_est is not None and t - self.t_est <= self.stale_timeout_s + 1e-9
-                and (self.blind_is_fresh or not self.blind))
+        """:meth:`recent`, and, unless :attr:`blind_is_fresh`, with every joint observed?"""
+        return self.recent(t) and (self.blind_is_fresh or not self.blind)
 
 
 class KinematicController(LatestEstimate):

@@ -162,8 +162,7 @@ class TorqueController(LatestEstimate):
         event = None
         if not self.fresh(t):
             if not self.holding:
-                blind = self.blind and self.t_est is not None and t - self.t_est <= self.stale_timeout_s + 1e-9
-                if blind:  # back to where every joint was last seen (the cameras saw it there a frame ago)
+                if self.blind and self.recent(t):  # back to where every joint was last seen (the cameras saw it there a frame ago)
                     event = f"a joint is not seen at t={t:.3f} s: position hold where all were last seen"
                     self.q_hold = (self.q_seen if self.q_seen is not None else self.q_est).copy()
                 else:
