@@ -240,7 +240,6 @@ def task_adaptation_from_bag(bag: Path, s: dict, from_s: float | None = None) ->
     circle with a flat side and how deep the commands reach into the table."""
     from visarm_core.bag import read_bag
     from visarm_core.metrics import flat_side_metrics
-    from visarm_core.robots import WIPER_RADIUS
     from visarm_core.trajectory import make_trajectory
     from visarm_ros import topics
     from visarm_ros.convert import parse_constraint
@@ -277,7 +276,7 @@ def task_adaptation_from_bag(bag: Path, s: dict, from_s: float | None = None) ->
     out.update(flat_side_metrics(np.array([model.ee_position(gt[t]) for t in ts]),
                                  np.array([model.ee_position(traj.sample(t)[0]) for t in ts]),
                                  np.array([model.ee_position(cmd[t]) for t in ts]), surf["point"], surf["normal"],
-                                 offset=WIPER_RADIUS if s["robot"] == "iiwa_wiper" else 0.0))
+                                 offset=model.spec.tool.sphere_radius_m if model.spec.tool else 0.0))
     return out
 
 

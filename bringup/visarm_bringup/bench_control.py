@@ -39,7 +39,7 @@ import numpy as np
 from visarm_core import projected_dynamics as pd
 from visarm_core.model import RobotModel
 from visarm_core.optimal_control import solve_projected_oc
-from visarm_core.robots import WIPER_RADIUS, get_robot
+from visarm_core.robots import get_robot
 from visarm_core.scenario import validate_scenario
 from visarm_core.sim_arm import SimArm
 from visarm_core.trajectory import TaskCircle, TaskLine, circle_basis
@@ -209,7 +209,7 @@ def wipe_setup(board: str = "table"):
     start = model.ee_position(q0)
     center = start + b["center_offset"]
     T = WIPE["duration_s"] + WIPE["settle_s"]
-    surface = center - WIPER_RADIUS * normal  # the tip sphere rests on it
+    surface = center - model.spec.tool.sphere_radius_m * normal  # the tip sphere rests on it
     scen = _surface_scenario("iiwa_wiper", q0, surface, normal, T + 0.5, 0.4)  # clear of the arm's base
     ref = TaskCircle(center, WIPE["radius_m"], normal, WIPE["duration_s"], start=start)
     return model, q0, scen, ref, normal

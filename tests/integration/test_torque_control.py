@@ -11,7 +11,7 @@ import pytest
 
 from visarm_core.bag import read_bag
 from visarm_core.model import RobotModel
-from visarm_core.robots import WIPER_RADIUS, get_robot
+from visarm_core.robots import get_robot
 from visarm_core.scenario import load_scenario
 from visarm_ros import topics
 
@@ -50,7 +50,7 @@ def test_projected_id_follows_the_circle_on_the_table(wipe_run):
     assert c["task_rms_m"] < 0.03, c
     # against the surface: the tip sphere stays on the table top (neither lifted off nor through it)
     model = RobotModel(get_robot(s["robot"]))
-    top = s["environment"]["surfaces"][0]["point"][2] + WIPER_RADIUS
+    top = s["environment"]["surfaces"][0]["point"][2] + model.spec.tool.sphere_radius_m
     z = np.array([model.ee_position(q)[2] for t, q in sorted(wipe_run["gt"].items()) if t >= s["home_hold_s"]])
     assert np.percentile(np.abs(z - top), 95) < 0.003
     assert z.min() > top - 0.003 and z.max() < top + 0.02

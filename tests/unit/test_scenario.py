@@ -30,7 +30,7 @@ def test_unknown_key_names_key_and_file(tmp_path):
 
 @pytest.mark.parametrize("patch, pattern", [
     ({"duration_s": None}, "missing required key 'duration_s'"),
-    ({"robot": "ur5"}, "'ur5' is not one of iiwa, iiwa_wiper, planar3, planar3_vertical"),
+    ({"robot": "ur5"}, "'ur5' is not one of iiwa, iiwa_wiper, panda, planar3"),
     ({"home_deg": [0, 0]}, r"home_deg: expected 7 numbers"),
     ({"home_deg": [0, 200, 0, 0, 0, 0, 0]}, r"home_deg\[1\].*outside the joint limits"),
     ({"cameras": [{"name": "Cam 0", "position": [1, 0, 0], "look_at": [0, 0, 0]}]}, "must match"),

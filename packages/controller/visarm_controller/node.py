@@ -49,7 +49,7 @@ from std_msgs.msg import Float64MultiArray
 from visarm_core.constraints import project_step
 from visarm_core.kinematic_control import KinematicController
 from visarm_core.model import RobotModel
-from visarm_core.robots import get_robot
+from visarm_core.robots import deg_to_q, get_robot
 from visarm_core.scenario import load_scenario
 from visarm_core.torque_control import TORQUE_MODES, TorqueController
 from visarm_core.trajectory import make_trajectory
@@ -80,7 +80,7 @@ class ControllerNode(Node):
         self.traj = make_trajectory(self.scenario, model)
         self.names = list(self.spec.joint_names)
         self.dt = 1.0 / cfg["rate_hz"]
-        self.q_last_cmd = np.radians(self.scenario["home_deg"])  # last position command (or estimate) [rad]
+        self.q_last_cmd = deg_to_q(self.spec, self.scenario["home_deg"])  # last position command (or estimate) [rad]
         self.kin = KinematicController(model, self.traj, cfg, self.q_last_cmd)
         self.torque = TorqueController(model, self.traj, cfg, self.q_last_cmd) if self.mode in TORQUE_MODES else None
         self.closed_loop = self.mode != "open_loop"

@@ -12,7 +12,7 @@ import numpy as np
 
 from .estimation import Estimate, MarkerModel, Observation, calibrate_extrinsic, make_estimator
 from .model import RobotModel
-from .robots import get_robot
+from .robots import deg_to_q, get_robot
 
 
 @dataclass
@@ -111,7 +111,7 @@ class FramePipeline:
             self.base_dofs = (0, 1, 2, 3, 4, 5) if on_base else (0, 1, 2)
             est_kw["base_dofs"] = self.base_dofs
         self.est = make_estimator(method, self.mm, self.spec.lower, self.spec.upper, **est_kw)
-        self.q_home = np.radians(scenario["home_deg"])
+        self.q_home = deg_to_q(self.spec, scenario["home_deg"])
         self.q_last = self.q_home.copy()
         self.cams = [c["name"] for c in scenario["cameras"]]
         self.T = dict(extrinsics or {})

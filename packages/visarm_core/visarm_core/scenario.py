@@ -17,7 +17,7 @@ from typing import Any, Callable
 
 import yaml
 
-from .robots import ROBOT_NAMES, get_robot
+from .robots import RobotError, deg_to_q, get_robot, robot_names
 
 
 class ScenarioError(ValueError):
@@ -221,17 +221,48 @@ def _environment(where, d, n, links, duration):
 
 def load_markers_file(path: Path, links) -> list[dict]:
     """Read a marker layout YAML (``markers: [...]``) and validate it."""
-    with open(path) as f:
-        d = yaml.safe_load(f) or {}
+    try:
+        with open(path) as f:
+            d = yaml.safe_load(f) or {}
+    except FileNotFoundError:
+        raise ScenarioError(f"{path}: marker layout file not found") from None
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as e:
+        raise ScenarioError(f"{path}: cannot read the marker layout: {e}") from None
+    if not isinstance(d, dict):
+        raise ScenarioError(f"{path}: expected a mapping with 'markers:'")
     return _list(f"{path}: markers", d.get("markers"), lambda w, m: _marker(w, m, links))
 
 
-def validate_scenario(d: Any, source: str = "<scenario>") -> dict:
+def _robot_ref(where: str, v: Any, base: Path) -> str:
+    """A scenario's ``robot:``: a shipped name as it is, a robot file as an absolute path."""
+    v = _str(where, v)
+    if v.endswith((".yaml", ".yml")) or "/" in v:
+        p = Path(v).expanduser()
+        return str((p if p.is_absolute() else base / p).resolve())
+    if v not in robot_names():
+        raise ScenarioError(f"{where}: '{v}' is not one of {', '.join(robot_names())} "
+                            "(or give the path of a robot file, see config/robots/)")
+    return v
+
+
+def scenario_home_q(s: dict) -> "Any":
+    """The scenario's home configuration in model units ([rad], [m] for prismatic joints)."""
+    return deg_to_q(get_robot(s["robot"]), s["home_deg"])
+
+
+def validate_scenario(d: Any, source: str = "<scenario>", base_dir: str | Path | None = None) -> dict:
     """Validate a scenario mapping and return it with every default filled.
+
+    File references (``robot:`` a robot file, ``markers:`` a layout file) are
+    relative to ``base_dir`` (default: the folder of ``source`` when it is a
+    file, else the working directory) and come back absolute.
 
     Raises:
         ScenarioError: naming ``source`` and the offending key.
     """
+    if base_dir is None:
+        base_dir = Path(source).parent if Path(source).is_file() else Path.cwd()
+    base_dir = Path(base_dir)
     top = {"name": _REQUIRED, "robot": _REQUIRED, "duration_s": _REQUIRED, "seed": 0, "home_deg": None,
            "cameras": None, "markers": None, "marker_dictionary": "DICT_4X4_50",
            "trajectory": None, "controller": None, "environment": None, "description": "",
@@ -239,16 +270,16 @@ def validate_scenario(d: Any, source: str = "<scenario>") -> dict:
     try:
         s = _fields(source, d, top)
         s["name"] = _str(f"{source}: name", s["name"])
-        s["robot"] = _str(f"{source}: robot", s["robot"], ROBOT_NAMES)
+        s["robot"] = _robot_ref(f"{source}: robot", s["robot"], base_dir)
         spec = get_robot(s["robot"])
         n = spec.n
-        links = ("base",) + spec.link_names + ((spec.ee_link,) if spec.ee_link not in spec.link_names else ())
+        links = spec.marker_links
         s["duration_s"] = _num(f"{source}: duration_s", s["duration_s"], 0, 3600, strict_lo=True)
         s["seed"] = _int(f"{source}: seed", s["seed"], 0, 2**31 - 1)
         s["home_deg"] = _vec(f"{source}: home_deg", list(spec.home_deg) if s["home_deg"] is None else s["home_deg"], n)
-        for i, (v, lo, hi) in enumerate(zip(s["home_deg"], spec.lower, spec.upper)):
-            if not lo <= math.radians(v) <= hi:
-                raise ScenarioError(f"{source}: home_deg[{i}]: {v} deg is outside the joint limits")
+        for i, (v, lo, hi) in enumerate(zip(deg_to_q(spec, s["home_deg"]), spec.lower, spec.upper)):
+            if not lo - 1e-9 <= v <= hi + 1e-9:
+                raise ScenarioError(f"{source}: home_deg[{i}]: {s['home_deg'][i]} is outside the joint limits")
         s["description"] = str(s["description"])
         s["home_hold_s"] = _num(f"{source}: home_hold_s", s["home_hold_s"], 0, s["duration_s"])
         cams = s["cameras"] if s["cameras"] is not None else [spec.default_camera]
@@ -260,7 +291,14 @@ def validate_scenario(d: Any, source: str = "<scenario>") -> dict:
             raise ScenarioError(f"{source}: cameras: duplicate camera names {names}")
         s["marker_dictionary"] = _str(f"{source}: marker_dictionary", s["marker_dictionary"], MARKER_DICTIONARIES)
         if s["markers"] is None:
+            if spec.markers_file is None:
+                raise ScenarioError(f"{source}: markers: robot '{spec.name}' has no default marker layout; "
+                                    f"make one with `visarm markers suggest {s['robot']} --scenario {source} "
+                                    "--count 16 --out layout.yaml` and give it as markers: layout.yaml")
             s["markers"] = load_markers_file(spec.markers_file, links)
+        elif isinstance(s["markers"], str):
+            mp = Path(s["markers"]).expanduser()
+            s["markers"] = load_markers_file(mp if mp.is_absolute() else base_dir / mp, links)
         else:
             s["markers"] = _list(f"{source}: markers", s["markers"], lambda w, m: _marker(w, m, links))
         ids = [m["id"] for m in s["markers"]]
@@ -309,6 +347,8 @@ def validate_scenario(d: Any, source: str = "<scenario>") -> dict:
         s["environment"] = _environment(f"{source}: environment", s["environment"], n, links, s["duration_s"])
     except KeyError as e:  # unknown robot from get_robot
         raise ScenarioError(f"{source}: {e.args[0]}") from None
+    except RobotError as e:
+        raise ScenarioError(f"{source}: robot: {e}") from None
     return s
 
 
@@ -329,7 +369,7 @@ def load_scenario(path: str | Path, overrides: dict | None = None) -> dict:
     if not isinstance(d, dict):
         raise ScenarioError(f"{p}: expected a mapping at the top level")
     d = {**d, **(overrides or {})}
-    return validate_scenario(d, str(p))
+    return validate_scenario(d, str(p), base_dir=p.parent)
 
 
 def dump_scenario(s: dict, path: str | Path) -> None:

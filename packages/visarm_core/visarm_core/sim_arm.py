@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as pb
 
+from .robots import deg_to_q, joint_scale
 from .sim_world import World
 from .transforms import make_T
 
@@ -60,7 +61,7 @@ class SimArm:
         self.n = self.spec.n
         self.t = 0.0
         self.steps = 0
-        self.q_home = np.radians(scenario["home_deg"])
+        self.q_home = deg_to_q(self.spec, scenario["home_deg"])
         self.mode = "position"
         self.q_cmd = self.q_home.copy()      # last accepted position command [rad]
         self.tau_cmd = np.zeros(self.n)      # last accepted torque command [N m]
@@ -118,7 +119,7 @@ class SimArm:
         for b in self._brakes:
             j = b["joint"] - 1
             on = self.t >= b["from_s"] - 1e-12 and (b["to_s"] is None or self.t < b["to_s"])
-            a = math.radians(b["angle_deg"])
+            a = float(b["angle_deg"] * joint_scale(self.spec)[j])
             if on and not b["active"]:
                 lo, hi = self.spec.lower[j], self.spec.upper[j]
                 if b["kind"] == "bilateral":

@@ -19,7 +19,7 @@ import pybullet as pb
 
 from . import markers as mk
 from .camera import PinholeCamera
-from .robots import get_robot
+from .robots import deg_to_q, get_robot
 from .transforms import T_from_pos_quat, make_T, pos_quat_from_T
 
 
@@ -98,7 +98,7 @@ class World:
         self.marker_bodies: dict[int, int] = {}
         if markers:
             self._add_markers(asset_dir)
-        self.set_joint_positions(np.radians(scenario["home_deg"]))
+        self.set_joint_positions(deg_to_q(self.spec, scenario["home_deg"]))
 
     # ------------------------------------------------------------ building
     def _load_egl(self, required: bool) -> None:

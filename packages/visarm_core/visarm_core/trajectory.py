@@ -165,9 +165,11 @@ class Delayed(Trajectory):
 def make_trajectory(scenario: dict, model=None) -> Trajectory:
     """The scenario's reference: home for ``home_hold_s`` (the start-up view the
     estimator calibrates its cameras from), then ``trajectory`` from its time 0."""
+    from .scenario import scenario_home_q
+
     inner = _make(scenario, model)
     t0 = scenario.get("home_hold_s", 0.0)
-    return Delayed(inner, t0, np.radians(scenario["home_deg"])) if t0 > 0 else inner
+    return Delayed(inner, t0, scenario_home_q(scenario)) if t0 > 0 else inner
 
 
 def _make(scenario: dict, model=None) -> Trajectory:
@@ -176,20 +178,22 @@ def _make(scenario: dict, model=None) -> Trajectory:
     ``model`` (a :class:`visarm_core.model.RobotModel`) is needed for
     ``circle``; it is created from the scenario's robot when omitted.
     """
+    from .robots import deg_to_q, get_robot
+
     tr = scenario["trajectory"]
-    q0 = np.radians(scenario["home_deg"])
+    spec = get_robot(scenario["robot"])
+    q0 = deg_to_q(spec, scenario["home_deg"])
     kind = tr["type"]
     if kind == "hold":
         return Hold(q0)
     if kind == "sinusoid":
-        return Sinusoid(q0, np.radians(tr["amplitude_deg"]), tr["period_s"])
+        return Sinusoid(q0, deg_to_q(spec, tr["amplitude_deg"]), tr["period_s"])
     if kind == "waypoints":
-        return Waypoints(tr["times_s"], np.radians(tr["joints_deg"]))
+        return Waypoints(tr["times_s"], deg_to_q(spec, tr["joints_deg"]))
     if kind == "circle":
         if model is None:
             from .model import RobotModel
-            from .robots import get_robot
-            model = RobotModel(get_robot(scenario["robot"]))
+            model = RobotModel(spec)
         dt = 0.01
         times = np.arange(0.0, scenario["duration_s"] + 2 * dt, dt)
         ease = float(tr.get("approach_s", 1.0))
