@@ -42,17 +42,17 @@ METHODS = ("full", "chained", "reprojection")
 BASELINE_KW = {"maxiter": 100, "rhobeg": 0.01}
 
 
-def trajectories(duration: float, quick: bool) -> list[dict]:
-    """The 14 published-style trajectories: 7 moving one joint, 7 moving several."""
+def trajectories(duration: float, quick: bool, n: int = 7) -> list[dict]:
+    """The 14 published-style trajectories (for a 7-joint arm): n moving one joint, 7 moving several."""
     out = []
-    for j in range(7):
-        amp = [0.0] * 7
-        amp[j] = 25.0 if j == 6 else 20.0
+    for j in range(n):
+        amp = [0.0] * n
+        amp[j] = 25.0 if j == n - 1 else 20.0
         out.append({"name": f"q{j + 1}", "amplitude_deg": amp, "period_s": duration})
     rng = np.random.default_rng(2024)
     for k in range(7):
-        joints = rng.choice(7, size=int(rng.integers(2, 5)), replace=False)
-        amp = [0.0] * 7
+        joints = rng.choice(n, size=int(rng.integers(2, min(5, n))), replace=False)
+        amp = [0.0] * n
         for j in joints:
             amp[int(j)] = float(rng.uniform(8, 20))
         out.append({"name": "multi" + "".join(str(int(j) + 1) for j in sorted(joints)), "amplitude_deg": amp,
@@ -60,11 +60,14 @@ def trajectories(duration: float, quick: bool) -> list[dict]:
     return [out[0], out[6], out[9]] if quick else out
 
 
-def scenario_for(tr: dict, duration: float, ncams: int, level: str, base_motion: dict | None = None) -> dict:
-    cams = [dict(c, rate_hz=30, pixel_noise_std=LEVELS[level]["pixel_noise_std"]) for c in CAMERAS[:ncams]]
+def scenario_for(tr: dict, duration: float, ncams: int, level: str, base_motion: dict | None = None,
+                 cameras: list[dict] | None = None, robot: str = "iiwa", home=None) -> dict:
+    cams = [dict(c, rate_hz=30, pixel_noise_std=LEVELS[level]["pixel_noise_std"])
+            for c in (cameras if cameras is not None else CAMERAS[:ncams])]
     hold = CALIB_FRAMES / 30 + 1e-3
-    return validate_scenario({"name": f"bench_{tr['name']}", "robot": "iiwa", "duration_s": duration + hold,
-                              "seed": 1, "home_deg": HOME, "cameras": cams, "home_hold_s": hold,
+    return validate_scenario({"name": f"bench_{tr['name']}", "robot": robot, "duration_s": duration + hold,
+                              "seed": 1, "home_deg": HOME if home is None else home, "cameras": cams,
+                              "home_hold_s": hold,
                               "trajectory": {"type": "sinusoid", "amplitude_deg": tr["amplitude_deg"],
                                              "period_s": tr["period_s"]},
                               "environment": {"base_motion": base_motion}})
@@ -144,7 +147,7 @@ def estimate_all(s: dict, data: dict, markers_model: list[dict], methods, estima
                 base_errs.append(e.base[:3] - (base_motion_pose(bm, t)[:3, 3] - p0))
         errs = np.array(errs)
         if not len(errs):
-            out[name] = {"joint_rmse_deg": [float("nan")] * 7, "frames": 0, "missed": missed,
+            out[name] = {"joint_rmse_deg": [float("nan")] * pipe.spec.n, "frames": 0, "missed": missed,
                          "cpu_ms": {"p50": float("nan"), "p95": float("nan")}}
             continue
         out[name] = {"joint_rmse_deg": np.degrees(np.sqrt(np.mean(errs**2, axis=0))).round(3).tolist(),
@@ -153,6 +156,97 @@ def estimate_all(s: dict, data: dict, markers_model: list[dict], methods, estima
         if base_errs:
             out[name]["base_rmse_mm"] = round(1000 * float(np.sqrt(np.mean(np.sum(np.square(base_errs), 1)))), 3)
     return out
+
+
+def placement_suite(robot: str, n_place: int, quick: bool, ncams: int = 1, seed: int = 7000) -> dict:
+    """Seeded random camera placements on a shell 1.4-2.5 m from the base (looking at the arm),
+    every trajectory, the robot's default layout, noisy: per placement the share of frames with an
+    estimate and the worst joint RMSE over the trajectories."""
+    from visarm_core.layout import shell_cameras
+
+    spec = get_robot(robot)
+    model = RobotModel(spec)
+    duration = 2.0 if quick else 4.0
+    trajs = trajectories(duration, quick, spec.n)
+    home = list(spec.home_deg)
+    q_home = np.radians(home)
+    lv = LEVELS["noisy"]
+    rows = []
+    t0 = time.monotonic()
+    for i in range(n_place):
+        cams = shell_cameras(model, q_home, ncams, seed + i)
+        worst, frames, est = np.zeros(spec.n), 0, 0
+        per_traj = []
+        for k, tr in enumerate(trajs):
+            s = scenario_for(tr, duration, ncams, "noisy", cameras=cams, robot=robot, home=home)
+            data = render_and_track(s, seed=100 + k)
+            mm = perturbed_markers(s["markers"], lv["marker_error_m"], seed=200 + k)
+            r = estimate_all(s, data, mm, ("reprojection",))["reprojection"]
+            nf = len(data["frames"]) - CALIB_FRAMES
+            frames += nf
+            est += r["frames"]
+            rm = np.nan_to_num(np.asarray(r["joint_rmse_deg"], float), nan=90.0)
+            worst = np.maximum(worst, rm)
+            per_traj.append({"trajectory": tr["name"], "joint_rmse_deg": r["joint_rmse_deg"], "frames": r["frames"],
+                             "frames_expected": nf})
+        row = {"placement": i, "cameras": cams, "estimated_frac": round(est / max(frames, 1), 4),
+               "worst_joint_rmse_deg": worst.round(3).tolist(), "worst_deg": round(float(worst.max()), 3),
+               "trajectories": per_traj}
+        rows.append(row)
+        print(f"[placements {robot} {ncams} cam] {i + 1}/{n_place}: estimates on {100 * row['estimated_frac']:.1f} % "
+              f"of frames, worst joint RMSE {row['worst_deg']:.2f} deg (q{int(np.argmax(worst)) + 1})"
+              f"  ({time.monotonic() - t0:.0f} s)", flush=True)
+    w = np.array([r["worst_deg"] for r in rows])
+    f = np.array([r["estimated_frac"] for r in rows])
+    return {"robot": robot, "cameras": ncams, "placements": rows, "markers": len(get_markers(robot)),
+            "summary": {"estimated_frac_min": round(float(f.min()), 4),
+                        "share_estimated_95": round(float(np.mean(f >= 0.95)), 3),
+                        "share_worst_le_1deg": round(float(np.mean(w <= 1.0)), 3),
+                        "share_worst_le_0_5deg": round(float(np.mean(w <= 0.5)), 3),
+                        "share_worst_le_2deg": round(float(np.mean(w <= 2.0)), 3),
+                        "worst_deg_median": round(float(np.median(w)), 3),
+                        "worst_deg_p90": round(float(np.percentile(w, 90)), 3),
+                        "worst_deg_max": round(float(w.max()), 3)}}
+
+
+def get_markers(robot: str) -> list[dict]:
+    """The robot's default layout."""
+    return validate_scenario({"name": "m", "robot": robot, "duration_s": 1.0})["markers"]
+
+
+def placement_markdown(sections: list[dict]) -> str:
+    L = ["## Camera placements (noisy, seeded random poses on a shell 1.4-2.5 m from the base)", "",
+         "Each placement: every trajectory from that camera (or pair), the robot's default layout; worst joint "
+         "RMSE = the largest per-joint RMSE over the trajectories; estimated = frames with an estimate after "
+         "the calibration views.", "",
+         "| robot | cameras | placements | plates | estimated >= 95 % | worst <= 0.5 deg | worst <= 1 deg | "
+         "worst <= 2 deg | worst deg: median / p90 / max | least estimated |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for sec in sections:
+        m = sec["summary"]
+        L.append(f"| {sec['robot']} | {sec['cameras']} | {len(sec['placements'])} | {sec['markers']} | "
+                 f"{100 * m['share_estimated_95']:.0f} % | {100 * m['share_worst_le_0_5deg']:.0f} % | "
+                 f"{100 * m['share_worst_le_1deg']:.0f} % | {100 * m['share_worst_le_2deg']:.0f} % | "
+                 f"{m['worst_deg_median']} / {m['worst_deg_p90']} / {m['worst_deg_max']} | "
+                 f"{100 * m['estimated_frac_min']:.1f} % |")
+    L += ["", "Targets: 1 camera: estimates on >= 95 % of frames in every placement, worst joint <= 1.0 deg in "
+          ">= 90 % of placements and <= 2.0 deg in all; 2 cameras: <= 0.5 deg in >= 90 %.", ""]
+    for sec in sections:
+        L += [f"### {sec['robot']}, {sec['cameras']} camera(s): per placement", "",
+              "| placement | camera position(s) [m] | estimated | worst joint RMSE per joint [deg] |", "|---|---|---|---|"]
+        for r in sec["placements"]:
+            pos = "; ".join(str(c["position"]) for c in r["cameras"])
+            L.append(f"| {r['placement']} | {pos} | {100 * r['estimated_frac']:.1f} % | "
+                     + " ".join(f"{x:.2f}" for x in r["worst_joint_rmse_deg"]) + " |")
+        L.append("")
+    return "\n".join(L)
+
+
+def run_placement_bench(robots, n_place: int, quick: bool, json_path, md_path, ncams=(1, 2)) -> dict:
+    """``visarm bench placements``: :func:`placement_suite` per robot and camera count."""
+    sections = [placement_suite(r, n_place, quick, nc) for r in robots for nc in ncams]
+    report = {"date": time.strftime("%Y-%m-%d %H:%M"), "quick": quick, "sections": sections}
+    return write_report(report, f"# visarm bench placements ({report['date']})\n\n" + placement_markdown(sections),
+                        json_path, md_path)
 
 
 #: the shaking platform of the base-motion runs (as config/scenarios/base_shake.yaml)

@@ -7,6 +7,9 @@
     visarm bench estimation|contact|constraints|task|control [--quick]   the benchmarks
     visarm replay BAG.mcap [--method M] [--set NAME=VALUE] [--metrics OUT.json] [--plots DIR]
     visarm play BAG.mcap [--rate R] [--loop] [--start-offset S] [--topics a,b] [--remap old:=new]
+    visarm markers suggest ROBOT --scenario S.yaml --count N --out L.yaml [--cameras shell]
+    visarm markers check L.yaml --scenario S.yaml      predicted per-joint error, home views (PNG)
+    visarm markers print L.yaml --out plates.pdf       printable plates at true scale
 
 Exit codes: 0 success, 1 a node failed or the run timed out, 2 bad input
 (scenario, arguments), 130 interrupted.
@@ -27,6 +30,9 @@ import yaml
 from visarm_core.paths import default_scenario
 from visarm_core.scenario import ScenarioError, dump_scenario, load_scenario
 
+from visarm_core.robots import RobotError
+
+from .markers_cli import MarkersUsageError
 from .params import ParamsError, load_params, write_params
 from .supervisor import Supervisor, ros_environment
 
@@ -296,6 +302,16 @@ def cmd_bench(a) -> int:
         from .bench_control import run_control_bench
 
         run_control_bench(a.quick, *out)
+    elif a.what == "placements":
+        from .bench import run_placement_bench
+
+        if a.placements < 1:
+            raise UsageError(f"--placements must be >= 1, got {a.placements}")
+        try:
+            ncams = tuple(int(x) for x in a.cameras.split(","))
+        except ValueError:
+            raise UsageError(f"--cameras expects e.g. 1,2, got '{a.cameras}'") from None
+        run_placement_bench([r for r in a.robots.split(",") if r], a.placements, a.quick, *out, ncams=ncams)
     else:
         raise UsageError(f"unknown benchmark '{a.what}'")
     return 0
@@ -426,16 +442,22 @@ def build_parser() -> argparse.ArgumentParser:
                     help="wait up to S seconds for every topic to have a subscriber before playing")
     pl.set_defaults(func=cmd_play)
     b = sub.add_parser("bench", help="benchmarks (figures and ratios against baselines)")
-    b.add_argument("what", choices=("estimation", "contact", "constraints", "task", "control"))
+    b.add_argument("what", choices=("estimation", "contact", "constraints", "task", "control", "placements"))
     b.add_argument("--quick", action="store_true", help="smoke run (estimation: 3 short trajectories; "
                                                         "contact: one 25 s push trial; constraints: 2 plane trials; "
                                                         "control: wall slide only; task: the adapted run only)")
     b.add_argument("--json", metavar="OUT.json", help="default bringup/results/<bench>.json")
     b.add_argument("--report", metavar="OUT.md", help="default bringup/results/<bench>.md")
     b.add_argument("--no-closed-loop", action="store_true", help="skip the closed-loop runs")
+    b.add_argument("--robots", default="iiwa,panda", help="placements: robots (default iiwa,panda)")
+    b.add_argument("--placements", type=int, default=20, help="placements: random camera poses (default 20)")
+    b.add_argument("--cameras", default="1,2", help="placements: cameras per placement (default 1,2)")
     b.set_defaults(func=cmd_bench)
     t = sub.add_parser("topics", help="print the topic table")
     t.set_defaults(func=cmd_topics)
+    from .markers_cli import add_parser as add_markers
+
+    add_markers(sub)
     return ap
 
 
@@ -443,6 +465,6 @@ def main(argv: list[str] | None = None) -> int:
     a = build_parser().parse_args(argv)
     try:
         return a.func(a)
-    except (ScenarioError, UsageError, ParamsError) as e:
+    except (ScenarioError, UsageError, ParamsError, MarkersUsageError, RobotError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -1,0 +1,448 @@
+"""Marker layouts for any view: candidate plates around every link, their predicted
+information, and the greedy choice of the plates that serve the worst-observed joint.
+
+The prediction is the Fisher information of the corner observations, with
+what a real camera would see accounted for: a plate counts in a view only
+when its four corners are in the image, it faces the camera (viewing angle
+below ``max_view_deg``), its black square spans at least ``min_side_px``
+and no ray from the camera to its corners or centre hits the robot (self
+occlusion, PyBullet ray tests on the collision geometry) or a surface.
+Corner noise grows as the marker shrinks in the image (an edge fit averages
+along the edge) and as it turns away (the estimator's own viewing-angle
+weight): ``sigma = corner_std_px * sqrt(ref_side_px / side) / cos^2``. The defaults are
+measured on this tracker (EGL renders, 2 px pixel noise, 8 cm markers at 1.5-4 m and 0-80 deg):
+detected down to ~8 px of foreshortened side, none beyond ~65-70 deg, corner error ~0.05 px
+facing the camera and ~1 px at 60-70 deg.
+
+Candidates stand off the *real* link geometry: around each link's principal
+axis (from ray hits on its collision shape) a ring of plates at one or two
+stations, each lifted ``standoff_m`` above the highest point of the link
+under its whole footprint, so the link never pierces it.
+
+ROS-free; positions [m], angles [rad], pixels [px].
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pybullet as pb
+
+from . import markers as mk
+from .camera import PinholeCamera
+from .estimation import MarkerModel, project
+from .model import RobotModel
+from .robots import deg_to_q, q_to_deg
+from .transforms import rpy_from_R
+
+RAY_BATCH = 16000  # PyBullet's rayTestBatch limit is 16384 rays per call
+
+
+@dataclass
+class ViewModel:
+    """What a camera needs to see a plate (see the module docstring)."""
+
+    max_view_deg: float = 65.0
+    min_side_px: float = 8.0
+    margin_px: float = 4.0
+    corner_std_px: float = 0.15
+    ref_side_px: float = 25.0
+    prior_deg: float = 10.0  # a joint no plate observes predicts this 1-sigma (capped, not infinite)
+
+
+@dataclass
+class Candidate:
+    """One possible plate: ``link``, pose ``T`` in the link frame, black-square side ``size_m``."""
+
+    link: str
+    T: np.ndarray
+    size_m: float
+    station: int = 0
+    angle: int = 0
+
+    def as_marker(self, marker_id: int) -> dict:
+        return {"id": int(marker_id), "link": self.link, "size_m": round(float(self.size_m), 4),
+                "xyz": [round(float(x), 4) for x in self.T[:3, 3]],
+                "rpy": [round(float(x), 4) for x in rpy_from_R(self.T[:3, :3])]}
+
+
+@dataclass
+class Prediction:
+    """Predicted per-joint 1-sigma [rad or m] per camera (RMS over poses), and visibility counts."""
+
+    sigma: np.ndarray  # cameras x joints
+    home_visible: np.ndarray  # cameras: plates each camera sees at home
+    visible_frac: np.ndarray  # cameras: fraction of poses with >= 2 plates seen
+    cameras: list[str] = field(default_factory=list)
+
+    def worst(self) -> np.ndarray:
+        """Per joint, the worst camera's sigma."""
+        return self.sigma.max(0)
+
+
+# ---------------------------------------------------------------- geometry
+def _ray_hits(cid: int, body: int, a: np.ndarray, b: np.ndarray) -> list:
+    out = []
+    for k in range(0, len(a), RAY_BATCH):
+        out += pb.rayTestBatch(a[k:k + RAY_BATCH].tolist(), b[k:k + RAY_BATCH].tolist(), physicsClientId=cid)
+    return out
+
+
+def link_surface(world, link: str, n_rays: int = 600, seed: int = 0) -> np.ndarray:
+    """Points [m] on ``link``'s collision surface in the link frame (ray hits from a sphere around it)."""
+    idx = world.link_index[link]
+    try:
+        lo, hi = pb.getAABB(world.robot, idx, physicsClientId=world.cid)
+    except pb.error:
+        return np.zeros((0, 3))
+    lo, hi = np.asarray(lo), np.asarray(hi)
+    if np.any(hi - lo < 1e-6) or np.linalg.norm(hi - lo) > 50:
+        return np.zeros((0, 3))
+    c, r = (lo + hi) / 2, np.linalg.norm(hi - lo) / 2 + 0.05
+    d = np.random.default_rng(seed).normal(size=(n_rays, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    # rays from a sphere around the link to points scattered inside its box
+    tgt = lo + np.random.default_rng(seed + 1).uniform(size=(n_rays, 3)) * (hi - lo)
+    hits = _ray_hits(world.cid, world.robot, c + r * d, tgt)
+    pts = np.array([h[3] for h in hits if h[0] == world.robot and h[1] == idx]).reshape(-1, 3)
+    T = world.link_pose(link)
+    return (pts - T[:3, 3]) @ T[:3, :3]
+
+
+def _parent_axis(world, link: str) -> np.ndarray | None:
+    """The axis (link frame) of the joint that moves ``link`` (None for a fixed link)."""
+    idx = world.link_index[link]
+    info = pb.getJointInfo(world.robot, idx, physicsClientId=world.cid)
+    if info[2] == pb.JOINT_FIXED:
+        return None
+    ax = np.asarray(info[13], float)
+    return ax / np.linalg.norm(ax) if np.linalg.norm(ax) > 0 else None
+
+
+def link_candidates(world, link: str, size_m: float, dict_name: str, ring: int = 8,
+                    standoffs=(0.015, 0.06, 0.12), tilts_deg=(0.0, 35.0, -35.0)) -> list[Candidate]:
+    """Rings of ``ring`` plates around the link's long axis (its joint's axis for a squat link), at
+    one station (two on a link longer than three plates), facing out of the axis or tilted by
+    ``tilts_deg`` toward either end (seen from above or below), each standing off the geometry
+    under its whole footprint by each of ``standoffs`` [m] (a collar, or brackets: lever arm)."""
+    pts = link_surface(world, link)
+    if len(pts) < 30:
+        return []
+    c = pts.mean(0)
+    w, V = np.linalg.eigh(np.cov((pts - c).T))
+    a = V[:, 2]
+    jax = _parent_axis(world, link)
+    if w[2] < 1.5 * w[1] and jax is not None:  # no clear long axis: ring around the joint axis
+        a = jax
+    s_ax = (pts - c) @ a
+    side = size_m * mk.plate_scale(dict_name)
+    length = s_ax.max() - s_ax.min()
+    stations = [0.0] if length < 3 * side else [-length / 4, length / 4]
+    ref = np.cross(a, [1.0, 0, 0] if abs(a[0]) < 0.9 else [0, 1.0, 0])
+    ref /= np.linalg.norm(ref)
+    T_link = world.link_pose(link)
+    idx = world.link_index[link]
+    out = []
+    g = np.linspace(-side / 2, side / 2, 5)
+    for si, st in enumerate(stations):
+        o = c + (st + (s_ax.max() + s_ax.min()) / 2) * a
+        for k, tilt in ((k, t) for t in tilts_deg for k in range(ring)):
+            th = 2 * np.pi * k / ring
+            n0 = np.cos(th) * ref + np.sin(th) * np.cross(a, ref)
+            n = np.cos(np.radians(tilt)) * n0 + np.sin(np.radians(tilt)) * a
+            x = np.cos(np.radians(tilt)) * a - np.sin(np.radians(tilt)) * n0
+            y = np.cross(n, x)
+            far = 1.0
+            foot = np.array([o + u * x + v * y for u in g for v in g])
+            A = (foot + far * n) @ T_link[:3, :3].T + T_link[:3, 3]
+            B = (foot - 0.05 * n) @ T_link[:3, :3].T + T_link[:3, 3]
+            hits = _ray_hits(world.cid, world.robot, A, B)
+            hh = [far * (1 - h[2]) for h in hits if h[0] == world.robot and h[1] == idx]
+            if len(hh) < 5:  # nothing of this link under the plate
+                continue
+            # other geometry under the footprint at home (a neighbouring link) lifts it too
+            hh += [far * (1 - h[2]) for h in hits if h[0] == world.robot and h[1] != idx and far * (1 - h[2]) < 0.3]
+            for so in standoffs:
+                T = np.eye(4)
+                T[:3, 0], T[:3, 1], T[:3, 2] = x, y, n
+                T[:3, 3] = o + (max(hh) + so) * n
+                out.append(Candidate(link, T, size_m, si, k))
+    return out
+
+
+def plates_overlap(a: Candidate, b: Candidate, gap_m: float = 0.005, dict_name: str = "DICT_4X4_50") -> bool:
+    """Whether two plates (quiet zones included) on one link intersect or touch within ``gap_m``."""
+    if a.link != b.link:
+        return False
+    for p, q in ((a, b), (b, a)):
+        h = p.size_m * mk.plate_scale(dict_name) / 2
+        g = np.linspace(-h, h, 7)
+        pts = np.array([p.T[:3, 3] + u * p.T[:3, 0] + v * p.T[:3, 1] for u in g for v in g])
+        loc = (pts - q.T[:3, 3]) @ q.T[:3, :3]
+        hq = q.size_m * mk.plate_scale(dict_name) / 2 + gap_m
+        if np.any((np.abs(loc[:, 2]) < gap_m) & (np.abs(loc[:, 0]) < hq) & (np.abs(loc[:, 1]) < hq)):
+            return True
+        # one in front of the other (stacked): the footprint of p covers q's centre within 10 cm
+        c = (q.T[:3, 3] - p.T[:3, 3]) @ p.T[:3, :3]
+        if abs(c[0]) < 2 * h and abs(c[1]) < 2 * h and abs(c[2]) < 0.1 and p.T[:3, 2] @ q.T[:3, 2] > 0.5:
+            return True
+    return False
+
+
+def candidates(world, size_m: float, dict_name: str, links=None, ring: int = 8,
+               standoffs=(0.015, 0.06, 0.12), tilts_deg=(0.0, 35.0, -35.0)) -> list[Candidate]:
+    """Candidates on every moving link of the robot (or on ``links``)."""
+    spec = world.spec
+    if links is None:
+        links = [lk for lk in spec.links if lk not in ("base", spec.base_link) and world.link_index.get(lk, -1) >= 0
+                 and not _fixed_to_root(world, lk)]
+    out = []
+    for lk in links:
+        out += link_candidates(world, lk, size_m, dict_name, ring, standoffs, tilts_deg)
+    return out
+
+
+def _fixed_to_root(world, link: str) -> bool:
+    """A link that does not move with any joint (fixed to the base)."""
+    q0 = np.array([pb.getJointState(world.robot, j, physicsClientId=world.cid)[0] for j in world.joints])
+    T0 = world.link_pose(link)
+    world.set_joint_positions(q0 + 0.3)
+    moved = np.abs(world.link_pose(link) - T0).max() > 1e-6
+    world.set_joint_positions(q0)
+    return not moved
+
+
+# ---------------------------------------------------------------- cameras and poses
+def shell_cameras(model: RobotModel, q_home: np.ndarray, count: int, seed: int, r_min: float = 1.4,
+                  r_max: float = 2.5, elev_deg: tuple[float, float] = (-10.0, 75.0), fov_deg: float = 60.0,
+                  width: int = 640, height: int = 480, poses=None, rate_hz: float = 30.0) -> list[dict]:
+    """``count`` seeded random cameras on a shell ``r_min``..``r_max`` [m] around the base, looking at
+    the arm (a point near its centre); a pose is rejected only when the arm is out of frame (a link
+    origin at home, or at any of ``poses``, outside the image)."""
+    rng = np.random.default_rng(seed)
+    qs = [q_home] + list(poses if poses is not None else [])
+    pts = np.array([model.frame_pose(q, lk)[:3, 3] for q in qs for lk in model.spec.link_names]
+                   + [model.frame_pose(q, model.spec.ee_link)[:3, 3] for q in qs])
+    centre = (pts.min(0) + pts.max(0)) / 2
+    out = []
+    tries = 0
+    while len(out) < count:
+        tries += 1
+        if tries > 200 * count:
+            raise ValueError("could not place cameras on the shell with the arm in frame")
+        az = rng.uniform(-np.pi, np.pi)
+        el = np.radians(rng.uniform(*elev_deg))
+        r = rng.uniform(r_min, r_max)
+        pos = r * np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+        look = centre + rng.normal(scale=0.05, size=3)
+        cam = {"name": f"cam{len(out)}", "position": pos.round(4).tolist(), "look_at": look.round(4).tolist(),
+               "up": [0.0, 0.0, 1.0], "width": width, "height": height, "fov_deg": fov_deg, "rate_hz": rate_hz}
+        pc = PinholeCamera.from_scenario(cam)
+        Tcw = np.linalg.inv(pc.T_world_cam)
+        z = pts @ Tcw[:3, 2] + Tcw[2, 3]
+        uv = pc.project(pts)
+        if np.all(z > 0.1) and np.all((uv >= 0) & (uv <= [width - 1, height - 1])):
+            out.append(cam)
+    return out
+
+
+def trajectory_poses(scenario: dict, count: int, model: RobotModel | None = None) -> np.ndarray:
+    """``count`` poses [rad] along the scenario's reference, evenly in time (home first)."""
+    from .trajectory import make_trajectory
+
+    traj = make_trajectory(scenario, model)
+    ts = np.linspace(0.0, scenario["duration_s"], count)
+    return np.array([traj.sample(t)[0] for t in ts])
+
+
+def random_poses(spec, home_deg, count: int, spread_deg: float, seed: int) -> np.ndarray:
+    """``count`` poses uniformly within ``spread_deg`` of home (clipped to the limits; home first)."""
+    rng = np.random.default_rng(seed)
+    h = deg_to_q(spec, home_deg)
+    span = deg_to_q(spec, np.full(spec.n, spread_deg))
+    qs = [h] + [np.clip(h + rng.uniform(-span, span), spec.lower, spec.upper) for _ in range(count - 1)]
+    return np.array(qs)
+
+
+# ---------------------------------------------------------------- information
+class InfoTable:
+    """Per (camera, pose, plate): whether it is seen and its corners' information matrix (n x n).
+
+    Args:
+        world: a :class:`~visarm_core.sim_world.World` of the scenario (for the ray tests).
+        plates: the plates (candidates, or a layout as candidates).
+        cameras: validated camera dicts; poses: joint configurations [rad], home first.
+    """
+
+    def __init__(self, world, plates: list[Candidate], cameras: list[dict], poses: np.ndarray,
+                 vm: ViewModel | None = None, dict_name: str = "DICT_4X4_50"):
+        self.vm = vm or ViewModel()
+        spec = world.spec
+        model = RobotModel(spec)
+        n, K_, C, P = spec.n, len(plates), len(cameras), len(poses)
+        mm = MarkerModel(model, [{"id": k, "link": c.link, "size_m": c.size_m, "xyz": c.T[:3, 3],
+                                  "rpy": rpy_from_R(c.T[:3, :3])} for k, c in enumerate(plates)])
+        ids = list(range(K_))
+        self.cams = [PinholeCamera.from_scenario(c) for c in cameras]
+        self.names = [c["name"] for c in cameras]
+        self.seen = np.zeros((C, P, K_), bool)
+        self.A = np.zeros((C, P, K_, n, n))
+        scale = mk.plate_scale(dict_name)
+        surfaces = set(world.surfaces)
+        cos_min = np.cos(np.radians(self.vm.max_view_deg))
+        T_wb = world.T_world_base
+        for p, q in enumerate(poses):
+            world.set_joint_positions(q)
+            P3, J3 = mm.corners_and_jacobian(q, ids)  # 4K x 3 (base frame), 4K x 3 x n
+            Pw = P3 @ T_wb[:3, :3].T + T_wb[:3, 3]
+            poses_m = mm.marker_poses(q, ids)
+            ctr = np.array([T_wb @ poses_m[k] for k in ids])  # K x 4 x 4 world
+            for c, cam in enumerate(self.cams):
+                T_cb = np.linalg.inv(cam.T_world_cam) @ T_wb
+                eye = cam.T_world_cam[:3, 3]
+                uv, D = project(cam.K, T_cb, P3)
+                pc = P3 @ T_cb[:3, :3].T + T_cb[:3, 3]
+                uv4, z4 = uv.reshape(K_, 4, 2), pc[:, 2].reshape(K_, 4)
+                inimg = np.all((z4 > cam.near) & (uv4[..., 0] >= self.vm.margin_px)
+                               & (uv4[..., 0] <= cam.width - 1 - self.vm.margin_px)
+                               & (uv4[..., 1] >= self.vm.margin_px)
+                               & (uv4[..., 1] <= cam.height - 1 - self.vm.margin_px), 1)
+                to_cam = eye - ctr[:, :3, 3]
+                dist = np.linalg.norm(to_cam, axis=1)
+                cos = np.einsum("ki,ki->k", ctr[:, :3, 2], to_cam) / dist
+                side = np.min(np.linalg.norm(uv4 - np.roll(uv4, 1, axis=1), axis=2), 1)
+                ok = inimg & (cos > cos_min) & (side >= self.vm.min_side_px)
+                cand = np.flatnonzero(ok)
+                if len(cand):
+                    # occlusion: camera -> 4 plate corners (with quiet zone) and centre, 2 mm in front
+                    half = 0.5 * scale
+                    loc = np.array([[-half, half], [half, half], [half, -half], [-half, -half], [0, 0]])
+                    tgts = []
+                    for k in cand:
+                        T = ctr[k]
+                        s_ = plates[k].size_m
+                        pts = T[:3, 3] + (loc[:, :1] * s_) * T[:3, 0] + (loc[:, 1:] * s_) * T[:3, 1]
+                        tgts.append(pts + 0.002 * T[:3, 2])
+                    tgts = np.concatenate(tgts)
+                    hits = _ray_hits(world.cid, world.robot, np.repeat(eye[None], len(tgts), 0), tgts)
+                    blocked = np.array([h[0] == world.robot or h[0] in surfaces for h in hits]).reshape(-1, 5)
+                    ok[cand] = ~blocked.any(1)
+                self.seen[c, p] = ok
+                for k in np.flatnonzero(ok):
+                    sl = slice(4 * k, 4 * k + 4)
+                    J = np.einsum("kij,kjn->kin", D[sl], J3[sl]).reshape(8, n)
+                    sig = self.vm.corner_std_px * np.sqrt(self.vm.ref_side_px / side[k]) / max(cos[k], 0.05) ** 2
+                    self.A[c, p, k] = J.T @ J / sig**2
+        self.prior = np.eye(n) / np.radians(self.vm.prior_deg) ** 2
+        self.n, self.P = n, P
+
+    def predict(self, chosen) -> Prediction:
+        """The prediction for a set of plate indices."""
+        chosen = list(chosen)
+        H = self.A[:, :, chosen].sum(2) + self.prior if chosen else np.broadcast_to(self.prior, self.A.shape[:2]
+                                                                                     + (self.n, self.n))
+        return self._pred(H, chosen)
+
+    def _pred(self, H, chosen) -> Prediction:
+        var = np.diagonal(np.linalg.inv(H), axis1=-2, axis2=-1)  # C x P x n
+        sigma = np.sqrt(var.mean(1))
+        nseen = self.seen[:, :, chosen].sum(2) if chosen else np.zeros(self.seen.shape[:2], int)
+        return Prediction(sigma, nseen[:, 0], (nseen >= 2).mean(1), list(self.names))
+
+
+def objective(pred: Prediction, min_home: int = 3, power: float = 2.0) -> float:
+    """Soft maximum over cameras and joints of the predicted sigma [rad], plus a penalty per
+    missing home plate (a camera calibrates from the plates it sees at home)."""
+    s = pred.sigma
+    soft = float(np.mean(s**power) ** (1 / power))
+    short = np.clip(min_home - pred.home_visible, 0, None).sum()
+    return soft + 0.1 * float(short) + 0.05 * float(np.sum(1 - pred.visible_frac))
+
+
+def greedy(table: InfoTable, plates: list[Candidate], count: int, keep=(), progress=None,
+           dict_name: str = "DICT_4X4_50") -> list[list[int]]:
+    """Greedy selection: the plate that lowers :func:`objective` most, ``count`` times.
+
+    Plates that would overlap a chosen one (:func:`plates_overlap`) are out. Returns the chosen
+    indices after each step (``steps[k]`` = the first k + 1 plates).
+    """
+    chosen = list(keep)
+    steps = []
+    H = table.A[:, :, chosen].sum(2) + table.prior
+    banned: set[int] = set()
+    for j in chosen:
+        banned |= {k for k in range(len(plates)) if plates_overlap(plates[k], plates[j], dict_name=dict_name)}
+    while len(chosen) < count:
+        free = [k for k in range(len(plates)) if k not in chosen and k not in banned]
+        if not free:
+            break
+        best, best_f = None, np.inf
+        for k in free:
+            f = objective(table._pred(H + table.A[:, :, k], chosen + [k]))
+            if f < best_f:
+                best, best_f = k, f
+        chosen.append(best)
+        banned |= {k for k in free if plates_overlap(plates[k], plates[best], dict_name=dict_name)}
+        H = H + table.A[:, :, best]
+        steps.append(list(chosen))
+        if progress:
+            progress(len(chosen), best_f, plates[best])
+    return steps
+
+
+def layout_candidates(markers: list[dict]) -> list[Candidate]:
+    """An existing layout's markers as :class:`Candidate` plates."""
+    from .transforms import make_T
+
+    return [Candidate(m["link"], make_T(m["xyz"], m["rpy"]), m["size_m"]) for m in markers]
+
+
+def format_sigma(spec, sigma_rad: np.ndarray) -> str:
+    """Per-joint sigma in file units ([deg], [mm] prismatic), as one line."""
+    return " ".join(f"{x:6.3f}" for x in q_to_deg(spec, sigma_rad))
+
+
+# ---------------------------------------------------------------- a scenario's view
+MIN_HOME_PLATES = 3  # a camera calibrates its extrinsic from the plates it sees at home
+
+
+def predict_layout(scenario: dict, markers: list[dict] | None = None, cameras: list[dict] | None = None,
+                   poses: np.ndarray | None = None, vm: ViewModel | None = None) -> tuple[Prediction, InfoTable]:
+    """Predicted per-camera, per-joint 1-sigma of a layout (default: the scenario's) for the
+    scenario's cameras (or ``cameras``) over ``poses`` (default: 16 along its reference)."""
+    from .sim_world import World
+
+    markers = scenario["markers"] if markers is None else markers
+    cameras = scenario["cameras"] if cameras is None else cameras
+    world = World(scenario)
+    try:
+        if poses is None:
+            poses = trajectory_poses(scenario, 16, RobotModel(world.spec))
+        plates = layout_candidates(markers)
+        table = InfoTable(world, plates, cameras, poses, vm, scenario["marker_dictionary"])
+    finally:
+        world.close()
+    return table.predict(range(len(plates))), table
+
+
+def view_problems(scenario: dict, pred: Prediction, source: str = "SCENARIO.yaml",
+                  weak_deg: float = 2.0) -> list[str]:
+    """One line per problem a run would hit: a camera that cannot calibrate, a joint no camera
+    observes well; each with the fix."""
+    spec_name = scenario["robot"]
+    fix = (f"fix: move the camera, or make a layout for these cameras with `visarm markers suggest {spec_name} "
+           f"--scenario {source} --count 16 --out layout.yaml` (then markers: layout.yaml)")
+    out = []
+    for c, name in enumerate(pred.cameras):
+        if pred.home_visible[c] < 2:
+            out.append(f"camera {name} sees {pred.home_visible[c]} marker plate(s) at home: it cannot calibrate "
+                       f"(needs 2, better {MIN_HOME_PLATES}) and will give no estimates; {fix}")
+    from .robots import get_robot
+
+    spec = get_robot(scenario["robot"])
+    best = q_to_deg(spec, pred.sigma.min(0)) if len(pred.sigma) else np.full(spec.n, np.inf)
+    weak = [f"q{j + 1} ({best[j]:.1f})" for j in range(spec.n) if best[j] > weak_deg]
+    if weak:
+        out.append("joint(s) no camera observes well along the reference, predicted 1-sigma [deg]: "
+                   + ", ".join(weak) + f"; {fix}")
+    return out
