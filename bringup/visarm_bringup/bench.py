@@ -188,7 +188,8 @@ def placement_suite(robot: str, n_place: int, quick: bool, ncams: int = 1, seed:
             rm = np.nan_to_num(np.asarray(r["joint_rmse_deg"], float), nan=90.0)
             worst = np.maximum(worst, rm)
             per_traj.append({"trajectory": tr["name"], "joint_rmse_deg": r["joint_rmse_deg"], "frames": r["frames"],
-                             "frames_expected": nf})
+                             "frames_expected": nf, "predicted_sigma_deg": predicted_sigma_deg(s, data),
+                             "moving": [bool(a) for a in tr["amplitude_deg"]]})
         row = {"placement": i, "cameras": cams, "estimated_frac": round(est / max(frames, 1), 4),
                "worst_joint_rmse_deg": worst.round(3).tolist(), "worst_deg": round(float(worst.max()), 3),
                "trajectories": per_traj}
@@ -206,7 +207,43 @@ def placement_suite(robot: str, n_place: int, quick: bool, ncams: int = 1, seed:
                         "share_worst_le_2deg": round(float(np.mean(w <= 2.0)), 3),
                         "worst_deg_median": round(float(np.median(w)), 3),
                         "worst_deg_p90": round(float(np.percentile(w, 90)), 3),
-                        "worst_deg_max": round(float(w.max()), 3)}}
+                        "worst_deg_max": round(float(w.max()), 3)},
+            "prediction": prediction_ratios(rows)}
+
+
+def predicted_sigma_deg(s: dict, data: dict) -> list[float]:
+    """The advisor's predicted per-joint 1-sigma [deg] of a run (all its cameras together) over the
+    poses of its frames after the calibration views (every 4th)."""
+    from visarm_core.layout import predict_layout
+
+    q = np.array([f[1] for f in data["frames"]])
+    acc = np.gradient(np.gradient(q, 1 / 30, axis=0), 1 / 30, axis=0)  # the true motion's accelerations
+    _, table = predict_layout(s, poses=q[CALIB_FRAMES::4], accels=acc[CALIB_FRAMES::4])
+    return np.degrees(table.predict_together(range(len(s["markers"])))).round(4).tolist()
+
+
+def prediction_ratios(rows: list[dict]) -> dict:
+    """Measured RMSE over predicted sigma, per (placement, trajectory, joint): all joints, and the joints
+    the trajectory moves."""
+    allr, mov = [], []
+    for r in rows:
+        for t in r["trajectories"]:
+            if "predicted_sigma_deg" not in t:
+                continue
+            for m, p, mv in zip(t["joint_rmse_deg"], t["predicted_sigma_deg"], t["moving"]):
+                if m == m and p > 0:
+                    allr.append(m / p)
+                    if mv:
+                        mov.append(m / p)
+    def stats(x):
+        x = np.asarray(x)
+        if not len(x):
+            return {}
+        return {"n": int(len(x)), "within_2x": round(float(np.mean((x >= 0.5) & (x <= 2.0))), 3),
+                "p5": round(float(np.percentile(x, 5)), 3), "median": round(float(np.median(x)), 3),
+                "p95": round(float(np.percentile(x, 95)), 3), "min": round(float(x.min()), 3),
+                "max": round(float(x.max()), 3)}
+    return {"all_joints": stats(allr), "moving_joints": stats(mov)}
 
 
 def get_markers(robot: str) -> list[dict]:
@@ -229,7 +266,17 @@ def placement_markdown(sections: list[dict]) -> str:
                  f"{m['worst_deg_median']} / {m['worst_deg_p90']} / {m['worst_deg_max']} | "
                  f"{100 * m['estimated_frac_min']:.1f} % |")
     L += ["", "Targets: 1 camera: estimates on >= 95 % of frames in every placement, worst joint <= 1.0 deg in "
-          ">= 90 % of placements and <= 2.0 deg in all; 2 cameras: <= 0.5 deg in >= 90 %.", ""]
+          ">= 90 % of placements and <= 2.0 deg in all; 2 cameras: <= 0.5 deg in >= 90 %.", "",
+          "Advisor (`visarm markers`) prediction vs measurement: measured RMSE / predicted 1-sigma per placement, "
+          "trajectory and joint (target: within a factor 2).", "",
+          "| robot | cameras | joints | n | within 2x | p5 | median | p95 | min | max |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for sec in sections:
+        for key, st in sec.get("prediction", {}).items():
+            if st:
+                L.append(f"| {sec['robot']} | {sec['cameras']} | {key.replace('_', ' ')} | {st['n']} | "
+                         f"{100 * st['within_2x']:.0f} % | {st['p5']} | {st['median']} | {st['p95']} | {st['min']} | "
+                         f"{st['max']} |")
+    L.append("")
     for sec in sections:
         L += [f"### {sec['robot']}, {sec['cameras']} camera(s): per placement", "",
               "| placement | camera position(s) [m] | estimated | worst joint RMSE per joint [deg] |", "|---|---|---|---|"]

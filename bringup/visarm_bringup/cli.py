@@ -110,6 +110,8 @@ def cmd_run(a) -> int:
         overrides["seed"] = a.seed
     scenario = load_scenario(a.scenario, overrides)
     nodes = load_nodeset(Path(a.nodeset) if a.nodeset else NODESETS / "default.yaml")
+    for w in view_warnings(scenario, a.scenario):
+        print(f"warning: {w}", file=sys.stderr, flush=True)
     run_dir = Path(tempfile.mkdtemp(prefix=f"visarm_run_{scenario['name']}_"))
     scen_file = run_dir / "scenario.yaml"
     dump_scenario(scenario, scen_file)
@@ -194,6 +196,12 @@ def summary(m: dict, bag, metrics_path) -> str:
     if es.get("joint_rmse_deg"):
         lines.append("  estimation joint RMSE [deg]: " + " ".join(f"{x:.3f}" for x in es["joint_rmse_deg"])
                      + f" ({es['frames_with_estimate']}/{es['frames']} frames, latency p50 {es['latency_ms']['p50']} ms)")
+    if es.get("frames") and not es.get("frames_with_estimate"):
+        lines.append("  WARNING: no estimate at all: the cameras never calibrated or never saw enough markers "
+                     "(see the warnings above; `visarm markers check` shows what each camera sees)")
+    elif es.get("lost_s", 0) > 0.2:
+        lines.append(f"  WARNING: estimates lost for {es['lost_s']:.1f} s in total, longest gap "
+                     f"{es['longest_gap_s']:.1f} s from t = {es['longest_gap_from_s']:.1f} s (the controller held)")
     for name, c in m["cameras"].items():
         lines.append(f"  camera {name}: {c['frames']}/{c['frames_expected']} frames, {c['rate_hz_measured']} Hz (sim time)")
     lines.append(f"  commands: {m['sim']['accepted_commands']} accepted, {m['sim']['rejected_commands']} rejected; "
@@ -252,11 +260,26 @@ def cmd_up(a) -> int:
     return code
 
 
+def view_warnings(s: dict, source: str) -> list[str]:
+    """What each camera will see, predicted before a run: one line per problem, with the fix."""
+    from visarm_core.layout import predict_layout, view_problems
+
+    if not s["markers"]:
+        return ["the scenario has no markers: no camera can calibrate"]
+    pred, _ = predict_layout(s)
+    return view_problems(s, pred, source)
+
+
 def cmd_check(a) -> int:
+    bad = 0
     for p in a.scenarios:
         s = load_scenario(p)
-        print(f"{p}: ok ({s['name']}, {s['robot']}, {s['duration_s']} s, {len(s['cameras'])} camera(s), "
-              f"{len(s['markers'])} markers)")
+        problems = view_warnings(s, p)
+        print(f"{p}: {'ok' if not problems else 'valid, with warnings'} ({s['name']}, {s['robot']}, "
+              f"{s['duration_s']} s, {len(s['cameras'])} camera(s), {len(s['markers'])} markers)")
+        for w in problems:
+            print(f"  warning: {w}")
+        bad += bool(problems)
     return 0
 
 

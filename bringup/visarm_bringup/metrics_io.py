@@ -71,7 +71,7 @@ def metrics_from_bag(bag: Path, scenario: dict) -> dict:
         "duration_s": scenario["duration_s"],
         "tracking": tracking_metrics(t_gt, q_gt, traj, model),
         "control": control_metrics(t_gt, q_gt, np.asarray(tau_gt), traj, model),
-        "estimation": estimation_metrics(est, frame_log, gt_by_key),
+        "estimation": estimation_metrics(est, frame_log, gt_by_key, scenario["home_hold_s"]),
         **({"base": base_metrics(t_base, p_base, t_best, v_best, scenario["home_hold_s"])} if t_best else {}),
         "cameras": {n: camera_metrics(stamps[n], c["rate_hz"], scenario["duration_s"], c["dropouts"])
                     for n, c in cams.items()},
@@ -83,14 +83,39 @@ def metrics_from_bag(bag: Path, scenario: dict) -> dict:
     }
 
 
-def estimation_metrics(est: dict, frame_log: dict, gt: dict) -> dict:
-    """Estimates vs ground truth at the image stamps; latency image -> estimate (wall, recorder clock).
+def lost_spans(frame_keys, est_keys, t_start: float = 0.0) -> dict:
+    """How long the estimates were lost: frames from ``t_start`` [s] (the end of the home hold, when
+    the cameras have calibrated) without an estimate. ``lost_s`` in total, the ``longest_gap_s`` and
+    when it began (``longest_gap_from_s``); keys are ``(sec, nanosec)`` image stamps."""
+    ts = sorted(s + ns * 1e-9 for s, ns in frame_keys)
+    has = {s + ns * 1e-9 for s, ns in est_keys}
+    ts = [t for t in ts if t >= t_start - 1e-9]
+    if len(ts) < 2:
+        return {"lost_s": 0.0, "longest_gap_s": 0.0, "longest_gap_from_s": None}
+    dt = float(np.median(np.diff(ts)))
+    lost, run, best, best_from, run_from = 0, 0, 0, None, None
+    for t in ts:
+        if t in has:
+            run = 0
+            continue
+        lost += 1
+        run_from = t if run == 0 else run_from
+        run += 1
+        if run > best:
+            best, best_from = run, run_from
+    return {"lost_s": round(lost * dt, 3), "longest_gap_s": round(best * dt, 3),
+            "longest_gap_from_s": None if best_from is None else round(best_from, 3)}
+
+
+def estimation_metrics(est: dict, frame_log: dict, gt: dict, t_start: float = 0.0) -> dict:
+    """Estimates vs ground truth at the image stamps; latency image -> estimate (wall, recorder clock);
+    how long estimates were lost after ``t_start`` [s] (:func:`lost_spans`).
 
     ``est``: ``{stamp: (q, log_time_ns or None)}``; ``frame_log``: ``{stamp: log_time_ns or None}``
     of the frames; latency is reported where both log times are known (live runs, not replay).
     """
     keys = sorted(k for k in est if k in gt)
-    out = {"frames": len(frame_log), "frames_with_estimate": len(est)}
+    out = {"frames": len(frame_log), "frames_with_estimate": len(est), **lost_spans(frame_log, est, t_start)}
     if keys:
         e = np.array([est[k][0] for k in keys])
         g = np.array([gt[k] for k in keys])

@@ -7,6 +7,8 @@
 name: sample
 description: short recording for the sample bag and the replay tests
 robot: iiwa
+# the layout the bag was recorded with (the iiwa's single-view layout of the time)
+markers: ../markers/iiwa_single_view.yaml
 duration_s: 5.0
 seed: 1
 cameras:

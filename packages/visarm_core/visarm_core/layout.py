@@ -9,10 +9,13 @@ and no ray from the camera to its corners or centre hits the robot (self
 occlusion, PyBullet ray tests on the collision geometry) or a surface.
 Corner noise grows as the marker shrinks in the image (an edge fit averages
 along the edge) and as it turns away (the estimator's own viewing-angle
-weight): ``sigma = corner_std_px * sqrt(ref_side_px / side) / cos^2``. The defaults are
-measured on this tracker (EGL renders, 2 px pixel noise, 8 cm markers at 1.5-4 m and 0-80 deg):
-detected down to ~8 px of foreshortened side, none beyond ~65-70 deg, corner error ~0.05 px
-facing the camera and ~1 px at 60-70 deg.
+weight): ``sigma = corner_std_px * (ref_side_px / side)^2 / cos^2``; a plate's residual
+placement error (what the bundle adjustment leaves of a plate glued off its nominal pose,
+``placement_std_mm`` / ``placement_std_deg``) moves its four corners together and is
+marginalised out of each plate's information. The imaging defaults are measured on this
+tracker (EGL renders, 2 px pixel noise, 8 cm markers at 1.5-4 m and 0-80 deg): detected down
+to ~8 px of foreshortened side, none beyond ~65-70 deg, corner error 0.01-0.05 px facing the
+camera at ~20 px and ~1 px at 60-70 deg.
 
 Candidates stand off the *real* link geometry: around each link's principal
 axis (from ray hits on its collision shape) a ring of plates at one or two
@@ -30,7 +33,7 @@ import pybullet as pb
 
 from . import markers as mk
 from .camera import PinholeCamera
-from .estimation import MarkerModel, project
+from .estimation import MarkerModel, project, skew_rows
 from .model import RobotModel
 from .robots import deg_to_q, q_to_deg
 from .transforms import rpy_from_R
@@ -45,8 +48,10 @@ class ViewModel:
     max_view_deg: float = 65.0
     min_side_px: float = 8.0
     margin_px: float = 4.0
-    corner_std_px: float = 0.15
-    ref_side_px: float = 25.0
+    corner_std_px: float = 0.03
+    ref_side_px: float = 20.0
+    placement_std_mm: float = 0.5  # a plate's placement error left after the bundle adjustment [mm]
+    placement_std_deg: float = 0.5  # ... and its orientation error [deg]
     prior_deg: float = 10.0  # a joint no plate observes predicts this 1-sigma (capped, not infinite)
 
 
@@ -246,13 +251,19 @@ def shell_cameras(model: RobotModel, q_home: np.ndarray, count: int, seed: int, 
     return out
 
 
-def trajectory_poses(scenario: dict, count: int, model: RobotModel | None = None) -> np.ndarray:
-    """``count`` poses [rad] along the scenario's reference, evenly in time (home first)."""
+def trajectory_poses(scenario: dict, count: int, model: RobotModel | None = None, accelerations: bool = False):
+    """``count`` poses [rad] along the scenario's reference, evenly in time (home first); with
+    ``accelerations`` also the reference's joint accelerations there [rad/s^2] (finite differences)."""
     from .trajectory import make_trajectory
 
     traj = make_trajectory(scenario, model)
     ts = np.linspace(0.0, scenario["duration_s"], count)
-    return np.array([traj.sample(t)[0] for t in ts])
+    q = np.array([traj.sample(t)[0] for t in ts])
+    if not accelerations:
+        return q
+    h = 1e-3
+    a = np.array([(traj.sample(t + h)[1] - traj.sample(max(t - h, 0.0))[1]) / (t + h - max(t - h, 0.0)) for t in ts])
+    return q, a
 
 
 def random_poses(spec, home_deg, count: int, spread_deg: float, seed: int) -> np.ndarray:
@@ -275,7 +286,8 @@ class InfoTable:
     """
 
     def __init__(self, world, plates: list[Candidate], cameras: list[dict], poses: np.ndarray,
-                 vm: ViewModel | None = None, dict_name: str = "DICT_4X4_50"):
+                 vm: ViewModel | None = None, dict_name: str = "DICT_4X4_50", accels: np.ndarray | None = None,
+                 frame_dt: float = 1 / 30, accel_std: float | None = None):
         self.vm = vm or ViewModel()
         spec = world.spec
         model = RobotModel(spec)
@@ -287,6 +299,8 @@ class InfoTable:
         self.names = [c["name"] for c in cameras]
         self.seen = np.zeros((C, P, K_), bool)
         self.A = np.zeros((C, P, K_, n, n))
+        self.placement_var = np.r_[np.full(3, (self.vm.placement_std_mm / 1000) ** 2),
+                                   np.full(3, np.radians(self.vm.placement_std_deg) ** 2)]
         scale = mk.plate_scale(dict_name)
         surfaces = set(world.surfaces)
         cos_min = np.cos(np.radians(self.vm.max_view_deg))
@@ -314,8 +328,8 @@ class InfoTable:
                 ok = inimg & (cos > cos_min) & (side >= self.vm.min_side_px)
                 cand = np.flatnonzero(ok)
                 if len(cand):
-                    # occlusion: camera -> 4 plate corners (with quiet zone) and centre, 2 mm in front
-                    half = 0.5 * scale
+                    # occlusion: camera -> the 4 corners of the black square and its centre, 2 mm in front
+                    half = 0.5  # the black square: ArUco needs it (and a rim of white), not the whole plate
                     loc = np.array([[-half, half], [half, half], [half, -half], [-half, -half], [0, 0]])
                     tgts = []
                     for k in cand:
@@ -331,10 +345,24 @@ class InfoTable:
                 for k in np.flatnonzero(ok):
                     sl = slice(4 * k, 4 * k + 4)
                     J = np.einsum("kij,kjn->kin", D[sl], J3[sl]).reshape(8, n)
-                    sig = self.vm.corner_std_px * np.sqrt(self.vm.ref_side_px / side[k]) / max(cos[k], 0.05) ** 2
-                    self.A[c, p, k] = J.T @ J / sig**2
+                    sig = self.vm.corner_std_px * (self.vm.ref_side_px / side[k]) ** 2 / max(cos[k], 0.05) ** 2
+                    # the plate's residual placement error moves its 4 corners together: marginalise it
+                    R = poses_m[k][:3, :3]
+                    cl = mm.corners_marker[k]
+                    dv = np.einsum("kij,jl->kil", D[sl], R)  # 4 x 2 x 3
+                    dw = -np.einsum("kij,kjl->kil", dv, skew_rows(cl))
+                    Jm = np.concatenate([dv, dw], 2).reshape(8, 6)
+                    S = sig**2 * np.eye(8) + (Jm * self.placement_var) @ Jm.T
+                    self.A[c, p, k] = J.T @ np.linalg.solve(S, J)
         self.prior = np.eye(n) / np.radians(self.vm.prior_deg) ** 2
         self.n, self.P = n, P
+        self.poses = np.asarray(poses, float)
+        self.accels = np.zeros_like(self.poses) if accels is None else np.abs(np.asarray(accels, float))
+        if accel_std is None:
+            from .pipeline import PIPELINE_DEFAULTS
+
+            accel_std = float(PIPELINE_DEFAULTS["accel_std"])
+        self.frame_dt, self.accel_std = float(frame_dt), float(accel_std)
 
     def predict(self, chosen) -> Prediction:
         """The prediction for a set of plate indices."""
@@ -343,10 +371,41 @@ class InfoTable:
                                                                                      + (self.n, self.n))
         return self._pred(H, chosen)
 
+    def _filtered(self, var: np.ndarray) -> np.ndarray:
+        """Per-frame variance through the estimator's constant-velocity filter (steady state of the
+        alpha-beta filter of the same noises, Kalata's tracking index): less noise, and a lag under
+        the reference's acceleration ``a`` of ``a T^2 (1 - alpha) / beta``."""
+        T = self.frame_dt
+        sv = np.sqrt(np.maximum(var, 1e-18))
+        lam = self.accel_std * T**2 / sv
+        r = (4 + lam - np.sqrt(8 * lam + lam**2)) / 4
+        alpha = 1 - r**2
+        beta = np.maximum(2 * (2 - alpha) - 4 * np.sqrt(np.maximum(1 - alpha, 0)), 1e-9)
+        lag = self.accels[None] * T**2 * (1 - alpha) / beta
+        return alpha * var + lag**2
+
+    def predict_together(self, chosen) -> np.ndarray:
+        """Per-joint 1-sigma [rad] of all cameras together (RMS over the poses)."""
+        chosen = list(chosen)
+        H = self.A[:, :, chosen].sum((0, 2))[None] + self.prior
+        return self._pred(H, chosen).sigma[0]
+
     def _pred(self, H, chosen) -> Prediction:
         var = np.diagonal(np.linalg.inv(H), axis1=-2, axis2=-1)  # C x P x n
+        # the estimator holds a joint it cannot observe (1-sigma above 5 deg) at its last observed
+        # value: its error there is how far it moved since (the poses are in time order)
+        seen = var <= np.radians(5.0) ** 2
+        P = var.shape[1]
+        last = np.maximum.accumulate(np.where(seen, np.arange(P)[None, :, None], -1), axis=1)
+        li = np.clip(last, 0, None)
+        q = self.poses
+        moved = q[None] - np.take_along_axis(np.broadcast_to(q[None], var.shape), li, axis=1)
+        held = moved**2 + np.take_along_axis(var, li, axis=1)
+        var = np.where(seen, self._filtered(var), np.where(last >= 0, np.minimum(held, var), var))
         sigma = np.sqrt(var.mean(1))
         nseen = self.seen[:, :, chosen].sum(2) if chosen else np.zeros(self.seen.shape[:2], int)
+        if len(sigma) != len(nseen):  # all cameras together
+            nseen = nseen.sum(0, keepdims=True)
         return Prediction(sigma, nseen[:, 0], (nseen >= 2).mean(1), list(self.names))
 
 
@@ -407,9 +466,11 @@ MIN_HOME_PLATES = 3  # a camera calibrates its extrinsic from the plates it sees
 
 
 def predict_layout(scenario: dict, markers: list[dict] | None = None, cameras: list[dict] | None = None,
-                   poses: np.ndarray | None = None, vm: ViewModel | None = None) -> tuple[Prediction, InfoTable]:
+                   poses: np.ndarray | None = None, vm: ViewModel | None = None,
+                   accels: np.ndarray | None = None) -> tuple[Prediction, InfoTable]:
     """Predicted per-camera, per-joint 1-sigma of a layout (default: the scenario's) for the
-    scenario's cameras (or ``cameras``) over ``poses`` (default: 16 along its reference)."""
+    scenario's cameras (or ``cameras``) over ``poses`` (default: 16 along its reference, with
+    the reference's accelerations ``accels`` [rad/s^2] at them)."""
     from .sim_world import World
 
     markers = scenario["markers"] if markers is None else markers
@@ -417,9 +478,9 @@ def predict_layout(scenario: dict, markers: list[dict] | None = None, cameras: l
     world = World(scenario)
     try:
         if poses is None:
-            poses = trajectory_poses(scenario, 16, RobotModel(world.spec))
+            poses, accels = trajectory_poses(scenario, 16, RobotModel(world.spec), accelerations=True)
         plates = layout_candidates(markers)
-        table = InfoTable(world, plates, cameras, poses, vm, scenario["marker_dictionary"])
+        table = InfoTable(world, plates, cameras, poses, vm, scenario["marker_dictionary"], accels=accels)
     finally:
         world.close()
     return table.predict(range(len(plates))), table

@@ -73,8 +73,13 @@ def write_assets(markers: list[dict], dict_name: str,
     out = {}
     for m in markers:
         obj = d / f"marker_quad_{m['id']}.obj"
-        obj.write_text(QUAD_OBJ)
         png = d / f"marker_{dict_name}_{m['id']}.png"
+        mtl = d / f"marker_quad_{m['id']}.mtl"
+        # the texture travels with the mesh (its material): PyBullet's EGL renderer mixed up
+        # loadTexture() ids once the robot's own meshes had loaded textures (the Panda's plates
+        # rendered with their neighbours' ids)
+        mtl.write_text(f"newmtl plate\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nmap_Kd {png.name}\n")
+        obj.write_text(f"mtllib {mtl.name}\nusemtl plate\n" + QUAD_OBJ)
         cv2.imwrite(str(png), cv2.cvtColor(marker_texture(dict_name, m["id"]), cv2.COLOR_RGB2BGR))
         out[m["id"]] = (obj, png)
     return out

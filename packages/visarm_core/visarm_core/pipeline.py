@@ -128,6 +128,7 @@ class FramePipeline:
         self._refine_buf: list = []
         self._K: dict[str, np.ndarray] = {}
         self.log: list[str] = []  # human-readable events since the last call to pop_log()
+        self._told: set[str] = set()  # cameras whose calibration failure was reported
 
     @property
     def calibrated(self) -> bool:
@@ -146,8 +147,11 @@ class FramePipeline:
         if at_home and len(buf) < self.calib_frames:
             return
         if not buf:
-            self.log.append(f"error: {cam}: no view of the arm at home (before home_hold_s = {hold} s); "
-                            "cannot calibrate this camera")
+            if cam not in self._told:  # once: the same error on every frame hides everything else
+                self._told.add(cam)
+                self.log.append(f"error: {cam}: no view of the arm at home (before home_hold_s = {hold} s); "
+                                "cannot calibrate this camera: it gives no estimates this run (see "
+                                "`visarm markers check` for what it sees)")
             return
         ids = {i for c in buf for i in c}
         mean = {i: np.mean([c[i] for c in buf if i in c], axis=0) for i in ids}
@@ -156,7 +160,9 @@ class FramePipeline:
         try:
             T, rms = calibrate_extrinsic(self.mm, self.q_home, view.K, mean)
         except ValueError as e:
-            self.log.append(f"warn: {cam}: cannot calibrate the extrinsic yet: {e}")
+            if cam not in self._told:
+                self._told.add(cam)
+                self.log.append(f"warn: {cam}: cannot calibrate the extrinsic yet: {e}")
             buf.clear()
             return
         self.T[cam] = T

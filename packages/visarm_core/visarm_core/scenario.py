@@ -245,6 +245,24 @@ def _robot_ref(where: str, v: Any, base: Path) -> str:
     return v
 
 
+def _default_camera(spec) -> dict:
+    """The robot file's ``default_camera``, or one that frames the arm at home from the front-left-above."""
+    if "position" in spec.default_camera:
+        return spec.default_camera
+    import numpy as np
+
+    from .model import RobotModel
+
+    m = RobotModel(spec)
+    q = deg_to_q(spec, spec.home_deg)
+    pts = np.array([m.frame_pose(q, lk)[:3, 3] for lk in spec.link_names + (spec.ee_link,)])
+    c = (pts.min(0) + pts.max(0)) / 2
+    r = max(float(np.linalg.norm(pts.max(0) - pts.min(0))), 0.5)
+    d = np.array([1.0, 1.0, 0.5]) / 1.5
+    return {"name": "cam0", **spec.default_camera, "position": (c + 2.2 * r * d).round(3).tolist(),
+            "look_at": c.round(3).tolist()}
+
+
 def scenario_home_q(s: dict) -> "Any":
     """The scenario's home configuration in model units ([rad], [m] for prismatic joints)."""
     return deg_to_q(get_robot(s["robot"]), s["home_deg"])
@@ -282,7 +300,7 @@ def validate_scenario(d: Any, source: str = "<scenario>", base_dir: str | Path |
                 raise ScenarioError(f"{source}: home_deg[{i}]: {s['home_deg'][i]} is outside the joint limits")
         s["description"] = str(s["description"])
         s["home_hold_s"] = _num(f"{source}: home_hold_s", s["home_hold_s"], 0, s["duration_s"])
-        cams = s["cameras"] if s["cameras"] is not None else [spec.default_camera]
+        cams = s["cameras"] if s["cameras"] is not None else [_default_camera(spec)]
         s["cameras"] = _list(f"{source}: cameras", cams, lambda w, c: _camera(w, c, {}))
         if not s["cameras"]:
             raise ScenarioError(f"{source}: cameras: at least one camera is required")

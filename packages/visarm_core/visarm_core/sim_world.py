@@ -138,8 +138,7 @@ class World:
             vis = pb.createVisualShape(pb.GEOM_MESH, fileName=str(obj), meshScale=[side, side, 1.0],
                                        physicsClientId=self.cid)
             body = pb.createMultiBody(0, -1, vis, physicsClientId=self.cid)
-            t = pb.loadTexture(str(png), physicsClientId=self.cid)
-            pb.changeVisualShape(body, -1, textureUniqueId=t, rgbaColor=[1, 1, 1, 1], physicsClientId=self.cid)
+            pb.changeVisualShape(body, -1, rgbaColor=[1, 1, 1, 1], physicsClientId=self.cid)
             self.marker_bodies[m["id"]] = body
             self.T_link_marker[m["id"]] = (m["link"], make_T(m["xyz"], m["rpy"]))
 
