@@ -54,6 +54,59 @@ def run_trial(scenario: Path, seed: int | None, out_dir: Path, duration: float |
     return json.loads(mpath.read_text()), bag
 
 
+def run_push_placements(n_place: int, json_path: Path | None, md_path: Path | None, seed0: int = 7000) -> dict:
+    """The push protocol from ``n_place`` seeded random camera placements on the shell (the same
+    placements as ``visarm bench placements``), the default layout, live graph: 5 pushes each."""
+    import yaml
+
+    from visarm_core.layout import shell_cameras
+    from visarm_core.model import RobotModel
+    from visarm_core.robots import get_robot
+
+    src = config_dir() / "scenarios" / "push_protocol.yaml"
+    base = yaml.safe_load(src.read_text())
+    spec = get_robot(base["robot"])
+    model = RobotModel(spec)
+    q_home = np.radians(base.get("home_deg", spec.home_deg))
+    t0 = time.monotonic()
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="visarm_bench_push_") as tmp:
+        for i in range(n_place):
+            cam = shell_cameras(model, q_home, 1, seed0 + i)[0]
+            old = base["cameras"][0]
+            cam.update({k: old[k] for k in ("pixel_noise_std", "rate_hz", "width", "height", "fov_deg") if k in old})
+            scen = Path(tmp) / f"push_placement_{i}.yaml"
+            scen.write_text(yaml.safe_dump({**base, "cameras": [cam], "name": f"push_placement_{i}"}))
+            m, _ = run_trial(scen, i + 1, Path(tmp))
+            c = m["contacts"]
+            rows.append({"placement": i, "camera": cam["position"], "seed": i + 1, "live": c,
+                         "estimation_rmse_deg": m["estimation"]["joint_rmse_deg"],
+                         "frames_with_estimate": m["estimation"]["frames_with_estimate"],
+                         "frames": m["estimation"]["frames"]})
+            print(f"push placement {i} {cam['position']}: {c['detected']}/{len(c['events_s'])} detected, "
+                  f"{c['false_positives']} false positive(s), median latency {c['latency_ms_median']} ms "
+                  f"({time.monotonic() - t0:.0f} s)", flush=True)
+    det = sum(r["live"]["detected"] for r in rows)
+    ev = sum(len(r["live"]["events_s"]) for r in rows)
+    fp = sum(r["live"]["false_positives"] for r in rows)
+    lat = [r["live"]["latency_ms_median"] for r in rows if r["live"]["latency_ms_median"] is not None]
+    report = {"date": time.strftime("%Y-%m-%d %H:%M"), "rows": rows,
+              "summary": {"detected": det, "events": ev, "false_positives": fp,
+                          "latency_ms_median": round(float(np.median(lat)), 1) if lat else None}}
+    L = [f"# visarm bench push_placements ({report['date']})", "",
+         "The push protocol (`push_protocol.yaml`, 5 pushes of 65 s) from seeded random camera placements on the "
+         "shell (1.4-2.5 m, the same as `visarm bench placements`), the default layout, live graph.", "",
+         "| placement | camera [m] | detected | false positives | median latency [ms] | estimated frames | "
+         "worst joint RMSE [deg] |", "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        c = r["live"]
+        L.append(f"| {r['placement']} | {r['camera']} | {c['detected']}/{len(c['events_s'])} | {c['false_positives']} | "
+                 f"{c['latency_ms_median']} | {r['frames_with_estimate']}/{r['frames']} | "
+                 f"{max(r['estimation_rmse_deg'] or [float('nan')]):.2f} |")
+    L += ["", f"Total: {det}/{ev} detected, {fp} false positives (target {ev}/{ev}, 0).", ""]
+    return write_report(report, "\n".join(L), json_path, md_path)
+
+
 def run_contact_bench(quick: bool, json_path: Path | None, md_path: Path | None) -> dict:
     scen = config_dir() / "scenarios"
     seeds = PUSH_SEEDS[:1] if quick else PUSH_SEEDS

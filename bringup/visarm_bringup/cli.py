@@ -325,9 +325,14 @@ def cmd_bench(a) -> int:
         from .bench_control import run_control_bench
 
         run_control_bench(a.quick, *out)
+    elif a.what == "push_placements":
+        from .bench_contact import run_push_placements
+
+        run_push_placements(2 if a.quick else (a.placements or 5), *out)
     elif a.what == "placements":
         from .bench import run_placement_bench
 
+        a.placements = a.placements or 20
         if a.placements < 1:
             raise UsageError(f"--placements must be >= 1, got {a.placements}")
         try:
@@ -465,7 +470,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="wait up to S seconds for every topic to have a subscriber before playing")
     pl.set_defaults(func=cmd_play)
     b = sub.add_parser("bench", help="benchmarks (figures and ratios against baselines)")
-    b.add_argument("what", choices=("estimation", "contact", "constraints", "task", "control", "placements"))
+    b.add_argument("what", choices=("estimation", "contact", "constraints", "task", "control", "placements",
+                                        "push_placements"))
     b.add_argument("--quick", action="store_true", help="smoke run (estimation: 3 short trajectories; "
                                                         "contact: one 25 s push trial; constraints: 2 plane trials; "
                                                         "control: wall slide only; task: the adapted run only)")
@@ -473,7 +479,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--report", metavar="OUT.md", help="default bringup/results/<bench>.md")
     b.add_argument("--no-closed-loop", action="store_true", help="skip the closed-loop runs")
     b.add_argument("--robots", default="iiwa,panda", help="placements: robots (default iiwa,panda)")
-    b.add_argument("--placements", type=int, default=20, help="placements: random camera poses (default 20)")
+    b.add_argument("--placements", type=int, default=None,
+                   help="placements: random camera poses (default 20; push_placements: 5)")
     b.add_argument("--cameras", default="1,2", help="placements: cameras per placement (default 1,2)")
     b.set_defaults(func=cmd_bench)
     t = sub.add_parser("topics", help="print the topic table")
