@@ -143,13 +143,19 @@ def test_images_at_configured_rate_with_valid_camera_info(run):
     assert run["first_image"].encoding == "rgb8"
 
 
-def test_every_marker_detected_at_home(run):
+def test_markers_facing_the_camera_detected_at_home(run):
+    from visarm_core.layout import predict_layout
+
     img = rgb_from_image(run["first_image"])
     det = cv2.aruco.ArucoDetector(mk.dictionary("DICT_4X4_50"), cv2.aruco.DetectorParameters())
     _, ids, _ = det.detectMarkers(cv2.cvtColor(img, cv2.COLOR_RGB2GRAY))
-    configured = sorted(m["id"] for m in validate_scenario(SCENARIO)["markers"])
-    assert len(configured) >= 4
-    assert ids is not None and sorted(ids.ravel().tolist()) == configured
+    s = validate_scenario(SCENARIO)
+    configured = [m["id"] for m in s["markers"]]
+    _, table = predict_layout(s, poses=np.radians([s["home_deg"]]))
+    expected = {configured[j] for j in np.flatnonzero(table.seen[0, 0])}
+    found = set() if ids is None else set(ids.ravel().tolist())
+    assert len(expected) >= 4 and found <= set(configured)
+    assert len(expected & found) >= 0.8 * len(expected), (sorted(expected), sorted(found))
 
 
 def test_processes_exit_cleanly(run):

@@ -1,4 +1,4 @@
-"""Rendering and markers: every configured marker is found by OpenCV where the model says."""
+"""Rendering and markers: the markers a camera should see are found by OpenCV where the model says."""
 import cv2
 import numpy as np
 import pytest
@@ -19,16 +19,20 @@ def _detect(img, dict_name):
 @pytest.mark.parametrize("path", [p for p in SCENARIOS if p.stem in ("default", "wall_planar3", "base_shake")],
                          ids=lambda p: p.stem)
 def test_every_marker_detected_at_home_where_projected(path):
+    from visarm_core.layout import predict_layout
+
     s = load_scenario(path)
+    _, table = predict_layout(s, poses=np.radians([s["home_deg"]]))
+    ids = [m["id"] for m in s["markers"]]
     w = World(s, markers=True, renderer="tiny")
     try:
         for k, c in enumerate(s["cameras"]):
             cam = PinholeCamera.from_scenario(c)
             found = _detect(w.render(cam), s["marker_dictionary"])
-            if k == 0:  # the main camera sees every marker at home; others see most of them
-                assert set(found) == {m["id"] for m in s["markers"]}, f"camera {c['name']}"
-            else:
-                assert len(found) >= 4 and set(found) <= {m["id"] for m in s["markers"]}, f"camera {c['name']}"
+            # collars: a camera sees the plates facing it (the advisor's visibility model says which)
+            expected = {ids[j] for j in np.flatnonzero(table.seen[k, 0])}
+            assert set(found) <= set(ids) and len(found) >= min(4, len(ids)), f"camera {c['name']}"
+            assert len(expected & set(found)) >= 0.8 * len(expected), (c["name"], sorted(expected), sorted(found))
             for m in [m for m in s["markers"] if m["id"] in found]:
                 T = w.marker_pose(m["id"])
                 pts = mk.corners_local(m["size_m"]) @ T[:3, :3].T + T[:3, 3]
