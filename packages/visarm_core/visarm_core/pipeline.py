@@ -185,7 +185,7 @@ class FramePipeline:
             self.est.reset()
         try:
             e = self.est.estimate(obs, self.q_last, t)
-            if self.lost and e.residual_px > self.reinit_px:
+            if e.residual_px > self.reinit_px:
                 e = self._global_search(obs, e)
         except ValueError as err:
             if not self.lost:
@@ -193,6 +193,12 @@ class FramePipeline:
             self.lost = True
             return None
         if not np.all(np.isfinite(e.q)):
+            self.lost = True
+            return None
+        if e.residual_px > self.reinit_px:  # inconsistent with the images: never published (hold)
+            if not self.lost:
+                self.log.append(f"warn: estimate lost at t={t:.3f} s: reprojection {e.residual_px:.1f} px "
+                                f"> reinit_px {self.reinit_px} even after a multi-start search")
             self.lost = True
             return None
         if self.lost:
