@@ -139,8 +139,12 @@ def cmd_suggest(a) -> int:
     chosen = steps[min(a.count, len(steps)) - 1]
     pr = table.predict(chosen)
     markers = [plates[k].as_marker(i) for i, k in enumerate(chosen)]
-    header = (f"# Marker layout for robot '{spec.name}' from `visarm markers suggest` "
-              f"({len(markers)} plates, {mode} cameras: {len(cams)}, {len(poses)} poses, seed {a.seed}).\n"
+    cmd = " ".join(["visarm markers suggest", a.robot] + (["--scenario", a.scenario] if a.scenario else [])
+                   + ["--count", str(a.count), "--out", a.out, "--cameras", mode, "--shell-count", str(a.shell_count),
+                      "--poses", str(a.poses)] + (["--spread-deg", str(a.spread_deg)] if a.spread_deg is not None else [])
+                   + ["--size", str(a.size), "--seed", str(a.seed)])
+    header = (f"# Marker layout for robot '{spec.name}' ({len(markers)} plates, {len(cams)} {mode} camera(s), "
+              f"{len(poses)} poses): `{cmd}`\n"
               f"# Predicted per-joint 1-sigma [deg], worst camera: {_sigma_line(spec, pr.worst()).strip()}\n"
               "# Plates stand off the link's collision geometry; print them with `visarm markers print`.\n")
     out = Path(a.out)

@@ -1,6 +1,6 @@
-# Marker layout for robot 'iiwa' from `visarm markers suggest` (30 plates, shell cameras: 32, 16 poses, seed 0).
+# Marker layout for robot 'iiwa' (30 plates): `visarm markers suggest iiwa --count 30 --out config/markers/iiwa.yaml --shell-count 32 --spread-deg 25 --seed 0`
 # Predicted per-joint 1-sigma [deg], worst camera: 0.492  0.467  0.587  0.584  0.613  0.414  9.356
-# Plates stand off the link's collision geometry; print them with `visarm markers print`.
+# (Predicted when it was made; `visarm markers check` prints the current prediction.) Plates stand off the link geometry.
 markers:
 - id: 0
   link: lbr_iiwa_link_2

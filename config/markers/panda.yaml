@@ -1,6 +1,6 @@
-# Marker layout for robot 'panda' from `visarm markers suggest` (30 plates, shell cameras: 32, 16 poses, seed 0).
+# Marker layout for robot 'panda' (30 plates): `visarm markers suggest panda --count 30 --out config/markers/panda.yaml --shell-count 32 --spread-deg 25 --seed 0`
 # Predicted per-joint 1-sigma [deg], worst camera: 0.579  0.278  0.539  0.362  0.420  0.624  2.525
-# Plates stand off the link's collision geometry; print them with `visarm markers print`.
+# (Predicted when it was made; `visarm markers check` prints the current prediction.) Plates stand off the link geometry.
 markers:
 - id: 0
   link: panda_link5

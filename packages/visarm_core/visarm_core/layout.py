@@ -301,14 +301,12 @@ class InfoTable:
         self.A = np.zeros((C, P, K_, n, n))
         self.placement_var = np.r_[np.full(3, (self.vm.placement_std_mm / 1000) ** 2),
                                    np.full(3, np.radians(self.vm.placement_std_deg) ** 2)]
-        scale = mk.plate_scale(dict_name)
         surfaces = set(world.surfaces)
         cos_min = np.cos(np.radians(self.vm.max_view_deg))
         T_wb = world.T_world_base
         for p, q in enumerate(poses):
             world.set_joint_positions(q)
             P3, J3 = mm.corners_and_jacobian(q, ids)  # 4K x 3 (base frame), 4K x 3 x n
-            Pw = P3 @ T_wb[:3, :3].T + T_wb[:3, 3]
             poses_m = mm.marker_poses(q, ids)
             ctr = np.array([T_wb @ poses_m[k] for k in ids])  # K x 4 x 4 world
             for c, cam in enumerate(self.cams):
