@@ -6,3 +6,4 @@ base_link: world
 ee_link: link6
 home_deg: [0.0, -20.0, -40.0, 0.0, 60.0, 0.0]
 default_camera: {position: [1.2, 1.0, 0.9], look_at: [0.25, 0.0, 0.3]}
+markers: ../markers/xarm6.yaml
