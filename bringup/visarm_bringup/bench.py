@@ -190,7 +190,7 @@ def placement_suite(robot: str, n_place: int, quick: bool, ncams: int = 1, seed:
             per_traj.append({"trajectory": tr["name"], "joint_rmse_deg": r["joint_rmse_deg"], "frames": r["frames"],
                              "frames_expected": nf, "predicted_sigma_deg": predicted_sigma_deg(s, data),
                              "moving": [bool(a) for a in tr["amplitude_deg"]]})
-        row = {"placement": i, "cameras": cams, "estimated_frac": round(est / max(frames, 1), 4),
+        row = {"placement": i, "seed": seed + i, "cameras": cams, "estimated_frac": round(est / max(frames, 1), 4),
                "worst_joint_rmse_deg": worst.round(3).tolist(), "worst_deg": round(float(worst.max()), 3),
                "trajectories": per_traj}
         rows.append(row)
@@ -288,9 +288,10 @@ def placement_markdown(sections: list[dict]) -> str:
     return "\n".join(L)
 
 
-def run_placement_bench(robots, n_place: int, quick: bool, json_path, md_path, ncams=(1, 2)) -> dict:
-    """``visarm bench placements``: :func:`placement_suite` per robot and camera count."""
-    sections = [placement_suite(r, n_place, quick, nc) for r in robots for nc in ncams]
+def run_placement_bench(robots, n_place: int, quick: bool, json_path, md_path, ncams=(1, 2), seed: int = 7000) -> dict:
+    """``visarm bench placements``: :func:`placement_suite` per robot and camera count; placement i
+    is drawn from seed ``seed + i`` (so one placement can be re-run alone)."""
+    sections = [placement_suite(r, n_place, quick, nc, seed) for r in robots for nc in ncams]
     report = {"date": time.strftime("%Y-%m-%d %H:%M"), "quick": quick, "sections": sections}
     return write_report(report, f"# visarm bench placements ({report['date']})\n\n" + placement_markdown(sections),
                         json_path, md_path)

@@ -339,7 +339,8 @@ def cmd_bench(a) -> int:
             ncams = tuple(int(x) for x in a.cameras.split(","))
         except ValueError:
             raise UsageError(f"--cameras expects e.g. 1,2, got '{a.cameras}'") from None
-        run_placement_bench([r for r in a.robots.split(",") if r], a.placements, a.quick, *out, ncams=ncams)
+        run_placement_bench([r for r in a.robots.split(",") if r], a.placements, a.quick, *out, ncams=ncams,
+                            seed=a.placement_seed)
     else:
         raise UsageError(f"unknown benchmark '{a.what}'")
     return 0
@@ -482,6 +483,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--placements", type=int, default=None,
                    help="placements: random camera poses (default 20; push_placements: 5)")
     b.add_argument("--cameras", default="1,2", help="placements: cameras per placement (default 1,2)")
+    b.add_argument("--placement-seed", type=int, default=7000,
+                   help="placements: placement i is drawn from this seed + i (default 7000)")
     b.set_defaults(func=cmd_bench)
     t = sub.add_parser("topics", help="print the topic table")
     t.set_defaults(func=cmd_topics)

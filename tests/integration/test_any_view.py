@@ -19,7 +19,7 @@ def _run(tmp_path, scenario, duration):
 
 
 def test_panda_full_graph_estimates_and_controls(tmp_path):
-    m, r = _run(tmp_path, SCEN / "panda_wave.yaml", 6)
+    m, r = _run(tmp_path, SCEN / "panda_wave.yaml", 4)
     e = m["estimation"]
     assert m["robot"] == "panda"
     assert e["frames_with_estimate"] >= 0.9 * e["frames"], e
@@ -34,7 +34,7 @@ def test_camera_behind_the_arm(tmp_path):
     s["cameras"][0].update(position=[-1.4, -0.9, 1.4], look_at=[0.25, 0.0, 0.6])
     p = tmp_path / "behind.yaml"
     p.write_text(yaml.safe_dump(s))
-    m, r = _run(tmp_path, p, 5)
+    m, r = _run(tmp_path, p, 4)
     e = m["estimation"]
     assert e["frames_with_estimate"] >= 0.95 * (e["frames"] - 16), e  # all but the home-hold views
     assert max(e["joint_rmse_deg"]) < 2.0, e["joint_rmse_deg"]

@@ -489,8 +489,9 @@ def view_problems(scenario: dict, pred: Prediction, source: str = "SCENARIO.yaml
     """One line per problem a run would hit: a camera that cannot calibrate, a joint no camera
     observes well; each with the fix."""
     spec_name = scenario["robot"]
-    fix = (f"fix: move the camera, or make a layout for these cameras with `visarm markers suggest {spec_name} "
-           f"--scenario {source} --count 16 --out layout.yaml` (then markers: layout.yaml)")
+    fix = (f"fix: add or move a camera (`visarm markers check {source}` shows what each one sees), or make a "
+           f"layout for these cameras with `visarm markers suggest {spec_name} --scenario {source} --count 16 "
+           "--out layout.yaml` (then markers: layout.yaml)")
     out = []
     for c, name in enumerate(pred.cameras):
         if pred.home_visible[c] < 2:
