@@ -246,20 +246,17 @@ def load_robot_file(path: Path) -> RobotSpec:
         raise RobotError(f"{path}: joint(s) {mimic} of the chain {base_link} -> {ee} in {urdf_src}: "
                          "mimic joints are not supported (off the chain they are frozen)")
     n = len(actuated)
-    lo = np.array([urdf.joints[j]["lower"] for j in actuated])
-    hi = np.array([urdf.joints[j]["upper"] for j in actuated])
-    if d.get("lower_limit") is not None:
-        lo = _floats(f"{path}: lower_limit", d["lower_limit"], n)
-    if d.get("upper_limit") is not None:
-        hi = _floats(f"{path}: upper_limit", d["upper_limit"], n)
+
+    def limit(key: str, attr: str) -> np.ndarray:
+        """The robot file's ``key`` (one value per joint), else the URDF's ``<limit attr>``."""
+        if d.get(key) is not None:
+            return _floats(f"{path}: {key}", d[key], n)
+        return np.array([urdf.joints[j][attr] for j in actuated])
+
+    lo, hi = limit("lower_limit", "lower"), limit("upper_limit", "upper")
     if np.any(hi <= lo):
         raise RobotError(f"{path}: joint limits: upper must be above lower for every joint ({actuated})")
-    vel = np.array([urdf.joints[j]["velocity"] for j in actuated])
-    tau = np.array([urdf.joints[j]["effort"] for j in actuated])
-    if d.get("velocity_limit_rad_s") is not None:
-        vel = _floats(f"{path}: velocity_limit_rad_s", d["velocity_limit_rad_s"], n)
-    if d.get("torque_limit_nm") is not None:
-        tau = _floats(f"{path}: torque_limit_nm", d["torque_limit_nm"], n)
+    vel, tau = limit("velocity_limit_rad_s", "velocity"), limit("torque_limit_nm", "effort")
     for what, v in (("velocity", vel), ("effort", tau)):
         bad = [j for j, x in zip(actuated, v) if not x > 0]
         if bad:
