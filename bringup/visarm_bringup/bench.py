@@ -23,7 +23,7 @@ from visarm_core.camera import PinholeCamera
 from visarm_core.kinematic_control import KinematicController
 from visarm_core.model import RobotModel
 from visarm_core.pipeline import PIPELINE_DEFAULTS, FramePipeline, View, marker_std_of
-from visarm_core.robots import get_robot
+from visarm_core.robots import deg_to_q, get_robot
 from visarm_core.scenario import validate_scenario
 from visarm_core.sim_arm import base_motion_pose
 from visarm_core.sim_world import World
@@ -169,7 +169,7 @@ def placement_suite(robot: str, n_place: int, quick: bool, ncams: int = 1, seed:
     duration = 2.0 if quick else 4.0
     trajs = trajectories(duration, quick, spec.n)
     home = list(spec.home_deg)
-    q_home = np.radians(home)
+    q_home = deg_to_q(spec, home)
     lv = LEVELS["noisy"]
     rows = []
     t0 = time.monotonic()

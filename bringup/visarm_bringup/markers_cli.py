@@ -59,13 +59,11 @@ def _view_args(p) -> None:
 
 
 def _scenario(a, robot: str | None):
+    """The scenario of a markers verb; with ``robot`` (suggest) that robot and no markers yet."""
     from visarm_core.scenario import load_scenario, validate_scenario
 
     if a.scenario:
-        ov = {"markers": []}
-        if robot is not None:
-            ov["robot"] = robot
-        return load_scenario(a.scenario, ov)
+        return load_scenario(a.scenario, None if robot is None else {"markers": [], "robot": robot})
     if robot is None:
         raise MarkersUsageError("--scenario is needed (the robot, cameras and reference come from it)")
     return validate_scenario({"name": "markers", "robot": robot, "duration_s": 10.0, "markers": []},
@@ -93,14 +91,9 @@ def _views(a, s):
     return cams, poses, mode
 
 
-def _sigma_line(spec, sig) -> str:
-    from visarm_core.layout import format_sigma
-
-    return format_sigma(spec, sig)
-
-
 def cmd_suggest(a) -> int:
     from visarm_core import layout as L
+    from visarm_core.layout import format_sigma
     from visarm_core.robots import get_robot
     from visarm_core.sim_world import World
 
@@ -135,7 +128,7 @@ def cmd_suggest(a) -> int:
         pr = table.predict(steps[k - 1])
         ok = float(np.mean(np.degrees(pr.sigma.max(1)) <= 1.0))
         mark = " <- written" if k == min(a.count, len(steps)) else ""
-        print(f"  {k:6d}  {_sigma_line(spec, pr.worst())}  {100 * ok:5.1f} %{mark}")
+        print(f"  {k:6d}  {format_sigma(spec, pr.worst())}  {100 * ok:5.1f} %{mark}")
     chosen = steps[min(a.count, len(steps)) - 1]
     pr = table.predict(chosen)
     markers = [plates[k].as_marker(i) for i, k in enumerate(chosen)]
@@ -145,7 +138,7 @@ def cmd_suggest(a) -> int:
                    + ["--size", str(a.size), "--seed", str(a.seed)])
     header = (f"# Marker layout for robot '{spec.name}' ({len(markers)} plates, {len(cams)} {mode} camera(s), "
               f"{len(poses)} poses): `{cmd}`\n"
-              f"# Predicted per-joint 1-sigma [deg], worst camera: {_sigma_line(spec, pr.worst()).strip()}\n"
+              f"# Predicted per-joint 1-sigma [deg], worst camera: {format_sigma(spec, pr.worst()).strip()}\n"
               "# Plates stand off the link's collision geometry; print them with `visarm markers print`.\n")
     out = Path(a.out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -156,6 +149,7 @@ def cmd_suggest(a) -> int:
 
 def cmd_check(a) -> int:
     from visarm_core import layout as L
+    from visarm_core.layout import format_sigma
     from visarm_core.robots import get_robot
     from visarm_core.scenario import load_markers_file
 
@@ -166,10 +160,7 @@ def cmd_check(a) -> int:
     is_scenario = isinstance(doc, dict) and "robot" in doc
     if is_scenario and not a.scenario:
         a.scenario = str(lp)
-    s = _scenario(a, None)
-    from visarm_core.scenario import load_scenario
-
-    s = load_scenario(a.scenario)
+    s = _scenario(a, None)  # the scenario as it is: its robot, cameras, reference
     spec = get_robot(s["robot"])
     markers = s["markers"] if is_scenario else load_markers_file(lp, spec.marker_links)
     s = dict(s, markers=markers)
@@ -179,8 +170,8 @@ def cmd_check(a) -> int:
     print("  camera   home plates  frames >= 2 plates  " + " ".join(f"{'q' + str(j + 1):>6}" for j in range(spec.n)))
     for c, name in enumerate(pred.cameras):
         print(f"  {name:<8} {pred.home_visible[c]:11d}  {100 * pred.visible_frac[c]:17.0f} %  "
-              f"{_sigma_line(spec, pred.sigma[c])}")
-    print(f"  worst                                   {_sigma_line(spec, pred.worst())}")
+              f"{format_sigma(spec, pred.sigma[c])}")
+    print(f"  worst                                   {format_sigma(spec, pred.worst())}")
     problems = L.view_problems(s, pred, a.scenario)
     for p in problems:
         print(f"warning: {p}")
