@@ -1,0 +1,1 @@
+"""visarm tests: unit (ROS-free), integration (real processes over DDS)."""

@@ -1,4 +1,5 @@
 """Shared fixtures: paths and small scenarios."""
+
 from __future__ import annotations
 
 import os

@@ -1,3 +1,5 @@
+"""`python -m visarm_bringup`: the visarm command line."""
+
 from .cli import main
 
 raise SystemExit(main())

@@ -9,6 +9,7 @@ and joint-space tracking on estimates) step the real physics (SimArm) with
 the camera, tracker, estimator and kinematic controller in one process, in
 lockstep, exactly as the node graph does.
 """
+
 from __future__ import annotations
 
 import json
@@ -34,16 +35,21 @@ from .vision_loop import CALIB_FRAMES, OURS_KW, REFINE_FRAMES, RENDERER, VisionL
 
 RESULTS = Path(__file__).resolve().parents[1] / "results"
 HOME = [0, 20, 0, -60, 0, 50, 0]
-CAMERAS = [{"name": "cam0", "position": [1.0, 1.5, 1.1], "look_at": [0.25, 0.0, 0.6]},
-           {"name": "cam1", "position": [0.0, 1.5, 1.4], "look_at": [0.25, 0.0, 0.6]}]
-LEVELS = {"clean": {"pixel_noise_std": 0.0, "marker_error_m": 0.0},
-          "noisy": {"pixel_noise_std": 2.0, "marker_error_m": 0.002}}
+CAMERAS = [
+    {"name": "cam0", "position": [1.0, 1.5, 1.1], "look_at": [0.25, 0.0, 0.6]},
+    {"name": "cam1", "position": [0.0, 1.5, 1.4], "look_at": [0.25, 0.0, 0.6]},
+]
+LEVELS = {
+    "clean": {"pixel_noise_std": 0.0, "marker_error_m": 0.0},
+    "noisy": {"pixel_noise_std": 2.0, "marker_error_m": 0.002},
+}
 METHODS = ("full", "chained", "reprojection")
 BASELINE_KW = {"maxiter": 100, "rhobeg": 0.01}
 
 
 def trajectories(duration: float, quick: bool, n: int = 7) -> list[dict]:
-    """The 14 published-style trajectories (for a 7-joint arm): n moving one joint, 7 moving several."""
+    """The 14 published-style trajectories (for a 7-joint arm): n moving one joint, 7 moving
+    several."""
     out = []
     for j in range(n):
         amp = [0.0] * n
@@ -55,26 +61,53 @@ def trajectories(duration: float, quick: bool, n: int = 7) -> list[dict]:
         amp = [0.0] * n
         for j in joints:
             amp[int(j)] = float(rng.uniform(8, 20))
-        out.append({"name": "multi" + "".join(str(int(j) + 1) for j in sorted(joints)), "amplitude_deg": amp,
-                    "period_s": duration})
+        out.append(
+            {
+                "name": "multi" + "".join(str(int(j) + 1) for j in sorted(joints)),
+                "amplitude_deg": amp,
+                "period_s": duration,
+            }
+        )
     return [out[0], out[6], out[9]] if quick else out
 
 
-def scenario_for(tr: dict, duration: float, ncams: int, level: str, base_motion: dict | None = None,
-                 cameras: list[dict] | None = None, robot: str = "iiwa", home=None) -> dict:
-    cams = [dict(c, rate_hz=30, pixel_noise_std=LEVELS[level]["pixel_noise_std"])
-            for c in (cameras if cameras is not None else CAMERAS[:ncams])]
+def scenario_for(
+    tr: dict,
+    duration: float,
+    ncams: int,
+    level: str,
+    base_motion: dict | None = None,
+    cameras: list[dict] | None = None,
+    robot: str = "iiwa",
+    home=None,
+) -> dict:
+    cams = [
+        dict(c, rate_hz=30, pixel_noise_std=LEVELS[level]["pixel_noise_std"])
+        for c in (cameras if cameras is not None else CAMERAS[:ncams])
+    ]
     hold = CALIB_FRAMES / 30 + 1e-3
-    return validate_scenario({"name": f"bench_{tr['name']}", "robot": robot, "duration_s": duration + hold,
-                              "seed": 1, "home_deg": HOME if home is None else home, "cameras": cams,
-                              "home_hold_s": hold,
-                              "trajectory": {"type": "sinusoid", "amplitude_deg": tr["amplitude_deg"],
-                                             "period_s": tr["period_s"]},
-                              "environment": {"base_motion": base_motion}})
+    return validate_scenario(
+        {
+            "name": f"bench_{tr['name']}",
+            "robot": robot,
+            "duration_s": duration + hold,
+            "seed": 1,
+            "home_deg": HOME if home is None else home,
+            "cameras": cams,
+            "home_hold_s": hold,
+            "trajectory": {
+                "type": "sinusoid",
+                "amplitude_deg": tr["amplitude_deg"],
+                "period_s": tr["period_s"],
+            },
+            "environment": {"base_motion": base_motion},
+        }
+    )
 
 
 def perturbed_markers(markers: list[dict], err_m: float, seed: int) -> list[dict]:
-    """The estimator's (imperfect) marker model: each marker moved ``err_m`` in a random direction."""
+    """The estimator's (imperfect) marker model: each marker moved ``err_m`` in a random
+    direction."""
     rng = np.random.default_rng(seed)
     out = []
     for m in markers:
@@ -104,33 +137,53 @@ def render_and_track(s: dict, seed: int) -> dict:
         for cam, cfg, tr in zip(cams, s["cameras"], trackers):
             img = world.render(cam)
             if cfg["pixel_noise_std"] > 0:
-                img = np.clip(img + cfg["pixel_noise_std"] * rng.standard_normal(img.shape, dtype=np.float32),
-                              0, 255).astype(np.uint8)
+                img = np.clip(
+                    img
+                    + cfg["pixel_noise_std"] * rng.standard_normal(img.shape, dtype=np.float32),
+                    0,
+                    255,
+                ).astype(np.uint8)
             t0 = time.perf_counter()
             det = tr.detect(img)
             track_ms.append(1000 * (time.perf_counter() - t0))
-            views.append(({i: d.corners for i, d in det.items()},
-                          {i: d.T_cam_marker for i, d in det.items() if not d.ambiguous},
-                          {i: (d.T_cam_marker, d.T_alt) for i, d in det.items() if d.ambiguous}))
+            views.append(
+                (
+                    {i: d.corners for i, d in det.items()},
+                    {i: d.T_cam_marker for i, d in det.items() if not d.ambiguous},
+                    {i: (d.T_cam_marker, d.T_alt) for i, d in det.items() if d.ambiguous},
+                )
+            )
         frames.append((t, q, views))
     renderer = world.renderer_name
     world.close()
     return {"frames": frames, "K": Ks, "track_ms": track_ms, "renderer": renderer}
 
 
-def estimate_all(s: dict, data: dict, markers_model: list[dict], methods, estimate_base: bool = False) -> dict:
+def estimate_all(
+    s: dict, data: dict, markers_model: list[dict], methods, estimate_base: bool = False
+) -> dict:
     """Every method on the same detections, through the same FramePipeline as the live node."""
     out = {}
     bm = s["environment"]["base_motion"]
     for name in methods:
         ours = name == "reprojection"
-        pipe = FramePipeline(s, name, markers=markers_model, calibration_frames=CALIB_FRAMES,
-                             refine_frames=REFINE_FRAMES if ours else 0,
-                             marker_std=marker_std_of(PIPELINE_DEFAULTS) if ours else None,
-                             estimate_base=estimate_base and ours, **(OURS_KW if ours else BASELINE_KW))
+        pipe = FramePipeline(
+            s,
+            name,
+            markers=markers_model,
+            calibration_frames=CALIB_FRAMES,
+            refine_frames=REFINE_FRAMES if ours else 0,
+            marker_std=marker_std_of(PIPELINE_DEFAULTS) if ours else None,
+            estimate_base=estimate_base and ours,
+            **(OURS_KW if ours else BASELINE_KW),
+        )
         errs, ms, missed, base_errs = [], [], 0, []
-        if bm is not None:  # the true displacement is measured from the mean pose over the calibration views
-            p0 = np.mean([base_motion_pose(bm, t)[:3, 3] for t, _, _ in data["frames"][:CALIB_FRAMES]], 0)
+        if (
+            bm is not None
+        ):  # the true displacement is measured from the mean pose over the calibration views
+            p0 = np.mean(
+                [base_motion_pose(bm, t)[:3, 3] for t, _, _ in data["frames"][:CALIB_FRAMES]], 0
+            )
         for t, q_true, views in data["frames"]:
             vs = {cfg["name"]: View(data["K"][c], *views[c]) for c, cfg in enumerate(s["cameras"])}
             calibrating = not pipe.calibrated
@@ -147,18 +200,32 @@ def estimate_all(s: dict, data: dict, markers_model: list[dict], methods, estima
                 base_errs.append(e.base[:3] - (base_motion_pose(bm, t)[:3, 3] - p0))
         errs = np.array(errs)
         if not len(errs):
-            out[name] = {"joint_rmse_deg": [float("nan")] * pipe.spec.n, "frames": 0, "missed": missed,
-                         "cpu_ms": {"p50": float("nan"), "p95": float("nan")}}
+            out[name] = {
+                "joint_rmse_deg": [float("nan")] * pipe.spec.n,
+                "frames": 0,
+                "missed": missed,
+                "cpu_ms": {"p50": float("nan"), "p95": float("nan")},
+            }
             continue
-        out[name] = {"joint_rmse_deg": np.degrees(np.sqrt(np.mean(errs**2, axis=0))).round(3).tolist(),
-                     "frames": len(errs), "missed": missed,
-                     "cpu_ms": {"p50": round(float(np.median(ms)), 2), "p95": round(float(np.percentile(ms, 95)), 2)}}
+        out[name] = {
+            "joint_rmse_deg": np.degrees(np.sqrt(np.mean(errs**2, axis=0))).round(3).tolist(),
+            "frames": len(errs),
+            "missed": missed,
+            "cpu_ms": {
+                "p50": round(float(np.median(ms)), 2),
+                "p95": round(float(np.percentile(ms, 95)), 2),
+            },
+        }
         if base_errs:
-            out[name]["base_rmse_mm"] = round(1000 * float(np.sqrt(np.mean(np.sum(np.square(base_errs), 1)))), 3)
+            out[name]["base_rmse_mm"] = round(
+                1000 * float(np.sqrt(np.mean(np.sum(np.square(base_errs), 1)))), 3
+            )
     return out
 
 
-def placement_suite(robot: str, n_place: int, quick: bool, ncams: int = 1, seed: int = 7000) -> dict:
+def placement_suite(
+    robot: str, n_place: int, quick: bool, ncams: int = 1, seed: int = 7000
+) -> dict:
     """Seeded random camera placements on a shell 1.4-2.5 m from the base (looking at the arm),
     every trajectory, the robot's default layout, noisy: per placement the share of frames with an
     estimate and the worst joint RMSE over the trajectories."""
@@ -187,28 +254,53 @@ def placement_suite(robot: str, n_place: int, quick: bool, ncams: int = 1, seed:
             est += r["frames"]
             rm = np.nan_to_num(np.asarray(r["joint_rmse_deg"], float), nan=90.0)
             worst = np.maximum(worst, rm)
-            per_traj.append({"trajectory": tr["name"], "joint_rmse_deg": r["joint_rmse_deg"], "frames": r["frames"],
-                             "frames_expected": nf, "predicted_sigma_deg": predicted_sigma_deg(s, data),
-                             "moving": [bool(a) for a in tr["amplitude_deg"]]})
-        row = {"placement": i, "seed": seed + i, "cameras": cams, "estimated_frac": round(est / max(frames, 1), 4),
-               "worst_joint_rmse_deg": worst.round(3).tolist(), "worst_deg": round(float(worst.max()), 3),
-               "trajectories": per_traj}
+            per_traj.append(
+                {
+                    "trajectory": tr["name"],
+                    "joint_rmse_deg": r["joint_rmse_deg"],
+                    "frames": r["frames"],
+                    "frames_expected": nf,
+                    "predicted_sigma_deg": predicted_sigma_deg(s, data),
+                    "moving": [bool(a) for a in tr["amplitude_deg"]],
+                }
+            )
+        row = {
+            "placement": i,
+            "seed": seed + i,
+            "cameras": cams,
+            "estimated_frac": round(est / max(frames, 1), 4),
+            "worst_joint_rmse_deg": worst.round(3).tolist(),
+            "worst_deg": round(float(worst.max()), 3),
+            "trajectories": per_traj,
+        }
         rows.append(row)
-        print(f"[placements {robot} {ncams} cam] {i + 1}/{n_place}: estimates on {100 * row['estimated_frac']:.1f} % "
-              f"of frames, worst joint RMSE {row['worst_deg']:.2f} deg (q{int(np.argmax(worst)) + 1})"
-              f"  ({time.monotonic() - t0:.0f} s)", flush=True)
+        print(
+            f"[placements {robot} {ncams} cam] {i + 1}/{n_place}: estimates on "
+            f"{100 * row['estimated_frac']:.1f} % "
+            f"of frames, worst joint RMSE {row['worst_deg']:.2f} deg "
+            f"(q{int(np.argmax(worst)) + 1})"
+            f"  ({time.monotonic() - t0:.0f} s)",
+            flush=True,
+        )
     w = np.array([r["worst_deg"] for r in rows])
     f = np.array([r["estimated_frac"] for r in rows])
-    return {"robot": robot, "cameras": ncams, "placements": rows, "markers": len(get_markers(robot)),
-            "summary": {"estimated_frac_min": round(float(f.min()), 4),
-                        "share_estimated_95": round(float(np.mean(f >= 0.95)), 3),
-                        "share_worst_le_1deg": round(float(np.mean(w <= 1.0)), 3),
-                        "share_worst_le_0_5deg": round(float(np.mean(w <= 0.5)), 3),
-                        "share_worst_le_2deg": round(float(np.mean(w <= 2.0)), 3),
-                        "worst_deg_median": round(float(np.median(w)), 3),
-                        "worst_deg_p90": round(float(np.percentile(w, 90)), 3),
-                        "worst_deg_max": round(float(w.max()), 3)},
-            "prediction": prediction_ratios(rows)}
+    return {
+        "robot": robot,
+        "cameras": ncams,
+        "placements": rows,
+        "markers": len(get_markers(robot)),
+        "summary": {
+            "estimated_frac_min": round(float(f.min()), 4),
+            "share_estimated_95": round(float(np.mean(f >= 0.95)), 3),
+            "share_worst_le_1deg": round(float(np.mean(w <= 1.0)), 3),
+            "share_worst_le_0_5deg": round(float(np.mean(w <= 0.5)), 3),
+            "share_worst_le_2deg": round(float(np.mean(w <= 2.0)), 3),
+            "worst_deg_median": round(float(np.median(w)), 3),
+            "worst_deg_p90": round(float(np.percentile(w, 90)), 3),
+            "worst_deg_max": round(float(w.max()), 3),
+        },
+        "prediction": prediction_ratios(rows),
+    }
 
 
 def predicted_sigma_deg(s: dict, data: dict) -> list[float]:
@@ -217,14 +309,16 @@ def predicted_sigma_deg(s: dict, data: dict) -> list[float]:
     from visarm_core.layout import predict_layout
 
     q = np.array([f[1] for f in data["frames"]])
-    acc = np.gradient(np.gradient(q, 1 / 30, axis=0), 1 / 30, axis=0)  # the true motion's accelerations
+    acc = np.gradient(
+        np.gradient(q, 1 / 30, axis=0), 1 / 30, axis=0
+    )  # the true motion's accelerations
     _, table = predict_layout(s, poses=q[CALIB_FRAMES::4], accels=acc[CALIB_FRAMES::4])
     return np.degrees(table.predict_together(range(len(s["markers"])))).round(4).tolist()
 
 
 def prediction_ratios(rows: list[dict]) -> dict:
-    """Measured RMSE over predicted sigma, per (placement, trajectory, joint): all joints, and the joints
-    the trajectory moves."""
+    """Measured RMSE over predicted sigma, per (placement, trajectory, joint): all joints, and the
+    joints the trajectory moves."""
     allr, mov = [], []
     for r in rows:
         for t in r["trajectories"]:
@@ -235,14 +329,21 @@ def prediction_ratios(rows: list[dict]) -> dict:
                     allr.append(m / p)
                     if mv:
                         mov.append(m / p)
+
     def stats(x):
         x = np.asarray(x)
         if not len(x):
             return {}
-        return {"n": int(len(x)), "within_2x": round(float(np.mean((x >= 0.5) & (x <= 2.0))), 3),
-                "p5": round(float(np.percentile(x, 5)), 3), "median": round(float(np.median(x)), 3),
-                "p95": round(float(np.percentile(x, 95)), 3), "min": round(float(x.min()), 3),
-                "max": round(float(x.max()), 3)}
+        return {
+            "n": int(len(x)),
+            "within_2x": round(float(np.mean((x >= 0.5) & (x <= 2.0))), 3),
+            "p5": round(float(np.percentile(x, 5)), 3),
+            "median": round(float(np.median(x)), 3),
+            "p95": round(float(np.percentile(x, 95)), 3),
+            "min": round(float(x.min()), 3),
+            "max": round(float(x.max()), 3),
+        }
+
     return {"all_joints": stats(allr), "moving_joints": stats(mov)}
 
 
@@ -252,49 +353,88 @@ def get_markers(robot: str) -> list[dict]:
 
 
 def placement_markdown(sections: list[dict]) -> str:
-    L = ["## Camera placements (noisy, seeded random poses on a shell 1.4-2.5 m from the base)", "",
-         "Each placement: every trajectory from that camera (or pair), the robot's default layout; worst joint "
-         "RMSE = the largest per-joint RMSE over the trajectories; estimated = frames with an estimate after "
-         "the calibration views.", "",
-         "| robot | cameras | placements | plates | estimated >= 95 % | worst <= 0.5 deg | worst <= 1 deg | "
-         "worst <= 2 deg | worst deg: median / p90 / max | least estimated |", "|---|---|---|---|---|---|---|---|---|---|"]
+    L = [
+        "## Camera placements (noisy, seeded random poses on a shell 1.4-2.5 m from the base)",
+        "",
+        "Each placement: every trajectory from that camera (or pair), the robot's default "
+        "layout; worst joint "
+        "RMSE = the largest per-joint RMSE over the trajectories; estimated = frames with an "
+        "estimate after "
+        "the calibration views.",
+        "",
+        "| robot | cameras | placements | plates | estimated >= 95 % | worst <= 0.5 deg | worst "
+        "<= 1 deg | "
+        "worst <= 2 deg | worst deg: median / p90 / max | least estimated |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for sec in sections:
         m = sec["summary"]
-        L.append(f"| {sec['robot']} | {sec['cameras']} | {len(sec['placements'])} | {sec['markers']} | "
-                 f"{100 * m['share_estimated_95']:.0f} % | {100 * m['share_worst_le_0_5deg']:.0f} % | "
-                 f"{100 * m['share_worst_le_1deg']:.0f} % | {100 * m['share_worst_le_2deg']:.0f} % | "
-                 f"{m['worst_deg_median']} / {m['worst_deg_p90']} / {m['worst_deg_max']} | "
-                 f"{100 * m['estimated_frac_min']:.1f} % |")
-    L += ["", "Targets: 1 camera: estimates on >= 95 % of frames in every placement, worst joint <= 1.0 deg in "
-          ">= 90 % of placements and <= 2.0 deg in all; 2 cameras: <= 0.5 deg in >= 90 %.", "",
-          "Advisor (`visarm markers`) prediction vs measurement: measured RMSE / predicted 1-sigma per placement, "
-          "trajectory and joint (target: within a factor 2).", "",
-          "| robot | cameras | joints | n | within 2x | p5 | median | p95 | min | max |", "|---|---|---|---|---|---|---|---|---|---|"]
+        L.append(
+            f"| {sec['robot']} | {sec['cameras']} | {len(sec['placements'])} | "
+            f"{sec['markers']} | "
+            f"{100 * m['share_estimated_95']:.0f} % | "
+            f"{100 * m['share_worst_le_0_5deg']:.0f} % | "
+            f"{100 * m['share_worst_le_1deg']:.0f} % | {100 * m['share_worst_le_2deg']:.0f} "
+            "% | "
+            f"{m['worst_deg_median']} / {m['worst_deg_p90']} / {m['worst_deg_max']} | "
+            f"{100 * m['estimated_frac_min']:.1f} % |"
+        )
+    L += [
+        "",
+        "Targets: 1 camera: estimates on >= 95 % of frames in every placement, worst joint "
+        "<= 1.0 deg in "
+        ">= 90 % of placements and <= 2.0 deg in all; 2 cameras: <= 0.5 deg in >= 90 %.",
+        "",
+        "Advisor (`visarm markers`) prediction vs measurement: measured RMSE / predicted "
+        "1-sigma per placement, "
+        "trajectory and joint (target: within a factor 2).",
+        "",
+        "| robot | cameras | joints | n | within 2x | p5 | median | p95 | min | max |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for sec in sections:
         for key, st in sec.get("prediction", {}).items():
             if st:
-                L.append(f"| {sec['robot']} | {sec['cameras']} | {key.replace('_', ' ')} | {st['n']} | "
-                         f"{100 * st['within_2x']:.0f} % | {st['p5']} | {st['median']} | {st['p95']} | {st['min']} | "
-                         f"{st['max']} |")
+                L.append(
+                    f"| {sec['robot']} | {sec['cameras']} | {key.replace('_', ' ')} | "
+                    f"{st['n']} | "
+                    f"{100 * st['within_2x']:.0f} % | {st['p5']} | {st['median']} | "
+                    f"{st['p95']} | {st['min']} | "
+                    f"{st['max']} |"
+                )
     L.append("")
     for sec in sections:
-        L += [f"### {sec['robot']}, {sec['cameras']} camera(s): per placement", "",
-              "| placement | camera position(s) [m] | estimated | worst joint RMSE per joint [deg] |", "|---|---|---|---|"]
+        L += [
+            f"### {sec['robot']}, {sec['cameras']} camera(s): per placement",
+            "",
+            "| placement | camera position(s) [m] | estimated | worst joint RMSE per joint "
+            "[deg] |",
+            "|---|---|---|---|",
+        ]
         for r in sec["placements"]:
             pos = "; ".join(str(c["position"]) for c in r["cameras"])
-            L.append(f"| {r['placement']} | {pos} | {100 * r['estimated_frac']:.1f} % | "
-                     + " ".join(f"{x:.2f}" for x in r["worst_joint_rmse_deg"]) + " |")
+            L.append(
+                f"| {r['placement']} | {pos} | {100 * r['estimated_frac']:.1f} % | "
+                + " ".join(f"{x:.2f}" for x in r["worst_joint_rmse_deg"])
+                + " |"
+            )
         L.append("")
     return "\n".join(L)
 
 
-def run_placement_bench(robots, n_place: int, quick: bool, json_path, md_path, ncams=(1, 2), seed: int = 7000) -> dict:
+def run_placement_bench(
+    robots, n_place: int, quick: bool, json_path, md_path, ncams=(1, 2), seed: int = 7000
+) -> dict:
     """``visarm bench placements``: :func:`placement_suite` per robot and camera count; placement i
     is drawn from seed ``seed + i`` (so one placement can be re-run alone)."""
     sections = [placement_suite(r, n_place, quick, nc, seed) for r in robots for nc in ncams]
     report = {"date": time.strftime("%Y-%m-%d %H:%M"), "quick": quick, "sections": sections}
-    return write_report(report, f"# visarm bench placements ({report['date']})\n\n" + placement_markdown(sections),
-                        json_path, md_path)
+    return write_report(
+        report,
+        f"# visarm bench placements ({report['date']})\n\n" + placement_markdown(sections),
+        json_path,
+        md_path,
+    )
 
 
 #: the shaking platform of the base-motion runs (as config/scenarios/base_shake.yaml)
@@ -302,7 +442,8 @@ BASE_SHAKE = {"amplitude_m": [0.005, 0.005, 0.0], "frequency_hz": 2.0}
 
 
 def base_motion_suite(quick: bool) -> list[dict]:
-    """Noisy level on a shaking base: the fixed-base model vs the base estimated, on the same images."""
+    """Noisy level on a shaking base: the fixed-base model vs the base estimated, on the same
+    images."""
     duration = 2.0 if quick else 4.0
     trajs = trajectories(duration, quick)
     trajs = trajs[:1] if quick else [trajs[0], trajs[3], trajs[10]]
@@ -311,20 +452,28 @@ def base_motion_suite(quick: bool) -> list[dict]:
         for i, tr in enumerate(trajs):
             s = scenario_for(tr, duration, ncam, "noisy", BASE_SHAKE)
             data = render_and_track(s, seed=300 + i)
-            model_markers = perturbed_markers(s["markers"], LEVELS["noisy"]["marker_error_m"], seed=400 + i)
+            model_markers = perturbed_markers(
+                s["markers"], LEVELS["noisy"]["marker_error_m"], seed=400 + i
+            )
             row = {"trajectory": tr["name"], "cameras": ncam}
             for key, eb in (("fixed_base", False), ("base_estimated", True)):
-                row[key] = estimate_all(s, data, model_markers, ("reprojection",), estimate_base=eb)["reprojection"]
+                row[key] = estimate_all(
+                    s, data, model_markers, ("reprojection",), estimate_base=eb
+                )["reprojection"]
             out.append(row)
-            print(f"[base motion] {ncam} cam {tr['name']:<10} worst joint RMSE fixed base "
-                  f"{max(row['fixed_base']['joint_rmse_deg']):.2f} deg, base estimated "
-                  f"{max(row['base_estimated']['joint_rmse_deg']):.2f} deg "
-                  f"(base {row['base_estimated']['base_rmse_mm']:.2f} mm)", flush=True)
+            print(
+                f"[base motion] {ncam} cam {tr['name']:<10} worst joint RMSE fixed base "
+                f"{max(row['fixed_base']['joint_rmse_deg']):.2f} deg, base estimated "
+                f"{max(row['base_estimated']['joint_rmse_deg']):.2f} deg "
+                f"(base {row['base_estimated']['base_rmse_mm']:.2f} mm)",
+                flush=True,
+            )
     return out
 
 
 def closed_loop(s: dict, seed: int, goal=None) -> dict:
-    """Physics + camera + tracker + estimator + kinematic controller, in lockstep, in one process."""
+    """Physics + camera + tracker + estimator + kinematic controller, in lockstep, in one
+    process."""
     loop = VisionLoop(s, seed)
     model = RobotModel(loop.arm.spec)
     traj = make_trajectory(s, model)
@@ -339,7 +488,11 @@ def closed_loop(s: dict, seed: int, goal=None) -> dict:
         q_ref_log.append(traj.sample(t)[0])
         loop.act(ctl.command(t)[0])
     q_true_log, q_ref_log = np.array(q_true_log), np.array(q_ref_log)
-    out = {"joint_rmse_deg": np.degrees(np.sqrt(np.mean((q_true_log - q_ref_log) ** 2, axis=0))).round(3).tolist()}
+    out = {
+        "joint_rmse_deg": np.degrees(np.sqrt(np.mean((q_true_log - q_ref_log) ** 2, axis=0)))
+        .round(3)
+        .tolist()
+    }
     if goal is not None:
         ee = model.ee_position(loop.q_true)
         out["final_error_mm"] = round(float(1000 * np.linalg.norm(ee - goal)), 2)
@@ -352,7 +505,13 @@ def closed_loop_suite(quick: bool) -> dict:
     model = RobotModel(get_robot("iiwa"))
     q_home = np.radians(HOME)
     p_home = model.ee_position(q_home)
-    offsets = [[0.08, 0.0, 0.0], [0.0, 0.1, 0.0], [0.0, -0.1, -0.05], [-0.06, 0.06, 0.05], [0.05, -0.05, -0.08]]
+    offsets = [
+        [0.08, 0.0, 0.0],
+        [0.0, 0.1, 0.0],
+        [0.0, -0.1, -0.05],
+        [-0.06, 0.06, 0.05],
+        [0.05, -0.05, -0.08],
+    ]
     offsets = offsets[:2] if quick else offsets
     hold = CALIB_FRAMES / 30 + 0.05
     res = {"cartesian_regulation": [], "joint_tracking": []}
@@ -360,20 +519,43 @@ def closed_loop_suite(quick: bool) -> dict:
     for off in offsets:
         goal = p_home + np.array(off)
         q_goal = model.ik_position(goal, q_home)
-        s = validate_scenario({"name": "bench_goal", "robot": "iiwa", "duration_s": 5.0, "home_deg": HOME,
-                               "cameras": cam, "home_hold_s": hold, "seed": 3,
-                               "trajectory": {"type": "waypoints", "times_s": [0.0, 2.0],
-                                              "joints_deg": [HOME, np.degrees(q_goal).tolist()]},
-                               "controller": {"mode": "kinematic", "space": "cartesian", "kp": 4.0, "kd": 0.0}})
+        s = validate_scenario(
+            {
+                "name": "bench_goal",
+                "robot": "iiwa",
+                "duration_s": 5.0,
+                "home_deg": HOME,
+                "cameras": cam,
+                "home_hold_s": hold,
+                "seed": 3,
+                "trajectory": {
+                    "type": "waypoints",
+                    "times_s": [0.0, 2.0],
+                    "joints_deg": [HOME, np.degrees(q_goal).tolist()],
+                },
+                "controller": {"mode": "kinematic", "space": "cartesian", "kp": 4.0, "kd": 0.0},
+            }
+        )
         r = closed_loop(s, 3, goal)
         r["goal_offset_m"] = off
         res["cartesian_regulation"].append(r)
         print(f"  cartesian goal {off}: final error {r['final_error_mm']} mm", flush=True)
-    for amp in ([15, 10, 0, 10, 0, 0, 0], [0, 0, 15, 0, 15, 0, 20], [10, 8, 8, 8, 8, 8, 8])[: 1 if quick else 3]:
-        s = validate_scenario({"name": "bench_joint", "robot": "iiwa", "duration_s": 8.0, "home_deg": HOME,
-                               "cameras": cam, "home_hold_s": hold, "seed": 4,
-                               "trajectory": {"type": "sinusoid", "amplitude_deg": amp, "period_s": 6.0},
-                               "controller": {"mode": "kinematic", "space": "joint", "kp": 4.0}})
+    for amp in ([15, 10, 0, 10, 0, 0, 0], [0, 0, 15, 0, 15, 0, 20], [10, 8, 8, 8, 8, 8, 8])[
+        : 1 if quick else 3
+    ]:
+        s = validate_scenario(
+            {
+                "name": "bench_joint",
+                "robot": "iiwa",
+                "duration_s": 8.0,
+                "home_deg": HOME,
+                "cameras": cam,
+                "home_hold_s": hold,
+                "seed": 4,
+                "trajectory": {"type": "sinusoid", "amplitude_deg": amp, "period_s": 6.0},
+                "controller": {"mode": "kinematic", "space": "joint", "kp": 4.0},
+            }
+        )
         r = closed_loop(s, 4)
         r["amplitude_deg"] = amp
         res["joint_tracking"].append(r)
@@ -392,67 +574,122 @@ def summarize(results: list[dict]) -> dict:
     for (level, ncam, name), ms in out.items():
         rm = np.array([m["joint_rmse_deg"] for m in ms])
         summ.setdefault(f"{level}/{ncam}cam", {})[name] = {
-            "mean_joint_rmse_deg": rm.mean(0).round(3).tolist(), "max_joint_rmse_deg": rm.max(0).round(3).tolist(),
+            "mean_joint_rmse_deg": rm.mean(0).round(3).tolist(),
+            "max_joint_rmse_deg": rm.max(0).round(3).tolist(),
             "cpu_ms_p50": round(float(np.median([m["cpu_ms"]["p50"] for m in ms])), 2),
             "cpu_ms_p95": round(float(np.max([m["cpu_ms"]["p95"] for m in ms])), 2),
-            "trajectories": len(ms)}
+            "trajectories": len(ms),
+        }
     return summ
 
 
 def markdown(report: dict) -> str:
-    L = [f"# visarm bench estimation ({report['date']})", "",
-         f"Machine: {report['machine']}. Trajectories: {report['n_trajectories']} x {report['duration_s']} s at "
-         f"30 Hz, 640x480 ({report.get('renderer', 'tiny')} renderer, corners from line fits to the marker edges), "
-         f"the default marker layout ({report.get('markers', 'six 8 cm markers, links 2-7')}), "
-         "one camera at ~1.7 m (+ a second one above-left). Noisy = pixel noise sigma 2 + 2 mm marker-placement "
-         "error in the estimator's model. Per-joint RMSE [deg], mean over trajectories (max in brackets). "
-         "Baselines (full, chained: COBYLA on the tracker's IPPE marker poses, ambiguous flips resolved against "
-         "the model) are run on exactly the same detections. CPU p95 of reprojection includes the one frame "
-         "that bundle-adjusts the extrinsics.", ""]
+    L = [
+        f"# visarm bench estimation ({report['date']})",
+        "",
+        f"Machine: {report['machine']}. Trajectories: {report['n_trajectories']} x "
+        f"{report['duration_s']} s at "
+        f"30 Hz, 640x480 ({report.get('renderer', 'tiny')} renderer, corners from line fits to "
+        "the marker edges), "
+        f"the default marker layout ({report.get('markers', 'six 8 cm markers, links 2-7')}), "
+        "one camera at ~1.7 m (+ a second one above-left). Noisy = pixel noise sigma 2 + 2 mm "
+        "marker-placement "
+        "error in the estimator's model. Per-joint RMSE [deg], mean over trajectories (max in "
+        "brackets). "
+        "Baselines (full, chained: COBYLA on the tracker's IPPE marker poses, ambiguous flips "
+        "resolved against "
+        "the model) are run on exactly the same detections. CPU p95 of reprojection includes "
+        "the one frame "
+        "that bundle-adjusts the extrinsics.",
+        "",
+    ]
     for cond, methods in report["summary"].items():
-        L += [f"## {cond}", "", "| method | " + " | ".join(f"q{j}" for j in range(1, 8)) + " | CPU p50 / p95 [ms] |",
-              "|---|" + "---|" * 8]
+        L += [
+            f"## {cond}",
+            "",
+            "| method | " + " | ".join(f"q{j}" for j in range(1, 8)) + " | CPU p50 / p95 [ms] |",
+            "|---|" + "---|" * 8,
+        ]
         for name, m in methods.items():
-            L.append(f"| {name} | " + " | ".join(f"{a:.2f} ({b:.2f})" for a, b in
-                                               zip(m["mean_joint_rmse_deg"], m["max_joint_rmse_deg"]))
-                     + f" | {m['cpu_ms_p50']} / {m['cpu_ms_p95']} |")
+            L.append(
+                f"| {name} | "
+                + " | ".join(
+                    f"{a:.2f} ({b:.2f})"
+                    for a, b in zip(m["mean_joint_rmse_deg"], m["max_joint_rmse_deg"])
+                )
+                + f" | {m['cpu_ms_p50']} / {m['cpu_ms_p95']} |"
+            )
         if "reprojection" in methods and ("full" in methods or "chained" in methods):
-            best = np.minimum.reduce([np.array(methods[b]["mean_joint_rmse_deg"]) for b in ("full", "chained")
-                                      if b in methods])
-            ratio = np.array(methods["reprojection"]["mean_joint_rmse_deg"]) / np.maximum(best, 1e-9)
+            best = np.minimum.reduce(
+                [
+                    np.array(methods[b]["mean_joint_rmse_deg"])
+                    for b in ("full", "chained")
+                    if b in methods
+                ]
+            )
+            ratio = np.array(methods["reprojection"]["mean_joint_rmse_deg"]) / np.maximum(
+                best, 1e-9
+            )
             L.append("| ours / best baseline | " + " | ".join(f"{x:.2f}" for x in ratio) + " | |")
         L.append("")
     bm = report.get("base_motion")
     if bm:
-        L += ["## Shaking base (noisy; 5 mm at 2 Hz in x and y, as `base_shake`)", "",
-              "Same images for both: the estimator with a fixed base vs with the base translation in its "
-              "state (`estimate_base`; `auto` turns it on with two or more cameras only). Per-joint RMSE [deg].",
-              "",
-              "| trajectory | cameras | fixed base | base estimated | base error [mm] |", "|---|---|---|---|---|"]
+        L += [
+            "## Shaking base (noisy; 5 mm at 2 Hz in x and y, as `base_shake`)",
+            "",
+            "Same images for both: the estimator with a fixed base vs with the base "
+            "translation in its "
+            "state (`estimate_base`; `auto` turns it on with two or more cameras only). "
+            "Per-joint RMSE [deg].",
+            "",
+            "| trajectory | cameras | fixed base | base estimated | base error [mm] |",
+            "|---|---|---|---|---|",
+        ]
         for r in bm:
-            L.append(f"| {r['trajectory']} | {r['cameras']} | "
-                     + " ".join(f"{x:.2f}" for x in r["fixed_base"]["joint_rmse_deg"]) + " | "
-                     + " ".join(f"{x:.2f}" for x in r["base_estimated"]["joint_rmse_deg"])
-                     + f" | {r['base_estimated']['base_rmse_mm']:.2f} |")
+            L.append(
+                f"| {r['trajectory']} | {r['cameras']} | "
+                + " ".join(f"{x:.2f}" for x in r["fixed_base"]["joint_rmse_deg"])
+                + " | "
+                + " ".join(f"{x:.2f}" for x in r["base_estimated"]["joint_rmse_deg"])
+                + f" | {r['base_estimated']['base_rmse_mm']:.2f} |"
+            )
         L.append("")
     t = report["tracker_cpu_ms"]
     L += [f"Tracker CPU per frame: p50 {t['p50']} ms, p95 {t['p95']} ms (one camera image).", ""]
     cl = report.get("closed_loop")
     if cl:
-        L += ["## Closed loop on estimates (1 camera, noisy)", "", "| Cartesian goal offset [m] | final error [mm] | per axis [mm] |",
-              "|---|---|---|"]
+        L += [
+            "## Closed loop on estimates (1 camera, noisy)",
+            "",
+            "| Cartesian goal offset [m] | final error [mm] | per axis [mm] |",
+            "|---|---|---|",
+        ]
         for r in cl["cartesian_regulation"]:
-            L.append(f"| {r['goal_offset_m']} | {r['final_error_mm']} | {r['final_error_axis_mm']} |")
-        L += ["", "| joint trajectory amplitudes [deg] | joint RMSE vs reference [deg] |", "|---|---|"]
+            L.append(
+                f"| {r['goal_offset_m']} | {r['final_error_mm']} | {r['final_error_axis_mm']} |"
+            )
+        L += [
+            "",
+            "| joint trajectory amplitudes [deg] | joint RMSE vs reference [deg] |",
+            "|---|---|",
+        ]
         for r in cl["joint_tracking"]:
-            L.append(f"| {r['amplitude_deg']} | {' '.join(f'{x:.2f}' for x in r['joint_rmse_deg'])} |")
-    L += ["", "Targets (noisy, 1 camera): reprojection <= 1.0 deg on every joint of every trajectory; 2 cameras "
-          "<= 0.5 deg; tracker + estimator <= 10 ms p50; Cartesian regulation within 3 mm.", ""]
+            L.append(
+                f"| {r['amplitude_deg']} | {' '.join(f'{x:.2f}' for x in r['joint_rmse_deg'])} |"
+            )
+    L += [
+        "",
+        "Targets (noisy, 1 camera): reprojection <= 1.0 deg on every joint of every "
+        "trajectory; 2 cameras "
+        "<= 0.5 deg; tracker + estimator <= 10 ms p50; Cartesian regulation within 3 mm.",
+        "",
+    ]
     return "\n".join(L)
 
 
-def run_estimation_bench(quick: bool, json_path: Path | None, md_path: Path | None, methods=METHODS,
-                         closed: bool = True) -> dict:
+def run_estimation_bench(
+    quick: bool, json_path: Path | None, md_path: Path | None, methods=METHODS, closed: bool = True
+) -> dict:
     duration = 2.0 if quick else 4.0
     trajs = trajectories(duration, quick)
     results, track_ms, renderers = [], [], set()
@@ -469,19 +706,43 @@ def run_estimation_bench(quick: bool, json_path: Path | None, md_path: Path | No
                 model_markers = perturbed_markers(s["markers"], lv["marker_error_m"], seed=200 + i)
                 ms = methods if (ncam == 1 or not quick) else ("reprojection",)
                 res = estimate_all(s, data, model_markers, ms)
-                results.append({"trajectory": tr["name"], "level": level, "cameras": ncam, "methods": res})
+                results.append(
+                    {"trajectory": tr["name"], "level": level, "cameras": ncam, "methods": res}
+                )
                 done += 1
-                worst = max(res["reprojection"]["joint_rmse_deg"]) if "reprojection" in res else float("nan")
-                print(f"[{done}/{total}] {level} {ncam} cam {tr['name']:<10} reprojection max RMSE {worst:.2f} deg"
-                      f"  ({time.monotonic() - t_start:.0f} s)", flush=True)
-    report = {"date": time.strftime("%Y-%m-%d %H:%M"),
-              "markers": f"{len(scenario_for(trajs[0], duration, 1, 'clean')['markers'])} x 8 cm markers on links "
-                         + ", ".join(sorted({m['link'][-1] for m in scenario_for(trajs[0], duration, 1, 'clean')['markers']})), "machine": f"{platform.processor() or platform.machine()}, "
-              f"{__import__('os').cpu_count()} cores, Python {sys.version.split()[0]}",
-              "renderer": "+".join(sorted(renderers)), "quick": quick, "duration_s": duration, "n_trajectories": len(trajs),
-              "tracker_cpu_ms": {"p50": round(float(np.median(track_ms)), 2),
-                                 "p95": round(float(np.percentile(track_ms, 95)), 2)},
-              "summary": None, "results": results}
+                worst = (
+                    max(res["reprojection"]["joint_rmse_deg"])
+                    if "reprojection" in res
+                    else float("nan")
+                )
+                print(
+                    f"[{done}/{total}] {level} {ncam} cam {tr['name']:<10} reprojection max "
+                    f"RMSE {worst:.2f} deg"
+                    f"  ({time.monotonic() - t_start:.0f} s)",
+                    flush=True,
+                )
+    report = {
+        "date": time.strftime("%Y-%m-%d %H:%M"),
+        "markers": f"{len(scenario_for(trajs[0], duration, 1, 'clean')['markers'])} x 8 cm "
+        "markers on links "
+        + ", ".join(
+            sorted(
+                {m["link"][-1] for m in scenario_for(trajs[0], duration, 1, "clean")["markers"]}
+            )
+        ),
+        "machine": f"{platform.processor() or platform.machine()}, "
+        f"{__import__('os').cpu_count()} cores, Python {sys.version.split()[0]}",
+        "renderer": "+".join(sorted(renderers)),
+        "quick": quick,
+        "duration_s": duration,
+        "n_trajectories": len(trajs),
+        "tracker_cpu_ms": {
+            "p50": round(float(np.median(track_ms)), 2),
+            "p95": round(float(np.percentile(track_ms, 95)), 2),
+        },
+        "summary": None,
+        "results": results,
+    }
     report["summary"] = summarize(results)
     print("base motion:", flush=True)
     report["base_motion"] = base_motion_suite(quick)
@@ -492,7 +753,8 @@ def run_estimation_bench(quick: bool, json_path: Path | None, md_path: Path | No
 
 
 def write_report(report: dict, text: str, json_path: Path | None, md_path: Path | None) -> dict:
-    """A benchmark's results: the JSON (numbers) and the markdown summary, which is also printed."""
+    """A benchmark's results: the JSON (numbers) and the markdown summary, which is also
+    printed."""
     if json_path:
         Path(json_path).parent.mkdir(parents=True, exist_ok=True)
         Path(json_path).write_text(json.dumps(report, indent=1) + "\n")

@@ -1,9 +1,10 @@
 """``visarm markers suggest | check | print`` — marker layouts for any camera placement.
 
-    visarm markers suggest ROBOT --scenario S.yaml --count N --out L.yaml [--cameras scenario|shell]
-    visarm markers check L.yaml --scenario S.yaml [--cameras scenario|shell] [--png-dir DIR]
-    visarm markers print L.yaml --out plates.pdf
+visarm markers suggest ROBOT --scenario S.yaml --count N --out L.yaml [--cameras
+scenario|shell] visarm markers check L.yaml --scenario S.yaml [--cameras scenario|shell]
+[--png-dir DIR] visarm markers print L.yaml --out plates.pdf
 """
+
 from __future__ import annotations
 
 import sys
@@ -21,20 +22,40 @@ class MarkersUsageError(Exception):
 def add_parser(sub) -> None:
     m = sub.add_parser("markers", help="marker layouts: suggest, check, print")
     msub = m.add_subparsers(dest="markers_cmd", required=True)
-    s = msub.add_parser("suggest", help="choose N plates that minimise the worst joint's predicted error")
+    s = msub.add_parser(
+        "suggest", help="choose N plates that minimise the worst joint's predicted error"
+    )
     s.add_argument("robot", help="a shipped robot name or a robot file")
-    s.add_argument("--scenario", help="scenario whose cameras, reference and environment to serve "
-                                      "(default: the robot at home, random poses, --cameras shell)")
+    s.add_argument(
+        "--scenario",
+        help="scenario whose cameras, reference and environment to serve "
+        "(default: the robot at home, random poses, --cameras "
+        "shell)",
+    )
     s.add_argument("--count", type=int, default=16, help="plates to choose (default 16)")
     s.add_argument("--out", required=True, metavar="L.yaml", help="layout file to write")
     _view_args(s)
-    s.add_argument("--size", type=float, default=0.08, help="black-square side of each plate [m] (default 0.08)")
+    s.add_argument(
+        "--size",
+        type=float,
+        default=0.08,
+        help="black-square side of each plate [m] (default 0.08)",
+    )
     s.set_defaults(func=cmd_suggest)
-    c = msub.add_parser("check", help="predicted per-joint 1-sigma of a layout, weak joints, home views")
-    c.add_argument("layout", help="layout file (markers: [...]) or a scenario whose markers to check")
+    c = msub.add_parser(
+        "check", help="predicted per-joint 1-sigma of a layout, weak joints, home views"
+    )
+    c.add_argument(
+        "layout", help="layout file (markers: [...]) or a scenario whose markers to check"
+    )
     c.add_argument("--scenario", help="scenario (cameras, reference, environment)")
-    c.add_argument("--png-dir", metavar="DIR", help="write each camera's view at home with the plates outlined "
-                                                    "(default: beside the layout)")
+    c.add_argument(
+        "--png-dir",
+        metavar="DIR",
+        help="write each camera's view at home with the "
+        "plates outlined "
+        "(default: beside the layout)",
+    )
     _view_args(c)
     c.set_defaults(func=cmd_check)
     p = msub.add_parser("print", help="a printable sheet of the plates at true scale (PDF)")
@@ -45,16 +66,33 @@ def add_parser(sub) -> None:
 
 
 def _view_args(p) -> None:
-    p.add_argument("--cameras", choices=("scenario", "shell"), default=None,
-                   help="the scenario's cameras, or any camera on a shell around the cell "
-                        "(default: scenario when one is given, else shell)")
+    p.add_argument(
+        "--cameras",
+        choices=("scenario", "shell"),
+        default=None,
+        help="the scenario's cameras, or any camera on a shell around the cell "
+        "(default: scenario when one is given, else shell)",
+    )
     p.add_argument("--shell-count", type=int, default=24, help="cameras on the shell (default 24)")
-    p.add_argument("--shell-radius", type=float, nargs=2, default=(1.4, 2.5), metavar=("MIN", "MAX"),
-                   help="shell radii from the base [m] (default 1.4 2.5)")
-    p.add_argument("--poses", type=int, default=16, help="poses sampled along the reference (default 16)")
-    p.add_argument("--spread-deg", type=float, default=None,
-                   help="also sample poses within this many degrees of home (default: 20 without a "
-                        "scenario, else 0)")
+    p.add_argument(
+        "--shell-radius",
+        type=float,
+        nargs=2,
+        default=(1.4, 2.5),
+        metavar=("MIN", "MAX"),
+        help="shell radii from the base [m] (default 1.4 2.5)",
+    )
+    p.add_argument(
+        "--poses", type=int, default=16, help="poses sampled along the reference (default 16)"
+    )
+    p.add_argument(
+        "--spread-deg",
+        type=float,
+        default=None,
+        help="also sample poses within this many degrees of home (default: 20 without "
+        "a "
+        "scenario, else 0)",
+    )
     p.add_argument("--seed", type=int, default=0)
 
 
@@ -63,11 +101,16 @@ def _scenario(a, robot: str | None):
     from visarm_core.scenario import load_scenario, validate_scenario
 
     if a.scenario:
-        return load_scenario(a.scenario, None if robot is None else {"markers": [], "robot": robot})
+        return load_scenario(
+            a.scenario, None if robot is None else {"markers": [], "robot": robot}
+        )
     if robot is None:
-        raise MarkersUsageError("--scenario is needed (the robot, cameras and reference come from it)")
-    return validate_scenario({"name": "markers", "robot": robot, "duration_s": 10.0, "markers": []},
-                             base_dir=Path.cwd())
+        raise MarkersUsageError(
+            "--scenario is needed (the robot, cameras and reference come from it)"
+        )
+    return validate_scenario(
+        {"name": "markers", "robot": robot, "duration_s": 10.0, "markers": []}, base_dir=Path.cwd()
+    )
 
 
 def _views(a, s):
@@ -85,7 +128,9 @@ def _views(a, s):
         poses = extra if not len(poses) else np.concatenate([poses, extra[1:]])
     mode = a.cameras or ("scenario" if a.scenario else "shell")
     if mode == "shell":
-        cams = L.shell_cameras(model, poses[0], a.shell_count, a.seed, *a.shell_radius, poses=poses)
+        cams = L.shell_cameras(
+            model, poses[0], a.shell_count, a.seed, *a.shell_radius, poses=poses
+        )
     else:
         cams = s["cameras"]
     return cams, poses, mode
@@ -109,19 +154,38 @@ def cmd_suggest(a) -> int:
     try:
         plates = L.candidates(world, a.size, s["marker_dictionary"])
         if not plates:
-            raise MarkersUsageError(f"robot '{spec.name}': no link has collision geometry to put plates on")
-        print(f"visarm markers suggest: {len(plates)} candidate plates on {len({p.link for p in plates})} links, "
-              f"{len(cams)} camera(s) ({mode}), {len(poses)} poses", flush=True)
+            raise MarkersUsageError(
+                f"robot '{spec.name}': no link has collision geometry to put plates on"
+            )
+        print(
+            f"visarm markers suggest: {len(plates)} candidate plates on "
+            f"{len({p.link for p in plates})} links, "
+            f"{len(cams)} camera(s) ({mode}), {len(poses)} poses",
+            flush=True,
+        )
         table = L.InfoTable(world, plates, cams, poses, dict_name=s["marker_dictionary"])
     finally:
         world.close()
     top = a.count + 2
-    steps = L.greedy(table, plates, top, dict_name=s["marker_dictionary"],
-                     progress=lambda k, f, c: print(f"  plate {k:3d}: {c.link}", flush=True) if k % 4 == 0 else None)
+    steps = L.greedy(
+        table,
+        plates,
+        top,
+        dict_name=s["marker_dictionary"],
+        progress=lambda k, f, c: (
+            print(f"  plate {k:3d}: {c.link}", flush=True) if k % 4 == 0 else None
+        ),
+    )
     if len(steps) < a.count:
         print(f"warning: only {len(steps)} plates fit without overlapping", file=sys.stderr)
-    print(f"predicted per-joint 1-sigma [deg] (worst camera, RMS over the poses; {time.monotonic() - t0:.0f} s):")
-    print("  plates  " + " ".join(f"{'q' + str(j + 1):>6}" for j in range(spec.n)) + "  cameras <= 1 deg")
+    print(
+        "predicted per-joint 1-sigma [deg] (worst camera, RMS over the poses; "
+        f"{time.monotonic() - t0:.0f} s):"
+    )
+    print(
+        "  plates  " + " ".join(f"{'q' + str(j + 1):>6}" for j in range(spec.n)) + "  cameras "
+        "<= 1 deg"
+    )
     for k in range(max(1, a.count - 2), top + 1):
         if k > len(steps):
             break
@@ -132,17 +196,38 @@ def cmd_suggest(a) -> int:
     chosen = steps[min(a.count, len(steps)) - 1]
     pr = table.predict(chosen)
     markers = [plates[k].as_marker(i) for i, k in enumerate(chosen)]
-    cmd = " ".join(["visarm markers suggest", a.robot] + (["--scenario", a.scenario] if a.scenario else [])
-                   + ["--count", str(a.count), "--out", a.out, "--cameras", mode, "--shell-count", str(a.shell_count),
-                      "--poses", str(a.poses)] + (["--spread-deg", str(a.spread_deg)] if a.spread_deg is not None else [])
-                   + ["--size", str(a.size), "--seed", str(a.seed)])
-    header = (f"# Marker layout for robot '{spec.name}' ({len(markers)} plates, {len(cams)} {mode} camera(s), "
-              f"{len(poses)} poses): `{cmd}`\n"
-              f"# Predicted per-joint 1-sigma [deg], worst camera: {format_sigma(spec, pr.worst()).strip()}\n"
-              "# Plates stand off the link's collision geometry; print them with `visarm markers print`.\n")
+    cmd = " ".join(
+        ["visarm markers suggest", a.robot]
+        + (["--scenario", a.scenario] if a.scenario else [])
+        + [
+            "--count",
+            str(a.count),
+            "--out",
+            a.out,
+            "--cameras",
+            mode,
+            "--shell-count",
+            str(a.shell_count),
+            "--poses",
+            str(a.poses),
+        ]
+        + (["--spread-deg", str(a.spread_deg)] if a.spread_deg is not None else [])
+        + ["--size", str(a.size), "--seed", str(a.seed)]
+    )
+    header = (
+        f"# Marker layout for robot '{spec.name}' ({len(markers)} plates, {len(cams)} "
+        f"{mode} camera(s), "
+        f"{len(poses)} poses): `{cmd}`\n"
+        "# Predicted per-joint 1-sigma [deg], worst camera: "
+        f"{format_sigma(spec, pr.worst()).strip()}\n"
+        "# Plates stand off the link's collision geometry; print them with `visarm markers "
+        "print`.\n"
+    )
     out = Path(a.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(header + yaml.safe_dump({"markers": markers}, sort_keys=False, default_flow_style=None))
+    out.write_text(
+        header + yaml.safe_dump({"markers": markers}, sort_keys=False, default_flow_style=None)
+    )
     print(f"layout: {out} ({len(markers)} plates)")
     return 0
 
@@ -166,11 +251,19 @@ def cmd_check(a) -> int:
     s = dict(s, markers=markers)
     cams, poses, mode = _views(a, s)
     pred, table = L.predict_layout(s, markers, cams, poses)
-    print(f"visarm markers check: {len(markers)} plates, {len(cams)} camera(s) ({mode}), {len(poses)} poses")
-    print("  camera   home plates  frames >= 2 plates  " + " ".join(f"{'q' + str(j + 1):>6}" for j in range(spec.n)))
+    print(
+        f"visarm markers check: {len(markers)} plates, {len(cams)} camera(s) ({mode}), "
+        f"{len(poses)} poses"
+    )
+    print(
+        "  camera   home plates  frames >= 2 plates  "
+        + " ".join(f"{'q' + str(j + 1):>6}" for j in range(spec.n))
+    )
     for c, name in enumerate(pred.cameras):
-        print(f"  {name:<8} {pred.home_visible[c]:11d}  {100 * pred.visible_frac[c]:17.0f} %  "
-              f"{format_sigma(spec, pred.sigma[c])}")
+        print(
+            f"  {name:<8} {pred.home_visible[c]:11d}  {100 * pred.visible_frac[c]:17.0f} %  "
+            f"{format_sigma(spec, pred.sigma[c])}"
+        )
     print(f"  worst                                   {format_sigma(spec, pred.worst())}")
     problems = L.view_problems(s, pred, a.scenario)
     for p in problems:
@@ -188,9 +281,9 @@ def home_views_png(s: dict, markers: list[dict], table, folder: Path, stem: str)
     """Each scenario camera's render at home with every plate outlined (green: predicted seen)."""
     import cv2
 
+    from visarm_core import markers as mk
     from visarm_core.camera import PinholeCamera
     from visarm_core.sim_world import World
-    from visarm_core import markers as mk
 
     world = World(dict(s, markers=markers), markers=True, renderer="auto")
     out = []
@@ -202,7 +295,12 @@ def home_views_png(s: dict, markers: list[dict], table, folder: Path, stem: str)
             for k, m in enumerate(markers):
                 T = world.marker_pose(m["id"])
                 h = m["size_m"] * mk.plate_scale(s["marker_dictionary"]) / 2
-                pts = np.array([T[:3, 3] + u * T[:3, 0] + v * T[:3, 1] for u, v in ((-h, h), (h, h), (h, -h), (-h, -h))])
+                pts = np.array(
+                    [
+                        T[:3, 3] + u * T[:3, 0] + v * T[:3, 1]
+                        for u, v in ((-h, h), (h, h), (h, -h), (-h, -h))
+                    ]
+                )
                 uv = cam.project(pts)
                 pc = (np.linalg.inv(cam.T_world_cam) @ np.c_[pts, np.ones(4)].T)[2]
                 if np.any(pc <= 0):
@@ -210,10 +308,26 @@ def home_views_png(s: dict, markers: list[dict], table, folder: Path, stem: str)
                 seen = bool(table.seen[c, 0, k])
                 col = (0, 200, 0) if seen else (0, 0, 230)
                 cv2.polylines(img, [np.round(uv).astype(np.int32)], True, col, 1, cv2.LINE_AA)
-                cv2.putText(img, str(m["id"]), tuple(np.round(uv.mean(0)).astype(int)), cv2.FONT_HERSHEY_SIMPLEX,
-                            0.35, col, 1, cv2.LINE_AA)
-            cv2.putText(img, f"{cam_cfg['name']}: {int(table.seen[c, 0].sum())} plates seen at home (green)",
-                        (8, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (20, 20, 20), 1, cv2.LINE_AA)
+                cv2.putText(
+                    img,
+                    str(m["id"]),
+                    tuple(np.round(uv.mean(0)).astype(int)),
+                    cv2.FONT_HERSHEY_SIMPLEX,
+                    0.35,
+                    col,
+                    1,
+                    cv2.LINE_AA,
+                )
+            cv2.putText(
+                img,
+                f"{cam_cfg['name']}: {int(table.seen[c, 0].sum())} plates seen at home (green)",
+                (8, 18),
+                cv2.FONT_HERSHEY_SIMPLEX,
+                0.5,
+                (20, 20, 20),
+                1,
+                cv2.LINE_AA,
+            )
             p = folder / f"{stem}_{cam_cfg['name']}_home.png"
             cv2.imwrite(str(p), img)
             out.append(p)
@@ -239,7 +353,9 @@ def cmd_print(a) -> int:
     if not isinstance(markers, list) or not markers:
         raise MarkersUsageError(f"{lp}: expected 'markers:' with a list of plates")
     if a.dictionary not in mk._CELLS:
-        raise MarkersUsageError(f"--dictionary: unknown '{a.dictionary}' (known: {', '.join(mk._CELLS)})")
+        raise MarkersUsageError(
+            f"--dictionary: unknown '{a.dictionary}' (known: {', '.join(mk._CELLS)})"
+        )
     page_w, page_h, margin = 0.210, 0.297, 0.012  # A4 [m]
     scale = mk.plate_scale(a.dictionary)
     pages, cur, x, y, row_h = [], [], margin, margin + 0.03, 0.0
@@ -267,15 +383,28 @@ def cmd_print(a) -> int:
             ax.set_ylim(page_h, 0)
             ax.axis("off")
             ax.plot([margin, margin + 0.1], [margin + 0.01] * 2, "k-", lw=2)
-            ax.text(margin, margin + 0.02, f"10 cm scale bar - print at 100 % - {lp.name} page {pi + 1}/{len(pages)}",
-                    fontsize=7, va="top")
+            ax.text(
+                margin,
+                margin + 0.02,
+                f"10 cm scale bar - print at 100 % - {lp.name} page {pi + 1}/{len(pages)}",
+                fontsize=7,
+                va="top",
+            )
             for m, x0, y0, side in page:
                 img = mk.marker_texture(a.dictionary, int(m["id"]), px_per_cell=40)
                 ax.imshow(img, extent=(x0, x0 + side, y0 + side, y0), interpolation="nearest")
                 ax.add_patch(plt.Rectangle((x0, y0), side, side, fill=False, lw=0.3, ec="0.6"))
-                ax.text(x0, y0 + side + 0.002, f"id {m['id']}  {m['link']}  {1000 * float(m['size_m']):.0f} mm",
-                        fontsize=5, va="top")
+                ax.text(
+                    x0,
+                    y0 + side + 0.002,
+                    f"id {m['id']}  {m['link']}  {1000 * float(m['size_m']):.0f} mm",
+                    fontsize=5,
+                    va="top",
+                )
             pdf.savefig(fig)
             plt.close(fig)
-    print(f"visarm markers print: {len(markers)} plates on {len(pages)} A4 page(s) at true scale: {out}")
+    print(
+        f"visarm markers print: {len(markers)} plates on {len(pages)} A4 page(s) at true "
+        f"scale: {out}"
+    )
     return 0

@@ -1,4 +1,5 @@
 """Metrics of a run, read from its bag (ground truth, reference, commands, images)."""
+
 from __future__ import annotations
 
 import json
@@ -7,7 +8,14 @@ from pathlib import Path
 import numpy as np
 
 from visarm_core.bag import read_bag
-from visarm_core.metrics import base_metrics, camera_metrics, contact_metrics, control_metrics, rmse_deg, tracking_metrics
+from visarm_core.metrics import (
+    base_metrics,
+    camera_metrics,
+    contact_metrics,
+    control_metrics,
+    rmse_deg,
+    tracking_metrics,
+)
 from visarm_core.model import RobotModel
 from visarm_core.robots import get_robot
 from visarm_core.trajectory import make_trajectory
@@ -23,7 +31,15 @@ def metrics_from_bag(bag: Path, scenario: dict) -> dict:
     spec = get_robot(scenario["robot"])
     cams = {c["name"]: c for c in scenario["cameras"]}
     info_topics = {topics.camera_info_topic(n): n for n in cams}
-    t_gt, q_gt, tau_gt, stamps, events, diag, n_cmd = [], [], [], {n: [] for n in cams}, [], {}, set()
+    t_gt, q_gt, tau_gt, stamps, events, diag, n_cmd = (
+        [],
+        [],
+        [],
+        {n: [] for n in cams},
+        [],
+        {},
+        set(),
+    )
     est, frame_log, gt_by_key, detections = {}, {}, {}, []
     t_base, p_base, t_best, v_best = [], [], [], []
     for m in read_bag(bag):
@@ -33,7 +49,9 @@ def metrics_from_bag(bag: Path, scenario: dict) -> dict:
             order = [list(m.msg.name).index(n) for n in spec.joint_names]
             t_gt.append(_t(m.msg.header.stamp))
             q_gt.append(np.asarray(m.msg.position)[order])
-            tau_gt.append(np.asarray(m.msg.effort)[order] if len(m.msg.effort) else np.zeros(len(order)))
+            tau_gt.append(
+                np.asarray(m.msg.effort)[order] if len(m.msg.effort) else np.zeros(len(order))
+            )
             gt_by_key[(m.msg.header.stamp.sec, m.msg.header.stamp.nanosec)] = q_gt[-1]
         elif m.topic in info_topics:
             stamps[info_topics[m.topic]].append(_t(m.msg.header.stamp))
@@ -72,21 +90,32 @@ def metrics_from_bag(bag: Path, scenario: dict) -> dict:
         "tracking": tracking_metrics(t_gt, q_gt, traj, model),
         "control": control_metrics(t_gt, q_gt, np.asarray(tau_gt), traj, model),
         "estimation": estimation_metrics(est, frame_log, gt_by_key, scenario["home_hold_s"]),
-        **({"base": base_metrics(t_base, p_base, t_best, v_best, scenario["home_hold_s"])} if t_best else {}),
-        "cameras": {n: camera_metrics(stamps[n], c["rate_hz"], scenario["duration_s"], c["dropouts"])
-                    for n, c in cams.items()},
-        "sim": {"ticks": int(len(t_gt)), "commands_recorded": len(n_cmd), "accepted_commands": int(diag.get("accepted_commands", 0)),
-                "rejected_commands": int(diag.get("rejected_commands", 0)),
-                "sim_real_time_factor": float(diag.get("real_time_factor", 0.0))},
+        **(
+            {"base": base_metrics(t_base, p_base, t_best, v_best, scenario["home_hold_s"])}
+            if t_best
+            else {}
+        ),
+        "cameras": {
+            n: camera_metrics(stamps[n], c["rate_hz"], scenario["duration_s"], c["dropouts"])
+            for n, c in cams.items()
+        },
+        "sim": {
+            "ticks": int(len(t_gt)),
+            "commands_recorded": len(n_cmd),
+            "accepted_commands": int(diag.get("accepted_commands", 0)),
+            "rejected_commands": int(diag.get("rejected_commands", 0)),
+            "sim_real_time_factor": float(diag.get("real_time_factor", 0.0)),
+        },
         "events": events,
         "contacts": contact_metrics(events, detections),
     }
 
 
 def lost_spans(frame_keys, est_keys, t_start: float = 0.0) -> dict:
-    """How long the estimates were lost: frames from ``t_start`` [s] (the end of the home hold, when
-    the cameras have calibrated) without an estimate. ``lost_s`` in total, the ``longest_gap_s`` and
-    when it began (``longest_gap_from_s``); keys are ``(sec, nanosec)`` image stamps."""
+    """How long the estimates were lost: frames from ``t_start`` [s] (the end of the home hold,
+    when the cameras have calibrated) without an estimate. ``lost_s`` in total, the
+    ``longest_gap_s`` and when it began (``longest_gap_from_s``); keys are ``(sec, nanosec)``
+    image stamps."""
     ts = sorted(s + ns * 1e-9 for s, ns in frame_keys)
     has = {s + ns * 1e-9 for s, ns in est_keys}
     ts = [t for t in ts if t >= t_start - 1e-9]
@@ -103,19 +132,26 @@ def lost_spans(frame_keys, est_keys, t_start: float = 0.0) -> dict:
         run += 1
         if run > best:
             best, best_from = run, run_from
-    return {"lost_s": round(lost * dt, 3), "longest_gap_s": round(best * dt, 3),
-            "longest_gap_from_s": None if best_from is None else round(best_from, 3)}
+    return {
+        "lost_s": round(lost * dt, 3),
+        "longest_gap_s": round(best * dt, 3),
+        "longest_gap_from_s": None if best_from is None else round(best_from, 3),
+    }
 
 
 def estimation_metrics(est: dict, frame_log: dict, gt: dict, t_start: float = 0.0) -> dict:
-    """Estimates vs ground truth at the image stamps; latency image -> estimate (wall, recorder clock);
-    how long estimates were lost after ``t_start`` [s] (:func:`lost_spans`).
+    """Estimates vs ground truth at the image stamps; latency image -> estimate (wall, recorder
+    clock); how long estimates were lost after ``t_start`` [s] (:func:`lost_spans`).
 
     ``est``: ``{stamp: (q, log_time_ns or None)}``; ``frame_log``: ``{stamp: log_time_ns or None}``
     of the frames; latency is reported where both log times are known (live runs, not replay).
     """
     keys = sorted(k for k in est if k in gt)
-    out = {"frames": len(frame_log), "frames_with_estimate": len(est), **lost_spans(frame_log, est, t_start)}
+    out = {
+        "frames": len(frame_log),
+        "frames_with_estimate": len(est),
+        **lost_spans(frame_log, est, t_start),
+    }
     if keys:
         e = np.array([est[k][0] for k in keys])
         g = np.array([gt[k] for k in keys])
@@ -123,8 +159,17 @@ def estimation_metrics(est: dict, frame_log: dict, gt: dict, t_start: float = 0.
         out["joint_max_error_deg"] = np.degrees(np.max(np.abs(e - g), axis=0)).round(4).tolist()
     else:
         out["joint_rmse_deg"], out["joint_max_error_deg"] = [], []
-    lat = [(est[k][1] - frame_log[k]) / 1e6 for k in est
-           if frame_log.get(k) is not None and est[k][1] is not None]
-    out["latency_ms"] = ({"p50": round(float(np.percentile(lat, 50)), 2), "p95": round(float(np.percentile(lat, 95)), 2)}
-                         if lat else {"p50": None, "p95": None})
+    lat = [
+        (est[k][1] - frame_log[k]) / 1e6
+        for k in est
+        if frame_log.get(k) is not None and est[k][1] is not None
+    ]
+    out["latency_ms"] = (
+        {
+            "p50": round(float(np.percentile(lat, 50)), 2),
+            "p95": round(float(np.percentile(lat, 95)), 2),
+        }
+        if lat
+        else {"p50": None, "p95": None}
+    )
     return out

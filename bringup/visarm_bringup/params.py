@@ -1,4 +1,5 @@
 """Node parameter files (ROS 2 params-file format: ``/node: ros__parameters: {...}``)."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -29,7 +30,8 @@ def parse_params(text: str | bytes, origin: str) -> dict:
 
 
 def load_params(path: Path | None) -> dict:
-    """A params file (default: ``config/params/default.yaml``) as ``{node_name: {param: value}}``."""
+    """A params file (default: ``config/params/default.yaml``) as ``{node_name: {param:
+    value}}``."""
     path = Path(path) if path else config_dir() / "params" / "default.yaml"
     try:
         text = path.read_text()
@@ -41,4 +43,6 @@ def load_params(path: Path | None) -> dict:
 def write_params(params: dict, path: Path) -> None:
     """Write ``{node: {param: value}}`` as a ROS 2 params file."""
     with open(path, "w") as f:
-        yaml.safe_dump({f"/{k}": {"ros__parameters": v} for k, v in params.items()}, f, sort_keys=False)
+        yaml.safe_dump(
+            {f"/{k}": {"ros__parameters": v} for k, v in params.items()}, f, sort_keys=False
+        )

@@ -7,21 +7,31 @@ out with the stamped ones around them) divided by ``--rate``;
 follow the recording. Options: ``--loop``, ``--start-offset S``,
 ``--topics a,b`` (filter), ``--remap old:=new``.
 """
+
 from __future__ import annotations
 
 import time
 from pathlib import Path
 
 import rclpy
-from rclpy.duration import Duration
 from mcap.reader import make_reader
+from rclpy.duration import Duration
 
 from visarm_core.bag import BagError, bag_topics
 from visarm_ros import topics as T
 
 
-def play(bag: Path, rate: float = 1.0, loop: bool = False, start_offset: float = 0.0, only: list[str] | None = None,
-         remap: dict[str, str] | None = None, stop=None, progress: bool = True, wait_s: float = 1.0) -> int:
+def play(
+    bag: Path,
+    rate: float = 1.0,
+    loop: bool = False,
+    start_offset: float = 0.0,
+    only: list[str] | None = None,
+    remap: dict[str, str] | None = None,
+    stop=None,
+    progress: bool = True,
+    wait_s: float = 1.0,
+) -> int:
     """Publish the bag's messages; returns the number published."""
     if rate <= 0:
         raise BagError(f"--rate must be > 0, got {rate}")
@@ -29,7 +39,9 @@ def play(bag: Path, rate: float = 1.0, loop: bool = False, start_offset: float =
     if only:
         missing = [t for t in only if t not in have]
         if missing:
-            raise BagError(f"{bag}: topic(s) not in the bag: {missing} (has: {', '.join(sorted(have))})")
+            raise BagError(
+                f"{bag}: topic(s) not in the bag: {missing} (has: {', '.join(sorted(have))})"
+            )
     sel = {t: ty for t, ty in have.items() if not only or t in only}
     remap = remap or {}
     node = rclpy.create_node("visarm_play")
@@ -37,13 +49,16 @@ def play(bag: Path, rate: float = 1.0, loop: bool = False, start_offset: float =
     for t, ty in sel.items():
         try:
             spec = T.spec_of(t)
-            pubs[t] = node.create_publisher(T.message_class(ty), remap.get(t, t),
-                                            T.qos(spec.qos) if spec else T.RELIABLE)
+            pubs[t] = node.create_publisher(
+                T.message_class(ty), remap.get(t, t), T.qos(spec.qos) if spec else T.RELIABLE
+            )
         except (ImportError, AttributeError):
             print(f"play: skipping {t}: unknown message type {ty}")
     # let subscribers match: until every topic has one, or wait_s
     t_end = time.monotonic() + wait_s
-    while time.monotonic() < t_end and not all(p.get_subscription_count() > 0 for p in pubs.values()):
+    while time.monotonic() < t_end and not all(
+        p.get_subscription_count() > 0 for p in pubs.values()
+    ):
         time.sleep(0.05)
     time.sleep(0.2)
     n = 0
@@ -52,7 +67,9 @@ def play(bag: Path, rate: float = 1.0, loop: bool = False, start_offset: float =
             with open(bag, "rb") as f:
                 reader = make_reader(f)
                 t0_bag, t0_wall, t_sim = None, None, None
-                for _, channel, message in reader.iter_messages(topics=list(pubs), log_time_order=True):
+                for _, channel, message in reader.iter_messages(
+                    topics=list(pubs), log_time_order=True
+                ):
                     if stop is not None and stop.is_set():
                         return n
                     if message.publish_time != message.log_time:
@@ -72,8 +89,11 @@ def play(bag: Path, rate: float = 1.0, loop: bool = False, start_offset: float =
                     pubs[channel.topic].publish(bytes(message.data))
                     n += 1
                     if progress and n % 500 == 0:
-                        print(f"\rplay: {n} messages, {(t_sim - t0_bag) / 1e9:.1f} s into the bag", end="",
-                              flush=True)
+                        print(
+                            f"\rplay: {n} messages, {(t_sim - t0_bag) / 1e9:.1f} s into the bag",
+                            end="",
+                            flush=True,
+                        )
             if not loop:
                 break
         # reliable topics: the last messages are delivered only while their writer lives

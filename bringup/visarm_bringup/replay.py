@@ -10,6 +10,7 @@ contact metrics as ``visarm run`` plus plots. The scenario and the node
 parameters come from the bag's ``scenario.yaml`` / ``params.yaml``
 attachments (the recorder stores them; ``--scenario`` and ``--set`` override).
 """
+
 from __future__ import annotations
 
 import json
@@ -71,20 +72,29 @@ def image_array(msg) -> np.ndarray:
     ch = {"rgb8": 3, "bgr8": 3, "mono8": 1}.get(msg.encoding)
     if ch is None:
         raise ValueError(f"unsupported image encoding '{msg.encoding}'")
-    a = np.asarray(msg.data, np.uint8).reshape(msg.height, msg.step)[:, : msg.width * ch].reshape(msg.height, msg.width, ch)
+    a = (
+        np.asarray(msg.data, np.uint8)
+        .reshape(msg.height, msg.step)[:, : msg.width * ch]
+        .reshape(msg.height, msg.width, ch)
+    )
     return a[:, :, ::-1] if msg.encoding == "bgr8" else (np.repeat(a, 3, 2) if ch == 1 else a)
 
 
 #: the nodes whose parameters replay applies, and the ones each takes
-REPLAY_PARAMS = {"state_estimator": PIPELINE_DEFAULTS, "contact_detector": CONTACT_DEFAULTS,
-                 "marker_tracker": TRACKER_DEFAULTS}
+REPLAY_PARAMS = {
+    "state_estimator": PIPELINE_DEFAULTS,
+    "contact_detector": CONTACT_DEFAULTS,
+    "marker_tracker": TRACKER_DEFAULTS,
+}
 
 
 #: what a parameter missing from a bag's params.yaml meant when the bag was recorded (the parameter
 #: came later, and its old behaviour is not the new default)
-LEGACY = {"marker_tracker": {"corner_refinement": "subpix"},
-          "state_estimator": {"marker_std_mm": 0.0, "marker_std_deg": 0.0},
-          "contact_detector": {"sheer_floor_deg": 0.5, "reacquire_s": 0.0, "max_gap_s": float("inf")}}
+LEGACY = {
+    "marker_tracker": {"corner_refinement": "subpix"},
+    "state_estimator": {"marker_std_mm": 0.0, "marker_std_deg": 0.0},
+    "contact_detector": {"sheer_floor_deg": 0.5, "reacquire_s": 0.0, "max_gap_s": float("inf")},
+}
 
 
 def params_of(bag: Path, overrides: dict | None = None) -> dict:
@@ -93,11 +103,25 @@ def params_of(bag: Path, overrides: dict | None = None) -> dict:
     or ``node.name``). Raises BagError naming an unknown parameter."""
     data = bag_attachment(bag, "params.yaml")
     try:
-        base = parse_params(data, f"{bag} (params.yaml)") if data is not None else load_params(None)
+        base = (
+            parse_params(data, f"{bag} (params.yaml)") if data is not None else load_params(None)
+        )
     except ParamsError as e:
         raise BagError(str(e)) from None
-    out = {node: {**d, **({k: v for k, v in LEGACY.get(node, {}).items() if data is not None and node in base}),
-                  **{k: v for k, v in base.get(node, {}).items() if k in d}} for node, d in REPLAY_PARAMS.items()}
+    out = {
+        node: {
+            **d,
+            **(
+                {
+                    k: v
+                    for k, v in LEGACY.get(node, {}).items()
+                    if data is not None and node in base
+                }
+            ),
+            **{k: v for k, v in base.get(node, {}).items() if k in d},
+        }
+        for node, d in REPLAY_PARAMS.items()
+    }
     for name, value in (overrides or {}).items():
         node, _, key = name.rpartition(".")
         owners = [n for n, d in REPLAY_PARAMS.items() if key in d and node in ("", n)]
@@ -109,7 +133,8 @@ def params_of(bag: Path, overrides: dict | None = None) -> dict:
 
 
 def _coerce(name: str, value, default):
-    """``value`` (a command-line string or a typed value) as the type of the parameter's default."""
+    """``value`` (a command-line string or a typed value) as the type of the parameter's
+    default."""
     if not isinstance(value, str) or isinstance(default, str):
         return value
     try:
@@ -119,11 +144,14 @@ def _coerce(name: str, value, default):
             return value.lower() in ("true", "1")
         return type(default)(float(value)) if isinstance(default, (int, float)) else value
     except ValueError:
-        raise BagError(f"parameter '{name}': '{value}' is not a {type(default).__name__}") from None
+        raise BagError(
+            f"parameter '{name}': '{value}' is not a {type(default).__name__}"
+        ) from None
 
 
-def replay(bag: Path, scenario_path: str | None = None, overrides: dict | None = None,
-           progress=True) -> tuple[dict, dict]:
+def replay(
+    bag: Path, scenario_path: str | None = None, overrides: dict | None = None, progress=True
+) -> tuple[dict, dict]:
     """Run tracker + estimator + contact detector over a bag; returns ``(metrics, series)``.
 
     ``overrides``: parameter values over the live run's (see :func:`params_of`).
@@ -139,18 +167,25 @@ def replay(bag: Path, scenario_path: str | None = None, overrides: dict | None =
                 img_topics[t] = n
     if not img_topics:
         raise BagError(f"{bag}: no camera images recorded (record with `visarm run --record`)")
-    info_topics = {topics.camera_info_topic(n): n for n in cams if topics.camera_info_topic(n) in have}
+    info_topics = {
+        topics.camera_info_topic(n): n for n in cams if topics.camera_info_topic(n) in have
+    }
     sizes = {m["id"]: m["size_m"] for m in s["markers"]}
     trackers: dict[str, MarkerTracker] = {}
     try:
         pipe = pipeline_from_params(s, prm["state_estimator"])
-        monitor = ContactMonitor(len(get_robot(s["robot"]).joint_names), s["home_hold_s"], prm["contact_detector"])
+        monitor = ContactMonitor(
+            len(get_robot(s["robot"]).joint_names), s["home_hold_s"], prm["contact_detector"]
+        )
     except ValueError as e:
         raise BagError(f"parameter {e}") from None
     infos, gt, est, seen, cpu, refs, true_events, live_det = {}, {}, {}, {}, [], [], [], []
     frames = 0
-    wanted = list(img_topics) + list(info_topics) + [topics.GT_JOINTS, topics.REFERENCE, topics.GT_EVENTS,
-                                                      topics.CONTACT_EVENTS]
+    wanted = (
+        list(img_topics)
+        + list(info_topics)
+        + [topics.GT_JOINTS, topics.REFERENCE, topics.GT_EVENTS, topics.CONTACT_EVENTS]
+    )
     t_start = time.monotonic()
     last_print = 0.0
     pending: dict[tuple, dict] = {}
@@ -183,8 +218,13 @@ def replay(bag: Path, scenario_path: str | None = None, overrides: dict | None =
             gt.setdefault(_key(m.msg.header.stamp), np.asarray(m.msg.position)[order])
         elif m.topic == topics.REFERENCE:
             order = [list(m.msg.name).index(j) for j in pipe.spec.joint_names]
-            refs.append((_t(_key(m.msg.header.stamp)), np.asarray(m.msg.position)[order],
-                         m.msg.header.frame_id == "exploring"))
+            refs.append(
+                (
+                    _t(_key(m.msg.header.stamp)),
+                    np.asarray(m.msg.position)[order],
+                    m.msg.header.frame_id == "exploring",
+                )
+            )
         elif m.topic == topics.GT_EVENTS:
             true_events.append(json.loads(m.msg.data))
         elif m.topic == topics.CONTACT_EVENTS:
@@ -198,9 +238,13 @@ def replay(bag: Path, scenario_path: str | None = None, overrides: dict | None =
         for cam, k, img_msg, info in todo:
             K = np.asarray(info.k, float).reshape(3, 3)
             if cam not in trackers:
-                trackers[cam] = MarkerTracker(s["marker_dictionary"], sizes, K,
-                                              corner_offset_px=float(prm["marker_tracker"]["corner_offset_px"]),
-                                              corner_refinement=str(prm["marker_tracker"]["corner_refinement"]))
+                trackers[cam] = MarkerTracker(
+                    s["marker_dictionary"],
+                    sizes,
+                    K,
+                    corner_offset_px=float(prm["marker_tracker"]["corner_offset_px"]),
+                    corner_refinement=str(prm["marker_tracker"]["corner_refinement"]),
+                )
             t0 = time.perf_counter()
             try:
                 det = trackers[cam].detect(image_array(img_msg))
@@ -209,42 +253,69 @@ def replay(bag: Path, scenario_path: str | None = None, overrides: dict | None =
                 continue
             cpu_track = 1000 * (time.perf_counter() - t0)
             flush((k[0], k[1] - 1) if k[1] else (k[0] - 1, 999_999_999))
-            pending.setdefault(k, {})[cam] = View(K, {i: d.corners for i, d in det.items()},
-                                                  {i: d.T_cam_marker for i, d in det.items() if not d.ambiguous})
+            pending.setdefault(k, {})[cam] = View(
+                K,
+                {i: d.corners for i, d in det.items()},
+                {i: d.T_cam_marker for i, d in det.items() if not d.ambiguous},
+            )
             frames += 1
             if progress and time.monotonic() - last_print > 1.0:
                 last_print = time.monotonic()
-                print(f"\rreplay: {frames} images, sim time {_t(k):.2f} / {s['duration_s']:.2f} s "
-                      f"({100 * _t(k) / s['duration_s']:.0f}%), tracker {cpu_track:.1f} ms", end="", file=sys.stderr,
-                      flush=True)
+                print(
+                    f"\rreplay: {frames} images, sim time {_t(k):.2f} / {s['duration_s']:.2f} s "
+                    f"({100 * _t(k) / s['duration_s']:.0f}%), tracker {cpu_track:.1f} ms",
+                    end="",
+                    file=sys.stderr,
+                    flush=True,
+                )
         todo.clear()
     flush((2**31, 0))
     if progress:
-        print(f"\rreplay: {frames} images in {time.monotonic() - t_start:.1f} s" + " " * 30, file=sys.stderr)
+        print(
+            f"\rreplay: {frames} images in {time.monotonic() - t_start:.1f} s" + " " * 30,
+            file=sys.stderr,
+        )
     for line in pipe.pop_log():
         print(f"replay: {line}", file=sys.stderr)
     contact = run_contacts(monitor, est, refs, seen)
     keys = sorted(k for k in est if k in gt)
-    e = estimation_metrics({k: (q, None) for k, q in est.items()}, {k: None for (_, k) in infos}, gt)
+    e = estimation_metrics(
+        {k: (q, None) for k, q in est.items()}, {k: None for (_, k) in infos}, gt
+    )
     e["estimator_cpu_ms"] = {}
-    metrics = {"scenario": s["name"], "bag": str(bag), "method": prm["state_estimator"]["method"],
-               "parameters": prm, "estimation": e}
+    metrics = {
+        "scenario": s["name"],
+        "bag": str(bag),
+        "method": prm["state_estimator"]["method"],
+        "parameters": prm,
+        "estimation": e,
+    }
     if cpu:
-        e["estimator_cpu_ms"] = {"p50": round(float(np.median(cpu)), 2), "p95": round(float(np.percentile(cpu, 95)), 2)}
+        e["estimator_cpu_ms"] = {
+            "p50": round(float(np.median(cpu)), 2),
+            "p95": round(float(np.percentile(cpu, 95)), 2),
+        }
     if refs:
         metrics["contacts"] = contact_metrics(true_events, contact["detections"])
-        metrics["contacts"]["live_detections_s"] = contact_metrics(true_events, live_det)["detections_s"]
+        metrics["contacts"]["live_detections_s"] = contact_metrics(true_events, live_det)[
+            "detections_s"
+        ]
     metrics["bag_damage"] = str(damage) if damage else None
-    series = {"t": np.array([_t(k) for k in keys]), "est": np.array([est[k] for k in keys]),
-              "true": np.array([gt[k] for k in keys]), "names": pipe.spec.joint_names, "contact": contact,
-              "true_events": sorted(ev["t"] for ev in true_events if ev.get("kind") in TRUE_EVENT_KINDS)}
+    series = {
+        "t": np.array([_t(k) for k in keys]),
+        "est": np.array([est[k] for k in keys]),
+        "true": np.array([gt[k] for k in keys]),
+        "names": pipe.spec.joint_names,
+        "contact": contact,
+        "true_events": sorted(ev["t"] for ev in true_events if ev.get("kind") in TRUE_EVENT_KINDS),
+    }
     return metrics, series
 
 
 def contacts_from_bag(bag: Path, overrides: dict | None = None) -> tuple[dict, dict]:
     """The contact detector alone on a bag's *recorded* estimates and reference (no images needed):
-    ``(contact metrics, series)``; ``overrides`` as in :func:`params_of`. Seconds per minute of bag,
-    so detector settings can be compared side by side on the same estimates."""
+    ``(contact metrics, series)``; ``overrides`` as in :func:`params_of`. Seconds per minute of
+    bag, so detector settings can be compared side by side on the same estimates."""
     s = scenario_of(bag, None)
     prm = params_of(bag, overrides)
     names = list(get_robot(s["robot"]).joint_names)
@@ -272,9 +343,9 @@ def contacts_from_bag(bag: Path, overrides: dict | None = None) -> tuple[dict, d
 
 
 def run_contacts(monitor: ContactMonitor, est: dict, refs: list, seen: dict | None = None) -> dict:
-    """The contact chain over the estimates in time order, each seeing the references up to its stamp
-    (what the lockstep node sees); residual series, thresholds and detection times. ``seen``: the
-    estimates' observability flags by stamp (missing: all observable)."""
+    """The contact chain over the estimates in time order, each seeing the references up to its
+    stamp (what the lockstep node sees); residual series, thresholds and detection times.
+    ``seen``: the estimates' observability flags by stamp (missing: all observable)."""
     seen = seen or {}
     refs = sorted(refs, key=lambda r: r[0])
     i, t_s, r_s, detections, th = 0, [], [], [], None
@@ -342,7 +413,9 @@ def plot(series: dict, out_dir: Path) -> list[Path]:
         for k, t in enumerate(d["t"] for d in c["detections"] if not d["extends"]):
             ax.axvline(t, color="r", ls="--", lw=1.5, label="detection" if k == 0 else None)
         ax.set_xlabel("sim time [s]")
-        ax.set_ylabel("|residual| / threshold" if c["threshold"] is not None else "|residual| [rad/s]")
+        ax.set_ylabel(
+            "|residual| / threshold" if c["threshold"] is not None else "|residual| [rad/s]"
+        )
         ax.legend(ncol=5, fontsize=7)
         fig.tight_layout()
         paths.append(out_dir / "contact.png")

@@ -10,6 +10,7 @@
 * a child that exits unexpectedly is named with its exit code and the rest
   are stopped (SIGINT, then SIGTERM, then SIGKILL).
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -73,7 +74,9 @@ def ros_environment(base: dict | None = None) -> tuple[dict, DomainLock | None]:
     if "FASTRTPS_DEFAULT_PROFILES_FILE" not in env and "FASTDDS_DEFAULT_PROFILES_FILE" not in env:
         from visarm_core.paths import config_dir
 
-        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(config_dir() / "fastdds.xml")  # 1 MB images over SHM
+        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(
+            config_dir() / "fastdds.xml"
+        )  # 1 MB images over SHM
     env["PYTHONUNBUFFERED"] = "1"
     env.setdefault("RCUTILS_CONSOLE_OUTPUT_FORMAT", "[{severity}] {message}")
     return env, lock
@@ -107,8 +110,16 @@ class Supervisor:
     def start(self, name: str, cmd: list[str]) -> Child:
         """Start one child; its output is printed as ``[name] line``."""
         c = Child(name, cmd)
-        c.proc = subprocess.Popen(cmd, env=self.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                  stdin=subprocess.DEVNULL, preexec_fn=_child_setup, text=True, bufsize=1)
+        c.proc = subprocess.Popen(
+            cmd,
+            env=self.env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            preexec_fn=_child_setup,
+            text=True,
+            bufsize=1,
+        )
         c.thread = threading.Thread(target=self._pump, args=(c,), daemon=True)
         c.thread.start()
         self.children.append(c)
@@ -122,8 +133,18 @@ class Supervisor:
                 if self._log_file:
                     self._log_file.write(f"[{c.name}] {line}\n")
                     self._log_file.flush()
-                if not self.quiet or any(w in line for w in ("[WARN]", "[ERROR]", "[FATAL]", "error:", "Traceback",
-                                                             "progress:", "scenario done")):
+                if not self.quiet or any(
+                    w in line
+                    for w in (
+                        "[WARN]",
+                        "[ERROR]",
+                        "[FATAL]",
+                        "error:",
+                        "Traceback",
+                        "progress:",
+                        "scenario done",
+                    )
+                ):
                     print(f"[{c.name:<{max(width, 12)}}] {line}", file=self.out, flush=True)
 
     def poll(self) -> Child | None:
@@ -133,7 +154,9 @@ class Supervisor:
                 return c
         return None
 
-    def wait_for_exit(self, name: str, timeout: float | None = None, stop: threading.Event | None = None) -> int | None:
+    def wait_for_exit(
+        self, name: str, timeout: float | None = None, stop: threading.Event | None = None
+    ) -> int | None:
         """Watch until ``name`` exits (returns its code) or another child dies (returns None)."""
         t_end = None if timeout is None else time.monotonic() + timeout
         target = next(c for c in self.children if c.name == name)
@@ -144,7 +167,9 @@ class Supervisor:
                 if c is not target and c.proc.poll() is not None:
                     self.failed.append((c.name, c.proc.returncode))
                     return None
-            if (t_end is not None and time.monotonic() > t_end) or (stop is not None and stop.is_set()):
+            if (t_end is not None and time.monotonic() > t_end) or (
+                stop is not None and stop.is_set()
+            ):
                 return None
             time.sleep(0.05)
 
@@ -158,13 +183,18 @@ class Supervisor:
             stop.wait(0.1)
         return None
 
-    def stop_all(self, grace_s: float = 5.0, last: tuple[str, ...] = ("recorder",)) -> dict[str, int]:
+    def stop_all(
+        self, grace_s: float = 5.0, last: tuple[str, ...] = ("recorder",)
+    ) -> dict[str, int]:
         """SIGINT every running child, then SIGTERM, then SIGKILL; return exit codes.
 
         The children named in ``last`` (the recorder) are stopped only once the others have
         exited, so the messages those publish on their way out are still recorded.
         """
-        for group in ([c for c in self.children if c.name not in last], [c for c in self.children if c.name in last]):
+        for group in (
+            [c for c in self.children if c.name not in last],
+            [c for c in self.children if c.name in last],
+        ):
             self._stop(group, grace_s)
         for c in self.children:
             if c.thread:
@@ -179,7 +209,9 @@ class Supervisor:
             alive = [c for c in children if c.proc.poll() is None]
             if not alive:
                 break
-            if sig == signal.SIGKILL:  # first the stacks of whatever blocks it (faulthandler, no GIL needed)
+            if (
+                sig == signal.SIGKILL
+            ):  # first the stacks of whatever blocks it (faulthandler, no GIL needed)
                 for c in alive:
                     try:
                         os.kill(c.proc.pid, signal.SIGUSR1)
@@ -197,4 +229,7 @@ class Supervisor:
             if sig != signal.SIGINT:
                 for c in alive:
                     if c.proc.poll() is not None:
-                        print(f"[supervisor] {c.name} did not stop on SIGINT; sent {sig.name}", file=self.out)
+                        print(
+                            f"[supervisor] {c.name} did not stop on SIGINT; sent {sig.name}",
+                            file=self.out,
+                        )

@@ -7,6 +7,7 @@ estimation pipeline — exactly what sim_hardware, camera_sim, marker_tracker
 and state_estimator do in lockstep, without DDS. The caller sees only the
 estimates (the encoderless rule); ground truth is exposed for metrics.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -38,10 +39,17 @@ class VisionLoop:
         self.world = World(s, markers=True, renderer=RENDERER)
         self.cam = PinholeCamera.from_scenario(s["cameras"][0])
         self.K = self.cam.K_rendered(self.world.renderer_name)
-        self.tracker = MarkerTracker(s["marker_dictionary"], {m["id"]: m["size_m"] for m in s["markers"]}, self.K)
-        self.pipe = FramePipeline(s, "reprojection", calibration_frames=CALIB_FRAMES, refine_frames=REFINE_FRAMES,
-                                  marker_std=marker_std_of(PIPELINE_DEFAULTS),
-                                  **OURS_KW)
+        self.tracker = MarkerTracker(
+            s["marker_dictionary"], {m["id"]: m["size_m"] for m in s["markers"]}, self.K
+        )
+        self.pipe = FramePipeline(
+            s,
+            "reprojection",
+            calibration_frames=CALIB_FRAMES,
+            refine_frames=REFINE_FRAMES,
+            marker_std=marker_std_of(PIPELINE_DEFAULTS),
+            **OURS_KW,
+        )
         self.rng = np.random.default_rng(seed)
         self.k, self.last_frame = 0, -1
         self.rate = float(s["cameras"][0]["rate_hz"])
@@ -57,7 +65,8 @@ class VisionLoop:
         return self.arm.state()[0]
 
     def sense(self) -> Estimate | None:
-        """The estimate of the frame due now (None when no frame is due or nothing was estimated)."""
+        """The estimate of the frame due now (None when no frame is due or nothing was
+        estimated)."""
         fi = int(np.floor(self.t * self.rate + 1e-6))
         if fi <= self.last_frame:
             return None
@@ -66,9 +75,13 @@ class VisionLoop:
         img = self.world.render(self.cam)
         noise = self.s["cameras"][0]["pixel_noise_std"]
         if noise > 0:
-            img = np.clip(img + noise * self.rng.standard_normal(img.shape, dtype=np.float32), 0, 255).astype(np.uint8)
+            img = np.clip(
+                img + noise * self.rng.standard_normal(img.shape, dtype=np.float32), 0, 255
+            ).astype(np.uint8)
         det = self.tracker.detect(img)
-        return self.pipe.add_frame(self.t, {"cam0": View(self.K, {i: d.corners for i, d in det.items()})})
+        return self.pipe.add_frame(
+            self.t, {"cam0": View(self.K, {i: d.corners for i, d in det.items()})}
+        )
 
     def act(self, q_cmd: np.ndarray) -> None:
         """Send a position command [rad] and advance the physics one control period."""

@@ -1,5 +1,6 @@
 """Helpers for integration tests: bring up real node processes on a private
 ROS domain and own a test node in this process to talk to them over DDS."""
+
 from __future__ import annotations
 
 import os
@@ -15,14 +16,20 @@ from visarm_bringup.supervisor import Supervisor, ros_environment
 from visarm_core.scenario import dump_scenario, validate_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
-MODULES = {"sim_hardware": "visarm_sim_hardware", "camera_sim": "visarm_camera_sim",
-           "controller": "visarm_controller", "recorder": "visarm_recorder"}
+MODULES = {
+    "sim_hardware": "visarm_sim_hardware",
+    "camera_sim": "visarm_camera_sim",
+    "controller": "visarm_controller",
+    "recorder": "visarm_recorder",
+}
 
 
 class Graph:
     """A set of node processes plus a test node, on one private domain."""
 
-    def __init__(self, tmp: Path, scenario: dict, nodes: dict[str, dict], test_node: str = "visarm_test"):
+    def __init__(
+        self, tmp: Path, scenario: dict, nodes: dict[str, dict], test_node: str = "visarm_test"
+    ):
         self.tmp = Path(tmp)
         self.scenario = validate_scenario(scenario)
         self.scen_file = self.tmp / "scenario.yaml"
@@ -36,8 +43,14 @@ class Graph:
             params[name] = p
         self.params_file = self.tmp / "params.yaml"
         write_params(params, self.params_file)
-        self.env, self.lock = ros_environment({k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"})
-        for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION", "FASTRTPS_DEFAULT_PROFILES_FILE"):
+        self.env, self.lock = ros_environment(
+            {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
+        )
+        for k in (
+            "ROS_AUTOMATIC_DISCOVERY_RANGE",
+            "RMW_IMPLEMENTATION",
+            "FASTRTPS_DEFAULT_PROFILES_FILE",
+        ):
             os.environ[k] = self.env[k]
         self.domain = int(self.env["ROS_DOMAIN_ID"])
         self.ctx = rclpy.Context()
@@ -50,18 +63,33 @@ class Graph:
 
     def start(self) -> None:
         for name in self.names:
-            self.sup.start(name, [sys.executable, "-m", MODULES[name], "--ros-args", "-r", f"__node:={name}",
-                                  "--params-file", str(self.params_file)])
+            self.sup.start(
+                name,
+                [
+                    sys.executable,
+                    "-m",
+                    MODULES[name],
+                    "--ros-args",
+                    "-r",
+                    f"__node:={name}",
+                    "--params-file",
+                    str(self.params_file),
+                ],
+            )
 
     def spin_until(self, pred, timeout: float, what: str = "condition") -> None:
         """Spin the test node until ``pred()`` or fail after ``timeout`` wall seconds."""
         t_end = time.monotonic() + timeout
         while not pred():
             if time.monotonic() > t_end:
-                raise AssertionError(f"timed out after {timeout} s waiting for {what}; logs:\n{self.logs()[-3000:]}")
+                raise AssertionError(
+                    f"timed out after {timeout} s waiting for {what}; logs:\n{self.logs()[-3000:]}"
+                )
             dead = self.sup.poll()
             if dead is not None and dead.proc.returncode != 0:
-                raise AssertionError(f"node {dead.name} died with {dead.proc.returncode}:\n{self.logs()[-3000:]}")
+                raise AssertionError(
+                    f"node {dead.name} died with {dead.proc.returncode}:\n{self.logs()[-3000:]}"
+                )
             self.executor.spin_once(timeout_sec=0.02)
 
     def logs(self) -> str:
@@ -69,15 +97,18 @@ class Graph:
         return p.read_text() if p.exists() else ""
 
     def stop(self) -> dict[str, int]:
-        """Stop every node; exit codes. A node ended by its teardown watchdog (-SIGALRM: it had finished
-        and only the middleware's teardown hung, see visarm_ros.node_main) counts as clean, with a warning."""
+        """Stop every node; exit codes. A node ended by its teardown watchdog (-SIGALRM: it had
+        finished and only the middleware's teardown hung, see visarm_ros.node_main) counts as
+        clean, with a warning."""
         import signal
         import warnings
 
         codes = self.sup.stop_all()
         for n, c in codes.items():
             if c == -signal.SIGALRM:
-                warnings.warn(f"{n}: DDS teardown hung; ended by its watchdog after its work was done")
+                warnings.warn(
+                    f"{n}: DDS teardown hung; ended by its watchdog after its work was done"
+                )
                 codes[n] = 0
         self.executor.shutdown()
         self.node.destroy_node()
@@ -91,5 +122,11 @@ def visarm(*args, env=None, timeout=600):
     """Run the visarm CLI as a subprocess; returns CompletedProcess (text)."""
     import subprocess
 
-    return subprocess.run([sys.executable, "-m", "visarm_bringup", *map(str, args)], capture_output=True,
-                          text=True, timeout=timeout, env=env, cwd=ROOT)
+    return subprocess.run(
+        [sys.executable, "-m", "visarm_bringup", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=env,
+        cwd=ROOT,
+    )

@@ -1,5 +1,6 @@
 """Any arm, any view: a full graph run on the Panda (robot file + advisor layout) and the iiwa
 from a camera placed where the old single-view layout saw nothing at home."""
+
 import json
 
 import pytest
@@ -24,12 +25,15 @@ def test_panda_full_graph_estimates_and_controls(tmp_path):
     assert m["robot"] == "panda"
     assert e["frames_with_estimate"] >= 0.9 * e["frames"], e
     assert max(e["joint_rmse_deg"]) < 1.5, e["joint_rmse_deg"]
-    assert max(m["tracking"]["joint_rmse_deg"]) < 3.0, m["tracking"]  # kinematic control on the estimates
+    assert max(m["tracking"]["joint_rmse_deg"]) < 3.0, m[
+        "tracking"
+    ]  # kinematic control on the estimates
     assert "WARNING" not in r.stdout
 
 
 def test_camera_behind_the_arm(tmp_path):
-    """Behind and to the other side of the arm: the single-view layout saw 0 plates at home here."""
+    """Behind and to the other side of the arm: the single-view layout saw 0 plates at home
+    here."""
     s = yaml.safe_load((SCEN / "default.yaml").read_text())
     s["cameras"][0].update(position=[-1.4, -0.9, 1.4], look_at=[0.25, 0.0, 0.6])
     p = tmp_path / "behind.yaml"
@@ -48,7 +52,11 @@ def test_blind_camera_is_reported_once_and_in_the_summary(tmp_path):
     p = tmp_path / "blind.yaml"
     p.write_text(yaml.safe_dump(s))
     r = visarm("check", p)
-    assert r.returncode == 0 and "cannot calibrate" in r.stdout and "visarm markers suggest" in r.stdout, r.stdout
+    assert (
+        r.returncode == 0
+        and "cannot calibrate" in r.stdout
+        and "visarm markers suggest" in r.stdout
+    ), r.stdout
     m, r = _run(tmp_path, p, 2)
     assert r.stderr.count("cannot calibrate") == 1, r.stderr  # predicted once before the run
     assert "no estimate at all" in r.stdout, r.stdout

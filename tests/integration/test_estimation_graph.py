@@ -4,6 +4,7 @@ Runs ``visarm run`` on the shipped ``kinematic_dropout`` scenario (joint-space
 kinematic control on estimates, images stop from 3.0 to 3.5 s) and checks
 the recording.
 """
+
 import json
 
 import numpy as np
@@ -20,17 +21,31 @@ pytestmark = pytest.mark.integration
 def _series(bag, topic):
     out = {}
     for m in read_bag(bag, [topic]):
-        out.setdefault(m.msg.header.stamp.sec + m.msg.header.stamp.nanosec * 1e-9, np.array(m.msg.position))
+        out.setdefault(
+            m.msg.header.stamp.sec + m.msg.header.stamp.nanosec * 1e-9, np.array(m.msg.position)
+        )
     return dict(sorted(out.items()))
 
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("est")
-    r = visarm("run", ROOT / "config/scenarios/kinematic_dropout.yaml", "--record", tmp / "k.mcap",
-               "--metrics", tmp / "k.json", "--quiet", timeout=600)
+    r = visarm(
+        "run",
+        ROOT / "config/scenarios/kinematic_dropout.yaml",
+        "--record",
+        tmp / "k.mcap",
+        "--metrics",
+        tmp / "k.json",
+        "--quiet",
+        timeout=600,
+    )
     assert r.returncode == 0, r.stdout + r.stderr
-    return {"bag": tmp / "k.mcap", "metrics": json.loads((tmp / "k.json").read_text()), "out": r.stdout}
+    return {
+        "bag": tmp / "k.mcap",
+        "metrics": json.loads((tmp / "k.json").read_text()),
+        "out": r.stdout,
+    }
 
 
 def test_estimates_within_2_deg(run):
@@ -42,8 +57,10 @@ def test_estimates_within_2_deg(run):
 
 def test_estimates_never_nan_and_stamped_with_image_time(run):
     est = _series(run["bag"], topics.ESTIMATE)
-    infos = {m.msg.header.stamp.sec + m.msg.header.stamp.nanosec * 1e-9
-             for m in read_bag(run["bag"], [topics.camera_info_topic("cam0")])}
+    infos = {
+        m.msg.header.stamp.sec + m.msg.header.stamp.nanosec * 1e-9
+        for m in read_bag(run["bag"], [topics.camera_info_topic("cam0")])
+    }
     assert est and all(np.all(np.isfinite(q)) for q in est.values())
     assert set(est) <= infos
 
@@ -54,7 +71,9 @@ def test_dropout_stops_estimates_and_controller_holds_then_resumes(run):
     assert [t for t in est if 3.5 <= t < 3.7]  # estimates resume by themselves
     cmd = _series(run["bag"], topics.JOINT_COMMANDS)
     held = np.array([q for t, q in cmd.items() if 3.1 <= t < 3.49])
-    assert len(held) > 30 and np.all(held == held[0])  # hold at the last good estimate, no extrapolation
+    assert len(held) > 30 and np.all(
+        held == held[0]
+    )  # hold at the last good estimate, no extrapolation
     moving = np.array([q for t, q in cmd.items() if 3.6 <= t < 3.9])
     assert np.max(np.abs(moving - moving[0])) > 1e-3  # tracking again
 

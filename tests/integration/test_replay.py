@@ -1,4 +1,5 @@
 """Offline replay of the shipped sample bag, and bad bags."""
+
 import json
 
 import pytest
@@ -10,7 +11,15 @@ SAMPLE = ROOT / "bags" / "sample.mcap"
 
 
 def test_replay_reproduces_the_live_run(tmp_path):
-    r = visarm("replay", SAMPLE, "--metrics", tmp_path / "m.json", "--plots", tmp_path / "plots", timeout=300)
+    r = visarm(
+        "replay",
+        SAMPLE,
+        "--metrics",
+        tmp_path / "m.json",
+        "--plots",
+        tmp_path / "plots",
+        timeout=300,
+    )
     assert r.returncode == 0, r.stdout + r.stderr
     live_all = json.loads((ROOT / "bags" / "sample_metrics.json").read_text())
     off_all = json.loads((tmp_path / "m.json").read_text())
@@ -22,21 +31,36 @@ def test_replay_reproduces_the_live_run(tmp_path):
     assert off_all["contacts"]["events_s"] == live_all["contacts"]["events_s"] == [3.5]
     assert off_all["contacts"]["detections_s"] == live_all["contacts"]["detections_s"]
     assert off_all["contacts"]["detected"] == 1
-    assert off_all["parameters"]["state_estimator"]["method"] == "reprojection"  # the live run's, from the bag
+    assert (
+        off_all["parameters"]["state_estimator"]["method"] == "reprojection"
+    )  # the live run's, from the bag
     for name in ("joints", "error", "contact"):
         assert (tmp_path / "plots" / f"{name}.png").stat().st_size > 1000
 
 
 def test_replay_parameter_overrides(tmp_path):
-    r = visarm("replay", SAMPLE, "--set", "k_contact=1e6", "--set", "state_estimator.huber_px=3",
-               "--metrics", tmp_path / "m.json", timeout=300)
+    r = visarm(
+        "replay",
+        SAMPLE,
+        "--set",
+        "k_contact=1e6",
+        "--set",
+        "state_estimator.huber_px=3",
+        "--metrics",
+        tmp_path / "m.json",
+        timeout=300,
+    )
     assert r.returncode == 0, r.stdout + r.stderr
     m = json.loads((tmp_path / "m.json").read_text())
     assert m["parameters"]["contact_detector"]["k_contact"] == 1e6
     assert m["parameters"]["state_estimator"]["huber_px"] == 3
     assert m["contacts"]["detections_s"] == []  # thresholds out of reach: nothing detected
     r = visarm("replay", SAMPLE, "--set", "no_such_param=1", timeout=120)
-    assert r.returncode == 2 and "unknown parameter 'no_such_param'" in r.stderr and "Traceback" not in r.stderr
+    assert (
+        r.returncode == 2
+        and "unknown parameter 'no_such_param'" in r.stderr
+        and "Traceback" not in r.stderr
+    )
 
 
 @pytest.mark.parametrize("kind", ["missing", "not_mcap", "truncated", "no_images"])

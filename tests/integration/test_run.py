@@ -1,4 +1,5 @@
 """`visarm run` / `visarm up` end to end: real processes, real DDS, real files."""
+
 import os
 import re
 import signal
@@ -20,13 +21,21 @@ from .graph import ROOT, visarm
 pytestmark = pytest.mark.integration
 SCEN = ROOT / "config" / "scenarios"
 ALLOWED_GT_SUBSCRIBERS = {"camera_sim", "recorder", "visarm_test"}  # never a pipeline node
-PIPELINE = ("marker_tracker", "state_estimator", "contact_detector", "constraint_explorer", "controller")
+PIPELINE = (
+    "marker_tracker",
+    "state_estimator",
+    "contact_detector",
+    "constraint_explorer",
+    "controller",
+)
 
 
 def _gt(bag):
     rows = {}
     for m in read_bag(bag, [topics.GT_JOINTS]):
-        rows.setdefault((m.msg.header.stamp.sec, m.msg.header.stamp.nanosec), np.array(m.msg.position))
+        rows.setdefault(
+            (m.msg.header.stamp.sec, m.msg.header.stamp.nanosec), np.array(m.msg.position)
+        )
     return np.array([rows[k] for k in sorted(rows)])
 
 
@@ -35,11 +44,31 @@ def two_runs(tmp_path_factory):
     """The push scenario twice with the same seed; the graph is inspected during the first."""
     tmp = tmp_path_factory.mktemp("runs")
     lock = DomainLock()
-    env = {**os.environ, "ROS_DOMAIN_ID": str(lock.domain_id), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
-    cmd = [sys.executable, "-m", "visarm_bringup", "run", str(SCEN / "push.yaml"), "--duration", "4",
-           "--seed", "5", "--quiet"]
-    p1 = subprocess.Popen(cmd + ["--record", str(tmp / "a.mcap"), "--metrics", str(tmp / "a.json")], env=env,
-                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=ROOT)
+    env = {
+        **os.environ,
+        "ROS_DOMAIN_ID": str(lock.domain_id),
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+    }
+    cmd = [
+        sys.executable,
+        "-m",
+        "visarm_bringup",
+        "run",
+        str(SCEN / "push.yaml"),
+        "--duration",
+        "4",
+        "--seed",
+        "5",
+        "--quiet",
+    ]
+    p1 = subprocess.Popen(
+        cmd + ["--record", str(tmp / "a.mcap"), "--metrics", str(tmp / "a.json")],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        cwd=ROOT,
+    )
     graph = {}
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=lock.domain_id)
@@ -49,11 +78,16 @@ def two_runs(tmp_path_factory):
         while time.monotonic() < t_end and p1.poll() is None:
             names = {i.node_name for i in node.get_subscriptions_info_by_topic(topics.GT_JOINTS)}
             nodes = set(node.get_node_names())
-            if {"camera_sim", "recorder", "sim_hardware", *PIPELINE} <= nodes and {"camera_sim", "recorder"} <= names:
+            if {"camera_sim", "recorder", "sim_hardware", *PIPELINE} <= nodes and {
+                "camera_sim",
+                "recorder",
+            } <= names:
                 for t in (topics.GT_JOINTS, topics.GT_BASE, topics.GT_EVENTS):
                     graph[t] = {i.node_name for i in node.get_subscriptions_info_by_topic(t)}
                 for pn in PIPELINE:
-                    graph[pn] = [n for n, _ in node.get_subscriber_names_and_types_by_node(pn, "/")]
+                    graph[pn] = [
+                        n for n, _ in node.get_subscriber_names_and_types_by_node(pn, "/")
+                    ]
                 break
             time.sleep(0.1)
     finally:
@@ -62,7 +96,12 @@ def two_runs(tmp_path_factory):
     out1 = p1.communicate(timeout=300)[0]
     lock.release()
     r2 = visarm(*cmd[3:], "--record", tmp / "b.mcap", "--metrics", tmp / "b.json")
-    return {"tmp": tmp, "rc": (p1.returncode, r2.returncode), "out": (out1, r2.stdout + r2.stderr), "graph": graph}
+    return {
+        "tmp": tmp,
+        "rc": (p1.returncode, r2.returncode),
+        "out": (out1, r2.stdout + r2.stderr),
+        "graph": graph,
+    }
 
 
 def test_runs_exit_zero_with_summary(two_runs):
@@ -86,7 +125,15 @@ def test_same_seed_same_ground_truth(two_runs):
     assert a.shape == (401, 7)
     assert np.array_equal(a, b)
     ja, jb = ((two_runs["tmp"] / f"{x}.json").read_text() for x in "ab")
-    strip = lambda s: re.sub(r'"(wall_time_s|real_time_factor|sim_real_time_factor|p50|p95)": [0-9.]+', "", s)
+
+    def strip(s):
+        return re.sub(
+            r'"(wall_time_s|real_time_factor|sim_real_time_factor|p50|p95)": '
+            r"[0-9.]+",
+            "",
+            s,
+        )
+
     assert strip(ja) == strip(jb)  # everything but wall-clock figures
 
 
@@ -96,7 +143,12 @@ def test_bag_read_by_rosbags_with_ground_truth_and_images(two_runs):
     with AnyReader([two_runs["tmp"] / "a.mcap"]) as r:
         found = {c.topic for c in r.connections}
         n = sum(1 for c, _, raw in r.messages() if r.deserialize(raw, c.msgtype) is not None)
-    assert {topics.GT_JOINTS, topics.GT_BASE, "/cameras/cam0/image_raw", topics.JOINT_COMMANDS} <= found
+    assert {
+        topics.GT_JOINTS,
+        topics.GT_BASE,
+        "/cameras/cam0/image_raw",
+        topics.JOINT_COMMANDS,
+    } <= found
     assert n > 1000
 
 
@@ -105,7 +157,11 @@ def test_bad_scenario_key_is_a_clear_error(tmp_path):
     bad.write_text((SCEN / "push.yaml").read_text() + "colour: red\n")
     r = visarm("run", bad)
     assert r.returncode == 2
-    assert "unknown key 'colour'" in r.stderr and "bad.yaml" in r.stderr and "Traceback" not in r.stderr
+    assert (
+        "unknown key 'colour'" in r.stderr
+        and "bad.yaml" in r.stderr
+        and "Traceback" not in r.stderr
+    )
 
 
 def test_failing_node_is_named_and_the_rest_stopped(tmp_path):
@@ -119,7 +175,9 @@ def test_failing_node_is_named_and_the_rest_stopped(tmp_path):
 
 @pytest.mark.parametrize("path", sorted(SCEN.glob("*.yaml")), ids=lambda p: p.stem)
 def test_every_shipped_scenario_runs(path, tmp_path):
-    r = visarm("run", path, "--duration", "1", "--metrics", tmp_path / "m.json", "--quiet", timeout=300)
+    r = visarm(
+        "run", path, "--duration", "1", "--metrics", tmp_path / "m.json", "--quiet", timeout=300
+    )
     assert r.returncode == 0, r.stdout + r.stderr
     import json
 
@@ -130,8 +188,20 @@ def test_every_shipped_scenario_runs(path, tmp_path):
 
 
 def test_up_stops_on_sigint_without_orphans():
-    p = subprocess.Popen([sys.executable, "-m", "visarm_bringup", "up", "--nodes", "sim_hardware,camera_sim,controller"],
-                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=ROOT)
+    p = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "visarm_bringup",
+            "up",
+            "--nodes",
+            "sim_hardware,camera_sim,controller",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        cwd=ROOT,
+    )
     first = p.stdout.readline()
     run_dir = re.search(r"logs in (\S+);", first).group(1)
     log = Path(run_dir) / "nodes.log"
@@ -166,8 +236,17 @@ def test_recording_size_limit_stops_cleanly_with_a_readable_bag(tmp_path):
     params["recorder"]["max_size_mb"] = 0.2
     write_params(params, tmp_path / "p.yaml")
     bag = tmp_path / "lim.mcap"
-    r = visarm("run", SCEN / "push.yaml", "--duration", "2", "--record", bag, "--params", tmp_path / "p.yaml",
-               timeout=300)
+    r = visarm(
+        "run",
+        SCEN / "push.yaml",
+        "--duration",
+        "2",
+        "--record",
+        bag,
+        "--params",
+        tmp_path / "p.yaml",
+        timeout=300,
+    )
     assert r.returncode == 0, r.stdout + r.stderr
     assert "size limit 0.2 MB reached: recording stopped" in r.stdout + r.stderr
     n = sum(1 for _ in read_bag(bag))  # complete (summary written): no BagError

@@ -5,6 +5,7 @@ does at each sim time is exactly reproducible: commands, bad commands,
 silence (watchdog), and a scheduled push; it checks ground truth, images,
 camera info, markers, diagnostics and that every process exits cleanly.
 """
+
 import math
 
 import cv2
@@ -27,11 +28,28 @@ pytestmark = pytest.mark.integration
 HOME = [0, 20, 0, -60, 0, 50, 0]
 GOAL = np.radians([15, 0, 0, -50, 0, 50, 0])  # q2 -> 0 deg, but a brake holds it at 10
 SCENARIO = {
-    "name": "it_sim_camera", "robot": "iiwa", "duration_s": 5.0, "seed": 11, "home_deg": HOME,
-    "cameras": [{"name": "cam0", "position": [1.0, 1.5, 1.1], "look_at": [0.25, 0.0, 0.6], "rate_hz": 30,
-                 "pixel_noise_std": 1.0}],
-    "environment": {"brakes": [{"joint": 2, "angle_deg": 10, "kind": "unilateral", "side": "lower", "from_s": 0.0}],
-                    "pushes": [{"time_s": 4.0, "link": "lbr_iiwa_link_7", "force_n": [0, 500, 0], "duration_s": 0.2}]},
+    "name": "it_sim_camera",
+    "robot": "iiwa",
+    "duration_s": 5.0,
+    "seed": 11,
+    "home_deg": HOME,
+    "cameras": [
+        {
+            "name": "cam0",
+            "position": [1.0, 1.5, 1.1],
+            "look_at": [0.25, 0.0, 0.6],
+            "rate_hz": 30,
+            "pixel_noise_std": 1.0,
+        }
+    ],
+    "environment": {
+        "brakes": [
+            {"joint": 2, "angle_deg": 10, "kind": "unilateral", "side": "lower", "from_s": 0.0}
+        ],
+        "pushes": [
+            {"time_s": 4.0, "link": "lbr_iiwa_link_7", "force_n": [0, 500, 0], "duration_s": 0.2}
+        ],
+    },
 }
 NAMES = [f"lbr_iiwa_joint_{i}" for i in range(1, 8)]
 BAD = [  # (what, message) sent one per tick from t = 3.00 s
@@ -45,10 +63,19 @@ BAD = [  # (what, message) sent one per tick from t = 3.00 s
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
-    g = Graph(tmp_path_factory.mktemp("simcam"), SCENARIO, {
-        "sim_hardware": {"lockstep": True, "participants": ["camera_sim", "visarm_test"],
-                         "command_source": "visarm_test", "end_action": "exit"},
-        "camera_sim": {"lockstep": True}})
+    g = Graph(
+        tmp_path_factory.mktemp("simcam"),
+        SCENARIO,
+        {
+            "sim_hardware": {
+                "lockstep": True,
+                "participants": ["camera_sim", "visarm_test"],
+                "command_source": "visarm_test",
+                "end_action": "exit",
+            },
+            "camera_sim": {"lockstep": True},
+        },
+    )
     rec = {"gt": {}, "images": [], "infos": [], "diag": [], "first_image": None}
     pub = g.node.create_publisher(JointState, topics.JOINT_COMMANDS, topics.RELIABLE)
 
@@ -73,28 +100,51 @@ def run(tmp_path_factory):
 
     tick_sub = g.node.create_subscription(Clock, topics.TICK, on_tick, topics.LATCHED)
     subs = [tick_sub]
-    subs.append(g.node.create_subscription(JointState, topics.GT_JOINTS,
-                               lambda m: rec["gt"].setdefault(from_time(m.header.stamp), np.array(m.position)),
-                               topics.RELIABLE))
+    subs.append(
+        g.node.create_subscription(
+            JointState,
+            topics.GT_JOINTS,
+            lambda m: rec["gt"].setdefault(from_time(m.header.stamp), np.array(m.position)),
+            topics.RELIABLE,
+        )
+    )
 
     def on_image(m):
         rec["images"].append(from_time(m.header.stamp))
         if rec["first_image"] is None:
             rec["first_image"] = m
 
-    subs.append(g.node.create_subscription(Image, topics.image_topic("cam0"), on_image, topics.SENSOR))
-    subs.append(g.node.create_subscription(CameraInfo, topics.camera_info_topic("cam0"),
-                                           lambda m: rec["infos"].append(m), topics.SENSOR))
-    g.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS,
-                               lambda m: rec["diag"].extend(s for s in m.status if s.name == "sim_hardware"),
-                               topics.RELIABLE)
+    subs.append(
+        g.node.create_subscription(Image, topics.image_topic("cam0"), on_image, topics.SENSOR)
+    )
+    subs.append(
+        g.node.create_subscription(
+            CameraInfo,
+            topics.camera_info_topic("cam0"),
+            lambda m: rec["infos"].append(m),
+            topics.SENSOR,
+        )
+    )
+    g.node.create_subscription(
+        DiagnosticArray,
+        topics.DIAGNOSTICS,
+        lambda m: rec["diag"].extend(s for s in m.status if s.name == "sim_hardware"),
+        topics.RELIABLE,
+    )
     # ready (the simulator may start) only once every stream this test checks is matched
     part = LockstepParticipant(g.node, name="visarm_test", wait_for=subs)
     g.start()
     try:
-        g.spin_until(lambda: g.sup.poll() is not None and g.sup.poll().name == "sim_hardware", 240,
-                     "the scenario to end")
-        g.spin_until(lambda: False if not rec["gt"] else max(rec["gt"]) >= 5.0 - 1e-6, 5, "last ground truth")
+        g.spin_until(
+            lambda: g.sup.poll() is not None and g.sup.poll().name == "sim_hardware",
+            240,
+            "the scenario to end",
+        )
+        g.spin_until(
+            lambda: False if not rec["gt"] else max(rec["gt"]) >= 5.0 - 1e-6,
+            5,
+            "last ground truth",
+        )
         for _ in range(20):
             g.executor.spin_once(timeout_sec=0.02)
     finally:
@@ -138,7 +188,11 @@ def test_images_at_configured_rate_with_valid_camera_info(run):
     assert abs((stamps[-1] - stamps[0]) / (len(stamps) - 1) - 1 / 30) < 0.002
     info = run["infos"][0]
     fy = 240 / math.tan(math.radians(30))
-    assert (info.width, info.height) == (640, 480) and info.k[0] == pytest.approx(fy) and info.k[8] == 1.0
+    assert (
+        (info.width, info.height) == (640, 480)
+        and info.k[0] == pytest.approx(fy)
+        and info.k[8] == 1.0
+    )
     assert info.p[0] == pytest.approx(fy) and info.header.frame_id == "cam0_optical"
     assert run["first_image"].encoding == "rgb8"
 

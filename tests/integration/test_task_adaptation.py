@@ -1,8 +1,11 @@
-"""The circle task resumes under a table (issue 4): contact -> online exploration on the estimates ->
-the estimated surface projected out -> a circle with a flat side, commands no longer pushing into it.
+"""The circle task resumes under a table (issue 4): contact -> online exploration on the estimates
+-> the estimated surface projected out -> a circle with a flat side, commands no longer pushing
+into it.
 
-Real processes over DDS (circle_table.yaml). Ground truth is read from the bag only to judge the run.
+Real processes over DDS (circle_table.yaml). Ground truth is read from the bag only to judge the
+run.
 """
+
 import json
 
 import pytest
@@ -18,11 +21,23 @@ pytestmark = pytest.mark.integration
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("task")
-    r = visarm("run", TASK_SCENARIO, "--record", tmp / "run.mcap", "--no-images", "--metrics", tmp / "m.json",
-               "--quiet", timeout=900)
+    r = visarm(
+        "run",
+        TASK_SCENARIO,
+        "--record",
+        tmp / "run.mcap",
+        "--no-images",
+        "--metrics",
+        tmp / "m.json",
+        "--quiet",
+        timeout=900,
+    )
     assert r.returncode == 0, r.stdout + r.stderr
     s = load_scenario(TASK_SCENARIO)
-    return {"m": json.loads((tmp / "m.json").read_text()), "task": task_adaptation_from_bag(tmp / "run.mcap", s)}
+    return {
+        "m": json.loads((tmp / "m.json").read_text()),
+        "task": task_adaptation_from_bag(tmp / "run.mcap", s),
+    }
 
 
 def test_the_table_is_detected_and_explored(run):
@@ -38,7 +53,13 @@ def test_the_table_is_detected_and_explored(run):
 def test_the_circle_resumes_with_a_flat_side(run):
     t = run["task"]
     assert t["samples"] > 500  # evaluated after the hand-back and the gentle resume
-    assert t["reference_depth_max_m"] > 0.03  # the task itself would push 3.5 cm into the table ...
-    assert t["command_depth_max_m"] < 0.015  # ... the adapted ones stop on the estimated surface (10.8 mm:
+    assert (
+        t["reference_depth_max_m"] > 0.03
+    )  # the task itself would push 3.5 cm into the table ...
+    assert (
+        t["command_depth_max_m"] < 0.015
+    )  # ... the adapted ones stop on the estimated surface (10.8 mm:
     # the estimated plane is 4 deg off and anchored where the estimate saw the contact)
-    assert t["path_rms_m"] < 0.01  # and the arm traces the circle with a flat side (measured 3.8 mm)
+    assert (
+        t["path_rms_m"] < 0.01
+    )  # and the arm traces the circle with a flat side (measured 3.8 mm)

@@ -1,9 +1,11 @@
-"""Torque control in the live graph: projected inverse dynamics on the camera estimates (wipe_table).
+"""Torque control in the live graph: projected inverse dynamics on the camera estimates
+(wipe_table).
 
 Real processes over DDS: sim_hardware (PyBullet, a real table), two cameras, tracker, estimator,
-controller in ``projected_id`` mode sending effort commands. Ground truth is read here, from the bag,
-only to judge the run.
+controller in ``projected_id`` mode sending effort commands. Ground truth is read here, from the
+bag, only to judge the run.
 """
+
 import json
 
 import numpy as np
@@ -28,8 +30,17 @@ def _t(msg) -> float:
 @pytest.fixture(scope="module")
 def wipe_run(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("wipe")
-    r = visarm("run", SCENARIO, "--record", tmp / "run.mcap", "--no-images", "--metrics", tmp / "m.json", "--quiet",
-               timeout=600)
+    r = visarm(
+        "run",
+        SCENARIO,
+        "--record",
+        tmp / "run.mcap",
+        "--no-images",
+        "--metrics",
+        tmp / "m.json",
+        "--quiet",
+        timeout=600,
+    )
     assert r.returncode == 0, r.stdout + r.stderr
     gt, cmds = {}, {}
     for m in read_bag(tmp / "run.mcap", [topics.GT_JOINTS, topics.JOINT_COMMANDS]):
@@ -48,17 +59,27 @@ def test_projected_id_follows_the_circle_on_the_table(wipe_run):
     # joint is unseen (37 mm with the default plate, which dipped to the table: 65 mm once the
     # faster filter held it blind for good); on the true state 2.8 mm frictionless
     assert c["task_rms_m"] < 0.03, c
-    # against the surface: the tip sphere stays on the table top (neither lifted off nor through it)
+    # against the surface: the tip sphere stays on the table top (neither lifted off nor through
+    # it)
     model = RobotModel(get_robot(s["robot"]))
     top = s["environment"]["surfaces"][0]["point"][2] + model.spec.tool.sphere_radius_m
-    z = np.array([model.ee_position(q)[2] for t, q in sorted(wipe_run["gt"].items()) if t >= s["home_hold_s"]])
+    z = np.array(
+        [
+            model.ee_position(q)[2]
+            for t, q in sorted(wipe_run["gt"].items())
+            if t >= s["home_hold_s"]
+        ]
+    )
     assert np.percentile(np.abs(z - top), 95) < 0.003
     assert z.min() > top - 0.003 and z.max() < top + 0.02
-    # a joint no camera sees is never driven blind: the wrist roll stays near its start (measured 8.8 deg)
+    # a joint no camera sees is never driven blind: the wrist roll stays near its start (measured
+    # 8.8 deg)
     q7 = np.array([q[6] for q in wipe_run["gt"].values()])
     assert np.degrees(np.abs(q7).max()) < 20.0
     # and it goes round: the tip's path spans the circle's diameter in x and y
-    xy = np.array([model.ee_position(q)[:2] for t, q in wipe_run["gt"].items() if t >= s["home_hold_s"]])
+    xy = np.array(
+        [model.ee_position(q)[:2] for t, q in wipe_run["gt"].items() if t >= s["home_hold_s"]]
+    )
     d = 2 * s["trajectory"]["radius_m"]
     # measured 0.114 / 0.101 m of 0.12
     assert np.all(np.ptp(xy, axis=0) > 0.7 * d)
@@ -79,7 +100,9 @@ def test_effort_commands_and_a_position_hold_while_the_cameras_are_out(wipe_run)
     d = s["cameras"][0]["dropouts"][0]
     stale = s["controller"]["stale_timeout_s"]
     during = [t for t in kind if d["from_s"] + stale + 0.05 < t < d["to_s"]]
-    assert during and all(kind[t] == "position" for t in during)  # stale estimate: hold, never a torque
+    assert during and all(
+        kind[t] == "position" for t in during
+    )  # stale estimate: hold, never a torque
     held = np.array([cmds[t].position for t in during])
     assert np.ptp(held, axis=0).max() < 1e-12  # one hold position, not extrapolated
     after = [t for t in kind if d["to_s"] + 0.3 < t < d["to_s"] + 1.0]

@@ -1,8 +1,17 @@
 """MCAP bag round trip: our writer, read back with rosbags and with mcap_ros2."""
+
 import numpy as np
 import pytest
 
-from visarm_core.bag import BagError, BagWriter, _typestore, bag_topics, header_stamp_ns, qos_metadata, read_bag
+from visarm_core.bag import (
+    BagError,
+    BagWriter,
+    _typestore,
+    bag_topics,
+    header_stamp_ns,
+    qos_metadata,
+    read_bag,
+)
 
 # Serialized with rosbags' own CDR serializer. (rclpy.serialization pads some
 # messages with 4 trailing bytes that rosbags' strict size check refuses; the
@@ -16,17 +25,39 @@ def serialize_message(m):
 
 
 def joint_state(names, t, pos, vel):
-    JS, H, T = (TS.types[x] for x in ("sensor_msgs/msg/JointState", "std_msgs/msg/Header", "builtin_interfaces/msg/Time"))
+    JS, H, T = (
+        TS.types[x]
+        for x in (
+            "sensor_msgs/msg/JointState",
+            "std_msgs/msg/Header",
+            "builtin_interfaces/msg/Time",
+        )
+    )
     ns = int(round(t * 1e9))
-    return JS(header=H(stamp=T(sec=ns // 10**9, nanosec=ns % 10**9), frame_id=""), name=names,
-              position=np.array(pos, float), velocity=np.array(vel, float), effort=np.array([], float))
+    return JS(
+        header=H(stamp=T(sec=ns // 10**9, nanosec=ns % 10**9), frame_id=""),
+        name=names,
+        position=np.array(pos, float),
+        velocity=np.array(vel, float),
+        effort=np.array([], float),
+    )
 
 
 def image_from_rgb(rgb, t, frame):
-    Img, H, T = (TS.types[x] for x in ("sensor_msgs/msg/Image", "std_msgs/msg/Header", "builtin_interfaces/msg/Time"))
+    Img, H, T = (
+        TS.types[x]
+        for x in ("sensor_msgs/msg/Image", "std_msgs/msg/Header", "builtin_interfaces/msg/Time")
+    )
     ns = int(round(t * 1e9))
-    return Img(header=H(stamp=T(sec=ns // 10**9, nanosec=ns % 10**9), frame_id=frame), height=rgb.shape[0],
-               width=rgb.shape[1], encoding="rgb8", is_bigendian=0, step=3 * rgb.shape[1], data=rgb.reshape(-1))
+    return Img(
+        header=H(stamp=T(sec=ns // 10**9, nanosec=ns % 10**9), frame_id=frame),
+        height=rgb.shape[0],
+        width=rgb.shape[1],
+        encoding="rgb8",
+        is_bigendian=0,
+        step=3 * rgb.shape[1],
+        data=rgb.reshape(-1),
+    )
 
 
 def _write(path, n=20):
@@ -65,7 +96,10 @@ def test_round_trip_mcap_ros2_decoder_and_foxglove_fields(tmp_path):
         summ = r.get_summary()
         assert {s.encoding for s in summ.schemas.values()} == {"ros2msg"}
         assert {c.message_encoding for c in summ.channels.values()} == {"cdr"}
-        assert "offered_qos_profiles" in next(c for c in summ.channels.values() if c.topic == "/js").metadata
+        assert (
+            "offered_qos_profiles"
+            in next(c for c in summ.channels.values() if c.topic == "/js").metadata
+        )
         n = sum(1 for _ in r.iter_decoded_messages(topics=["/js"]))
     assert n == 20
 
@@ -106,7 +140,10 @@ def test_truncated_bag_yields_its_readable_part_then_a_clear_error(tmp_path):
         for m in read_bag(cut):
             got.append(m)
     assert 20 < len(got) < 400  # whole chunks before the cut are recovered
-    assert bag_topics(cut) == {"/js": "sensor_msgs/msg/JointState", "/img": "sensor_msgs/msg/Image"}
+    assert bag_topics(cut) == {
+        "/js": "sensor_msgs/msg/JointState",
+        "/img": "sensor_msgs/msg/Image",
+    }
 
 
 def test_split_by_size_gives_complete_bags(tmp_path):
@@ -132,7 +169,8 @@ def test_split_by_size_gives_complete_bags(tmp_path):
 def test_shipped_sample_bag_decodes_everywhere_foxglove_style():
     """The recorder's own output (bags/sample.mcap): every message decodes with mcap_ros2 (what
     Foxglove's ROS 2 decoding does from the embedded ros2msg text) and with rosbags; schemas carry
-    their full dependency text, channels their QoS metadata, images the fields the Image panel reads."""
+    their full dependency text, channels their QoS metadata, images the fields the Image panel
+    reads."""
     from pathlib import Path
 
     from mcap.reader import make_reader
@@ -148,33 +186,50 @@ def test_shipped_sample_bag_decodes_everywhere_foxglove_style():
             assert sch.encoding == "ros2msg" and "/msg/" in sch.name
         for ch in summ.channels.values():
             assert ch.message_encoding == "cdr" and "offered_qos_profiles" in ch.metadata
-        img = next(s for s in summ.schemas.values() if s.name == "sensor_msgs/msg/Image").data.decode()
+        img = next(
+            s for s in summ.schemas.values() if s.name == "sensor_msgs/msg/Image"
+        ).data.decode()
         assert "MSG: std_msgs/Header" in img and "MSG: builtin_interfaces/Time" in img
         n_mcap, img_seen = 0, False
         for _, ch, _, msg in reader.iter_decoded_messages():
             n_mcap += 1
             if ch.topic == "/cameras/cam0/image_raw" and not img_seen:
                 img_seen = True
-                assert msg.encoding == "rgb8" and len(msg.data) == msg.step * msg.height == 640 * 3 * 480
+                assert (
+                    msg.encoding == "rgb8"
+                    and len(msg.data) == msg.step * msg.height == 640 * 3 * 480
+                )
     with AnyReader([sample]) as r:
-        n_rosbags = sum(1 for c, _, raw in r.messages() if r.deserialize(raw, c.msgtype) is not None)
+        n_rosbags = sum(
+            1 for c, _, raw in r.messages() if r.deserialize(raw, c.msgtype) is not None
+        )
     assert img_seen and n_mcap == n_rosbags == summ.statistics.message_count > 3000
 
 
-def test_nonstandard_types_decode_from_the_bag_schema_and_undecodable_ones_are_skipped(tmp_path, capsys):
+def test_nonstandard_types_decode_from_the_bag_schema_and_undecodable_ones_are_skipped(
+    tmp_path, capsys
+):
     from mcap.writer import Writer
-    from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     text = "float64 value\nstring label\n"
     own = get_typestore(Stores.ROS2_JAZZY)
     own.register(get_types_from_msg(text, "my_pkg/msg/Reading"))
-    cdr = bytes(own.serialize_cdr(own.types["my_pkg/msg/Reading"](value=2.5, label="ok"), "my_pkg/msg/Reading"))
+    cdr = bytes(
+        own.serialize_cdr(
+            own.types["my_pkg/msg/Reading"](value=2.5, label="ok"), "my_pkg/msg/Reading"
+        )
+    )
     p = tmp_path / "c.mcap"
     with open(p, "wb") as f:
         w = Writer(f)
         w.start(profile="ros2")
-        good = w.register_channel("/reading", "cdr", w.register_schema("my_pkg/msg/Reading", "ros2msg", text.encode()))
-        bad = w.register_channel("/bad", "cdr", w.register_schema("bad_pkg/msg/X", "ros2msg", b"::: not a msg :::"))
+        good = w.register_channel(
+            "/reading", "cdr", w.register_schema("my_pkg/msg/Reading", "ros2msg", text.encode())
+        )
+        bad = w.register_channel(
+            "/bad", "cdr", w.register_schema("bad_pkg/msg/X", "ros2msg", b"::: not a msg :::")
+        )
         for i in range(3):
             w.add_message(good, log_time=i, data=cdr, publish_time=i)
             w.add_message(bad, log_time=i, data=b"\x00\x01\x00\x00", publish_time=i)

@@ -1,4 +1,6 @@
-"""The wall-slide benchmark reproduces the published claims (real PyBullet contact, Pinocchio dynamics)."""
+"""The wall-slide benchmark reproduces the published claims (real PyBullet contact, Pinocchio
+dynamics)."""
+
 import numpy as np
 
 from visarm_bringup.bench_control import WALL, run_wall_slide, summarize_wall
@@ -20,4 +22,7 @@ def test_wall_slide_projected_beats_classical_on_the_same_path():
     assert np.median(r["classical_id"]["force_n"]) < 1.0
     # desired contact force: within 2 % of 5 N, motion unchanged
     assert s["force"]["projected_id_force"]["mean_error_pct"] < 2.0
-    assert np.linalg.norm(r["projected_id_force"]["path"] - r["projected_id"]["path"], axis=1).max() < 1e-3
+    assert (
+        np.linalg.norm(r["projected_id_force"]["path"] - r["projected_id"]["path"], axis=1).max()
+        < 1e-3
+    )

@@ -1,13 +1,15 @@
-"""Rendering and markers: the markers a camera should see are found by OpenCV where the model says."""
+"""Rendering and markers: the markers a camera should see are found by OpenCV where the model
+says."""
+
 import cv2
 import numpy as np
 import pytest
 
+from tests.conftest import SCENARIOS
 from visarm_core import markers as mk
 from visarm_core.camera import PinholeCamera
 from visarm_core.scenario import load_scenario, validate_scenario
 from visarm_core.sim_world import World
-from tests.conftest import SCENARIOS
 
 
 def _detect(img, dict_name):
@@ -16,8 +18,11 @@ def _detect(img, dict_name):
     return {} if ids is None else {int(i): c[0] for i, c in zip(ids.ravel(), corners)}
 
 
-@pytest.mark.parametrize("path", [p for p in SCENARIOS if p.stem in ("default", "wall_planar3", "base_shake")],
-                         ids=lambda p: p.stem)
+@pytest.mark.parametrize(
+    "path",
+    [p for p in SCENARIOS if p.stem in ("default", "wall_planar3", "base_shake")],
+    ids=lambda p: p.stem,
+)
 def test_every_marker_detected_at_home_where_projected(path):
     from visarm_core.layout import predict_layout
 
@@ -29,10 +34,15 @@ def test_every_marker_detected_at_home_where_projected(path):
         for k, c in enumerate(s["cameras"]):
             cam = PinholeCamera.from_scenario(c)
             found = _detect(w.render(cam), s["marker_dictionary"])
-            # collars: a camera sees the plates facing it (the advisor's visibility model says which)
+            # collars: a camera sees the plates facing it (the advisor's visibility model says
+            # which)
             expected = {ids[j] for j in np.flatnonzero(table.seen[k, 0])}
             assert set(found) <= set(ids) and len(found) >= min(4, len(ids)), f"camera {c['name']}"
-            assert len(expected & set(found)) >= 0.8 * len(expected), (c["name"], sorted(expected), sorted(found))
+            assert len(expected & set(found)) >= 0.8 * len(expected), (
+                c["name"],
+                sorted(expected),
+                sorted(found),
+            )
             for m in [m for m in s["markers"] if m["id"] in found]:
                 T = w.marker_pose(m["id"])
                 pts = mk.corners_local(m["size_m"]) @ T[:3, :3].T + T[:3, 3]
@@ -63,14 +73,17 @@ def test_marker_texture_decodes_to_its_id():
 
 
 def _synthetic_marker(corners: np.ndarray, size=(120, 120), ss=8, noise=0.0, seed=0) -> np.ndarray:
-    """A marker (id 3) warped onto ``corners`` [px] of a grey image, area-sampled ``ss`` x ``ss``."""
+    """A marker (id 3) warped onto ``corners`` [px] of a grey image, area-sampled ``ss`` x
+    ``ss``."""
     tex = cv2.cvtColor(mk.marker_texture("DICT_4X4_50", 3, px_per_cell=16), cv2.COLOR_RGB2GRAY)
     cell = 16  # the black square spans [cell, 7 cell] of the 8-cell plate
     src = np.float32([[cell, cell], [7 * cell, cell], [7 * cell, 7 * cell], [cell, 7 * cell]])
     # supersampled: pixel centre (u, v) of the output covers [(u - 0.5) ss, (u + 0.5) ss)
     dst = np.float32((corners + 0.5) * ss - 0.5)
     H = cv2.getPerspectiveTransform(src - 0.5, dst)  # texture pixel centres at integers
-    big = cv2.warpPerspective(tex, H, (size[0] * ss, size[1] * ss), flags=cv2.INTER_LINEAR, borderValue=150)
+    big = cv2.warpPerspective(
+        tex, H, (size[0] * ss, size[1] * ss), flags=cv2.INTER_LINEAR, borderValue=150
+    )
     img = big.reshape(size[1], ss, size[0], ss).mean((1, 3))
     img = img + noise * np.random.default_rng(seed).standard_normal(img.shape)
     return np.clip(img, 0, 255).astype(np.uint8)
@@ -79,6 +92,7 @@ def _synthetic_marker(corners: np.ndarray, size=(120, 120), ss=8, noise=0.0, see
 @pytest.mark.parametrize("noise", [0.0, 2.0])
 def test_edge_fit_corners_are_subpixel_exact(noise):
     from visarm_core.tracking import MarkerTracker, refine_corners_by_edges
+
     rng = np.random.default_rng(5)
     errs_edge, errs_cv = [], []
     for _ in range(10):
@@ -89,7 +103,9 @@ def test_edge_fit_corners_are_subpixel_exact(noise):
         true = c0 + sq @ R.T + rng.normal(0, 0.4, (4, 2))  # a little perspective
         img = _synthetic_marker(true, noise=noise, seed=int(rng.integers(1000)))
         for refinement, errs in (("edges", errs_edge), ("subpix", errs_cv)):
-            det = MarkerTracker("DICT_4X4_50", {3: 0.08}, np.eye(3), corner_refinement=refinement).detect(img)
+            det = MarkerTracker(
+                "DICT_4X4_50", {3: 0.08}, np.eye(3), corner_refinement=refinement
+            ).detect(img)
             assert 3 in det
             errs.append(np.linalg.norm(det[3].corners - true, axis=1))
     rms_edge, rms_cv = (float(np.sqrt(np.mean(np.square(e)))) for e in (errs_edge, errs_cv))
@@ -103,5 +119,6 @@ def test_edge_fit_corners_are_subpixel_exact(noise):
 
 def test_bad_corner_refinement_is_a_clear_error():
     from visarm_core.tracking import MarkerTracker
+
     with pytest.raises(ValueError, match="corner_refinement must be one of edges, subpix"):
         MarkerTracker("DICT_4X4_50", {3: 0.08}, np.eye(3), corner_refinement="bogus")

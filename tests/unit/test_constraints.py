@@ -1,9 +1,15 @@
 """Constraint estimation from exploratory moves: exact, noisy, two constraints, sign test."""
+
 import numpy as np
 import pytest
 
-from visarm_core.constraints import (blocked_velocity, estimate_constraint, exploration_directions, sign_ok,
-                                     subspace_error_deg)
+from visarm_core.constraints import (
+    blocked_velocity,
+    estimate_constraint,
+    exploration_directions,
+    sign_ok,
+    subspace_error_deg,
+)
 
 RNG = np.random.default_rng(7)
 
@@ -88,7 +94,9 @@ def test_project_step_respects_the_constraint_and_never_grows_the_step():
         Lq = rng.normal(size=(2, 7))
         dq = rng.normal(size=7)
         p = project_step(dq, Lq, unilateral=False)
-        assert np.allclose(Lq @ p, 0, atol=1e-9) and np.linalg.norm(p) <= np.linalg.norm(dq) + 1e-12
+        assert (
+            np.allclose(Lq @ p, 0, atol=1e-9) and np.linalg.norm(p) <= np.linalg.norm(dq) + 1e-12
+        )
         u = project_step(dq, Lq[:1], unilateral=True)
         if Lq[0] @ dq >= 0:
             assert np.array_equal(u, dq)  # moving away from a unilateral constraint is free

@@ -1,4 +1,5 @@
 """Contact residuals and detection on synthetic signals."""
+
 import numpy as np
 import pytest
 
@@ -38,7 +39,9 @@ def test_one_push_is_one_detection_with_hysteresis_and_refractory():
     t, events = 0.0, []
     for k in range(300):
         t = k / 30
-        bump = 0.3 * np.exp(-((t - 3.0) / 0.15) ** 2) + 0.15 * np.exp(-((t - 3.4) / 0.1) ** 2)  # push + bounce
+        bump = 0.3 * np.exp(-(((t - 3.0) / 0.15) ** 2)) + 0.15 * np.exp(
+            -(((t - 3.4) / 0.1) ** 2)
+        )  # push + bounce
         r = np.array([bump, 0.0])
         ev = det.update(t, r, np.array([bump / 3, 0.0]))
         if ev:
@@ -49,7 +52,9 @@ def test_one_push_is_one_detection_with_hysteresis_and_refractory():
 def test_combination_rule_needs_both_by_default():
     th = Thresholds(np.array([0.1]), np.array([0.5]))
     det = ContactDetector(th, np.array([0.05]))
-    assert det.update(0.0, np.array([0.3]), np.array([0.0])) is None  # residual only (e.g. estimation error)
+    assert (
+        det.update(0.0, np.array([0.3]), np.array([0.0])) is None
+    )  # residual only (e.g. estimation error)
     assert det.update(0.1, np.array([0.3]), np.array([0.1])) is not None
     with pytest.raises(ValueError):
         ContactDetector(th, np.array([0.05]), combine="either")
@@ -58,7 +63,11 @@ def test_combination_rule_needs_both_by_default():
 def test_contact_metrics_matching():
     from visarm_core.metrics import contact_metrics
 
-    ev = [{"t": 3.0, "kind": "push_start"}, {"t": 5.0, "kind": "push_start"}, {"t": 1.0, "kind": "brake_engaged"}]
+    ev = [
+        {"t": 3.0, "kind": "push_start"},
+        {"t": 5.0, "kind": "push_start"},
+        {"t": 1.0, "kind": "brake_engaged"},
+    ]
     m = contact_metrics(ev, [3.04, 3.2, 7.0])
     assert m["detected"] == 1 and m["missed"] == 1 and m["false_positives"] == 2
     assert m["latency_ms_median"] == 40.0 and m["events_s"] == [3.0, 5.0]
@@ -67,9 +76,11 @@ def test_contact_metrics_matching():
 def test_a_joint_joining_an_ongoing_contact_extends_it():
     th = Thresholds(np.array([0.1, 0.1, 0.1]), np.array([0.5, 0.5, 0.5]))
     det = ContactDetector(th, np.array([0.02, 0.02, 0.02]))
-    out = [det.update(0.0, np.array([0.3, 0.0, 0.0]), np.array([0.05, 0, 0])),
-           det.update(0.1, np.array([0.3, 0.2, 0.0]), np.array([0.05, 0.05, 0])),
-           det.update(0.2, np.array([0.3, 0.2, 0.0]), np.array([0.05, 0.05, 0]))]
+    out = [
+        det.update(0.0, np.array([0.3, 0.0, 0.0]), np.array([0.05, 0, 0])),
+        det.update(0.1, np.array([0.3, 0.2, 0.0]), np.array([0.05, 0.05, 0])),
+        det.update(0.2, np.array([0.3, 0.2, 0.0]), np.array([0.05, 0.05, 0])),
+    ]
     assert out[0]["joints"] == [0] and not out[0]["extends"]
     assert out[1]["joints"] == [1] and out[1]["extends"] and out[2] is None
 
@@ -77,9 +88,15 @@ def test_a_joint_joining_an_ongoing_contact_extends_it():
 def test_brake_events_are_matched_by_the_joints_a_detection_implicates():
     from visarm_core.metrics import contact_metrics
 
-    ev = [{"t": 2.67, "kind": "brake_blocking", "joint": 2}, {"t": 2.70, "kind": "brake_blocking", "joint": 3},
-          {"t": 2.75, "kind": "brake_blocking", "joint": 1}]
-    det = [{"t": 2.72, "joints": [2], "extends": False}, {"t": 2.80, "joints": [1], "extends": True}]
+    ev = [
+        {"t": 2.67, "kind": "brake_blocking", "joint": 2},
+        {"t": 2.70, "kind": "brake_blocking", "joint": 3},
+        {"t": 2.75, "kind": "brake_blocking", "joint": 1},
+    ]
+    det = [
+        {"t": 2.72, "joints": [2], "extends": False},
+        {"t": 2.80, "joints": [1], "extends": True},
+    ]
     m = contact_metrics(ev, det)
     assert m["detected"] == 2 and m["missed"] == 1 and m["false_positives"] == 0  # q3 missed
     assert m["detections_s"] == [2.72]  # extensions are not new contacts
@@ -91,7 +108,9 @@ def test_monitor_calibrates_then_detects_a_blocked_joint_once():
     from visarm_core.contact import ContactMonitor
 
     rng = np.random.default_rng(3)
-    mon = ContactMonitor(2, home_hold_s=0.5, params={"calibration_s": 1.0, "calibration_delay_s": 0.5})
+    mon = ContactMonitor(
+        2, home_hold_s=0.5, params={"calibration_s": 1.0, "calibration_delay_s": 0.5}
+    )
     events, calibrated_at = [], None
     q_block = None
     for k in range(400):
@@ -121,7 +140,8 @@ def test_monitor_rejects_unknown_parameters():
 def test_same_joint_rule_ignores_cross_talk_split_over_joints():
     th = Thresholds(np.array([0.1, 0.1]), np.array([0.5, 0.5]))
     det = ContactDetector(th, np.array([0.05, 0.05]), combine="same_joint")
-    # residual high on joint 2 (estimation cross-talk), sheer high on joint 1 (a slow joint lagging): no contact
+    # residual high on joint 2 (estimation cross-talk), sheer high on joint 1 (a slow joint
+    # lagging): no contact
     assert det.update(0.0, np.array([0.0, 0.3]), np.array([0.1, 0.0])) is None
     ev = det.update(0.1, np.array([0.3, 0.0]), np.array([0.1, 0.0]))
     assert ev is not None and ev["joints"] == [0]
@@ -137,7 +157,9 @@ def test_flat_side_metrics():
     m = flat_side_metrics(ideal, ref, ideal, [0, 0, 0.44], [0, 0, 1], offset=0.01)
     assert m["path_rms_m"] < 1e-12 and m["command_depth_max_m"] < 1e-12
     assert abs(m["reference_depth_max_m"] - 0.05) < 1e-3
-    m = flat_side_metrics(ref, ref, ref, [0, 0, 0.44], [0, 0, 1], offset=0.01)  # ignoring the table
+    m = flat_side_metrics(
+        ref, ref, ref, [0, 0, 0.44], [0, 0, 1], offset=0.01
+    )  # ignoring the table
     assert abs(m["path_max_m"] - 0.05) < 1e-3 and abs(m["command_depth_max_m"] - 0.05) < 1e-3
 
 
@@ -147,7 +169,9 @@ def _holding_monitor_events(step_at: float, seen_from: float | None, n_steps: in
     from visarm_core.contact import ContactMonitor
 
     rng = np.random.default_rng(5)
-    mon = ContactMonitor(2, home_hold_s=0.5, params={"calibration_s": 1.0, "calibration_delay_s": 0.5})
+    mon = ContactMonitor(
+        2, home_hold_s=0.5, params={"calibration_s": 1.0, "calibration_delay_s": 0.5}
+    )
     events = []
     for k in range(n_steps):
         t = k / 30
@@ -175,7 +199,9 @@ def _dropout_events(params: dict) -> list:
     from visarm_core.contact import ContactMonitor
 
     rng = np.random.default_rng(6)
-    mon = ContactMonitor(1, home_hold_s=0.5, params={"calibration_s": 1.0, "calibration_delay_s": 0.5, **params})
+    mon = ContactMonitor(
+        1, home_hold_s=0.5, params={"calibration_s": 1.0, "calibration_delay_s": 0.5, **params}
+    )
     q, q_cmd, dt, events = 0.0, 0.0, 1 / 300, []
     for k in range(1800):
         t = k * dt
@@ -204,7 +230,9 @@ def _blind_joint_events(flag_blind: bool) -> list:
     from visarm_core.contact import ContactMonitor
 
     rng = np.random.default_rng(7)
-    mon = ContactMonitor(2, home_hold_s=0.5, params={"calibration_s": 1.0, "calibration_delay_s": 0.5})
+    mon = ContactMonitor(
+        2, home_hold_s=0.5, params={"calibration_s": 1.0, "calibration_delay_s": 0.5}
+    )
     events = []
     for k in range(180):
         t = k / 30
@@ -221,5 +249,7 @@ def _blind_joint_events(flag_blind: bool) -> list:
 
 
 def test_monitor_leaves_blind_joints_out_of_the_tests():
-    assert len(_blind_joint_events(flag_blind=False)) == 1  # a frozen joint that is "seen" reads as blocked
+    assert (
+        len(_blind_joint_events(flag_blind=False)) == 1
+    )  # a frozen joint that is "seen" reads as blocked
     assert _blind_joint_events(flag_blind=True) == []

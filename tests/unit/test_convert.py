@@ -1,4 +1,5 @@
 """Message conversions and command validation (no DDS involved)."""
+
 import math
 
 import numpy as np
@@ -6,9 +7,17 @@ import pytest
 from sensor_msgs.msg import JointState
 
 from visarm_core.robots import get_robot
-from visarm_ros.convert import (CommandError, T_from_pose, from_time, image_from_rgb, parse_joint_command,
-                                pose_from_T, rgb_from_image, to_time)
 from visarm_core.transforms import make_T
+from visarm_ros.convert import (
+    CommandError,
+    T_from_pose,
+    from_time,
+    image_from_rgb,
+    parse_joint_command,
+    pose_from_T,
+    rgb_from_image,
+    to_time,
+)
 
 SPEC = get_robot("iiwa")
 NAMES = list(SPEC.joint_names)
@@ -26,18 +35,21 @@ def test_valid_position_in_any_name_order():
     assert mode == "effort" and np.all(tau == 1.0)
 
 
-@pytest.mark.parametrize("kw, pattern", [
-    ({"name": ["bogus"] + NAMES[1:], "position": [0.0] * 7}, "unknown joint name"),
-    ({"position": [0.0] * 6}, "expected 7 position values, got 6"),
-    ({"name": NAMES, "position": [0.0] * 5}, "7 names but 5"),
-    ({"position": [0.0] * 6 + [math.nan]}, "non-finite"),
-    ({"effort": [math.inf] + [0.0] * 6}, "non-finite"),
-    ({"position": [0.0, 3.0, 0, 0, 0, 0, 0]}, "lbr_iiwa_joint_2 position 171.9 deg outside"),
-    ({"effort": [0, 0, 0, 0, 0, 0, 41.0]}, "beyond limit 40.0"),
-    ({"position": [0.0] * 7, "effort": [0.0] * 7}, "exactly one of"),
-    ({}, "neither position nor effort"),
-    ({"name": NAMES[:6] + [NAMES[0]], "position": [0.0] * 7}, "each of the 7 joints once"),
-])
+@pytest.mark.parametrize(
+    "kw, pattern",
+    [
+        ({"name": ["bogus"] + NAMES[1:], "position": [0.0] * 7}, "unknown joint name"),
+        ({"position": [0.0] * 6}, "expected 7 position values, got 6"),
+        ({"name": NAMES, "position": [0.0] * 5}, "7 names but 5"),
+        ({"position": [0.0] * 6 + [math.nan]}, "non-finite"),
+        ({"effort": [math.inf] + [0.0] * 6}, "non-finite"),
+        ({"position": [0.0, 3.0, 0, 0, 0, 0, 0]}, "lbr_iiwa_joint_2 position 171.9 deg outside"),
+        ({"effort": [0, 0, 0, 0, 0, 0, 41.0]}, "beyond limit 40.0"),
+        ({"position": [0.0] * 7, "effort": [0.0] * 7}, "exactly one of"),
+        ({}, "neither position nor effort"),
+        ({"name": NAMES[:6] + [NAMES[0]], "position": [0.0] * 7}, "each of the 7 joints once"),
+    ],
+)
 def test_bad_commands_rejected_with_reason(kw, pattern):
     with pytest.raises(CommandError, match=pattern):
         _parse(**kw)
@@ -68,7 +80,14 @@ def test_constraint_message_round_trip_and_bad_layouts():
     L = np.array([[1.0, 0, 0, 0, 0, 0, 0], [0, 0.6, 0.8, 0, 0, 0, 0]])
     space, kind, L2, conf = parse_constraint(constraint_msg("joint", "unilateral", L, 0.75))
     assert (space, kind, conf) == ("joint", "unilateral", 0.75) and np.array_equal(L, L2)
-    assert parse_constraint(constraint_msg("cartesian", "none", np.zeros((0, 3)), 1.0))[2].shape == (0, 3)
-    for data in ([1.0, 2.0], [0, 2, 1, 3, 0.5, 1.0, 0.0], [0, 7, 1, 1, 0.5, 1.0], [0, 2, 1, 1, 0.5, float("nan")]):
+    assert parse_constraint(constraint_msg("cartesian", "none", np.zeros((0, 3)), 1.0))[
+        2
+    ].shape == (0, 3)
+    for data in (
+        [1.0, 2.0],
+        [0, 2, 1, 3, 0.5, 1.0, 0.0],
+        [0, 7, 1, 1, 0.5, 1.0],
+        [0, 2, 1, 1, 0.5, float("nan")],
+    ):
         with pytest.raises(ValueError):
             parse_constraint(Float64MultiArray(data=data))

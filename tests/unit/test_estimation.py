@@ -1,10 +1,18 @@
 """Estimators on synthetic exact observations; Jacobians vs finite differences."""
+
 import numpy as np
 import pytest
 
 from visarm_core.camera import PinholeCamera
-from visarm_core.estimation import (MarkerModel, Observation, VelocityFilter, calibrate_extrinsic, make_estimator,
-                                    project, refine_extrinsics)
+from visarm_core.estimation import (
+    MarkerModel,
+    Observation,
+    VelocityFilter,
+    calibrate_extrinsic,
+    make_estimator,
+    project,
+    refine_extrinsics,
+)
 from visarm_core.model import RobotModel
 from visarm_core.scenario import validate_scenario
 
@@ -60,7 +68,9 @@ def test_projection_jacobian_matches_finite_differences(setup):
         np.testing.assert_allclose(D[:, :, k], fd, rtol=1e-5, atol=1e-4)
 
 
-@pytest.mark.parametrize("name, tol_deg", [("reprojection", 1e-4), ("full", 0.05), ("chained", 0.05)])
+@pytest.mark.parametrize(
+    "name, tol_deg", [("reprojection", 1e-4), ("full", 0.05), ("chained", 0.05)]
+)
 def test_estimators_recover_q_from_exact_observations(setup, name, tol_deg):
     s, model, mm, cam, T = setup
     q_home = np.radians(s["home_deg"])
@@ -70,7 +80,9 @@ def test_estimators_recover_q_from_exact_observations(setup, name, tol_deg):
     if name == "reprojection":
         for _ in range(3):  # warm start from the previous estimate, as in a running tracker
             e = est.estimate([synth(mm, cam, T, q_true)], e.q)
-        assert e.observable.all() and np.all(e.std < np.radians(3))  # 1-sigma at 0.5 px, one camera
+        assert e.observable.all() and np.all(
+            e.std < np.radians(3)
+        )  # 1-sigma at 0.5 px, one camera
     np.testing.assert_allclose(np.degrees(e.q), np.degrees(q_true), atol=tol_deg)
 
 
@@ -96,7 +108,9 @@ def test_too_few_markers_is_an_error_not_a_guess(setup):
     obs.poses = {0: obs.poses[0]}
     for name in ("reprojection", "full", "chained"):
         with pytest.raises(ValueError, match="need 2"):
-            make_estimator(name, mm, model.spec.lower, model.spec.upper).estimate([obs], np.radians(s["home_deg"]))
+            make_estimator(name, mm, model.spec.lower, model.spec.upper).estimate(
+                [obs], np.radians(s["home_deg"])
+            )
 
 
 def test_unobservable_joints_are_flagged_and_kept(setup):
@@ -104,7 +118,9 @@ def test_unobservable_joints_are_flagged_and_kept(setup):
     q_home = np.radians(s["home_deg"])
     obs = synth(mm, cam, T, q_home + np.radians([0, 0, 0, 0, 0, 0, 10]))
     obs.corners = {i: obs.corners[i] for i in (0, 1)}  # nothing beyond link 4 seen
-    e = make_estimator("reprojection", mm, model.spec.lower, model.spec.upper).estimate([obs], q_home)
+    e = make_estimator("reprojection", mm, model.spec.lower, model.spec.upper).estimate(
+        [obs], q_home
+    )
     assert not e.observable[6] and e.q[6] == q_home[6] and np.isinf(e.std[6])
 
 
@@ -126,7 +142,9 @@ def test_filtered_estimator_holds_a_joint_it_stops_seeing(setup):
             assert e.observable[6] and abs(e.qd[6] - np.radians(20.0)) < np.radians(2.0)
             q7_last = e.q[6]
         if k >= 30:
-            assert not e.observable[6] and e.q[6] == q7_last and e.qd[6] == 0.0 and np.isinf(e.std[6])
+            assert (
+                not e.observable[6] and e.q[6] == q7_last and e.qd[6] == 0.0 and np.isinf(e.std[6])
+            )
             assert np.allclose(e.q[:6], q[:6], atol=np.radians(0.2))  # the others still tracked
         q_prev = e.q
 
@@ -140,36 +158,59 @@ def test_extrinsic_calibration_from_home(setup):
 
 
 def test_bundle_adjustment_recovers_marker_placements(setup):
-    """Markers glued 2 mm / 1 deg off the model: the moving frames reveal it (the home anchors q)."""
+    """Markers glued 2 mm / 1 deg off the model: the moving frames reveal it (the home anchors
+    q)."""
     from visarm_bringup.bench import perturbed_markers
+
     s, model, mm, cam, T = setup
     rng = np.random.default_rng(8)
     bad = perturbed_markers(s["markers"], 0.002, seed=3)
     for m in bad:
-        m["rpy"] = (np.asarray(m["rpy"]) + np.radians(1.0) * rng.normal(size=3) / np.sqrt(3)).tolist()
+        m["rpy"] = (
+            np.asarray(m["rpy"]) + np.radians(1.0) * rng.normal(size=3) / np.sqrt(3)
+        ).tolist()
     mm_bad = MarkerModel(model, bad)
     q_home = np.radians(s["home_deg"])
     home = synth(mm, cam, T, q_home, noise=0.1, rng=rng).corners
-    qs = [q_home + np.radians(15) * np.sin(2 * np.pi * k / 30 + np.arange(7)) for k in range(1, 31)]
-    frames = [(q + np.radians(0.5), {"cam0": synth(mm, cam, T, q, noise=0.1, rng=rng).corners}) for q in qs]
+    qs = [
+        q_home + np.radians(15) * np.sin(2 * np.pi * k / 30 + np.arange(7)) for k in range(1, 31)
+    ]
+    frames = [
+        (q + np.radians(0.5), {"cam0": synth(mm, cam, T, q, noise=0.1, rng=rng).corners})
+        for q in qs
+    ]
     T0, _ = calibrate_extrinsic(mm_bad, q_home, cam.K, home)
     before = {i: mm_bad.T_link_marker[i].copy() for i in mm_bad.ids}
-    args = (mm_bad, {"cam0": T0}, {"cam0": cam.K}, {"cam0": home}, q_home, frames, model.spec.lower, model.spec.upper)
+    args = (
+        mm_bad,
+        {"cam0": T0},
+        {"cam0": cam.K},
+        {"cam0": home},
+        q_home,
+        frames,
+        model.spec.lower,
+        model.spec.upper,
+    )
     _, q_plain, _ = refine_extrinsics(*args)
     Tr, q_cal, D = refine_extrinsics(*args, marker_std=(0.003, np.radians(2.0)))
-    assert all(np.array_equal(mm_bad.T_link_marker[i], before[i]) for i in mm_bad.ids)  # the model is not modified
+    assert all(
+        np.array_equal(mm_bad.T_link_marker[i], before[i]) for i in mm_bad.ids
+    )  # the model is not modified
     err = lambda qq: np.degrees(np.sqrt(np.mean((np.array(qq) - np.array(qs)) ** 2)))  # noqa: E731
     assert err(q_cal) < 0.6 * err(q_plain), (err(q_cal), err(q_plain))  # measured 0.20 vs 0.42 deg
-    placed = [np.linalg.norm((before[i] @ D[i])[:3, 3] - mm.T_link_marker[i][:3, 3]) for i in mm.ids]
+    placed = [
+        np.linalg.norm((before[i] @ D[i])[:3, 3] - mm.T_link_marker[i][:3, 3]) for i in mm.ids
+    ]
     assert np.mean(placed) < 0.7 * 0.002, placed  # measured 1.2 mm (the prior holds some back)
     assert np.linalg.norm(Tr["cam0"][:3, 3] - T[:3, 3]) < 3e-3  # plain: 4.9 mm, measured 2.0 mm
 
 
 def test_base_displacement_is_estimated_not_blamed_on_the_joints(setup):
-    """A shaking base (5 mm at 2 Hz), two cameras: with the base translation in the filter state the
-    joints stay right. (Without a marker on the base its tilt is the shoulder joints' motion: only
-    translation is estimated.)"""
+    """A shaking base (5 mm at 2 Hz), two cameras: with the base translation in the filter state
+    the joints stay right. (Without a marker on the base its tilt is the shoulder joints'
+    motion: only translation is estimated.)"""
     from visarm_core.estimation import base_transform
+
     s, model, mm, cam, T = setup
     cam2 = PinholeCamera.from_scenario({**s["cameras"][0], "position": [0.0, 1.5, 1.4]})
     T2 = np.linalg.inv(cam2.T_world_cam)
@@ -177,19 +218,29 @@ def test_base_displacement_is_estimated_not_blamed_on_the_joints(setup):
     q_home = np.radians(s["home_deg"])
     errs, base_err = {}, []
     for dofs in ((), (0, 1, 2)):
-        est = make_estimator("reprojection", mm, model.spec.lower, model.spec.upper, accel_std=0.5, pixel_std=0.3,
-                             base_dofs=dofs)
+        est = make_estimator(
+            "reprojection",
+            mm,
+            model.spec.lower,
+            model.spec.upper,
+            accel_std=0.5,
+            pixel_std=0.3,
+            base_dofs=dofs,
+        )
         e_q, q_prev = [], q_home
         for k in range(60):
             t = k / 30
             q = q_home + np.radians(5) * np.sin(2 * np.pi * t / 4 + np.arange(7))
-            b = np.r_[0.005 * np.sin(4 * np.pi * t), 0.005 * np.cos(4 * np.pi * t), 0.0,
-                      0.0, 0.0, 0.0]
+            b = np.r_[
+                0.005 * np.sin(4 * np.pi * t), 0.005 * np.cos(4 * np.pi * t), 0.0, 0.0, 0.0, 0.0
+            ]
             R, v = base_transform(b)
             Tb = np.eye(4)
             Tb[:3, :3], Tb[:3, 3] = R, v
-            obs = [Observation(c.name, c.K, Tc, synth(mm, c, Tc @ Tb, q, noise=0.3, rng=rng).corners)
-                   for c, Tc in ((cam, T), (cam2, T2))]
+            obs = [
+                Observation(c.name, c.K, Tc, synth(mm, c, Tc @ Tb, q, noise=0.3, rng=rng).corners)
+                for c, Tc in ((cam, T), (cam2, T2))
+            ]
             e = est.estimate(obs, q_prev, t)
             q_prev = e.q
             if k >= 10:
@@ -232,7 +283,9 @@ def test_flip_resolution_on_a_near_fronto_parallel_marker():
     flipped_first, decided = 0, 0
     for _ in range(50):
         noisy = uv + rng.normal(0, 0.3, uv.shape)
-        n, rvecs, tvecs, errs = cv2.solvePnPGeneric(obj, noisy, K, np.zeros(5), flags=cv2.SOLVEPNP_IPPE_SQUARE)
+        n, rvecs, tvecs, errs = cv2.solvePnPGeneric(
+            obj, noisy, K, np.zeros(5), flags=cv2.SOLVEPNP_IPPE_SQUARE
+        )
         Ts = []
         for rv, tv in zip(rvecs, tvecs):
             T = np.eye(4)
@@ -255,29 +308,46 @@ def test_flip_resolution_on_a_near_fronto_parallel_marker():
 
 def test_base_metrics_measure_from_the_calibration_pose():
     from visarm_core.metrics import base_metrics
+
     t = np.arange(0, 3, 0.01)
     p = np.c_[0.005 * np.sin(4 * np.pi * t), np.zeros_like(t), np.zeros_like(t)] + [1.0, 2.0, 0.5]
     te = t[::3]
     hold = t < 0.5
-    v = np.c_[0.005 * np.sin(4 * np.pi * te), np.zeros_like(te), np.zeros_like(te)] - (p[hold].mean(0) - [1.0, 2.0, 0.5])
+    v = np.c_[0.005 * np.sin(4 * np.pi * te), np.zeros_like(te), np.zeros_like(te)] - (
+        p[hold].mean(0) - [1.0, 2.0, 0.5]
+    )
     m = base_metrics(t, p, te, v + 0.001, 0.5)  # 1 mm off in x and y and z
-    assert abs(m["base_rmse_mm"] - np.sqrt(3.0)) < 1e-3 and abs(m["base_motion_rms_mm"] - 3.54) < 0.05
+    assert (
+        abs(m["base_rmse_mm"] - np.sqrt(3.0)) < 1e-3 and abs(m["base_motion_rms_mm"] - 3.54) < 0.05
+    )
     assert base_metrics(t, p, [], [], 0.5)["base_rmse_mm"] is None
 
 
 def test_estimate_base_parameter_is_checked():
     from visarm_core.pipeline import FramePipeline, pipeline_from_params
-    cams = [{"name": "a", "position": [1.0, 1.5, 1.1], "look_at": [0.25, 0, 0.6]},
-            {"name": "b", "position": [0.0, 1.5, 1.4], "look_at": [0.25, 0, 0.6]}]
-    s = validate_scenario({"name": "t", "robot": "iiwa", "duration_s": 1.0, "cameras": cams,
-                           "environment": {"base_motion": {"amplitude_m": [0.005, 0, 0], "frequency_hz": 2.0}}})
+
+    cams = [
+        {"name": "a", "position": [1.0, 1.5, 1.1], "look_at": [0.25, 0, 0.6]},
+        {"name": "b", "position": [0.0, 1.5, 1.4], "look_at": [0.25, 0, 0.6]},
+    ]
+    s = validate_scenario(
+        {
+            "name": "t",
+            "robot": "iiwa",
+            "duration_s": 1.0,
+            "cameras": cams,
+            "environment": {"base_motion": {"amplitude_m": [0.005, 0, 0], "frequency_hz": 2.0}},
+        }
+    )
     with pytest.raises(ValueError, match="estimate_base must be auto, always or never, got 'on'"):
         pipeline_from_params(s, {"estimate_base": "on"})
     assert pipeline_from_params(s, {}).base_dofs == (0, 1, 2)  # auto: the scenario's base moves
     assert pipeline_from_params(s, {"estimate_base": "never"}).base_dofs == ()
     assert pipeline_from_params(s, {"method": "full"}).base_dofs == ()  # baselines: fixed base
     one = validate_scenario({**s, "cameras": cams[:1]})
-    assert pipeline_from_params(one, {}).base_dofs == ()  # auto: one camera sees the base too weakly
+    assert (
+        pipeline_from_params(one, {}).base_dofs == ()
+    )  # auto: one camera sees the base too weakly
     assert pipeline_from_params(one, {"estimate_base": "always"}).base_dofs == (0, 1, 2)
     with pytest.raises(ValueError, match="needs the reprojection estimator"):
         FramePipeline(s, "full", estimate_base=True)

@@ -1,4 +1,5 @@
 """Explorer: the move schedule and the constraint it recovers on a synthetic constrained arm."""
+
 import numpy as np
 import pytest
 
@@ -26,10 +27,14 @@ def _run(cfg, plant, noise=0.0, seed=0):
 def test_schedule_returns_to_hold_and_lasts_as_announced():
     cfg = ExplorationConfig(space="joint", amplitude=0.05, directions=np.eye(7)[:2])
     ex = Explorer(MODEL, Q0, 2.0, cfg)
-    assert ex.duration_s == pytest.approx(cfg.rest_s + 2 * (2 * cfg.move_s + cfg.settle_s + cfg.rest_s))
+    assert ex.duration_s == pytest.approx(
+        cfg.rest_s + 2 * (2 * cfg.move_s + cfg.settle_s + cfg.rest_s)
+    )
     far = ex.command(2.0 + cfg.rest_s + cfg.move_s + 0.01)  # settle of move 1: fully out
     assert far[0] == pytest.approx(Q0[0] + 0.05) and np.allclose(far[1:], Q0[1:])
-    assert np.allclose(ex.command(2.0 + ex.duration_s + 0.1), Q0) and ex.finished(2.0 + ex.duration_s + 0.1)
+    assert np.allclose(ex.command(2.0 + ex.duration_s + 0.1), Q0) and ex.finished(
+        2.0 + ex.duration_s + 0.1
+    )
     with pytest.raises(ValueError):
         Explorer(MODEL, Q0, 0.0, ExplorationConfig(space="task"))
 
@@ -39,10 +44,19 @@ def test_joint_space_brakes_recovered(joints):
     L = np.eye(7)[joints]  # unilateral: q_j may only increase from the hold pose
 
     def plant(q_cmd):
-        return Q0 + blocked_velocity((q_cmd - Q0)[None], L, True)[0] if np.any(L @ (q_cmd - Q0) < 0) else q_cmd
+        return (
+            Q0 + blocked_velocity((q_cmd - Q0)[None], L, True)[0]
+            if np.any(L @ (q_cmd - Q0) < 0)
+            else q_cmd
+        )
 
-    est = _run(ExplorationConfig(space="joint", amplitude=np.radians(3), directions=joint_directions(7, 28)),
-               plant, noise=np.radians(0.05))
+    est = _run(
+        ExplorationConfig(
+            space="joint", amplitude=np.radians(3), directions=joint_directions(7, 28)
+        ),
+        plant,
+        noise=np.radians(0.05),
+    )
     assert est.result().L.shape[0] == len(joints)
     assert subspace_error_deg(L, est.result().L) < 3.0
     assert est.result().kind == "unilateral" and sign_ok(L, est.result().L)
@@ -52,7 +66,9 @@ def test_cartesian_plane_recovered_through_the_kinematics():
     n = np.array([0.0, -np.sin(np.radians(47)), np.cos(np.radians(47))])
     x0 = MODEL.ee_position(Q0)
 
-    def plant(q_cmd):  # the end effector slides on the plane through x0 (no friction): project the motion
+    def plant(
+        q_cmd,
+    ):  # the end effector slides on the plane through x0 (no friction): project the motion
         dx = MODEL.ee_position(q_cmd) - x0
         if dx @ n >= 0:
             return q_cmd
@@ -60,7 +76,11 @@ def test_cartesian_plane_recovered_through_the_kinematics():
 
     ex = _run(ExplorationConfig(space="cartesian", amplitude=0.05), plant)
     est = ex.result()
-    assert subspace_error_deg(n[None], est.L) < 1.0 and est.kind == "unilateral" and sign_ok(n[None], est.L)
+    assert (
+        subspace_error_deg(n[None], est.L) < 1.0
+        and est.kind == "unilateral"
+        and sign_ok(n[None], est.L)
+    )
     cmd, obs = ex.displacements()
     assert cmd.shape == obs.shape == (64, 3)
 
@@ -72,11 +92,18 @@ def test_two_unilateral_brakes_with_per_joint_stops():
 
     def plant(q_cmd):
         q = q_cmd.copy()
-        q[:2] = np.maximum(q[:2], Q0[:2])  # each brake: its joint may only increase from the hold pose
+        q[:2] = np.maximum(
+            q[:2], Q0[:2]
+        )  # each brake: its joint may only increase from the hold pose
         return q
 
-    est = _run(ExplorationConfig(space="joint", amplitude=np.radians(3), directions=joint_directions(7, 28)),
-               plant, noise=np.radians(0.05)).result()
+    est = _run(
+        ExplorationConfig(
+            space="joint", amplitude=np.radians(3), directions=joint_directions(7, 28)
+        ),
+        plant,
+        noise=np.radians(0.05),
+    ).result()
     assert est.L.shape[0] == 2 and est.kind == "unilateral" and sign_ok(L, est.L)
     assert subspace_error_deg(L, est.L) < 3.0
 
@@ -93,7 +120,12 @@ def test_two_unilateral_brakes_robust_to_sag_of_the_other_joints():
             q[2] = Q0[2] + 0.85 * (q_cmd[2] - Q0[2])
         return q
 
-    est = _run(ExplorationConfig(space="joint", amplitude=np.radians(5), directions=joint_directions(7, 28)),
-               plant, noise=np.radians(0.05)).result()
+    est = _run(
+        ExplorationConfig(
+            space="joint", amplitude=np.radians(5), directions=joint_directions(7, 28)
+        ),
+        plant,
+        noise=np.radians(0.05),
+    ).result()
     assert est.L.shape[0] == 2 and est.kind == "unilateral" and sign_ok(L, est.L)
     assert subspace_error_deg(L, est.L) < 1.0

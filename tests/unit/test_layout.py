@@ -1,5 +1,6 @@
 """Marker layouts: candidates stand off the real geometry, the greedy choice, the prediction
 against a measured run, and the markers verbs."""
+
 import numpy as np
 import pybullet as pb
 import pytest
@@ -49,7 +50,9 @@ def test_greedy_layout_observes_every_joint_from_any_camera():
     try:
         model = RobotModel(w.spec)
         poses = L.random_poses(w.spec, s["home_deg"], 6, 20, 0)
-        cams = L.shell_cameras(model, poses[0], 6, 0, r_min=3.0, r_max=4.0, elev_deg=(40, 85), poses=poses)
+        cams = L.shell_cameras(
+            model, poses[0], 6, 0, r_min=3.0, r_max=4.0, elev_deg=(40, 85), poses=poses
+        )
         plates = L.candidates(w, 0.08, "DICT_4X4_50")
         table = L.InfoTable(w, plates, cams, poses)
     finally:
@@ -61,7 +64,7 @@ def test_greedy_layout_observes_every_joint_from_any_camera():
     assert np.degrees(final.worst()).max() < 1.0, np.degrees(final.sigma)
     assert (final.home_visible >= 3).all()
     chosen = [plates[k] for k in steps[-1]]
-    assert not any(L.plates_overlap(a, b) for i, a in enumerate(chosen) for b in chosen[i + 1:])
+    assert not any(L.plates_overlap(a, b) for i, a in enumerate(chosen) for b in chosen[i + 1 :])
 
 
 def test_prediction_within_a_factor_of_a_measured_run():
@@ -75,8 +78,11 @@ def test_prediction_within_a_factor_of_a_measured_run():
     tr = {"name": "m", "amplitude_deg": [15, 10, 0, 15, 15, 0, 20], "period_s": 4.0}
     s = B.scenario_for(tr, 2.0, 1, "noisy", cameras=cams)
     data = B.render_and_track(s, seed=5)
-    meas = np.array(B.estimate_all(s, data, B.perturbed_markers(s["markers"], 0.002, 6),
-                                   ("reprojection",))["reprojection"]["joint_rmse_deg"])
+    meas = np.array(
+        B.estimate_all(s, data, B.perturbed_markers(s["markers"], 0.002, 6), ("reprojection",))[
+            "reprojection"
+        ]["joint_rmse_deg"]
+    )
     pred = np.array(B.predicted_sigma_deg(s, data))
     moving = np.array(tr["amplitude_deg"]) > 0
     ratio = meas[moving] / pred[moving]
@@ -87,14 +93,22 @@ def test_markers_print_and_check(tmp_path):
     from visarm_bringup.cli import main
 
     layout = tmp_path / "l.yaml"
-    layout.write_text("markers:\n- {id: 0, link: planar_link_1, size_m: 0.08, xyz: [0.5, 0, 0.06]}\n"
-                      "- {id: 1, link: planar_link_2, size_m: 0.08, xyz: [0.5, 0, 0.06]}\n"
-                      "- {id: 2, link: planar_link_3, size_m: 0.08, xyz: [0.5, 0, 0.06]}\n")
+    layout.write_text(
+        "markers:\n- {id: 0, link: planar_link_1, size_m: 0.08, xyz: [0.5, 0, "
+        "0.06]}\n"
+        "- {id: 1, link: planar_link_2, size_m: 0.08, xyz: [0.5, 0, 0.06]}\n"
+        "- {id: 2, link: planar_link_3, size_m: 0.08, xyz: [0.5, 0, 0.06]}\n"
+    )
     pdf = tmp_path / "plates.pdf"
     assert main(["markers", "print", str(layout), "--out", str(pdf)]) == 0
     assert pdf.read_bytes()[:4] == b"%PDF"
     scen = tmp_path / "s.yaml"
     scen.write_text("name: s\nrobot: planar3\nduration_s: 2\n")
-    assert main(["markers", "check", str(layout), "--scenario", str(scen), "--png-dir", str(tmp_path)]) == 0
+    assert (
+        main(
+            ["markers", "check", str(layout), "--scenario", str(scen), "--png-dir", str(tmp_path)]
+        )
+        == 0
+    )
     assert (tmp_path / "l_cam0_home.png").stat().st_size > 1000
     assert main(["markers", "check", str(tmp_path / "missing.yaml"), "--scenario", str(scen)]) == 2

@@ -1,4 +1,5 @@
 """Pinocchio model: Jacobian vs finite differences, and agreement with PyBullet."""
+
 import numpy as np
 import pytest
 
@@ -17,7 +18,13 @@ def test_jacobian_matches_finite_differences(robot):
         q = rng.uniform(spec.lower * 0.8, spec.upper * 0.8)
         J = m.frame_jacobian(q, spec.ee_link)[:3]
         h = 1e-6
-        Jfd = np.stack([(m.ee_position(q + h * e) - m.ee_position(q - h * e)) / (2 * h) for e in np.eye(spec.n)], 1)
+        Jfd = np.stack(
+            [
+                (m.ee_position(q + h * e) - m.ee_position(q - h * e)) / (2 * h)
+                for e in np.eye(spec.n)
+            ],
+            1,
+        )
         np.testing.assert_allclose(J, Jfd, atol=1e-6)
 
 

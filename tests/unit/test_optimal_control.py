@@ -1,4 +1,6 @@
-"""Projected-dynamics optimal control on Crocoddyl: its dynamics are ours, and it reaches the goal."""
+"""Projected-dynamics optimal control on Crocoddyl: its dynamics are ours, and it reaches the
+goal."""
+
 import crocoddyl
 import numpy as np
 import pinocchio as pin
@@ -6,7 +8,12 @@ import pytest
 
 from visarm_core.model import RobotModel
 from visarm_core.optimal_control import solve_projected_oc
-from visarm_core.projected_dynamics import Dynamics, cartesian_constraint, constrained_terms, forward_dynamics
+from visarm_core.projected_dynamics import (
+    Dynamics,
+    cartesian_constraint,
+    constrained_terms,
+    forward_dynamics,
+)
 from visarm_core.robots import get_robot
 
 RNG = np.random.default_rng(7)
@@ -14,8 +21,9 @@ RNG = np.random.default_rng(7)
 
 @pytest.mark.parametrize("robot", ["planar3_vertical", "iiwa"])
 def test_crocoddyl_contact_dynamics_are_the_projected_dynamics(robot):
-    """Crocoddyl's 1-D contact forward dynamics == ``Mc^-1 (P (tau - h) + Cc qd)`` (and its free dynamics
-    == Pinocchio's ABA: this fails, with garbage accelerations, on a Pinocchio the wheels were not built for)."""
+    """Crocoddyl's 1-D contact forward dynamics == ``Mc^-1 (P (tau - h) + Cc qd)`` (and its free
+    dynamics == Pinocchio's ABA: this fails, with garbage accelerations, on a Pinocchio the
+    wheels were not built for)."""
     model = RobotModel(get_robot(robot))
     dyn = Dynamics(model)
     state = crocoddyl.StateMultibody(model.model)
@@ -23,9 +31,15 @@ def test_crocoddyl_contact_dynamics_are_the_projected_dynamics(robot):
     costs = crocoddyl.CostModelSum(state, act.nu)
     free = crocoddyl.DifferentialActionModelFreeFwdDynamics(state, act, costs)
     contacts = crocoddyl.ContactModelMultiple(state, act.nu)
-    contacts.addContact("c", crocoddyl.ContactModel1D(state, dyn.fid, 0.0, pin.LOCAL_WORLD_ALIGNED, np.eye(3),
-                                                      act.nu, np.zeros(2)))
-    cont = crocoddyl.DifferentialActionModelContactFwdDynamics(state, act, contacts, costs, 0.0, False)
+    contacts.addContact(
+        "c",
+        crocoddyl.ContactModel1D(
+            state, dyn.fid, 0.0, pin.LOCAL_WORLD_ALIGNED, np.eye(3), act.nu, np.zeros(2)
+        ),
+    )
+    cont = crocoddyl.DifferentialActionModelContactFwdDynamics(
+        state, act, contacts, costs, 0.0, False
+    )
     fd, cd = free.createData(), cont.createData()
     spec = model.spec
     for _ in range(5):
@@ -39,7 +53,9 @@ def test_crocoddyl_contact_dynamics_are_the_projected_dynamics(robot):
         tau = RNG.normal(0, 5, model.n)
         x = np.concatenate([q, qd])
         free.calc(fd, x, tau)
-        np.testing.assert_allclose(fd.xout, pin.aba(model.model, model.data, q, qd, tau), atol=1e-8)
+        np.testing.assert_allclose(
+            fd.xout, pin.aba(model.model, model.data, q, qd, tau), atol=1e-8
+        )
         cont.calc(cd, x, tau)
         np.testing.assert_allclose(cd.xout, forward_dynamics(ct, tau, qd), atol=1e-7)
 

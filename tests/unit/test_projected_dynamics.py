@@ -1,10 +1,19 @@
 """Projected dynamics: algebraic properties with seeded random inputs, and against Pinocchio."""
+
 import numpy as np
 import pytest
 
 from visarm_core.model import RobotModel
-from visarm_core.projected_dynamics import (Dynamics, cartesian_constraint, constrained_terms, constraint_torques,
-                                            forward_dynamics, projected_id, classical_id, projector)
+from visarm_core.projected_dynamics import (
+    Dynamics,
+    cartesian_constraint,
+    classical_id,
+    constrained_terms,
+    constraint_torques,
+    forward_dynamics,
+    projected_id,
+    projector,
+)
 from visarm_core.robots import get_robot
 
 RNG = np.random.default_rng(42)
@@ -21,7 +30,9 @@ def test_projector_properties(n, k):
         lam = RNG.normal(size=k)
         np.testing.assert_allclose(P @ Jc.T @ lam, 0, atol=1e-10)
         v = RNG.normal(size=n)
-        assert np.linalg.norm(P @ v) <= np.linalg.norm(v) + 1e-12  # projecting never increases a torque
+        assert (
+            np.linalg.norm(P @ v) <= np.linalg.norm(v) + 1e-12
+        )  # projecting never increases a torque
 
 
 @pytest.fixture(scope="module", params=["iiwa", "planar3"])
@@ -49,7 +60,8 @@ def test_mc_invertible_and_constraint_kept(robot):
         qdd = forward_dynamics(ct, tau, qd)
         # d/dt (Jc qd) = Jcd qd + Jc qdd = 0: the constraint stays satisfied
         np.testing.assert_allclose(Jcd @ qd + Jc @ qdd, 0, atol=1e-8)
-        # with the recovered constraint torques the unconstrained dynamics hold: M qdd + h = tau - Jc^T lambda
+        # with the recovered constraint torques the unconstrained dynamics hold: M qdd + h = tau -
+        # Jc^T lambda
         JtL = constraint_torques(ct, tau, qd)
         np.testing.assert_allclose(ct.M @ qdd + ct.h, tau - JtL, atol=1e-8)
         # Jc^T lambda lies in the constrained directions only
@@ -64,7 +76,9 @@ def test_no_constraint_is_plain_dynamics(robot):
     ct = constrained_terms(d["M"], d["h"], d["g"], np.zeros((0, robot.n)), np.zeros((0, robot.n)))
     tau = RNG.normal(0, 5, robot.n)
     m = robot.model
-    np.testing.assert_allclose(forward_dynamics(ct, tau, qd), pin.aba(m.model, m.data, q, qd, tau), atol=1e-8)
+    np.testing.assert_allclose(
+        forward_dynamics(ct, tau, qd), pin.aba(m.model, m.data, q, qd, tau), atol=1e-8
+    )
 
 
 def test_jd_matches_finite_difference(robot):
@@ -107,8 +121,12 @@ def test_tau_c_sets_the_constraint_force_and_keeps_the_motion(robot):
         lam = RNG.normal(0, 5, 1)
         tau_c = contact_force_torque(ct, tau_m, qd, lam)
         np.testing.assert_allclose(ct.P @ tau_c, 0, atol=1e-8)  # only constrained directions
-        np.testing.assert_allclose(forward_dynamics(ct, tau_m + tau_c, qd), forward_dynamics(ct, tau_m, qd), atol=1e-8)
-        np.testing.assert_allclose(constraint_torques(ct, tau_m + tau_c, qd), ct.Jc.T @ lam, atol=1e-8)
+        np.testing.assert_allclose(
+            forward_dynamics(ct, tau_m + tau_c, qd), forward_dynamics(ct, tau_m, qd), atol=1e-8
+        )
+        np.testing.assert_allclose(
+            constraint_torques(ct, tau_m + tau_c, qd), ct.Jc.T @ lam, atol=1e-8
+        )
 
 
 def test_projected_osc_realises_the_allowed_task_acceleration():
@@ -135,18 +153,25 @@ def test_selection_osc_decouples_motion_and_force_in_free_space():
         d = dyn.at(q, qd)
         yr = RNG.normal(0, 1, 3)
         ct = constrained_terms(d["M"], d["h"], d["g"], np.zeros((0, 7)), np.zeros((0, 7)))
-        tau = selection_osc(d["M"], d["J"], d["Jd"], qd, d["h"], yr, S, np.zeros(3), tau_null=RNG.normal(0, 5, 7))
+        tau = selection_osc(
+            d["M"], d["J"], d["Jd"], qd, d["h"], yr, S, np.zeros(3), tau_null=RNG.normal(0, 5, 7)
+        )
         ydd = d["J"] @ forward_dynamics(ct, tau, qd) + d["Jdqd"]
-        np.testing.assert_allclose(ydd, (np.eye(3) - S) @ yr, atol=1e-7)  # the null-space torque stays out
+        np.testing.assert_allclose(
+            ydd, (np.eye(3) - S) @ yr, atol=1e-7
+        )  # the null-space torque stays out
 
 
 def test_orientation_acceleration_points_back_to_the_goal():
     import pinocchio as pin
+
     from visarm_core.projected_dynamics import orientation_acceleration
 
     R = pin.exp3(np.array([0.0, 0.0, 0.1]))
     np.testing.assert_allclose(orientation_acceleration(R, R, np.zeros(3), 10, 1), 0, atol=1e-12)
-    a = orientation_acceleration(np.eye(3), R, np.zeros(3), 10.0, 1.0)  # R is 0.1 rad about +z past the goal
+    a = orientation_acceleration(
+        np.eye(3), R, np.zeros(3), 10.0, 1.0
+    )  # R is 0.1 rad about +z past the goal
     np.testing.assert_allclose(a, [0.0, 0.0, -1.0], atol=1e-9)
 
 
@@ -159,10 +184,24 @@ def test_recovered_constraint_force_matches_pybullet_contact():
     model = RobotModel(get_robot("planar3_vertical"))
     dyn = Dynamics(model)
     q0 = model.ik_position(np.array([1.4, 0.0, -0.9]), np.radians([-10.0, -60.0, -60.0]))
-    s = validate_scenario({"name": "t", "robot": "planar3_vertical", "duration_s": 2.0,
-                           "home_deg": np.degrees(q0).tolist(),
-                           "environment": {"surfaces": [{"point": [1.4, 0.0, -0.93], "normal": [0, 0, 1],
-                                                         "size_m": 2.0, "friction": 0.0}]}})
+    s = validate_scenario(
+        {
+            "name": "t",
+            "robot": "planar3_vertical",
+            "duration_s": 2.0,
+            "home_deg": np.degrees(q0).tolist(),
+            "environment": {
+                "surfaces": [
+                    {
+                        "point": [1.4, 0.0, -0.93],
+                        "normal": [0, 0, 1],
+                        "size_m": 2.0,
+                        "friction": 0.0,
+                    }
+                ]
+            },
+        }
+    )
     arm = SimArm(s)
     L = np.array([[0.0, 0.0, 1.0]])
     try:

@@ -1,21 +1,41 @@
 """Repository contracts: pinned install, Docker uses the same lock, CI calls make test."""
+
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_lock_file_pins_every_dependency():
-    lines = [l for l in (ROOT / "requirements.lock").read_text().splitlines() if l and not l.startswith("#")]
-    assert all("==" in l for l in lines)
-    names = {l.split("==")[0].lower() for l in lines}
-    for dep in ("ros-jazzy-rclpy", "ros-jazzy-common-interfaces", "ros-jazzy-rmw-fastrtps-cpp", "pybullet",
-                "opencv-python-headless", "pin", "scipy", "mcap", "mcap-ros2-support", "rosbags", "pytest"):
+    lines = [
+        line
+        for line in (ROOT / "requirements.lock").read_text().splitlines()
+        if line and not line.startswith("#")
+    ]
+    assert all("==" in line for line in lines)
+    names = {line.split("==")[0].lower() for line in lines}
+    for dep in (
+        "ros-jazzy-rclpy",
+        "ros-jazzy-common-interfaces",
+        "ros-jazzy-rmw-fastrtps-cpp",
+        "pybullet",
+        "opencv-python-headless",
+        "pin",
+        "scipy",
+        "mcap",
+        "mcap-ros2-support",
+        "rosbags",
+        "pytest",
+        "ruff",
+    ):
         assert dep in names, dep
 
 
 def test_dockerfile_installs_from_the_lock_file():
     text = (ROOT / "docker" / "Dockerfile").read_text()
-    assert "COPY requirements.lock" in text and "pip install --no-cache-dir -r requirements.lock" in text
+    assert (
+        "COPY requirements.lock" in text
+        and "pip install --no-cache-dir -r requirements.lock" in text
+    )
     assert "visarm" in text and "run" in text
 
 

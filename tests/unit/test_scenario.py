@@ -1,8 +1,10 @@
+"""Scenario files: validation, defaults and the error messages."""
+
 import pytest
 import yaml
 
-from visarm_core.scenario import ScenarioError, load_scenario, validate_scenario
 from tests.conftest import SCENARIOS
+from visarm_core.scenario import ScenarioError, load_scenario, validate_scenario
 
 BASE = {"name": "t", "robot": "iiwa", "duration_s": 1.0}
 
@@ -28,21 +30,43 @@ def test_unknown_key_names_key_and_file(tmp_path):
         load_scenario(p)
 
 
-@pytest.mark.parametrize("patch, pattern", [
-    ({"duration_s": None}, "missing required key 'duration_s'"),
-    ({"robot": "ur5"}, "'ur5' is not one of iiwa, iiwa_wiper, panda, planar3"),
-    ({"home_deg": [0, 0]}, r"home_deg: expected 7 numbers"),
-    ({"home_deg": [0, 200, 0, 0, 0, 0, 0]}, r"home_deg\[1\].*outside the joint limits"),
-    ({"cameras": [{"name": "Cam 0", "position": [1, 0, 0], "look_at": [0, 0, 0]}]}, "must match"),
-    ({"cameras": [{"name": "c", "position": [1, 0, 0], "look_at": [0, 0, 0], "fps": 3}]}, "unknown key 'fps'"),
-    ({"environment": {"brakes": [{"joint": 9, "angle_deg": 3}]}}, r"brakes\[0\]\.joint: must be in \[1, 7\]"),
-    ({"environment": {"pushes": [{"time_s": 1, "link": "nope", "force_n": [1, 0, 0]}]}}, "unknown link 'nope'"),
-    ({"trajectory": {"type": "sinusoid", "amplitude_deg": [1] * 7}}, "missing required key 'period_s'"),
-    ({"trajectory": {"type": "spiral"}}, "'spiral' is not one of"),
-    ({"controller": {"mode": "magic"}}, "'magic' is not one of"),
-    ({"markers": [{"id": 1, "link": "lbr_iiwa_link_2", "size_m": 0.08}] * 2}, "duplicate marker ids"),
-    ({"duration_s": float("nan")}, "finite number"),
-])
+@pytest.mark.parametrize(
+    "patch, pattern",
+    [
+        ({"duration_s": None}, "missing required key 'duration_s'"),
+        ({"robot": "ur5"}, "'ur5' is not one of iiwa, iiwa_wiper, panda, planar3"),
+        ({"home_deg": [0, 0]}, r"home_deg: expected 7 numbers"),
+        ({"home_deg": [0, 200, 0, 0, 0, 0, 0]}, r"home_deg\[1\].*outside the joint limits"),
+        (
+            {"cameras": [{"name": "Cam 0", "position": [1, 0, 0], "look_at": [0, 0, 0]}]},
+            "must match",
+        ),
+        (
+            {"cameras": [{"name": "c", "position": [1, 0, 0], "look_at": [0, 0, 0], "fps": 3}]},
+            "unknown key 'fps'",
+        ),
+        (
+            {"environment": {"brakes": [{"joint": 9, "angle_deg": 3}]}},
+            r"brakes\[0\]\.joint: must be "
+            r"in \[1, 7\]",
+        ),
+        (
+            {"environment": {"pushes": [{"time_s": 1, "link": "nope", "force_n": [1, 0, 0]}]}},
+            "unknown link 'nope'",
+        ),
+        (
+            {"trajectory": {"type": "sinusoid", "amplitude_deg": [1] * 7}},
+            "missing required key 'period_s'",
+        ),
+        ({"trajectory": {"type": "spiral"}}, "'spiral' is not one of"),
+        ({"controller": {"mode": "magic"}}, "'magic' is not one of"),
+        (
+            {"markers": [{"id": 1, "link": "lbr_iiwa_link_2", "size_m": 0.08}] * 2},
+            "duplicate marker ids",
+        ),
+        ({"duration_s": float("nan")}, "finite number"),
+    ],
+)
 def test_errors_name_the_problem(patch, pattern):
     d = {**BASE, **patch}
     d = {k: v for k, v in d.items() if v is not None}

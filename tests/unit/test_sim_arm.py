@@ -1,4 +1,5 @@
 """Physics of the simulated arm (real PyBullet): servo, brakes, pushes, surfaces, torque mode."""
+
 import numpy as np
 import pytest
 
@@ -7,7 +8,11 @@ from visarm_core.sim_arm import SimArm
 
 
 def _arm(env=None, robot="iiwa", **kw):
-    return SimArm(validate_scenario({"name": "t", "robot": robot, "duration_s": 10.0, "environment": env or {}, **kw}))
+    return SimArm(
+        validate_scenario(
+            {"name": "t", "robot": robot, "duration_s": 10.0, "environment": env or {}, **kw}
+        )
+    )
 
 
 def test_position_command_is_reached_within_limits():
@@ -46,7 +51,18 @@ def test_bilateral_brake_locks_joint():
 
 
 def test_push_moves_the_arm_and_it_recovers():
-    a = _arm({"pushes": [{"time_s": 0.5, "link": "lbr_iiwa_link_7", "force_n": [0, 600, 0], "duration_s": 0.2}]})
+    a = _arm(
+        {
+            "pushes": [
+                {
+                    "time_s": 0.5,
+                    "link": "lbr_iiwa_link_7",
+                    "force_n": [0, 600, 0],
+                    "duration_s": 0.2,
+                }
+            ]
+        }
+    )
     q0 = a.state()[0]
     dev = 0.0
     for _ in range(100):

@@ -1,4 +1,6 @@
-"""The teardown watchdog ends a process whose middleware teardown blocks, and says where it blocked."""
+"""The teardown watchdog ends a process whose middleware teardown blocks, and says where it
+blocked."""
+
 import signal
 import subprocess
 import sys
@@ -8,12 +10,14 @@ from visarm_bringup.cli import teardown_hang
 
 
 def test_watchdog_ends_a_blocked_teardown_with_its_stacks():
-    code = ("from visarm_ros.node_main import _teardown_watchdog\n"
-            "_teardown_watchdog()\n"
-            "import time\n"
-            "def destroy_participant():\n"
-            "    time.sleep(60)\n"
-            "destroy_participant()\n")
+    code = (
+        "from visarm_ros.node_main import _teardown_watchdog\n"
+        "_teardown_watchdog()\n"
+        "import time\n"
+        "def destroy_participant():\n"
+        "    time.sleep(60)\n"
+        "destroy_participant()\n"
+    )
     t0 = time.monotonic()
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=30)
     assert r.returncode == -signal.SIGALRM
@@ -23,7 +27,9 @@ def test_watchdog_ends_a_blocked_teardown_with_its_stacks():
 
 def test_teardown_hang_rules():
     assert teardown_hang("contact_detector", -signal.SIGALRM)
-    assert teardown_hang("recorder", -signal.SIGALRM)  # its bag was closed before the watchdog armed
+    assert teardown_hang(
+        "recorder", -signal.SIGALRM
+    )  # its bag was closed before the watchdog armed
     assert teardown_hang("controller", -signal.SIGKILL)
     assert not teardown_hang("recorder", -signal.SIGKILL)
     assert not teardown_hang("sim_hardware", -signal.SIGKILL)

@@ -1,4 +1,6 @@
-"""The torque controller's safety rules (ROS-free): stale or blind estimates mean a position hold."""
+"""The torque controller's safety rules (ROS-free): stale or blind estimates mean a position
+hold."""
+
 import numpy as np
 
 from visarm_core.model import RobotModel
@@ -9,8 +11,14 @@ from visarm_core.trajectory import make_trajectory
 
 
 def test_a_joint_no_camera_sees_means_position_hold_then_torque_again():
-    s = validate_scenario({"name": "t", "robot": "iiwa", "duration_s": 2.0,
-                           "controller": {"mode": "classical_id", "stale_timeout_s": 0.1}})
+    s = validate_scenario(
+        {
+            "name": "t",
+            "robot": "iiwa",
+            "duration_s": 2.0,
+            "controller": {"mode": "classical_id", "stale_timeout_s": 0.1},
+        }
+    )
     model = RobotModel(get_robot("iiwa"))
     q0 = np.radians(s["home_deg"])
     tc = TorqueController(model, make_trajectory(s, model), s["controller"], q0)
@@ -21,7 +29,9 @@ def test_a_joint_no_camera_sees_means_position_hold_then_torque_again():
     q_blind = q0 + 0.01
     tc.set_estimate(1.033, q_blind, np.zeros(7), blind)  # q7's marker lost
     kind, u, event = tc.command(1.04)
-    assert kind == "position" and np.array_equal(u, q0) and "a joint is not seen" in event  # where all were seen
+    assert (
+        kind == "position" and np.array_equal(u, q0) and "a joint is not seen" in event
+    )  # where all were seen
     tc.set_estimate(1.066, q0, np.zeros(7), seen)
     assert tc.command(1.07)[0] == "effort"
     kind, u, event = tc.command(1.3)  # no estimate for 0.23 s: stale

@@ -1,3 +1,5 @@
+"""Trajectories: the reference generators against their definitions."""
+
 import numpy as np
 import pytest
 
@@ -11,10 +13,13 @@ def _fd_velocity(traj, t, h=1e-5):
     return (traj.sample(t + h)[0] - traj.sample(t - h)[0]) / (2 * h)
 
 
-@pytest.mark.parametrize("traj", [
-    Sinusoid(np.zeros(3), [0.3, 0.1, 0.0], [2.0, 3.0, 4.0]),
-    Waypoints([0.0, 1.0, 2.5], [[0, 0, 0], [0.5, -0.2, 0.1], [0.1, 0.3, 0.0]]),
-])
+@pytest.mark.parametrize(
+    "traj",
+    [
+        Sinusoid(np.zeros(3), [0.3, 0.1, 0.0], [2.0, 3.0, 4.0]),
+        Waypoints([0.0, 1.0, 2.5], [[0, 0, 0], [0.5, -0.2, 0.1], [0.1, 0.3, 0.0]]),
+    ],
+)
 def test_velocity_matches_finite_difference(traj):
     rng = np.random.default_rng(0)
     for t in rng.uniform(0.05, 2.4, 20):
@@ -34,9 +39,21 @@ def test_circle_points_on_circle():
 
 
 def test_circle_trajectory_ik_follows_circle():
-    s = validate_scenario({"name": "c", "robot": "iiwa", "duration_s": 4.0, "home_deg": [0, 30, 0, -80, 0, 60, 0],
-                           "trajectory": {"type": "circle", "center": [0.55, 0.0, 0.55], "radius_m": 0.08,
-                                          "normal": [0, 1, 0], "period_s": 3.0}})
+    s = validate_scenario(
+        {
+            "name": "c",
+            "robot": "iiwa",
+            "duration_s": 4.0,
+            "home_deg": [0, 30, 0, -80, 0, 60, 0],
+            "trajectory": {
+                "type": "circle",
+                "center": [0.55, 0.0, 0.55],
+                "radius_m": 0.08,
+                "normal": [0, 1, 0],
+                "period_s": 3.0,
+            },
+        }
+    )
     model = RobotModel(get_robot("iiwa"))
     traj = make_trajectory(s, model)
     for t in np.linspace(1.5, 3.9, 9):
@@ -46,8 +63,14 @@ def test_circle_trajectory_ik_follows_circle():
 
 
 def test_sinusoid_starts_at_home():
-    s = validate_scenario({"name": "s", "robot": "planar3", "duration_s": 1.0,
-                           "trajectory": {"type": "sinusoid", "amplitude_deg": [10, 0, 5], "period_s": 2.0}})
+    s = validate_scenario(
+        {
+            "name": "s",
+            "robot": "planar3",
+            "duration_s": 1.0,
+            "trajectory": {"type": "sinusoid", "amplitude_deg": [10, 0, 5], "period_s": 2.0},
+        }
+    )
     q, _ = make_trajectory(s).sample(0.0)
     np.testing.assert_allclose(q, np.radians(s["home_deg"]))
 

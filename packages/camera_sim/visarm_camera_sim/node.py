@@ -10,6 +10,7 @@ image at all) come from the scenario.
 Parameters: ``scenario`` (path), ``renderer`` (``auto`` = EGL when the
 plugin loads, else TinyRenderer | ``egl`` | ``tiny``), ``lockstep`` (true).
 """
+
 from __future__ import annotations
 
 import math
@@ -46,33 +47,54 @@ class CameraSimNode(Node):
 
     def __init__(self):
         super().__init__("camera_sim")
-        p = {k: self.declare_parameter(k, v).value for k, v in
-             {"scenario": "", "renderer": "auto", "lockstep": True}.items()}
+        p = {
+            k: self.declare_parameter(k, v).value
+            for k, v in {"scenario": "", "renderer": "auto", "lockstep": True}.items()
+        }
         if not p["scenario"]:
             raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
         if p["renderer"] not in ("auto", "egl", "tiny"):
-            raise ConfigError(f"parameter 'renderer' must be auto, egl or tiny, got '{p['renderer']}'")
+            raise ConfigError(
+                f"parameter 'renderer' must be auto, egl or tiny, got '{p['renderer']}'"
+            )
         self.scenario = load_scenario(p["scenario"])
         self.world = World(self.scenario, markers=True, renderer=p["renderer"])
         self.names = list(self.world.spec.joint_names)
         self.cams = []
         for i, c in enumerate(self.scenario["cameras"]):
             cam = PinholeCamera.from_scenario(c)
-            self.cams.append({
-                "cfg": c, "cam": cam, "last": -1, "frames": 0, "frame_id": f"{c['name']}_optical",
-                "rng": np.random.default_rng([self.scenario["seed"], i]),
-                "pub_img": self.create_publisher(Image, topics.image_topic(c["name"]), topics.SENSOR),
-                "pub_info": self.create_publisher(CameraInfo, topics.camera_info_topic(c["name"]), topics.SENSOR)})
+            self.cams.append(
+                {
+                    "cfg": c,
+                    "cam": cam,
+                    "last": -1,
+                    "frames": 0,
+                    "frame_id": f"{c['name']}_optical",
+                    "rng": np.random.default_rng([self.scenario["seed"], i]),
+                    "pub_img": self.create_publisher(
+                        Image, topics.image_topic(c["name"]), topics.SENSOR
+                    ),
+                    "pub_info": self.create_publisher(
+                        CameraInfo, topics.camera_info_topic(c["name"]), topics.SENSOR
+                    ),
+                }
+            )
         self._pending: dict[int, dict] = {}
         self.last_image_stamp = None
         self.images_sent = 0  # cumulative, announced in lockstep acks
         self.render_s = 0.0
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.RELIABLE)
-        subs = [self.create_subscription(JointState, topics.GT_JOINTS, self.on_joints, topics.RELIABLE),
-                self.create_subscription(PoseStamped, topics.GT_BASE, self.on_base, topics.RELIABLE)]
+        subs = [
+            self.create_subscription(
+                JointState, topics.GT_JOINTS, self.on_joints, topics.RELIABLE
+            ),
+            self.create_subscription(PoseStamped, topics.GT_BASE, self.on_base, topics.RELIABLE),
+        ]
         self.lockstep = LockstepParticipant(self, enabled=p["lockstep"], wait_for=subs)
-        self.get_logger().info(f"{len(self.cams)} camera(s), renderer {self.world.renderer_name}, "
-                               f"{len(self.scenario['markers'])} markers")
+        self.get_logger().info(
+            f"{len(self.cams)} camera(s), renderer {self.world.renderer_name}, "
+            f"{len(self.scenario['markers'])} markers"
+        )
 
     def on_joints(self, msg: JointState) -> None:
         self._pending.setdefault(stamp_ns(msg.header.stamp), {})["joints"] = msg
@@ -91,7 +113,11 @@ class CameraSimNode(Node):
             del self._pending[k]
         js = entry["joints"]
         t = from_time(js.header.stamp)
-        due = [(c, i) for c in self.cams if (i := frame_due(t, c["cfg"]["rate_hz"], c["last"])) is not None]
+        due = [
+            (c, i)
+            for c in self.cams
+            if (i := frame_due(t, c["cfg"]["rate_hz"], c["last"])) is not None
+        ]
         if due:
             order = [js.name.index(n) for n in self.names]
             self.world.set_joint_positions(np.array(js.position)[order])
@@ -112,7 +138,13 @@ class CameraSimNode(Node):
             rgb = np.clip(rgb + std * noise, 0, 255).astype(np.uint8)
         img = image_from_rgb(rgb, t, c["frame_id"])
         img.header.stamp = stamp
-        info = camera_info(c["cam"].K_rendered(self.world.renderer_name), c["cam"].width, c["cam"].height, t, c["frame_id"])
+        info = camera_info(
+            c["cam"].K_rendered(self.world.renderer_name),
+            c["cam"].width,
+            c["cam"].height,
+            t,
+            c["frame_id"],
+        )
         info.header.stamp = stamp
         c["pub_info"].publish(info)
         c["pub_img"].publish(img)
@@ -127,16 +159,19 @@ class CameraSimNode(Node):
     def publish_diagnostics(self) -> None:
         n = max(1, sum(x["frames"] for x in self.cams))
         st = DiagnosticStatus(level=DiagnosticStatus.OK, name="camera_sim", message="rendering")
-        st.values = [KeyValue(key="renderer", value=self.world.renderer_name),
-                     KeyValue(key="mean_frame_ms", value=f"{1000 * self.render_s / n:.1f}")] + [
-            KeyValue(key=f"{c['cfg']['name']}_frames", value=str(c["frames"])) for c in self.cams]
+        st.values = [
+            KeyValue(key="renderer", value=self.world.renderer_name),
+            KeyValue(key="mean_frame_ms", value=f"{1000 * self.render_s / n:.1f}"),
+        ] + [KeyValue(key=f"{c['cfg']['name']}_frames", value=str(c["frames"])) for c in self.cams]
         self.pub_diag.publish(DiagnosticArray(status=[st]))
 
     def close(self) -> None:
         n = sum(x["frames"] for x in self.cams)
         if n:
-            print(f"[INFO] {n} frames rendered ({self.world.renderer_name}, "
-                                   f"{1000 * self.render_s / n:.1f} ms/frame incl. noise)")
+            print(
+                f"[INFO] {n} frames rendered ({self.world.renderer_name}, "
+                f"{1000 * self.render_s / n:.1f} ms/frame incl. noise)"
+            )
         self.world.close()
 
 

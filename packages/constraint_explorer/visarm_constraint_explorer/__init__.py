@@ -1,1 +1,2 @@
-"""constraint_explorer node: exploration after a contact, constraint estimate (METHOD.md section 3)."""
+"""constraint_explorer node: exploration after a contact, constraint estimate (METHOD.md section
+3)."""

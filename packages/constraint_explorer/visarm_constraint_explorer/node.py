@@ -2,14 +2,13 @@
 
 Settings: the scenario's ``exploration`` section (``on_contact``, ``space``,
 amplitudes, move timing). On a detected contact (``/contact/events``, when
-``exploration.on_contact``) or on request (``std_srvs/Trigger`` service ``/constraint_explorer/explore``) it
-takes over the command stream: from the last estimate it holds the arm and
-runs the exploratory moves of :class:`visarm_core.exploration.Explorer` in
-joint space and/or Cartesian space (``space``: ``both`` | ``joint`` |
-``cartesian``; ``both`` runs joint space first), then publishes each
-estimate on ``/constraint_explorer/constraint`` (layout:
-:func:`visarm_ros.convert.constraint_msg`) and hands control back; the
-controller then projects its commands onto the allowed motions.
+``exploration.on_contact``) or on request (``std_srvs/Trigger`` service
+``/constraint_explorer/explore``) it takes over the command stream: from the last estimate it
+holds the arm and runs the exploratory moves of :class:`visarm_core.exploration.Explorer` in
+joint space and/or Cartesian space (``space``: ``both`` | ``joint`` | ``cartesian``; ``both``
+runs joint space first), then publishes each estimate on ``/constraint_explorer/constraint``
+(layout: :func:`visarm_ros.convert.constraint_msg`) and hands control back; the controller then
+projects its commands onto the allowed motions.
 
 Command stream: for every tick ``t`` it publishes ``/constraint_explorer/command``
 stamped ``t`` right when the tick arrives (``position`` = the exploratory
@@ -20,6 +19,7 @@ without a cycle. In lockstep it processes each tick's estimates and contact
 events once the estimator and the contact detector are done with the tick
 (deterministic). Estimates never come from ground truth.
 """
+
 from __future__ import annotations
 
 import json
@@ -47,9 +47,15 @@ class ConstraintExplorerNode(Node):
 
     def __init__(self):
         super().__init__("constraint_explorer")
-        p = {k: self.declare_parameter(k, v).value for k, v in {
-            "scenario": "", "lockstep": True, "start_delay_s": 0.3,
-            "upstream": ["state_estimator", "contact_detector"]}.items()}
+        p = {
+            k: self.declare_parameter(k, v).value
+            for k, v in {
+                "scenario": "",
+                "lockstep": True,
+                "start_delay_s": 0.3,
+                "upstream": ["state_estimator", "contact_detector"],
+            }.items()
+        }
         if not p["scenario"]:
             raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
         self.scenario = load_scenario(p["scenario"])
@@ -68,16 +74,27 @@ class ConstraintExplorerNode(Node):
         self.pending_ev: list[tuple[float, dict]] = []
         self.last_cmd_tick = -1
         self.pub_cmd = self.create_publisher(JointState, topics.EXPLORER_COMMAND, topics.RELIABLE)
-        self.pub_constraint = self.create_publisher(Float64MultiArray, topics.EXPLORER_CONSTRAINT, topics.LATCHED)
-        subs = [self.create_subscription(Clock, topics.TICK, self.on_tick, topics.LATCHED),
-                self.create_subscription(JointState, topics.ESTIMATE, self.on_estimate, topics.RELIABLE),
-                self.create_subscription(String, topics.CONTACT_EVENTS, self.on_event, topics.RELIABLE)]
+        self.pub_constraint = self.create_publisher(
+            Float64MultiArray, topics.EXPLORER_CONSTRAINT, topics.LATCHED
+        )
+        subs = [
+            self.create_subscription(Clock, topics.TICK, self.on_tick, topics.LATCHED),
+            self.create_subscription(
+                JointState, topics.ESTIMATE, self.on_estimate, topics.RELIABLE
+            ),
+            self.create_subscription(
+                String, topics.CONTACT_EVENTS, self.on_event, topics.RELIABLE
+            ),
+        ]
         self.create_service(Trigger, topics.EXPLORER_SERVICE, self.on_request)
         upstream = [u for u in p["upstream"] if u]
         self.lockstep = LockstepParticipant(self, enabled=p["lockstep"], wait_for=subs[:2])
         self.gate = UpstreamGate(self, upstream, self.on_tick_done) if p["lockstep"] else None
-        self.get_logger().info(f"space {p['space']}, trigger on contact {p['trigger_on_contact']}, "
-                               f"service {topics.EXPLORER_SERVICE}")
+        self.get_logger().info(
+            f"space {p['space']}, trigger on contact "
+            f"{p['trigger_on_contact']}, "
+            f"service {topics.EXPLORER_SERVICE}"
+        )
 
     # ------------------------------------------------------------ inputs
     def on_estimate(self, msg: JointState) -> None:
@@ -103,7 +120,10 @@ class ConstraintExplorerNode(Node):
             response.success, response.message = False, "no estimate yet: cannot hold the arm"
         else:
             self.requested = True
-            response.success, response.message = True, f"exploration ({self.p['space']}) starts at the next tick"
+            response.success, response.message = (
+                True,
+                f"exploration ({self.p['space']}) starts at the next tick",
+            )
         return response
 
     # ------------------------------------------------------------ command stream
@@ -122,7 +142,12 @@ class ConstraintExplorerNode(Node):
     def _command(self, t: float) -> JointState:
         if self.explorer is None:
             return joint_state(self.names, t, frame_id=f"idle:{self.n_published}")
-        return joint_state(self.names, t, position=self.explorer.command(t), frame_id=f"explore:{self.n_published}")
+        return joint_state(
+            self.names,
+            t,
+            position=self.explorer.command(t),
+            frame_id=f"explore:{self.n_published}",
+        )
 
     # ------------------------------------------------------------ per tick
     def on_tick_done(self, stamp) -> None:
@@ -134,9 +159,15 @@ class ConstraintExplorerNode(Node):
             events = sorted(e for e in self.pending_ev if e[0] <= t + 1e-9)
             self.pending_ev = [e for e in self.pending_ev if e[0] > t + 1e-9]
             for te, ev in events:
-                if (self.p["trigger_on_contact"] and not ev.get("extends") and self.explorer is None
-                        and te >= self.cooldown_until):
-                    self.get_logger().info(f"contact at t={te:.3f} s (joints {ev.get('joints')}): exploring")
+                if (
+                    self.p["trigger_on_contact"]
+                    and not ev.get("extends")
+                    and self.explorer is None
+                    and te >= self.cooldown_until
+                ):
+                    self.get_logger().info(
+                        f"contact at t={te:.3f} s (joints {ev.get('joints')}): exploring"
+                    )
                     self.requested = True
             self._advance(t)
         if self.gate is not None:
@@ -157,12 +188,24 @@ class ConstraintExplorerNode(Node):
     def _config(self, space: str) -> ExplorationConfig:
         p = self.p
         if space == "joint":
-            return ExplorationConfig(space="joint", amplitude=np.radians(p["joint_amplitude_deg"]), move_s=p["move_s"],
-                                     settle_s=p["settle_s"], rest_s=p["rest_s"], average=5,
-                                     directions=joint_directions(self.spec.n, int(p["joint_mixed_moves"])))
+            return ExplorationConfig(
+                space="joint",
+                amplitude=np.radians(p["joint_amplitude_deg"]),
+                move_s=p["move_s"],
+                settle_s=p["settle_s"],
+                rest_s=p["rest_s"],
+                average=5,
+                directions=joint_directions(self.spec.n, int(p["joint_mixed_moves"])),
+            )
         g = int(p["cartesian_grid"])
-        return ExplorationConfig(space="cartesian", amplitude=p["cartesian_amplitude_m"], move_s=p["move_s"],
-                                 settle_s=p["settle_s"], rest_s=p["rest_s"], directions=exploration_directions(3, g, g))
+        return ExplorationConfig(
+            space="cartesian",
+            amplitude=p["cartesian_amplitude_m"],
+            move_s=p["move_s"],
+            settle_s=p["settle_s"],
+            rest_s=p["rest_s"],
+            directions=exploration_directions(3, g, g),
+        )
 
     def _advance(self, t: float) -> None:
         if self.explorer is None and self.requested:
@@ -178,11 +221,17 @@ class ConstraintExplorerNode(Node):
             try:
                 est = self.explorer.result()
                 msg = constraint_msg(space, est.kind, est.L, est.confidence)
-                self.get_logger().info(f"{space} constraint: {est.kind}, {est.L.shape[0]} row(s), L = "
-                                       f"{np.round(est.L, 3).tolist()}, confidence {est.confidence:.2f}")
+                self.get_logger().info(
+                    f"{space} constraint: {est.kind}, {est.L.shape[0]} "
+                    "row(s), L = "
+                    f"{np.round(est.L, 3).tolist()}, confidence "
+                    f"{est.confidence:.2f}"
+                )
             except ValueError as e:
                 self.get_logger().warn(f"{space} exploration gave no estimate: {e}")
-                msg = constraint_msg(space, "none", np.zeros((0, 7 if space == 'joint' else 3)), 0.0)
+                msg = constraint_msg(
+                    space, "none", np.zeros((0, 7 if space == "joint" else 3)), 0.0
+                )
             self.pub_constraint.publish(msg)
             self.n_published += 1
             q_hold = self.explorer.q_hold
@@ -196,8 +245,10 @@ class ConstraintExplorerNode(Node):
     def _start(self, t0: float, q_hold: np.ndarray) -> None:
         space = self.todo.pop(0)
         self.explorer = Explorer(self.model, q_hold, t0, self._config(space))
-        self.get_logger().info(f"{space}-space exploration: {len(self.explorer.moves)} moves, "
-                               f"{self.explorer.duration_s:.1f} s from t={t0:.2f} s")
+        self.get_logger().info(
+            f"{space}-space exploration: {len(self.explorer.moves)} moves, "
+            f"{self.explorer.duration_s:.1f} s from t={t0:.2f} s"
+        )
 
 
 def main(argv=None) -> int:

@@ -22,6 +22,7 @@ after ``home_hold_s``; the scenario must keep it contact-free) the thresholds
 The estimate's ``effort`` (1 observable / 0 not) keeps blind joints out of the tests, and
 changes of it, like estimates resuming after a gap, mute new contacts for ``reacquire_s``.
 """
+
 from __future__ import annotations
 
 import json
@@ -45,30 +46,46 @@ class ContactDetectorNode(Node):
 
     def __init__(self):
         super().__init__("contact_detector")
-        p = {k: self.declare_parameter(k, v).value for k, v in {
-            "scenario": "", "lockstep": True, **CONTACT_DEFAULTS}.items()}
+        p = {
+            k: self.declare_parameter(k, v).value
+            for k, v in {"scenario": "", "lockstep": True, **CONTACT_DEFAULTS}.items()
+        }
         if not p["scenario"]:
             raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
         self.scenario = load_scenario(p["scenario"])
         self.names = list(get_robot(self.scenario["robot"]).joint_names)
         try:
-            self.monitor = ContactMonitor(len(self.names), self.scenario["home_hold_s"],
-                                          {k: p[k] for k in CONTACT_DEFAULTS})
+            self.monitor = ContactMonitor(
+                len(self.names), self.scenario["home_hold_s"], {k: p[k] for k in CONTACT_DEFAULTS}
+            )
         except ValueError as e:
             raise ConfigError(f"parameter {e}") from None
         self.pub_state = self.create_publisher(Bool, topics.CONTACT_STATE, topics.RELIABLE)
         self.pub_res = self.create_publisher(JointState, topics.CONTACT_RESIDUAL, topics.RELIABLE)
         self.pub_ev = self.create_publisher(String, topics.CONTACT_EVENTS, topics.RELIABLE)
-        subs = [self.create_subscription(JointState, topics.REFERENCE, self.on_reference, topics.RELIABLE),
-                self.create_subscription(JointState, topics.ESTIMATE, self.on_estimate, topics.RELIABLE)]
-        # lockstep: process every estimate of a tick once the estimator and the controller (reference)
-        # are done with it, so results do not depend on message arrival order or machine load
+        subs = [
+            self.create_subscription(
+                JointState, topics.REFERENCE, self.on_reference, topics.RELIABLE
+            ),
+            self.create_subscription(
+                JointState, topics.ESTIMATE, self.on_estimate, topics.RELIABLE
+            ),
+        ]
+        # lockstep: process every estimate of a tick once the estimator and the controller
+        # (reference) are done with it, so results do not depend on message arrival order or
+        # machine load
         self.pending_est: list[JointState] = []
         self.n_events = 0
         self.lockstep = LockstepParticipant(self, enabled=p["lockstep"], wait_for=subs)
-        self.gate = UpstreamGate(self, ["state_estimator", "controller"], self.on_tick_done) if p["lockstep"] else None
-        self.get_logger().info(f"residual gain {p['K']} 1/s, calibration {p['calibration_s']} s, "
-                               f"combine {p['combine']}")
+        self.gate = (
+            UpstreamGate(self, ["state_estimator", "controller"], self.on_tick_done)
+            if p["lockstep"]
+            else None
+        )
+        self.get_logger().info(
+            f"residual gain {p['K']} 1/s, calibration {p['calibration_s']} s, "
+            f"combine {p['combine']}"
+        )
 
     def _order(self, msg: JointState) -> list[int]:
         return [list(msg.name).index(n) for n in self.names]
@@ -77,8 +94,11 @@ class ContactDetectorNode(Node):
         if self.gate:
             self.gate.processed("controller")
         try:
-            self.monitor.add_reference(from_time(msg.header.stamp), np.array(msg.position)[self._order(msg)],
-                                       probing=msg.header.frame_id == "exploring")
+            self.monitor.add_reference(
+                from_time(msg.header.stamp),
+                np.array(msg.position)[self._order(msg)],
+                probing=msg.header.frame_id == "exploring",
+            )
         except (ValueError, IndexError):
             self.get_logger().warn("malformed reference ignored", throttle_duration_sec=2.0)
 
@@ -95,7 +115,9 @@ class ContactDetectorNode(Node):
             ready, self.pending_est = split_due(self.pending_est, t)
             for m in ready:
                 self.process(m)
-        self.lockstep.done(stamp, None, outputs=self.n_events)  # events, for the constraint explorer's gate
+        self.lockstep.done(
+            stamp, None, outputs=self.n_events
+        )  # events, for the constraint explorer's gate
 
     def process(self, msg: JointState) -> None:
         try:
@@ -114,17 +136,23 @@ class ContactDetectorNode(Node):
         self.pub_res.publish(res)
         if out.thresholds is not None:
             th, sh = out.thresholds
-            self.get_logger().info("thresholds from the contact-free window: residual "
-                                   + " ".join(f"{x:.3f}" for x in th.contact) + " rad/s, sheer "
-                                   + " ".join(f"{np.degrees(x):.2f}" for x in sh.contact) + " deg")
+            self.get_logger().info(
+                "thresholds from the contact-free window: residual "
+                + " ".join(f"{x:.3f}" for x in th.contact)
+                + " rad/s, sheer "
+                + " ".join(f"{np.degrees(x):.2f}" for x in sh.contact)
+                + " deg"
+            )
         if out.in_contact is None:
             return
         self.pub_state.publish(Bool(data=out.in_contact))
         if out.event is not None:
             self.pub_ev.publish(String(data=json.dumps(out.event)))
             self.n_events += 1
-            self.get_logger().info(f"contact at t={t:.3f} s, joints {out.event['joints']}"
-                                   + (" (collision-stop level)" if out.event["stop"] else ""))
+            self.get_logger().info(
+                f"contact at t={t:.3f} s, joints {out.event['joints']}"
+                + (" (collision-stop level)" if out.event["stop"] else "")
+            )
 
 
 def main(argv=None) -> int:

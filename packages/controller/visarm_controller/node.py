@@ -37,13 +37,13 @@ exploration, the commands approach the task at ``RESUME_SPEED`` of the
 velocity limits for ``RESUME_S``.
 Core: :mod:`visarm_core.kinematic_control`, :func:`visarm_core.constraints.project_step`.
 """
+
 from __future__ import annotations
 
 import numpy as np
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-
 from std_msgs.msg import Float64MultiArray
 
 from visarm_core.constraints import project_step
@@ -58,9 +58,11 @@ from visarm_ros.convert import from_time, joint_state, observable_of, parse_cons
 from visarm_ros.lockstep import LockstepParticipant, UpstreamGate
 from visarm_ros.node_main import ConfigError, run
 
-
 GAP_RECOVERY = {"joint": np.radians(0.1), "cartesian": 0.001}  # [rad], [m] per tick
-RESUME_S, RESUME_SPEED = 2.0, 0.2  # after an exploration: [s] at this fraction of the velocity limits
+RESUME_S, RESUME_SPEED = (
+    2.0,
+    0.2,
+)  # after an exploration: [s] at this fraction of the velocity limits
 
 
 class ControllerNode(Node):
@@ -68,8 +70,15 @@ class ControllerNode(Node):
 
     def __init__(self):
         super().__init__("controller")
-        p = {k: self.declare_parameter(k, v).value for k, v in
-             {"scenario": "", "lockstep": True, "upstream": "state_estimator", "explorer": False}.items()}
+        p = {
+            k: self.declare_parameter(k, v).value
+            for k, v in {
+                "scenario": "",
+                "lockstep": True,
+                "upstream": "state_estimator",
+                "explorer": False,
+            }.items()
+        }
         if not p["scenario"]:
             raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
         self.scenario = load_scenario(p["scenario"])
@@ -80,9 +89,15 @@ class ControllerNode(Node):
         self.traj = make_trajectory(self.scenario, model)
         self.names = list(self.spec.joint_names)
         self.dt = 1.0 / cfg["rate_hz"]
-        self.q_last_cmd = deg_to_q(self.spec, self.scenario["home_deg"])  # last position command (or estimate) [rad]
+        self.q_last_cmd = deg_to_q(
+            self.spec, self.scenario["home_deg"]
+        )  # last position command (or estimate) [rad]
         self.kin = KinematicController(model, self.traj, cfg, self.q_last_cmd)
-        self.torque = TorqueController(model, self.traj, cfg, self.q_last_cmd) if self.mode in TORQUE_MODES else None
+        self.torque = (
+            TorqueController(model, self.traj, cfg, self.q_last_cmd)
+            if self.mode in TORQUE_MODES
+            else None
+        )
         self.closed_loop = self.mode != "open_loop"
         self.last_tick = -1
         self.n_refs = 0  # references published (announced in lockstep acks)
@@ -97,18 +112,34 @@ class ControllerNode(Node):
         subs = [self.create_subscription(Clock, topics.TICK, self.on_tick, topics.LATCHED)]
         self.gate = None
         if self.closed_loop:
-            subs.append(self.create_subscription(JointState, topics.ESTIMATE, self.on_estimate, topics.RELIABLE))
+            subs.append(
+                self.create_subscription(
+                    JointState, topics.ESTIMATE, self.on_estimate, topics.RELIABLE
+                )
+            )
         if self.explorer:
-            subs.append(self.create_subscription(JointState, topics.EXPLORER_COMMAND, self.on_explorer_command,
-                                                 topics.RELIABLE))
-            self.create_subscription(Float64MultiArray, topics.EXPLORER_CONSTRAINT, self.on_constraint, topics.LATCHED)
+            subs.append(
+                self.create_subscription(
+                    JointState, topics.EXPLORER_COMMAND, self.on_explorer_command, topics.RELIABLE
+                )
+            )
+            self.create_subscription(
+                Float64MultiArray, topics.EXPLORER_CONSTRAINT, self.on_constraint, topics.LATCHED
+            )
         self.lockstep = LockstepParticipant(self, enabled=p["lockstep"], wait_for=subs)
         if self.closed_loop:
             if p["lockstep"]:
                 self.gate = UpstreamGate(self, [p["upstream"]], lambda stamp: self.try_step())
-        self.get_logger().info(f"mode {self.mode}" + (f" ({cfg['space']} space)" if self.mode == "kinematic" else "")
-                               + (f", constraint normal {cfg['constraint_normal']}" if cfg["constraint_normal"] else "")
-                               + f", trajectory {self.scenario['trajectory']['type']}")
+        self.get_logger().info(
+            f"mode {self.mode}"
+            + (f" ({cfg['space']} space)" if self.mode == "kinematic" else "")
+            + (
+                f", constraint normal {cfg['constraint_normal']}"
+                if cfg["constraint_normal"]
+                else ""
+            )
+            + f", trajectory {self.scenario['trajectory']['type']}"
+        )
 
     def on_estimate(self, msg: JointState) -> None:
         try:
@@ -136,7 +167,9 @@ class ControllerNode(Node):
             self.get_logger().warn(f"constraint ignored: {e}")
             space, kind, L = "joint", "none", np.zeros((0, self.spec.n))
         x = self.q_last_cmd if space == "joint" else self.model.ee_position(self.q_last_cmd)
-        self.constraints.append((space, kind, L, x))  # x: on the surface (the explorer ends at its hold pose)
+        self.constraints.append(
+            (space, kind, L, x)
+        )  # x: on the surface (the explorer ends at its hold pose)
         if self.torque is not None:
             self.torque.add_constraint(space, kind, L)
         self.get_logger().info(f"{space} constraint in force: {kind}, {L.shape[0]} row(s)")
@@ -172,8 +205,8 @@ class ControllerNode(Node):
             else:
                 Lq = L @ self.model.frame_jacobian(self.q_last_cmd, self.spec.ee_link)[:3]
                 x = self.model.ee_position(self.q_last_cmd)
-            # how far the command is from the surface: a step reaches it, then slides (off it: free);
-            # a command found inside is brought back by at most GAP_RECOVERY per tick
+            # how far the command is from the surface: a step reaches it, then slides (off it:
+            # free); a command found inside is brought back by at most GAP_RECOVERY per tick
             gap = np.maximum(L @ (x - x0), -GAP_RECOVERY[space])
             dq = project_step(dq, Lq, kind == "unilateral", gap=gap)
         return self.q_last_cmd + dq
@@ -206,9 +239,13 @@ class ControllerNode(Node):
                 self.get_logger().info(f"t={t:.3f} s: constraint explorer takes over the commands")
             self.exploring = True
             step = self.spec.velocity_limit * self.dt
-            q_cmd = np.clip(np.clip(q_explore, self.q_last_cmd - step, self.q_last_cmd + step),
-                            self.spec.lower, self.spec.upper)
-            # the desired motion is the explorer's (the contact detector compares the estimates to it)
+            q_cmd = np.clip(
+                np.clip(q_explore, self.q_last_cmd - step, self.q_last_cmd + step),
+                self.spec.lower,
+                self.spec.upper,
+            )
+            # the desired motion is the explorer's (the contact detector compares the estimates to
+            # it)
             q_des, qd_des = q_explore, (q_explore - self.q_last_cmd) / self.dt
             self.kin.q_cmd = q_cmd.copy()
             self.q_last_cmd = q_cmd
@@ -217,28 +254,43 @@ class ControllerNode(Node):
             if self.exploring:
                 self.exploring = False
                 self.resume_until = t + RESUME_S
-                self.get_logger().info(f"t={t:.3f} s: task resumed" +
-                                       (" with the estimated constraint(s) projected out" if self.constraints else ""))
+                self.get_logger().info(
+                    f"t={t:.3f} s: task resumed"
+                    + (
+                        " with the estimated constraint(s) projected out"
+                        if self.constraints
+                        else ""
+                    )
+                )
             cmd, adjust = self.command(t)
-            # what the controller gave up for the constraints (and the gentle resume) is not desired motion:
-            # a known surface must not look like a new contact
+            # what the controller gave up for the constraints (and the gentle resume) is not
+            # desired motion: a known surface must not look like a new contact
             q_des = q_des + adjust
-        self.pub_ref.publish(joint_state(self.names, t, q_des, qd_des,
-                                         frame_id="exploring" if q_explore is not None else "reference"))
+        self.pub_ref.publish(
+            joint_state(
+                self.names,
+                t,
+                q_des,
+                qd_des,
+                frame_id="exploring" if q_explore is not None else "reference",
+            )
+        )
         self.n_refs += 1
         cmd.header.stamp = stamp
         self.pub_cmd.publish(cmd)
         self.lockstep.done(stamp, stamp, outputs=self.n_refs)
 
     def command(self, t: float) -> tuple[JointState, np.ndarray]:
-        """This tick's command of the task (not exploring), and how far the constraints and the resume
-        limit moved a position command from the task's own [rad]."""
+        """This tick's command of the task (not exploring), and how far the constraints and the
+        resume limit moved a position command from the task's own [rad]."""
         zero = np.zeros(self.spec.n)
         if self.torque is not None:
             kind, vals, event = self.torque.command(t)
             self._log_event(event)
             if kind == "effort":
-                self.q_last_cmd = self.torque.q_est.copy()  # where the arm was seen: the explorer starts there
+                self.q_last_cmd = (
+                    self.torque.q_est.copy()
+                )  # where the arm was seen: the explorer starts there
                 return joint_state(self.names, t, effort=vals), zero
             self.q_last_cmd = vals
             return joint_state(self.names, t, position=vals), zero

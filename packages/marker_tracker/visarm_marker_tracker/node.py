@@ -20,6 +20,7 @@ publishes, stamped with the image stamp and frame:
 
 Core: :mod:`visarm_core.tracking`.
 """
+
 from __future__ import annotations
 
 import time
@@ -46,9 +47,16 @@ class MarkerTrackerNode(Node):
 
     def __init__(self):
         super().__init__("marker_tracker")
-        p = {k: self.declare_parameter(k, v).value for k, v in
-             {"scenario": "", "lockstep": True, "annotate_every": 1, "upstream": "camera_sim",
-              **TRACKER_DEFAULTS}.items()}
+        p = {
+            k: self.declare_parameter(k, v).value
+            for k, v in {
+                "scenario": "",
+                "lockstep": True,
+                "annotate_every": 1,
+                "upstream": "camera_sim",
+                **TRACKER_DEFAULTS,
+            }.items()
+        }
         if not p["scenario"]:
             raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
         self.scenario = load_scenario(p["scenario"])
@@ -56,36 +64,66 @@ class MarkerTrackerNode(Node):
         self.sizes = {m["id"]: m["size_m"] for m in self.markers}
         self.mm = MarkerModel(RobotModel(get_robot(self.scenario["robot"])), self.markers)
         self.annotate_every = int(p["annotate_every"])
-        self.tracker_kw = {"corner_offset_px": float(p["corner_offset_px"]),
-                           "corner_refinement": str(p["corner_refinement"])}
+        self.tracker_kw = {
+            "corner_offset_px": float(p["corner_offset_px"]),
+            "corner_refinement": str(p["corner_refinement"]),
+        }
         if self.tracker_kw["corner_refinement"] not in MarkerTracker.REFINEMENTS:
-            raise ConfigError(f"parameter 'corner_refinement' must be one of {', '.join(MarkerTracker.REFINEMENTS)}, "
-                              f"got '{p['corner_refinement']}'")
+            raise ConfigError(
+                "parameter 'corner_refinement' must be one of "
+                f"{', '.join(MarkerTracker.REFINEMENTS)}, "
+                f"got '{p['corner_refinement']}'"
+            )
         self.model = RobotModel(get_robot(self.scenario["robot"]))
         self.cams = {}
         self._data_subs = []
         for c in self.scenario["cameras"]:
             n = c["name"]
             self.cams[n] = {
-                "tracker": None, "K": None, "frames": 0, "infos": {}, "waiting": {},
-                "pub_poses": self.create_publisher(PoseArray, topics.marker_poses_topic(n), topics.RELIABLE),
-                "pub_corners": self.create_publisher(PolygonStamped, topics.marker_corners_topic(n), topics.RELIABLE),
-                "pub_annot": self.create_publisher(Image, topics.annotated_topic(n), topics.SENSOR),
-                "pub_info": self.create_publisher(CameraInfo, topics.tracker_info_topic(n), topics.RELIABLE)}
+                "tracker": None,
+                "K": None,
+                "frames": 0,
+                "infos": {},
+                "waiting": {},
+                "pub_poses": self.create_publisher(
+                    PoseArray, topics.marker_poses_topic(n), topics.RELIABLE
+                ),
+                "pub_corners": self.create_publisher(
+                    PolygonStamped, topics.marker_corners_topic(n), topics.RELIABLE
+                ),
+                "pub_annot": self.create_publisher(
+                    Image, topics.annotated_topic(n), topics.SENSOR
+                ),
+                "pub_info": self.create_publisher(
+                    CameraInfo, topics.tracker_info_topic(n), topics.RELIABLE
+                ),
+            }
             self._data_subs += [
-                self.create_subscription(CameraInfo, topics.camera_info_topic(n), self._info_cb(n), topics.SENSOR),
-                self.create_subscription(Image, topics.image_topic(n), self._image_cb(n), topics.SENSOR)]
+                self.create_subscription(
+                    CameraInfo, topics.camera_info_topic(n), self._info_cb(n), topics.SENSOR
+                ),
+                self.create_subscription(
+                    Image, topics.image_topic(n), self._image_cb(n), topics.SENSOR
+                ),
+            ]
         self.estimate = None
         self.extrinsics: dict[str, np.ndarray] = {}
-        self.create_subscription(JointState, topics.ESTIMATE, lambda m: setattr(self, "estimate", m), topics.RELIABLE)
+        self.create_subscription(
+            JointState, topics.ESTIMATE, lambda m: setattr(self, "estimate", m), topics.RELIABLE
+        )
         self.create_subscription(PoseArray, topics.EXTRINSICS, self.on_extrinsics, topics.LATCHED)
         self.outputs = 0
         self.cpu_ms: list[float] = []
         # ready only once the camera streams are matched (no frame lost to discovery)
         self.lockstep = LockstepParticipant(self, enabled=p["lockstep"], wait_for=self._data_subs)
-        self.gate = UpstreamGate(self, [p["upstream"]], self.on_tick_done) if p["lockstep"] else None
-        self.get_logger().info(f"tracking {len(self.markers)} markers ({self.scenario['marker_dictionary']}) "
-                               f"in {len(self.cams)} camera(s)")
+        self.gate = (
+            UpstreamGate(self, [p["upstream"]], self.on_tick_done) if p["lockstep"] else None
+        )
+        self.get_logger().info(
+            f"tracking {len(self.markers)} markers "
+            f"({self.scenario['marker_dictionary']}) "
+            f"in {len(self.cams)} camera(s)"
+        )
 
     def _info_cb(self, name):
         def cb(msg: CameraInfo) -> None:
@@ -96,6 +134,7 @@ class MarkerTrackerNode(Node):
                 del c["infos"][k]
             if key in c["waiting"]:
                 self._handle(name, c["waiting"].pop(key), msg)
+
         return cb
 
     def _image_cb(self, name):
@@ -107,6 +146,7 @@ class MarkerTrackerNode(Node):
                 c["waiting"][stamp_ns(msg.header.stamp)] = msg
                 return
             self._handle(name, msg, info)
+
         return cb
 
     def _handle(self, name: str, msg: Image, info: CameraInfo) -> None:
@@ -114,13 +154,19 @@ class MarkerTrackerNode(Node):
         K = np.array(info.k, float).reshape(3, 3)
         if c["K"] is None or not np.allclose(K, c["K"]):
             if not np.all(np.isfinite(K)) or K[0, 0] <= 0 or K[2, 2] != 1.0:
-                self.get_logger().warn(f"{name}: invalid camera_info K {K.ravel().tolist()}; image dropped")
+                self.get_logger().warn(
+                    f"{name}: invalid camera_info K {K.ravel().tolist()}; image dropped"
+                )
                 K = None
             else:
                 c["K"] = K
-                c["tracker"] = MarkerTracker(self.scenario["marker_dictionary"], self.sizes, K,
-                                             np.array(info.d, float) if len(info.d) else None,
-                                             **self.tracker_kw)
+                c["tracker"] = MarkerTracker(
+                    self.scenario["marker_dictionary"],
+                    self.sizes,
+                    K,
+                    np.array(info.d, float) if len(info.d) else None,
+                    **self.tracker_kw,
+                )
         if K is not None:
             try:
                 self.process(name, msg, info)
@@ -146,8 +192,11 @@ class MarkerTrackerNode(Node):
                 poses.poses.append(pz)
             for k in range(4):
                 if d is not None:
-                    poly.polygon.points.append(Point32(x=float(d.corners[k, 0]), y=float(d.corners[k, 1]),
-                                                       z=float(m["id"])))
+                    poly.polygon.points.append(
+                        Point32(
+                            x=float(d.corners[k, 0]), y=float(d.corners[k, 1]), z=float(m["id"])
+                        )
+                    )
                 else:
                     poly.polygon.points.append(Point32(x=0.0, y=0.0, z=-1.0))
         c["pub_info"].publish(info)
@@ -156,7 +205,11 @@ class MarkerTrackerNode(Node):
         self.outputs += 1
         self.cpu_ms.append(1000 * (time.perf_counter() - t0))
         c["frames"] += 1
-        if self.annotate_every > 0 and c["frames"] % self.annotate_every == 0 and c["pub_annot"].get_subscription_count():
+        if (
+            self.annotate_every > 0
+            and c["frames"] % self.annotate_every == 0
+            and c["pub_annot"].get_subscription_count()
+        ):
             c["pub_annot"].publish(self.annotate(name, rgb, det, msg))
 
     def predicted(self, name: str) -> dict | None:
@@ -165,10 +218,14 @@ class MarkerTrackerNode(Node):
         if self.estimate is None or T is None:
             return None
         try:
-            q = np.array(self.estimate.position)[[list(self.estimate.name).index(n) for n in self.model.spec.joint_names]]
+            q = np.array(self.estimate.position)[
+                [list(self.estimate.name).index(n) for n in self.model.spec.joint_names]
+            ]
         except ValueError:
             return None
-        return {i: T @ T_bm for i, T_bm in self.mm.marker_poses(q).items()}  # one FK for all markers
+        return {
+            i: T @ T_bm for i, T_bm in self.mm.marker_poses(q).items()
+        }  # one FK for all markers
 
     def on_extrinsics(self, msg: PoseArray) -> None:
         for c, pose in zip(self.scenario["cameras"], msg.poses):
@@ -178,9 +235,17 @@ class MarkerTrackerNode(Node):
         img = np.ascontiguousarray(rgb.copy())
         K = self.cams[name]["K"]
         for d in det.values():
-            cv2.polylines(img, [d.corners.astype(np.int32)], True, (255, 0, 0) if d.ambiguous else (0, 255, 0), 1)
+            cv2.polylines(
+                img,
+                [d.corners.astype(np.int32)],
+                True,
+                (255, 0, 0) if d.ambiguous else (0, 255, 0),
+                1,
+            )
             rvec = cv2.Rodrigues(d.T_cam_marker[:3, :3])[0]
-            cv2.drawFrameAxes(img, K, np.zeros(5), rvec, d.T_cam_marker[:3, 3], self.sizes[d.marker_id] * 0.75, 1)
+            cv2.drawFrameAxes(
+                img, K, np.zeros(5), rvec, d.T_cam_marker[:3, 3], self.sizes[d.marker_id] * 0.75, 1
+            )
         T = self.extrinsics.get(name)
         if self.estimate is not None and T is not None:
             q = np.array(self.estimate.position)

@@ -13,6 +13,7 @@ added per camera), ``images`` (record camera streams, default true),
 (the resolved scenario) and ``params.yaml`` (when given), which ``visarm
 replay`` applies.
 """
+
 from __future__ import annotations
 
 import time
@@ -20,11 +21,10 @@ from pathlib import Path
 
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile
+from rosgraph_msgs.msg import Clock
 
 from visarm_core.bag import BagWriter, header_stamp_ns, msgdef, qos_metadata
 from visarm_core.scenario import load_scenario
-from rosgraph_msgs.msg import Clock
-
 from visarm_ros import topics
 from visarm_ros.lockstep import LockstepParticipant
 from visarm_ros.node_main import ConfigError, run
@@ -45,7 +45,10 @@ def topic_list(scenario: dict, images: bool) -> list[tuple[str, str, str]]:
             if "image_annotated" in t.name:
                 continue  # operators' view: published only while someone watches it
             if images or "image_raw" not in t.name:
-                out += [(t.name.replace("<cam>", c["name"]), t.type, t.qos) for c in scenario["cameras"]]
+                out += [
+                    (t.name.replace("<cam>", c["name"]), t.type, t.qos)
+                    for c in scenario["cameras"]
+                ]
         elif t.name != topics.TICK and t.name != topics.ACK:
             out.append((t.name, t.type, t.qos))
     return out
@@ -56,57 +59,103 @@ class RecorderNode(Node):
 
     def __init__(self):
         super().__init__("recorder")
-        p = {k: self.declare_parameter(k, v).value for k, v in {
-            "path": "", "scenario": "", "images": True, "compression": "zstd", "extra_topics": [""],
-            "chunk_size_bytes": 1048576, "split_size_mb": 0.0, "split_duration_s": 0.0,
-            "max_size_mb": 0.0, "params_file": ""}.items()}
+        p = {
+            k: self.declare_parameter(k, v).value
+            for k, v in {
+                "path": "",
+                "scenario": "",
+                "images": True,
+                "compression": "zstd",
+                "extra_topics": [""],
+                "chunk_size_bytes": 1048576,
+                "split_size_mb": 0.0,
+                "split_duration_s": 0.0,
+                "max_size_mb": 0.0,
+                "params_file": "",
+            }.items()
+        }
         if not p["path"]:
             raise ConfigError("parameter 'path' (output .mcap file) is required")
         if not p["scenario"]:
             raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
         self.scenario = load_scenario(p["scenario"])
-        self.writer = BagWriter(p["path"], p["compression"], int(p["chunk_size_bytes"]),
-                                split_bytes=int(p["split_size_mb"] * 1e6), split_s=float(p["split_duration_s"]))
+        self.writer = BagWriter(
+            p["path"],
+            p["compression"],
+            int(p["chunk_size_bytes"]),
+            split_bytes=int(p["split_size_mb"] * 1e6),
+            split_s=float(p["split_duration_s"]),
+        )
         self.max_bytes = int(p["max_size_mb"] * 1e6)
         self.stopped = False
-        self.writer.attach("scenario.yaml", open(p["scenario"], "rb").read(), log_time_ns=time.time_ns())
-        if p["params_file"] and Path(p["params_file"]).is_file():  # the run's node parameters, for replay
-            self.writer.attach("params.yaml", Path(p["params_file"]).read_bytes(), log_time_ns=time.time_ns())
+        self.writer.attach(
+            "scenario.yaml", open(p["scenario"], "rb").read(), log_time_ns=time.time_ns()
+        )
+        if (
+            p["params_file"] and Path(p["params_file"]).is_file()
+        ):  # the run's node parameters, for replay
+            self.writer.attach(
+                "params.yaml", Path(p["params_file"]).read_bytes(), log_time_ns=time.time_ns()
+            )
         specs = topic_list(self.scenario, p["images"])
         for extra in p["extra_topics"]:
             if extra:
                 try:
                     name, tname, q = extra.split("|")
                 except ValueError:
-                    raise ConfigError(f"extra_topics entry '{extra}' is not 'name|type|qos'") from None
+                    raise ConfigError(
+                        f"extra_topics entry '{extra}' is not 'name|type|qos'"
+                    ) from None
                 specs.append((name, tname, q))
         subs = []
         for name, tname, q in specs:
             self.writer.add_topic(name, tname, _QOS_YAML.get(q, ""))
-            stamped = msgdef(tname).split(None, 1)[0] in ("std_msgs/Header", "builtin_interfaces/Time")
+            stamped = msgdef(tname).split(None, 1)[0] in (
+                "std_msgs/Header",
+                "builtin_interfaces/Time",
+            )
             qos = topics.qos(q)
-            if q == "sensor":  # same (best-effort) policy as the publisher, deeper local queue for bursts
-                qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=qos.reliability,
-                                 durability=qos.durability)
-            sub = self.create_subscription(topics.message_class(tname), name, self._cb(name, stamped), qos, raw=True)
+            if (
+                q == "sensor"
+            ):  # same (best-effort) policy as the publisher, deeper local queue for bursts
+                qos = QoSProfile(
+                    history=HistoryPolicy.KEEP_LAST,
+                    depth=100,
+                    reliability=qos.reliability,
+                    durability=qos.durability,
+                )
+            sub = self.create_subscription(
+                topics.message_class(tname), name, self._cb(name, stamped), qos, raw=True
+            )
             subs.append(sub)
         # announce readiness to the simulator (an observer: waited for at start only) once every
         # recorded topic's publisher is matched, so the first messages are not lost to discovery
         self.lockstep = LockstepParticipant(self, enabled=True, wait_for=subs, wait_timeout_s=10.0)
-        self.create_subscription(Clock, topics.TICK, lambda m: setattr(self.lockstep, "started", True),
-                                 topics.LATCHED)
+        self.create_subscription(
+            Clock, topics.TICK, lambda m: setattr(self.lockstep, "started", True), topics.LATCHED
+        )
         self.get_logger().info(f"recording {len(specs)} topics to {p['path']}")
 
     def _cb(self, topic: str, stamped: bool):
         def cb(raw: bytes) -> None:
             if self.stopped:
                 return
-            self.writer.write(topic, raw, time.time_ns(), header_stamp_ns(raw) if stamped else None)
-            if self.max_bytes and self.writer.bytes_written() >= self.max_bytes and len(self.writer.files) == 1:
+            self.writer.write(
+                topic, raw, time.time_ns(), header_stamp_ns(raw) if stamped else None
+            )
+            if (
+                self.max_bytes
+                and self.writer.bytes_written() >= self.max_bytes
+                and len(self.writer.files) == 1
+            ):
                 self.stopped = True
                 self.writer.close()
-                self.get_logger().warn(f"size limit {self.max_bytes / 1e6:g} MB reached: recording stopped, "
-                                       f"{self.writer.count} messages in {self.writer.path}")
+                self.get_logger().warn(
+                    f"size limit {self.max_bytes / 1e6:g} MB reached: "
+                    "recording stopped, "
+                    f"{self.writer.count} messages in {self.writer.path}"
+                )
+
         return cb
 
     def close(self) -> None:

@@ -11,6 +11,7 @@ for), ``command_source`` (participant whose output is the command),
 ``watchdog_timeout_s`` (0.2), ``end_action`` (``exit`` | ``continue``),
 ``real_time_factor`` (pace when not in lockstep; 0 = as fast as possible).
 """
+
 from __future__ import annotations
 
 import json
@@ -27,10 +28,16 @@ from std_msgs.msg import String
 from visarm_core.scenario import load_scenario
 from visarm_core.sim_arm import SimArm
 from visarm_ros import topics
-from visarm_ros.convert import CommandError, joint_state, parse_joint_command, pose_stamped, stamp_ns, to_time
+from visarm_ros.convert import (
+    CommandError,
+    joint_state,
+    parse_joint_command,
+    pose_stamped,
+    stamp_ns,
+    to_time,
+)
 from visarm_ros.lockstep import LockstepCoordinator
 from visarm_ros.node_main import ConfigError, run
-
 
 
 class SimHardwareNode(Node):
@@ -38,18 +45,35 @@ class SimHardwareNode(Node):
 
     def __init__(self):
         super().__init__("sim_hardware")
-        p = {k: self.declare_parameter(k, v).value for k, v in {
-            "scenario": "", "physics_rate_hz": 1000.0, "tick_rate_hz": 100.0, "lockstep": True,
-            "participants": ["camera_sim", "controller"], "observers": [""], "command_source": "controller",
-            "watchdog_timeout_s": 0.2, "end_action": "exit", "real_time_factor": 1.0,
-            "resend_s": 0.5, "servo_gain": 15.0, "accel_limit": 12.0}.items()}
+        p = {
+            k: self.declare_parameter(k, v).value
+            for k, v in {
+                "scenario": "",
+                "physics_rate_hz": 1000.0,
+                "tick_rate_hz": 100.0,
+                "lockstep": True,
+                "participants": ["camera_sim", "controller"],
+                "observers": [""],
+                "command_source": "controller",
+                "watchdog_timeout_s": 0.2,
+                "end_action": "exit",
+                "real_time_factor": 1.0,
+                "resend_s": 0.5,
+                "servo_gain": 15.0,
+                "accel_limit": 12.0,
+            }.items()
+        }
         if not p["scenario"]:
             raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
         if p["end_action"] not in ("exit", "continue"):
-            raise ConfigError(f"parameter 'end_action' must be exit or continue, got '{p['end_action']}'")
+            raise ConfigError(
+                f"parameter 'end_action' must be exit or continue, got '{p['end_action']}'"
+            )
         self.p = p
         self.scenario = load_scenario(p["scenario"])
-        self.arm = SimArm(self.scenario, 1.0 / p["physics_rate_hz"], p["servo_gain"], p["accel_limit"])
+        self.arm = SimArm(
+            self.scenario, 1.0 / p["physics_rate_hz"], p["servo_gain"], p["accel_limit"]
+        )
         self.names = list(self.arm.spec.joint_names)
         self.tick_dt = 1.0 / p["tick_rate_hz"]
         self.k = 0
@@ -66,29 +90,41 @@ class SimHardwareNode(Node):
         self.pub_clock = self.create_publisher(Clock, topics.CLOCK_TOPIC, topics.CLOCK)
         self.pub_tick = self.create_publisher(Clock, topics.TICK, topics.LATCHED)
         self.pub_gt = self.create_publisher(JointState, topics.GT_JOINTS, topics.RELIABLE)
-        self.pub_base = self.create_publisher(type(pose_stamped(np.eye(4), 0, "")), topics.GT_BASE, topics.RELIABLE)
+        self.pub_base = self.create_publisher(
+            type(pose_stamped(np.eye(4), 0, "")), topics.GT_BASE, topics.RELIABLE
+        )
         self.pub_events = self.create_publisher(String, topics.GT_EVENTS, topics.RELIABLE)
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.RELIABLE)
-        self.create_subscription(JointState, topics.JOINT_COMMANDS, self.on_command, topics.RELIABLE)
+        self.create_subscription(
+            JointState, topics.JOINT_COMMANDS, self.on_command, topics.RELIABLE
+        )
         self.lockstep = None
         if p["lockstep"]:
-            self.lockstep = LockstepCoordinator(self, [x for x in p["participants"] if x], p["observers"],
-                                                on_ack=self.advance)
+            self.lockstep = LockstepCoordinator(
+                self, [x for x in p["participants"] if x], p["observers"], on_ack=self.advance
+            )
             self.create_timer(p["resend_s"], self.resend, clock=_steady())
         period = self.tick_dt / p["real_time_factor"] if p["real_time_factor"] > 0 else 0.0
         self.create_timer(period if not p["lockstep"] else 0.05, self.advance, clock=_steady())
         self.started = False
+        mode = "lockstep with " + ", ".join(p["participants"]) if p["lockstep"] else "free-running"
         self.get_logger().info(
-            f"scenario '{self.scenario['name']}' ({self.scenario['robot']}, {self.scenario['duration_s']} s), "
-            f"{'lockstep with ' + ', '.join(p['participants']) if p['lockstep'] else 'free-running'}")
+            f"scenario '{self.scenario['name']}' ({self.scenario['robot']}, "
+            f"{self.scenario['duration_s']} s), {mode}"
+        )
 
     # ------------------------------------------------------------ commands
     def on_command(self, msg: JointState) -> None:
         """Validate and apply a command; a rejected one never moves the arm."""
         self.last_seen_ns = max(self.last_seen_ns, stamp_ns(msg.header.stamp))
         try:
-            mode, vals = parse_joint_command(msg, self.names, self.arm.spec.lower, self.arm.spec.upper,
-                                             self.arm.spec.torque_limit)
+            mode, vals = parse_joint_command(
+                msg,
+                self.names,
+                self.arm.spec.lower,
+                self.arm.spec.upper,
+                self.arm.spec.torque_limit,
+            )
         except CommandError as e:
             self.rejected += 1
             now = time.monotonic()
@@ -136,10 +172,15 @@ class SimHardwareNode(Node):
             if self.arm.t >= self.scenario["duration_s"] - 1e-9 and self.p["end_action"] == "exit":
                 self.finish()
                 return
-            if not self.watchdog_hold and self.arm.t - self.last_cmd_t > self.p["watchdog_timeout_s"]:
+            if (
+                not self.watchdog_hold
+                and self.arm.t - self.last_cmd_t > self.p["watchdog_timeout_s"]
+            ):
                 self.arm.hold()
                 self.watchdog_hold = True
-                self.get_logger().warn(f"no command for {self.p['watchdog_timeout_s']} s: holding position")
+                self.get_logger().warn(
+                    f"no command for {self.p['watchdog_timeout_s']} s: holding position"
+                )
             self.arm.step(self.tick_dt)
             self.k += 1
             self.publish_tick()
@@ -150,8 +191,12 @@ class SimHardwareNode(Node):
         """Ground truth of the current time (base pose first, then joints)."""
         t = self.arm.t
         q, qd, _ = self.arm.state()
-        self.pub_base.publish(pose_stamped(self.arm.base_pose(), t, "world"))  # effort: the torques applied
-        self.pub_gt.publish(joint_state(self.names, t, q, qd, self.arm.tau_applied, frame_id="ground_truth"))
+        self.pub_base.publish(
+            pose_stamped(self.arm.base_pose(), t, "world")
+        )  # effort: the torques applied
+        self.pub_gt.publish(
+            joint_state(self.names, t, q, qd, self.arm.tau_applied, frame_id="ground_truth")
+        )
 
     def publish_tick(self) -> None:
         """Ground truth, events, /clock and the lockstep tick for the current time."""
@@ -159,7 +204,9 @@ class SimHardwareNode(Node):
         stamp = to_time(t)
         self.publish_state()
         for ev in self.arm.pop_events():
-            self.pub_events.publish(String(data=json.dumps({"t": ev.t, "kind": ev.kind, **ev.detail})))
+            self.pub_events.publish(
+                String(data=json.dumps({"t": ev.t, "kind": ev.kind, **ev.detail}))
+            )
             self.get_logger().info(f"event at {ev.t:.3f} s: {ev.kind} {ev.detail}")
         self.pub_clock.publish(Clock(clock=stamp))
         self.pub_tick.publish(Clock(clock=stamp))
@@ -167,8 +214,11 @@ class SimHardwareNode(Node):
             self.publish_diagnostics()
         every = max(1, int(round(self.scenario["duration_s"] / 10 / self.tick_dt)))
         if self.k % every == 0 and self.k:
-            self.get_logger().info(f"progress: sim time {t:.1f} / {self.scenario['duration_s']:.1f} s, "
-                                   f"real-time factor {self.real_time_factor():.2f}")
+            self.get_logger().info(
+                f"progress: sim time {t:.1f} / "
+                f"{self.scenario['duration_s']:.1f} s, "
+                f"real-time factor {self.real_time_factor():.2f}"
+            )
 
     def resend(self) -> None:
         """Re-publish the current tick (a lost message must not stall lockstep)."""
@@ -188,12 +238,23 @@ class SimHardwareNode(Node):
         return self.arm.t / max(time.monotonic() - self._wall0, 1e-9)
 
     def publish_diagnostics(self) -> None:
-        st = DiagnosticStatus(level=DiagnosticStatus.OK, name="sim_hardware", hardware_id=self.scenario["robot"],
-                              message="watchdog hold" if self.watchdog_hold else "running")
-        st.values = [KeyValue(key=k, value=str(v)) for k, v in {
-            "sim_time_s": f"{self.arm.t:.3f}", "real_time_factor": f"{self.real_time_factor():.3f}",
-            "accepted_commands": self.accepted, "rejected_commands": self.rejected,
-            "mode": self.arm.mode, "ticks": self.k}.items()]
+        st = DiagnosticStatus(
+            level=DiagnosticStatus.OK,
+            name="sim_hardware",
+            hardware_id=self.scenario["robot"],
+            message="watchdog hold" if self.watchdog_hold else "running",
+        )
+        st.values = [
+            KeyValue(key=k, value=str(v))
+            for k, v in {
+                "sim_time_s": f"{self.arm.t:.3f}",
+                "real_time_factor": f"{self.real_time_factor():.3f}",
+                "accepted_commands": self.accepted,
+                "rejected_commands": self.rejected,
+                "mode": self.arm.mode,
+                "ticks": self.k,
+            }.items()
+        ]
         msg = DiagnosticArray(status=[st])
         msg.header.stamp = to_time(self.arm.t)
         self.pub_diag.publish(msg)
@@ -202,9 +263,12 @@ class SimHardwareNode(Node):
         """End of scenario: final diagnostics, summary line, complete ``finished``."""
         self.publish_diagnostics()
         self.get_logger().info(
-            f"scenario done: {self.arm.t:.2f} s simulated in {time.monotonic() - self._wall0:.2f} s wall "
-            f"(real-time factor {self.real_time_factor():.2f}), {self.accepted} commands accepted, "
-            f"{self.rejected} rejected")
+            f"scenario done: {self.arm.t:.2f} s simulated in "
+            f"{time.monotonic() - self._wall0:.2f} s wall "
+            f"(real-time factor {self.real_time_factor():.2f}), {self.accepted} commands "
+            "accepted, "
+            f"{self.rejected} rejected"
+        )
         self.finished.set_result(0)
 
     def close(self) -> None:
@@ -212,7 +276,8 @@ class SimHardwareNode(Node):
 
 
 def _steady():
-    from rclpy.clock import Clock as RClock, ClockType
+    from rclpy.clock import Clock as RClock
+    from rclpy.clock import ClockType
 
     return RClock(clock_type=ClockType.STEADY_TIME)
 

@@ -27,6 +27,7 @@ its reprojection error stays above ``reinit_px``, a coarse global search
 
 Core: :mod:`visarm_core.estimation`.
 """
+
 from __future__ import annotations
 
 import math
@@ -50,13 +51,14 @@ from visarm_ros.node_main import ConfigError, log_at, print_cpu_summary, run
 
 
 def corners_from_msg(msg: PolygonStamped, marker_ids: list[int]) -> dict[int, np.ndarray]:
-    """``{id: 4x2}`` of the markers seen in a marker_corners message (layout: see marker_tracker)."""
+    """``{id: 4x2}`` of the markers seen in a marker_corners message (layout: see
+    marker_tracker)."""
     pts = msg.polygon.points
     if len(pts) != 4 * len(marker_ids):
         raise ValueError(f"marker_corners has {len(pts)} points, expected {4 * len(marker_ids)}")
     out = {}
     for k, mid in enumerate(marker_ids):
-        p = pts[4 * k: 4 * k + 4]
+        p = pts[4 * k : 4 * k + 4]
         if all(int(round(x.z)) == mid for x in p):
             c = np.array([[x.x, x.y] for x in p], float)
             if np.all(np.isfinite(c)):
@@ -65,7 +67,8 @@ def corners_from_msg(msg: PolygonStamped, marker_ids: list[int]) -> dict[int, np
 
 
 def poses_from_msg(msg: PoseArray, marker_ids: list[int]) -> dict[int, np.ndarray]:
-    """``{id: T_cam_marker}`` of the valid poses (non-zero quaternion) of a marker_poses message."""
+    """``{id: T_cam_marker}`` of the valid poses (non-zero quaternion) of a marker_poses
+    message."""
     if len(msg.poses) != len(marker_ids):
         raise ValueError(f"marker_poses has {len(msg.poses)} poses, expected {len(marker_ids)}")
     out = {}
@@ -78,15 +81,17 @@ def poses_from_msg(msg: PoseArray, marker_ids: list[int]) -> dict[int, np.ndarra
 
 
 def base_msg(b: np.ndarray, std: np.ndarray, stamp) -> PoseWithCovarianceStamped:
-    """The base displacement ``b = (v [m], w [rad])`` and its 1-sigma as a PoseWithCovarianceStamped
-    (covariance diagonal = sigma^2, -1 where not estimated)."""
+    """The base displacement ``b = (v [m], w [rad])`` and its 1-sigma as a
+    PoseWithCovarianceStamped (covariance diagonal = sigma^2, -1 where not estimated)."""
     R, v = base_transform(b)
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = R, v
     msg = PoseWithCovarianceStamped()
     msg.header.stamp, msg.header.frame_id = stamp, "base_calibrated"
     msg.pose.pose = pose_from_T(T)
-    msg.pose.covariance = np.diag(np.where(np.isfinite(std), np.square(std), -1.0)).reshape(-1).tolist()
+    msg.pose.covariance = (
+        np.diag(np.where(np.isfinite(std), np.square(std), -1.0)).reshape(-1).tolist()
+    )
     return msg
 
 
@@ -95,13 +100,24 @@ class StateEstimatorNode(Node):
 
     def __init__(self):
         super().__init__("state_estimator")
-        p = {k: self.declare_parameter(k, v).value for k, v in {
-            "scenario": "", "lockstep": True, "upstream": "marker_tracker", "extrinsics_file": "",
-            "alpha": 0.6, "beta": 0.15, **PIPELINE_DEFAULTS}.items()}
+        p = {
+            k: self.declare_parameter(k, v).value
+            for k, v in {
+                "scenario": "",
+                "lockstep": True,
+                "upstream": "marker_tracker",
+                "extrinsics_file": "",
+                "alpha": 0.6,
+                "beta": 0.15,
+                **PIPELINE_DEFAULTS,
+            }.items()
+        }
         if not p["scenario"]:
             raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
         if p["method"] not in ESTIMATORS:
-            raise ConfigError(f"parameter 'method' must be one of {', '.join(ESTIMATORS)}, got '{p['method']}'")
+            raise ConfigError(
+                f"parameter 'method' must be one of {', '.join(ESTIMATORS)}, got '{p['method']}'"
+            )
         self.p = p
         self.scenario = load_scenario(p["scenario"])
         self.spec = get_robot(self.scenario["robot"])
@@ -122,21 +138,37 @@ class StateEstimatorNode(Node):
         self.pub_ext = self.create_publisher(PoseArray, topics.EXTRINSICS, topics.LATCHED)
         # always advertised (published only while the base is estimated): the recorder waits for a
         # publisher on every recorded topic before the run starts
-        self.pub_base = self.create_publisher(PoseWithCovarianceStamped, topics.BASE_ESTIMATE, topics.RELIABLE)
+        self.pub_base = self.create_publisher(
+            PoseWithCovarianceStamped, topics.BASE_ESTIMATE, topics.RELIABLE
+        )
         from sensor_msgs.msg import CameraInfo
 
         subs = []
         for n in self.cam_names:
             subs += [
-                self.create_subscription(PolygonStamped, topics.marker_corners_topic(n), self._cb(n, "corners"),
-                                         topics.RELIABLE),
-                self.create_subscription(PoseArray, topics.marker_poses_topic(n), self._cb(n, "poses"), topics.RELIABLE),
-                self.create_subscription(CameraInfo, topics.tracker_info_topic(n), self._cb(n, "info"), topics.RELIABLE)]
+                self.create_subscription(
+                    PolygonStamped,
+                    topics.marker_corners_topic(n),
+                    self._cb(n, "corners"),
+                    topics.RELIABLE,
+                ),
+                self.create_subscription(
+                    PoseArray, topics.marker_poses_topic(n), self._cb(n, "poses"), topics.RELIABLE
+                ),
+                self.create_subscription(
+                    CameraInfo, topics.tracker_info_topic(n), self._cb(n, "info"), topics.RELIABLE
+                ),
+            ]
         self.lockstep = LockstepParticipant(self, enabled=p["lockstep"], wait_for=subs)
-        self.gate = UpstreamGate(self, [p["upstream"]], self.on_tick_done) if p["lockstep"] else None
+        self.gate = (
+            UpstreamGate(self, [p["upstream"]], self.on_tick_done) if p["lockstep"] else None
+        )
         if self.pipe.calibrated:
             self.publish_extrinsics()
-        self.get_logger().info(f"method {p['method']}, {len(self.marker_ids)} markers, {len(self.cam_names)} camera(s)")
+        self.get_logger().info(
+            f"method {p['method']}, {len(self.marker_ids)} markers, "
+            f"{len(self.cam_names)} camera(s)"
+        )
 
     # ------------------------------------------------------------ extrinsics
     def _load_extrinsics(self) -> dict[str, np.ndarray]:
@@ -151,7 +183,9 @@ class StateEstimatorNode(Node):
     def _save_extrinsics(self) -> None:
         f = self.p["extrinsics_file"]
         if f:
-            Path(f).write_text(yaml.safe_dump({n: T.round(9).tolist() for n, T in self.pipe.T.items()}))
+            Path(f).write_text(
+                yaml.safe_dump({n: T.round(9).tolist() for n, T in self.pipe.T.items()})
+            )
 
     def publish_extrinsics(self) -> None:
         msg = PoseArray()
@@ -171,13 +205,17 @@ class StateEstimatorNode(Node):
                 else:  # free-running: a frame is complete, or superseded by a newer one
                     self.flush(key, final=False)
                     self.flush(key - 1, final=True)
+
         return cb
 
     def flush(self, upto_ns: int, final: bool = True) -> None:
-        """Estimate every pending frame up to ``upto_ns`` (complete frames only unless ``final``)."""
+        """Estimate every pending frame up to ``upto_ns`` (complete frames only unless
+        ``final``)."""
         for key in sorted(k for k in self.pending if k <= upto_ns):
             frame = self.pending[key]
-            complete = all(len(v) == 3 for v in frame.values()) and len(frame) == len(self.cam_names)
+            complete = all(len(v) == 3 for v in frame.values()) and len(frame) == len(
+                self.cam_names
+            )
             if not (complete or final):
                 continue
             del self.pending[key]
@@ -189,11 +227,15 @@ class StateEstimatorNode(Node):
         for cam, msgs in frame.items():
             stamp = msgs["corners"].header.stamp
             try:
-                views[cam] = View(np.array(msgs["info"].k, float).reshape(3, 3),
-                                  corners_from_msg(msgs["corners"], self.marker_ids),
-                                  poses_from_msg(msgs["poses"], self.marker_ids))
+                views[cam] = View(
+                    np.array(msgs["info"].k, float).reshape(3, 3),
+                    corners_from_msg(msgs["corners"], self.marker_ids),
+                    poses_from_msg(msgs["poses"], self.marker_ids),
+                )
             except ValueError as e:
-                self.get_logger().warn(f"{cam}: malformed marker message dropped: {e}", throttle_duration_sec=2.0)
+                self.get_logger().warn(
+                    f"{cam}: malformed marker message dropped: {e}", throttle_duration_sec=2.0
+                )
         if not views:
             return
         t = from_time(stamp)
@@ -220,7 +262,14 @@ class StateEstimatorNode(Node):
         msg.header.stamp = stamp
         self.pub.publish(msg)
         std = np.where(np.isfinite(e.std), e.std, 1e3)
-        sm = joint_state(self.names, 0.0, std, std * self.p["beta"] * 30, e.observable.astype(float), frame_id="std")
+        sm = joint_state(
+            self.names,
+            0.0,
+            std,
+            std * self.p["beta"] * 30,
+            e.observable.astype(float),
+            frame_id="std",
+        )
         sm.header.stamp = stamp
         self.pub_std.publish(sm)
         if e.base is not None:

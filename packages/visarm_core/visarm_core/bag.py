@@ -5,6 +5,7 @@ Messages are stored as CDR (exactly the bytes that travelled over DDS) with
 ``mcap_ros2`` and ``rosbags`` decode them. Log time = receive time, publish
 time = header stamp.
 """
+
 from __future__ import annotations
 
 import struct
@@ -40,9 +41,12 @@ _INF = "    sec: 2147483647\n    nsec: 4294967295\n"
 
 def qos_metadata(reliable: bool, transient_local: bool, depth: int) -> str:
     """``offered_qos_profiles`` channel metadata in rosbag2's YAML layout (rosbags reads it)."""
-    return (f"- history: 1\n  depth: {depth}\n  reliability: {1 if reliable else 2}\n"
-            f"  durability: {1 if transient_local else 2}\n  deadline:\n{_INF}  lifespan:\n{_INF}"
-            f"  liveliness: 1\n  liveliness_lease_duration:\n{_INF}  avoid_ros_namespace_conventions: false\n")
+    return (
+        f"- history: 1\n  depth: {depth}\n  reliability: {1 if reliable else 2}\n"
+        f"  durability: {1 if transient_local else 2}\n  deadline:\n{_INF}  lifespan:\n{_INF}"
+        f"  liveliness: 1\n  liveliness_lease_duration:\n{_INF}  "
+        "avoid_ros_namespace_conventions: false\n"
+    )
 
 
 def header_stamp_ns(cdr: bytes) -> int | None:
@@ -66,11 +70,21 @@ class BagWriter:
             complete bag with all schemas and channels.
     """
 
-    def __init__(self, path: str | Path, compression: str = "zstd", chunk_size: int = 4 * 1024 * 1024,
-                 split_bytes: int = 0, split_s: float = 0.0):
+    def __init__(
+        self,
+        path: str | Path,
+        compression: str = "zstd",
+        chunk_size: int = 4 * 1024 * 1024,
+        split_bytes: int = 0,
+        split_s: float = 0.0,
+    ):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+        self._comp = {
+            "zstd": CompressionType.ZSTD,
+            "lz4": CompressionType.LZ4,
+            "none": CompressionType.NONE,
+        }
         if compression not in self._comp:
             raise BagError(f"{path}: unknown compression '{compression}' (zstd, lz4, none)")
         self._compression, self._chunk = compression, chunk_size
@@ -86,7 +100,9 @@ class BagWriter:
     def _open(self, path: Path) -> None:
         self._f = open(path, "wb")
         self.files.append(path)
-        self._w = Writer(self._f, chunk_size=self._chunk, compression=self._comp[self._compression])
+        self._w = Writer(
+            self._f, chunk_size=self._chunk, compression=self._comp[self._compression]
+        )
         self._w.start(profile="ros2", library="visarm")
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
@@ -103,12 +119,15 @@ class BagWriter:
     def _maybe_split(self, log_time_ns: int) -> None:
         if self._t0_ns is None:
             self._t0_ns = log_time_ns
-        over = (self.split_bytes and self.bytes_written() >= self.split_bytes) or \
-            (self.split_ns and log_time_ns - self._t0_ns >= self.split_ns)
+        over = (self.split_bytes and self.bytes_written() >= self.split_bytes) or (
+            self.split_ns and log_time_ns - self._t0_ns >= self.split_ns
+        )
         if over:
             self._w.finish()
             self._f.close()
-            self._open(self.path.with_name(f"{self.path.stem}_{len(self.files):03d}{self.path.suffix}"))
+            self._open(
+                self.path.with_name(f"{self.path.stem}_{len(self.files):03d}{self.path.suffix}")
+            )
 
     def add_topic(self, topic: str, type_name: str, qos_yaml: str = "") -> int:
         """Register a topic (idempotent); returns its channel id."""
@@ -121,25 +140,35 @@ class BagWriter:
     def _register(self, topic: str, type_name: str, qos_yaml: str) -> int:
         if type_name not in self._schemas:
             self._schemas[type_name] = self._w.register_schema(
-                name=type_name, encoding="ros2msg", data=msgdef(type_name).encode())
+                name=type_name, encoding="ros2msg", data=msgdef(type_name).encode()
+            )
         meta = {"offered_qos_profiles": qos_yaml} if qos_yaml else {}
-        cid = self._w.register_channel(topic=topic, message_encoding="cdr", schema_id=self._schemas[type_name],
-                                       metadata=meta)
+        cid = self._w.register_channel(
+            topic=topic, message_encoding="cdr", schema_id=self._schemas[type_name], metadata=meta
+        )
         self._channels[topic] = cid
         return cid
 
-    def write(self, topic: str, cdr: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
+    def write(
+        self, topic: str, cdr: bytes, log_time_ns: int, publish_time_ns: int | None = None
+    ) -> None:
         """Append one serialized message of a registered topic."""
         if self.split_bytes or self.split_ns:
             self._maybe_split(log_time_ns)
         cid = self._channels[topic]
-        self._w.add_message(channel_id=cid, log_time=log_time_ns, data=bytes(cdr),
-                            publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,
-                            sequence=self._seq[topic])
+        self._w.add_message(
+            channel_id=cid,
+            log_time=log_time_ns,
+            data=bytes(cdr),
+            publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,
+            sequence=self._seq[topic],
+        )
         self._seq[topic] += 1
         self.count += 1
 
-    def attach(self, name: str, data: bytes, media_type: str = "application/yaml", log_time_ns: int = 0) -> None:
+    def attach(
+        self, name: str, data: bytes, media_type: str = "application/yaml", log_time_ns: int = 0
+    ) -> None:
         """Store a file (e.g. the run's resolved scenario) as an MCAP attachment."""
         a = (log_time_ns, log_time_ns, name, media_type, data)
         self._attachments.append(a)
@@ -181,7 +210,11 @@ def _stream_messages(f, topics=None):
             channels[r.id] = r
         elif isinstance(r, Message):
             ch = channels.get(r.channel_id)
-            if ch is not None and (topics is None or ch.topic in topics) and ch.schema_id in schemas:
+            if (
+                ch is not None
+                and (topics is None or ch.topic in topics)
+                and ch.schema_id in schemas
+            ):
                 yield schemas[ch.schema_id], ch, r
 
 
@@ -197,7 +230,10 @@ def bag_topics(path: str | Path) -> dict[str, str]:
     with _open(path) as f:
         summ = _summary(f)
         if summ is not None:
-            return {ch.topic: _type_name(summ.schemas[ch.schema_id].name) for ch in summ.channels.values()}
+            return {
+                ch.topic: _type_name(summ.schemas[ch.schema_id].name)
+                for ch in summ.channels.values()
+            }
         f.seek(0)
         out = {}
         try:
@@ -216,7 +252,11 @@ def bag_attachment(path: str | Path, name: str) -> bytes | None:
         reader = make_reader(f) if _summary(f) is not None else None
         f.seek(0)
         try:
-            it = reader.iter_attachments() if reader is not None else NonSeekingReader(f).iter_attachments()
+            it = (
+                reader.iter_attachments()
+                if reader is not None
+                else NonSeekingReader(f).iter_attachments()
+            )
             for a in it:
                 if a.name == name:
                     return bytes(a.data)
@@ -242,8 +282,11 @@ def read_bag(path: str | Path, topics: list[str] | None = None) -> Iterator[BagM
     with _open(path) as f:
         complete = _summary(f) is not None
         f.seek(0)
-        it = (make_reader(f).iter_messages(topics=topics, log_time_order=True) if complete
-              else _stream_messages(f, topics))
+        it = (
+            make_reader(f).iter_messages(topics=topics, log_time_order=True)
+            if complete
+            else _stream_messages(f, topics)
+        )
         skipped: set[str] = set()
         try:
             for schema, channel, message in it:
@@ -251,21 +294,33 @@ def read_bag(path: str | Path, topics: list[str] | None = None) -> Iterator[BagM
                 if not _known_type(ts, schema, tname):
                     if channel.topic not in skipped:
                         skipped.add(channel.topic)
-                        print(f"warning: {path}: topic {channel.topic}: message type '{tname}' cannot be decoded "
-                              "(not a standard type and no usable schema in the bag); skipped", file=sys.stderr)
+                        print(
+                            f"warning: {path}: topic {channel.topic}: message type '{tname}' "
+                            "cannot be decoded "
+                            "(not a standard type and no usable schema in the bag); skipped",
+                            file=sys.stderr,
+                        )
                     continue
-                yield BagMessage(channel.topic, tname, message.log_time, message.publish_time,
-                                 ts.deserialize_cdr(message.data, tname))
+                yield BagMessage(
+                    channel.topic,
+                    tname,
+                    message.log_time,
+                    message.publish_time,
+                    ts.deserialize_cdr(message.data, tname),
+                )
                 n += 1
         except Exception as e:  # noqa: BLE001 - any decode failure is a damaged bag
-            raise BagError(f"{path}: corrupt or truncated MCAP data after {n} readable messages "
-                           f"({type(e).__name__}: {e})") from None
+            raise BagError(
+                f"{path}: corrupt or truncated MCAP data after {n} readable messages "
+                f"({type(e).__name__}: {e})"
+            ) from None
         if not complete:
             raise BagError(f"{path}: truncated MCAP file (no summary): {n} messages were readable")
 
 
 def _known_type(ts, schema, tname: str) -> bool:
-    """Whether ``tname`` decodes: a standard type, or registered now from the schema's ros2msg text."""
+    """Whether ``tname`` decodes: a standard type, or registered now from the schema's ros2msg
+    text."""
     if tname in ts.types:
         return True
     if schema.encoding != "ros2msg" or not schema.data:

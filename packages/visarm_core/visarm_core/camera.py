@@ -2,6 +2,7 @@
 
 Intrinsics ``K`` follow OpenCV (pixel centres at integer coordinates).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -30,14 +31,21 @@ class PinholeCamera:
     @classmethod
     def from_scenario(cls, cam: dict) -> "PinholeCamera":
         """Build from one validated ``cameras[]`` entry."""
-        return cls(cam["name"], cam["width"], cam["height"], cam["fov_deg"],
-                   look_at(cam["position"], cam["look_at"], cam["up"]))
+        return cls(
+            cam["name"],
+            cam["width"],
+            cam["height"],
+            cam["fov_deg"],
+            look_at(cam["position"], cam["look_at"], cam["up"]),
+        )
 
     @property
     def K(self) -> np.ndarray:
         """3x3 intrinsic matrix [px]."""
         fy = 0.5 * self.height / np.tan(np.radians(self.fov_deg) / 2)
-        return np.array([[fy, 0.0, (self.width - 1) / 2], [0.0, fy, (self.height - 1) / 2], [0.0, 0.0, 1.0]])
+        return np.array(
+            [[fy, 0.0, (self.width - 1) / 2], [0.0, fy, (self.height - 1) / 2], [0.0, 0.0, 1.0]]
+        )
 
     def K_rendered(self, renderer: str) -> np.ndarray:
         """Intrinsics of the images PyBullet's ``renderer`` actually produces.
@@ -75,6 +83,12 @@ class PinholeCamera:
         f = 1.0 / np.tan(np.radians(self.fov_deg) / 2)
         a = self.width / self.height
         n, fa = self.near, self.far
-        P = np.array([[f / a, 0, 0, 0], [0, f, 0, 0],
-                      [0, 0, (fa + n) / (n - fa), 2 * fa * n / (n - fa)], [0, 0, -1, 0]])
+        P = np.array(
+            [
+                [f / a, 0, 0, 0],
+                [0, f, 0, 0],
+                [0, 0, (fa + n) / (n - fa), 2 * fa * n / (n - fa)],
+                [0, 0, -1, 0],
+            ]
+        )
         return P.T.reshape(-1).tolist()

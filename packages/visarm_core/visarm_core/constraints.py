@@ -9,6 +9,7 @@ moves that matched decide unilateral vs bilateral and the sign, by a
 weighted vote over all of them (robust to estimation noise), not by any
 single move.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -37,23 +38,38 @@ class ConstraintEstimate:
 
 
 def exploration_directions(d: int, n_azimuth: int = 8, n_elevation: int = 8) -> np.ndarray:
-    """Unit exploratory directions: a circle (d = 2), a sphere grid (d = 3), or +-axes and diagonals (d > 3)."""
+    """Unit exploratory directions: a circle (d = 2), a sphere grid (d = 3), or +-axes and
+    diagonals (d > 3)."""
     if d == 2:
         a = np.linspace(0, 2 * np.pi, n_azimuth * 2, endpoint=False)
         return np.stack([np.cos(a), np.sin(a)], 1)
     if d == 3:
         az = np.linspace(0, 2 * np.pi, n_azimuth, endpoint=False)
         el = np.linspace(-np.pi / 2, np.pi / 2, n_elevation + 2)[1:-1]
-        return np.array([[np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)] for e in el for a in az])
+        return np.array(
+            [[np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)] for e in el for a in az]
+        )
     eye = np.eye(d)
     dirs = [s * eye[i] for i in range(d) for s in (1, -1)]
-    dirs += [s * (eye[i] + eye[j]) / np.sqrt(2) for i in range(d) for j in range(i + 1, d) for s in (1, -1)]
+    dirs += [
+        s * (eye[i] + eye[j]) / np.sqrt(2)
+        for i in range(d)
+        for j in range(i + 1, d)
+        for s in (1, -1)
+    ]
     return np.array(dirs)
 
 
-def estimate_constraint(v_cmd: np.ndarray, v_obs: np.ndarray, mismatch: float = 0.3, sv_ratio: float = 0.25,
-                        unilateral_margin: float = 0.5, refine: int = 5, refine_margin: float = 0.2,
-                        moment: str = "deficit") -> ConstraintEstimate:
+def estimate_constraint(
+    v_cmd: np.ndarray,
+    v_obs: np.ndarray,
+    mismatch: float = 0.3,
+    sv_ratio: float = 0.25,
+    unilateral_margin: float = 0.5,
+    refine: int = 5,
+    refine_margin: float = 0.2,
+    moment: str = "deficit",
+) -> ConstraintEstimate:
     """Constraint from exploratory moves.
 
     1. Moves with ``|v_obs - v_cmd| > mismatch |v_cmd|`` are blocked; the SVD of their observed
@@ -69,9 +85,9 @@ def estimate_constraint(v_cmd: np.ndarray, v_obs: np.ndarray, mismatch: float = 
        space of noisy ``v_obs`` is not. This assumes ``d`` lies along ``L`` — true in joint space
        (a brake removes its own joint's motion) but not for Cartesian moves of a joint-servoed arm,
        whose blocked deficit is ``J K^-1 J^T L^T lambda`` (the servo's joint-space metric: measured
-       27 deg off the table normal on circle_table). ``moment="observed"`` uses ``sum v_obs v_obs^T``
-       alone there (the blocked moves slide *in* the surface; isotropic noise leaves its
-       eigenvectors unchanged).
+       27 deg off the table normal on circle_table). ``moment="observed"`` uses ``sum v_obs
+       v_obs^T`` alone there (the blocked moves slide *in* the surface; isotropic noise leaves
+       its eigenvectors unchanged).
     3. Several unilateral rows (joint space): each row from the moves that push into it, as the
        direction in which they kept least of their commanded motion (:func:`_lost_motion_rows`).
 
@@ -120,7 +136,11 @@ def estimate_constraint(v_cmd: np.ndarray, v_obs: np.ndarray, mismatch: float = 
         kind, L, vote_conf = _kind_and_sign(v_cmd, v_obs, norm, L, refine_margin, kind, vote_conf)
         k = L.shape[0]
         a = v_cmd @ L.T / np.maximum(norm, 1e-12)[:, None]
-        blocked = (a < -refine_margin).any(1) if kind == "unilateral" else (np.abs(a) > refine_margin).any(1)
+        blocked = (
+            (a < -refine_margin).any(1)
+            if kind == "unilateral"
+            else (np.abs(a) > refine_margin).any(1)
+        )
         if blocked.sum() < k + 1:
             break
         Vb, Db = v_obs[blocked], (v_cmd - v_obs)[blocked]
@@ -202,7 +222,13 @@ def _kind_and_sign(v_cmd, v_obs, norm, L, margin, kind, conf):
         else:
             kinds.append("bilateral")
         rows.append(row)
-        confs.append(float(np.clip(abs(sp - sn) if kinds[-1] == "unilateral" else 1 - max(abs(sp), abs(sn)), 0, 1)))
+        confs.append(
+            float(
+                np.clip(
+                    abs(sp - sn) if kinds[-1] == "unilateral" else 1 - max(abs(sp), abs(sn)), 0, 1
+                )
+            )
+        )
     return ("unilateral" if "unilateral" in kinds else "bilateral"), np.array(rows), min(confs)
 
 
@@ -215,7 +241,8 @@ def subspace_error_deg(L_true: np.ndarray, L_est: np.ndarray) -> float:
 
 
 def sign_ok(L_true: np.ndarray, L_est: np.ndarray) -> bool:
-    """For unilateral constraints: every estimated row points to the allowed side of the true one."""
+    """For unilateral constraints: every estimated row points to the allowed side of the true
+    one."""
     return bool(np.all(np.sum(np.atleast_2d(L_true) * np.atleast_2d(L_est), axis=1) > 0))
 
 
@@ -230,10 +257,12 @@ def blocked_velocity(v_cmd: np.ndarray, L: np.ndarray, unilateral: bool) -> np.n
     return np.array(out)
 
 
-def project_step(dq: np.ndarray, Lq: np.ndarray, unilateral: bool, gap=None, eps: float = 1e-12) -> np.ndarray:
+def project_step(
+    dq: np.ndarray, Lq: np.ndarray, unilateral: bool, gap=None, eps: float = 1e-12
+) -> np.ndarray:
     """A joint step [rad] made to respect the constraint ``Lq dq = 0`` (``>= -gap`` if unilateral):
-    ``dq - Lq^+ (Lq dq + gap)`` on the rows it would violate, else ``dq`` unchanged (a step away from
-    a unilateral surface is free). ``Lq``: k x n (joint space ``L``; Cartesian ``L J``).
+    ``dq - Lq^+ (Lq dq + gap)`` on the rows it would violate, else ``dq`` unchanged (a step away
+    from a unilateral surface is free). ``Lq``: k x n (joint space ``L``; Cartesian ``L J``).
 
     ``gap`` (k, unilateral only; default 0): how far the current command is from the surface along
     each row ([rad] or [m], ``L (x - x_surface)``): a step may approach the surface by that much

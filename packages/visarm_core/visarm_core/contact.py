@@ -18,12 +18,12 @@
 
 Units: q [rad], time [s]; task-space variants use [m].
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
-
 
 #: contact rules: both tests on any joints, both on the same joint, one test alone
 COMBINE = ("both", "same_joint", "residual", "sheer")
@@ -91,8 +91,10 @@ class ThresholdCalibrator:
             raise ValueError(f"only {len(self.samples)} calibration samples (need 5)")
         a = np.array(self.samples)
         m, s = a.mean(0), a.std(0)
-        return Thresholds(np.maximum(m + self.k_contact * s, self.floor),
-                          np.maximum(m + self.k_stop * s, 2 * self.floor))
+        return Thresholds(
+            np.maximum(m + self.k_contact * s, self.floor),
+            np.maximum(m + self.k_stop * s, 2 * self.floor),
+        )
 
 
 class ContactDetector:
@@ -101,12 +103,19 @@ class ContactDetector:
     Args:
         thresholds: residual thresholds; q_thresh: sheer-difference threshold (per component).
         combine: ``both`` (default), ``residual`` or ``sheer``.
-        release: hysteresis — the contact ends when every residual is below ``release`` x its threshold.
+        release: hysteresis — the contact ends when every residual is below ``release`` x its
+        threshold.
         refractory_s: no new event within this time after a contact ended.
     """
 
-    def __init__(self, thresholds: Thresholds, q_thresh: np.ndarray, combine: str = "both", release: float = 0.5,
-                 refractory_s: float = 0.5):
+    def __init__(
+        self,
+        thresholds: Thresholds,
+        q_thresh: np.ndarray,
+        combine: str = "both",
+        release: float = 0.5,
+        refractory_s: float = 0.5,
+    ):
         if combine not in COMBINE:
             raise ValueError(f"combine must be {', '.join(COMBINE)}, got '{combine}'")
         self.th, self.q_thresh, self.combine = thresholds, np.asarray(q_thresh, float), combine
@@ -117,8 +126,14 @@ class ContactDetector:
         self.joints: set[int] = set()  # joints implicated in the ongoing contact
         self.events: list[dict] = []
 
-    def update(self, t: float, r: np.ndarray, sheer: np.ndarray, margin_r: float = 0.0,
-               margin_sheer: float = 0.0) -> dict | None:
+    def update(
+        self,
+        t: float,
+        r: np.ndarray,
+        sheer: np.ndarray,
+        margin_r: float = 0.0,
+        margin_sheer: float = 0.0,
+    ) -> dict | None:
         """Feed one sample; returns the new event (dict) when a contact starts, else None.
 
         ``margin_r`` [rad/s] / ``margin_sheer`` [rad] raise every threshold for this sample (the
@@ -130,8 +145,12 @@ class ContactDetector:
         th_c, th_s = self.th.contact + margin_r, self.th.stop + margin_r
         ar, asd = np.abs(r), np.abs(sheer)
         res_hi, sh_hi = ar > th_c, asd > self.q_thresh + margin_sheer
-        fire = {"both": res_hi.any() and sh_hi.any(), "same_joint": (res_hi & sh_hi).any(), "residual": res_hi.any(),
-                "sheer": sh_hi.any()}[self.combine]
+        fire = {
+            "both": res_hi.any() and sh_hi.any(),
+            "same_joint": (res_hi & sh_hi).any(),
+            "residual": res_hi.any(),
+            "sheer": sh_hi.any(),
+        }[self.combine]
         if self.in_contact:
             self.stop = self.stop or bool((ar > th_s).any())
             # release on the residual alone: after a push the sheer difference can stay near its
@@ -139,7 +158,9 @@ class ContactDetector:
             if (ar < self.release * th_c).all():
                 self.in_contact, self.stop, self.t_end = False, False, t
                 return None
-            new = [int(j) for j in np.argsort(-(ar / th_c)) if res_hi[j] and int(j) not in self.joints]
+            new = [
+                int(j) for j in np.argsort(-(ar / th_c)) if res_hi[j] and int(j) not in self.joints
+            ]
             if new:
                 self.joints |= set(new)
                 ev = {"t": t, "joints": new, "first": new[0], "stop": self.stop, "extends": True}
@@ -150,19 +171,37 @@ class ContactDetector:
             self.in_contact = True
             self.stop = bool((ar > th_s).any())
             joints = np.argsort(-(ar / th_c))
-            ev = {"t": t, "joints": [int(j) for j in joints if res_hi[j]],
-                  "first": int(joints[0]), "stop": self.stop, "extends": False}
+            ev = {
+                "t": t,
+                "joints": [int(j) for j in joints if res_hi[j]],
+                "first": int(joints[0]),
+                "stop": self.stop,
+                "extends": False,
+            }
             self.joints = set(ev["joints"])
             self.events.append(ev)
             return ev
         return None
 
 
-#: contact_detector parameters with their defaults (the node declares these; replay applies the same set)
-CONTACT_DEFAULTS = {"K": 10.0, "calibration_s": 1.0, "calibration_delay_s": 1.0, "k_contact": 6.0, "k_stop": 12.0,
-                    "sheer_k": 6.0, "sheer_floor_deg": 0.2, "residual_floor": 0.01, "combine": "same_joint",
-                    "refractory_s": 0.5, "actuator_bandwidth": 15.0, "motion_margin": 0.25, "reacquire_s": 0.3,
-                    "max_gap_s": 0.2}
+# : contact_detector parameters with their defaults (the node declares these; replay applies the
+# same set)
+CONTACT_DEFAULTS = {
+    "K": 10.0,
+    "calibration_s": 1.0,
+    "calibration_delay_s": 1.0,
+    "k_contact": 6.0,
+    "k_stop": 12.0,
+    "sheer_k": 6.0,
+    "sheer_floor_deg": 0.2,
+    "residual_floor": 0.01,
+    "combine": "same_joint",
+    "refractory_s": 0.5,
+    "actuator_bandwidth": 15.0,
+    "motion_margin": 0.25,
+    "reacquire_s": 0.3,
+    "max_gap_s": 0.2,
+}
 
 
 @dataclass
@@ -195,25 +234,32 @@ class ContactMonitor:
 
     Joints the estimator flags unobservable (held at their last value) take no part in the tests,
     and for ``reacquire_s`` [s] after any joint's observability changes, or after estimates resume
-    from a gap longer than ``max_gap_s`` [s] (which also restarts the residual), no new contact is declared:
-    a joint seen again makes the estimate re-converge, which moves it (and the joints coupled with
-    it) like a push would (measured: a 1.3 deg step on q7 when q5 came into view, wave_q1).
+    from a gap longer than ``max_gap_s`` [s] (which also restarts the residual), no new contact
+    is declared: a joint seen again makes the estimate re-converge, which moves it (and the
+    joints coupled with it) like a push would (measured: a 1.3 deg step on q7 when q5 came into
+    view, wave_q1).
 
     Args:
-        n: joints; home_hold_s: the scenario's home hold [s]; params: :data:`CONTACT_DEFAULTS` overrides.
+        n: joints; home_hold_s: the scenario's home hold [s]; params: :data:`CONTACT_DEFAULTS`
+        overrides.
     Event joints are 1-based (``q1`` = 1) as published.
     """
 
     def __init__(self, n: int, home_hold_s: float, params: dict | None = None):
         unknown = set(params or {}) - set(CONTACT_DEFAULTS)
         if unknown:
-            raise ValueError(f"unknown contact parameter(s) {sorted(unknown)}; known: {', '.join(CONTACT_DEFAULTS)}")
+            raise ValueError(
+                f"unknown contact parameter(s) {sorted(unknown)}; known: "
+                f"{', '.join(CONTACT_DEFAULTS)}"
+            )
         self.p = p = {**CONTACT_DEFAULTS, **(params or {})}
         if p["combine"] not in COMBINE:
             raise ValueError(f"combine must be {', '.join(COMBINE)}, got '{p['combine']}'")
         self.res = KinematicResidual(n, p["K"])
         self.cal_r = ThresholdCalibrator(p["k_contact"], p["k_stop"], p["residual_floor"])
-        self.cal_s = ThresholdCalibrator(p["sheer_k"], 2 * p["sheer_k"], np.radians(p["sheer_floor_deg"]))
+        self.cal_s = ThresholdCalibrator(
+            p["sheer_k"], 2 * p["sheer_k"], np.radians(p["sheer_floor_deg"])
+        )
         self.t_cal_start = float(home_hold_s) + p["calibration_delay_s"]
         self.det: ContactDetector | None = None
         self.ref: list[tuple[float, np.ndarray]] = []  # (t, q_des), newest last
@@ -222,8 +268,8 @@ class ContactMonitor:
         self.quiet_until = -np.inf
 
     def add_reference(self, t: float, q_des: np.ndarray, probing: bool = False) -> None:
-        """The controller's reference at ``t`` [s] (in time order); ``probing``: the constraint explorer
-        drives it (its moves seek contact on purpose: residuals go on, no events)."""
+        """The controller's reference at ``t`` [s] (in time order); ``probing``: the constraint
+        explorer drives it (its moves seek contact on purpose: residuals go on, no events)."""
         self.ref.append((float(t), np.asarray(q_des, float), bool(probing)))
         del self.ref[:-500]
 
@@ -233,9 +279,11 @@ class ContactMonitor:
                 return q, probing
         return None, False
 
-    def update(self, t: float, q: np.ndarray, observable: np.ndarray | None = None) -> ContactSample | None:
-        """One estimate ``q`` [rad] at ``t`` [s] (``observable``: the estimator's per-joint flags, None =
-        all); None while no reference at or before ``t`` is known."""
+    def update(
+        self, t: float, q: np.ndarray, observable: np.ndarray | None = None
+    ) -> ContactSample | None:
+        """One estimate ``q`` [rad] at ``t`` [s] (``observable``: the estimator's per-joint flags,
+        None = all); None while no reference at or before ``t`` is known."""
         q_des, probing = self._reference_at(t)
         if q_des is None:
             return None
@@ -245,8 +293,8 @@ class ContactMonitor:
             self.quiet_until = t + self.p["reacquire_s"]
         self.seen = seen
         if self.t_exp is not None and t - self.t_exp > self.p["max_gap_s"]:
-            # estimates resume after a gap (camera dropout, markers lost): the arm was held or moved
-            # unseen meanwhile; start the residual and the expected motion afresh from here
+            # estimates resume after a gap (camera dropout, markers lost): the arm was held or
+            # moved unseen meanwhile; start the residual and the expected motion afresh from here
             self.res = KinematicResidual(len(q), self.p["K"])
             self.q_exp = None
             self.quiet_until = t + self.p["reacquire_s"]
@@ -264,10 +312,14 @@ class ContactMonitor:
                 self.cal_s.add(out.sheer)
             if t >= self.t_cal_start + self.p["calibration_s"] and len(self.cal_r.samples) >= 5:
                 th, sh = self.cal_r.thresholds(), self.cal_s.thresholds()
-                self.det = ContactDetector(th, sh.contact, self.p["combine"], refractory_s=self.p["refractory_s"])
+                self.det = ContactDetector(
+                    th, sh.contact, self.p["combine"], refractory_s=self.p["refractory_s"]
+                )
                 out.thresholds = (th, sh)
             return out
-        if probing or t < self.quiet_until:  # exploring: contacts are the point of the moves, not events;
+        if (
+            probing or t < self.quiet_until
+        ):  # exploring: contacts are the point of the moves, not events;
             out.in_contact = self.det.in_contact  # re-acquiring: the estimate is re-converging
             return out
         v = float(np.max(np.abs(a * (q_des - self.q_exp))))

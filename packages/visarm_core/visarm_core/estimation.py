@@ -15,6 +15,7 @@ with :func:`make_estimator`:
 
 Units: q [rad], lengths [m], pixels [px].
 """
+
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
@@ -70,7 +71,9 @@ class Estimate:
     residual_px: float
     markers: int
     qd: np.ndarray | None = None  # [rad/s], when the estimator tracks velocity
-    base: np.ndarray | None = None  # base displacement (v [m], w [rad]) from its calibrated pose, when estimated
+    base: np.ndarray | None = (
+        None  # base displacement (v [m], w [rad]) from its calibrated pose, when estimated
+    )
     base_std: np.ndarray | None = None  # its 1-sigma (v [m], w [rad]); inf where not estimated
 
 
@@ -90,7 +93,9 @@ class MarkerModel:
         self.T_link_marker = {m["id"]: make_T(m["xyz"], m["rpy"]) for m in markers}
         self.corners_marker = {m["id"]: corners_local(m["size_m"]) for m in markers}
         self.size = {m["id"]: m["size_m"] for m in markers}
-        self._fid = {m["id"]: (model.frame_id(m["link"]) if m["link"] != "base" else None) for m in markers}
+        self._fid = {
+            m["id"]: (model.frame_id(m["link"]) if m["link"] != "base" else None) for m in markers
+        }
         # joints that move each marker (a link depends on the joints up to its parent joint)
         self.depends = {}
         for m in markers:
@@ -112,7 +117,10 @@ class MarkerModel:
     def marker_poses(self, q: np.ndarray, ids=None) -> dict[int, np.ndarray]:
         """``{id: T_base_marker}`` at ``q``."""
         self._update(np.asarray(q, float), False)
-        return {i: self.link_pose(i) @ self.T_link_marker[i] for i in (ids if ids is not None else self.ids)}
+        return {
+            i: self.link_pose(i) @ self.T_link_marker[i]
+            for i in (ids if ids is not None else self.ids)
+        }
 
     def corners_and_jacobian(self, q: np.ndarray, ids) -> tuple[np.ndarray, np.ndarray]:
         """Corner points in the base frame (4k x 3) and d(points)/dq (4k x 3 x n)."""
@@ -125,17 +133,23 @@ class MarkerModel:
             if fid is None:
                 Jp = np.zeros((4, 3, self.n))
             else:
-                Jl = pin.getFrameJacobian(self.model.model, self.model.data, fid, pin.LOCAL_WORLD_ALIGNED)
+                Jl = pin.getFrameJacobian(
+                    self.model.model, self.model.data, fid, pin.LOCAL_WORLD_ALIGNED
+                )
                 o = self.model.data.oMf[fid].translation
                 d = p - o  # 4 x 3
                 # dp/dq = Jv + w x d = Jv - [d]x Jw
-                Jp = Jl[None, :3, :] + np.cross(Jl[None, 3:, :].transpose(0, 2, 1), d[:, None, :]).transpose(0, 2, 1)
+                Jp = Jl[None, :3, :] + np.cross(
+                    Jl[None, 3:, :].transpose(0, 2, 1), d[:, None, :]
+                ).transpose(0, 2, 1)
             P.append(p)
             J.append(Jp)
         return np.concatenate(P), np.concatenate(J)
 
 
-def project(K: np.ndarray, T_cam_base: np.ndarray, p_base: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def project(
+    K: np.ndarray, T_cam_base: np.ndarray, p_base: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Pixels (N x 2) of base-frame points and d(uv)/d(p_base) (N x 2 x 3)."""
     R, t = T_cam_base[:3, :3], T_cam_base[:3, 3]
     pc = p_base @ R.T + t
@@ -150,13 +164,16 @@ def project(K: np.ndarray, T_cam_base: np.ndarray, p_base: np.ndarray) -> tuple[
 
 def camera_pose_jacobian(K: np.ndarray, T_cam_base: np.ndarray, p_base: np.ndarray):
     """Pixels of base-frame points, d(uv)/d(p_base) (N x 2 x 3), and d(uv)/d(xi) (2N x 6) for a
-    left perturbation of the camera pose ``T <- exp(xi) T``, ``xi = (v, w)``: ``d(pc) = v + w x pc``."""
+    left perturbation of the camera pose ``T <- exp(xi) T``, ``xi = (v, w)``: ``d(pc) = v + w x
+    pc``."""
     uv, D = project(K, T_cam_base, p_base)
     pc = p_base @ T_cam_base[:3, :3].T + T_cam_base[:3, 3]
     Dc = D @ T_cam_base[:3, :3].T  # d(uv)/d(pc)
     x, y, z = pc[:, 0], pc[:, 1], pc[:, 2]
     o = np.zeros_like(x)
-    minus_skew = np.stack([np.stack([o, z, -y], 1), np.stack([-z, o, x], 1), np.stack([y, -x, o], 1)], 1)
+    minus_skew = np.stack(
+        [np.stack([o, z, -y], 1), np.stack([-z, o, x], 1), np.stack([y, -x, o], 1)], 1
+    )
     Jxi = np.concatenate([Dc, np.einsum("kij,kjl->kil", Dc, minus_skew)], 2)
     return uv, D, Jxi.reshape(-1, 6)
 
@@ -169,7 +186,8 @@ def skew_rows(P: np.ndarray) -> np.ndarray:
 
 
 def base_transform(b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Rotation and translation of a base displacement ``b = (v [m], w [rad])``: ``p -> exp(w) p + v``."""
+    """Rotation and translation of a base displacement ``b = (v [m], w [rad])``: ``p -> exp(w) p +
+    v``."""
     return pin.exp3(np.asarray(b[3:], float)), np.asarray(b[:3], float)
 
 
@@ -193,13 +211,15 @@ class Estimator(ABC):
 
     @abstractmethod
     def estimate(self, obs: list[Observation], q0: np.ndarray, t: float | None = None) -> Estimate:
-        """Estimate ``q`` [rad] at image time ``t`` [s]; ValueError when too few markers are seen."""
+        """Estimate ``q`` [rad] at image time ``t`` [s]; ValueError when too few markers are
+        seen."""
 
     def reset(self) -> None:
         """Forget any temporal state (after a loss); memoryless estimators have none."""
 
-    def _system(self, obs, q, base: np.ndarray | None = None,
-                base_dofs=()) -> tuple[np.ndarray, np.ndarray]:
+    def _system(
+        self, obs, q, base: np.ndarray | None = None, base_dofs=()
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Corner reprojection residuals [px] of all cameras (stacked u, v) and d(residual)/dq.
 
         With a ``base`` displacement (6, see :func:`base_transform`) the corners are moved by it
@@ -221,14 +241,19 @@ class Estimator(ABC):
             r = (uv - np.concatenate([o.corners[i] for i in ids])).reshape(-1)
             J = np.einsum("kij,kjn->kin", D, JP).reshape(-1, self.mm.n)
             if len(base_dofs):
-                Jb = np.concatenate([D, -np.einsum("kij,kjl->kil", D, skew_rows(P))], 2)[:, :, list(base_dofs)]
+                Jb = np.concatenate([D, -np.einsum("kij,kjl->kil", D, skew_rows(P))], 2)[
+                    :, :, list(base_dofs)
+                ]
                 J = np.concatenate([J, Jb.reshape(-1, len(base_dofs))], 1)
             if self.view_weighting:
-                # corners of a marker seen edge-on are less precise: weight by |cos| of the viewing angle
+                # corners of a marker seen edge-on are less precise: weight by |cos| of the viewing
+                # angle
                 pc = (P @ o.T_cam_base[:3, :3].T + o.T_cam_base[:3, 3]).reshape(-1, 4, 3)
                 nrm = np.cross(pc[:, 1] - pc[:, 0], pc[:, 3] - pc[:, 0])
                 ray = pc.mean(1)
-                cos = np.abs(np.sum(nrm * ray, 1)) / (np.linalg.norm(nrm, axis=1) * np.linalg.norm(ray, axis=1))
+                cos = np.abs(np.sum(nrm * ray, 1)) / (
+                    np.linalg.norm(nrm, axis=1) * np.linalg.norm(ray, axis=1)
+                )
                 w = np.repeat(np.clip(cos, 0.05, 1.0), 8)
                 r, J = r * w, J * w[:, None]
             rs.append(r)
@@ -269,10 +294,24 @@ class ReprojectionEstimator(Estimator):
 
     name = "reprojection"
 
-    def __init__(self, mm, lower, upper, iterations: int = 6, huber_px: float = 2.0, pixel_std: float = 0.5,
-                 prior_std: float = 0.5, max_std: float = np.radians(5.0), min_markers: int = 2, tol: float = 1e-7,
-                 accel_std: float = 0.0, view_weighting: bool = False, base_dofs=(),
-                 base_accel_std: tuple[float, float] = (2.0, 1.0), base_revert_s: float = 0.5):
+    def __init__(
+        self,
+        mm,
+        lower,
+        upper,
+        iterations: int = 6,
+        huber_px: float = 2.0,
+        pixel_std: float = 0.5,
+        prior_std: float = 0.5,
+        max_std: float = np.radians(5.0),
+        min_markers: int = 2,
+        tol: float = 1e-7,
+        accel_std: float = 0.0,
+        view_weighting: bool = False,
+        base_dofs=(),
+        base_accel_std: tuple[float, float] = (2.0, 1.0),
+        base_revert_s: float = 0.5,
+    ):
         super().__init__(mm, lower, upper)
         self.accel_std, self.view_weighting = accel_std, view_weighting
         self.base_dofs = tuple(int(i) for i in base_dofs)
@@ -282,8 +321,12 @@ class ReprojectionEstimator(Estimator):
         self.base_revert_s = float(base_revert_s)
         self.filter: JointFilter | None = None
         self.iterations, self.huber, self.pixel_std = iterations, huber_px, pixel_std
-        self.prior_w, self.max_std, self.min_markers, self.tol = 1.0 / prior_std**2, max_std, min_markers, tol
-
+        self.prior_w, self.max_std, self.min_markers, self.tol = (
+            1.0 / prior_std**2,
+            max_std,
+            min_markers,
+            tol,
+        )
 
     def reset(self) -> None:
         """Forget the temporal state (after a loss)."""
@@ -334,7 +377,9 @@ def _filtered_impl(self, obs, q0, t, n_markers):
         self.filter.P[:n, :n] = np.eye(n) * 1.0  # first frame: let the image decide
         for k, i in enumerate(self.base_dofs):  # the base starts near its calibrated pose
             self.filter.P[n + k, n + k] = 0.01**2 if i < 3 else np.radians(1.0) ** 2
-            self.filter.P[2 * m - nb + k, 2 * m - nb + k] = 0.05**2 if i < 3 else np.radians(5.0) ** 2
+            self.filter.P[2 * m - nb + k, 2 * m - nb + k] = (
+                0.05**2 if i < 3 else np.radians(5.0) ** 2
+            )
     x_pred, P_pred = self.filter.predict(t)
     Pinv = np.linalg.inv(P_pred)
     x = x_pred.copy()
@@ -374,9 +419,13 @@ def _filtered_impl(self, obs, q0, t, n_markers):
     # observability from this frame alone (the motion model must not hide a blind joint)
     Hd = J.T @ J
     eps = 1e-9 * max(float(np.max(np.diag(Hd))), 1e-12)
-    frame_std = np.sqrt(np.clip(np.diag(np.linalg.inv(Hd + eps * np.eye(m))), 0, None)) * self.pixel_std
+    frame_std = (
+        np.sqrt(np.clip(np.diag(np.linalg.inv(Hd + eps * np.eye(m))), 0, None)) * self.pixel_std
+    )
     observable = frame_std[:n] <= self.max_std
-    if not observable.all():  # a joint this view cannot see keeps its previous value: hold, never extrapolate
+    if (
+        not observable.all()
+    ):  # a joint this view cannot see keeps its previous value: hold, never extrapolate
         blind = np.flatnonzero(~observable)
         x[blind] = np.clip(np.asarray(q0, float), self.lower, self.upper)[blind]
         x[m + blind] = 0.0
@@ -386,8 +435,16 @@ def _filtered_impl(self, obs, q0, t, n_markers):
     if nb:
         base, base_std = np.zeros(6), np.full(6, np.inf)
         base[list(self.base_dofs)], base_std[list(self.base_dofs)] = x[n:m], std[n:m]
-    return Estimate(x[:n].copy(), q_std, observable, float(np.sqrt(np.mean(r**2))), n_markers, qd=x[m:m + n].copy(),
-                    base=base, base_std=base_std)
+    return Estimate(
+        x[:n].copy(),
+        q_std,
+        observable,
+        float(np.sqrt(np.mean(r**2))),
+        n_markers,
+        qd=x[m : m + n].copy(),
+        base=base,
+        base_std=base_std,
+    )
 
 
 ReprojectionEstimator._filtered = _filtered_impl
@@ -408,7 +465,9 @@ class FullEstimator(Estimator):
 
     name = "full"
 
-    def __init__(self, mm, lower, upper, maxiter: int = 400, rhobeg: float = 0.05, min_markers: int = 2):
+    def __init__(
+        self, mm, lower, upper, maxiter: int = 400, rhobeg: float = 0.05, min_markers: int = 2
+    ):
         super().__init__(mm, lower, upper)
         self.maxiter, self.rhobeg, self.min_markers = maxiter, rhobeg, min_markers
 
@@ -416,7 +475,8 @@ class FullEstimator(Estimator):
         return [[i for i in o.poses if i in self.mm.link] for o in obs]
 
     def _resolve(self, obs, q0) -> list[Observation]:
-        """Pick, for each ambiguous marker, the PnP solution closest to the model's prediction at ``q0``."""
+        """Pick, for each ambiguous marker, the PnP solution closest to the model's prediction at
+        ``q0``."""
         if not any(o.ambiguous for o in obs):
             return obs
         pred = self.mm.marker_poses(q0)
@@ -431,13 +491,20 @@ class FullEstimator(Estimator):
         return out
 
     def _solve(self, f, x0, lo, hi):
-        res = minimize(f, x0, method="COBYLA", bounds=list(zip(lo, hi)),
-                       options={"maxiter": self.maxiter, "rhobeg": self.rhobeg, "tol": 1e-8})
+        res = minimize(
+            f,
+            x0,
+            method="COBYLA",
+            bounds=list(zip(lo, hi)),
+            options={"maxiter": self.maxiter, "rhobeg": self.rhobeg, "tol": 1e-8},
+        )
         return np.clip(res.x, lo, hi)
 
     def _finish(self, obs, q, n_markers):
         n = self.mm.n
-        return Estimate(q, np.full(n, np.nan), np.ones(n, bool), self.reprojection_rms(obs, q), n_markers)
+        return Estimate(
+            q, np.full(n, np.nan), np.ones(n, bool), self.reprojection_rms(obs, q), n_markers
+        )
 
     def estimate(self, obs, q0, t: float | None = None):
         obs = self._resolve(obs, np.clip(np.asarray(q0, float), self.lower, self.upper))
@@ -485,16 +552,28 @@ class JointFilter:
     :class:`ReprojectionEstimator` (white-noise acceleration model).
 
     Args:
-        n: coordinates; accel_std: acceleration noise [rad/s^2] (one, or one per coordinate); q0: initial q [rad];
-        revert_s: per coordinate, a time constant [s] with which it decays toward 0 (``inf``: none) —
+        n: coordinates; accel_std: acceleration noise [rad/s^2] (one, or one per coordinate);
+        q0: initial q [rad];
+        revert_s: per coordinate, a time constant [s] with which it decays toward 0 (``inf``:
+        none) —
             a displacement known to be zero-mean, like a shaking base's;
         q_std0 / qd_std0: initial 1-sigma [rad], [rad/s].
     """
 
-    def __init__(self, n: int, accel_std, q0: np.ndarray, t0: float, q_std0: float = np.radians(2.0),
-                 qd_std0: float = 0.5, revert_s=None):
+    def __init__(
+        self,
+        n: int,
+        accel_std,
+        q0: np.ndarray,
+        t0: float,
+        q_std0: float = np.radians(2.0),
+        qd_std0: float = 0.5,
+        revert_s=None,
+    ):
         self.n, self.qa = n, np.broadcast_to(np.asarray(accel_std, float) ** 2, (n,)).copy()
-        self.revert = None if revert_s is None else np.broadcast_to(np.asarray(revert_s, float), (n,)).copy()
+        self.revert = (
+            None if revert_s is None else np.broadcast_to(np.asarray(revert_s, float), (n,)).copy()
+        )
         self.x = np.concatenate([np.asarray(q0, float), np.zeros(n)])
         self.P = np.diag(np.r_[np.full(n, q_std0**2), np.full(n, qd_std0**2)])
         self.t = t0
@@ -505,17 +584,28 @@ class JointFilter:
         n = self.n
         F = np.eye(2 * n)
         F[:n, n:] = dt * np.eye(n)
-        if self.revert is not None:  # mean-reverting coordinates: position and velocity decay toward 0
+        if (
+            self.revert is not None
+        ):  # mean-reverting coordinates: position and velocity decay toward 0
             d = np.exp(-dt / self.revert)
             F[:n, :n] = np.diag(d)
             F[n:, n:] = np.diag(d)
         Q = np.zeros((2 * n, 2 * n))
         qa = np.diag(self.qa)
-        Q[:n, :n], Q[:n, n:], Q[n:, :n], Q[n:, n:] = qa * dt**3 / 3, qa * dt**2 / 2, qa * dt**2 / 2, qa * dt
+        Q[:n, :n], Q[:n, n:], Q[n:, :n], Q[n:, n:] = (
+            qa * dt**3 / 3,
+            qa * dt**2 / 2,
+            qa * dt**2 / 2,
+            qa * dt,
+        )
         return F @ self.x, F @ self.P @ F.T + Q
 
 
-ESTIMATORS = {"full": FullEstimator, "chained": ChainedEstimator, "reprojection": ReprojectionEstimator}
+ESTIMATORS = {
+    "full": FullEstimator,
+    "chained": ChainedEstimator,
+    "reprojection": ReprojectionEstimator,
+}
 
 
 def make_estimator(name: str, mm: MarkerModel, lower, upper, **kw) -> Estimator:
@@ -527,8 +617,13 @@ def make_estimator(name: str, mm: MarkerModel, lower, upper, **kw) -> Estimator:
     return cls(mm, lower, upper, **kw)
 
 
-def calibrate_extrinsic(mm: MarkerModel, q_home: np.ndarray, K: np.ndarray, corners: dict[int, np.ndarray],
-                        iterations: int = 20) -> tuple[np.ndarray, float]:
+def calibrate_extrinsic(
+    mm: MarkerModel,
+    q_home: np.ndarray,
+    K: np.ndarray,
+    corners: dict[int, np.ndarray],
+    iterations: int = 20,
+) -> tuple[np.ndarray, float]:
     """Camera <- base transform from one view of the arm at its known home ``q``.
 
     Candidates ``cT_0 = cM_i 0T_i^-1`` from both planar-PnP solutions of every
@@ -537,6 +632,7 @@ def calibrate_extrinsic(mm: MarkerModel, q_home: np.ndarray, K: np.ndarray, corn
     corners over the 6-DOF camera pose. Returns ``(T_cam_base, rms_px)``.
     """
     import cv2
+
     ids = [i for i in corners if i in mm.link]
     if not ids:
         raise ValueError("no known marker visible for extrinsic calibration")
@@ -550,8 +646,13 @@ def calibrate_extrinsic(mm: MarkerModel, q_home: np.ndarray, K: np.ndarray, corn
 
     cands = []
     for i in ids:
-        _, rvecs, tvecs, _ = cv2.solvePnPGeneric(mm.corners_marker[i], np.asarray(corners[i], float), K, np.zeros(5),
-                                                 flags=cv2.SOLVEPNP_IPPE_SQUARE)
+        _, rvecs, tvecs, _ = cv2.solvePnPGeneric(
+            mm.corners_marker[i],
+            np.asarray(corners[i], float),
+            K,
+            np.zeros(5),
+            flags=cv2.SOLVEPNP_IPPE_SQUARE,
+        )
         for rv, tv in zip(rvecs, tvecs):
             Tm = np.eye(4)
             Tm[:3, :3], Tm[:3, 3] = cv2.Rodrigues(rv)[0], np.asarray(tv).ravel()
@@ -597,13 +698,21 @@ class VelocityFilter:
         return self.q.copy(), self.qd.copy()
 
 
-def refine_extrinsics(mm: MarkerModel, T0: dict[str, np.ndarray], K: dict[str, np.ndarray],
-                      home_views: dict[str, dict[int, np.ndarray]], q_home: np.ndarray,
-                      frames: list[tuple[np.ndarray, dict[str, dict[int, np.ndarray]]]], lower, upper,
-                      iterations: int = 8, marker_std: tuple[float, float] | None = None,
-                      pixel_std: float = 1.0, base_dofs=(),
-                      base_std: tuple[float, float] = (0.02, np.radians(2.0))
-                      ) -> tuple[dict[str, np.ndarray], list[np.ndarray], dict[int, np.ndarray]]:
+def refine_extrinsics(
+    mm: MarkerModel,
+    T0: dict[str, np.ndarray],
+    K: dict[str, np.ndarray],
+    home_views: dict[str, dict[int, np.ndarray]],
+    q_home: np.ndarray,
+    frames: list[tuple[np.ndarray, dict[str, dict[int, np.ndarray]]]],
+    lower,
+    upper,
+    iterations: int = 8,
+    marker_std: tuple[float, float] | None = None,
+    pixel_std: float = 1.0,
+    base_dofs=(),
+    base_std: tuple[float, float] = (0.02, np.radians(2.0)),
+) -> tuple[dict[str, np.ndarray], list[np.ndarray], dict[int, np.ndarray]]:
     """Bundle adjustment of the camera extrinsics (and the marker placements) over the home views
     and a few moving frames.
 
@@ -635,8 +744,8 @@ def refine_extrinsics(mm: MarkerModel, T0: dict[str, np.ndarray], K: dict[str, n
     if mids:
         st, sr = marker_std
         for i in mids:
-            prior[col_m[i]: col_m[i] + 3] = (pixel_std / st) ** 2
-            prior[col_m[i] + 3: col_m[i] + 6] = (pixel_std / sr) ** 2
+            prior[col_m[i] : col_m[i] + 3] = (pixel_std / st) ** 2
+            prior[col_m[i] + 3 : col_m[i] + 6] = (pixel_std / sr) ** 2
     for k in range(nf):
         for j, i in enumerate(base_dofs):
             prior[col_b + nb * k + j] = (pixel_std / base_std[0 if i < 3 else 1]) ** 2
@@ -661,22 +770,28 @@ def refine_extrinsics(mm: MarkerModel, T0: dict[str, np.ndarray], K: dict[str, n
                     D = np.einsum("kij,jl->kil", Db, Rb)  # d(uv)/d(p) before the base displacement
                     r = (uv - np.concatenate([corners[i] for i in ids])).reshape(-1)
                     J = np.zeros((len(r), nx))
-                    J[:, 6 * ci: 6 * ci + 6] = Jxi
+                    J[:, 6 * ci : 6 * ci + 6] = Jxi
                     if k is not None:
-                        J[:, 6 * nc + n * k: 6 * nc + n * (k + 1)] = np.einsum("kij,kjn->kin", D, JP).reshape(-1, n)
+                        J[:, 6 * nc + n * k : 6 * nc + n * (k + 1)] = np.einsum(
+                            "kij,kjn->kin", D, JP
+                        ).reshape(-1, n)
                     if k is not None and nb:
-                        Jb = np.concatenate([Db, -np.einsum("kij,kjl->kil", Db, skew_rows(Pb))], 2)[:, :, list(base_dofs)]
-                        J[:, col_b + nb * k: col_b + nb * (k + 1)] = Jb.reshape(-1, nb)
+                        Jb = np.concatenate(
+                            [Db, -np.einsum("kij,kjl->kil", Db, skew_rows(Pb))], 2
+                        )[:, :, list(base_dofs)]
+                        J[:, col_b + nb * k : col_b + nb * (k + 1)] = Jb.reshape(-1, nb)
                     for j, i in enumerate(ids):
                         if i not in col_m:
                             continue
                         # corner p = T_base_marker (exp(xi) c): dp = R (v + w x c) = R v - R [c]x w
                         R = (mm.link_pose(i) @ mm.T_link_marker[i])[:3, :3]
                         cl = mm.corners_marker[i]
-                        Dj = D[4 * j: 4 * j + 4]  # 4 x 2 x 3 d(uv)/d(p_base)
+                        Dj = D[4 * j : 4 * j + 4]  # 4 x 2 x 3 d(uv)/d(p_base)
                         dv = np.einsum("kij,jl->kil", Dj, R)
                         dw = -np.einsum("kij,kjl->kil", dv, skew_rows(cl))
-                        J[8 * j: 8 * j + 8, col_m[i]: col_m[i] + 6] = np.concatenate([dv, dw], 2).reshape(8, 6)
+                        J[8 * j : 8 * j + 8, col_m[i] : col_m[i] + 6] = np.concatenate(
+                            [dv, dw], 2
+                        ).reshape(8, 6)
                     rows.append(J)
                     res.append(r)
             J, r = np.concatenate(rows), np.concatenate(res)
@@ -684,15 +799,15 @@ def refine_extrinsics(mm: MarkerModel, T0: dict[str, np.ndarray], K: dict[str, n
             H = (J.T * w) @ J + np.diag(prior) + 1e-6 * np.eye(nx)
             dx = -np.linalg.solve(H, (J.T * w) @ r + prior * xm)
             for ci, c in enumerate(cams):
-                T[c] = apply_pose_step(T[c], dx[6 * ci: 6 * ci + 6])
+                T[c] = apply_pose_step(T[c], dx[6 * ci : 6 * ci + 6])
             for k in range(nf):
-                qs[k] = np.clip(qs[k] + dx[6 * nc + n * k: 6 * nc + n * (k + 1)], lower, upper)
+                qs[k] = np.clip(qs[k] + dx[6 * nc + n * k : 6 * nc + n * (k + 1)], lower, upper)
             for k in range(nf):
-                bs[k][list(base_dofs)] += dx[col_b + nb * k: col_b + nb * (k + 1)]
-                xm[col_b + nb * k: col_b + nb * (k + 1)] = bs[k][list(base_dofs)]
+                bs[k][list(base_dofs)] += dx[col_b + nb * k : col_b + nb * (k + 1)]
+                xm[col_b + nb * k : col_b + nb * (k + 1)] = bs[k][list(base_dofs)]
             for i in mids:
-                xm[col_m[i]: col_m[i] + 6] += dx[col_m[i]: col_m[i] + 6]
-                xi = xm[col_m[i]: col_m[i] + 6]
+                xm[col_m[i] : col_m[i] + 6] += dx[col_m[i] : col_m[i] + 6]
+                xi = xm[col_m[i] : col_m[i] + 6]
                 D_m[i] = np.eye(4)
                 D_m[i][:3, :3], D_m[i][:3, 3] = pin.exp3(xi[3:]), xi[:3]
             if np.linalg.norm(dx) < 1e-9:

@@ -13,6 +13,7 @@ It only turns estimates into position commands: the caller (the
 constraint_explorer node, the benchmark) feeds estimates and sends commands.
 Units: q [rad], x [m], t [s].
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -72,14 +73,23 @@ class Explorer:
         t0: start time [s]; config: :class:`ExplorationConfig`.
     """
 
-    def __init__(self, model: RobotModel, q_hold: np.ndarray, t0: float, config: ExplorationConfig | None = None):
+    def __init__(
+        self,
+        model: RobotModel,
+        q_hold: np.ndarray,
+        t0: float,
+        config: ExplorationConfig | None = None,
+    ):
         self.cfg = c = config or ExplorationConfig()
         if c.space not in ("joint", "cartesian"):
             raise ValueError(f"space must be joint or cartesian, got '{c.space}'")
         self.model, self.q_hold, self.t0 = model, np.asarray(q_hold, float).copy(), float(t0)
         n = model.n
-        dirs = c.directions if c.directions is not None else (
-            joint_directions(n) if c.space == "joint" else exploration_directions(3, 8, 8))
+        dirs = (
+            c.directions
+            if c.directions is not None
+            else (joint_directions(n) if c.space == "joint" else exploration_directions(3, 8, 8))
+        )
         self.moves = [_Move(np.asarray(d, float) / np.linalg.norm(d)) for d in np.atleast_2d(dirs)]
         if c.space == "cartesian":  # position moves, minimal-norm joint motion (orientation free)
             self._Jpinv = np.linalg.pinv(model.frame_jacobian(self.q_hold, model.spec.ee_link)[:3])
@@ -104,7 +114,12 @@ class Explorer:
         if k >= len(self.moves):
             return len(self.moves), "done", 1.0
         r = tau - k * self.period
-        for name, d in (("out", c.move_s), ("settle", c.settle_s), ("back", c.move_s), ("rest", c.rest_s)):
+        for name, d in (
+            ("out", c.move_s),
+            ("settle", c.settle_s),
+            ("back", c.move_s),
+            ("rest", c.rest_s),
+        ):
             if r < d:
                 return k, name, r / d
             r -= d
@@ -115,7 +130,8 @@ class Explorer:
         return self._phase(t)[1] == "done"
 
     def command(self, t: float) -> np.ndarray:
-        """Joint position command [rad] at ``t`` (the hold pose outside the moves and once done)."""
+        """Joint position command [rad] at ``t`` (the hold pose outside the moves and once
+        done)."""
         k, phase, f = self._phase(t)
         if phase in ("rest", "done") or k < 0:
             return self.q_hold.copy()

@@ -15,6 +15,7 @@ anti-windup bound keeps ``q_cmd`` within ``max_lead_deg`` of the estimate
 apply. Stale or missing estimates mean hold (the command freezes where the
 arm was last seen), never extrapolation.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -24,14 +25,15 @@ from .trajectory import Trajectory
 
 
 class LatestEstimate:
-    """The newest state estimate and whether it is fresh (shared by the kinematic and torque controllers).
+    """The newest state estimate and whether it is fresh (shared by the kinematic and torque
+    controllers).
 
     Args:
         stale_timeout_s: an estimate older than this [s] (image time vs tick time) is stale.
     """
 
-    #: whether an estimate with a joint the cameras cannot see counts as fresh (a position servo holds
-    #: that joint; a torque controller would leave it uncontrolled, so it holds instead)
+    # : whether an estimate with a joint the cameras cannot see counts as fresh (a position servo
+    # holds : that joint; a torque controller would leave it uncontrolled, so it holds instead)
     blind_is_fresh = True
 
     def __init__(self, stale_timeout_s: float):
@@ -42,8 +44,11 @@ class LatestEstimate:
         self.blind = False
         self.q_seen = None  # the newest estimate with every joint observed [rad]
 
-    def set_estimate(self, t: float, q: np.ndarray, qd: np.ndarray, observable: np.ndarray | None = None) -> None:
-        """Latest estimate at image time ``t`` [s]: q [rad], qd [rad/s], per-joint observability."""
+    def set_estimate(
+        self, t: float, q: np.ndarray, qd: np.ndarray, observable: np.ndarray | None = None
+    ) -> None:
+        """Latest estimate at image time ``t`` [s]: q [rad], qd [rad/s], per-joint
+        observability."""
         if self.t_est is None or t >= self.t_est:
             self.t_est, self.q_est, self.qd_est = t, np.asarray(q, float), np.asarray(qd, float)
             self.blind = observable is not None and not bool(np.all(np.asarray(observable) > 0.5))
@@ -99,7 +104,10 @@ class KinematicController(LatestEstimate):
         event = None
         if not self.fresh(t):
             if not self.holding:
-                event = f"estimate stale at t={t:.3f} s (last {self.t_est:.3f} s): holding the last good estimate"
+                event = (
+                    f"estimate stale at t={t:.3f} s (last {self.t_est:.3f} s): "
+                    "holding the last good estimate"
+                )
                 if self.q_est is not None:
                     self.q_hold = self.q_est.copy()
                     self.q_cmd = self.q_hold.copy()

@@ -24,6 +24,7 @@ under its whole footprint, so the link never pierces it.
 
 ROS-free; positions [m], angles [rad], pixels [px].
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -50,9 +51,13 @@ class ViewModel:
     margin_px: float = 4.0
     corner_std_px: float = 0.03
     ref_side_px: float = 20.0
-    placement_std_mm: float = 0.5  # a plate's placement error left after the bundle adjustment [mm]
+    placement_std_mm: float = (
+        0.5  # a plate's placement error left after the bundle adjustment [mm]
+    )
     placement_std_deg: float = 0.5  # ... and its orientation error [deg]
-    prior_deg: float = 10.0  # a joint no plate observes predicts this 1-sigma (capped, not infinite)
+    prior_deg: float = (
+        10.0  # a joint no plate observes predicts this 1-sigma (capped, not infinite)
+    )
 
 
 @dataclass
@@ -66,14 +71,19 @@ class Candidate:
     angle: int = 0
 
     def as_marker(self, marker_id: int) -> dict:
-        return {"id": int(marker_id), "link": self.link, "size_m": round(float(self.size_m), 4),
-                "xyz": [round(float(x), 4) for x in self.T[:3, 3]],
-                "rpy": [round(float(x), 4) for x in rpy_from_R(self.T[:3, :3])]}
+        return {
+            "id": int(marker_id),
+            "link": self.link,
+            "size_m": round(float(self.size_m), 4),
+            "xyz": [round(float(x), 4) for x in self.T[:3, 3]],
+            "rpy": [round(float(x), 4) for x in rpy_from_R(self.T[:3, :3])],
+        }
 
 
 @dataclass
 class Prediction:
-    """Predicted per-joint 1-sigma [rad or m] per camera (RMS over poses), and visibility counts."""
+    """Predicted per-joint 1-sigma [rad or m] per camera (RMS over poses), and visibility
+    counts."""
 
     sigma: np.ndarray  # cameras x joints
     home_visible: np.ndarray  # cameras: plates each camera sees at home
@@ -89,12 +99,15 @@ class Prediction:
 def _ray_hits(cid: int, body: int, a: np.ndarray, b: np.ndarray) -> list:
     out = []
     for k in range(0, len(a), RAY_BATCH):
-        out += pb.rayTestBatch(a[k:k + RAY_BATCH].tolist(), b[k:k + RAY_BATCH].tolist(), physicsClientId=cid)
+        out += pb.rayTestBatch(
+            a[k : k + RAY_BATCH].tolist(), b[k : k + RAY_BATCH].tolist(), physicsClientId=cid
+        )
     return out
 
 
 def link_surface(world, link: str, n_rays: int = 600, seed: int = 0) -> np.ndarray:
-    """Points [m] on ``link``'s collision surface in the link frame (ray hits from a sphere around it)."""
+    """Points [m] on ``link``'s collision surface in the link frame (ray hits from a sphere around
+    it)."""
     idx = world.link_index[link]
     try:
         lo, hi = pb.getAABB(world.robot, idx, physicsClientId=world.cid)
@@ -124,8 +137,15 @@ def _parent_axis(world, link: str) -> np.ndarray | None:
     return ax / np.linalg.norm(ax) if np.linalg.norm(ax) > 0 else None
 
 
-def link_candidates(world, link: str, size_m: float, dict_name: str, ring: int = 8,
-                    standoffs=(0.015, 0.06, 0.12), tilts_deg=(0.0, 35.0, -35.0)) -> list[Candidate]:
+def link_candidates(
+    world,
+    link: str,
+    size_m: float,
+    dict_name: str,
+    ring: int = 8,
+    standoffs=(0.015, 0.06, 0.12),
+    tilts_deg=(0.0, 35.0, -35.0),
+) -> list[Candidate]:
     """Rings of ``ring`` plates around the link's long axis (its joint's axis for a squat link), at
     one station (two on a link longer than three plates), facing out of the axis or tilted by
     ``tilts_deg`` toward either end (seen from above or below), each standing off the geometry
@@ -166,7 +186,11 @@ def link_candidates(world, link: str, size_m: float, dict_name: str, ring: int =
             if len(hh) < 5:  # nothing of this link under the plate
                 continue
             # other geometry under the footprint at home (a neighbouring link) lifts it too
-            hh += [far * (1 - h[2]) for h in hits if h[0] == world.robot and h[1] != idx and far * (1 - h[2]) < 0.3]
+            hh += [
+                far * (1 - h[2])
+                for h in hits
+                if h[0] == world.robot and h[1] != idx and far * (1 - h[2]) < 0.3
+            ]
             for so in standoffs:
                 T = np.eye(4)
                 T[:3, 0], T[:3, 1], T[:3, 2] = x, y, n
@@ -175,8 +199,11 @@ def link_candidates(world, link: str, size_m: float, dict_name: str, ring: int =
     return out
 
 
-def plates_overlap(a: Candidate, b: Candidate, gap_m: float = 0.005, dict_name: str = "DICT_4X4_50") -> bool:
-    """Whether two plates (quiet zones included) on one link intersect or touch within ``gap_m``."""
+def plates_overlap(
+    a: Candidate, b: Candidate, gap_m: float = 0.005, dict_name: str = "DICT_4X4_50"
+) -> bool:
+    """Whether two plates (quiet zones included) on one link intersect or touch within
+    ``gap_m``."""
     if a.link != b.link:
         return False
     for p, q in ((a, b), (b, a)):
@@ -185,22 +212,41 @@ def plates_overlap(a: Candidate, b: Candidate, gap_m: float = 0.005, dict_name: 
         pts = np.array([p.T[:3, 3] + u * p.T[:3, 0] + v * p.T[:3, 1] for u in g for v in g])
         loc = (pts - q.T[:3, 3]) @ q.T[:3, :3]
         hq = q.size_m * mk.plate_scale(dict_name) / 2 + gap_m
-        if np.any((np.abs(loc[:, 2]) < gap_m) & (np.abs(loc[:, 0]) < hq) & (np.abs(loc[:, 1]) < hq)):
+        if np.any(
+            (np.abs(loc[:, 2]) < gap_m) & (np.abs(loc[:, 0]) < hq) & (np.abs(loc[:, 1]) < hq)
+        ):
             return True
         # one in front of the other (stacked): the footprint of p covers q's centre within 10 cm
         c = (q.T[:3, 3] - p.T[:3, 3]) @ p.T[:3, :3]
-        if abs(c[0]) < 2 * h and abs(c[1]) < 2 * h and abs(c[2]) < 0.1 and p.T[:3, 2] @ q.T[:3, 2] > 0.5:
+        if (
+            abs(c[0]) < 2 * h
+            and abs(c[1]) < 2 * h
+            and abs(c[2]) < 0.1
+            and p.T[:3, 2] @ q.T[:3, 2] > 0.5
+        ):
             return True
     return False
 
 
-def candidates(world, size_m: float, dict_name: str, links=None, ring: int = 8,
-               standoffs=(0.015, 0.06, 0.12), tilts_deg=(0.0, 35.0, -35.0)) -> list[Candidate]:
+def candidates(
+    world,
+    size_m: float,
+    dict_name: str,
+    links=None,
+    ring: int = 8,
+    standoffs=(0.015, 0.06, 0.12),
+    tilts_deg=(0.0, 35.0, -35.0),
+) -> list[Candidate]:
     """Candidates on every moving link of the robot (or on ``links``)."""
     spec = world.spec
     if links is None:
-        links = [lk for lk in spec.links if lk not in ("base", spec.base_link) and world.link_index.get(lk, -1) >= 0
-                 and not _fixed_to_root(world, lk)]
+        links = [
+            lk
+            for lk in spec.links
+            if lk not in ("base", spec.base_link)
+            and world.link_index.get(lk, -1) >= 0
+            and not _fixed_to_root(world, lk)
+        ]
     out = []
     for lk in links:
         out += link_candidates(world, lk, size_m, dict_name, ring, standoffs, tilts_deg)
@@ -209,7 +255,9 @@ def candidates(world, size_m: float, dict_name: str, links=None, ring: int = 8,
 
 def _fixed_to_root(world, link: str) -> bool:
     """A link that does not move with any joint (fixed to the base)."""
-    q0 = np.array([pb.getJointState(world.robot, j, physicsClientId=world.cid)[0] for j in world.joints])
+    q0 = np.array(
+        [pb.getJointState(world.robot, j, physicsClientId=world.cid)[0] for j in world.joints]
+    )
     T0 = world.link_pose(link)
     world.set_joint_positions(q0 + 0.3)
     moved = np.abs(world.link_pose(link) - T0).max() > 1e-6
@@ -218,16 +266,29 @@ def _fixed_to_root(world, link: str) -> bool:
 
 
 # ---------------------------------------------------------------- cameras and poses
-def shell_cameras(model: RobotModel, q_home: np.ndarray, count: int, seed: int, r_min: float = 1.4,
-                  r_max: float = 2.5, elev_deg: tuple[float, float] = (-10.0, 75.0), fov_deg: float = 60.0,
-                  width: int = 640, height: int = 480, poses=None, rate_hz: float = 30.0) -> list[dict]:
-    """``count`` seeded random cameras on a shell ``r_min``..``r_max`` [m] around the base, looking at
-    the arm (a point near its centre); a pose is rejected only when the arm is out of frame (a link
-    origin at home, or at any of ``poses``, outside the image)."""
+def shell_cameras(
+    model: RobotModel,
+    q_home: np.ndarray,
+    count: int,
+    seed: int,
+    r_min: float = 1.4,
+    r_max: float = 2.5,
+    elev_deg: tuple[float, float] = (-10.0, 75.0),
+    fov_deg: float = 60.0,
+    width: int = 640,
+    height: int = 480,
+    poses=None,
+    rate_hz: float = 30.0,
+) -> list[dict]:
+    """``count`` seeded random cameras on a shell ``r_min``..``r_max`` [m] around the base, looking
+    at the arm (a point near its centre); a pose is rejected only when the arm is out of frame
+    (a link origin at home, or at any of ``poses``, outside the image)."""
     rng = np.random.default_rng(seed)
     qs = [q_home] + list(poses if poses is not None else [])
-    pts = np.array([model.frame_pose(q, lk)[:3, 3] for q in qs for lk in model.spec.link_names]
-                   + [model.frame_pose(q, model.spec.ee_link)[:3, 3] for q in qs])
+    pts = np.array(
+        [model.frame_pose(q, lk)[:3, 3] for q in qs for lk in model.spec.link_names]
+        + [model.frame_pose(q, model.spec.ee_link)[:3, 3] for q in qs]
+    )
     centre = (pts.min(0) + pts.max(0)) / 2
     out = []
     tries = 0
@@ -240,8 +301,16 @@ def shell_cameras(model: RobotModel, q_home: np.ndarray, count: int, seed: int, 
         r = rng.uniform(r_min, r_max)
         pos = r * np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
         look = centre + rng.normal(scale=0.05, size=3)
-        cam = {"name": f"cam{len(out)}", "position": pos.round(4).tolist(), "look_at": look.round(4).tolist(),
-               "up": [0.0, 0.0, 1.0], "width": width, "height": height, "fov_deg": fov_deg, "rate_hz": rate_hz}
+        cam = {
+            "name": f"cam{len(out)}",
+            "position": pos.round(4).tolist(),
+            "look_at": look.round(4).tolist(),
+            "up": [0.0, 0.0, 1.0],
+            "width": width,
+            "height": height,
+            "fov_deg": fov_deg,
+            "rate_hz": rate_hz,
+        }
         pc = PinholeCamera.from_scenario(cam)
         Tcw = np.linalg.inv(pc.T_world_cam)
         z = pts @ Tcw[:3, 2] + Tcw[2, 3]
@@ -251,9 +320,12 @@ def shell_cameras(model: RobotModel, q_home: np.ndarray, count: int, seed: int, 
     return out
 
 
-def trajectory_poses(scenario: dict, count: int, model: RobotModel | None = None, accelerations: bool = False):
+def trajectory_poses(
+    scenario: dict, count: int, model: RobotModel | None = None, accelerations: bool = False
+):
     """``count`` poses [rad] along the scenario's reference, evenly in time (home first); with
-    ``accelerations`` also the reference's joint accelerations there [rad/s^2] (finite differences)."""
+    ``accelerations`` also the reference's joint accelerations there [rad/s^2] (finite
+    differences)."""
     from .trajectory import make_trajectory
 
     traj = make_trajectory(scenario, model)
@@ -262,16 +334,24 @@ def trajectory_poses(scenario: dict, count: int, model: RobotModel | None = None
     if not accelerations:
         return q
     h = 1e-3
-    a = np.array([(traj.sample(t + h)[1] - traj.sample(max(t - h, 0.0))[1]) / (t + h - max(t - h, 0.0)) for t in ts])
+    a = np.array(
+        [
+            (traj.sample(t + h)[1] - traj.sample(max(t - h, 0.0))[1]) / (t + h - max(t - h, 0.0))
+            for t in ts
+        ]
+    )
     return q, a
 
 
 def random_poses(spec, home_deg, count: int, spread_deg: float, seed: int) -> np.ndarray:
-    """``count`` poses uniformly within ``spread_deg`` of home (clipped to the limits; home first)."""
+    """``count`` poses uniformly within ``spread_deg`` of home (clipped to the limits; home
+    first)."""
     rng = np.random.default_rng(seed)
     h = deg_to_q(spec, home_deg)
     span = deg_to_q(spec, np.full(spec.n, spread_deg))
-    qs = [h] + [np.clip(h + rng.uniform(-span, span), spec.lower, spec.upper) for _ in range(count - 1)]
+    qs = [h] + [
+        np.clip(h + rng.uniform(-span, span), spec.lower, spec.upper) for _ in range(count - 1)
+    ]
     return np.array(qs)
 
 
@@ -285,22 +365,44 @@ class InfoTable:
         cameras: validated camera dicts; poses: joint configurations [rad], home first.
     """
 
-    def __init__(self, world, plates: list[Candidate], cameras: list[dict], poses: np.ndarray,
-                 vm: ViewModel | None = None, dict_name: str = "DICT_4X4_50", accels: np.ndarray | None = None,
-                 frame_dt: float = 1 / 30, accel_std: float | None = None):
+    def __init__(
+        self,
+        world,
+        plates: list[Candidate],
+        cameras: list[dict],
+        poses: np.ndarray,
+        vm: ViewModel | None = None,
+        dict_name: str = "DICT_4X4_50",
+        accels: np.ndarray | None = None,
+        frame_dt: float = 1 / 30,
+        accel_std: float | None = None,
+    ):
         self.vm = vm or ViewModel()
         spec = world.spec
         model = RobotModel(spec)
         n, K_, C, P = spec.n, len(plates), len(cameras), len(poses)
-        mm = MarkerModel(model, [{"id": k, "link": c.link, "size_m": c.size_m, "xyz": c.T[:3, 3],
-                                  "rpy": rpy_from_R(c.T[:3, :3])} for k, c in enumerate(plates)])
+        mm = MarkerModel(
+            model,
+            [
+                {
+                    "id": k,
+                    "link": c.link,
+                    "size_m": c.size_m,
+                    "xyz": c.T[:3, 3],
+                    "rpy": rpy_from_R(c.T[:3, :3]),
+                }
+                for k, c in enumerate(plates)
+            ],
+        )
         ids = list(range(K_))
         self.cams = [PinholeCamera.from_scenario(c) for c in cameras]
         self.names = [c["name"] for c in cameras]
         self.seen = np.zeros((C, P, K_), bool)
         self.A = np.zeros((C, P, K_, n, n))
-        self.placement_var = np.r_[np.full(3, (self.vm.placement_std_mm / 1000) ** 2),
-                                   np.full(3, np.radians(self.vm.placement_std_deg) ** 2)]
+        self.placement_var = np.r_[
+            np.full(3, (self.vm.placement_std_mm / 1000) ** 2),
+            np.full(3, np.radians(self.vm.placement_std_deg) ** 2),
+        ]
         surfaces = set(world.surfaces)
         cos_min = np.cos(np.radians(self.vm.max_view_deg))
         T_wb = world.T_world_base
@@ -315,10 +417,14 @@ class InfoTable:
                 uv, D = project(cam.K, T_cb, P3)
                 pc = P3 @ T_cb[:3, :3].T + T_cb[:3, 3]
                 uv4, z4 = uv.reshape(K_, 4, 2), pc[:, 2].reshape(K_, 4)
-                inimg = np.all((z4 > cam.near) & (uv4[..., 0] >= self.vm.margin_px)
-                               & (uv4[..., 0] <= cam.width - 1 - self.vm.margin_px)
-                               & (uv4[..., 1] >= self.vm.margin_px)
-                               & (uv4[..., 1] <= cam.height - 1 - self.vm.margin_px), 1)
+                inimg = np.all(
+                    (z4 > cam.near)
+                    & (uv4[..., 0] >= self.vm.margin_px)
+                    & (uv4[..., 0] <= cam.width - 1 - self.vm.margin_px)
+                    & (uv4[..., 1] >= self.vm.margin_px)
+                    & (uv4[..., 1] <= cam.height - 1 - self.vm.margin_px),
+                    1,
+                )
                 to_cam = eye - ctr[:, :3, 3]
                 dist = np.linalg.norm(to_cam, axis=1)
                 cos = np.einsum("ki,ki->k", ctr[:, :3, 2], to_cam) / dist
@@ -326,25 +432,40 @@ class InfoTable:
                 ok = inimg & (cos > cos_min) & (side >= self.vm.min_side_px)
                 cand = np.flatnonzero(ok)
                 if len(cand):
-                    # occlusion: camera -> the 4 corners of the black square and its centre, 2 mm in front
-                    half = 0.5  # the black square: ArUco needs it (and a rim of white), not the whole plate
-                    loc = np.array([[-half, half], [half, half], [half, -half], [-half, -half], [0, 0]])
+                    # Occlusion: camera -> the 4 corners of the black square and its centre, 2 mm
+                    # in front. The black square: ArUco needs it (and a rim of white), not the
+                    # whole plate.
+                    half = 0.5
+                    loc = np.array(
+                        [[-half, half], [half, half], [half, -half], [-half, -half], [0, 0]]
+                    )
                     tgts = []
                     for k in cand:
                         T = ctr[k]
                         s_ = plates[k].size_m
-                        pts = T[:3, 3] + (loc[:, :1] * s_) * T[:3, 0] + (loc[:, 1:] * s_) * T[:3, 1]
+                        pts = (
+                            T[:3, 3] + (loc[:, :1] * s_) * T[:3, 0] + (loc[:, 1:] * s_) * T[:3, 1]
+                        )
                         tgts.append(pts + 0.002 * T[:3, 2])
                     tgts = np.concatenate(tgts)
-                    hits = _ray_hits(world.cid, world.robot, np.repeat(eye[None], len(tgts), 0), tgts)
-                    blocked = np.array([h[0] == world.robot or h[0] in surfaces for h in hits]).reshape(-1, 5)
+                    hits = _ray_hits(
+                        world.cid, world.robot, np.repeat(eye[None], len(tgts), 0), tgts
+                    )
+                    blocked = np.array(
+                        [h[0] == world.robot or h[0] in surfaces for h in hits]
+                    ).reshape(-1, 5)
                     ok[cand] = ~blocked.any(1)
                 self.seen[c, p] = ok
                 for k in np.flatnonzero(ok):
                     sl = slice(4 * k, 4 * k + 4)
                     J = np.einsum("kij,kjn->kin", D[sl], J3[sl]).reshape(8, n)
-                    sig = self.vm.corner_std_px * (self.vm.ref_side_px / side[k]) ** 2 / max(cos[k], 0.05) ** 2
-                    # the plate's residual placement error moves its 4 corners together: marginalise it
+                    sig = (
+                        self.vm.corner_std_px
+                        * (self.vm.ref_side_px / side[k]) ** 2
+                        / max(cos[k], 0.05) ** 2
+                    )
+                    # the plate's residual placement error moves its 4 corners together:
+                    # marginalise it
                     R = poses_m[k][:3, :3]
                     cl = mm.corners_marker[k]
                     dv = np.einsum("kij,jl->kil", D[sl], R)  # 4 x 2 x 3
@@ -355,7 +476,9 @@ class InfoTable:
         self.prior = np.eye(n) / np.radians(self.vm.prior_deg) ** 2
         self.n, self.P = n, P
         self.poses = np.asarray(poses, float)
-        self.accels = np.zeros_like(self.poses) if accels is None else np.abs(np.asarray(accels, float))
+        self.accels = (
+            np.zeros_like(self.poses) if accels is None else np.abs(np.asarray(accels, float))
+        )
         if accel_std is None:
             from .pipeline import PIPELINE_DEFAULTS
 
@@ -365,8 +488,11 @@ class InfoTable:
     def predict(self, chosen) -> Prediction:
         """The prediction for a set of plate indices."""
         chosen = list(chosen)
-        H = self.A[:, :, chosen].sum(2) + self.prior if chosen else np.broadcast_to(self.prior, self.A.shape[:2]
-                                                                                     + (self.n, self.n))
+        H = (
+            self.A[:, :, chosen].sum(2) + self.prior
+            if chosen
+            else np.broadcast_to(self.prior, self.A.shape[:2] + (self.n, self.n))
+        )
         return self._pred(H, chosen)
 
     def _filtered(self, var: np.ndarray) -> np.ndarray:
@@ -416,8 +542,14 @@ def objective(pred: Prediction, min_home: int = 3, power: float = 2.0) -> float:
     return soft + 0.1 * float(short) + 0.05 * float(np.sum(1 - pred.visible_frac))
 
 
-def greedy(table: InfoTable, plates: list[Candidate], count: int, keep=(), progress=None,
-           dict_name: str = "DICT_4X4_50") -> list[list[int]]:
+def greedy(
+    table: InfoTable,
+    plates: list[Candidate],
+    count: int,
+    keep=(),
+    progress=None,
+    dict_name: str = "DICT_4X4_50",
+) -> list[list[int]]:
     """Greedy selection: the plate that lowers :func:`objective` most, ``count`` times.
 
     Plates that would overlap a chosen one (:func:`plates_overlap`) are out. Returns the chosen
@@ -428,7 +560,11 @@ def greedy(table: InfoTable, plates: list[Candidate], count: int, keep=(), progr
     H = table.A[:, :, chosen].sum(2) + table.prior
     banned: set[int] = set()
     for j in chosen:
-        banned |= {k for k in range(len(plates)) if plates_overlap(plates[k], plates[j], dict_name=dict_name)}
+        banned |= {
+            k
+            for k in range(len(plates))
+            if plates_overlap(plates[k], plates[j], dict_name=dict_name)
+        }
     while len(chosen) < count:
         free = [k for k in range(len(plates)) if k not in chosen and k not in banned]
         if not free:
@@ -463,9 +599,14 @@ def format_sigma(spec, sigma_rad: np.ndarray) -> str:
 MIN_HOME_PLATES = 3  # a camera calibrates its extrinsic from the plates it sees at home
 
 
-def predict_layout(scenario: dict, markers: list[dict] | None = None, cameras: list[dict] | None = None,
-                   poses: np.ndarray | None = None, vm: ViewModel | None = None,
-                   accels: np.ndarray | None = None) -> tuple[Prediction, InfoTable]:
+def predict_layout(
+    scenario: dict,
+    markers: list[dict] | None = None,
+    cameras: list[dict] | None = None,
+    poses: np.ndarray | None = None,
+    vm: ViewModel | None = None,
+    accels: np.ndarray | None = None,
+) -> tuple[Prediction, InfoTable]:
     """Predicted per-camera, per-joint 1-sigma of a layout (default: the scenario's) for the
     scenario's cameras (or ``cameras``) over ``poses`` (default: 16 along its reference, with
     the reference's accelerations ``accels`` [rad/s^2] at them)."""
@@ -476,33 +617,47 @@ def predict_layout(scenario: dict, markers: list[dict] | None = None, cameras: l
     world = World(scenario)
     try:
         if poses is None:
-            poses, accels = trajectory_poses(scenario, 16, RobotModel(world.spec), accelerations=True)
+            poses, accels = trajectory_poses(
+                scenario, 16, RobotModel(world.spec), accelerations=True
+            )
         plates = layout_candidates(markers)
-        table = InfoTable(world, plates, cameras, poses, vm, scenario["marker_dictionary"], accels=accels)
+        table = InfoTable(
+            world, plates, cameras, poses, vm, scenario["marker_dictionary"], accels=accels
+        )
     finally:
         world.close()
     return table.predict(range(len(plates))), table
 
 
-def view_problems(scenario: dict, pred: Prediction, source: str = "SCENARIO.yaml",
-                  weak_deg: float = 2.0) -> list[str]:
+def view_problems(
+    scenario: dict, pred: Prediction, source: str = "SCENARIO.yaml", weak_deg: float = 2.0
+) -> list[str]:
     """One line per problem a run would hit: a camera that cannot calibrate, a joint no camera
     observes well; each with the fix."""
     spec_name = scenario["robot"]
-    fix = (f"fix: add or move a camera (`visarm markers check {source}` shows what each one sees), or make a "
-           f"layout for these cameras with `visarm markers suggest {spec_name} --scenario {source} --count 16 "
-           "--out layout.yaml` (then markers: layout.yaml)")
+    fix = (
+        f"fix: add or move a camera (`visarm markers check {source}` shows what each one "
+        "sees), or make a "
+        f"layout for these cameras with `visarm markers suggest {spec_name} --scenario "
+        f"{source} --count 16 "
+        "--out layout.yaml` (then markers: layout.yaml)"
+    )
     out = []
     for c, name in enumerate(pred.cameras):
         if pred.home_visible[c] < 2:
-            out.append(f"camera {name} sees {pred.home_visible[c]} marker plate(s) at home: it cannot calibrate "
-                       f"(needs 2, better {MIN_HOME_PLATES}) and will give no estimates; {fix}")
+            out.append(
+                f"camera {name} sees {pred.home_visible[c]} marker plate(s) at home: it "
+                "cannot calibrate "
+                f"(needs 2, better {MIN_HOME_PLATES}) and will give no estimates; {fix}"
+            )
     from .robots import get_robot
 
     spec = get_robot(scenario["robot"])
     best = q_to_deg(spec, pred.sigma.min(0)) if len(pred.sigma) else np.full(spec.n, np.inf)
     weak = [f"q{j + 1} ({best[j]:.1f})" for j in range(spec.n) if best[j] > weak_deg]
     if weak:
-        out.append("joint(s) no camera observes well along the reference, predicted 1-sigma [deg]: "
-                   + ", ".join(weak) + f"; {fix}")
+        out.append(
+            "joint(s) no camera observes well along the reference, predicted 1-sigma "
+            "[deg]: " + ", ".join(weak) + f"; {fix}"
+        )
     return out

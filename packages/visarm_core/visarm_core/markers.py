@@ -4,6 +4,7 @@ Marker frame (OpenCV convention): origin at the marker centre, x right,
 y up, z out of the printed face. ``size_m`` is the side of the black
 square [m]; the rendered plate adds a white quiet zone of one cell.
 """
+
 from __future__ import annotations
 
 import tempfile
@@ -13,7 +14,13 @@ import cv2
 import numpy as np
 
 #: cells per side of the black square, by dictionary (data bits + black border)
-_CELLS = {"DICT_4X4_50": 6, "DICT_4X4_100": 6, "DICT_5X5_50": 7, "DICT_6X6_50": 8, "DICT_ARUCO_ORIGINAL": 7}
+_CELLS = {
+    "DICT_4X4_50": 6,
+    "DICT_4X4_100": 6,
+    "DICT_5X5_50": 7,
+    "DICT_6X6_50": 8,
+    "DICT_ARUCO_ORIGINAL": 7,
+}
 
 
 def dictionary(name: str):
@@ -31,8 +38,9 @@ def marker_texture(dict_name: str, marker_id: int, px_per_cell: int = 32) -> np.
     """RGB texture (uint8, H x W x 3) of a marker with a one-cell white quiet zone."""
     c = _CELLS[dict_name]
     img = cv2.aruco.generateImageMarker(dictionary(dict_name), marker_id, c * px_per_cell)
-    img = cv2.copyMakeBorder(img, px_per_cell, px_per_cell, px_per_cell, px_per_cell,
-                             cv2.BORDER_CONSTANT, value=255)
+    img = cv2.copyMakeBorder(
+        img, px_per_cell, px_per_cell, px_per_cell, px_per_cell, cv2.BORDER_CONSTANT, value=255
+    )
     return cv2.cvtColor(img, cv2.COLOR_GRAY2RGB)
 
 
@@ -61,8 +69,9 @@ f 1/1/1 3/3/1 4/4/1
 """
 
 
-def write_assets(markers: list[dict], dict_name: str,
-                 folder: str | Path | None = None) -> dict[int, tuple[Path, Path]]:
+def write_assets(
+    markers: list[dict], dict_name: str, folder: str | Path | None = None
+) -> dict[int, tuple[Path, Path]]:
     """Write one quad mesh and one PNG texture per marker; return ``{id: (obj, png)}``.
 
     Each marker gets its own mesh file: PyBullet's OpenGL (EGL) renderer

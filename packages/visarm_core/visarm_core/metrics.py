@@ -3,6 +3,7 @@
 Inputs are plain arrays, so live runs (``visarm run``) and offline replays
 compute the same numbers from the same bag.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -14,7 +15,9 @@ def rmse_deg(a: np.ndarray, b: np.ndarray) -> list[float]:
     return np.degrees(np.sqrt(np.mean(d**2, axis=0))).round(4).tolist() if len(d) else []
 
 
-def base_metrics(t_gt: np.ndarray, p_gt: np.ndarray, t_est: np.ndarray, v_est: np.ndarray, hold_s: float) -> dict:
+def base_metrics(
+    t_gt: np.ndarray, p_gt: np.ndarray, t_est: np.ndarray, v_est: np.ndarray, hold_s: float
+) -> dict:
     """The estimated base displacement vs the true one.
 
     Args:
@@ -30,9 +33,11 @@ def base_metrics(t_gt: np.ndarray, p_gt: np.ndarray, t_est: np.ndarray, v_est: n
     p0 = p_gt[t_gt < hold_s].mean(0) if np.any(t_gt < hold_s) else p_gt[0]
     d_true = np.array([np.interp(t_est, t_gt, p_gt[:, k]) for k in range(3)]).T - p0
     e = np.asarray(v_est, float) - d_true
-    return {"base_rmse_mm": round(1000 * float(np.sqrt(np.mean(np.sum(e**2, 1)))), 3),
-            "base_motion_rms_mm": round(1000 * float(np.sqrt(np.mean(np.sum(d_true**2, 1)))), 3),
-            "samples": int(len(t_est))}
+    return {
+        "base_rmse_mm": round(1000 * float(np.sqrt(np.mean(np.sum(e**2, 1)))), 3),
+        "base_motion_rms_mm": round(1000 * float(np.sqrt(np.mean(np.sum(d_true**2, 1)))), 3),
+        "samples": int(len(t_est)),
+    }
 
 
 def tracking_metrics(t: np.ndarray, q_true: np.ndarray, traj, model=None) -> dict:
@@ -46,29 +51,41 @@ def tracking_metrics(t: np.ndarray, q_true: np.ndarray, traj, model=None) -> dic
     if len(t) == 0:
         return {"joint_rmse_deg": [], "ee_final_error_m": None, "samples": 0}
     q_ref = np.array([traj.sample(float(x))[0] for x in t])
-    out = {"joint_rmse_deg": rmse_deg(q_true, q_ref), "samples": int(len(t)),
-           "joint_max_error_deg": np.degrees(np.max(np.abs(q_true - q_ref), axis=0)).round(4).tolist()}
+    out = {
+        "joint_rmse_deg": rmse_deg(q_true, q_ref),
+        "samples": int(len(t)),
+        "joint_max_error_deg": np.degrees(np.max(np.abs(q_true - q_ref), axis=0))
+        .round(4)
+        .tolist(),
+    }
     if model is not None:
-        out["ee_final_error_m"] = round(float(np.linalg.norm(model.ee_position(q_true[-1]) -
-                                                             model.ee_position(q_ref[-1]))), 6)
+        out["ee_final_error_m"] = round(
+            float(np.linalg.norm(model.ee_position(q_true[-1]) - model.ee_position(q_ref[-1]))), 6
+        )
     return out
 
 
 def control_metrics(t: np.ndarray, q_true: np.ndarray, tau_true: np.ndarray, traj, model) -> dict:
     """Effort and task accuracy: ``sum_sq_torque`` = sum over the samples of ``|tau|^2`` [N^2 m^2]
-    (the applied joint torques), ``task_rms_m`` = RMS end-effector distance to the reference's [m]."""
+    (the applied joint torques), ``task_rms_m`` = RMS end-effector distance to the reference's
+    [m]."""
     if len(t) == 0:
         return {"sum_sq_torque": None, "task_rms_m": None, "samples": 0}
     y = np.array([model.ee_position(q) for q in q_true])
     y_ref = np.array([model.ee_position(traj.sample(float(x))[0]) for x in t])
     e = np.linalg.norm(y - y_ref, axis=1)
     tau = np.asarray(tau_true, float)
-    return {"sum_sq_torque": round(float((tau**2).sum()), 3), "task_rms_m": round(float(np.sqrt(np.mean(e**2))), 6),
-            "task_max_m": round(float(e.max()), 6), "samples": int(len(t))}
+    return {
+        "sum_sq_torque": round(float((tau**2).sum()), 3),
+        "task_rms_m": round(float(np.sqrt(np.mean(e**2))), 6),
+        "task_max_m": round(float(e.max()), 6),
+        "samples": int(len(t)),
+    }
 
 
-def flat_side_metrics(y_true: np.ndarray, y_ref: np.ndarray, y_cmd: np.ndarray, point, normal,
-                      offset: float = 0.0) -> dict:
+def flat_side_metrics(
+    y_true: np.ndarray, y_ref: np.ndarray, y_cmd: np.ndarray, point, normal, offset: float = 0.0
+) -> dict:
     """A reference cut by a surface vs the ideal path "with a flat side".
 
     The ideal path is the reference with every point below the surface lifted onto it:
@@ -82,19 +99,30 @@ def flat_side_metrics(y_true: np.ndarray, y_ref: np.ndarray, y_cmd: np.ndarray, 
     ideal = np.asarray(y_ref) + np.maximum(0.0, -h_ref)[:, None] * n
     e = np.linalg.norm(np.asarray(y_true) - ideal, axis=1)
     depth = np.maximum(0.0, -((np.asarray(y_cmd) - point) @ n - offset))
-    return {"path_rms_m": round(float(np.sqrt(np.mean(e**2))), 6), "path_max_m": round(float(e.max()), 6),
-            "command_depth_max_m": round(float(depth.max()), 6),
-            "command_depth_rms_m": round(float(np.sqrt(np.mean(depth**2))), 6),
-            "reference_depth_max_m": round(float(max(0.0, -h_ref.min())), 6), "samples": int(len(e))}
+    return {
+        "path_rms_m": round(float(np.sqrt(np.mean(e**2))), 6),
+        "path_max_m": round(float(e.max()), 6),
+        "command_depth_max_m": round(float(depth.max()), 6),
+        "command_depth_rms_m": round(float(np.sqrt(np.mean(depth**2))), 6),
+        "reference_depth_max_m": round(float(max(0.0, -h_ref.min())), 6),
+        "samples": int(len(e)),
+    }
 
 
-def camera_metrics(stamps_s: list[float], rate_hz: float, duration_s: float, dropouts: list[dict]) -> dict:
+def camera_metrics(
+    stamps_s: list[float], rate_hz: float, duration_s: float, dropouts: list[dict]
+) -> dict:
     """Frames received and the rate measured in sim time."""
     s = np.asarray(sorted(stamps_s), float)
     expected = int(np.floor(duration_s * rate_hz + 1e-6)) + 1
-    dropped = sum(1 for i in range(expected) if any(d["from_s"] <= i / rate_hz < d["to_s"] for d in dropouts))
-    return {"frames": int(len(s)), "frames_expected": expected - dropped,
-            "rate_hz_measured": round(float((len(s) - 1) / (s[-1] - s[0])), 3) if len(s) > 1 else 0.0}
+    dropped = sum(
+        1 for i in range(expected) if any(d["from_s"] <= i / rate_hz < d["to_s"] for d in dropouts)
+    )
+    return {
+        "frames": int(len(s)),
+        "frames_expected": expected - dropped,
+        "rate_hz_measured": round(float((len(s) - 1) / (s[-1] - s[0])), 3) if len(s) > 1 else 0.0,
+    }
 
 
 TRUE_EVENT_KINDS = ("push_start", "brake_blocking", "surface_contact")
@@ -109,22 +137,41 @@ def contact_metrics(events: list[dict], detections: list, window_s: float = 0.5)
     detection within the window that implicates J (a contact start or its extension). Each
     contact start counts once; starts that detect nothing are false positives.
     """
-    dets = sorted(({"t": d, "joints": [], "extends": False} if isinstance(d, (int, float)) else d
-                   for d in detections), key=lambda d: d["t"])
+    dets = sorted(
+        (
+            {"t": d, "joints": [], "extends": False} if isinstance(d, (int, float)) else d
+            for d in detections
+        ),
+        key=lambda d: d["t"],
+    )
     ev = sorted((e for e in events if e.get("kind") in TRUE_EVENT_KINDS), key=lambda e: e["t"])
     used, lat, detected = set(), [], 0
     for e in ev:
         t, joint = e["t"], e.get("joint") if e["kind"] == "brake_blocking" else None
-        hit = next((i for i, d in enumerate(dets) if t - 1e-9 <= d["t"] <= t + window_s and (
-            joint in d["joints"] if joint is not None else (i not in used and not d.get("extends")))), None)
+        hit = next(
+            (
+                i
+                for i, d in enumerate(dets)
+                if t - 1e-9 <= d["t"] <= t + window_s
+                and (
+                    joint in d["joints"]
+                    if joint is not None
+                    else (i not in used and not d.get("extends"))
+                )
+            ),
+            None,
+        )
         if hit is not None:
             used.add(hit)
             detected += 1
             lat.append(1000 * (dets[hit]["t"] - t))
     starts = [i for i, d in enumerate(dets) if not d.get("extends")]
-    return {"events_s": [round(e["t"], 4) for e in ev],
-            "detections_s": [round(dets[i]["t"], 4) for i in starts],
-            "detected": detected, "missed": len(ev) - detected,
-            "false_positives": sum(1 for i in starts if i not in used),
-            "latency_ms_median": round(float(np.median(lat)), 1) if lat else None,
-            "latencies_ms": [round(x, 1) for x in lat]}
+    return {
+        "events_s": [round(e["t"], 4) for e in ev],
+        "detections_s": [round(dets[i]["t"], 4) for i in starts],
+        "detected": detected,
+        "missed": len(ev) - detected,
+        "false_positives": sum(1 for i in starts if i not in used),
+        "latency_ms_median": round(float(np.median(lat)), 1) if lat else None,
+        "latencies_ms": [round(x, 1) for x in lat],
+    }

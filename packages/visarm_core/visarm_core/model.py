@@ -3,6 +3,7 @@
 All quantities are expressed in the robot base frame (the URDF root),
 positions [m], angles [rad], Jacobians ``LOCAL_WORLD_ALIGNED``.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -30,13 +31,16 @@ class RobotModel:
         return self.model.getFrameId(frame)
 
     def add_frame(self, name: str, parent: str, xyz) -> int:
-        """Add an operational frame ``name`` at ``xyz`` [m] in ``parent``'s frame (e.g. a tool tip); its id."""
+        """Add an operational frame ``name`` at ``xyz`` [m] in ``parent``'s frame (e.g. a tool
+        tip); its id."""
         if self.model.existFrame(name):
             raise ValueError(f"robot '{self.spec.name}' already has a frame '{name}'")
         pid = self.frame_id(parent)
         pf = self.model.frames[pid]
         placement = pf.placement * pin.SE3(np.eye(3), np.asarray(xyz, float))
-        fid = self.model.addFrame(pin.Frame(name, pf.parentJoint, pid, placement, pin.FrameType.OP_FRAME))
+        fid = self.model.addFrame(
+            pin.Frame(name, pf.parentJoint, pid, placement, pin.FrameType.OP_FRAME)
+        )
         self.data = self.model.createData()
         return fid
 
@@ -54,11 +58,20 @@ class RobotModel:
         q = np.asarray(q, float)
         pin.computeJointJacobians(self.model, self.data, q)
         pin.updateFramePlacements(self.model, self.data)
-        return pin.getFrameJacobian(self.model, self.data, self.frame_id(frame),
-                                    pin.LOCAL_WORLD_ALIGNED).copy()
+        return pin.getFrameJacobian(
+            self.model, self.data, self.frame_id(frame), pin.LOCAL_WORLD_ALIGNED
+        ).copy()
 
-    def ik_position(self, target: np.ndarray, q0: np.ndarray, q_rest: np.ndarray | None = None,
-                    iters: int = 200, tol: float = 1e-7, damping: float = 1e-6, frame: str | None = None) -> np.ndarray:
+    def ik_position(
+        self,
+        target: np.ndarray,
+        q0: np.ndarray,
+        q_rest: np.ndarray | None = None,
+        iters: int = 200,
+        tol: float = 1e-7,
+        damping: float = 1e-6,
+        frame: str | None = None,
+    ) -> np.ndarray:
         """Joint angles putting the end-effector origin (or ``frame``'s) at ``target`` [m].
 
         Damped least squares from ``q0`` with a null-space pull toward

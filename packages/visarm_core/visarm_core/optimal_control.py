@@ -13,6 +13,7 @@ hand-rolled gradient loop); the solution carries its feedback gains.
 
 Units: q [rad], qd [rad/s], tau [N m], positions [m], time [s].
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -50,7 +51,8 @@ class OCSettings:
 
 @dataclass
 class OCSolution:
-    """Optimal trajectory: ``xs`` (N+1 x 2n: q then qd), ``us`` (N x n torques), gains ``K`` (N x n x 2n)."""
+    """Optimal trajectory: ``xs`` (N+1 x 2n: q then qd), ``us`` (N x n torques), gains ``K`` (N x n
+    x 2n)."""
 
     xs: np.ndarray
     us: np.ndarray
@@ -69,9 +71,17 @@ class OCSolution:
         return self.us[k] - self.K[k] @ (x - self.xs[k])
 
 
-def solve_projected_oc(model: RobotModel, q0: np.ndarray, goal: np.ndarray, horizon_s: float, dt: float,
-                       normal: np.ndarray | None = None, frame: str | None = None,
-                       settings: OCSettings | None = None, warm_us: np.ndarray | None = None) -> OCSolution:
+def solve_projected_oc(
+    model: RobotModel,
+    q0: np.ndarray,
+    goal: np.ndarray,
+    horizon_s: float,
+    dt: float,
+    normal: np.ndarray | None = None,
+    frame: str | None = None,
+    settings: OCSettings | None = None,
+    warm_us: np.ndarray | None = None,
+) -> OCSolution:
     """Solve the projected-dynamics optimal-control problem from rest at ``q0``.
 
     Args:
@@ -101,8 +111,9 @@ def solve_projected_oc(model: RobotModel, q0: np.ndarray, goal: np.ndarray, hori
             R = np.column_stack([x, np.cross(nz, x), nz])
             pin.framesForwardKinematics(pm, model.data, np.asarray(q0, float))
             height = float(nz @ model.data.oMf[fid].translation)
-            c = crocoddyl.ContactModel1D(state, fid, height, pin.LOCAL_WORLD_ALIGNED, R, nu,
-                                         np.array(st.baumgarte, float))
+            c = crocoddyl.ContactModel1D(
+                state, fid, height, pin.LOCAL_WORLD_ALIGNED, R, nu, np.array(st.baumgarte, float)
+            )
             cm.addContact("surface", c)
         return cm
 
@@ -113,24 +124,52 @@ def solve_projected_oc(model: RobotModel, q0: np.ndarray, goal: np.ndarray, hori
 
     def dam(terminal: bool):
         costs = crocoddyl.CostModelSum(state, nu)
-        limits = crocoddyl.CostModelResidual(state, crocoddyl.ActivationModelQuadraticBarrier(bounds),
-                                             crocoddyl.ResidualModelState(state, np.zeros(2 * n), nu))
+        limits = crocoddyl.CostModelResidual(
+            state,
+            crocoddyl.ActivationModelQuadraticBarrier(bounds),
+            crocoddyl.ResidualModelState(state, np.zeros(2 * n), nu),
+        )
         costs.addCost("limits", limits, st.w_limits)
         if terminal:
-            costs.addCost("goal", crocoddyl.CostModelResidual(
-                state, crocoddyl.ResidualModelFrameTranslation(state, fid, np.asarray(goal, float), nu)), st.w_goal)
+            costs.addCost(
+                "goal",
+                crocoddyl.CostModelResidual(
+                    state,
+                    crocoddyl.ResidualModelFrameTranslation(
+                        state, fid, np.asarray(goal, float), nu
+                    ),
+                ),
+                st.w_goal,
+            )
             w = np.concatenate([np.zeros(n), np.ones(n)])
-            costs.addCost("rest", crocoddyl.CostModelResidual(
-                state, crocoddyl.ActivationModelWeightedQuad(w),
-                crocoddyl.ResidualModelState(state, np.zeros(2 * n), nu)), st.w_rest)
+            costs.addCost(
+                "rest",
+                crocoddyl.CostModelResidual(
+                    state,
+                    crocoddyl.ActivationModelWeightedQuad(w),
+                    crocoddyl.ResidualModelState(state, np.zeros(2 * n), nu),
+                ),
+                st.w_rest,
+            )
         else:
             w = np.concatenate([np.zeros(n), np.ones(n)])
-            costs.addCost("qd", crocoddyl.CostModelResidual(
-                state, crocoddyl.ActivationModelWeightedQuad(w),
-                crocoddyl.ResidualModelState(state, np.zeros(2 * n), nu)), 2.0 * st.w_qd)
-            costs.addCost("tau", crocoddyl.CostModelResidual(state, crocoddyl.ResidualModelControl(state, nu)),
-                          2.0 * st.w_tau)  # crocoddyl costs are w/2 |r|^2
-        d = crocoddyl.DifferentialActionModelContactFwdDynamics(state, act, contacts(), costs, 0.0, True)
+            costs.addCost(
+                "qd",
+                crocoddyl.CostModelResidual(
+                    state,
+                    crocoddyl.ActivationModelWeightedQuad(w),
+                    crocoddyl.ResidualModelState(state, np.zeros(2 * n), nu),
+                ),
+                2.0 * st.w_qd,
+            )
+            costs.addCost(
+                "tau",
+                crocoddyl.CostModelResidual(state, crocoddyl.ResidualModelControl(state, nu)),
+                2.0 * st.w_tau,
+            )  # crocoddyl costs are w/2 |r|^2
+        d = crocoddyl.DifferentialActionModelContactFwdDynamics(
+            state, act, contacts(), costs, 0.0, True
+        )
         d.u_lb, d.u_ub = -spec.torque_limit, spec.torque_limit
         return d
 
@@ -148,5 +187,13 @@ def solve_projected_oc(model: RobotModel, q0: np.ndarray, goal: np.ndarray, hori
     xs, us = np.array(solver.xs), np.array(solver.us)
     pin.framesForwardKinematics(pm, model.data, xs[-1][:n])
     err = float(np.linalg.norm(model.data.oMf[fid].translation - np.asarray(goal, float)))
-    return OCSolution(xs=xs, us=us, K=np.array(solver.K), dt=dt, converged=bool(converged),
-                      iterations=int(solver.iter), cost=float(solver.cost), goal_error_m=err)
+    return OCSolution(
+        xs=xs,
+        us=us,
+        K=np.array(solver.K),
+        dt=dt,
+        converged=bool(converged),
+        iterations=int(solver.iter),
+        cost=float(solver.cost),
+        goal_error_m=err,
+    )

@@ -1,4 +1,5 @@
 """Where visarm finds its shipped configuration files."""
+
 from __future__ import annotations
 
 import os

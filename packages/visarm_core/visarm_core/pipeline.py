@@ -4,6 +4,7 @@ home views, per-frame estimation over all cameras, loss and recovery.
 Used by the state_estimator node, by ``visarm replay`` and by the benchmark,
 so the three behave identically.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -17,7 +18,8 @@ from .robots import deg_to_q, get_robot
 
 @dataclass
 class View:
-    """One camera's detections in one frame: intrinsics [px], corners, unambiguous poses, flip candidates."""
+    """One camera's detections in one frame: intrinsics [px], corners, unambiguous poses, flip
+    candidates."""
 
     K: np.ndarray
     corners: dict[int, np.ndarray]
@@ -27,10 +29,22 @@ class View:
 
 #: the state_estimator parameters that shape the pipeline, with their defaults: the node declares
 #: these, ``visarm replay`` applies the same set (so one change reaches both)
-PIPELINE_DEFAULTS = {"method": "reprojection", "min_markers": 2, "iterations": 6, "huber_px": 2.0, "pixel_std": 1.0,
-                     "accel_std": 3.0, "view_weighting": True, "refine_frames": 30, "reinit_px": 5.0,
-                     "calibration_frames": 10, "marker_std_mm": 5.0, "marker_std_deg": 3.0,
-                     "estimate_base": "auto", "base_accel_std": 2.0}
+PIPELINE_DEFAULTS = {
+    "method": "reprojection",
+    "min_markers": 2,
+    "iterations": 6,
+    "huber_px": 2.0,
+    "pixel_std": 1.0,
+    "accel_std": 3.0,
+    "view_weighting": True,
+    "refine_frames": 30,
+    "reinit_px": 5.0,
+    "calibration_frames": 10,
+    "marker_std_mm": 5.0,
+    "marker_std_deg": 3.0,
+    "estimate_base": "auto",
+    "base_accel_std": 2.0,
+}
 
 
 def marker_std_of(params: dict) -> tuple[float, float] | None:
@@ -41,8 +55,11 @@ def marker_std_of(params: dict) -> tuple[float, float] | None:
     return (mm_ / 1000, float(np.radians(deg))) if mm_ > 0 and deg > 0 else None
 
 
-def pipeline_from_params(scenario: dict, params: dict, extrinsics: dict | None = None) -> "FramePipeline":
-    """The :class:`FramePipeline` of state_estimator parameters (missing keys: :data:`PIPELINE_DEFAULTS`).
+def pipeline_from_params(
+    scenario: dict, params: dict, extrinsics: dict | None = None
+) -> "FramePipeline":
+    """The :class:`FramePipeline` of state_estimator parameters (missing keys:
+    :data:`PIPELINE_DEFAULTS`).
 
     Raises ValueError on an unknown method.
     """
@@ -50,21 +67,35 @@ def pipeline_from_params(scenario: dict, params: dict, extrinsics: dict | None =
     if p["method"] not in ("reprojection", "full", "chained"):
         raise ValueError(f"method must be reprojection, full or chained, got '{p['method']}'")
     if p["estimate_base"] not in ("auto", "always", "never"):
-        raise ValueError(f"estimate_base must be auto, always or never, got '{p['estimate_base']}'")
+        raise ValueError(
+            f"estimate_base must be auto, always or never, got '{p['estimate_base']}'"
+        )
     ours = p["method"] == "reprojection"
     kw = {"min_markers": int(p["min_markers"])}
     if ours:
-        kw.update(iterations=int(p["iterations"]), huber_px=float(p["huber_px"]), pixel_std=float(p["pixel_std"]),
-                  accel_std=float(p["accel_std"]), view_weighting=bool(p["view_weighting"]),
-                  # the base's rotation (estimated only with a marker on the base) gets half the
-                  # translation's acceleration noise, in rad/s^2
-                  base_accel_std=(float(p["base_accel_std"]), float(p["base_accel_std"]) / 2))
-    return FramePipeline(scenario, p["method"], calibration_frames=int(p["calibration_frames"]),
-                         reinit_px=float(p["reinit_px"]), extrinsics=extrinsics,
-                         refine_frames=int(p["refine_frames"]) if ours else 0,
-                         marker_std=marker_std_of(p) if ours else None,
-                         estimate_base={"auto": None if ours else False, "always": True, "never": False}[p["estimate_base"]],
-                         **kw)
+        kw.update(
+            iterations=int(p["iterations"]),
+            huber_px=float(p["huber_px"]),
+            pixel_std=float(p["pixel_std"]),
+            accel_std=float(p["accel_std"]),
+            view_weighting=bool(p["view_weighting"]),
+            # the base's rotation (estimated only with a marker on the base) gets half the
+            # translation's acceleration noise, in rad/s^2
+            base_accel_std=(float(p["base_accel_std"]), float(p["base_accel_std"]) / 2),
+        )
+    return FramePipeline(
+        scenario,
+        p["method"],
+        calibration_frames=int(p["calibration_frames"]),
+        reinit_px=float(p["reinit_px"]),
+        extrinsics=extrinsics,
+        refine_frames=int(p["refine_frames"]) if ours else 0,
+        marker_std=marker_std_of(p) if ours else None,
+        estimate_base={"auto": None if ours else False, "always": True, "never": False}[
+            p["estimate_base"]
+        ],
+        **kw,
+    )
 
 
 class FramePipeline:
@@ -94,19 +125,37 @@ class FramePipeline:
         est_kw: estimator options.
     """
 
-    def __init__(self, scenario: dict, method: str = "reprojection", markers: list[dict] | None = None,
-                 calibration_frames: int = 10, reinit_px: float = 5.0,
-                 extrinsics: dict[str, np.ndarray] | None = None, refine_frames: int = 0,
-                 marker_std: tuple[float, float] | None = None, estimate_base: bool | None = False, **est_kw):
+    def __init__(
+        self,
+        scenario: dict,
+        method: str = "reprojection",
+        markers: list[dict] | None = None,
+        calibration_frames: int = 10,
+        reinit_px: float = 5.0,
+        extrinsics: dict[str, np.ndarray] | None = None,
+        refine_frames: int = 0,
+        marker_std: tuple[float, float] | None = None,
+        estimate_base: bool | None = False,
+        **est_kw,
+    ):
         self.s = scenario
         self.spec = get_robot(scenario["robot"])
-        self.mm = MarkerModel(RobotModel(self.spec), markers if markers is not None else scenario["markers"])
-        if estimate_base is None:  # one camera sees the base translation too weakly (bench: worse joints)
-            estimate_base = scenario["environment"]["base_motion"] is not None and len(scenario["cameras"]) >= 2
+        self.mm = MarkerModel(
+            RobotModel(self.spec), markers if markers is not None else scenario["markers"]
+        )
+        if (
+            estimate_base is None
+        ):  # one camera sees the base translation too weakly (bench: worse joints)
+            estimate_base = (
+                scenario["environment"]["base_motion"] is not None
+                and len(scenario["cameras"]) >= 2
+            )
         self.base_dofs: tuple[int, ...] = ()
         if estimate_base:
             if method != "reprojection":
-                raise ValueError(f"base estimation needs the reprojection estimator, not '{method}'")
+                raise ValueError(
+                    f"base estimation needs the reprojection estimator, not '{method}'"
+                )
             on_base = any(link == "base" for link in self.mm.link.values())
             self.base_dofs = (0, 1, 2, 3, 4, 5) if on_base else (0, 1, 2)
             est_kw["base_dofs"] = self.base_dofs
@@ -121,7 +170,11 @@ class FramePipeline:
         self.refine_frames = int(refine_frames)
         # refine early (the estimates of the frames before a refinement carry the uncorrected
         # model), then again on more frames: after 10, 20, 40, ... up to refine_frames
-        self._refine_at = {min(self.refine_frames, 10 * 2**k) for k in range(12)} if self.refine_frames else set()
+        self._refine_at = (
+            {min(self.refine_frames, 10 * 2**k) for k in range(12)}
+            if self.refine_frames
+            else set()
+        )
         self.marker_std = marker_std
         self.refined_now = False  # True right after the extrinsics were refined (for publishing)
         self._home_views: dict[str, dict] = {}
@@ -149,9 +202,13 @@ class FramePipeline:
         if not buf:
             if cam not in self._told:  # once: the same error on every frame hides everything else
                 self._told.add(cam)
-                self.log.append(f"error: {cam}: no view of the arm at home (before home_hold_s = {hold} s); "
-                                "cannot calibrate this camera: it gives no estimates this run (see "
-                                "`visarm markers check` for what it sees)")
+                self.log.append(
+                    f"error: {cam}: no view of the arm at home (before home_hold_s = "
+                    f"{hold} s); "
+                    "cannot calibrate this camera: it gives no estimates this run "
+                    "(see "
+                    "`visarm markers check` for what it sees)"
+                )
             return
         ids = {i for c in buf for i in c}
         mean = {i: np.mean([c[i] for c in buf if i in c], axis=0) for i in ids}
@@ -166,8 +223,10 @@ class FramePipeline:
             buf.clear()
             return
         self.T[cam] = T
-        self.log.append(f"info: {cam}: extrinsic from {len(buf)} home views, {len(mean)} markers, "
-                        f"reprojection {rms:.2f} px")
+        self.log.append(
+            f"info: {cam}: extrinsic from {len(buf)} home views, {len(mean)} markers, "
+            f"reprojection {rms:.2f} px"
+        )
         buf.clear()
 
     def add_frame(self, t: float, views: dict[str, View]) -> Estimate | None:
@@ -197,12 +256,17 @@ class FramePipeline:
             return None
         if e.residual_px > self.reinit_px:  # inconsistent with the images: never published (hold)
             if not self.lost:
-                self.log.append(f"warn: estimate lost at t={t:.3f} s: reprojection {e.residual_px:.1f} px "
-                                f"> reinit_px {self.reinit_px} even after a multi-start search")
+                self.log.append(
+                    f"warn: estimate lost at t={t:.3f} s: reprojection "
+                    f"{e.residual_px:.1f} px "
+                    f"> reinit_px {self.reinit_px} even after a multi-start search"
+                )
             self.lost = True
             return None
         if self.lost:
-            self.log.append(f"info: estimate recovered at t={t:.3f} s (reprojection {e.residual_px:.2f} px)")
+            self.log.append(
+                f"info: estimate recovered at t={t:.3f} s (reprojection {e.residual_px:.2f} px)"
+            )
         self.lost = False
         self.q_last = e.q
         if self.refine_frames and len(self._refine_buf) < self.refine_frames and self.calibrated:
@@ -214,9 +278,18 @@ class FramePipeline:
     def _refine(self) -> None:
         from .estimation import refine_extrinsics
 
-        T, qs, D_m = refine_extrinsics(self.mm, self.T, self._K, self._home_views, self.q_home, self._refine_buf,
-                                       self.spec.lower, self.spec.upper, marker_std=self.marker_std,
-                                       base_dofs=self.base_dofs)
+        T, qs, D_m = refine_extrinsics(
+            self.mm,
+            self.T,
+            self._K,
+            self._home_views,
+            self.q_home,
+            self._refine_buf,
+            self.spec.lower,
+            self.spec.upper,
+            marker_std=self.marker_std,
+            base_dofs=self.base_dofs,
+        )
         if self.marker_std is not None:
             for i, D in D_m.items():
                 self.mm.T_link_marker[i] = self.mm.T_link_marker[i] @ D
@@ -227,14 +300,19 @@ class FramePipeline:
         self.refined_now = True
         self.q_last = qs[-1]
         self.est.reset()
-        self.log.append("info: extrinsics refined over the home views and "
-                        f"{len(self._refine_buf)} moving frames (moved " +
-                        ", ".join(f"{c} {d:.1f} mm" for c, d in moved.items()) + ")")
+        self.log.append(
+            "info: extrinsics refined over the home views and "
+            f"{len(self._refine_buf)} moving frames (moved "
+            + ", ".join(f"{c} {d:.1f} mm" for c, d in moved.items())
+            + ")"
+        )
 
     def _global_search(self, obs, best: Estimate) -> Estimate:
         """Coarse multi-start search (memoryless solves) when the warm start is far off."""
         rng = np.random.default_rng(0)
-        starts = [self.q_home] + [rng.uniform(self.spec.lower * 0.5, self.spec.upper * 0.5) for _ in range(8)]
+        starts = [self.q_home] + [
+            rng.uniform(self.spec.lower * 0.5, self.spec.upper * 0.5) for _ in range(8)
+        ]
         for q0 in starts:
             try:
                 e = self.est.estimate(obs, q0)

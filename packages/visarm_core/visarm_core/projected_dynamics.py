@@ -7,6 +7,7 @@ Notation: ``M`` inertia, ``h`` Coriolis + centrifugal + gravity, ``g`` gravity,
 Units: q [rad], qd [rad/s], torques [N m], task positions [m], forces [N].
 All dynamics come from Pinocchio (no hand-written dynamics).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -69,9 +70,9 @@ def constraint_torques(ct: ConstrainedTerms, tau: np.ndarray, qd: np.ndarray) ->
     ``+ Cc qd`` (the unit test checks exactly that identity).
     """
     n = len(tau)
-    I = np.eye(n)
-    mu = (I - ct.P) @ ct.M @ np.linalg.inv(ct.Mc)
-    return (I - ct.P) @ tau - (I - ct.P) @ ct.h - mu @ (ct.P @ tau - ct.P @ ct.h + ct.Cc @ qd)
+    eye = np.eye(n)
+    mu = (eye - ct.P) @ ct.M @ np.linalg.inv(ct.Mc)
+    return (eye - ct.P) @ tau - (eye - ct.P) @ ct.h - mu @ (ct.P @ tau - ct.P @ ct.h + ct.Cc @ qd)
 
 
 class Dynamics:
@@ -87,9 +88,9 @@ class Dynamics:
         self.n = model.n
 
     def at(self, q: np.ndarray, qd: np.ndarray) -> dict:
-        """``M, h, g``; the task position ``y`` [m], ``J``, ``Jd`` (3 x n), ``Jdqd``; and for pose tasks the
-        frame's rotation ``R`` and the 6 x n ``J6``, ``Jd6`` (linear rows first, angular velocity in the
-        world frame), ``Jd6qd``."""
+        """``M, h, g``; the task position ``y`` [m], ``J``, ``Jd`` (3 x n), ``Jdqd``; and for pose
+        tasks the frame's rotation ``R`` and the 6 x n ``J6``, ``Jd6`` (linear rows first,
+        angular velocity in the world frame), ``Jd6qd``."""
         m, d = self.model.model, self.model.data
         q, qd = np.asarray(q, float), np.asarray(qd, float)
         M = pin.crba(m, d, q)
@@ -103,12 +104,26 @@ class Dynamics:
         Jd6 = pin.getFrameJacobianTimeVariation(m, d, self.fid, pin.LOCAL_WORLD_ALIGNED).copy()
         y = d.oMf[self.fid].translation.copy()
         J, Jd = J6[:3], Jd6[:3]
-        return {"M": M, "h": h, "g": g, "y": y, "J": J, "Jd": Jd, "Jdqd": Jd @ qd,
-                "R": d.oMf[self.fid].rotation.copy(), "J6": J6, "Jd6": Jd6, "Jd6qd": Jd6 @ qd}
+        return {
+            "M": M,
+            "h": h,
+            "g": g,
+            "y": y,
+            "J": J,
+            "Jd": Jd,
+            "Jdqd": Jd @ qd,
+            "R": d.oMf[self.fid].rotation.copy(),
+            "J6": J6,
+            "Jd6": Jd6,
+            "Jd6qd": Jd6 @ qd,
+        }
 
 
-def cartesian_constraint(L: np.ndarray, J: np.ndarray, Jd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``Jc = L J``, ``Jcd = L Jd`` for task-space constraints ``L yd = 0`` (rows of L: constrained directions)."""
+def cartesian_constraint(
+    L: np.ndarray, J: np.ndarray, Jd: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``Jc = L J``, ``Jcd = L Jd`` for task-space constraints ``L yd = 0`` (rows of L: constrained
+    directions)."""
     L = np.atleast_2d(L)
     return L @ J, L @ Jd
 
@@ -129,7 +144,9 @@ def projected_id(ct: ConstrainedTerms, J, Jdqd, yr_dd) -> np.ndarray:
     return ct.P @ (ct.M @ pinv(J) @ (yr_dd - Jdqd) + ct.h)
 
 
-def projected_osc(ct: ConstrainedTerms, J, Jd, qd, yr_dd, tau0=None, lambda_des=None) -> np.ndarray:
+def projected_osc(
+    ct: ConstrainedTerms, J, Jd, qd, yr_dd, tau0=None, lambda_des=None
+) -> np.ndarray:
     """5. projected operational-space control ``tau = P J^T F + P N tau_0 + tau_C``.
 
     ``tau_0`` (n) is a null-space torque (e.g. ``-Kd qd + Kp (q_d - q)``);
@@ -150,8 +167,11 @@ def projected_osc(ct: ConstrainedTerms, J, Jd, qd, yr_dd, tau0=None, lambda_des=
     return tau
 
 
-def contact_force_torque(ct: ConstrainedTerms, tau_m: np.ndarray, qd: np.ndarray, lambda_des) -> np.ndarray:
-    """``tau_C`` [N m]: added to a motion torque ``tau_m`` it makes the constraint force ``lambda_des``.
+def contact_force_torque(
+    ct: ConstrainedTerms, tau_m: np.ndarray, qd: np.ndarray, lambda_des
+) -> np.ndarray:
+    """``tau_C`` [N m]: added to a motion torque ``tau_m`` it makes the constraint force
+    ``lambda_des``.
 
     ``tau_C = (I-P) h + (I-P) M Mc^-1 (P tau_m - P h + Cc qd) + Jc^T lambda_des``
     (METHOD.md 4.5, with ``+ Cc qd`` as in :func:`constraint_torques`): it
@@ -160,25 +180,33 @@ def contact_force_torque(ct: ConstrainedTerms, tau_m: np.ndarray, qd: np.ndarray
     Sign: ``M qdd + h = tau - Jc^T lambda``, so a surface pushing back on the
     end effector with ``f`` [N] along the constraint row is ``lambda = -f``.
     """
-    I = np.eye(ct.M.shape[0])
-    Q = I - ct.P
-    return Q @ ct.h + Q @ ct.M @ np.linalg.solve(ct.Mc, ct.P @ tau_m - ct.P @ ct.h + ct.Cc @ qd) \
+    eye = np.eye(ct.M.shape[0])
+    Q = eye - ct.P
+    return (
+        Q @ ct.h
+        + Q @ ct.M @ np.linalg.solve(ct.Mc, ct.P @ tau_m - ct.P @ ct.h + ct.Cc @ qd)
         + ct.Jc.T @ np.atleast_1d(np.asarray(lambda_des, float))
+    )
 
 
-def orientation_acceleration(R_des: np.ndarray, R: np.ndarray, w: np.ndarray, Kp: float, Kd: float) -> np.ndarray:
+def orientation_acceleration(
+    R_des: np.ndarray, R: np.ndarray, w: np.ndarray, Kp: float, Kd: float
+) -> np.ndarray:
     """Reference angular acceleration [rad/s^2] holding a fixed orientation ``R_des``:
     ``Kp log(R_des R^T) - Kd w`` (``w`` the world-frame angular velocity [rad/s])."""
     return Kp * pin.log3(R_des @ R.T) - Kd * np.asarray(w)
 
 
 def task_acceleration(y_des, yd_des, ydd_des, y, yd, Kp: float, Kd: float) -> np.ndarray:
-    """Reference task acceleration ``ydd_des + Kd (yd_des - yd) + Kp (y_des - y)`` [m/s^2] (METHOD.md 4:
-    ``yr_dd``); ``y`` [m] and ``yd`` [m/s] are the measured task position and velocity."""
+    """Reference task acceleration ``ydd_des + Kd (yd_des - yd) + Kp (y_des - y)`` [m/s^2]
+    (METHOD.md 4: ``yr_dd``); ``y`` [m] and ``yd`` [m/s] are the measured task position and
+    velocity."""
     return np.asarray(ydd_des) + Kd * (np.asarray(yd_des) - yd) + Kp * (np.asarray(y_des) - y)
 
 
-def selection_osc(M, J, Jd, qd, h, yr_dd, S: np.ndarray, F_d: np.ndarray, tau_null=None) -> np.ndarray:
+def selection_osc(
+    M, J, Jd, qd, h, yr_dd, S: np.ndarray, F_d: np.ndarray, tau_null=None
+) -> np.ndarray:
     """6. selection-matrix operational-space control ``tau = J^T (F_m + F_a + F_cpg)``.
 
     ``S`` (3x3) selects the force-controlled directions; ``F_d`` the force the
@@ -190,8 +218,8 @@ def selection_osc(M, J, Jd, qd, h, yr_dd, S: np.ndarray, F_d: np.ndarray, tau_nu
     """
     Mi = np.linalg.inv(M)
     L = pinv(J @ Mi @ J.T)
-    I = np.eye(len(yr_dd))
-    F_m = L @ (I - S) @ yr_dd
+    eye = np.eye(len(yr_dd))
+    F_m = L @ (eye - S) @ yr_dd
     F_a = S @ F_d
     F_cpg = (Mi @ J.T @ L).T @ h - L @ Jd @ qd
     tau = J.T @ (F_m + F_a + F_cpg)

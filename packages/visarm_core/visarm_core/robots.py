@@ -5,7 +5,8 @@ what visarm needs beyond it (home, end effector, actuator limits, markers,
 a default camera, an optional contact tip)::
 
     name: panda
-    urdf: pybullet_data/franka_panda/panda.urdf   # relative to this file, absolute, or pybullet_data/...
+    urdf: pybullet_data/franka_panda/panda.urdf   # relative to this file, absolute, or
+    pybullet_data/...
     package_paths: {xarm_description: ...}        # resolves package://NAME/... mesh URIs
     base_link: panda_link0                        # optional: the URDF root (or a link fixed to it)
     ee_link: panda_link8
@@ -13,7 +14,8 @@ a default camera, an optional contact tip)::
     home_deg: [...]
     velocity_limit_rad_s: [...]                   # optional: from the URDF <limit velocity>
     torque_limit_nm: [...]                        # optional: from the URDF <limit effort>
-    markers: ../markers/panda.yaml                # optional: a new robot has none until `markers suggest`
+    markers: ../markers/panda.yaml                # optional: a new robot has none until
+    `markers suggest`
     default_camera: {position: [...], look_at: [...]}
     tool: {sphere_radius_m: 0.015, offset_m: 0.061}   # optional contact tip
 
@@ -29,6 +31,7 @@ joints are supported; mimic joints, closed chains, floating and planar
 joints are refused. Limits are the *actuator* limits used by the simulator
 and the controllers; they may be tighter than the URDF's.
 """
+
 from __future__ import annotations
 
 import functools
@@ -52,7 +55,8 @@ class RobotError(ValueError):
 
 @dataclass(frozen=True)
 class Tool:
-    """A spherical contact tip: ``link`` fixed ``offset_m`` [m] along ``parent``'s z axis, radius [m]."""
+    """A spherical contact tip: ``link`` fixed ``offset_m`` [m] along ``parent``'s z axis, radius
+    [m]."""
 
     link: str
     parent: str
@@ -74,8 +78,8 @@ class RobotSpec:
         ee_link: link whose origin is the end-effector point.
         base_link: the URDF root; every pose is in its frame.
         links: every link of the resolved URDF (markers and pushes may name them).
-        home_deg: default home configuration [deg] ([mm] for a prismatic joint, see :func:`deg_to_q`).
-        lower / upper: joint position limits [rad] ([m] for prismatic).
+        home_deg: default home configuration [deg] ([mm] for a prismatic joint, see
+        :func:`deg_to_q`). lower / upper: joint position limits [rad] ([m] for prismatic).
         velocity_limit: [rad/s] or [m/s]; torque_limit: [N m] or [N].
         markers_file: default marker layout (YAML), or None.
         default_camera: the camera a scenario without ``cameras`` gets.
@@ -132,8 +136,10 @@ def get_robot(name_or_path: str | Path) -> RobotSpec:
     else:
         p = config_dir() / "robots" / f"{s}.yaml"
         if not p.is_file():
-            raise KeyError(f"unknown robot '{s}' (shipped: {', '.join(robot_names())}; "
-                           "or give the path of a robot file)")
+            raise KeyError(
+                f"unknown robot '{s}' (shipped: {', '.join(robot_names())}; "
+                "or give the path of a robot file)"
+            )
     if not p.is_file():
         raise RobotError(f"{p}: robot file not found")
     st = p.stat()
@@ -146,17 +152,33 @@ def _load_cached(path: str, _mtime: int, _size: int) -> RobotSpec:
 
 
 # ---------------------------------------------------------------- the robot file
-_KEYS = {"name", "urdf", "package_paths", "base_link", "ee_link", "joints", "home_deg", "velocity_limit_rad_s",
-         "torque_limit_nm", "markers", "default_camera", "tool", "description", "lower_limit", "upper_limit"}
+_KEYS = {
+    "name",
+    "urdf",
+    "package_paths",
+    "base_link",
+    "ee_link",
+    "joints",
+    "home_deg",
+    "velocity_limit_rad_s",
+    "torque_limit_nm",
+    "markers",
+    "default_camera",
+    "tool",
+    "description",
+    "lower_limit",
+    "upper_limit",
+}
 _REQUIRED = ("name", "urdf", "ee_link", "home_deg")
 
 
 def _resolve_path(ref: str, base: Path) -> Path:
-    """A file reference of a robot file: absolute, ``pybullet_data/...`` or relative to ``base``."""
+    """A file reference of a robot file: absolute, ``pybullet_data/...`` or relative to
+    ``base``."""
     if ref.startswith("pybullet_data/"):
         import pybullet_data
 
-        return Path(pybullet_data.getDataPath()) / ref[len("pybullet_data/"):]
+        return Path(pybullet_data.getDataPath()) / ref[len("pybullet_data/") :]
     p = Path(ref).expanduser()
     return p if p.is_absolute() else (base / p)
 
@@ -209,42 +231,63 @@ def load_robot_file(path: Path) -> RobotSpec:
         try:
             r, off = float(t["sphere_radius_m"]), float(t.get("offset_m", 0.0))
         except (KeyError, TypeError, ValueError):
-            raise RobotError(f"{path}: tool: sphere_radius_m (and offset_m) must be numbers [m]") from None
+            raise RobotError(
+                f"{path}: tool: sphere_radius_m (and offset_m) must be numbers [m]"
+            ) from None
         if not (0 < r < 1 and abs(off) < 5):
-            raise RobotError(f"{path}: tool: sphere_radius_m must be in (0, 1) m and |offset_m| < 5 m")
+            raise RobotError(
+                f"{path}: tool: sphere_radius_m must be in (0, 1) m and |offset_m| < 5 m"
+            )
         tlink = str(t.get("link", f"{d['name']}_tool"))
         parent = str(t.get("parent", ee if ee != tlink else ""))
         if parent not in urdf.links:
             raise RobotError(f"{path}: tool.parent: the URDF {urdf_src} has no link '{parent}'")
         if tlink in urdf.links:
-            raise RobotError(f"{path}: tool.link: the URDF {urdf_src} already has a link '{tlink}'")
+            raise RobotError(
+                f"{path}: tool.link: the URDF {urdf_src} already has a link '{tlink}'"
+            )
         tool = Tool(tlink, parent, r, off)
     root = urdf.root
     base_link = str(d.get("base_link") or root)
     if base_link not in urdf.links:
         raise RobotError(f"{path}: base_link: the URDF {urdf_src} has no link '{base_link}'")
     if not urdf.fixed_to_root(base_link):
-        raise RobotError(f"{path}: base_link '{base_link}' must be the URDF root '{root}' or fixed to it "
-                         "(every pose is expressed in the root frame)")
+        raise RobotError(
+            f"{path}: base_link '{base_link}' must be the URDF root '{root}' or "
+            "fixed to it "
+            "(every pose is expressed in the root frame)"
+        )
     chain_ee = tool.parent if (tool is not None and ee == tool.link) else ee
     if chain_ee not in urdf.links:
-        raise RobotError(f"{path}: ee_link: the URDF {urdf_src} has no link '{ee}' "
-                         f"(links: {', '.join(urdf.links)})")
+        raise RobotError(
+            f"{path}: ee_link: the URDF {urdf_src} has no link '{ee}' "
+            f"(links: {', '.join(urdf.links)})"
+        )
     chain = urdf.chain(base_link, chain_ee)
     if chain is None:
-        raise RobotError(f"{path}: ee_link '{ee}' is not below base_link '{base_link}' in {urdf_src}")
+        raise RobotError(
+            f"{path}: ee_link '{ee}' is not below base_link '{base_link}' in {urdf_src}"
+        )
     actuated = [j for j in chain if urdf.joints[j]["type"] != "fixed"]
     if not actuated:
-        raise RobotError(f"{path}: no movable joint between '{base_link}' and '{ee}' in {urdf_src}")
+        raise RobotError(
+            f"{path}: no movable joint between '{base_link}' and '{ee}' in {urdf_src}"
+        )
     if d.get("joints") is not None:
         want = [str(x) for x in d["joints"]] if isinstance(d["joints"], list) else None
         if want != actuated:
-            raise RobotError(f"{path}: joints: {d['joints']!r} is not the actuated chain {base_link} -> {ee} "
-                             f"of the URDF: {actuated}")
+            raise RobotError(
+                f"{path}: joints: {d['joints']!r} is not the actuated chain "
+                f"{base_link} -> {ee} "
+                f"of the URDF: {actuated}"
+            )
     mimic = [j for j in actuated if urdf.joints[j]["mimic"]]
     if mimic:
-        raise RobotError(f"{path}: joint(s) {mimic} of the chain {base_link} -> {ee} in {urdf_src}: "
-                         "mimic joints are not supported (off the chain they are frozen)")
+        raise RobotError(
+            f"{path}: joint(s) {mimic} of the chain {base_link} -> {ee} in "
+            f"{urdf_src}: "
+            "mimic joints are not supported (off the chain they are frozen)"
+        )
     n = len(actuated)
 
     def limit(key: str, attr: str) -> np.ndarray:
@@ -255,13 +298,17 @@ def load_robot_file(path: Path) -> RobotSpec:
 
     lo, hi = limit("lower_limit", "lower"), limit("upper_limit", "upper")
     if np.any(hi <= lo):
-        raise RobotError(f"{path}: joint limits: upper must be above lower for every joint ({actuated})")
+        raise RobotError(
+            f"{path}: joint limits: upper must be above lower for every joint ({actuated})"
+        )
     vel, tau = limit("velocity_limit_rad_s", "velocity"), limit("torque_limit_nm", "effort")
     for what, v in (("velocity", vel), ("effort", tau)):
         bad = [j for j, x in zip(actuated, v) if not x > 0]
         if bad:
             key = "velocity_limit_rad_s" if what == "velocity" else "torque_limit_nm"
-            raise RobotError(f"{path}: joints {bad} have no <limit {what}> in {urdf_src}; give {key}")
+            raise RobotError(
+                f"{path}: joints {bad} have no <limit {what}> in {urdf_src}; give {key}"
+            )
     home = _floats(f"{path}: home_deg", d["home_deg"], n)
     types = tuple(urdf.joints[j]["type"] for j in actuated)
     home_q = home * np.array([1e-3 if t == "prismatic" else math.pi / 180 for t in types])
@@ -281,15 +328,29 @@ def load_robot_file(path: Path) -> RobotSpec:
     out = _write_cached(str(d["name"]), resolved)
     links = tuple(urdf.links) + ((tool.link,) if tool else ())
     return RobotSpec(
-        name=str(d["name"]), urdf=out, source=path, joint_names=tuple(actuated),
+        name=str(d["name"]),
+        urdf=out,
+        source=path,
+        joint_names=tuple(actuated),
         joint_types=tuple("prismatic" if t == "prismatic" else "revolute" for t in types),
-        link_names=tuple(urdf.joints[j]["child"] for j in actuated), ee_link=ee, base_link=base_link,
-        home_deg=tuple(float(x) for x in home), lower=lo, upper=hi, velocity_limit=vel, torque_limit=tau,
-        markers_file=markers_file, default_camera=cam, links=links, tool=tool)
+        link_names=tuple(urdf.joints[j]["child"] for j in actuated),
+        ee_link=ee,
+        base_link=base_link,
+        home_deg=tuple(float(x) for x in home),
+        lower=lo,
+        upper=hi,
+        velocity_limit=vel,
+        torque_limit=tau,
+        markers_file=markers_file,
+        default_camera=cam,
+        links=links,
+        tool=tool,
+    )
 
 
 def joint_scale(spec: RobotSpec) -> np.ndarray:
-    """Model units per file unit of each joint: [rad/deg] for revolute, [m/mm] for prismatic joints.
+    """Model units per file unit of each joint: [rad/deg] for revolute, [m/mm] for prismatic
+    joints.
 
     Every ``*_deg`` joint value of robot and scenario files (home, amplitudes,
     waypoints, brakes) is degrees for a revolute and millimetres for a
@@ -300,7 +361,8 @@ def joint_scale(spec: RobotSpec) -> np.ndarray:
 
 
 def deg_to_q(spec: RobotSpec, v) -> np.ndarray:
-    """Joint values of a file ([deg] / [mm], see :func:`joint_scale`) in model units ([rad] / [m])."""
+    """Joint values of a file ([deg] / [mm], see :func:`joint_scale`) in model units ([rad] /
+    [m])."""
     return np.asarray(v, float) * joint_scale(spec)
 
 
@@ -310,7 +372,8 @@ def q_to_deg(spec: RobotSpec, q) -> np.ndarray:
 
 
 def _write_cached(name: str, text: str) -> Path:
-    """The resolved URDF under ``$XDG_CACHE_HOME/visarm/robots`` (content-addressed, written atomically)."""
+    """The resolved URDF under ``$XDG_CACHE_HOME/visarm/robots`` (content-addressed, written
+    atomically)."""
     digest = hashlib.sha1(text.encode()).hexdigest()[:12]
     root = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "visarm" / "robots"
     out = root / f"{name}-{digest}.urdf"
@@ -339,32 +402,60 @@ class Urdf:
         for j in robot.findall("joint"):
             name, typ = j.get("name"), j.get("type")
             if typ not in self.SUPPORTED:
-                raise RobotError(f"{where}: joint '{name}': type '{typ}' is not supported "
-                                 f"(supported: {', '.join(self.SUPPORTED)})")
+                raise RobotError(
+                    f"{where}: joint '{name}': type '{typ}' is not supported "
+                    f"(supported: {', '.join(self.SUPPORTED)})"
+                )
             par, ch = j.find("parent"), j.find("child")
             if par is None or ch is None:
-                raise RobotError(f"{where}: joint '{name}': needs <parent link=...> and <child link=...>")
+                raise RobotError(
+                    f"{where}: joint '{name}': needs <parent link=...> and <child link=...>"
+                )
             parent, child = par.get("link"), ch.get("link")
             for lk in (parent, child):
                 if lk not in self.links:
                     raise RobotError(f"{where}: joint '{name}': unknown link '{lk}'")
             if child in child_of:
-                raise RobotError(f"{where}: link '{child}' is the child of two joints ('{child_of[child]}', "
-                                 f"'{name}'): closed chains are not supported")
+                raise RobotError(
+                    f"{where}: link '{child}' is the child of two joints "
+                    f"('{child_of[child]}', "
+                    f"'{name}'): closed chains are not supported"
+                )
             child_of[child] = name
             lim = j.find("limit")
-            g = (lambda k, dflt: float(lim.get(k, dflt))) if lim is not None else (lambda k, dflt: float(dflt))
+            g = (
+                (lambda k, dflt: float(lim.get(k, dflt)))
+                if lim is not None
+                else (lambda k, dflt: float(dflt))
+            )
             try:
-                lower, upper, vel, eff = g("lower", 0), g("upper", 0), g("velocity", 0), g("effort", 0)
+                lower, upper, vel, eff = (
+                    g("lower", 0),
+                    g("upper", 0),
+                    g("velocity", 0),
+                    g("effort", 0),
+                )
             except ValueError:
-                raise RobotError(f"{where}: joint '{name}': <limit> attributes must be numbers") from None
+                raise RobotError(
+                    f"{where}: joint '{name}': <limit> attributes must be numbers"
+                ) from None
             if typ == "continuous" or (typ == "revolute" and lim is None):
                 lower, upper = -2 * math.pi, 2 * math.pi
             if typ in ("revolute", "prismatic") and upper <= lower:
-                raise RobotError(f"{where}: joint '{name}': <limit lower upper> must have upper > lower")
-            self.joints[name] = {"type": typ, "parent": parent, "child": child, "lower": lower, "upper": upper,
-                                 "velocity": vel, "effort": eff, "elem": j,
-                                 "mimic": j.find("mimic") is not None}
+                raise RobotError(
+                    f"{where}: joint '{name}': <limit lower upper> must have upper > lower"
+                )
+            self.joints[name] = {
+                "type": typ,
+                "parent": parent,
+                "child": child,
+                "lower": lower,
+                "upper": upper,
+                "velocity": vel,
+                "effort": eff,
+                "elem": j,
+                "mimic": j.find("mimic") is not None,
+            }
         self.child_of = child_of
         roots = [lk for lk in self.links if lk not in child_of]
         if len(roots) != 1:
@@ -400,33 +491,48 @@ class Urdf:
 
     def _mesh_path(self, uri: str, pkgs: dict[str, Path], where: str) -> Path:
         if uri.startswith("package://"):
-            rest = uri[len("package://"):]
+            rest = uri[len("package://") :]
             pkg, _, sub = rest.partition("/")
             if pkg in pkgs:
                 p = pkgs[pkg] / sub
             else:  # as ROS and PyBullet search: the URDF's folder and its parents
-                p = next((d / rest for d in [self.path.parent, *self.path.parent.parents] if (d / rest).exists()),
-                         self.path.parent / rest)
+                p = next(
+                    (
+                        d / rest
+                        for d in [self.path.parent, *self.path.parent.parents]
+                        if (d / rest).exists()
+                    ),
+                    self.path.parent / rest,
+                )
                 if not p.exists():
-                    raise RobotError(f"{where}: unresolved mesh URI '{uri}' (package '{pkg}' is not in "
-                                     "package_paths and not found beside the URDF)")
+                    raise RobotError(
+                        f"{where}: unresolved mesh URI '{uri}' (package '{pkg}' is "
+                        "not in "
+                        "package_paths and not found beside the URDF)"
+                    )
         elif uri.startswith("file://"):
-            p = Path(uri[len("file://"):])
+            p = Path(uri[len("file://") :])
         else:
             p = Path(uri) if Path(uri).is_absolute() else self.path.parent / uri
         if not p.is_file():
             raise RobotError(f"{where}: mesh file {p} (URI '{uri}') not found")
         return p.resolve()
 
-    def resolved(self, actuated: set[str], pkgs: dict[str, Path], tool: Tool | None, where: str) -> str:
-        """URDF text: absolute mesh paths, off-chain joints frozen, continuous -> revolute, tool appended."""
+    def resolved(
+        self, actuated: set[str], pkgs: dict[str, Path], tool: Tool | None, where: str
+    ) -> str:
+        """URDF text: absolute mesh paths, off-chain joints frozen, continuous -> revolute, tool
+        appended."""
         robot = self.tree.getroot()
         for lk in robot.findall("link"):
             for mesh in lk.iter("mesh"):
                 uri = mesh.get("filename")
                 if not uri:
                     raise RobotError(f"{where}: link '{lk.get('name')}': <mesh> without filename")
-                mesh.set("filename", str(self._mesh_path(uri, pkgs, f"{where}: link '{lk.get('name')}'")))
+                mesh.set(
+                    "filename",
+                    str(self._mesh_path(uri, pkgs, f"{where}: link '{lk.get('name')}'")),
+                )
         for name, j in self.joints.items():
             e = j["elem"]
             if j["type"] == "continuous":
@@ -439,31 +545,46 @@ class Urdf:
                 lim.set("effort", lim.get("effort", "0"))
                 lim.set("velocity", lim.get("velocity", "0"))
             elif j["type"] == "revolute" and e.find("limit") is None:
-                ET.SubElement(e, "limit", lower=repr(-2 * math.pi), upper=repr(2 * math.pi), effort="0",
-                              velocity="0")
+                ET.SubElement(
+                    e,
+                    "limit",
+                    lower=repr(-2 * math.pi),
+                    upper=repr(2 * math.pi),
+                    effort="0",
+                    velocity="0",
+                )
             if j["type"] != "fixed" and name not in actuated:
                 self._freeze(e, j)
         text = ET.tostring(robot, encoding="unicode")
         if tool is not None:
             r = tool.sphere_radius_m
-            text = text.replace("</robot>", (
-                f'  <joint name="{tool.link}_joint" type="fixed">\n'
-                f'    <parent link="{tool.parent}"/><child link="{tool.link}"/>\n'
-                f'    <origin rpy="0 0 0" xyz="0 0 {tool.offset_m!r}"/>\n  </joint>\n'
-                f'  <link name="{tool.link}">\n'
-                f'    <inertial><origin xyz="0 0 0"/><mass value="0.05"/>'
-                f'<inertia ixx="5e-6" ixy="0" ixz="0" iyy="5e-6" iyz="0" izz="5e-6"/></inertial>\n'
-                f'    <visual><geometry><sphere radius="{r!r}"/></geometry></visual>\n'
-                f'    <collision><geometry><sphere radius="{r!r}"/></geometry></collision>\n  </link>\n'
-                "</robot>"))
+            text = text.replace(
+                "</robot>",
+                (
+                    f'  <joint name="{tool.link}_joint" type="fixed">\n'
+                    f'    <parent link="{tool.parent}"/><child link="{tool.link}"/>\n'
+                    f'    <origin rpy="0 0 0" xyz="0 0 {tool.offset_m!r}"/>\n  </joint>\n'
+                    f'  <link name="{tool.link}">\n'
+                    f'    <inertial><origin xyz="0 0 0"/><mass value="0.05"/>'
+                    '<inertia ixx="5e-6" ixy="0" ixz="0" iyy="5e-6" iyz="0" '
+                    'izz="5e-6"/></inertial>\n'
+                    f'    <visual><geometry><sphere radius="{r!r}"/></geometry></visual>\n'
+                    f'    <collision><geometry><sphere radius="{r!r}"/></geometry></collision>\n  '
+                    "</link>\n"
+                    "</robot>"
+                ),
+            )
         return '<?xml version="1.0"?>\n' + text + "\n"
 
     @staticmethod
     def _freeze(e: ET.Element, j: dict) -> None:
-        """Turn a movable joint into a fixed one at its rest position (0 clipped into its limits)."""
+        """Turn a movable joint into a fixed one at its rest position (0 clipped into its
+        limits)."""
         rest = min(max(0.0, j["lower"]), j["upper"]) if j["type"] != "continuous" else 0.0
         ax_e = e.find("axis")
-        axis = np.array([float(x) for x in (ax_e.get("xyz", "1 0 0") if ax_e is not None else "1 0 0").split()])
+        axis = np.array(
+            [float(x) for x in (ax_e.get("xyz", "1 0 0") if ax_e is not None else "1 0 0").split()]
+        )
         e.set("type", "fixed")
         for tag in ("limit", "dynamics", "axis", "safety_controller", "calibration", "mimic"):
             for c in e.findall(tag):

@@ -8,6 +8,7 @@ names are a contract; see README "Scenario format".
 ``load_scenario(path)`` returns a plain ``dict`` with every optional field
 filled with its default, so consumers never guess.
 """
+
 from __future__ import annotations
 
 import math
@@ -25,14 +26,28 @@ class ScenarioError(ValueError):
 
 
 _REQUIRED = object()
-CONTROLLER_MODES = ("open_loop", "kinematic", "pd_gravity", "classical_id", "projected_id", "projected_osc")
+CONTROLLER_MODES = (
+    "open_loop",
+    "kinematic",
+    "pd_gravity",
+    "classical_id",
+    "projected_id",
+    "projected_osc",
+)
 TRAJECTORY_TYPES = ("sinusoid", "waypoints", "circle", "hold")
-MARKER_DICTIONARIES = ("DICT_4X4_50", "DICT_4X4_100", "DICT_5X5_50", "DICT_6X6_50", "DICT_ARUCO_ORIGINAL")
+MARKER_DICTIONARIES = (
+    "DICT_4X4_50",
+    "DICT_4X4_100",
+    "DICT_5X5_50",
+    "DICT_6X6_50",
+    "DICT_ARUCO_ORIGINAL",
+)
 
 
 # ---------------------------------------------------------------- checkers
-def _num(where: str, v: Any, lo: float | None = None, hi: float | None = None,
-         strict_lo: bool = False) -> float:
+def _num(
+    where: str, v: Any, lo: float | None = None, hi: float | None = None, strict_lo: bool = False
+) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
         raise ScenarioError(f"{where}: expected a finite number, got {v!r}")
     v = float(v)
@@ -96,21 +111,35 @@ def _list(where: str, v: Any, item: Callable[[str, Any], dict]) -> list:
 # ---------------------------------------------------------------- sections
 def _window(where, d):
     w = _fields(where, d, {"from_s": _REQUIRED, "to_s": _REQUIRED})
-    w["from_s"], w["to_s"] = _num(f"{where}.from_s", w["from_s"], 0), _num(f"{where}.to_s", w["to_s"], 0)
+    w["from_s"], w["to_s"] = (
+        _num(f"{where}.from_s", w["from_s"], 0),
+        _num(f"{where}.to_s", w["to_s"], 0),
+    )
     if w["to_s"] <= w["from_s"]:
         raise ScenarioError(f"{where}: to_s must be after from_s")
     return w
 
 
 def _camera(where, d, default):
-    spec = {"name": _REQUIRED, "position": _REQUIRED, "look_at": _REQUIRED, "up": [0.0, 0.0, 1.0],
-            "width": 640, "height": 480, "fov_deg": 60.0, "rate_hz": 30.0,
-            "pixel_noise_std": 0.0, "dropouts": list}
+    spec = {
+        "name": _REQUIRED,
+        "position": _REQUIRED,
+        "look_at": _REQUIRED,
+        "up": [0.0, 0.0, 1.0],
+        "width": 640,
+        "height": 480,
+        "fov_deg": 60.0,
+        "rate_hz": 30.0,
+        "pixel_noise_std": 0.0,
+        "dropouts": list,
+    }
     merged = {**default, **d} if isinstance(d, dict) else d
     c = _fields(where, merged, spec)
     c["name"] = _str(f"{where}.name", c["name"])
     if not re.fullmatch(r"[a-z][a-z0-9_]*", c["name"]):
-        raise ScenarioError(f"{where}.name: '{c['name']}' must match [a-z][a-z0-9_]* (it becomes a topic name)")
+        raise ScenarioError(
+            f"{where}.name: '{c['name']}' must match [a-z][a-z0-9_]* (it becomes a topic name)"
+        )
     for k in ("position", "look_at", "up"):
         c[k] = _vec(f"{where}.{k}", c[k], 3)
     c["width"] = _int(f"{where}.width", c["width"], 16, 4096)
@@ -125,12 +154,23 @@ def _camera(where, d, default):
 
 
 def _marker(where, d, links):
-    m = _fields(where, d, {"id": _REQUIRED, "link": _REQUIRED, "size_m": _REQUIRED,
-                           "xyz": [0.0, 0.0, 0.0], "rpy": [0.0, 0.0, 0.0]})
+    m = _fields(
+        where,
+        d,
+        {
+            "id": _REQUIRED,
+            "link": _REQUIRED,
+            "size_m": _REQUIRED,
+            "xyz": [0.0, 0.0, 0.0],
+            "rpy": [0.0, 0.0, 0.0],
+        },
+    )
     m["id"] = _int(f"{where}.id", m["id"], 0, 999)
     m["link"] = _str(f"{where}.link", m["link"])
     if m["link"] not in links:
-        raise ScenarioError(f"{where}.link: unknown link '{m['link']}' (links: {', '.join(links)})")
+        raise ScenarioError(
+            f"{where}.link: unknown link '{m['link']}' (links: {', '.join(links)})"
+        )
     m["size_m"] = _num(f"{where}.size_m", m["size_m"], 0, 1, strict_lo=True)
     m["xyz"], m["rpy"] = _vec(f"{where}.xyz", m["xyz"], 3), _vec(f"{where}.rpy", m["rpy"], 3)
     return m
@@ -148,24 +188,36 @@ def _trajectory(where, d, n, duration):
     elif kind == "waypoints":
         spec.update(times_s=_REQUIRED, joints_deg=_REQUIRED)
     elif kind == "circle":
-        spec.update(center=_REQUIRED, radius_m=_REQUIRED, normal=[0.0, 0.0, 1.0], period_s=_REQUIRED,
-                    approach_s=1.0)
+        spec.update(
+            center=_REQUIRED,
+            radius_m=_REQUIRED,
+            normal=[0.0, 0.0, 1.0],
+            period_s=_REQUIRED,
+            approach_s=1.0,
+        )
     t = _fields(where, d or {}, spec)
     if kind == "sinusoid":
         t["amplitude_deg"] = _vec(f"{where}.amplitude_deg", t["amplitude_deg"], n)
         p = t["period_s"]
         p = [p] * n if isinstance(p, (int, float)) and not isinstance(p, bool) else p
-        t["period_s"] = [_num(f"{where}.period_s[{i}]", x, 0, strict_lo=True)
-                         for i, x in enumerate(_vec(f"{where}.period_s", p, n))]
+        t["period_s"] = [
+            _num(f"{where}.period_s[{i}]", x, 0, strict_lo=True)
+            for i, x in enumerate(_vec(f"{where}.period_s", p, n))
+        ]
     elif kind == "waypoints":
         t["times_s"] = _vec(f"{where}.times_s", t["times_s"])
         if len(t["times_s"]) < 1 or any(b <= a for a, b in zip(t["times_s"], t["times_s"][1:])):
             raise ScenarioError(f"{where}.times_s: must be a non-empty, strictly increasing list")
         if not isinstance(t["joints_deg"], list) or len(t["joints_deg"]) != len(t["times_s"]):
             raise ScenarioError(f"{where}.joints_deg: need one row per time ({len(t['times_s'])})")
-        t["joints_deg"] = [_vec(f"{where}.joints_deg[{i}]", r, n) for i, r in enumerate(t["joints_deg"])]
+        t["joints_deg"] = [
+            _vec(f"{where}.joints_deg[{i}]", r, n) for i, r in enumerate(t["joints_deg"])
+        ]
     elif kind == "circle":
-        t["center"], t["normal"] = _vec(f"{where}.center", t["center"], 3), _vec(f"{where}.normal", t["normal"], 3)
+        t["center"], t["normal"] = (
+            _vec(f"{where}.center", t["center"], 3),
+            _vec(f"{where}.normal", t["normal"], 3),
+        )
         if sum(x * x for x in t["normal"]) < 1e-12:
             raise ScenarioError(f"{where}.normal: must be non-zero")
         t["radius_m"] = _num(f"{where}.radius_m", t["radius_m"], 0, strict_lo=True)
@@ -175,11 +227,18 @@ def _trajectory(where, d, n, duration):
 
 
 def _environment(where, d, n, links, duration):
-    e = _fields(where, d or {}, {"surfaces": list, "brakes": list, "pushes": list, "base_motion": None})
+    e = _fields(
+        where, d or {}, {"surfaces": list, "brakes": list, "pushes": list, "base_motion": None}
+    )
 
     def surface(w, s):
-        s = _fields(w, s, {"point": _REQUIRED, "normal": _REQUIRED, "size_m": 2.0, "friction": 0.2})
-        s["point"], s["normal"] = _vec(f"{w}.point", s["point"], 3), _vec(f"{w}.normal", s["normal"], 3)
+        s = _fields(
+            w, s, {"point": _REQUIRED, "normal": _REQUIRED, "size_m": 2.0, "friction": 0.2}
+        )
+        s["point"], s["normal"] = (
+            _vec(f"{w}.point", s["point"], 3),
+            _vec(f"{w}.normal", s["normal"], 3),
+        )
         if sum(x * x for x in s["normal"]) < 1e-12:
             raise ScenarioError(f"{w}.normal: must be non-zero")
         s["size_m"] = _num(f"{w}.size_m", s["size_m"], 0, strict_lo=True)
@@ -187,8 +246,18 @@ def _environment(where, d, n, links, duration):
         return s
 
     def brake(w, b):
-        b = _fields(w, b, {"joint": _REQUIRED, "angle_deg": _REQUIRED, "kind": "unilateral",
-                           "from_s": 0.0, "to_s": None, "side": "auto"})
+        b = _fields(
+            w,
+            b,
+            {
+                "joint": _REQUIRED,
+                "angle_deg": _REQUIRED,
+                "kind": "unilateral",
+                "from_s": 0.0,
+                "to_s": None,
+                "side": "auto",
+            },
+        )
         b["joint"] = _int(f"{w}.joint", b["joint"], 1, n)
         b["angle_deg"] = _num(f"{w}.angle_deg", b["angle_deg"])
         b["kind"] = _str(f"{w}.kind", b["kind"], ("unilateral", "bilateral"))
@@ -199,11 +268,15 @@ def _environment(where, d, n, links, duration):
         return b
 
     def push(w, p):
-        p = _fields(w, p, {"time_s": _REQUIRED, "link": _REQUIRED, "force_n": _REQUIRED, "duration_s": 0.2})
+        p = _fields(
+            w, p, {"time_s": _REQUIRED, "link": _REQUIRED, "force_n": _REQUIRED, "duration_s": 0.2}
+        )
         p["time_s"] = _num(f"{w}.time_s", p["time_s"], 0)
         p["link"] = _str(f"{w}.link", p["link"])
         if p["link"] not in links:
-            raise ScenarioError(f"{w}.link: unknown link '{p['link']}' (links: {', '.join(links)})")
+            raise ScenarioError(
+                f"{w}.link: unknown link '{p['link']}' (links: {', '.join(links)})"
+            )
         p["force_n"] = _vec(f"{w}.force_n", p["force_n"], 3)
         p["duration_s"] = _num(f"{w}.duration_s", p["duration_s"], 0, strict_lo=True)
         return p
@@ -212,7 +285,11 @@ def _environment(where, d, n, links, duration):
     e["brakes"] = _list(f"{where}.brakes", e["brakes"], brake)
     e["pushes"] = _list(f"{where}.pushes", e["pushes"], push)
     if e["base_motion"] is not None:
-        bm = _fields(f"{where}.base_motion", e["base_motion"], {"amplitude_m": _REQUIRED, "frequency_hz": _REQUIRED})
+        bm = _fields(
+            f"{where}.base_motion",
+            e["base_motion"],
+            {"amplitude_m": _REQUIRED, "frequency_hz": _REQUIRED},
+        )
         bm["amplitude_m"] = _vec(f"{where}.base_motion.amplitude_m", bm["amplitude_m"], 3)
         bm["frequency_hz"] = _num(f"{where}.base_motion.frequency_hz", bm["frequency_hz"], 0)
         e["base_motion"] = bm
@@ -240,13 +317,16 @@ def _robot_ref(where: str, v: Any, base: Path) -> str:
         p = Path(v).expanduser()
         return str((p if p.is_absolute() else base / p).resolve())
     if v not in robot_names():
-        raise ScenarioError(f"{where}: '{v}' is not one of {', '.join(robot_names())} "
-                            "(or give the path of a robot file, see config/robots/)")
+        raise ScenarioError(
+            f"{where}: '{v}' is not one of {', '.join(robot_names())} "
+            "(or give the path of a robot file, see config/robots/)"
+        )
     return v
 
 
 def _default_camera(spec) -> dict:
-    """The robot file's ``default_camera``, or one that frames the arm at home from the front-left-above."""
+    """The robot file's ``default_camera``, or one that frames the arm at home from the
+    front-left-above."""
     if "position" in spec.default_camera:
         return spec.default_camera
     import numpy as np
@@ -259,8 +339,12 @@ def _default_camera(spec) -> dict:
     c = (pts.min(0) + pts.max(0)) / 2
     r = max(float(np.linalg.norm(pts.max(0) - pts.min(0))), 0.5)
     d = np.array([1.0, 1.0, 0.5]) / 1.5
-    return {"name": "cam0", **spec.default_camera, "position": (c + 2.2 * r * d).round(3).tolist(),
-            "look_at": c.round(3).tolist()}
+    return {
+        "name": "cam0",
+        **spec.default_camera,
+        "position": (c + 2.2 * r * d).round(3).tolist(),
+        "look_at": c.round(3).tolist(),
+    }
 
 
 def scenario_home_q(s: dict) -> "Any":
@@ -268,7 +352,9 @@ def scenario_home_q(s: dict) -> "Any":
     return deg_to_q(get_robot(s["robot"]), s["home_deg"])
 
 
-def validate_scenario(d: Any, source: str = "<scenario>", base_dir: str | Path | None = None) -> dict:
+def validate_scenario(
+    d: Any, source: str = "<scenario>", base_dir: str | Path | None = None
+) -> dict:
     """Validate a scenario mapping and return it with every default filled.
 
     File references (``robot:`` a robot file, ``markers:`` a layout file) are
@@ -281,10 +367,22 @@ def validate_scenario(d: Any, source: str = "<scenario>", base_dir: str | Path |
     if base_dir is None:
         base_dir = Path(source).parent if Path(source).is_file() else Path.cwd()
     base_dir = Path(base_dir)
-    top = {"name": _REQUIRED, "robot": _REQUIRED, "duration_s": _REQUIRED, "seed": 0, "home_deg": None,
-           "cameras": None, "markers": None, "marker_dictionary": "DICT_4X4_50",
-           "trajectory": None, "controller": None, "environment": None, "description": "",
-           "home_hold_s": 0.5, "exploration": None}
+    top = {
+        "name": _REQUIRED,
+        "robot": _REQUIRED,
+        "duration_s": _REQUIRED,
+        "seed": 0,
+        "home_deg": None,
+        "cameras": None,
+        "markers": None,
+        "marker_dictionary": "DICT_4X4_50",
+        "trajectory": None,
+        "controller": None,
+        "environment": None,
+        "description": "",
+        "home_hold_s": 0.5,
+        "exploration": None,
+    }
     try:
         s = _fields(source, d, top)
         s["name"] = _str(f"{source}: name", s["name"])
@@ -294,10 +392,18 @@ def validate_scenario(d: Any, source: str = "<scenario>", base_dir: str | Path |
         links = spec.marker_links
         s["duration_s"] = _num(f"{source}: duration_s", s["duration_s"], 0, 3600, strict_lo=True)
         s["seed"] = _int(f"{source}: seed", s["seed"], 0, 2**31 - 1)
-        s["home_deg"] = _vec(f"{source}: home_deg", list(spec.home_deg) if s["home_deg"] is None else s["home_deg"], n)
-        for i, (v, lo, hi) in enumerate(zip(deg_to_q(spec, s["home_deg"]), spec.lower, spec.upper)):
+        s["home_deg"] = _vec(
+            f"{source}: home_deg",
+            list(spec.home_deg) if s["home_deg"] is None else s["home_deg"],
+            n,
+        )
+        for i, (v, lo, hi) in enumerate(
+            zip(deg_to_q(spec, s["home_deg"]), spec.lower, spec.upper)
+        ):
             if not lo - 1e-9 <= v <= hi + 1e-9:
-                raise ScenarioError(f"{source}: home_deg[{i}]: {s['home_deg'][i]} is outside the joint limits")
+                raise ScenarioError(
+                    f"{source}: home_deg[{i}]: {s['home_deg'][i]} is outside the joint limits"
+                )
         s["description"] = str(s["description"])
         s["home_hold_s"] = _num(f"{source}: home_hold_s", s["home_hold_s"], 0, s["duration_s"])
         cams = s["cameras"] if s["cameras"] is not None else [_default_camera(spec)]
@@ -307,62 +413,128 @@ def validate_scenario(d: Any, source: str = "<scenario>", base_dir: str | Path |
         names = [c["name"] for c in s["cameras"]]
         if len(set(names)) != len(names):
             raise ScenarioError(f"{source}: cameras: duplicate camera names {names}")
-        s["marker_dictionary"] = _str(f"{source}: marker_dictionary", s["marker_dictionary"], MARKER_DICTIONARIES)
+        s["marker_dictionary"] = _str(
+            f"{source}: marker_dictionary", s["marker_dictionary"], MARKER_DICTIONARIES
+        )
         if s["markers"] is None:
             if spec.markers_file is None:
-                raise ScenarioError(f"{source}: markers: robot '{spec.name}' has no default marker layout; "
-                                    f"make one with `visarm markers suggest {s['robot']} --scenario {source} "
-                                    "--count 16 --out layout.yaml` and give it as markers: layout.yaml")
+                raise ScenarioError(
+                    f"{source}: markers: robot '{spec.name}' has no default "
+                    "marker layout; "
+                    f"make one with `visarm markers suggest {s['robot']} "
+                    f"--scenario {source} "
+                    "--count 16 --out layout.yaml` and give it as markers: "
+                    "layout.yaml"
+                )
             s["markers"] = load_markers_file(spec.markers_file, links)
         elif isinstance(s["markers"], str):
             mp = Path(s["markers"]).expanduser()
             s["markers"] = load_markers_file(mp if mp.is_absolute() else base_dir / mp, links)
         else:
-            s["markers"] = _list(f"{source}: markers", s["markers"], lambda w, m: _marker(w, m, links))
+            s["markers"] = _list(
+                f"{source}: markers", s["markers"], lambda w, m: _marker(w, m, links)
+            )
         ids = [m["id"] for m in s["markers"]]
         if len(set(ids)) != len(ids):
             raise ScenarioError(f"{source}: markers: duplicate marker ids {ids}")
         s["trajectory"] = _trajectory(f"{source}: trajectory", s["trajectory"], n, s["duration_s"])
-        c = _fields(f"{source}: controller", s["controller"] or {},
-                    {"mode": "open_loop", "rate_hz": 100.0, "space": "joint", "kp": 4.0, "kd": 0.0,
-                     "max_lead_deg": 5.0, "stale_timeout_s": 0.1, "task_kp": 25.0, "task_kd": 10.0,
-                     "null_kp": 25.0, "null_kd": 10.0, "constraint_normal": None, "contact_force_n": 0.0,
-                     "task": "position"})
+        c = _fields(
+            f"{source}: controller",
+            s["controller"] or {},
+            {
+                "mode": "open_loop",
+                "rate_hz": 100.0,
+                "space": "joint",
+                "kp": 4.0,
+                "kd": 0.0,
+                "max_lead_deg": 5.0,
+                "stale_timeout_s": 0.1,
+                "task_kp": 25.0,
+                "task_kd": 10.0,
+                "null_kp": 25.0,
+                "null_kd": 10.0,
+                "constraint_normal": None,
+                "contact_force_n": 0.0,
+                "task": "position",
+            },
+        )
         c["mode"] = _str(f"{source}: controller.mode", c["mode"], CONTROLLER_MODES)
         c["space"] = _str(f"{source}: controller.space", c["space"], ("joint", "cartesian"))
         c["rate_hz"] = _num(f"{source}: controller.rate_hz", c["rate_hz"], 1, 1000)
         c["kp"] = _num(f"{source}: controller.kp", c["kp"], 0)
         c["kd"] = _num(f"{source}: controller.kd", c["kd"], 0)
-        c["max_lead_deg"] = _num(f"{source}: controller.max_lead_deg", c["max_lead_deg"], 0, 90, strict_lo=True)
-        c["stale_timeout_s"] = _num(f"{source}: controller.stale_timeout_s", c["stale_timeout_s"], 0, 10,
-                                    strict_lo=True)
+        c["max_lead_deg"] = _num(
+            f"{source}: controller.max_lead_deg", c["max_lead_deg"], 0, 90, strict_lo=True
+        )
+        c["stale_timeout_s"] = _num(
+            f"{source}: controller.stale_timeout_s", c["stale_timeout_s"], 0, 10, strict_lo=True
+        )
         for k in ("task_kp", "task_kd", "null_kp", "null_kd"):  # torque modes [1/s^2], [1/s]
             c[k] = _num(f"{source}: controller.{k}", c[k], 0, 1e4)
         if c["constraint_normal"] is not None:
-            c["constraint_normal"] = _vec(f"{source}: controller.constraint_normal", c["constraint_normal"], 3)
+            c["constraint_normal"] = _vec(
+                f"{source}: controller.constraint_normal", c["constraint_normal"], 3
+            )
             if sum(x * x for x in c["constraint_normal"]) < 1e-12:
                 raise ScenarioError(f"{source}: controller.constraint_normal: must be non-zero")
         c["task"] = _str(f"{source}: controller.task", c["task"], ("position", "pose"))
-        c["contact_force_n"] = _num(f"{source}: controller.contact_force_n", c["contact_force_n"], 0, 1000)
+        c["contact_force_n"] = _num(
+            f"{source}: controller.contact_force_n", c["contact_force_n"], 0, 1000
+        )
         s["controller"] = c
-        x = _fields(f"{source}: exploration", s["exploration"] or {},
-                    {"on_contact": False, "space": "both", "joint_amplitude_deg": 5.0, "joint_mixed_moves": 28,
-                     "cartesian_amplitude_m": 0.05, "cartesian_grid": 8, "move_s": 0.3, "settle_s": 0.3,
-                     "rest_s": 0.3, "repeat_after_s": 2.0})
+        x = _fields(
+            f"{source}: exploration",
+            s["exploration"] or {},
+            {
+                "on_contact": False,
+                "space": "both",
+                "joint_amplitude_deg": 5.0,
+                "joint_mixed_moves": 28,
+                "cartesian_amplitude_m": 0.05,
+                "cartesian_grid": 8,
+                "move_s": 0.3,
+                "settle_s": 0.3,
+                "rest_s": 0.3,
+                "repeat_after_s": 2.0,
+            },
+        )
         if not isinstance(x["on_contact"], bool):
-            raise ScenarioError(f"{source}: exploration.on_contact: expected true or false, got {x['on_contact']!r}")
-        x["space"] = _str(f"{source}: exploration.space", x["space"], ("both", "joint", "cartesian"))
-        x["joint_amplitude_deg"] = _num(f"{source}: exploration.joint_amplitude_deg", x["joint_amplitude_deg"], 0, 30,
-                                        strict_lo=True)
-        x["joint_mixed_moves"] = _int(f"{source}: exploration.joint_mixed_moves", x["joint_mixed_moves"], 0, 500)
-        x["cartesian_amplitude_m"] = _num(f"{source}: exploration.cartesian_amplitude_m", x["cartesian_amplitude_m"],
-                                          0, 0.5, strict_lo=True)
-        x["cartesian_grid"] = _int(f"{source}: exploration.cartesian_grid", x["cartesian_grid"], 2, 32)
+            raise ScenarioError(
+                f"{source}: exploration.on_contact: expected true or false, got "
+                f"{x['on_contact']!r}"
+            )
+        x["space"] = _str(
+            f"{source}: exploration.space", x["space"], ("both", "joint", "cartesian")
+        )
+        x["joint_amplitude_deg"] = _num(
+            f"{source}: exploration.joint_amplitude_deg",
+            x["joint_amplitude_deg"],
+            0,
+            30,
+            strict_lo=True,
+        )
+        x["joint_mixed_moves"] = _int(
+            f"{source}: exploration.joint_mixed_moves", x["joint_mixed_moves"], 0, 500
+        )
+        x["cartesian_amplitude_m"] = _num(
+            f"{source}: exploration.cartesian_amplitude_m",
+            x["cartesian_amplitude_m"],
+            0,
+            0.5,
+            strict_lo=True,
+        )
+        x["cartesian_grid"] = _int(
+            f"{source}: exploration.cartesian_grid", x["cartesian_grid"], 2, 32
+        )
         for k in ("move_s", "settle_s", "rest_s"):
             x[k] = _num(f"{source}: exploration.{k}", x[k], 0, 10, strict_lo=True)
-        x["repeat_after_s"] = _num(f"{source}: exploration.repeat_after_s", x["repeat_after_s"], 0, 3600)
+        x["repeat_after_s"] = _num(
+            f"{source}: exploration.repeat_after_s", x["repeat_after_s"], 0, 3600
+        )
         s["exploration"] = x
-        s["environment"] = _environment(f"{source}: environment", s["environment"], n, links, s["duration_s"])
+        s["environment"] = _environment(
+            f"{source}: environment", s["environment"], n, links, s["duration_s"]
+        )
     except KeyError as e:  # unknown robot from get_robot
         raise ScenarioError(f"{source}: {e.args[0]}") from None
     except RobotError as e:

@@ -12,6 +12,7 @@ base motion moves the robot's base.
 Nothing here is visible to the estimation/control pipeline: the node
 publishes :meth:`SimArm.state` only on the ground-truth topics.
 """
+
 from __future__ import annotations
 
 import math
@@ -27,7 +28,8 @@ from .transforms import make_T
 
 @dataclass
 class Event:
-    """A ground-truth event: ``kind`` in push_start | brake_engaged | brake_blocking | surface_contact."""
+    """A ground-truth event: ``kind`` in push_start | brake_engaged | brake_blocking |
+    surface_contact."""
 
     t: float
     kind: str
@@ -35,9 +37,13 @@ class Event:
 
 
 def base_motion_pose(base_motion: dict, t: float) -> np.ndarray:
-    """World pose (4x4) of the base at time ``t`` [s] under a scenario's ``environment.base_motion``
-    (a sinusoidal translation, ``amplitude_m`` [m] at ``frequency_hz`` [Hz])."""
-    return make_T(np.asarray(base_motion["amplitude_m"]) * math.sin(2 * math.pi * base_motion["frequency_hz"] * t))
+    """World pose (4x4) of the base at time ``t`` [s] under a scenario's
+    ``environment.base_motion`` (a sinusoidal translation, ``amplitude_m`` [m] at
+    ``frequency_hz`` [Hz])."""
+    return make_T(
+        np.asarray(base_motion["amplitude_m"])
+        * math.sin(2 * math.pi * base_motion["frequency_hz"] * t)
+    )
 
 
 class SimArm:
@@ -50,8 +56,13 @@ class SimArm:
         accel_limit: servo acceleration limit a_max [rad/s^2].
     """
 
-    def __init__(self, scenario: dict, time_step: float = 1e-3, servo_gain: float = 15.0,
-                 accel_limit: float = 12.0):
+    def __init__(
+        self,
+        scenario: dict,
+        time_step: float = 1e-3,
+        servo_gain: float = 15.0,
+        accel_limit: float = 12.0,
+    ):
         self.s = scenario
         self.world = World(scenario, markers=False, time_step=time_step)
         self.spec = self.world.spec
@@ -63,20 +74,32 @@ class SimArm:
         self.steps = 0
         self.q_home = deg_to_q(self.spec, scenario["home_deg"])
         self.mode = "position"
-        self.q_cmd = self.q_home.copy()      # last accepted position command [rad]
-        self.tau_cmd = np.zeros(self.n)      # last accepted torque command [N m]
-        self._tau_effort = np.zeros(self.n)  # torques applied in the last effort-mode physics step [N m]
+        self.q_cmd = self.q_home.copy()  # last accepted position command [rad]
+        self.tau_cmd = np.zeros(self.n)  # last accepted torque command [N m]
+        self._tau_effort = np.zeros(
+            self.n
+        )  # torques applied in the last effort-mode physics step [N m]
         self.events: list[Event] = []
-        self._brakes = [dict(b, active=False, blocking=False) for b in scenario["environment"]["brakes"]]
+        self._brakes = [
+            dict(b, active=False, blocking=False) for b in scenario["environment"]["brakes"]
+        ]
         self._pushes = [dict(p, started=False) for p in scenario["environment"]["pushes"]]
         self._surface_contact = [False] * len(self.world.surfaces)
-        self.contact_force = np.zeros(len(self.world.surfaces))  # mean normal force of the last step() [N]
+        self.contact_force = np.zeros(
+            len(self.world.surfaces)
+        )  # mean normal force of the last step() [N]
         self._base = scenario["environment"]["base_motion"]
         self._apply_base(0.0)
         self.world.set_joint_positions(self.q_home)
         for j in self.world.joints:  # default joint damping off, motors set each step
-            pb.changeDynamics(self.world.robot, j, linearDamping=0, angularDamping=0, jointDamping=0.0,
-                              physicsClientId=self.world.cid)
+            pb.changeDynamics(
+                self.world.robot,
+                j,
+                linearDamping=0,
+                angularDamping=0,
+                jointDamping=0.0,
+                physicsClientId=self.world.cid,
+            )
 
     # ------------------------------------------------------------ commands
     def command_position(self, q: np.ndarray) -> None:
@@ -101,8 +124,8 @@ class SimArm:
 
     @property
     def tau_applied(self) -> np.ndarray:
-        """TRUE joint torques of the last physics step [N m]: the servo's (position mode, as PyBullet
-        reports its motors) or the clipped command (effort mode)."""
+        """TRUE joint torques of the last physics step [N m]: the servo's (position mode, as
+        PyBullet reports its motors) or the clipped command (effort mode)."""
         return self.state()[2] if self.mode == "position" else self._tau_effort.copy()
 
     def base_pose(self) -> np.ndarray:
@@ -131,19 +154,37 @@ class SimArm:
                         side = "lower" if q[j] >= a else "upper"
                     b["side"] = side
                     lo, hi = (a, hi) if side == "lower" else (lo, a)
-                pb.changeDynamics(self.world.robot, self.world.joints[j], jointLowerLimit=lo, jointUpperLimit=hi,
-                                  physicsClientId=self.world.cid)
+                pb.changeDynamics(
+                    self.world.robot,
+                    self.world.joints[j],
+                    jointLowerLimit=lo,
+                    jointUpperLimit=hi,
+                    physicsClientId=self.world.cid,
+                )
                 b["active"] = True
-                self.events.append(Event(self.t, "brake_engaged", {"joint": b["joint"], "side": b["side"],
-                                                                   "angle_deg": b["angle_deg"]}))
+                self.events.append(
+                    Event(
+                        self.t,
+                        "brake_engaged",
+                        {"joint": b["joint"], "side": b["side"], "angle_deg": b["angle_deg"]},
+                    )
+                )
             elif not on and b["active"]:
-                pb.changeDynamics(self.world.robot, self.world.joints[j], jointLowerLimit=self.spec.lower[j],
-                                  jointUpperLimit=self.spec.upper[j], physicsClientId=self.world.cid)
+                pb.changeDynamics(
+                    self.world.robot,
+                    self.world.joints[j],
+                    jointLowerLimit=self.spec.lower[j],
+                    jointUpperLimit=self.spec.upper[j],
+                    physicsClientId=self.world.cid,
+                )
                 b["active"] = False
             if b["active"] and not b["blocking"] and self.mode == "position":
                 # blocking = the command asks to go past the brake and the joint sits at it
-                past = {"lower": self.q_cmd[j] < a - 1e-3, "upper": self.q_cmd[j] > a + 1e-3,
-                        "lock": abs(self.q_cmd[j] - q[j]) > 1e-3}[b["side"]]
+                past = {
+                    "lower": self.q_cmd[j] < a - 1e-3,
+                    "upper": self.q_cmd[j] > a + 1e-3,
+                    "lock": abs(self.q_cmd[j] - q[j]) > 1e-3,
+                }[b["side"]]
                 if past and abs(q[j] - (a if b["side"] != "lock" else q[j])) < math.radians(0.5):
                     b["blocking"] = True
                     self.events.append(Event(self.t, "brake_blocking", {"joint": b["joint"]}))
@@ -153,13 +194,22 @@ class SimArm:
             if p["time_s"] - 1e-12 <= self.t < p["time_s"] + p["duration_s"]:
                 if not p["started"]:
                     p["started"] = True
-                    self.events.append(Event(self.t, "push_start", {"link": p["link"], "force_n": p["force_n"]}))
+                    self.events.append(
+                        Event(self.t, "push_start", {"link": p["link"], "force_n": p["force_n"]})
+                    )
                 com = self.world.link_com(p["link"])
-                pb.applyExternalForce(self.world.robot, self.world.link_index[p["link"]], p["force_n"],
-                                      com.tolist(), pb.WORLD_FRAME, physicsClientId=self.world.cid)
+                pb.applyExternalForce(
+                    self.world.robot,
+                    self.world.link_index[p["link"]],
+                    p["force_n"],
+                    com.tolist(),
+                    pb.WORLD_FRAME,
+                    physicsClientId=self.world.cid,
+                )
 
     def _check_surfaces(self) -> np.ndarray:
-        """Total normal force [N] of the robot on each surface this physics step; logs first contacts."""
+        """Total normal force [N] of the robot on each surface this physics step; logs first
+        contacts."""
         f = np.zeros(len(self.world.surfaces))
         for i, body in enumerate(self.world.surfaces):
             pts = pb.getContactPoints(self.world.robot, body, physicsClientId=self.world.cid)
@@ -182,21 +232,41 @@ class SimArm:
                 q = self.state()[0]
                 v = np.clip(self.kp * (self.q_cmd - q), -vmax, vmax)
                 # deceleration-aware: never ask for more speed than can be braked within the error
-                v = np.sign(v) * np.minimum(np.abs(v), np.sqrt(2 * self.amax * np.abs(self.q_cmd - q)))
+                v = np.sign(v) * np.minimum(
+                    np.abs(v), np.sqrt(2 * self.amax * np.abs(self.q_cmd - q))
+                )
                 self._v_des = self._v_des + np.clip(v - self._v_des, -dv, dv)
-                pb.setJointMotorControlArray(self.world.robot, self.world.joints, pb.VELOCITY_CONTROL,
-                                             targetVelocities=self._v_des.tolist(),
-                                             forces=self.spec.torque_limit.tolist(),
-                                             physicsClientId=self.world.cid)
+                pb.setJointMotorControlArray(
+                    self.world.robot,
+                    self.world.joints,
+                    pb.VELOCITY_CONTROL,
+                    targetVelocities=self._v_des.tolist(),
+                    forces=self.spec.torque_limit.tolist(),
+                    physicsClientId=self.world.cid,
+                )
             else:
-                pb.setJointMotorControlArray(self.world.robot, self.world.joints, pb.VELOCITY_CONTROL,
-                                             forces=[0.0] * self.n, physicsClientId=self.world.cid)
+                pb.setJointMotorControlArray(
+                    self.world.robot,
+                    self.world.joints,
+                    pb.VELOCITY_CONTROL,
+                    forces=[0.0] * self.n,
+                    physicsClientId=self.world.cid,
+                )
                 tau = np.clip(self.tau_cmd, -self.spec.torque_limit, self.spec.torque_limit)
                 # torque mode still respects the velocity limit: no torque that accelerates past it
                 qd = self.state()[1]
-                tau = np.where((np.abs(qd) > self.spec.velocity_limit) & (np.sign(tau) == np.sign(qd)), 0.0, tau)
-                pb.setJointMotorControlArray(self.world.robot, self.world.joints, pb.TORQUE_CONTROL,
-                                             forces=tau.tolist(), physicsClientId=self.world.cid)
+                tau = np.where(
+                    (np.abs(qd) > self.spec.velocity_limit) & (np.sign(tau) == np.sign(qd)),
+                    0.0,
+                    tau,
+                )
+                pb.setJointMotorControlArray(
+                    self.world.robot,
+                    self.world.joints,
+                    pb.TORQUE_CONTROL,
+                    forces=tau.tolist(),
+                    physicsClientId=self.world.cid,
+                )
                 self._tau_effort = tau
             pb.stepSimulation(physicsClientId=self.world.cid)
             self.steps += 1

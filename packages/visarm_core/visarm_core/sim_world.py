@@ -5,6 +5,7 @@ by the camera simulator (a kinematic copy posed from ground truth, rendered).
 PyBullet reports a link's *inertial* frame by default; everything here uses
 the URDF link frames, so poses agree with Pinocchio.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -66,8 +67,14 @@ class World:
 
     SLAB = 0.02  # surface slab thickness [m]
 
-    def __init__(self, scenario: dict, markers: bool = False, renderer: str = "none",
-                 time_step: float = 1e-3, asset_dir: str | Path | None = None):
+    def __init__(
+        self,
+        scenario: dict,
+        markers: bool = False,
+        renderer: str = "none",
+        time_step: float = 1e-3,
+        asset_dir: str | Path | None = None,
+    ):
         self.scenario = scenario
         self.spec = get_robot(scenario["robot"])
         self.cid = pb.connect(pb.DIRECT)
@@ -81,8 +88,12 @@ class World:
             self.renderer_name = "tiny"
         pb.setGravity(0, 0, -9.81, physicsClientId=self.cid)
         pb.setTimeStep(time_step, physicsClientId=self.cid)
-        self.robot = pb.loadURDF(str(self.spec.urdf), useFixedBase=True, physicsClientId=self.cid,
-                                 flags=pb.URDF_USE_INERTIA_FROM_FILE)
+        self.robot = pb.loadURDF(
+            str(self.spec.urdf),
+            useFixedBase=True,
+            physicsClientId=self.cid,
+            flags=pb.URDF_USE_INERTIA_FROM_FILE,
+        )
         self.joint_index: dict[str, int] = {}
         self.link_index: dict[str, int] = {"base": -1}
         for j in range(pb.getNumJoints(self.robot, physicsClientId=self.cid)):
@@ -106,7 +117,9 @@ class World:
         plugin = -1
         if loader is not None:
             with _quiet_stdout((1, 2)):  # the plugin prints its GL context details from C
-                plugin = pb.loadPlugin(loader.get_filename(), "_eglRendererPlugin", physicsClientId=self.cid)
+                plugin = pb.loadPlugin(
+                    loader.get_filename(), "_eglRendererPlugin", physicsClientId=self.cid
+                )
         if plugin >= 0:
             self.renderer_name, self._pb_renderer = "egl", pb.ER_BULLET_HARDWARE_OPENGL
         elif required:
@@ -117,10 +130,13 @@ class World:
     def _add_surface(self, s: dict) -> int:
         half = [s["size_m"] / 2, s["size_m"] / 2, self.SLAB / 2]
         col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=self.cid)
-        vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=half, rgbaColor=[0.55, 0.6, 0.7, 1],
-                                   physicsClientId=self.cid)
+        vis = pb.createVisualShape(
+            pb.GEOM_BOX, halfExtents=half, rgbaColor=[0.55, 0.6, 0.7, 1], physicsClientId=self.cid
+        )
         pos, quat = pos_quat_from_T(surface_pose(s["point"], s["normal"], self.SLAB))
-        body = pb.createMultiBody(0, col, vis, pos.tolist(), quat.tolist(), physicsClientId=self.cid)
+        body = pb.createMultiBody(
+            0, col, vis, pos.tolist(), quat.tolist(), physicsClientId=self.cid
+        )
         pb.changeDynamics(body, -1, lateralFriction=s["friction"], physicsClientId=self.cid)
         return body
 
@@ -135,8 +151,12 @@ class World:
         for m in self.scenario["markers"]:
             side = m["size_m"] * scale
             obj, png = assets[m["id"]]
-            vis = pb.createVisualShape(pb.GEOM_MESH, fileName=str(obj), meshScale=[side, side, 1.0],
-                                       physicsClientId=self.cid)
+            vis = pb.createVisualShape(
+                pb.GEOM_MESH,
+                fileName=str(obj),
+                meshScale=[side, side, 1.0],
+                physicsClientId=self.cid,
+            )
             body = pb.createMultiBody(0, -1, vis, physicsClientId=self.cid)
             pb.changeVisualShape(body, -1, rgbaColor=[1, 1, 1, 1], physicsClientId=self.cid)
             self.marker_bodies[m["id"]] = body
@@ -153,28 +173,41 @@ class World:
         """Place the robot's URDF base frame at ``T_world_base`` (4x4)."""
         self.T_world_base = np.asarray(T_world_base, float)
         pos, quat = pos_quat_from_T(self.T_world_base @ self._T_base_inertial)
-        pb.resetBasePositionAndOrientation(self.robot, pos.tolist(), quat.tolist(), physicsClientId=self.cid)
+        pb.resetBasePositionAndOrientation(
+            self.robot, pos.tolist(), quat.tolist(), physicsClientId=self.cid
+        )
 
     def joint_states(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Joint positions [rad], velocities [rad/s] and applied motor torques [N m]."""
         st = pb.getJointStates(self.robot, self.joints, physicsClientId=self.cid)
-        return (np.array([s[0] for s in st]), np.array([s[1] for s in st]), np.array([s[3] for s in st]))
+        return (
+            np.array([s[0] for s in st]),
+            np.array([s[1] for s in st]),
+            np.array([s[3] for s in st]),
+        )
 
     def link_pose(self, link: str) -> np.ndarray:
         """World pose (4x4) of a link's URDF frame; ``base`` is the robot base."""
         idx = self.link_index[link]
         if idx < 0:
             return self.T_world_base.copy()
-        ls = pb.getLinkState(self.robot, idx, computeForwardKinematics=True, physicsClientId=self.cid)
+        ls = pb.getLinkState(
+            self.robot, idx, computeForwardKinematics=True, physicsClientId=self.cid
+        )
         return T_from_pos_quat(ls[4], ls[5])
 
     def link_com(self, link: str) -> np.ndarray:
         """World position [m] of a link's centre of mass."""
         idx = self.link_index[link]
         if idx < 0:
-            return np.array(pb.getBasePositionAndOrientation(self.robot, physicsClientId=self.cid)[0])
-        return np.array(pb.getLinkState(self.robot, idx, computeForwardKinematics=True,
-                                        physicsClientId=self.cid)[0])
+            return np.array(
+                pb.getBasePositionAndOrientation(self.robot, physicsClientId=self.cid)[0]
+            )
+        return np.array(
+            pb.getLinkState(
+                self.robot, idx, computeForwardKinematics=True, physicsClientId=self.cid
+            )[0]
+        )
 
     def marker_pose(self, marker_id: int) -> np.ndarray:
         """World pose (4x4) of a marker frame (true geometry, for rendering and tests)."""
@@ -185,20 +218,33 @@ class World:
         """Move the marker plates onto their links (call after changing the state)."""
         for mid, body in self.marker_bodies.items():
             pos, quat = pos_quat_from_T(self.marker_pose(mid))
-            pb.resetBasePositionAndOrientation(body, pos.tolist(), quat.tolist(), physicsClientId=self.cid)
+            pb.resetBasePositionAndOrientation(
+                body, pos.tolist(), quat.tolist(), physicsClientId=self.cid
+            )
 
     # ------------------------------------------------------------ rendering
     def render(self, cam: PinholeCamera) -> np.ndarray:
         """Render an RGB image (uint8, H x W x 3) from ``cam``."""
         self.update_markers()
-        quiet = self.renderer_name == "egl" and self._renders < 2  # EGL's first frames print GL details
+        quiet = (
+            self.renderer_name == "egl" and self._renders < 2
+        )  # EGL's first frames print GL details
         self._renders += 1
         with _quiet_stdout() if quiet else contextlib.nullcontext():
-            _, _, rgba, _, _ = pb.getCameraImage(cam.width, cam.height, cam.gl_view_matrix(),
-                                                 cam.gl_projection_matrix(), renderer=self._pb_renderer,
-                                                 shadow=0, lightDirection=[0.5, 0.3, 1.0],
-                                                 flags=pb.ER_NO_SEGMENTATION_MASK, physicsClientId=self.cid)
-        return np.ascontiguousarray(np.reshape(rgba, (cam.height, cam.width, 4))[:, :, :3], dtype=np.uint8)
+            _, _, rgba, _, _ = pb.getCameraImage(
+                cam.width,
+                cam.height,
+                cam.gl_view_matrix(),
+                cam.gl_projection_matrix(),
+                renderer=self._pb_renderer,
+                shadow=0,
+                lightDirection=[0.5, 0.3, 1.0],
+                flags=pb.ER_NO_SEGMENTATION_MASK,
+                physicsClientId=self.cid,
+            )
+        return np.ascontiguousarray(
+            np.reshape(rgba, (cam.height, cam.width, 4))[:, :, :3], dtype=np.uint8
+        )
 
     def close(self) -> None:
         """Disconnect the PyBullet client."""

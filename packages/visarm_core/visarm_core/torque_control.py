@@ -5,8 +5,8 @@ Modes: ``pd_gravity``, ``classical_id``, ``projected_id``, ``projected_osc``
 ``controller.task: pose`` its position and orientation (the inverse-dynamics
 modes; a 6+ joint arm); its reference is the forward kinematics of the
 scenario's joint reference (``y_des = f(q_des)``, ``yd_des = J(q_des) qd_des``,
-``ydd_des`` by a central difference). For the redundant arm the inverse-dynamics modes add a null-space
-posture pull toward ``q_des`` (inertia-scaled gains ``null_kp``, ``null_kd``).
+``ydd_des`` by a central difference). For the redundant arm the inverse-dynamics modes add a
+null-space posture pull toward ``q_des`` (inertia-scaled gains ``null_kp``, ``null_kd``).
 
 Constraints ``Jc`` come from the scenario (``controller.constraint_normal``: a
 surface under the end effector, ``Jc = n^T J``) and from the constraint
@@ -36,6 +36,7 @@ to the actuator limits, and a joint estimated faster than its velocity limit
 gets no torque (beyond gravity) that would speed it up further.
 Units: q [rad], qd [rad/s], tau [N m], y [m], t [s].
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -62,14 +63,18 @@ class TorqueController(LatestEstimate):
 
     def __init__(self, model: RobotModel, traj: Trajectory, cfg: dict, q_home: np.ndarray):
         if cfg["mode"] not in TORQUE_MODES:
-            raise ValueError(f"not a torque mode: {cfg['mode']!r} (known: {', '.join(TORQUE_MODES)})")
+            raise ValueError(
+                f"not a torque mode: {cfg['mode']!r} (known: {', '.join(TORQUE_MODES)})"
+            )
         super().__init__(cfg["stale_timeout_s"])
         self.model, self.traj, self.cfg, self.spec = model, traj, cfg, model.spec
         self.dyn = pd.Dynamics(model)
         self.mode, self.dt = cfg["mode"], 1.0 / cfg["rate_hz"]
         self.pose = cfg.get("task", "position") == "pose"
         if self.pose and model.n < 6:
-            raise ValueError(f"controller.task pose needs 6 or more joints ({model.spec.name} has {model.n})")
+            raise ValueError(
+                f"controller.task pose needs 6 or more joints ({model.spec.name} has {model.n})"
+            )
         self.q_hold = np.asarray(q_home, float).copy()
         self.holding = True
         n0 = cfg.get("constraint_normal")
@@ -85,8 +90,9 @@ class TorqueController(LatestEstimate):
 
     # ------------------------------------------------------------ pieces
     def task_reference(self, t: float) -> tuple[np.ndarray, ...]:
-        """End-effector reference at ``t``: ``y_des`` [m], ``yd_des`` [m/s], ``ydd_des`` [m/s^2] and, for the
-        pose task, ``R_des``, ``w_des`` [rad/s], ``wd_des`` [rad/s^2] (world frame)."""
+        """End-effector reference at ``t``: ``y_des`` [m], ``yd_des`` [m/s], ``ydd_des`` [m/s^2]
+        and, for the pose task, ``R_des``, ``w_des`` [rad/s], ``wd_des`` [rad/s^2] (world
+        frame)."""
         ee = self.spec.ee_link
 
         def vel(s):
@@ -101,7 +107,8 @@ class TorqueController(LatestEstimate):
         return T[:3, 3], v[:3], a[:3], T[:3, :3], v[3:], a[3:]
 
     def constraint_rows(self, d: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``Jc``, ``Jcd`` of every constraint in force, and the Cartesian normals (for the task)."""
+        """``Jc``, ``Jcd`` of every constraint in force, and the Cartesian normals (for the
+        task)."""
         n = self.model.n
         Jc, Jcd, normals = [np.zeros((0, n))], [np.zeros((0, n))], [np.zeros((0, 3))]
         for space, _, L in self.constraints:
@@ -124,28 +131,43 @@ class TorqueController(LatestEstimate):
         J, Jd = d["J"], d["Jd"]
         if self.pose:  # + orientation: ``wd_des + Kd (w_des - w) + Kp log(R_des R^T)``
             w = d["J6"][3:] @ qd
-            yr = np.concatenate([yr, wd_des + pd.orientation_acceleration(R_des, d["R"], w - w_des, c["task_kp"],
-                                                                          c["task_kd"])])
+            yr = np.concatenate(
+                [
+                    yr,
+                    wd_des
+                    + pd.orientation_acceleration(
+                        R_des, d["R"], w - w_des, c["task_kp"], c["task_kd"]
+                    ),
+                ]
+            )
             J, Jd = d["J6"], d["Jd6"]
         Jc, Jcd, normals = self.constraint_rows(d)
         projected = self.mode in ("projected_id", "projected_osc") and len(Jc)
-        if projected and len(normals):  # the surface holds the normal direction: no task acceleration there
+        if projected and len(
+            normals
+        ):  # the surface holds the normal direction: no task acceleration there
             B = np.linalg.qr(normals.T)[0]
             yr[:3] = yr[:3] - B @ (B.T @ yr[:3])
         q_des = self.traj.sample(t)[0]
         qdd_null = c["null_kp"] * (q_des - q) - c["null_kd"] * qd
         ct = pd.constrained_terms(d["M"], d["h"], d["g"], Jc, Jcd) if projected else None
         lam = None
-        if projected and c["contact_force_n"] > 0 and len(normals) == len(Jc):  # Cartesian surfaces only
+        if (
+            projected and c["contact_force_n"] > 0 and len(normals) == len(Jc)
+        ):  # Cartesian surfaces only
             lam = -c["contact_force_n"] * np.ones(len(Jc))
         if self.mode == "projected_osc":
-            return pd.projected_osc(ct, J, Jd, qd, yr, tau0=d["h"] + d["M"] @ qdd_null, lambda_des=lam)
+            return pd.projected_osc(
+                ct, J, Jd, qd, yr, tau0=d["h"] + d["M"] @ qdd_null, lambda_des=lam
+            )
         Jp = pd.pinv(J)
         qdd = Jp @ (yr - Jd @ qd) + (np.eye(self.model.n) - Jp @ J) @ qdd_null
         tau = d["M"] @ qdd + d["h"]
         if projected:
             tau = ct.P @ tau
-            if lam is not None:  # + tau_C: the surface feels contact_force_n instead of the arm's lean
+            if (
+                lam is not None
+            ):  # + tau_C: the surface feels contact_force_n instead of the arm's lean
                 tau = tau + pd.contact_force_torque(ct, tau, qd, lam)
         return tau
 
@@ -158,16 +180,23 @@ class TorqueController(LatestEstimate):
 
     # ------------------------------------------------------------ the tick
     def command(self, t: float) -> tuple[str, np.ndarray, str | None]:
-        """``("effort", tau)`` or ``("position", q_hold)`` for tick time ``t`` [s], and a state-change message."""
+        """``("effort", tau)`` or ``("position", q_hold)`` for tick time ``t`` [s], and a
+        state-change message."""
         event = None
         if not self.fresh(t):
             if not self.holding:
-                if self.blind and self.recent(t):  # back to where every joint was last seen (the cameras saw it there a frame ago)
-                    event = f"a joint is not seen at t={t:.3f} s: position hold where all were last seen"
+                # Back to where every joint was last seen (the cameras saw it there a frame ago).
+                if self.blind and self.recent(t):
+                    event = (
+                        f"a joint is not seen at t={t:.3f} s: "
+                        "position hold where all were last seen"
+                    )
                     self.q_hold = (self.q_seen if self.q_seen is not None else self.q_est).copy()
                 else:
-                    event = (f"estimate stale at t={t:.3f} s (last {self.t_est:.3f} s): "
-                             "position hold at the last good estimate")
+                    event = (
+                        f"estimate stale at t={t:.3f} s (last {self.t_est:.3f} s): "
+                        "position hold at the last good estimate"
+                    )
                     self.q_hold = self.q_est.copy()
             self.holding = True
             return "position", self.q_hold.copy(), event

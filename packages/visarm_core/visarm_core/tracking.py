@@ -7,6 +7,7 @@ their reprojection errors and, when that is not decisive, by consistency
 with the marker's previous pose; a pose that stays ambiguous is reported
 as such (``Detection.ambiguous``), never silently emitted as certain.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -53,7 +54,9 @@ def rotation_angle(Ra: np.ndarray, Rb: np.ndarray) -> float:
     return float(np.arccos(np.clip(c, -1.0, 1.0)))
 
 
-def refine_corners_by_edges(gray: np.ndarray, quads: np.ndarray, passes: int = 2) -> tuple[np.ndarray, np.ndarray]:
+def refine_corners_by_edges(
+    gray: np.ndarray, quads: np.ndarray, passes: int = 2
+) -> tuple[np.ndarray, np.ndarray]:
     """Corners [px] from straight-line fits to the 4 outer edges of each marker's black square.
 
     ``quads``: M x 4 x 2 detector corners (any order around the square).
@@ -92,16 +95,28 @@ def refine_corners_by_edges(gray: np.ndarray, quads: np.ndarray, passes: int = 2
         h = np.clip(0.1 * length, 1.0, 3.0)  # 0.6 of a cell: the 4x4 square is 6 cells wide
         sa = np.linspace(0.12, 0.88, int(np.clip(length.max(), 8, 64)))
         sp = sp_unit * h[..., None]  # M x 4 x P
-        P = (a[:, :, None, None] + sa[None, None, :, None, None] * d[:, :, None, None]
-             + sp[:, :, None, :, None] * nrm[:, :, None, None])  # M x 4 x S x P x 2
+        P = (
+            a[:, :, None, None]
+            + sa[None, None, :, None, None] * d[:, :, None, None]
+            + sp[:, :, None, :, None] * nrm[:, :, None, None]
+        )  # M x 4 x S x P x 2
         S, Np = len(sa), len(sp_unit)
-        prof = cv2.remap(g, P[..., 0].reshape(-1, Np).astype(np.float32), P[..., 1].reshape(-1, Np).astype(np.float32),
-                         cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).reshape(M, 4, S, Np)
+        prof = cv2.remap(
+            g,
+            P[..., 0].reshape(-1, Np).astype(np.float32),
+            P[..., 1].reshape(-1, Np).astype(np.float32),
+            cv2.INTER_LINEAR,
+            borderMode=cv2.BORDER_REPLICATE,
+        ).reshape(M, 4, S, Np)
         grad = np.clip(np.diff(prof, axis=-1), 0, None)
         w = grad.sum(-1)  # M x 4 x S
         mid = (sp[..., :-1] + sp[..., 1:]) / 2
         off = np.einsum("mksp,mkp->mks", grad, mid) / np.maximum(w, 1e-9)
-        E = a[:, :, None] + sa[None, None, :, None] * d[:, :, None] + off[..., None] * nrm[:, :, None]
+        E = (
+            a[:, :, None]
+            + sa[None, None, :, None] * d[:, :, None]
+            + off[..., None] * nrm[:, :, None]
+        )
         keep = w > 0.05 * np.maximum(w.max(-1, keepdims=True), 1e-9)
         for _ in range(2):
             ww = w * keep
@@ -113,7 +128,9 @@ def refine_corners_by_edges(gray: np.ndarray, quads: np.ndarray, passes: int = 2
             res = np.abs(np.einsum("mksc,mkc->mks", X, n_line))
             cnt = np.maximum(keep.sum(-1), 1)
             srt = np.sort(np.where(keep, res, np.inf), axis=-1)
-            mad = np.take_along_axis(srt, ((cnt - 1) // 2)[..., None], -1)[..., 0] + 1e-3  # (lower) median
+            mad = (
+                np.take_along_axis(srt, ((cnt - 1) // 2)[..., None], -1)[..., 0] + 1e-3
+            )  # (lower) median
             keep = keep & (res <= 3.0 * 1.4826 * mad[..., None] + 0.05)
         ok &= np.all(keep.sum(-1) >= 4, axis=1)
         c = np.einsum("mkc,mkc->mk", n_line, mu)
@@ -123,13 +140,23 @@ def refine_corners_by_edges(gray: np.ndarray, quads: np.ndarray, passes: int = 2
         ok &= np.all(det > 1e-3, axis=1)
         A[det <= 1e-3] = np.eye(2)
         out = np.linalg.solve(A, rhs[..., None])[..., 0]
-        ok &= np.all(np.linalg.norm(out - pts, axis=2) <= 3.0, axis=1) & np.all(np.isfinite(out), axis=(1, 2))
+        ok &= np.all(np.linalg.norm(out - pts, axis=2) <= 3.0, axis=1) & np.all(
+            np.isfinite(out), axis=(1, 2)
+        )
         pts = np.where(ok[:, None, None], out, q0)
     return pts, ok
 
 
-def choose_flip(T1, e1, T2, e2, previous: np.ndarray | None, ratio_min: float = 25.0,
-                max_jump_rad: float = 0.35, ratio_strong: float = 20.0) -> tuple[np.ndarray, float, float, bool]:
+def choose_flip(
+    T1,
+    e1,
+    T2,
+    e2,
+    previous: np.ndarray | None,
+    ratio_min: float = 25.0,
+    max_jump_rad: float = 0.35,
+    ratio_strong: float = 20.0,
+) -> tuple[np.ndarray, float, float, bool]:
     """Pick one of the two IPPE solutions.
 
     Rules, in order: (1) with a ``previous`` pose, the solution within
@@ -144,7 +171,10 @@ def choose_flip(T1, e1, T2, e2, previous: np.ndarray | None, ratio_min: float = 
         T1, e1, T2, e2 = T2, e2, T1, e1
     ratio = float(e2 / max(e1, 1e-9))
     if previous is not None:
-        a1, a2 = rotation_angle(previous[:3, :3], T1[:3, :3]), rotation_angle(previous[:3, :3], T2[:3, :3])
+        a1, a2 = (
+            rotation_angle(previous[:3, :3], T1[:3, :3]),
+            rotation_angle(previous[:3, :3], T2[:3, :3]),
+        )
         if a2 < a1 and a2 <= max_jump_rad and ratio < ratio_strong:
             return T2, e2, ratio, False
         if a1 <= max_jump_rad:
@@ -177,11 +207,20 @@ class MarkerTracker:
 
     REFINEMENTS = ("edges", "subpix")
 
-    def __init__(self, dict_name: str, sizes: dict[int, float], K: np.ndarray, dist=None,
-                 corner_offset_px: float = 0.0, corner_refinement: str = "edges"):
+    def __init__(
+        self,
+        dict_name: str,
+        sizes: dict[int, float],
+        K: np.ndarray,
+        dist=None,
+        corner_offset_px: float = 0.0,
+        corner_refinement: str = "edges",
+    ):
         if corner_refinement not in self.REFINEMENTS:
-            raise ValueError(f"corner_refinement must be one of {', '.join(self.REFINEMENTS)}, "
-                             f"got '{corner_refinement}'")
+            raise ValueError(
+                f"corner_refinement must be one of {', '.join(self.REFINEMENTS)}, "
+                f"got '{corner_refinement}'"
+            )
         self.edges = corner_refinement == "edges"
         params = cv2.aruco.DetectorParameters()
         params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
@@ -196,7 +235,9 @@ class MarkerTracker:
         self.previous: dict[int, np.ndarray] = {}
         self.corner_offset = float(corner_offset_px)
 
-    def detect(self, image: np.ndarray, predicted: dict[int, np.ndarray] | None = None) -> dict[int, Detection]:
+    def detect(
+        self, image: np.ndarray, predicted: dict[int, np.ndarray] | None = None
+    ) -> dict[int, Detection]:
         """Detections of the configured markers in an RGB or grey image.
 
         ``predicted``: ``{id: T_cam_marker}`` expected from the kinematic model at
@@ -223,16 +264,25 @@ class MarkerTracker:
                 for k in range(4):
                     e1 = img_pts[k] - img_pts[(k + 1) % 4]
                     e2 = img_pts[k] - img_pts[(k - 1) % 4]
-                    img_pts[k] = img_pts[k] + self.corner_offset * (e1 / np.linalg.norm(e1) + e2 / np.linalg.norm(e2))
-            n, rvecs, tvecs, errs = cv2.solvePnPGeneric(corners_local(self.sizes[i]), img_pts, self.K, self.dist,
-                                                        flags=cv2.SOLVEPNP_IPPE_SQUARE)
+                    img_pts[k] = img_pts[k] + self.corner_offset * (
+                        e1 / np.linalg.norm(e1) + e2 / np.linalg.norm(e2)
+                    )
+            n, rvecs, tvecs, errs = cv2.solvePnPGeneric(
+                corners_local(self.sizes[i]),
+                img_pts,
+                self.K,
+                self.dist,
+                flags=cv2.SOLVEPNP_IPPE_SQUARE,
+            )
             errs = np.asarray(errs).ravel()
             alt = None
             if n == 1:
                 T, e, ratio, amb = _T(rvecs[0], tvecs[0]), float(errs[0]), np.inf, False
             else:
                 Ta, Tb = _T(rvecs[0], tvecs[0]), _T(rvecs[1], tvecs[1])
-                T, e, ratio, amb = choose_flip(Ta, float(errs[0]), Tb, float(errs[1]), self.previous.get(i))
+                T, e, ratio, amb = choose_flip(
+                    Ta, float(errs[0]), Tb, float(errs[1]), self.previous.get(i)
+                )
                 alt = Tb if T is Ta else Ta
             out[i] = Detection(i, img_pts, T, e, ratio, amb, alt)
         self.previous = {i: d.T_cam_marker for i, d in out.items() if not d.ambiguous}

@@ -5,6 +5,7 @@ Every trajectory is a pure function of time: ``sample(t) -> (q, qd)`` in
 space once, at construction, by inverse kinematics on a fixed time grid, so
 the same scenario always gives the same reference.
 """
+
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
@@ -94,9 +95,13 @@ def circle_points(center, radius, normal, period, times, start=None) -> np.ndarr
 
 
 def circle_basis(normal, ref=None) -> tuple[np.ndarray, np.ndarray]:
-    """Orthonormal in-plane axes ``(u, v)`` of the plane with ``normal`` (``u`` along ``ref``'s projection)."""
+    """Orthonormal in-plane axes ``(u, v)`` of the plane with ``normal`` (``u`` along ``ref``'s
+    projection)."""
     nrm = np.asarray(normal, float) / np.linalg.norm(normal)
-    if ref is None or np.linalg.norm(np.asarray(ref, float) - nrm * (np.asarray(ref, float) @ nrm)) < 1e-9:
+    if (
+        ref is None
+        or np.linalg.norm(np.asarray(ref, float) - nrm * (np.asarray(ref, float) @ nrm)) < 1e-9
+    ):
         ref = np.array([1.0, 0, 0]) if abs(nrm[0]) < 0.9 else np.array([0, 1.0, 0])
     u = np.asarray(ref, float) - nrm * (np.asarray(ref, float) @ nrm)
     u /= np.linalg.norm(u)
@@ -104,12 +109,17 @@ def circle_basis(normal, ref=None) -> tuple[np.ndarray, np.ndarray]:
 
 
 def quintic(s: float) -> tuple[float, float, float]:
-    """Minimum-jerk blend ``10 s^3 - 15 s^4 + 6 s^5`` on [0, 1] and its first two derivatives (clamped)."""
+    """Minimum-jerk blend ``10 s^3 - 15 s^4 + 6 s^5`` on [0, 1] and its first two derivatives
+    (clamped)."""
     if s <= 0.0:
         return 0.0, 0.0, 0.0
     if s >= 1.0:
         return 1.0, 0.0, 0.0
-    return (10 * s**3 - 15 * s**4 + 6 * s**5, 30 * s**2 - 60 * s**3 + 30 * s**4, 60 * s - 180 * s**2 + 120 * s**3)
+    return (
+        10 * s**3 - 15 * s**4 + 6 * s**5,
+        30 * s**2 - 60 * s**3 + 30 * s**4,
+        60 * s - 180 * s**2 + 120 * s**3,
+    )
 
 
 class TaskReference(ABC):
@@ -121,10 +131,15 @@ class TaskReference(ABC):
 
 
 class TaskLine(TaskReference):
-    """Straight line ``p0 -> p1`` [m] with a minimum-jerk profile over ``duration`` [s] (rest to rest)."""
+    """Straight line ``p0 -> p1`` [m] with a minimum-jerk profile over ``duration`` [s] (rest to
+    rest)."""
 
     def __init__(self, p0, p1, duration: float):
-        self.p0, self.d, self.T = np.asarray(p0, float), np.asarray(p1, float) - np.asarray(p0, float), float(duration)
+        self.p0, self.d, self.T = (
+            np.asarray(p0, float),
+            np.asarray(p1, float) - np.asarray(p0, float),
+            float(duration),
+        )
 
     def sample(self, t):
         s, sd, sdd = quintic(t / self.T)
@@ -132,21 +147,29 @@ class TaskLine(TaskReference):
 
 
 class TaskCircle(TaskReference):
-    """One turn of a circle [m] in the plane with ``normal``, starting at ``start`` and back at ``duration`` [s].
+    """One turn of a circle [m] in the plane with ``normal``, starting at ``start`` and back at
+    ``duration`` [s].
 
     The phase follows a minimum-jerk profile, so the motion starts and ends at rest.
     """
 
-    def __init__(self, center, radius: float, normal, duration: float, start=None, turns: float = 1.0):
+    def __init__(
+        self, center, radius: float, normal, duration: float, start=None, turns: float = 1.0
+    ):
         self.c, self.r, self.T = np.asarray(center, float), float(radius), float(duration)
-        self.u, self.v = circle_basis(normal, None if start is None else np.asarray(start, float) - self.c)
+        self.u, self.v = circle_basis(
+            normal, None if start is None else np.asarray(start, float) - self.c
+        )
         self.turns = float(turns)
 
     def sample(self, t):
         s, sd, sdd = quintic(t / self.T)
         a = 2 * np.pi * self.turns
         ph, w, wd = a * s, a * sd / self.T, a * sdd / self.T**2
-        e, de = np.cos(ph) * self.u + np.sin(ph) * self.v, -np.sin(ph) * self.u + np.cos(ph) * self.v
+        e, de = (
+            np.cos(ph) * self.u + np.sin(ph) * self.v,
+            -np.sin(ph) * self.u + np.cos(ph) * self.v,
+        )
         return self.c + self.r * e, self.r * w * de, self.r * (wd * de - w**2 * e)
 
 
@@ -193,12 +216,19 @@ def _make(scenario: dict, model=None) -> Trajectory:
     if kind == "circle":
         if model is None:
             from .model import RobotModel
+
             model = RobotModel(spec)
         dt = 0.01
         times = np.arange(0.0, scenario["duration_s"] + 2 * dt, dt)
         ease = float(tr.get("approach_s", 1.0))
-        pts = circle_points(tr["center"], tr["radius_m"], tr["normal"], tr["period_s"],
-                            np.maximum(times - ease, 0.0), start=model.ee_position(q0))
+        pts = circle_points(
+            tr["center"],
+            tr["radius_m"],
+            tr["normal"],
+            tr["period_s"],
+            np.maximum(times - ease, 0.0),
+            start=model.ee_position(q0),
+        )
         p_home = model.ee_position(q0)
         qs, q = [], q0.copy()
         for t, p in zip(times, pts):

@@ -1,4 +1,5 @@
 """Small rigid-transform helpers (4x4 homogeneous matrices, quaternions xyzw)."""
+
 from __future__ import annotations
 
 import numpy as np

@@ -1,4 +1,5 @@
 """numpy <-> message conversions (no cv_bridge on PyPI: this is ours)."""
+
 from __future__ import annotations
 
 import math
@@ -47,7 +48,9 @@ def rgb_from_image(msg: Image) -> np.ndarray:
     if ch is None:
         raise ValueError(f"unsupported image encoding '{msg.encoding}'")
     if msg.step < msg.width * ch or len(msg.data) < msg.step * msg.height:
-        raise ValueError(f"image data ({len(msg.data)} B) too short for {msg.width}x{msg.height} {msg.encoding}")
+        raise ValueError(
+            f"image data ({len(msg.data)} B) too short for {msg.width}x{msg.height} {msg.encoding}"
+        )
     a = np.frombuffer(bytes(msg.data), np.uint8).reshape(msg.height, msg.step)[:, : msg.width * ch]
     a = a.reshape(msg.height, msg.width, ch)
     if msg.encoding == "bgr8":
@@ -70,7 +73,9 @@ def camera_info(K: np.ndarray, width: int, height: int, t: float, frame_id: str)
     return msg
 
 
-def joint_state(names, t: float, position=None, velocity=None, effort=None, frame_id: str = "") -> JointState:
+def joint_state(
+    names, t: float, position=None, velocity=None, effort=None, frame_id: str = ""
+) -> JointState:
     """sensor_msgs/JointState from arrays (omitted fields stay empty)."""
     msg = JointState(name=list(names))
     msg.header.stamp, msg.header.frame_id = to_time(t), frame_id
@@ -97,14 +102,18 @@ def pose_from_T(T: np.ndarray) -> Pose:
     p, q = pos_quat_from_T(T)
     pose = Pose()
     pose.position.x, pose.position.y, pose.position.z = (float(v) for v in p)
-    pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = (float(v) for v in q)
+    pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = (
+        float(v) for v in q
+    )
     return pose
 
 
 def T_from_pose(pose: Pose) -> np.ndarray:
     """4x4 transform from geometry_msgs/Pose."""
     o = pose.orientation
-    return T_from_pos_quat([pose.position.x, pose.position.y, pose.position.z], [o.x, o.y, o.z, o.w])
+    return T_from_pos_quat(
+        [pose.position.x, pose.position.y, pose.position.z], [o.x, o.y, o.z, o.w]
+    )
 
 
 def pose_stamped(T: np.ndarray, t: float, frame_id: str) -> PoseStamped:
@@ -118,7 +127,9 @@ class CommandError(ValueError):
     """A joint command was rejected; the message says why."""
 
 
-def parse_joint_command(msg: JointState, joint_names, lower, upper, torque_limit) -> tuple[str, np.ndarray]:
+def parse_joint_command(
+    msg: JointState, joint_names, lower, upper, torque_limit
+) -> tuple[str, np.ndarray]:
     """Validate a JointState command; return ``("position"|"effort", values in model order)``.
 
     Rules: exactly one of ``position``/``effort`` filled; ``name`` empty (then
@@ -132,7 +143,11 @@ def parse_joint_command(msg: JointState, joint_names, lower, upper, torque_limit
     n = len(joint_names)
     has_p, has_e = len(msg.position) > 0, len(msg.effort) > 0
     if has_p == has_e:
-        raise CommandError("exactly one of position or effort must be set" if has_p else "command has neither position nor effort")
+        raise CommandError(
+            "exactly one of position or effort must be set"
+            if has_p
+            else "command has neither position nor effort"
+        )
     mode = "position" if has_p else "effort"
     vals = np.array(msg.position if has_p else msg.effort, dtype=float)
     if msg.name:
@@ -153,13 +168,18 @@ def parse_joint_command(msg: JointState, joint_names, lower, upper, torque_limit
         bad = np.nonzero((vals < lower - 1e-9) | (vals > upper + 1e-9))[0]
         if len(bad):
             j = int(bad[0])
-            raise CommandError(f"{joint_names[j]} position {math.degrees(vals[j]):.1f} deg outside "
-                               f"[{math.degrees(lower[j]):.1f}, {math.degrees(upper[j]):.1f}] deg")
+            raise CommandError(
+                f"{joint_names[j]} position {math.degrees(vals[j]):.1f} deg "
+                "outside "
+                f"[{math.degrees(lower[j]):.1f}, {math.degrees(upper[j]):.1f}] deg"
+            )
     else:
         bad = np.nonzero(np.abs(vals) > torque_limit + 1e-9)[0]
         if len(bad):
             j = int(bad[0])
-            raise CommandError(f"{joint_names[j]} effort {vals[j]:.1f} N m beyond limit {torque_limit[j]:.1f} N m")
+            raise CommandError(
+                f"{joint_names[j]} effort {vals[j]:.1f} N m beyond limit {torque_limit[j]:.1f} N m"
+            )
     return mode, vals
 
 
@@ -177,23 +197,45 @@ def constraint_msg(space: str, kind: str, L: np.ndarray, confidence: float) -> F
     L = np.atleast_2d(np.asarray(L, float))
     k, d = (0, L.shape[1]) if L.size == 0 else L.shape
     msg = Float64MultiArray()
-    msg.layout.dim = [MultiArrayDimension(label="header:space,kind,k,d,confidence", size=CONSTRAINT_HEADER,
-                                          stride=CONSTRAINT_HEADER + k * d),
-                      MultiArrayDimension(label="L", size=k, stride=k * d),
-                      MultiArrayDimension(label="d", size=d, stride=d)]
-    msg.data = [float(SPACES.index(space)), float(KINDS.index(kind)), float(k), float(d), float(confidence),
-                *L.ravel().tolist()]
+    msg.layout.dim = [
+        MultiArrayDimension(
+            label="header:space,kind,k,d,confidence",
+            size=CONSTRAINT_HEADER,
+            stride=CONSTRAINT_HEADER + k * d,
+        ),
+        MultiArrayDimension(label="L", size=k, stride=k * d),
+        MultiArrayDimension(label="d", size=d, stride=d),
+    ]
+    msg.data = [
+        float(SPACES.index(space)),
+        float(KINDS.index(kind)),
+        float(k),
+        float(d),
+        float(confidence),
+        *L.ravel().tolist(),
+    ]
     return msg
 
 
 def parse_constraint(msg: Float64MultiArray) -> tuple[str, str, np.ndarray, float]:
-    """``(space, kind, L, confidence)`` of a :func:`constraint_msg`; ValueError naming the problem."""
+    """``(space, kind, L, confidence)`` of a :func:`constraint_msg`; ValueError naming the
+    problem."""
     x = list(msg.data)
     if len(x) < CONSTRAINT_HEADER:
-        raise ValueError(f"constraint message has {len(x)} values, needs at least {CONSTRAINT_HEADER}")
+        raise ValueError(
+            f"constraint message has {len(x)} values, needs at least {CONSTRAINT_HEADER}"
+        )
     sp, kd, k, d = (int(round(v)) for v in x[:4])
-    if sp not in (0, 1) or kd not in (0, 1, 2) or k < 0 or d <= 0 or len(x) != CONSTRAINT_HEADER + k * d:
-        raise ValueError(f"malformed constraint message (space {sp}, kind {kd}, k {k}, d {d}, {len(x)} values)")
+    if (
+        sp not in (0, 1)
+        or kd not in (0, 1, 2)
+        or k < 0
+        or d <= 0
+        or len(x) != CONSTRAINT_HEADER + k * d
+    ):
+        raise ValueError(
+            f"malformed constraint message (space {sp}, kind {kd}, k {k}, d {d}, {len(x)} values)"
+        )
     L = np.array(x[CONSTRAINT_HEADER:], float).reshape(k, d)
     if not np.all(np.isfinite(L)):
         raise ValueError("constraint message holds non-finite values")

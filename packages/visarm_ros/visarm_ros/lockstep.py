@@ -19,6 +19,7 @@ tick every ``resend_s`` of wall time and participants answer repeated
 ticks again. Results depend only on the scenario and seed, not on how fast
 each process runs.
 """
+
 from __future__ import annotations
 
 import time
@@ -32,7 +33,9 @@ from .convert import stamp_ns
 
 def split_due(msgs: list, t: float) -> tuple[list, list]:
     """Stamped messages due at tick ``t`` [s] (stamp <= t, in stamp order) and the rest."""
-    due = sorted((m for m in msgs if _t(m.header.stamp) <= t + 1e-9), key=lambda m: _t(m.header.stamp))
+    due = sorted(
+        (m for m in msgs if _t(m.header.stamp) <= t + 1e-9), key=lambda m: _t(m.header.stamp)
+    )
     return due, [m for m in msgs if _t(m.header.stamp) > t + 1e-9]
 
 
@@ -43,8 +46,14 @@ def _t(stamp) -> float:
 class LockstepParticipant:
     """The participant's side: announce readiness, acknowledge ticks."""
 
-    def __init__(self, node: Node, enabled: bool = True, name: str | None = None, wait_for=(),
-                 wait_timeout_s: float | None = None):
+    def __init__(
+        self,
+        node: Node,
+        enabled: bool = True,
+        name: str | None = None,
+        wait_for=(),
+        wait_timeout_s: float | None = None,
+    ):
         """``wait_for``: subscriptions that must see a publisher before announcing readiness;
         after ``wait_timeout_s`` (if given) readiness is announced anyway, with a warning."""
         self.node, self.enabled, self.wait_for = node, enabled, list(wait_for)
@@ -52,7 +61,9 @@ class LockstepParticipant:
         self.name = name or node.get_name()
         self.pub = node.create_publisher(TimeReference, topics.ACK, topics.RELIABLE)
         self.started = False
-        self._timer = node.create_timer(0.2, self._announce, clock=_wall(node)) if enabled else None
+        self._timer = (
+            node.create_timer(0.2, self._announce, clock=_wall(node)) if enabled else None
+        )
 
     def _announce(self) -> None:
         if self.started:
@@ -91,7 +102,9 @@ class LockstepParticipant:
 class LockstepCoordinator:
     """The simulator's side: who is ready, who is done with which tick."""
 
-    def __init__(self, node: Node, participants: list[str], observers: list[str] = (), on_ack=None):
+    def __init__(
+        self, node: Node, participants: list[str], observers: list[str] = (), on_ack=None
+    ):
         """``observers`` must be ready before the first tick but are not waited for afterwards."""
         self.participants = list(participants)
         self.observers = [o for o in observers if o]
@@ -144,8 +157,15 @@ class UpstreamGate:
     """
 
     def __init__(self, node: Node, upstream: list[str], on_ready, timeout_s: float = 3.0):
-        self.node, self.upstream, self.on_ready, self.timeout_s = node, list(upstream), on_ready, timeout_s
-        self.acked: dict[str, tuple[int, int]] = {u: (-1, 0) for u in self.upstream}  # tick ns, count
+        self.node, self.upstream, self.on_ready, self.timeout_s = (
+            node,
+            list(upstream),
+            on_ready,
+            timeout_s,
+        )
+        self.acked: dict[str, tuple[int, int]] = {
+            u: (-1, 0) for u in self.upstream
+        }  # tick ns, count
         self.stamps: dict[int, object] = {}
         self.received: dict[str, int] = {u: 0 for u in self.upstream}
         self.last_ready = -1
@@ -192,9 +212,14 @@ class UpstreamGate:
         self.on_ready(stamp)
 
     def _watchdog(self) -> None:
-        if self._waiting_since is not None and time.monotonic() - self._waiting_since > self.timeout_s:
+        if (
+            self._waiting_since is not None
+            and time.monotonic() - self._waiting_since > self.timeout_s
+        ):
             missing = {u: self.acked[u][1] - self.received[u] for u in self.upstream}
-            self.node.get_logger().warn(f"lockstep: messages never arrived from {missing}; going on without them")
+            self.node.get_logger().warn(
+                f"lockstep: messages never arrived from {missing}; going on without them"
+            )
             for u in self.upstream:
                 self.received[u] = max(self.received[u], self.acked[u][1])
             self.check(force=True)

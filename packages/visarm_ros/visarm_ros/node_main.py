@@ -5,6 +5,7 @@ Spins the node until Ctrl-C, an external shutdown, or the node's own
 A configuration error (bad scenario, bad parameter) is printed as one line
 naming the problem and exits with status 2 — no traceback wall.
 """
+
 from __future__ import annotations
 
 import sys
@@ -38,8 +39,10 @@ def print_cpu_summary(label: str, samples_ms: list[float], unit: str = "frames")
         import numpy as np
 
         a = np.asarray(samples_ms)
-        print(f"[INFO] {label}: {len(a)} {unit}, CPU per frame p50 {np.median(a):.2f} ms, "
-              f"p95 {np.percentile(a, 95):.2f} ms")
+        print(
+            f"[INFO] {label}: {len(a)} {unit}, CPU per frame p50 {np.median(a):.2f} ms, "
+            f"p95 {np.percentile(a, 95):.2f} ms"
+        )
 
 
 TEARDOWN_S = 4.0  # [s] the DDS teardown gets this long before the kernel ends the process
@@ -48,10 +51,11 @@ TEARDOWN_S = 4.0  # [s] the DDS teardown gets this long before the kernel ends t
 def _teardown_watchdog() -> None:
     """Guarantee the process ends once its work is done, even if the middleware's teardown blocks.
 
-    A Python timer cannot do it: the observed hang (rare, in the Fast DDS participant's destruction)
-    holds the GIL. Both guards here need no GIL: faulthandler's C thread prints every thread's stack
-    (the diagnosis lands in the node's log), then SIGALRM's default action ends the process; the
-    supervisor reports that exit (-SIGALRM) as a teardown hang of a node whose work was complete.
+    A Python timer cannot do it: the observed hang (rare, in the Fast DDS participant's
+    destruction) holds the GIL. Both guards here need no GIL: faulthandler's C thread prints
+    every thread's stack (the diagnosis lands in the node's log), then SIGALRM's default action
+    ends the process; the supervisor reports that exit (-SIGALRM) as a teardown hang of a node
+    whose work was complete.
     """
     import faulthandler
     import signal
@@ -77,10 +81,14 @@ def run(make_node: Callable[[], Node], argv: list[str] | None = None) -> int:
     import faulthandler
     import signal
 
-    faulthandler.register(signal.SIGUSR1, all_threads=True)  # the supervisor asks for stacks before SIGKILL
+    faulthandler.register(
+        signal.SIGUSR1, all_threads=True
+    )  # the supervisor asks for stacks before SIGKILL
     node = None
     code = 0
-    rclpy.init(args=argv if argv is not None else sys.argv)  # Jazzy's init is not a context manager
+    rclpy.init(
+        args=argv if argv is not None else sys.argv
+    )  # Jazzy's init is not a context manager
     try:
         try:
             node = make_node()
@@ -100,7 +108,8 @@ def run(make_node: Callable[[], Node], argv: list[str] | None = None) -> int:
         if node is not None:
             close = getattr(node, "close", None)
             if close:
-                close()  # the node's own results (a bag's summary, CPU statistics) are written here
+                # The node's own results (a bag's summary, CPU statistics) are written here.
+                close()
             _drain(node)
             sys.stdout.flush()
             _teardown_watchdog()  # from here on only the middleware's teardown is left

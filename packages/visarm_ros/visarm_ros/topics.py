@@ -4,25 +4,42 @@ The README topic table is generated from :data:`TOPICS` (``visarm topics``).
 Sensor streams (images, camera info) use the sensor-data QoS (best effort)
 on both ends; state, commands and ground truth are reliable.
 """
+
 from __future__ import annotations
 
 import importlib
 import re
 from dataclasses import dataclass
 
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
-                       qos_profile_sensor_data)
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
 
-#: reliable, volatile, deep queue (10 s of ticks, so a busy recorder loses nothing): state, commands, ground truth
-RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
+# : reliable, volatile, deep queue (10 s of ticks, so a busy recorder loses nothing): state,
+# commands, ground truth
+RELIABLE = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
 #: sensor data: best effort, shallow queue (images, camera info)
 SENSOR = qos_profile_sensor_data
 #: lockstep tick: reliable and transient-local so a late joiner sees the current tick
-LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATCHED = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
 #: /clock as rclpy's TimeSource subscribes to it
-CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+CLOCK = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT
+)
 
 QOS = {"reliable": RELIABLE, "sensor": SENSOR, "latched": LATCHED, "clock": CLOCK}
 
@@ -96,64 +113,216 @@ class TopicSpec:
 
 
 TOPICS: tuple[TopicSpec, ...] = (
-    TopicSpec(CLOCK_TOPIC, "rosgraph_msgs/msg/Clock", "clock", "sim_hardware", "every node (use_sim_time)",
-              "simulation time, one message per control tick"),
-    TopicSpec(TICK, "rosgraph_msgs/msg/Clock", "latched", "sim_hardware", "lockstep participants",
-              "the tick the simulator waits on (lockstep)"),
-    TopicSpec(ACK, "sensor_msgs/msg/TimeReference", "reliable", "lockstep participants", "sim_hardware",
-              "'done with tick': header.stamp = tick, time_ref = stamp of last output, source = node"),
-    TopicSpec(GT_JOINTS, "sensor_msgs/msg/JointState", "reliable", "sim_hardware", "camera_sim, recorder, metrics",
-              "TRUE joint position/velocity/effort - never for the pipeline"),
-    TopicSpec(GT_BASE, "geometry_msgs/msg/PoseStamped", "reliable", "sim_hardware", "camera_sim, recorder, metrics",
-              "TRUE robot base pose in the world (base motion)"),
-    TopicSpec(GT_EVENTS, "std_msgs/msg/String", "reliable", "sim_hardware", "recorder, metrics",
-              "TRUE events, JSON {t, kind, ...}: push_start, brake_engaged, brake_blocking, surface_contact"),
-    TopicSpec("/cameras/<cam>/image_raw", "sensor_msgs/msg/Image", "sensor", "camera_sim", "recorder (later: marker_tracker)",
-              "rgb8 image, stamped in sim time, frame_id <cam>_optical"),
-    TopicSpec("/cameras/<cam>/camera_info", "sensor_msgs/msg/CameraInfo", "sensor", "camera_sim", "recorder (later: marker_tracker)",
-              "K, P, plumb_bob with zero distortion"),
-    TopicSpec("/cameras/<cam>/marker_poses", "geometry_msgs/msg/PoseArray", "reliable", "marker_tracker",
-              "state_estimator, recorder", "one pose per configured marker (scenario order); zero quaternion = not seen"),
-    TopicSpec("/cameras/<cam>/marker_corners", "geometry_msgs/msg/PolygonStamped", "reliable", "marker_tracker",
-              "state_estimator, recorder", "4 corners [px] per configured marker; z = id, or -1 if not seen"),
-    TopicSpec("/cameras/<cam>/marker_camera_info", "sensor_msgs/msg/CameraInfo", "reliable", "marker_tracker",
-              "state_estimator", "the CameraInfo each detection used (same stamp)"),
-    TopicSpec("/cameras/<cam>/image_annotated", "sensor_msgs/msg/Image", "sensor", "marker_tracker", "operators",
-              "detections, marker axes, estimated skeleton"),
-    TopicSpec(ESTIMATE, "sensor_msgs/msg/JointState", "reliable", "state_estimator", "controller, recorder",
-              "estimated q [rad], qd [rad/s], effort = 1 observable / 0 not (held), stamped with the image time; "
-              "only fresh estimates"),
-    TopicSpec(ESTIMATE_STD, "sensor_msgs/msg/JointState", "reliable", "state_estimator", "recorder",
-              "position = 1-sigma [rad], velocity = 1-sigma [rad/s], effort = 1 observable / 0 not"),
-    TopicSpec(EXTRINSICS, "geometry_msgs/msg/PoseArray", "latched", "state_estimator", "marker_tracker, recorder",
-              "camera <- base transform per camera (scenario camera order), from the home view"),
-    TopicSpec(BASE_ESTIMATE, "geometry_msgs/msg/PoseWithCovarianceStamped", "reliable", "state_estimator", "recorder",
-              "estimated base displacement from its calibrated pose [m] (only when the base is estimated); "
-              "covariance: 1-sigma^2, -1 on the diagonal where not estimated"),
-    TopicSpec(CONTACT_STATE, "std_msgs/msg/Bool", "reliable", "contact_detector", "recorder", "in contact"),
-    TopicSpec(CONTACT_RESIDUAL, "sensor_msgs/msg/JointState", "reliable", "contact_detector", "recorder",
-              "position = kinematic residual [rad/s], velocity = sheer difference q~ - q_des [rad]"),
-    TopicSpec(CONTACT_EVENTS, "std_msgs/msg/String", "reliable", "contact_detector", "recorder",
-              "JSON {t, joints (1-based), first, stop, extends} once per contact (+ once per joint joining it)"),
-    TopicSpec(EXPLORER_COMMAND, "sensor_msgs/msg/JointState", "reliable", "constraint_explorer", "controller, recorder",
-              "per tick: position = exploratory command [rad] while exploring, empty when idle; "
-              "frame_id = explore|idle:<constraints published>"),
-    TopicSpec(EXPLORER_CONSTRAINT, "std_msgs/msg/Float64MultiArray", "latched", "constraint_explorer",
-              "controller, recorder", "[space 0 joint/1 cartesian, kind 0 none/1 bilateral/2 unilateral, k, d, "
-              "confidence, L (k x d row-major)]; one per exploration space"),
-    TopicSpec(JOINT_COMMANDS, "sensor_msgs/msg/JointState", "reliable", "controller", "sim_hardware, recorder",
-              "position [rad] or effort [N m] command, header.stamp = tick it answers"),
-    TopicSpec(REFERENCE, "sensor_msgs/msg/JointState", "reliable", "controller", "recorder",
-              "desired q [rad], qd [rad/s] at the stamp"),
-    TopicSpec(DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", "reliable", "sim_hardware, camera_sim", "recorder, operators",
-              "status: rejected commands, real-time factor, renderer, frames"),
+    TopicSpec(
+        CLOCK_TOPIC,
+        "rosgraph_msgs/msg/Clock",
+        "clock",
+        "sim_hardware",
+        "every node (use_sim_time)",
+        "simulation time, one message per control tick",
+    ),
+    TopicSpec(
+        TICK,
+        "rosgraph_msgs/msg/Clock",
+        "latched",
+        "sim_hardware",
+        "lockstep participants",
+        "the tick the simulator waits on (lockstep)",
+    ),
+    TopicSpec(
+        ACK,
+        "sensor_msgs/msg/TimeReference",
+        "reliable",
+        "lockstep participants",
+        "sim_hardware",
+        "'done with tick': header.stamp = tick, time_ref = stamp of last output, source = node",
+    ),
+    TopicSpec(
+        GT_JOINTS,
+        "sensor_msgs/msg/JointState",
+        "reliable",
+        "sim_hardware",
+        "camera_sim, recorder, metrics",
+        "TRUE joint position/velocity/effort - never for the pipeline",
+    ),
+    TopicSpec(
+        GT_BASE,
+        "geometry_msgs/msg/PoseStamped",
+        "reliable",
+        "sim_hardware",
+        "camera_sim, recorder, metrics",
+        "TRUE robot base pose in the world (base motion)",
+    ),
+    TopicSpec(
+        GT_EVENTS,
+        "std_msgs/msg/String",
+        "reliable",
+        "sim_hardware",
+        "recorder, metrics",
+        "TRUE events, JSON {t, kind, ...}: push_start, brake_engaged, brake_blocking, "
+        "surface_contact",
+    ),
+    TopicSpec(
+        "/cameras/<cam>/image_raw",
+        "sensor_msgs/msg/Image",
+        "sensor",
+        "camera_sim",
+        "recorder (later: marker_tracker)",
+        "rgb8 image, stamped in sim time, frame_id <cam>_optical",
+    ),
+    TopicSpec(
+        "/cameras/<cam>/camera_info",
+        "sensor_msgs/msg/CameraInfo",
+        "sensor",
+        "camera_sim",
+        "recorder (later: marker_tracker)",
+        "K, P, plumb_bob with zero distortion",
+    ),
+    TopicSpec(
+        "/cameras/<cam>/marker_poses",
+        "geometry_msgs/msg/PoseArray",
+        "reliable",
+        "marker_tracker",
+        "state_estimator, recorder",
+        "one pose per configured marker (scenario order); zero quaternion = not seen",
+    ),
+    TopicSpec(
+        "/cameras/<cam>/marker_corners",
+        "geometry_msgs/msg/PolygonStamped",
+        "reliable",
+        "marker_tracker",
+        "state_estimator, recorder",
+        "4 corners [px] per configured marker; z = id, or -1 if not seen",
+    ),
+    TopicSpec(
+        "/cameras/<cam>/marker_camera_info",
+        "sensor_msgs/msg/CameraInfo",
+        "reliable",
+        "marker_tracker",
+        "state_estimator",
+        "the CameraInfo each detection used (same stamp)",
+    ),
+    TopicSpec(
+        "/cameras/<cam>/image_annotated",
+        "sensor_msgs/msg/Image",
+        "sensor",
+        "marker_tracker",
+        "operators",
+        "detections, marker axes, estimated skeleton",
+    ),
+    TopicSpec(
+        ESTIMATE,
+        "sensor_msgs/msg/JointState",
+        "reliable",
+        "state_estimator",
+        "controller, recorder",
+        "estimated q [rad], qd [rad/s], effort = 1 observable / 0 not (held), stamped with "
+        "the image time; "
+        "only fresh estimates",
+    ),
+    TopicSpec(
+        ESTIMATE_STD,
+        "sensor_msgs/msg/JointState",
+        "reliable",
+        "state_estimator",
+        "recorder",
+        "position = 1-sigma [rad], velocity = 1-sigma [rad/s], effort = 1 observable / 0 not",
+    ),
+    TopicSpec(
+        EXTRINSICS,
+        "geometry_msgs/msg/PoseArray",
+        "latched",
+        "state_estimator",
+        "marker_tracker, recorder",
+        "camera <- base transform per camera (scenario camera order), from the home view",
+    ),
+    TopicSpec(
+        BASE_ESTIMATE,
+        "geometry_msgs/msg/PoseWithCovarianceStamped",
+        "reliable",
+        "state_estimator",
+        "recorder",
+        "estimated base displacement from its calibrated pose [m] (only when the base is "
+        "estimated); "
+        "covariance: 1-sigma^2, -1 on the diagonal where not estimated",
+    ),
+    TopicSpec(
+        CONTACT_STATE,
+        "std_msgs/msg/Bool",
+        "reliable",
+        "contact_detector",
+        "recorder",
+        "in contact",
+    ),
+    TopicSpec(
+        CONTACT_RESIDUAL,
+        "sensor_msgs/msg/JointState",
+        "reliable",
+        "contact_detector",
+        "recorder",
+        "position = kinematic residual [rad/s], velocity = sheer difference q~ - q_des [rad]",
+    ),
+    TopicSpec(
+        CONTACT_EVENTS,
+        "std_msgs/msg/String",
+        "reliable",
+        "contact_detector",
+        "recorder",
+        "JSON {t, joints (1-based), first, stop, extends} once per contact (+ once per "
+        "joint joining it)",
+    ),
+    TopicSpec(
+        EXPLORER_COMMAND,
+        "sensor_msgs/msg/JointState",
+        "reliable",
+        "constraint_explorer",
+        "controller, recorder",
+        "per tick: position = exploratory command [rad] while exploring, empty when idle; "
+        "frame_id = explore|idle:<constraints published>",
+    ),
+    TopicSpec(
+        EXPLORER_CONSTRAINT,
+        "std_msgs/msg/Float64MultiArray",
+        "latched",
+        "constraint_explorer",
+        "controller, recorder",
+        "[space 0 joint/1 cartesian, kind 0 none/1 bilateral/2 "
+        "unilateral, k, d, "
+        "confidence, L (k x d row-major)]; one per exploration space",
+    ),
+    TopicSpec(
+        JOINT_COMMANDS,
+        "sensor_msgs/msg/JointState",
+        "reliable",
+        "controller",
+        "sim_hardware, recorder",
+        "position [rad] or effort [N m] command, header.stamp = tick it answers",
+    ),
+    TopicSpec(
+        REFERENCE,
+        "sensor_msgs/msg/JointState",
+        "reliable",
+        "controller",
+        "recorder",
+        "desired q [rad], qd [rad/s] at the stamp",
+    ),
+    TopicSpec(
+        DIAGNOSTICS,
+        "diagnostic_msgs/msg/DiagnosticArray",
+        "reliable",
+        "sim_hardware, camera_sim",
+        "recorder, operators",
+        "status: rejected commands, real-time factor, renderer, frames",
+    ),
 )
 
 
 def spec_of(topic: str) -> TopicSpec | None:
     """The table row of a concrete topic name (``<cam>`` rows match any camera), or None."""
     for t in TOPICS:
-        if t.name == topic or ("<cam>" in t.name and re.fullmatch(t.name.replace("<cam>", "[^/]+"), topic)):
+        if t.name == topic or (
+            "<cam>" in t.name and re.fullmatch(t.name.replace("<cam>", "[^/]+"), topic)
+        ):
             return t
     return None
 
@@ -171,7 +340,12 @@ def qos(name: str) -> QoSProfile:
 
 def markdown_table() -> str:
     """The README topic table."""
-    rows = ["| topic | type | QoS | publisher | subscribers | content |", "|---|---|---|---|---|---|"]
+    rows = [
+        "| topic | type | QoS | publisher | subscribers | content |",
+        "|---|---|---|---|---|---|",
+    ]
     for t in TOPICS:
-        rows.append(f"| `{t.name}` | `{t.type}` | {t.qos} | {t.publisher} | {t.subscribers} | {t.about} |")
+        rows.append(
+            f"| `{t.name}` | `{t.type}` | {t.qos} | {t.publisher} | {t.subscribers} | {t.about} |"
+        )
     return "\n".join(rows)
