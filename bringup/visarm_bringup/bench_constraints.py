@@ -373,6 +373,7 @@ def task_adaptation_from_bag(bag: Path, s: dict, from_s: float | None = None) ->
     from visarm_core.metrics import flat_side_metrics
     from visarm_core.trajectory import make_trajectory
     from visarm_ros import topics
+    from visarm_ros.codecs import decode_explorer_command
     from visarm_ros.convert import parse_constraint
 
     model = RobotModel(get_robot(s["robot"]))
@@ -395,8 +396,9 @@ def task_adaptation_from_bag(bag: Path, s: dict, from_s: float | None = None) ->
             gt.setdefault(t, np.array(m.msg.position))
         elif m.topic == topics.JOINT_COMMANDS and len(m.msg.position):
             cmd[t] = np.array(m.msg.position)
-        elif m.topic == topics.EXPLORER_COMMAND and m.msg.header.frame_id.startswith("explore"):
-            explore_t.append(t)
+        elif m.topic == topics.EXPLORER_COMMAND:
+            if decode_explorer_command(m.msg, model.spec.joint_names).q is not None:
+                explore_t.append(t)
     out = {"explored": bool(explore_t), "constraint": None}
     if constraint is not None:
         space, kind, L, conf = constraint

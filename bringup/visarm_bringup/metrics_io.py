@@ -20,10 +20,8 @@ from visarm_core.model import RobotModel
 from visarm_core.robots import get_robot
 from visarm_core.trajectory import make_trajectory
 from visarm_ros import topics
-
-
-def _t(stamp) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
+from visarm_ros.codecs import joint_vector
+from visarm_ros.convert import from_time
 
 
 def metrics_from_bag(bag: Path, scenario: dict) -> dict:
@@ -44,29 +42,29 @@ def metrics_from_bag(bag: Path, scenario: dict) -> dict:
     t_base, p_base, t_best, v_best = [], [], [], []
     for m in read_bag(bag):
         if m.topic == topics.GT_JOINTS:
-            if t_gt and _t(m.msg.header.stamp) <= t_gt[-1]:
+            if t_gt and from_time(m.msg.header.stamp) <= t_gt[-1]:
                 continue  # re-sent state (lockstep resend): same stamp, same content
-            order = [list(m.msg.name).index(n) for n in spec.joint_names]
-            t_gt.append(_t(m.msg.header.stamp))
-            q_gt.append(np.asarray(m.msg.position)[order])
+            t_gt.append(from_time(m.msg.header.stamp))
+            q_gt.append(joint_vector(m.msg, spec.joint_names))
             tau_gt.append(
-                np.asarray(m.msg.effort)[order] if len(m.msg.effort) else np.zeros(len(order))
+                joint_vector(m.msg, spec.joint_names, "effort")
+                if len(m.msg.effort)
+                else np.zeros(spec.n)
             )
             gt_by_key[(m.msg.header.stamp.sec, m.msg.header.stamp.nanosec)] = q_gt[-1]
         elif m.topic in info_topics:
-            stamps[info_topics[m.topic]].append(_t(m.msg.header.stamp))
+            stamps[info_topics[m.topic]].append(from_time(m.msg.header.stamp))
             key = (m.msg.header.stamp.sec, m.msg.header.stamp.nanosec)
             frame_log.setdefault(key, m.log_time_ns)
         elif m.topic == topics.ESTIMATE:
             key = (m.msg.header.stamp.sec, m.msg.header.stamp.nanosec)
             if key not in est:
-                order = [list(m.msg.name).index(n) for n in spec.joint_names]
-                est[key] = (np.asarray(m.msg.position)[order], m.log_time_ns)
+                est[key] = (joint_vector(m.msg, spec.joint_names), m.log_time_ns)
         elif m.topic == topics.GT_BASE:
-            t_base.append(_t(m.msg.header.stamp))
+            t_base.append(from_time(m.msg.header.stamp))
             p_base.append([m.msg.pose.position.x, m.msg.pose.position.y, m.msg.pose.position.z])
         elif m.topic == topics.BASE_ESTIMATE:
-            t_best.append(_t(m.msg.header.stamp))
+            t_best.append(from_time(m.msg.header.stamp))
             p = m.msg.pose.pose.position
             v_best.append([p.x, p.y, p.z])
         elif m.topic == topics.JOINT_COMMANDS:

@@ -29,7 +29,8 @@ from visarm_core.robots import get_robot
 from visarm_core.scenario import load_scenario, validate_scenario
 from visarm_core.tracking import TRACKER_DEFAULTS, MarkerTracker
 from visarm_ros import topics
-from visarm_ros.convert import observable_of
+from visarm_ros.codecs import is_probing, joint_order, joint_vector, observable_of
+from visarm_ros.convert import from_time
 
 from .metrics_io import estimation_metrics
 from .params import ParamsError, load_params, parse_params
@@ -214,17 +215,10 @@ def replay(
             if ck in waiting:
                 todo.append((ck[0], ck[1], waiting.pop(ck), m.msg))
         elif m.topic == topics.GT_JOINTS:
-            order = [list(m.msg.name).index(j) for j in pipe.spec.joint_names]
-            gt.setdefault(_key(m.msg.header.stamp), np.asarray(m.msg.position)[order])
+            gt.setdefault(_key(m.msg.header.stamp), joint_vector(m.msg, pipe.spec.joint_names))
         elif m.topic == topics.REFERENCE:
-            order = [list(m.msg.name).index(j) for j in pipe.spec.joint_names]
-            refs.append(
-                (
-                    _t(_key(m.msg.header.stamp)),
-                    np.asarray(m.msg.position)[order],
-                    m.msg.header.frame_id == "exploring",
-                )
-            )
+            q = joint_vector(m.msg, pipe.spec.joint_names)
+            refs.append((from_time(m.msg.header.stamp), q, is_probing(m.msg)))
         elif m.topic == topics.GT_EVENTS:
             true_events.append(json.loads(m.msg.data))
         elif m.topic == topics.CONTACT_EVENTS:
@@ -328,8 +322,8 @@ def contacts_from_bag(bag: Path, overrides: dict | None = None) -> tuple[dict, d
         if m.topic == topics.GT_EVENTS:
             true_events.append(json.loads(m.msg.data))
             continue
-        order = [list(m.msg.name).index(n) for n in names]
-        q = np.asarray(m.msg.position)[order]
+        order = joint_order(m.msg.name, names)
+        q = joint_vector(m.msg, names)
         if m.topic == topics.ESTIMATE:
             k = _key(m.msg.header.stamp)
             est.setdefault(k, q)
@@ -337,7 +331,7 @@ def contacts_from_bag(bag: Path, overrides: dict | None = None) -> tuple[dict, d
             if flags is not None:
                 seen.setdefault(k, flags)
         else:
-            refs.append((_t(_key(m.msg.header.stamp)), q, m.msg.header.frame_id == "exploring"))
+            refs.append((from_time(m.msg.header.stamp), q, is_probing(m.msg)))
     series = run_contacts(monitor, est, refs, seen)
     return contact_metrics(true_events, series["detections"]), series
 

@@ -8,6 +8,8 @@ import pytest
 
 from visarm_core.bag import read_bag
 from visarm_ros import topics
+from visarm_ros.codecs import decode_explorer_command
+from visarm_ros.convert import from_time
 
 from .graph import ROOT, visarm
 
@@ -43,20 +45,22 @@ def run(tmp_path_factory):
     return r, msgs
 
 
-def _t(msg):
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+def _command(msg):
+    return decode_explorer_command(msg, list(msg.name))
+
+
+def _t(msg) -> float:
+    return from_time(msg.header.stamp)
 
 
 def test_brake_contact_triggers_exploration_and_takeover(run):
     r, msgs = run
     first_contact = json.loads(msgs[topics.CONTACT_EVENTS][0].data)["t"]
-    exploring = [
-        _t(m) for m in msgs[topics.EXPLORER_COMMAND] if m.header.frame_id.startswith("explore")
-    ]
+    exploring = [_t(m) for m in msgs[topics.EXPLORER_COMMAND] if _command(m).q is not None]
     assert exploring and first_contact <= exploring[0] <= first_contact + 0.05  # the next tick
     # while exploring, the controller sends the explorer's command (within the step limits)
     cmd = {round(_t(m), 3): np.array(m.position) for m in msgs[topics.JOINT_COMMANDS]}
-    mid = [m for m in msgs[topics.EXPLORER_COMMAND] if m.header.frame_id.startswith("explore")][
+    mid = [m for m in msgs[topics.EXPLORER_COMMAND] if _command(m).q is not None][
         len(exploring) // 2
     ]
     assert np.allclose(cmd[round(_t(mid), 3)], np.array(mid.position), atol=1e-6)
@@ -79,7 +83,9 @@ def test_published_constraint_is_the_brakes_joint(run):
 def test_task_resumes_without_pushing_into_the_brake(run):
     _, msgs = run
     idle_again = [
-        _t(m) for m in msgs[topics.EXPLORER_COMMAND] if m.header.frame_id.startswith("idle:1")
+        _t(m)
+        for m in msgs[topics.EXPLORER_COMMAND]
+        if _command(m).q is None and _command(m).constraints_published == 1
     ]
     assert idle_again, "the explorer never handed back"
     after = [m for m in msgs[topics.JOINT_COMMANDS] if _t(m) > idle_again[0] + 0.5]

@@ -16,6 +16,7 @@ from visarm_core.model import RobotModel
 from visarm_core.robots import get_robot
 from visarm_core.scenario import load_scenario
 from visarm_ros import topics
+from visarm_ros.convert import from_time
 
 from .graph import ROOT, visarm
 
@@ -24,7 +25,7 @@ SCENARIO = ROOT / "config" / "scenarios" / "wipe_table.yaml"
 
 
 def _t(msg) -> float:
-    return round(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, 3)
+    return round(from_time(msg.header.stamp), 3)
 
 
 @pytest.fixture(scope="module")

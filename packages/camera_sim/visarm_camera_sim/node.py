@@ -26,6 +26,7 @@ from visarm_core.camera import PinholeCamera
 from visarm_core.scenario import load_scenario
 from visarm_core.sim_world import World
 from visarm_ros import topics
+from visarm_ros.codecs import joint_vector
 from visarm_ros.convert import T_from_pose, camera_info, from_time, image_from_rgb, stamp_ns
 from visarm_ros.lockstep import LockstepParticipant
 from visarm_ros.node_main import ConfigError, run
@@ -119,8 +120,7 @@ class CameraSimNode(Node):
             if (i := frame_due(t, c["cfg"]["rate_hz"], c["last"])) is not None
         ]
         if due:
-            order = [js.name.index(n) for n in self.names]
-            self.world.set_joint_positions(np.array(js.position)[order])
+            self.world.set_joint_positions(joint_vector(js, self.names))
             self.world.set_base_pose(T_from_pose(entry["base"].pose))
         for c, idx in due:
             c["last"] = idx

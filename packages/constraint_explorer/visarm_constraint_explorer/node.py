@@ -37,7 +37,8 @@ from visarm_core.model import RobotModel
 from visarm_core.robots import get_robot
 from visarm_core.scenario import load_scenario
 from visarm_ros import topics
-from visarm_ros.convert import constraint_msg, from_time, joint_state, stamp_ns
+from visarm_ros.codecs import explorer_command, joint_vector
+from visarm_ros.convert import constraint_msg, from_time, stamp_ns
 from visarm_ros.lockstep import LockstepParticipant, UpstreamGate, split_due
 from visarm_ros.node_main import ConfigError, run
 
@@ -140,14 +141,8 @@ class ConstraintExplorerNode(Node):
             self.lockstep.done(msg.clock, msg.clock)
 
     def _command(self, t: float) -> JointState:
-        if self.explorer is None:
-            return joint_state(self.names, t, frame_id=f"idle:{self.n_published}")
-        return joint_state(
-            self.names,
-            t,
-            position=self.explorer.command(t),
-            frame_id=f"explore:{self.n_published}",
-        )
+        q = None if self.explorer is None else self.explorer.command(t)
+        return explorer_command(self.names, t, q, self.n_published)
 
     # ------------------------------------------------------------ per tick
     def on_tick_done(self, stamp) -> None:
@@ -175,11 +170,9 @@ class ConstraintExplorerNode(Node):
 
     def _observe(self, msg: JointState) -> None:
         try:
-            q = np.array(msg.position)[[list(msg.name).index(n) for n in self.names]]
-        except (ValueError, IndexError):
-            self.get_logger().warn("malformed estimate ignored", throttle_duration_sec=2.0)
-            return
-        if not np.all(np.isfinite(q)):
+            q = joint_vector(msg, self.names)
+        except ValueError as e:
+            self.get_logger().warn(f"malformed estimate ignored: {e}", throttle_duration_sec=2.0)
             return
         self.q_last = q
         if self.explorer is not None:

@@ -36,7 +36,8 @@ from visarm_core.contact import CONTACT_DEFAULTS, ContactMonitor
 from visarm_core.robots import get_robot
 from visarm_core.scenario import load_scenario
 from visarm_ros import topics
-from visarm_ros.convert import from_time, joint_state, observable_of
+from visarm_ros.codecs import decode_estimate, is_probing, joint_vector
+from visarm_ros.convert import from_time, joint_state
 from visarm_ros.lockstep import LockstepParticipant, UpstreamGate, split_due
 from visarm_ros.node_main import ConfigError, run
 
@@ -87,20 +88,15 @@ class ContactDetectorNode(Node):
             f"combine {p['combine']}"
         )
 
-    def _order(self, msg: JointState) -> list[int]:
-        return [list(msg.name).index(n) for n in self.names]
-
     def on_reference(self, msg: JointState) -> None:
         if self.gate:
             self.gate.processed("controller")
         try:
-            self.monitor.add_reference(
-                from_time(msg.header.stamp),
-                np.array(msg.position)[self._order(msg)],
-                probing=msg.header.frame_id == "exploring",
-            )
-        except (ValueError, IndexError):
-            self.get_logger().warn("malformed reference ignored", throttle_duration_sec=2.0)
+            q = joint_vector(msg, self.names)
+        except ValueError as e:
+            self.get_logger().warn(f"malformed reference ignored: {e}", throttle_duration_sec=2.0)
+            return
+        self.monitor.add_reference(from_time(msg.header.stamp), q, probing=is_probing(msg))
 
     def on_estimate(self, msg: JointState) -> None:
         if self.gate is None:
@@ -121,14 +117,12 @@ class ContactDetectorNode(Node):
 
     def process(self, msg: JointState) -> None:
         try:
-            order = self._order(msg)
-            q = np.array(msg.position)[order]
-            seen = observable_of(msg, order)
-        except (ValueError, IndexError):
-            self.get_logger().warn("malformed estimate ignored", throttle_duration_sec=2.0)
+            e = decode_estimate(msg, self.names)
+        except ValueError as err:
+            self.get_logger().warn(f"malformed estimate ignored: {err}", throttle_duration_sec=2.0)
             return
-        t = from_time(msg.header.stamp)
-        out = self.monitor.update(t, q, seen)
+        t = e.t
+        out = self.monitor.update(t, e.q, e.observable)
         if out is None:
             return
         res = joint_state(self.names, t, out.r, out.sheer, frame_id="contact_residual")

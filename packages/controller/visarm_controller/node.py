@@ -54,7 +54,8 @@ from visarm_core.scenario import load_scenario
 from visarm_core.torque_control import TORQUE_MODES, TorqueController
 from visarm_core.trajectory import make_trajectory
 from visarm_ros import topics
-from visarm_ros.convert import from_time, joint_state, observable_of, parse_constraint, stamp_ns
+from visarm_ros.codecs import decode_estimate, decode_explorer_command, reference
+from visarm_ros.convert import from_time, joint_state, parse_constraint, stamp_ns
 from visarm_ros.lockstep import LockstepParticipant, UpstreamGate
 from visarm_ros.node_main import ConfigError, run
 
@@ -143,14 +144,13 @@ class ControllerNode(Node):
 
     def on_estimate(self, msg: JointState) -> None:
         try:
-            order = [list(msg.name).index(n) for n in self.names]
-            q, qd = np.array(msg.position)[order], np.array(msg.velocity)[order]
-            seen = observable_of(msg, order)
-        except (ValueError, IndexError):
-            self.get_logger().warn("malformed estimate ignored", throttle_duration_sec=2.0)
-            q = None
-        if q is not None:
-            (self.torque or self.kin).set_estimate(from_time(msg.header.stamp), q, qd, seen)
+            e = decode_estimate(msg, self.names)
+            if e.qd is None:
+                raise ValueError("no velocities")
+        except ValueError as err:
+            self.get_logger().warn(f"malformed estimate ignored: {err}", throttle_duration_sec=2.0)
+        else:
+            (self.torque or self.kin).set_estimate(e.t, e.q, e.qd, e.observable)
         if self.gate:
             self.gate.processed(self.gate.upstream[0])
 
@@ -180,17 +180,16 @@ class ControllerNode(Node):
         msg = self.explorer_cmds.get(ns)
         if msg is None:
             return False, None
-        frame, _, n = msg.header.frame_id.partition(":")
-        if int(n or 0) > len(self.constraints):
-            return False, None  # a constraint it published is not in yet
-        if frame != "explore" or len(msg.position) != self.spec.n:
-            return True, None
         try:
-            q = np.array(msg.position)[[list(msg.name).index(x) for x in self.names]]
-        except (ValueError, IndexError):
-            self.get_logger().warn("malformed explorer command ignored", throttle_duration_sec=2.0)
+            c = decode_explorer_command(msg, self.names)
+        except ValueError as e:
+            self.get_logger().warn(
+                f"malformed explorer command ignored: {e}", throttle_duration_sec=2.0
+            )
             return True, None
-        return (True, q) if np.all(np.isfinite(q)) else (True, None)
+        if c.constraints_published > len(self.constraints):
+            return False, None  # a constraint it published is not in yet
+        return True, c.q
 
     def _project(self, q_cmd: np.ndarray) -> np.ndarray:
         """The command step respecting the constraints in force."""
@@ -266,15 +265,7 @@ class ControllerNode(Node):
             # what the controller gave up for the constraints (and the gentle resume) is not
             # desired motion: a known surface must not look like a new contact
             q_des = q_des + adjust
-        self.pub_ref.publish(
-            joint_state(
-                self.names,
-                t,
-                q_des,
-                qd_des,
-                frame_id="exploring" if q_explore is not None else "reference",
-            )
-        )
+        self.pub_ref.publish(reference(self.names, t, q_des, qd_des, q_explore is not None))
         self.n_refs += 1
         cmd.header.stamp = stamp
         self.pub_cmd.publish(cmd)

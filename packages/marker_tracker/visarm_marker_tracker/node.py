@@ -37,6 +37,7 @@ from visarm_core.robots import get_robot
 from visarm_core.scenario import load_scenario
 from visarm_core.tracking import TRACKER_DEFAULTS, MarkerTracker
 from visarm_ros import topics
+from visarm_ros.codecs import joint_vector
 from visarm_ros.convert import T_from_pose, image_from_rgb, pose_from_T, rgb_from_image, stamp_ns
 from visarm_ros.lockstep import LockstepParticipant, UpstreamGate
 from visarm_ros.node_main import ConfigError, print_cpu_summary, run
@@ -218,9 +219,7 @@ class MarkerTrackerNode(Node):
         if self.estimate is None or T is None:
             return None
         try:
-            q = np.array(self.estimate.position)[
-                [list(self.estimate.name).index(n) for n in self.model.spec.joint_names]
-            ]
+            q = joint_vector(self.estimate, self.model.spec.joint_names)
         except ValueError:
             return None
         return {

@@ -45,7 +45,8 @@ from visarm_core.pipeline import PIPELINE_DEFAULTS, View, pipeline_from_params
 from visarm_core.robots import get_robot
 from visarm_core.scenario import load_scenario
 from visarm_ros import topics
-from visarm_ros.convert import T_from_pose, from_time, joint_state, pose_from_T, stamp_ns
+from visarm_ros.codecs import estimate, estimate_std
+from visarm_ros.convert import T_from_pose, from_time, pose_from_T, stamp_ns
 from visarm_ros.lockstep import LockstepParticipant, UpstreamGate
 from visarm_ros.node_main import ConfigError, log_at, print_cpu_summary, run
 
@@ -258,18 +259,11 @@ class StateEstimatorNode(Node):
         q, qd = self.filter.update(e.q, t)
         if e.qd is not None:  # the estimator tracks velocity itself (Kalman state)
             q, qd = e.q, e.qd
-        msg = joint_state(self.names, 0.0, q, qd, e.observable.astype(float), frame_id="estimate")
+        msg = estimate(self.names, 0.0, q, qd, e.observable)
         msg.header.stamp = stamp
         self.pub.publish(msg)
         std = np.where(np.isfinite(e.std), e.std, 1e3)
-        sm = joint_state(
-            self.names,
-            0.0,
-            std,
-            std * self.p["beta"] * 30,
-            e.observable.astype(float),
-            frame_id="std",
-        )
+        sm = estimate_std(self.names, 0.0, std, std * self.p["beta"] * 30, e.observable)
         sm.header.stamp = stamp
         self.pub_std.publish(sm)
         if e.base is not None:

@@ -88,15 +88,6 @@ def joint_state(
     return msg
 
 
-def observable_of(msg: JointState, order) -> np.ndarray | None:
-    """The per-joint observability flags a state_estimator estimate carries in its ``effort``
-    (1 seen / 0 not: that joint holds its last value), in ``order`` (indices into ``msg.name``);
-    None when it carries none (bags recorded before the flags)."""
-    if len(msg.effort) != len(msg.name):
-        return None
-    return np.asarray(msg.effort, float)[order] > 0.5
-
-
 def pose_from_T(T: np.ndarray) -> Pose:
     """geometry_msgs/Pose from a 4x4 transform."""
     p, q = pos_quat_from_T(T)

@@ -28,19 +28,17 @@ from rclpy.node import Node
 from sensor_msgs.msg import TimeReference
 
 from . import topics
-from .convert import stamp_ns
+from .codecs import ACK_DONE, ack_done, ack_ready, decode_ack
+from .convert import from_time
 
 
 def split_due(msgs: list, t: float) -> tuple[list, list]:
     """Stamped messages due at tick ``t`` [s] (stamp <= t, in stamp order) and the rest."""
     due = sorted(
-        (m for m in msgs if _t(m.header.stamp) <= t + 1e-9), key=lambda m: _t(m.header.stamp)
+        (m for m in msgs if from_time(m.header.stamp) <= t + 1e-9),
+        key=lambda m: from_time(m.header.stamp),
     )
-    return due, [m for m in msgs if _t(m.header.stamp) > t + 1e-9]
-
-
-def _t(stamp) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
+    return due, [m for m in msgs if from_time(m.header.stamp) > t + 1e-9]
 
 
 class LockstepParticipant:
@@ -76,9 +74,7 @@ class LockstepParticipant:
             if not getattr(self, "_warned", False):
                 self._warned = True
                 self.node.get_logger().warn(f"no publisher yet on {missing}; ready anyway")
-        msg = TimeReference(source=self.name)
-        msg.header.frame_id = "ready"
-        self.pub.publish(msg)
+        self.pub.publish(ack_ready(self.name))
 
     def done(self, tick_stamp, last_output_stamp=None, outputs: int | None = None) -> None:
         """Acknowledge the tick stamped ``tick_stamp`` (a builtin Time).
@@ -89,40 +85,43 @@ class LockstepParticipant:
         self.started = True
         if not self.enabled:
             return
-        msg = TimeReference(source=self.name)
-        msg.header.frame_id = "done" if outputs is None else f"done:{outputs}"
-        msg.header.stamp = tick_stamp
-        if last_output_stamp is not None:
-            msg.time_ref = last_output_stamp
-        else:
-            msg.time_ref.sec = -1  # nothing published yet
-        self.pub.publish(msg)
+        self.pub.publish(ack_done(self.name, tick_stamp, last_output_stamp, outputs))
 
 
 class LockstepCoordinator:
     """The simulator's side: who is ready, who is done with which tick."""
 
     def __init__(
-        self, node: Node, participants: list[str], observers: list[str] = (), on_ack=None
+        self, node: Node | None, participants: list[str], observers: list[str] = (), on_ack=None
     ):
-        """``observers`` must be ready before the first tick but are not waited for afterwards."""
+        """``observers`` must be ready before the first tick but are not waited for afterwards;
+        ``node`` None: not subscribed (acks are fed to :meth:`on_ack`, as in the unit tests)."""
         self.participants = list(participants)
         self.observers = [o for o in observers if o]
         self.ready: set[str] = set()
         self.done_ns: dict[str, int] = {p: -1 for p in self.participants}
         self.output_ns: dict[str, int] = {p: -1 for p in self.participants}
         self._on_ack = on_ack
-        node.create_subscription(TimeReference, topics.ACK, self._ack, topics.RELIABLE)
+        self.rejected = 0
+        if node is not None:
+            node.create_subscription(TimeReference, topics.ACK, self.on_ack, topics.RELIABLE)
 
-    def _ack(self, msg: TimeReference) -> None:
-        if msg.source in self.observers:
-            self.ready.add(msg.source)
-        if msg.source not in self.done_ns:
+    def on_ack(self, msg: TimeReference) -> None:
+        """One acknowledgement (a malformed one is counted in ``rejected`` and ignored)."""
+        try:
+            ack = decode_ack(msg)
+        except ValueError:
+            self.rejected += 1
             return
-        self.ready.add(msg.source)
-        if msg.header.frame_id.startswith("done"):
-            self.done_ns[msg.source] = max(self.done_ns[msg.source], stamp_ns(msg.header.stamp))
-            self.output_ns[msg.source] = max(self.output_ns[msg.source], stamp_ns(msg.time_ref))
+        if ack.source in self.observers:
+            self.ready.add(ack.source)
+        if ack.source not in self.done_ns:
+            return
+        self.ready.add(ack.source)
+        if ack.kind == ACK_DONE:
+            self.done_ns[ack.source] = max(self.done_ns[ack.source], ack.tick_ns)
+            if ack.output_ns is not None:
+                self.output_ns[ack.source] = max(self.output_ns[ack.source], ack.output_ns)
         if self._on_ack:
             self._on_ack()
 
@@ -156,7 +155,9 @@ class UpstreamGate:
     logs a warning.
     """
 
-    def __init__(self, node: Node, upstream: list[str], on_ready, timeout_s: float = 3.0):
+    def __init__(self, node: Node | None, upstream: list[str], on_ready, timeout_s: float = 3.0):
+        """``node`` None: not subscribed and no watchdog (acks fed to :meth:`on_ack`, data
+        counted with :meth:`processed`, the watchdog run by :meth:`watchdog`)."""
         self.node, self.upstream, self.on_ready, self.timeout_s = (
             node,
             list(upstream),
@@ -171,23 +172,27 @@ class UpstreamGate:
         self.last_ready = -1
         self._last_stamp = None
         self._waiting_since = None
-        node.create_subscription(TimeReference, topics.ACK, self._ack, topics.RELIABLE)
-        node.create_timer(0.5, self._watchdog, clock=_wall(node))
+        if node is not None:
+            node.create_subscription(TimeReference, topics.ACK, self.on_ack, topics.RELIABLE)
+            node.create_timer(0.5, self.watchdog, clock=_wall(node))
 
-    def _ack(self, msg: TimeReference) -> None:
-        if msg.source not in self.acked or not msg.header.frame_id.startswith("done"):
+    def on_ack(self, msg: TimeReference) -> None:
+        """One acknowledgement: an upstream ``done`` (others, and malformed ones, ignored)."""
+        try:
+            ack = decode_ack(msg)
+        except ValueError:
             return
-        ns = stamp_ns(msg.header.stamp)
-        parts = msg.header.frame_id.split(":")
-        count = int(parts[1]) if len(parts) > 1 else 0
-        old = self.acked[msg.source]
+        if ack.source not in self.acked or ack.kind != ACK_DONE:
+            return
+        ns, count = ack.tick_ns, ack.outputs or 0
+        old = self.acked[ack.source]
         if ns <= self.last_ready:
             # a re-sent ack (the simulator re-sends its tick when stuck): answer again, so an
             # ack of ours that a late-matching downstream missed is repeated too
             if self._last_stamp is not None:
                 self.on_ready(self._last_stamp)
             return
-        self.acked[msg.source] = (max(old[0], ns), max(old[1], count))
+        self.acked[ack.source] = (max(old[0], ns), max(old[1], count))
         self.stamps[ns] = msg.header.stamp
         self.check()
 
@@ -211,15 +216,17 @@ class UpstreamGate:
         self.stamps = {k: v for k, v in self.stamps.items() if k > tick}
         self.on_ready(stamp)
 
-    def _watchdog(self) -> None:
+    def watchdog(self) -> None:
+        """Proceed (with a warning) when announced messages are ``timeout_s`` overdue."""
         if (
             self._waiting_since is not None
             and time.monotonic() - self._waiting_since > self.timeout_s
         ):
             missing = {u: self.acked[u][1] - self.received[u] for u in self.upstream}
-            self.node.get_logger().warn(
-                f"lockstep: messages never arrived from {missing}; going on without them"
-            )
+            if self.node is not None:
+                self.node.get_logger().warn(
+                    f"lockstep: messages never arrived from {missing}; going on without them"
+                )
             for u in self.upstream:
                 self.received[u] = max(self.received[u], self.acked[u][1])
             self.check(force=True)

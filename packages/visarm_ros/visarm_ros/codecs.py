@@ -1,0 +1,174 @@
+"""One codec per overloaded message: what a standard message means on a visarm topic.
+
+visarm carries a few meanings in standard messages (no custom interfaces, so that bags read
+anywhere): the lockstep acknowledgement in a ``TimeReference``, the explorer's command, the
+reference's probing flag and the estimate's observability flags in ``JointState`` fields. Each
+is encoded and decoded here and nowhere else; decoders raise :class:`ValueError` naming the
+problem, so that one bad message is one clear warning in the node that received it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from sensor_msgs.msg import JointState, TimeReference
+
+from .convert import from_time, joint_state, stamp_ns
+
+
+# ----------------------------------------------------------------- joint vectors by name
+def joint_order(msg_names, names) -> list[int]:
+    """Indices into ``msg_names`` of each of ``names``; ValueError naming a missing joint."""
+    msg_names = list(msg_names)
+    try:
+        return [msg_names.index(n) for n in names]
+    except ValueError:
+        missing = [n for n in names if n not in msg_names]
+        raise ValueError(f"joint(s) {missing} not in the message's names {msg_names}") from None
+
+
+def joint_vector(msg: JointState, names, field: str = "position") -> np.ndarray:
+    """``msg.<field>`` in the order of ``names`` [rad, rad/s or N m]; ValueError when a joint is
+    missing, the field is shorter than the names or a value is not finite."""
+    values = getattr(msg, field)
+    if len(values) != len(msg.name):
+        raise ValueError(f"{len(msg.name)} joint names but {len(values)} {field} values")
+    v = np.asarray(values, float)[joint_order(msg.name, names)]
+    if not np.all(np.isfinite(v)):
+        raise ValueError(f"non-finite {field} value(s)")
+    return v
+
+
+# ----------------------------------------------------------------- lockstep acknowledgement
+ACK_READY, ACK_DONE = "ready", "done"
+
+
+@dataclass(frozen=True)
+class Ack:
+    """A lockstep acknowledgement: ``ready`` (announcing ``source``) or ``done`` with tick
+    ``tick_ns``; ``output_ns`` the stamp of the last message ``source`` published (None: none
+    yet), ``outputs`` its cumulative count of data messages (None: not counted)."""
+
+    source: str
+    kind: str
+    tick_ns: int = -1
+    output_ns: int | None = None
+    outputs: int | None = None
+
+
+def ack_ready(source: str) -> TimeReference:
+    """The ``ready`` announcement of participant ``source``."""
+    msg = TimeReference(source=source)
+    msg.header.frame_id = ACK_READY
+    return msg
+
+
+def ack_done(
+    source: str, tick: Time, last_output: Time | None = None, outputs: int | None = None
+) -> TimeReference:
+    """``source`` is done with the tick stamped ``tick``; see :class:`Ack`."""
+    msg = TimeReference(source=source)
+    msg.header.frame_id = ACK_DONE if outputs is None else f"{ACK_DONE}:{int(outputs)}"
+    msg.header.stamp = tick
+    if last_output is not None:
+        msg.time_ref = last_output
+    else:
+        msg.time_ref.sec = -1
+    return msg
+
+
+def decode_ack(msg: TimeReference) -> Ack:
+    """The :class:`Ack` of a message on ``/sim/lockstep/ack``; ValueError when malformed."""
+    kind, sep, count = msg.header.frame_id.partition(":")
+    if kind == ACK_READY and not sep:
+        return Ack(msg.source, ACK_READY)
+    if kind != ACK_DONE:
+        raise ValueError(f"unknown lockstep ack '{msg.header.frame_id}' from '{msg.source}'")
+    if sep and not count.isdigit():
+        raise ValueError(f"bad output count in lockstep ack '{msg.header.frame_id}'")
+    out = None if msg.time_ref.sec < 0 else stamp_ns(msg.time_ref)
+    return Ack(msg.source, ACK_DONE, stamp_ns(msg.header.stamp), out, int(count) if sep else None)
+
+
+# ----------------------------------------------------------------- the explorer's command
+EXPLORE, IDLE = "explore", "idle"
+
+
+@dataclass(frozen=True)
+class ExplorerCommand:
+    """The explorer's word for one tick: ``q`` [rad] to command while exploring (None: idle, the
+    controller runs its task) and how many constraints it has published so far (the controller
+    waits for them before following)."""
+
+    q: np.ndarray | None
+    constraints_published: int
+
+
+def explorer_command(names, t: float, q, constraints_published: int) -> JointState:
+    """The explorer's command for tick ``t`` [s]: ``q`` [rad] or None (idle)."""
+    frame = f"{EXPLORE if q is not None else IDLE}:{int(constraints_published)}"
+    return joint_state(names, t, position=q, frame_id=frame)
+
+
+def decode_explorer_command(msg: JointState, names) -> ExplorerCommand:
+    """The :class:`ExplorerCommand` in ``names`` order; ValueError when malformed."""
+    kind, _, n = msg.header.frame_id.partition(":")
+    if kind not in (EXPLORE, IDLE) or not n.isdigit():
+        raise ValueError(f"unknown explorer command '{msg.header.frame_id}'")
+    q = joint_vector(msg, names) if kind == EXPLORE else None
+    return ExplorerCommand(q, int(n))
+
+
+# ----------------------------------------------------------------- the controller's reference
+REFERENCE, PROBING = "reference", "exploring"
+
+
+def reference(names, t: float, q, qd, probing: bool) -> JointState:
+    """The desired joint state at ``t`` [s] (``q`` [rad], ``qd`` [rad/s]); ``probing``: the
+    explorer is moving the arm (contacts it makes are the ones it looks for)."""
+    return joint_state(names, t, q, qd, frame_id=PROBING if probing else REFERENCE)
+
+
+def is_probing(msg: JointState) -> bool:
+    """Whether a reference was the explorer's probing motion."""
+    return msg.header.frame_id == PROBING
+
+
+# ----------------------------------------------------------------- the state estimate
+def estimate(names, t: float, q, qd, observable) -> JointState:
+    """The estimate: ``q`` [rad], ``qd`` [rad/s], ``effort`` = 1 observable / 0 not (held)."""
+    return joint_state(names, t, q, qd, np.asarray(observable, float), frame_id="estimate")
+
+
+def estimate_std(names, t: float, q_std, qd_std, observable) -> JointState:
+    """The estimate's 1-sigma: ``position`` [rad], ``velocity`` [rad/s], ``effort`` as above."""
+    return joint_state(names, t, q_std, qd_std, np.asarray(observable, float), frame_id="std")
+
+
+def observable_of(msg: JointState, order) -> np.ndarray | None:
+    """The per-joint observability flags an estimate carries in its ``effort`` (1 seen / 0 not:
+    that joint holds its last value), in ``order`` (indices into ``msg.name``); None when it
+    carries none (bags recorded before the flags)."""
+    if len(msg.effort) != len(msg.name):
+        return None
+    return np.asarray(msg.effort, float)[order] > 0.5
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """A decoded estimate: ``q`` [rad], ``qd`` [rad/s] (None when absent) and the flags."""
+
+    t: float
+    q: np.ndarray
+    qd: np.ndarray | None
+    observable: np.ndarray | None
+
+
+def decode_estimate(msg: JointState, names) -> Estimate:
+    """The :class:`Estimate` in ``names`` order; ValueError when malformed."""
+    order = joint_order(msg.name, names)
+    q = joint_vector(msg, names)
+    qd = joint_vector(msg, names, "velocity") if len(msg.velocity) else None
+    return Estimate(from_time(msg.header.stamp), q, qd, observable_of(msg, order))

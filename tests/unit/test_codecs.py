@@ -1,0 +1,137 @@
+"""The message codecs and the lockstep gate and coordinator, without DDS (no rclpy.init)."""
+
+import numpy as np
+import pytest
+from builtin_interfaces.msg import Time
+from sensor_msgs.msg import JointState, TimeReference
+
+from visarm_ros import codecs
+from visarm_ros.convert import to_time
+from visarm_ros.lockstep import LockstepCoordinator, UpstreamGate
+
+NAMES = ["j1", "j2", "j3"]
+
+
+def test_joint_vector_reorders_by_name_and_names_what_is_wrong():
+    msg = JointState(name=["j3", "j1", "j2"], position=[3.0, 1.0, 2.0])
+    assert codecs.joint_vector(msg, NAMES).tolist() == [1.0, 2.0, 3.0]
+    with pytest.raises(ValueError, match=r"\['j4'\] not in"):
+        codecs.joint_vector(msg, NAMES + ["j4"])
+    with pytest.raises(ValueError, match="3 joint names but 2 position"):
+        codecs.joint_vector(JointState(name=NAMES, position=[1.0, 2.0]), NAMES)
+    with pytest.raises(ValueError, match="non-finite"):
+        codecs.joint_vector(JointState(name=NAMES, position=[1.0, np.nan, 2.0]), NAMES)
+    with pytest.raises(ValueError, match="velocity"):
+        codecs.joint_vector(msg, NAMES, "velocity")
+
+
+@pytest.mark.parametrize("outputs", [None, 0, 17])
+@pytest.mark.parametrize("last", [None, Time(sec=2, nanosec=5)])
+def test_ack_round_trip(outputs, last):
+    tick = to_time(1.25)
+    a = codecs.decode_ack(codecs.ack_done("camera_sim", tick, last, outputs))
+    assert (a.source, a.kind, a.tick_ns, a.outputs) == (
+        "camera_sim",
+        "done",
+        1_250_000_000,
+        outputs,
+    )
+    assert a.output_ns == (None if last is None else 2_000_000_005)
+    r = codecs.decode_ack(codecs.ack_ready("tracker"))
+    assert (r.source, r.kind) == ("tracker", "ready")
+
+
+@pytest.mark.parametrize("frame", ["", "Done", "done:x", "ready:3", "finished"])
+def test_malformed_ack_is_a_value_error(frame):
+    msg = TimeReference(source="x")
+    msg.header.frame_id = frame
+    with pytest.raises(ValueError):
+        codecs.decode_ack(msg)
+
+
+def test_explorer_command_round_trip():
+    q = np.array([0.1, -0.2, 0.3])
+    c = codecs.decode_explorer_command(codecs.explorer_command(NAMES, 1.0, q, 2), NAMES)
+    assert np.allclose(c.q, q) and c.constraints_published == 2
+    idle = codecs.decode_explorer_command(codecs.explorer_command(NAMES, 1.0, None, 0), NAMES)
+    assert idle.q is None and idle.constraints_published == 0
+    bad = codecs.explorer_command(NAMES, 1.0, q, 1)
+    bad.header.frame_id = "explore"
+    with pytest.raises(ValueError, match="unknown explorer command"):
+        codecs.decode_explorer_command(bad, NAMES)
+    short = codecs.explorer_command(NAMES, 1.0, q, 1)
+    short.position = [0.0]
+    with pytest.raises(ValueError):
+        codecs.decode_explorer_command(short, NAMES)
+
+
+def test_reference_probing_flag():
+    q = np.zeros(3)
+    assert codecs.is_probing(codecs.reference(NAMES, 0.5, q, q, probing=True))
+    assert not codecs.is_probing(codecs.reference(NAMES, 0.5, q, q, probing=False))
+
+
+def test_estimate_round_trip_with_and_without_flags():
+    q, qd = np.array([0.1, 0.2, 0.3]), np.array([1.0, 2.0, 3.0])
+    msg = codecs.estimate(NAMES, 2.5, q, qd, [True, False, True])
+    msg.name = list(reversed(msg.name))
+    msg.position, msg.velocity = list(q[::-1]), list(qd[::-1])
+    msg.effort = list(msg.effort[::-1])
+    e = codecs.decode_estimate(msg, NAMES)
+    assert e.t == pytest.approx(2.5) and np.allclose(e.q, q) and np.allclose(e.qd, qd)
+    assert e.observable.tolist() == [True, False, True]
+    msg.effort = []  # bags recorded before the flags
+    assert codecs.decode_estimate(msg, NAMES).observable is None
+    std = codecs.estimate_std(NAMES, 2.5, q, qd, [1, 1, 1])
+    assert std.header.frame_id == "std" and list(std.effort) == [1.0, 1.0, 1.0]
+
+
+def _done(source, t, outputs=None, last=None):
+    return codecs.ack_done(source, to_time(t), last, outputs)
+
+
+def test_coordinator_counts_ready_and_done():
+    c = LockstepCoordinator(None, ["a", "b"], observers=["rec"])
+    c.on_ack(codecs.ack_ready("a"))
+    c.on_ack(_done("b", 0.0))
+    assert not c.all_ready() and c.missing() == ["rec"]
+    c.on_ack(codecs.ack_ready("rec"))
+    assert c.all_ready()
+    t1 = 10_000_000
+    c.on_ack(_done("a", 0.01, last=to_time(0.01)))
+    assert not c.all_done(t1)
+    c.on_ack(_done("b", 0.01))
+    assert c.all_done(t1) and c.output_ns == {"a": t1, "b": -1}
+    c.on_ack(_done("a", 0.0))  # a late duplicate does not move it back
+    assert c.done_ns["a"] == t1
+    bad = TimeReference(source="a")
+    bad.header.frame_id = "garbage"
+    c.on_ack(bad)
+    assert c.rejected == 1 and c.all_done(t1)
+    c.on_ack(_done("stranger", 5.0))  # not a participant: ignored
+    assert "stranger" not in c.done_ns
+
+
+def test_upstream_gate_waits_for_every_ack_and_every_announced_message():
+    ready = []
+    g = UpstreamGate(None, ["cam", "track"], ready.append)
+    g.on_ack(_done("cam", 0.01, outputs=2))
+    assert ready == []  # track has not acked
+    g.on_ack(_done("track", 0.01, outputs=1))
+    assert ready == []  # 2 + 1 messages announced, none processed
+    g.processed("cam")
+    g.processed("cam")
+    assert ready == []
+    g.processed("track")
+    assert [s.nanosec for s in ready] == [10_000_000]
+    # a re-sent tick is answered again (a downstream that missed our ack gets it again)
+    g.on_ack(_done("cam", 0.01, outputs=2))
+    assert len(ready) == 2
+    ready.clear()
+    # a message lost in transport: after the timeout the gate goes on
+    g.timeout_s = -1.0  # already overdue
+    g.on_ack(_done("cam", 0.02, outputs=3))
+    g.on_ack(_done("track", 0.02, outputs=1))
+    assert ready == []
+    g.watchdog()
+    assert [s.nanosec for s in ready] == [20_000_000]
