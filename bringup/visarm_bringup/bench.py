@@ -23,7 +23,7 @@ import numpy as np
 from visarm_core.camera import PinholeCamera
 from visarm_core.kinematic_control import KinematicController
 from visarm_core.model import RobotModel
-from visarm_core.pipeline import PIPELINE_DEFAULTS, FramePipeline, View, marker_std_of
+from visarm_core.pipeline import FramePipeline, PipelineParams, View, marker_std_of
 from visarm_core.robots import deg_to_q, get_robot
 from visarm_core.scenario import validate_scenario
 from visarm_core.sim_arm import base_motion_pose
@@ -173,7 +173,7 @@ def estimate_all(
             markers=markers_model,
             calibration_frames=CALIB_FRAMES,
             refine_frames=REFINE_FRAMES if ours else 0,
-            marker_std=marker_std_of(PIPELINE_DEFAULTS) if ours else None,
+            marker_std=marker_std_of(PipelineParams()) if ours else None,
             estimate_base=estimate_base and ours,
             **(OURS_KW if ours else BASELINE_KW),
         )

@@ -33,7 +33,7 @@ from visarm_core.robots import RobotError
 from visarm_core.scenario import ScenarioError, dump_scenario, load_scenario
 
 from .markers_cli import MarkersUsageError
-from .params import ParamsError, load_params, write_params
+from .params import ParamsError, load_params, node_params, write_params
 from .supervisor import Supervisor, ros_environment
 
 NODESETS = Path(__file__).parent / "nodesets"
@@ -76,7 +76,7 @@ def plan(
     participants = [n["name"] for n in nodes if n.get("lockstep") and lockstep]
     params = {}
     for n in nodes:
-        p = dict(base_params.get(n["name"], {}))
+        p = node_params(base_params, n["name"])
         p["scenario"] = str(scenario_path)
         p["use_sim_time"] = bool(n.get("sim_time", True))
         if n["name"] == "sim_hardware":

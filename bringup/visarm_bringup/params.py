@@ -29,6 +29,15 @@ def parse_params(text: str | bytes, origin: str) -> dict:
     return out
 
 
+ALL_NODES = "**"
+
+
+def node_params(params: dict, node: str) -> dict:
+    """The parameters a params file gives ``node``: its ``/**:`` entries (every node), then its
+    own (which win)."""
+    return {**params.get(ALL_NODES, {}), **params.get(node, {})}
+
+
 def load_params(path: Path | None) -> dict:
     """A params file (default: ``config/params/default.yaml``) as ``{node_name: {param:
     value}}``."""

@@ -22,18 +22,19 @@ import numpy as np
 import yaml
 
 from visarm_core.bag import BagError, bag_attachment, bag_topics, read_bag
-from visarm_core.contact import CONTACT_DEFAULTS, ContactMonitor
+from visarm_core.contact import ContactMonitor, ContactParams
 from visarm_core.metrics import TRUE_EVENT_KINDS, contact_metrics
-from visarm_core.pipeline import PIPELINE_DEFAULTS, View, pipeline_from_params
+from visarm_core.params import ParamError, build, defaults
+from visarm_core.pipeline import PipelineParams, View, pipeline_from_params
 from visarm_core.robots import get_robot
 from visarm_core.scenario import load_scenario, validate_scenario
-from visarm_core.tracking import TRACKER_DEFAULTS, MarkerTracker
+from visarm_core.tracking import MarkerTracker, TrackerParams
 from visarm_ros import topics
 from visarm_ros.codecs import is_probing, joint_order, joint_vector, observable_of
 from visarm_ros.convert import from_time
 
 from .metrics_io import estimation_metrics
-from .params import ParamsError, load_params, parse_params
+from .params import ParamsError, load_params, node_params, parse_params
 
 
 def _key(stamp) -> tuple[int, int]:
@@ -81,11 +82,11 @@ def image_array(msg) -> np.ndarray:
     return a[:, :, ::-1] if msg.encoding == "bgr8" else (np.repeat(a, 3, 2) if ch == 1 else a)
 
 
-#: the nodes whose parameters replay applies, and the ones each takes
+#: the nodes whose parameters replay applies, and the definition of the ones each takes
 REPLAY_PARAMS = {
-    "state_estimator": PIPELINE_DEFAULTS,
-    "contact_detector": CONTACT_DEFAULTS,
-    "marker_tracker": TRACKER_DEFAULTS,
+    "state_estimator": PipelineParams,
+    "contact_detector": ContactParams,
+    "marker_tracker": TrackerParams,
 }
 
 
@@ -119,17 +120,22 @@ def params_of(bag: Path, overrides: dict | None = None) -> dict:
                     if data is not None and node in base
                 }
             ),
-            **{k: v for k, v in base.get(node, {}).items() if k in d},
+            **{k: v for k, v in node_params(base, node).items() if k in d},
         }
-        for node, d in REPLAY_PARAMS.items()
+        for node, d in ((n, defaults(c)) for n, c in REPLAY_PARAMS.items())
     }
     for name, value in (overrides or {}).items():
         node, _, key = name.rpartition(".")
-        owners = [n for n, d in REPLAY_PARAMS.items() if key in d and node in ("", n)]
+        owners = [n for n, c in REPLAY_PARAMS.items() if key in defaults(c) and node in ("", n)]
         if not owners:
-            known = ", ".join(sorted({k for d in REPLAY_PARAMS.values() for k in d}))
+            known = ", ".join(sorted({k for c in REPLAY_PARAMS.values() for k in defaults(c)}))
             raise BagError(f"unknown parameter '{name}' (known: {known})")
-        out[owners[0]][key] = _coerce(name, value, REPLAY_PARAMS[owners[0]][key])
+        out[owners[0]][key] = _coerce(name, value, defaults(REPLAY_PARAMS[owners[0]])[key])
+    try:
+        for node, cls in REPLAY_PARAMS.items():
+            build(cls, out[node])
+    except ParamError as e:
+        raise BagError(str(e)) from None
     return out
 
 
@@ -236,8 +242,8 @@ def replay(
                     s["marker_dictionary"],
                     sizes,
                     K,
-                    corner_offset_px=float(prm["marker_tracker"]["corner_offset_px"]),
-                    corner_refinement=str(prm["marker_tracker"]["corner_refinement"]),
+                    corner_offset_px=prm["marker_tracker"]["corner_offset_px"],
+                    corner_refinement=prm["marker_tracker"]["corner_refinement"],
                 )
             t0 = time.perf_counter()
             try:

@@ -14,7 +14,7 @@ import numpy as np
 
 from visarm_core.camera import PinholeCamera
 from visarm_core.estimation import Estimate
-from visarm_core.pipeline import PIPELINE_DEFAULTS, FramePipeline, View, marker_std_of
+from visarm_core.pipeline import FramePipeline, PipelineParams, View, marker_std_of
 from visarm_core.sim_arm import SimArm
 from visarm_core.sim_world import World
 from visarm_core.tracking import MarkerTracker
@@ -22,7 +22,7 @@ from visarm_core.tracking import MarkerTracker
 CALIB_FRAMES = 10
 REFINE_FRAMES = 30
 #: our estimator as the state_estimator node runs it by default
-OURS_KW = {k: PIPELINE_DEFAULTS[k] for k in ("accel_std", "pixel_std", "view_weighting")}
+OURS_KW = {k: getattr(PipelineParams(), k) for k in ("accel_std", "pixel_std", "view_weighting")}
 RENDERER = "auto"  # EGL when the plugin loads (sharper marker edges), else TinyRenderer
 
 
@@ -47,7 +47,7 @@ class VisionLoop:
             "reprojection",
             calibration_frames=CALIB_FRAMES,
             refine_frames=REFINE_FRAMES,
-            marker_std=marker_std_of(PIPELINE_DEFAULTS),
+            marker_std=marker_std_of(PipelineParams()),
             **OURS_KW,
         )
         self.rng = np.random.default_rng(seed)

@@ -133,7 +133,7 @@ def test_monitor_calibrates_then_detects_a_blocked_joint_once():
 def test_monitor_rejects_unknown_parameters():
     from visarm_core.contact import ContactMonitor
 
-    with pytest.raises(ValueError, match="unknown contact parameter"):
+    with pytest.raises(ValueError, match=r"unknown parameter\(s\) \[.k_contactt.\]"):
         ContactMonitor(2, 0.5, {"k_contactt": 3})
 
 

@@ -339,7 +339,9 @@ def test_estimate_base_parameter_is_checked():
             "environment": {"base_motion": {"amplitude_m": [0.005, 0, 0], "frequency_hz": 2.0}},
         }
     )
-    with pytest.raises(ValueError, match="estimate_base must be auto, always or never, got 'on'"):
+    with pytest.raises(
+        ValueError, match="'estimate_base': expected one of auto, always, never, got 'on'"
+    ):
         pipeline_from_params(s, {"estimate_base": "on"})
     assert pipeline_from_params(s, {}).base_dofs == (0, 1, 2)  # auto: the scenario's base moves
     assert pipeline_from_params(s, {"estimate_base": "never"}).base_dofs == ()

@@ -15,21 +15,21 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
-from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
 from visarm_core.camera import PinholeCamera
-from visarm_core.scenario import load_scenario
+from visarm_core.params import param
 from visarm_core.sim_world import World
 from visarm_ros import topics
 from visarm_ros.codecs import joint_vector
 from visarm_ros.convert import T_from_pose, camera_info, from_time, image_from_rgb, stamp_ns
-from visarm_ros.lockstep import LockstepParticipant
-from visarm_ros.node_main import ConfigError, run
+from visarm_ros.node_base import NodeParams, VisarmNode
+from visarm_ros.node_main import run
 
 
 def frame_due(t: float, rate_hz: float, last_index: int) -> int | None:
@@ -43,24 +43,21 @@ def in_dropout(t: float, dropouts: list[dict]) -> bool:
     return any(d["from_s"] <= t < d["to_s"] for d in dropouts)
 
 
-class CameraSimNode(Node):
+@dataclass(frozen=True)
+class CameraSimParams(NodeParams):
+    """The node's parameters: the common ones and the renderer."""
+
+    renderer: str = param(
+        "auto", "PyBullet renderer (auto: EGL when it loads)", choices=("auto", "egl", "tiny")
+    )
+
+
+class CameraSimNode(VisarmNode):
     """Renders every camera of the scenario from ground truth."""
 
     def __init__(self):
-        super().__init__("camera_sim")
-        p = {
-            k: self.declare_parameter(k, v).value
-            for k, v in {"scenario": "", "renderer": "auto", "lockstep": True}.items()
-        }
-        if not p["scenario"]:
-            raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
-        if p["renderer"] not in ("auto", "egl", "tiny"):
-            raise ConfigError(
-                f"parameter 'renderer' must be auto, egl or tiny, got '{p['renderer']}'"
-            )
-        self.scenario = load_scenario(p["scenario"])
-        self.world = World(self.scenario, markers=True, renderer=p["renderer"])
-        self.names = list(self.world.spec.joint_names)
+        super().__init__("camera_sim", CameraSimParams)
+        self.world = World(self.scenario, markers=True, renderer=self.p.renderer)
         self.cams = []
         for i, c in enumerate(self.scenario["cameras"]):
             cam = PinholeCamera.from_scenario(c)
@@ -91,7 +88,7 @@ class CameraSimNode(Node):
             ),
             self.create_subscription(PoseStamped, topics.GT_BASE, self.on_base, topics.RELIABLE),
         ]
-        self.lockstep = LockstepParticipant(self, enabled=p["lockstep"], wait_for=subs)
+        self.lockstep = self.participant(wait_for=subs)
         self.get_logger().info(
             f"{len(self.cams)} camera(s), renderer {self.world.renderer_name}, "
             f"{len(self.scenario['markers'])} markers"

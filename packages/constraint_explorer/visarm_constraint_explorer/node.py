@@ -23,47 +23,42 @@ events once the estimator and the contact detector are done with the tick
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 
 import numpy as np
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
-from visarm_core.constraints import exploration_directions
-from visarm_core.exploration import ExplorationConfig, Explorer, joint_directions
+from visarm_core.exploration import Explorer, exploration_config
 from visarm_core.model import RobotModel
-from visarm_core.robots import get_robot
-from visarm_core.scenario import load_scenario
+from visarm_core.params import param
 from visarm_ros import topics
 from visarm_ros.codecs import explorer_command, joint_vector
 from visarm_ros.convert import constraint_msg, from_time, stamp_ns
-from visarm_ros.lockstep import LockstepParticipant, UpstreamGate, split_due
-from visarm_ros.node_main import ConfigError, run
+from visarm_ros.lockstep import split_due
+from visarm_ros.node_base import NodeParams, VisarmNode
+from visarm_ros.node_main import run
 
 
-class ConstraintExplorerNode(Node):
+@dataclass(frozen=True)
+class ConstraintExplorerParams(NodeParams):
+    """The node's parameters (what to explore is the scenario's ``exploration``)."""
+
+    start_delay_s: float = param(0.3, "from the trigger to the first move", "s", low=0.0)
+    upstream: list = param(
+        ["state_estimator", "contact_detector"], "the lockstep participants it waits for"
+    )
+
+
+class ConstraintExplorerNode(VisarmNode):
     """Contact -> exploration (command takeover) -> constraint estimate."""
 
     def __init__(self):
-        super().__init__("constraint_explorer")
-        p = {
-            k: self.declare_parameter(k, v).value
-            for k, v in {
-                "scenario": "",
-                "lockstep": True,
-                "start_delay_s": 0.3,
-                "upstream": ["state_estimator", "contact_detector"],
-            }.items()
-        }
-        if not p["scenario"]:
-            raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
-        self.scenario = load_scenario(p["scenario"])
-        self.p = p = {**p, **self.scenario["exploration"]}
-        p["trigger_on_contact"] = p["on_contact"]
-        self.spec = get_robot(self.scenario["robot"])
-        self.names = list(self.spec.joint_names)
+        super().__init__("constraint_explorer", ConstraintExplorerParams)
+        p = self.p
+        self.x = self.scenario["exploration"]
         self.model = RobotModel(self.spec)
         self.q_last = None  # last estimate [rad]
         self.explorer: Explorer | None = None
@@ -88,12 +83,11 @@ class ConstraintExplorerNode(Node):
             ),
         ]
         self.create_service(Trigger, topics.EXPLORER_SERVICE, self.on_request)
-        upstream = [u for u in p["upstream"] if u]
-        self.lockstep = LockstepParticipant(self, enabled=p["lockstep"], wait_for=subs[:2])
-        self.gate = UpstreamGate(self, upstream, self.on_tick_done) if p["lockstep"] else None
+        self.lockstep = self.participant(wait_for=subs[:2])
+        self.gate = self.upstream_gate(p.upstream, self.on_tick_done)
         self.get_logger().info(
-            f"space {p['space']}, trigger on contact "
-            f"{p['trigger_on_contact']}, "
+            f"space {self.x['space']}, trigger on contact "
+            f"{self.x['on_contact']}, "
             f"service {topics.EXPLORER_SERVICE}"
         )
 
@@ -123,7 +117,7 @@ class ConstraintExplorerNode(Node):
             self.requested = True
             response.success, response.message = (
                 True,
-                f"exploration ({self.p['space']}) starts at the next tick",
+                f"exploration ({self.x['space']}) starts at the next tick",
             )
         return response
 
@@ -155,7 +149,7 @@ class ConstraintExplorerNode(Node):
             self.pending_ev = [e for e in self.pending_ev if e[0] > t + 1e-9]
             for te, ev in events:
                 if (
-                    self.p["trigger_on_contact"]
+                    self.x["on_contact"]
                     and not ev.get("extends")
                     and self.explorer is None
                     and te >= self.cooldown_until
@@ -178,36 +172,14 @@ class ConstraintExplorerNode(Node):
         if self.explorer is not None:
             self.explorer.observe(from_time(msg.header.stamp), q)
 
-    def _config(self, space: str) -> ExplorationConfig:
-        p = self.p
-        if space == "joint":
-            return ExplorationConfig(
-                space="joint",
-                amplitude=np.radians(p["joint_amplitude_deg"]),
-                move_s=p["move_s"],
-                settle_s=p["settle_s"],
-                rest_s=p["rest_s"],
-                average=5,
-                directions=joint_directions(self.spec.n, int(p["joint_mixed_moves"])),
-            )
-        g = int(p["cartesian_grid"])
-        return ExplorationConfig(
-            space="cartesian",
-            amplitude=p["cartesian_amplitude_m"],
-            move_s=p["move_s"],
-            settle_s=p["settle_s"],
-            rest_s=p["rest_s"],
-            directions=exploration_directions(3, g, g),
-        )
-
     def _advance(self, t: float) -> None:
         if self.explorer is None and self.requested:
             self.requested = False
             if self.q_last is None:
                 self.get_logger().warn("exploration requested before any estimate: ignored")
                 return
-            self.todo = ["joint", "cartesian"] if self.p["space"] == "both" else [self.p["space"]]
-            self._start(t + self.p["start_delay_s"], self.q_last)
+            self.todo = ["joint", "cartesian"] if self.x["space"] == "both" else [self.x["space"]]
+            self._start(t + self.p.start_delay_s, self.q_last)
             return
         if self.explorer is not None and self.explorer.finished(t):
             space = self.explorer.cfg.space
@@ -223,7 +195,7 @@ class ConstraintExplorerNode(Node):
             except ValueError as e:
                 self.get_logger().warn(f"{space} exploration gave no estimate: {e}")
                 msg = constraint_msg(
-                    space, "none", np.zeros((0, 7 if space == "joint" else 3)), 0.0
+                    space, "none", np.zeros((0, self.spec.n if space == "joint" else 3)), 0.0
                 )
             self.pub_constraint.publish(msg)
             self.n_published += 1
@@ -232,12 +204,14 @@ class ConstraintExplorerNode(Node):
             if self.todo:
                 self._start(t, q_hold)
             else:
-                self.cooldown_until = t + self.p["repeat_after_s"]
+                self.cooldown_until = t + self.x["repeat_after_s"]
                 self.get_logger().info("exploration done: control back to the controller")
 
     def _start(self, t0: float, q_hold: np.ndarray) -> None:
         space = self.todo.pop(0)
-        self.explorer = Explorer(self.model, q_hold, t0, self._config(space))
+        self.explorer = Explorer(
+            self.model, q_hold, t0, exploration_config(self.x, self.spec.n, space)
+        )
         self.get_logger().info(
             f"{space}-space exploration: {len(self.explorer.moves)} moves, "
             f"{self.explorer.duration_s:.1f} s from t={t0:.2f} s"

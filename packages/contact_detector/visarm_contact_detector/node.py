@@ -26,41 +26,33 @@ changes of it, like estimates resuming after a gap, mute new contacts for ``reac
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 
 import numpy as np
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, String
 
-from visarm_core.contact import CONTACT_DEFAULTS, ContactMonitor
-from visarm_core.robots import get_robot
-from visarm_core.scenario import load_scenario
+from visarm_core.contact import ContactMonitor, ContactParams
 from visarm_ros import topics
 from visarm_ros.codecs import decode_estimate, is_probing, joint_vector
 from visarm_ros.convert import from_time, joint_state
-from visarm_ros.lockstep import LockstepParticipant, UpstreamGate, split_due
-from visarm_ros.node_main import ConfigError, run
+from visarm_ros.lockstep import split_due
+from visarm_ros.node_base import NodeParams, VisarmNode
+from visarm_ros.node_main import run
 
 
-class ContactDetectorNode(Node):
+@dataclass(frozen=True)
+class ContactDetectorParams(NodeParams, ContactParams):
+    """The node's parameters: the common ones and the contact monitor's."""
+
+
+class ContactDetectorNode(VisarmNode):
     """Estimates + reference -> contact state and events (core: :class:`ContactMonitor`)."""
 
     def __init__(self):
-        super().__init__("contact_detector")
-        p = {
-            k: self.declare_parameter(k, v).value
-            for k, v in {"scenario": "", "lockstep": True, **CONTACT_DEFAULTS}.items()
-        }
-        if not p["scenario"]:
-            raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
-        self.scenario = load_scenario(p["scenario"])
-        self.names = list(get_robot(self.scenario["robot"]).joint_names)
-        try:
-            self.monitor = ContactMonitor(
-                len(self.names), self.scenario["home_hold_s"], {k: p[k] for k in CONTACT_DEFAULTS}
-            )
-        except ValueError as e:
-            raise ConfigError(f"parameter {e}") from None
+        super().__init__("contact_detector", ContactDetectorParams)
+        p = self.p
+        self.monitor = ContactMonitor(len(self.names), self.scenario["home_hold_s"], p)
         self.pub_state = self.create_publisher(Bool, topics.CONTACT_STATE, topics.RELIABLE)
         self.pub_res = self.create_publisher(JointState, topics.CONTACT_RESIDUAL, topics.RELIABLE)
         self.pub_ev = self.create_publisher(String, topics.CONTACT_EVENTS, topics.RELIABLE)
@@ -77,15 +69,10 @@ class ContactDetectorNode(Node):
         # machine load
         self.pending_est: list[JointState] = []
         self.n_events = 0
-        self.lockstep = LockstepParticipant(self, enabled=p["lockstep"], wait_for=subs)
-        self.gate = (
-            UpstreamGate(self, ["state_estimator", "controller"], self.on_tick_done)
-            if p["lockstep"]
-            else None
-        )
+        self.lockstep = self.participant(wait_for=subs)
+        self.gate = self.upstream_gate(["state_estimator", "controller"], self.on_tick_done)
         self.get_logger().info(
-            f"residual gain {p['K']} 1/s, calibration {p['calibration_s']} s, "
-            f"combine {p['combine']}"
+            f"residual gain {p.K} 1/s, calibration {p.calibration_s} s, combine {p.combine}"
         )
 
     def on_reference(self, msg: JointState) -> None:

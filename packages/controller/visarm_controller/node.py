@@ -40,8 +40,9 @@ Core: :mod:`visarm_core.kinematic_control`, :func:`visarm_core.constraints.proje
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -49,15 +50,15 @@ from std_msgs.msg import Float64MultiArray
 from visarm_core.constraints import project_step
 from visarm_core.kinematic_control import KinematicController
 from visarm_core.model import RobotModel
-from visarm_core.robots import deg_to_q, get_robot
-from visarm_core.scenario import load_scenario
+from visarm_core.params import param
+from visarm_core.robots import deg_to_q
 from visarm_core.torque_control import TORQUE_MODES, TorqueController
 from visarm_core.trajectory import make_trajectory
 from visarm_ros import topics
 from visarm_ros.codecs import decode_estimate, decode_explorer_command, reference
 from visarm_ros.convert import from_time, joint_state, parse_constraint, stamp_ns
-from visarm_ros.lockstep import LockstepParticipant, UpstreamGate
-from visarm_ros.node_main import ConfigError, run
+from visarm_ros.node_base import NodeParams, VisarmNode
+from visarm_ros.node_main import run
 
 GAP_RECOVERY = {"joint": np.radians(0.1), "cartesian": 0.001}  # [rad], [m] per tick
 RESUME_S, RESUME_SPEED = (
@@ -66,29 +67,24 @@ RESUME_S, RESUME_SPEED = (
 )  # after an exploration: [s] at this fraction of the velocity limits
 
 
-class ControllerNode(Node):
+@dataclass(frozen=True)
+class ControllerParams(NodeParams):
+    """The node's parameters (the control law's settings are the scenario's ``controller``)."""
+
+    upstream: str = param("state_estimator", "the lockstep participant the estimates come from")
+    explorer: bool = param(False, "follow the constraint explorer (its node set has one)")
+
+
+class ControllerNode(VisarmNode):
     """Reference (+ estimates) -> commands, at the simulator's tick."""
 
     def __init__(self):
-        super().__init__("controller")
-        p = {
-            k: self.declare_parameter(k, v).value
-            for k, v in {
-                "scenario": "",
-                "lockstep": True,
-                "upstream": "state_estimator",
-                "explorer": False,
-            }.items()
-        }
-        if not p["scenario"]:
-            raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
-        self.scenario = load_scenario(p["scenario"])
-        self.spec = get_robot(self.scenario["robot"])
+        super().__init__("controller", ControllerParams)
+        p = self.p
         cfg = self.scenario["controller"]
         self.mode = cfg["mode"]
         self.model = model = RobotModel(self.spec)
         self.traj = make_trajectory(self.scenario, model)
-        self.names = list(self.spec.joint_names)
         self.dt = 1.0 / cfg["rate_hz"]
         self.q_last_cmd = deg_to_q(
             self.spec, self.scenario["home_deg"]
@@ -103,7 +99,7 @@ class ControllerNode(Node):
         self.last_tick = -1
         self.n_refs = 0  # references published (announced in lockstep acks)
         self.pending = None  # tick waiting for the estimator / the explorer (lockstep)
-        self.explorer = bool(p["explorer"])
+        self.explorer = p.explorer
         self.explorer_cmds: dict[int, JointState] = {}  # tick ns -> the explorer's command for it
         self.constraints: list[tuple] = []  # (space, kind, L, a point on the surface) in force
         self.exploring = False
@@ -127,10 +123,9 @@ class ControllerNode(Node):
             self.create_subscription(
                 Float64MultiArray, topics.EXPLORER_CONSTRAINT, self.on_constraint, topics.LATCHED
             )
-        self.lockstep = LockstepParticipant(self, enabled=p["lockstep"], wait_for=subs)
+        self.lockstep = self.participant(wait_for=subs)
         if self.closed_loop:
-            if p["lockstep"]:
-                self.gate = UpstreamGate(self, [p["upstream"]], lambda stamp: self.try_step())
+            self.gate = self.upstream_gate([p.upstream], lambda stamp: self.try_step())
         self.get_logger().info(
             f"mode {self.mode}"
             + (f" ({cfg['space']} space)" if self.mode == "kinematic" else "")

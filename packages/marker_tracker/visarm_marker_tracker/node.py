@@ -24,58 +24,45 @@ Core: :mod:`visarm_core.tracking`.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
 from geometry_msgs.msg import Point32, PolygonStamped, Pose, PoseArray
-from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
 from visarm_core.estimation import MarkerModel
 from visarm_core.model import RobotModel
-from visarm_core.robots import get_robot
-from visarm_core.scenario import load_scenario
-from visarm_core.tracking import TRACKER_DEFAULTS, MarkerTracker
+from visarm_core.params import as_dict, param
+from visarm_core.tracking import MarkerTracker, TrackerParams
 from visarm_ros import topics
 from visarm_ros.codecs import joint_vector
 from visarm_ros.convert import T_from_pose, image_from_rgb, pose_from_T, rgb_from_image, stamp_ns
-from visarm_ros.lockstep import LockstepParticipant, UpstreamGate
-from visarm_ros.node_main import ConfigError, print_cpu_summary, run
+from visarm_ros.node_base import NodeParams, VisarmNode
+from visarm_ros.node_main import print_cpu_summary, run
 
 
-class MarkerTrackerNode(Node):
+@dataclass(frozen=True)
+class MarkerTrackerParams(NodeParams, TrackerParams):
+    """The node's parameters: the common ones, the tracker's and these."""
+
+    annotate_every: int = param(
+        1, "annotated image every N frames (only while subscribed; 0: off)", low=0, dynamic=True
+    )
+    upstream: str = param("camera_sim", "the lockstep participant the images come from")
+
+
+class MarkerTrackerNode(VisarmNode):
     """Images -> marker poses and corners."""
 
     def __init__(self):
-        super().__init__("marker_tracker")
-        p = {
-            k: self.declare_parameter(k, v).value
-            for k, v in {
-                "scenario": "",
-                "lockstep": True,
-                "annotate_every": 1,
-                "upstream": "camera_sim",
-                **TRACKER_DEFAULTS,
-            }.items()
-        }
-        if not p["scenario"]:
-            raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
-        self.scenario = load_scenario(p["scenario"])
+        super().__init__("marker_tracker", MarkerTrackerParams)
+        p = self.p
         self.markers = self.scenario["markers"]
         self.sizes = {m["id"]: m["size_m"] for m in self.markers}
-        self.mm = MarkerModel(RobotModel(get_robot(self.scenario["robot"])), self.markers)
-        self.annotate_every = int(p["annotate_every"])
-        self.tracker_kw = {
-            "corner_offset_px": float(p["corner_offset_px"]),
-            "corner_refinement": str(p["corner_refinement"]),
-        }
-        if self.tracker_kw["corner_refinement"] not in MarkerTracker.REFINEMENTS:
-            raise ConfigError(
-                "parameter 'corner_refinement' must be one of "
-                f"{', '.join(MarkerTracker.REFINEMENTS)}, "
-                f"got '{p['corner_refinement']}'"
-            )
-        self.model = RobotModel(get_robot(self.scenario["robot"]))
+        self.model = RobotModel(self.spec)
+        self.mm = MarkerModel(self.model, self.markers)
+        self.tracker_kw = as_dict(p, TrackerParams)
         self.cams = {}
         self._data_subs = []
         for c in self.scenario["cameras"]:
@@ -116,10 +103,8 @@ class MarkerTrackerNode(Node):
         self.outputs = 0
         self.cpu_ms: list[float] = []
         # ready only once the camera streams are matched (no frame lost to discovery)
-        self.lockstep = LockstepParticipant(self, enabled=p["lockstep"], wait_for=self._data_subs)
-        self.gate = (
-            UpstreamGate(self, [p["upstream"]], self.on_tick_done) if p["lockstep"] else None
-        )
+        self.lockstep = self.participant(wait_for=self._data_subs)
+        self.gate = self.upstream_gate([p.upstream], self.on_tick_done)
         self.get_logger().info(
             f"tracking {len(self.markers)} markers "
             f"({self.scenario['marker_dictionary']}) "
@@ -207,8 +192,8 @@ class MarkerTrackerNode(Node):
         self.cpu_ms.append(1000 * (time.perf_counter() - t0))
         c["frames"] += 1
         if (
-            self.annotate_every > 0
-            and c["frames"] % self.annotate_every == 0
+            self.p.annotate_every > 0
+            and c["frames"] % self.p.annotate_every == 0
             and c["pub_annot"].get_subscription_count()
         ):
             c["pub_annot"].publish(self.annotate(name, rgb, det, msg))

@@ -17,16 +17,17 @@ replay`` applies.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
-from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile
 from rosgraph_msgs.msg import Clock
 
 from visarm_core.bag import BagWriter, header_stamp_ns, msgdef, qos_metadata
-from visarm_core.scenario import load_scenario
+from visarm_core.params import param
 from visarm_ros import topics
 from visarm_ros.lockstep import LockstepParticipant
+from visarm_ros.node_base import NodeParams, VisarmNode
 from visarm_ros.node_main import ConfigError, run
 
 _QOS_YAML = {
@@ -54,51 +55,51 @@ def topic_list(scenario: dict, images: bool) -> list[tuple[str, str, str]]:
     return out
 
 
-class RecorderNode(Node):
+@dataclass(frozen=True)
+class RecorderParams(NodeParams):
+    """The recording: where, what, and how it is cut."""
+
+    path: str = param("", "output .mcap file (required)")
+    images: bool = param(True, "record the camera images")
+    compression: str = param("zstd", "chunk compression", choices=("zstd", "lz4", "none"))
+    extra_topics: list = param([], "further topics, each 'name|type|qos'")
+    chunk_size_bytes: int = param(1048576, "chunk size (a crash loses at most one)", low=1024)
+    split_size_mb: float = param(0.0, "start a new file after this size (0: never)", "MB", low=0)
+    split_duration_s: float = param(
+        0.0, "start a new file after this long (0: never)", "s", low=0.0
+    )
+    max_size_mb: float = param(0.0, "stop recording at this size (0: no limit)", "MB", low=0.0)
+    params_file: str = param("", "the run's params file, attached to the bag")
+
+
+class RecorderNode(VisarmNode):
     """Raw subscriptions -> :class:`visarm_core.bag.BagWriter`."""
 
     def __init__(self):
-        super().__init__("recorder")
-        p = {
-            k: self.declare_parameter(k, v).value
-            for k, v in {
-                "path": "",
-                "scenario": "",
-                "images": True,
-                "compression": "zstd",
-                "extra_topics": [""],
-                "chunk_size_bytes": 1048576,
-                "split_size_mb": 0.0,
-                "split_duration_s": 0.0,
-                "max_size_mb": 0.0,
-                "params_file": "",
-            }.items()
-        }
-        if not p["path"]:
+        super().__init__("recorder", RecorderParams)
+        p = self.p
+        if not p.path:
             raise ConfigError("parameter 'path' (output .mcap file) is required")
-        if not p["scenario"]:
-            raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
-        self.scenario = load_scenario(p["scenario"])
         self.writer = BagWriter(
-            p["path"],
-            p["compression"],
-            int(p["chunk_size_bytes"]),
-            split_bytes=int(p["split_size_mb"] * 1e6),
-            split_s=float(p["split_duration_s"]),
+            p.path,
+            p.compression,
+            int(p.chunk_size_bytes),
+            split_bytes=int(p.split_size_mb * 1e6),
+            split_s=float(p.split_duration_s),
         )
-        self.max_bytes = int(p["max_size_mb"] * 1e6)
+        self.max_bytes = int(p.max_size_mb * 1e6)
         self.stopped = False
         self.writer.attach(
-            "scenario.yaml", open(p["scenario"], "rb").read(), log_time_ns=time.time_ns()
+            "scenario.yaml", open(p.scenario, "rb").read(), log_time_ns=time.time_ns()
         )
         if (
-            p["params_file"] and Path(p["params_file"]).is_file()
+            p.params_file and Path(p.params_file).is_file()
         ):  # the run's node parameters, for replay
             self.writer.attach(
-                "params.yaml", Path(p["params_file"]).read_bytes(), log_time_ns=time.time_ns()
+                "params.yaml", Path(p.params_file).read_bytes(), log_time_ns=time.time_ns()
             )
-        specs = topic_list(self.scenario, p["images"])
-        for extra in p["extra_topics"]:
+        specs = topic_list(self.scenario, p.images)
+        for extra in p.extra_topics:
             if extra:
                 try:
                     name, tname, q = extra.split("|")
@@ -134,7 +135,7 @@ class RecorderNode(Node):
         self.create_subscription(
             Clock, topics.TICK, lambda m: setattr(self.lockstep, "started", True), topics.LATCHED
         )
-        self.get_logger().info(f"recording {len(specs)} topics to {p['path']}")
+        self.get_logger().info(f"recording {len(specs)} topics to {p.path}")
 
     def _cb(self, topic: str, stamped: bool):
         def cb(raw: bytes) -> None:

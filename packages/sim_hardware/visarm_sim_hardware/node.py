@@ -19,13 +19,11 @@ import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from visarm_core.scenario import load_scenario
 from visarm_core.sim_arm import SimArm
 from visarm_ros import topics
 from visarm_ros.convert import (
@@ -37,45 +35,21 @@ from visarm_ros.convert import (
     to_time,
 )
 from visarm_ros.lockstep import LockstepCoordinator
-from visarm_ros.node_main import ConfigError, run
+from visarm_ros.node_base import VisarmNode
+from visarm_ros.node_main import run
+
+from .params import SimHardwareParams
 
 
-class SimHardwareNode(Node):
+class SimHardwareNode(VisarmNode):
     """PyBullet arm behind a JointState command interface."""
 
     def __init__(self):
-        super().__init__("sim_hardware")
-        p = {
-            k: self.declare_parameter(k, v).value
-            for k, v in {
-                "scenario": "",
-                "physics_rate_hz": 1000.0,
-                "tick_rate_hz": 100.0,
-                "lockstep": True,
-                "participants": ["camera_sim", "controller"],
-                "observers": [""],
-                "command_source": "controller",
-                "watchdog_timeout_s": 0.2,
-                "end_action": "exit",
-                "real_time_factor": 1.0,
-                "resend_s": 0.5,
-                "servo_gain": 15.0,
-                "accel_limit": 12.0,
-            }.items()
-        }
-        if not p["scenario"]:
-            raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
-        if p["end_action"] not in ("exit", "continue"):
-            raise ConfigError(
-                f"parameter 'end_action' must be exit or continue, got '{p['end_action']}'"
-            )
-        self.p = p
-        self.scenario = load_scenario(p["scenario"])
-        self.arm = SimArm(
-            self.scenario, 1.0 / p["physics_rate_hz"], p["servo_gain"], p["accel_limit"]
-        )
+        super().__init__("sim_hardware", SimHardwareParams)
+        p = self.p
+        self.arm = SimArm(self.scenario, 1.0 / p.physics_rate_hz, p.servo_gain, p.accel_limit)
         self.names = list(self.arm.spec.joint_names)
-        self.tick_dt = 1.0 / p["tick_rate_hz"]
+        self.tick_dt = 1.0 / p.tick_rate_hz
         self.k = 0
         self.finished = Future()
         self.rejected = 0
@@ -99,15 +73,15 @@ class SimHardwareNode(Node):
             JointState, topics.JOINT_COMMANDS, self.on_command, topics.RELIABLE
         )
         self.lockstep = None
-        if p["lockstep"]:
+        if p.lockstep:
             self.lockstep = LockstepCoordinator(
-                self, [x for x in p["participants"] if x], p["observers"], on_ack=self.advance
+                self, p.participants, p.observers, on_ack=self.advance
             )
-            self.create_timer(p["resend_s"], self.resend, clock=_steady())
-        period = self.tick_dt / p["real_time_factor"] if p["real_time_factor"] > 0 else 0.0
-        self.create_timer(period if not p["lockstep"] else 0.05, self.advance, clock=_steady())
+            self.create_timer(p.resend_s, self.resend, clock=_steady())
+        period = self.tick_dt / p.real_time_factor if p.real_time_factor > 0 else 0.0
+        self.create_timer(period if not p.lockstep else 0.05, self.advance, clock=_steady())
         self.started = False
-        mode = "lockstep with " + ", ".join(p["participants"]) if p["lockstep"] else "free-running"
+        mode = "lockstep with " + ", ".join(p.participants) if p.lockstep else "free-running"
         self.get_logger().info(
             f"scenario '{self.scenario['name']}' ({self.scenario['robot']}, "
             f"{self.scenario['duration_s']} s), {mode}"
@@ -153,7 +127,7 @@ class SimHardwareNode(Node):
         tick_ns = stamp_ns(to_time(self.arm.t))
         if not self.lockstep.all_done(tick_ns):
             return False
-        src = self.p["command_source"]
+        src = self.p.command_source
         want = self.lockstep.output_ns.get(src, -1)
         return src not in self.lockstep.done_ns or want < 0 or self.last_seen_ns >= want
 
@@ -169,17 +143,14 @@ class SimHardwareNode(Node):
             self.publish_tick()
             return
         while self._ready_to_step():
-            if self.arm.t >= self.scenario["duration_s"] - 1e-9 and self.p["end_action"] == "exit":
+            if self.arm.t >= self.scenario["duration_s"] - 1e-9 and self.p.end_action == "exit":
                 self.finish()
                 return
-            if (
-                not self.watchdog_hold
-                and self.arm.t - self.last_cmd_t > self.p["watchdog_timeout_s"]
-            ):
+            if not self.watchdog_hold and self.arm.t - self.last_cmd_t > self.p.watchdog_timeout_s:
                 self.arm.hold()
                 self.watchdog_hold = True
                 self.get_logger().warn(
-                    f"no command for {self.p['watchdog_timeout_s']} s: holding position"
+                    f"no command for {self.p.watchdog_timeout_s} s: holding position"
                 )
             self.arm.step(self.tick_dt)
             self.k += 1

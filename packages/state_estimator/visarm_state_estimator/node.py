@@ -32,23 +32,22 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import yaml
 from geometry_msgs.msg import PolygonStamped, PoseArray, PoseWithCovarianceStamped
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from visarm_core.estimation import ESTIMATORS, VelocityFilter, base_transform
-from visarm_core.pipeline import PIPELINE_DEFAULTS, View, pipeline_from_params
-from visarm_core.robots import get_robot
-from visarm_core.scenario import load_scenario
+from visarm_core.estimation import VelocityFilter, base_transform
+from visarm_core.params import param
+from visarm_core.pipeline import PipelineParams, View, pipeline_from_params
 from visarm_ros import topics
 from visarm_ros.codecs import estimate, estimate_std
 from visarm_ros.convert import T_from_pose, from_time, pose_from_T, stamp_ns
-from visarm_ros.lockstep import LockstepParticipant, UpstreamGate
-from visarm_ros.node_main import ConfigError, log_at, print_cpu_summary, run
+from visarm_ros.node_base import NodeParams, VisarmNode
+from visarm_ros.node_main import log_at, print_cpu_summary, run
 
 
 def corners_from_msg(msg: PolygonStamped, marker_ids: list[int]) -> dict[int, np.ndarray]:
@@ -96,41 +95,27 @@ def base_msg(b: np.ndarray, std: np.ndarray, stamp) -> PoseWithCovarianceStamped
     return msg
 
 
-class StateEstimatorNode(Node):
+@dataclass(frozen=True)
+class StateEstimatorParams(NodeParams, PipelineParams):
+    """The node's parameters: the common ones, the pipeline's and these."""
+
+    upstream: str = param("marker_tracker", "the lockstep participant the frames come from")
+    extrinsics_file: str = param("", "save/load the camera extrinsics cT_0 here (reuse them)")
+    alpha: float = param(0.6, "alpha-beta filter position gain", low=0.0, high=1.0)
+    beta: float = param(0.15, "alpha-beta filter velocity gain", low=0.0, high=1.0)
+
+
+class StateEstimatorNode(VisarmNode):
     """Marker observations -> joint state estimate."""
 
     def __init__(self):
-        super().__init__("state_estimator")
-        p = {
-            k: self.declare_parameter(k, v).value
-            for k, v in {
-                "scenario": "",
-                "lockstep": True,
-                "upstream": "marker_tracker",
-                "extrinsics_file": "",
-                "alpha": 0.6,
-                "beta": 0.15,
-                **PIPELINE_DEFAULTS,
-            }.items()
-        }
-        if not p["scenario"]:
-            raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
-        if p["method"] not in ESTIMATORS:
-            raise ConfigError(
-                f"parameter 'method' must be one of {', '.join(ESTIMATORS)}, got '{p['method']}'"
-            )
-        self.p = p
-        self.scenario = load_scenario(p["scenario"])
-        self.spec = get_robot(self.scenario["robot"])
-        self.names = list(self.spec.joint_names)
+        super().__init__("state_estimator", StateEstimatorParams)
+        p = self.p
         self.marker_ids = [m["id"] for m in self.scenario["markers"]]
         self.cam_names = [c["name"] for c in self.scenario["cameras"]]
-        try:
-            self.pipe = pipeline_from_params(self.scenario, p, self._load_extrinsics())
-        except ValueError as e:
-            raise ConfigError(f"parameter: {e}") from None
+        self.pipe = pipeline_from_params(self.scenario, p, self._load_extrinsics())
         self.was_calibrated = self.pipe.calibrated
-        self.filter = VelocityFilter(self.spec.n, p["alpha"], p["beta"])
+        self.filter = VelocityFilter(self.spec.n, p.alpha, p.beta)
         self.pending: dict[int, dict] = {}  # stamp ns -> {cam: {"corners": msg, "poses": msg}}
         self.outputs = 0
         self.cpu_ms: list[float] = []
@@ -160,20 +145,17 @@ class StateEstimatorNode(Node):
                     CameraInfo, topics.tracker_info_topic(n), self._cb(n, "info"), topics.RELIABLE
                 ),
             ]
-        self.lockstep = LockstepParticipant(self, enabled=p["lockstep"], wait_for=subs)
-        self.gate = (
-            UpstreamGate(self, [p["upstream"]], self.on_tick_done) if p["lockstep"] else None
-        )
+        self.lockstep = self.participant(wait_for=subs)
+        self.gate = self.upstream_gate([p.upstream], self.on_tick_done)
         if self.pipe.calibrated:
             self.publish_extrinsics()
         self.get_logger().info(
-            f"method {p['method']}, {len(self.marker_ids)} markers, "
-            f"{len(self.cam_names)} camera(s)"
+            f"method {p.method}, {len(self.marker_ids)} markers, {len(self.cam_names)} camera(s)"
         )
 
     # ------------------------------------------------------------ extrinsics
     def _load_extrinsics(self) -> dict[str, np.ndarray]:
-        f = self.p["extrinsics_file"]
+        f = self.p.extrinsics_file
         if not f or not Path(f).is_file():
             return {}
         d = yaml.safe_load(Path(f).read_text()) or {}
@@ -182,7 +164,7 @@ class StateEstimatorNode(Node):
         return out
 
     def _save_extrinsics(self) -> None:
-        f = self.p["extrinsics_file"]
+        f = self.p.extrinsics_file
         if f:
             Path(f).write_text(
                 yaml.safe_dump({n: T.round(9).tolist() for n, T in self.pipe.T.items()})
@@ -263,7 +245,7 @@ class StateEstimatorNode(Node):
         msg.header.stamp = stamp
         self.pub.publish(msg)
         std = np.where(np.isfinite(e.std), e.std, 1e3)
-        sm = estimate_std(self.names, 0.0, std, std * self.p["beta"] * 30, e.observable)
+        sm = estimate_std(self.names, 0.0, std, std * self.p.beta * 30, e.observable)
         sm.header.stamp = stamp
         self.pub_std.publish(sm)
         if e.base is not None:
@@ -277,7 +259,7 @@ class StateEstimatorNode(Node):
         self.lockstep.done(stamp, None, outputs=self.outputs)
 
     def close(self) -> None:
-        print_cpu_summary(f"state_estimator ({self.p['method']})", self.cpu_ms, "estimates")
+        print_cpu_summary(f"state_estimator ({self.p.method})", self.cpu_ms, "estimates")
 
 
 def main(argv=None) -> int:

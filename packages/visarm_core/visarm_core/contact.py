@@ -22,8 +22,11 @@ Units: q [rad], time [s]; task-space variants use [m].
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Mapping
 
 import numpy as np
+
+from .params import as_dict, build, param
 
 #: contact rules: both tests on any joints, both on the same joint, one test alone
 COMBINE = ("both", "same_joint", "residual", "sheer")
@@ -184,24 +187,32 @@ class ContactDetector:
         return None
 
 
-# : contact_detector parameters with their defaults (the node declares these; replay applies the
-# same set)
-CONTACT_DEFAULTS = {
-    "K": 10.0,
-    "calibration_s": 1.0,
-    "calibration_delay_s": 1.0,
-    "k_contact": 6.0,
-    "k_stop": 12.0,
-    "sheer_k": 6.0,
-    "sheer_floor_deg": 0.2,
-    "residual_floor": 0.01,
-    "combine": "same_joint",
-    "refractory_s": 0.5,
-    "actuator_bandwidth": 15.0,
-    "motion_margin": 0.25,
-    "reacquire_s": 0.3,
-    "max_gap_s": 0.2,
-}
+@dataclass(frozen=True)
+class ContactParams:
+    """The contact_detector parameters (the node declares these; replay builds the same)."""
+
+    K: float = param(10.0, "residual observer gain", "1/s", low=0.01)
+    calibration_s: float = param(1.0, "contact-free window the thresholds come from", "s", low=0.1)
+    calibration_delay_s: float = param(
+        1.0, "start of that window after the home hold", "s", low=0.0
+    )
+    k_contact: float = param(6.0, "contact threshold, multiple of the observed spread", low=0.0)
+    k_stop: float = param(12.0, "stop threshold, multiple of the observed spread", low=0.0)
+    sheer_k: float = param(6.0, "sheer threshold, multiple of the observed spread", low=0.0)
+    sheer_floor_deg: float = param(0.2, "least sheer threshold", "deg", low=0.0)
+    residual_floor: float = param(0.01, "least residual threshold", "rad/s", low=0.0)
+    combine: str = param("same_joint", "how residual and sheer combine", choices=COMBINE)
+    refractory_s: float = param(0.5, "no new event this long after a contact ended", "s", low=0)
+    actuator_bandwidth: float = param(
+        15.0, "first-order lag of the expected motion (the servos')", "1/s", low=0.01
+    )
+    motion_margin: float = param(
+        0.25, "threshold rise per unit of expected joint speed", "s", low=0.0
+    )
+    reacquire_s: float = param(
+        0.3, "no new contact this long after observability changes", "s", low=0.0
+    )
+    max_gap_s: float = param(0.2, "an estimate gap longer than this restarts the residual", "s")
 
 
 @dataclass
@@ -240,21 +251,16 @@ class ContactMonitor:
     view, wave_q1).
 
     Args:
-        n: joints; home_hold_s: the scenario's home hold [s]; params: :data:`CONTACT_DEFAULTS`
-        overrides.
+        n: joints; home_hold_s: the scenario's home hold [s]; params: :class:`ContactParams`
+        (or a mapping of overrides).
     Event joints are 1-based (``q1`` = 1) as published.
     """
 
-    def __init__(self, n: int, home_hold_s: float, params: dict | None = None):
-        unknown = set(params or {}) - set(CONTACT_DEFAULTS)
-        if unknown:
-            raise ValueError(
-                f"unknown contact parameter(s) {sorted(unknown)}; known: "
-                f"{', '.join(CONTACT_DEFAULTS)}"
-            )
-        self.p = p = {**CONTACT_DEFAULTS, **(params or {})}
-        if p["combine"] not in COMBINE:
-            raise ValueError(f"combine must be {', '.join(COMBINE)}, got '{p['combine']}'")
+    def __init__(self, n: int, home_hold_s: float, params: ContactParams | Mapping | None = None):
+        if not isinstance(params, ContactParams):
+            params = build(ContactParams, params)
+        self.params = params
+        self.p = p = as_dict(params, ContactParams)
         self.res = KinematicResidual(n, p["K"])
         self.cal_r = ThresholdCalibrator(p["k_contact"], p["k_stop"], p["residual_floor"])
         self.cal_s = ThresholdCalibrator(

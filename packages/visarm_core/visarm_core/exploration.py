@@ -50,6 +50,27 @@ class ExplorationConfig:
     average: int = 3
 
 
+def exploration_config(x: dict, n: int, space: str) -> ExplorationConfig:
+    """The :class:`ExplorationConfig` of a scenario's ``exploration`` section ``x`` for one
+    ``space`` (``joint`` | ``cartesian``) of an ``n``-joint arm."""
+    timing = {"move_s": x["move_s"], "settle_s": x["settle_s"], "rest_s": x["rest_s"]}
+    if space == "joint":
+        return ExplorationConfig(
+            space="joint",
+            amplitude=float(np.radians(x["joint_amplitude_deg"])),
+            average=5,
+            directions=joint_directions(n, int(x["joint_mixed_moves"])),
+            **timing,
+        )
+    g = int(x["cartesian_grid"])
+    return ExplorationConfig(
+        space="cartesian",
+        amplitude=x["cartesian_amplitude_m"],
+        directions=exploration_directions(3, g, g),
+        **timing,
+    )
+
+
 def joint_directions(n: int, n_mixed: int = 14, seed: int = 0) -> np.ndarray:
     """Joint-space exploration: +- every joint, plus ``n_mixed`` random mixed unit directions."""
     eye = np.eye(n)

@@ -480,9 +480,9 @@ class InfoTable:
             np.zeros_like(self.poses) if accels is None else np.abs(np.asarray(accels, float))
         )
         if accel_std is None:
-            from .pipeline import PIPELINE_DEFAULTS
+            from .pipeline import PipelineParams
 
-            accel_std = float(PIPELINE_DEFAULTS["accel_std"])
+            accel_std = PipelineParams().accel_std
         self.frame_dt, self.accel_std = float(frame_dt), float(accel_std)
 
     def predict(self, chosen) -> Prediction:

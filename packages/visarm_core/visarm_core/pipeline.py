@@ -8,11 +8,13 @@ so the three behave identically.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Mapping
 
 import numpy as np
 
 from .estimation import Estimate, MarkerModel, Observation, calibrate_extrinsic, make_estimator
 from .model import RobotModel
+from .params import as_dict, build, param
 from .robots import deg_to_q, get_robot
 
 
@@ -27,49 +29,56 @@ class View:
     ambiguous: dict[int, tuple] = field(default_factory=dict)
 
 
-#: the state_estimator parameters that shape the pipeline, with their defaults: the node declares
-#: these, ``visarm replay`` applies the same set (so one change reaches both)
-PIPELINE_DEFAULTS = {
-    "method": "reprojection",
-    "min_markers": 2,
-    "iterations": 6,
-    "huber_px": 2.0,
-    "pixel_std": 1.0,
-    "accel_std": 3.0,
-    "view_weighting": True,
-    "refine_frames": 30,
-    "reinit_px": 5.0,
-    "calibration_frames": 10,
-    "marker_std_mm": 5.0,
-    "marker_std_deg": 3.0,
-    "estimate_base": "auto",
-    "base_accel_std": 2.0,
-}
+@dataclass(frozen=True)
+class PipelineParams:
+    """The state_estimator parameters that shape the pipeline: the node declares these,
+    ``visarm replay`` and the benchmarks build the same object (so one change reaches all)."""
+
+    method: str = param(
+        "reprojection", "per-frame estimator", choices=("reprojection", "full", "chained")
+    )
+    min_markers: int = param(2, "fewest markers seen for an estimate", low=1)
+    iterations: int = param(6, "iterated Kalman update iterations per frame", low=1)
+    huber_px: float = param(2.0, "Huber threshold of the reprojection residual", "px", low=0.01)
+    pixel_std: float = param(1.0, "corner measurement 1-sigma", "px", low=1e-3)
+    accel_std: float = param(
+        3.0, "constant-velocity model acceleration noise", "rad/s^2", low=1e-3
+    )
+    view_weighting: bool = param(True, "weight corners by viewing angle and plate size")
+    refine_frames: int = param(30, "moving frames of the extrinsics/marker refinement", low=0)
+    reinit_px: float = param(
+        5.0, "reprojection error that triggers a multi-start search", "px", low=0.0
+    )
+    calibration_frames: int = param(10, "home views averaged for each camera's extrinsic", low=1)
+    marker_std_mm: float = param(
+        5.0, "marker placement prior, translation (<= 0: no refinement)", "mm"
+    )
+    marker_std_deg: float = param(
+        3.0, "marker placement prior, rotation (<= 0: no refinement)", "deg"
+    )
+    estimate_base: str = param(
+        "auto",
+        "estimate the base's translation (auto: base motion and >= 2 cameras)",
+        choices=("auto", "always", "never"),
+    )
+    base_accel_std: float = param(2.0, "base acceleration noise", "m/s^2", low=1e-3)
 
 
-def marker_std_of(params: dict) -> tuple[float, float] | None:
+def marker_std_of(p: PipelineParams) -> tuple[float, float] | None:
     """The marker-placement prior ``(sigma_t [m], sigma_r [rad])`` of state_estimator parameters
     (``marker_std_mm`` / ``marker_std_deg``; either <= 0 turns the placement refinement off)."""
-    p = {**PIPELINE_DEFAULTS, **params}
-    mm_, deg = float(p["marker_std_mm"]), float(p["marker_std_deg"])
+    mm_, deg = p.marker_std_mm, p.marker_std_deg
     return (mm_ / 1000, float(np.radians(deg))) if mm_ > 0 and deg > 0 else None
 
 
 def pipeline_from_params(
-    scenario: dict, params: dict, extrinsics: dict | None = None
+    scenario: dict, params: PipelineParams | Mapping, extrinsics: dict | None = None
 ) -> "FramePipeline":
-    """The :class:`FramePipeline` of state_estimator parameters (missing keys:
-    :data:`PIPELINE_DEFAULTS`).
-
-    Raises ValueError on an unknown method.
-    """
-    p = {**PIPELINE_DEFAULTS, **{k: v for k, v in params.items() if k in PIPELINE_DEFAULTS}}
-    if p["method"] not in ("reprojection", "full", "chained"):
-        raise ValueError(f"method must be reprojection, full or chained, got '{p['method']}'")
-    if p["estimate_base"] not in ("auto", "always", "never"):
-        raise ValueError(
-            f"estimate_base must be auto, always or never, got '{p['estimate_base']}'"
-        )
+    """The :class:`FramePipeline` of state_estimator parameters (a mapping: other keys ignored,
+    missing ones the defaults; ParamError on a bad value)."""
+    if not isinstance(params, PipelineParams):
+        params = build(PipelineParams, params, strict=False)
+    p = as_dict(params, PipelineParams)
     ours = p["method"] == "reprojection"
     kw = {"min_markers": int(p["min_markers"])}
     if ours:
@@ -90,7 +99,7 @@ def pipeline_from_params(
         reinit_px=float(p["reinit_px"]),
         extrinsics=extrinsics,
         refine_frames=int(p["refine_frames"]) if ours else 0,
-        marker_std=marker_std_of(p) if ours else None,
+        marker_std=marker_std_of(params) if ours else None,
         estimate_base={"auto": None if ours else False, "always": True, "never": False}[
             p["estimate_base"]
         ],

@@ -16,6 +16,7 @@ import cv2
 import numpy as np
 
 from .markers import corners_local, dictionary
+from .params import param
 
 
 @dataclass
@@ -184,9 +185,19 @@ def choose_flip(
     return T1, e1, ratio, True
 
 
-#: the marker_tracker parameters that shape detection, with their defaults (node, replay and the
-#: benchmark build their trackers from the same set)
-TRACKER_DEFAULTS = {"corner_refinement": "edges", "corner_offset_px": 0.0}
+@dataclass(frozen=True)
+class TrackerParams:
+    """The marker_tracker parameters that shape detection (node, replay and the benchmark
+    build their trackers from the same definition)."""
+
+    corner_refinement: str = param(
+        "edges",
+        "edges: line fits to the square's edges; subpix: OpenCV's corners only",
+        choices=("edges", "subpix"),
+    )
+    corner_offset_px: float = param(
+        0.0, "outward corner correction (0.2 suits subpix)", "px", low=-2.0, high=2.0
+    )
 
 
 class MarkerTracker:

@@ -1,0 +1,58 @@
+"""The base class of every visarm node: common parameters, scenario and robot, lockstep.
+
+A node's constructor calls ``super().__init__(name, ParamsClass)`` and then only wires its
+publishers, subscriptions and timers (as ros2/examples' minimal publisher does); its callbacks
+call the core. ``self.p`` is the typed parameter object (``visarm_core.params``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from rclpy.node import Node
+
+from visarm_core.params import param
+from visarm_core.robots import get_robot
+from visarm_core.scenario import load_scenario
+
+from .lockstep import LockstepParticipant, UpstreamGate
+from .node_main import ConfigError
+from .params import declare_params
+
+
+@dataclass(frozen=True)
+class NodeParams:
+    """Parameters every visarm node has (the bringup sets them per run)."""
+
+    scenario: str = param("", "path of the run's scenario YAML (required)")
+    lockstep: bool = param(True, "advance with the simulator's ticks (deterministic runs)")
+
+
+class VisarmNode(Node):
+    """A node with typed parameters ``self.p``, the run's ``self.scenario``, its robot
+    ``self.spec`` and joint ``self.names``."""
+
+    def __init__(self, name: str, params_cls: type = NodeParams, needs_scenario: bool = True):
+        super().__init__(name)
+        self.p = declare_params(self, params_cls, self.on_params_changed)
+        self.scenario = self.spec = None
+        self.names: list[str] = []
+        if needs_scenario:
+            if not self.p.scenario:
+                raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
+            self.scenario = load_scenario(self.p.scenario)
+            self.spec = get_robot(self.scenario["robot"])
+            self.names = list(self.spec.joint_names)
+
+    def on_params_changed(self, params, names: list[str]) -> None:
+        """Dynamic parameters were set (already checked): they take effect from now on."""
+        self.p = params
+        self.get_logger().info(f"parameter(s) {', '.join(names)} set")
+
+    def participant(self, wait_for=(), **kw) -> LockstepParticipant:
+        """This node's lockstep participant (disabled when not in lockstep)."""
+        return LockstepParticipant(self, enabled=self.p.lockstep, wait_for=wait_for, **kw)
+
+    def upstream_gate(self, upstream: list[str], on_ready) -> UpstreamGate | None:
+        """The gate waiting for ``upstream``'s ticks and messages (None when not in lockstep)."""
+        return UpstreamGate(self, list(upstream), on_ready) if self.p.lockstep else None
