@@ -414,7 +414,7 @@ def task_adaptation_from_bag(bag: Path, s: dict, from_s: float | None = None) ->
         }
     if from_s is None and not explore_t:
         return out
-    from visarm_controller.node import RESUME_S
+    from visarm_core.arbitration import RESUME_S
 
     t0 = from_s if from_s is not None else max(explore_t) + RESUME_S
     ts = [t for t in sorted(gt) if t >= t0 and t in cmd]
