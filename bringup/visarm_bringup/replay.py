@@ -25,7 +25,7 @@ from visarm_core.bag import BagError, bag_attachment, bag_topics, read_bag
 from visarm_core.contact import ContactMonitor, ContactParams
 from visarm_core.metrics import TRUE_EVENT_KINDS, contact_metrics
 from visarm_core.params import ParamError, build, defaults
-from visarm_core.pipeline import PipelineParams, View, pipeline_from_params
+from visarm_core.pipeline import FrameAssembler, PipelineParams, View, pipeline_from_params
 from visarm_core.robots import get_robot
 from visarm_core.scenario import load_scenario, validate_scenario
 from visarm_core.tracking import MarkerTracker, TrackerParams
@@ -195,13 +195,12 @@ def replay(
     )
     t_start = time.monotonic()
     last_print = 0.0
-    pending: dict[tuple, dict] = {}
+    assembler = FrameAssembler(cams)
 
     def flush(upto):
-        for k in sorted(x for x in pending if x <= upto):
-            views = pending.pop(k)
+        for k, parts in assembler.ready(upto):
             t0 = time.perf_counter()
-            e = pipe.add_frame(_t(k), views)
+            e = pipe.add_frame(_t(k), {c: p["view"] for c, p in parts.items()})
             cpu.append(1000 * (time.perf_counter() - t0))
             if e is not None:
                 est[k] = e.q
@@ -253,11 +252,12 @@ def replay(
                 continue
             cpu_track = 1000 * (time.perf_counter() - t0)
             flush((k[0], k[1] - 1) if k[1] else (k[0] - 1, 999_999_999))
-            pending.setdefault(k, {})[cam] = View(
+            view = View(
                 K,
                 {i: d.corners for i, d in det.items()},
                 {i: d.T_cam_marker for i, d in det.items() if not d.ambiguous},
             )
+            assembler.add(k, cam, "view", view)
             frames += 1
             if progress and time.monotonic() - last_print > 1.0:
                 last_print = time.monotonic()

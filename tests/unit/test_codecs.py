@@ -135,3 +135,37 @@ def test_upstream_gate_waits_for_every_ack_and_every_announced_message():
     assert ready == []
     g.watchdog()
     assert [s.nanosec for s in ready] == [20_000_000]
+
+
+def test_marker_detections_round_trip():
+    from std_msgs.msg import Header
+
+    ids = [3, 7, 9]
+    c7 = np.array([[1.0, 2.0], [3.0, 2.0], [3.0, 4.0], [1.0, 4.0]])
+    T9 = np.eye(4)
+    T9[:3, 3] = [0.1, 0.2, 1.5]
+    h = Header(frame_id="cam0_optical")
+    corners = codecs.decode_marker_corners(codecs.marker_corners(h, ids, {7: c7, 9: c7}), ids)
+    assert sorted(corners) == [7, 9] and np.allclose(corners[7], c7)
+    poses = codecs.decode_marker_poses(codecs.marker_poses(h, ids, {9: T9}), ids)
+    assert sorted(poses) == [9] and np.allclose(poses[9], T9)
+    with pytest.raises(ValueError, match="expected 8"):
+        codecs.decode_marker_corners(codecs.marker_corners(h, ids, {}), ids[:2])
+
+
+def test_frame_assembler_hands_out_complete_frames_in_time_order():
+    from visarm_core.pipeline import FrameAssembler
+
+    fa = FrameAssembler(["a", "b"], ("corners", "info"))
+    assert not fa.add(20, "a", "corners", 1)
+    assert fa.add(20, "a", "info", 2)
+    fa.add(10, "b", "corners", 3)
+    fa.add(10, "b", "info", 4)
+    assert fa.ready(20, final=False) == []  # 10 lacks a, 20 lacks b
+    fa.add(20, "b", "corners", 5)
+    fa.add(20, "b", "info", 6)
+    assert [k for k, _ in fa.ready(20, final=False)] == [20]
+    # final: what is complete of the older frame goes too, in order
+    assert fa.ready(20) == [(10, {"b": {"corners": 3, "info": 4}})]
+    fa.add(30, "a", "corners", 7)  # never completed: dropped when final
+    assert fa.ready(30) == [] and not fa.pending

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from geometry_msgs.msg import Point32, PolygonStamped, Pose, PoseArray
+from geometry_msgs.msg import PolygonStamped, PoseArray
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
 from visarm_core.estimation import MarkerModel
@@ -36,8 +36,8 @@ from visarm_core.model import RobotModel
 from visarm_core.params import as_dict, param
 from visarm_core.tracking import MarkerTracker, TrackerParams
 from visarm_ros import topics
-from visarm_ros.codecs import joint_vector
-from visarm_ros.convert import T_from_pose, image_from_rgb, pose_from_T, rgb_from_image, stamp_ns
+from visarm_ros.codecs import joint_vector, marker_corners, marker_poses
+from visarm_ros.convert import T_from_pose, image_from_rgb, rgb_from_image, stamp_ns
 from visarm_ros.node_base import NodeParams, VisarmNode
 from visarm_ros.node_main import print_cpu_summary, run
 
@@ -166,28 +166,12 @@ class MarkerTrackerNode(VisarmNode):
         t0 = time.perf_counter()
         rgb = rgb_from_image(msg)
         det = c["tracker"].detect(rgb, self.predicted(name))
-        poses = PoseArray(header=msg.header)
-        poly = PolygonStamped(header=msg.header)
-        for m in self.markers:
-            d = det.get(m["id"])
-            if d is not None and not d.ambiguous:
-                poses.poses.append(pose_from_T(d.T_cam_marker))
-            else:
-                pz = Pose()
-                pz.orientation.w = 0.0  # all-zero quaternion: "no pose"
-                poses.poses.append(pz)
-            for k in range(4):
-                if d is not None:
-                    poly.polygon.points.append(
-                        Point32(
-                            x=float(d.corners[k, 0]), y=float(d.corners[k, 1]), z=float(m["id"])
-                        )
-                    )
-                else:
-                    poly.polygon.points.append(Point32(x=0.0, y=0.0, z=-1.0))
+        ids = [m["id"] for m in self.markers]
+        corners = {i: d.corners for i, d in det.items()}
+        poses = {i: d.T_cam_marker for i, d in det.items() if not d.ambiguous}
         c["pub_info"].publish(info)
-        c["pub_corners"].publish(poly)
-        c["pub_poses"].publish(poses)
+        c["pub_corners"].publish(marker_corners(msg.header, ids, corners))
+        c["pub_poses"].publish(marker_poses(msg.header, ids, poses))
         self.outputs += 1
         self.cpu_ms.append(1000 * (time.perf_counter() - t0))
         c["frames"] += 1

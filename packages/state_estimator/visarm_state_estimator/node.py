@@ -30,7 +30,6 @@ Core: :mod:`visarm_core.estimation`.
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -40,59 +39,20 @@ import yaml
 from geometry_msgs.msg import PolygonStamped, PoseArray, PoseWithCovarianceStamped
 from sensor_msgs.msg import JointState
 
-from visarm_core.estimation import VelocityFilter, base_transform
+from visarm_core.estimation import VelocityFilter
 from visarm_core.params import param
-from visarm_core.pipeline import PipelineParams, View, pipeline_from_params
+from visarm_core.pipeline import FrameAssembler, PipelineParams, View, pipeline_from_params
 from visarm_ros import topics
-from visarm_ros.codecs import estimate, estimate_std
-from visarm_ros.convert import T_from_pose, from_time, pose_from_T, stamp_ns
+from visarm_ros.codecs import (
+    base_estimate,
+    decode_marker_corners,
+    decode_marker_poses,
+    estimate,
+    estimate_std,
+)
+from visarm_ros.convert import from_time, pose_from_T, stamp_ns
 from visarm_ros.node_base import NodeParams, VisarmNode
 from visarm_ros.node_main import log_at, print_cpu_summary, run
-
-
-def corners_from_msg(msg: PolygonStamped, marker_ids: list[int]) -> dict[int, np.ndarray]:
-    """``{id: 4x2}`` of the markers seen in a marker_corners message (layout: see
-    marker_tracker)."""
-    pts = msg.polygon.points
-    if len(pts) != 4 * len(marker_ids):
-        raise ValueError(f"marker_corners has {len(pts)} points, expected {4 * len(marker_ids)}")
-    out = {}
-    for k, mid in enumerate(marker_ids):
-        p = pts[4 * k : 4 * k + 4]
-        if all(int(round(x.z)) == mid for x in p):
-            c = np.array([[x.x, x.y] for x in p], float)
-            if np.all(np.isfinite(c)):
-                out[mid] = c
-    return out
-
-
-def poses_from_msg(msg: PoseArray, marker_ids: list[int]) -> dict[int, np.ndarray]:
-    """``{id: T_cam_marker}`` of the valid poses (non-zero quaternion) of a marker_poses
-    message."""
-    if len(msg.poses) != len(marker_ids):
-        raise ValueError(f"marker_poses has {len(msg.poses)} poses, expected {len(marker_ids)}")
-    out = {}
-    for mid, p in zip(marker_ids, msg.poses):
-        o = p.orientation
-        n = math.sqrt(o.x**2 + o.y**2 + o.z**2 + o.w**2)
-        if abs(n - 1.0) < 1e-3:
-            out[mid] = T_from_pose(p)
-    return out
-
-
-def base_msg(b: np.ndarray, std: np.ndarray, stamp) -> PoseWithCovarianceStamped:
-    """The base displacement ``b = (v [m], w [rad])`` and its 1-sigma as a
-    PoseWithCovarianceStamped (covariance diagonal = sigma^2, -1 where not estimated)."""
-    R, v = base_transform(b)
-    T = np.eye(4)
-    T[:3, :3], T[:3, 3] = R, v
-    msg = PoseWithCovarianceStamped()
-    msg.header.stamp, msg.header.frame_id = stamp, "base_calibrated"
-    msg.pose.pose = pose_from_T(T)
-    msg.pose.covariance = (
-        np.diag(np.where(np.isfinite(std), np.square(std), -1.0)).reshape(-1).tolist()
-    )
-    return msg
 
 
 @dataclass(frozen=True)
@@ -116,7 +76,7 @@ class StateEstimatorNode(VisarmNode):
         self.pipe = pipeline_from_params(self.scenario, p, self._load_extrinsics())
         self.was_calibrated = self.pipe.calibrated
         self.filter = VelocityFilter(self.spec.n, p.alpha, p.beta)
-        self.pending: dict[int, dict] = {}  # stamp ns -> {cam: {"corners": msg, "poses": msg}}
+        self.frames = FrameAssembler(self.cam_names, ("corners", "poses", "info"))
         self.outputs = 0
         self.cpu_ms: list[float] = []
         self.pub = self.create_publisher(JointState, topics.ESTIMATE, topics.RELIABLE)
@@ -180,9 +140,7 @@ class StateEstimatorNode(VisarmNode):
     def _cb(self, cam: str, kind: str):
         def cb(msg) -> None:
             key = stamp_ns(msg.header.stamp)
-            entry = self.pending.setdefault(key, {}).setdefault(cam, {})
-            entry[kind] = msg
-            if len(entry) == 3:  # info + corners + poses of one image: one tracker output
+            if self.frames.add(key, cam, kind, msg):  # one tracker output is in
                 if self.gate:
                     self.gate.processed(self.gate.upstream[0])
                 else:  # free-running: a frame is complete, or superseded by a newer one
@@ -192,17 +150,10 @@ class StateEstimatorNode(VisarmNode):
         return cb
 
     def flush(self, upto_ns: int, final: bool = True) -> None:
-        """Estimate every pending frame up to ``upto_ns`` (complete frames only unless
+        """Estimate every pending frame up to ``upto_ns`` (complete ones only unless
         ``final``)."""
-        for key in sorted(k for k in self.pending if k <= upto_ns):
-            frame = self.pending[key]
-            complete = all(len(v) == 3 for v in frame.values()) and len(frame) == len(
-                self.cam_names
-            )
-            if not (complete or final):
-                continue
-            del self.pending[key]
-            self.process(key, {c: v for c, v in frame.items() if len(v) == 3})
+        for key, frame in self.frames.ready(upto_ns, final):
+            self.process(key, frame)
 
     def process(self, key: int, frame: dict) -> None:
         t0 = time.perf_counter()
@@ -212,8 +163,8 @@ class StateEstimatorNode(VisarmNode):
             try:
                 views[cam] = View(
                     np.array(msgs["info"].k, float).reshape(3, 3),
-                    corners_from_msg(msgs["corners"], self.marker_ids),
-                    poses_from_msg(msgs["poses"], self.marker_ids),
+                    decode_marker_corners(msgs["corners"], self.marker_ids),
+                    decode_marker_poses(msgs["poses"], self.marker_ids),
                 )
             except ValueError as e:
                 self.get_logger().warn(
@@ -249,7 +200,7 @@ class StateEstimatorNode(VisarmNode):
         sm.header.stamp = stamp
         self.pub_std.publish(sm)
         if e.base is not None:
-            self.pub_base.publish(base_msg(e.base, e.base_std, stamp))
+            self.pub_base.publish(base_estimate(e.base, e.base_std, stamp))
         self.outputs += 1
         self.cpu_ms.append(1000 * (time.perf_counter() - t0))
 

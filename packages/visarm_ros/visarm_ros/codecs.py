@@ -9,13 +9,17 @@ problem, so that one bad message is one clear warning in the node that received 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point32, PolygonStamped, Pose, PoseArray, PoseWithCovarianceStamped
 from sensor_msgs.msg import JointState, TimeReference
 
-from .convert import from_time, joint_state, stamp_ns
+from visarm_core.estimation import base_transform
+
+from .convert import T_from_pose, from_time, joint_state, pose_from_T, stamp_ns
 
 
 # ----------------------------------------------------------------- joint vectors by name
@@ -172,3 +176,81 @@ def decode_estimate(msg: JointState, names) -> Estimate:
     q = joint_vector(msg, names)
     qd = joint_vector(msg, names, "velocity") if len(msg.velocity) else None
     return Estimate(from_time(msg.header.stamp), q, qd, observable_of(msg, order))
+
+
+# ----------------------------------------------------------------- marker detections
+def marker_corners(
+    header, marker_ids: list[int], corners: dict[int, np.ndarray]
+) -> PolygonStamped:
+    """Every configured marker's 4 corners [px] (top-left, top-right, bottom-right,
+    bottom-left) as points ``x, y``, ``z`` = the marker id, or ``(0, 0, -1)`` when not seen."""
+    poly = PolygonStamped(header=header)
+    for mid in marker_ids:
+        c = corners.get(mid)
+        for k in range(4):
+            if c is None:
+                poly.polygon.points.append(Point32(x=0.0, y=0.0, z=-1.0))
+            else:
+                poly.polygon.points.append(
+                    Point32(x=float(c[k, 0]), y=float(c[k, 1]), z=float(mid))
+                )
+    return poly
+
+
+def decode_marker_corners(msg: PolygonStamped, marker_ids: list[int]) -> dict[int, np.ndarray]:
+    """``{id: 4x2}`` [px] of the markers seen in a :func:`marker_corners` message."""
+    pts = msg.polygon.points
+    if len(pts) != 4 * len(marker_ids):
+        raise ValueError(f"marker_corners has {len(pts)} points, expected {4 * len(marker_ids)}")
+    out = {}
+    for k, mid in enumerate(marker_ids):
+        p = pts[4 * k : 4 * k + 4]
+        if all(int(round(x.z)) == mid for x in p):
+            c = np.array([[x.x, x.y] for x in p], float)
+            if np.all(np.isfinite(c)):
+                out[mid] = c
+    return out
+
+
+def marker_poses(header, marker_ids: list[int], poses: dict[int, np.ndarray]) -> PoseArray:
+    """Every configured marker's ``T_cam_marker``; the all-zero quaternion (not a rotation)
+    where it was not seen or its pose is ambiguous."""
+    msg = PoseArray(header=header)
+    for mid in marker_ids:
+        T = poses.get(mid)
+        if T is not None:
+            msg.poses.append(pose_from_T(T))
+        else:
+            p = Pose()
+            p.orientation.w = 0.0
+            msg.poses.append(p)
+    return msg
+
+
+def decode_marker_poses(msg: PoseArray, marker_ids: list[int]) -> dict[int, np.ndarray]:
+    """``{id: T_cam_marker}`` of the valid poses (unit quaternion) of a :func:`marker_poses`
+    message."""
+    if len(msg.poses) != len(marker_ids):
+        raise ValueError(f"marker_poses has {len(msg.poses)} poses, expected {len(marker_ids)}")
+    out = {}
+    for mid, p in zip(marker_ids, msg.poses):
+        o = p.orientation
+        if abs(math.sqrt(o.x**2 + o.y**2 + o.z**2 + o.w**2) - 1.0) < 1e-3:
+            out[mid] = T_from_pose(p)
+    return out
+
+
+# ----------------------------------------------------------------- the base estimate
+def base_estimate(b: np.ndarray, std: np.ndarray, stamp) -> PoseWithCovarianceStamped:
+    """The base displacement ``b = (v [m], w [rad])`` and its 1-sigma (covariance diagonal =
+    sigma^2, -1 where not estimated), relative to the calibrated base pose."""
+    R, v = base_transform(b)
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, v
+    msg = PoseWithCovarianceStamped()
+    msg.header.stamp, msg.header.frame_id = stamp, "base_calibrated"
+    msg.pose.pose = pose_from_T(T)
+    msg.pose.covariance = (
+        np.diag(np.where(np.isfinite(std), np.square(std), -1.0)).reshape(-1).tolist()
+    )
+    return msg
