@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from visarm_core.camera import PinholeCamera
+from visarm_core.camera import PinholeCamera, add_pixel_noise
 from visarm_core.kinematic_control import KinematicController
 from visarm_core.model import RobotModel
 from visarm_core.pipeline import FramePipeline, PipelineParams, View, marker_std_of
@@ -135,14 +135,7 @@ def render_and_track(s: dict, seed: int) -> dict:
             world.set_base_pose(base_motion_pose(s["environment"]["base_motion"], t))
         views = []
         for cam, cfg, tr in zip(cams, s["cameras"], trackers):
-            img = world.render(cam)
-            if cfg["pixel_noise_std"] > 0:
-                img = np.clip(
-                    img
-                    + cfg["pixel_noise_std"] * rng.standard_normal(img.shape, dtype=np.float32),
-                    0,
-                    255,
-                ).astype(np.uint8)
+            img = add_pixel_noise(world.render(cam), cfg["pixel_noise_std"], rng)
             t0 = time.perf_counter()
             det = tr.detect(img)
             track_ms.append(1000 * (time.perf_counter() - t0))

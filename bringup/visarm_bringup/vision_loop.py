@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from visarm_core.camera import PinholeCamera
+from visarm_core.camera import PinholeCamera, add_pixel_noise
 from visarm_core.estimation import Estimate
 from visarm_core.pipeline import FramePipeline, PipelineParams, View, marker_std_of
 from visarm_core.sim_arm import SimArm
@@ -72,12 +72,9 @@ class VisionLoop:
             return None
         self.last_frame = fi
         self.world.set_joint_positions(self.q_true)
-        img = self.world.render(self.cam)
-        noise = self.s["cameras"][0]["pixel_noise_std"]
-        if noise > 0:
-            img = np.clip(
-                img + noise * self.rng.standard_normal(img.shape, dtype=np.float32), 0, 255
-            ).astype(np.uint8)
+        img = add_pixel_noise(
+            self.world.render(self.cam), self.s["cameras"][0]["pixel_noise_std"], self.rng
+        )
         det = self.tracker.detect(img)
         return self.pipe.add_frame(
             self.t, {"cam0": View(self.K, {i: d.corners for i, d in det.items()})}

@@ -22,7 +22,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
-from visarm_core.camera import PinholeCamera
+from visarm_core.camera import PinholeCamera, add_pixel_noise
 from visarm_core.params import param
 from visarm_core.sim_world import World
 from visarm_ros import topics
@@ -128,11 +128,7 @@ class CameraSimNode(VisarmNode):
 
     def publish_frame(self, c: dict, t: float, stamp) -> None:
         t0 = time.perf_counter()
-        rgb = self.world.render(c["cam"])
-        std = c["cfg"]["pixel_noise_std"]
-        if std > 0:
-            noise = c["rng"].standard_normal(rgb.shape, dtype=np.float32)
-            rgb = np.clip(rgb + std * noise, 0, 255).astype(np.uint8)
+        rgb = add_pixel_noise(self.world.render(c["cam"]), c["cfg"]["pixel_noise_std"], c["rng"])
         img = image_from_rgb(rgb, t, c["frame_id"])
         img.header.stamp = stamp
         info = camera_info(

@@ -92,3 +92,12 @@ class PinholeCamera:
             ]
         )
         return P.T.reshape(-1).tolist()
+
+
+def add_pixel_noise(rgb: np.ndarray, std: float, rng: np.random.Generator) -> np.ndarray:
+    """``rgb`` (uint8) with Gaussian pixel noise of ``std`` [grey levels] (none at 0), clipped
+    to 0..255 — the one sensor-noise model of the renderer, the benchmarks and the tests."""
+    if std <= 0:
+        return rgb
+    noise = rng.standard_normal(rgb.shape, dtype=np.float32)
+    return np.clip(rgb + std * noise, 0, 255).astype(np.uint8)
