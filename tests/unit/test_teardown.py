@@ -6,7 +6,7 @@ import subprocess
 import sys
 import time
 
-from visarm_bringup.cli import teardown_hang
+from visarm_bringup.launch import teardown_hang
 
 
 def test_watchdog_ends_a_blocked_teardown_with_its_stacks():

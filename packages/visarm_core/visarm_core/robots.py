@@ -5,19 +5,17 @@ what visarm needs beyond it (home, end effector, actuator limits, markers,
 a default camera, an optional contact tip)::
 
     name: panda
-    urdf: pybullet_data/franka_panda/panda.urdf   # relative to this file, absolute, or
-    pybullet_data/...
-    package_paths: {xarm_description: ...}        # resolves package://NAME/... mesh URIs
-    base_link: panda_link0                        # optional: the URDF root (or a link fixed to it)
+    urdf: pybullet_data/franka_panda/panda.urdf  # this file's dir, absolute or pybullet_data/
+    package_paths: {xarm_description: ...}       # resolves package://NAME/... mesh URIs
+    base_link: panda_link0                       # optional: the URDF root (or fixed to it)
     ee_link: panda_link8
-    joints: [...]                                 # optional: the actuated chain base -> ee
+    joints: [...]                                # optional: the actuated chain base -> ee
     home_deg: [...]
-    velocity_limit_rad_s: [...]                   # optional: from the URDF <limit velocity>
-    torque_limit_nm: [...]                        # optional: from the URDF <limit effort>
-    markers: ../markers/panda.yaml                # optional: a new robot has none until
-    `markers suggest`
+    velocity_limit_rad_s: [...]                  # optional: from the URDF <limit velocity>
+    torque_limit_nm: [...]                       # optional: from the URDF <limit effort>
+    markers: ../markers/panda.yaml               # optional: none until `markers suggest`
     default_camera: {position: [...], look_at: [...]}
-    tool: {sphere_radius_m: 0.015, offset_m: 0.061}   # optional contact tip
+    tool: {sphere_radius_m: 0.015, offset_m: 0.061}  # optional contact tip
 
 The loader parses the URDF itself (so a mistake is one error naming the file
 and the element, never a Pinocchio or PyBullet traceback) and writes a

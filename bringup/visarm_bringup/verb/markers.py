@@ -1,8 +1,9 @@
 """``visarm markers suggest | check | print`` — marker layouts for any camera placement.
 
-visarm markers suggest ROBOT --scenario S.yaml --count N --out L.yaml [--cameras
-scenario|shell] visarm markers check L.yaml --scenario S.yaml [--cameras scenario|shell]
-[--png-dir DIR] visarm markers print L.yaml --out plates.pdf
+visarm markers suggest ROBOT --scenario S.yaml --count N --out L.yaml
+[--cameras scenario|shell]
+visarm markers check L.yaml --scenario S.yaml [--cameras scenario|shell] [--png-dir DIR]
+visarm markers print L.yaml --out plates.pdf
 """
 
 from __future__ import annotations
@@ -14,9 +15,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-
-class MarkersUsageError(Exception):
-    """A user mistake in a markers verb (one line, exit 2)."""
+from ..errors import UsageError
 
 
 def add_parser(sub) -> None:
@@ -105,9 +104,7 @@ def _scenario(a, robot: str | None):
             a.scenario, None if robot is None else {"markers": [], "robot": robot}
         )
     if robot is None:
-        raise MarkersUsageError(
-            "--scenario is needed (the robot, cameras and reference come from it)"
-        )
+        raise UsageError("--scenario is needed (the robot, cameras and reference come from it)")
     return validate_scenario(
         {"name": "markers", "robot": robot, "duration_s": 10.0, "markers": []}, base_dir=Path.cwd()
     )
@@ -143,9 +140,9 @@ def cmd_suggest(a) -> int:
     from visarm_core.sim_world import World
 
     if a.count < 1 or a.count > 250:
-        raise MarkersUsageError(f"--count must be in 1..250, got {a.count}")
+        raise UsageError(f"--count must be in 1..250, got {a.count}")
     if not 0.01 <= a.size <= 0.5:
-        raise MarkersUsageError(f"--size must be in 0.01..0.5 m, got {a.size}")
+        raise UsageError(f"--size must be in 0.01..0.5 m, got {a.size}")
     s = _scenario(a, a.robot)
     spec = get_robot(s["robot"])
     cams, poses, mode = _views(a, s)
@@ -154,7 +151,7 @@ def cmd_suggest(a) -> int:
     try:
         plates = L.candidates(world, a.size, s["marker_dictionary"])
         if not plates:
-            raise MarkersUsageError(
+            raise UsageError(
                 f"robot '{spec.name}': no link has collision geometry to put plates on"
             )
         print(
@@ -240,7 +237,7 @@ def cmd_check(a) -> int:
 
     lp = Path(a.layout)
     if not lp.is_file():
-        raise MarkersUsageError(f"{lp}: layout file not found")
+        raise UsageError(f"{lp}: layout file not found")
     doc = yaml.safe_load(lp.read_text()) or {}
     is_scenario = isinstance(doc, dict) and "robot" in doc
     if is_scenario and not a.scenario:
@@ -347,22 +344,20 @@ def cmd_print(a) -> int:
 
     lp = Path(a.layout)
     if not lp.is_file():
-        raise MarkersUsageError(f"{lp}: layout file not found")
+        raise UsageError(f"{lp}: layout file not found")
     doc = yaml.safe_load(lp.read_text()) or {}
     markers = doc.get("markers") if isinstance(doc, dict) else None
     if not isinstance(markers, list) or not markers:
-        raise MarkersUsageError(f"{lp}: expected 'markers:' with a list of plates")
+        raise UsageError(f"{lp}: expected 'markers:' with a list of plates")
     if a.dictionary not in mk._CELLS:
-        raise MarkersUsageError(
-            f"--dictionary: unknown '{a.dictionary}' (known: {', '.join(mk._CELLS)})"
-        )
+        raise UsageError(f"--dictionary: unknown '{a.dictionary}' (known: {', '.join(mk._CELLS)})")
     page_w, page_h, margin = 0.210, 0.297, 0.012  # A4 [m]
     scale = mk.plate_scale(a.dictionary)
     pages, cur, x, y, row_h = [], [], margin, margin + 0.03, 0.0
     for m in markers:
         side = float(m["size_m"]) * scale
         if side > page_w - 2 * margin:
-            raise MarkersUsageError(f"plate {m['id']}: {side:.3f} m does not fit on an A4 page")
+            raise UsageError(f"plate {m['id']}: {side:.3f} m does not fit on an A4 page")
         if x + side > page_w - margin:
             x, y, row_h = margin, y + row_h + 0.012, 0.0
         if y + side + 0.012 > page_h - margin:

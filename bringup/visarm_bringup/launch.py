@@ -1,0 +1,115 @@
+"""What ``visarm run`` and ``visarm up`` share: the node set, each node's parameters, starting
+the processes, the stop signal and how a node's exit is judged."""
+
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+from pathlib import Path
+
+import yaml
+
+from .errors import UsageError
+from .params import node_params
+from .supervisor import Supervisor
+
+NODESETS = Path(__file__).parent / "nodesets"
+
+
+def load_nodeset(path: Path) -> list[dict]:
+    """Nodes of a node-set YAML (``nodes: [{name, module, lockstep, sim_time}]``)."""
+    try:
+        with open(path) as f:
+            d = yaml.safe_load(f) or {}
+    except FileNotFoundError:
+        raise UsageError(f"{path}: node-set file not found") from None
+    nodes = d.get("nodes")
+    if not isinstance(nodes, list) or not nodes:
+        raise UsageError(f"{path}: expected 'nodes:' with a list of nodes")
+    for i, n in enumerate(nodes):
+        if not isinstance(n, dict) or not {"name", "module"} <= set(n):
+            raise UsageError(f"{path}: nodes[{i}]: needs 'name' and 'module'")
+        unknown = set(n) - {"name", "module", "lockstep", "sim_time"}
+        if unknown:
+            raise UsageError(f"{path}: nodes[{i}]: unknown key(s) {sorted(unknown)}")
+    return nodes
+
+
+def plan(
+    nodes: list[dict],
+    scenario_path: Path,
+    base_params: dict,
+    lockstep: bool,
+    end_action: str,
+    bag: Path | None,
+    images: bool,
+) -> dict:
+    """Per-node parameters of one bring-up."""
+    names = [n["name"] for n in nodes]
+    participants = [n["name"] for n in nodes if n.get("lockstep") and lockstep]
+    params = {}
+    for n in nodes:
+        p = node_params(base_params, n["name"])
+        p["scenario"] = str(scenario_path)
+        p["use_sim_time"] = bool(n.get("sim_time", True))
+        if n["name"] == "sim_hardware":
+            p.update(
+                lockstep=lockstep,
+                end_action=end_action,
+                participants=participants or [""],
+                observers=[x for x in ("recorder",) if x in names and lockstep] or [""],
+            )
+        elif n["name"] == "controller":
+            p.update(lockstep=n["name"] in participants, explorer="constraint_explorer" in names)
+        elif (
+            n["name"] == "recorder"
+        ):  # the bag keeps the run's parameters (params.yaml beside the scenario)
+            p.update(
+                path=str(bag),
+                images=images,
+                params_file=str(Path(scenario_path).parent / "params.yaml"),
+            )
+        else:
+            p["lockstep"] = n["name"] in participants
+        params[n["name"]] = p
+    return params
+
+
+def start_nodes(sup: Supervisor, nodes: list[dict], params_file: Path) -> None:
+    for n in nodes:
+        sup.start(
+            n["name"],
+            [
+                sys.executable,
+                "-m",
+                n["module"],
+                "--ros-args",
+                "-r",
+                f"__node:={n['name']}",
+                "--params-file",
+                str(params_file),
+            ],
+        )
+
+
+def install_signal_stop() -> threading.Event:
+    stop = threading.Event()
+
+    def handler(signum, frame):
+        stop.set()
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
+    return stop
+
+
+def teardown_hang(name: str, code: int) -> bool:
+    """Did ``name`` hang only after its work was done? -SIGALRM: its teardown watchdog ended it
+    (armed once its outputs are written, see visarm_ros.node_main) — any node. -SIGKILL while
+    the supervisor stopped a *completed* run: a pipeline node that ignored SIGINT and SIGTERM;
+    its outputs were already recorded (not the recorder: its bag would be incomplete; not the
+    simulator: it ends by itself)."""
+    if code == -signal.SIGALRM:
+        return True
+    return name not in ("recorder", "sim_hardware") and code == -signal.SIGKILL

@@ -1,0 +1,40 @@
+"""``visarm check SCENARIO.yaml ...``: validate scenario files and predict what each camera
+will see.
+"""
+
+from __future__ import annotations
+
+from visarm_core.scenario import load_scenario
+
+
+def add_parser(sub) -> None:
+    """The ``visarm check`` subcommand's arguments."""
+    p = sub.add_parser("check", help="validate scenario files")
+    p.add_argument("scenarios", nargs="+")
+    p.set_defaults(func=main)
+
+
+def main(a) -> int:
+    bad = 0
+    for p in a.scenarios:
+        s = load_scenario(p)
+        problems = view_warnings(s, p)
+        print(
+            f"{p}: {'ok' if not problems else 'valid, with warnings'} ({s['name']}, "
+            f"{s['robot']}, "
+            f"{s['duration_s']} s, {len(s['cameras'])} camera(s), {len(s['markers'])} markers)"
+        )
+        for w in problems:
+            print(f"  warning: {w}")
+        bad += bool(problems)
+    return 0
+
+
+def view_warnings(s: dict, source: str) -> list[str]:
+    """What each camera will see, predicted before a run: one line per problem, with the fix."""
+    from visarm_core.layout import predict_layout, view_problems
+
+    if not s["markers"]:
+        return ["the scenario has no markers: no camera can calibrate"]
+    pred, _ = predict_layout(s)
+    return view_problems(s, pred, source)

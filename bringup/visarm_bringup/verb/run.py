@@ -1,0 +1,225 @@
+"""``visarm run SCENARIO.yaml``: bring up the node set, run the scenario to its end, stop
+cleanly, print (and write) the run's metrics.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from visarm_core.scenario import dump_scenario, load_scenario
+
+from ..launch import NODESETS, install_signal_stop, load_nodeset, plan, start_nodes, teardown_hang
+from ..params import load_params, write_params
+from ..supervisor import Supervisor, ros_environment
+from .check import view_warnings
+
+
+def add_parser(sub) -> None:
+    """The ``visarm run`` subcommand's arguments."""
+    p = sub.add_parser(
+        "run", help="bring up the node set, run a scenario to its end, stop cleanly"
+    )
+    p.add_argument("scenario")
+    p.add_argument("--duration", type=float, help="override duration_s [s]")
+    p.add_argument("--seed", type=int, help="override the scenario seed")
+    p.add_argument(
+        "--record", metavar="BAG.mcap", help="record every topic (images and ground truth) to MCAP"
+    )
+    p.add_argument(
+        "--no-images",
+        action="store_true",
+        help="record without the camera streams (small bags: estimates, contacts, ground truth)",
+    )
+    p.add_argument("--metrics", metavar="OUT.json", help="write the run metrics as JSON")
+    p.add_argument(
+        "--params", metavar="FILE", help="node parameter file (default config/params/default.yaml)"
+    )
+    p.add_argument(
+        "--nodeset", metavar="FILE", help="node-set file (default: bringup nodesets/default.yaml)"
+    )
+    p.add_argument("--renderer", choices=("auto", "egl", "tiny"), help="camera renderer")
+    p.add_argument("--timeout", type=float, help="wall-time limit [s]")
+    p.add_argument(
+        "--drain", type=float, default=0.5, help="wait after the scenario ends before stopping [s]"
+    )
+    p.add_argument("--quiet", action="store_true", help="only warnings and errors from the nodes")
+    p.set_defaults(func=main)
+
+
+def main(a) -> int:
+    overrides = {}
+    if a.duration is not None:
+        overrides["duration_s"] = a.duration
+    if a.seed is not None:
+        overrides["seed"] = a.seed
+    scenario = load_scenario(a.scenario, overrides)
+    nodes = load_nodeset(Path(a.nodeset) if a.nodeset else NODESETS / "default.yaml")
+    for w in view_warnings(scenario, a.scenario):
+        print(f"warning: {w}", file=sys.stderr, flush=True)
+    run_dir = Path(tempfile.mkdtemp(prefix=f"visarm_run_{scenario['name']}_"))
+    scen_file = run_dir / "scenario.yaml"
+    dump_scenario(scenario, scen_file)
+    bag = Path(a.record).resolve() if a.record else run_dir / "run.mcap"
+    if a.record and bag.exists():
+        bag.unlink()
+    params = plan(
+        nodes,
+        scen_file,
+        load_params(Path(a.params) if a.params else None),
+        lockstep=True,
+        end_action="exit",
+        bag=bag,
+        images=bool(a.record) and not a.no_images,
+    )
+    if a.renderer:
+        params.setdefault("camera_sim", {})["renderer"] = a.renderer
+    params_file = run_dir / "params.yaml"
+    write_params(params, params_file)
+    env, lock = ros_environment()
+    print(
+        f"visarm run: scenario '{scenario['name']}' ({scenario['robot']}, "
+        f"{scenario['duration_s']} s, "
+        f"seed {scenario['seed']}), ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, logs in {run_dir}",
+        flush=True,
+    )
+    stop = install_signal_stop()
+    sup = Supervisor(env, quiet=a.quiet, log_file=run_dir / "nodes.log")
+    t0 = time.monotonic()
+    code = 0
+    try:
+        start_nodes(sup, nodes, params_file)
+        timeout = a.timeout if a.timeout else max(300.0, 30.0 * scenario["duration_s"])
+        rc = sup.wait_for_exit("sim_hardware", timeout=timeout, stop=stop)
+        if rc is not None and teardown_hang("sim_hardware", rc):
+            print(
+                "warning: sim_hardware's DDS teardown hung after the scenario ended; its "
+                "watchdog ended it",
+                file=sys.stderr,
+            )
+            rc = 0
+        if rc == 0:
+            time.sleep(a.drain)  # let the recorder receive the last messages in flight
+        if stop.is_set():
+            print("visarm run: interrupted, stopping nodes", flush=True)
+            code = 130
+        elif rc is None and sup.failed:
+            name, c = sup.failed[0]
+            print(
+                f"error: node '{name}' exited with code {c} before the scenario ended (log: "
+                f"{run_dir / 'nodes.log'})",
+                file=sys.stderr,
+                flush=True,
+            )
+            code = 1
+        elif rc is None:
+            print(
+                f"error: scenario did not finish within {timeout:.0f} s wall time", file=sys.stderr
+            )
+            code = 1
+        elif rc != 0:
+            print(f"error: node 'sim_hardware' exited with code {rc}", file=sys.stderr)
+            code = 1
+    finally:
+        codes = sup.stop_all()
+        if lock:
+            lock.release()
+    wall = time.monotonic() - t0
+    bad = {
+        n: c
+        for n, c in codes.items()
+        if c not in (0, None) and not (code and n != "sim_hardware" and c < 0)
+    }
+    if code == 0:
+        hung = {n: c for n, c in bad.items() if teardown_hang(n, c)}
+        for n, c in hung.items():
+            how = "its teardown watchdog ended it" if c == -signal.SIGALRM else "killed"
+            print(
+                f"warning: {n} hung after the scenario was complete ({how}; stacks in "
+                f"{run_dir / 'nodes.log'}); "
+                "its outputs were recorded",
+                file=sys.stderr,
+            )
+        bad = {n: c for n, c in bad.items() if n not in hung}
+    if code == 0 and bad:
+        print(
+            "error: node(s) did not exit cleanly: "
+            + ", ".join(f"{n} (exit {c})" for n, c in bad.items()),
+            file=sys.stderr,
+        )
+        code = 1
+    if code != 0:
+        return code
+    from ..metrics_io import metrics_from_bag
+
+    m = metrics_from_bag(bag, scenario)
+    m["wall_time_s"] = round(wall, 2)
+    m["real_time_factor"] = round(scenario["duration_s"] / wall, 3)
+    if a.metrics:
+        Path(a.metrics).parent.mkdir(parents=True, exist_ok=True)
+        Path(a.metrics).write_text(json.dumps(m, indent=2) + "\n")
+    print(summary(m, bag if a.record else None, a.metrics), flush=True)
+    return 0
+
+
+def summary(m: dict, bag, metrics_path) -> str:
+    tr = m["tracking"]
+    lines = [
+        f"visarm run: '{m['scenario']}' done: {m['duration_s']} s simulated in "
+        f"{m['wall_time_s']} s "
+        f"(real-time factor {m['real_time_factor']})",
+        "  tracking joint RMSE [deg]: "
+        + " ".join(f"{x:.3f}" for x in tr["joint_rmse_deg"])
+        + (
+            f", final end-effector error {1000 * tr['ee_final_error_m']:.1f} mm"
+            if tr.get("ee_final_error_m") is not None
+            else ""
+        ),
+    ]
+    es = m.get("estimation", {})
+    if es.get("joint_rmse_deg"):
+        lines.append(
+            "  estimation joint RMSE [deg]: "
+            + " ".join(f"{x:.3f}" for x in es["joint_rmse_deg"])
+            + f" ({es['frames_with_estimate']}/{es['frames']} frames, latency p50 "
+            f"{es['latency_ms']['p50']} ms)"
+        )
+    if es.get("frames") and not es.get("frames_with_estimate"):
+        lines.append(
+            "  WARNING: no estimate at all: the cameras never calibrated or never saw "
+            "enough markers "
+            "(see the warnings above; `visarm markers check` shows what each camera "
+            "sees)"
+        )
+    elif es.get("lost_s", 0) > 0.2:
+        lines.append(
+            f"  WARNING: estimates lost for {es['lost_s']:.1f} s in total, longest gap "
+            f"{es['longest_gap_s']:.1f} s from t = {es['longest_gap_from_s']:.1f} s "
+            "(the controller held)"
+        )
+    for name, c in m["cameras"].items():
+        lines.append(
+            f"  camera {name}: {c['frames']}/{c['frames_expected']} frames, "
+            f"{c['rate_hz_measured']} Hz (sim time)"
+        )
+    lines.append(
+        f"  commands: {m['sim']['accepted_commands']} accepted, "
+        f"{m['sim']['rejected_commands']} rejected; "
+        f"events: {len(m['events'])}"
+    )
+    c = m.get("contacts")
+    if c and (c["events_s"] or c["detections_s"]):
+        lines.append(
+            f"  contacts: {c['detected']}/{len(c['events_s'])} detected, "
+            f"{c['false_positives']} false "
+            f"positive(s), median latency {c['latency_ms_median']} ms"
+        )
+    if bag:
+        lines.append(f"  bag: {bag}")
+    if metrics_path:
+        lines.append(f"  metrics: {metrics_path}")
+    return "\n".join(lines)

@@ -1,0 +1,85 @@
+"""``visarm up [SCENARIO.yaml]``: bring up (a subset of) the node set until Ctrl-C."""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+from pathlib import Path
+
+from visarm_core.paths import default_scenario
+from visarm_core.scenario import dump_scenario, load_scenario
+
+from ..errors import UsageError
+from ..launch import NODESETS, install_signal_stop, load_nodeset, plan, start_nodes
+from ..params import load_params, write_params
+from ..supervisor import Supervisor, ros_environment
+
+
+def add_parser(sub) -> None:
+    """The ``visarm up`` subcommand's arguments."""
+    p = sub.add_parser("up", help="bring up (a subset of) the node set until Ctrl-C")
+    p.add_argument("scenario", nargs="?")
+    p.add_argument("--nodes", help="comma-separated subset, e.g. sim_hardware,camera_sim")
+    p.add_argument("--params", metavar="FILE")
+    p.add_argument("--nodeset", metavar="FILE")
+    p.add_argument("--record", metavar="BAG.mcap", help="also run the recorder")
+    p.add_argument("--lockstep", action="store_true", help="lockstep instead of real time")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=main)
+
+
+def main(a) -> int:
+    scen_path = Path(a.scenario) if a.scenario else default_scenario()
+    scenario = load_scenario(scen_path)
+    nodes = load_nodeset(Path(a.nodeset) if a.nodeset else NODESETS / "default.yaml")
+    if a.nodes:
+        want = [x.strip() for x in a.nodes.split(",") if x.strip()]
+        known = [n["name"] for n in nodes]
+        unknown = [w for w in want if w not in known]
+        if unknown:
+            raise UsageError(f"unknown node(s) {unknown} (node set has: {', '.join(known)})")
+        nodes = [n for n in nodes if n["name"] in want]
+    elif not a.record:
+        nodes = [n for n in nodes if n["name"] != "recorder"]
+    run_dir = Path(tempfile.mkdtemp(prefix=f"visarm_up_{scenario['name']}_"))
+    scen_file = run_dir / "scenario.yaml"
+    dump_scenario(scenario, scen_file)
+    bag = Path(a.record).resolve() if a.record else run_dir / "up.mcap"
+    params = plan(
+        nodes,
+        scen_file,
+        load_params(Path(a.params) if a.params else None),
+        lockstep=a.lockstep,
+        end_action="continue",
+        bag=bag,
+        images=True,
+    )
+    params_file = run_dir / "params.yaml"
+    write_params(params, params_file)
+    env, lock = ros_environment()
+    print(
+        f"visarm up: {', '.join(n['name'] for n in nodes)} on scenario '{scenario['name']}', "
+        f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} ({'lockstep' if a.lockstep else 'real time'}), "
+        f"logs in {run_dir}; Ctrl-C to stop",
+        flush=True,
+    )
+    stop = install_signal_stop()
+    sup = Supervisor(env, quiet=a.quiet, log_file=run_dir / "nodes.log")
+    code = 0
+    try:
+        start_nodes(sup, nodes, params_file)
+        dead = sup.wait_any(stop)
+        if dead is not None:
+            print(
+                f"error: node '{dead.name}' exited with code {dead.proc.returncode}; stopping "
+                "the rest",
+                file=sys.stderr,
+                flush=True,
+            )
+            code = 1
+    finally:
+        sup.stop_all()
+        if lock:
+            lock.release()
+    print("visarm up: all nodes stopped", flush=True)
+    return code
