@@ -170,7 +170,7 @@ def test_failing_node_is_named_and_the_rest_stopped(tmp_path):
     r = visarm("run", SCEN / "push.yaml", "--duration", "1", "--params", params, timeout=120)
     assert r.returncode == 1
     assert "node 'camera_sim' exited with code 2" in r.stderr
-    assert "parameter 'renderer' must be auto, egl or tiny" in r.stdout
+    assert "parameter 'renderer': expected one of auto, egl, tiny, got 'bogus'" in r.stdout
 
 
 @pytest.mark.parametrize("path", sorted(SCEN.glob("*.yaml")), ids=lambda p: p.stem)
