@@ -10,7 +10,7 @@ import json
 
 import pytest
 
-from visarm_bringup.bench_constraints import TASK_SCENARIO, task_adaptation_from_bag
+from visarm_bench.constraints import TASK_SCENARIO, task_adaptation_from_bag
 from visarm_core.scenario import load_scenario
 
 from .graph import visarm

@@ -3,7 +3,7 @@ dynamics)."""
 
 import numpy as np
 
-from visarm_bringup.bench_control import WALL, run_wall_slide, summarize_wall
+from visarm_bench.control import WALL, run_wall_slide, summarize_wall
 
 
 def test_wall_slide_projected_beats_classical_on_the_same_path():

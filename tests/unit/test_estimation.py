@@ -160,7 +160,7 @@ def test_extrinsic_calibration_from_home(setup):
 def test_bundle_adjustment_recovers_marker_placements(setup):
     """Markers glued 2 mm / 1 deg off the model: the moving frames reveal it (the home anchors
     q)."""
-    from visarm_bringup.bench import perturbed_markers
+    from visarm_bench.estimation import perturbed_markers
 
     s, model, mm, cam, T = setup
     rng = np.random.default_rng(8)

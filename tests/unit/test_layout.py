@@ -70,7 +70,7 @@ def test_greedy_layout_observes_every_joint_from_any_camera():
 def test_prediction_within_a_factor_of_a_measured_run():
     """The advisor's predicted 1-sigma against the estimator's RMSE on real renders (noisy, the
     default layout, a camera on the shell), on the joints the trajectory moves."""
-    from visarm_bringup import bench as B
+    from visarm_bench import estimation as B
     from visarm_core.robots import get_robot
 
     spec = get_robot("iiwa")

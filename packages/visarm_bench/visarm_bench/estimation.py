@@ -12,7 +12,6 @@ lockstep, exactly as the node graph does.
 
 from __future__ import annotations
 
-import json
 import platform
 import sys
 import time
@@ -31,9 +30,9 @@ from visarm_core.sim_world import World
 from visarm_core.tracking import MarkerTracker
 from visarm_core.trajectory import make_trajectory
 
+from .report import write_report
 from .vision_loop import CALIB_FRAMES, OURS_KW, REFINE_FRAMES, RENDERER, VisionLoop
 
-RESULTS = Path(__file__).resolve().parents[1] / "results"
 HOME = [0, 20, 0, -60, 0, 50, 0]
 CAMERAS = [
     {"name": "cam0", "position": [1.0, 1.5, 1.1], "look_at": [0.25, 0.0, 0.6]},
@@ -416,11 +415,22 @@ def placement_markdown(sections: list[dict]) -> str:
 
 
 def run_placement_bench(
-    robots, n_place: int, quick: bool, json_path, md_path, ncams=(1, 2), seed: int = 7000
+    quick: bool,
+    json_path,
+    md_path,
+    robots=("iiwa", "panda"),
+    placements: int = 20,
+    cameras=(1, 2),
+    seed: int = 7000,
 ) -> dict:
-    """``visarm bench placements``: :func:`placement_suite` per robot and camera count; placement i
-    is drawn from seed ``seed + i`` (so one placement can be re-run alone)."""
-    sections = [placement_suite(r, n_place, quick, nc, seed) for r in robots for nc in ncams]
+    """``visarm bench placements``: :func:`placement_suite` per robot and camera count
+    (``placements`` seeded random poses each; placement i is drawn from seed ``seed + i``, so
+    one placement can be re-run alone)."""
+    if int(placements) < 1:
+        raise ValueError(f"placements must be >= 1, got {placements}")
+    sections = [
+        placement_suite(r, int(placements), quick, int(nc), seed) for r in robots for nc in cameras
+    ]
     report = {"date": time.strftime("%Y-%m-%d %H:%M"), "quick": quick, "sections": sections}
     return write_report(
         report,
@@ -743,15 +753,3 @@ def run_estimation_bench(
         print("closed loop on estimates:", flush=True)
         report["closed_loop"] = closed_loop_suite(quick)
     return write_report(report, markdown(report), json_path, md_path)
-
-
-def write_report(report: dict, text: str, json_path: Path | None, md_path: Path | None) -> dict:
-    """A benchmark's results: the JSON (numbers) and the markdown summary, which is also
-    printed."""
-    if json_path:
-        Path(json_path).parent.mkdir(parents=True, exist_ok=True)
-        Path(json_path).write_text(json.dumps(report, indent=1) + "\n")
-    if md_path:
-        Path(md_path).write_text(text)
-    print(text)
-    return report

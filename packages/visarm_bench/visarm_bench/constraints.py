@@ -34,11 +34,13 @@ from visarm_core.constraints import (
 )
 from visarm_core.exploration import ExplorationConfig, Explorer, joint_directions
 from visarm_core.model import RobotModel
+from visarm_core.paths import config_dir
 from visarm_core.robots import get_robot
 from visarm_core.scenario import validate_scenario
 from visarm_core.sim_world import World
 
-from .bench import CAMERAS, HOME, write_report
+from .estimation import CAMERAS, HOME
+from .report import write_report
 from .vision_loop import CALIB_FRAMES, VisionLoop
 
 SIGMAS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)
@@ -362,7 +364,7 @@ def markdown(r: dict) -> str:
 
 
 # ---------------------------------------------------------------- task adaptation (live graph)
-TASK_SCENARIO = Path(__file__).resolve().parents[2] / "config" / "scenarios" / "circle_table.yaml"
+TASK_SCENARIO = config_dir() / "scenarios" / "circle_table.yaml"
 
 
 def task_adaptation_from_bag(bag: Path, s: dict, from_s: float | None = None) -> dict:
@@ -441,8 +443,7 @@ def run_task_bench(quick: bool, json_path: Path | None, md_path: Path | None) ->
 
     import yaml
 
-    from .bench import write_report
-    from .bench_contact import run_trial
+    from .contact import run_trial
 
     s = validate_scenario(yaml.safe_load(TASK_SCENARIO.read_text()), str(TASK_SCENARIO))
     report = {"date": time.strftime("%Y-%m-%d %H:%M"), "scenario": s["name"]}

@@ -28,10 +28,10 @@ from pathlib import Path
 
 import numpy as np
 
+from visarm_bringup.replay import contacts_from_bag
 from visarm_core.paths import config_dir
 
-from .bench import write_report
-from .replay import contacts_from_bag
+from .report import write_report
 
 PUSH_SEEDS = (1, 2, 3, 4, 5)
 #: offline variants on the same estimates: name -> contact_detector overrides
@@ -76,10 +76,16 @@ def run_trial(
 
 
 def run_push_placements(
-    n_place: int, json_path: Path | None, md_path: Path | None, seed0: int = 7000
+    quick: bool,
+    json_path: Path | None,
+    md_path: Path | None,
+    placements: int = 5,
+    seed: int = 7000,
 ) -> dict:
-    """The push protocol from ``n_place`` seeded random camera placements on the shell (the same
-    placements as ``visarm bench placements``), the default layout, live graph: 5 pushes each."""
+    """The push protocol from ``placements`` seeded random camera placements on the shell (the
+    same placements as ``visarm bench placements``; 2 when ``quick``), the default layout, live
+    graph: 5 pushes each."""
+    n_place, seed0 = (2 if quick else int(placements)), int(seed)
     import yaml
 
     from visarm_core.layout import shell_cameras

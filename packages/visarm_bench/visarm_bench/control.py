@@ -45,7 +45,7 @@ from visarm_core.scenario import validate_scenario
 from visarm_core.sim_arm import SimArm
 from visarm_core.trajectory import TaskCircle, TaskLine, circle_basis
 
-from .bench import write_report
+from .report import write_report
 
 WALL = {
     "start": [1.2, 0.0, -0.9],

@@ -1,0 +1,2 @@
+description: torque control, wall slide and wiping (projected dynamics, optimal control, baselines)
+runner: control.run_control_bench
