@@ -8,7 +8,7 @@ import sys
 import threading
 from pathlib import Path
 
-import yaml
+from visarm_core.files import FileError, read_yaml
 
 from .errors import UsageError
 from .params import node_params
@@ -20,10 +20,11 @@ NODESETS = Path(__file__).parent / "nodesets"
 def load_nodeset(path: Path) -> list[dict]:
     """Nodes of a node-set YAML (``nodes: [{name, module, lockstep, sim_time}]``)."""
     try:
-        with open(path) as f:
-            d = yaml.safe_load(f) or {}
-    except FileNotFoundError:
-        raise UsageError(f"{path}: node-set file not found") from None
+        d = read_yaml(path, "node-set file") or {}
+    except FileError as e:
+        raise UsageError(str(e)) from None
+    if not isinstance(d, dict):
+        raise UsageError(f"{path}: expected 'nodes:' with a list of nodes")
     nodes = d.get("nodes")
     if not isinstance(nodes, list) or not nodes:
         raise UsageError(f"{path}: expected 'nodes:' with a list of nodes")

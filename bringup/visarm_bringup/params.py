@@ -6,6 +6,7 @@ from pathlib import Path
 
 import yaml
 
+from visarm_core.files import FileError, parse_yaml, read_yaml
 from visarm_core.paths import config_dir
 
 
@@ -16,9 +17,9 @@ class ParamsError(ValueError):
 def parse_params(text: str | bytes, origin: str) -> dict:
     """``{node_name: {param: value}}`` of a params-file text; ``origin`` names it in errors."""
     try:
-        d = yaml.safe_load(text) or {}
-    except yaml.YAMLError as e:
-        raise ParamsError(f"{origin}: not valid YAML: {e}") from None
+        d = parse_yaml(text, origin) or {}
+    except FileError as e:
+        raise ParamsError(str(e)) from None
     if not isinstance(d, dict):
         raise ParamsError(f"{origin}: expected '/node_name: ros__parameters:' entries")
     out = {}
@@ -43,9 +44,10 @@ def load_params(path: Path | None) -> dict:
     value}}``."""
     path = Path(path) if path else config_dir() / "params" / "default.yaml"
     try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ParamsError(f"{path}: parameter file not found") from None
+        read_yaml(path, "parameter file")  # the same checks, with the file's own errors
+        text = path.read_bytes()
+    except FileError as e:
+        raise ParamsError(str(e)) from None
     return parse_params(text, str(path))
 
 

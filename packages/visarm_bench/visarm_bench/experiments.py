@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-import yaml
+from visarm_core.files import FileError, read_yaml
 
 from .report import RESULTS
 
@@ -65,11 +65,9 @@ def load(name_or_path: str, overrides: dict | None = None) -> Experiment:
                 "or give an experiment .yaml file)"
             )
     try:
-        d = yaml.safe_load(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ExperimentError(f"{p}: experiment file not found") from None
-    except (yaml.YAMLError, UnicodeDecodeError) as e:
-        raise ExperimentError(f"{p}: not a valid YAML text file: {e}") from None
+        d = read_yaml(p, "experiment file")
+    except FileError as e:
+        raise ExperimentError(str(e)) from None
     if not isinstance(d, dict):
         raise ExperimentError(f"{p}: expected a mapping with 'runner:' and 'args:'")
     unknown = sorted(set(d) - KEYS)

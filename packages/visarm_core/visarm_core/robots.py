@@ -41,8 +41,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
+from .files import FileError, read_yaml
 from .paths import config_dir
 from .transforms import make_T, rpy_from_R
 
@@ -197,12 +197,9 @@ def load_robot_file(path: Path) -> RobotSpec:
     """Read and check a robot file; write its resolved URDF (cached); return the spec."""
     path = Path(path)
     try:
-        text = path.read_text()
-        d = yaml.safe_load(text)
-    except (OSError, UnicodeDecodeError) as e:
-        raise RobotError(f"{path}: cannot read the robot file: {e}") from None
-    except yaml.YAMLError as e:
-        raise RobotError(f"{path}: not valid YAML: {e}") from None
+        d = read_yaml(path, "robot file")
+    except FileError as e:
+        raise RobotError(str(e)) from None
     if not isinstance(d, dict):
         raise RobotError(f"{path}: expected a mapping at the top level")
     unknown = sorted(set(d) - _KEYS)

@@ -18,6 +18,7 @@ from typing import Any, Callable
 
 import yaml
 
+from .files import FileError, read_yaml
 from .robots import RobotError, deg_to_q, get_robot, robot_names
 
 
@@ -299,12 +300,9 @@ def _environment(where, d, n, links, duration):
 def load_markers_file(path: Path, links) -> list[dict]:
     """Read a marker layout YAML (``markers: [...]``) and validate it."""
     try:
-        with open(path) as f:
-            d = yaml.safe_load(f) or {}
-    except FileNotFoundError:
-        raise ScenarioError(f"{path}: marker layout file not found") from None
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as e:
-        raise ScenarioError(f"{path}: cannot read the marker layout: {e}") from None
+        d = read_yaml(path, "marker layout file") or {}
+    except FileError as e:
+        raise ScenarioError(str(e)) from None
     if not isinstance(d, dict):
         raise ScenarioError(f"{path}: expected a mapping with 'markers:'")
     return _list(f"{path}: markers", d.get("markers"), lambda w, m: _marker(w, m, links))
@@ -549,13 +547,10 @@ def load_scenario(path: str | Path, overrides: dict | None = None) -> dict:
         ScenarioError: file missing, not YAML, or invalid (message names file and key).
     """
     p = Path(path)
-    if not p.is_file():
-        raise ScenarioError(f"{p}: scenario file not found")
     try:
-        with open(p) as f:
-            d = yaml.safe_load(f)
-    except yaml.YAMLError as e:
-        raise ScenarioError(f"{p}: not valid YAML: {e}") from None
+        d = read_yaml(p, "scenario file")
+    except FileError as e:
+        raise ScenarioError(str(e)) from None
     if not isinstance(d, dict):
         raise ScenarioError(f"{p}: expected a mapping at the top level")
     d = {**d, **(overrides or {})}
