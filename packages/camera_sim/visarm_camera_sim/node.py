@@ -18,7 +18,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
@@ -26,7 +26,7 @@ from visarm_core.camera import PinholeCamera, add_pixel_noise
 from visarm_core.params import param
 from visarm_core.sim_world import World
 from visarm_ros import topics
-from visarm_ros.codecs import joint_vector
+from visarm_ros.codecs import diagnostics, joint_vector
 from visarm_ros.convert import T_from_pose, camera_info, from_time, image_from_rgb, stamp_ns
 from visarm_ros.node_base import NodeParams, VisarmNode
 from visarm_ros.node_main import run
@@ -151,12 +151,12 @@ class CameraSimNode(VisarmNode):
 
     def publish_diagnostics(self) -> None:
         n = max(1, sum(x["frames"] for x in self.cams))
-        st = DiagnosticStatus(level=DiagnosticStatus.OK, name="camera_sim", message="rendering")
-        st.values = [
-            KeyValue(key="renderer", value=self.world.renderer_name),
-            KeyValue(key="mean_frame_ms", value=f"{1000 * self.render_s / n:.1f}"),
-        ] + [KeyValue(key=f"{c['cfg']['name']}_frames", value=str(c["frames"])) for c in self.cams]
-        self.pub_diag.publish(DiagnosticArray(status=[st]))
+        values = {
+            "renderer": self.world.renderer_name,
+            "mean_frame_ms": f"{1000 * self.render_s / n:.1f}",
+        }
+        values.update({f"{c['cfg']['name']}_frames": c["frames"] for c in self.cams})
+        self.pub_diag.publish(diagnostics("camera_sim", "rendering", values))
 
     def close(self) -> None:
         n = sum(x["frames"] for x in self.cams)

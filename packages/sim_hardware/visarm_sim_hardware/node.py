@@ -18,7 +18,7 @@ import json
 import time
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -26,12 +26,14 @@ from std_msgs.msg import String
 
 from visarm_core.sim_arm import SimArm
 from visarm_ros import topics
+from visarm_ros.codecs import diagnostics
 from visarm_ros.convert import (
     CommandError,
     joint_state,
     parse_joint_command,
     pose_stamped,
     stamp_ns,
+    steady_clock,
     to_time,
 )
 from visarm_ros.lockstep import LockstepCoordinator
@@ -77,9 +79,9 @@ class SimHardwareNode(VisarmNode):
             self.lockstep = LockstepCoordinator(
                 self, p.participants, p.observers, on_ack=self.advance
             )
-            self.create_timer(p.resend_s, self.resend, clock=_steady())
+            self.create_timer(p.resend_s, self.resend, clock=steady_clock())
         period = self.tick_dt / p.real_time_factor if p.real_time_factor > 0 else 0.0
-        self.create_timer(period if not p.lockstep else 0.05, self.advance, clock=_steady())
+        self.create_timer(period if not p.lockstep else 0.05, self.advance, clock=steady_clock())
         self.started = False
         mode = "lockstep with " + ", ".join(p.participants) if p.lockstep else "free-running"
         self.get_logger().info(
@@ -209,26 +211,18 @@ class SimHardwareNode(VisarmNode):
         return self.arm.t / max(time.monotonic() - self._wall0, 1e-9)
 
     def publish_diagnostics(self) -> None:
-        st = DiagnosticStatus(
-            level=DiagnosticStatus.OK,
-            name="sim_hardware",
-            hardware_id=self.scenario["robot"],
-            message="watchdog hold" if self.watchdog_hold else "running",
+        values = {
+            "sim_time_s": f"{self.arm.t:.3f}",
+            "real_time_factor": f"{self.real_time_factor():.3f}",
+            "accepted_commands": self.accepted,
+            "rejected_commands": self.rejected,
+            "mode": self.arm.mode,
+            "ticks": self.k,
+        }
+        message = "watchdog hold" if self.watchdog_hold else "running"
+        self.pub_diag.publish(
+            diagnostics("sim_hardware", message, values, self.arm.t, self.scenario["robot"])
         )
-        st.values = [
-            KeyValue(key=k, value=str(v))
-            for k, v in {
-                "sim_time_s": f"{self.arm.t:.3f}",
-                "real_time_factor": f"{self.real_time_factor():.3f}",
-                "accepted_commands": self.accepted,
-                "rejected_commands": self.rejected,
-                "mode": self.arm.mode,
-                "ticks": self.k,
-            }.items()
-        ]
-        msg = DiagnosticArray(status=[st])
-        msg.header.stamp = to_time(self.arm.t)
-        self.pub_diag.publish(msg)
 
     def finish(self) -> None:
         """End of scenario: final diagnostics, summary line, complete ``finished``."""
@@ -244,13 +238,6 @@ class SimHardwareNode(VisarmNode):
 
     def close(self) -> None:
         self.arm.close()
-
-
-def _steady():
-    from rclpy.clock import Clock as RClock
-    from rclpy.clock import ClockType
-
-    return RClock(clock_type=ClockType.STEADY_TIME)
 
 
 def main(argv=None) -> int:

@@ -14,12 +14,13 @@ from dataclasses import dataclass
 
 import numpy as np
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point32, PolygonStamped, Pose, PoseArray, PoseWithCovarianceStamped
 from sensor_msgs.msg import JointState, TimeReference
 
 from visarm_core.estimation import base_transform
 
-from .convert import T_from_pose, from_time, joint_state, pose_from_T, stamp_ns
+from .convert import T_from_pose, from_time, joint_state, pose_from_T, stamp_ns, to_time
 
 
 # ----------------------------------------------------------------- joint vectors by name
@@ -253,4 +254,30 @@ def base_estimate(b: np.ndarray, std: np.ndarray, stamp) -> PoseWithCovarianceSt
     msg.pose.covariance = (
         np.diag(np.where(np.isfinite(std), np.square(std), -1.0)).reshape(-1).tolist()
     )
+    return msg
+
+
+# ----------------------------------------------------------------- diagnostics
+LEVELS = {
+    "ok": DiagnosticStatus.OK,
+    "warn": DiagnosticStatus.WARN,
+    "error": DiagnosticStatus.ERROR,
+}
+
+
+def diagnostics(
+    name: str,
+    message: str,
+    values: dict,
+    t: float | None = None,
+    hardware_id: str = "",
+    level: str = "ok",
+) -> DiagnosticArray:
+    """One node's ``/diagnostics`` status (``level`` ok | warn | error), ``values`` as strings,
+    stamped ``t`` [s] when given."""
+    st = DiagnosticStatus(level=LEVELS[level], name=name, message=message, hardware_id=hardware_id)
+    st.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
+    msg = DiagnosticArray(status=[st])
+    if t is not None:
+        msg.header.stamp = to_time(t)
     return msg

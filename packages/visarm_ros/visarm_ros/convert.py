@@ -24,6 +24,14 @@ def from_time(stamp: Time) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
+def steady_clock():
+    """The wall-time (steady) clock for timers that must run whatever the sim time does
+    (lockstep resends and watchdogs)."""
+    from rclpy.clock import Clock, ClockType
+
+    return Clock(clock_type=ClockType.STEADY_TIME)
+
+
 def stamp_ns(stamp: Time) -> int:
     """Integer nanoseconds of a stamp (exact comparisons between nodes)."""
     return stamp.sec * 1_000_000_000 + stamp.nanosec

@@ -29,7 +29,7 @@ from sensor_msgs.msg import TimeReference
 
 from . import topics
 from .codecs import ACK_DONE, ack_done, ack_ready, decode_ack
-from .convert import from_time
+from .convert import from_time, steady_clock
 
 
 def split_due(msgs: list, t: float) -> tuple[list, list]:
@@ -60,7 +60,7 @@ class LockstepParticipant:
         self.pub = node.create_publisher(TimeReference, topics.ACK, topics.RELIABLE)
         self.started = False
         self._timer = (
-            node.create_timer(0.2, self._announce, clock=_wall(node)) if enabled else None
+            node.create_timer(0.2, self._announce, clock=steady_clock()) if enabled else None
         )
 
     def _announce(self) -> None:
@@ -138,12 +138,6 @@ class LockstepCoordinator:
         return all(v >= tick_ns for v in self.done_ns.values())
 
 
-def _wall(node: Node):
-    from rclpy.clock import Clock, ClockType
-
-    return Clock(clock_type=ClockType.STEADY_TIME)
-
-
 class UpstreamGate:
     """A participant downstream of other participants (tracker after camera, ...).
 
@@ -174,7 +168,7 @@ class UpstreamGate:
         self._waiting_since = None
         if node is not None:
             node.create_subscription(TimeReference, topics.ACK, self.on_ack, topics.RELIABLE)
-            node.create_timer(0.5, self.watchdog, clock=_wall(node))
+            node.create_timer(0.5, self.watchdog, clock=steady_clock())
 
     def on_ack(self, msg: TimeReference) -> None:
         """One acknowledgement: an upstream ``done`` (others, and malformed ones, ignored)."""
