@@ -5,14 +5,17 @@ from __future__ import annotations
 
 import signal
 import sys
+import tempfile
 import threading
+from dataclasses import dataclass
 from pathlib import Path
 
 from visarm_core.files import FileError, read_yaml
+from visarm_core.scenario import dump_scenario
 
 from .errors import UsageError
-from .params import node_params
-from .supervisor import Supervisor
+from .params import load_params, node_params, write_params
+from .supervisor import Supervisor, ros_environment
 
 NODESETS = Path(__file__).parent / "nodesets"
 
@@ -114,3 +117,50 @@ def teardown_hang(name: str, code: int) -> bool:
     if code == -signal.SIGALRM:
         return True
     return name not in ("recorder", "sim_hardware") and code == -signal.SIGKILL
+
+
+@dataclass
+class Prepared:
+    """A bring-up's files (run directory, resolved scenario, per-node parameters, bag) and its
+    ROS environment (``lock``: the claimed domain id, released at the end)."""
+
+    run_dir: Path
+    scenario_file: Path
+    params_file: Path
+    bag: Path
+    env: dict
+    lock: object
+
+
+def prepare(
+    verb: str,
+    scenario: dict,
+    nodes: list[dict],
+    params_path: str | None,
+    record: str | None,
+    lockstep: bool,
+    end_action: str,
+    images: bool,
+    overrides: dict | None = None,
+) -> Prepared:
+    """Write the run's scenario and parameters (``overrides``: ``{node: {param: value}}`` over
+    the params file) to a new run directory and claim a ROS domain."""
+    run_dir = Path(tempfile.mkdtemp(prefix=f"visarm_{verb}_{scenario['name']}_"))
+    scen_file = run_dir / "scenario.yaml"
+    dump_scenario(scenario, scen_file)
+    bag = Path(record).resolve() if record else run_dir / f"{verb}.mcap"
+    params = plan(
+        nodes,
+        scen_file,
+        load_params(Path(params_path) if params_path else None),
+        lockstep=lockstep,
+        end_action=end_action,
+        bag=bag,
+        images=images,
+    )
+    for node, values in (overrides or {}).items():
+        params.setdefault(node, {}).update(values)
+    params_file = run_dir / "params.yaml"
+    write_params(params, params_file)
+    env, lock = ros_environment()
+    return Prepared(run_dir, scen_file, params_file, bag, env, lock)

@@ -7,15 +7,20 @@ from __future__ import annotations
 import json
 import signal
 import sys
-import tempfile
 import time
 from pathlib import Path
 
-from visarm_core.scenario import dump_scenario, load_scenario
+from visarm_core.scenario import load_scenario
 
-from ..launch import NODESETS, install_signal_stop, load_nodeset, plan, start_nodes, teardown_hang
-from ..params import load_params, write_params
-from ..supervisor import Supervisor, ros_environment
+from ..launch import (
+    NODESETS,
+    install_signal_stop,
+    load_nodeset,
+    prepare,
+    start_nodes,
+    teardown_hang,
+)
+from ..supervisor import Supervisor
 from .check import view_warnings
 
 
@@ -61,26 +66,20 @@ def main(a) -> int:
     nodes = load_nodeset(Path(a.nodeset) if a.nodeset else NODESETS / "default.yaml")
     for w in view_warnings(scenario, a.scenario):
         print(f"warning: {w}", file=sys.stderr, flush=True)
-    run_dir = Path(tempfile.mkdtemp(prefix=f"visarm_run_{scenario['name']}_"))
-    scen_file = run_dir / "scenario.yaml"
-    dump_scenario(scenario, scen_file)
-    bag = Path(a.record).resolve() if a.record else run_dir / "run.mcap"
-    if a.record and bag.exists():
-        bag.unlink()
-    params = plan(
+    if a.record and Path(a.record).resolve().exists():
+        Path(a.record).resolve().unlink()
+    run = prepare(
+        "run",
+        scenario,
         nodes,
-        scen_file,
-        load_params(Path(a.params) if a.params else None),
+        a.params,
+        a.record,
         lockstep=True,
         end_action="exit",
-        bag=bag,
         images=bool(a.record) and not a.no_images,
+        overrides={"camera_sim": {"renderer": a.renderer}} if a.renderer else None,
     )
-    if a.renderer:
-        params.setdefault("camera_sim", {})["renderer"] = a.renderer
-    params_file = run_dir / "params.yaml"
-    write_params(params, params_file)
-    env, lock = ros_environment()
+    run_dir, bag, params_file, env, lock = run.run_dir, run.bag, run.params_file, run.env, run.lock
     print(
         f"visarm run: scenario '{scenario['name']}' ({scenario['robot']}, "
         f"{scenario['duration_s']} s, "

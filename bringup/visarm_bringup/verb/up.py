@@ -3,16 +3,14 @@
 from __future__ import annotations
 
 import sys
-import tempfile
 from pathlib import Path
 
 from visarm_core.paths import default_scenario
-from visarm_core.scenario import dump_scenario, load_scenario
+from visarm_core.scenario import load_scenario
 
 from ..errors import UsageError
-from ..launch import NODESETS, install_signal_stop, load_nodeset, plan, start_nodes
-from ..params import load_params, write_params
-from ..supervisor import Supervisor, ros_environment
+from ..launch import NODESETS, install_signal_stop, load_nodeset, prepare, start_nodes
+from ..supervisor import Supervisor
 
 
 def add_parser(sub) -> None:
@@ -41,22 +39,8 @@ def main(a) -> int:
         nodes = [n for n in nodes if n["name"] in want]
     elif not a.record:
         nodes = [n for n in nodes if n["name"] != "recorder"]
-    run_dir = Path(tempfile.mkdtemp(prefix=f"visarm_up_{scenario['name']}_"))
-    scen_file = run_dir / "scenario.yaml"
-    dump_scenario(scenario, scen_file)
-    bag = Path(a.record).resolve() if a.record else run_dir / "up.mcap"
-    params = plan(
-        nodes,
-        scen_file,
-        load_params(Path(a.params) if a.params else None),
-        lockstep=a.lockstep,
-        end_action="continue",
-        bag=bag,
-        images=True,
-    )
-    params_file = run_dir / "params.yaml"
-    write_params(params, params_file)
-    env, lock = ros_environment()
+    run = prepare("up", scenario, nodes, a.params, a.record, a.lockstep, "continue", images=True)
+    run_dir, params_file, env, lock = run.run_dir, run.params_file, run.env, run.lock
     print(
         f"visarm up: {', '.join(n['name'] for n in nodes)} on scenario '{scenario['name']}', "
         f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} ({'lockstep' if a.lockstep else 'real time'}), "
