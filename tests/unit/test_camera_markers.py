@@ -122,3 +122,31 @@ def test_bad_corner_refinement_is_a_clear_error():
 
     with pytest.raises(ValueError, match="corner_refinement must be one of edges, subpix"):
         MarkerTracker("DICT_4X4_50", {3: 0.08}, np.eye(3), corner_refinement="bogus")
+
+
+def test_annotation_draws_on_a_copy_and_the_skeleton_projects_the_links():
+    from visarm_core.camera import PinholeCamera
+    from visarm_core.model import RobotModel
+    from visarm_core.robots import get_robot
+    from visarm_core.tracking import annotate, skeleton_px
+
+    model = RobotModel(get_robot("iiwa"))
+    cam = PinholeCamera.from_scenario(
+        {
+            "name": "c",
+            "position": [1.0, 1.5, 1.1],
+            "look_at": [0.25, 0.0, 0.6],
+            "up": [0, 0, 1],
+            "width": 320,
+            "height": 240,
+            "fov_deg": 60.0,
+        }
+    )
+    q = np.radians([0, 20, 0, -60, 0, 50, 0])
+    uv = skeleton_px(model, q, np.linalg.inv(cam.T_world_cam), cam.K)
+    links = [model.frame_pose(q, n)[:3, 3] for n in model.spec.link_names]
+    assert np.allclose(uv, cam.project(np.array(links)))
+    assert uv.shape == (7, 2) and np.all((uv > 0) & (uv < [320, 240]))
+    rgb = np.zeros((240, 320, 3), np.uint8)
+    out = annotate(rgb, {}, cam.K, {}, uv)
+    assert not rgb.any() and out[..., 1].any()  # the skeleton drawn, the input untouched

@@ -26,7 +26,6 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 from geometry_msgs.msg import PolygonStamped, PoseArray
 from sensor_msgs.msg import CameraInfo, Image, JointState
@@ -34,7 +33,7 @@ from sensor_msgs.msg import CameraInfo, Image, JointState
 from visarm_core.estimation import MarkerModel
 from visarm_core.model import RobotModel
 from visarm_core.params import as_dict, param
-from visarm_core.tracking import MarkerTracker, TrackerParams
+from visarm_core.tracking import MarkerTracker, TrackerParams, annotate, skeleton_px
 from visarm_ros import topics
 from visarm_ros.codecs import joint_vector, marker_corners, marker_poses
 from visarm_ros.convert import T_from_pose, image_from_rgb, rgb_from_image, stamp_ns
@@ -200,28 +199,16 @@ class MarkerTrackerNode(VisarmNode):
             self.extrinsics[c["name"]] = T_from_pose(pose)
 
     def annotate(self, name, rgb, det, msg) -> Image:
-        img = np.ascontiguousarray(rgb.copy())
-        K = self.cams[name]["K"]
-        for d in det.values():
-            cv2.polylines(
-                img,
-                [d.corners.astype(np.int32)],
-                True,
-                (255, 0, 0) if d.ambiguous else (0, 255, 0),
-                1,
-            )
-            rvec = cv2.Rodrigues(d.T_cam_marker[:3, :3])[0]
-            cv2.drawFrameAxes(
-                img, K, np.zeros(5), rvec, d.T_cam_marker[:3, 3], self.sizes[d.marker_id] * 0.75, 1
-            )
-        T = self.extrinsics.get(name)
+        """The operator's view: detections, marker axes, the estimated skeleton."""
+        K, T = self.cams[name]["K"], self.extrinsics.get(name)
+        skeleton = None
         if self.estimate is not None and T is not None:
-            q = np.array(self.estimate.position)
-            pts = [self.model.frame_pose(q, link)[:3, 3] for link in self.model.spec.link_names]
-            pc = np.array(pts) @ T[:3, :3].T + T[:3, 3]
-            uv = (pc @ K.T)[:, :2] / pc[:, 2:3]
-            cv2.polylines(img, [uv.astype(np.int32)], False, (255, 200, 0), 2)
-        out = image_from_rgb(img, 0.0, msg.header.frame_id)
+            try:
+                q = joint_vector(self.estimate, self.model.spec.joint_names)
+                skeleton = skeleton_px(self.model, q, T, K)
+            except ValueError:
+                pass
+        out = image_from_rgb(annotate(rgb, det, K, self.sizes, skeleton), 0.0, "")
         out.header = msg.header
         return out
 

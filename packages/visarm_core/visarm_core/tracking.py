@@ -298,3 +298,28 @@ class MarkerTracker:
             out[i] = Detection(i, img_pts, T, e, ratio, amb, alt)
         self.previous = {i: d.T_cam_marker for i, d in out.items() if not d.ambiguous}
         return out
+
+
+def skeleton_px(model, q: np.ndarray, T_cam_base: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """Pixel positions [px] of every link origin of ``model`` at ``q`` [rad], seen by a camera
+    at ``T_cam_base`` with intrinsics ``K`` (N x 2; the estimated skeleton to draw)."""
+    pts = np.array([model.frame_pose(q, link)[:3, 3] for link in model.spec.link_names])
+    pc = pts @ T_cam_base[:3, :3].T + T_cam_base[:3, 3]
+    return (pc @ np.asarray(K).T)[:, :2] / pc[:, 2:3]
+
+
+def annotate(
+    rgb: np.ndarray, det: dict, K: np.ndarray, sizes: dict, skeleton: np.ndarray | None = None
+) -> np.ndarray:
+    """A copy of ``rgb`` with each detection outlined (green; blue when its pose is ambiguous),
+    its axes drawn, and the ``skeleton`` [px] polyline when given."""
+    img = np.ascontiguousarray(rgb.copy())
+    for d in det.values():
+        colour = (255, 0, 0) if d.ambiguous else (0, 255, 0)
+        cv2.polylines(img, [d.corners.astype(np.int32)], True, colour, 1)
+        rvec = cv2.Rodrigues(d.T_cam_marker[:3, :3])[0]
+        t = d.T_cam_marker[:3, 3]
+        cv2.drawFrameAxes(img, K, np.zeros(5), rvec, t, sizes[d.marker_id] * 0.75, 1)
+    if skeleton is not None and np.all(np.isfinite(skeleton)):
+        cv2.polylines(img, [skeleton.astype(np.int32)], False, (255, 200, 0), 2)
+    return img
