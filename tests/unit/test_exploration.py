@@ -129,3 +129,41 @@ def test_two_unilateral_brakes_robust_to_sag_of_the_other_joints():
     ).result()
     assert est.L.shape[0] == 2 and est.kind == "unilateral" and sign_ok(L, est.L)
     assert subspace_error_deg(L, est.L) < 1.0
+
+
+def test_exploration_session_triggers_explores_publishes_and_cools_down():
+    from visarm_core.exploration import ExplorationSession
+    from visarm_core.model import RobotModel
+    from visarm_core.robots import get_robot
+    from visarm_core.scenario import validate_scenario
+
+    s = validate_scenario(
+        {"name": "t", "robot": "planar3", "duration_s": 60.0, "exploration": {"space": "joint"}}
+    )
+    model = RobotModel(get_robot("planar3"))
+    sess = ExplorationSession(model, s["exploration"], start_delay_s=0.3)
+    assert sess.request() == (False, "no estimate yet: cannot hold the arm")
+    q0 = np.radians(s["home_deg"])
+    sess.observe(1.0, q0)
+    assert sess.contact(1.0, {"joints": [1]}) == s["exploration"]["on_contact"]
+    sess.requested = True
+    _, log = sess.advance(1.0)
+    assert sess.explorer is not None and "joint-space exploration" in log[0][1]
+    assert sess.request()[0] is False  # one at a time
+    assert not sess.contact(1.5, {"joints": [1]})
+    # a free arm: the estimates follow the commands, nothing blocks
+    t, found = 1.0, []
+    while sess.explorer is not None and t < 60:
+        t = round(t + 0.01, 2)
+        q = sess.command(t)
+        sess.observe(t, q)
+        f, log = sess.advance(t)
+        found += f
+    assert len(found) == 1 and found[0].space == "joint" and sess.n_published == 1
+    assert found[0].L.shape[1] in (0, 3) and sess.command(t + 1) is None
+    assert ("info", "exploration done: control back to the controller") in log
+    assert not sess.contact(t + 0.1, {"joints": [1]})  # cooling down
+    assert (
+        sess.contact(t + s["exploration"]["repeat_after_s"] + 0.1, {})
+        == s["exploration"]["on_contact"]
+    )

@@ -25,13 +25,12 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 
-import numpy as np
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
-from visarm_core.exploration import Explorer, exploration_config
+from visarm_core.exploration import ExplorationSession
 from visarm_core.model import RobotModel
 from visarm_core.params import param
 from visarm_ros import topics
@@ -39,7 +38,7 @@ from visarm_ros.codecs import explorer_command, joint_vector
 from visarm_ros.convert import constraint_msg, from_time, stamp_ns
 from visarm_ros.lockstep import split_due
 from visarm_ros.node_base import NodeParams, VisarmNode
-from visarm_ros.node_main import run
+from visarm_ros.node_main import log_at, run
 
 
 @dataclass(frozen=True)
@@ -57,15 +56,8 @@ class ConstraintExplorerNode(VisarmNode):
 
     def __init__(self):
         super().__init__("constraint_explorer", ConstraintExplorerParams)
-        p = self.p
-        self.x = self.scenario["exploration"]
-        self.model = RobotModel(self.spec)
-        self.q_last = None  # last estimate [rad]
-        self.explorer: Explorer | None = None
-        self.todo: list[str] = []  # spaces still to explore in this exploration
-        self.requested = False
-        self.cooldown_until = -np.inf
-        self.n_published = 0
+        x = self.scenario["exploration"]
+        self.session = ExplorationSession(RobotModel(self.spec), x, self.p.start_delay_s)
         self.pending_est: list[JointState] = []
         self.pending_ev: list[tuple[float, dict]] = []
         self.last_cmd_tick = -1
@@ -84,10 +76,9 @@ class ConstraintExplorerNode(VisarmNode):
         ]
         self.create_service(Trigger, topics.EXPLORER_SERVICE, self.on_request)
         self.lockstep = self.participant(wait_for=subs[:2])
-        self.gate = self.upstream_gate(p.upstream, self.on_tick_done)
+        self.gate = self.upstream_gate(self.p.upstream, self.on_tick_done)
         self.get_logger().info(
-            f"space {self.x['space']}, trigger on contact "
-            f"{self.x['on_contact']}, "
+            f"space {x['space']}, trigger on contact {x['on_contact']}, "
             f"service {topics.EXPLORER_SERVICE}"
         )
 
@@ -109,16 +100,7 @@ class ConstraintExplorerNode(VisarmNode):
             self.gate.processed("contact_detector")
 
     def on_request(self, request, response):
-        if self.explorer is not None:
-            response.success, response.message = False, "an exploration is already running"
-        elif self.q_last is None:
-            response.success, response.message = False, "no estimate yet: cannot hold the arm"
-        else:
-            self.requested = True
-            response.success, response.message = (
-                True,
-                f"exploration ({self.x['space']}) starts at the next tick",
-            )
+        response.success, response.message = self.session.request()
         return response
 
     # ------------------------------------------------------------ command stream
@@ -127,16 +109,13 @@ class ConstraintExplorerNode(VisarmNode):
         t = from_time(msg.clock)
         if ns > self.last_cmd_tick:
             self.last_cmd_tick = ns
-            self._cmd = self._command(t)
+            q = self.session.command(t)
+            self._cmd = explorer_command(self.names, t, q, self.session.n_published)
         cmd = self._cmd
         cmd.header.stamp = msg.clock
         self.pub_cmd.publish(cmd)
         if self.gate is None:
             self.lockstep.done(msg.clock, msg.clock)
-
-    def _command(self, t: float) -> JointState:
-        q = None if self.explorer is None else self.explorer.command(t)
-        return explorer_command(self.names, t, q, self.n_published)
 
     # ------------------------------------------------------------ per tick
     def on_tick_done(self, stamp) -> None:
@@ -144,78 +123,26 @@ class ConstraintExplorerNode(VisarmNode):
             t = from_time(stamp)
             ready, self.pending_est = split_due(self.pending_est, t)
             for m in ready:
-                self._observe(m)
+                try:
+                    self.session.observe(from_time(m.header.stamp), joint_vector(m, self.names))
+                except ValueError as e:
+                    self.get_logger().warn(
+                        f"malformed estimate ignored: {e}", throttle_duration_sec=2.0
+                    )
             events = sorted(e for e in self.pending_ev if e[0] <= t + 1e-9)
             self.pending_ev = [e for e in self.pending_ev if e[0] > t + 1e-9]
             for te, ev in events:
-                if (
-                    self.x["on_contact"]
-                    and not ev.get("extends")
-                    and self.explorer is None
-                    and te >= self.cooldown_until
-                ):
+                if self.session.contact(te, ev):
                     self.get_logger().info(
                         f"contact at t={te:.3f} s (joints {ev.get('joints')}): exploring"
                     )
-                    self.requested = True
-            self._advance(t)
+            found, log = self.session.advance(t)
+            for c in found:
+                self.pub_constraint.publish(constraint_msg(c.space, c.kind, c.L, c.confidence))
+            for level, text in log:
+                log_at(self.get_logger(), level, text)
         if self.gate is not None:
             self.lockstep.done(stamp, stamp)
-
-    def _observe(self, msg: JointState) -> None:
-        try:
-            q = joint_vector(msg, self.names)
-        except ValueError as e:
-            self.get_logger().warn(f"malformed estimate ignored: {e}", throttle_duration_sec=2.0)
-            return
-        self.q_last = q
-        if self.explorer is not None:
-            self.explorer.observe(from_time(msg.header.stamp), q)
-
-    def _advance(self, t: float) -> None:
-        if self.explorer is None and self.requested:
-            self.requested = False
-            if self.q_last is None:
-                self.get_logger().warn("exploration requested before any estimate: ignored")
-                return
-            self.todo = ["joint", "cartesian"] if self.x["space"] == "both" else [self.x["space"]]
-            self._start(t + self.p.start_delay_s, self.q_last)
-            return
-        if self.explorer is not None and self.explorer.finished(t):
-            space = self.explorer.cfg.space
-            try:
-                est = self.explorer.result()
-                msg = constraint_msg(space, est.kind, est.L, est.confidence)
-                self.get_logger().info(
-                    f"{space} constraint: {est.kind}, {est.L.shape[0]} "
-                    "row(s), L = "
-                    f"{np.round(est.L, 3).tolist()}, confidence "
-                    f"{est.confidence:.2f}"
-                )
-            except ValueError as e:
-                self.get_logger().warn(f"{space} exploration gave no estimate: {e}")
-                msg = constraint_msg(
-                    space, "none", np.zeros((0, self.spec.n if space == "joint" else 3)), 0.0
-                )
-            self.pub_constraint.publish(msg)
-            self.n_published += 1
-            q_hold = self.explorer.q_hold
-            self.explorer = None
-            if self.todo:
-                self._start(t, q_hold)
-            else:
-                self.cooldown_until = t + self.x["repeat_after_s"]
-                self.get_logger().info("exploration done: control back to the controller")
-
-    def _start(self, t0: float, q_hold: np.ndarray) -> None:
-        space = self.todo.pop(0)
-        self.explorer = Explorer(
-            self.model, q_hold, t0, exploration_config(self.x, self.spec.n, space)
-        )
-        self.get_logger().info(
-            f"{space}-space exploration: {len(self.explorer.moves)} moves, "
-            f"{self.explorer.duration_s:.1f} s from t={t0:.2f} s"
-        )
 
 
 def main(argv=None) -> int:

@@ -201,3 +201,118 @@ class Explorer:
         if self.cfg.space == "cartesian":
             kw.setdefault("moment", "observed")
         return estimate_constraint(cmd, obs, **kw)
+
+
+@dataclass
+class FoundConstraint:
+    """What one exploration found: ``kind`` (``none`` when it gave no estimate), ``L`` [rows x
+    n joint space or 3 Cartesian], its confidence, and a line to log."""
+
+    space: str
+    kind: str
+    L: np.ndarray
+    confidence: float
+    text: str
+
+
+class ExplorationSession:
+    """The constraint explorer's state machine, ROS-free: when to explore (a contact, when
+    ``on_contact``; a request), the explorations of each space in turn from the hold pose,
+    their constraints, and the cool-down before a new contact may trigger again.
+
+    Args:
+        model: the arm; x: the scenario's ``exploration`` section; start_delay_s: from the
+        trigger to the first move [s].
+    """
+
+    def __init__(self, model: RobotModel, x: dict, start_delay_s: float):
+        self.model, self.x, self.start_delay_s = model, x, float(start_delay_s)
+        self.q_last: np.ndarray | None = None  # last estimate [rad]
+        self.explorer: Explorer | None = None
+        self.todo: list[str] = []  # spaces still to explore in this exploration
+        self.requested = False
+        self.cooldown_until = -np.inf
+        self.n_published = 0
+
+    def observe(self, t: float, q: np.ndarray) -> None:
+        """An estimate ``q`` [rad] at ``t`` [s]."""
+        self.q_last = np.asarray(q, float)
+        if self.explorer is not None:
+            self.explorer.observe(t, self.q_last)
+
+    def contact(self, t: float, event: dict) -> bool:
+        """A contact event at ``t`` [s]: True when it triggers an exploration."""
+        if (
+            self.x["on_contact"]
+            and not event.get("extends")
+            and self.explorer is None
+            and t >= self.cooldown_until
+        ):
+            self.requested = True
+            return True
+        return False
+
+    def request(self) -> tuple[bool, str]:
+        """An operator's request: accepted, and why (or why not)."""
+        if self.explorer is not None:
+            return False, "an exploration is already running"
+        if self.q_last is None:
+            return False, "no estimate yet: cannot hold the arm"
+        self.requested = True
+        return True, f"exploration ({self.x['space']}) starts at the next tick"
+
+    def command(self, t: float) -> np.ndarray | None:
+        """The exploratory command [rad] at ``t`` [s] (None: not exploring)."""
+        return None if self.explorer is None else self.explorer.command(t)
+
+    def advance(self, t: float) -> tuple[list[FoundConstraint], list[tuple[str, str]]]:
+        """The end of tick ``t`` [s]: start a requested exploration, or finish the running one.
+        Returns the constraints to publish and ``(level, text)`` lines to log."""
+        found, log = [], []
+        if self.explorer is None and self.requested:
+            self.requested = False
+            if self.q_last is None:
+                return found, [("warn", "exploration requested before any estimate: ignored")]
+            sp = self.x["space"]
+            self.todo = ["joint", "cartesian"] if sp == "both" else [sp]
+            log.append(self._start(t + self.start_delay_s, self.q_last))
+            return found, log
+        if self.explorer is not None and self.explorer.finished(t):
+            space = self.explorer.cfg.space
+            try:
+                est = self.explorer.result()
+                found.append(
+                    FoundConstraint(
+                        space,
+                        est.kind,
+                        est.L,
+                        est.confidence,
+                        (
+                            f"{space} constraint: {est.kind}, {est.L.shape[0]} row(s), L = "
+                            f"{np.round(est.L, 3).tolist()}, confidence {est.confidence:.2f}"
+                        ),
+                    )
+                )
+                log.append(("info", found[-1].text))
+            except ValueError as e:
+                width = self.model.spec.n if space == "joint" else 3
+                found.append(FoundConstraint(space, "none", np.zeros((0, width)), 0.0, str(e)))
+                log.append(("warn", f"{space} exploration gave no estimate: {e}"))
+            self.n_published += 1
+            q_hold = self.explorer.q_hold
+            self.explorer = None
+            if self.todo:
+                log.append(self._start(t, q_hold))
+            else:
+                self.cooldown_until = t + self.x["repeat_after_s"]
+                log.append(("info", "exploration done: control back to the controller"))
+        return found, log
+
+    def _start(self, t0: float, q_hold: np.ndarray) -> tuple[str, str]:
+        space = self.todo.pop(0)
+        cfg = exploration_config(self.x, self.model.spec.n, space)
+        self.explorer = Explorer(self.model, q_hold, t0, cfg)
+        return "info", (
+            f"{space}-space exploration: {len(self.explorer.moves)} moves, "
+            f"{self.explorer.duration_s:.1f} s from t={t0:.2f} s"
+        )
