@@ -121,3 +121,27 @@ def test_same_inputs_same_trajectory():
         runs.append(np.array(out))
         a.close()
     assert np.array_equal(runs[0], runs[1])
+
+
+def test_the_watchdog_holds_when_commands_stop_and_releases_when_they_return():
+    from visarm_core.sim_arm import CommandWatchdog
+
+    arm = _arm(robot="planar3")
+    w = CommandWatchdog(arm, timeout_s=0.05)
+    assert w.holding  # at home until the first command
+    q0 = arm.state()[0].copy()
+    assert w.accept("position", q0 + 0.05) is None and not w.holding
+    w.reject()
+    assert (w.accepted, w.rejected) == (1, 1)
+    events = [w.step(0.01) for _ in range(10)]
+    assert events.count("no command for 0.05 s: holding position") == 1 and w.holding
+    for _ in range(30):
+        w.step(0.01)
+    q_held = arm.state()[0].copy()
+    for _ in range(30):
+        w.step(0.01)
+    # it stopped where it was, short of the last command's goal
+    assert np.allclose(arm.state()[0], q_held, atol=1e-3)
+    assert np.max(np.abs(q_held - (q0 + 0.05))) > 0.01
+    assert w.accept("position", q0) == "commands back: watchdog hold released"
+    arm.close()

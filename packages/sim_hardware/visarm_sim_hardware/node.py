@@ -24,7 +24,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from visarm_core.sim_arm import SimArm
+from visarm_core.sim_arm import CommandWatchdog, SimArm
 from visarm_ros import topics
 from visarm_ros.codecs import diagnostics
 from visarm_ros.convert import (
@@ -54,10 +54,7 @@ class SimHardwareNode(VisarmNode):
         self.tick_dt = 1.0 / p.tick_rate_hz
         self.k = 0
         self.finished = Future()
-        self.rejected = 0
-        self.accepted = 0
-        self.last_cmd_t = 0.0  # sim time of the last valid command
-        self.watchdog_hold = True  # hold at home until the first command
+        self.guard = CommandWatchdog(self.arm, p.watchdog_timeout_s)
         self._last_reject_log = -1e9
         self._wall0 = None
         self._created, self._warned = time.monotonic(), False
@@ -102,21 +99,18 @@ class SimHardwareNode(VisarmNode):
                 self.arm.spec.torque_limit,
             )
         except CommandError as e:
-            self.rejected += 1
+            self.guard.reject()
             now = time.monotonic()
             if now - self._last_reject_log > 1.0:
-                self.get_logger().warn(f"rejected command #{self.rejected}: {e}")
+                self.get_logger().warn(f"rejected command #{self.guard.rejected}: {e}")
                 self._last_reject_log = now
             self.publish_diagnostics()
             if self.lockstep:
                 self.advance()
             return
-        self.accepted += 1
-        (self.arm.command_position if mode == "position" else self.arm.command_effort)(vals)
-        self.last_cmd_t = self.arm.t
-        if self.watchdog_hold and self.accepted > 1:
-            self.get_logger().info("commands back: watchdog hold released")
-        self.watchdog_hold = False
+        event = self.guard.accept(mode, vals)
+        if event:
+            self.get_logger().info(event)
         if self.lockstep:
             self.advance()
 
@@ -148,13 +142,9 @@ class SimHardwareNode(VisarmNode):
             if self.arm.t >= self.scenario["duration_s"] - 1e-9 and self.p.end_action == "exit":
                 self.finish()
                 return
-            if not self.watchdog_hold and self.arm.t - self.last_cmd_t > self.p.watchdog_timeout_s:
-                self.arm.hold()
-                self.watchdog_hold = True
-                self.get_logger().warn(
-                    f"no command for {self.p.watchdog_timeout_s} s: holding position"
-                )
-            self.arm.step(self.tick_dt)
+            event = self.guard.step(self.tick_dt)
+            if event:
+                self.get_logger().warn(event)
             self.k += 1
             self.publish_tick()
             if self.lockstep is None:
@@ -214,12 +204,12 @@ class SimHardwareNode(VisarmNode):
         values = {
             "sim_time_s": f"{self.arm.t:.3f}",
             "real_time_factor": f"{self.real_time_factor():.3f}",
-            "accepted_commands": self.accepted,
-            "rejected_commands": self.rejected,
+            "accepted_commands": self.guard.accepted,
+            "rejected_commands": self.guard.rejected,
             "mode": self.arm.mode,
             "ticks": self.k,
         }
-        message = "watchdog hold" if self.watchdog_hold else "running"
+        message = "watchdog hold" if self.guard.holding else "running"
         self.pub_diag.publish(
             diagnostics("sim_hardware", message, values, self.arm.t, self.scenario["robot"])
         )
@@ -230,9 +220,9 @@ class SimHardwareNode(VisarmNode):
         self.get_logger().info(
             f"scenario done: {self.arm.t:.2f} s simulated in "
             f"{time.monotonic() - self._wall0:.2f} s wall "
-            f"(real-time factor {self.real_time_factor():.2f}), {self.accepted} commands "
+            f"(real-time factor {self.real_time_factor():.2f}), {self.guard.accepted} commands "
             "accepted, "
-            f"{self.rejected} rejected"
+            f"{self.guard.rejected} rejected"
         )
         self.finished.set_result(0)
 

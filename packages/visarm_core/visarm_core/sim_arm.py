@@ -282,3 +282,44 @@ class SimArm:
     def close(self) -> None:
         """Release the PyBullet client."""
         self.world.close()
+
+
+class CommandWatchdog:
+    """What the arm does with its command stream, ROS-free: accepted commands move it, rejected
+    ones are only counted (they never move it), and when no command came for ``timeout_s`` [s]
+    of sim time it holds position until commands return. It holds at home until the first.
+
+    Args:
+        arm: the simulated arm; timeout_s: the watchdog timeout [s].
+    """
+
+    def __init__(self, arm: SimArm, timeout_s: float):
+        self.arm, self.timeout_s = arm, float(timeout_s)
+        self.accepted = self.rejected = 0
+        self.last_cmd_t = 0.0  # sim time of the last valid command [s]
+        self.holding = True
+
+    def accept(self, mode: str, values: np.ndarray) -> str | None:
+        """Apply a validated command (``position`` [rad] or ``effort`` [N m]); a state change."""
+        self.accepted += 1
+        (self.arm.command_position if mode == "position" else self.arm.command_effort)(values)
+        self.last_cmd_t = self.arm.t
+        event = (
+            "commands back: watchdog hold released" if self.holding and self.accepted > 1 else None
+        )
+        self.holding = False
+        return event
+
+    def reject(self) -> None:
+        """Count a refused command (the arm keeps what it was doing)."""
+        self.rejected += 1
+
+    def step(self, dt: float) -> str | None:
+        """Advance the arm ``dt`` [s], holding first if the commands stopped; a state change."""
+        event = None
+        if not self.holding and self.arm.t - self.last_cmd_t > self.timeout_s:
+            self.arm.hold()
+            self.holding = True
+            event = f"no command for {self.timeout_s} s: holding position"
+        self.arm.step(dt)
+        return event
