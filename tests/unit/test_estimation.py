@@ -353,3 +353,28 @@ def test_estimate_base_parameter_is_checked():
     assert pipeline_from_params(one, {"estimate_base": "always"}).base_dofs == (0, 1, 2)
     with pytest.raises(ValueError, match="needs the reprojection estimator"):
         FramePipeline(s, "full", estimate_base=True)
+
+
+def test_estimate_output_filters_or_passes_the_kalman_velocity(tmp_path):
+    from visarm_core.estimation import Estimate
+    from visarm_core.pipeline import EstimateOutput, load_extrinsics, save_extrinsics
+
+    out = EstimateOutput(2, alpha=0.6, beta=0.15)
+    obs = np.array([True, False])
+    e0 = Estimate(np.zeros(2), np.array([0.01, np.inf]), obs, 0.1, 4)
+    first = out(e0, 0.0, was_lost=True)
+    assert np.allclose(first.qd, 0) and first.q_std[1] == 1e3  # unobserved: a large sigma
+    e1 = Estimate(np.array([0.1, 0.0]), np.array([0.01, 0.01]), obs, 0.1, 4)
+    second = out(e1, 0.1, was_lost=False)
+    assert second.qd[0] > 0 and np.allclose(second.q[0], 0.06)  # alpha-beta: 0.6 of the step
+    e2 = Estimate(np.ones(2), np.ones(2), obs, 0.1, 4, qd=np.full(2, 3.0))
+    assert np.allclose(out(e2, 0.2, False).qd, 3.0)  # the estimator's own velocity
+    f = tmp_path / "ext.yaml"
+    assert load_extrinsics(f, ["cam0"]) == {}  # not there yet: calibrate
+    T = np.eye(4)
+    T[:3, 3] = [0.1, 0.2, 0.3]
+    save_extrinsics(f, {"cam0": T})
+    assert np.allclose(load_extrinsics(f, ["cam0", "cam1"])["cam0"], T)
+    f.write_text("[1, 2]\n")
+    with pytest.raises(ValueError, match="expected a mapping"):
+        load_extrinsics(f, ["cam0"])

@@ -1,55 +1,35 @@
 """state_estimator — joint angles and velocities of the encoderless arm from the cameras.
 
-Subscribes to every camera's ``marker_corners`` and ``marker_poses``; at
-start-up recovers each camera's extrinsic ``cT_0`` from the first view, in
-which the arm is at its known home (METHOD.md section 1; saved to / loaded
-from ``extrinsics_file`` when given, so it is re-usable across runs), then
-per frame fuses all cameras with the chosen estimator (parameter
-``method``: ``reprojection`` | ``full`` | ``chained``; ``reprojection`` is an
-iterated Kalman update of a constant-velocity joint model on all corners,
-``accel_std`` [rad/s^2]) and publishes:
-
-* ``/state_estimator/joint_states`` — position [rad] and velocity [rad/s]
-  (alpha-beta filter), stamped with the image time; effort = 1 observable / 0
-  not (that joint holds its previous value at zero velocity). Never NaN. When too few
-  markers are seen (or images stop), **nothing** is published: consumers
-  judge freshness by the stamp.
-* ``/state_estimator/joint_std`` — 1-sigma per joint; joints the view cannot
-  observe are flagged (effort 0) and keep their previous value.
-* ``/state_estimator/extrinsics`` (latched) — cT_0 per camera.
-* ``/state_estimator/base_pose`` — on a moving platform (``estimate_base``:
-  ``auto`` = when the scenario declares base motion and has 2+ cameras), the base's estimated
-  displacement from its calibrated pose, with its covariance.
-
-Recovery: after a loss the solve restarts from the last good estimate; if
-its reprojection error stays above ``reinit_px``, a coarse global search
-(several starts) picks the best.
-
-Core: :mod:`visarm_core.estimation`.
+Subscribes to every camera's ``marker_corners``, ``marker_poses`` and camera info (the
+tracker's outputs); the frames of one image time, assembled, go through
+:class:`visarm_core.pipeline.FramePipeline` (the extrinsic calibration at home, saved to / loaded
+from ``extrinsics_file``; per-frame estimation, parameter ``method``; loss and recovery). Publishes
+``/state_estimator/joint_states`` (q [rad], qd [rad/s], effort = 1 observable / 0 held; stamped
+with the image time; never NaN; nothing when too few markers are seen: consumers judge
+freshness by the stamp), ``joint_std`` (1-sigma), ``extrinsics`` (latched) and, on a moving
+platform, ``base_pose``. Nothing here reads ground truth.
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
-import yaml
 from geometry_msgs.msg import PolygonStamped, PoseArray, PoseWithCovarianceStamped
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import CameraInfo, JointState
 
-from visarm_core.estimation import VelocityFilter
 from visarm_core.params import param
-from visarm_core.pipeline import FrameAssembler, PipelineParams, View, pipeline_from_params
-from visarm_ros import topics
-from visarm_ros.codecs import (
-    base_estimate,
-    decode_marker_corners,
-    decode_marker_poses,
-    estimate,
-    estimate_std,
+from visarm_core.pipeline import (
+    EstimateOutput,
+    FrameAssembler,
+    PipelineParams,
+    load_extrinsics,
+    pipeline_from_params,
+    save_extrinsics,
 )
+from visarm_ros import topics
+from visarm_ros.codecs import base_estimate, estimate, estimate_std, tracker_view
 from visarm_ros.convert import from_time, pose_from_T, stamp_ns
 from visarm_ros.node_base import NodeParams, VisarmNode
 from visarm_ros.node_main import log_at, print_cpu_summary, run
@@ -75,7 +55,7 @@ class StateEstimatorNode(VisarmNode):
         self.cam_names = [c["name"] for c in self.scenario["cameras"]]
         self.pipe = pipeline_from_params(self.scenario, p, self._load_extrinsics())
         self.was_calibrated = self.pipe.calibrated
-        self.filter = VelocityFilter(self.spec.n, p.alpha, p.beta)
+        self.output = EstimateOutput(self.spec.n, p.alpha, p.beta)
         self.frames = FrameAssembler(self.cam_names, ("corners", "poses", "info"))
         self.outputs = 0
         self.cpu_ms: list[float] = []
@@ -87,24 +67,16 @@ class StateEstimatorNode(VisarmNode):
         self.pub_base = self.create_publisher(
             PoseWithCovarianceStamped, topics.BASE_ESTIMATE, topics.RELIABLE
         )
-        from sensor_msgs.msg import CameraInfo
-
-        subs = []
-        for n in self.cam_names:
-            subs += [
-                self.create_subscription(
-                    PolygonStamped,
-                    topics.marker_corners_topic(n),
-                    self._cb(n, "corners"),
-                    topics.RELIABLE,
-                ),
-                self.create_subscription(
-                    PoseArray, topics.marker_poses_topic(n), self._cb(n, "poses"), topics.RELIABLE
-                ),
-                self.create_subscription(
-                    CameraInfo, topics.tracker_info_topic(n), self._cb(n, "info"), topics.RELIABLE
-                ),
-            ]
+        inputs = (
+            (PolygonStamped, topics.marker_corners_topic, "corners"),
+            (PoseArray, topics.marker_poses_topic, "poses"),
+            (CameraInfo, topics.tracker_info_topic, "info"),
+        )
+        subs = [
+            self.create_subscription(kind, topic(n), self._cb(n, part), topics.RELIABLE)
+            for n in self.cam_names
+            for kind, topic, part in inputs
+        ]
         self.lockstep = self.participant(wait_for=subs)
         self.gate = self.upstream_gate([p.upstream], self.on_tick_done)
         if self.pipe.calibrated:
@@ -115,20 +87,20 @@ class StateEstimatorNode(VisarmNode):
 
     # ------------------------------------------------------------ extrinsics
     def _load_extrinsics(self) -> dict[str, np.ndarray]:
-        f = self.p.extrinsics_file
-        if not f or not Path(f).is_file():
+        try:
+            out = load_extrinsics(self.p.extrinsics_file, self.cam_names)
+        except ValueError as e:  # FileError too: one line, and the node calibrates anew
+            self.get_logger().warn(f"extrinsics not loaded: {e}")
             return {}
-        d = yaml.safe_load(Path(f).read_text()) or {}
-        out = {n: np.array(d[n], float).reshape(4, 4) for n in self.cam_names if n in d}
-        self.get_logger().info(f"extrinsics of {sorted(out)} loaded from {f}")
+        if out:
+            self.get_logger().info(
+                f"extrinsics of {sorted(out)} loaded from {self.p.extrinsics_file}"
+            )
         return out
 
     def _save_extrinsics(self) -> None:
-        f = self.p.extrinsics_file
-        if f:
-            Path(f).write_text(
-                yaml.safe_dump({n: T.round(9).tolist() for n, T in self.pipe.T.items()})
-            )
+        if self.p.extrinsics_file:
+            save_extrinsics(self.p.extrinsics_file, self.pipe.T)
 
     def publish_extrinsics(self) -> None:
         msg = PoseArray()
@@ -161,10 +133,8 @@ class StateEstimatorNode(VisarmNode):
         for cam, msgs in frame.items():
             stamp = msgs["corners"].header.stamp
             try:
-                views[cam] = View(
-                    np.array(msgs["info"].k, float).reshape(3, 3),
-                    decode_marker_corners(msgs["corners"], self.marker_ids),
-                    decode_marker_poses(msgs["poses"], self.marker_ids),
+                views[cam] = tracker_view(
+                    msgs["info"], msgs["corners"], msgs["poses"], self.marker_ids
                 )
             except ValueError as e:
                 self.get_logger().warn(
@@ -187,16 +157,11 @@ class StateEstimatorNode(VisarmNode):
             self._save_extrinsics()
         if e is None:
             return
-        if was_lost:
-            self.filter.reset(e.q, t)
-        q, qd = self.filter.update(e.q, t)
-        if e.qd is not None:  # the estimator tracks velocity itself (Kalman state)
-            q, qd = e.q, e.qd
-        msg = estimate(self.names, 0.0, q, qd, e.observable)
+        out = self.output(e, t, was_lost)
+        msg = estimate(self.names, 0.0, out.q, out.qd, out.observable)
         msg.header.stamp = stamp
         self.pub.publish(msg)
-        std = np.where(np.isfinite(e.std), e.std, 1e3)
-        sm = estimate_std(self.names, 0.0, std, std * self.p.beta * 30, e.observable)
+        sm = estimate_std(self.names, 0.0, out.q_std, out.qd_std, out.observable)
         sm.header.stamp = stamp
         self.pub_std.publish(sm)
         if e.base is not None:

@@ -8,11 +8,21 @@ so the three behave identically.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Mapping
 
 import numpy as np
+import yaml
 
-from .estimation import Estimate, MarkerModel, Observation, calibrate_extrinsic, make_estimator
+from .estimation import (
+    Estimate,
+    MarkerModel,
+    Observation,
+    VelocityFilter,
+    calibrate_extrinsic,
+    make_estimator,
+)
+from .files import read_yaml
 from .model import RobotModel
 from .params import as_dict, build, param
 from .robots import deg_to_q, get_robot
@@ -368,3 +378,54 @@ class FramePipeline:
             if e.residual_px < best.residual_px:
                 best = e
         return best
+
+
+@dataclass
+class PublishedEstimate:
+    """What the state_estimator publishes for one frame: ``q`` [rad], ``qd`` [rad/s], their
+    1-sigma (``q_std`` [rad], 1e3 where unobserved; ``qd_std`` [rad/s]) and the flags."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    q_std: np.ndarray
+    qd_std: np.ndarray
+    observable: np.ndarray
+
+
+class EstimateOutput:
+    """The published joint state of the pipeline's estimates: an estimator that tracks velocity
+    (its Kalman state) publishes its own; the others get an alpha-beta filter, restarted after
+    a loss.
+
+    Args:
+        n: joints; alpha, beta: the filter's position and velocity gains.
+    """
+
+    def __init__(self, n: int, alpha: float, beta: float):
+        self.filter, self.beta = VelocityFilter(n, alpha, beta), beta
+
+    def __call__(self, e: Estimate, t: float, was_lost: bool) -> PublishedEstimate:
+        """The output for estimate ``e`` at ``t`` [s] (``was_lost``: the last frame had none)."""
+        if was_lost:
+            self.filter.reset(e.q, t)
+        q, qd = self.filter.update(e.q, t)
+        if e.qd is not None:
+            q, qd = e.q, e.qd
+        std = np.where(np.isfinite(e.std), e.std, 1e3)
+        return PublishedEstimate(q, qd, std, std * self.beta * 30, e.observable)
+
+
+def load_extrinsics(path: str | Path, cameras: list[str]) -> dict[str, np.ndarray]:
+    """The saved camera extrinsics ``{camera: cT_0 (4x4)}`` of ``cameras`` found in ``path``
+    (none when the file does not exist yet); FileError / ValueError when it is unusable."""
+    if not path or not Path(path).is_file():
+        return {}
+    d = read_yaml(path, "extrinsics file") or {}
+    if not isinstance(d, dict):
+        raise ValueError(f"{path}: expected a mapping of camera name to a 4x4 matrix")
+    return {n: np.array(d[n], float).reshape(4, 4) for n in cameras if n in d}
+
+
+def save_extrinsics(path: str | Path, T: dict[str, np.ndarray]) -> None:
+    """Save ``{camera: cT_0}`` for a later run (``extrinsics_file``)."""
+    Path(path).write_text(yaml.safe_dump({n: M.round(9).tolist() for n, M in T.items()}))

@@ -19,6 +19,7 @@ from geometry_msgs.msg import Point32, PolygonStamped, Pose, PoseArray, PoseWith
 from sensor_msgs.msg import JointState, TimeReference
 
 from visarm_core.estimation import base_transform
+from visarm_core.pipeline import View
 
 from .convert import T_from_pose, from_time, joint_state, pose_from_T, stamp_ns, to_time
 
@@ -239,6 +240,15 @@ def decode_marker_poses(msg: PoseArray, marker_ids: list[int]) -> dict[int, np.n
         if abs(math.sqrt(o.x**2 + o.y**2 + o.z**2 + o.w**2) - 1.0) < 1e-3:
             out[mid] = T_from_pose(p)
     return out
+
+
+def tracker_view(info, corners: PolygonStamped, poses: PoseArray, marker_ids: list[int]) -> View:
+    """One camera's tracker output (camera info, corners, poses of one image) as the pipeline's
+    :class:`visarm_core.pipeline.View`; ValueError when a message is malformed."""
+    K = np.array(info.k, float).reshape(3, 3)
+    return View(
+        K, decode_marker_corners(corners, marker_ids), decode_marker_poses(poses, marker_ids)
+    )
 
 
 # ----------------------------------------------------------------- the base estimate
