@@ -123,12 +123,9 @@ class ConstraintExplorerNode(VisarmNode):
             t = from_time(stamp)
             ready, self.pending_est = split_due(self.pending_est, t)
             for m in ready:
-                try:
-                    self.session.observe(from_time(m.header.stamp), joint_vector(m, self.names))
-                except ValueError as e:
-                    self.get_logger().warn(
-                        f"malformed estimate ignored: {e}", throttle_duration_sec=2.0
-                    )
+                q = self.decoded(lambda m: joint_vector(m, self.names), m, "estimate")
+                if q is not None:
+                    self.session.observe(from_time(m.header.stamp), q)
             events = sorted(e for e in self.pending_ev if e[0] <= t + 1e-9)
             self.pending_ev = [e for e in self.pending_ev if e[0] > t + 1e-9]
             for te, ev in events:

@@ -78,10 +78,8 @@ class ContactDetectorNode(VisarmNode):
     def on_reference(self, msg: JointState) -> None:
         if self.gate:
             self.gate.processed("controller")
-        try:
-            q = joint_vector(msg, self.names)
-        except ValueError as e:
-            self.get_logger().warn(f"malformed reference ignored: {e}", throttle_duration_sec=2.0)
+        q = self.decoded(lambda m: joint_vector(m, self.names), msg, "reference")
+        if q is None:
             return
         self.monitor.add_reference(from_time(msg.header.stamp), q, probing=is_probing(msg))
 
@@ -103,10 +101,8 @@ class ContactDetectorNode(VisarmNode):
         )  # events, for the constraint explorer's gate
 
     def process(self, msg: JointState) -> None:
-        try:
-            e = decode_estimate(msg, self.names)
-        except ValueError as err:
-            self.get_logger().warn(f"malformed estimate ignored: {err}", throttle_duration_sec=2.0)
+        e = self.decoded(lambda m: decode_estimate(m, self.names), msg, "estimate")
+        if e is None:
             return
         t = e.t
         out = self.monitor.update(t, e.q, e.observable)

@@ -86,13 +86,8 @@ class ControllerNode(VisarmNode):
         )
 
     def on_estimate(self, msg: JointState) -> None:
-        try:
-            e = decode_estimate(msg, self.names)
-            if e.qd is None:
-                raise ValueError("no velocities")
-        except ValueError as err:
-            self.get_logger().warn(f"malformed estimate ignored: {err}", throttle_duration_sec=2.0)
-        else:
+        e = self.decoded(lambda m: decode_estimate(m, self.names, velocity=True), msg, "estimate")
+        if e is not None:
             self.arb.set_estimate(e.t, e.q, e.qd, e.observable)
         if self.gate:
             self.gate.processed(self.gate.upstream[0])
@@ -118,12 +113,8 @@ class ControllerNode(VisarmNode):
         msg = self.explorer_cmds.get(ns)
         if msg is None:
             return False, None
-        try:
-            c = decode_explorer_command(msg, self.names)
-        except ValueError as e:
-            self.get_logger().warn(
-                f"malformed explorer command ignored: {e}", throttle_duration_sec=2.0
-            )
+        c = self.decoded(lambda m: decode_explorer_command(m, self.names), msg, "explorer command")
+        if c is None:
             return True, None
         if c.constraints_published > len(self.arb.constraints):
             return False, None  # a constraint it published is not in yet

@@ -172,11 +172,12 @@ class Estimate:
     observable: np.ndarray | None
 
 
-def decode_estimate(msg: JointState, names) -> Estimate:
-    """The :class:`Estimate` in ``names`` order; ValueError when malformed."""
+def decode_estimate(msg: JointState, names, velocity: bool = False) -> Estimate:
+    """The :class:`Estimate` in ``names`` order (``velocity``: it must carry velocities);
+    ValueError when malformed."""
     order = joint_order(msg.name, names)
     q = joint_vector(msg, names)
-    qd = joint_vector(msg, names, "velocity") if len(msg.velocity) else None
+    qd = joint_vector(msg, names, "velocity") if len(msg.velocity) or velocity else None
     return Estimate(from_time(msg.header.stamp), q, qd, observable_of(msg, order))
 
 

@@ -49,6 +49,15 @@ class VisarmNode(Node):
         self.p = params
         self.get_logger().info(f"parameter(s) {', '.join(names)} set")
 
+    def decoded(self, decode, msg, what: str):
+        """``decode(msg)``, or None with one (throttled) warning when the message is malformed:
+        one bad message never stops a node."""
+        try:
+            return decode(msg)
+        except ValueError as e:
+            self.get_logger().warn(f"malformed {what} ignored: {e}", throttle_duration_sec=2.0)
+            return None
+
     def participant(self, wait_for=(), **kw) -> LockstepParticipant:
         """This node's lockstep participant (disabled when not in lockstep)."""
         return LockstepParticipant(self, enabled=self.p.lockstep, wait_for=wait_for, **kw)
