@@ -10,6 +10,7 @@ import threading
 from dataclasses import dataclass
 from pathlib import Path
 
+from visarm_core.authority import write_key
 from visarm_core.files import FileError, read_yaml
 from visarm_core.scenario import dump_scenario
 
@@ -53,8 +54,19 @@ def plan(
     names = [n["name"] for n in nodes]
     participants = [n["name"] for n in nodes if n.get("lockstep") and lockstep]
     params = {}
+    # who may move the arm: a key only the controller and the arm's node get (a file of the run
+    # directory, owner-only), unless the params file names one (two machines, one graph)
+    given = {
+        node_params(base_params, x).get("command_key_file") for x in ("sim_hardware", "controller")
+    }
+    key_file = next((k for k in given if k), None)
+    if key_file is None:
+        key_file = str(Path(scenario_path).parent / "command.key")
+        write_key(key_file)
     for n in nodes:
         p = node_params(base_params, n["name"])
+        if n["name"] in ("sim_hardware", "controller"):
+            p.setdefault("command_key_file", key_file)
         p["scenario"] = str(scenario_path)
         p["use_sim_time"] = bool(n.get("sim_time", True))
         if n["name"] == "sim_hardware":

@@ -102,6 +102,7 @@ def metrics_from_bag(bag: Path, scenario: dict) -> dict:
             "commands_recorded": len(n_cmd),
             "accepted_commands": int(diag.get("accepted_commands", 0)),
             "rejected_commands": int(diag.get("rejected_commands", 0)),
+            "foreign_commands": int(diag.get("foreign_commands", 0)),
             "sim_real_time_factor": float(diag.get("real_time_factor", 0.0)),
         },
         "events": events,

@@ -13,6 +13,7 @@ from rclpy.executors import SingleThreadedExecutor
 
 from visarm_bringup.params import load_params, write_params
 from visarm_bringup.supervisor import Supervisor, ros_environment
+from visarm_core.authority import load_authority, write_key
 from visarm_core.scenario import dump_scenario, validate_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -36,9 +37,15 @@ class Graph:
         dump_scenario(self.scenario, self.scen_file)
         base = load_params(None)
         params = {}
+        # the graph's command key: the test node signs what it sends the arm with it
+        key_file = self.tmp / "command.key"
+        write_key(key_file)
+        self.authority = load_authority(key_file)
         for name, extra in nodes.items():
             p = dict(base.get(name, {}))
             p.update(scenario=str(self.scen_file), use_sim_time=name != "sim_hardware")
+            if name in ("sim_hardware", "controller"):
+                p["command_key_file"] = str(key_file)
             p.update(extra)
             params[name] = p
         self.params_file = self.tmp / "params.yaml"

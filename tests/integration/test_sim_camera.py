@@ -18,6 +18,7 @@ from sensor_msgs.msg import CameraInfo, Image, JointState
 from visarm_core import markers as mk
 from visarm_core.scenario import validate_scenario
 from visarm_ros import topics
+from visarm_ros.codecs import sign_command
 from visarm_ros.convert import from_time, joint_state, rgb_from_image
 from visarm_ros.lockstep import LockstepParticipant
 
@@ -95,7 +96,7 @@ def run(tmp_path_factory):
             cmd = BAD[int(round((t - 3.0) / 0.01))][1]
         if cmd is not None:
             cmd.header.stamp = msg.clock
-            pub.publish(cmd)
+            pub.publish(sign_command(cmd, g.authority))
         part.done(msg.clock, msg.clock if cmd is not None else None)
 
     tick_sub = g.node.create_subscription(Clock, topics.TICK, on_tick, topics.LATCHED)

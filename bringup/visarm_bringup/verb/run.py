@@ -207,7 +207,13 @@ def summary(m: dict, bag, metrics_path) -> str:
         )
     lines.append(
         f"  commands: {m['sim']['accepted_commands']} accepted, "
-        f"{m['sim']['rejected_commands']} rejected; "
+        f"{m['sim']['rejected_commands']} rejected"
+        + (
+            f", {m['sim']['foreign_commands']} from another process REFUSED"
+            if m["sim"].get("foreign_commands")
+            else ""
+        )
+        + "; "
         f"events: {len(m['events'])}"
     )
     c = m.get("contacts")

@@ -21,15 +21,21 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from visarm_core.arbitration import CommandArbiter
+from visarm_core.authority import load_authority
 from visarm_core.model import RobotModel
 from visarm_core.params import param
 from visarm_core.robots import deg_to_q
 from visarm_core.trajectory import make_trajectory
 from visarm_ros import topics
-from visarm_ros.codecs import decode_estimate, decode_explorer_command, reference
-from visarm_ros.convert import from_time, joint_state, parse_constraint, stamp_ns
+from visarm_ros.codecs import (
+    decode_estimate,
+    decode_explorer_command,
+    joint_command,
+    reference,
+)
+from visarm_ros.convert import from_time, parse_constraint, stamp_ns
 from visarm_ros.node_base import NodeParams, VisarmNode
-from visarm_ros.node_main import log_at, run
+from visarm_ros.node_main import ConfigError, log_at, run
 
 
 @dataclass(frozen=True)
@@ -38,6 +44,7 @@ class ControllerParams(NodeParams):
 
     upstream: str = param("state_estimator", "the lockstep participant the estimates come from")
     explorer: bool = param(False, "follow the constraint explorer (its node set has one)")
+    command_key_file: str = param("", "file holding the run's secret its commands are signed with")
 
 
 class ControllerNode(VisarmNode):
@@ -46,6 +53,14 @@ class ControllerNode(VisarmNode):
     def __init__(self):
         super().__init__("controller", ControllerParams)
         cfg = self.scenario["controller"]
+        try:
+            self.authority = load_authority(self.p.command_key_file)
+        except ValueError as e:
+            raise ConfigError(str(e)) from None
+        if self.authority is None:
+            raise ConfigError(
+                "parameter 'command_key_file' is required: the arm refuses unsigned commands"
+            )
         self.model = RobotModel(self.spec)
         home = deg_to_q(self.spec, self.scenario["home_deg"])
         self.arb = CommandArbiter(
@@ -147,9 +162,9 @@ class ControllerNode(VisarmNode):
             log_at(self.get_logger(), level, text)
         self.pub_ref.publish(reference(self.names, t, out.q_des, out.qd_des, out.probing))
         self.n_refs += 1
-        cmd = joint_state(self.names, t, **{out.kind: out.values})
-        cmd.header.stamp = stamp
-        self.pub_cmd.publish(cmd)
+        self.pub_cmd.publish(
+            joint_command(self.names, stamp, out.kind, out.values, self.authority)
+        )
         self.lockstep.done(stamp, stamp, outputs=self.n_refs)
 
 

@@ -24,9 +24,11 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from visarm_core.authority import load_authority
 from visarm_core.sim_arm import CommandWatchdog, SimArm
+from visarm_core.torque_control import TORQUE_MODES
 from visarm_ros import topics
-from visarm_ros.codecs import diagnostics
+from visarm_ros.codecs import command_signed, diagnostics
 from visarm_ros.convert import (
     CommandError,
     joint_state,
@@ -38,7 +40,7 @@ from visarm_ros.convert import (
 )
 from visarm_ros.lockstep import LockstepCoordinator
 from visarm_ros.node_base import VisarmNode
-from visarm_ros.node_main import run
+from visarm_ros.node_main import ConfigError, run
 
 from .params import SimHardwareParams
 
@@ -55,6 +57,19 @@ class SimHardwareNode(VisarmNode):
         self.k = 0
         self.finished = Future()
         self.guard = CommandWatchdog(self.arm, p.watchdog_timeout_s)
+        # who may command, and how: the run's key; effort only for a torque-controlled scenario
+        # (its holds are position commands), never switched by a message
+        try:
+            self.authority = load_authority(p.command_key_file)
+        except ValueError as e:
+            raise ConfigError(str(e)) from None
+        torque = self.scenario["controller"]["mode"] in TORQUE_MODES
+        self.modes = ("effort", "position") if torque else ("position",)
+        self.foreign = 0
+        if self.authority is None:
+            self.get_logger().error(
+                "no command_key_file: every command is refused (visarm run/up set one per run)"
+            )
         self._last_reject_log = -1e9
         self._wall0 = None
         self._created, self._warned = time.monotonic(), False
@@ -88,7 +103,19 @@ class SimHardwareNode(VisarmNode):
 
     # ------------------------------------------------------------ commands
     def on_command(self, msg: JointState) -> None:
-        """Validate and apply a command; a rejected one never moves the arm."""
+        """Authenticate, validate and apply a command; a refused one never moves the arm."""
+        if self.authority is None or not command_signed(msg, self.authority):
+            # not the graph's controller: refused, counted, reported (and it does not count as
+            # the controller's answer to a tick either)
+            self.foreign += 1
+            if self.foreign == 1 or self.foreign % 1000 == 0:
+                self.get_logger().error(
+                    f"refused {self.foreign} command(s) not signed by this graph's controller "
+                    "(another process on the domain?)"
+                )
+            if self.foreign == 1:  # then with the periodic diagnostics (a flood is no amplifier)
+                self.publish_diagnostics()
+            return
         self.last_seen_ns = max(self.last_seen_ns, stamp_ns(msg.header.stamp))
         try:
             mode, vals = parse_joint_command(
@@ -98,6 +125,10 @@ class SimHardwareNode(VisarmNode):
                 self.arm.spec.upper,
                 self.arm.spec.torque_limit,
             )
+            if mode not in self.modes:
+                raise CommandError(
+                    f"{mode} commands refused: this arm is configured for {self.modes[0]} control"
+                )
         except CommandError as e:
             self.guard.reject()
             now = time.monotonic()
@@ -202,6 +233,7 @@ class SimHardwareNode(VisarmNode):
 
     def publish_diagnostics(self) -> None:
         values = {
+            "foreign_commands": self.foreign,
             "sim_time_s": f"{self.arm.t:.3f}",
             "real_time_factor": f"{self.real_time_factor():.3f}",
             "accepted_commands": self.guard.accepted,
@@ -210,8 +242,11 @@ class SimHardwareNode(VisarmNode):
             "ticks": self.k,
         }
         message = "watchdog hold" if self.guard.holding else "running"
+        level = "ok"
+        if self.foreign:
+            message, level = f"{self.foreign} foreign command(s) refused; {message}", "error"
         self.pub_diag.publish(
-            diagnostics("sim_hardware", message, values, self.arm.t, self.scenario["robot"])
+            diagnostics("sim_hardware", message, values, self.arm.t, self.scenario["robot"], level)
         )
 
     def finish(self) -> None:

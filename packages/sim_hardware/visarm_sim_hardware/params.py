@@ -21,6 +21,9 @@ class SimHardwareParams(NodeParams):
     )
     observers: list = param([], "nodes that must be ready before the first tick (recorder)")
     command_source: str = param("controller", "the node whose commands move the arm")
+    command_key_file: str = param(
+        "", "file holding the run's secret: commands not signed with it are refused (none: all)"
+    )
     watchdog_timeout_s: float = param(
         0.2, "hold position when commands stop this long", "s", low=0.001
     )

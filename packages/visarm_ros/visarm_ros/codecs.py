@@ -18,6 +18,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point32, PolygonStamped, Pose, PoseArray, PoseWithCovarianceStamped
 from sensor_msgs.msg import JointState, TimeReference
 
+from visarm_core.authority import CommandAuthority
 from visarm_core.estimation import base_transform
 from visarm_core.pipeline import View
 
@@ -292,3 +293,36 @@ def diagnostics(
     if t is not None:
         msg.header.stamp = to_time(t)
     return msg
+
+
+# ----------------------------------------------------------------- the arm's commands
+SIGNED = "cmd:"
+
+
+def sign_command(msg: JointState, authority: CommandAuthority) -> JointState:
+    """Sign a command (its stamp, names and values as they are now) with the run's key."""
+    tag = authority.tag(stamp_ns(msg.header.stamp), list(msg.name), msg.position, msg.effort)
+    msg.header.frame_id = SIGNED + tag
+    return msg
+
+
+def joint_command(
+    names, stamp: Time, kind: str, values, authority: CommandAuthority
+) -> JointState:
+    """A command for the arm (``kind`` ``position`` [rad] or ``effort`` [N m]) stamped
+    ``stamp`` (the tick it answers), signed with the run's ``authority``."""
+    msg = JointState(name=list(names))
+    msg.header.stamp = stamp
+    setattr(msg, kind, [float(x) for x in values])
+    return sign_command(msg, authority)
+
+
+def command_signed(msg: JointState, authority: CommandAuthority) -> bool:
+    """Whether a command carries a valid signature of the run's ``authority``."""
+    fid = msg.header.frame_id
+    if not fid.startswith(SIGNED):
+        return False
+    tag = fid[len(SIGNED) :]
+    return authority.check(
+        stamp_ns(msg.header.stamp), list(msg.name), msg.position, msg.effort, tag
+    )

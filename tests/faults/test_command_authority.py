@@ -1,0 +1,130 @@
+"""Only the graph's own controller moves the arm: a process on the same domain streaming
+in-limit position commands, effort commands, forged signatures and altered replays of the
+controller's own commands during a real run (real DDS, separate processes) moves it 0 deg."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from sensor_msgs.msg import JointState
+
+from tests.conftest import ROOT
+from visarm_bringup.supervisor import DomainLock
+from visarm_core.bag import read_bag
+from visarm_ros import topics
+from visarm_ros.convert import from_time, joint_state, to_time
+
+NAMES = [f"lbr_iiwa_joint_{i}" for i in range(1, 8)]
+HOME = np.radians([0, 20, 0, -60, 0, 50, 0])
+
+
+def _intruder(domain: int, stop: threading.Event, sent: dict) -> None:
+    """Stream foreign commands of four kinds at ~200 Hz until ``stop``."""
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node("intruder", context=ctx)
+    pub = node.create_publisher(JointState, topics.JOINT_COMMANDS, topics.RELIABLE)
+    seen = []
+
+    def replay(m):  # the controller's own command, altered, re-sent with its signature
+        if m.header.frame_id.startswith("cmd:") and len(m.position) and len(seen) < 500:
+            seen.append(m)
+
+    node.create_subscription(JointState, topics.JOINT_COMMANDS, replay, topics.RELIABLE)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    k = 0
+    while not stop.is_set():
+        ex.spin_once(timeout_sec=0.0)
+        time.sleep(0.005)
+        t = 0.01 * k
+        kind = k % 4
+        if kind == 0:  # in limits, 23 deg off on q1
+            msg = joint_state(NAMES, t, position=HOME + np.r_[0.4, np.zeros(6)])
+        elif kind == 1:  # zero torque: the arm would sag
+            msg = joint_state(NAMES, t, effort=np.zeros(7))
+        elif kind == 2:  # a forged signature
+            msg = joint_state(NAMES, t, position=HOME + 0.3, frame_id="cmd:" + "0" * 32)
+        elif seen:
+            msg = seen.pop(0)
+            msg.position = list(np.asarray(msg.position) + 0.3)
+        else:
+            msg = None
+        if msg is not None:
+            msg.header.stamp = to_time(1e3 + t)  # stamps far ahead: they must not end a tick
+            pub.publish(msg)
+            sent["n"] += 1
+        k += 1
+    node.destroy_node()
+    rclpy.shutdown(context=ctx)
+
+
+@pytest.fixture(scope="module")
+def attacked(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("authority")
+    lock = DomainLock()
+    env = {**os.environ, "ROS_DOMAIN_ID": str(lock.domain_id)}
+    stop, sent = threading.Event(), {"n": 0}
+    th = threading.Thread(target=_intruder, args=(lock.domain_id, stop, sent), daemon=True)
+    th.start()
+    try:
+        r = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "visarm_bringup",
+                "run",
+                str(ROOT / "config/scenarios/push.yaml"),
+                "--duration",
+                "3",
+                "--record",
+                str(tmp / "b.mcap"),
+                "--no-images",
+                "--metrics",
+                str(tmp / "m.json"),
+                "--quiet",
+            ],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+    finally:
+        stop.set()
+        th.join(timeout=10)
+        lock.release()
+    return r, json.loads((tmp / "m.json").read_text()) if r.returncode == 0 else None, tmp, sent
+
+
+def test_foreign_commands_are_refused_and_reported(attacked):
+    r, m, _, sent = attacked
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    assert sent["n"] > 100
+    assert m["sim"]["foreign_commands"] > 100, m["sim"]
+    assert m["sim"]["accepted_commands"] == m["sim"]["ticks"]  # the controller's, one a tick
+    assert m["sim"]["rejected_commands"] == 0
+    assert "from another process REFUSED" in r.stdout
+
+
+def test_foreign_commands_move_the_arm_zero_degrees(attacked):
+    r, _, tmp, _ = attacked
+    gt, cmd = {}, {}
+    for msg in read_bag(tmp / "b.mcap", [topics.GT_JOINTS, topics.JOINT_COMMANDS]):
+        t = round(from_time(msg.msg.header.stamp), 3)
+        if msg.topic == topics.GT_JOINTS:
+            gt.setdefault(t, np.asarray(msg.msg.position))
+        elif t < 100 and msg.msg.header.frame_id.startswith("cmd:"):
+            cmd.setdefault(t, np.asarray(msg.msg.position))  # the controller's (first per tick)
+    # open loop at home with pushes: the arm stays within a few degrees of its commands; the
+    # intruder's position commands were 17-23 deg away, its effort ones would let it sag
+    dev = max(np.max(np.abs(gt[t] - cmd[t])) for t in cmd if t in gt and t > 0.5)
+    assert np.degrees(dev) < 3.0, np.degrees(dev)
