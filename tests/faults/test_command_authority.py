@@ -85,7 +85,7 @@ def attacked(tmp_path_factory):
                 "run",
                 str(ROOT / "config/scenarios/push.yaml"),
                 "--duration",
-                "3",
+                "2",
                 "--record",
                 str(tmp / "b.mcap"),
                 "--no-images",
