@@ -22,6 +22,7 @@ MODULES = {
     "camera_sim": "visarm_camera_sim",
     "controller": "visarm_controller",
     "recorder": "visarm_recorder",
+    "marker_tracker": "visarm_marker_tracker",
 }
 
 

@@ -49,6 +49,12 @@ class MarkerTrackerParams(NodeParams, TrackerParams):
         1, "annotated image every N frames (only while subscribed; 0: off)", low=0, dynamic=True
     )
     upstream: str = param("camera_sim", "the lockstep participant the images come from")
+    max_image_pixels: int = param(
+        24_000_000, "larger images are dropped with a warning", "px", low=1, dynamic=True
+    )
+    max_unpaired: int = param(
+        16, "images / camera infos kept per camera while waiting for their pair", low=1
+    )
 
 
 class MarkerTrackerNode(VisarmNode):
@@ -101,6 +107,7 @@ class MarkerTrackerNode(VisarmNode):
         self.create_subscription(PoseArray, topics.EXTRINSICS, self.on_extrinsics, topics.LATCHED)
         self.outputs = 0
         self.cpu_ms: list[float] = []
+        self.faults = ImageFaults(self.get_logger())
         # ready only once the camera streams are matched (no frame lost to discovery)
         self.lockstep = self.participant(wait_for=self._data_subs)
         self.gate = self.upstream_gate([p.upstream], self.on_tick_done)
@@ -115,8 +122,7 @@ class MarkerTrackerNode(VisarmNode):
             c = self.cams[name]
             key = stamp_ns(msg.header.stamp)
             c["infos"][key] = msg
-            for k in [k for k in c["infos"] if k < key - 2_000_000_000]:
-                del c["infos"][k]
+            _bound(c["infos"], key - 2_000_000_000, self.p.max_unpaired)
             if key in c["waiting"]:
                 self._handle(name, c["waiting"].pop(key), msg)
 
@@ -128,42 +134,43 @@ class MarkerTrackerNode(VisarmNode):
             c = self.cams[name]
             info = c["infos"].get(stamp_ns(msg.header.stamp))
             if info is None:
-                c["waiting"][stamp_ns(msg.header.stamp)] = msg
+                key = stamp_ns(msg.header.stamp)
+                c["waiting"][key] = msg
+                _bound(c["waiting"], key - 2_000_000_000, self.p.max_unpaired)
                 return
             self._handle(name, msg, info)
 
         return cb
 
     def _handle(self, name: str, msg: Image, info: CameraInfo) -> None:
-        c = self.cams[name]
-        K = np.array(info.k, float).reshape(3, 3)
-        if c["K"] is None or not np.allclose(K, c["K"]):
-            if not np.all(np.isfinite(K)) or K[0, 0] <= 0 or K[2, 2] != 1.0:
-                self.get_logger().warn(
-                    f"{name}: invalid camera_info K {K.ravel().tolist()}; image dropped"
-                )
-                K = None
-            else:
-                c["K"] = K
-                c["tracker"] = MarkerTracker(
-                    self.scenario["marker_dictionary"],
-                    self.sizes,
-                    K,
-                    np.array(info.d, float) if len(info.d) else None,
-                    **self.tracker_kw,
-                )
-        if K is not None:
-            try:
-                self.process(name, msg, info)
-            except ValueError as e:
-                self.get_logger().warn(f"{name}: bad image dropped: {e}")
+        try:
+            self._tracker(name, info)
+            self.process(name, msg, info)
+        except Exception as e:  # one image must never stop the node
+            self.faults.dropped(name, e)
         if self.gate:
             self.gate.processed(self.gate.upstream[0])
+
+    def _tracker(self, name: str, info: CameraInfo) -> None:
+        """The camera's tracker for these intrinsics; ValueError when they are invalid."""
+        c = self.cams[name]
+        K = np.array(info.k, float).reshape(3, 3)
+        d = np.array(info.d, float) if len(info.d) else None
+        if c["K"] is not None and np.allclose(K, c["K"]) and _same(d, c.get("D")):
+            return
+        if not np.all(np.isfinite(K)) or K[0, 0] <= 0 or K[2, 2] != 1.0:
+            raise ValueError(f"invalid camera_info K {K.ravel().tolist()}")
+        if d is not None and not np.all(np.isfinite(d)):
+            raise ValueError(f"invalid camera_info D {d.tolist()}")
+        tracker = MarkerTracker(
+            self.scenario["marker_dictionary"], self.sizes, K, d, **self.tracker_kw
+        )
+        c["K"], c["D"], c["tracker"] = K, d, tracker
 
     def process(self, name: str, msg: Image, info: CameraInfo) -> None:
         c = self.cams[name]
         t0 = time.perf_counter()
-        rgb = rgb_from_image(msg)
+        rgb = rgb_from_image(msg, self.p.max_image_pixels)
         det = c["tracker"].detect(rgb, self.predicted(name))
         ids = [m["id"] for m in self.markers]
         corners = {i: d.corners for i, d in det.items()}
@@ -217,6 +224,34 @@ class MarkerTrackerNode(VisarmNode):
 
     def close(self) -> None:
         print_cpu_summary("marker_tracker", self.cpu_ms)
+
+
+def _same(a, b) -> bool:
+    """Whether two distortion vectors (or None) are the same."""
+    if a is None or b is None:
+        return a is None and b is None
+    return a.shape == b.shape and bool(np.allclose(a, b))
+
+
+def _bound(d: dict, oldest, most: int) -> None:
+    """Drop entries of ``d`` (keyed by stamp [ns]) older than ``oldest`` and all but the
+    ``most`` newest: unpaired images or infos never grow the memory."""
+    for k in [k for k in d if k < oldest] + sorted(d)[: max(len(d) - most, 0)]:
+        d.pop(k, None)
+
+
+class ImageFaults:
+    """Images dropped, counted per camera and cause, each cause reported once."""
+
+    def __init__(self, logger):
+        self.logger, self.counts = logger, {}
+
+    def dropped(self, camera: str, e: Exception) -> None:
+        cause = f"{type(e).__name__}: {str(e).splitlines()[0][:120] if str(e) else ''}"
+        key = (camera, type(e).__name__, str(e)[:40])
+        self.counts[key] = self.counts.get(key, 0) + 1
+        if self.counts[key] == 1:
+            self.logger.warn(f"{camera}: image dropped ({cause}); further ones counted")
 
 
 def main(argv=None) -> int:

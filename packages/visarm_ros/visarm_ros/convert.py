@@ -46,15 +46,22 @@ def image_from_rgb(rgb: np.ndarray, t: float, frame_id: str) -> Image:
     return msg
 
 
-def rgb_from_image(msg: Image) -> np.ndarray:
+def rgb_from_image(msg: Image, max_pixels: int | None = None) -> np.ndarray:
     """H x W x 3 uint8 RGB array from an rgb8/bgr8/mono8 Image.
 
     Raises:
-        ValueError: on an unsupported encoding or a size mismatch.
+        ValueError: on an unsupported encoding, an empty image, one of more than
+        ``max_pixels`` pixels, or a size mismatch.
     """
     ch = {"rgb8": 3, "bgr8": 3, "mono8": 1}.get(msg.encoding)
     if ch is None:
         raise ValueError(f"unsupported image encoding '{msg.encoding}'")
+    if msg.width < 1 or msg.height < 1:
+        raise ValueError(f"empty image ({msg.width}x{msg.height})")
+    if max_pixels is not None and msg.width * msg.height > max_pixels:
+        raise ValueError(
+            f"image {msg.width}x{msg.height} larger than max_image_pixels ({max_pixels})"
+        )
     if msg.step < msg.width * ch or len(msg.data) < msg.step * msg.height:
         raise ValueError(
             f"image data ({len(msg.data)} B) too short for {msg.width}x{msg.height} {msg.encoding}"
