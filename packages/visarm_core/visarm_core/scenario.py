@@ -227,6 +227,38 @@ def _trajectory(where, d, n, duration):
     return t
 
 
+#: physical bounds of what a scenario may ask (documented in the README's scenario format)
+MAX_PUSH_N = 5000.0  # [N] a push (a hydraulic arm's payload class; more throws any arm)
+MAX_PUSH_S = 10.0  # [s]
+MAX_BASE_AMPLITUDE_M = 0.1  # [m] base shaking, per axis
+MAX_BASE_FREQUENCY_HZ = 20.0  # [Hz]
+MAX_CAMERAS = 8
+MAX_PIXEL_RATE = 120e6  # [px/s] summed over the cameras (width x height x rate)
+
+
+def _trajectory_in_limits(where, t, spec, home_deg) -> None:
+    """Every reference position within the joint limits: a sinusoid's home +- amplitude, every
+    waypoint (a reference outside them would be clipped by the servo; it is refused here)."""
+    from .robots import q_to_deg
+
+    lo, hi = q_to_deg(spec, spec.lower), q_to_deg(spec, spec.upper)
+    if t["type"] == "sinusoid":
+        for i, a in enumerate(t["amplitude_deg"]):
+            if home_deg[i] - abs(a) < lo[i] - 1e-6 or home_deg[i] + abs(a) > hi[i] + 1e-6:
+                raise ScenarioError(
+                    f"{where}.amplitude_deg[{i}]: home {home_deg[i]:g} +- {abs(a):g} leaves the "
+                    f"joint limits [{lo[i]:.1f}, {hi[i]:.1f}]"
+                )
+    elif t["type"] == "waypoints":
+        for k, row in enumerate(t["joints_deg"]):
+            for i, v in enumerate(row):
+                if not lo[i] - 1e-6 <= v <= hi[i] + 1e-6:
+                    raise ScenarioError(
+                        f"{where}.joints_deg[{k}][{i}]: {v:g} outside the joint limits "
+                        f"[{lo[i]:.1f}, {hi[i]:.1f}]"
+                    )
+
+
 def _environment(where, d, n, links, duration):
     e = _fields(
         where, d or {}, {"surfaces": list, "brakes": list, "pushes": list, "base_motion": None}
@@ -279,7 +311,9 @@ def _environment(where, d, n, links, duration):
                 f"{w}.link: unknown link '{p['link']}' (links: {', '.join(links)})"
             )
         p["force_n"] = _vec(f"{w}.force_n", p["force_n"], 3)
-        p["duration_s"] = _num(f"{w}.duration_s", p["duration_s"], 0, strict_lo=True)
+        if sum(x * x for x in p["force_n"]) > MAX_PUSH_N**2:
+            raise ScenarioError(f"{w}.force_n: more than {MAX_PUSH_N:g} N")
+        p["duration_s"] = _num(f"{w}.duration_s", p["duration_s"], 0, MAX_PUSH_S, strict_lo=True)
         return p
 
     e["surfaces"] = _list(f"{where}.surfaces", e["surfaces"], surface)
@@ -291,8 +325,18 @@ def _environment(where, d, n, links, duration):
             e["base_motion"],
             {"amplitude_m": _REQUIRED, "frequency_hz": _REQUIRED},
         )
-        bm["amplitude_m"] = _vec(f"{where}.base_motion.amplitude_m", bm["amplitude_m"], 3)
-        bm["frequency_hz"] = _num(f"{where}.base_motion.frequency_hz", bm["frequency_hz"], 0)
+        bm["amplitude_m"] = [
+            _num(
+                f"{where}.base_motion.amplitude_m[{i}]",
+                x,
+                -MAX_BASE_AMPLITUDE_M,
+                MAX_BASE_AMPLITUDE_M,
+            )
+            for i, x in enumerate(_vec(f"{where}.base_motion.amplitude_m", bm["amplitude_m"], 3))
+        ]
+        bm["frequency_hz"] = _num(
+            f"{where}.base_motion.frequency_hz", bm["frequency_hz"], 0, MAX_BASE_FREQUENCY_HZ
+        )
         e["base_motion"] = bm
     return e
 
@@ -408,6 +452,16 @@ def validate_scenario(
         s["cameras"] = _list(f"{source}: cameras", cams, lambda w, c: _camera(w, c, {}))
         if not s["cameras"]:
             raise ScenarioError(f"{source}: cameras: at least one camera is required")
+        if len(s["cameras"]) > MAX_CAMERAS:
+            raise ScenarioError(
+                f"{source}: cameras: {len(s['cameras'])} cameras, at most {MAX_CAMERAS}"
+            )
+        rate = sum(c["width"] * c["height"] * c["rate_hz"] for c in s["cameras"])
+        if rate > MAX_PIXEL_RATE:
+            raise ScenarioError(
+                f"{source}: cameras: {rate / 1e6:.0f} Mpx/s in total (width x height x rate), "
+                f"at most {MAX_PIXEL_RATE / 1e6:.0f}"
+            )
         names = [c["name"] for c in s["cameras"]]
         if len(set(names)) != len(names):
             raise ScenarioError(f"{source}: cameras: duplicate camera names {names}")
@@ -436,6 +490,7 @@ def validate_scenario(
         if len(set(ids)) != len(ids):
             raise ScenarioError(f"{source}: markers: duplicate marker ids {ids}")
         s["trajectory"] = _trajectory(f"{source}: trajectory", s["trajectory"], n, s["duration_s"])
+        _trajectory_in_limits(f"{source}: trajectory", s["trajectory"], spec, s["home_deg"])
         c = _fields(
             f"{source}: controller",
             s["controller"] or {},
