@@ -344,3 +344,69 @@ def _open(path):
         raise BagError(f"{p}: not an MCAP file (bad magic)")
     f.seek(0)
     return f
+
+
+@dataclass
+class Recovered:
+    """What :func:`recover` got back: messages, attachments, and whether (and where) the input
+    was damaged."""
+
+    messages: int
+    attachments: int
+    damaged: bool
+    reason: str = ""
+
+
+def recover(src: str | Path, dst: str | Path) -> Recovered:
+    """Rewrite a damaged bag (a recorder killed, a disk full, a power cut) record by record into
+    ``dst`` with its summary and indexes, so the standard readers (``mcap``'s ``make_reader``,
+    ``rosbags``) read everything before the damage: at most the chunk being written is lost.
+
+    Raises:
+        BagError: ``src`` missing or not MCAP; ``dst`` not writable.
+    """
+    from mcap import records as R
+    from mcap.stream_reader import StreamReader
+
+    f = _open(src)
+    try:
+        out = open(dst, "wb")
+    except OSError as e:
+        f.close()
+        raise BagError(f"{dst}: cannot write the recovered bag: {e.strerror or e}") from None
+    w = Writer(out, compression=CompressionType.ZSTD)
+    w.start(profile="ros2", library="visarm recover")
+    schemas, channels = {}, {}
+    n = n_att = 0
+    reason = ""
+    try:
+        for rec in StreamReader(f, skip_magic=False).records:
+            if isinstance(rec, R.Schema) and rec.id not in schemas:
+                schemas[rec.id] = w.register_schema(rec.name, rec.encoding, rec.data)
+            elif isinstance(rec, R.Channel) and rec.id not in channels:
+                channels[rec.id] = w.register_channel(
+                    rec.topic, rec.message_encoding, schemas.get(rec.schema_id, 0), rec.metadata
+                )
+            elif isinstance(rec, R.Message) and rec.channel_id in channels:
+                w.add_message(
+                    channels[rec.channel_id],
+                    rec.log_time,
+                    rec.data,
+                    rec.publish_time,
+                    rec.sequence,
+                )
+                n += 1
+            elif isinstance(rec, R.Attachment):
+                w.add_attachment(rec.create_time, rec.log_time, rec.name, rec.media_type, rec.data)
+                n_att += 1
+            elif isinstance(rec, R.Metadata):
+                w.add_metadata(rec.name, rec.metadata)
+            elif isinstance(rec, R.DataEnd):
+                break  # the rest is the summary: rebuilt by the writer
+    except Exception as e:  # noqa: BLE001 - the damage: everything before it is kept
+        reason = f"{type(e).__name__}: {e}" if str(e) else type(e).__name__
+    finally:
+        f.close()
+        w.finish()
+        out.close()
+    return Recovered(n, n_att, bool(reason), reason)
