@@ -27,6 +27,7 @@ from visarm_core.scenario import ScenarioError
 
 from .errors import UsageError
 from .params import ParamsError
+from .supervisor import DomainError
 from .verb import VERBS
 
 
@@ -46,6 +47,6 @@ def main(argv: list[str] | None = None) -> int:
     a = build_parser().parse_args(argv)
     try:
         return a.func(a)
-    except (ScenarioError, UsageError, ParamsError, RobotError) as e:
+    except (ScenarioError, UsageError, ParamsError, RobotError, DomainError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -174,5 +174,5 @@ def prepare(
         params.setdefault(node, {}).update(values)
     params_file = run_dir / "params.yaml"
     write_params(params, params_file)
-    env, lock = ros_environment()
+    env, lock = ros_environment(check_domain=True)
     return Prepared(run_dir, scen_file, params_file, bag, env, lock)

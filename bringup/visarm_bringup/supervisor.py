@@ -37,6 +37,42 @@ def _child_setup() -> None:  # runs in the child before exec
         pass
 
 
+class DomainError(RuntimeError):
+    """No domain can be used for this run: one line for the user."""
+
+
+#: node names of a visarm graph (another graph on the domain would command ours, and ours its)
+GRAPH_NODES = ("sim_hardware", "controller", "camera_sim", "state_estimator", "marker_tracker")
+
+
+def other_graph(env: dict, wait_s: float = 1.5) -> list[str]:
+    """Visarm nodes already running on ``env``'s ``ROS_DOMAIN_ID`` (discovered for ``wait_s``)."""
+    import rclpy
+
+    ctx = rclpy.Context()
+    old = {k: os.environ.get(k) for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE",)}
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = env.get(
+        "ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"
+    )
+    try:
+        rclpy.init(context=ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
+        node = rclpy.create_node("visarm_domain_probe", context=ctx)
+        t_end = time.monotonic() + wait_s
+        found: set[str] = set()
+        while time.monotonic() < t_end:
+            found |= {n for n in node.get_node_names() if n in GRAPH_NODES}
+            time.sleep(0.1)
+        node.destroy_node()
+        return sorted(found)
+    finally:
+        rclpy.try_shutdown(context=ctx)
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
 class DomainLock:
     """Hold an exclusive lock on a free ``ROS_DOMAIN_ID`` (1..100) for this run."""
 
@@ -56,19 +92,35 @@ class DomainLock:
                 continue
             self.domain_id, self._f = i, f
             return
-        raise RuntimeError("no free ROS_DOMAIN_ID in 1..100")
+        raise DomainError(
+            "no free ROS_DOMAIN_ID in 1..100 (100 visarm runs on this machine?); "
+            "set ROS_DOMAIN_ID to one of your own"
+        )
 
     def release(self) -> None:
         self._f.close()
 
 
-def ros_environment(base: dict | None = None) -> tuple[dict, DomainLock | None]:
-    """Environment for the nodes of one run (domain, discovery range, RMW)."""
+def ros_environment(
+    base: dict | None = None, check_domain: bool = False
+) -> tuple[dict, DomainLock | None]:
+    """Environment for the nodes of one run (domain, discovery range, RMW); ``check_domain``:
+    with an explicit ``ROS_DOMAIN_ID``, refuse (DomainError) when another visarm graph runs
+    there."""
     env = dict(os.environ if base is None else base)
     lock = None
     if "ROS_DOMAIN_ID" not in env:
         lock = DomainLock()
         env["ROS_DOMAIN_ID"] = str(lock.domain_id)
+    elif check_domain:
+        # an explicit domain: a private lock cannot tell, so look for another graph on it
+        others = other_graph(env)
+        if others:
+            raise DomainError(
+                f"another visarm graph runs on ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} (nodes: "
+                f"{', '.join(others)}): its controller would command this arm and ours its; "
+                "unset ROS_DOMAIN_ID (a private domain per run) or choose another"
+            )
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
     if "FASTRTPS_DEFAULT_PROFILES_FILE" not in env and "FASTDDS_DEFAULT_PROFILES_FILE" not in env:
