@@ -22,17 +22,11 @@ from __future__ import annotations
 import argparse
 import sys
 
-from visarm_core.robots import RobotError
-from visarm_core.scenario import ScenarioError
-
-from .errors import UsageError
-from .params import ParamsError
-from .supervisor import DomainError
-from .verb import VERBS
-
 
 def build_parser() -> argparse.ArgumentParser:
     """The parser of every subcommand."""
+    from .verb import VERBS
+
     ap = argparse.ArgumentParser(
         prog="visarm", description="visarm: camera-based control of arms without joint encoders"
     )
@@ -43,10 +37,25 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``visarm``: a user mistake is one line and exit 2."""
-    a = build_parser().parse_args(argv)
+    """Entry point of ``visarm``: a user mistake is one line and exit 2; Ctrl-C at any moment
+    (even while the modules load) exit 130 without a traceback."""
     try:
-        return a.func(a)
-    except (ScenarioError, UsageError, ParamsError, RobotError, DomainError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+        from visarm_core.robots import RobotError
+        from visarm_core.scenario import ScenarioError
+
+        from .errors import UsageError
+        from .params import ParamsError
+        from .supervisor import DomainError
+
+        a = build_parser().parse_args(argv)
+        try:
+            return a.func(a)
+        except (ScenarioError, UsageError, ParamsError, RobotError, DomainError) as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
+    except (KeyboardInterrupt, ImportError) as e:
+        # Ctrl-C inside a C extension's import surfaces as an ImportError caused by it
+        if isinstance(e, ImportError) and not isinstance(e.__cause__, KeyboardInterrupt):
+            raise
+        print("visarm: interrupted", file=sys.stderr)
+        return 130

@@ -31,6 +31,10 @@ _PR_SET_PDEATHSIG = 1
 
 def _child_setup() -> None:  # runs in the child before exec
     os.setsid()
+    # SIGINT ignored until the node's rclpy.init installs its own handler: a stop while the
+    # interpreter and the node's modules still load is then no KeyboardInterrupt traceback (the
+    # supervisor's SIGTERM ends such a child silently)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
     except OSError:

@@ -1,5 +1,8 @@
 """`python -m visarm_marker_tracker`: run the node."""
 
-from .node import main
+try:
+    from .node import main
+except KeyboardInterrupt:  # Ctrl-C while the node's modules load: a quiet stop
+    raise SystemExit(130) from None
 
 raise SystemExit(main())

@@ -96,6 +96,10 @@ def run(make_node: Callable[[], Node], argv: list[str] | None = None) -> int:
             print(f"error: {e}", file=sys.stderr)
             code = 2
             return code
+        except Exception:
+            if not rclpy.ok():  # Ctrl-C while the node was being built: a quiet stop
+                return code
+            raise
         finished = getattr(node, "finished", None)
         if finished is not None:
             rclpy.spin_until_future_complete(node, finished)
