@@ -173,7 +173,32 @@ def test_failing_node_is_named_and_the_rest_stopped(tmp_path):
     assert "parameter 'renderer': expected one of auto, egl, tiny, got 'bogus'" in r.stdout
 
 
-@pytest.mark.parametrize("path", sorted(SCEN.glob("*.yaml")), ids=lambda p: p.stem)
+#: shipped scenarios that a full graph run of another integration test already covers (that
+#: test's file): every other one runs here
+RUN_ELSEWHERE = {
+    "push": "test_run.py",
+    "default": "test_any_view.py",
+    "panda_wave": "test_any_view.py",
+    "base_shake": "test_base_motion.py",
+    "brake_explore": "test_explorer.py",
+    "kinematic_dropout": "test_estimation_graph.py",
+    "wipe_table": "test_torque_control.py",
+    "circle_table": "test_task_adaptation.py",
+}
+
+
+def test_every_shipped_scenario_runs_somewhere():
+    for stem, where in RUN_ELSEWHERE.items():
+        text = (Path(__file__).parent / where).read_text()
+        named = stem in text or (stem == "circle_table" and "TASK_SCENARIO" in text)
+        assert (SCEN / f"{stem}.yaml").is_file() and named, (stem, where)
+
+
+@pytest.mark.parametrize(
+    "path",
+    [p for p in sorted(SCEN.glob("*.yaml")) if p.stem not in RUN_ELSEWHERE],
+    ids=lambda p: p.stem,
+)
 def test_every_shipped_scenario_runs(path, tmp_path):
     r = visarm(
         "run", path, "--duration", "1", "--metrics", tmp_path / "m.json", "--quiet", timeout=300
