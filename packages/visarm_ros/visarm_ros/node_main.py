@@ -108,6 +108,10 @@ def run(make_node: Callable[[], Node], argv: list[str] | None = None) -> int:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():
+            raise
+        # a callback ran into the shutdown (Ctrl-C, the supervisor's stop): a quiet stop
     finally:
         if node is not None:
             close = getattr(node, "close", None)
