@@ -1,5 +1,6 @@
 """`visarm run` / `visarm up` end to end: real processes, real DDS, real files."""
 
+import json
 import os
 import re
 import signal
@@ -167,9 +168,23 @@ def test_bad_scenario_key_is_a_clear_error(tmp_path):
 def test_failing_node_is_named_and_the_rest_stopped(tmp_path):
     params = tmp_path / "p.yaml"
     params.write_text("/camera_sim:\n  ros__parameters:\n    renderer: bogus\n")
-    r = visarm("run", SCEN / "push.yaml", "--duration", "1", "--params", params, timeout=120)
+    m = tmp_path / "m.json"
+    r = visarm(
+        "run",
+        SCEN / "push.yaml",
+        "--duration",
+        "1",
+        "--params",
+        params,
+        "--metrics",
+        m,
+        timeout=120,
+    )
     assert r.returncode == 1
     assert "node 'camera_sim' exited with code 2" in r.stderr
+    # the metrics of what there is, marked incomplete, the failed node named
+    got = json.loads(m.read_text())
+    assert got["incomplete"] and got["failed_node"] == {"node": "camera_sim", "exit_code": 2}
     assert "parameter 'renderer': expected one of auto, egl, tiny, got 'bogus'" in r.stdout
 
 

@@ -89,7 +89,7 @@ def main(a) -> int:
     stop = install_signal_stop()
     sup = Supervisor(env, quiet=a.quiet, log_file=run_dir / "nodes.log")
     t0 = time.monotonic()
-    code = 0
+    code, failed = 0, None
     try:
         start_nodes(sup, nodes, params_file)
         timeout = a.timeout if a.timeout else max(300.0, 30.0 * scenario["duration_s"])
@@ -108,6 +108,7 @@ def main(a) -> int:
             code = 130
         elif rc is None and sup.failed:
             name, c = sup.failed[0]
+            failed = {"node": name, "exit_code": c}
             print(
                 f"error: node '{name}' exited with code {c} before the scenario ended (log: "
                 f"{run_dir / 'nodes.log'})",
@@ -152,6 +153,8 @@ def main(a) -> int:
         )
         code = 1
     if code != 0:
+        if failed and a.metrics:
+            incomplete_metrics(bag, scenario, failed, Path(a.metrics))
         return code
     from ..metrics_io import metrics_from_bag
 
@@ -163,6 +166,32 @@ def main(a) -> int:
         Path(a.metrics).write_text(json.dumps(m, indent=2) + "\n")
     print(summary(m, bag if a.record else None, a.metrics), flush=True)
     return 0
+
+
+def incomplete_metrics(bag: Path, scenario: dict, failed: dict, out: Path) -> None:
+    """The metrics of what was recorded before ``failed['node']`` failed, marked incomplete
+    (the bag recovered first when the recorder did not close it)."""
+    import tempfile
+
+    from visarm_core.bag import BagError, recover
+
+    from ..metrics_io import metrics_from_bag
+
+    m = {"scenario": scenario["name"], "incomplete": True, "failed_node": failed}
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            try:
+                m.update(metrics_from_bag(bag, scenario))
+            except BagError:
+                fixed = Path(tmp) / "recovered.mcap"
+                recover(bag, fixed)
+                m.update(metrics_from_bag(fixed, scenario))
+    except Exception as e:  # nothing usable was recorded: the marker and the reason remain
+        m["error"] = f"{type(e).__name__}: {e}"
+    m["incomplete"], m["failed_node"] = True, failed
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(m, indent=2) + "\n")
+    print(f"visarm run: incomplete metrics (failed node '{failed['node']}') in {out}")
 
 
 def summary(m: dict, bag, metrics_path) -> str:
