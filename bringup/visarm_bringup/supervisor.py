@@ -77,6 +77,33 @@ def other_graph(env: dict, wait_s: float = 1.5) -> list[str]:
                 os.environ[k] = v
 
 
+class GraphLock:
+    """The claim of a running graph on an explicit ``ROS_DOMAIN_ID`` on this machine (held for
+    the run; another graph asking for the same id is refused at once)."""
+
+    def __init__(self, f):
+        self._f = f
+
+    @classmethod
+    def take(cls, domain_id: int) -> "GraphLock":
+        folder = Path(tempfile.gettempdir()) / "visarm_domains"
+        folder.mkdir(exist_ok=True)
+        f = open(folder / f"graph-{domain_id}.lock", "w")
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            f.close()
+            raise DomainError(
+                f"another visarm graph runs on ROS_DOMAIN_ID={domain_id} on this machine: its "
+                "controller would command this arm and ours its; unset ROS_DOMAIN_ID (a private "
+                "domain per run) or choose another"
+            ) from None
+        return cls(f)
+
+    def release(self) -> None:
+        self._f.close()
+
+
 class DomainLock:
     """Hold an exclusive lock on a free ``ROS_DOMAIN_ID`` (1..100) for this run."""
 
@@ -107,7 +134,7 @@ class DomainLock:
 
 def ros_environment(
     base: dict | None = None, check_domain: bool = False
-) -> tuple[dict, DomainLock | None]:
+) -> tuple[dict, DomainLock | GraphLock | None]:
     """Environment for the nodes of one run (domain, discovery range, RMW); ``check_domain``:
     with an explicit ``ROS_DOMAIN_ID``, refuse (DomainError) when another visarm graph runs
     there."""
@@ -117,9 +144,12 @@ def ros_environment(
         lock = DomainLock()
         env["ROS_DOMAIN_ID"] = str(lock.domain_id)
     elif check_domain:
-        # an explicit domain: a private lock cannot tell, so look for another graph on it
+        # an explicit domain: a graph lock tells for this machine (deterministic), a short
+        # discovery for other machines (best effort)
+        lock = GraphLock.take(int(env["ROS_DOMAIN_ID"]))
         others = other_graph(env)
         if others:
+            lock.release()
             raise DomainError(
                 f"another visarm graph runs on ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} (nodes: "
                 f"{', '.join(others)}): its controller would command this arm and ours its; "

@@ -57,7 +57,6 @@ def test_a_second_graph_on_the_same_explicit_domain_refuses_to_start():
         assert r.returncode == 2, r.stdout + r.stderr
         err = [x for x in r.stderr.splitlines() if "pybullet build time" not in x]
         assert len(err) == 1 and "another visarm graph runs on ROS_DOMAIN_ID=" in err[0], err
-        assert "sim_hardware" in err[0]
     finally:
         os.killpg(first.pid, signal.SIGINT)
         first.wait(timeout=30)
