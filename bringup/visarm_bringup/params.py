@@ -17,9 +17,15 @@ class ParamsError(ValueError):
 def parse_params(text: str | bytes, origin: str) -> dict:
     """``{node_name: {param: value}}`` of a params-file text; ``origin`` names it in errors."""
     try:
-        d = parse_yaml(text, origin) or {}
+        d = parse_yaml(text, origin)
     except FileError as e:
         raise ParamsError(str(e)) from None
+    return _node_entries(d, origin)
+
+
+def _node_entries(d, origin: str) -> dict:
+    """``{node_name: {param: value}}`` of a parsed params-file document."""
+    d = d or {}
     if not isinstance(d, dict):
         raise ParamsError(f"{origin}: expected '/node_name: ros__parameters:' entries")
     out = {}
@@ -44,11 +50,10 @@ def load_params(path: Path | None) -> dict:
     value}}``."""
     path = Path(path) if path else config_dir() / "params" / "default.yaml"
     try:
-        read_yaml(path, "parameter file")  # the same checks, with the file's own errors
-        text = path.read_bytes()
+        d = read_yaml(path, "parameter file")
     except FileError as e:
         raise ParamsError(str(e)) from None
-    return parse_params(text, str(path))
+    return _node_entries(d, str(path))
 
 
 def write_params(params: dict, path: Path) -> None:

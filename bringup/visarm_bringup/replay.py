@@ -329,7 +329,7 @@ def contacts_from_bag(bag: Path, overrides: dict | None = None) -> tuple[dict, d
             true_events.append(json.loads(m.msg.data))
             continue
         order = joint_order(m.msg.name, names)
-        q = joint_vector(m.msg, names)
+        q = joint_vector(m.msg, names, order=order)
         if m.topic == topics.ESTIMATE:
             k = _key(m.msg.header.stamp)
             est.setdefault(k, q)

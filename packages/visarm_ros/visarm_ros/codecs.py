@@ -36,13 +36,16 @@ def joint_order(msg_names, names) -> list[int]:
         raise ValueError(f"joint(s) {missing} not in the message's names {msg_names}") from None
 
 
-def joint_vector(msg: JointState, names, field: str = "position") -> np.ndarray:
-    """``msg.<field>`` in the order of ``names`` [rad, rad/s or N m]; ValueError when a joint is
-    missing, the field is shorter than the names or a value is not finite."""
+def joint_vector(
+    msg: JointState, names, field: str = "position", order: list[int] | None = None
+) -> np.ndarray:
+    """``msg.<field>`` in the order of ``names`` [rad, rad/s or N m] (``order``: the
+    :func:`joint_order` of the message, when known); ValueError when a joint is missing, the
+    field is shorter than the names or a value is not finite."""
     values = getattr(msg, field)
     if len(values) != len(msg.name):
         raise ValueError(f"{len(msg.name)} joint names but {len(values)} {field} values")
-    v = np.asarray(values, float)[joint_order(msg.name, names)]
+    v = np.asarray(values, float)[joint_order(msg.name, names) if order is None else order]
     if not np.all(np.isfinite(v)):
         raise ValueError(f"non-finite {field} value(s)")
     return v
@@ -177,8 +180,8 @@ def decode_estimate(msg: JointState, names, velocity: bool = False) -> Estimate:
     """The :class:`Estimate` in ``names`` order (``velocity``: it must carry velocities);
     ValueError when malformed."""
     order = joint_order(msg.name, names)
-    q = joint_vector(msg, names)
-    qd = joint_vector(msg, names, "velocity") if len(msg.velocity) or velocity else None
+    q = joint_vector(msg, names, order=order)
+    qd = joint_vector(msg, names, "velocity", order) if len(msg.velocity) or velocity else None
     return Estimate(from_time(msg.header.stamp), q, qd, observable_of(msg, order))
 
 
