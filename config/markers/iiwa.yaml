@@ -1,102 +1,102 @@
-# Marker layout for robot 'iiwa' (30 plates): `visarm markers suggest iiwa --count 30 --out config/markers/iiwa.yaml --shell-count 32 --spread-deg 25 --seed 0`
-# Predicted per-joint 1-sigma [deg], worst camera: 0.492  0.467  0.587  0.584  0.613  0.414  9.356
-# (Predicted when it was made; `visarm markers check` prints the current prediction.) Plates stand off the link geometry.
+# Marker layout for robot 'iiwa' (30 plates, 64 shell camera(s), 16 poses): `visarm markers suggest iiwa --count 30 --out config/markers/iiwa.yaml --cameras shell --shell-count 64 --poses 16 --spread-deg 25.0 --size 0.08 --seed 0`
+# Predicted per-joint 1-sigma [deg], worst camera: 0.354  0.164  0.392  0.263  0.336  1.734  2.942
+# Plates stand off the link's collision geometry; print them with `visarm markers print`.
 markers:
 - id: 0
-  link: lbr_iiwa_link_2
+  link: lbr_iiwa_link_7
   size_m: 0.08
-  xyz: [0.0988, 0.1307, 0.122]
-  rpy: [0.8072, 0.507, 1.6156]
+  xyz: [0.0059, 0.2242, 0.0129]
+  rpy: [3.1416, -0.3491, 1.5708]
 - id: 1
+  link: lbr_iiwa_link_7
+  size_m: 0.08
+  xyz: [-0.1542, 0.162, 0.0129]
+  rpy: [3.1416, -0.3491, 2.3562]
+- id: 2
   link: lbr_iiwa_link_1
   size_m: 0.08
   xyz: [-0.1413, 0.0402, 0.2891]
   rpy: [0.3761, -0.6479, -1.066]
-- id: 2
-  link: lbr_iiwa_link_2
-  size_m: 0.08
-  xyz: [0.186, 0.3419, 0.1128]
-  rpy: [1.2402, 0.8398, 2.2851]
 - id: 3
   link: lbr_iiwa_link_1
   size_m: 0.08
   xyz: [0.2345, -0.1011, 0.281]
   rpy: [-0.6227, -0.834, -2.6529]
 - id: 4
-  link: lbr_iiwa_link_1
-  size_m: 0.08
-  xyz: [0.15, -0.0767, 0.2237]
-  rpy: [-0.6227, -0.834, -2.6529]
-- id: 5
   link: lbr_iiwa_link_2
   size_m: 0.08
-  xyz: [-0.0013, 0.3795, 0.1873]
-  rpy: [0.0435, 1.1176, 1.6442]
-- id: 6
-  link: lbr_iiwa_link_7
+  xyz: [-0.1837, 0.1892, -0.0166]
+  rpy: [-1.863, 0.421, 0.9363]
+- id: 5
+  link: lbr_iiwa_link_6
   size_m: 0.08
-  xyz: [0.1182, 0.1142, 0.0176]
-  rpy: [-2.3562, -1.5708, 0.0]
-- id: 7
+  xyz: [0.0023, 0.2536, 0.0081]
+  rpy: [0.0, -0.3491, -1.5708]
+- id: 6
   link: lbr_iiwa_link_1
   size_m: 0.08
-  xyz: [0.1909, -0.0338, 0.123]
-  rpy: [-1.514, -1.1674, -1.6325]
+  xyz: [-0.0051, -0.1829, 0.0594]
+  rpy: [-0.0305, -0.7516, 1.5821]
+- id: 7
+  link: lbr_iiwa_link_7
+  size_m: 0.08
+  xyz: [0.1607, 0.1566, 0.0176]
+  rpy: [-2.3562, -1.5708, 0.0]
 - id: 8
   link: lbr_iiwa_link_7
   size_m: 0.08
-  xyz: [-0.0806, 0.0884, 0.0176]
-  rpy: [-0.7854, -1.5708, 0.0]
+  xyz: [0.0949, -0.0871, 0.0176]
+  rpy: [2.3562, -1.5708, 0.0]
 - id: 9
-  link: lbr_iiwa_link_6
+  link: lbr_iiwa_link_2
   size_m: 0.08
-  xyz: [0.0023, -0.1508, -0.1014]
-  rpy: [-3.1416, -0.9599, -1.5708]
+  xyz: [0.0063, 0.1701, 0.2099]
+  rpy: [0.0252, -0.7145, 1.5885]
 - id: 10
-  link: lbr_iiwa_link_5
-  size_m: 0.08
-  xyz: [-0.1663, -0.1712, 0.0584]
-  rpy: [-2.1775, -1.1898, 3.0488]
-- id: 11
   link: lbr_iiwa_link_7
   size_m: 0.08
-  xyz: [0.0059, -0.1423, 0.0176]
-  rpy: [1.5708, -1.5708, 0.0]
+  xyz: [-0.1563, -0.1603, 0.0129]
+  rpy: [3.1416, -0.3491, -2.3562]
+- id: 11
+  link: lbr_iiwa_link_4
+  size_m: 0.08
+  xyz: [-0.1829, 0.0222, -0.1412]
+  rpy: [2.3131, 0.5294, -2.4917]
 - id: 12
   link: lbr_iiwa_link_6
   size_m: 0.08
   xyz: [-0.2577, -0.0011, -0.1786]
   rpy: [3.1416, -0.9599, 3.1416]
 - id: 13
-  link: lbr_iiwa_link_6
+  link: lbr_iiwa_link_7
   size_m: 0.08
-  xyz: [0.0023, -0.1623, 0.1163]
-  rpy: [0.0, -0.9599, 1.5708]
+  xyz: [-0.0831, 0.0019, 0.0799]
+  rpy: [-0.0, -0.9599, -0.0]
 - id: 14
-  link: lbr_iiwa_link_4
+  link: lbr_iiwa_link_5
   size_m: 0.08
-  xyz: [0.0083, 0.2971, 0.1778]
-  rpy: [0.0494, -0.9954, -1.6784]
+  xyz: [-0.2367, 0.0464, 0.1296]
+  rpy: [-0.509, -0.2695, 0.1475]
 - id: 15
   link: lbr_iiwa_link_7
   size_m: 0.08
-  xyz: [-0.1692, 0.0019, 0.1402]
-  rpy: [-0.0, -0.9599, -0.0]
+  xyz: [0.1247, 0.1207, 0.1352]
+  rpy: [0.0, -0.9599, -2.3562]
 - id: 16
-  link: lbr_iiwa_link_7
-  size_m: 0.08
-  xyz: [-0.1615, -0.1656, 0.0176]
-  rpy: [0.7854, -1.5708, 0.0]
-- id: 17
-  link: lbr_iiwa_link_7
-  size_m: 0.08
-  xyz: [0.1256, -0.1178, 0.1361]
-  rpy: [0.0, -0.9599, 2.3562]
-- id: 18
   link: lbr_iiwa_link_6
   size_m: 0.08
-  xyz: [-0.1996, -0.203, 0.2033]
-  rpy: [0.0, -0.9599, 0.7854]
+  xyz: [0.0023, -0.1255, 0.0905]
+  rpy: [0.0, -0.9599, 1.5708]
+- id: 17
+  link: lbr_iiwa_link_5
+  size_m: 0.08
+  xyz: [-0.0012, -0.1706, 0.223]
+  rpy: [3.0853, -0.8376, -1.549]
+- id: 18
+  link: lbr_iiwa_link_7
+  size_m: 0.08
+  xyz: [0.0059, -0.2473, 0.0176]
+  rpy: [1.5708, -1.5708, 0.0]
 - id: 19
   link: lbr_iiwa_link_7
   size_m: 0.08
@@ -105,50 +105,50 @@ markers:
 - id: 20
   link: lbr_iiwa_link_7
   size_m: 0.08
-  xyz: [0.1691, -0.1613, 0.0176]
-  rpy: [2.3562, -1.5708, 0.0]
+  xyz: [0.162, -0.1541, 0.0129]
+  rpy: [3.1416, -0.3491, -0.7854]
 - id: 21
-  link: lbr_iiwa_link_2
-  size_m: 0.08
-  xyz: [-0.1273, 0.1268, -0.1289]
-  rpy: [-2.4571, 0.051, 1.1878]
-- id: 22
-  link: lbr_iiwa_link_4
-  size_m: 0.08
-  xyz: [-0.1497, -0.0948, -0.0469]
-  rpy: [2.0577, -0.7674, -1.0691]
-- id: 23
   link: lbr_iiwa_link_3
   size_m: 0.08
-  xyz: [0.1587, 0.1954, 0.0691]
-  rpy: [-2.154, 1.1624, -1.3511]
+  xyz: [-0.1327, 0.0335, 0.11]
+  rpy: [1.773, 1.1624, -1.3511]
+- id: 22
+  link: lbr_iiwa_link_7
+  size_m: 0.08
+  xyz: [0.1256, -0.1178, 0.1361]
+  rpy: [0.0, -0.9599, 2.3562]
+- id: 23
+  link: lbr_iiwa_link_6
+  size_m: 0.08
+  xyz: [0.1454, -0.1442, -0.1383]
+  rpy: [3.1416, -0.9599, -0.7854]
 - id: 24
   link: lbr_iiwa_link_7
   size_m: 0.08
-  xyz: [-0.2235, 0.0019, 0.0176]
-  rpy: [0.0, -1.5708, 0.0]
+  xyz: [0.2254, 0.0019, 0.0129]
+  rpy: [3.1416, -0.3491, -0.0]
 - id: 25
-  link: lbr_iiwa_link_7
+  link: lbr_iiwa_link_5
   size_m: 0.08
-  xyz: [0.0059, 0.2237, 0.0176]
-  rpy: [-1.5708, -1.5708, 0.0]
+  xyz: [0.2452, 0.0368, 0.1114]
+  rpy: [0.5223, -0.3438, 2.9499]
 - id: 26
-  link: lbr_iiwa_link_3
+  link: lbr_iiwa_link_6
   size_m: 0.08
-  xyz: [-0.1766, 0.1323, -0.1384]
-  rpy: [2.874, 0.5963, -0.9593]
+  xyz: [-0.1388, -0.1421, 0.1431]
+  rpy: [0.0, -0.9599, 0.7854]
 - id: 27
   link: lbr_iiwa_link_4
   size_m: 0.08
-  xyz: [-0.1694, 0.1481, 0.1837]
-  rpy: [0.8144, -0.385, -1.6478]
+  xyz: [0.1665, 0.1489, -0.168]
+  rpy: [-2.4004, 0.0573, -1.2168]
 - id: 28
+  link: lbr_iiwa_link_2
+  size_m: 0.08
+  xyz: [0.2388, -0.0483, 0.1155]
+  rpy: [1.2786, 0.421, 0.9363]
+- id: 29
   link: lbr_iiwa_link_5
   size_m: 0.08
-  xyz: [-0.1482, -0.0217, 0.3289]
-  rpy: [-0.3649, -0.543, 1.0308]
-- id: 29
-  link: lbr_iiwa_link_6
-  size_m: 0.08
-  xyz: [-0.2374, -0.0011, 0.1713]
-  rpy: [-0.0, -0.9599, -0.0]
+  xyz: [-0.0113, 0.23, -0.2572]
+  rpy: [-3.0993, -0.4702, 1.5316]

@@ -46,8 +46,11 @@ def test_every_marker_detected_at_home_where_projected(path):
             for m in [m for m in s["markers"] if m["id"] in found]:
                 T = w.marker_pose(m["id"])
                 pts = mk.corners_local(m["size_m"]) @ T[:3, :3].T + T[:3, 3]
-                # corner order and position agree with the model (texture orientation, intrinsics)
-                assert np.max(np.abs(cam.project(pts) - found[m["id"]])) < 2.0
+                # corner order and position agree with the model (texture orientation,
+                # intrinsics); raw corners, no subpixel refinement: 2 px + 10 % of the side
+                uv = cam.project(pts)
+                side = np.min(np.linalg.norm(uv - np.roll(uv, 1, axis=0), axis=1))
+                assert np.max(np.abs(uv - found[m["id"]])) < 2.0 + 0.1 * side
     finally:
         w.close()
 

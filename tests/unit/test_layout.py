@@ -34,6 +34,50 @@ def test_candidates_stand_off_the_link_geometry(iiwa_world):
             assert c.T[:3, 2] @ c.T[:3, 0] == pytest.approx(0, abs=1e-9)  # a proper frame
 
 
+def test_flange_plates_face_along_the_axis(iiwa_world):
+    """Link 7's candidates include plates facing along its axis on radial brackets (a camera
+    looking down the flange sees them where the collar's plates are edge-on), clear of the link."""
+    w = iiwa_world
+    cands = L.link_candidates(w, "lbr_iiwa_link_7", 0.08, "DICT_4X4_50")
+    T_link = w.link_pose("lbr_iiwa_link_7")
+    axis = np.asarray(pb.getJointInfo(w.robot, w.link_index["lbr_iiwa_link_7"])[13])
+    along = [c for c in cands if abs(c.T[:3, 2] @ axis) > 0.9]
+    assert {np.sign(c.T[:3, 2] @ axis) for c in along} == {-1.0, 1.0}
+    for c in along:
+        T = T_link @ c.T
+        p = T[:3, 3]
+        hit = pb.rayTest(p.tolist(), (p - 0.01 * T[:3, 2]).tolist(), physicsClientId=w.cid)[0]
+        assert hit[0] == -1
+
+
+def test_a_plate_in_front_hides_the_one_behind(iiwa_world):
+    """Plates occlude one another: with the front plate chosen, the camera no longer counts the
+    plate behind it, in the prediction and in the greedy choice."""
+    w = iiwa_world
+    a = L.link_candidates(w, "lbr_iiwa_link_4", 0.08, "DICT_4X4_50")[0]
+    T = w.link_pose(a.link) @ a.T
+    front = T.copy()
+    front[:3, 3] += 0.05 * T[:3, 2]  # 5 cm in front of a, facing the same way, on the next link
+    b = L.Candidate("lbr_iiwa_link_5", np.linalg.inv(w.link_pose("lbr_iiwa_link_5")) @ front, 0.08)
+    cam = {
+        "name": "c",
+        "position": (T[:3, 3] + 1.5 * T[:3, 2]).tolist(),
+        "look_at": T[:3, 3].tolist(),
+    }
+    from visarm_core.scenario import validate_scenario as vs
+
+    cams = vs({"name": "t", "robot": "iiwa", "duration_s": 1.0, "cameras": [cam]})["cameras"]
+    q = np.array([pb.getJointState(w.robot, j)[0] for j in w.joints])[None]
+    table = L.InfoTable(w, [a, b], cams, q)
+    assert table.seen[0, 0].all()  # each alone is in view
+    assert table.occluded_by(1)[0, 0, 0] and not table.occluded_by(0)[0, 0, 1]
+    assert table.predict([0]).home_visible[0] == 1
+    steps = L.greedy(table, [a, b], 2)
+    assert sorted(steps[-1]) == [0, 1]
+    assert table.predict(steps[-1]).home_visible[0] == 1  # b hides a once both are on
+    assert np.allclose(table.predict([0, 1]).sigma, table.predict([1]).sigma)
+
+
 def test_overlapping_plates_are_detected():
     a = L.Candidate("l", np.eye(4), 0.08)
     b = L.Candidate("l", np.eye(4), 0.08)

@@ -304,7 +304,10 @@ def predicted_sigma_deg(s: dict, data: dict) -> list[float]:
     acc = np.gradient(
         np.gradient(q, 1 / 30, axis=0), 1 / 30, axis=0
     )  # the true motion's accelerations
-    _, table = predict_layout(s, poses=q[CALIB_FRAMES::4], accels=acc[CALIB_FRAMES::4])
+    ts = np.arange(len(q))[CALIB_FRAMES::4] / 30
+    _, table = predict_layout(
+        s, poses=q[CALIB_FRAMES::4], accels=acc[CALIB_FRAMES::4], pose_times=ts
+    )
     return np.degrees(table.predict_together(range(len(s["markers"])))).round(4).tolist()
 
 

@@ -34,7 +34,7 @@ import pybullet as pb
 
 from . import markers as mk
 from .camera import PinholeCamera
-from .estimation import MarkerModel, project, skew_rows
+from .estimation import MarkerModel, camera_pose_jacobian, project, skew_rows
 from .model import RobotModel
 from .robots import deg_to_q, q_to_deg
 from .transforms import rpy_from_R
@@ -52,12 +52,18 @@ class ViewModel:
     corner_std_px: float = 0.03
     ref_side_px: float = 20.0
     placement_std_mm: float = (
-        0.5  # a plate's placement error left after the bundle adjustment [mm]
+        0.35  # a plate's placement error left after the bundle adjustment [mm]
     )
     placement_std_deg: float = 0.5  # ... and its orientation error [deg]
     prior_deg: float = (
         10.0  # a joint no plate observes predicts this 1-sigma (capped, not infinite)
     )
+    # A layout's prediction (not the greedy's ranking) follows the calibration itself: each
+    # plate is mounted off its nominal pose by these (per axis) [mm] / [deg], the extrinsics and
+    # placements are bundle-adjusted over the home views and moving frames, and what that leaves
+    # biases every estimate (see InfoTable.calibration_bias).
+    mount_std_mm: float = 1.2  # 2 mm off in any direction
+    mount_std_deg: float = 0.5
 
 
 @dataclass
@@ -145,11 +151,17 @@ def link_candidates(
     ring: int = 8,
     standoffs=(0.015, 0.06, 0.12),
     tilts_deg=(0.0, 35.0, -35.0),
+    axial_tilts_deg=(70.0, -70.0),
 ) -> list[Candidate]:
     """Rings of ``ring`` plates around the link's long axis (its joint's axis for a squat link), at
     one station (two on a link longer than three plates), facing out of the axis or tilted by
     ``tilts_deg`` toward either end (seen from above or below), each standing off the geometry
-    under its whole footprint by each of ``standoffs`` [m] (a collar, or brackets: lever arm)."""
+    under its whole footprint by each of ``standoffs`` [m] (a collar, or brackets: lever arm).
+
+    ``axial_tilts_deg``: plates facing nearly along the axis (a flange ring seen by a camera
+    looking down the link, where the collar's plates are edge-on), on radial brackets that clear
+    the link's outline by each of ``standoffs``; one with other geometry in front of it within
+    0.3 m at home is left out."""
     pts = link_surface(world, link)
     if len(pts) < 30:
         return []
@@ -172,11 +184,7 @@ def link_candidates(
     for si, st in enumerate(stations):
         o = c + (st + (s_ax.max() + s_ax.min()) / 2) * a
         for k, tilt in ((k, t) for t in tilts_deg for k in range(ring)):
-            th = 2 * np.pi * k / ring
-            n0 = np.cos(th) * ref + np.sin(th) * np.cross(a, ref)
-            n = np.cos(np.radians(tilt)) * n0 + np.sin(np.radians(tilt)) * a
-            x = np.cos(np.radians(tilt)) * a - np.sin(np.radians(tilt)) * n0
-            y = np.cross(n, x)
+            n0, n, x, y = _plate_axes(a, ref, 2 * np.pi * k / ring, tilt)
             far = 1.0
             foot = np.array([o + u * x + v * y for u in g for v in g])
             A = (foot + far * n) @ T_link[:3, :3].T + T_link[:3, 3]
@@ -196,6 +204,52 @@ def link_candidates(
                 T[:3, 0], T[:3, 1], T[:3, 2] = x, y, n
                 T[:3, 3] = o + (max(hh) + so) * n
                 out.append(Candidate(link, T, size_m, si, k))
+        if si == 0 and axial_tilts_deg:
+            out += _axial_candidates(
+                world, link, pts, o, a, ref, size_m, side, ring, standoffs, axial_tilts_deg
+            )
+    return out
+
+
+def _plate_axes(a: np.ndarray, ref: np.ndarray, th: float, tilt_deg: float):
+    """Radial direction ``n0`` at ring angle ``th`` [rad] around axis ``a``, and the plate's frame
+    (normal ``n`` tilted ``tilt_deg`` from ``n0`` toward ``a``; ``x`` in the axial plane)."""
+    n0 = np.cos(th) * ref + np.sin(th) * np.cross(a, ref)
+    t = np.radians(tilt_deg)
+    n = np.cos(t) * n0 + np.sin(t) * a
+    x = np.cos(t) * a - np.sin(t) * n0
+    return n0, n, x, np.cross(n, x)
+
+
+def _axial_candidates(
+    world, link, pts, o, a, ref, size_m, side, ring, standoffs, tilts_deg
+) -> list[Candidate]:
+    """Plates facing nearly along the link's axis on radial brackets (see
+    :func:`link_candidates`)."""
+    T_link = world.link_pose(link)
+    idx = world.link_index[link]
+    g = np.linspace(-side / 2, side / 2, 5)
+    out = []
+    for k, tilt in ((k, t) for t in tilts_deg for k in range(ring)):
+        n0, n, x, y = _plate_axes(a, ref, 2 * np.pi * k / ring, tilt)
+        reach = float(np.max((pts - o) @ n0))  # the link's outline in this direction
+        for so in standoffs:
+            ctr = o + (reach + side / 2 * abs(np.sin(np.radians(tilt))) + so) * n0
+            foot = np.array([ctr + u * x + v * y for u in g for v in g])
+            A = (foot + 1.0 * n) @ T_link[:3, :3].T + T_link[:3, 3]
+            B = (foot - 0.05 * n) @ T_link[:3, :3].T + T_link[:3, 3]
+            hits = [
+                (h[1], 1.05 * (1 - h[2]) - 0.05)  # height above the footprint [m]
+                for h in _ray_hits(world.cid, world.robot, A, B)
+                if h[0] == world.robot
+            ]
+            if any(lk != idx and d < 0.3 for lk, d in hits):
+                continue  # a neighbouring link in front of it
+            lift = max([d for lk, d in hits if lk == idx] + [0.0])  # its own link under it
+            T = np.eye(4)
+            T[:3, 0], T[:3, 1], T[:3, 2] = x, y, n
+            T[:3, 3] = ctr + (lift + 0.005) * n
+            out.append(Candidate(link, T, size_m, 0, k))
     return out
 
 
@@ -356,6 +410,16 @@ def random_poses(spec, home_deg, count: int, spread_deg: float, seed: int) -> np
 
 
 # ---------------------------------------------------------------- information
+def _square_targets(T: np.ndarray, size_m: np.ndarray) -> np.ndarray:
+    """K x 5 x 3: the four corners and the centre of each plate's black square (K x 4 x 4 world
+    poses, sides ``size_m`` [m]), 2 mm in front of it (what a ray must reach to see it)."""
+    loc = 0.5 * np.array([[-1, 1], [1, 1], [1, -1], [-1, -1], [0, 0]], float)  # 5 x 2
+    u = loc[None, :, :1] * size_m[:, None, None]  # K x 5 x 1
+    v = loc[None, :, 1:] * size_m[:, None, None]
+    R, o = T[:, None, :3, :3], T[:, None, :3, 3]
+    return o + u * R[..., 0] + v * R[..., 1] + 0.002 * R[..., 2]
+
+
 class InfoTable:
     """Per (camera, pose, plate): whether it is seen and its corners' information matrix (n x n).
 
@@ -376,6 +440,8 @@ class InfoTable:
         accels: np.ndarray | None = None,
         frame_dt: float = 1 / 30,
         accel_std: float | None = None,
+        jacobians: bool = False,
+        pose_times: np.ndarray | None = None,
     ):
         self.vm = vm or ViewModel()
         spec = world.spec
@@ -399,6 +465,15 @@ class InfoTable:
         self.names = [c["name"] for c in cameras]
         self.seen = np.zeros((C, P, K_), bool)
         self.A = np.zeros((C, P, K_, n, n))
+        self.G = np.zeros((C, P, K_, n, 6))  # how each plate's placement error moves the estimate
+        # per (camera, pose): {plate: (d uv / d q, d extrinsic, d placement; corner sigma)}
+        self.jac = [[{} for _ in range(P)] for _ in range(C)] if jacobians else None
+        # for the plates' occlusion of one another (which depends on the plates chosen)
+        self.blocked = np.zeros((C, P, K_), bool)
+        self.eyes = np.array([cam.T_world_cam[:3, 3] for cam in self.cams]).reshape(C, 3)
+        self.plate_world = np.zeros((P, K_, 4, 4))
+        self.plate_half = np.array([c.size_m * mk.plate_scale(dict_name) / 2 for c in plates])
+        self.targets = np.zeros((P, K_, 5, 3))
         self.placement_var = np.r_[
             np.full(3, (self.vm.placement_std_mm / 1000) ** 2),
             np.full(3, np.radians(self.vm.placement_std_deg) ** 2),
@@ -411,6 +486,8 @@ class InfoTable:
             P3, J3 = mm.corners_and_jacobian(q, ids)  # 4K x 3 (base frame), 4K x 3 x n
             poses_m = mm.marker_poses(q, ids)
             ctr = np.array([T_wb @ poses_m[k] for k in ids])  # K x 4 x 4 world
+            self.plate_world[p] = ctr
+            self.targets[p] = _square_targets(ctr, np.array([c.size_m for c in plates]))
             for c, cam in enumerate(self.cams):
                 T_cb = np.linalg.inv(cam.T_world_cam) @ T_wb
                 eye = cam.T_world_cam[:3, 3]
@@ -435,19 +512,7 @@ class InfoTable:
                     # Occlusion: camera -> the 4 corners of the black square and its centre, 2 mm
                     # in front. The black square: ArUco needs it (and a rim of white), not the
                     # whole plate.
-                    half = 0.5
-                    loc = np.array(
-                        [[-half, half], [half, half], [half, -half], [-half, -half], [0, 0]]
-                    )
-                    tgts = []
-                    for k in cand:
-                        T = ctr[k]
-                        s_ = plates[k].size_m
-                        pts = (
-                            T[:3, 3] + (loc[:, :1] * s_) * T[:3, 0] + (loc[:, 1:] * s_) * T[:3, 1]
-                        )
-                        tgts.append(pts + 0.002 * T[:3, 2])
-                    tgts = np.concatenate(tgts)
+                    tgts = self.targets[p, cand].reshape(-1, 3)
                     hits = _ray_hits(
                         world.cid, world.robot, np.repeat(eye[None], len(tgts), 0), tgts
                     )
@@ -464,18 +529,22 @@ class InfoTable:
                         * (self.vm.ref_side_px / side[k]) ** 2
                         / max(cos[k], 0.05) ** 2
                     )
-                    # the plate's residual placement error moves its 4 corners together:
-                    # marginalise it
+                    # the plate's residual placement error moves its 4 corners together, the same
+                    # in every frame: a bias the filter does not average out (see _pred)
                     R = poses_m[k][:3, :3]
                     cl = mm.corners_marker[k]
                     dv = np.einsum("kij,jl->kil", D[sl], R)  # 4 x 2 x 3
                     dw = -np.einsum("kij,kjl->kil", dv, skew_rows(cl))
                     Jm = np.concatenate([dv, dw], 2).reshape(8, 6)
-                    S = sig**2 * np.eye(8) + (Jm * self.placement_var) @ Jm.T
-                    self.A[c, p, k] = J.T @ np.linalg.solve(S, J)
+                    self.A[c, p, k] = J.T @ J / sig**2
+                    self.G[c, p, k] = J.T @ Jm / sig**2
+                    if self.jac is not None:
+                        Je = camera_pose_jacobian(cam.K, T_cb, P3[sl])[2]
+                        self.jac[c][p][int(k)] = (J, Je, Jm, sig)
         self.prior = np.eye(n) / np.radians(self.vm.prior_deg) ** 2
         self.n, self.P = n, P
         self.poses = np.asarray(poses, float)
+        self.pose_times = None if pose_times is None else np.asarray(pose_times, float)
         self.accels = (
             np.zeros_like(self.poses) if accels is None else np.abs(np.asarray(accels, float))
         )
@@ -485,15 +554,143 @@ class InfoTable:
             accel_std = PipelineParams().accel_std
         self.frame_dt, self.accel_std = float(frame_dt), float(accel_std)
 
+    def occluded_by(self, j: int, among=None) -> np.ndarray:
+        """Cameras x poses x plates (all, or the indices ``among``): the plates whose black
+        square plate ``j`` (its whole face, quiet zone included) hides from the camera (its
+        centre, or two of its corners)."""
+        among = np.arange(self.seen.shape[2]) if among is None else np.asarray(among, int)
+        C, P, K_ = self.seen.shape[0], self.seen.shape[1], len(among)
+        targets = self.targets[:, among]
+        T = self.plate_world[:, j]  # P x 4 x 4
+        c, x, y, nrm = T[:, :3, 3], T[:, :3, 0], T[:, :3, 1], T[:, :3, 2]
+        h = self.plate_half[j]
+        out = np.zeros((C, P, K_), bool)
+        for ci, e in enumerate(self.eyes):
+            d = targets - e  # P x K x 5 x 3: camera -> target
+            den = np.einsum("pkvi,pi->pkv", d, nrm)
+            num = np.einsum("pi,pi->p", c - e, nrm)[:, None, None]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                s_ = num / den
+            hit = (s_ > 0) & (s_ < 1)
+            pt = e + np.nan_to_num(s_)[..., None] * d - c[:, None, None]
+            inside = (np.abs(np.einsum("pkvi,pi->pkv", pt, x)) < h) & (
+                np.abs(np.einsum("pkvi,pi->pkv", pt, y)) < h
+            )
+            hid = hit & inside
+            # a white rim over one corner still lets the tracker find the square: the centre or
+            # two corners behind the plate hide it
+            out[ci] = hid[..., 4] | (hid[..., :4].sum(2) >= 2)
+        out[:, :, among == j] = False
+        return out & self.seen[:, :, among]
+
+    def block(self, j: int) -> np.ndarray:
+        """Plate ``j`` is on the arm: the views it hides from now on (cameras x poses x plates,
+        the newly hidden ones)."""
+        new = self.occluded_by(j) & ~self.blocked
+        self.blocked |= new
+        return new
+
+    def info(self, k: int) -> np.ndarray:
+        """Cameras x poses x n x n: plate ``k``'s information where no chosen plate hides it."""
+        return self.A[:, :, k] * ~self.blocked[:, :, k, None, None]
+
+    def bias(self, chosen, together: bool = False) -> np.ndarray:
+        """Cameras x poses x n x n (one "camera" ``together``): ``sum_k G_k Sm G_k^T`` over the
+        plates' placement errors (covariance ``Sm`` each, independent between plates, the same
+        plate seen by several cameras together), where no chosen plate hides them."""
+        chosen = list(chosen)
+        G = self.G[:, :, chosen] * ~self.blocked[:, :, chosen, None, None]
+        if together:
+            G = G.sum(0, keepdims=True)
+        return np.einsum("cpkia,a,cpkja->cpij", G, self.placement_var, G)
+
+    def calibration_bias(self, chosen, cams) -> np.ndarray:
+        """Poses x joints: the variance [rad^2] of the bias a run's calibration leaves in the
+        estimates of the cameras ``cams`` together (needs ``jacobians``).
+
+        The calibration as the estimator runs it: every camera's extrinsic and every plate's
+        placement are bundle-adjusted over ``calibration_frames`` home views (the arm at its
+        known home: the table's first pose) and the ``refine_frames`` frames after them (the
+        table's poses in that time, from ``pose_times`` [s]; all its other poses without them;
+        joints unknown), the placements under the estimator's prior
+        (``marker_std_mm`` / ``marker_std_deg``) while the plates are really mounted off by
+        ``mount_std_mm`` / ``mount_std_deg``. What it gets wrong is then seen through each pose's
+        estimate (least squares over the plates seen there)."""
+        from .pipeline import PipelineParams
+
+        pp = PipelineParams()
+        chosen, cams = list(chosen), list(cams)
+        n, P = self.n, self.P
+        col = {k: 6 * len(cams) + 6 * i for i, k in enumerate(chosen)}
+        nem = 6 * len(cams) + 6 * len(chosen)
+        if self.pose_times is None:
+            moving = list(range(1, P))
+        else:
+            t0 = pp.calibration_frames * self.frame_dt
+            t1 = t0 + pp.refine_frames * self.frame_dt
+            moving = [p for p in range(1, P) if t0 - 1e-9 <= self.pose_times[p] <= t1 + 1e-9]
+        slot = {p: i for i, p in enumerate(moving)}
+        dim = nem + n * len(moving)
+        # the bundle adjustment weighs every corner alike (1 px) and sees the home views once,
+        # averaged: its information Hc and the noise it takes in, N (a sandwich, not Fisher)
+        Hc, N = np.zeros((dim, dim)), np.zeros((dim, dim))
+        w_move = float(pp.refine_frames) / max(len(moving), 1)
+        for ci, c in enumerate(cams):
+            for p in [0] + moving:
+                for k, (Jq, Je, Jm, sig) in self.jac[c][p].items():
+                    if k not in col or not self.seen[c, p, k]:
+                        continue
+                    cols = [np.arange(6 * ci, 6 * ci + 6), np.arange(col[k], col[k] + 6)]
+                    Js = [Je, Jm]
+                    if p > 0:
+                        q0 = nem + n * slot[p]
+                        cols.append(np.arange(q0, q0 + n))
+                        Js.append(Jq)
+                    idx, J = np.concatenate(cols), np.concatenate(Js, 1)
+                    w = 1.0 if p == 0 else w_move
+                    var = sig**2 / (pp.calibration_frames if p == 0 else 1.0)
+                    Hc[np.ix_(idx, idx)] += w * J.T @ J
+                    N[np.ix_(idx, idx)] += w * var * J.T @ J
+        prior = np.zeros(dim)
+        true = np.zeros(dim)
+        sd0 = np.r_[np.full(3, pp.marker_std_mm / 1000), np.full(3, np.radians(pp.marker_std_deg))]
+        sdt = np.r_[
+            np.full(3, self.vm.mount_std_mm / 1000), np.full(3, np.radians(self.vm.mount_std_deg))
+        ]
+        for k in chosen:
+            prior[col[k] : col[k] + 6] = (pp.pixel_std / sd0) ** 2
+            true[col[k] : col[k] + 6] = sdt**2
+        S = np.linalg.pinv(Hc + np.diag(prior))
+        # error = S (J^T noise - prior * mounting error): its covariance
+        E = S @ (N + np.diag(prior**2 * true)) @ S
+        E = E[:nem, :nem]
+        out = np.zeros((P, n))
+        for p in range(P):
+            Hq = self.prior.copy()
+            M = np.zeros((n, nem))
+            for ci, c in enumerate(cams):
+                for k, (Jq, Je, Jm, sig) in self.jac[c][p].items():
+                    if k not in col or not self.seen[c, p, k]:
+                        continue
+                    Hq += Jq.T @ Jq / sig**2
+                    M[:, 6 * ci : 6 * ci + 6] += Jq.T @ Je / sig**2
+                    M[:, col[k] : col[k] + 6] += Jq.T @ Jm / sig**2
+            M = np.linalg.solve(Hq, M)
+            out[p] = np.einsum("ij,jk,ik->i", M, E, M)
+        return out
+
     def predict(self, chosen) -> Prediction:
         """The prediction for a set of plate indices."""
         chosen = list(chosen)
         H = (
-            self.A[:, :, chosen].sum(2) + self.prior
+            (self.A[:, :, chosen] * ~self.blocked[:, :, chosen, None, None]).sum(2) + self.prior
             if chosen
             else np.broadcast_to(self.prior, self.A.shape[:2] + (self.n, self.n))
         )
-        return self._pred(H, chosen)
+        if self.jac is not None:
+            cb = np.array([self.calibration_bias(chosen, [c]) for c in range(len(self.cams))])
+            return self._pred(H, chosen, bias_var=cb)
+        return self._pred(H, chosen, self.bias(chosen))
 
     def _filtered(self, var: np.ndarray) -> np.ndarray:
         """Per-frame variance through the estimator's constant-velocity filter (steady state of the
@@ -511,11 +708,20 @@ class InfoTable:
     def predict_together(self, chosen) -> np.ndarray:
         """Per-joint 1-sigma [rad] of all cameras together (RMS over the poses)."""
         chosen = list(chosen)
-        H = self.A[:, :, chosen].sum((0, 2))[None] + self.prior
-        return self._pred(H, chosen).sigma[0]
+        A = self.A[:, :, chosen] * ~self.blocked[:, :, chosen, None, None]
+        H = A.sum((0, 2))[None] + self.prior
+        if self.jac is not None:
+            cb = self.calibration_bias(chosen, range(len(self.cams)))[None]
+            return self._pred(H, chosen, bias_var=cb).sigma[0]
+        return self._pred(H, chosen, self.bias(chosen, together=True)).sigma[0]
 
-    def _pred(self, H, chosen) -> Prediction:
-        var = np.diagonal(np.linalg.inv(H), axis1=-2, axis2=-1)  # C x P x n
+    def _pred(self, H, chosen, B=None, bias_var=None) -> Prediction:
+        """``H``: the corners' information (noise only); the placement bias from ``B``
+        (:meth:`bias` of ``chosen``) or its variance ``bias_var`` (C x P x n)."""
+        Hi = np.linalg.inv(H)
+        noise = np.diagonal(Hi, axis1=-2, axis2=-1)  # C x P x n
+        bias = np.diagonal(Hi @ B @ Hi, axis1=-2, axis2=-1) if bias_var is None else bias_var
+        var = noise + bias
         # the estimator holds a joint it cannot observe (1-sigma above 5 deg) at its last observed
         # value: its error there is how far it moved since (the poses are in time order)
         seen = var <= np.radians(5.0) ** 2
@@ -525,9 +731,11 @@ class InfoTable:
         q = self.poses
         moved = q[None] - np.take_along_axis(np.broadcast_to(q[None], var.shape), li, axis=1)
         held = moved**2 + np.take_along_axis(var, li, axis=1)
-        var = np.where(seen, self._filtered(var), np.where(last >= 0, np.minimum(held, var), var))
+        filtered = self._filtered(noise) + bias
+        var = np.where(seen, filtered, np.where(last >= 0, np.minimum(held, var), var))
         sigma = np.sqrt(var.mean(1))
-        nseen = self.seen[:, :, chosen].sum(2) if chosen else np.zeros(self.seen.shape[:2], int)
+        vis = self.seen & ~self.blocked
+        nseen = vis[:, :, chosen].sum(2) if chosen else np.zeros(self.seen.shape[:2], int)
         if len(sigma) != len(nseen):  # all cameras together
             nseen = nseen.sum(0, keepdims=True)
         return Prediction(sigma, nseen[:, 0], (nseen >= 2).mean(1), list(self.names))
@@ -549,15 +757,21 @@ def greedy(
     keep=(),
     progress=None,
     dict_name: str = "DICT_4X4_50",
+    shortlist: int = 12,
 ) -> list[list[int]]:
     """Greedy selection: the plate that lowers :func:`objective` most, ``count`` times.
 
-    Plates that would overlap a chosen one (:func:`plates_overlap`) are out. Returns the chosen
-    indices after each step (``steps[k]`` = the first k + 1 plates).
+    Plates that would overlap a chosen one (:func:`plates_overlap`) are out. A plate can hide
+    chosen ones from some cameras: the ``shortlist`` best by their own information are scored
+    again with what they would hide taken off. Returns the chosen indices after each step
+    (``steps[k]`` = the first k + 1 plates).
     """
     chosen = list(keep)
     steps = []
-    H = table.A[:, :, chosen].sum(2) + table.prior
+    for j in chosen:
+        table.block(j)
+    H = sum((table.info(j) for j in chosen), np.zeros_like(table.A[:, :, 0])) + table.prior
+    B = table.bias(chosen)
     banned: set[int] = set()
     for j in chosen:
         banned |= {
@@ -569,14 +783,28 @@ def greedy(
         free = [k for k in range(len(plates)) if k not in chosen and k not in banned]
         if not free:
             break
+        first = sorted(
+            (objective(table._pred(H + table.info(k), chosen + [k], B + table.bias([k]))), k)
+            for k in free
+        )
         best, best_f = None, np.inf
-        for k in free:
-            f = objective(table._pred(H + table.A[:, :, k], chosen + [k]))
+        for _, k in first[:shortlist]:
+            Hk, Bk = H + table.info(k), B + table.bias([k])
+            if chosen:
+                hid = table.occluded_by(k, chosen) & ~table.blocked[:, :, chosen]
+                Hk = Hk - np.einsum("cpj,cpjab->cpab", hid, table.A[:, :, chosen])
+                G = table.G[:, :, chosen] * hid[..., None, None]
+                Bk = Bk - np.einsum("cpkia,a,cpkja->cpij", G, table.placement_var, G)
+            f = objective(table._pred(Hk, chosen + [k], Bk))
             if f < best_f:
                 best, best_f = k, f
+        hidden = table.block(best)  # it may hide plates chosen before
+        for j in chosen:
+            H = H - table.A[:, :, j] * hidden[:, :, j, None, None]
         chosen.append(best)
+        H = H + table.info(best)
+        B = table.bias(chosen)
         banned |= {k for k in free if plates_overlap(plates[k], plates[best], dict_name=dict_name)}
-        H = H + table.A[:, :, best]
         steps.append(list(chosen))
         if progress:
             progress(len(chosen), best_f, plates[best])
@@ -606,10 +834,12 @@ def predict_layout(
     poses: np.ndarray | None = None,
     vm: ViewModel | None = None,
     accels: np.ndarray | None = None,
+    pose_times: np.ndarray | None = None,
 ) -> tuple[Prediction, InfoTable]:
     """Predicted per-camera, per-joint 1-sigma of a layout (default: the scenario's) for the
     scenario's cameras (or ``cameras``) over ``poses`` (default: 16 along its reference, with
-    the reference's accelerations ``accels`` [rad/s^2] at them)."""
+    the reference's accelerations ``accels`` [rad/s^2] at them), at ``pose_times`` [s] (for the
+    calibration's moving frames, see :meth:`InfoTable.calibration_bias`)."""
     from .sim_world import World
 
     markers = scenario["markers"] if markers is None else markers
@@ -620,12 +850,24 @@ def predict_layout(
             poses, accels = trajectory_poses(
                 scenario, 16, RobotModel(world.spec), accelerations=True
             )
+            pose_times = np.linspace(0.0, scenario["duration_s"], 16)
         plates = layout_candidates(markers)
         table = InfoTable(
-            world, plates, cameras, poses, vm, scenario["marker_dictionary"], accels=accels
+            world,
+            plates,
+            cameras,
+            poses,
+            vm,
+            scenario["marker_dictionary"],
+            accels=accels,
+            jacobians=True,
+            pose_times=pose_times,
         )
     finally:
         world.close()
+    for j in range(len(plates)):
+        table.block(j)
+    table.seen &= ~table.blocked  # what each camera sees of this layout
     return table.predict(range(len(plates))), table
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -28,8 +30,11 @@ def pos_quat_from_T(T) -> tuple[np.ndarray, np.ndarray]:
 
 
 def rpy_from_R(R) -> np.ndarray:
-    """URDF roll-pitch-yaw [rad] of a rotation matrix."""
-    return Rotation.from_matrix(R).as_euler("xyz")
+    """URDF roll-pitch-yaw [rad] of a rotation matrix (at pitch +-90 deg, where roll and yaw are
+    one angle, the yaw is 0: still the same rotation)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # scipy's gimbal-lock notice
+        return Rotation.from_matrix(R).as_euler("xyz")
 
 
 def look_at(position, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
