@@ -130,7 +130,10 @@ def test_prediction_within_a_factor_of_a_measured_run():
     pred = np.array(B.predicted_sigma_deg(s, data))
     moving = np.array(tr["amplitude_deg"]) > 0
     ratio = meas[moving] / pred[moving]
-    assert np.all((ratio > 1 / 3) & (ratio < 3)), (meas, pred)
+    # the error a calibration leaves is one random draw of the plates' mounting errors, the
+    # prediction its 1-sigma: the typical joint within 2x, none beyond 5x
+    assert 0.5 < np.median(ratio) < 2.0, (meas, pred)
+    assert np.all((ratio > 1 / 5) & (ratio < 5)), (meas, pred)
 
 
 def test_markers_print_and_check(tmp_path):

@@ -608,35 +608,64 @@ class InfoTable:
         """Poses x joints: the variance [rad^2] of the bias a run's calibration leaves in the
         estimates of the cameras ``cams`` together (needs ``jacobians``).
 
-        The calibration as the estimator runs it: every camera's extrinsic and every plate's
-        placement are bundle-adjusted over ``calibration_frames`` home views (the arm at its
-        known home: the table's first pose) and the ``refine_frames`` frames after them (the
-        table's poses in that time, from ``pose_times`` [s]; all its other poses without them;
-        joints unknown), the placements under the estimator's prior
-        (``marker_std_mm`` / ``marker_std_deg``) while the plates are really mounted off by
-        ``mount_std_mm`` / ``mount_std_deg``. What it gets wrong is then seen through each pose's
-        estimate (least squares over the plates seen there)."""
+        The calibration as the estimator runs it: every camera's extrinsic is fitted to the
+        ``calibration_frames`` home views (the arm at its known home: the table's first pose)
+        with the plates where the layout says, while they are really mounted off by
+        ``mount_std_mm`` / ``mount_std_deg``; then extrinsics and placements are bundle-adjusted
+        over the home views and the first 10, 20, ... ``refine_frames`` frames after them (the
+        table's poses in that time, from ``pose_times`` [s]; joints unknown; all its poses
+        without times), the placements under the estimator's prior (``marker_std_mm`` /
+        ``marker_std_deg``). What each stage gets wrong is seen through the estimate (least
+        squares over the plates seen there) of the poses until the next stage."""
         from .pipeline import PipelineParams
 
         pp = PipelineParams()
         chosen, cams = list(chosen), list(cams)
-        n, P = self.n, self.P
+        n, P, dt = self.n, self.P, self.frame_dt
         col = {k: 6 * len(cams) + 6 * i for i, k in enumerate(chosen)}
         nem = 6 * len(cams) + 6 * len(chosen)
+        t0 = pp.calibration_frames * dt
+        R = int(pp.refine_frames)
         if self.pose_times is None:
-            moving = list(range(1, P))
+            stages = [(-np.inf, list(range(1, P)), R)]
         else:
-            t0 = pp.calibration_frames * self.frame_dt
-            t1 = t0 + pp.refine_frames * self.frame_dt
-            moving = [p for p in range(1, P) if t0 - 1e-9 <= self.pose_times[p] <= t1 + 1e-9]
+            tt = self.pose_times
+            ends = sorted({min(R, 10 * 2**k) for k in range(12)}) if R > 0 else []
+            stages = [(-np.inf, [], 0)] + [
+                (t0 + e * dt, [p for p in range(1, P) if t0 - 1e-9 <= tt[p] < t0 + e * dt], e)
+                for e in ends
+            ]
+        Es = [self._calibration_error(chosen, cams, col, nem, mv, fr, pp) for _, mv, fr in stages]
+        out = np.zeros((P, n))
+        for p in range(P):
+            t = np.inf if self.pose_times is None else self.pose_times[p]
+            E = Es[max(i for i, st in enumerate(stages) if st[0] <= t + 1e-9)]
+            Hq = self.prior.copy()
+            M = np.zeros((n, nem))
+            for ci, c in enumerate(cams):
+                for k, (Jq, Je, Jm, sig) in self.jac[c][p].items():
+                    if k not in col or not self.seen[c, p, k]:
+                        continue
+                    Hq += Jq.T @ Jq / sig**2
+                    M[:, 6 * ci : 6 * ci + 6] += Jq.T @ Je / sig**2
+                    M[:, col[k] : col[k] + 6] += Jq.T @ Jm / sig**2
+            M = np.linalg.solve(Hq, M)
+            out[p] = np.einsum("ij,jk,ik->i", M, E, M)
+        return out
+
+    def _calibration_error(self, chosen, cams, col, nem, moving, frames, pp) -> np.ndarray:
+        """Covariance of the (extrinsics, placements) errors after the home fit (``moving``
+        empty) or the bundle adjustment over the home views and ``moving`` poses standing for
+        ``frames`` frames (see :meth:`calibration_bias`)."""
+        n = self.n
         slot = {p: i for i, p in enumerate(moving)}
         dim = nem + n * len(moving)
-        # the bundle adjustment weighs every corner alike (1 px) and sees the home views once,
-        # averaged: its information Hc and the noise it takes in, N (a sandwich, not Fisher)
+        # the estimator weighs every corner alike (1 px) and sees the home views once, averaged:
+        # its information Hc and the noise it takes in, N (a sandwich, not Fisher)
         Hc, N = np.zeros((dim, dim)), np.zeros((dim, dim))
-        w_move = float(pp.refine_frames) / max(len(moving), 1)
+        w_move = float(frames) / max(len(moving), 1)
         for ci, c in enumerate(cams):
-            for p in [0] + moving:
+            for p in [0] + list(moving):
                 for k, (Jq, Je, Jm, sig) in self.jac[c][p].items():
                     if k not in col or not self.seen[c, p, k]:
                         continue
@@ -651,33 +680,31 @@ class InfoTable:
                     var = sig**2 / (pp.calibration_frames if p == 0 else 1.0)
                     Hc[np.ix_(idx, idx)] += w * J.T @ J
                     N[np.ix_(idx, idx)] += w * var * J.T @ J
-        prior = np.zeros(dim)
         true = np.zeros(dim)
-        sd0 = np.r_[np.full(3, pp.marker_std_mm / 1000), np.full(3, np.radians(pp.marker_std_deg))]
         sdt = np.r_[
             np.full(3, self.vm.mount_std_mm / 1000), np.full(3, np.radians(self.vm.mount_std_deg))
         ]
         for k in chosen:
-            prior[col[k] : col[k] + 6] = (pp.pixel_std / sd0) ** 2
             true[col[k] : col[k] + 6] = sdt**2
+        e = np.arange(6 * len(cams))
+        if not moving:  # the home fit: extrinsics only, the plates where the layout says
+            Hee = Hc[np.ix_(e, e)] + 1e-9 * np.eye(len(e))
+            A = np.zeros((nem, nem))
+            A[np.ix_(e, e)] = np.linalg.inv(Hee)
+            # e = -Hee^-1 (Hem dm + J^T noise), m = dm (est - true = -mount: same covariance)
+            G = np.eye(nem)
+            G[np.ix_(e, np.arange(len(e), nem))] = -np.linalg.solve(
+                Hee, Hc[np.ix_(e, np.arange(len(e), nem))]
+            )
+            G[np.ix_(e, e)] = 0.0
+            return G @ np.diag(true[:nem]) @ G.T + A @ N[:nem, :nem] @ A
+        prior = np.zeros(dim)
+        sd0 = np.r_[np.full(3, pp.marker_std_mm / 1000), np.full(3, np.radians(pp.marker_std_deg))]
+        for k in chosen:
+            prior[col[k] : col[k] + 6] = (pp.pixel_std / sd0) ** 2
         S = np.linalg.pinv(Hc + np.diag(prior))
         # error = S (J^T noise - prior * mounting error): its covariance
-        E = S @ (N + np.diag(prior**2 * true)) @ S
-        E = E[:nem, :nem]
-        out = np.zeros((P, n))
-        for p in range(P):
-            Hq = self.prior.copy()
-            M = np.zeros((n, nem))
-            for ci, c in enumerate(cams):
-                for k, (Jq, Je, Jm, sig) in self.jac[c][p].items():
-                    if k not in col or not self.seen[c, p, k]:
-                        continue
-                    Hq += Jq.T @ Jq / sig**2
-                    M[:, 6 * ci : 6 * ci + 6] += Jq.T @ Je / sig**2
-                    M[:, col[k] : col[k] + 6] += Jq.T @ Jm / sig**2
-            M = np.linalg.solve(Hq, M)
-            out[p] = np.einsum("ij,jk,ik->i", M, E, M)
-        return out
+        return (S @ (N + np.diag(prior**2 * true)) @ S)[:nem, :nem]
 
     def predict(self, chosen) -> Prediction:
         """The prediction for a set of plate indices."""
