@@ -12,6 +12,7 @@ lockstep, exactly as the node graph does.
 
 from __future__ import annotations
 
+import json
 import platform
 import sys
 import time
@@ -281,6 +282,7 @@ def placement_suite(
         "cameras": ncams,
         "placements": rows,
         "markers": len(get_markers(robot)),
+        "layout": get_markers(robot),  # what was measured (for `visarm bench advisor`)
         "summary": {
             "estimated_frac_min": round(float(f.min()), 4),
             "share_estimated_95": round(float(np.mean(f >= 0.95)), 3),
@@ -340,6 +342,79 @@ def prediction_ratios(rows: list[dict]) -> dict:
         }
 
     return {"all_joints": stats(allr), "moving_joints": stats(mov)}
+
+
+def repredict_placements(quick: bool, json_path, md_path, results=()) -> dict:
+    """``visarm bench advisor``: the advisor's predictions of placement runs computed again (the
+    current advisor model) against their measured RMSE, without rendering again: each run's
+    poses follow from its scenario (the reference is what the simulated arm moved)."""
+    from .report import RESULTS
+
+    sections = []
+    for name in results:
+        path = Path(name) if Path(name).is_absolute() else RESULTS / name
+        if not path.exists():
+            raise ValueError(f"{path}: no such placement results (run visarm bench placements)")
+        rep = json.loads(path.read_text())
+        for sec in rep["sections"]:
+            if "layout" not in sec:
+                raise ValueError(
+                    f"{path}: the placement run does not record its layout (re-run it)"
+                )
+            spec = get_robot(sec["robot"])
+            duration = 2.0 if rep.get("quick") else 4.0
+            trajs = {t["name"]: t for t in trajectories(duration, bool(rep.get("quick")), spec.n)}
+            for r in sec["placements"]:
+                for t in r["trajectories"]:
+                    s = scenario_for(
+                        trajs[t["trajectory"]],
+                        duration,
+                        len(r["cameras"]),
+                        "noisy",
+                        cameras=r["cameras"],
+                        robot=sec["robot"],
+                        home=list(spec.home_deg),
+                    )
+                    s["markers"] = sec["layout"]
+                    t["moving"] = [bool(a) for a in trajs[t["trajectory"]]["amplitude_deg"]]
+                    traj = make_trajectory(s)
+                    n = int(np.floor(s["duration_s"] * 30 + 1e-6)) + 1
+                    frames = [(k / 30, traj.sample(k / 30)[0], None) for k in range(n)]
+                    t["predicted_sigma_deg"] = predicted_sigma_deg(s, {"frames": frames})
+            sec["prediction"] = prediction_ratios(sec["placements"])
+            sec["source"] = path.name
+            print(
+                f"[advisor] {path.name} {sec['robot']} {sec['cameras']} cam: within 2x "
+                f"{100 * sec['prediction']['all_joints'].get('within_2x', 0):.0f} % (all joints)",
+                flush=True,
+            )
+            sections.append(sec)
+    L = [
+        f"# visarm bench advisor ({time.strftime('%Y-%m-%d %H:%M')})",
+        "",
+        "The advisor's predicted per-joint 1-sigma (the current model) against the RMSE measured "
+        "by placement runs (target: within a factor 2 on every joint).",
+        "",
+        "| results | robot | cameras | joints | n | within 2x | p5 | median | p95 | min | max |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for sec in sections:
+        for key, st in sec["prediction"].items():
+            if st:
+                L.append(
+                    f"| {sec['source']} | {sec['robot']} | {sec['cameras']} | "
+                    f"{key.replace('_', ' ')} | {st['n']} | {100 * st['within_2x']:.0f} % | "
+                    f"{st['p5']} | {st['median']} | {st['p95']} | {st['min']} | {st['max']} |"
+                )
+    report = {
+        "date": time.strftime("%Y-%m-%d %H:%M"),
+        "quick": quick,
+        "sections": [
+            {k: sec[k] for k in ("source", "robot", "cameras", "prediction", "placements")}
+            for sec in sections
+        ],
+    }
+    return write_report(report, "\n".join(L) + "\n", json_path, md_path)
 
 
 def get_markers(robot: str) -> list[dict]:

@@ -750,16 +750,17 @@ class InfoTable:
         bias = np.diagonal(Hi @ B @ Hi, axis1=-2, axis2=-1) if bias_var is None else bias_var
         var = noise + bias
         # the estimator holds a joint it cannot observe (1-sigma above 5 deg) at its last observed
-        # value: its error there is how far it moved since (the poses are in time order)
+        # value, or at home where it starts (the poses are in time order, home first): its error
+        # there is how far it moved since
         seen = var <= np.radians(5.0) ** 2
         P = var.shape[1]
         last = np.maximum.accumulate(np.where(seen, np.arange(P)[None, :, None], -1), axis=1)
         li = np.clip(last, 0, None)
         q = self.poses
         moved = q[None] - np.take_along_axis(np.broadcast_to(q[None], var.shape), li, axis=1)
-        held = moved**2 + np.take_along_axis(var, li, axis=1)
+        held = moved**2 + np.where(last >= 0, np.take_along_axis(var, li, axis=1), 0.0)
         filtered = self._filtered(noise) + bias
-        var = np.where(seen, filtered, np.where(last >= 0, np.minimum(held, var), var))
+        var = np.where(seen, filtered, held)
         sigma = np.sqrt(var.mean(1))
         vis = self.seen & ~self.blocked
         nseen = vis[:, :, chosen].sum(2) if chosen else np.zeros(self.seen.shape[:2], int)
