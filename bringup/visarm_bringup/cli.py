@@ -39,6 +39,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``visarm``: a user mistake is one line and exit 2; Ctrl-C at any moment
     (even while the modules load) exit 130 without a traceback."""
+    from .interrupt import INTERRUPTED, install_early
+
+    install_early()
     try:
         from visarm_core.robots import RobotError
         from visarm_core.scenario import ScenarioError
@@ -48,6 +51,8 @@ def main(argv: list[str] | None = None) -> int:
         from .supervisor import DomainError
 
         a = build_parser().parse_args(argv)
+        if INTERRUPTED.is_set():  # a Ctrl-C a library's import fallback swallowed
+            raise KeyboardInterrupt
         try:
             return a.func(a)
         except (ScenarioError, UsageError, ParamsError, RobotError, DomainError) as e:

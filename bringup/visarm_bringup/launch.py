@@ -6,7 +6,6 @@ from __future__ import annotations
 import signal
 import sys
 import tempfile
-import threading
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -107,17 +106,6 @@ def start_nodes(sup: Supervisor, nodes: list[dict], params_file: Path) -> None:
                 str(params_file),
             ],
         )
-
-
-def install_signal_stop() -> threading.Event:
-    stop = threading.Event()
-
-    def handler(signum, frame):
-        stop.set()
-
-    signal.signal(signal.SIGINT, handler)
-    signal.signal(signal.SIGTERM, handler)
-    return stop
 
 
 def teardown_hang(name: str, code: int) -> bool:

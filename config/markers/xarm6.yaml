@@ -1,124 +1,124 @@
-# Marker layout for robot 'xarm6' (24 plates, 32 shell camera(s), 16 poses): `visarm markers suggest xarm6 --count 24 --out config/markers/xarm6.yaml --cameras shell --shell-count 32 --poses 16 --spread-deg 25.0 --size 0.08 --seed 0`
-# Predicted per-joint 1-sigma [deg], worst camera: 0.229  0.279  0.492  0.437  2.523 10.000
+# Marker layout for robot 'xarm6' (24 plates, 64 shell camera(s), 16 poses): `visarm markers suggest xarm6 --count 24 --out config/markers/xarm6.yaml --cameras shell --shell-count 64 --poses 16 --spread-deg 25.0 --size 0.08 --seed 0`
+# Predicted per-joint 1-sigma [deg], worst camera: 0.364  0.563  0.617  0.419  2.551  7.252
 # Plates stand off the link's collision geometry; print them with `visarm markers print`.
 markers:
 - id: 0
-  link: link5
+  link: link4
   size_m: 0.08
-  xyz: [-0.0544, -0.1941, 0.0594]
-  rpy: [-1.4003, -0.3248, 2.6467]
+  xyz: [0.2163, 0.0382, -0.0815]
+  rpy: [2.786, -0.3262, 0.1184]
 - id: 1
-  link: link2
+  link: link4
   size_m: 0.08
-  xyz: [0.001, -0.2212, 0.1844]
-  rpy: [-0.0806, -1.016, 1.7376]
+  xyz: [0.16, -0.118, -0.0268]
+  rpy: [2.8585, -0.5707, -0.6588]
 - id: 2
-  link: link5
+  link: link1
   size_m: 0.08
-  xyz: [-0.0103, -0.1003, 0.0425]
-  rpy: [-1.4003, -0.3248, 2.6467]
+  xyz: [-0.2225, 0.0057, -0.0253]
+  rpy: [-0.382, -0.308, 0.1212]
 - id: 3
-  link: link4
+  link: link3
   size_m: 0.08
-  xyz: [-0.0057, -0.1137, -0.1198]
-  rpy: [3.1319, -1.296, -1.5623]
+  xyz: [0.174, 0.1359, 0.1733]
+  rpy: [-2.6671, -1.1047, 0.2669]
 - id: 4
-  link: link4
-  size_m: 0.08
-  xyz: [-0.0059, -0.2147, -0.1483]
-  rpy: [3.1319, -1.296, -1.5623]
-- id: 5
   link: link4
   size_m: 0.08
   xyz: [0.1471, 0.075, 0.0238]
   rpy: [0.5488, -0.8865, 2.6991]
+- id: 5
+  link: link5
+  size_m: 0.08
+  xyz: [0.1124, 0.0145, 0.2131]
+  rpy: [-0.0785, 0.8583, -3.0664]
 - id: 6
+  link: link5
+  size_m: 0.08
+  xyz: [0.0898, -0.0674, 0.0943]
+  rpy: [-1.7397, -0.7859, -1.5561]
+- id: 7
+  link: link1
+  size_m: 0.08
+  xyz: [-0.0009, -0.1216, 0.0136]
+  rpy: [0.0495, -1.2072, 1.5179]
+- id: 8
+  link: link3
+  size_m: 0.08
+  xyz: [0.0272, 0.1087, 0.1587]
+  rpy: [0.3663, -0.1909, -1.9635]
+- id: 9
+  link: link5
+  size_m: 0.08
+  xyz: [-0.0243, 0.0152, -0.1571]
+  rpy: [3.0867, -0.3615, -2.9876]
+- id: 10
   link: link2
   size_m: 0.08
-  xyz: [0.1758, -0.1254, -0.1327]
-  rpy: [2.3949, 0.0313, 1.2494]
-- id: 7
+  xyz: [-0.1095, -0.2943, 0.11]
+  rpy: [-0.8613, 0.4628, 0.7989]
+- id: 11
+  link: link4
+  size_m: 0.08
+  xyz: [-0.1454, -0.092, -0.03]
+  rpy: [-0.7774, -1.2347, 1.5623]
+- id: 12
   link: link1
   size_m: 0.08
   xyz: [0.1638, -0.1524, 0.022]
   rpy: [0.8349, -1.2072, 1.5179]
-- id: 8
-  link: link1
-  size_m: 0.08
-  xyz: [-0.2009, 0.0543, 0.1026]
-  rpy: [-0.5731, -0.8564, 0.4536]
-- id: 9
-  link: link1
-  size_m: 0.08
-  xyz: [0.1549, 0.0015, -0.0364]
-  rpy: [1.6203, -1.2072, 1.5179]
-- id: 10
-  link: link2
-  size_m: 0.08
-  xyz: [-0.1294, -0.1366, -0.0978]
-  rpy: [-2.4726, 0.0658, 2.085]
-- id: 11
-  link: link2
-  size_m: 0.08
-  xyz: [-0.1663, -0.1335, 0.2191]
-  rpy: [-0.8316, -0.4062, 1.6873]
-- id: 12
-  link: link6
-  size_m: 0.08
-  xyz: [0.0507, -0.0584, 0.0386]
-  rpy: [0.0, -0.9599, 2.3562]
 - id: 13
   link: link6
   size_m: 0.08
-  xyz: [-0.0787, -0.0827, 0.0626]
-  rpy: [0.0, -0.9599, 0.7854]
+  xyz: [-0.1069, -0.1109, -0.0181]
+  rpy: [3.1416, -0.3491, -2.3562]
 - id: 14
-  link: link6
+  link: link4
   size_m: 0.08
-  xyz: [-0.0019, 0.0732, 0.0419]
-  rpy: [0.0, -0.9599, -1.5708]
+  xyz: [-0.1108, 0.1395, -0.1109]
+  rpy: [-2.3482, -1.2347, 1.5623]
 - id: 15
-  link: link5
+  link: link4
   size_m: 0.08
-  xyz: [0.1607, -0.1175, -0.0229]
-  rpy: [-1.8272, -0.2633, -2.3526]
+  xyz: [-0.0055, 0.241, -0.1517]
+  rpy: [-3.1389, -0.013, 1.5698]
 - id: 16
   link: link6
   size_m: 0.08
-  xyz: [-0.1165, 0.1088, 0.1001]
-  rpy: [-0.0, -0.9599, -0.7854]
+  xyz: [0.1513, 0.1473, -0.0181]
+  rpy: [3.1416, -0.3491, 0.7854]
 - id: 17
+  link: link6
+  size_m: 0.08
+  xyz: [0.0732, -0.0058, 0.0391]
+  rpy: [0.0, -0.9599, 3.1416]
+- id: 18
+  link: link6
+  size_m: 0.08
+  xyz: [-0.0019, -0.1242, 0.0694]
+  rpy: [0.0, -0.9599, 1.5708]
+- id: 19
+  link: link6
+  size_m: 0.08
+  xyz: [-0.0817, 0.074, 0.0656]
+  rpy: [-0.0, -0.9599, -0.7854]
+- id: 20
+  link: link6
+  size_m: 0.08
+  xyz: [-0.0019, -0.2252, -0.0181]
+  rpy: [3.1416, -0.3491, -1.5708]
+- id: 21
+  link: link5
+  size_m: 0.08
+  xyz: [0.0104, 0.2312, 0.0346]
+  rpy: [1.2124, -0.0728, -1.7626]
+- id: 22
   link: link5
   size_m: 0.08
   xyz: [-0.2153, -0.2427, -0.123]
   rpy: [-2.1034, -0.7605, 2.7391]
-- id: 18
+- id: 23
   link: link6
   size_m: 0.08
-  xyz: [0.1148, 0.1109, 0.1021]
-  rpy: [0.0, -0.9599, -2.3562]
-- id: 19
-  link: link4
-  size_m: 0.08
-  xyz: [-0.1533, 0.1796, -0.1248]
-  rpy: [-2.3482, -1.2347, 1.5623]
-- id: 20
-  link: link5
-  size_m: 0.08
-  xyz: [-0.0427, 0.1215, 0.1891]
-  rpy: [0.6789, 0.1101, -2.5923]
-- id: 21
-  link: link5
-  size_m: 0.08
-  xyz: [0.2265, 0.0335, 0.1463]
-  rpy: [-0.091, -0.9709, -2.9318]
-- id: 22
-  link: link5
-  size_m: 0.08
-  xyz: [-0.0022, -0.1898, -0.1824]
-  rpy: [-2.411, -0.3615, -2.9876]
-- id: 23
-  link: link5
-  size_m: 0.08
-  xyz: [-0.0978, 0.1767, 0.076]
-  rpy: [1.3144, -0.2633, -2.3526]
+  xyz: [-0.1534, 0.1456, -0.0181]
+  rpy: [3.1416, -0.3491, 2.3562]

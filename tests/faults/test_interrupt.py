@@ -42,3 +42,27 @@ def test_ctrl_c_at_any_moment_is_quiet_and_keeps_the_bag(tmp_path, after_s):
     if bag.exists():  # a bag once the recorder started: closed with its summary
         with open(bag, "rb") as f:
             sum(1 for _ in make_reader(f).iter_messages())
+
+
+def test_a_ctrl_c_a_library_swallows_is_not_lost():
+    """A Ctrl-C during a C extension's import can end in a library's ``except ImportError``
+    fallback: the interrupt is still remembered, and the verb's stop request is already set."""
+    import os
+
+    from visarm_bringup import interrupt
+
+    before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    interrupt.INTERRUPTED.clear()
+    try:
+        interrupt.install_early()
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.2)
+        except KeyboardInterrupt:
+            pass  # what a library's fallback import does with it
+        assert interrupt.INTERRUPTED.is_set()
+        assert interrupt.install_signal_stop().is_set()
+    finally:
+        interrupt.INTERRUPTED.clear()
+        signal.signal(signal.SIGINT, before[0])
+        signal.signal(signal.SIGTERM, before[1])

@@ -44,5 +44,5 @@ def test_bad_experiment_files_are_one_line(tmp_path, text, msg):
 
 
 def test_unknown_name_lists_the_shipped_ones():
-    with pytest.raises(E.ExperimentError, match="shipped: constraints, contact"):
+    with pytest.raises(E.ExperimentError, match="shipped: advisor, constraints, contact"):
         E.load("bogus")

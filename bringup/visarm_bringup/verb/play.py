@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import UsageError
-from ..launch import install_signal_stop
+from ..interrupt import install_signal_stop
 from ..supervisor import ros_environment
 
 

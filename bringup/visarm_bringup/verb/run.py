@@ -12,14 +12,8 @@ from pathlib import Path
 
 from visarm_core.scenario import load_scenario
 
-from ..launch import (
-    NODESETS,
-    install_signal_stop,
-    load_nodeset,
-    prepare,
-    start_nodes,
-    teardown_hang,
-)
+from ..interrupt import install_signal_stop
+from ..launch import NODESETS, load_nodeset, prepare, start_nodes, teardown_hang
 from ..supervisor import Supervisor
 from .check import view_warnings
 

@@ -9,7 +9,8 @@ from visarm_core.paths import default_scenario
 from visarm_core.scenario import load_scenario
 
 from ..errors import UsageError
-from ..launch import NODESETS, install_signal_stop, load_nodeset, prepare, start_nodes
+from ..interrupt import install_signal_stop
+from ..launch import NODESETS, load_nodeset, prepare, start_nodes
 from ..supervisor import Supervisor
 
 
