@@ -378,3 +378,43 @@ def test_estimate_output_filters_or_passes_the_kalman_velocity(tmp_path):
     f.write_text("[1, 2]\n")
     with pytest.raises(ValueError, match="expected a mapping"):
         load_extrinsics(f, ["cam0"])
+
+
+def test_a_misread_plate_is_left_out_of_the_frame():
+    """A marker id read on the wrong plate (its corners far from where the other plates put it)
+    does not move the estimate, nor reach the refinement; the first time is logged."""
+    from visarm_core.camera import PinholeCamera
+    from visarm_core.estimation import MarkerModel, project
+    from visarm_core.model import RobotModel
+    from visarm_core.pipeline import FramePipeline, View
+    from visarm_core.robots import deg_to_q, get_robot
+
+    s = validate_scenario({"name": "t", "robot": "iiwa", "duration_s": 1.0})
+    spec = get_robot("iiwa")
+    mm = MarkerModel(RobotModel(spec), s["markers"])
+    cam = PinholeCamera.from_scenario(s["cameras"][0])
+    T = np.linalg.inv(cam.T_world_cam)  # the base at the world origin
+    q_home = deg_to_q(spec, s["home_deg"])
+    ids = [m["id"] for m in s["markers"]]
+
+    def view(q, misread=None):
+        P, _ = mm.corners_and_jacobian(q, ids)
+        uv = project(cam.K, T, P)[0].reshape(len(ids), 4, 2)
+        corners = {i: c.copy() for i, c in zip(ids, uv)}
+        if misread is not None:
+            corners[misread] += [150.0, -60.0]
+        return View(cam.K, corners)
+
+    results = {}
+    for bad in (None, ids[3]):
+        pipe = FramePipeline(s, calibration_frames=2, refine_frames=3, accel_std=3.0)
+        for k in range(6):  # 2 home views (the calibration), then a slow move
+            q = q_home + np.radians(0.5 * max(k - 1, 0))
+            e = pipe.add_frame(k / 30, {"cam0": view(q, bad if k == 3 else None)})
+        assert pipe.refined_now or any("refined" in m for m in pipe.log)
+        results[bad] = (e.q - q, pipe.outliers, pipe.pop_log(), pipe.mm.T_link_marker[ids[3]])
+    err, n_out, log, T_bad = results[ids[3]]
+    assert n_out == 1 and sum("left out of the frame" in m for m in log) == 1, log
+    assert np.degrees(np.abs(err)).max() < 0.05
+    assert np.allclose(T_bad, results[None][3], atol=1e-6)  # the refinement never saw it
+    assert results[None][1] == 0

@@ -7,7 +7,7 @@ so the three behave identically.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Mapping
 
@@ -21,6 +21,7 @@ from .estimation import (
     VelocityFilter,
     calibrate_extrinsic,
     make_estimator,
+    project,
 )
 from .files import read_yaml
 from .model import RobotModel
@@ -95,6 +96,13 @@ class PipelineParams:
     reinit_px: float = param(
         5.0, "reprojection error that triggers a multi-start search", "px", low=0.0
     )
+    outlier_px: float = param(
+        25.0,
+        "a plate this far (RMS) from where the last estimate puts it, and 4x the others' median, "
+        "is left out of the frame: a misread id or a plate hidden in part (0: keep all)",
+        "px",
+        low=0.0,
+    )
     calibration_frames: int = param(10, "home views averaged for each camera's extrinsic", low=1)
     marker_std_mm: float = param(
         5.0, "marker placement prior, translation (<= 0: no refinement)", "mm"
@@ -143,6 +151,7 @@ def pipeline_from_params(
         p["method"],
         calibration_frames=int(p["calibration_frames"]),
         reinit_px=float(p["reinit_px"]),
+        outlier_px=float(p["outlier_px"]),
         extrinsics=extrinsics,
         refine_frames=int(p["refine_frames"]) if ours else 0,
         marker_std=marker_std_of(params) if ours else None,
@@ -187,6 +196,7 @@ class FramePipeline:
         markers: list[dict] | None = None,
         calibration_frames: int = 10,
         reinit_px: float = 5.0,
+        outlier_px: float = 25.0,
         extrinsics: dict[str, np.ndarray] | None = None,
         refine_frames: int = 0,
         marker_std: tuple[float, float] | None = None,
@@ -220,6 +230,9 @@ class FramePipeline:
         self.cams = [c["name"] for c in scenario["cameras"]]
         self.T = dict(extrinsics or {})
         self.calib_frames, self.reinit_px = int(calibration_frames), float(reinit_px)
+        self.outlier_px = float(outlier_px)
+        self.outliers = 0  # plate views left out (see _without_outliers)
+        self._told_outlier: set = set()
         self._buf: dict[str, list] = {n: [] for n in self.cams}
         self.lost = False
         self.refine_frames = int(refine_frames)
@@ -295,6 +308,7 @@ class FramePipeline:
             obs.append(Observation(cam, v.K, self.T[cam], v.corners, v.poses, v.ambiguous))
         if not obs:
             return None
+        obs = self._without_outliers(obs, t)
         if self.lost:
             self.est.reset()
         try:
@@ -324,8 +338,14 @@ class FramePipeline:
             )
         self.lost = False
         self.q_last = e.q
-        if self.refine_frames and len(self._refine_buf) < self.refine_frames and self.calibrated:
-            self._refine_buf.append((e.q, {c: v.corners for c, v in views.items()}))
+        # the refinement is anchored by the home views (none with extrinsics given)
+        if (
+            self.refine_frames
+            and self._K
+            and len(self._refine_buf) < self.refine_frames
+            and self.calibrated
+        ):
+            self._refine_buf.append((e.q, {o.camera: o.corners for o in obs}))  # outliers out
             if len(self._refine_buf) in self._refine_at:
                 self._refine()
         return e
@@ -361,6 +381,52 @@ class FramePipeline:
             + ", ".join(f"{c} {d:.1f} mm" for c, d in moved.items())
             + ")"
         )
+
+    def _without_outliers(self, obs: list[Observation], t: float) -> list[Observation]:
+        """The views without the plates that disagree with the others: a plate whose corners
+        are more than ``outlier_px`` (RMS) from where the last estimate puts them, and 4x the
+        median of all plates (a fast move displaces them all alike), is a misread marker id or a
+        plate hidden in part; a majority of plates is always kept. Not after a loss (no
+        estimate to compare with)."""
+        if self.outlier_px <= 0 or self.lost:
+            return obs
+        err = {}
+        for o in obs:
+            ids = [i for i in o.corners if i in self.mm.link]
+            if not ids:
+                continue
+            P, _ = self.mm.corners_and_jacobian(self.q_last, ids)
+            uv, _ = project(o.K, o.T_cam_base, P)
+            d = (uv - np.concatenate([o.corners[i] for i in ids])).reshape(len(ids), 4, 2)
+            err.update(
+                {(o.camera, i): float(e) for i, e in zip(ids, np.sqrt((d**2).sum(2).mean(1)))}
+            )
+        if len(err) < 3:
+            return obs
+        gate = max(self.outlier_px, 4.0 * float(np.median(list(err.values()))))
+        bad = {k for k, e in err.items() if e > gate}
+        if not bad or 2 * len(bad) >= len(err):
+            return obs
+        self.outliers += len(bad)
+        for k in sorted(bad - self._told_outlier):
+            self.log.append(
+                f"info: {k[0]}: marker {k[1]} {err[k]:.0f} px from where the other plates put it "
+                f"at t={t:.3f} s: left out of the frame (a misread id, or a plate hidden in part)"
+            )
+        self._told_outlier |= bad
+
+        def keep(o: Observation, d: dict) -> dict:
+            return {i: v for i, v in d.items() if (o.camera, i) not in bad}
+
+        return [
+            replace(
+                o,
+                corners=keep(o, o.corners),
+                poses=keep(o, o.poses),
+                ambiguous=keep(o, o.ambiguous),
+            )
+            for o in obs
+        ]
 
     def _global_search(self, obs, best: Estimate) -> Estimate:
         """Coarse multi-start search (memoryless solves) when the warm start is far off."""
