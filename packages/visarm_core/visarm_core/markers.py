@@ -54,18 +54,29 @@ def corners_local(size_m: float) -> np.ndarray:
     return np.array([[-h, h, 0.0], [h, h, 0.0], [h, -h, 0.0], [-h, -h, 0.0]])
 
 
-QUAD_OBJ = """# unit quad in the x-y plane facing +z, UV-mapped for a marker texture
+# A unit quad in the x-y plane facing +z, UV-mapped for a marker texture, and its back 1 mm
+# behind facing -z, all white (a texel of the quiet zone): the renderers cull back faces, and a
+# real plate seen from behind hides what is behind it.
+QUAD_OBJ = """# marker plate: textured front (+z), white back (-z)
 v -0.5 -0.5 0
 v 0.5 -0.5 0
 v 0.5 0.5 0
 v -0.5 0.5 0
+v -0.5 -0.5 -0.001
+v 0.5 -0.5 -0.001
+v 0.5 0.5 -0.001
+v -0.5 0.5 -0.001
 vt 0 0
 vt 1 0
 vt 1 1
 vt 0 1
+vt 0.02 0.02
 vn 0 0 1
+vn 0 0 -1
 f 1/1/1 2/2/1 3/3/1
 f 1/1/1 3/3/1 4/4/1
+f 5/5/2 7/5/2 6/5/2
+f 5/5/2 8/5/2 7/5/2
 """
 
 
