@@ -1,5 +1,5 @@
 """`python -m visarm_bringup`: the visarm command line."""
 
-from .cli import main
+from .cli import run
 
-raise SystemExit(main())
+run()

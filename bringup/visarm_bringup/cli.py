@@ -20,6 +20,7 @@ Exit codes: 0 success, 1 a node failed or the run timed out, 2 bad input
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 
@@ -64,3 +65,17 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print("visarm: interrupted", file=sys.stderr)
         return 130
+
+
+def run() -> None:
+    """The ``visarm`` executable: :func:`main`'s code as the exit status."""
+    code = main()
+    if code == 130:
+        # A Ctrl-C inside code a C extension ran through PyRun_* while it was imported
+        # (boost.python does) marks the interpreter "ended by an unhandled KeyboardInterrupt"
+        # though main() handled it, and it would kill itself with SIGINT (exit -2) on the way
+        # out: leave now with the documented code (everything is stopped and written by now).
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(130)
+    sys.exit(code)

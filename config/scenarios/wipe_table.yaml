@@ -18,10 +18,11 @@ cameras:                              # two views: the wrist is seen well enough
      dropouts: [{from_s: 5.0, to_s: 5.4}]}   # safety: stale estimates -> position hold, then resume
   - {name: cam1, position: [0.0, 1.5, 1.4], look_at: [0.25, 0.0, 0.6],
      dropouts: [{from_s: 5.0, to_s: 5.4}]}
-# The default layout (config/markers/iiwa.yaml) with the flange plate (id 3) 7 cm higher up the
-# wrist axis: at its default height it dips to the table top while the tip wipes, and was lost in
-# both views whenever the wrist rolled a few degrees (the controller then held, blind, for good:
-# task RMS 65 mm; with this plate no joint went blind and the task RMS was 13 mm).
+# The six-plate single-view layout (config/markers/iiwa_single_view.yaml) with the flange plate
+# (id 3) 7 cm higher up the wrist axis: at its default height it dips to the table top while the
+# tip wipes, and was lost in both views whenever the wrist rolled a few degrees (the controller
+# then held, blind, for good: task RMS 65 mm; with this plate no joint went blind and the task
+# RMS was 13 mm).
 markers:
   - {id: 0, link: lbr_iiwa_link_2, size_m: 0.08, xyz: [-0.0386, 0.1144, 0.1245], rpy: [-0.3715, -0.5918, -0.3491]}
   - {id: 1, link: lbr_iiwa_link_4, size_m: 0.08, xyz: [-0.0152, 0.1335, -0.088], rpy: [2.9506, 0.4758, -1.7453]}

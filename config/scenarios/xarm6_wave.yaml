@@ -1,8 +1,8 @@
 # The UFACTORY xArm6 from its robot file alone (config/robots/xarm6.yaml: package:// mesh URIs,
 # the advisor's 24-plate shell layout), kinematic control of a sinusoid on the estimates.
-# `visarm check` warns that q6, the flange roll, is weakly observed: its small flange disk shows no
-# plate to this camera while q5 pitches it away (measured: q6 4.3 deg RMSE, the others <= 0.24 deg).
-# A plate on the tool would fix it; a scenario-specific layout from `visarm markers suggest` did not.
+# The flange roll q6 is seen through the layout's plates facing along the flange axis (the
+# earlier collar-only layout showed this camera none: q6 4.3 deg RMSE); measured (8 s, this
+# camera): estimation RMSE q1-q5 0.35-0.85 deg, q6 1.9 deg.
 name: xarm6_wave
 description: xarm6, kinematic joint control on the estimates, one camera
 robot: xarm6
