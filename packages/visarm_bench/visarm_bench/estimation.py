@@ -116,6 +116,11 @@ def perturbed_markers(markers: list[dict], err_m: float, seed: int) -> list[dict
     return out
 
 
+def frame_times(s: dict) -> np.ndarray:
+    """The bench's frame times [s] of a scenario: 30 Hz from 0 to its duration."""
+    return np.arange(int(np.floor(s["duration_s"] * 30 + 1e-6)) + 1) / 30
+
+
 def render_and_track(s: dict, seed: int) -> dict:
     """Frames of a scenario: true q, and per camera the tracker's corners and poses."""
     world = World(s, markers=True, renderer=RENDERER)
@@ -126,9 +131,7 @@ def render_and_track(s: dict, seed: int) -> dict:
     trackers = [MarkerTracker(s["marker_dictionary"], sizes, K) for K in Ks]
     rng = np.random.default_rng(seed)
     frames, track_ms = [], []
-    n = int(np.floor(s["duration_s"] * 30 + 1e-6)) + 1
-    for k in range(n):
-        t = k / 30
+    for t in frame_times(s):
         q = traj.sample(t)[0]
         world.set_joint_positions(q)
         if s["environment"]["base_motion"] is not None:
@@ -378,8 +381,7 @@ def repredict_placements(quick: bool, json_path, md_path, results=()) -> dict:
                     s["markers"] = sec["layout"]
                     t["moving"] = [bool(a) for a in trajs[t["trajectory"]]["amplitude_deg"]]
                     traj = make_trajectory(s)
-                    n = int(np.floor(s["duration_s"] * 30 + 1e-6)) + 1
-                    frames = [(k / 30, traj.sample(k / 30)[0], None) for k in range(n)]
+                    frames = [(t, traj.sample(t)[0], None) for t in frame_times(s)]
                     t["predicted_sigma_deg"] = predicted_sigma_deg(s, {"frames": frames})
             sec["prediction"] = prediction_ratios(sec["placements"])
             sec["source"] = path.name

@@ -395,7 +395,10 @@ class FramePipeline:
             ids = [i for i in o.corners if i in self.mm.link]
             if not ids:
                 continue
-            P, _ = self.mm.corners_and_jacobian(self.q_last, ids)
+            T = self.mm.marker_poses(self.q_last, ids)  # positions only: no Jacobians
+            P = np.concatenate(
+                [self.mm.corners_marker[i] @ T[i][:3, :3].T + T[i][:3, 3] for i in ids]
+            )
             uv, _ = project(o.K, o.T_cam_base, P)
             d = (uv - np.concatenate([o.corners[i] for i in ids])).reshape(len(ids), 4, 2)
             err.update(
