@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +19,7 @@ from visarm_core.model import RobotModel
 from visarm_core.robots import get_robot
 from visarm_core.trajectory import make_trajectory
 from visarm_ros import topics
-from visarm_ros.codecs import joint_vector
+from visarm_ros.codecs import decode_event, joint_vector
 from visarm_ros.convert import from_time
 
 
@@ -70,9 +69,9 @@ def metrics_from_bag(bag: Path, scenario: dict) -> dict:
         elif m.topic == topics.JOINT_COMMANDS:
             n_cmd.add((m.msg.header.stamp.sec, m.msg.header.stamp.nanosec))
         elif m.topic == topics.GT_EVENTS:
-            events.append(json.loads(m.msg.data))
+            events.append(decode_event(m.msg))
         elif m.topic == topics.CONTACT_EVENTS:
-            detections.append(json.loads(m.msg.data))
+            detections.append(decode_event(m.msg))
         elif m.topic == topics.DIAGNOSTICS:
             for st in m.msg.status:
                 if st.name == "sim_hardware":

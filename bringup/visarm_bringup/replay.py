@@ -13,7 +13,6 @@ attachments (the recorder stores them; ``--scenario`` and ``--set`` override).
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from pathlib import Path
@@ -25,12 +24,13 @@ from visarm_core.bag import BagError, bag_attachment, bag_topics, read_bag
 from visarm_core.contact import ContactMonitor, ContactParams
 from visarm_core.metrics import TRUE_EVENT_KINDS, contact_metrics
 from visarm_core.params import ParamError, build, defaults
-from visarm_core.pipeline import FrameAssembler, PipelineParams, View, pipeline_from_params
+from visarm_core.pipeline import PipelineParams, View, pipeline_from_params
 from visarm_core.robots import get_robot
 from visarm_core.scenario import load_scenario, validate_scenario
+from visarm_core.sync import FrameAssembler
 from visarm_core.tracking import MarkerTracker, TrackerParams
 from visarm_ros import topics
-from visarm_ros.codecs import is_probing, joint_order, joint_vector, observable_of
+from visarm_ros.codecs import decode_event, is_probing, joint_order, joint_vector, observable_of
 from visarm_ros.convert import from_time
 
 from .metrics_io import estimation_metrics
@@ -225,9 +225,9 @@ def replay(
             q = joint_vector(m.msg, pipe.spec.joint_names)
             refs.append((from_time(m.msg.header.stamp), q, is_probing(m.msg)))
         elif m.topic == topics.GT_EVENTS:
-            true_events.append(json.loads(m.msg.data))
+            true_events.append(decode_event(m.msg))
         elif m.topic == topics.CONTACT_EVENTS:
-            live_det.append(json.loads(m.msg.data))
+            live_det.append(decode_event(m.msg))
         else:
             cam, k = img_topics[m.topic], _key(m.msg.header.stamp)
             if (cam, k) in infos:
@@ -275,8 +275,8 @@ def replay(
             f"\rreplay: {frames} images in {time.monotonic() - t_start:.1f} s" + " " * 30,
             file=sys.stderr,
         )
-    for line in pipe.pop_log():
-        print(f"replay: {line}", file=sys.stderr)
+    for level, text in pipe.pop_log():
+        print(f"replay: {level}: {text}", file=sys.stderr)
     contact = run_contacts(monitor, est, refs, seen)
     keys = sorted(k for k in est if k in gt)
     e = estimation_metrics(
@@ -326,7 +326,7 @@ def contacts_from_bag(bag: Path, overrides: dict | None = None) -> tuple[dict, d
     est, seen, refs, true_events = {}, {}, [], []
     for m in read_bag(bag, [topics.ESTIMATE, topics.REFERENCE, topics.GT_EVENTS]):
         if m.topic == topics.GT_EVENTS:
-            true_events.append(json.loads(m.msg.data))
+            true_events.append(decode_event(m.msg))
             continue
         order = joint_order(m.msg.name, names)
         q = joint_vector(m.msg, names, order=order)

@@ -112,6 +112,27 @@ def test_coordinator_counts_ready_and_done():
     assert "stranger" not in c.done_ns
 
 
+def test_coordinator_steps_once_everyone_is_done_and_the_command_is_in():
+    c = LockstepCoordinator(None, ["camera_sim", "controller"])
+    t1 = 10_000_000
+    c.on_ack(_done("camera_sim", 0.01))
+    assert not c.ready_to_step(t1, "controller", -1)  # the controller has not acked
+    c.on_ack(_done("controller", 0.01, last=to_time(0.01)))
+    assert not c.ready_to_step(t1, "controller", -1)  # its command (stamp t1) not in yet
+    assert c.ready_to_step(t1, "controller", t1)
+    # a source that is no participant (open loop from a file...) is not waited for
+    assert c.ready_to_step(t1, "nobody", -1)
+
+
+def test_extrinsics_codec_round_trip_and_count():
+    T = {"a": np.eye(4), "b": np.eye(4)}
+    T["b"][:3, 3] = [0.1, -0.2, 1.5]
+    dec = codecs.decode_extrinsics(codecs.extrinsics(T, ["a", "b"]), ["a", "b"])
+    assert np.allclose(dec["b"], T["b"]) and np.allclose(dec["a"], np.eye(4))
+    with pytest.raises(ValueError, match="expected 3 camera poses"):
+        codecs.decode_extrinsics(codecs.extrinsics(T, ["a", "b"]), ["a", "b", "c"])
+
+
 def test_upstream_gate_waits_for_every_ack_and_every_announced_message():
     ready = []
     g = UpstreamGate(None, ["cam", "track"], ready.append)
@@ -153,19 +174,33 @@ def test_marker_detections_round_trip():
         codecs.decode_marker_corners(codecs.marker_corners(h, ids, {}), ids[:2])
 
 
-def test_frame_assembler_hands_out_complete_frames_in_time_order():
-    from visarm_core.pipeline import FrameAssembler
+def test_event_codec_round_trip_and_malformed_events():
+    from std_msgs.msg import String
 
-    fa = FrameAssembler(["a", "b"], ("corners", "info"))
-    assert not fa.add(20, "a", "corners", 1)
-    assert fa.add(20, "a", "info", 2)
-    fa.add(10, "b", "corners", 3)
-    fa.add(10, "b", "info", 4)
-    assert fa.ready(20, final=False) == []  # 10 lacks a, 20 lacks b
-    fa.add(20, "b", "corners", 5)
-    fa.add(20, "b", "info", 6)
-    assert [k for k, _ in fa.ready(20, final=False)] == [20]
-    # final: what is complete of the older frame goes too, in order
-    assert fa.ready(20) == [(10, {"b": {"corners": 3, "info": 4}})]
-    fa.add(30, "a", "corners", 7)  # never completed: dropped when final
-    assert fa.ready(30) == [] and not fa.pending
+    ev = {"t": 1.25, "kind": "push_start", "link": "link_4"}
+    assert codecs.decode_event(codecs.event(ev)) == ev
+    for bad, why in (
+        ("{not json", "not JSON"),
+        ("[1, 2]", "JSON object"),
+        ('{"kind": "x"}', "'t' must be"),
+        ('{"t": true}', "JSON object"),
+        ('{"t": "soon"}', "'t' must be"),
+    ):
+        with pytest.raises(ValueError, match=why):
+            codecs.decode_event(String(data=bad))
+
+
+def test_recorded_topics_and_extra_topic_specs():
+    from visarm_ros import topics
+
+    with_images = {t for t, _, _ in topics.recorded_topics(["left", "right"], True)}
+    without = {t for t, _, _ in topics.recorded_topics(["left", "right"], False)}
+    assert "/cameras/left/image_raw" in with_images and "/cameras/right/image_raw" in with_images
+    assert with_images - without == {"/cameras/left/image_raw", "/cameras/right/image_raw"}
+    assert not any("annotated" in t or t in (topics.TICK, topics.ACK) for t in with_images)
+    assert topics.parse_topic_specs(["/a|std_msgs/msg/String|reliable", ""]) == [
+        ("/a", "std_msgs/msg/String", "reliable")
+    ]
+    for bad in ("/a|std_msgs/msg/String", "/a|T|fast", "||reliable"):
+        with pytest.raises(ValueError, match="extra_topics entry"):
+            topics.parse_topic_specs([bad])

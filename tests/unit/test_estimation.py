@@ -414,7 +414,7 @@ def test_a_misread_plate_is_left_out_of_the_frame():
         assert pipe.refined_now or any("refined" in m for m in pipe.log)
         results[bad] = (e.q - q, pipe.outliers, pipe.pop_log(), pipe.mm.T_link_marker[ids[3]])
     err, n_out, log, T_bad = results[ids[3]]
-    assert n_out == 1 and sum("left out of the frame" in m for m in log) == 1, log
+    assert n_out == 1 and sum("left out of the frame" in text for _, text in log) == 1, log
     assert np.degrees(np.abs(err)).max() < 0.05
     assert np.allclose(T_bad, results[None][3], atol=1e-6)  # the refinement never saw it
     assert results[None][1] == 0

@@ -144,4 +144,9 @@ def test_the_watchdog_holds_when_commands_stop_and_releases_when_they_return():
     assert np.allclose(arm.state()[0], q_held, atol=1e-3)
     assert np.max(np.abs(q_held - (q0 + 0.05))) > 0.01
     assert w.accept("position", q0) == "commands back: watchdog hold released"
+    # the mode is the configuration's: an effort command to a position arm is refused, unapplied
+    with pytest.raises(ValueError, match="configured for position control"):
+        w.accept("effort", np.full(arm.spec.n, 50.0))
+    w.step(0.01)
+    assert w.accepted == 2 and w.status()["mode"] == "position"
     arm.close()

@@ -1,55 +1,33 @@
 """camera_sim — renders the simulated arm for every camera of the scenario.
 
 Keeps a kinematic PyBullet copy of the scene (robot, surfaces, textured
-ArUco plates), poses it from ``/sim/ground_truth/*`` at each tick, and when
-a camera's frame is due publishes ``/cameras/<cam>/image_raw`` (rgb8,
-sensor-data QoS) and ``camera_info``, stamped with the sim time of the
-rendered state. Per-camera pixel noise (seeded) and dropout windows (no
-image at all) come from the scenario.
-
-Parameters: ``scenario`` (path), ``renderer`` (``auto`` = EGL when the
-plugin loads, else TinyRenderer | ``egl`` | ``tiny``), ``lockstep`` (true).
+ArUco plates), poses it from ``/sim/ground_truth/*`` at each tick (joints and
+base pose of the same stamp), and when a camera's frame is due publishes
+``/cameras/<cam>/image_raw`` (rgb8, sensor-data QoS) and ``camera_info``,
+stamped with the sim time of the rendered state. Per-camera pixel noise
+(seeded) and dropout windows (no image at all) come from the scenario.
+Core: :mod:`visarm_core.sim_world`, :mod:`visarm_core.camera`.
 """
 
 from __future__ import annotations
 
-import math
 import time
-from dataclasses import dataclass
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
-from visarm_core.camera import PinholeCamera, add_pixel_noise
-from visarm_core.params import param
+from visarm_core.camera import FrameSchedule, PinholeCamera, add_pixel_noise
 from visarm_core.sim_world import World
+from visarm_core.sync import FrameAssembler
 from visarm_ros import topics
 from visarm_ros.codecs import diagnostics, joint_vector
 from visarm_ros.convert import T_from_pose, camera_info, from_time, image_from_rgb, stamp_ns
-from visarm_ros.node_base import NodeParams, VisarmNode
+from visarm_ros.node_base import VisarmNode
 from visarm_ros.node_main import run
 
-
-def frame_due(t: float, rate_hz: float, last_index: int) -> int | None:
-    """Index of the frame due at time ``t`` [s] if a new one is, else None."""
-    idx = int(math.floor(t * rate_hz + 1e-6))
-    return idx if idx > last_index else None
-
-
-def in_dropout(t: float, dropouts: list[dict]) -> bool:
-    """True if ``t`` [s] falls in one of the ``{from_s, to_s}`` windows."""
-    return any(d["from_s"] <= t < d["to_s"] for d in dropouts)
-
-
-@dataclass(frozen=True)
-class CameraSimParams(NodeParams):
-    """The node's parameters: the common ones and the renderer."""
-
-    renderer: str = param(
-        "auto", "PyBullet renderer (auto: EGL when it loads)", choices=("auto", "egl", "tiny")
-    )
+from .params import CameraSimParams
 
 
 class CameraSimNode(VisarmNode):
@@ -60,14 +38,13 @@ class CameraSimNode(VisarmNode):
         self.world = World(self.scenario, markers=True, renderer=self.p.renderer)
         self.cams = []
         for i, c in enumerate(self.scenario["cameras"]):
-            cam = PinholeCamera.from_scenario(c)
             self.cams.append(
                 {
-                    "cfg": c,
-                    "cam": cam,
-                    "last": -1,
+                    "name": c["name"],
+                    "cam": PinholeCamera.from_scenario(c),
+                    "schedule": FrameSchedule(c["rate_hz"], c["dropouts"]),
+                    "noise_std": c["pixel_noise_std"],
                     "frames": 0,
-                    "frame_id": f"{c['name']}_optical",
                     "rng": np.random.default_rng([self.scenario["seed"], i]),
                     "pub_img": self.create_publisher(
                         Image, topics.image_topic(c["name"]), topics.SENSOR
@@ -77,16 +54,18 @@ class CameraSimNode(VisarmNode):
                     ),
                 }
             )
-        self._pending: dict[int, dict] = {}
+        self.state = FrameAssembler(["arm"], ("joints", "base"))
         self.last_image_stamp = None
         self.images_sent = 0  # cumulative, announced in lockstep acks
         self.render_s = 0.0
         self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.RELIABLE)
         subs = [
             self.create_subscription(
-                JointState, topics.GT_JOINTS, self.on_joints, topics.RELIABLE
+                JointState, topics.GT_JOINTS, self._cb("joints"), topics.RELIABLE
             ),
-            self.create_subscription(PoseStamped, topics.GT_BASE, self.on_base, topics.RELIABLE),
+            self.create_subscription(
+                PoseStamped, topics.GT_BASE, self._cb("base"), topics.RELIABLE
+            ),
         ]
         self.lockstep = self.participant(wait_for=subs)
         self.get_logger().info(
@@ -94,76 +73,57 @@ class CameraSimNode(VisarmNode):
             f"{len(self.scenario['markers'])} markers"
         )
 
-    def on_joints(self, msg: JointState) -> None:
-        self._pending.setdefault(stamp_ns(msg.header.stamp), {})["joints"] = msg
-        self._try(stamp_ns(msg.header.stamp))
+    def _cb(self, part: str):
+        def cb(msg) -> None:
+            """Render once joints and base pose of the same stamp are both in (exact time)."""
+            key = stamp_ns(msg.header.stamp)
+            if self.state.add(key, "arm", part, msg):
+                for _, frame in self.state.ready(key):
+                    self.render(frame["arm"]["joints"], frame["arm"]["base"])
 
-    def on_base(self, msg: PoseStamped) -> None:
-        self._pending.setdefault(stamp_ns(msg.header.stamp), {})["base"] = msg
-        self._try(stamp_ns(msg.header.stamp))
+        return cb
 
-    def _try(self, key: int) -> None:
-        """Render once joints and base pose of the same stamp are both in (exact-time sync)."""
-        entry = self._pending.get(key, {})
-        if "joints" not in entry or "base" not in entry:
-            return
-        for k in [k for k in self._pending if k <= key]:
-            del self._pending[k]
-        js = entry["joints"]
+    def render(self, js: JointState, base: PoseStamped) -> None:
         t = from_time(js.header.stamp)
-        due = [
-            (c, i)
-            for c in self.cams
-            if (i := frame_due(t, c["cfg"]["rate_hz"], c["last"])) is not None
-        ]
+        due = [c for c in self.cams if c["schedule"].due(t)]
         if due:
             self.world.set_joint_positions(joint_vector(js, self.names))
-            self.world.set_base_pose(T_from_pose(entry["base"].pose))
-        for c, idx in due:
-            c["last"] = idx
-            if in_dropout(t, c["cfg"]["dropouts"]):
-                continue
+            self.world.set_base_pose(T_from_pose(base.pose))
+        for c in due:
             self.publish_frame(c, t, js.header.stamp)
         self.lockstep.done(js.header.stamp, self.last_image_stamp, outputs=self.images_sent)
 
     def publish_frame(self, c: dict, t: float, stamp) -> None:
         t0 = time.perf_counter()
-        rgb = add_pixel_noise(self.world.render(c["cam"]), c["cfg"]["pixel_noise_std"], c["rng"])
-        img = image_from_rgb(rgb, t, c["frame_id"])
-        img.header.stamp = stamp
+        cam, frame_id = c["cam"], f"{c['name']}_optical"
+        rgb = add_pixel_noise(self.world.render(cam), c["noise_std"], c["rng"])
+        img = image_from_rgb(rgb, t, frame_id)
         info = camera_info(
-            c["cam"].K_rendered(self.world.renderer_name),
-            c["cam"].width,
-            c["cam"].height,
-            t,
-            c["frame_id"],
+            cam.K_rendered(self.world.renderer_name), cam.width, cam.height, t, frame_id
         )
-        info.header.stamp = stamp
+        img.header.stamp = info.header.stamp = stamp
         c["pub_info"].publish(info)
         c["pub_img"].publish(img)
         c["frames"] += 1
         self.images_sent += 1
         self.render_s += time.perf_counter() - t0
         self.last_image_stamp = stamp
-        n = sum(x["frames"] for x in self.cams)
-        if n % 100 == 0:
+        if self.images_sent % 100 == 0:
             self.publish_diagnostics()
 
     def publish_diagnostics(self) -> None:
-        n = max(1, sum(x["frames"] for x in self.cams))
         values = {
             "renderer": self.world.renderer_name,
-            "mean_frame_ms": f"{1000 * self.render_s / n:.1f}",
+            "mean_frame_ms": f"{1000 * self.render_s / max(1, self.images_sent):.1f}",
         }
-        values.update({f"{c['cfg']['name']}_frames": c["frames"] for c in self.cams})
+        values.update({f"{c['name']}_frames": c["frames"] for c in self.cams})
         self.pub_diag.publish(diagnostics("camera_sim", "rendering", values))
 
     def close(self) -> None:
-        n = sum(x["frames"] for x in self.cams)
-        if n:
+        if self.images_sent:
             print(
-                f"[INFO] {n} frames rendered ({self.world.renderer_name}, "
-                f"{1000 * self.render_s / n:.1f} ms/frame incl. noise)"
+                f"[INFO] {self.images_sent} frames rendered ({self.world.renderer_name}, "
+                f"{1000 * self.render_s / self.images_sent:.1f} ms/frame incl. noise)"
             )
         self.world.close()
 

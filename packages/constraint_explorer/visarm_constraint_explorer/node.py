@@ -22,7 +22,6 @@ events once the estimator and the contact detector are done with the tick
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 
 from rosgraph_msgs.msg import Clock
@@ -34,7 +33,7 @@ from visarm_core.exploration import ExplorationSession
 from visarm_core.model import RobotModel
 from visarm_core.params import param
 from visarm_ros import topics
-from visarm_ros.codecs import explorer_command, joint_vector
+from visarm_ros.codecs import decode_event, explorer_command, joint_vector
 from visarm_ros.convert import constraint_msg, from_time, stamp_ns
 from visarm_ros.lockstep import split_due
 from visarm_ros.node_base import NodeParams, VisarmNode
@@ -91,11 +90,9 @@ class ConstraintExplorerNode(VisarmNode):
             self.on_tick_done(msg.header.stamp)
 
     def on_event(self, msg: String) -> None:
-        try:
-            ev = json.loads(msg.data)
+        ev = self.decoded(decode_event, msg, "contact event")
+        if ev is not None:
             self.pending_ev.append((float(ev["t"]), ev))
-        except (ValueError, KeyError, TypeError):
-            self.get_logger().warn("malformed contact event ignored", throttle_duration_sec=2.0)
         if self.gate and "contact_detector" in self.gate.upstream:
             self.gate.processed("contact_detector")
 

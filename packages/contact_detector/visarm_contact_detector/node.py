@@ -25,7 +25,6 @@ changes of it, like estimates resuming after a gap, mute new contacts for ``reac
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,7 +33,7 @@ from std_msgs.msg import Bool, String
 
 from visarm_core.contact import ContactMonitor, ContactParams
 from visarm_ros import topics
-from visarm_ros.codecs import decode_estimate, is_probing, joint_vector
+from visarm_ros.codecs import decode_estimate, event, is_probing, joint_vector
 from visarm_ros.convert import from_time, joint_state
 from visarm_ros.lockstep import split_due
 from visarm_ros.node_base import NodeParams, VisarmNode
@@ -124,7 +123,7 @@ class ContactDetectorNode(VisarmNode):
             return
         self.pub_state.publish(Bool(data=out.in_contact))
         if out.event is not None:
-            self.pub_ev.publish(String(data=json.dumps(out.event)))
+            self.pub_ev.publish(event(out.event))
             self.n_events += 1
             self.get_logger().info(
                 f"contact at t={t:.3f} s, joints {out.event['joints']}"

@@ -13,17 +13,13 @@ projection / resume), :mod:`visarm_core.kinematic_control`, :mod:`visarm_core.to
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from visarm_core.arbitration import CommandArbiter
-from visarm_core.authority import load_authority
 from visarm_core.model import RobotModel
-from visarm_core.params import param
 from visarm_core.robots import deg_to_q
 from visarm_core.trajectory import make_trajectory
 from visarm_ros import topics
@@ -34,17 +30,10 @@ from visarm_ros.codecs import (
     reference,
 )
 from visarm_ros.convert import from_time, parse_constraint, stamp_ns
-from visarm_ros.node_base import NodeParams, VisarmNode
-from visarm_ros.node_main import ConfigError, log_at, run
+from visarm_ros.node_base import VisarmNode
+from visarm_ros.node_main import run
 
-
-@dataclass(frozen=True)
-class ControllerParams(NodeParams):
-    """The node's parameters (the control law's settings are the scenario's ``controller``)."""
-
-    upstream: str = param("state_estimator", "the lockstep participant the estimates come from")
-    explorer: bool = param(False, "follow the constraint explorer (its node set has one)")
-    command_key_file: str = param("", "file holding the run's secret its commands are signed with")
+from .params import ControllerParams
 
 
 class ControllerNode(VisarmNode):
@@ -53,14 +42,7 @@ class ControllerNode(VisarmNode):
     def __init__(self):
         super().__init__("controller", ControllerParams)
         cfg = self.scenario["controller"]
-        try:
-            self.authority = load_authority(self.p.command_key_file)
-        except ValueError as e:
-            raise ConfigError(str(e)) from None
-        if self.authority is None:
-            raise ConfigError(
-                "parameter 'command_key_file' is required: the arm refuses unsigned commands"
-            )
+        self.authority = self.command_authority(self.p.command_key_file, required=True)
         self.model = RobotModel(self.spec)
         home = deg_to_q(self.spec, self.scenario["home_deg"])
         self.arb = CommandArbiter(
@@ -92,13 +74,8 @@ class ControllerNode(VisarmNode):
         self.gate = None
         if self.arb.closed_loop:
             self.gate = self.upstream_gate([self.p.upstream], lambda stamp: self.try_step())
-        space = f" ({cfg['space']} space)" if cfg["mode"] == "kinematic" else ""
-        normal = (
-            f", constraint normal {cfg['constraint_normal']}" if cfg["constraint_normal"] else ""
-        )
-        self.get_logger().info(
-            f"mode {cfg['mode']}{space}{normal}, trajectory {self.scenario['trajectory']['type']}"
-        )
+        trajectory = self.scenario["trajectory"]["type"]
+        self.get_logger().info(f"{self.arb.describe()}, trajectory {trajectory}")
 
     def on_estimate(self, msg: JointState) -> None:
         e = self.decoded(lambda m: decode_estimate(m, self.names, velocity=True), msg, "estimate")
@@ -158,8 +135,7 @@ class ControllerNode(VisarmNode):
         stamp, self.pending, self.last_tick = self.pending, None, ns
         t = from_time(stamp)
         out = self.arb.tick(t, q_explore)
-        for level, text in out.events:
-            log_at(self.get_logger(), level, text)
+        self.log_events(out.events)
         self.pub_ref.publish(reference(self.names, t, out.q_des, out.qd_des, out.probing))
         self.n_refs += 1
         self.pub_cmd.publish(

@@ -5,17 +5,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from visarm_core.params import param
+from visarm_core.sim_arm import SimRunParams
 from visarm_ros.node_base import NodeParams
 
 
 @dataclass(frozen=True)
-class SimHardwareParams(NodeParams):
-    """The simulated arm: physics, ticks, lockstep, servo."""
+class SimHardwareParams(NodeParams, SimRunParams):
+    """The node's parameters: the common ones, the simulated arm's and these."""
 
-    physics_rate_hz: float = param(1000.0, "PyBullet fixed step rate", "Hz", low=100.0)
-    tick_rate_hz: float = param(
-        100.0, "control tick: /clock, ground truth, lockstep", "Hz", low=1.0
-    )
     participants: list = param(
         ["camera_sim", "controller"], "lockstep participants waited for every tick"
     )
@@ -24,9 +21,6 @@ class SimHardwareParams(NodeParams):
     command_key_file: str = param(
         "", "file holding the run's secret: commands not signed with it are refused (none: all)"
     )
-    watchdog_timeout_s: float = param(
-        0.2, "hold position when commands stop this long", "s", low=0.001
-    )
     end_action: str = param(
         "exit", "at the scenario's end: exit, or keep ticking", choices=("exit", "continue")
     )
@@ -34,5 +28,3 @@ class SimHardwareParams(NodeParams):
         1.0, "pace when not in lockstep (0: as fast as possible)", low=0.0
     )
     resend_s: float = param(0.5, "re-publish a tick not acknowledged this long", "s", low=0.01)
-    servo_gain: float = param(15.0, "position servo gain", "1/s", low=0.0)
-    accel_limit: float = param(12.0, "servo acceleration limit", "rad/s^2", low=0.0)

@@ -13,36 +13,31 @@ platform, ``base_pose``. Nothing here reads ground truth.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 
 import numpy as np
 from geometry_msgs.msg import PolygonStamped, PoseArray, PoseWithCovarianceStamped
 from sensor_msgs.msg import CameraInfo, JointState
 
-from visarm_core.params import param
 from visarm_core.pipeline import (
     EstimateOutput,
-    FrameAssembler,
-    PipelineParams,
     load_extrinsics,
     pipeline_from_params,
     save_extrinsics,
 )
+from visarm_core.sync import FaultCounter, FrameAssembler
 from visarm_ros import topics
-from visarm_ros.codecs import base_estimate, estimate, estimate_std, tracker_view
-from visarm_ros.convert import from_time, pose_from_T, stamp_ns
-from visarm_ros.node_base import NodeParams, VisarmNode
-from visarm_ros.node_main import log_at, print_cpu_summary, run
+from visarm_ros.codecs import base_estimate, estimate, estimate_std, extrinsics, tracker_view
+from visarm_ros.convert import from_time, stamp_ns
+from visarm_ros.node_base import VisarmNode
+from visarm_ros.node_main import print_cpu_summary, run
 
+from .params import StateEstimatorParams
 
-@dataclass(frozen=True)
-class StateEstimatorParams(NodeParams, PipelineParams):
-    """The node's parameters: the common ones, the pipeline's and these."""
-
-    upstream: str = param("marker_tracker", "the lockstep participant the frames come from")
-    extrinsics_file: str = param("", "save/load the camera extrinsics cT_0 here (reuse them)")
-    alpha: float = param(0.6, "alpha-beta filter position gain", low=0.0, high=1.0)
-    beta: float = param(0.15, "alpha-beta filter velocity gain", low=0.0, high=1.0)
+_INPUTS = (  # (type, topic of the camera's name, part of a frame)
+    (PolygonStamped, topics.marker_corners_topic, "corners"),
+    (PoseArray, topics.marker_poses_topic, "poses"),
+    (CameraInfo, topics.tracker_info_topic, "info"),
+)
 
 
 class StateEstimatorNode(VisarmNode):
@@ -56,9 +51,9 @@ class StateEstimatorNode(VisarmNode):
         self.pipe = pipeline_from_params(self.scenario, p, self._load_extrinsics())
         self.was_calibrated = self.pipe.calibrated
         self.output = EstimateOutput(self.spec.n, p.alpha, p.beta)
-        self.frames = FrameAssembler(self.cam_names, ("corners", "poses", "info"))
-        self.outputs = 0
-        self.cpu_ms: list[float] = []
+        self.frames = FrameAssembler(self.cam_names, tuple(part for _, _, part in _INPUTS))
+        self.faults = FaultCounter(self.get_logger().warn, "marker message")
+        self.outputs, self.cpu_ms = 0, []
         self.pub = self.create_publisher(JointState, topics.ESTIMATE, topics.RELIABLE)
         self.pub_std = self.create_publisher(JointState, topics.ESTIMATE_STD, topics.RELIABLE)
         self.pub_ext = self.create_publisher(PoseArray, topics.EXTRINSICS, topics.LATCHED)
@@ -67,25 +62,19 @@ class StateEstimatorNode(VisarmNode):
         self.pub_base = self.create_publisher(
             PoseWithCovarianceStamped, topics.BASE_ESTIMATE, topics.RELIABLE
         )
-        inputs = (
-            (PolygonStamped, topics.marker_corners_topic, "corners"),
-            (PoseArray, topics.marker_poses_topic, "poses"),
-            (CameraInfo, topics.tracker_info_topic, "info"),
-        )
         subs = [
             self.create_subscription(kind, topic(n), self._cb(n, part), topics.RELIABLE)
             for n in self.cam_names
-            for kind, topic, part in inputs
+            for kind, topic, part in _INPUTS
         ]
         self.lockstep = self.participant(wait_for=subs)
         self.gate = self.upstream_gate([p.upstream], self.on_tick_done)
         if self.pipe.calibrated:
-            self.publish_extrinsics()
+            self.pub_ext.publish(extrinsics(self.pipe.T, self.cam_names))
         self.get_logger().info(
             f"method {p.method}, {len(self.marker_ids)} markers, {len(self.cam_names)} camera(s)"
         )
 
-    # ------------------------------------------------------------ extrinsics
     def _load_extrinsics(self) -> dict[str, np.ndarray]:
         try:
             out = load_extrinsics(self.p.extrinsics_file, self.cam_names)
@@ -98,17 +87,6 @@ class StateEstimatorNode(VisarmNode):
             )
         return out
 
-    def _save_extrinsics(self) -> None:
-        if self.p.extrinsics_file:
-            save_extrinsics(self.p.extrinsics_file, self.pipe.T)
-
-    def publish_extrinsics(self) -> None:
-        msg = PoseArray()
-        msg.header.frame_id = "base"
-        msg.poses = [pose_from_T(self.pipe.T[n]) for n in self.cam_names]
-        self.pub_ext.publish(msg)
-
-    # ------------------------------------------------------------ data
     def _cb(self, cam: str, kind: str):
         def cb(msg) -> None:
             key = stamp_ns(msg.header.stamp)
@@ -124,46 +102,33 @@ class StateEstimatorNode(VisarmNode):
     def flush(self, upto_ns: int, final: bool = True) -> None:
         """Estimate every pending frame up to ``upto_ns`` (complete ones only unless
         ``final``)."""
-        for key, frame in self.frames.ready(upto_ns, final):
-            self.process(key, frame)
+        for _, frame in self.frames.ready(upto_ns, final):
+            self.process(frame)
 
-    def process(self, key: int, frame: dict) -> None:
+    def process(self, frame: dict) -> None:
         t0 = time.perf_counter()
-        views, stamp = {}, None
-        for cam, msgs in frame.items():
-            stamp = msgs["corners"].header.stamp
+        views = {}
+        for cam, m in frame.items():
             try:
-                views[cam] = tracker_view(
-                    msgs["info"], msgs["corners"], msgs["poses"], self.marker_ids
-                )
+                views[cam] = tracker_view(m["info"], m["corners"], m["poses"], self.marker_ids)
             except ValueError as e:
-                self.get_logger().warn(
-                    f"{cam}: malformed marker message dropped: {e}", throttle_duration_sec=2.0
-                )
+                self.faults.dropped(cam, e)
         if not views:
             return
-        t = from_time(stamp)
-        was_lost = self.pipe.lost
+        stamp = next(iter(frame.values()))["corners"].header.stamp
+        t, was_lost = from_time(stamp), self.pipe.lost
         e = self.pipe.add_frame(t, views)
-        for line in self.pipe.pop_log():
-            level, _, text = line.partition(": ")
-            log_at(self.get_logger(), level, text)
-        if self.pipe.refined_now:
-            self.publish_extrinsics()
-            self._save_extrinsics()
-        if self.pipe.calibrated and not self.was_calibrated:
+        self.log_events(self.pipe.pop_log())
+        if self.pipe.refined_now or (self.pipe.calibrated and not self.was_calibrated):
             self.was_calibrated = True
-            self.publish_extrinsics()
-            self._save_extrinsics()
+            self.pub_ext.publish(extrinsics(self.pipe.T, self.cam_names))
+            if self.p.extrinsics_file:
+                save_extrinsics(self.p.extrinsics_file, self.pipe.T)
         if e is None:
             return
         out = self.output(e, t, was_lost)
-        msg = estimate(self.names, 0.0, out.q, out.qd, out.observable)
-        msg.header.stamp = stamp
-        self.pub.publish(msg)
-        sm = estimate_std(self.names, 0.0, out.q_std, out.qd_std, out.observable)
-        sm.header.stamp = stamp
-        self.pub_std.publish(sm)
+        self.pub.publish(estimate(self.names, t, out.q, out.qd, out.observable))
+        self.pub_std.publish(estimate_std(self.names, t, out.q_std, out.qd_std, out.observable))
         if e.base is not None:
             self.pub_base.publish(base_estimate(e.base, e.base_std, stamp))
         self.outputs += 1

@@ -2,12 +2,14 @@
 
 Every run is simulated in PyBullet (:class:`visarm_core.sim_arm.SimArm`,
 effort mode, 1 ms physics) with the constraint as a **real contact**: a slab
-the end effector's collision sphere rests on. The control laws come from
-:mod:`visarm_core.projected_dynamics` and :mod:`visarm_core.optimal_control`
-with Pinocchio dynamics; the constraint (the surface normal) is known, as in
-the published set-ups. The laws run on the simulator's joint state here (like
-the published simulation study): this benchmark measures the control laws;
-the live graph runs them on the camera estimates (``controller.mode``).
+the end effector's collision sphere rests on. The control laws are the live
+graph's (:func:`visarm_core.torque_control.law_torque`, ``controller.mode``),
+with the optimal control of :mod:`visarm_core.optimal_control` and the
+selection-matrix baseline of :mod:`visarm_core.projected_dynamics`, on
+Pinocchio dynamics; the constraint (the surface normal) is known, as in the
+published set-ups. The laws run on the simulator's joint state here (like the
+published simulation study): this benchmark measures the control laws; the
+live graph runs the same functions on the camera estimates.
 
 1. Wall slide, planar 3-DOF arm in a vertical plane (links 1 m, 1 kg), the end
    effector sliding on a rigid wall (the floor ``z = const`` under it) from
@@ -43,6 +45,7 @@ from visarm_core.optimal_control import solve_projected_oc
 from visarm_core.robots import get_robot
 from visarm_core.scenario import validate_scenario
 from visarm_core.sim_arm import SimArm
+from visarm_core.torque_control import law_torque
 from visarm_core.trajectory import TaskCircle, TaskLine, circle_basis
 
 from .report import write_report
@@ -162,18 +165,21 @@ def wall_laws(model, q0, ref, oc) -> dict:
         y_des, yd_des, ydd_des = ref.sample(t)
         return pd.task_acceleration(y_des, yd_des, ydd_des, a["y"], a["yd"], kp, kd)
 
+    def law(mode, t, qd, a, **kw):  # the graph's laws (torque_control), on the true state
+        return law_torque(mode, a, qd, yr(t, a), a["J"], a["Jd"], **kw)
+
     def pdg(k, t, q, qd, a):
-        return pd.pd_gravity(a["J"], ref.sample(t)[0] - a["y"], qd, a["g"], kp, kd)
+        e = ref.sample(t)[0] - a["y"]
+        return law_torque("pd_gravity", a, qd, None, a["J"], a["Jd"], e=e, kp=kp, kd=kd)
 
     def classical(k, t, q, qd, a):
-        return pd.classical_id(a["M"], a["J"], a["Jdqd"], yr(t, a), a["h"])
+        return law("classical_id", t, qd, a)
 
     def projected(k, t, q, qd, a):
-        return pd.projected_id(a["ct"], a["J"], a["Jdqd"], yr(t, a))
+        return law("projected_id", t, qd, a, ct=a["ct"])
 
     def projected_force(k, t, q, qd, a):
-        tm = projected(k, t, q, qd, a)
-        return tm + pd.contact_force_torque(a["ct"], tm, qd, -f)
+        return law("projected_id", t, qd, a, ct=a["ct"], lam=np.array([-f]))
 
     def optimal(k, t, q, qd, a):
         return oc.feedback(k, q, qd)
@@ -341,29 +347,26 @@ def wipe_laws(model, q0, ref, q_ref, dt) -> dict:
             [lin, pd.orientation_acceleration(R_des, a["R"], a["J6"][3:] @ a["qd"], kp, kd)]
         )
 
-    def osc(a, qd, yr6, **kw):
-        return pd.projected_osc(a["ct"], a["J6"], a["Jd6"], qd, yr6, **kw)
+    def osc(t, qd, a, **kw):  # the graph's projected_osc (torque_control), on the true state
+        return law_torque("projected_osc", a, qd, yr(t, a), a["J6"], a["Jd6"], ct=a["ct"], **kw)
 
-    def tau0(q, qd, a):
-        # h + (-Kd qd + Kp (q_d - q)) with inertia-scaled gains Kp = kp M, Kd = kd M: scalar joint
-        # gains are unstable at 500 Hz on the wrist's small inertias (link 7 spun up to 17 rad/s in
-        # 40 ms)
-        return a["h"] + a["M"] @ (WIPE["kp_null"] * (q0 - q) - WIPE["kd_null"] * qd)
-
-    def null_h(a):
-        # P N h: P J^T F compensates only the task-space part of h; without it the redundant arm's
-        # null space falls under gravity (q6 ran into its limit in 0.5 s) — a real LWR adds its own
-        # gravity compensation under the commanded torque
-        return a["h"]
+    def qdd_null(q, qd):
+        # -Kd qd + Kp (q_d - q) with inertia-scaled gains (the law's null-space torque is
+        # h + M qdd_null): scalar joint gains are unstable at 500 Hz on the wrist's small inertias
+        # (link 7 spun up to 17 rad/s in 40 ms)
+        return WIPE["kp_null"] * (q0 - q) - WIPE["kd_null"] * qd
 
     def pjf(k, t, q, qd, a):
-        return osc(a, qd, yr(t, a), tau0=null_h(a))
+        # null-space torque h alone: P J^T F compensates only the task-space part of h; without
+        # it the redundant arm's null space falls under gravity (q6 ran into its limit in 0.5 s)
+        # — a real LWR adds its own gravity compensation under the commanded torque
+        return osc(t, qd, a)
 
     def pjf_null(k, t, q, qd, a):
-        return osc(a, qd, yr(t, a), tau0=tau0(q, qd, a))
+        return osc(t, qd, a, qdd_null=qdd_null(q, qd))
 
     def pjf_force(k, t, q, qd, a):
-        return osc(a, qd, yr(t, a), tau0=tau0(q, qd, a), lambda_des=lam)
+        return osc(t, qd, a, qdd_null=qdd_null(q, qd), lam=lam)
 
     def pjf_switched(k, t, q, qd, a):
         tm = pjf_null(k, t, q, qd, a)

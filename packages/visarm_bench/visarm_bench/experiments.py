@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from visarm_core.files import FileError, read_yaml
+from visarm_core.files import read_yaml_mapping
 
 from .report import RESULTS
 
@@ -64,15 +64,7 @@ def load(name_or_path: str, overrides: dict | None = None) -> Experiment:
                 f"unknown benchmark '{name_or_path}' (shipped: {', '.join(names())}; "
                 "or give an experiment .yaml file)"
             )
-    try:
-        d = read_yaml(p, "experiment file")
-    except FileError as e:
-        raise ExperimentError(str(e)) from None
-    if not isinstance(d, dict):
-        raise ExperimentError(f"{p}: expected a mapping with 'runner:' and 'args:'")
-    unknown = sorted(set(d) - KEYS)
-    if unknown:
-        raise ExperimentError(f"{p}: unknown key(s) {unknown}; known: {', '.join(sorted(KEYS))}")
+    d = read_yaml_mapping(p, "experiment file", ExperimentError, KEYS)
     runner = _runner(p, d.get("runner"))
     args = d.get("args") or {}
     if not isinstance(args, dict):

@@ -61,7 +61,7 @@ class CommandArbiter:
 
     def __init__(self, model: RobotModel, traj, cfg: dict, q_home: np.ndarray):
         self.model, self.spec, self.traj = model, model.spec, traj
-        self.mode = cfg["mode"]
+        self.mode, self.cfg = cfg["mode"], cfg
         self.dt = 1.0 / cfg["rate_hz"]
         self.q_last = np.array(q_home, float)  # last position command (or estimate) [rad]
         self.kin = KinematicController(model, traj, cfg, self.q_last)
@@ -76,6 +76,13 @@ class CommandArbiter:
     def closed_loop(self) -> bool:
         """Whether the task uses the estimates."""
         return self.mode != "open_loop"
+
+    def describe(self) -> str:
+        """One line: the mode, its space and the scenario's constraint."""
+        c = self.cfg
+        space = f" ({c['space']} space)" if self.mode == "kinematic" else ""
+        normal = f", constraint normal {c['constraint_normal']}" if c["constraint_normal"] else ""
+        return f"mode {self.mode}{space}{normal}"
 
     def set_estimate(self, t: float, q, qd, observable=None) -> None:
         """The newest estimate at image time ``t`` [s] (q [rad], qd [rad/s])."""

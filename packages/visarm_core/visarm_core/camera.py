@@ -5,6 +5,7 @@ Intrinsics ``K`` follow OpenCV (pixel centres at integer coordinates).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -101,3 +102,20 @@ def add_pixel_noise(rgb: np.ndarray, std: float, rng: np.random.Generator) -> np
         return rgb
     noise = rng.standard_normal(rgb.shape, dtype=np.float32)
     return np.clip(rgb + std * noise, 0, 255).astype(np.uint8)
+
+
+class FrameSchedule:
+    """When one camera's frames are due: every ``1 / rate_hz`` [s] of sim time, none inside
+    the dropout windows (``[{from_s, to_s}]``, a camera that sends nothing)."""
+
+    def __init__(self, rate_hz: float, dropouts: list[dict] = ()):
+        self.rate_hz, self.dropouts, self.last = float(rate_hz), list(dropouts), -1
+
+    def due(self, t: float) -> bool:
+        """Whether a frame is to be rendered at ``t`` [s] (a new frame index, not in a
+        dropout); the frame counts as taken either way."""
+        idx = int(math.floor(t * self.rate_hz + 1e-6))
+        if idx <= self.last:
+            return False
+        self.last = idx
+        return not any(d["from_s"] <= t < d["to_s"] for d in self.dropouts)

@@ -82,3 +82,19 @@ def read_yaml(path: str | Path, what: str = "file"):
     except OSError as e:
         raise FileError(f"{p}: cannot read the {what}: {e.strerror or e}") from None
     return parse_yaml(data, str(p))
+
+
+def read_yaml_mapping(path: str | Path, what: str, error: type[Exception], allowed=None) -> dict:
+    """The top-level mapping of the YAML file ``path``; ``error`` (the caller's error class)
+    naming the path when the file cannot be read, is not a mapping, or (``allowed`` given) has
+    keys not among ``allowed``."""
+    try:
+        d = read_yaml(path, what)
+    except FileError as e:
+        raise error(str(e)) from None
+    if not isinstance(d, dict):
+        raise error(f"{path}: expected a mapping at the top level")
+    unknown = sorted(set(d) - set(allowed)) if allowed is not None else []
+    if unknown:
+        raise error(f"{path}: unknown key(s) {unknown} (allowed: {', '.join(sorted(allowed))})")
+    return d

@@ -40,42 +40,6 @@ class View:
     ambiguous: dict[int, tuple] = field(default_factory=dict)
 
 
-class FrameAssembler:
-    """Each camera's parts of one image time (a tracker output: detections, intrinsics...),
-    assembled into frames handed out in time order — shared by the state_estimator node and
-    ``visarm replay``, so both estimate the same frames.
-
-    Args:
-        cameras: the scenario's camera names; parts: what makes one camera's entry complete.
-    """
-
-    def __init__(self, cameras: list[str], parts: tuple[str, ...] = ("view",)):
-        self.cameras, self.parts = list(cameras), tuple(parts)
-        self.pending: dict = {}  # key -> {camera: {part: value}}
-
-    def add(self, key, camera: str, part: str, value) -> bool:
-        """One part of ``camera``'s entry at time ``key`` (any ordered key: stamp [ns], ...);
-        True when that entry is now complete."""
-        entry = self.pending.setdefault(key, {}).setdefault(camera, {})
-        entry[part] = value
-        return len(entry) == len(self.parts)
-
-    def ready(self, upto, final: bool = True) -> list[tuple]:
-        """``(key, {camera: {part: value}})`` of the frames up to ``upto``, in time order,
-        removed: every camera complete, or (``final``: nothing more will come for them) the
-        cameras that are."""
-        out = []
-        for key in sorted(k for k in self.pending if k <= upto):
-            frame = self.pending[key]
-            done = {c: v for c, v in frame.items() if len(v) == len(self.parts)}
-            if not final and len(done) < len(self.cameras):
-                continue
-            del self.pending[key]
-            if done:
-                out.append((key, done))
-        return out
-
-
 @dataclass(frozen=True)
 class PipelineParams:
     """The state_estimator parameters that shape the pipeline: the node declares these,
@@ -255,9 +219,10 @@ class FramePipeline:
     def calibrated(self) -> bool:
         return all(n in self.T for n in self.cams)
 
-    def pop_log(self) -> list[str]:
+    def pop_log(self) -> list[tuple[str, str]]:
+        """``(level, text)`` of the events since the last call (level error|warn|info)."""
         out, self.log = self.log, []
-        return out
+        return [tuple(line.split(": ", 1)) for line in out]
 
     def _calibrate(self, cam: str, view: View, t: float) -> None:
         hold = self.s["home_hold_s"]

@@ -42,7 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .files import FileError, read_yaml
+from .files import read_yaml_mapping
 from .paths import config_dir
 from .transforms import make_T, rpy_from_R
 
@@ -196,15 +196,7 @@ def _floats(where: str, v, n: int) -> np.ndarray:
 def load_robot_file(path: Path) -> RobotSpec:
     """Read and check a robot file; write its resolved URDF (cached); return the spec."""
     path = Path(path)
-    try:
-        d = read_yaml(path, "robot file")
-    except FileError as e:
-        raise RobotError(str(e)) from None
-    if not isinstance(d, dict):
-        raise RobotError(f"{path}: expected a mapping at the top level")
-    unknown = sorted(set(d) - _KEYS)
-    if unknown:
-        raise RobotError(f"{path}: unknown key(s) {unknown} (allowed: {', '.join(sorted(_KEYS))})")
+    d = read_yaml_mapping(path, "robot file", RobotError, _KEYS)
     for k in _REQUIRED:
         if d.get(k) is None:
             raise RobotError(f"{path}: missing required key '{k}'")

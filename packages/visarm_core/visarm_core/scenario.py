@@ -18,7 +18,7 @@ from typing import Any, Callable
 
 import yaml
 
-from .files import FileError, read_yaml
+from .files import FileError, read_yaml, read_yaml_mapping
 from .robots import RobotError, deg_to_q, get_robot, robot_names
 
 
@@ -602,13 +602,7 @@ def load_scenario(path: str | Path, overrides: dict | None = None) -> dict:
         ScenarioError: file missing, not YAML, or invalid (message names file and key).
     """
     p = Path(path)
-    try:
-        d = read_yaml(p, "scenario file")
-    except FileError as e:
-        raise ScenarioError(str(e)) from None
-    if not isinstance(d, dict):
-        raise ScenarioError(f"{p}: expected a mapping at the top level")
-    d = {**d, **(overrides or {})}
+    d = {**read_yaml_mapping(p, "scenario file", ScenarioError), **(overrides or {})}
     return validate_scenario(d, str(p), base_dir=p.parent)
 
 

@@ -16,11 +16,13 @@ publishes :meth:`SimArm.state` only on the ground-truth topics.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
 import pybullet as pb
 
+from .params import param
 from .robots import deg_to_q, joint_scale
 from .sim_world import World
 from .transforms import make_T
@@ -291,16 +293,24 @@ class CommandWatchdog:
 
     Args:
         arm: the simulated arm; timeout_s: the watchdog timeout [s].
+        modes: the control modes this arm takes (``position``, ``effort``): fixed by the
+            configuration, never switched by a message.
     """
 
-    def __init__(self, arm: SimArm, timeout_s: float):
-        self.arm, self.timeout_s = arm, float(timeout_s)
+    def __init__(self, arm: SimArm, timeout_s: float, modes: tuple[str, ...] = ("position",)):
+        self.arm, self.timeout_s, self.modes = arm, float(timeout_s), tuple(modes)
         self.accepted = self.rejected = 0
         self.last_cmd_t = 0.0  # sim time of the last valid command [s]
         self.holding = True
 
     def accept(self, mode: str, values: np.ndarray) -> str | None:
-        """Apply a validated command (``position`` [rad] or ``effort`` [N m]); a state change."""
+        """Apply a validated command (``position`` [rad] or ``effort`` [N m]); a state change.
+        ValueError (the arm unmoved; the caller counts it with :meth:`reject`) for a mode this
+        arm does not take."""
+        if mode not in self.modes:
+            raise ValueError(
+                f"{mode} commands refused: this arm is configured for {self.modes[0]} control"
+            )
         self.accepted += 1
         (self.arm.command_position if mode == "position" else self.arm.command_effort)(values)
         self.last_cmd_t = self.arm.t
@@ -314,6 +324,15 @@ class CommandWatchdog:
         """Count a refused command (the arm keeps what it was doing)."""
         self.rejected += 1
 
+    def status(self) -> dict:
+        """What the diagnostics report of the command stream."""
+        return {
+            "accepted_commands": self.accepted,
+            "rejected_commands": self.rejected,
+            "mode": self.arm.mode,
+            "holding": self.holding,
+        }
+
     def step(self, dt: float) -> str | None:
         """Advance the arm ``dt`` [s], holding first if the commands stopped; a state change."""
         event = None
@@ -323,3 +342,150 @@ class CommandWatchdog:
             event = f"no command for {self.timeout_s} s: holding position"
         self.arm.step(dt)
         return event
+
+
+@dataclass(frozen=True)
+class SimRunParams:
+    """The simulated arm's parameters: physics, ticks, servo, watchdog (declared by the
+    sim_hardware node, built by tests and benchmarks from the same definition)."""
+
+    physics_rate_hz: float = param(1000.0, "PyBullet fixed step rate", "Hz", low=100.0)
+    tick_rate_hz: float = param(
+        100.0, "control tick: /clock, ground truth, lockstep", "Hz", low=1.0
+    )
+    watchdog_timeout_s: float = param(
+        0.2, "hold position when commands stop this long", "s", low=0.001
+    )
+    servo_gain: float = param(15.0, "position servo gain", "1/s", low=0.0)
+    accel_limit: float = param(12.0, "servo acceleration limit", "rad/s^2", low=0.0)
+
+
+class SimRun:
+    """The simulated hardware's run, ROS-free: the arm, its command stream (the watchdog, the
+    commands refused), its ticks and the progress it reports. The sim_hardware node wires it to
+    topics; events come back as ``(level, text)`` lists.
+
+    Args:
+        scenario: the validated scenario; p: the :class:`SimRunParams` (or an object with its
+            fields: the node's parameters).
+    """
+
+    def __init__(self, scenario: dict, p: SimRunParams = SimRunParams()):
+        from .torque_control import TORQUE_MODES
+
+        self.arm = SimArm(scenario, 1.0 / p.physics_rate_hz, p.servo_gain, p.accel_limit)
+        # effort only for a torque-controlled scenario (its holds are position commands)
+        torque = scenario["controller"]["mode"] in TORQUE_MODES
+        self.guard = CommandWatchdog(
+            self.arm, p.watchdog_timeout_s, ("effort", "position") if torque else ("position",)
+        )
+        tick_dt = 1.0 / p.tick_rate_hz
+        self.duration, self.tick_dt = float(scenario["duration_s"]), float(tick_dt)
+        self.name, self.robot = scenario["name"], scenario["robot"]
+        self.k = self.foreign = 0
+        self.wall0: float | None = None
+        self._last_reject_log = -1e9
+
+    def start(self) -> None:
+        """The first tick is out: wall time counts from now."""
+        self.wall0 = time.monotonic()
+
+    @property
+    def over(self) -> bool:
+        """The scenario's duration is simulated."""
+        return self.arm.t >= self.duration - 1e-9
+
+    def step(self) -> list[tuple[str, str]]:
+        """One control tick."""
+        event = self.guard.step(self.tick_dt)
+        self.k += 1
+        return [("warn", event)] if event else []
+
+    def describe(self) -> str:
+        """One line: the scenario, its robot and duration."""
+        return f"scenario '{self.name}' ({self.robot}, {self.duration} s)"
+
+    def command(self, parse) -> tuple[list[tuple[str, str]], bool]:
+        """Apply the command ``parse()`` returns (``(mode, values)``), or count it refused when
+        it raises ValueError (the arm unmoved); (events, accepted)."""
+        try:
+            mode, values = parse()
+            return self.accept(mode, values), True
+        except ValueError as e:  # a malformed command, or a mode this arm does not take
+            return self.reject(e), False
+
+    def accept(self, mode: str, values: np.ndarray) -> list[tuple[str, str]]:
+        """Apply a validated command; ValueError for a mode this arm does not take."""
+        event = self.guard.accept(mode, values)
+        return [("info", event)] if event else []
+
+    def reject(self, reason: Exception) -> list[tuple[str, str]]:
+        """Count a refused command (the arm unmoved); one line a second at most."""
+        self.guard.reject()
+        now = time.monotonic()
+        if now - self._last_reject_log <= 1.0:
+            return []
+        self._last_reject_log = now
+        return [("warn", f"rejected command #{self.guard.rejected}: {reason}")]
+
+    def refuse_foreign(self) -> list[tuple[str, str]]:
+        """Count a command not from the graph's controller (the first, then every 1000th
+        reported: a flood is no amplifier)."""
+        self.foreign += 1
+        if self.foreign == 1 or self.foreign % 1000 == 0:
+            return [
+                (
+                    "error",
+                    f"refused {self.foreign} command(s) not signed by this graph's controller "
+                    "(another process on the domain?)",
+                )
+            ]
+        return []
+
+    def real_time_factor(self) -> float:
+        """Simulated seconds per wall second since the first tick."""
+        if self.wall0 is None:
+            return 0.0
+        return self.arm.t / max(time.monotonic() - self.wall0, 1e-9)
+
+    def progress(self) -> list[tuple[str, str]]:
+        """A progress line every tenth of the scenario."""
+        every = max(1, int(round(self.duration / 10 / self.tick_dt)))
+        if not self.k or self.k % every:
+            return []
+        return [
+            (
+                "info",
+                f"progress: sim time {self.arm.t:.1f} / {self.duration:.1f} s, "
+                f"real-time factor {self.real_time_factor():.2f}",
+            )
+        ]
+
+    @property
+    def diagnostics_due(self) -> bool:
+        """Once a simulated second."""
+        return self.k % max(1, int(round(1.0 / self.tick_dt))) == 0
+
+    def status(self) -> tuple[str, str, dict]:
+        """(message, level ok|error, values) of the diagnostics."""
+        s = self.guard.status()
+        values = {
+            "foreign_commands": self.foreign,
+            "sim_time_s": f"{self.arm.t:.3f}",
+            "real_time_factor": f"{self.real_time_factor():.3f}",
+            **{k: v for k, v in s.items() if k != "holding"},
+            "ticks": self.k,
+        }
+        message = "watchdog hold" if s["holding"] else "running"
+        if self.foreign:
+            return f"{self.foreign} foreign command(s) refused; {message}", "error", values
+        return message, "ok", values
+
+    def summary(self) -> str:
+        """The run's last line."""
+        wall = time.monotonic() - (self.wall0 or time.monotonic())
+        return (
+            f"scenario done: {self.arm.t:.2f} s simulated in {wall:.2f} s wall (real-time "
+            f"factor {self.real_time_factor():.2f}), {self.guard.accepted} commands accepted, "
+            f"{self.guard.rejected} rejected"
+        )

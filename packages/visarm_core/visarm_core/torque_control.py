@@ -49,6 +49,53 @@ from .trajectory import Trajectory
 TORQUE_MODES = ("pd_gravity", "classical_id", "projected_id", "projected_osc")
 
 
+def law_torque(
+    mode: str,
+    d: dict,
+    qd: np.ndarray,
+    yr: np.ndarray,
+    J: np.ndarray,
+    Jd: np.ndarray,
+    *,
+    e: np.ndarray | None = None,
+    kp: float = 0.0,
+    kd: float = 0.0,
+    ct: pd.ConstrainedTerms | None = None,
+    qdd_null: np.ndarray | None = None,
+    lam: np.ndarray | None = None,
+) -> np.ndarray:
+    """The torque [N m] of one of :data:`TORQUE_MODES` (METHOD.md section 4) — the laws the
+    live graph runs and ``visarm bench control`` measures.
+
+    Args:
+        mode: the law; d: :meth:`Dynamics.at` terms of the state (``M``, ``h``, ``g``).
+        qd: joint velocity [rad/s]; yr: task acceleration reference (m x 1); J, Jd: the task
+            Jacobian and its derivative (m x n).
+        e, kp, kd: ``pd_gravity``'s task position error [m] and gains [1/s^2], [1/s].
+        ct: constrained terms (the projected modes; None: unconstrained).
+        qdd_null: null-space joint acceleration [rad/s^2] (the redundant arm's posture; None:
+            none; ``projected_osc`` takes ``h + M qdd_null`` as its null-space torque).
+        lam: desired contact force per constraint row [N] (adds ``tau_C``; projected modes).
+    """
+    if mode == "pd_gravity":
+        return pd.pd_gravity(J, e, qd, d["g"], kp, kd)
+    if mode == "projected_osc":
+        tau0 = d["h"] + (d["M"] @ qdd_null if qdd_null is not None else 0.0)
+        return pd.projected_osc(ct, J, Jd, qd, yr, tau0=tau0, lambda_des=lam)
+    if mode not in ("classical_id", "projected_id"):
+        raise ValueError(f"not a torque mode: {mode!r} (known: {', '.join(TORQUE_MODES)})")
+    Jp = pd.pinv(J)
+    qdd = Jp @ (yr - Jd @ qd)
+    if qdd_null is not None:
+        qdd = qdd + (np.eye(len(qd)) - Jp @ J) @ qdd_null
+    tau = d["M"] @ qdd + d["h"]
+    if mode == "projected_id" and ct is not None:
+        tau = ct.P @ tau
+        if lam is not None:  # + tau_C: the surface feels lam instead of the arm's lean
+            tau = tau + pd.contact_force_torque(ct, tau, qd, lam)
+    return tau
+
+
 class TorqueController(LatestEstimate):
     """One torque command per tick from the latest estimate.
 
@@ -126,50 +173,38 @@ class TorqueController(LatestEstimate):
         y_des, yd_des, ydd_des, R_des, w_des, wd_des = self.task_reference(t)
         yd = d["J"] @ qd
         if self.mode == "pd_gravity":
-            return pd.pd_gravity(d["J"], y_des - d["y"], qd, d["g"], c["task_kp"], c["task_kd"])
+            return law_torque(
+                self.mode,
+                d,
+                qd,
+                None,
+                d["J"],
+                d["Jd"],
+                e=y_des - d["y"],
+                kp=c["task_kp"],
+                kd=c["task_kd"],
+            )
         yr = pd.task_acceleration(y_des, yd_des, ydd_des, d["y"], yd, c["task_kp"], c["task_kd"])
         J, Jd = d["J"], d["Jd"]
         if self.pose:  # + orientation: ``wd_des + Kd (w_des - w) + Kp log(R_des R^T)``
             w = d["J6"][3:] @ qd
-            yr = np.concatenate(
-                [
-                    yr,
-                    wd_des
-                    + pd.orientation_acceleration(
-                        R_des, d["R"], w - w_des, c["task_kp"], c["task_kd"]
-                    ),
-                ]
-            )
-            J, Jd = d["J6"], d["Jd6"]
+            rot = pd.orientation_acceleration(R_des, d["R"], w - w_des, c["task_kp"], c["task_kd"])
+            yr, J, Jd = np.concatenate([yr, wd_des + rot]), d["J6"], d["Jd6"]
         Jc, Jcd, normals = self.constraint_rows(d)
         projected = self.mode in ("projected_id", "projected_osc") and len(Jc)
-        if projected and len(
-            normals
-        ):  # the surface holds the normal direction: no task acceleration there
+        if projected and len(normals):
+            # the surface holds the normal direction: no task acceleration there
             B = np.linalg.qr(normals.T)[0]
             yr[:3] = yr[:3] - B @ (B.T @ yr[:3])
         q_des = self.traj.sample(t)[0]
         qdd_null = c["null_kp"] * (q_des - q) - c["null_kd"] * qd
         ct = pd.constrained_terms(d["M"], d["h"], d["g"], Jc, Jcd) if projected else None
         lam = None
-        if (
-            projected and c["contact_force_n"] > 0 and len(normals) == len(Jc)
-        ):  # Cartesian surfaces only
-            lam = -c["contact_force_n"] * np.ones(len(Jc))
-        if self.mode == "projected_osc":
-            return pd.projected_osc(
-                ct, J, Jd, qd, yr, tau0=d["h"] + d["M"] @ qdd_null, lambda_des=lam
-            )
-        Jp = pd.pinv(J)
-        qdd = Jp @ (yr - Jd @ qd) + (np.eye(self.model.n) - Jp @ J) @ qdd_null
-        tau = d["M"] @ qdd + d["h"]
-        if projected:
-            tau = ct.P @ tau
-            if (
-                lam is not None
-            ):  # + tau_C: the surface feels contact_force_n instead of the arm's lean
-                tau = tau + pd.contact_force_torque(ct, tau, qd, lam)
-        return tau
+        if projected and c["contact_force_n"] > 0 and len(normals) == len(Jc):
+            lam = -c["contact_force_n"] * np.ones(len(Jc))  # Cartesian surfaces only
+        if self.mode == "projected_osc" and ct is None:  # nothing to project on yet
+            ct = pd.constrained_terms(d["M"], d["h"], d["g"], Jc, Jcd)
+        return law_torque(self.mode, d, qd, yr, J, Jd, ct=ct, qdd_null=qdd_null, lam=lam)
 
     def limit(self, tau: np.ndarray, qd: np.ndarray, g: np.ndarray) -> np.ndarray:
         """Torque and velocity limits: clip to ``torque_limit``; a joint at its speed limit gets

@@ -300,6 +300,43 @@ class MarkerTracker:
         return out
 
 
+class CameraTracker:
+    """One camera's :class:`MarkerTracker`, rebuilt when the camera's intrinsics change (a
+    CameraInfo comes with every image).
+
+    Args:
+        dict_name, sizes, kw: as :class:`MarkerTracker`.
+    """
+
+    def __init__(self, dict_name: str, sizes: dict[int, float], **kw):
+        self.dict_name, self.sizes, self.kw = dict_name, dict(sizes), kw
+        self.K: np.ndarray | None = None
+        self.dist: np.ndarray | None = None
+        self.tracker: MarkerTracker | None = None
+
+    def for_intrinsics(self, K, dist) -> MarkerTracker:
+        """The tracker for intrinsics ``K`` (9 numbers or 3x3 [px]) and distortion ``dist``
+        (empty: none); ValueError when they are invalid."""
+        K = np.asarray(K, float).reshape(3, 3)
+        d = np.asarray(dist, float) if dist is not None and len(dist) else None
+        if self.tracker is not None and np.allclose(K, self.K) and _same(d, self.dist):
+            return self.tracker
+        if not np.all(np.isfinite(K)) or K[0, 0] <= 0 or K[2, 2] != 1.0:
+            raise ValueError(f"invalid camera_info K {K.ravel().tolist()}")
+        if d is not None and not np.all(np.isfinite(d)):
+            raise ValueError(f"invalid camera_info D {d.tolist()}")
+        self.tracker = MarkerTracker(self.dict_name, self.sizes, K, d, **self.kw)
+        self.K, self.dist = K, d
+        return self.tracker
+
+
+def _same(a, b) -> bool:
+    """Whether two distortion vectors (or None) are the same."""
+    if a is None or b is None:
+        return a is None and b is None
+    return a.shape == b.shape and bool(np.allclose(a, b))
+
+
 def skeleton_px(model, q: np.ndarray, T_cam_base: np.ndarray, K: np.ndarray) -> np.ndarray:
     """Pixel positions [px] of every link origin of ``model`` at ``q`` [rad], seen by a camera
     at ``T_cam_base`` with intrinsics ``K`` (N x 2; the estimated skeleton to draw)."""

@@ -9,6 +9,7 @@ problem, so that one bad message is one clear warning in the node that received 
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
 
@@ -17,12 +18,21 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point32, PolygonStamped, Pose, PoseArray, PoseWithCovarianceStamped
 from sensor_msgs.msg import JointState, TimeReference
+from std_msgs.msg import String
 
 from visarm_core.authority import CommandAuthority
 from visarm_core.estimation import base_transform
 from visarm_core.pipeline import View
 
-from .convert import T_from_pose, from_time, joint_state, pose_from_T, stamp_ns, to_time
+from .convert import (
+    T_from_pose,
+    from_time,
+    joint_state,
+    pose_from_T,
+    pose_stamped,
+    stamp_ns,
+    to_time,
+)
 
 
 # ----------------------------------------------------------------- joint vectors by name
@@ -328,4 +338,50 @@ def command_signed(msg: JointState, authority: CommandAuthority) -> bool:
     tag = fid[len(SIGNED) :]
     return authority.check(
         stamp_ns(msg.header.stamp), list(msg.name), msg.position, msg.effort, tag
+    )
+
+
+def extrinsics(T: dict[str, np.ndarray], cameras: list[str]) -> PoseArray:
+    """The camera extrinsics ``cT_0`` (base -> camera, 4x4), one pose per camera in the
+    scenario's camera order."""
+    msg = PoseArray()
+    msg.header.frame_id = "base"
+    msg.poses = [pose_from_T(T[n]) for n in cameras]
+    return msg
+
+
+def decode_extrinsics(msg: PoseArray, cameras: list[str]) -> dict[str, np.ndarray]:
+    """``{camera: cT_0}`` of an :func:`extrinsics` message (cameras in the scenario's order);
+    ValueError when it does not have one pose per camera."""
+    if len(msg.poses) != len(cameras):
+        raise ValueError(f"expected {len(cameras)} camera poses, got {len(msg.poses)}")
+    return {c: T_from_pose(p) for c, p in zip(cameras, msg.poses)}
+
+
+def event(d: dict) -> String:
+    """An event (ground truth's, a detected contact): a JSON object with at least ``t`` [s]
+    and ``kind``, in a ``std_msgs/String``."""
+    return String(data=json.dumps(d))
+
+
+def decode_event(msg: String) -> dict:
+    """The object of an :func:`event` message; ValueError when it is not JSON, not an object,
+    or lacks a numeric ``t``."""
+    try:
+        d = json.loads(msg.data)
+    except ValueError as e:
+        raise ValueError(f"not JSON: {e}") from None
+    if not isinstance(d, dict) or isinstance(d.get("t"), bool):
+        raise ValueError("expected a JSON object with 't'")
+    if not isinstance(d.get("t"), (int, float)) or not math.isfinite(d["t"]):
+        raise ValueError(f"'t' must be a finite number, got {d.get('t')!r}")
+    return d
+
+
+def ground_truth(names, t: float, T_base: np.ndarray, q, qd, tau) -> tuple:
+    """The simulator's TRUE state at ``t`` [s] (for rendering, metrics and tests only): the
+    base pose in the world (PoseStamped) and the joints (JointState: q [rad], qd [rad/s],
+    effort = the torques applied [N m], frame ``ground_truth``)."""
+    return pose_stamped(T_base, t, "world"), joint_state(
+        names, t, q, qd, tau, frame_id="ground_truth"
     )

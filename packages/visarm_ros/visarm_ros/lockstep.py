@@ -103,6 +103,7 @@ class LockstepCoordinator:
         self.output_ns: dict[str, int] = {p: -1 for p in self.participants}
         self._on_ack = on_ack
         self.rejected = 0
+        self._created, self._warned = time.monotonic(), False
         if node is not None:
             node.create_subscription(TimeReference, topics.ACK, self.on_ack, topics.RELIABLE)
 
@@ -133,9 +134,27 @@ class LockstepCoordinator:
         """Participants not yet heard from."""
         return [p for p in self.participants + self.observers if p not in self.ready]
 
+    def overdue(self, after_s: float = 5.0) -> list[tuple[str, str]]:
+        """Once, ``after_s`` [s] of wall time after start: a warning naming the participants
+        not heard from yet (a node that failed to start, or another domain)."""
+        waiting = self.missing()
+        if not waiting or self._warned or time.monotonic() - self._created <= after_s:
+            return []
+        self._warned = True
+        return [("warn", f"waiting for lockstep participants: {', '.join(waiting)}")]
+
     def all_done(self, tick_ns: int) -> bool:
         """Every participant acknowledged the tick ``tick_ns``."""
         return all(v >= tick_ns for v in self.done_ns.values())
+
+    def ready_to_step(self, tick_ns: int, command_source: str, last_command_ns: int) -> bool:
+        """Whether the simulator may leave tick ``tick_ns``: every participant is done with it
+        and the command ``command_source`` announced (its last output's stamp) has arrived
+        (``last_command_ns``: the stamp of the newest command received, valid or not)."""
+        if not self.all_done(tick_ns):
+            return False
+        want = self.output_ns.get(command_source, -1)
+        return command_source not in self.done_ns or want < 0 or last_command_ns >= want
 
 
 class UpstreamGate:

@@ -11,12 +11,13 @@ from dataclasses import dataclass
 
 from rclpy.node import Node
 
+from visarm_core.authority import load_authority
 from visarm_core.params import param
 from visarm_core.robots import get_robot
 from visarm_core.scenario import load_scenario
 
 from .lockstep import LockstepParticipant, UpstreamGate
-from .node_main import ConfigError
+from .node_main import ConfigError, log_at
 from .params import declare_params
 
 
@@ -48,6 +49,29 @@ class VisarmNode(Node):
         """Dynamic parameters were set (already checked): they take effect from now on."""
         self.p = params
         self.get_logger().info(f"parameter(s) {', '.join(names)} set")
+
+    def command_authority(self, key_file: str, required: bool):
+        """The run's :class:`CommandAuthority` from ``key_file`` (None without one, with an
+        error logged: every command is refused; ConfigError when ``required``, or on an
+        unreadable key file)."""
+        try:
+            authority = load_authority(key_file)
+        except ValueError as e:
+            raise ConfigError(str(e)) from None
+        if authority is None and required:
+            raise ConfigError(
+                "parameter 'command_key_file' is required: the arm refuses unsigned commands"
+            )
+        if authority is None:
+            self.get_logger().error(
+                "no command_key_file: every command is refused (visarm run/up set one per run)"
+            )
+        return authority
+
+    def log_events(self, events) -> None:
+        """Log the core's ``(level, text)`` events (level error|warn|info)."""
+        for level, text in events:
+            log_at(self.get_logger(), level, text)
 
     def decoded(self, decode, msg, what: str):
         """``decode(msg)``, or None with one (throttled) warning when the message is malformed:

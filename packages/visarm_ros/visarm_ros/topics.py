@@ -19,6 +19,8 @@ from rclpy.qos import (
     qos_profile_sensor_data,
 )
 
+from visarm_core.bag import qos_metadata
+
 # : reliable, volatile, deep queue (10 s of ticks, so a busy recorder loses nothing): state,
 # commands, ground truth
 RELIABLE = QoSProfile(
@@ -349,3 +351,57 @@ def markdown_table() -> str:
             f"| `{t.name}` | `{t.type}` | {t.qos} | {t.publisher} | {t.subscribers} | {t.about} |"
         )
     return "\n".join(rows)
+
+
+#: the offered-QoS metadata a bag stores for each QoS name (rosbag2's YAML)
+BAG_QOS = {
+    "reliable": qos_metadata(True, False, 1000),
+    "sensor": qos_metadata(False, False, 5),
+    "latched": qos_metadata(True, True, 1),
+    "clock": qos_metadata(False, False, 1),
+}
+
+
+def recorded_topics(cameras: list[str], images: bool) -> list[tuple[str, str, str]]:
+    """(topic, type, qos) of everything visarm records for a run with these ``cameras``
+    (the raw images only with ``images``; never the operators' annotated view, published only
+    while someone watches it, nor the lockstep's own traffic)."""
+    out = []
+    for t in TOPICS:
+        if "<cam>" in t.name:
+            if "image_annotated" in t.name or (not images and "image_raw" in t.name):
+                continue
+            out += [(t.name.replace("<cam>", c), t.type, t.qos) for c in cameras]
+        elif t.name not in (TICK, ACK):
+            out.append((t.name, t.type, t.qos))
+    return out
+
+
+def parse_topic_specs(entries: list[str]) -> list[tuple[str, str, str]]:
+    """(topic, type, qos) of ``'name|type|qos'`` entries (empty ones skipped); ValueError
+    naming the entry otherwise."""
+    out = []
+    for e in entries:
+        if not e:
+            continue
+        parts = e.split("|")
+        if len(parts) != 3 or not all(parts):
+            raise ValueError(f"extra_topics entry '{e}' is not 'name|type|qos'")
+        if parts[2] not in QOS:
+            raise ValueError(f"extra_topics entry '{e}': qos must be one of {', '.join(QOS)}")
+        out.append(tuple(parts))
+    return out
+
+
+def recorder_qos(name: str) -> QoSProfile:
+    """The QoS the recorder subscribes with: the publisher's policy, and for sensor streams a
+    deeper local queue (bursts of images are not dropped on the recorder's side)."""
+    qos = QOS[name]
+    if name != "sensor":
+        return qos
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=100,
+        reliability=qos.reliability,
+        durability=qos.durability,
+    )

@@ -1,0 +1,84 @@
+"""Exact-time pairing of stamped messages, and counting of the ones dropped (ROS-free).
+
+:class:`FrameAssembler` collects the parts of one time (an image and its intrinsics, a joint
+state and a base pose, each camera's tracker outputs) and hands them out complete, in time
+order: the camera simulator, the marker tracker, the state estimator and ``visarm replay`` all
+pair with it. :class:`FaultCounter` counts what one input could not be used for, per cause,
+and reports each cause once.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+
+class FrameAssembler:
+    """Each camera's parts of one time (a tracker output: detections, intrinsics...),
+    assembled into frames handed out in time order.
+
+    Args:
+        cameras: the sources whose entries make a frame (camera names; one name for a pairing).
+        parts: what makes one source's entry complete.
+        max_pending: the most times kept waiting for their parts (the oldest go first), so
+            parts that never find their pair never grow the memory; None: no bound.
+    """
+
+    def __init__(
+        self,
+        cameras: list[str],
+        parts: tuple[str, ...] = ("view",),
+        max_pending: int | None = None,
+    ):
+        self.cameras, self.parts, self.max_pending = list(cameras), tuple(parts), max_pending
+        self.pending: dict = {}  # key -> {camera: {part: value}}
+
+    def add(self, key, camera: str, part: str, value) -> bool:
+        """One part of ``camera``'s entry at time ``key`` (any ordered key: stamp [ns], ...);
+        True when that entry is now complete."""
+        entry = self.pending.setdefault(key, {}).setdefault(camera, {})
+        entry[part] = value
+        if self.max_pending is not None and len(self.pending) > self.max_pending:
+            for old in sorted(self.pending)[: len(self.pending) - self.max_pending]:
+                del self.pending[old]
+        return len(entry) == len(self.parts)
+
+    def ready(self, upto, final: bool = True) -> list[tuple]:
+        """``(key, {camera: {part: value}})`` of the frames up to ``upto``, in time order,
+        removed: every camera complete, or (``final``: nothing more will come for them) the
+        cameras that are."""
+        out = []
+        for key in sorted(k for k in self.pending if k <= upto):
+            frame = self.pending[key]
+            done = {c: v for c, v in frame.items() if len(v) == len(self.parts)}
+            if not final and len(done) < len(self.cameras):
+                continue
+            del self.pending[key]
+            if done:
+                out.append((key, done))
+        return out
+
+
+class FaultCounter:
+    """Inputs dropped, counted per source and cause; ``warn`` is called once per cause.
+
+    Args:
+        warn: called with one line the first time a (source, cause) is seen.
+        what: what was dropped, for that line ("image", "marker message"...).
+    """
+
+    def __init__(self, warn: Callable[[str], None], what: str = "input"):
+        self.warn, self.what, self.counts = warn, what, {}
+
+    def dropped(self, source: str, e: Exception) -> None:
+        """Count one ``source`` input dropped because of ``e``."""
+        text = str(e)
+        cause = f"{type(e).__name__}: {text.splitlines()[0][:120] if text else ''}"
+        key = (source, type(e).__name__, text[:40])
+        self.counts[key] = self.counts.get(key, 0) + 1
+        if self.counts[key] == 1:
+            self.warn(f"{source}: {self.what} dropped ({cause}); further ones counted")
+
+    @property
+    def total(self) -> int:
+        """Inputs dropped so far."""
+        return sum(self.counts.values())

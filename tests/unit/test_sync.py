@@ -1,0 +1,118 @@
+"""Pairing by stamp, dropped-input counting, frame schedules, per-camera trackers, SimRun."""
+
+import numpy as np
+import pytest
+
+from visarm_core.camera import FrameSchedule
+from visarm_core.scenario import validate_scenario
+from visarm_core.sim_arm import SimRun, SimRunParams
+from visarm_core.sync import FaultCounter, FrameAssembler
+from visarm_core.tracking import CameraTracker
+
+
+def test_frame_assembler_hands_out_complete_frames_in_time_order():
+    fa = FrameAssembler(["a", "b"], ("corners", "info"))
+    assert not fa.add(20, "a", "corners", 1)
+    assert fa.add(20, "a", "info", 2)
+    fa.add(10, "b", "corners", 3)
+    fa.add(10, "b", "info", 4)
+    assert fa.ready(20, final=False) == []  # 10 lacks a, 20 lacks b
+    fa.add(20, "b", "corners", 5)
+    fa.add(20, "b", "info", 6)
+    assert [k for k, _ in fa.ready(20, final=False)] == [20]
+    # final: what is complete of the older frame goes too, in order
+    assert fa.ready(20) == [(10, {"b": {"corners": 3, "info": 4}})]
+    fa.add(30, "a", "corners", 7)  # never completed: dropped when final
+    assert fa.ready(30) == [] and not fa.pending
+
+
+def test_a_pairing_bounded_in_memory_keeps_the_newest():
+    fa = FrameAssembler(["cam"], ("image", "info"), max_pending=4)
+    for k in range(100):  # images whose camera info never comes
+        assert not fa.add(k, "cam", "image", k)
+    assert sorted(fa.pending) == [96, 97, 98, 99]
+    assert fa.add(99, "cam", "info", "i99")
+    assert fa.ready(99) == [(99, {"cam": {"image": 99, "info": "i99"}})] and not fa.pending
+
+
+def test_fault_counter_reports_each_cause_once_and_counts_all():
+    lines = []
+    fc = FaultCounter(lines.append, "image")
+    for _ in range(5):
+        fc.dropped("left", ValueError("0-height image"))
+    fc.dropped("right", ValueError("0-height image"))
+    fc.dropped("left", RuntimeError("cv2 failed\nstack..."))
+    assert fc.total == 7 and len(lines) == 3
+    assert lines[0] == "left: image dropped (ValueError: 0-height image); further ones counted"
+    assert "stack" not in lines[2]
+
+
+def test_frame_schedule_takes_each_frame_once_and_skips_dropouts():
+    s = FrameSchedule(10.0, [{"from_s": 0.3, "to_s": 0.5}])
+    taken = [t for t in np.arange(0, 1.0, 0.01).round(3) if s.due(t)]
+    assert taken == [0.0, 0.1, 0.2, 0.5, 0.6, 0.7, 0.8, 0.9]
+    assert not s.due(0.9)  # the same frame index again: not due
+
+
+def test_camera_tracker_rebuilds_on_new_intrinsics_and_refuses_invalid_ones():
+    ct = CameraTracker("DICT_4X4_50", {0: 0.05})
+    K = [500.0, 0, 320, 0, 500.0, 240, 0, 0, 1]
+    t1 = ct.for_intrinsics(K, [])
+    assert ct.for_intrinsics(K, []) is t1  # unchanged: the same tracker (its flip memory kept)
+    K2 = list(K)
+    K2[0] = 600.0
+    assert ct.for_intrinsics(K2, []) is not t1
+    with pytest.raises(ValueError, match="invalid camera_info K"):
+        ct.for_intrinsics([0.0] * 9, [])
+    with pytest.raises(ValueError, match="invalid camera_info D"):
+        ct.for_intrinsics(K, [float("nan")] * 5)
+
+
+def _run(mode="open_loop", duration=0.05):
+    s = validate_scenario(
+        {
+            "name": "t",
+            "robot": "planar3",
+            "duration_s": duration,
+            "home_hold_s": 0.0,
+            "controller": {"mode": mode},
+        }
+    )
+    return SimRun(s, SimRunParams(tick_rate_hz=100.0))
+
+
+def test_sim_run_refuses_and_reports_without_moving_the_arm():
+    sim = _run()
+    q0 = sim.arm.state()[0].copy()
+
+    def bad():
+        raise ValueError("position out of limits")
+
+    events, ok = sim.command(bad)
+    assert not ok and events[0][0] == "warn" and "out of limits" in events[0][1]
+    # the same refusal within a second: counted, not logged again
+    assert sim.command(bad) == ([], False) and sim.guard.rejected == 2
+    # an effort command to a position-controlled arm: refused, mode unchanged
+    events, ok = sim.command(lambda: ("effort", np.full(3, 40.0)))
+    assert not ok and sim.guard.rejected == 3 and sim.status()[2]["mode"] == "position"
+    for _ in range(5):
+        sim.step()
+    assert np.allclose(sim.arm.state()[0], q0, atol=1e-6)
+    # foreign commands: the first and every 1000th reported, the diagnostics at error
+    assert len(sim.refuse_foreign()) == 1
+    assert sum(len(sim.refuse_foreign()) for _ in range(999)) == 1
+    message, level, values = sim.status()
+    assert level == "error" and values["foreign_commands"] == 1000 and "foreign" in message
+    sim.arm.close()
+
+
+def test_sim_run_ends_at_the_duration_with_progress_lines():
+    sim = _run(duration=0.1)
+    sim.start()
+    lines = []
+    while not sim.over:
+        sim.step()
+        lines += sim.progress()
+    assert sim.k == 10 and len(lines) == 10 and lines[-1][1].startswith("progress: sim time 0.1")
+    assert "0 commands accepted" in sim.summary()
+    sim.arm.close()
