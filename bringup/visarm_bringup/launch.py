@@ -11,7 +11,7 @@ from pathlib import Path
 
 from visarm_core.authority import write_key
 from visarm_core.files import FileError, read_yaml
-from visarm_core.scenario import dump_scenario
+from visarm_core.scenario import Scenario, dump_scenario
 
 from .errors import UsageError
 from .params import load_params, node_params, write_params
@@ -134,7 +134,7 @@ class Prepared:
 
 def prepare(
     verb: str,
-    scenario: dict,
+    scenario: Scenario,
     nodes: list[dict],
     params_path: str | None,
     record: str | None,
@@ -145,7 +145,7 @@ def prepare(
 ) -> Prepared:
     """Write the run's scenario and parameters (``overrides``: ``{node: {param: value}}`` over
     the params file) to a new run directory and claim a ROS domain."""
-    run_dir = Path(tempfile.mkdtemp(prefix=f"visarm_{verb}_{scenario['name']}_"))
+    run_dir = Path(tempfile.mkdtemp(prefix=f"visarm_{verb}_{scenario.name}_"))
     scen_file = run_dir / "scenario.yaml"
     dump_scenario(scenario, scen_file)
     bag = Path(record).resolve() if record else run_dir / f"{verb}.mcap"

@@ -17,16 +17,17 @@ from visarm_core.metrics import (
 )
 from visarm_core.model import RobotModel
 from visarm_core.robots import get_robot
+from visarm_core.scenario import Scenario
 from visarm_core.trajectory import make_trajectory
 from visarm_ros import topics
 from visarm_ros.codecs import decode_event, joint_vector
 from visarm_ros.convert import from_time
 
 
-def metrics_from_bag(bag: Path, scenario: dict) -> dict:
+def metrics_from_bag(bag: Path, scenario: Scenario) -> dict:
     """The ``visarm run --metrics`` JSON of a recorded run."""
-    spec = get_robot(scenario["robot"])
-    cams = {c["name"]: c for c in scenario["cameras"]}
+    spec = get_robot(scenario.robot)
+    cams = {c.name: c for c in scenario.cameras}
     info_topics = {topics.camera_info_topic(n): n for n in cams}
     t_gt, q_gt, tau_gt, stamps, events, diag, n_cmd = (
         [],
@@ -80,20 +81,20 @@ def metrics_from_bag(bag: Path, scenario: dict) -> dict:
     traj = make_trajectory(scenario, model)
     t_gt, q_gt = np.asarray(t_gt), np.asarray(q_gt)
     return {
-        "scenario": scenario["name"],
-        "robot": scenario["robot"],
-        "seed": scenario["seed"],
-        "duration_s": scenario["duration_s"],
+        "scenario": scenario.name,
+        "robot": scenario.robot,
+        "seed": scenario.seed,
+        "duration_s": scenario.duration_s,
         "tracking": tracking_metrics(t_gt, q_gt, traj, model),
         "control": control_metrics(t_gt, q_gt, np.asarray(tau_gt), traj, model),
-        "estimation": estimation_metrics(est, frame_log, gt_by_key, scenario["home_hold_s"]),
+        "estimation": estimation_metrics(est, frame_log, gt_by_key, scenario.home_hold_s),
         **(
-            {"base": base_metrics(t_base, p_base, t_best, v_best, scenario["home_hold_s"])}
+            {"base": base_metrics(t_base, p_base, t_best, v_best, scenario.home_hold_s)}
             if t_best
             else {}
         ),
         "cameras": {
-            n: camera_metrics(stamps[n], c["rate_hz"], scenario["duration_s"], c["dropouts"])
+            n: camera_metrics(stamps[n], c.rate_hz, scenario.duration_s, c.dropouts)
             for n, c in cams.items()
         },
         "sim": {

@@ -166,7 +166,7 @@ def replay(
     s = scenario_of(bag, scenario_path)
     prm = params_of(bag, overrides)
     have = bag_topics(bag)
-    cams = [c["name"] for c in s["cameras"]]
+    cams = [c.name for c in s.cameras]
     img_topics = {}
     for n in cams:
         for t in (topics.image_topic(n), f"/cameras/{n}/image_raw/compressed"):
@@ -177,12 +177,12 @@ def replay(
     info_topics = {
         topics.camera_info_topic(n): n for n in cams if topics.camera_info_topic(n) in have
     }
-    sizes = {m["id"]: m["size_m"] for m in s["markers"]}
+    sizes = {m.id: m.size_m for m in s.markers}
     trackers: dict[str, MarkerTracker] = {}
     try:
         pipe = pipeline_from_params(s, prm["state_estimator"])
         monitor = ContactMonitor(
-            len(get_robot(s["robot"]).joint_names), s["home_hold_s"], prm["contact_detector"]
+            len(get_robot(s.robot).joint_names), s.home_hold_s, prm["contact_detector"]
         )
     except ValueError as e:
         raise BagError(f"parameter {e}") from None
@@ -238,7 +238,7 @@ def replay(
             K = np.asarray(info.k, float).reshape(3, 3)
             if cam not in trackers:
                 trackers[cam] = MarkerTracker(
-                    s["marker_dictionary"],
+                    s.marker_dictionary,
                     sizes,
                     K,
                     corner_offset_px=prm["marker_tracker"]["corner_offset_px"],
@@ -262,8 +262,8 @@ def replay(
             if progress and time.monotonic() - last_print > 1.0:
                 last_print = time.monotonic()
                 print(
-                    f"\rreplay: {frames} images, sim time {_t(k):.2f} / {s['duration_s']:.2f} s "
-                    f"({100 * _t(k) / s['duration_s']:.0f}%), tracker {cpu_track:.1f} ms",
+                    f"\rreplay: {frames} images, sim time {_t(k):.2f} / {s.duration_s:.2f} s "
+                    f"({100 * _t(k) / s.duration_s:.0f}%), tracker {cpu_track:.1f} ms",
                     end="",
                     file=sys.stderr,
                     flush=True,
@@ -284,7 +284,7 @@ def replay(
     )
     e["estimator_cpu_ms"] = {}
     metrics = {
-        "scenario": s["name"],
+        "scenario": s.name,
         "bag": str(bag),
         "method": prm["state_estimator"]["method"],
         "parameters": prm,
@@ -318,9 +318,9 @@ def contacts_from_bag(bag: Path, overrides: dict | None = None) -> tuple[dict, d
     bag, so detector settings can be compared side by side on the same estimates."""
     s = scenario_of(bag, None)
     prm = params_of(bag, overrides)
-    names = list(get_robot(s["robot"]).joint_names)
+    names = list(get_robot(s.robot).joint_names)
     try:
-        monitor = ContactMonitor(len(names), s["home_hold_s"], prm["contact_detector"])
+        monitor = ContactMonitor(len(names), s.home_hold_s, prm["contact_detector"])
     except ValueError as e:
         raise BagError(f"parameter {e}") from None
     est, seen, refs, true_events = {}, {}, [], []

@@ -205,8 +205,8 @@ def test_markers_facing_the_camera_detected_at_home(run):
     det = cv2.aruco.ArucoDetector(mk.dictionary("DICT_4X4_50"), cv2.aruco.DetectorParameters())
     _, ids, _ = det.detectMarkers(cv2.cvtColor(img, cv2.COLOR_RGB2GRAY))
     s = validate_scenario(SCENARIO)
-    configured = [m["id"] for m in s["markers"]]
-    _, table = predict_layout(s, poses=np.radians([s["home_deg"]]))
+    configured = [m.id for m in s.markers]
+    _, table = predict_layout(s, poses=np.radians([s.home_deg]))
     expected = {configured[j] for j in np.flatnonzero(table.seen[0, 0])}
     found = set() if ids is None else set(ids.ravel().tolist())
     assert len(expected) >= 4 and found <= set(configured)

@@ -62,14 +62,10 @@ def test_projected_id_follows_the_circle_on_the_table(wipe_run):
     assert c["task_rms_m"] < 0.03, c
     # against the surface: the tip sphere stays on the table top (neither lifted off nor through
     # it)
-    model = RobotModel(get_robot(s["robot"]))
-    top = s["environment"]["surfaces"][0]["point"][2] + model.spec.tool.sphere_radius_m
+    model = RobotModel(get_robot(s.robot))
+    top = s.environment.surfaces[0].point[2] + model.spec.tool.sphere_radius_m
     z = np.array(
-        [
-            model.ee_position(q)[2]
-            for t, q in sorted(wipe_run["gt"].items())
-            if t >= s["home_hold_s"]
-        ]
+        [model.ee_position(q)[2] for t, q in sorted(wipe_run["gt"].items()) if t >= s.home_hold_s]
     )
     assert np.percentile(np.abs(z - top), 95) < 0.003
     assert z.min() > top - 0.003 and z.max() < top + 0.02
@@ -79,9 +75,9 @@ def test_projected_id_follows_the_circle_on_the_table(wipe_run):
     assert np.degrees(np.abs(q7).max()) < 20.0
     # and it goes round: the tip's path spans the circle's diameter in x and y
     xy = np.array(
-        [model.ee_position(q)[:2] for t, q in wipe_run["gt"].items() if t >= s["home_hold_s"]]
+        [model.ee_position(q)[:2] for t, q in wipe_run["gt"].items() if t >= s.home_hold_s]
     )
-    d = 2 * s["trajectory"]["radius_m"]
+    d = 2 * s.trajectory.radius_m
     # measured 0.114 / 0.101 m of 0.12
     assert np.all(np.ptp(xy, axis=0) > 0.7 * d)
 
@@ -92,21 +88,21 @@ def test_effort_commands_and_a_position_hold_while_the_cameras_are_out(wipe_run)
     kind = {t: "effort" if len(m.effort) else "position" for t, m in cmds.items()}
     assert len(cmds) == wipe_run["metrics"]["sim"]["ticks"]  # one command per tick (fixed rate)
     assert wipe_run["metrics"]["sim"]["rejected_commands"] == 0
-    lim = get_robot(s["robot"]).torque_limit
+    lim = get_robot(s.robot).torque_limit
     for t, m in cmds.items():
         vals = np.array(m.effort if kind[t] == "effort" else m.position)
         assert np.all(np.isfinite(vals))
         if kind[t] == "effort":
             assert np.all(np.abs(vals) <= lim + 1e-9)
-    d = s["cameras"][0]["dropouts"][0]
-    stale = s["controller"]["stale_timeout_s"]
-    during = [t for t in kind if d["from_s"] + stale + 0.05 < t < d["to_s"]]
+    d = s.cameras[0].dropouts[0]
+    stale = s.controller.stale_timeout_s
+    during = [t for t in kind if d.from_s + stale + 0.05 < t < d.to_s]
     assert during and all(
         kind[t] == "position" for t in during
     )  # stale estimate: hold, never a torque
     held = np.array([cmds[t].position for t in during])
     assert np.ptp(held, axis=0).max() < 1e-12  # one hold position, not extrapolated
-    after = [t for t in kind if d["to_s"] + 0.3 < t < d["to_s"] + 1.0]
+    after = [t for t in kind if d.to_s + 0.3 < t < d.to_s + 1.0]
     assert after and all(kind[t] == "effort" for t in after)  # resumes by itself
-    running = [t for t in kind if s["home_hold_s"] <= t < d["from_s"]]
+    running = [t for t in kind if s.home_hold_s <= t < d.from_s]
     assert np.mean([kind[t] == "effort" for t in running]) > 0.95

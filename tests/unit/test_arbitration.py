@@ -16,8 +16,8 @@ def _arbiter(mode: str = "open_loop", robot: str = "planar3"):
         {"name": "t", "robot": robot, "duration_s": 10.0, "controller": {"mode": mode}}
     )
     model = RobotModel(get_robot(robot))
-    home = np.radians(s["home_deg"])
-    return CommandArbiter(model, make_trajectory(s, model), s["controller"], home), home
+    home = np.radians(s.home_deg)
+    return CommandArbiter(model, make_trajectory(s, model), s.controller, home), home
 
 
 def test_clip_step_limits_the_step_then_the_range():

@@ -27,37 +27,37 @@ def test_every_marker_detected_at_home_where_projected(path):
     from visarm_core.layout import predict_layout
 
     s = load_scenario(path)
-    _, table = predict_layout(s, poses=np.radians([s["home_deg"]]))
-    ids = [m["id"] for m in s["markers"]]
+    _, table = predict_layout(s, poses=np.radians([s.home_deg]))
+    ids = [m.id for m in s.markers]
     w = World(s, markers=True, renderer="tiny")
     try:
-        for k, c in enumerate(s["cameras"]):
+        for k, c in enumerate(s.cameras):
             cam = PinholeCamera.from_scenario(c)
-            found = _detect(w.render(cam), s["marker_dictionary"])
+            found = _detect(w.render(cam), s.marker_dictionary)
             # collars: a camera sees the plates facing it (the advisor's visibility model says
             # which)
             expected = {ids[j] for j in np.flatnonzero(table.seen[k, 0])}
             assert set(found) <= set(ids) and len(found) >= min(4, len(ids)), f"camera {c['name']}"
             assert len(expected & set(found)) >= 0.8 * len(expected), (
-                c["name"],
+                c.name,
                 sorted(expected),
                 sorted(found),
             )
-            for m in [m for m in s["markers"] if m["id"] in found]:
-                T = w.marker_pose(m["id"])
-                pts = mk.corners_local(m["size_m"]) @ T[:3, :3].T + T[:3, 3]
+            for m in [m for m in s.markers if m.id in found]:
+                T = w.marker_pose(m.id)
+                pts = mk.corners_local(m.size_m) @ T[:3, :3].T + T[:3, 3]
                 # corner order and position agree with the model (texture orientation,
                 # intrinsics); raw corners, no subpixel refinement: 2 px + 10 % of the side
                 uv = cam.project(pts)
                 side = np.min(np.linalg.norm(uv - np.roll(uv, 1, axis=0), axis=1))
-                assert np.max(np.abs(uv - found[m["id"]])) < 2.0 + 0.1 * side
+                assert np.max(np.abs(uv - found[m.id])) < 2.0 + 0.1 * side
     finally:
         w.close()
 
 
 def test_projection_matches_opengl_matrices():
     s = validate_scenario({"name": "t", "robot": "iiwa", "duration_s": 1.0})
-    cam = PinholeCamera.from_scenario(s["cameras"][0])
+    cam = PinholeCamera.from_scenario(s.cameras[0])
     V = np.array(cam.gl_view_matrix()).reshape(4, 4).T
     P = np.array(cam.gl_projection_matrix()).reshape(4, 4).T
     rng = np.random.default_rng(3)
@@ -131,19 +131,14 @@ def test_annotation_draws_on_a_copy_and_the_skeleton_projects_the_links():
     from visarm_core.camera import PinholeCamera
     from visarm_core.model import RobotModel
     from visarm_core.robots import get_robot
+    from visarm_core.scenario import CameraConfig
     from visarm_core.tracking import annotate, skeleton_px
 
     model = RobotModel(get_robot("iiwa"))
     cam = PinholeCamera.from_scenario(
-        {
-            "name": "c",
-            "position": [1.0, 1.5, 1.1],
-            "look_at": [0.25, 0.0, 0.6],
-            "up": [0, 0, 1],
-            "width": 320,
-            "height": 240,
-            "fov_deg": 60.0,
-        }
+        CameraConfig(
+            name="c", position=[1.0, 1.5, 1.1], look_at=[0.25, 0.0, 0.6], width=320, height=240
+        )
     )
     q = np.radians([0, 20, 0, -60, 0, 50, 0])
     uv = skeleton_px(model, q, np.linalg.inv(cam.T_world_cam), cam.K)

@@ -1,5 +1,7 @@
 """Estimators on synthetic exact observations; Jacobians vs finite differences."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -21,8 +23,8 @@ from visarm_core.scenario import validate_scenario
 def setup():
     s = validate_scenario({"name": "t", "robot": "iiwa", "duration_s": 1.0})
     model = RobotModel(__import__("visarm_core.robots", fromlist=["get_robot"]).get_robot("iiwa"))
-    mm = MarkerModel(model, s["markers"])
-    cam = PinholeCamera.from_scenario(s["cameras"][0])
+    mm = MarkerModel(model, s.markers)
+    cam = PinholeCamera.from_scenario(s.cameras[0])
     T_cam_base = np.linalg.inv(cam.T_world_cam)
     return s, model, mm, cam, T_cam_base
 
@@ -73,7 +75,7 @@ def test_projection_jacobian_matches_finite_differences(setup):
 )
 def test_estimators_recover_q_from_exact_observations(setup, name, tol_deg):
     s, model, mm, cam, T = setup
-    q_home = np.radians(s["home_deg"])
+    q_home = np.radians(s.home_deg)
     q_true = q_home + np.radians([4, -3, 2, 5, -3, 4, 6])
     est = make_estimator(name, mm, model.spec.lower, model.spec.upper)
     e = est.estimate([synth(mm, cam, T, q_true)], q_home)
@@ -89,10 +91,10 @@ def test_estimators_recover_q_from_exact_observations(setup, name, tol_deg):
 def test_reprojection_with_pixel_noise_is_accurate(setup):
     s, model, mm, cam, T = setup
     rng = np.random.default_rng(5)
-    q_true = np.radians(s["home_deg"]) + np.radians([2, 2, -2, 3, 1, -2, 3])
+    q_true = np.radians(s.home_deg) + np.radians([2, 2, -2, 3, 1, -2, 3])
     est = make_estimator("reprojection", mm, model.spec.lower, model.spec.upper)
     errs = []
-    q = np.radians(s["home_deg"])
+    q = np.radians(s.home_deg)
     for _ in range(20):
         e = est.estimate([synth(mm, cam, T, q_true, noise=0.3, rng=rng)], q)
         q = e.q
@@ -103,19 +105,19 @@ def test_reprojection_with_pixel_noise_is_accurate(setup):
 
 def test_too_few_markers_is_an_error_not_a_guess(setup):
     s, model, mm, cam, T = setup
-    obs = synth(mm, cam, T, np.radians(s["home_deg"]))
+    obs = synth(mm, cam, T, np.radians(s.home_deg))
     obs.corners = {0: obs.corners[0]}
     obs.poses = {0: obs.poses[0]}
     for name in ("reprojection", "full", "chained"):
         with pytest.raises(ValueError, match="need 2"):
             make_estimator(name, mm, model.spec.lower, model.spec.upper).estimate(
-                [obs], np.radians(s["home_deg"])
+                [obs], np.radians(s.home_deg)
             )
 
 
 def test_unobservable_joints_are_flagged_and_kept(setup):
     s, model, mm, cam, T = setup
-    q_home = np.radians(s["home_deg"])
+    q_home = np.radians(s.home_deg)
     obs = synth(mm, cam, T, q_home + np.radians([0, 0, 0, 0, 0, 0, 10]))
     obs.corners = {i: obs.corners[i] for i in (0, 1)}  # nothing beyond link 4 seen
     e = make_estimator("reprojection", mm, model.spec.lower, model.spec.upper).estimate(
@@ -129,7 +131,7 @@ def test_filtered_estimator_holds_a_joint_it_stops_seeing(setup):
     constant-velocity model would extrapolate it)."""
     s, model, mm, cam, T = setup
     est = make_estimator("reprojection", mm, model.spec.lower, model.spec.upper, accel_std=0.5)
-    q0 = np.radians(s["home_deg"])
+    q0 = np.radians(s.home_deg)
     q_prev = q0
     for k in range(40):
         t = k / 30
@@ -151,7 +153,7 @@ def test_filtered_estimator_holds_a_joint_it_stops_seeing(setup):
 
 def test_extrinsic_calibration_from_home(setup):
     s, model, mm, cam, T = setup
-    q_home = np.radians(s["home_deg"])
+    q_home = np.radians(s.home_deg)
     obs = synth(mm, cam, T, q_home, noise=0.2, rng=np.random.default_rng(6))
     Tc, rms = calibrate_extrinsic(mm, q_home, cam.K, obs.corners)
     assert np.linalg.norm(Tc[:3, 3] - T[:3, 3]) < 5e-3 and rms < 0.5
@@ -164,13 +166,14 @@ def test_bundle_adjustment_recovers_marker_placements(setup):
 
     s, model, mm, cam, T = setup
     rng = np.random.default_rng(8)
-    bad = perturbed_markers(s["markers"], 0.002, seed=3)
-    for m in bad:
-        m["rpy"] = (
-            np.asarray(m["rpy"]) + np.radians(1.0) * rng.normal(size=3) / np.sqrt(3)
-        ).tolist()
+    bad = [
+        replace(
+            m, rpy=(np.asarray(m.rpy) + np.radians(1.0) * rng.normal(size=3) / np.sqrt(3)).tolist()
+        )
+        for m in perturbed_markers(s.markers, 0.002, seed=3)
+    ]
     mm_bad = MarkerModel(model, bad)
-    q_home = np.radians(s["home_deg"])
+    q_home = np.radians(s.home_deg)
     home = synth(mm, cam, T, q_home, noise=0.1, rng=rng).corners
     qs = [
         q_home + np.radians(15) * np.sin(2 * np.pi * k / 30 + np.arange(7)) for k in range(1, 31)
@@ -212,10 +215,10 @@ def test_base_displacement_is_estimated_not_blamed_on_the_joints(setup):
     from visarm_core.estimation import base_transform
 
     s, model, mm, cam, T = setup
-    cam2 = PinholeCamera.from_scenario({**s["cameras"][0], "position": [0.0, 1.5, 1.4]})
+    cam2 = PinholeCamera.from_scenario(replace(s.cameras[0], position=[0.0, 1.5, 1.4]))
     T2 = np.linalg.inv(cam2.T_world_cam)
     rng = np.random.default_rng(9)
-    q_home = np.radians(s["home_deg"])
+    q_home = np.radians(s.home_deg)
     errs, base_err = {}, []
     for dofs in ((), (0, 1, 2)):
         est = make_estimator(
@@ -325,6 +328,7 @@ def test_base_metrics_measure_from_the_calibration_pose():
 
 def test_estimate_base_parameter_is_checked():
     from visarm_core.pipeline import FramePipeline, pipeline_from_params
+    from visarm_core.scenario import as_dict
 
     cams = [
         {"name": "a", "position": [1.0, 1.5, 1.1], "look_at": [0.25, 0, 0.6]},
@@ -346,7 +350,7 @@ def test_estimate_base_parameter_is_checked():
     assert pipeline_from_params(s, {}).base_dofs == (0, 1, 2)  # auto: the scenario's base moves
     assert pipeline_from_params(s, {"estimate_base": "never"}).base_dofs == ()
     assert pipeline_from_params(s, {"method": "full"}).base_dofs == ()  # baselines: fixed base
-    one = validate_scenario({**s, "cameras": cams[:1]})
+    one = validate_scenario({**as_dict(s), "cameras": cams[:1]})
     assert (
         pipeline_from_params(one, {}).base_dofs == ()
     )  # auto: one camera sees the base too weakly
@@ -391,11 +395,11 @@ def test_a_misread_plate_is_left_out_of_the_frame():
 
     s = validate_scenario({"name": "t", "robot": "iiwa", "duration_s": 1.0})
     spec = get_robot("iiwa")
-    mm = MarkerModel(RobotModel(spec), s["markers"])
-    cam = PinholeCamera.from_scenario(s["cameras"][0])
+    mm = MarkerModel(RobotModel(spec), s.markers)
+    cam = PinholeCamera.from_scenario(s.cameras[0])
     T = np.linalg.inv(cam.T_world_cam)  # the base at the world origin
-    q_home = deg_to_q(spec, s["home_deg"])
-    ids = [m["id"] for m in s["markers"]]
+    q_home = deg_to_q(spec, s.home_deg)
+    ids = [m.id for m in s.markers]
 
     def view(q, misread=None):
         P, _ = mm.corners_and_jacobian(q, ids)

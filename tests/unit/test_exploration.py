@@ -141,11 +141,11 @@ def test_exploration_session_triggers_explores_publishes_and_cools_down():
         {"name": "t", "robot": "planar3", "duration_s": 60.0, "exploration": {"space": "joint"}}
     )
     model = RobotModel(get_robot("planar3"))
-    sess = ExplorationSession(model, s["exploration"], start_delay_s=0.3)
+    sess = ExplorationSession(model, s.exploration, start_delay_s=0.3)
     assert sess.request() == (False, "no estimate yet: cannot hold the arm")
-    q0 = np.radians(s["home_deg"])
+    q0 = np.radians(s.home_deg)
     sess.observe(1.0, q0)
-    assert sess.contact(1.0, {"joints": [1]}) == s["exploration"]["on_contact"]
+    assert sess.contact(1.0, {"joints": [1]}) == s.exploration.on_contact
     sess.requested = True
     _, log = sess.advance(1.0)
     assert sess.explorer is not None and "joint-space exploration" in log[0][1]
@@ -163,7 +163,4 @@ def test_exploration_session_triggers_explores_publishes_and_cools_down():
     assert found[0].L.shape[1] in (0, 3) and sess.command(t + 1) is None
     assert ("info", "exploration done: control back to the controller") in log
     assert not sess.contact(t + 0.1, {"joints": [1]})  # cooling down
-    assert (
-        sess.contact(t + s["exploration"]["repeat_after_s"] + 0.1, {})
-        == s["exploration"]["on_contact"]
-    )
+    assert sess.contact(t + s.exploration.repeat_after_s + 0.1, {}) == s.exploration.on_contact

@@ -66,7 +66,7 @@ def test_a_plate_in_front_hides_the_one_behind(iiwa_world):
     }
     from visarm_core.scenario import validate_scenario as vs
 
-    cams = vs({"name": "t", "robot": "iiwa", "duration_s": 1.0, "cameras": [cam]})["cameras"]
+    cams = vs({"name": "t", "robot": "iiwa", "duration_s": 1.0, "cameras": [cam]}).cameras
     q = np.array([pb.getJointState(w.robot, j)[0] for j in w.joints])[None]
     table = L.InfoTable(w, [a, b], cams, q)
     assert table.seen[0, 0].all()  # each alone is in view
@@ -93,7 +93,7 @@ def test_greedy_layout_observes_every_joint_from_any_camera():
     w = World(s)
     try:
         model = RobotModel(w.spec)
-        poses = L.random_poses(w.spec, s["home_deg"], 6, 20, 0)
+        poses = L.random_poses(w.spec, s.home_deg, 6, 20, 0)
         cams = L.shell_cameras(
             model, poses[0], 6, 0, r_min=3.0, r_max=4.0, elev_deg=(40, 85), poses=poses
         )
@@ -116,14 +116,17 @@ def test_prediction_within_a_factor_of_a_measured_run():
     default layout, a camera on the shell), on the joints the trajectory moves."""
     from visarm_bench import estimation as B
     from visarm_core.robots import get_robot
+    from visarm_core.scenario import as_dict
 
     spec = get_robot("iiwa")
-    cams = L.shell_cameras(RobotModel(spec), np.radians(spec.home_deg), 1, 123)
+    cams = [
+        as_dict(c) for c in L.shell_cameras(RobotModel(spec), np.radians(spec.home_deg), 1, 123)
+    ]
     tr = {"name": "m", "amplitude_deg": [15, 10, 0, 15, 15, 0, 20], "period_s": 4.0}
     s = B.scenario_for(tr, 2.0, 1, "noisy", cameras=cams)
     data = B.render_and_track(s, seed=5)
     meas = np.array(
-        B.estimate_all(s, data, B.perturbed_markers(s["markers"], 0.002, 6), ("reprojection",))[
+        B.estimate_all(s, data, B.perturbed_markers(s.markers, 0.002, 6), ("reprojection",))[
             "reprojection"
         ]["joint_rmse_deg"]
     )

@@ -204,8 +204,8 @@ def test_scenario_takes_a_robot_file_relative_to_itself(tmp_path):
     from visarm_core.scenario import load_scenario
 
     s = load_scenario(scen)
-    assert s["robot"] == str((tmp_path / "boom.yaml").resolve())
-    assert [m["link"] for m in s["markers"]] == ["tele", "arm"]
+    assert s.robot == str((tmp_path / "boom.yaml").resolve())
+    assert [m.link for m in s.markers] == ["tele", "arm"]
     with pytest.raises(
         ScenarioError,
         match=r"robot 'boom' has no default marker layout.*visarm "
@@ -229,7 +229,7 @@ def test_xarm6_package_uris_render_from_the_robot_file_alone():
 
     w = World(s, markers=True, renderer="tiny")
     try:
-        img = w.render(PinholeCamera.from_scenario(s["cameras"][0]))
+        img = w.render(PinholeCamera.from_scenario(s.cameras[0]))
         assert img.std() > 5  # the arm's meshes are drawn, not an empty frame
         m = RobotModel(spec)
         q = deg_to_q(spec, spec.home_deg)

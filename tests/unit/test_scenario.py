@@ -1,10 +1,25 @@
 """Scenario files: validation, defaults and the error messages."""
 
+import dataclasses
+
 import pytest
 import yaml
 
 from tests.conftest import SCENARIOS
-from visarm_core.scenario import ScenarioError, load_scenario, validate_scenario
+from visarm_core.scenario import (
+    CONTROLLER_MODES,
+    CameraConfig,
+    ControllerConfig,
+    EnvironmentConfig,
+    MarkerConfig,
+    Scenario,
+    ScenarioError,
+    as_dict,
+    keys,
+    load_scenario,
+    read_section,
+    validate_scenario,
+)
 
 BASE = {"name": "t", "robot": "iiwa", "duration_s": 1.0}
 
@@ -12,15 +27,48 @@ BASE = {"name": "t", "robot": "iiwa", "duration_s": 1.0}
 @pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
 def test_shipped_scenarios_validate(path):
     s = load_scenario(path)
-    assert s["name"] and s["cameras"] and s["markers"]
+    assert s.name and s.cameras and s.markers
+    # typed all the way down, and the plain mapping validates back to the same scenario
+    assert isinstance(s.controller, ControllerConfig) and isinstance(s.cameras[0], CameraConfig)
+    assert validate_scenario(as_dict(s), str(path)) == s
 
 
 def test_defaults_filled():
     s = validate_scenario(dict(BASE))
-    assert s["seed"] == 0 and len(s["home_deg"]) == 7
-    assert s["controller"]["mode"] == "open_loop" and s["trajectory"]["type"] == "hold"
-    assert s["environment"] == {"surfaces": [], "brakes": [], "pushes": [], "base_motion": None}
-    assert len(s["markers"]) >= 4 and s["cameras"][0]["rate_hz"] == 30.0
+    assert s.seed == 0 and len(s.home_deg) == 7
+    assert s.controller.mode == "open_loop" and s.trajectory.type == "hold"
+    assert s.environment == EnvironmentConfig(surfaces=[], brakes=[], pushes=[], base_motion=None)
+    assert len(s.markers) >= 4 and s.cameras[0].rate_hz == 30.0
+    assert s.exploration.repeat_after_s == 2.0 and s.cameras[0].dropouts == []
+
+
+def test_scenario_objects_are_frozen_and_every_key_is_described():
+    s = validate_scenario(dict(BASE))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        s.controller.kp = 100.0
+    for section in (Scenario, CameraConfig, MarkerConfig, ControllerConfig, EnvironmentConfig):
+        for name, k in keys(section).items():
+            assert k.description, f"{section.__name__}.{name} has no description"
+    assert keys(CameraConfig)["rate_hz"].describe() == "frame rate [Hz]; range (0, 200]"
+    assert keys(ControllerConfig)["mode"].choices == CONTROLLER_MODES
+
+
+def test_a_section_reads_like_the_scenario_does():
+    ctx = {"links": ["a", "b"]}
+    m = read_section(
+        MarkerConfig, "layout.yaml: markers[0]", {"id": 3, "link": "b", "size_m": 0.05}, ctx
+    )
+    assert m == MarkerConfig(id=3, link="b", size_m=0.05, xyz=[0.0] * 3, rpy=[0.0] * 3)
+    for bad, pattern in (
+        ({"id": 3, "link": "c", "size_m": 0.05}, r"markers\[0\]\.link: unknown link 'c'"),
+        ({"id": 3, "link": "a", "size_m": 2}, r"markers\[0\]\.size_m: must be <= 1"),
+        ({"id": "x", "link": "a", "size_m": 0.05}, r"markers\[0\]\.id: expected an integer"),
+        ({"link": "a", "size_m": 0.05}, "missing required key 'id'"),
+        ({"id": 1, "link": "a", "size_m": 0.05, "colour": 1}, "unknown key 'colour'"),
+        ([1, 2], "expected a mapping, got list"),
+    ):
+        with pytest.raises(ScenarioError, match=pattern):
+            read_section(MarkerConfig, "layout.yaml: markers[0]", bad, ctx)
 
 
 def test_unknown_key_names_key_and_file(tmp_path):
@@ -86,6 +134,6 @@ def test_missing_and_non_yaml_files(tmp_path):
 def test_overrides_are_validated(tmp_path):
     p = tmp_path / "s.yaml"
     p.write_text(yaml.safe_dump(BASE))
-    assert load_scenario(p, {"seed": 7})["seed"] == 7
+    assert load_scenario(p, {"seed": 7}).seed == 7
     with pytest.raises(ScenarioError, match="duration_s"):
         load_scenario(p, {"duration_s": -1.0})

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from visarm_core.camera import FrameSchedule
-from visarm_core.scenario import validate_scenario
+from visarm_core.scenario import Window, validate_scenario
 from visarm_core.sim_arm import SimRun, SimRunParams
 from visarm_core.sync import FaultCounter, FrameAssembler
 from visarm_core.tracking import CameraTracker
@@ -48,7 +48,7 @@ def test_fault_counter_reports_each_cause_once_and_counts_all():
 
 
 def test_frame_schedule_takes_each_frame_once_and_skips_dropouts():
-    s = FrameSchedule(10.0, [{"from_s": 0.3, "to_s": 0.5}])
+    s = FrameSchedule(10.0, [Window(from_s=0.3, to_s=0.5)])
     taken = [t for t in np.arange(0, 1.0, 0.01).round(3) if s.due(t)]
     assert taken == [0.0, 0.1, 0.2, 0.5, 0.6, 0.7, 0.8, 0.9]
     assert not s.due(0.9)  # the same frame index again: not due

@@ -20,8 +20,8 @@ def test_a_joint_no_camera_sees_means_position_hold_then_torque_again():
         }
     )
     model = RobotModel(get_robot("iiwa"))
-    q0 = np.radians(s["home_deg"])
-    tc = TorqueController(model, make_trajectory(s, model), s["controller"], q0)
+    q0 = np.radians(s.home_deg)
+    tc = TorqueController(model, make_trajectory(s, model), s.controller, q0)
     seen, blind = np.ones(7), np.r_[np.ones(6), 0.0]
     tc.set_estimate(1.0, q0, np.zeros(7), seen)
     kind, u, _ = tc.command(1.01)

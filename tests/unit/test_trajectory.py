@@ -72,7 +72,7 @@ def test_sinusoid_starts_at_home():
         }
     )
     q, _ = make_trajectory(s).sample(0.0)
-    np.testing.assert_allclose(q, np.radians(s["home_deg"]))
+    np.testing.assert_allclose(q, np.radians(s.home_deg))
 
 
 def test_task_references_derivatives_match_finite_differences():

@@ -4,7 +4,7 @@ will see.
 
 from __future__ import annotations
 
-from visarm_core.scenario import load_scenario
+from visarm_core.scenario import Scenario, load_scenario
 
 
 def add_parser(sub) -> None:
@@ -20,9 +20,8 @@ def main(a) -> int:
         s = load_scenario(p)
         problems = view_warnings(s, p)
         print(
-            f"{p}: {'ok' if not problems else 'valid, with warnings'} ({s['name']}, "
-            f"{s['robot']}, "
-            f"{s['duration_s']} s, {len(s['cameras'])} camera(s), {len(s['markers'])} markers)"
+            f"{p}: {'ok' if not problems else 'valid, with warnings'} ({s.name}, {s.robot}, "
+            f"{s.duration_s} s, {len(s.cameras)} camera(s), {len(s.markers)} markers)"
         )
         for w in problems:
             print(f"  warning: {w}")
@@ -30,11 +29,11 @@ def main(a) -> int:
     return 0
 
 
-def view_warnings(s: dict, source: str) -> list[str]:
+def view_warnings(s: Scenario, source: str) -> list[str]:
     """What each camera will see, predicted before a run: one line per problem, with the fix."""
     from visarm_core.layout import predict_layout, view_problems
 
-    if not s["markers"]:
+    if not s.markers:
         return ["the scenario has no markers: no camera can calibrate"]
     pred, _ = predict_layout(s)
     return view_problems(s, pred, source)

@@ -116,12 +116,12 @@ def _views(a, s):
     from visarm_core.model import RobotModel
     from visarm_core.robots import get_robot
 
-    spec = get_robot(s["robot"])
+    spec = get_robot(s.robot)
     model = RobotModel(spec)
     spread = a.spread_deg if a.spread_deg is not None else (0.0 if a.scenario else 20.0)
     poses = L.trajectory_poses(s, a.poses, model) if a.scenario else np.zeros((0, spec.n))
     if spread > 0 or not len(poses):
-        extra = L.random_poses(spec, s["home_deg"], max(a.poses, 2), spread, a.seed)
+        extra = L.random_poses(spec, s.home_deg, max(a.poses, 2), spread, a.seed)
         poses = extra if not len(poses) else np.concatenate([poses, extra[1:]])
     mode = a.cameras or ("scenario" if a.scenario else "shell")
     if mode == "shell":
@@ -129,7 +129,7 @@ def _views(a, s):
             model, poses[0], a.shell_count, a.seed, *a.shell_radius, poses=poses
         )
     else:
-        cams = s["cameras"]
+        cams = s.cameras
     return cams, poses, mode
 
 
@@ -137,6 +137,7 @@ def cmd_suggest(a) -> int:
     from visarm_core import layout as L
     from visarm_core.layout import format_sigma
     from visarm_core.robots import get_robot
+    from visarm_core.scenario import as_dict
     from visarm_core.sim_world import World
 
     if a.count < 1 or a.count > 250:
@@ -144,12 +145,12 @@ def cmd_suggest(a) -> int:
     if not 0.01 <= a.size <= 0.5:
         raise UsageError(f"--size must be in 0.01..0.5 m, got {a.size}")
     s = _scenario(a, a.robot)
-    spec = get_robot(s["robot"])
+    spec = get_robot(s.robot)
     cams, poses, mode = _views(a, s)
     t0 = time.monotonic()
     world = World(s)
     try:
-        plates = L.candidates(world, a.size, s["marker_dictionary"])
+        plates = L.candidates(world, a.size, s.marker_dictionary)
         if not plates:
             raise UsageError(
                 f"robot '{spec.name}': no link has collision geometry to put plates on"
@@ -160,7 +161,7 @@ def cmd_suggest(a) -> int:
             f"{len(cams)} camera(s) ({mode}), {len(poses)} poses",
             flush=True,
         )
-        table = L.InfoTable(world, plates, cams, poses, dict_name=s["marker_dictionary"])
+        table = L.InfoTable(world, plates, cams, poses, dict_name=s.marker_dictionary)
     finally:
         world.close()
     top = a.count + 2
@@ -168,7 +169,7 @@ def cmd_suggest(a) -> int:
         table,
         plates,
         top,
-        dict_name=s["marker_dictionary"],
+        dict_name=s.marker_dictionary,
         progress=lambda k, f, c: (
             print(f"  plate {k:3d}: {c.link}", flush=True) if k % 4 == 0 else None
         ),
@@ -223,7 +224,10 @@ def cmd_suggest(a) -> int:
     out = Path(a.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(
-        header + yaml.safe_dump({"markers": markers}, sort_keys=False, default_flow_style=None)
+        header
+        + yaml.safe_dump(
+            {"markers": [as_dict(m) for m in markers]}, sort_keys=False, default_flow_style=None
+        )
     )
     print(f"layout: {out} ({len(markers)} plates)")
     return 0
@@ -243,9 +247,9 @@ def cmd_check(a) -> int:
     if is_scenario and not a.scenario:
         a.scenario = str(lp)
     s = _scenario(a, None)  # the scenario as it is: its robot, cameras, reference
-    spec = get_robot(s["robot"])
-    markers = s["markers"] if is_scenario else load_markers_file(lp, spec.marker_links)
-    s = dict(s, markers=markers)
+    spec = get_robot(s.robot)
+    markers = s.markers if is_scenario else load_markers_file(lp, spec.marker_links)
+    s = s.replace(markers=markers)
     cams, poses, mode = _views(a, s)
     pred, table = L.predict_layout(s, markers, cams, poses)
     print(
@@ -274,7 +278,7 @@ def cmd_check(a) -> int:
     return 0
 
 
-def home_views_png(s: dict, markers: list[dict], table, folder: Path, stem: str) -> list[Path]:
+def home_views_png(s, markers: list, table, folder: Path, stem: str) -> list[Path]:
     """Each scenario camera's render at home with every plate outlined (green: predicted seen)."""
     import cv2
 
@@ -282,16 +286,16 @@ def home_views_png(s: dict, markers: list[dict], table, folder: Path, stem: str)
     from visarm_core.camera import PinholeCamera
     from visarm_core.sim_world import World
 
-    world = World(dict(s, markers=markers), markers=True, renderer="auto")
+    world = World(s.replace(markers=markers), markers=True, renderer="auto")
     out = []
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        for c, cam_cfg in enumerate(s["cameras"]):
+        for c, cam_cfg in enumerate(s.cameras):
             cam = PinholeCamera.from_scenario(cam_cfg)
             img = cv2.cvtColor(world.render(cam), cv2.COLOR_RGB2BGR)
             for k, m in enumerate(markers):
-                T = world.marker_pose(m["id"])
-                h = m["size_m"] * mk.plate_scale(s["marker_dictionary"]) / 2
+                T = world.marker_pose(m.id)
+                h = m.size_m * mk.plate_scale(s.marker_dictionary) / 2
                 pts = np.array(
                     [
                         T[:3, 3] + u * T[:3, 0] + v * T[:3, 1]
@@ -307,7 +311,7 @@ def home_views_png(s: dict, markers: list[dict], table, folder: Path, stem: str)
                 cv2.polylines(img, [np.round(uv).astype(np.int32)], True, col, 1, cv2.LINE_AA)
                 cv2.putText(
                     img,
-                    str(m["id"]),
+                    str(m.id),
                     tuple(np.round(uv.mean(0)).astype(int)),
                     cv2.FONT_HERSHEY_SIMPLEX,
                     0.35,
@@ -317,7 +321,7 @@ def home_views_png(s: dict, markers: list[dict], table, folder: Path, stem: str)
                 )
             cv2.putText(
                 img,
-                f"{cam_cfg['name']}: {int(table.seen[c, 0].sum())} plates seen at home (green)",
+                f"{cam_cfg.name}: {int(table.seen[c, 0].sum())} plates seen at home (green)",
                 (8, 18),
                 cv2.FONT_HERSHEY_SIMPLEX,
                 0.5,
@@ -325,7 +329,7 @@ def home_views_png(s: dict, markers: list[dict], table, folder: Path, stem: str)
                 1,
                 cv2.LINE_AA,
             )
-            p = folder / f"{stem}_{cam_cfg['name']}_home.png"
+            p = folder / f"{stem}_{cam_cfg.name}_home.png"
             cv2.imwrite(str(p), img)
             out.append(p)
     finally:

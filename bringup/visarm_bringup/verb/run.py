@@ -10,7 +10,7 @@ import sys
 import time
 from pathlib import Path
 
-from visarm_core.scenario import load_scenario
+from visarm_core.scenario import Scenario, load_scenario
 
 from ..interrupt import install_signal_stop
 from ..launch import NODESETS, load_nodeset, prepare, start_nodes, teardown_hang
@@ -75,9 +75,9 @@ def main(a) -> int:
     )
     run_dir, bag, params_file, env, lock = run.run_dir, run.bag, run.params_file, run.env, run.lock
     print(
-        f"visarm run: scenario '{scenario['name']}' ({scenario['robot']}, "
-        f"{scenario['duration_s']} s, "
-        f"seed {scenario['seed']}), ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, logs in {run_dir}",
+        f"visarm run: scenario '{scenario.name}' ({scenario.robot}, "
+        f"{scenario.duration_s} s, "
+        f"seed {scenario.seed}), ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, logs in {run_dir}",
         flush=True,
     )
     stop = install_signal_stop()
@@ -86,7 +86,7 @@ def main(a) -> int:
     code, failed = 0, None
     try:
         start_nodes(sup, nodes, params_file)
-        timeout = a.timeout if a.timeout else max(300.0, 30.0 * scenario["duration_s"])
+        timeout = a.timeout if a.timeout else max(300.0, 30.0 * scenario.duration_s)
         rc = sup.wait_for_exit("sim_hardware", timeout=timeout, stop=stop)
         if rc is not None and teardown_hang("sim_hardware", rc):
             print(
@@ -154,7 +154,7 @@ def main(a) -> int:
 
     m = metrics_from_bag(bag, scenario)
     m["wall_time_s"] = round(wall, 2)
-    m["real_time_factor"] = round(scenario["duration_s"] / wall, 3)
+    m["real_time_factor"] = round(scenario.duration_s / wall, 3)
     if a.metrics:
         Path(a.metrics).parent.mkdir(parents=True, exist_ok=True)
         Path(a.metrics).write_text(json.dumps(m, indent=2) + "\n")
@@ -162,7 +162,7 @@ def main(a) -> int:
     return 0
 
 
-def incomplete_metrics(bag: Path, scenario: dict, failed: dict, out: Path) -> None:
+def incomplete_metrics(bag: Path, scenario: Scenario, failed: dict, out: Path) -> None:
     """The metrics of what was recorded before ``failed['node']`` failed, marked incomplete
     (the bag recovered first when the recorder did not close it)."""
     import tempfile
@@ -171,7 +171,7 @@ def incomplete_metrics(bag: Path, scenario: dict, failed: dict, out: Path) -> No
 
     from ..metrics_io import metrics_from_bag
 
-    m = {"scenario": scenario["name"], "incomplete": True, "failed_node": failed}
+    m = {"scenario": scenario.name, "incomplete": True, "failed_node": failed}
     try:
         with tempfile.TemporaryDirectory() as tmp:
             try:

@@ -43,7 +43,7 @@ def main(a) -> int:
     run = prepare("up", scenario, nodes, a.params, a.record, a.lockstep, "continue", images=True)
     run_dir, params_file, env, lock = run.run_dir, run.params_file, run.env, run.lock
     print(
-        f"visarm up: {', '.join(n['name'] for n in nodes)} on scenario '{scenario['name']}', "
+        f"visarm up: {', '.join(n['name'] for n in nodes)} on scenario '{scenario.name}', "
         f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} ({'lockstep' if a.lockstep else 'real time'}), "
         f"logs in {run_dir}; Ctrl-C to stop",
         flush=True,

@@ -37,20 +37,20 @@ class CameraSimNode(VisarmNode):
         super().__init__("camera_sim", CameraSimParams)
         self.world = World(self.scenario, markers=True, renderer=self.p.renderer)
         self.cams = []
-        for i, c in enumerate(self.scenario["cameras"]):
+        for i, c in enumerate(self.scenario.cameras):
             self.cams.append(
                 {
-                    "name": c["name"],
+                    "name": c.name,
                     "cam": PinholeCamera.from_scenario(c),
-                    "schedule": FrameSchedule(c["rate_hz"], c["dropouts"]),
-                    "noise_std": c["pixel_noise_std"],
+                    "schedule": FrameSchedule(c.rate_hz, c.dropouts),
+                    "noise_std": c.pixel_noise_std,
                     "frames": 0,
-                    "rng": np.random.default_rng([self.scenario["seed"], i]),
+                    "rng": np.random.default_rng([self.scenario.seed, i]),
                     "pub_img": self.create_publisher(
-                        Image, topics.image_topic(c["name"]), topics.SENSOR
+                        Image, topics.image_topic(c.name), topics.SENSOR
                     ),
                     "pub_info": self.create_publisher(
-                        CameraInfo, topics.camera_info_topic(c["name"]), topics.SENSOR
+                        CameraInfo, topics.camera_info_topic(c.name), topics.SENSOR
                     ),
                 }
             )
@@ -70,7 +70,7 @@ class CameraSimNode(VisarmNode):
         self.lockstep = self.participant(wait_for=subs)
         self.get_logger().info(
             f"{len(self.cams)} camera(s), renderer {self.world.renderer_name}, "
-            f"{len(self.scenario['markers'])} markers"
+            f"{len(self.scenario.markers)} markers"
         )
 
     def _cb(self, part: str):

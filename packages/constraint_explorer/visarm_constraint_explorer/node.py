@@ -55,7 +55,7 @@ class ConstraintExplorerNode(VisarmNode):
 
     def __init__(self):
         super().__init__("constraint_explorer", ConstraintExplorerParams)
-        x = self.scenario["exploration"]
+        x = self.scenario.exploration
         self.session = ExplorationSession(RobotModel(self.spec), x, self.p.start_delay_s)
         self.pending_est: list[JointState] = []
         self.pending_ev: list[tuple[float, dict]] = []
@@ -77,7 +77,7 @@ class ConstraintExplorerNode(VisarmNode):
         self.lockstep = self.participant(wait_for=subs[:2])
         self.gate = self.upstream_gate(self.p.upstream, self.on_tick_done)
         self.get_logger().info(
-            f"space {x['space']}, trigger on contact {x['on_contact']}, "
+            f"space {x.space}, trigger on contact {x.on_contact}, "
             f"service {topics.EXPLORER_SERVICE}"
         )
 

@@ -41,10 +41,10 @@ class ControllerNode(VisarmNode):
 
     def __init__(self):
         super().__init__("controller", ControllerParams)
-        cfg = self.scenario["controller"]
+        cfg = self.scenario.controller
         self.authority = self.command_authority(self.p.command_key_file, required=True)
         self.model = RobotModel(self.spec)
-        home = deg_to_q(self.spec, self.scenario["home_deg"])
+        home = deg_to_q(self.spec, self.scenario.home_deg)
         self.arb = CommandArbiter(
             self.model, make_trajectory(self.scenario, self.model), cfg, home
         )
@@ -74,7 +74,7 @@ class ControllerNode(VisarmNode):
         self.gate = None
         if self.arb.closed_loop:
             self.gate = self.upstream_gate([self.p.upstream], lambda stamp: self.try_step())
-        trajectory = self.scenario["trajectory"]["type"]
+        trajectory = self.scenario.trajectory.type
         self.get_logger().info(f"{self.arb.describe()}, trajectory {trajectory}")
 
     def on_estimate(self, msg: JointState) -> None:

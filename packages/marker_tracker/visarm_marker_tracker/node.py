@@ -44,15 +44,15 @@ class MarkerTrackerNode(VisarmNode):
     def __init__(self):
         super().__init__("marker_tracker", MarkerTrackerParams)
         p, sc = self.p, self.scenario
-        self.ids = [m["id"] for m in sc["markers"]]
-        self.sizes = {m["id"]: m["size_m"] for m in sc["markers"]}
+        self.ids = [m.id for m in sc.markers]
+        self.sizes = {m.id: m.size_m for m in sc.markers}
         self.model = RobotModel(self.spec)
-        self.mm = MarkerModel(self.model, sc["markers"])
+        self.mm = MarkerModel(self.model, sc.markers)
         kw = as_dict(p, TrackerParams)
         self.trackers, self.pairs, self.pubs, self.frames = {}, {}, {}, {}
         subs = []
-        for n in (c["name"] for c in sc["cameras"]):
-            self.trackers[n] = CameraTracker(sc["marker_dictionary"], self.sizes, **kw)
+        for n in (c.name for c in sc.cameras):
+            self.trackers[n] = CameraTracker(sc.marker_dictionary, self.sizes, **kw)
             self.pairs[n] = FrameAssembler([n], ("image", "info"), max_pending=p.max_unpaired)
             self.frames[n] = 0
             self.pubs[n] = {k: self.create_publisher(t, f(n), q) for k, t, f, q in _OUTPUTS}
@@ -71,7 +71,7 @@ class MarkerTrackerNode(VisarmNode):
         self.lockstep = self.participant(wait_for=subs)
         self.gate = self.upstream_gate([p.upstream], self.on_tick_done)
         self.get_logger().info(
-            f"tracking {len(self.ids)} markers ({sc['marker_dictionary']}) "
+            f"tracking {len(self.ids)} markers ({sc.marker_dictionary}) "
             f"in {len(self.pairs)} camera(s)"
         )
 
@@ -126,8 +126,8 @@ class MarkerTrackerNode(VisarmNode):
         return {i: T @ T_bm for i, T_bm in self.mm.marker_poses(q).items()}
 
     def on_extrinsics(self, msg: PoseArray) -> None:
-        for c, pose in zip(self.scenario["cameras"], msg.poses):
-            self.extrinsics[c["name"]] = T_from_pose(pose)
+        for c, pose in zip(self.scenario.cameras, msg.poses):
+            self.extrinsics[c.name] = T_from_pose(pose)
 
     def annotate(self, name, rgb, det, msg, K) -> Image:
         """The operator's view: detections, marker axes, the estimated skeleton."""

@@ -55,7 +55,7 @@ class RecorderNode(VisarmNode):
             self.writer.attach(
                 "params.yaml", Path(p.params_file).read_bytes(), log_time_ns=time.time_ns()
             )
-        cams = [c["name"] for c in self.scenario["cameras"]]
+        cams = [c.name for c in self.scenario.cameras]
         specs = topics.recorded_topics(cams, p.images) + extra
         subs = []
         for name, tname, q in specs:

@@ -46,8 +46,8 @@ class StateEstimatorNode(VisarmNode):
     def __init__(self):
         super().__init__("state_estimator", StateEstimatorParams)
         p = self.p
-        self.marker_ids = [m["id"] for m in self.scenario["markers"]]
-        self.cam_names = [c["name"] for c in self.scenario["cameras"]]
+        self.marker_ids = [m.id for m in self.scenario.markers]
+        self.cam_names = [c.name for c in self.scenario.cameras]
         self.pipe = pipeline_from_params(self.scenario, p, self._load_extrinsics())
         self.was_calibrated = self.pipe.calibrated
         self.output = EstimateOutput(self.spec.n, p.alpha, p.beta)

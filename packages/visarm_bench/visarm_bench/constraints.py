@@ -36,7 +36,7 @@ from visarm_core.exploration import ExplorationConfig, Explorer, joint_direction
 from visarm_core.model import RobotModel
 from visarm_core.paths import config_dir
 from visarm_core.robots import get_robot
-from visarm_core.scenario import validate_scenario
+from visarm_core.scenario import Scenario, as_dict, validate_scenario
 from visarm_core.sim_world import World
 
 from .estimation import CAMERAS, HOME
@@ -116,16 +116,16 @@ def noise_sweep(trials: int = 100) -> dict:
     return out
 
 
-def _touching_point(s: dict, normal, gap_m: float = 0.0005) -> list[float]:
+def _touching_point(s: Scenario, normal, gap_m: float = 0.0005) -> list[float]:
     """A plane point for ``normal`` so that the arm at home just touches the plane (``gap_m``
     off)."""
     n = np.asarray(normal, float) / np.linalg.norm(normal)
-    model = RobotModel(get_robot(s["robot"]))
-    ee = model.ee_position(np.radians(s["home_deg"]))
+    model = RobotModel(get_robot(s.robot))
+    ee = model.ee_position(np.radians(s.home_deg))
     far = 0.3
     probe = validate_scenario(
         {
-            **s,
+            **as_dict(s),
             "environment": {
                 "surfaces": [
                     {"point": (ee - far * n).tolist(), "normal": n.tolist(), "size_m": 0.3}
@@ -134,7 +134,7 @@ def _touching_point(s: dict, normal, gap_m: float = 0.0005) -> list[float]:
         }
     )
     w = World(probe)
-    w.set_joint_positions(np.radians(s["home_deg"]))
+    w.set_joint_positions(np.radians(s.home_deg))
     pts = pb.getClosestPoints(w.robot, w.surfaces[0], distance=1.0, physicsClientId=w.cid)
     gap = min(p[8] for p in pts)
     w.close()
@@ -143,7 +143,7 @@ def _touching_point(s: dict, normal, gap_m: float = 0.0005) -> list[float]:
 
 def _scenario(
     seed: int, surfaces=(), brakes=(), duration: float = 10.0, robot: str = "iiwa"
-) -> dict:
+) -> Scenario:
     cam = [dict(CAMERAS[0], rate_hz=30, pixel_noise_std=2.0)]
     return validate_scenario(
         {
@@ -161,12 +161,12 @@ def _scenario(
     )
 
 
-def explore_on_vision(s: dict, cfg: ExplorationConfig, seed: int) -> Explorer:
+def explore_on_vision(s: Scenario, cfg: ExplorationConfig, seed: int) -> Explorer:
     """Hold home through calibration, then explore from the estimate; returns the finished
     explorer."""
     loop = VisionLoop(s, seed)
     model = RobotModel(loop.arm.spec)
-    q_home = np.radians(s["home_deg"])
+    q_home = np.radians(s.home_deg)
     q_hold, explorer = None, None
     while True:
         t = loop.t
@@ -378,7 +378,7 @@ def task_adaptation_from_bag(bag: Path, s: dict, from_s: float | None = None) ->
     from visarm_ros.codecs import decode_explorer_command
     from visarm_ros.convert import parse_constraint
 
-    model = RobotModel(get_robot(s["robot"]))
+    model = RobotModel(get_robot(s.robot))
     traj = make_trajectory(s, model)
     gt, cmd, explore_t, constraint = {}, {}, [], None
     for m in read_bag(
@@ -404,7 +404,7 @@ def task_adaptation_from_bag(bag: Path, s: dict, from_s: float | None = None) ->
     out = {"explored": bool(explore_t), "constraint": None}
     if constraint is not None:
         space, kind, L, conf = constraint
-        n_true = np.asarray(s["environment"]["surfaces"][0]["normal"], float)
+        n_true = np.asarray(s.environment.surfaces[0].normal, float)
         out["constraint"] = {
             "space": space,
             "kind": kind,
@@ -420,15 +420,15 @@ def task_adaptation_from_bag(bag: Path, s: dict, from_s: float | None = None) ->
 
     t0 = from_s if from_s is not None else max(explore_t) + RESUME_S
     ts = [t for t in sorted(gt) if t >= t0 and t in cmd]
-    surf = s["environment"]["surfaces"][0]
+    surf = s.environment.surfaces[0]
     out["from_s"] = t0
     out.update(
         flat_side_metrics(
             np.array([model.ee_position(gt[t]) for t in ts]),
             np.array([model.ee_position(traj.sample(t)[0]) for t in ts]),
             np.array([model.ee_position(cmd[t]) for t in ts]),
-            surf["point"],
-            surf["normal"],
+            surf.point,
+            surf.normal,
             offset=model.spec.tool.sphere_radius_m if model.spec.tool else 0.0,
         )
     )
@@ -446,7 +446,7 @@ def run_task_bench(quick: bool, json_path: Path | None, md_path: Path | None) ->
     from .contact import run_trial
 
     s = validate_scenario(yaml.safe_load(TASK_SCENARIO.read_text()), str(TASK_SCENARIO))
-    report = {"date": time.strftime("%Y-%m-%d %H:%M"), "scenario": s["name"]}
+    report = {"date": time.strftime("%Y-%m-%d %H:%M"), "scenario": s.name}
     with tempfile.TemporaryDirectory(prefix="visarm_bench_task_") as tmp:
         t0 = time.monotonic()
         m, bag = run_trial(TASK_SCENARIO, None, Path(tmp))
@@ -471,7 +471,7 @@ def run_task_bench(quick: bool, json_path: Path | None, md_path: Path | None) ->
     L = [
         "# visarm bench task (circle cut by a table, live graph, on estimates)",
         "",
-        f"Scenario `{s['name']}`: the reference dips "
+        f"Scenario `{s.name}`: the reference dips "
         f"{a.get('reference_depth_max_m', 0) * 1e3:.0f} mm into the table.",
         "",
         "| run | constraint (error) | path RMS to the ideal flat-sided circle [mm] | max "

@@ -91,6 +91,7 @@ def run_push_placements(
     from visarm_core.layout import shell_cameras
     from visarm_core.model import RobotModel
     from visarm_core.robots import get_robot
+    from visarm_core.scenario import as_dict
 
     src = config_dir() / "scenarios" / "push_protocol.yaml"
     base = yaml.safe_load(src.read_text())
@@ -101,7 +102,7 @@ def run_push_placements(
     rows = []
     with tempfile.TemporaryDirectory(prefix="visarm_bench_push_") as tmp:
         for i in range(n_place):
-            cam = shell_cameras(model, q_home, 1, seed0 + i)[0]
+            cam = as_dict(shell_cameras(model, q_home, 1, seed0 + i)[0])
             old = base["cameras"][0]
             cam.update(
                 {

@@ -43,7 +43,7 @@ from visarm_core import projected_dynamics as pd
 from visarm_core.model import RobotModel
 from visarm_core.optimal_control import solve_projected_oc
 from visarm_core.robots import get_robot
-from visarm_core.scenario import validate_scenario
+from visarm_core.scenario import Scenario, validate_scenario
 from visarm_core.sim_arm import SimArm
 from visarm_core.torque_control import law_torque
 from visarm_core.trajectory import TaskCircle, TaskLine, circle_basis
@@ -68,7 +68,7 @@ KD_NULL = 5.0
 
 def _surface_scenario(
     robot: str, q0: np.ndarray, point, normal, duration: float, size: float, friction: float = 0.0
-) -> dict:
+) -> Scenario:
     return validate_scenario(
         {
             "name": f"bench_control_{robot}",

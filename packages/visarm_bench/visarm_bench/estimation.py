@@ -16,6 +16,7 @@ import json
 import platform
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +26,7 @@ from visarm_core.kinematic_control import KinematicController
 from visarm_core.model import RobotModel
 from visarm_core.pipeline import FramePipeline, PipelineParams, View, marker_std_of
 from visarm_core.robots import deg_to_q, get_robot
-from visarm_core.scenario import validate_scenario
+from visarm_core.scenario import MarkerConfig, Scenario, as_dict, validate_scenario
 from visarm_core.sim_arm import base_motion_pose
 from visarm_core.sim_world import World
 from visarm_core.tracking import MarkerTracker
@@ -80,7 +81,8 @@ def scenario_for(
     cameras: list[dict] | None = None,
     robot: str = "iiwa",
     home=None,
-) -> dict:
+    markers: list[dict] | None = None,
+) -> Scenario:
     cams = [
         dict(c, rate_hz=30, pixel_noise_std=LEVELS[level]["pixel_noise_std"])
         for c in (cameras if cameras is not None else CAMERAS[:ncams])
@@ -101,44 +103,45 @@ def scenario_for(
                 "period_s": tr["period_s"],
             },
             "environment": {"base_motion": base_motion},
+            **({"markers": markers} if markers is not None else {}),
         }
     )
 
 
-def perturbed_markers(markers: list[dict], err_m: float, seed: int) -> list[dict]:
+def perturbed_markers(markers: list[MarkerConfig], err_m: float, seed: int) -> list:
     """The estimator's (imperfect) marker model: each marker moved ``err_m`` in a random
     direction."""
     rng = np.random.default_rng(seed)
     out = []
     for m in markers:
         d = rng.normal(size=3)
-        out.append(dict(m, xyz=(np.asarray(m["xyz"]) + err_m * d / np.linalg.norm(d)).tolist()))
+        out.append(replace(m, xyz=(np.asarray(m.xyz) + err_m * d / np.linalg.norm(d)).tolist()))
     return out
 
 
-def frame_times(s: dict) -> np.ndarray:
+def frame_times(s: Scenario) -> np.ndarray:
     """The bench's frame times [s] of a scenario: 30 Hz from 0 to its duration."""
-    return np.arange(int(np.floor(s["duration_s"] * 30 + 1e-6)) + 1) / 30
+    return np.arange(int(np.floor(s.duration_s * 30 + 1e-6)) + 1) / 30
 
 
-def render_and_track(s: dict, seed: int) -> dict:
+def render_and_track(s: Scenario, seed: int) -> dict:
     """Frames of a scenario: true q, and per camera the tracker's corners and poses."""
     world = World(s, markers=True, renderer=RENDERER)
     traj = make_trajectory(s)
-    cams = [PinholeCamera.from_scenario(c) for c in s["cameras"]]
+    cams = [PinholeCamera.from_scenario(c) for c in s.cameras]
     Ks = [c.K_rendered(world.renderer_name) for c in cams]
-    sizes = {m["id"]: m["size_m"] for m in s["markers"]}
-    trackers = [MarkerTracker(s["marker_dictionary"], sizes, K) for K in Ks]
+    sizes = {m.id: m.size_m for m in s.markers}
+    trackers = [MarkerTracker(s.marker_dictionary, sizes, K) for K in Ks]
     rng = np.random.default_rng(seed)
     frames, track_ms = [], []
     for t in frame_times(s):
         q = traj.sample(t)[0]
         world.set_joint_positions(q)
-        if s["environment"]["base_motion"] is not None:
-            world.set_base_pose(base_motion_pose(s["environment"]["base_motion"], t))
+        if s.environment.base_motion is not None:
+            world.set_base_pose(base_motion_pose(s.environment.base_motion, t))
         views = []
-        for cam, cfg, tr in zip(cams, s["cameras"], trackers):
-            img = add_pixel_noise(world.render(cam), cfg["pixel_noise_std"], rng)
+        for cam, cfg, tr in zip(cams, s.cameras, trackers):
+            img = add_pixel_noise(world.render(cam), cfg.pixel_noise_std, rng)
             t0 = time.perf_counter()
             det = tr.detect(img)
             track_ms.append(1000 * (time.perf_counter() - t0))
@@ -156,11 +159,11 @@ def render_and_track(s: dict, seed: int) -> dict:
 
 
 def estimate_all(
-    s: dict, data: dict, markers_model: list[dict], methods, estimate_base: bool = False
+    s: Scenario, data: dict, markers_model: list, methods, estimate_base: bool = False
 ) -> dict:
     """Every method on the same detections, through the same FramePipeline as the live node."""
     out = {}
-    bm = s["environment"]["base_motion"]
+    bm = s.environment.base_motion
     for name in methods:
         ours = name == "reprojection"
         pipe = FramePipeline(
@@ -181,7 +184,7 @@ def estimate_all(
                 [base_motion_pose(bm, t)[:3, 3] for t, _, _ in data["frames"][:CALIB_FRAMES]], 0
             )
         for t, q_true, views in data["frames"]:
-            vs = {cfg["name"]: View(data["K"][c], *views[c]) for c, cfg in enumerate(s["cameras"])}
+            vs = {cfg.name: View(data["K"][c], *views[c]) for c, cfg in enumerate(s.cameras)}
             calibrating = not pipe.calibrated
             t0 = time.perf_counter()
             e = pipe.add_frame(t, vs)
@@ -237,13 +240,13 @@ def placement_suite(
     rows = []
     t0 = time.monotonic()
     for i in range(n_place):
-        cams = shell_cameras(model, q_home, ncams, seed + i)
+        cams = [as_dict(c) for c in shell_cameras(model, q_home, ncams, seed + i)]
         worst, frames, est = np.zeros(spec.n), 0, 0
         per_traj = []
         for k, tr in enumerate(trajs):
             s = scenario_for(tr, duration, ncams, "noisy", cameras=cams, robot=robot, home=home)
             data = render_and_track(s, seed=100 + k)
-            mm = perturbed_markers(s["markers"], lv["marker_error_m"], seed=200 + k)
+            mm = perturbed_markers(s.markers, lv["marker_error_m"], seed=200 + k)
             r = estimate_all(s, data, mm, ("reprojection",))["reprojection"]
             nf = len(data["frames"]) - CALIB_FRAMES
             frames += nf
@@ -285,7 +288,8 @@ def placement_suite(
         "cameras": ncams,
         "placements": rows,
         "markers": len(get_markers(robot)),
-        "layout": get_markers(robot),  # what was measured (for `visarm bench advisor`)
+        # what was measured (for `visarm bench advisor`)
+        "layout": [as_dict(m) for m in get_markers(robot)],
         "summary": {
             "estimated_frac_min": round(float(f.min()), 4),
             "share_estimated_95": round(float(np.mean(f >= 0.95)), 3),
@@ -300,7 +304,7 @@ def placement_suite(
     }
 
 
-def predicted_sigma_deg(s: dict, data: dict) -> list[float]:
+def predicted_sigma_deg(s: Scenario, data: dict) -> list[float]:
     """The advisor's predicted per-joint 1-sigma [deg] of a run (all its cameras together) over the
     poses of its frames after the calibration views (every 4th)."""
     from visarm_core.layout import predict_layout
@@ -313,7 +317,7 @@ def predicted_sigma_deg(s: dict, data: dict) -> list[float]:
     _, table = predict_layout(
         s, poses=q[CALIB_FRAMES::4], accels=acc[CALIB_FRAMES::4], pose_times=ts
     )
-    return np.degrees(table.predict_together(range(len(s["markers"])))).round(4).tolist()
+    return np.degrees(table.predict_together(range(len(s.markers)))).round(4).tolist()
 
 
 def prediction_ratios(rows: list[dict]) -> dict:
@@ -377,8 +381,8 @@ def repredict_placements(quick: bool, json_path, md_path, results=()) -> dict:
                         cameras=r["cameras"],
                         robot=sec["robot"],
                         home=list(spec.home_deg),
+                        markers=sec["layout"],
                     )
-                    s["markers"] = sec["layout"]
                     t["moving"] = [bool(a) for a in trajs[t["trajectory"]]["amplitude_deg"]]
                     traj = make_trajectory(s)
                     frames = [(t, traj.sample(t)[0], None) for t in frame_times(s)]
@@ -419,9 +423,9 @@ def repredict_placements(quick: bool, json_path, md_path, results=()) -> dict:
     return write_report(report, "\n".join(L) + "\n", json_path, md_path)
 
 
-def get_markers(robot: str) -> list[dict]:
+def get_markers(robot: str) -> list[MarkerConfig]:
     """The robot's default layout."""
-    return validate_scenario({"name": "m", "robot": robot, "duration_s": 1.0})["markers"]
+    return validate_scenario({"name": "m", "robot": robot, "duration_s": 1.0}).markers
 
 
 def placement_markdown(sections: list[dict]) -> str:
@@ -536,7 +540,7 @@ def base_motion_suite(quick: bool) -> list[dict]:
             s = scenario_for(tr, duration, ncam, "noisy", BASE_SHAKE)
             data = render_and_track(s, seed=300 + i)
             model_markers = perturbed_markers(
-                s["markers"], LEVELS["noisy"]["marker_error_m"], seed=400 + i
+                s.markers, LEVELS["noisy"]["marker_error_m"], seed=400 + i
             )
             row = {"trajectory": tr["name"], "cameras": ncam}
             for key, eb in (("fixed_base", False), ("base_estimated", True)):
@@ -554,15 +558,15 @@ def base_motion_suite(quick: bool) -> list[dict]:
     return out
 
 
-def closed_loop(s: dict, seed: int, goal=None) -> dict:
+def closed_loop(s: Scenario, seed: int, goal=None) -> dict:
     """Physics + camera + tracker + estimator + kinematic controller, in lockstep, in one
     process."""
     loop = VisionLoop(s, seed)
     model = RobotModel(loop.arm.spec)
     traj = make_trajectory(s, model)
-    ctl = KinematicController(model, traj, s["controller"], np.radians(s["home_deg"]))
+    ctl = KinematicController(model, traj, s.controller, np.radians(s.home_deg))
     q_true_log, q_ref_log = [], []
-    for _ in range(int(round(s["duration_s"] / loop.dt)) + 1):
+    for _ in range(int(round(s.duration_s / loop.dt)) + 1):
         t = loop.t
         e = loop.sense()
         if e is not None:
@@ -786,7 +790,7 @@ def run_estimation_bench(
                 data = render_and_track(s, seed=100 + i)
                 track_ms += data["track_ms"]
                 renderers.add(data["renderer"])
-                model_markers = perturbed_markers(s["markers"], lv["marker_error_m"], seed=200 + i)
+                model_markers = perturbed_markers(s.markers, lv["marker_error_m"], seed=200 + i)
                 ms = methods if (ncam == 1 or not quick) else ("reprojection",)
                 res = estimate_all(s, data, model_markers, ms)
                 results.append(
@@ -806,12 +810,10 @@ def run_estimation_bench(
                 )
     report = {
         "date": time.strftime("%Y-%m-%d %H:%M"),
-        "markers": f"{len(scenario_for(trajs[0], duration, 1, 'clean')['markers'])} x 8 cm "
+        "markers": f"{len(scenario_for(trajs[0], duration, 1, 'clean').markers)} x 8 cm "
         "markers on links "
         + ", ".join(
-            sorted(
-                {m["link"][-1] for m in scenario_for(trajs[0], duration, 1, "clean")["markers"]}
-            )
+            sorted({m.link[-1] for m in scenario_for(trajs[0], duration, 1, "clean").markers})
         ),
         "machine": f"{platform.processor() or platform.machine()}, "
         f"{__import__('os').cpu_count()} cores, Python {sys.version.split()[0]}",

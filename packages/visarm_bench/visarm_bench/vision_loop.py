@@ -37,10 +37,10 @@ class VisionLoop:
         self.s, self.dt = s, dt
         self.arm = SimArm(s)
         self.world = World(s, markers=True, renderer=RENDERER)
-        self.cam = PinholeCamera.from_scenario(s["cameras"][0])
+        self.cam = PinholeCamera.from_scenario(s.cameras[0])
         self.K = self.cam.K_rendered(self.world.renderer_name)
         self.tracker = MarkerTracker(
-            s["marker_dictionary"], {m["id"]: m["size_m"] for m in s["markers"]}, self.K
+            s.marker_dictionary, {m.id: m.size_m for m in s.markers}, self.K
         )
         self.pipe = FramePipeline(
             s,
@@ -52,7 +52,7 @@ class VisionLoop:
         )
         self.rng = np.random.default_rng(seed)
         self.k, self.last_frame = 0, -1
-        self.rate = float(s["cameras"][0]["rate_hz"])
+        self.rate = float(s.cameras[0].rate_hz)
 
     @property
     def t(self) -> float:
@@ -73,7 +73,7 @@ class VisionLoop:
         self.last_frame = fi
         self.world.set_joint_positions(self.q_true)
         img = add_pixel_noise(
-            self.world.render(self.cam), self.s["cameras"][0]["pixel_noise_std"], self.rng
+            self.world.render(self.cam), self.s.cameras[0].pixel_noise_std, self.rng
         )
         det = self.tracker.detect(img)
         return self.pipe.add_frame(

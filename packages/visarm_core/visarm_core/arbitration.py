@@ -23,6 +23,7 @@ import numpy as np
 from .constraints import project_step
 from .kinematic_control import KinematicController
 from .model import RobotModel
+from .scenario import ControllerConfig
 from .torque_control import TORQUE_MODES, TorqueController
 
 GAP_RECOVERY = {"joint": np.radians(0.1), "cartesian": 0.001}  # [rad], [m] per tick
@@ -59,10 +60,10 @@ class CommandArbiter:
         scenario's ``controller`` section (``mode``, ``rate_hz``, ...); q_home: the home [rad].
     """
 
-    def __init__(self, model: RobotModel, traj, cfg: dict, q_home: np.ndarray):
+    def __init__(self, model: RobotModel, traj, cfg: ControllerConfig, q_home: np.ndarray):
         self.model, self.spec, self.traj = model, model.spec, traj
-        self.mode, self.cfg = cfg["mode"], cfg
-        self.dt = 1.0 / cfg["rate_hz"]
+        self.mode, self.cfg = cfg.mode, cfg
+        self.dt = 1.0 / cfg.rate_hz
         self.q_last = np.array(q_home, float)  # last position command (or estimate) [rad]
         self.kin = KinematicController(model, traj, cfg, self.q_last)
         self.torque = (
@@ -80,8 +81,8 @@ class CommandArbiter:
     def describe(self) -> str:
         """One line: the mode, its space and the scenario's constraint."""
         c = self.cfg
-        space = f" ({c['space']} space)" if self.mode == "kinematic" else ""
-        normal = f", constraint normal {c['constraint_normal']}" if c["constraint_normal"] else ""
+        space = f" ({c.space} space)" if self.mode == "kinematic" else ""
+        normal = f", constraint normal {c.constraint_normal}" if c.constraint_normal else ""
         return f"mode {self.mode}{space}{normal}"
 
     def set_estimate(self, t: float, q, qd, observable=None) -> None:

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .scenario import CameraConfig
 from .transforms import look_at
 
 
@@ -30,14 +31,14 @@ class PinholeCamera:
     far: float = 10.0
 
     @classmethod
-    def from_scenario(cls, cam: dict) -> "PinholeCamera":
+    def from_scenario(cls, cam: CameraConfig) -> "PinholeCamera":
         """Build from one validated ``cameras[]`` entry."""
         return cls(
-            cam["name"],
-            cam["width"],
-            cam["height"],
-            cam["fov_deg"],
-            look_at(cam["position"], cam["look_at"], cam["up"]),
+            cam.name,
+            cam.width,
+            cam.height,
+            cam.fov_deg,
+            look_at(cam.position, cam.look_at, cam.up),
         )
 
     @property
@@ -118,4 +119,4 @@ class FrameSchedule:
         if idx <= self.last:
             return False
         self.last = idx
-        return not any(d["from_s"] <= t < d["to_s"] for d in self.dropouts)
+        return not any(d.from_s <= t < d.to_s for d in self.dropouts)

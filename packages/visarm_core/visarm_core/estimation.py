@@ -27,6 +27,7 @@ from scipy.optimize import minimize
 
 from .markers import corners_local
 from .model import RobotModel
+from .scenario import MarkerConfig
 from .transforms import make_T
 
 
@@ -85,23 +86,21 @@ class MarkerModel:
         markers: scenario marker list (``id``, ``link``, ``size_m``, ``xyz``, ``rpy``).
     """
 
-    def __init__(self, model: RobotModel, markers: list[dict]):
+    def __init__(self, model: RobotModel, markers: list[MarkerConfig]):
         self.model = model
         self.n = model.n
-        self.ids = [m["id"] for m in markers]
-        self.link = {m["id"]: m["link"] for m in markers}
-        self.T_link_marker = {m["id"]: make_T(m["xyz"], m["rpy"]) for m in markers}
-        self.corners_marker = {m["id"]: corners_local(m["size_m"]) for m in markers}
-        self.size = {m["id"]: m["size_m"] for m in markers}
-        self._fid = {
-            m["id"]: (model.frame_id(m["link"]) if m["link"] != "base" else None) for m in markers
-        }
+        self.ids = [m.id for m in markers]
+        self.link = {m.id: m.link for m in markers}
+        self.T_link_marker = {m.id: make_T(m.xyz, m.rpy) for m in markers}
+        self.corners_marker = {m.id: corners_local(m.size_m) for m in markers}
+        self.size = {m.id: m.size_m for m in markers}
+        self._fid = {m.id: (model.frame_id(m.link) if m.link != "base" else None) for m in markers}
         # joints that move each marker (a link depends on the joints up to its parent joint)
         self.depends = {}
         for m in markers:
-            fid = self._fid[m["id"]]
+            fid = self._fid[m.id]
             jid = model.model.frames[fid].parentJoint if fid is not None else 0
-            self.depends[m["id"]] = jid  # joint index 1..n (0 = base)
+            self.depends[m.id] = jid  # joint index 1..n (0 = base)
 
     def _update(self, q, jacobians: bool) -> None:
         if jacobians:

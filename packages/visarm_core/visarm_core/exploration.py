@@ -22,6 +22,7 @@ import numpy as np
 
 from .constraints import ConstraintEstimate, estimate_constraint, exploration_directions
 from .model import RobotModel
+from .scenario import ExplorationSettings
 
 
 @dataclass
@@ -50,22 +51,22 @@ class ExplorationConfig:
     average: int = 3
 
 
-def exploration_config(x: dict, n: int, space: str) -> ExplorationConfig:
+def exploration_config(x: ExplorationSettings, n: int, space: str) -> ExplorationConfig:
     """The :class:`ExplorationConfig` of a scenario's ``exploration`` section ``x`` for one
     ``space`` (``joint`` | ``cartesian``) of an ``n``-joint arm."""
-    timing = {"move_s": x["move_s"], "settle_s": x["settle_s"], "rest_s": x["rest_s"]}
+    timing = {"move_s": x.move_s, "settle_s": x.settle_s, "rest_s": x.rest_s}
     if space == "joint":
         return ExplorationConfig(
             space="joint",
-            amplitude=float(np.radians(x["joint_amplitude_deg"])),
+            amplitude=float(np.radians(x.joint_amplitude_deg)),
             average=5,
-            directions=joint_directions(n, int(x["joint_mixed_moves"])),
+            directions=joint_directions(n, int(x.joint_mixed_moves)),
             **timing,
         )
-    g = int(x["cartesian_grid"])
+    g = int(x.cartesian_grid)
     return ExplorationConfig(
         space="cartesian",
-        amplitude=x["cartesian_amplitude_m"],
+        amplitude=x.cartesian_amplitude_m,
         directions=exploration_directions(3, g, g),
         **timing,
     )
@@ -225,7 +226,7 @@ class ExplorationSession:
         trigger to the first move [s].
     """
 
-    def __init__(self, model: RobotModel, x: dict, start_delay_s: float):
+    def __init__(self, model: RobotModel, x: ExplorationSettings, start_delay_s: float):
         self.model, self.x, self.start_delay_s = model, x, float(start_delay_s)
         self.q_last: np.ndarray | None = None  # last estimate [rad]
         self.explorer: Explorer | None = None
@@ -243,7 +244,7 @@ class ExplorationSession:
     def contact(self, t: float, event: dict) -> bool:
         """A contact event at ``t`` [s]: True when it triggers an exploration."""
         if (
-            self.x["on_contact"]
+            self.x.on_contact
             and not event.get("extends")
             and self.explorer is None
             and t >= self.cooldown_until
@@ -259,7 +260,7 @@ class ExplorationSession:
         if self.q_last is None:
             return False, "no estimate yet: cannot hold the arm"
         self.requested = True
-        return True, f"exploration ({self.x['space']}) starts at the next tick"
+        return True, f"exploration ({self.x.space}) starts at the next tick"
 
     def command(self, t: float) -> np.ndarray | None:
         """The exploratory command [rad] at ``t`` [s] (None: not exploring)."""
@@ -273,7 +274,7 @@ class ExplorationSession:
             self.requested = False
             if self.q_last is None:
                 return found, [("warn", "exploration requested before any estimate: ignored")]
-            sp = self.x["space"]
+            sp = self.x.space
             self.todo = ["joint", "cartesian"] if sp == "both" else [sp]
             log.append(self._start(t + self.start_delay_s, self.q_last))
             return found, log
@@ -304,7 +305,7 @@ class ExplorationSession:
             if self.todo:
                 log.append(self._start(t, q_hold))
             else:
-                self.cooldown_until = t + self.x["repeat_after_s"]
+                self.cooldown_until = t + self.x.repeat_after_s
                 log.append(("info", "exploration done: control back to the controller"))
         return found, log
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from .model import RobotModel
+from .scenario import ControllerConfig
 from .trajectory import Trajectory
 
 
@@ -74,30 +75,32 @@ class KinematicController(LatestEstimate):
         q_home: hold position before the first estimate [rad].
     """
 
-    def __init__(self, model: RobotModel, traj: Trajectory, cfg: dict, q_home: np.ndarray):
-        super().__init__(cfg["stale_timeout_s"])
+    def __init__(
+        self, model: RobotModel, traj: Trajectory, cfg: ControllerConfig, q_home: np.ndarray
+    ):
+        super().__init__(cfg.stale_timeout_s)
         self.model, self.traj, self.cfg = model, traj, cfg
         self.spec = model.spec
         self.q_hold = np.asarray(q_home, float).copy()
         self.holding = True
         self.q_cmd = self.q_hold.copy()
-        self.dt = 1.0 / cfg["rate_hz"]
+        self.dt = 1.0 / cfg.rate_hz
 
     def qd_ref(self, t: float) -> np.ndarray:
         """Reference joint velocity [rad/s] from the estimate."""
         q, qd = self.q_est, self.qd_est
         q_des, qd_des = self.traj.sample(t)
-        if self.cfg["space"] == "joint":
-            return self.cfg["kp"] * (q_des - q) + qd_des
+        if self.cfg.space == "joint":
+            return self.cfg.kp * (q_des - q) + qd_des
         ee = self.spec.ee_link
         J = self.model.frame_jacobian(q, ee)[:3]
         y_des = self.model.ee_position(q_des)
         yd_des = self.model.frame_jacobian(q_des, ee)[:3] @ qd_des
         e = y_des - self.model.ee_position(q)
         Jp = J.T @ np.linalg.solve(J @ J.T + 1e-6 * np.eye(3), np.eye(3))
-        v = Jp @ (self.cfg["kp"] * e + yd_des) - self.cfg["kd"] * qd
+        v = Jp @ (self.cfg.kp * e + yd_des) - self.cfg.kd * qd
         # null space: stay near the joint reference (redundant arms)
-        return v + (np.eye(self.model.n) - Jp @ J) @ (self.cfg["kp"] * (q_des - q))
+        return v + (np.eye(self.model.n) - Jp @ J) @ (self.cfg.kp * (q_des - q))
 
     def command(self, t: float) -> tuple[np.ndarray, str | None]:
         """Position command [rad] for tick time ``t`` [s], and a state-change message or None."""
@@ -118,7 +121,7 @@ class KinematicController(LatestEstimate):
             self.holding = False
             self.q_cmd = self.q_est.copy()
         v = np.clip(self.qd_ref(t), -self.spec.velocity_limit, self.spec.velocity_limit)
-        lead = np.radians(self.cfg["max_lead_deg"])
+        lead = np.radians(self.cfg.max_lead_deg)
         q_cmd = np.clip(self.q_cmd + self.dt * v, self.q_est - lead, self.q_est + lead)
         self.q_cmd = np.clip(q_cmd, self.spec.lower, self.spec.upper)
         return self.q_cmd.copy(), event

@@ -37,6 +37,7 @@ from .camera import PinholeCamera
 from .estimation import MarkerModel, camera_pose_jacobian, project, skew_rows
 from .model import RobotModel
 from .robots import deg_to_q, q_to_deg
+from .scenario import CameraConfig, MarkerConfig, Scenario
 from .transforms import rpy_from_R
 
 RAY_BATCH = 16000  # PyBullet's rayTestBatch limit is 16384 rays per call
@@ -76,14 +77,20 @@ class Candidate:
     station: int = 0
     angle: int = 0
 
-    def as_marker(self, marker_id: int) -> dict:
-        return {
-            "id": int(marker_id),
-            "link": self.link,
-            "size_m": round(float(self.size_m), 4),
-            "xyz": [round(float(x), 4) for x in self.T[:3, 3]],
-            "rpy": [round(float(x), 4) for x in rpy_from_R(self.T[:3, :3])],
-        }
+    def as_marker(self, marker_id: int, digits: int | None = 4) -> MarkerConfig:
+        """This plate as a scenario marker (rounded to ``digits``, as a layout file keeps it;
+        None: exact)."""
+
+        def r(x):
+            return float(x) if digits is None else round(float(x), digits)
+
+        return MarkerConfig(
+            id=int(marker_id),
+            link=self.link,
+            size_m=r(self.size_m),
+            xyz=[r(x) for x in self.T[:3, 3]],
+            rpy=[r(x) for x in rpy_from_R(self.T[:3, :3])],
+        )
 
 
 @dataclass
@@ -355,16 +362,15 @@ def shell_cameras(
         r = rng.uniform(r_min, r_max)
         pos = r * np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
         look = centre + rng.normal(scale=0.05, size=3)
-        cam = {
-            "name": f"cam{len(out)}",
-            "position": pos.round(4).tolist(),
-            "look_at": look.round(4).tolist(),
-            "up": [0.0, 0.0, 1.0],
-            "width": width,
-            "height": height,
-            "fov_deg": fov_deg,
-            "rate_hz": rate_hz,
-        }
+        cam = CameraConfig(
+            name=f"cam{len(out)}",
+            position=pos.round(4).tolist(),
+            look_at=look.round(4).tolist(),
+            width=width,
+            height=height,
+            fov_deg=fov_deg,
+            rate_hz=rate_hz,
+        )
         pc = PinholeCamera.from_scenario(cam)
         Tcw = np.linalg.inv(pc.T_world_cam)
         z = pts @ Tcw[:3, 2] + Tcw[2, 3]
@@ -375,7 +381,7 @@ def shell_cameras(
 
 
 def trajectory_poses(
-    scenario: dict, count: int, model: RobotModel | None = None, accelerations: bool = False
+    scenario: Scenario, count: int, model: RobotModel | None = None, accelerations: bool = False
 ):
     """``count`` poses [rad] along the scenario's reference, evenly in time (home first); with
     ``accelerations`` also the reference's joint accelerations there [rad/s^2] (finite
@@ -383,7 +389,7 @@ def trajectory_poses(
     from .trajectory import make_trajectory
 
     traj = make_trajectory(scenario, model)
-    ts = np.linspace(0.0, scenario["duration_s"], count)
+    ts = np.linspace(0.0, scenario.duration_s, count)
     q = np.array([traj.sample(t)[0] for t in ts])
     if not accelerations:
         return q
@@ -433,7 +439,7 @@ class InfoTable:
         self,
         world,
         plates: list[Candidate],
-        cameras: list[dict],
+        cameras: list[CameraConfig],
         poses: np.ndarray,
         vm: ViewModel | None = None,
         dict_name: str = "DICT_4X4_50",
@@ -447,22 +453,10 @@ class InfoTable:
         spec = world.spec
         model = RobotModel(spec)
         n, K_, C, P = spec.n, len(plates), len(cameras), len(poses)
-        mm = MarkerModel(
-            model,
-            [
-                {
-                    "id": k,
-                    "link": c.link,
-                    "size_m": c.size_m,
-                    "xyz": c.T[:3, 3],
-                    "rpy": rpy_from_R(c.T[:3, :3]),
-                }
-                for k, c in enumerate(plates)
-            ],
-        )
+        mm = MarkerModel(model, [c.as_marker(k, digits=None) for k, c in enumerate(plates)])
         ids = list(range(K_))
         self.cams = [PinholeCamera.from_scenario(c) for c in cameras]
-        self.names = [c["name"] for c in cameras]
+        self.names = [c.name for c in cameras]
         self.seen = np.zeros((C, P, K_), bool)
         self.A = np.zeros((C, P, K_, n, n))
         self.G = np.zeros((C, P, K_, n, 6))  # how each plate's placement error moves the estimate
@@ -839,11 +833,11 @@ def greedy(
     return steps
 
 
-def layout_candidates(markers: list[dict]) -> list[Candidate]:
+def layout_candidates(markers: list[MarkerConfig]) -> list[Candidate]:
     """An existing layout's markers as :class:`Candidate` plates."""
     from .transforms import make_T
 
-    return [Candidate(m["link"], make_T(m["xyz"], m["rpy"]), m["size_m"]) for m in markers]
+    return [Candidate(m.link, make_T(m.xyz, m.rpy), m.size_m) for m in markers]
 
 
 def format_sigma(spec, sigma_rad: np.ndarray) -> str:
@@ -856,9 +850,9 @@ MIN_HOME_PLATES = 3  # a camera calibrates its extrinsic from the plates it sees
 
 
 def predict_layout(
-    scenario: dict,
-    markers: list[dict] | None = None,
-    cameras: list[dict] | None = None,
+    scenario: Scenario,
+    markers: list[MarkerConfig] | None = None,
+    cameras: list[CameraConfig] | None = None,
     poses: np.ndarray | None = None,
     vm: ViewModel | None = None,
     accels: np.ndarray | None = None,
@@ -870,15 +864,15 @@ def predict_layout(
     calibration's moving frames, see :meth:`InfoTable.calibration_bias`)."""
     from .sim_world import World
 
-    markers = scenario["markers"] if markers is None else markers
-    cameras = scenario["cameras"] if cameras is None else cameras
+    markers = scenario.markers if markers is None else markers
+    cameras = scenario.cameras if cameras is None else cameras
     world = World(scenario)
     try:
         if poses is None:
             poses, accels = trajectory_poses(
                 scenario, 16, RobotModel(world.spec), accelerations=True
             )
-            pose_times = np.linspace(0.0, scenario["duration_s"], 16)
+            pose_times = np.linspace(0.0, scenario.duration_s, 16)
         plates = layout_candidates(markers)
         table = InfoTable(
             world,
@@ -886,7 +880,7 @@ def predict_layout(
             cameras,
             poses,
             vm,
-            scenario["marker_dictionary"],
+            scenario.marker_dictionary,
             accels=accels,
             jacobians=True,
             pose_times=pose_times,
@@ -900,11 +894,11 @@ def predict_layout(
 
 
 def view_problems(
-    scenario: dict, pred: Prediction, source: str = "SCENARIO.yaml", weak_deg: float = 2.0
+    scenario: Scenario, pred: Prediction, source: str = "SCENARIO.yaml", weak_deg: float = 2.0
 ) -> list[str]:
     """One line per problem a run would hit: a camera that cannot calibrate, a joint no camera
     observes well; each with the fix."""
-    spec_name = scenario["robot"]
+    spec_name = scenario.robot
     fix = (
         f"fix: add or move a camera (`visarm markers check {source}` shows what each one "
         "sees), or make a "
@@ -922,7 +916,7 @@ def view_problems(
             )
     from .robots import get_robot
 
-    spec = get_robot(scenario["robot"])
+    spec = get_robot(scenario.robot)
     best = q_to_deg(spec, pred.sigma.min(0)) if len(pred.sigma) else np.full(spec.n, np.inf)
     weak = [f"q{j + 1} ({best[j]:.1f})" for j in range(spec.n) if best[j] > weak_deg]
     if weak:

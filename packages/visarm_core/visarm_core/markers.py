@@ -13,6 +13,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from .scenario import MarkerConfig
+
 #: cells per side of the black square, by dictionary (data bits + black border)
 _CELLS = {
     "DICT_4X4_50": 6,
@@ -81,7 +83,7 @@ f 5/5/2 8/5/2 7/5/2
 
 
 def write_assets(
-    markers: list[dict], dict_name: str, folder: str | Path | None = None
+    markers: list[MarkerConfig], dict_name: str, folder: str | Path | None = None
 ) -> dict[int, tuple[Path, Path]]:
     """Write one quad mesh and one PNG texture per marker; return ``{id: (obj, png)}``.
 
@@ -92,14 +94,14 @@ def write_assets(
     d.mkdir(parents=True, exist_ok=True)
     out = {}
     for m in markers:
-        obj = d / f"marker_quad_{m['id']}.obj"
-        png = d / f"marker_{dict_name}_{m['id']}.png"
-        mtl = d / f"marker_quad_{m['id']}.mtl"
+        obj = d / f"marker_quad_{m.id}.obj"
+        png = d / f"marker_{dict_name}_{m.id}.png"
+        mtl = d / f"marker_quad_{m.id}.mtl"
         # the texture travels with the mesh (its material): PyBullet's EGL renderer mixed up
         # loadTexture() ids once the robot's own meshes had loaded textures (the Panda's plates
         # rendered with their neighbours' ids)
         mtl.write_text(f"newmtl plate\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nmap_Kd {png.name}\n")
         obj.write_text(f"mtllib {mtl.name}\nusemtl plate\n" + QUAD_OBJ)
-        cv2.imwrite(str(png), cv2.cvtColor(marker_texture(dict_name, m["id"]), cv2.COLOR_RGB2BGR))
-        out[m["id"]] = (obj, png)
+        cv2.imwrite(str(png), cv2.cvtColor(marker_texture(dict_name, m.id), cv2.COLOR_RGB2BGR))
+        out[m.id] = (obj, png)
     return out

@@ -110,13 +110,13 @@ def flat_side_metrics(
 
 
 def camera_metrics(
-    stamps_s: list[float], rate_hz: float, duration_s: float, dropouts: list[dict]
+    stamps_s: list[float], rate_hz: float, duration_s: float, dropouts: list
 ) -> dict:
     """Frames received and the rate measured in sim time."""
     s = np.asarray(sorted(stamps_s), float)
     expected = int(np.floor(duration_s * rate_hz + 1e-6)) + 1
     dropped = sum(
-        1 for i in range(expected) if any(d["from_s"] <= i / rate_hz < d["to_s"] for d in dropouts)
+        1 for i in range(expected) if any(d.from_s <= i / rate_hz < d.to_s for d in dropouts)
     )
     return {
         "frames": int(len(s)),

@@ -27,6 +27,7 @@ from .files import read_yaml
 from .model import RobotModel
 from .params import as_dict, build, param
 from .robots import deg_to_q, get_robot
+from .scenario import MarkerConfig, Scenario
 
 
 @dataclass
@@ -90,7 +91,7 @@ def marker_std_of(p: PipelineParams) -> tuple[float, float] | None:
 
 
 def pipeline_from_params(
-    scenario: dict, params: PipelineParams | Mapping, extrinsics: dict | None = None
+    scenario: Scenario, params: PipelineParams | Mapping, extrinsics: dict | None = None
 ) -> "FramePipeline":
     """The :class:`FramePipeline` of state_estimator parameters (a mapping: other keys ignored,
     missing ones the defaults; ParamError on a bad value)."""
@@ -155,9 +156,9 @@ class FramePipeline:
 
     def __init__(
         self,
-        scenario: dict,
+        scenario: Scenario,
         method: str = "reprojection",
-        markers: list[dict] | None = None,
+        markers: list[MarkerConfig] | None = None,
         calibration_frames: int = 10,
         reinit_px: float = 5.0,
         outlier_px: float = 25.0,
@@ -168,16 +169,15 @@ class FramePipeline:
         **est_kw,
     ):
         self.s = scenario
-        self.spec = get_robot(scenario["robot"])
+        self.spec = get_robot(scenario.robot)
         self.mm = MarkerModel(
-            RobotModel(self.spec), markers if markers is not None else scenario["markers"]
+            RobotModel(self.spec), markers if markers is not None else scenario.markers
         )
         if (
             estimate_base is None
         ):  # one camera sees the base translation too weakly (bench: worse joints)
             estimate_base = (
-                scenario["environment"]["base_motion"] is not None
-                and len(scenario["cameras"]) >= 2
+                scenario.environment.base_motion is not None and len(scenario.cameras) >= 2
             )
         self.base_dofs: tuple[int, ...] = ()
         if estimate_base:
@@ -189,9 +189,9 @@ class FramePipeline:
             self.base_dofs = (0, 1, 2, 3, 4, 5) if on_base else (0, 1, 2)
             est_kw["base_dofs"] = self.base_dofs
         self.est = make_estimator(method, self.mm, self.spec.lower, self.spec.upper, **est_kw)
-        self.q_home = deg_to_q(self.spec, scenario["home_deg"])
+        self.q_home = deg_to_q(self.spec, scenario.home_deg)
         self.q_last = self.q_home.copy()
-        self.cams = [c["name"] for c in scenario["cameras"]]
+        self.cams = [c.name for c in scenario.cameras]
         self.T = dict(extrinsics or {})
         self.calib_frames, self.reinit_px = int(calibration_frames), float(reinit_px)
         self.outlier_px = float(outlier_px)
@@ -225,7 +225,7 @@ class FramePipeline:
         return [tuple(line.split(": ", 1)) for line in out]
 
     def _calibrate(self, cam: str, view: View, t: float) -> None:
-        hold = self.s["home_hold_s"]
+        hold = self.s.home_hold_s
         buf = self._buf[cam]
         at_home = t < hold - 1e-9 or (hold == 0 and not buf)
         if at_home:

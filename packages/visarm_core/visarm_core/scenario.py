@@ -1,18 +1,24 @@
-"""Scenario files: one schema, validated with errors that name file and key.
+"""Scenario files: one typed schema, validated with errors that name file and key.
 
 A scenario (YAML in ``config/scenarios/``) configures a whole run: robot,
 home pose, cameras, markers, reference trajectory, controller and the
 simulated environment (surfaces, brakes, pushes, base motion). The field
 names are a contract; see README "Scenario format".
 
-``load_scenario(path)`` returns a plain ``dict`` with every optional field
-filled with its default, so consumers never guess.
+``load_scenario(path)`` returns a :class:`Scenario`: frozen dataclasses (one per section) with
+every optional field filled with its default, so consumers never guess. Each field is defined
+once with :func:`key` (default, description, unit, range, choices), as component parameters
+are with :func:`visarm_core.params.param`; :func:`read_section` reads a mapping into a section
+with the checks its definition names, and a section's ``check`` adds what depends on several
+fields. :func:`as_dict` gives the plain mapping back (``dump_scenario``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
@@ -44,10 +50,22 @@ MARKER_DICTIONARIES = (
     "DICT_ARUCO_ORIGINAL",
 )
 
+#: physical bounds of what a scenario may ask (documented in the README's scenario format)
+MAX_PUSH_N = 5000.0  # [N] a push (a hydraulic arm's payload class; more throws any arm)
+MAX_PUSH_S = 10.0  # [s]
+MAX_BASE_AMPLITUDE_M = 0.1  # [m] base shaking, per axis
+MAX_BASE_FREQUENCY_HZ = 20.0  # [Hz]
+MAX_CAMERAS = 8
+MAX_PIXEL_RATE = 120e6  # [px/s] summed over the cameras (width x height x rate)
+
 
 # ---------------------------------------------------------------- checkers
 def _num(
-    where: str, v: Any, lo: float | None = None, hi: float | None = None, strict_lo: bool = False
+    where: str,
+    v: Any,
+    lo: float | None = None,
+    hi: float | None = None,
+    strict_lo: bool = False,
 ) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
         raise ScenarioError(f"{where}: expected a finite number, got {v!r}")
@@ -83,25 +101,7 @@ def _str(where: str, v: Any, choices: tuple[str, ...] | None = None) -> str:
     return v
 
 
-def _fields(where: str, d: Any, spec: dict[str, Any]) -> dict:
-    """Check a mapping against ``spec`` {key: default or _REQUIRED}; no unknown keys."""
-    if not isinstance(d, dict):
-        raise ScenarioError(f"{where}: expected a mapping, got {type(d).__name__}")
-    for k in d:
-        if k not in spec:
-            raise ScenarioError(f"{where}: unknown key '{k}' (allowed: {', '.join(spec)})")
-    out = {}
-    for k, default in spec.items():
-        if k in d and d[k] is not None:
-            out[k] = d[k]
-        elif default is _REQUIRED:
-            raise ScenarioError(f"{where}: missing required key '{k}'")
-        else:
-            out[k] = default() if callable(default) else default
-    return out
-
-
-def _list(where: str, v: Any, item: Callable[[str, Any], dict]) -> list:
+def _list(where: str, v: Any, item: Callable[[str, Any], Any]) -> list:
     if v is None:
         return []
     if not isinstance(v, list):
@@ -109,96 +109,276 @@ def _list(where: str, v: Any, item: Callable[[str, Any], dict]) -> list:
     return [item(f"{where}[{i}]", x) for i, x in enumerate(v)]
 
 
+def _nonzero(where: str, v: list[float] | None) -> None:
+    if v is not None and sum(x * x for x in v) < 1e-12:
+        raise ScenarioError(f"{where}: must be non-zero")
+
+
+# ---------------------------------------------------------------- the schema pattern
+@dataclass(frozen=True)
+class Key:
+    """One scenario key's definition (see :func:`key`)."""
+
+    required: bool
+    description: str
+    unit: str
+    kind: str  # num | int | str | bool | vec | list | section | any
+    low: float | None = None
+    high: float | None = None
+    strict_low: bool = False
+    choices: tuple | None = None
+    n: int | str | None = None  # vector length; "joints": the robot's joint count
+    item: type | None = None  # the section type of a list / section
+
+    def describe(self) -> str:
+        """One line: description, unit, range, choices (the README's scenario format)."""
+        text = self.description + (f" [{self.unit}]" if self.unit else "")
+        if self.choices:
+            text += f"; one of: {', '.join(map(str, self.choices))}"
+        if self.low is not None or self.high is not None:
+            lo = "-inf" if self.low is None else f"{self.low:g}"
+            hi = "inf" if self.high is None else f"{self.high:g}"
+            text += f"; range {'(' if self.strict_low else '['}{lo}, {hi}]"
+        return text
+
+
+def key(
+    default: Any = _REQUIRED,
+    description: str = "",
+    unit: str = "",
+    *,
+    kind: str | None = None,
+    low: float | None = None,
+    high: float | None = None,
+    strict_low: bool = False,
+    choices: tuple | None = None,
+    n: int | str | None = None,
+    item: type | None = None,
+):
+    """A section field holding one scenario key: its ``default`` (none: required),
+    ``description`` and ``unit``, bounds ``low`` (``strict_low``: exclusive) / ``high``, the
+    allowed ``choices``; ``kind`` when the default does not tell (``vec`` of ``n`` numbers,
+    ``list`` / ``section`` of ``item``)."""
+    required = default is _REQUIRED
+    if kind is None:
+        kind = {bool: "bool", int: "int", float: "num", str: "str"}.get(type(default), "any")
+    spec = Key(required, description, unit, kind, low, high, strict_low, choices, n, item)
+    meta = {"key": spec}
+    if required:
+        return dataclasses.field(default=None, metadata=meta)
+    if isinstance(default, list):
+        frozen = tuple(default)
+        return dataclasses.field(default_factory=lambda: list(frozen), metadata=meta)
+    return dataclasses.field(default=default, metadata=meta)
+
+
+class Section:
+    """A typed scenario section: its fields are :func:`key` definitions."""
+
+    def check(self, where: str, ctx: dict) -> None:
+        """Checks that involve several fields (or the robot, ``ctx``); ScenarioError."""
+
+
+def keys(cls) -> dict[str, Key]:
+    """``{name: Key}`` of a section type, in order."""
+    return {f.name: f.metadata["key"] for f in dataclasses.fields(cls) if "key" in f.metadata}
+
+
+def _value(spec: Key, where: str, v: Any, ctx: dict) -> Any:
+    n = ctx.get("n") if spec.n == "joints" else spec.n
+    if spec.kind == "num":
+        return _num(where, v, spec.low, spec.high, spec.strict_low)
+    if spec.kind == "int":
+        return _int(where, v, spec.low, spec.high)
+    if spec.kind == "str":
+        return _str(where, v, spec.choices)
+    if spec.kind == "bool":
+        if not isinstance(v, bool):
+            raise ScenarioError(f"{where}: expected true or false, got {v!r}")
+        return v
+    if spec.kind == "vec":
+        out = _vec(where, v, n)
+        if spec.low is not None or spec.high is not None:
+            for i, x in enumerate(out):
+                _num(f"{where}[{i}]", x, spec.low, spec.high, spec.strict_low)
+        return out
+    if spec.kind == "list":
+        return _list(where, v, lambda w, x: read_section(spec.item, w, x, ctx))
+    if spec.kind == "section":
+        return read_section(spec.item, where, v, ctx)
+    return v
+
+
+def check_keys(where: str, d: Any, allowed, required=()) -> dict:
+    """``d`` as a mapping with only ``allowed`` keys and every ``required`` one (a None value
+    counts as absent); ScenarioError naming the key otherwise."""
+    if not isinstance(d, dict):
+        raise ScenarioError(f"{where}: expected a mapping, got {type(d).__name__}")
+    for k in d:
+        if k not in allowed:
+            raise ScenarioError(f"{where}: unknown key '{k}' (allowed: {', '.join(allowed)})")
+    for k in required:
+        if d.get(k) is None:
+            raise ScenarioError(f"{where}: missing required key '{k}'")
+    return d
+
+
+def read_section(cls: type, where: str, d: Any, ctx: dict | None = None, sep: str = "."):
+    """A ``cls`` section of the mapping ``d`` (None: all defaults): unknown and missing keys,
+    types, ranges and choices checked as the definitions say, then ``cls.check``; the errors
+    name ``where`` and the key (``where`` + ``sep`` + key)."""
+    ctx = ctx or {}
+    spec = keys(cls)
+    d = check_keys(where, {} if d is None else d, spec, [k for k, s in spec.items() if s.required])
+    values = {}
+    for name, s in spec.items():
+        if d.get(name) is not None:
+            values[name] = _value(s, f"{where}{sep}{name}", d[name], ctx)
+        elif s.kind == "section" and not s.required and _default(cls, name) is not None:
+            values[name] = read_section(s.item, f"{where}{sep}{name}", {}, ctx)
+    obj = cls(**values)
+    obj.check(where, ctx)
+    return obj
+
+
+def _default(cls, name: str):
+    f = {f.name: f for f in dataclasses.fields(cls)}[name]
+    return f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
+
+
+def as_dict(section) -> dict:
+    """The plain mapping of a section (a scenario: what ``dump_scenario`` writes), keys whose
+    value is None left out (None means "the default"): it validates back to the same section."""
+
+    def plain(v):
+        if dataclasses.is_dataclass(v):
+            return {
+                f.name: plain(getattr(v, f.name))
+                for f in dataclasses.fields(v)
+                if getattr(v, f.name) is not None
+            }
+        return [plain(x) for x in v] if isinstance(v, (list, tuple)) else v
+
+    return plain(section)
+
+
 # ---------------------------------------------------------------- sections
-def _window(where, d):
-    w = _fields(where, d, {"from_s": _REQUIRED, "to_s": _REQUIRED})
-    w["from_s"], w["to_s"] = (
-        _num(f"{where}.from_s", w["from_s"], 0),
-        _num(f"{where}.to_s", w["to_s"], 0),
+@dataclass(frozen=True)
+class Window(Section):
+    """A time window [s] (a camera's dropout)."""
+
+    from_s: float = key(description="start", unit="s", kind="num", low=0.0)
+    to_s: float = key(description="end", unit="s", kind="num", low=0.0)
+
+    def check(self, where, ctx):
+        if self.to_s <= self.from_s:
+            raise ScenarioError(f"{where}: to_s must be after from_s")
+
+
+_VEC3 = {"kind": "vec", "n": 3}
+
+
+@dataclass(frozen=True)
+class CameraConfig(Section):
+    """One camera: pose, intrinsics, rate, noise, dropouts."""
+
+    name: str = key(description="camera name (a topic name: [a-z][a-z0-9_]*)", kind="str")
+    position: list = key(description="optical centre in the world", unit="m", **_VEC3)
+    look_at: list = key(description="the point it looks at", unit="m", **_VEC3)
+    up: list = key([0.0, 0.0, 1.0], "the image's up direction", **_VEC3)
+    width: int = key(640, "image width", "px", low=16, high=4096)
+    height: int = key(480, "image height", "px", low=16, high=4096)
+    fov_deg: float = key(60.0, "vertical field of view", "deg", low=1, high=170)
+    rate_hz: float = key(30.0, "frame rate", "Hz", low=0, high=200, strict_low=True)
+    pixel_noise_std: float = key(0.0, "Gaussian pixel noise 1-sigma (0-255 scale)", low=0)
+    dropouts: list = key([], "windows with no image at all", kind="list", item=Window)
+
+    def check(self, where, ctx):
+        if not re.fullmatch(r"[a-z][a-z0-9_]*", self.name):
+            raise ScenarioError(
+                f"{where}.name: '{self.name}' must match [a-z][a-z0-9_]* (it becomes a topic name)"
+            )
+        if sum((a - b) ** 2 for a, b in zip(self.position, self.look_at)) < 1e-12:
+            raise ScenarioError(f"{where}: position and look_at coincide")
+
+
+@dataclass(frozen=True)
+class MarkerConfig(Section):
+    """One marker plate on a link."""
+
+    id: int = key(description="ArUco id", kind="int", low=0, high=999)
+    link: str = key(description="the link it is fixed to", kind="str")
+    size_m: float = key(
+        description="black square's side",
+        unit="m",
+        kind="num",
+        low=0,
+        high=1,
+        strict_low=True,
     )
-    if w["to_s"] <= w["from_s"]:
-        raise ScenarioError(f"{where}: to_s must be after from_s")
-    return w
-
-
-def _camera(where, d, default):
-    spec = {
-        "name": _REQUIRED,
-        "position": _REQUIRED,
-        "look_at": _REQUIRED,
-        "up": [0.0, 0.0, 1.0],
-        "width": 640,
-        "height": 480,
-        "fov_deg": 60.0,
-        "rate_hz": 30.0,
-        "pixel_noise_std": 0.0,
-        "dropouts": list,
-    }
-    merged = {**default, **d} if isinstance(d, dict) else d
-    c = _fields(where, merged, spec)
-    c["name"] = _str(f"{where}.name", c["name"])
-    if not re.fullmatch(r"[a-z][a-z0-9_]*", c["name"]):
-        raise ScenarioError(
-            f"{where}.name: '{c['name']}' must match [a-z][a-z0-9_]* (it becomes a topic name)"
-        )
-    for k in ("position", "look_at", "up"):
-        c[k] = _vec(f"{where}.{k}", c[k], 3)
-    c["width"] = _int(f"{where}.width", c["width"], 16, 4096)
-    c["height"] = _int(f"{where}.height", c["height"], 16, 4096)
-    c["fov_deg"] = _num(f"{where}.fov_deg", c["fov_deg"], 1, 170)
-    c["rate_hz"] = _num(f"{where}.rate_hz", c["rate_hz"], 0, 200, strict_lo=True)
-    c["pixel_noise_std"] = _num(f"{where}.pixel_noise_std", c["pixel_noise_std"], 0)
-    c["dropouts"] = _list(f"{where}.dropouts", c["dropouts"], _window)
-    if sum((a - b) ** 2 for a, b in zip(c["position"], c["look_at"])) < 1e-12:
-        raise ScenarioError(f"{where}: position and look_at coincide")
-    return c
-
-
-def _marker(where, d, links):
-    m = _fields(
-        where,
-        d,
-        {
-            "id": _REQUIRED,
-            "link": _REQUIRED,
-            "size_m": _REQUIRED,
-            "xyz": [0.0, 0.0, 0.0],
-            "rpy": [0.0, 0.0, 0.0],
-        },
+    xyz: list = key([0.0, 0.0, 0.0], "position in the link frame", "m", **_VEC3)
+    rpy: list = key(
+        [0.0, 0.0, 0.0],
+        "orientation in the link frame (roll, pitch, yaw)",
+        "rad",
+        **_VEC3,
     )
-    m["id"] = _int(f"{where}.id", m["id"], 0, 999)
-    m["link"] = _str(f"{where}.link", m["link"])
-    if m["link"] not in links:
-        raise ScenarioError(
-            f"{where}.link: unknown link '{m['link']}' (links: {', '.join(links)})"
-        )
-    m["size_m"] = _num(f"{where}.size_m", m["size_m"], 0, 1, strict_lo=True)
-    m["xyz"], m["rpy"] = _vec(f"{where}.xyz", m["xyz"], 3), _vec(f"{where}.rpy", m["rpy"], 3)
-    return m
+
+    def check(self, where, ctx):
+        links = ctx.get("links")
+        if links is not None and self.link not in links:
+            raise ScenarioError(
+                f"{where}.link: unknown link '{self.link}' (links: {', '.join(links)})"
+            )
 
 
-def _trajectory(where, d, n, duration):
-    if d is None:
-        d = {}
+@dataclass(frozen=True)
+class TrajectoryConfig(Section):
+    """The reference: which keys a type takes is :data:`TRAJECTORY_KEYS`."""
+
+    type: str = key("hold", "the reference's kind", choices=TRAJECTORY_TYPES)
+    amplitude_deg: list | None = key(
+        None, "sinusoid: amplitude per joint", "deg", kind="vec", n="joints"
+    )
+    period_s: Any = key(
+        None, "sinusoid: period (one, or per joint); circle: period", "s", kind="any"
+    )
+    times_s: list | None = key(None, "waypoints: times, strictly increasing", "s", kind="vec")
+    joints_deg: list | None = key(
+        None, "waypoints: one row of joint angles per time", "deg", kind="any"
+    )
+    center: list | None = key(None, "circle: centre", "m", kind="vec", n=3)
+    radius_m: float | None = key(None, "circle: radius", "m", kind="num", low=0, strict_low=True)
+    normal: list | None = key(None, "circle: plane normal (default +z)", kind="vec", n=3)
+    approach_s: float | None = key(
+        None, "circle: time to reach the circle", "s", kind="num", low=0
+    )
+
+
+#: the keys of each trajectory type: required ones, and optional ones with their default
+TRAJECTORY_KEYS = {
+    "hold": ({}, {}),
+    "sinusoid": ({"amplitude_deg", "period_s"}, {}),
+    "waypoints": ({"times_s", "joints_deg"}, {}),
+    "circle": (
+        {"center", "radius_m", "period_s"},
+        {"normal": [0.0, 0.0, 1.0], "approach_s": 1.0},
+    ),
+}
+
+
+def _trajectory(where: str, d: Any, n: int) -> TrajectoryConfig:
+    d = {} if d is None else d
     if not isinstance(d, dict):
         raise ScenarioError(f"{where}: expected a mapping, got {type(d).__name__}")
     kind = _str(f"{where}.type", d.get("type", "hold"), TRAJECTORY_TYPES)
-    spec = {"type": "hold"}
+    required, optional = TRAJECTORY_KEYS[kind]
+    allowed = ["type"] + [k for k in keys(TrajectoryConfig) if k in required or k in optional]
+    check_keys(where, d, allowed, [k for k in keys(TrajectoryConfig) if k in required])
+    d = {**optional, **{k: v for k, v in d.items() if v is not None}}
+    spec, ctx = keys(TrajectoryConfig), {"n": n}
+    t = {k: _value(spec[k], f"{where}.{k}", v, ctx) for k, v in d.items() if k != "type"}
     if kind == "sinusoid":
-        spec.update(amplitude_deg=_REQUIRED, period_s=_REQUIRED)
-    elif kind == "waypoints":
-        spec.update(times_s=_REQUIRED, joints_deg=_REQUIRED)
-    elif kind == "circle":
-        spec.update(
-            center=_REQUIRED,
-            radius_m=_REQUIRED,
-            normal=[0.0, 0.0, 1.0],
-            period_s=_REQUIRED,
-            approach_s=1.0,
-        )
-    t = _fields(where, d or {}, spec)
-    if kind == "sinusoid":
-        t["amplitude_deg"] = _vec(f"{where}.amplitude_deg", t["amplitude_deg"], n)
         p = t["period_s"]
         p = [p] * n if isinstance(p, (int, float)) and not isinstance(p, bool) else p
         t["period_s"] = [
@@ -206,51 +386,34 @@ def _trajectory(where, d, n, duration):
             for i, x in enumerate(_vec(f"{where}.period_s", p, n))
         ]
     elif kind == "waypoints":
-        t["times_s"] = _vec(f"{where}.times_s", t["times_s"])
-        if len(t["times_s"]) < 1 or any(b <= a for a, b in zip(t["times_s"], t["times_s"][1:])):
+        times = t["times_s"]
+        if len(times) < 1 or any(b <= a for a, b in zip(times, times[1:])):
             raise ScenarioError(f"{where}.times_s: must be a non-empty, strictly increasing list")
-        if not isinstance(t["joints_deg"], list) or len(t["joints_deg"]) != len(t["times_s"]):
-            raise ScenarioError(f"{where}.joints_deg: need one row per time ({len(t['times_s'])})")
-        t["joints_deg"] = [
-            _vec(f"{where}.joints_deg[{i}]", r, n) for i, r in enumerate(t["joints_deg"])
-        ]
+        rows = t["joints_deg"]
+        if not isinstance(rows, list) or len(rows) != len(times):
+            raise ScenarioError(f"{where}.joints_deg: need one row per time ({len(times)})")
+        t["joints_deg"] = [_vec(f"{where}.joints_deg[{i}]", r, n) for i, r in enumerate(rows)]
     elif kind == "circle":
-        t["center"], t["normal"] = (
-            _vec(f"{where}.center", t["center"], 3),
-            _vec(f"{where}.normal", t["normal"], 3),
-        )
-        if sum(x * x for x in t["normal"]) < 1e-12:
-            raise ScenarioError(f"{where}.normal: must be non-zero")
-        t["radius_m"] = _num(f"{where}.radius_m", t["radius_m"], 0, strict_lo=True)
+        _nonzero(f"{where}.normal", t["normal"])
         t["period_s"] = _num(f"{where}.period_s", t["period_s"], 0, strict_lo=True)
-        t["approach_s"] = _num(f"{where}.approach_s", t["approach_s"], 0)
-    return t
+    return TrajectoryConfig(type=kind, **t)
 
 
-#: physical bounds of what a scenario may ask (documented in the README's scenario format)
-MAX_PUSH_N = 5000.0  # [N] a push (a hydraulic arm's payload class; more throws any arm)
-MAX_PUSH_S = 10.0  # [s]
-MAX_BASE_AMPLITUDE_M = 0.1  # [m] base shaking, per axis
-MAX_BASE_FREQUENCY_HZ = 20.0  # [Hz]
-MAX_CAMERAS = 8
-MAX_PIXEL_RATE = 120e6  # [px/s] summed over the cameras (width x height x rate)
-
-
-def _trajectory_in_limits(where, t, spec, home_deg) -> None:
+def _trajectory_in_limits(where, t: TrajectoryConfig, spec, home_deg) -> None:
     """Every reference position within the joint limits: a sinusoid's home +- amplitude, every
     waypoint (a reference outside them would be clipped by the servo; it is refused here)."""
     from .robots import q_to_deg
 
     lo, hi = q_to_deg(spec, spec.lower), q_to_deg(spec, spec.upper)
-    if t["type"] == "sinusoid":
-        for i, a in enumerate(t["amplitude_deg"]):
+    if t.type == "sinusoid":
+        for i, a in enumerate(t.amplitude_deg):
             if home_deg[i] - abs(a) < lo[i] - 1e-6 or home_deg[i] + abs(a) > hi[i] + 1e-6:
                 raise ScenarioError(
                     f"{where}.amplitude_deg[{i}]: home {home_deg[i]:g} +- {abs(a):g} leaves the "
                     f"joint limits [{lo[i]:.1f}, {hi[i]:.1f}]"
                 )
-    elif t["type"] == "waypoints":
-        for k, row in enumerate(t["joints_deg"]):
+    elif t.type == "waypoints":
+        for k, row in enumerate(t.joints_deg):
             for i, v in enumerate(row):
                 if not lo[i] - 1e-6 <= v <= hi[i] + 1e-6:
                     raise ScenarioError(
@@ -259,89 +422,210 @@ def _trajectory_in_limits(where, t, spec, home_deg) -> None:
                     )
 
 
-def _environment(where, d, n, links, duration):
-    e = _fields(
-        where, d or {}, {"surfaces": list, "brakes": list, "pushes": list, "base_motion": None}
+@dataclass(frozen=True)
+class ControllerConfig(Section):
+    """The control law and its gains (the controller node)."""
+
+    mode: str = key("open_loop", "the control law", choices=CONTROLLER_MODES)
+    rate_hz: float = key(100.0, "command rate", "Hz", low=1, high=1000)
+    space: str = key(
+        "joint",
+        "kinematic mode: joint or Cartesian steps",
+        choices=("joint", "cartesian"),
+    )
+    kp: float = key(4.0, "kinematic mode: correction gain", "1/s", low=0)
+    kd: float = key(0.0, "kinematic mode: velocity gain", low=0)
+    max_lead_deg: float = key(
+        5.0,
+        "kinematic mode: most the command leads the estimate",
+        "deg",
+        low=0,
+        high=90,
+        strict_low=True,
+    )
+    stale_timeout_s: float = key(
+        0.1,
+        "an estimate older than this means hold",
+        "s",
+        low=0,
+        high=10,
+        strict_low=True,
+    )
+    task_kp: float = key(25.0, "torque modes: task stiffness", "1/s^2", low=0, high=1e4)
+    task_kd: float = key(10.0, "torque modes: task damping", "1/s", low=0, high=1e4)
+    null_kp: float = key(
+        25.0, "torque modes: null-space posture stiffness", "1/s^2", low=0, high=1e4
+    )
+    null_kd: float = key(10.0, "torque modes: null-space damping", "1/s", low=0, high=1e4)
+    constraint_normal: list | None = key(
+        None, "a surface under the end effector (normal)", kind="vec", n=3
+    )
+    contact_force_n: float = key(
+        0.0, "projected modes: force pressed on the surface", "N", low=0, high=1000
+    )
+    task: str = key("position", "torque modes: the task", choices=("position", "pose"))
+
+    def check(self, where, ctx):
+        _nonzero(f"{where}.constraint_normal", self.constraint_normal)
+
+
+@dataclass(frozen=True)
+class ExplorationSettings(Section):
+    """When and how the constraint explorer explores."""
+
+    on_contact: bool = key(False, "explore after every detected contact")
+    space: str = key("both", "what to explore", choices=("both", "joint", "cartesian"))
+    joint_amplitude_deg: float = key(
+        5.0, "joint moves' amplitude", "deg", low=0, high=30, strict_low=True
+    )
+    joint_mixed_moves: int = key(28, "random mixed joint directions", low=0, high=500)
+    cartesian_amplitude_m: float = key(
+        0.05, "Cartesian moves' amplitude", "m", low=0, high=0.5, strict_low=True
+    )
+    cartesian_grid: int = key(8, "Cartesian directions per circle", low=2, high=32)
+    move_s: float = key(0.3, "one move", "s", low=0, high=10, strict_low=True)
+    settle_s: float = key(0.3, "settling after a move", "s", low=0, high=10, strict_low=True)
+    rest_s: float = key(0.3, "rest between moves", "s", low=0, high=10, strict_low=True)
+    repeat_after_s: float = key(
+        2.0, "no new exploration this soon after one", "s", low=0, high=3600
     )
 
-    def surface(w, s):
-        s = _fields(
-            w, s, {"point": _REQUIRED, "normal": _REQUIRED, "size_m": 2.0, "friction": 0.2}
-        )
-        s["point"], s["normal"] = (
-            _vec(f"{w}.point", s["point"], 3),
-            _vec(f"{w}.normal", s["normal"], 3),
-        )
-        if sum(x * x for x in s["normal"]) < 1e-12:
-            raise ScenarioError(f"{w}.normal: must be non-zero")
-        s["size_m"] = _num(f"{w}.size_m", s["size_m"], 0, strict_lo=True)
-        s["friction"] = _num(f"{w}.friction", s["friction"], 0, 10)
-        return s
 
-    def brake(w, b):
-        b = _fields(
-            w,
-            b,
-            {
-                "joint": _REQUIRED,
-                "angle_deg": _REQUIRED,
-                "kind": "unilateral",
-                "from_s": 0.0,
-                "to_s": None,
-                "side": "auto",
-            },
-        )
-        b["joint"] = _int(f"{w}.joint", b["joint"], 1, n)
-        b["angle_deg"] = _num(f"{w}.angle_deg", b["angle_deg"])
-        b["kind"] = _str(f"{w}.kind", b["kind"], ("unilateral", "bilateral"))
-        b["side"] = _str(f"{w}.side", b["side"], ("auto", "lower", "upper"))
-        b["from_s"] = _num(f"{w}.from_s", b["from_s"], 0)
-        if b["to_s"] is not None:
-            b["to_s"] = _num(f"{w}.to_s", b["to_s"], b["from_s"], strict_lo=True)
-        return b
+@dataclass(frozen=True)
+class SurfaceConfig(Section):
+    """A rigid slab the arm can touch."""
 
-    def push(w, p):
-        p = _fields(
-            w, p, {"time_s": _REQUIRED, "link": _REQUIRED, "force_n": _REQUIRED, "duration_s": 0.2}
-        )
-        p["time_s"] = _num(f"{w}.time_s", p["time_s"], 0)
-        p["link"] = _str(f"{w}.link", p["link"])
-        if p["link"] not in links:
+    point: list = key(description="a point on the surface", unit="m", **_VEC3)
+    normal: list = key(description="its outward normal", **_VEC3)
+    size_m: float = key(2.0, "side of the slab", "m", low=0, strict_low=True)
+    friction: float = key(0.2, "friction coefficient", low=0, high=10)
+
+    def check(self, where, ctx):
+        _nonzero(f"{where}.normal", self.normal)
+
+
+@dataclass(frozen=True)
+class BrakeConfig(Section):
+    """A joint brake (a constraint to discover)."""
+
+    joint: int = key(description="joint number, 1-based (1 to the joint count)", kind="any")
+    angle_deg: float = key(description="where it engages", unit="deg", kind="num")
+    kind: str = key("unilateral", "blocks one side or both", choices=("unilateral", "bilateral"))
+    from_s: float = key(0.0, "active from", "s", low=0)
+    to_s: float | None = key(None, "active until (none: to the end)", "s", kind="num")
+    side: str = key(
+        "auto", "the side a unilateral brake blocks", choices=("auto", "lower", "upper")
+    )
+
+    def check(self, where, ctx):
+        _int(f"{where}.joint", self.joint, 1, ctx.get("n"))
+        if self.to_s is not None:
+            _num(f"{where}.to_s", self.to_s, self.from_s, strict_lo=True)
+
+
+@dataclass(frozen=True)
+class PushConfig(Section):
+    """An external push on a link (a contact to detect)."""
+
+    time_s: float = key(description="start", unit="s", kind="num", low=0)
+    link: str = key(description="the link pushed", kind="str")
+    force_n: list = key(description="the force in the world frame", unit="N", **_VEC3)
+    duration_s: float = key(0.2, "how long", "s", low=0, high=MAX_PUSH_S, strict_low=True)
+
+    def check(self, where, ctx):
+        links = ctx.get("links")
+        if links is not None and self.link not in links:
             raise ScenarioError(
-                f"{w}.link: unknown link '{p['link']}' (links: {', '.join(links)})"
+                f"{where}.link: unknown link '{self.link}' (links: {', '.join(links)})"
             )
-        p["force_n"] = _vec(f"{w}.force_n", p["force_n"], 3)
-        if sum(x * x for x in p["force_n"]) > MAX_PUSH_N**2:
-            raise ScenarioError(f"{w}.force_n: more than {MAX_PUSH_N:g} N")
-        p["duration_s"] = _num(f"{w}.duration_s", p["duration_s"], 0, MAX_PUSH_S, strict_lo=True)
-        return p
-
-    e["surfaces"] = _list(f"{where}.surfaces", e["surfaces"], surface)
-    e["brakes"] = _list(f"{where}.brakes", e["brakes"], brake)
-    e["pushes"] = _list(f"{where}.pushes", e["pushes"], push)
-    if e["base_motion"] is not None:
-        bm = _fields(
-            f"{where}.base_motion",
-            e["base_motion"],
-            {"amplitude_m": _REQUIRED, "frequency_hz": _REQUIRED},
-        )
-        bm["amplitude_m"] = [
-            _num(
-                f"{where}.base_motion.amplitude_m[{i}]",
-                x,
-                -MAX_BASE_AMPLITUDE_M,
-                MAX_BASE_AMPLITUDE_M,
-            )
-            for i, x in enumerate(_vec(f"{where}.base_motion.amplitude_m", bm["amplitude_m"], 3))
-        ]
-        bm["frequency_hz"] = _num(
-            f"{where}.base_motion.frequency_hz", bm["frequency_hz"], 0, MAX_BASE_FREQUENCY_HZ
-        )
-        e["base_motion"] = bm
-    return e
+        if sum(x * x for x in self.force_n) > MAX_PUSH_N**2:
+            raise ScenarioError(f"{where}.force_n: more than {MAX_PUSH_N:g} N")
 
 
-def load_markers_file(path: Path, links) -> list[dict]:
+@dataclass(frozen=True)
+class BaseMotionConfig(Section):
+    """The mobile base's shaking (a sinusoid per axis)."""
+
+    amplitude_m: list = key(
+        description="amplitude per axis",
+        unit="m",
+        low=-MAX_BASE_AMPLITUDE_M,
+        high=MAX_BASE_AMPLITUDE_M,
+        **_VEC3,
+    )
+    frequency_hz: float = key(
+        description="frequency",
+        unit="Hz",
+        kind="num",
+        low=0,
+        high=MAX_BASE_FREQUENCY_HZ,
+    )
+
+
+@dataclass(frozen=True)
+class EnvironmentConfig(Section):
+    """What the simulated cell holds besides the arm."""
+
+    surfaces: list = key([], "rigid slabs", kind="list", item=SurfaceConfig)
+    brakes: list = key([], "joint brakes", kind="list", item=BrakeConfig)
+    pushes: list = key([], "external pushes", kind="list", item=PushConfig)
+    base_motion: BaseMotionConfig | None = key(
+        None, "base shaking (none: a fixed base)", kind="section", item=BaseMotionConfig
+    )
+
+
+@dataclass(frozen=True)
+class Scenario(Section):
+    """A whole run (README "Scenario format")."""
+
+    name: str = key(description="the scenario's name", kind="str")
+    robot: str = key(
+        description="a shipped robot's name, or a robot file (absolute path)",
+        kind="str",
+    )
+    duration_s: float = key(
+        description="simulated time",
+        unit="s",
+        kind="num",
+        low=0,
+        high=3600,
+        strict_low=True,
+    )
+    seed: int = key(0, "the run's random seed", low=0, high=2**31 - 1)
+    home_deg: list = key(None, "home pose (default: the robot's)", "deg", kind="vec", n="joints")
+    cameras: list = key(None, "the cameras (default: the robot's)", kind="list", item=CameraConfig)
+    markers: list = key(
+        None,
+        "marker plates, or a layout file (default: the robot's)",
+        kind="list",
+        item=MarkerConfig,
+    )
+    marker_dictionary: str = key("DICT_4X4_50", "ArUco dictionary", choices=MARKER_DICTIONARIES)
+    trajectory: TrajectoryConfig = key(
+        None, "the reference", kind="section", item=TrajectoryConfig
+    )
+    controller: ControllerConfig = key(
+        None, "the control law", kind="section", item=ControllerConfig
+    )
+    environment: EnvironmentConfig = key(
+        None,
+        "surfaces, brakes, pushes, base motion",
+        kind="section",
+        item=EnvironmentConfig,
+    )
+    description: str = key("", "free text", kind="any")
+    home_hold_s: float = key(0.5, "held at home first (the cameras calibrate)", "s", low=0)
+    exploration: ExplorationSettings = key(
+        None, "the constraint explorer", kind="section", item=ExplorationSettings
+    )
+
+    def replace(self, **changes) -> "Scenario":
+        """A copy with ``changes`` (not re-validated: for values already checked)."""
+        return dataclasses.replace(self, **changes)
+
+
+# ---------------------------------------------------------------- files
+def load_markers_file(path: Path, links) -> list[MarkerConfig]:
     """Read a marker layout YAML (``markers: [...]``) and validate it."""
     try:
         d = read_yaml(path, "marker layout file") or {}
@@ -349,7 +633,11 @@ def load_markers_file(path: Path, links) -> list[dict]:
         raise ScenarioError(str(e)) from None
     if not isinstance(d, dict):
         raise ScenarioError(f"{path}: expected a mapping with 'markers:'")
-    return _list(f"{path}: markers", d.get("markers"), lambda w, m: _marker(w, m, links))
+    return _list(
+        f"{path}: markers",
+        d.get("markers"),
+        lambda w, m: read_section(MarkerConfig, w, m, {"links": links}),
+    )
 
 
 def _robot_ref(where: str, v: Any, base: Path) -> str:
@@ -389,15 +677,61 @@ def _default_camera(spec) -> dict:
     }
 
 
-def scenario_home_q(s: dict) -> "Any":
+def scenario_home_q(s: Scenario) -> "Any":
     """The scenario's home configuration in model units ([rad], [m] for prismatic joints)."""
-    return deg_to_q(get_robot(s["robot"]), s["home_deg"])
+    return deg_to_q(get_robot(s.robot), s.home_deg)
+
+
+def _markers(source: str, v: Any, robot: str, base_dir: Path) -> list[MarkerConfig]:
+    spec = get_robot(robot)
+    links = spec.marker_links
+    if v is None:
+        if spec.markers_file is None:
+            raise ScenarioError(
+                f"{source}: markers: robot '{spec.name}' has no default marker layout; make one "
+                f"with `visarm markers suggest {robot} --scenario {source} --count 16 --out "
+                "layout.yaml` and give it as markers: layout.yaml"
+            )
+        out = load_markers_file(spec.markers_file, links)
+    elif isinstance(v, str):
+        mp = Path(v).expanduser()
+        out = load_markers_file(mp if mp.is_absolute() else base_dir / mp, links)
+    else:
+        ctx = {"links": links}
+        out = _list(f"{source}: markers", v, lambda w, m: read_section(MarkerConfig, w, m, ctx))
+    ids = [m.id for m in out]
+    if len(set(ids)) != len(ids):
+        raise ScenarioError(f"{source}: markers: duplicate marker ids {ids}")
+    return out
+
+
+def _cameras(source: str, v: Any, spec) -> list[CameraConfig]:
+    where = f"{source}: cameras"
+    cams = _list(
+        where,
+        v if v is not None else [_default_camera(spec)],
+        lambda w, c: read_section(CameraConfig, w, c),
+    )
+    if not cams:
+        raise ScenarioError(f"{where}: at least one camera is required")
+    if len(cams) > MAX_CAMERAS:
+        raise ScenarioError(f"{where}: {len(cams)} cameras, at most {MAX_CAMERAS}")
+    rate = sum(c.width * c.height * c.rate_hz for c in cams)
+    if rate > MAX_PIXEL_RATE:
+        raise ScenarioError(
+            f"{where}: {rate / 1e6:.0f} Mpx/s in total (width x height x rate), at most "
+            f"{MAX_PIXEL_RATE / 1e6:.0f}"
+        )
+    names = [c.name for c in cams]
+    if len(set(names)) != len(names):
+        raise ScenarioError(f"{where}: duplicate camera names {names}")
+    return cams
 
 
 def validate_scenario(
     d: Any, source: str = "<scenario>", base_dir: str | Path | None = None
-) -> dict:
-    """Validate a scenario mapping and return it with every default filled.
+) -> Scenario:
+    """Validate a scenario mapping and return it typed, with every default filled.
 
     File references (``robot:`` a robot file, ``markers:`` a layout file) are
     relative to ``base_dir`` (default: the folder of ``source`` when it is a
@@ -409,193 +743,55 @@ def validate_scenario(
     if base_dir is None:
         base_dir = Path(source).parent if Path(source).is_file() else Path.cwd()
     base_dir = Path(base_dir)
-    top = {
-        "name": _REQUIRED,
-        "robot": _REQUIRED,
-        "duration_s": _REQUIRED,
-        "seed": 0,
-        "home_deg": None,
-        "cameras": None,
-        "markers": None,
-        "marker_dictionary": "DICT_4X4_50",
-        "trajectory": None,
-        "controller": None,
-        "environment": None,
-        "description": "",
-        "home_hold_s": 0.5,
-        "exploration": None,
-    }
+    spec_keys = keys(Scenario)
     try:
-        s = _fields(source, d, top)
-        s["name"] = _str(f"{source}: name", s["name"])
-        s["robot"] = _robot_ref(f"{source}: robot", s["robot"], base_dir)
-        spec = get_robot(s["robot"])
-        n = spec.n
-        links = spec.marker_links
-        s["duration_s"] = _num(f"{source}: duration_s", s["duration_s"], 0, 3600, strict_lo=True)
-        s["seed"] = _int(f"{source}: seed", s["seed"], 0, 2**31 - 1)
-        s["home_deg"] = _vec(
-            f"{source}: home_deg",
-            list(spec.home_deg) if s["home_deg"] is None else s["home_deg"],
-            n,
-        )
-        for i, (v, lo, hi) in enumerate(
-            zip(deg_to_q(spec, s["home_deg"]), spec.lower, spec.upper)
-        ):
+        d = check_keys(source, d, spec_keys, [k for k, s in spec_keys.items() if s.required])
+        robot = _robot_ref(f"{source}: robot", d["robot"], base_dir)
+        spec = get_robot(robot)
+        ctx = {"n": spec.n, "links": spec.marker_links}
+
+        def val(k, default=None):
+            v = d.get(k, default)
+            return default if v is None else _value(spec_keys[k], f"{source}: {k}", v, ctx)
+
+        duration = val("duration_s")
+        home = val("home_deg", list(spec.home_deg))
+        for i, (v, lo, hi) in enumerate(zip(deg_to_q(spec, home), spec.lower, spec.upper)):
             if not lo - 1e-9 <= v <= hi + 1e-9:
                 raise ScenarioError(
-                    f"{source}: home_deg[{i}]: {s['home_deg'][i]} is outside the joint limits"
+                    f"{source}: home_deg[{i}]: {home[i]} is outside the joint limits"
                 )
-        s["description"] = str(s["description"])
-        s["home_hold_s"] = _num(f"{source}: home_hold_s", s["home_hold_s"], 0, s["duration_s"])
-        cams = s["cameras"] if s["cameras"] is not None else [_default_camera(spec)]
-        s["cameras"] = _list(f"{source}: cameras", cams, lambda w, c: _camera(w, c, {}))
-        if not s["cameras"]:
-            raise ScenarioError(f"{source}: cameras: at least one camera is required")
-        if len(s["cameras"]) > MAX_CAMERAS:
-            raise ScenarioError(
-                f"{source}: cameras: {len(s['cameras'])} cameras, at most {MAX_CAMERAS}"
-            )
-        rate = sum(c["width"] * c["height"] * c["rate_hz"] for c in s["cameras"])
-        if rate > MAX_PIXEL_RATE:
-            raise ScenarioError(
-                f"{source}: cameras: {rate / 1e6:.0f} Mpx/s in total (width x height x rate), "
-                f"at most {MAX_PIXEL_RATE / 1e6:.0f}"
-            )
-        names = [c["name"] for c in s["cameras"]]
-        if len(set(names)) != len(names):
-            raise ScenarioError(f"{source}: cameras: duplicate camera names {names}")
-        s["marker_dictionary"] = _str(
-            f"{source}: marker_dictionary", s["marker_dictionary"], MARKER_DICTIONARIES
-        )
-        if s["markers"] is None:
-            if spec.markers_file is None:
-                raise ScenarioError(
-                    f"{source}: markers: robot '{spec.name}' has no default "
-                    "marker layout; "
-                    f"make one with `visarm markers suggest {s['robot']} "
-                    f"--scenario {source} "
-                    "--count 16 --out layout.yaml` and give it as markers: "
-                    "layout.yaml"
-                )
-            s["markers"] = load_markers_file(spec.markers_file, links)
-        elif isinstance(s["markers"], str):
-            mp = Path(s["markers"]).expanduser()
-            s["markers"] = load_markers_file(mp if mp.is_absolute() else base_dir / mp, links)
-        else:
-            s["markers"] = _list(
-                f"{source}: markers", s["markers"], lambda w, m: _marker(w, m, links)
-            )
-        ids = [m["id"] for m in s["markers"]]
-        if len(set(ids)) != len(ids):
-            raise ScenarioError(f"{source}: markers: duplicate marker ids {ids}")
-        s["trajectory"] = _trajectory(f"{source}: trajectory", s["trajectory"], n, s["duration_s"])
-        _trajectory_in_limits(f"{source}: trajectory", s["trajectory"], spec, s["home_deg"])
-        c = _fields(
-            f"{source}: controller",
-            s["controller"] or {},
-            {
-                "mode": "open_loop",
-                "rate_hz": 100.0,
-                "space": "joint",
-                "kp": 4.0,
-                "kd": 0.0,
-                "max_lead_deg": 5.0,
-                "stale_timeout_s": 0.1,
-                "task_kp": 25.0,
-                "task_kd": 10.0,
-                "null_kp": 25.0,
-                "null_kd": 10.0,
-                "constraint_normal": None,
-                "contact_force_n": 0.0,
-                "task": "position",
-            },
-        )
-        c["mode"] = _str(f"{source}: controller.mode", c["mode"], CONTROLLER_MODES)
-        c["space"] = _str(f"{source}: controller.space", c["space"], ("joint", "cartesian"))
-        c["rate_hz"] = _num(f"{source}: controller.rate_hz", c["rate_hz"], 1, 1000)
-        c["kp"] = _num(f"{source}: controller.kp", c["kp"], 0)
-        c["kd"] = _num(f"{source}: controller.kd", c["kd"], 0)
-        c["max_lead_deg"] = _num(
-            f"{source}: controller.max_lead_deg", c["max_lead_deg"], 0, 90, strict_lo=True
-        )
-        c["stale_timeout_s"] = _num(
-            f"{source}: controller.stale_timeout_s", c["stale_timeout_s"], 0, 10, strict_lo=True
-        )
-        for k in ("task_kp", "task_kd", "null_kp", "null_kd"):  # torque modes [1/s^2], [1/s]
-            c[k] = _num(f"{source}: controller.{k}", c[k], 0, 1e4)
-        if c["constraint_normal"] is not None:
-            c["constraint_normal"] = _vec(
-                f"{source}: controller.constraint_normal", c["constraint_normal"], 3
-            )
-            if sum(x * x for x in c["constraint_normal"]) < 1e-12:
-                raise ScenarioError(f"{source}: controller.constraint_normal: must be non-zero")
-        c["task"] = _str(f"{source}: controller.task", c["task"], ("position", "pose"))
-        c["contact_force_n"] = _num(
-            f"{source}: controller.contact_force_n", c["contact_force_n"], 0, 1000
-        )
-        s["controller"] = c
-        x = _fields(
-            f"{source}: exploration",
-            s["exploration"] or {},
-            {
-                "on_contact": False,
-                "space": "both",
-                "joint_amplitude_deg": 5.0,
-                "joint_mixed_moves": 28,
-                "cartesian_amplitude_m": 0.05,
-                "cartesian_grid": 8,
-                "move_s": 0.3,
-                "settle_s": 0.3,
-                "rest_s": 0.3,
-                "repeat_after_s": 2.0,
-            },
-        )
-        if not isinstance(x["on_contact"], bool):
-            raise ScenarioError(
-                f"{source}: exploration.on_contact: expected true or false, got "
-                f"{x['on_contact']!r}"
-            )
-        x["space"] = _str(
-            f"{source}: exploration.space", x["space"], ("both", "joint", "cartesian")
-        )
-        x["joint_amplitude_deg"] = _num(
-            f"{source}: exploration.joint_amplitude_deg",
-            x["joint_amplitude_deg"],
-            0,
-            30,
-            strict_lo=True,
-        )
-        x["joint_mixed_moves"] = _int(
-            f"{source}: exploration.joint_mixed_moves", x["joint_mixed_moves"], 0, 500
-        )
-        x["cartesian_amplitude_m"] = _num(
-            f"{source}: exploration.cartesian_amplitude_m",
-            x["cartesian_amplitude_m"],
-            0,
-            0.5,
-            strict_lo=True,
-        )
-        x["cartesian_grid"] = _int(
-            f"{source}: exploration.cartesian_grid", x["cartesian_grid"], 2, 32
-        )
-        for k in ("move_s", "settle_s", "rest_s"):
-            x[k] = _num(f"{source}: exploration.{k}", x[k], 0, 10, strict_lo=True)
-        x["repeat_after_s"] = _num(
-            f"{source}: exploration.repeat_after_s", x["repeat_after_s"], 0, 3600
-        )
-        s["exploration"] = x
-        s["environment"] = _environment(
-            f"{source}: environment", s["environment"], n, links, s["duration_s"]
+        hold = d.get("home_hold_s")
+        home_hold = _num(f"{source}: home_hold_s", 0.5 if hold is None else hold, 0, duration)
+        trajectory = _trajectory(f"{source}: trajectory", d.get("trajectory"), spec.n)
+        _trajectory_in_limits(f"{source}: trajectory", trajectory, spec, home)
+
+        def section(k, cls):
+            return read_section(cls, f"{source}: {k}", d.get(k), ctx)
+
+        return Scenario(
+            name=val("name"),
+            robot=robot,
+            duration_s=duration,
+            seed=val("seed", 0),
+            home_deg=home,
+            cameras=_cameras(source, d.get("cameras"), spec),
+            markers=_markers(source, d.get("markers"), robot, base_dir),
+            marker_dictionary=val("marker_dictionary", "DICT_4X4_50"),
+            trajectory=trajectory,
+            controller=section("controller", ControllerConfig),
+            environment=section("environment", EnvironmentConfig),
+            description=str(d.get("description") or ""),
+            home_hold_s=home_hold,
+            exploration=section("exploration", ExplorationSettings),
         )
     except KeyError as e:  # unknown robot from get_robot
         raise ScenarioError(f"{source}: {e.args[0]}") from None
     except RobotError as e:
         raise ScenarioError(f"{source}: robot: {e}") from None
-    return s
 
 
-def load_scenario(path: str | Path, overrides: dict | None = None) -> dict:
+def load_scenario(path: str | Path, overrides: dict | None = None) -> Scenario:
     """Load and validate a scenario YAML file; ``overrides`` replace top-level keys.
 
     Raises:
@@ -606,7 +802,7 @@ def load_scenario(path: str | Path, overrides: dict | None = None) -> dict:
     return validate_scenario(d, str(p), base_dir=p.parent)
 
 
-def dump_scenario(s: dict, path: str | Path) -> None:
+def dump_scenario(s: Scenario, path: str | Path) -> None:
     """Write a validated scenario (defaults filled) to ``path``."""
     with open(path, "w") as f:
-        yaml.safe_dump(s, f, sort_keys=False)
+        yaml.safe_dump(as_dict(s), f, sort_keys=False)

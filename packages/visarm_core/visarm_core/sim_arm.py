@@ -17,13 +17,14 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
 import pybullet as pb
 
 from .params import param
 from .robots import deg_to_q, joint_scale
+from .scenario import BaseMotionConfig, Scenario
 from .sim_world import World
 from .transforms import make_T
 
@@ -38,13 +39,12 @@ class Event:
     detail: dict
 
 
-def base_motion_pose(base_motion: dict, t: float) -> np.ndarray:
+def base_motion_pose(base_motion: BaseMotionConfig, t: float) -> np.ndarray:
     """World pose (4x4) of the base at time ``t`` [s] under a scenario's
     ``environment.base_motion`` (a sinusoidal translation, ``amplitude_m`` [m] at
     ``frequency_hz`` [Hz])."""
     return make_T(
-        np.asarray(base_motion["amplitude_m"])
-        * math.sin(2 * math.pi * base_motion["frequency_hz"] * t)
+        np.asarray(base_motion.amplitude_m) * math.sin(2 * math.pi * base_motion.frequency_hz * t)
     )
 
 
@@ -52,7 +52,7 @@ class SimArm:
     """Physics of one scenario.
 
     Args:
-        scenario: validated scenario dict.
+        scenario: the validated scenario.
         time_step: physics step [s] (default 1 ms).
         servo_gain: position servo gain Kp [1/s].
         accel_limit: servo acceleration limit a_max [rad/s^2].
@@ -60,7 +60,7 @@ class SimArm:
 
     def __init__(
         self,
-        scenario: dict,
+        scenario: Scenario,
         time_step: float = 1e-3,
         servo_gain: float = 15.0,
         accel_limit: float = 12.0,
@@ -74,7 +74,7 @@ class SimArm:
         self.n = self.spec.n
         self.t = 0.0
         self.steps = 0
-        self.q_home = deg_to_q(self.spec, scenario["home_deg"])
+        self.q_home = deg_to_q(self.spec, scenario.home_deg)
         self.mode = "position"
         self.q_cmd = self.q_home.copy()  # last accepted position command [rad]
         self.tau_cmd = np.zeros(self.n)  # last accepted torque command [N m]
@@ -82,15 +82,15 @@ class SimArm:
             self.n
         )  # torques applied in the last effort-mode physics step [N m]
         self.events: list[Event] = []
-        self._brakes = [
-            dict(b, active=False, blocking=False) for b in scenario["environment"]["brakes"]
-        ]
-        self._pushes = [dict(p, started=False) for p in scenario["environment"]["pushes"]]
+        # the brakes' and pushes' run state (a brake's side is resolved when it engages)
+        env = scenario.environment
+        self._brakes = [dict(asdict(b), active=False, blocking=False) for b in env.brakes]
+        self._pushes = [dict(asdict(p), started=False) for p in env.pushes]
         self._surface_contact = [False] * len(self.world.surfaces)
         self.contact_force = np.zeros(
             len(self.world.surfaces)
         )  # mean normal force of the last step() [N]
-        self._base = scenario["environment"]["base_motion"]
+        self._base = env.base_motion
         self._apply_base(0.0)
         self.world.set_joint_positions(self.q_home)
         for j in self.world.joints:  # default joint damping off, motors set each step
@@ -370,18 +370,18 @@ class SimRun:
             fields: the node's parameters).
     """
 
-    def __init__(self, scenario: dict, p: SimRunParams = SimRunParams()):
+    def __init__(self, scenario: Scenario, p: SimRunParams = SimRunParams()):
         from .torque_control import TORQUE_MODES
 
         self.arm = SimArm(scenario, 1.0 / p.physics_rate_hz, p.servo_gain, p.accel_limit)
         # effort only for a torque-controlled scenario (its holds are position commands)
-        torque = scenario["controller"]["mode"] in TORQUE_MODES
+        torque = scenario.controller.mode in TORQUE_MODES
         self.guard = CommandWatchdog(
             self.arm, p.watchdog_timeout_s, ("effort", "position") if torque else ("position",)
         )
         tick_dt = 1.0 / p.tick_rate_hz
-        self.duration, self.tick_dt = float(scenario["duration_s"]), float(tick_dt)
-        self.name, self.robot = scenario["name"], scenario["robot"]
+        self.duration, self.tick_dt = float(scenario.duration_s), float(tick_dt)
+        self.name, self.robot = scenario.name, scenario.robot
         self.k = self.foreign = 0
         self.wall0: float | None = None
         self._last_reject_log = -1e9

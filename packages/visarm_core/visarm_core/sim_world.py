@@ -21,6 +21,7 @@ import pybullet as pb
 from . import markers as mk
 from .camera import PinholeCamera
 from .robots import deg_to_q, get_robot
+from .scenario import Scenario, SurfaceConfig
 from .transforms import T_from_pos_quat, make_T, pos_quat_from_T
 
 
@@ -69,14 +70,14 @@ class World:
 
     def __init__(
         self,
-        scenario: dict,
+        scenario: Scenario,
         markers: bool = False,
         renderer: str = "none",
         time_step: float = 1e-3,
         asset_dir: str | Path | None = None,
     ):
         self.scenario = scenario
-        self.spec = get_robot(scenario["robot"])
+        self.spec = get_robot(scenario.robot)
         self.cid = pb.connect(pb.DIRECT)
         self.renderer_name = "none"
         self._renders = 0
@@ -105,11 +106,11 @@ class World:
         di = pb.getDynamicsInfo(self.robot, -1, physicsClientId=self.cid)
         self._T_base_inertial = T_from_pos_quat(di[3], di[4])  # URDF base frame <- inertial frame
         self.T_world_base = np.eye(4)
-        self.surfaces = [self._add_surface(s) for s in scenario["environment"]["surfaces"]]
+        self.surfaces = [self._add_surface(s) for s in scenario.environment.surfaces]
         self.marker_bodies: dict[int, int] = {}
         if markers:
             self._add_markers(asset_dir)
-        self.set_joint_positions(deg_to_q(self.spec, scenario["home_deg"]))
+        self.set_joint_positions(deg_to_q(self.spec, scenario.home_deg))
 
     # ------------------------------------------------------------ building
     def _load_egl(self, required: bool) -> None:
@@ -127,30 +128,30 @@ class World:
         else:
             self.renderer_name = "tiny"
 
-    def _add_surface(self, s: dict) -> int:
-        half = [s["size_m"] / 2, s["size_m"] / 2, self.SLAB / 2]
+    def _add_surface(self, s: SurfaceConfig) -> int:
+        half = [s.size_m / 2, s.size_m / 2, self.SLAB / 2]
         col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=self.cid)
         vis = pb.createVisualShape(
             pb.GEOM_BOX, halfExtents=half, rgbaColor=[0.55, 0.6, 0.7, 1], physicsClientId=self.cid
         )
-        pos, quat = pos_quat_from_T(surface_pose(s["point"], s["normal"], self.SLAB))
+        pos, quat = pos_quat_from_T(surface_pose(s.point, s.normal, self.SLAB))
         body = pb.createMultiBody(
             0, col, vis, pos.tolist(), quat.tolist(), physicsClientId=self.cid
         )
-        pb.changeDynamics(body, -1, lateralFriction=s["friction"], physicsClientId=self.cid)
+        pb.changeDynamics(body, -1, lateralFriction=s.friction, physicsClientId=self.cid)
         return body
 
     def _add_markers(self, asset_dir) -> None:
-        dict_name = self.scenario["marker_dictionary"]
+        dict_name = self.scenario.marker_dictionary
         if asset_dir is None:  # a private folder, removed by close()
             self._asset_tmp = tempfile.TemporaryDirectory(prefix="visarm_markers_")
             asset_dir = self._asset_tmp.name
-        assets = mk.write_assets(self.scenario["markers"], dict_name, asset_dir)
+        assets = mk.write_assets(self.scenario.markers, dict_name, asset_dir)
         scale = mk.plate_scale(dict_name)
         self.T_link_marker = {}
-        for m in self.scenario["markers"]:
-            side = m["size_m"] * scale
-            obj, png = assets[m["id"]]
+        for m in self.scenario.markers:
+            side = m.size_m * scale
+            obj, png = assets[m.id]
             vis = pb.createVisualShape(
                 pb.GEOM_MESH,
                 fileName=str(obj),
@@ -159,8 +160,8 @@ class World:
             )
             body = pb.createMultiBody(0, -1, vis, physicsClientId=self.cid)
             pb.changeVisualShape(body, -1, rgbaColor=[1, 1, 1, 1], physicsClientId=self.cid)
-            self.marker_bodies[m["id"]] = body
-            self.T_link_marker[m["id"]] = (m["link"], make_T(m["xyz"], m["rpy"]))
+            self.marker_bodies[m.id] = body
+            self.T_link_marker[m.id] = (m.link, make_T(m.xyz, m.rpy))
 
     # ------------------------------------------------------------ state
     def set_joint_positions(self, q: np.ndarray, qd: np.ndarray | None = None) -> None:

@@ -44,6 +44,7 @@ import numpy as np
 from . import projected_dynamics as pd
 from .kinematic_control import LatestEstimate
 from .model import RobotModel
+from .scenario import ControllerConfig
 from .trajectory import Trajectory
 
 TORQUE_MODES = ("pd_gravity", "classical_id", "projected_id", "projected_osc")
@@ -108,23 +109,23 @@ class TorqueController(LatestEstimate):
 
     blind_is_fresh = False  # a joint no camera sees would get torques from a frozen estimate: hold
 
-    def __init__(self, model: RobotModel, traj: Trajectory, cfg: dict, q_home: np.ndarray):
-        if cfg["mode"] not in TORQUE_MODES:
-            raise ValueError(
-                f"not a torque mode: {cfg['mode']!r} (known: {', '.join(TORQUE_MODES)})"
-            )
-        super().__init__(cfg["stale_timeout_s"])
+    def __init__(
+        self, model: RobotModel, traj: Trajectory, cfg: ControllerConfig, q_home: np.ndarray
+    ):
+        if cfg.mode not in TORQUE_MODES:
+            raise ValueError(f"not a torque mode: {cfg.mode!r} (known: {', '.join(TORQUE_MODES)})")
+        super().__init__(cfg.stale_timeout_s)
         self.model, self.traj, self.cfg, self.spec = model, traj, cfg, model.spec
         self.dyn = pd.Dynamics(model)
-        self.mode, self.dt = cfg["mode"], 1.0 / cfg["rate_hz"]
-        self.pose = cfg.get("task", "position") == "pose"
+        self.mode, self.dt = cfg.mode, 1.0 / cfg.rate_hz
+        self.pose = cfg.task == "pose"
         if self.pose and model.n < 6:
             raise ValueError(
                 f"controller.task pose needs 6 or more joints ({model.spec.name} has {model.n})"
             )
         self.q_hold = np.asarray(q_home, float).copy()
         self.holding = True
-        n0 = cfg.get("constraint_normal")
+        n0 = cfg.constraint_normal
         self.constraints: list[tuple[str, str, np.ndarray]] = []
         if n0 is not None:
             n0 = np.asarray(n0, float)
@@ -181,14 +182,14 @@ class TorqueController(LatestEstimate):
                 d["J"],
                 d["Jd"],
                 e=y_des - d["y"],
-                kp=c["task_kp"],
-                kd=c["task_kd"],
+                kp=c.task_kp,
+                kd=c.task_kd,
             )
-        yr = pd.task_acceleration(y_des, yd_des, ydd_des, d["y"], yd, c["task_kp"], c["task_kd"])
+        yr = pd.task_acceleration(y_des, yd_des, ydd_des, d["y"], yd, c.task_kp, c.task_kd)
         J, Jd = d["J"], d["Jd"]
         if self.pose:  # + orientation: ``wd_des + Kd (w_des - w) + Kp log(R_des R^T)``
             w = d["J6"][3:] @ qd
-            rot = pd.orientation_acceleration(R_des, d["R"], w - w_des, c["task_kp"], c["task_kd"])
+            rot = pd.orientation_acceleration(R_des, d["R"], w - w_des, c.task_kp, c.task_kd)
             yr, J, Jd = np.concatenate([yr, wd_des + rot]), d["J6"], d["Jd6"]
         Jc, Jcd, normals = self.constraint_rows(d)
         projected = self.mode in ("projected_id", "projected_osc") and len(Jc)
@@ -197,11 +198,11 @@ class TorqueController(LatestEstimate):
             B = np.linalg.qr(normals.T)[0]
             yr[:3] = yr[:3] - B @ (B.T @ yr[:3])
         q_des = self.traj.sample(t)[0]
-        qdd_null = c["null_kp"] * (q_des - q) - c["null_kd"] * qd
+        qdd_null = c.null_kp * (q_des - q) - c.null_kd * qd
         ct = pd.constrained_terms(d["M"], d["h"], d["g"], Jc, Jcd) if projected else None
         lam = None
-        if projected and c["contact_force_n"] > 0 and len(normals) == len(Jc):
-            lam = -c["contact_force_n"] * np.ones(len(Jc))  # Cartesian surfaces only
+        if projected and c.contact_force_n > 0 and len(normals) == len(Jc):
+            lam = -c.contact_force_n * np.ones(len(Jc))  # Cartesian surfaces only
         if self.mode == "projected_osc" and ct is None:  # nothing to project on yet
             ct = pd.constrained_terms(d["M"], d["h"], d["g"], Jc, Jcd)
         return law_torque(self.mode, d, qd, yr, J, Jd, ct=ct, qdd_null=qdd_null, lam=lam)

@@ -12,6 +12,8 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
+from .scenario import Scenario
+
 
 class Trajectory(ABC):
     """Joint-space reference ``q_des(t)`` [rad], ``qd_des(t)`` [rad/s]."""
@@ -185,47 +187,47 @@ class Delayed(Trajectory):
         return self.inner.sample(t - self.t0)
 
 
-def make_trajectory(scenario: dict, model=None) -> Trajectory:
+def make_trajectory(scenario: Scenario, model=None) -> Trajectory:
     """The scenario's reference: home for ``home_hold_s`` (the start-up view the
     estimator calibrates its cameras from), then ``trajectory`` from its time 0."""
     from .scenario import scenario_home_q
 
     inner = _make(scenario, model)
-    t0 = scenario.get("home_hold_s", 0.0)
+    t0 = scenario.home_hold_s
     return Delayed(inner, t0, scenario_home_q(scenario)) if t0 > 0 else inner
 
 
-def _make(scenario: dict, model=None) -> Trajectory:
-    """Build the reference of a validated scenario (``scenario['trajectory']``).
+def _make(scenario: Scenario, model=None) -> Trajectory:
+    """Build the reference of a validated scenario (``scenario.trajectory``).
 
     ``model`` (a :class:`visarm_core.model.RobotModel`) is needed for
     ``circle``; it is created from the scenario's robot when omitted.
     """
     from .robots import deg_to_q, get_robot
 
-    tr = scenario["trajectory"]
-    spec = get_robot(scenario["robot"])
-    q0 = deg_to_q(spec, scenario["home_deg"])
-    kind = tr["type"]
+    tr = scenario.trajectory
+    spec = get_robot(scenario.robot)
+    q0 = deg_to_q(spec, scenario.home_deg)
+    kind = tr.type
     if kind == "hold":
         return Hold(q0)
     if kind == "sinusoid":
-        return Sinusoid(q0, deg_to_q(spec, tr["amplitude_deg"]), tr["period_s"])
+        return Sinusoid(q0, deg_to_q(spec, tr.amplitude_deg), tr.period_s)
     if kind == "waypoints":
-        return Waypoints(tr["times_s"], deg_to_q(spec, tr["joints_deg"]))
+        return Waypoints(tr.times_s, deg_to_q(spec, tr.joints_deg))
     if kind == "circle":
         if model is None:
             from .model import RobotModel
 
             model = RobotModel(spec)
         dt = 0.01
-        times = np.arange(0.0, scenario["duration_s"] + 2 * dt, dt)
-        ease = float(tr.get("approach_s", 1.0))
+        times = np.arange(0.0, scenario.duration_s + 2 * dt, dt)
+        ease = float(tr.approach_s)
         pts = circle_points(
-            tr["center"],
-            tr["radius_m"],
-            tr["normal"],
-            tr["period_s"],
+            tr.center,
+            tr.radius_m,
+            tr.normal,
+            tr.period_s,
             np.maximum(times - ease, 0.0),
             start=model.ee_position(q0),
         )

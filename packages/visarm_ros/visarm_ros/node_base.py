@@ -42,7 +42,7 @@ class VisarmNode(Node):
             if not self.p.scenario:
                 raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
             self.scenario = load_scenario(self.p.scenario)
-            self.spec = get_robot(self.scenario["robot"])
+            self.spec = get_robot(self.scenario.robot)
             self.names = list(self.spec.joint_names)
 
     def on_params_changed(self, params, names: list[str]) -> None:
