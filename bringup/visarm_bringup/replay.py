@@ -26,9 +26,9 @@ from visarm_core.metrics import TRUE_EVENT_KINDS, contact_metrics
 from visarm_core.params import ParamError, build, defaults
 from visarm_core.pipeline import PipelineParams, View, pipeline_from_params
 from visarm_core.robots import get_robot
-from visarm_core.scenario import load_scenario, validate_scenario
+from visarm_core.scenario import Scenario, load_scenario, validate_scenario
 from visarm_core.sync import FrameAssembler
-from visarm_core.tracking import MarkerTracker, TrackerParams
+from visarm_core.tracking import CameraTracker, TrackerParams
 from visarm_ros import topics
 from visarm_ros.codecs import decode_event, is_probing, joint_order, joint_vector, observable_of
 from visarm_ros.convert import from_time
@@ -45,7 +45,7 @@ def _t(key) -> float:
     return key[0] + key[1] * 1e-9
 
 
-def scenario_of(bag: Path, scenario_path: str | None) -> dict:
+def scenario_of(bag: Path, scenario_path: str | None) -> Scenario:
     if scenario_path:
         return load_scenario(scenario_path)
     data = bag_attachment(bag, "scenario.yaml")
@@ -165,20 +165,6 @@ def replay(
     """
     s = scenario_of(bag, scenario_path)
     prm = params_of(bag, overrides)
-    have = bag_topics(bag)
-    cams = [c.name for c in s.cameras]
-    img_topics = {}
-    for n in cams:
-        for t in (topics.image_topic(n), f"/cameras/{n}/image_raw/compressed"):
-            if t in have:
-                img_topics[t] = n
-    if not img_topics:
-        raise BagError(f"{bag}: no camera images recorded (record with `visarm run --record`)")
-    info_topics = {
-        topics.camera_info_topic(n): n for n in cams if topics.camera_info_topic(n) in have
-    }
-    sizes = {m.id: m.size_m for m in s.markers}
-    trackers: dict[str, MarkerTracker] = {}
     try:
         pipe = pipeline_from_params(s, prm["state_estimator"])
         monitor = ContactMonitor(
@@ -186,130 +172,162 @@ def replay(
         )
     except ValueError as e:
         raise BagError(f"parameter {e}") from None
-    infos, gt, est, seen, cpu, refs, true_events, live_det = {}, {}, {}, {}, [], [], [], []
-    frames = 0
-    wanted = (
-        list(img_topics)
-        + list(info_topics)
-        + [topics.GT_JOINTS, topics.REFERENCE, topics.GT_EVENTS, topics.CONTACT_EVENTS]
-    )
-    t_start = time.monotonic()
-    last_print = 0.0
-    assembler = FrameAssembler(cams)
+    run = _Replay(bag, s, prm, pipe, progress)
+    run.read()
+    return run.results(monitor)
 
-    def flush(upto):
-        for k, parts in assembler.ready(upto):
-            t0 = time.perf_counter()
-            e = pipe.add_frame(_t(k), {c: p["view"] for c, p in parts.items()})
-            cpu.append(1000 * (time.perf_counter() - t0))
-            if e is not None:
-                est[k] = e.q
-                seen[k] = e.observable
 
-    waiting = {}  # images whose CameraInfo (same stamp) was logged after them
-    todo = []
-    damage = None
-    for m in _readable(bag, wanted):  # streamed: a long bag is never held in memory
-        if isinstance(m, BagError):
-            damage = m
-            print(f"\nreplay: warning: {damage}; replaying the readable part", file=sys.stderr)
-            break
-        if m.topic in info_topics:
-            ck = (info_topics[m.topic], _key(m.msg.header.stamp))
-            infos[ck] = m.msg
-            if ck in waiting:
-                todo.append((ck[0], ck[1], waiting.pop(ck), m.msg))
-        elif m.topic == topics.GT_JOINTS:
-            gt.setdefault(_key(m.msg.header.stamp), joint_vector(m.msg, pipe.spec.joint_names))
-        elif m.topic == topics.REFERENCE:
-            q = joint_vector(m.msg, pipe.spec.joint_names)
-            refs.append((from_time(m.msg.header.stamp), q, is_probing(m.msg)))
-        elif m.topic == topics.GT_EVENTS:
-            true_events.append(decode_event(m.msg))
-        elif m.topic == topics.CONTACT_EVENTS:
-            live_det.append(decode_event(m.msg))
-        else:
-            cam, k = img_topics[m.topic], _key(m.msg.header.stamp)
-            if (cam, k) in infos:
-                todo.append((cam, k, m.msg, infos[(cam, k)]))
-            else:
-                waiting[(cam, k)] = m.msg
-        for cam, k, img_msg, info in todo:
-            K = np.asarray(info.k, float).reshape(3, 3)
-            if cam not in trackers:
-                trackers[cam] = MarkerTracker(
-                    s.marker_dictionary,
-                    sizes,
-                    K,
-                    corner_offset_px=prm["marker_tracker"]["corner_offset_px"],
-                    corner_refinement=prm["marker_tracker"]["corner_refinement"],
-                )
-            t0 = time.perf_counter()
-            try:
-                det = trackers[cam].detect(image_array(img_msg))
-            except ValueError as err:
-                print(f"replay: {cam} image at {_t(k):.3f} s skipped: {err}", file=sys.stderr)
-                continue
-            cpu_track = 1000 * (time.perf_counter() - t0)
-            flush((k[0], k[1] - 1) if k[1] else (k[0] - 1, 999_999_999))
-            view = View(
-                K,
-                {i: d.corners for i, d in det.items()},
-                {i: d.T_cam_marker for i, d in det.items() if not d.ambiguous},
-            )
-            assembler.add(k, cam, "view", view)
-            frames += 1
-            if progress and time.monotonic() - last_print > 1.0:
-                last_print = time.monotonic()
-                print(
-                    f"\rreplay: {frames} images, sim time {_t(k):.2f} / {s.duration_s:.2f} s "
-                    f"({100 * _t(k) / s.duration_s:.0f}%), tracker {cpu_track:.1f} ms",
-                    end="",
-                    file=sys.stderr,
-                    flush=True,
-                )
-        todo.clear()
-    flush((2**31, 0))
-    if progress:
-        print(
-            f"\rreplay: {frames} images in {time.monotonic() - t_start:.1f} s" + " " * 30,
-            file=sys.stderr,
-        )
-    for level, text in pipe.pop_log():
-        print(f"replay: {level}: {text}", file=sys.stderr)
-    contact = run_contacts(monitor, est, refs, seen)
-    keys = sorted(k for k in est if k in gt)
-    e = estimation_metrics(
-        {k: (q, None) for k, q in est.items()}, {k: None for (_, k) in infos}, gt
-    )
-    e["estimator_cpu_ms"] = {}
-    metrics = {
-        "scenario": s.name,
-        "bag": str(bag),
-        "method": prm["state_estimator"]["method"],
-        "parameters": prm,
-        "estimation": e,
-    }
-    if cpu:
-        e["estimator_cpu_ms"] = {
-            "p50": round(float(np.median(cpu)), 2),
-            "p95": round(float(np.percentile(cpu, 95)), 2),
+class _Replay:
+    """One replay's state: the recorded streams read once, in log order, every image paired with
+    the CameraInfo of its stamp (as the marker_tracker node pairs them), tracked, and the
+    frames of one image time estimated together (as the state_estimator node does)."""
+
+    def __init__(self, bag: Path, s, prm: dict, pipe, progress: bool):
+        self.bag, self.s, self.prm, self.pipe, self.progress = bag, s, prm, pipe, progress
+        have = bag_topics(bag)
+        cams = [c.name for c in s.cameras]
+        self.img_topics = {}
+        for n in cams:
+            for t in (topics.image_topic(n), f"/cameras/{n}/image_raw/compressed"):
+                if t in have:
+                    self.img_topics[t] = n
+        if not self.img_topics:
+            raise BagError(f"{bag}: no camera images recorded (record with `visarm run --record`)")
+        self.info_topics = {
+            topics.camera_info_topic(n): n for n in cams if topics.camera_info_topic(n) in have
         }
-    if refs:
-        metrics["contacts"] = contact_metrics(true_events, contact["detections"])
-        metrics["contacts"]["live_detections_s"] = contact_metrics(true_events, live_det)[
-            "detections_s"
-        ]
-    metrics["bag_damage"] = str(damage) if damage else None
-    series = {
-        "t": np.array([_t(k) for k in keys]),
-        "est": np.array([est[k] for k in keys]),
-        "true": np.array([gt[k] for k in keys]),
-        "names": pipe.spec.joint_names,
-        "contact": contact,
-        "true_events": sorted(ev["t"] for ev in true_events if ev.get("kind") in TRUE_EVENT_KINDS),
-    }
-    return metrics, series
+        tp = prm["marker_tracker"]
+        kw = {k: tp[k] for k in ("corner_offset_px", "corner_refinement")}
+        sizes = {m.id: m.size_m for m in s.markers}
+        self.trackers = {n: CameraTracker(s.marker_dictionary, sizes, **kw) for n in cams}
+        self.pairs = {n: FrameAssembler([n], ("image", "info")) for n in cams}
+        self.assembler = FrameAssembler(cams)
+        self.stamps, self.gt, self.est, self.seen, self.cpu = set(), {}, {}, {}, []
+        self.refs, self.true_events, self.live_det = [], [], []
+        self.frames, self.damage = 0, None
+        self.t_start, self.last_print = time.monotonic(), 0.0
+
+    def read(self) -> None:
+        """Every message of the readable part (streamed: a long bag is never held in memory)."""
+        wanted = (
+            list(self.img_topics)
+            + list(self.info_topics)
+            + [topics.GT_JOINTS, topics.REFERENCE, topics.GT_EVENTS, topics.CONTACT_EVENTS]
+        )
+        names = self.pipe.spec.joint_names
+        for m in _readable(self.bag, wanted):
+            if isinstance(m, BagError):
+                self.damage = m
+                print(f"\nreplay: warning: {m}; replaying the readable part", file=sys.stderr)
+                break
+            if m.topic in self.info_topics or m.topic in self.img_topics:
+                cam = self.info_topics.get(m.topic) or self.img_topics[m.topic]
+                part = "info" if m.topic in self.info_topics else "image"
+                self.paired(cam, part, m.msg)
+            elif m.topic == topics.GT_JOINTS:
+                self.gt.setdefault(_key(m.msg.header.stamp), joint_vector(m.msg, names))
+            elif m.topic == topics.REFERENCE:
+                q = joint_vector(m.msg, names)
+                self.refs.append((from_time(m.msg.header.stamp), q, is_probing(m.msg)))
+            elif m.topic == topics.GT_EVENTS:
+                self.true_events.append(decode_event(m.msg))
+            elif m.topic == topics.CONTACT_EVENTS:
+                self.live_det.append(decode_event(m.msg))
+        self.flush((2**31, 0))
+        if self.progress:
+            print(
+                f"\rreplay: {self.frames} images in {time.monotonic() - self.t_start:.1f} s"
+                + " " * 30,
+                file=sys.stderr,
+            )
+        for level, text in self.pipe.pop_log():
+            print(f"replay: {level}: {text}", file=sys.stderr)
+
+    def paired(self, cam: str, part: str, msg) -> None:
+        """An image or a CameraInfo: tracked once both of one stamp are in."""
+        k = _key(msg.header.stamp)
+        if part == "info":
+            self.stamps.add(k)
+        if not self.pairs[cam].add(k, cam, part, msg):
+            return
+        for _, frame in self.pairs[cam].ready(k):
+            self.track(cam, k, frame[cam]["image"], frame[cam]["info"])
+
+    def track(self, cam: str, k, img_msg, info) -> None:
+        t0 = time.perf_counter()
+        try:
+            tracker = self.trackers[cam].for_intrinsics(info.k, info.d)
+            det = tracker.detect(image_array(img_msg))
+        except ValueError as err:
+            print(f"replay: {cam} image at {_t(k):.3f} s skipped: {err}", file=sys.stderr)
+            return
+        cpu_track = 1000 * (time.perf_counter() - t0)
+        self.flush((k[0], k[1] - 1) if k[1] else (k[0] - 1, 999_999_999))
+        view = View(
+            tracker.K,
+            {i: d.corners for i, d in det.items()},
+            {i: d.T_cam_marker for i, d in det.items() if not d.ambiguous},
+        )
+        self.assembler.add(k, cam, "view", view)
+        self.frames += 1
+        if self.progress and time.monotonic() - self.last_print > 1.0:
+            self.last_print = time.monotonic()
+            d = self.s.duration_s
+            print(
+                f"\rreplay: {self.frames} images, sim time {_t(k):.2f} / {d:.2f} s "
+                f"({100 * _t(k) / d:.0f}%), tracker {cpu_track:.1f} ms",
+                end="",
+                file=sys.stderr,
+                flush=True,
+            )
+
+    def flush(self, upto) -> None:
+        """Estimate the frames of every image time up to ``upto`` (all cameras' views in)."""
+        for k, parts in self.assembler.ready(upto):
+            t0 = time.perf_counter()
+            e = self.pipe.add_frame(_t(k), {c: p["view"] for c, p in parts.items()})
+            self.cpu.append(1000 * (time.perf_counter() - t0))
+            if e is not None:
+                self.est[k], self.seen[k] = e.q, e.observable
+
+    def results(self, monitor) -> tuple[dict, dict]:
+        """``(metrics, series)`` of what was read."""
+        est, gt, cpu, prm = self.est, self.gt, self.cpu, self.prm
+        contact = run_contacts(monitor, est, self.refs, self.seen)
+        keys = sorted(k for k in est if k in gt)
+        e = estimation_metrics(
+            {k: (q, None) for k, q in est.items()}, {k: None for k in self.stamps}, gt
+        )
+        e["estimator_cpu_ms"] = {}
+        if cpu:
+            e["estimator_cpu_ms"] = {
+                "p50": round(float(np.median(cpu)), 2),
+                "p95": round(float(np.percentile(cpu, 95)), 2),
+            }
+        metrics = {
+            "scenario": self.s.name,
+            "bag": str(self.bag),
+            "method": prm["state_estimator"]["method"],
+            "parameters": prm,
+            "estimation": e,
+        }
+        if self.refs:
+            metrics["contacts"] = contact_metrics(self.true_events, contact["detections"])
+            metrics["contacts"]["live_detections_s"] = contact_metrics(
+                self.true_events, self.live_det
+            )["detections_s"]
+        metrics["bag_damage"] = str(self.damage) if self.damage else None
+        series = {
+            "t": np.array([_t(k) for k in keys]),
+            "est": np.array([est[k] for k in keys]),
+            "true": np.array([gt[k] for k in keys]),
+            "names": self.pipe.spec.joint_names,
+            "contact": contact,
+            "true_events": sorted(
+                ev["t"] for ev in self.true_events if ev.get("kind") in TRUE_EVENT_KINDS
+            ),
+        }
+        return metrics, series
 
 
 def contacts_from_bag(bag: Path, overrides: dict | None = None) -> tuple[dict, dict]:

@@ -22,8 +22,8 @@ from visarm_core.params import as_dict
 from visarm_core.sync import FaultCounter, FrameAssembler
 from visarm_core.tracking import CameraTracker, TrackerParams, annotate, skeleton_px
 from visarm_ros import topics
-from visarm_ros.codecs import joint_vector, marker_corners, marker_poses
-from visarm_ros.convert import T_from_pose, image_from_rgb, rgb_from_image, stamp_ns
+from visarm_ros.codecs import decode_extrinsics, joint_vector, marker_corners, marker_poses
+from visarm_ros.convert import image_from_rgb, rgb_from_image, stamp_ns
 from visarm_ros.node_base import VisarmNode
 from visarm_ros.node_main import print_cpu_summary, run
 
@@ -126,8 +126,8 @@ class MarkerTrackerNode(VisarmNode):
         return {i: T @ T_bm for i, T_bm in self.mm.marker_poses(q).items()}
 
     def on_extrinsics(self, msg: PoseArray) -> None:
-        for c, pose in zip(self.scenario.cameras, msg.poses):
-            self.extrinsics[c.name] = T_from_pose(pose)
+        T = self.decoded(lambda m: decode_extrinsics(m, list(self.pairs)), msg, "extrinsics")
+        self.extrinsics = T if T is not None else self.extrinsics
 
     def annotate(self, name, rgb, det, msg, K) -> Image:
         """The operator's view: detections, marker axes, the estimated skeleton."""
