@@ -131,6 +131,19 @@ class Prepared:
     env: dict
     lock: object
 
+    def supervise(self, banner: str, quiet: bool, tail: str = ""):
+        """Print the bring-up's first line (``banner``, its domain id, its log folder and
+        ``tail``), install the Ctrl-C stop and return ``(stop event, Supervisor)`` (node logs in
+        ``nodes.log`` of the run directory)."""
+        from .interrupt import install_signal_stop
+
+        print(
+            f"{banner}, ROS_DOMAIN_ID={self.env['ROS_DOMAIN_ID']}, logs in {self.run_dir}{tail}",
+            flush=True,
+        )
+        stop = install_signal_stop()
+        return stop, Supervisor(self.env, quiet=quiet, log_file=self.run_dir / "nodes.log")
+
 
 def prepare(
     verb: str,

@@ -12,9 +12,7 @@ from pathlib import Path
 
 from visarm_core.scenario import Scenario, load_scenario
 
-from ..interrupt import install_signal_stop
 from ..launch import NODESETS, load_nodeset, prepare, start_nodes, teardown_hang
-from ..supervisor import Supervisor
 from .check import view_warnings
 
 
@@ -73,15 +71,12 @@ def main(a) -> int:
         images=bool(a.record) and not a.no_images,
         overrides={"camera_sim": {"renderer": a.renderer}} if a.renderer else None,
     )
-    run_dir, bag, params_file, env, lock = run.run_dir, run.bag, run.params_file, run.env, run.lock
-    print(
-        f"visarm run: scenario '{scenario.name}' ({scenario.robot}, "
-        f"{scenario.duration_s} s, "
-        f"seed {scenario.seed}), ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}, logs in {run_dir}",
-        flush=True,
+    run_dir, bag, params_file, lock = run.run_dir, run.bag, run.params_file, run.lock
+    stop, sup = run.supervise(
+        f"visarm run: scenario '{scenario.name}' ({scenario.robot}, {scenario.duration_s} s, "
+        f"seed {scenario.seed})",
+        a.quiet,
     )
-    stop = install_signal_stop()
-    sup = Supervisor(env, quiet=a.quiet, log_file=run_dir / "nodes.log")
     t0 = time.monotonic()
     code, failed = 0, None
     try:

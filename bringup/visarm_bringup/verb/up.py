@@ -9,9 +9,7 @@ from visarm_core.paths import default_scenario
 from visarm_core.scenario import load_scenario
 
 from ..errors import UsageError
-from ..interrupt import install_signal_stop
 from ..launch import NODESETS, load_nodeset, prepare, start_nodes
-from ..supervisor import Supervisor
 
 
 def add_parser(sub) -> None:
@@ -41,15 +39,13 @@ def main(a) -> int:
     elif not a.record:
         nodes = [n for n in nodes if n["name"] != "recorder"]
     run = prepare("up", scenario, nodes, a.params, a.record, a.lockstep, "continue", images=True)
-    run_dir, params_file, env, lock = run.run_dir, run.params_file, run.env, run.lock
-    print(
-        f"visarm up: {', '.join(n['name'] for n in nodes)} on scenario '{scenario.name}', "
-        f"ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} ({'lockstep' if a.lockstep else 'real time'}), "
-        f"logs in {run_dir}; Ctrl-C to stop",
-        flush=True,
+    params_file, lock = run.params_file, run.lock
+    stop, sup = run.supervise(
+        f"visarm up: {', '.join(n['name'] for n in nodes)} on scenario '{scenario.name}' "
+        f"({'lockstep' if a.lockstep else 'real time'})",
+        a.quiet,
+        "; Ctrl-C to stop",
     )
-    stop = install_signal_stop()
-    sup = Supervisor(env, quiet=a.quiet, log_file=run_dir / "nodes.log")
     code = 0
     try:
         start_nodes(sup, nodes, params_file)

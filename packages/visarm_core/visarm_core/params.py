@@ -48,14 +48,27 @@ class ParamSpec:
 
     def describe(self) -> str:
         """The one-line description shown by ``ros2 param describe`` (unit, range, choices)."""
-        text = self.description + (f" [{self.unit}]" if self.unit else "")
-        if self.choices:
-            text += f"; one of: {', '.join(map(str, self.choices))}"
-        if self.low is not None or self.high is not None:
-            lo = "-inf" if self.low is None else f"{self.low:g}"
-            hi = "inf" if self.high is None else f"{self.high:g}"
-            text += f"; range [{lo}, {hi}]"
-        return text
+        return describe(self.description, self.unit, self.low, self.high, self.choices)
+
+
+def describe(
+    description: str,
+    unit: str = "",
+    low: float | None = None,
+    high: float | None = None,
+    choices=None,
+    strict_low: bool = False,
+) -> str:
+    """One line of a setting's definition: description, ``[unit]``, choices and range
+    (``(`` for an exclusive lower bound) — parameters and scenario keys alike."""
+    text = description + (f" [{unit}]" if unit else "")
+    if choices:
+        text += f"; one of: {', '.join(map(str, choices))}"
+    if low is not None or high is not None:
+        lo = "-inf" if low is None else f"{low:g}"
+        hi = "inf" if high is None else f"{high:g}"
+        text += f"; range {'(' if strict_low else '['}{lo}, {hi}]"
+    return text
 
 
 def param(

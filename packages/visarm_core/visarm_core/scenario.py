@@ -25,6 +25,7 @@ from typing import Any, Callable
 import yaml
 
 from .files import FileError, read_yaml, read_yaml_mapping
+from .params import describe
 from .robots import RobotError, deg_to_q, get_robot, robot_names
 
 
@@ -109,6 +110,12 @@ def _list(where: str, v: Any, item: Callable[[str, Any], Any]) -> list:
     return [item(f"{where}[{i}]", x) for i, x in enumerate(v)]
 
 
+def _known_link(where: str, link: str, ctx: dict) -> None:
+    links = ctx.get("links")
+    if links is not None and link not in links:
+        raise ScenarioError(f"{where}: unknown link '{link}' (links: {', '.join(links)})")
+
+
 def _nonzero(where: str, v: list[float] | None) -> None:
     if v is not None and sum(x * x for x in v) < 1e-12:
         raise ScenarioError(f"{where}: must be non-zero")
@@ -131,15 +138,10 @@ class Key:
     item: type | None = None  # the section type of a list / section
 
     def describe(self) -> str:
-        """One line: description, unit, range, choices (the README's scenario format)."""
-        text = self.description + (f" [{self.unit}]" if self.unit else "")
-        if self.choices:
-            text += f"; one of: {', '.join(map(str, self.choices))}"
-        if self.low is not None or self.high is not None:
-            lo = "-inf" if self.low is None else f"{self.low:g}"
-            hi = "inf" if self.high is None else f"{self.high:g}"
-            text += f"; range {'(' if self.strict_low else '['}{lo}, {hi}]"
-        return text
+        """One line: description, unit, choices, range (as a parameter's)."""
+        return describe(
+            self.description, self.unit, self.low, self.high, self.choices, self.strict_low
+        )
 
 
 def key(
@@ -325,11 +327,7 @@ class MarkerConfig(Section):
     )
 
     def check(self, where, ctx):
-        links = ctx.get("links")
-        if links is not None and self.link not in links:
-            raise ScenarioError(
-                f"{where}.link: unknown link '{self.link}' (links: {', '.join(links)})"
-            )
+        _known_link(f"{where}.link", self.link, ctx)
 
 
 @dataclass(frozen=True)
@@ -533,11 +531,7 @@ class PushConfig(Section):
     duration_s: float = key(0.2, "how long", "s", low=0, high=MAX_PUSH_S, strict_low=True)
 
     def check(self, where, ctx):
-        links = ctx.get("links")
-        if links is not None and self.link not in links:
-            raise ScenarioError(
-                f"{where}.link: unknown link '{self.link}' (links: {', '.join(links)})"
-            )
+        _known_link(f"{where}.link", self.link, ctx)
         if sum(x * x for x in self.force_n) > MAX_PUSH_N**2:
             raise ScenarioError(f"{where}.force_n: more than {MAX_PUSH_N:g} N")
 
