@@ -130,7 +130,7 @@ def test_the_watchdog_holds_when_commands_stop_and_releases_when_they_return():
     w = CommandWatchdog(arm, timeout_s=0.05)
     assert w.holding  # at home until the first command
     q0 = arm.state()[0].copy()
-    assert w.accept("position", q0 + 0.05) is None and not w.holding
+    assert w.accept("position", q0 + 0.05) == [] and not w.holding
     w.reject()
     assert (w.accepted, w.rejected) == (1, 1)
     events = [w.step(0.01) for _ in range(10)]
@@ -143,7 +143,7 @@ def test_the_watchdog_holds_when_commands_stop_and_releases_when_they_return():
     # it stopped where it was, short of the last command's goal
     assert np.allclose(arm.state()[0], q_held, atol=1e-3)
     assert np.max(np.abs(q_held - (q0 + 0.05))) > 0.01
-    assert w.accept("position", q0) == "commands back: watchdog hold released"
+    assert w.accept("position", q0) == [("info", "commands back: watchdog hold released")]
     # the mode is the configuration's: an effort command to a position arm is refused, unapplied
     with pytest.raises(ValueError, match="configured for position control"):
         w.accept("effort", np.full(arm.spec.n, 50.0))

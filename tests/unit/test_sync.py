@@ -116,3 +116,44 @@ def test_sim_run_ends_at_the_duration_with_progress_lines():
     assert sim.k == 10 and len(lines) == 10 and lines[-1][1].startswith("progress: sim time 0.1")
     assert "0 commands accepted" in sim.summary()
     sim.arm.close()
+
+
+def test_a_position_command_never_jumps_further_than_the_velocity_limit_allows():
+    sim = _run(duration=1.0)
+    v, dt = sim.arm.spec.velocity_limit, sim.tick_dt
+    q0 = sim.arm.q_cmd.copy()
+    far = q0 + np.array([0.5, -0.3, 0.0])  # 30 deg in one tick: a broken or hostile driver
+    events, ok = sim.command(lambda: ("position", far))
+    assert ok and events[0][0] == "warn" and "limited" in events[0][1], events
+    assert np.all(np.abs(sim.arm.q_cmd - q0) <= v * dt + 2e-9)
+    assert sim.arm.q_cmd[2] == q0[2] and sim.guard.limited == 1
+    # a step within the limit passes exactly, and commands keep approaching a far target at the
+    # limit's pace, reported once (then every 1000th)
+    lines = []
+    for _ in range(20):
+        before = sim.arm.q_cmd.copy()
+        lines += sim.command(lambda: ("position", far))[0]
+        sim.step()
+        assert np.all(np.abs(sim.arm.q_cmd - before) <= v * dt + 2e-9)
+    # q1's 0.5 rad at 0.03 rad a command: 16 limited, the 17th reaches the target
+    assert lines == [] and sim.status()[2]["limited_commands"] == 16
+    assert np.allclose(sim.arm.q_cmd, far)
+    near = sim.arm.q_cmd + 0.5 * v * dt
+    assert sim.command(lambda: ("position", near)) == ([], True)
+    assert np.array_equal(sim.arm.q_cmd, near)
+    sim.arm.close()
+
+
+def test_the_compute_budget_sums_its_stages_against_the_cores():
+    from visarm_core.budget import Budget, measure_budget
+
+    b = Budget(render_s=2.0, track_s=1.5, estimate_s=0.3, physics_s=0.2, cores=2)
+    assert b.total_s == 4.0 and b.load == 2.0
+    assert "this asks for 2.0x the CPU this machine has" in b.describe()
+    assert "real-time factor <= 0.50" in b.describe()
+    assert "25 % of this machine" in Budget(0.2, 0.2, 0.05, 0.05, cores=2).describe()
+    s = validate_scenario({"name": "t", "robot": "planar3", "duration_s": 1.0})
+    m = measure_budget(s, renderer="tiny", repeats=1)
+    assert m.cores >= 1 and all(
+        0 < v < 1e3 for v in (m.render_s, m.track_s, m.estimate_s, m.physics_s)
+    )

@@ -11,6 +11,11 @@ def add_parser(sub) -> None:
     """The ``visarm check`` subcommand's arguments."""
     p = sub.add_parser("check", help="validate scenario files")
     p.add_argument("scenarios", nargs="+")
+    p.add_argument(
+        "--no-budget",
+        action="store_true",
+        help="skip the compute estimate (each stage timed once on this machine, ~1 s)",
+    )
     p.set_defaults(func=main)
 
 
@@ -25,6 +30,11 @@ def main(a) -> int:
         )
         for w in problems:
             print(f"  warning: {w}")
+        if not a.no_budget:
+            from visarm_core.budget import measure_budget
+
+            b = measure_budget(s)
+            print(f"  {'warning: ' if b.load > 1.0 else ''}{b.describe()}")
         bad += bool(problems)
     return 0
 

@@ -295,30 +295,60 @@ class CommandWatchdog:
         arm: the simulated arm; timeout_s: the watchdog timeout [s].
         modes: the control modes this arm takes (``position``, ``effort``): fixed by the
             configuration, never switched by a message.
+        step_limit: the most a position command may move each joint's target from the last
+            one [rad] (the velocity limits times the command period; None: no limit). A
+            command jumping further is limited to it (as ros2_control's joint limiters clamp),
+            counted and reported; after effort commands the step counts from where the arm is.
     """
 
-    def __init__(self, arm: SimArm, timeout_s: float, modes: tuple[str, ...] = ("position",)):
+    def __init__(
+        self,
+        arm: SimArm,
+        timeout_s: float,
+        modes: tuple[str, ...] = ("position",),
+        step_limit: np.ndarray | None = None,
+    ):
         self.arm, self.timeout_s, self.modes = arm, float(timeout_s), tuple(modes)
-        self.accepted = self.rejected = 0
+        self.step_limit = None if step_limit is None else np.asarray(step_limit, float)
+        self.accepted = self.rejected = self.limited = 0
         self.last_cmd_t = 0.0  # sim time of the last valid command [s]
         self.holding = True
 
-    def accept(self, mode: str, values: np.ndarray) -> str | None:
-        """Apply a validated command (``position`` [rad] or ``effort`` [N m]); a state change.
-        ValueError (the arm unmoved; the caller counts it with :meth:`reject`) for a mode this
-        arm does not take."""
+    def accept(self, mode: str, values: np.ndarray) -> list[tuple[str, str]]:
+        """Apply a validated command (``position`` [rad] or ``effort`` [N m]); its state changes
+        as ``(level, text)``. ValueError (the arm unmoved; the caller counts it with
+        :meth:`reject`) for a mode this arm does not take."""
         if mode not in self.modes:
             raise ValueError(
                 f"{mode} commands refused: this arm is configured for {self.modes[0]} control"
             )
+        events = []
+        if mode == "position" and self.step_limit is not None:
+            values, event = self._limit_step(np.asarray(values, float))
+            events += [("warn", event)] if event else []
         self.accepted += 1
         (self.arm.command_position if mode == "position" else self.arm.command_effort)(values)
         self.last_cmd_t = self.arm.t
-        event = (
-            "commands back: watchdog hold released" if self.holding and self.accepted > 1 else None
-        )
+        if self.holding and self.accepted > 1:
+            events.append(("info", "commands back: watchdog hold released"))
         self.holding = False
-        return event
+        return events
+
+    def _limit_step(self, q: np.ndarray) -> tuple[np.ndarray, str | None]:
+        """``q`` at most :attr:`step_limit` from the last position target (from the arm's
+        position after effort commands), and the first and every 1000th limiting reported."""
+        ref = self.arm.q_cmd if self.arm.mode == "position" else self.arm.state()[0]
+        out = np.clip(q, ref - self.step_limit, ref + self.step_limit)
+        if np.array_equal(out, q):
+            return q, None
+        self.limited += 1
+        if self.limited != 1 and self.limited % 1000:
+            return out, None
+        j = int(np.argmax(np.abs(q - ref) - self.step_limit))
+        return out, (
+            f"position command #{self.limited} jumped q{j + 1} by {abs(q[j] - ref[j]):.4f} rad in "
+            f"one command (the velocity limit allows {self.step_limit[j]:.4f}): limited to that"
+        )
 
     def reject(self) -> None:
         """Count a refused command (the arm keeps what it was doing)."""
@@ -329,6 +359,7 @@ class CommandWatchdog:
         return {
             "accepted_commands": self.accepted,
             "rejected_commands": self.rejected,
+            "limited_commands": self.limited,
             "mode": self.arm.mode,
             "holding": self.holding,
         }
@@ -376,10 +407,14 @@ class SimRun:
         self.arm = SimArm(scenario, 1.0 / p.physics_rate_hz, p.servo_gain, p.accel_limit)
         # effort only for a torque-controlled scenario (its holds are position commands)
         torque = scenario.controller.mode in TORQUE_MODES
-        self.guard = CommandWatchdog(
-            self.arm, p.watchdog_timeout_s, ("effort", "position") if torque else ("position",)
-        )
         tick_dt = 1.0 / p.tick_rate_hz
+        self.guard = CommandWatchdog(
+            self.arm,
+            p.watchdog_timeout_s,
+            ("effort", "position") if torque else ("position",),
+            # a tolerance of 1e-9 rad: the controller's own steps reach the limit exactly
+            step_limit=self.arm.spec.velocity_limit * tick_dt + 1e-9,
+        )
         self.duration, self.tick_dt = float(scenario.duration_s), float(tick_dt)
         self.name, self.robot = scenario.name, scenario.robot
         self.k = self.foreign = 0
@@ -416,8 +451,7 @@ class SimRun:
 
     def accept(self, mode: str, values: np.ndarray) -> list[tuple[str, str]]:
         """Apply a validated command; ValueError for a mode this arm does not take."""
-        event = self.guard.accept(mode, values)
-        return [("info", event)] if event else []
+        return self.guard.accept(mode, values)
 
     def reject(self, reason: Exception) -> list[tuple[str, str]]:
         """Count a refused command (the arm unmoved); one line a second at most."""

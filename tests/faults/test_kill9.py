@@ -1,0 +1,99 @@
+"""A node killed with SIGKILL in the middle of a run (seeded random moments): ``visarm run``
+names it, stops the rest, exits 1 and still writes the metrics of what was recorded, marked
+incomplete; the bag — cut short when the recorder is the one killed — gives back >= 99 % of what
+a record-by-record pass finds through ``visarm bag recover``, readable by the standard
+readers."""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from tests.conftest import ROOT
+from tests.faults.test_bag_recover import _standard, _streamed
+
+
+def _node_pid(module: str, run_dir: str, timeout_s: float = 60.0) -> int:
+    """The pid of the run's ``python -m module`` process (its params file is in ``run_dir``)."""
+    t_end = time.monotonic() + timeout_s
+    while time.monotonic() < t_end:
+        for d in Path("/proc").iterdir():
+            if not d.name.isdigit():
+                continue
+            try:
+                cmd = (d / "cmdline").read_bytes().split(b"\0")
+            except OSError:
+                continue
+            args = [a.decode(errors="replace") for a in cmd]
+            if module in args and any(run_dir in a for a in args):
+                return int(d.name)
+        time.sleep(0.2)
+    raise AssertionError(f"no {module} process of {run_dir}")
+
+
+@pytest.mark.parametrize(
+    "node, seed", [("state_estimator", 1), ("recorder", 2)], ids=["state_estimator", "recorder"]
+)
+def test_a_killed_node_loses_nothing_recorded(tmp_path, node, seed):
+    bag, metrics = tmp_path / "run.mcap", tmp_path / "m.json"
+    p = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "visarm_bringup",
+            "run",
+            str(ROOT / "config" / "scenarios" / "default.yaml"),
+            "--duration",
+            "6",
+            "--record",
+            str(bag),
+            "--metrics",
+            str(metrics),
+            "--quiet",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=ROOT,
+    )
+    try:
+        run_dir = re.search(r"logs in (\S+)", p.stdout.readline()).group(1)
+        pid = _node_pid(f"visarm_{node}", run_dir)
+        log = Path(run_dir) / "nodes.log"
+        t_end = time.monotonic() + 120
+        # once the run is under way (the first progress line), at a seeded random moment
+        while time.monotonic() < t_end and "progress: sim time" not in (
+            log.read_text() if log.exists() else ""
+        ):
+            time.sleep(0.2)
+        time.sleep(random.Random(seed).uniform(0.5, 3.0))
+        os.kill(pid, signal.SIGKILL)
+        out, err = p.communicate(timeout=180)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 1, (out, err)
+    assert f"node '{node}' exited with code -9" in err, err
+    assert "Traceback" not in err, err
+    got = json.loads(metrics.read_text())
+    assert got["incomplete"] and got["failed_node"] == {"node": node, "exit_code": -9}, got
+    streamed = _streamed(bag)
+    assert streamed > 100
+    fixed = tmp_path / "fixed.mcap"
+    r = subprocess.run(
+        [sys.executable, "-m", "visarm_bringup", "bag", "recover", bag, fixed],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert _standard(fixed) >= 0.99 * streamed, (_standard(fixed), streamed)
