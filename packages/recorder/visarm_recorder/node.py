@@ -11,12 +11,14 @@ which ``visarm replay`` applies. Core: :class:`visarm_core.bag.BagWriter`.
 
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 
+from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
-from visarm_core.bag import BagWriter, header_stamp_ns, msgdef
+from visarm_core.bag import BagError, BagWriter, header_stamp_ns, msgdef
 from visarm_ros import topics
 from visarm_ros.lockstep import LockstepParticipant
 from visarm_ros.node_base import VisarmNode
@@ -39,22 +41,21 @@ class RecorderNode(VisarmNode):
             extra = topics.parse_topic_specs(p.extra_topics)
         except ValueError as e:
             raise ConfigError(str(e)) from None
-        self.writer = BagWriter(
-            p.path,
-            p.compression,
-            int(p.chunk_size_bytes),
-            split_bytes=int(p.split_size_mb * 1e6),
-            split_s=float(p.split_duration_s),
-        )
-        self.max_bytes = int(p.max_size_mb * 1e6)
-        self.stopped = False
-        self.writer.attach(
-            "scenario.yaml", Path(p.scenario).read_bytes(), log_time_ns=time.time_ns()
-        )
-        if p.params_file and Path(p.params_file).is_file():
-            self.writer.attach(
-                "params.yaml", Path(p.params_file).read_bytes(), log_time_ns=time.time_ns()
+        try:
+            self.writer = BagWriter(
+                p.path,
+                p.compression,
+                int(p.chunk_size_bytes),
+                split_bytes=int(p.split_size_mb * 1e6),
+                split_s=float(p.split_duration_s),
             )
+            for name, f in (("scenario.yaml", p.scenario), ("params.yaml", p.params_file)):
+                if f and Path(f).is_file():  # the run's files, for replay
+                    self.writer.attach(name, Path(f).read_bytes(), log_time_ns=time.time_ns())
+        except (BagError, OSError) as e:  # a folder not writable, a full disk
+            raise ConfigError(str(e)) from None
+        self.max_bytes = int(p.max_size_mb * 1e6)
+        self.stopped, self.finished = False, Future()  # finished: 1 when a write failed
         cams = [c.name for c in self.scenario.cameras]
         specs = topics.recorded_topics(cams, p.images) + extra
         subs = []
@@ -77,7 +78,13 @@ class RecorderNode(VisarmNode):
             if self.stopped:
                 return
             w = self.writer
-            w.write(topic, raw, time.time_ns(), header_stamp_ns(raw) if stamped else None)
+            try:
+                w.write(topic, raw, time.time_ns(), header_stamp_ns(raw) if stamped else None)
+            except BagError as e:  # a full disk: stop with one line, the file kept as it is
+                self.stopped = True
+                self.get_logger().error(str(e))
+                self.finished.set_result(1)
+                return
             if self.max_bytes and w.bytes_written() >= self.max_bytes and len(w.files) == 1:
                 self.stopped = True
                 w.close()
@@ -89,7 +96,13 @@ class RecorderNode(VisarmNode):
         return cb
 
     def close(self) -> None:
-        self.writer.close()
+        if self.writer.failed is not None:
+            return  # said when it happened
+        try:
+            self.writer.close()
+        except BagError as e:  # the summary did not fit: the chunks before it are recoverable
+            print(f"[ERROR] {e}", file=sys.stderr)
+            return
         print(f"[INFO] bag closed: {self.writer.count} messages in {self.writer.path}")
 
 

@@ -95,7 +95,29 @@ class BagWriter:
         self._f = None
         self._seq: dict[str, int] = {}
         self.count = 0
-        self._open(self.path)
+        self.failed: BagError | None = None  # a write error stopped the recording
+        self._guarded(self._open, self.path)
+
+    def _guarded(self, fn, *args):
+        """``fn(*args)``; a write error (a full disk, a device gone) closes the file as it is
+        and raises one BagError saying what is left and how to get it back."""
+        if self.failed is not None:
+            raise self.failed
+        try:
+            return fn(*args)
+        except OSError as e:
+            self.failed = BagError(
+                f"{self.files[-1] if self.files else self.path}: cannot write "
+                f"({e.strerror or e}): recording stopped after {self.count} messages; "
+                "`visarm bag recover` gives back what the file holds"
+            )
+            try:
+                if self._f is not None:
+                    self._f.close()
+            except OSError:
+                pass  # the buffered tail cannot reach the disk either
+            self._f = None
+            raise self.failed from None
 
     def _open(self, path: Path) -> None:
         self._f = open(path, "wb")
@@ -135,7 +157,7 @@ class BagWriter:
             return self._channels[topic]
         self._topics[topic] = (type_name, qos_yaml)
         self._seq.setdefault(topic, 0)
-        return self._register(topic, type_name, qos_yaml)
+        return self._guarded(self._register, topic, type_name, qos_yaml)
 
     def _register(self, topic: str, type_name: str, qos_yaml: str) -> int:
         if type_name not in self._schemas:
@@ -152,19 +174,22 @@ class BagWriter:
     def write(
         self, topic: str, cdr: bytes, log_time_ns: int, publish_time_ns: int | None = None
     ) -> None:
-        """Append one serialized message of a registered topic."""
+        """Append one serialized message of a registered topic; BagError once a write failed
+        (see :meth:`_guarded`)."""
+        self._guarded(self._write, topic, cdr, log_time_ns, publish_time_ns)
+        self._seq[topic] += 1
+        self.count += 1
+
+    def _write(self, topic: str, cdr: bytes, log_time_ns: int, publish_time_ns: int | None):
         if self.split_bytes or self.split_ns:
             self._maybe_split(log_time_ns)
-        cid = self._channels[topic]
         self._w.add_message(
-            channel_id=cid,
+            channel_id=self._channels[topic],
             log_time=log_time_ns,
             data=bytes(cdr),
             publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,
             sequence=self._seq[topic],
         )
-        self._seq[topic] += 1
-        self.count += 1
 
     def attach(
         self, name: str, data: bytes, media_type: str = "application/yaml", log_time_ns: int = 0
@@ -172,14 +197,18 @@ class BagWriter:
         """Store a file (e.g. the run's resolved scenario) as an MCAP attachment."""
         a = (log_time_ns, log_time_ns, name, media_type, data)
         self._attachments.append(a)
-        self._w.add_attachment(*a)
+        self._guarded(self._w.add_attachment, *a)
 
     def close(self) -> None:
-        """Write the summary and close the file (idempotent)."""
+        """Write the summary and close the file (idempotent; after a write error the file is
+        left as it is, for ``visarm bag recover``)."""
         if self._f is not None:
-            self._w.finish()
-            self._f.close()
-            self._f = None
+            self._guarded(self._finish)
+
+    def _finish(self) -> None:
+        self._w.finish()
+        self._f.close()
+        self._f = None
 
 
 @dataclass
