@@ -20,7 +20,7 @@ from visarm_core.robots import get_robot
 from visarm_core.scenario import Scenario
 from visarm_core.trajectory import make_trajectory
 from visarm_ros import topics
-from visarm_ros.codecs import decode_event, joint_vector
+from visarm_ros.codecs import decode_diagnostics, decode_event, health, joint_vector
 from visarm_ros.convert import from_time
 
 
@@ -38,7 +38,7 @@ def metrics_from_bag(bag: Path, scenario: Scenario) -> dict:
         {},
         set(),
     )
-    est, frame_log, gt_by_key, detections = {}, {}, {}, []
+    est, frame_log, gt_by_key, detections, statuses = {}, {}, {}, [], []
     t_base, p_base, t_best, v_best = [], [], [], []
     for m in read_bag(bag):
         if m.topic == topics.GT_JOINTS:
@@ -74,9 +74,10 @@ def metrics_from_bag(bag: Path, scenario: Scenario) -> dict:
         elif m.topic == topics.CONTACT_EVENTS:
             detections.append(decode_event(m.msg))
         elif m.topic == topics.DIAGNOSTICS:
-            for st in m.msg.status:
-                if st.name == "sim_hardware":
-                    diag = {kv.key: kv.value for kv in st.values}
+            for st in decode_diagnostics(m.msg):
+                statuses.append(st)
+                if st[0] == "sim_hardware":
+                    diag = st[3]
     model = RobotModel(spec)
     traj = make_trajectory(scenario, model)
     t_gt, q_gt = np.asarray(t_gt), np.asarray(q_gt)
@@ -107,6 +108,7 @@ def metrics_from_bag(bag: Path, scenario: Scenario) -> dict:
         },
         "events": events,
         "contacts": contact_metrics(events, detections),
+        "health": health(statuses),
     }
 
 

@@ -108,6 +108,11 @@ def two_runs(tmp_path_factory):
 def test_runs_exit_zero_with_summary(two_runs):
     assert two_runs["rc"] == (0, 0), two_runs["out"]
     assert "real-time factor" in two_runs["out"][0] and "tracking joint RMSE" in two_runs["out"][0]
+    # every node reported its health (1 Hz /diagnostics), summed up at the end
+    health = json.loads((two_runs["tmp"] / "a.json").read_text())["health"]
+    for n in ("sim_hardware", "camera_sim", "recorder", *PIPELINE):
+        assert n in health and f"health {n}" in two_runs["out"][0], (n, health)
+    assert health["sim_hardware"]["level"] == "ok" and health["recorder"]["error"] == 0
 
 
 def test_no_pipeline_node_subscribes_to_ground_truth(two_runs):
@@ -128,11 +133,13 @@ def test_same_seed_same_ground_truth(two_runs):
     ja, jb = ((two_runs["tmp"] / f"{x}.json").read_text() for x in "ab")
 
     def strip(s):
+        d = json.loads(s)
+        d.pop("health")  # 1 Hz reports of wall time, and the recorder names its bag
         return re.sub(
             r'"(wall_time_s|real_time_factor|sim_real_time_factor|p50|p95)": '
             r"[0-9.]+",
             "",
-            s,
+            json.dumps(d, indent=2),
         )
 
     assert strip(ja) == strip(jb)  # everything but wall-clock figures

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from visarm_core.camera import FrameSchedule
+from visarm_core.robots import get_robot
 from visarm_core.scenario import Window, validate_scenario
 from visarm_core.sim_arm import SimRun, SimRunParams
 from visarm_core.sync import FaultCounter, FrameAssembler
@@ -157,3 +158,55 @@ def test_the_compute_budget_sums_its_stages_against_the_cores():
     assert m.cores >= 1 and all(
         0 < v < 1e3 for v in (m.render_s, m.track_s, m.estimate_s, m.physics_s)
     )
+
+
+def test_statuses_say_what_is_wrong():
+    from visarm_core.tracking import tracking_status
+
+    assert tracking_status({"a": None}, 0)[:2] == ("ok", "waiting for images")
+    assert tracking_status({"a": 5, "b": 1}, 0)[:2] == ("warn", "b: fewer than 2 markers in view")
+    level, message, values = tracking_status({"a": 5}, 3)
+    assert level == "warn" and "3 image(s) dropped" in message and values["images_dropped"] == 3
+    assert tracking_status({"a": 5, "b": 4}, 0)[:2] == ("ok", "tracking")
+
+
+def test_diagnostics_decode_and_sum_up_per_node():
+    from visarm_ros.codecs import decode_diagnostics, diagnostics, health
+
+    msgs = [
+        diagnostics("ctl", "holding: the estimate is stale", {"mode": "kinematic"}, level="warn"),
+        diagnostics("est", "estimating every joint", {}, level="ok"),
+        diagnostics("ctl", "tracking on the estimates", {"mode": "kinematic"}, level="ok"),
+    ]
+    statuses = [st for m in msgs for st in decode_diagnostics(m)]
+    assert statuses[0] == ("ctl", "warn", "holding: the estimate is stale", {"mode": "kinematic"})
+    h = health(statuses)
+    assert h["ctl"] == {
+        "level": "ok",
+        "message": "tracking on the estimates",
+        "warn": 1,
+        "error": 0,
+    }
+    assert h["est"]["warn"] == 0
+
+
+def test_the_arbiter_and_the_pipeline_report_holding_and_blind_joints():
+    from visarm_core.arbitration import CommandArbiter
+    from visarm_core.model import RobotModel
+    from visarm_core.pipeline import FramePipeline
+    from visarm_core.trajectory import make_trajectory
+
+    s = validate_scenario(
+        {"name": "t", "robot": "planar3", "duration_s": 2.0, "controller": {"mode": "kinematic"}}
+    )
+    model = RobotModel(get_robot("planar3"))
+    arb = CommandArbiter(model, make_trajectory(s, model), s.controller, np.zeros(3))
+    assert arb.status()[:2] == ("warn", "holding: no estimate yet")
+    arb.set_estimate(0.0, np.zeros(3), np.zeros(3))
+    arb.tick(0.0)
+    assert arb.status()[:2] == ("ok", "tracking on the estimates")
+    arb.tick(1.0)  # the estimate is a second old
+    level, message, _ = arb.status()
+    assert level == "warn" and message.startswith("holding: the estimate is stale")
+    pipe = FramePipeline(s)
+    assert pipe.status()[:2] == ("ok", "calibrating at home")

@@ -241,6 +241,11 @@ def summary(m: dict, bag, metrics_path) -> str:
             f"{c['false_positives']} false "
             f"positive(s), median latency {c['latency_ms_median']} ms"
         )
+    for name, h in sorted(m.get("health", {}).items()):
+        reports = (
+            f" (warn {h['warn']}, error {h['error']} report(s))" if h["warn"] or h["error"] else ""
+        )
+        lines.append(f"  health {name:<19} {h['level']:<5} {h['message']}{reports}")
     if bag:
         lines.append(f"  bag: {bag}")
     if metrics_path:

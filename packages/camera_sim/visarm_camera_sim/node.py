@@ -14,7 +14,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
@@ -58,7 +57,6 @@ class CameraSimNode(VisarmNode):
         self.last_image_stamp = None
         self.images_sent = 0  # cumulative, announced in lockstep acks
         self.render_s = 0.0
-        self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.RELIABLE)
         subs = [
             self.create_subscription(
                 JointState, topics.GT_JOINTS, self._cb("joints"), topics.RELIABLE

@@ -57,6 +57,7 @@ class ConstraintExplorerNode(VisarmNode):
         super().__init__("constraint_explorer", ConstraintExplorerParams)
         x = self.scenario.exploration
         self.session = ExplorationSession(RobotModel(self.spec), x, self.p.start_delay_s)
+        self.status_source = self.session.status
         self.pending_est: list[JointState] = []
         self.pending_ev: list[tuple[float, dict]] = []
         self.last_cmd_tick = -1

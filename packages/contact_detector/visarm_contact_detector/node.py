@@ -68,6 +68,7 @@ class ContactDetectorNode(VisarmNode):
         # machine load
         self.pending_est: list[JointState] = []
         self.n_events = 0
+        self.status_source = lambda: ("ok", "watching", {"contacts_detected": self.n_events})
         self.lockstep = self.participant(wait_for=subs)
         self.gate = self.upstream_gate(["state_estimator", "controller"], self.on_tick_done)
         self.get_logger().info(

@@ -48,7 +48,7 @@ class ControllerNode(VisarmNode):
         self.arb = CommandArbiter(
             self.model, make_trajectory(self.scenario, self.model), cfg, home
         )
-        self.last_tick = -1
+        self.last_tick, self.status_source = -1, self.arb.status
         self.n_refs = 0  # references published (announced in lockstep acks)
         self.pending = None  # tick waiting for the estimator / the explorer (lockstep)
         self.explorer_cmds: dict[int, JointState] = {}  # tick ns -> the explorer's command for it

@@ -16,11 +16,11 @@ import numpy as np
 from geometry_msgs.msg import PolygonStamped, PoseArray
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
+from visarm_core import tracking
 from visarm_core.estimation import MarkerModel
 from visarm_core.model import RobotModel
 from visarm_core.params import as_dict
 from visarm_core.sync import FaultCounter, FrameAssembler
-from visarm_core.tracking import CameraTracker, TrackerParams, annotate, skeleton_px
 from visarm_ros import topics
 from visarm_ros.codecs import decode_extrinsics, joint_vector, marker_corners, marker_poses
 from visarm_ros.convert import image_from_rgb, rgb_from_image, stamp_ns
@@ -48,11 +48,11 @@ class MarkerTrackerNode(VisarmNode):
         self.sizes = {m.id: m.size_m for m in sc.markers}
         self.model = RobotModel(self.spec)
         self.mm = MarkerModel(self.model, sc.markers)
-        kw = as_dict(p, TrackerParams)
+        kw = as_dict(p, tracking.TrackerParams)
         self.trackers, self.pairs, self.pubs, self.frames = {}, {}, {}, {}
         subs = []
         for n in (c.name for c in sc.cameras):
-            self.trackers[n] = CameraTracker(sc.marker_dictionary, self.sizes, **kw)
+            self.trackers[n] = tracking.CameraTracker(sc.marker_dictionary, self.sizes, **kw)
             self.pairs[n] = FrameAssembler([n], ("image", "info"), max_pending=p.max_unpaired)
             self.frames[n] = 0
             self.pubs[n] = {k: self.create_publisher(t, f(n), q) for k, t, f, q in _OUTPUTS}
@@ -65,8 +65,9 @@ class MarkerTrackerNode(VisarmNode):
             JointState, topics.ESTIMATE, lambda m: setattr(self, "estimate", m), topics.RELIABLE
         )
         self.create_subscription(PoseArray, topics.EXTRINSICS, self.on_extrinsics, topics.LATCHED)
-        self.outputs, self.cpu_ms = 0, []
+        self.outputs, self.cpu_ms, self.seen = 0, [], dict.fromkeys(self.pairs)
         self.faults = FaultCounter(self.get_logger().warn, "image")
+        self.status_source = lambda: tracking.tracking_status(self.seen, self.faults.total)
         # ready only once the camera streams are matched (no frame lost to discovery)
         self.lockstep = self.participant(wait_for=subs)
         self.gate = self.upstream_gate([p.upstream], self.on_tick_done)
@@ -98,7 +99,7 @@ class MarkerTrackerNode(VisarmNode):
         tracker = self.trackers[name].for_intrinsics(info.k, info.d)
         rgb = rgb_from_image(msg, self.p.max_image_pixels)
         det = tracker.detect(rgb, self.predicted(name))
-        corners = {i: d.corners for i, d in det.items()}
+        corners, self.seen[name] = {i: d.corners for i, d in det.items()}, len(det)
         poses = {i: d.T_cam_marker for i, d in det.items() if not d.ambiguous}
         pubs = self.pubs[name]
         pubs["info"].publish(info)
@@ -132,8 +133,8 @@ class MarkerTrackerNode(VisarmNode):
     def annotate(self, name, rgb, det, msg, K) -> Image:
         """The operator's view: detections, marker axes, the estimated skeleton."""
         T, q = self.extrinsics.get(name), self.q_estimate()
-        skeleton = None if T is None or q is None else skeleton_px(self.model, q, T, K)
-        out = image_from_rgb(annotate(rgb, det, K, self.sizes, skeleton), 0.0, "")
+        skeleton = None if T is None or q is None else tracking.skeleton_px(self.model, q, T, K)
+        out = image_from_rgb(tracking.annotate(rgb, det, K, self.sizes, skeleton), 0.0, "")
         out.header = msg.header
         return out
 

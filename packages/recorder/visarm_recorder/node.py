@@ -56,6 +56,7 @@ class RecorderNode(VisarmNode):
             raise ConfigError(str(e)) from None
         self.max_bytes = int(p.max_size_mb * 1e6)
         self.stopped, self.finished = False, Future()  # finished: 1 when a write failed
+        self.status_source = self.writer.status
         cams = [c.name for c in self.scenario.cameras]
         specs = topics.recorded_topics(cams, p.images) + extra
         subs = []

@@ -8,7 +8,6 @@ mode is the scenario's) and publishes ``/clock``, the lockstep tick and the grou
 
 from __future__ import annotations
 
-from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
@@ -42,7 +41,6 @@ class SimHardwareNode(VisarmNode):
         self.pub_gt = self.create_publisher(JointState, topics.GT_JOINTS, topics.RELIABLE)
         self.pub_base = self.create_publisher(PoseStamped, topics.GT_BASE, topics.RELIABLE)
         self.pub_events = self.create_publisher(String, topics.GT_EVENTS, topics.RELIABLE)
-        self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.RELIABLE)
         self.create_subscription(
             JointState, topics.JOINT_COMMANDS, self.on_command, topics.RELIABLE
         )

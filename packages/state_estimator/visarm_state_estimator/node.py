@@ -49,7 +49,7 @@ class StateEstimatorNode(VisarmNode):
         self.marker_ids = [m.id for m in self.scenario.markers]
         self.cam_names = [c.name for c in self.scenario.cameras]
         self.pipe = pipeline_from_params(self.scenario, p, self._load_extrinsics())
-        self.was_calibrated = self.pipe.calibrated
+        self.was_calibrated, self.status_source = self.pipe.calibrated, self.pipe.status
         self.output = EstimateOutput(self.spec.n, p.alpha, p.beta)
         self.frames = FrameAssembler(self.cam_names, tuple(part for _, _, part in _INPUTS))
         self.faults = FaultCounter(self.get_logger().warn, "marker message")

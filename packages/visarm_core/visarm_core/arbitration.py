@@ -85,6 +85,26 @@ class CommandArbiter:
         normal = f", constraint normal {c.constraint_normal}" if c.constraint_normal else ""
         return f"mode {self.mode}{space}{normal}"
 
+    def status(self) -> tuple[str, str, dict]:
+        """``(level ok|warn, message, values)`` of the command stream, for the diagnostics: warn
+        while a closed-loop mode holds (no estimate yet, a stale one, a joint not seen)."""
+        values = {
+            "mode": self.mode,
+            "exploring": self.exploring,
+            "constraints": len(self.constraints),
+        }
+        if self.exploring:
+            return "ok", "the constraint explorer holds the commands", values
+        if not self.closed_loop:
+            return "ok", "open loop: the reference", values
+        ctl = self.torque or self.kin
+        if ctl.t_est is None:
+            return "warn", "holding: no estimate yet", values
+        if ctl.holding:
+            why = "a joint is not seen" if ctl.blind else "the estimate is stale"
+            return "warn", f"holding: {why} (last estimate t={ctl.t_est:.3f} s)", values
+        return "ok", "tracking on the estimates", values
+
     def set_estimate(self, t: float, q, qd, observable=None) -> None:
         """The newest estimate at image time ``t`` [s] (q [rad], qd [rad/s])."""
         (self.torque or self.kin).set_estimate(t, q, qd, observable)

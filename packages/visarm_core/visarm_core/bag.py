@@ -134,6 +134,13 @@ class BagWriter:
         for a in self._attachments:
             self._w.add_attachment(*a)
 
+    def status(self) -> tuple[str, str, dict]:
+        """``(level, message, values)`` for the diagnostics: error once a write failed."""
+        values = {"messages": self.count, "files": len(self.files)}
+        if self.failed is not None:
+            return "error", str(self.failed), values
+        return "ok", f"recording to {self.files[-1]}", values
+
     def bytes_written(self) -> int:
         """Bytes in the current file so far (finished chunks)."""
         return self._f.tell() if self._f else 0

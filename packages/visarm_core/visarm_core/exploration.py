@@ -241,6 +241,11 @@ class ExplorationSession:
         if self.explorer is not None:
             self.explorer.observe(t, self.q_last)
 
+    def status(self) -> tuple[str, str, dict]:
+        """``(level, message, values)`` for the diagnostics: exploring or waiting."""
+        values = {"constraints_published": self.n_published, "space": self.x.space}
+        return "ok", "exploring" if self.explorer is not None else "waiting", values
+
     def contact(self, t: float, event: dict) -> bool:
         """A contact event at ``t`` [s]: True when it triggers an exploration."""
         if (

@@ -33,8 +33,8 @@ class LatestEstimate:
         stale_timeout_s: an estimate older than this [s] (image time vs tick time) is stale.
     """
 
-    # : whether an estimate with a joint the cameras cannot see counts as fresh (a position servo
-    # holds : that joint; a torque controller would leave it uncontrolled, so it holds instead)
+    #: whether an estimate with a joint the cameras cannot see counts as fresh (a position servo
+    #: holds that joint; a torque controller would leave it uncontrolled, so it holds instead)
     blind_is_fresh = True
 
     def __init__(self, stale_timeout_s: float):

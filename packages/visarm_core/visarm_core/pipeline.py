@@ -199,6 +199,7 @@ class FramePipeline:
         self._told_outlier: set = set()
         self._buf: dict[str, list] = {n: [] for n in self.cams}
         self.lost = False
+        self.last: Estimate | None = None  # the newest estimate
         self.refine_frames = int(refine_frames)
         # refine early (the estimates of the frames before a refinement carry the uncorrected
         # model), then again on more frames: after 10, 20, 40, ... up to refine_frames
@@ -218,6 +219,30 @@ class FramePipeline:
     @property
     def calibrated(self) -> bool:
         return all(n in self.T for n in self.cams)
+
+    def status(self) -> tuple[str, str, dict]:
+        """``(level ok|warn|error, message, values)`` of the estimation, for the diagnostics:
+        error while a camera cannot calibrate (no view of the arm at home), warn while the
+        estimate is lost or a joint is not seen, ok while every joint is estimated."""
+        e = self.last
+        seen = int(np.sum(e.observable)) if e is not None else 0
+        values = {
+            "calibrated_cameras": ", ".join(sorted(self.T)) or "none",
+            "joints_seen": f"{seen}/{self.spec.n}",
+            "reprojection_px": f"{e.residual_px:.2f}" if e is not None else "",
+            "plates_left_out": self.outliers,
+        }
+        blind = sorted(self._told)
+        if blind:
+            return "error", f"cannot calibrate {', '.join(blind)} (no view at home)", values
+        if not self.calibrated:
+            return "ok", "calibrating at home", values
+        if self.lost or e is None:
+            return "warn", "estimate lost: holding", values
+        if seen < self.spec.n:
+            hidden = [f"q{j + 1}" for j in range(self.spec.n) if not e.observable[j]]
+            return "warn", f"{', '.join(hidden)} not seen (held)", values
+        return "ok", "estimating every joint", values
 
     def pop_log(self) -> list[tuple[str, str]]:
         """``(level, text)`` of the events since the last call (level error|warn|info)."""
@@ -302,7 +327,7 @@ class FramePipeline:
                 f"info: estimate recovered at t={t:.3f} s (reprojection {e.residual_px:.2f} px)"
             )
         self.lost = False
-        self.q_last = e.q
+        self.q_last, self.last = e.q, e
         # the refinement is anchored by the home views (none with extrinsics given)
         if (
             self.refine_frames

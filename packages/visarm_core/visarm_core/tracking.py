@@ -360,3 +360,19 @@ def annotate(
     if skeleton is not None and np.all(np.isfinite(skeleton)):
         cv2.polylines(img, [skeleton.astype(np.int32)], False, (255, 200, 0), 2)
     return img
+
+
+def tracking_status(seen: dict[str, int | None], dropped: int) -> tuple[str, str, dict]:
+    """``(level ok|warn, message, values)`` of the tracker for the diagnostics: ``seen`` the
+    markers each camera's last image showed (None: no image yet), ``dropped`` the images that
+    could not be used; warn while a camera shows fewer than 2 markers or images were dropped."""
+    values = {f"{c}_markers": "" if n is None else n for c, n in seen.items()}
+    values["images_dropped"] = dropped
+    few = [c for c, n in seen.items() if n is not None and n < 2]
+    if few:
+        return "warn", f"{', '.join(few)}: fewer than 2 markers in view", values
+    if dropped:
+        return "warn", f"{dropped} image(s) dropped (see the log for the causes)", values
+    if any(n is None for n in seen.values()):
+        return "ok", "waiting for images", values
+    return "ok", "tracking", values

@@ -308,6 +308,37 @@ def diagnostics(
     return msg
 
 
+def decode_diagnostics(msg: DiagnosticArray) -> list[tuple[str, str, str, dict]]:
+    """``(name, level ok|warn|error|stale, message, values)`` of each status of a
+    :func:`diagnostics` message (or any node's)."""
+
+    def code(level) -> int:  # rclpy gives a byte, the bag's CDR decoder an integer
+        return level[0] if isinstance(level, (bytes, bytearray)) else int(level)
+
+    names = {code(v): k for k, v in LEVELS.items()}
+    return [
+        (
+            st.name,
+            names.get(code(st.level), "stale"),
+            st.message,
+            {kv.key: kv.value for kv in st.values},
+        )
+        for st in msg.status
+    ]
+
+
+def health(statuses) -> dict:
+    """Per node, from its ``(name, level, message, values)`` statuses in order: the last level
+    and message, and how many reports were warn / error (``visarm run``'s health summary)."""
+    out: dict = {}
+    for name, level, message, _ in statuses:
+        h = out.setdefault(name, {"level": level, "message": message, "warn": 0, "error": 0})
+        h["level"], h["message"] = level, message
+        if level in ("warn", "error"):
+            h[level] += 1
+    return out
+
+
 # ----------------------------------------------------------------- the arm's commands
 SIGNED = "cmd:"
 

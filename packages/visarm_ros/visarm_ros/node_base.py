@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
 from visarm_core.authority import load_authority
@@ -16,6 +17,9 @@ from visarm_core.params import param
 from visarm_core.robots import get_robot
 from visarm_core.scenario import load_scenario
 
+from . import topics
+from .codecs import diagnostics
+from .convert import steady_clock
 from .lockstep import LockstepParticipant, UpstreamGate
 from .node_main import ConfigError, log_at
 from .params import declare_params
@@ -38,12 +42,32 @@ class VisarmNode(Node):
         self.p = declare_params(self, params_cls, self.on_params_changed)
         self.scenario = self.spec = None
         self.names: list[str] = []
+        self.status_source = None  # the core's status() for the diagnostics
         if needs_scenario:
             if not self.p.scenario:
                 raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
             self.scenario = load_scenario(self.p.scenario)
             self.spec = get_robot(self.scenario.robot)
             self.names = list(self.spec.joint_names)
+        self.start_diagnostics()
+
+    def start_diagnostics(self, period_s: float = 1.0) -> None:
+        """Publish :meth:`diagnostic_status` on ``/diagnostics`` every ``period_s`` [s] of wall
+        time (the steady clock: a lockstep run's slow sim time does not thin them out)."""
+        self.pub_diag = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.RELIABLE)
+        self.create_timer(period_s, self.publish_diagnostics, clock=steady_clock())
+
+    def diagnostic_status(self) -> tuple[str, str, dict]:
+        """``(level ok|warn|error, message, values)`` of this node now: its core's
+        ``status_source()`` (set by the node), else just running."""
+        return self.status_source() if self.status_source else ("ok", "running", {})
+
+    def publish_diagnostics(self) -> None:
+        level, message, values = self.diagnostic_status()
+        hardware = self.scenario.robot if self.scenario is not None else ""
+        self.pub_diag.publish(
+            diagnostics(self.get_name(), message, values, hardware_id=hardware, level=level)
+        )
 
     def on_params_changed(self, params, names: list[str]) -> None:
         """Dynamic parameters were set (already checked): they take effect from now on."""

@@ -21,7 +21,7 @@ from rclpy.qos import (
 
 from visarm_core.bag import qos_metadata
 
-# : reliable, volatile, deep queue (10 s of ticks, so a busy recorder loses nothing): state,
+#: reliable, volatile, deep queue (10 s of ticks, so a busy recorder loses nothing): state,
 # commands, ground truth
 RELIABLE = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
@@ -312,9 +312,10 @@ TOPICS: tuple[TopicSpec, ...] = (
         DIAGNOSTICS,
         "diagnostic_msgs/msg/DiagnosticArray",
         "reliable",
-        "sim_hardware, camera_sim",
+        "every node (1 Hz wall time)",
         "recorder, operators",
-        "status: rejected commands, real-time factor, renderer, frames",
+        "each node's level and why: calibration, lost / blind joints, holds, markers in view, "
+        "dropped images, commands refused or limited, recording",
     ),
 )
 
