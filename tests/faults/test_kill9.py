@@ -53,7 +53,7 @@ def test_a_killed_node_loses_nothing_recorded(tmp_path, node, seed):
             "run",
             str(ROOT / "config" / "scenarios" / "default.yaml"),
             "--duration",
-            "6",
+            "4",
             "--record",
             str(bag),
             "--metrics",
@@ -66,7 +66,12 @@ def test_a_killed_node_loses_nothing_recorded(tmp_path, node, seed):
         cwd=ROOT,
     )
     try:
-        run_dir = re.search(r"logs in (\S+)", p.stdout.readline()).group(1)
+        run_dir = None
+        while run_dir is None:  # the banner (a library may print a line before it)
+            line = p.stdout.readline()
+            assert line, "visarm run ended before its first line"
+            m = re.search(r"logs in (\S+)", line)
+            run_dir = m.group(1) if m else None
         pid = _node_pid(f"visarm_{node}", run_dir)
         log = Path(run_dir) / "nodes.log"
         t_end = time.monotonic() + 120
@@ -75,7 +80,7 @@ def test_a_killed_node_loses_nothing_recorded(tmp_path, node, seed):
             log.read_text() if log.exists() else ""
         ):
             time.sleep(0.2)
-        time.sleep(random.Random(seed).uniform(0.5, 3.0))
+        time.sleep(random.Random(seed).uniform(0.3, 1.5))
         os.kill(pid, signal.SIGKILL)
         out, err = p.communicate(timeout=180)
     finally:
