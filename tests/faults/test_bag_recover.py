@@ -18,6 +18,34 @@ from tests.conftest import ROOT
 SAMPLE = ROOT / "bags" / "sample.mcap"
 
 
+def recorded_run(bag: Path, metrics: Path, duration_s: float = 4.0) -> list[str]:
+    """The command line of a recorded ``visarm run`` of the default scenario."""
+    return [
+        sys.executable,
+        "-m",
+        "visarm_bringup",
+        "run",
+        str(ROOT / "config" / "scenarios" / "default.yaml"),
+        "--duration",
+        str(duration_s),
+        "--record",
+        str(bag),
+        "--metrics",
+        str(metrics),
+        "--quiet",
+    ]
+
+
+def recover_into(bag: Path, out: Path) -> subprocess.CompletedProcess:
+    """``visarm bag recover BAG OUT``."""
+    return subprocess.run(
+        [sys.executable, "-m", "visarm_bringup", "bag", "recover", bag, out],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+
+
 def _streamed(path: Path) -> int:
     """Messages a record-by-record pass reads before the damage."""
     from mcap import records
@@ -46,12 +74,7 @@ def test_recover_gives_back_what_was_written(tmp_path, cut):
     streamed = _streamed(bad)
     assert streamed > 0 and _standard(bad) == 0  # as cut: nothing for the standard reader
     out = tmp_path / "rec.mcap"
-    r = subprocess.run(
-        [sys.executable, "-m", "visarm_bringup", "bag", "recover", bad, out],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    r = recover_into(bad, out)
     assert r.returncode == 0 and "damaged" in r.stdout, r.stdout + r.stderr
     got = _standard(out)
     assert got >= 0.99 * streamed, (got, streamed)
@@ -63,11 +86,6 @@ def test_recover_gives_back_what_was_written(tmp_path, cut):
 
 def test_an_intact_bag_is_copied_whole(tmp_path):
     out = tmp_path / "copy.mcap"
-    r = subprocess.run(
-        [sys.executable, "-m", "visarm_bringup", "bag", "recover", SAMPLE, out],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    r = recover_into(SAMPLE, out)
     assert r.returncode == 0 and "intact" in r.stdout, r.stdout + r.stderr
     assert _standard(out) == _standard(SAMPLE)

@@ -6,14 +6,13 @@ refuses every byte is one clean error too."""
 from __future__ import annotations
 
 import subprocess
-import sys
 import uuid
 from pathlib import Path
 
 import pytest
 
 from tests.conftest import ROOT
-from tests.faults.test_bag_recover import _standard, _streamed
+from tests.faults.test_bag_recover import _standard, _streamed, recorded_run, recover_into
 from visarm_core.bag import BagError, BagWriter
 
 
@@ -45,20 +44,7 @@ def small_disk():
 def test_a_full_disk_stops_the_recording_with_one_line_and_a_recoverable_bag(tmp_path, small_disk):
     bag, metrics = small_disk / "run.mcap", tmp_path / "m.json"
     r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "visarm_bringup",
-            "run",
-            str(ROOT / "config" / "scenarios" / "default.yaml"),
-            "--duration",
-            "4",
-            "--record",
-            str(bag),
-            "--metrics",
-            str(metrics),
-            "--quiet",
-        ],
+        recorded_run(bag, metrics),
         capture_output=True,
         text=True,
         cwd=ROOT,
@@ -72,11 +58,6 @@ def test_a_full_disk_stops_the_recording_with_one_line_and_a_recoverable_bag(tmp
     streamed = _streamed(bag)
     assert streamed > 10, streamed
     fixed = tmp_path / "fixed.mcap"
-    rec = subprocess.run(
-        [sys.executable, "-m", "visarm_bringup", "bag", "recover", bag, fixed],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    rec = recover_into(bag, fixed)
     assert rec.returncode == 0, rec.stdout + rec.stderr
     assert _standard(fixed) >= 0.99 * streamed, (_standard(fixed), streamed)

@@ -12,14 +12,13 @@ import random
 import re
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
 
 from tests.conftest import ROOT
-from tests.faults.test_bag_recover import _standard, _streamed
+from tests.faults.test_bag_recover import _standard, _streamed, recorded_run, recover_into
 
 
 def _node_pid(module: str, run_dir: str, timeout_s: float = 60.0) -> int:
@@ -46,20 +45,7 @@ def _node_pid(module: str, run_dir: str, timeout_s: float = 60.0) -> int:
 def test_a_killed_node_loses_nothing_recorded(tmp_path, node, seed):
     bag, metrics = tmp_path / "run.mcap", tmp_path / "m.json"
     p = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "visarm_bringup",
-            "run",
-            str(ROOT / "config" / "scenarios" / "default.yaml"),
-            "--duration",
-            "4",
-            "--record",
-            str(bag),
-            "--metrics",
-            str(metrics),
-            "--quiet",
-        ],
+        recorded_run(bag, metrics),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -94,11 +80,6 @@ def test_a_killed_node_loses_nothing_recorded(tmp_path, node, seed):
     streamed = _streamed(bag)
     assert streamed > 100
     fixed = tmp_path / "fixed.mcap"
-    r = subprocess.run(
-        [sys.executable, "-m", "visarm_bringup", "bag", "recover", bag, fixed],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    r = recover_into(bag, fixed)
     assert r.returncode == 0, r.stdout + r.stderr
     assert _standard(fixed) >= 0.99 * streamed, (_standard(fixed), streamed)
