@@ -298,3 +298,51 @@ def test_recording_size_limit_stops_cleanly_with_a_readable_bag(tmp_path):
     assert "size limit 0.2 MB reached: recording stopped" in r.stdout + r.stderr
     n = sum(1 for _ in read_bag(bag))  # complete (summary written): no BagError
     assert n > 10 and bag.stat().st_size < 0.2e6 + 2**21  # at most one chunk past the limit
+
+
+def test_the_bag_carries_the_transform_tree_of_both_arms(two_runs):
+    """A stock 3D viewer needs /tf, /tf_static and /robot_description: read back with rosbags
+    (no tf2 package), every URDF link of the true and of the estimated arm resolves to
+    ``world``, the true end effector where the ground truth puts it."""
+    from rosbags.highlevel import AnyReader
+
+    from visarm_core.model import RobotModel
+    from visarm_core.robots import get_robot
+    from visarm_core.transforms import T_from_pos_quat
+
+    def T_of(tf):
+        r, t = tf.transform.rotation, tf.transform.translation
+        return T_from_pos_quat([t.x, t.y, t.z], [r.x, r.y, r.z, r.w])
+
+    model = RobotModel(get_robot("iiwa"))
+    edges, gt, urdf = {}, {}, None  # child -> (parent, T) at a chosen stamp
+    with AnyReader([two_runs["tmp"] / "a.mcap"]) as rd:
+        want = {"/tf", "/tf_static", "/robot_description", topics.GT_JOINTS}
+        for conn, _, raw in rd.messages([c for c in rd.connections if c.topic in want]):
+            msg = rd.deserialize(raw, conn.msgtype)
+            if conn.topic == "/robot_description":
+                urdf = msg.data
+            elif conn.topic == topics.GT_JOINTS:
+                gt.setdefault((msg.header.stamp.sec, msg.header.stamp.nanosec), msg.position)
+            else:
+                for tf in msg.transforms:
+                    key = (tf.header.stamp.sec, tf.header.stamp.nanosec)
+                    if conn.topic == "/tf_static" or key == (2, 0):  # the state at t = 2 s
+                        edges[tf.child_frame_id] = (tf.header.frame_id, T_of(tf))
+    assert urdf and "<robot" in urdf
+
+    def resolve(frame):
+        T = np.eye(4)
+        while frame != "world":
+            parent, T_p = edges[frame]
+            T, frame = T_p @ T, parent
+        return T
+
+    for prefix in ("true/", "estimate/"):
+        for _, child in model.link_tree():
+            resolve(prefix + child)  # every link reaches world
+    ee = model.spec.ee_link
+    T_true = model.frame_pose(np.asarray(gt[(2, 0)]), ee)
+    assert np.allclose(resolve("true/" + ee), T_true, atol=1e-6)  # a fixed base here
+    assert np.linalg.norm(resolve("estimate/" + ee)[:3, 3] - T_true[:3, 3]) < 0.01
+    assert "cam0_optical" in edges

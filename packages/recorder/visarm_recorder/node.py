@@ -15,11 +15,16 @@ import sys
 import time
 from pathlib import Path
 
+from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
-from visarm_core.bag import BagError, BagWriter, header_stamp_ns, msgdef
+from visarm_core.bag import BagError, BagWriter, header_stamp_ns, msgdef, tf_message
+from visarm_core.model import RobotModel
+from visarm_core.tf_tree import ESTIMATE, TRUE, ArmTransforms
 from visarm_ros import topics
+from visarm_ros.codecs import joint_vector
+from visarm_ros.convert import T_from_pose
 from visarm_ros.lockstep import LockstepParticipant
 from visarm_ros.node_base import VisarmNode
 from visarm_ros.node_main import ConfigError, run
@@ -27,6 +32,11 @@ from visarm_ros.node_main import ConfigError, run
 from .params import RecorderParams
 
 _STAMPED = ("std_msgs/Header", "builtin_interfaces/Time")  # a message starting with a stamp
+_TF_SOURCES = {  # recorded topics the /tf is derived from, and their types
+    topics.GT_JOINTS: "sensor_msgs/msg/JointState",
+    topics.ESTIMATE: "sensor_msgs/msg/JointState",
+    topics.GT_BASE: "geometry_msgs/msg/PoseStamped",
+}
 
 
 class RecorderNode(VisarmNode):
@@ -68,6 +78,9 @@ class RecorderNode(VisarmNode):
             subs.append(self.create_subscription(cls, name, cb, topics.recorder_qos(q), raw=True))
         # announce readiness to the simulator (an observer: waited for at start only) once every
         # recorded topic's publisher is matched, so the first messages are not lost to discovery
+        # what a 3D viewer needs: /tf (both arms), /tf_static (cameras), /robot_description
+        self.tf = ArmTransforms(RobotModel(self.spec), self.scenario)
+        self.tf.start(self.writer, topics.BAG_QOS, time.time_ns())
         self.lockstep = LockstepParticipant(self, enabled=True, wait_for=subs, wait_timeout_s=10.0)
         self.create_subscription(
             Clock, topics.TICK, lambda m: setattr(self.lockstep, "started", True), topics.LATCHED
@@ -78,9 +91,11 @@ class RecorderNode(VisarmNode):
         def cb(raw: bytes) -> None:
             if self.stopped:
                 return
-            w = self.writer
+            w, now = self.writer, time.time_ns()
             try:
-                w.write(topic, raw, time.time_ns(), header_stamp_ns(raw) if stamped else None)
+                w.write(topic, raw, now, header_stamp_ns(raw) if stamped else None)
+                if topic in _TF_SOURCES:
+                    self._write_tf(topic, raw, now)
             except BagError as e:  # a full disk: stop with one line, the file kept as it is
                 self.stopped = True
                 self.get_logger().error(str(e))
@@ -95,6 +110,17 @@ class RecorderNode(VisarmNode):
                 )
 
         return cb
+
+    def _write_tf(self, topic: str, raw: bytes, now: int) -> None:
+        """The /tf of a ground-truth or estimated state (same stamp)."""
+        msg = deserialize_message(raw, topics.message_class(_TF_SOURCES[topic]))
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if topic == topics.GT_BASE:
+            tfs = self.tf.true_base(T_from_pose(msg.pose))
+        else:
+            prefix = TRUE if topic == topics.GT_JOINTS else ESTIMATE
+            tfs = self.tf.arm(prefix, joint_vector(msg, self.names))
+        self.writer.write("/tf", tf_message(tfs, stamp), now, stamp)
 
     def close(self) -> None:
         if self.writer.failed is not None:

@@ -15,6 +15,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Iterator
 
+import numpy as np
 from mcap.reader import NonSeekingReader, make_reader
 from mcap.writer import CompressionType, Writer
 
@@ -34,6 +35,44 @@ def msgdef(type_name: str) -> str:
     """Full ``ros2msg`` definition text (with dependencies) of e.g. ``sensor_msgs/msg/Image``."""
     text, _ = _typestore().generate_msgdef(type_name, ros_version=2)
     return text
+
+
+def tf_message(transforms, stamp_ns: int) -> bytes:
+    """CDR of a ``tf2_msgs/msg/TFMessage`` (serialised from its message definition: no tf2
+    Python package needed) of ``(parent, child, T_parent_child 4x4)`` transforms at
+    ``stamp_ns``."""
+    from scipy.spatial.transform import Rotation
+
+    ts = _typestore()
+    t = ts.types
+    stamp = t["builtin_interfaces/msg/Time"](
+        sec=int(stamp_ns // 1_000_000_000), nanosec=int(stamp_ns % 1_000_000_000)
+    )
+    out = []
+    for parent, child, T in transforms:
+        x, y, z, w = Rotation.from_matrix(np.asarray(T)[:3, :3]).as_quat()
+        out.append(
+            t["geometry_msgs/msg/TransformStamped"](
+                header=t["std_msgs/msg/Header"](stamp=stamp, frame_id=parent),
+                child_frame_id=child,
+                transform=t["geometry_msgs/msg/Transform"](
+                    translation=t["geometry_msgs/msg/Vector3"](*map(float, np.asarray(T)[:3, 3])),
+                    rotation=t["geometry_msgs/msg/Quaternion"](
+                        x=float(x), y=float(y), z=float(z), w=float(w)
+                    ),
+                ),
+            )
+        )
+    msg = t["tf2_msgs/msg/TFMessage"](transforms=out)
+    return bytes(ts.serialize_cdr(msg, "tf2_msgs/msg/TFMessage"))
+
+
+def string_message(text: str) -> bytes:
+    """CDR of a ``std_msgs/msg/String`` (``/robot_description``)."""
+    ts = _typestore()
+    return bytes(
+        ts.serialize_cdr(ts.types["std_msgs/msg/String"](data=text), "std_msgs/msg/String")
+    )
 
 
 _INF = "    sec: 2147483647\n    nsec: 4294967295\n"

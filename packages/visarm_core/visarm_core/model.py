@@ -44,6 +44,28 @@ class RobotModel:
         self.data = self.model.createData()
         return fid
 
+    def link_tree(self) -> list[tuple[str, str]]:
+        """``(parent, child)`` links of every joint of the URDF (its kinematic tree; the root is
+        the one parent that is no child)."""
+        import xml.etree.ElementTree as ET
+
+        root = ET.parse(self.spec.urdf).getroot()
+        return [
+            (j.find("parent").get("link"), j.find("child").get("link"))
+            for j in root.findall("joint")
+        ]
+
+    def link_transforms(self, q: np.ndarray) -> list[tuple[str, str, np.ndarray]]:
+        """``(parent, child, T_parent_child)`` of every URDF joint at ``q`` [rad]: the arm as a
+        transform tree (what ``/tf`` carries)."""
+        if not hasattr(self, "_tree"):
+            self._tree = self.link_tree()
+        pin.framesForwardKinematics(self.model, self.data, np.asarray(q, float))
+        pose = {}
+        for link in {x for edge in self._tree for x in edge}:
+            pose[link] = self.data.oMf[self.frame_id(link)].homogeneous
+        return [(a, b, np.linalg.inv(pose[a]) @ pose[b]) for a, b in self._tree]
+
     def frame_pose(self, q: np.ndarray, frame: str) -> np.ndarray:
         """4x4 homogeneous pose of ``frame`` in the base frame at ``q`` [rad]."""
         pin.framesForwardKinematics(self.model, self.data, np.asarray(q, float))
