@@ -40,7 +40,9 @@ def _node_pid(module: str, run_dir: str, timeout_s: float = 60.0) -> int:
 
 
 @pytest.mark.parametrize(
-    "node, seed", [("state_estimator", 1), ("recorder", 2)], ids=["state_estimator", "recorder"]
+    "node, seed",
+    [("state_estimator", 1), ("recorder", 2), ("sim_hardware", 3)],
+    ids=["state_estimator", "recorder", "sim_hardware"],
 )
 def test_a_killed_node_loses_nothing_recorded(tmp_path, node, seed):
     bag, metrics = tmp_path / "run.mcap", tmp_path / "m.json"

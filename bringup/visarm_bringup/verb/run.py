@@ -111,6 +111,7 @@ def main(a) -> int:
             )
             code = 1
         elif rc != 0:
+            failed = {"node": "sim_hardware", "exit_code": rc}
             print(f"error: node 'sim_hardware' exited with code {rc}", file=sys.stderr)
             code = 1
     finally:
