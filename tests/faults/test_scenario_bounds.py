@@ -81,3 +81,26 @@ def test_physical_bounds_are_one_line_naming_the_key(extra, key):
     with pytest.raises(ScenarioError, match=key) as e:
         validate_scenario({"name": "t", "robot": "iiwa", "duration_s": 2.0, **extra}, "s.yaml")
     assert "\n" not in str(e.value) and str(e.value).startswith("s.yaml: ")
+
+
+def test_a_command_line_override_never_hides_an_invalid_file(tmp_path):
+    """``visarm run --duration`` on a file whose own ``duration_s`` is invalid: refused, one
+    line naming the key (the override used to replace it silently)."""
+    import subprocess
+    import sys
+
+    import yaml
+
+    from tests.conftest import ROOT
+
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump({"name": "t", "robot": "iiwa", "duration_s": -5}))
+    r = subprocess.run(
+        [sys.executable, "-m", "visarm_bringup", "run", str(p), "--duration", "1"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=120,
+    )
+    err = [x for x in r.stderr.splitlines() if x.strip() and "pybullet build time" not in x]
+    assert r.returncode == 2 and len(err) == 1 and "duration_s: must be > 0" in err[0], r

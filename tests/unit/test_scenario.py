@@ -135,5 +135,6 @@ def test_overrides_are_validated(tmp_path):
     p = tmp_path / "s.yaml"
     p.write_text(yaml.safe_dump(BASE))
     assert load_scenario(p, {"seed": 7}).seed == 7
+
     with pytest.raises(ScenarioError, match="duration_s"):
         load_scenario(p, {"duration_s": -1.0})

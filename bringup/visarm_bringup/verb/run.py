@@ -54,6 +54,8 @@ def main(a) -> int:
         overrides["duration_s"] = a.duration
     if a.seed is not None:
         overrides["seed"] = a.seed
+    if overrides:  # the file as written first: --duration / --seed never hide an invalid value
+        load_scenario(a.scenario)
     scenario = load_scenario(a.scenario, overrides)
     nodes = load_nodeset(Path(a.nodeset) if a.nodeset else NODESETS / "default.yaml")
     for w in view_warnings(scenario, a.scenario):
