@@ -315,7 +315,7 @@ def test_the_bag_carries_the_transform_tree_of_both_arms(two_runs):
         return T_from_pos_quat([t.x, t.y, t.z], [r.x, r.y, r.z, r.w])
 
     model = RobotModel(get_robot("iiwa"))
-    edges, gt, urdf = {}, {}, None  # child -> (parent, T) at a chosen stamp
+    static, at, gt, urdf = {}, {}, {}, None  # child -> (parent, T): static, and per stamp
     with AnyReader([two_runs["tmp"] / "a.mcap"]) as rd:
         want = {"/tf", "/tf_static", "/robot_description", topics.GT_JOINTS}
         for conn, _, raw in rd.messages([c for c in rd.connections if c.topic in want]):
@@ -327,9 +327,15 @@ def test_the_bag_carries_the_transform_tree_of_both_arms(two_runs):
             else:
                 for tf in msg.transforms:
                     key = (tf.header.stamp.sec, tf.header.stamp.nanosec)
-                    if conn.topic == "/tf_static" or key == (2, 0):  # the state at t = 2 s
-                        edges[tf.child_frame_id] = (tf.header.frame_id, T_of(tf))
+                    edges = static if conn.topic == "/tf_static" else at.setdefault(key, {})
+                    edges[tf.child_frame_id] = (tf.header.frame_id, T_of(tf))
     assert urdf and "<robot" in urdf
+    ee = model.spec.ee_link
+    # the newest state both arms were published at (the estimate lags the truth)
+    both = [k for k, e in at.items() if {"true/" + ee, "estimate/" + ee} <= e.keys() and k in gt]
+    assert both, "no stamp carries the true and the estimated arm"
+    stamp = max(both)
+    edges = {**static, **at[stamp]}
 
     def resolve(frame):
         T = np.eye(4)
@@ -341,8 +347,7 @@ def test_the_bag_carries_the_transform_tree_of_both_arms(two_runs):
     for prefix in ("true/", "estimate/"):
         for _, child in model.link_tree():
             resolve(prefix + child)  # every link reaches world
-    ee = model.spec.ee_link
-    T_true = model.frame_pose(np.asarray(gt[(2, 0)]), ee)
+    T_true = model.frame_pose(np.asarray(gt[stamp]), ee)
     assert np.allclose(resolve("true/" + ee), T_true, atol=1e-6)  # a fixed base here
     assert np.linalg.norm(resolve("estimate/" + ee)[:3, 3] - T_true[:3, 3]) < 0.01
     assert "cam0_optical" in edges

@@ -11,6 +11,7 @@ from visarm_core.bag import (
     header_stamp_ns,
     qos_metadata,
     read_bag,
+    tf_message,
 )
 
 # Serialized with rosbags' own CDR serializer. (rclpy.serialization pads some
@@ -239,3 +240,45 @@ def test_nonstandard_types_decode_from_the_bag_schema_and_undecodable_ones_are_s
     assert msgs[0].msg.value == 2.5 and msgs[0].msg.label == "ok"
     err = capsys.readouterr().err
     assert err.count("topic /bad: message type 'bad_pkg/msg/X' cannot be decoded") == 1
+
+
+def _rosbags_tf(transforms, stamp_ns):
+    """The same TFMessage built as rosbags message objects (the reference serialiser)."""
+    from scipy.spatial.transform import Rotation
+
+    t = TS.types
+    stamp = t["builtin_interfaces/msg/Time"](sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9)
+    out = []
+    for parent, child, T in transforms:
+        x, y, z, w = Rotation.from_matrix(T[:3, :3]).as_quat()
+        out.append(
+            t["geometry_msgs/msg/TransformStamped"](
+                header=t["std_msgs/msg/Header"](stamp=stamp, frame_id=parent),
+                child_frame_id=child,
+                transform=t["geometry_msgs/msg/Transform"](
+                    translation=t["geometry_msgs/msg/Vector3"](*map(float, T[:3, 3])),
+                    rotation=t["geometry_msgs/msg/Quaternion"](x=x, y=y, z=z, w=w),
+                ),
+            )
+        )
+    return serialize_message(t["tf2_msgs/msg/TFMessage"](transforms=out))
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_tf_message_bytes_equal_the_reference_serialiser(seed):
+    """Frame names of every length mod 4 (the alignment cases), random poses; and none."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(seed)
+    tfs = []
+    for i in range(int(rng.integers(0, 9))):
+        T = np.eye(4)
+        T[:3, :3] = Rotation.random(random_state=int(rng.integers(1 << 30))).as_matrix()
+        T[:3, 3] = rng.normal(size=3)
+        names = ["a" * int(rng.integers(0, 12)) + str(i), "estimate/link_" + "x" * (i % 4)]
+        tfs.append((names[0], names[1], T))
+    stamp = int(rng.integers(0, 2**31)) * 10**9 + int(rng.integers(0, 10**9))
+    mine = tf_message(tfs, stamp)
+    assert mine == _rosbags_tf(tfs, stamp)
+    msg = TS.deserialize_cdr(mine, "tf2_msgs/msg/TFMessage")
+    assert [x.child_frame_id for x in msg.transforms] == [c for _, c, _ in tfs]

@@ -415,7 +415,7 @@ def test_a_misread_plate_is_left_out_of_the_frame():
         for k in range(6):  # 2 home views (the calibration), then a slow move
             q = q_home + np.radians(0.5 * max(k - 1, 0))
             e = pipe.add_frame(k / 30, {"cam0": view(q, bad if k == 3 else None)})
-        assert pipe.refined_now or any("refined" in m for m in pipe.log)
+        assert pipe.refined_now or any("refined" in m for _, m in pipe.log)
         results[bad] = (e.q - q, pipe.outliers, pipe.pop_log(), pipe.mm.T_link_marker[ids[3]])
     err, n_out, log, T_bad = results[ids[3]]
     assert n_out == 1 and sum("left out of the frame" in text for _, text in log) == 1, log

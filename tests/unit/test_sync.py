@@ -86,15 +86,13 @@ def test_sim_run_refuses_and_reports_without_moving_the_arm():
     sim = _run()
     q0 = sim.arm.state()[0].copy()
 
-    def bad():
-        raise ValueError("position out of limits")
-
+    bad = ValueError("position out of limits")
     events, ok = sim.command(bad)
     assert not ok and events[0][0] == "warn" and "out of limits" in events[0][1]
     # the same refusal within a second: counted, not logged again
     assert sim.command(bad) == ([], False) and sim.guard.rejected == 2
     # an effort command to a position-controlled arm: refused, mode unchanged
-    events, ok = sim.command(lambda: ("effort", np.full(3, 40.0)))
+    events, ok = sim.command(("effort", np.full(3, 40.0)))
     assert not ok and sim.guard.rejected == 3 and sim.status()[2]["mode"] == "position"
     for _ in range(5):
         sim.step()
@@ -124,7 +122,7 @@ def test_a_position_command_never_jumps_further_than_the_velocity_limit_allows()
     v, dt = sim.arm.spec.velocity_limit, sim.tick_dt
     q0 = sim.arm.q_cmd.copy()
     far = q0 + np.array([0.5, -0.3, 0.0])  # 30 deg in one tick: a broken or hostile driver
-    events, ok = sim.command(lambda: ("position", far))
+    events, ok = sim.command(("position", far))
     assert ok and events[0][0] == "warn" and "limited" in events[0][1], events
     assert np.all(np.abs(sim.arm.q_cmd - q0) <= v * dt + 2e-9)
     assert sim.arm.q_cmd[2] == q0[2] and sim.guard.limited == 1
@@ -133,14 +131,14 @@ def test_a_position_command_never_jumps_further_than_the_velocity_limit_allows()
     lines = []
     for _ in range(20):
         before = sim.arm.q_cmd.copy()
-        lines += sim.command(lambda: ("position", far))[0]
+        lines += sim.command(("position", far))[0]
         sim.step()
         assert np.all(np.abs(sim.arm.q_cmd - before) <= v * dt + 2e-9)
     # q1's 0.5 rad at 0.03 rad a command: 16 limited, the 17th reaches the target
     assert lines == [] and sim.status()[2]["limited_commands"] == 16
     assert np.allclose(sim.arm.q_cmd, far)
     near = sim.arm.q_cmd + 0.5 * v * dt
-    assert sim.command(lambda: ("position", near)) == ([], True)
+    assert sim.command(("position", near)) == ([], True)
     assert np.array_equal(sim.arm.q_cmd, near)
     sim.arm.close()
 

@@ -66,9 +66,11 @@ class SimHardwareNode(VisarmNode):
             return
         self.last_seen_ns = max(self.last_seen_ns, stamp_ns(msg.header.stamp))
         sp = self.arm.spec
-        events, ok = self.sim.command(
-            lambda: parse_joint_command(msg, self.names, sp.lower, sp.upper, sp.torque_limit)
-        )
+        try:
+            parsed = parse_joint_command(msg, self.names, sp.lower, sp.upper, sp.torque_limit)
+        except ValueError as e:
+            parsed = e
+        events, ok = self.sim.command(parsed)
         self.log_events(events)
         if not ok:
             self.publish_diagnostics()

@@ -37,34 +37,41 @@ def msgdef(type_name: str) -> str:
     return text
 
 
-def tf_message(transforms, stamp_ns: int) -> bytes:
-    """CDR of a ``tf2_msgs/msg/TFMessage`` (serialised from its message definition: no tf2
-    Python package needed) of ``(parent, child, T_parent_child 4x4)`` transforms at
-    ``stamp_ns``."""
+def _quaternions(Rs: np.ndarray) -> np.ndarray:
+    """``(x, y, z, w)`` unit quaternions of a stack of rotation matrices (one batched call)."""
     from scipy.spatial.transform import Rotation
 
-    ts = _typestore()
-    t = ts.types
-    stamp = t["builtin_interfaces/msg/Time"](
-        sec=int(stamp_ns // 1_000_000_000), nanosec=int(stamp_ns % 1_000_000_000)
-    )
-    out = []
-    for parent, child, T in transforms:
-        x, y, z, w = Rotation.from_matrix(np.asarray(T)[:3, :3]).as_quat()
-        out.append(
-            t["geometry_msgs/msg/TransformStamped"](
-                header=t["std_msgs/msg/Header"](stamp=stamp, frame_id=parent),
-                child_frame_id=child,
-                transform=t["geometry_msgs/msg/Transform"](
-                    translation=t["geometry_msgs/msg/Vector3"](*map(float, np.asarray(T)[:3, 3])),
-                    rotation=t["geometry_msgs/msg/Quaternion"](
-                        x=float(x), y=float(y), z=float(z), w=float(w)
-                    ),
-                ),
-            )
-        )
-    msg = t["tf2_msgs/msg/TFMessage"](transforms=out)
-    return bytes(ts.serialize_cdr(msg, "tf2_msgs/msg/TFMessage"))
+    return Rotation.from_matrix(Rs).as_quat()
+
+
+def _cdr_string(out: bytearray, text: str) -> None:
+    """Append a CDR string (4-aligned length including the NUL, the bytes, the NUL)."""
+    data = text.encode() + b"\0"
+    out += b"\0" * (-len(out) % 4)
+    out += struct.pack("<I", len(data)) + data
+
+
+def tf_message(transforms, stamp_ns: int) -> bytes:
+    """CDR of a ``tf2_msgs/msg/TFMessage`` of ``(parent, child, T_parent_child 4x4)``
+    transforms at ``stamp_ns`` [ns] (no tf2 Python package needed).
+
+    Packed directly (little-endian CDR, alignment counted from after the 4-byte encapsulation
+    header): the recorder writes one per state message, and building rosbags message objects
+    cost ten times as much; a unit test holds the bytes equal to rosbags' serialiser.
+    """
+    transforms = list(transforms)
+    sec, nsec = int(stamp_ns // 1_000_000_000), int(stamp_ns % 1_000_000_000)
+    Rs = np.array([np.asarray(T, float)[:3, :3] for _, _, T in transforms])
+    quats = _quaternions(Rs) if transforms else []
+    body = bytearray(struct.pack("<I", len(transforms)))
+    for (parent, child, T), quat in zip(transforms, quats):
+        body += b"\0" * (-len(body) % 4)
+        body += struct.pack("<iI", sec, nsec)
+        _cdr_string(body, parent)
+        _cdr_string(body, child)
+        body += b"\0" * (-len(body) % 8)
+        body += struct.pack("<7d", *np.asarray(T, float)[:3, 3], *quat)
+    return b"\0\x01\0\0" + bytes(body)
 
 
 def string_message(text: str) -> bytes:

@@ -68,13 +68,14 @@ class Budget:
         return text + f": {100 * self.load:.0f} % of this machine"
 
 
-def _median_s(fn, repeats: int) -> float:
-    out = []
+def _median_s(fn, repeats: int) -> tuple[float, object]:
+    """The median time [s] of ``repeats`` calls of ``fn``, and what the last call returned."""
+    out, result = [], None
     for _ in range(repeats):
         t0 = time.perf_counter()
-        fn()
+        result = fn()
         out.append(time.perf_counter() - t0)
-    return float(np.median(out))
+    return float(np.median(out)), result
 
 
 def measure_budget(
@@ -92,9 +93,9 @@ def measure_budget(
             img = add_pixel_noise(world.render(cam), c.pixel_noise_std, rng)
             K = cam.K_rendered(world.renderer_name)
             tracker = MarkerTracker(s.marker_dictionary, sizes, K)
-            render += c.rate_hz * _median_s(lambda: world.render(cam), repeats)
-            track += c.rate_hz * _median_s(lambda: tracker.detect(img), repeats)
-            det = tracker.detect(img)
+            render += c.rate_hz * _median_s(lambda: world.render(cam), repeats)[0]
+            dt, det = _median_s(lambda: tracker.detect(img), repeats)
+            track += c.rate_hz * dt
             views[c.name] = View(
                 K,
                 {i: d.corners for i, d in det.items()},
@@ -106,11 +107,11 @@ def measure_budget(
     for k in range(pipe.calib_frames + 1):
         pipe.add_frame(k / 30, views)
     frames = max(c.rate_hz for c in s.cameras)  # one estimate per image time
-    estimate = frames * _median_s(lambda: pipe.add_frame(1.0, views), repeats)
+    estimate = frames * _median_s(lambda: pipe.add_frame(1.0, views), repeats)[0]
     arm = SimArm(s, 1.0 / sim.physics_rate_hz, sim.servo_gain, sim.accel_limit)
     try:
         tick = 1.0 / sim.tick_rate_hz
-        physics = sim.tick_rate_hz * _median_s(lambda: arm.step(tick), repeats)
+        physics = sim.tick_rate_hz * _median_s(lambda: arm.step(tick), repeats)[0]
     finally:
         arm.close()
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()

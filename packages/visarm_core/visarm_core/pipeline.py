@@ -213,7 +213,7 @@ class FramePipeline:
         self._home_views: dict[str, dict] = {}
         self._refine_buf: list = []
         self._K: dict[str, np.ndarray] = {}
-        self.log: list[str] = []  # human-readable events since the last call to pop_log()
+        self.log: list[tuple[str, str]] = []  # (level, text) of events since pop_log()
         self._told: set[str] = set()  # cameras whose calibration failure was reported
 
     @property
@@ -244,10 +244,14 @@ class FramePipeline:
             return "warn", f"{', '.join(hidden)} not seen (held)", values
         return "ok", "estimating every joint", values
 
+    def _say(self, level: str, text: str) -> None:
+        """Keep an event for :meth:`pop_log` (level error|warn|info)."""
+        self.log.append((level, text))
+
     def pop_log(self) -> list[tuple[str, str]]:
         """``(level, text)`` of the events since the last call (level error|warn|info)."""
         out, self.log = self.log, []
-        return [tuple(line.split(": ", 1)) for line in out]
+        return out
 
     def _calibrate(self, cam: str, view: View, t: float) -> None:
         hold = self.s.home_hold_s
@@ -260,12 +264,13 @@ class FramePipeline:
         if not buf:
             if cam not in self._told:  # once: the same error on every frame hides everything else
                 self._told.add(cam)
-                self.log.append(
-                    f"error: {cam}: no view of the arm at home (before home_hold_s = "
+                self._say(
+                    "error",
+                    f"{cam}: no view of the arm at home (before home_hold_s = "
                     f"{hold} s); "
                     "cannot calibrate this camera: it gives no estimates this run "
                     "(see "
-                    "`visarm markers check` for what it sees)"
+                    "`visarm markers check` for what it sees)",
                 )
             return
         ids = {i for c in buf for i in c}
@@ -277,13 +282,14 @@ class FramePipeline:
         except ValueError as e:
             if cam not in self._told:
                 self._told.add(cam)
-                self.log.append(f"warn: {cam}: cannot calibrate the extrinsic yet: {e}")
+                self._say("warn", f"{cam}: cannot calibrate the extrinsic yet: {e}")
             buf.clear()
             return
         self.T[cam] = T
-        self.log.append(
-            f"info: {cam}: extrinsic from {len(buf)} home views, {len(mean)} markers, "
-            f"reprojection {rms:.2f} px"
+        self._say(
+            "info",
+            f"{cam}: extrinsic from {len(buf)} home views, {len(mean)} markers, "
+            f"reprojection {rms:.2f} px",
         )
         buf.clear()
 
@@ -307,7 +313,7 @@ class FramePipeline:
                 e = self._global_search(obs, e)
         except ValueError as err:
             if not self.lost:
-                self.log.append(f"warn: estimate lost at t={t:.3f} s: {err}")
+                self._say("warn", f"estimate lost at t={t:.3f} s: {err}")
             self.lost = True
             return None
         if not np.all(np.isfinite(e.q)):
@@ -315,16 +321,17 @@ class FramePipeline:
             return None
         if e.residual_px > self.reinit_px:  # inconsistent with the images: never published (hold)
             if not self.lost:
-                self.log.append(
-                    f"warn: estimate lost at t={t:.3f} s: reprojection "
+                self._say(
+                    "warn",
+                    f"estimate lost at t={t:.3f} s: reprojection "
                     f"{e.residual_px:.1f} px "
-                    f"> reinit_px {self.reinit_px} even after a multi-start search"
+                    f"> reinit_px {self.reinit_px} even after a multi-start search",
                 )
             self.lost = True
             return None
         if self.lost:
-            self.log.append(
-                f"info: estimate recovered at t={t:.3f} s (reprojection {e.residual_px:.2f} px)"
+            self._say(
+                "info", f"estimate recovered at t={t:.3f} s (reprojection {e.residual_px:.2f} px)"
             )
         self.lost = False
         self.q_last, self.last = e.q, e
@@ -359,17 +366,18 @@ class FramePipeline:
             for i, D in D_m.items():
                 self.mm.T_link_marker[i] = self.mm.T_link_marker[i] @ D
             shift = max(1000 * float(np.linalg.norm(D[:3, 3])) for D in D_m.values())
-            self.log.append(f"info: marker placements refined (largest shift {shift:.1f} mm)")
+            self._say("info", f"marker placements refined (largest shift {shift:.1f} mm)")
         moved = {c: float(1000 * np.linalg.norm(T[c][:3, 3] - self.T[c][:3, 3])) for c in T}
         self.T = T
         self.refined_now = True
         self.q_last = qs[-1]
         self.est.reset()
-        self.log.append(
-            "info: extrinsics refined over the home views and "
+        self._say(
+            "info",
+            "extrinsics refined over the home views and "
             f"{len(self._refine_buf)} moving frames (moved "
             + ", ".join(f"{c} {d:.1f} mm" for c, d in moved.items())
-            + ")"
+            + ")",
         )
 
     def _without_outliers(self, obs: list[Observation], t: float) -> list[Observation]:
@@ -402,9 +410,10 @@ class FramePipeline:
             return obs
         self.outliers += len(bad)
         for k in sorted(bad - self._told_outlier):
-            self.log.append(
-                f"info: {k[0]}: marker {k[1]} {err[k]:.0f} px from where the other plates put it "
-                f"at t={t:.3f} s: left out of the frame (a misread id, or a plate hidden in part)"
+            self._say(
+                "info",
+                f"{k[0]}: marker {k[1]} {err[k]:.0f} px from where the other plates put it "
+                f"at t={t:.3f} s: left out of the frame (a misread id, or a plate hidden in part)",
             )
         self._told_outlier |= bad
 

@@ -236,16 +236,9 @@ def read_section(cls: type, where: str, d: Any, ctx: dict | None = None, sep: st
     for name, s in spec.items():
         if d.get(name) is not None:
             values[name] = _value(s, f"{where}{sep}{name}", d[name], ctx)
-        elif s.kind == "section" and not s.required and _default(cls, name) is not None:
-            values[name] = read_section(s.item, f"{where}{sep}{name}", {}, ctx)
     obj = cls(**values)
     obj.check(where, ctx)
     return obj
-
-
-def _default(cls, name: str):
-    f = {f.name: f for f in dataclasses.fields(cls)}[name]
-    return f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
 
 
 def as_dict(section) -> dict:

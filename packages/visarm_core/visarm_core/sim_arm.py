@@ -440,12 +440,13 @@ class SimRun:
         """One line: the scenario, its robot and duration."""
         return f"scenario '{self.name}' ({self.robot}, {self.duration} s)"
 
-    def command(self, parse) -> tuple[list[tuple[str, str]], bool]:
-        """Apply the command ``parse()`` returns (``(mode, values)``), or count it refused when
-        it raises ValueError (the arm unmoved); (events, accepted)."""
+    def command(self, parsed: tuple[str, np.ndarray] | ValueError) -> tuple[list, bool]:
+        """Apply a parsed command ``(mode, values)``, or count it refused when parsing gave a
+        ValueError or the arm does not take the mode (the arm unmoved); (events, accepted)."""
         try:
-            mode, values = parse()
-            return self.accept(mode, values), True
+            if isinstance(parsed, ValueError):
+                raise parsed
+            return self.accept(*parsed), True
         except ValueError as e:  # a malformed command, or a mode this arm does not take
             return self.reject(e), False
 
