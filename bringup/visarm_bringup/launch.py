@@ -67,7 +67,7 @@ def plan(
         if n["name"] in ("sim_hardware", "controller"):
             p.setdefault("command_key_file", key_file)
         p["scenario"] = str(scenario_path)
-        p["use_sim_time"] = bool(n.get("sim_time", True))
+        p["use_sim_time"] = bool(n.get("sim_time", False))
         if n["name"] == "sim_hardware":
             p.update(
                 lockstep=lockstep,

@@ -168,6 +168,17 @@ def ros_environment(
     return env, lock
 
 
+def process_cpu_s(pid: int) -> float | None:
+    """User + system CPU time [s] of a process so far (Linux ``/proc``; an exited child reads
+    until it is reaped), None when it cannot be read."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()  # after "pid (comm)": state is first
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return None
+
+
 @dataclass
 class Child:
     name: str
@@ -175,6 +186,7 @@ class Child:
     proc: subprocess.Popen | None = None
     expected_exit: bool = False
     thread: threading.Thread | None = field(default=None, repr=False)
+    cpu_s: float = 0.0  # CPU time [s] last read while it ran
 
 
 class Supervisor:
@@ -192,6 +204,23 @@ class Supervisor:
         self._lock = threading.Lock()
         self._log_file = open(log_file, "a") if log_file else None
         self.failed: list[tuple[str, int]] = []
+        self._cpu_read = 0.0
+
+    def sample_cpu(self, every_s: float = 0.25) -> None:
+        """Read every running child's CPU time (at most every ``every_s`` [s]; the watch loops
+        call it, so a child's figure is at most that old when it exits)."""
+        now = time.monotonic()
+        if now - self._cpu_read < every_s:
+            return
+        self._cpu_read = now
+        for c in self.children:
+            if c.proc.returncode is None:
+                v = process_cpu_s(c.proc.pid)
+                c.cpu_s = max(c.cpu_s, v or 0.0)
+
+    def cpu_seconds(self) -> dict[str, float]:
+        """CPU time [s] each child used (start-up included), as last read."""
+        return {c.name: round(c.cpu_s, 2) for c in self.children}
 
     def start(self, name: str, cmd: list[str]) -> Child:
         """Start one child; its output is printed as ``[name] line``."""
@@ -235,6 +264,7 @@ class Supervisor:
 
     def poll(self) -> Child | None:
         """The first child that has exited, or None."""
+        self.sample_cpu()
         for c in self.children:
             if c.proc.poll() is not None:
                 return c
@@ -247,6 +277,7 @@ class Supervisor:
         t_end = None if timeout is None else time.monotonic() + timeout
         target = next(c for c in self.children if c.name == name)
         while True:
+            self.sample_cpu()
             if target.proc.poll() is not None:
                 return target.proc.returncode
             for c in self.children:
@@ -277,6 +308,7 @@ class Supervisor:
         The children named in ``last`` (the recorder) are stopped only once the others have
         exited, so the messages those publish on their way out are still recorded.
         """
+        self.sample_cpu(every_s=0.0)
         for group in (
             [c for c in self.children if c.name not in last],
             [c for c in self.children if c.name in last],

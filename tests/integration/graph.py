@@ -44,7 +44,7 @@ class Graph:
         self.authority = load_authority(key_file)
         for name, extra in nodes.items():
             p = dict(base.get(name, {}))
-            p.update(scenario=str(self.scen_file), use_sim_time=name != "sim_hardware")
+            p.update(scenario=str(self.scen_file), use_sim_time=False)
             if name in ("sim_hardware", "controller"):
                 p["command_key_file"] = str(key_file)
             p.update(extra)

@@ -148,3 +148,18 @@ def test_annotation_draws_on_a_copy_and_the_skeleton_projects_the_links():
     rgb = np.zeros((240, 320, 3), np.uint8)
     out = annotate(rgb, {}, cam.K, {}, uv)
     assert not rgb.any() and out[..., 1].any()  # the skeleton drawn, the input untouched
+
+
+def test_pixel_noise_is_gaussian_seeded_and_new_each_frame():
+    from visarm_core.camera import PixelNoise
+
+    img = np.full((120, 160, 3), 128, np.uint8)
+    a = PixelNoise(2.0, np.random.default_rng(7))
+    f1, f2 = a(img).astype(float) - 128, a(img).astype(float) - 128
+    assert abs(f1.std() - 2.0) < 0.05 and abs(f1.mean()) < 0.02
+    assert np.corrcoef(f1.ravel(), f2.ravel())[0, 1] < 0.05  # a new draw each frame
+    b = PixelNoise(2.0, np.random.default_rng(7))
+    assert np.array_equal(b(img).astype(float) - 128, f1)  # same seed, same frames
+    assert PixelNoise(0.0, np.random.default_rng(7))(img) is img
+    dark = PixelNoise(50.0, np.random.default_rng(1))(np.zeros_like(img))
+    assert dark.dtype == np.uint8 and dark.min() == 0 and dark.max() > 100  # saturated, no wrap

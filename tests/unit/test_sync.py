@@ -208,3 +208,17 @@ def test_the_arbiter_and_the_pipeline_report_holding_and_blind_joints():
     assert level == "warn" and message.startswith("holding: the estimate is stale")
     pipe = FramePipeline(s)
     assert pipe.status()[:2] == ("ok", "calibrating at home")
+
+
+@pytest.mark.parametrize("rate", [30.0, 25.0, 7.0, 100.0])
+def test_no_frame_is_due_before_the_promised_time(rate):
+    """camera_sim acknowledges ticks up to ``next_due_s`` at once: on a 100 Hz tick grid, no
+    tick before it may be due, and the first tick after it that is due is the next frame."""
+    s = FrameSchedule(rate)
+    ticks = [k / 100 for k in range(300)]
+    promised = -1.0
+    for t in ticks:
+        due = s.due(t)
+        assert not (due and t < promised), (t, promised)
+        promised = s.next_due_s()
+    assert s.last == int(np.floor(ticks[-1] * rate + 1e-6))

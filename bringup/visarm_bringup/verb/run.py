@@ -153,6 +153,7 @@ def main(a) -> int:
     m = metrics_from_bag(bag, scenario)
     m["wall_time_s"] = round(wall, 2)
     m["real_time_factor"] = round(scenario.duration_s / wall, 3)
+    m["cpu_s"] = sup.cpu_seconds()  # per node, start-up included
     if a.metrics:
         Path(a.metrics).parent.mkdir(parents=True, exist_ok=True)
         Path(a.metrics).write_text(json.dumps(m, indent=2) + "\n")
@@ -249,6 +250,11 @@ def summary(m: dict, bag, metrics_path) -> str:
             f" (warn {h['warn']}, error {h['error']} report(s))" if h["warn"] or h["error"] else ""
         )
         lines.append(f"  health {name:<19} {h['level']:<5} {h['message']}{reports}")
+    if m.get("cpu_s"):
+        lines.append(
+            f"  CPU [s] per node ({sum(m['cpu_s'].values()):.1f} in all, start-up included): "
+            + ", ".join(f"{n} {v:.1f}" for n, v in sorted(m["cpu_s"].items(), key=lambda x: -x[1]))
+        )
     if bag:
         lines.append(f"  bag: {bag}")
     if metrics_path:

@@ -17,12 +17,19 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
-from visarm_core.camera import FrameSchedule, PinholeCamera, add_pixel_noise
+from visarm_core.camera import FrameSchedule, PinholeCamera, PixelNoise
 from visarm_core.sim_world import World
 from visarm_core.sync import FrameAssembler
 from visarm_ros import topics
 from visarm_ros.codecs import diagnostics, joint_vector
-from visarm_ros.convert import T_from_pose, camera_info, from_time, image_from_rgb, stamp_ns
+from visarm_ros.convert import (
+    T_from_pose,
+    camera_info,
+    from_time,
+    image_from_rgb,
+    stamp_ns,
+    time_from_ns,
+)
 from visarm_ros.node_base import VisarmNode
 from visarm_ros.node_main import run
 
@@ -42,9 +49,10 @@ class CameraSimNode(VisarmNode):
                     "name": c.name,
                     "cam": PinholeCamera.from_scenario(c),
                     "schedule": FrameSchedule(c.rate_hz, c.dropouts),
-                    "noise_std": c.pixel_noise_std,
+                    "noise": PixelNoise(
+                        c.pixel_noise_std, np.random.default_rng([self.scenario.seed, i])
+                    ),
                     "frames": 0,
-                    "rng": np.random.default_rng([self.scenario.seed, i]),
                     "pub_img": self.create_publisher(
                         Image, topics.image_topic(c.name), topics.SENSOR
                     ),
@@ -55,6 +63,7 @@ class CameraSimNode(VisarmNode):
             )
         self.state = FrameAssembler(["arm"], ("joints", "base"))
         self.last_image_stamp = None
+        self.last_tick_ns = self.promised_ns = -1  # the newest tick, the newest acknowledged
         self.images_sent = 0  # cumulative, announced in lockstep acks
         self.render_s = 0.0
         subs = [
@@ -89,12 +98,23 @@ class CameraSimNode(VisarmNode):
             self.world.set_base_pose(T_from_pose(base.pose))
         for c in due:
             self.publish_frame(c, t, js.header.stamp)
-        self.lockstep.done(js.header.stamp, self.last_image_stamp, outputs=self.images_sent)
+        # done until just before the next frame is due: the tracker and the estimator, waiting on
+        # this camera, are then done with the ticks between frames at once (not one hop each)
+        tick_ns = stamp_ns(js.header.stamp)
+        if self.last_tick_ns < tick_ns <= self.promised_ns:
+            self.last_tick_ns = tick_ns
+            return  # a tick the last acknowledgement covered
+        self.last_tick_ns = max(self.last_tick_ns, tick_ns)
+        next_ns = min(int(c["schedule"].next_due_s() * 1e9) for c in self.cams) - 1000
+        self.promised_ns = max(self.promised_ns, tick_ns, next_ns)
+        self.lockstep.done(
+            time_from_ns(self.promised_ns), self.last_image_stamp, outputs=self.images_sent
+        )
 
     def publish_frame(self, c: dict, t: float, stamp) -> None:
         t0 = time.perf_counter()
         cam, frame_id = c["cam"], f"{c['name']}_optical"
-        rgb = add_pixel_noise(self.world.render(cam), c["noise_std"], c["rng"])
+        rgb = c["noise"](self.world.render(cam))
         img = image_from_rgb(rgb, t, frame_id)
         info = camera_info(
             cam.K_rendered(self.world.renderer_name), cam.width, cam.height, t, frame_id

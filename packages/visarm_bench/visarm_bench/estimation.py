@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from visarm_core.camera import PinholeCamera, add_pixel_noise
+from visarm_core.camera import PinholeCamera, PixelNoise
 from visarm_core.kinematic_control import KinematicController
 from visarm_core.model import RobotModel
 from visarm_core.pipeline import FramePipeline, PipelineParams, View, marker_std_of
@@ -133,6 +133,7 @@ def render_and_track(s: Scenario, seed: int) -> dict:
     sizes = {m.id: m.size_m for m in s.markers}
     trackers = [MarkerTracker(s.marker_dictionary, sizes, K) for K in Ks]
     rng = np.random.default_rng(seed)
+    noises = [PixelNoise(c.pixel_noise_std, rng) for c in s.cameras]
     frames, track_ms = [], []
     for t in frame_times(s):
         q = traj.sample(t)[0]
@@ -140,8 +141,8 @@ def render_and_track(s: Scenario, seed: int) -> dict:
         if s.environment.base_motion is not None:
             world.set_base_pose(base_motion_pose(s.environment.base_motion, t))
         views = []
-        for cam, cfg, tr in zip(cams, s.cameras, trackers):
-            img = add_pixel_noise(world.render(cam), cfg.pixel_noise_std, rng)
+        for cam, noise, tr in zip(cams, noises, trackers):
+            img = noise(world.render(cam))
             t0 = time.perf_counter()
             det = tr.detect(img)
             track_ms.append(1000 * (time.perf_counter() - t0))

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from visarm_core.camera import PinholeCamera, add_pixel_noise
+from visarm_core.camera import PinholeCamera, PixelNoise
 from visarm_core.estimation import Estimate
 from visarm_core.pipeline import FramePipeline, PipelineParams, View, marker_std_of
 from visarm_core.sim_arm import SimArm
@@ -50,7 +50,7 @@ class VisionLoop:
             marker_std=marker_std_of(PipelineParams()),
             **OURS_KW,
         )
-        self.rng = np.random.default_rng(seed)
+        self.noise = PixelNoise(s.cameras[0].pixel_noise_std, np.random.default_rng(seed))
         self.k, self.last_frame = 0, -1
         self.rate = float(s.cameras[0].rate_hz)
 
@@ -72,9 +72,7 @@ class VisionLoop:
             return None
         self.last_frame = fi
         self.world.set_joint_positions(self.q_true)
-        img = add_pixel_noise(
-            self.world.render(self.cam), self.s.cameras[0].pixel_noise_std, self.rng
-        )
+        img = self.noise(self.world.render(self.cam))
         det = self.tracker.detect(img)
         return self.pipe.add_frame(
             self.t, {"cam0": View(self.K, {i: d.corners for i, d in det.items()})}

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .camera import PinholeCamera, add_pixel_noise
+from .camera import PinholeCamera, PixelNoise
 from .pipeline import PipelineParams, View, pipeline_from_params
 from .scenario import Scenario
 from .sim_arm import SimArm, SimRunParams
@@ -90,7 +90,7 @@ def measure_budget(
     try:
         for c in s.cameras:
             cam = PinholeCamera.from_scenario(c)
-            img = add_pixel_noise(world.render(cam), c.pixel_noise_std, rng)
+            img = PixelNoise(c.pixel_noise_std, rng)(world.render(cam))
             K = cam.K_rendered(world.renderer_name)
             tracker = MarkerTracker(s.marker_dictionary, sizes, K)
             render += c.rate_hz * _median_s(lambda: world.render(cam), repeats)[0]

@@ -15,7 +15,11 @@ from visarm_core.transforms import T_from_pos_quat, pos_quat_from_T
 
 def to_time(t: float) -> Time:
     """builtin_interfaces/Time from seconds (rounded to the nanosecond)."""
-    ns = int(round(t * 1e9))
+    return time_from_ns(int(round(t * 1e9)))
+
+
+def time_from_ns(ns: int) -> Time:
+    """builtin_interfaces/Time from integer nanoseconds (the inverse of :func:`stamp_ns`)."""
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 

@@ -2,7 +2,7 @@
 
 Protocol (topics in :mod:`visarm_ros.topics`):
 
-1. Each participant announces itself on ``/sim/lockstep/ack`` with
+1. Each participant announces itself on its own ``/sim/lockstep/ack/<node>`` with
    ``header.frame_id = "ready"`` and ``source = <node name>`` until it sees
    the first tick.
 2. sim_hardware publishes tick ``k`` (``/sim/lockstep/tick``, plus ``/clock``
@@ -11,7 +11,10 @@ Protocol (topics in :mod:`visarm_ros.topics`):
    ``frame_id = "done"``, ``header.stamp = t_k`` and ``time_ref`` = stamp of
    the last message it published, ``sec = -1`` if none yet (so the simulator
    can also wait for that message itself, e.g. the controller's command for
-   ``t_k``).
+   ``t_k``). A later stamp is a promise: done with every tick up to it, nothing
+   more to publish stamped before it (camera_sim acknowledges up to its next
+   frame, so the tracker and the estimator downstream of it are done with the
+   ticks between frames at once, not one hop each).
 4. When all ``done`` for ``t_k`` are in, the simulator steps to ``t_{k+1}``.
 
 Lost messages cannot stall the run: the simulator re-publishes the current
@@ -57,7 +60,9 @@ class LockstepParticipant:
         self.node, self.enabled, self.wait_for = node, enabled, list(wait_for)
         self.wait_timeout_s, self._t0 = wait_timeout_s, time.monotonic()
         self.name = name or node.get_name()
-        self.pub = node.create_publisher(TimeReference, topics.ACK, topics.RELIABLE)
+        self.pub = node.create_publisher(
+            TimeReference, topics.ack_topic(self.name), topics.RELIABLE
+        )
         self.started = False
         self._timer = (
             node.create_timer(0.2, self._announce, clock=steady_clock()) if enabled else None
@@ -105,7 +110,10 @@ class LockstepCoordinator:
         self.rejected = 0
         self._created, self._warned = time.monotonic(), False
         if node is not None:
-            node.create_subscription(TimeReference, topics.ACK, self.on_ack, topics.RELIABLE)
+            for name in self.participants + self.observers:
+                node.create_subscription(
+                    TimeReference, topics.ack_topic(name), self.on_ack, topics.RELIABLE
+                )
 
     def on_ack(self, msg: TimeReference) -> None:
         """One acknowledgement (a malformed one is counted in ``rejected`` and ignored)."""
@@ -186,7 +194,10 @@ class UpstreamGate:
         self._last_stamp = None
         self._waiting_since = None
         if node is not None:
-            node.create_subscription(TimeReference, topics.ACK, self.on_ack, topics.RELIABLE)
+            for name in self.upstream:
+                node.create_subscription(
+                    TimeReference, topics.ack_topic(name), self.on_ack, topics.RELIABLE
+                )
             node.create_timer(0.5, self.watchdog, clock=steady_clock())
 
     def on_ack(self, msg: TimeReference) -> None:

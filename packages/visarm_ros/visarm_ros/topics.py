@@ -52,7 +52,7 @@ GT_JOINTS = "/sim/ground_truth/joint_states"
 GT_BASE = "/sim/ground_truth/base_pose"
 GT_EVENTS = "/sim/ground_truth/events"
 TICK = "/sim/lockstep/tick"
-ACK = "/sim/lockstep/ack"
+ACK = "/sim/lockstep/ack"  # + "/<node>": each participant's own acknowledgements
 DIAGNOSTICS = "/diagnostics"
 CLOCK_TOPIC = "/clock"
 ESTIMATE = "/state_estimator/joint_states"
@@ -65,6 +65,12 @@ EXPLORER_SERVICE = "/constraint_explorer/explore"
 ESTIMATE_STD = "/state_estimator/joint_std"
 EXTRINSICS = "/state_estimator/extrinsics"
 BASE_ESTIMATE = "/state_estimator/base_pose"
+
+
+def ack_topic(node: str) -> str:
+    """``/sim/lockstep/ack/<node>``: one participant's acknowledgements (its own topic, so a
+    downstream node hears only the participants it waits for, not every one's every tick)."""
+    return f"{ACK}/{node}"
 
 
 def camera_topic(camera: str, leaf: str) -> str:
@@ -120,7 +126,7 @@ TOPICS: tuple[TopicSpec, ...] = (
         "rosgraph_msgs/msg/Clock",
         "clock",
         "sim_hardware",
-        "every node (use_sim_time)",
+        "recorder, nodes run with use_sim_time (none by default)",
         "simulation time, one message per control tick",
     ),
     TopicSpec(
@@ -132,11 +138,11 @@ TOPICS: tuple[TopicSpec, ...] = (
         "the tick the simulator waits on (lockstep)",
     ),
     TopicSpec(
-        ACK,
+        ACK + "/<node>",
         "sensor_msgs/msg/TimeReference",
         "reliable",
-        "lockstep participants",
-        "sim_hardware",
+        "each lockstep participant",
+        "sim_hardware, the participants downstream of it",
         "'done with tick': header.stamp = tick, time_ref = stamp of last output, source = node",
     ),
     TopicSpec(
@@ -321,10 +327,11 @@ TOPICS: tuple[TopicSpec, ...] = (
 
 
 def spec_of(topic: str) -> TopicSpec | None:
-    """The table row of a concrete topic name (``<cam>`` rows match any camera), or None."""
+    """The table row of a concrete topic name (``<cam>`` / ``<node>`` rows match any camera or
+    node), or None."""
     for t in TOPICS:
         if t.name == topic or (
-            "<cam>" in t.name and re.fullmatch(t.name.replace("<cam>", "[^/]+"), topic)
+            "<" in t.name and re.fullmatch(re.sub("<[a-z]+>", "[^/]+", t.name), topic)
         ):
             return t
     return None
@@ -373,7 +380,7 @@ def recorded_topics(cameras: list[str], images: bool) -> list[tuple[str, str, st
             if "image_annotated" in t.name or (not images and "image_raw" in t.name):
                 continue
             out += [(t.name.replace("<cam>", c), t.type, t.qos) for c in cameras]
-        elif t.name not in (TICK, ACK):
+        elif t.name != TICK and not t.name.startswith(ACK):
             out.append((t.name, t.type, t.qos))
     return out
 
