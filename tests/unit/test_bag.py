@@ -244,13 +244,13 @@ def test_nonstandard_types_decode_from_the_bag_schema_and_undecodable_ones_are_s
 
 def _rosbags_tf(transforms, stamp_ns):
     """The same TFMessage built as rosbags message objects (the reference serialiser)."""
-    from scipy.spatial.transform import Rotation
+    from visarm_core.transforms import quat_from_R
 
     t = TS.types
     stamp = t["builtin_interfaces/msg/Time"](sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9)
     out = []
     for parent, child, T in transforms:
-        x, y, z, w = Rotation.from_matrix(T[:3, :3]).as_quat()
+        x, y, z, w = quat_from_R(T[:3, :3])
         out.append(
             t["geometry_msgs/msg/TransformStamped"](
                 header=t["std_msgs/msg/Header"](stamp=stamp, frame_id=parent),

@@ -37,13 +37,6 @@ def msgdef(type_name: str) -> str:
     return text
 
 
-def _quaternions(Rs: np.ndarray) -> np.ndarray:
-    """``(x, y, z, w)`` unit quaternions of a stack of rotation matrices (one batched call)."""
-    from scipy.spatial.transform import Rotation
-
-    return Rotation.from_matrix(Rs).as_quat()
-
-
 def _cdr_string(out: bytearray, text: str) -> None:
     """Append a CDR string (4-aligned length including the NUL, the bytes, the NUL)."""
     data = text.encode() + b"\0"
@@ -61,8 +54,9 @@ def tf_message(transforms, stamp_ns: int) -> bytes:
     """
     transforms = list(transforms)
     sec, nsec = int(stamp_ns // 1_000_000_000), int(stamp_ns % 1_000_000_000)
-    Rs = np.array([np.asarray(T, float)[:3, :3] for _, _, T in transforms])
-    quats = _quaternions(Rs) if transforms else []
+    from .transforms import quat_from_R
+
+    quats = [quat_from_R(np.asarray(T, float)[:3, :3]) for _, _, T in transforms]
     body = bytearray(struct.pack("<I", len(transforms)))
     for (parent, child, T), quat in zip(transforms, quats):
         body += b"\0" * (-len(body) % 4)

@@ -15,7 +15,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import eigh, subspace_angles
 
 
 @dataclass
@@ -187,6 +186,8 @@ def _lost_motion_rows(v_cmd, v_obs, L) -> np.ndarray:
         Vo, Vc = v_obs[B], v_cmd[B]
         C = Vc.T @ Vc
         C += 1e-9 * np.trace(C) * np.eye(d)
+        from scipy.linalg import eigh  # here: importing scipy.linalg costs each node 0.2 s
+
         u = eigh(Vo.T @ Vo, C)[1][:, 0]
         u /= np.linalg.norm(u)
         rows.append(u if u @ L[j] >= 0 else -u)
@@ -237,6 +238,8 @@ def subspace_error_deg(L_true: np.ndarray, L_est: np.ndarray) -> float:
     A, B = np.atleast_2d(L_true).T, np.atleast_2d(L_est).T
     if A.shape[1] != B.shape[1]:
         return 90.0
+    from scipy.linalg import subspace_angles
+
     return float(np.degrees(np.max(subspace_angles(A, B))))
 
 

@@ -23,7 +23,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
-from scipy.optimize import minimize
 
 from .markers import corners_local
 from .model import RobotModel
@@ -490,6 +489,8 @@ class FullEstimator(Estimator):
         return out
 
     def _solve(self, f, x0, lo, hi):
+        from scipy.optimize import minimize  # here: the nodes that never optimise skip it
+
         res = minimize(
             f,
             x0,

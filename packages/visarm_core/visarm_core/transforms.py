@@ -1,37 +1,90 @@
-"""Small rigid-transform helpers (4x4 homogeneous matrices, quaternions xyzw)."""
+"""Small rigid-transform helpers (4x4 homogeneous matrices, quaternions xyzw).
+
+Plain numpy (scipy's Rotation only where it is rarely needed): every node loads its robot
+through these at start-up, and importing ``scipy.spatial`` alone costs each process 0.3 s.
+"""
 
 from __future__ import annotations
 
 import warnings
 
 import numpy as np
-from scipy.spatial.transform import Rotation
+
+
+def R_from_rpy(rpy) -> np.ndarray:
+    """Rotation matrix of URDF roll-pitch-yaw [rad] (fixed axes X, then Y, then Z)."""
+    r, p, y = (float(a) for a in rpy)
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
 
 
 def make_T(xyz, rpy=(0.0, 0.0, 0.0)) -> np.ndarray:
     """4x4 transform from a translation [m] and URDF roll-pitch-yaw [rad] (fixed-axis XYZ)."""
     T = np.eye(4)
-    T[:3, :3] = Rotation.from_euler("xyz", rpy).as_matrix()
+    T[:3, :3] = R_from_rpy(rpy)
     T[:3, 3] = xyz
     return T
+
+
+def R_from_quat(quat_xyzw) -> np.ndarray:
+    """Rotation matrix of a quaternion (x, y, z, w), normalised first."""
+    x, y, z, w = np.asarray(quat_xyzw, float) / np.linalg.norm(quat_xyzw)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def quat_from_R(R) -> np.ndarray:
+    """Unit quaternion (x, y, z, w), w >= 0, of a rotation matrix (Shepperd's method: the
+    largest of the four diagonal combinations, so no division by a small number)."""
+    m = np.asarray(R, float)
+    tr = np.trace(m)
+    cands = [tr, m[0, 0], m[1, 1], m[2, 2]]
+    i = int(np.argmax(cands))
+    if i == 0:
+        w = np.sqrt(1.0 + tr) / 2
+        q = [(m[2, 1] - m[1, 2]) / (4 * w), (m[0, 2] - m[2, 0]) / (4 * w)]
+        q = np.array([*q, (m[1, 0] - m[0, 1]) / (4 * w), w])
+    else:
+        a, b, c = [(0, 1, 2), (1, 2, 0), (2, 0, 1)][i - 1]
+        s = np.sqrt(max(1.0 + m[a, a] - m[b, b] - m[c, c], 0.0)) * 2
+        q = np.zeros(4)
+        q[a] = s / 4
+        q[b] = (m[b, a] + m[a, b]) / s
+        q[c] = (m[c, a] + m[a, c]) / s
+        q[3] = (m[c, b] - m[b, c]) / s
+    q /= np.linalg.norm(q)
+    return -q if q[3] < 0 else q
 
 
 def T_from_pos_quat(pos, quat_xyzw) -> np.ndarray:
     """4x4 transform from a position [m] and a quaternion (x, y, z, w)."""
     T = np.eye(4)
-    T[:3, :3] = Rotation.from_quat(quat_xyzw).as_matrix()
+    T[:3, :3] = R_from_quat(quat_xyzw)
     T[:3, 3] = pos
     return T
 
 
 def pos_quat_from_T(T) -> tuple[np.ndarray, np.ndarray]:
     """Position [m] and quaternion (x, y, z, w) of a 4x4 transform."""
-    return np.asarray(T[:3, 3], float).copy(), Rotation.from_matrix(T[:3, :3]).as_quat()
+    return np.asarray(T[:3, 3], float).copy(), quat_from_R(np.asarray(T)[:3, :3])
 
 
 def rpy_from_R(R) -> np.ndarray:
     """URDF roll-pitch-yaw [rad] of a rotation matrix (at pitch +-90 deg, where roll and yaw are
     one angle, the yaw is 0: still the same rotation)."""
+    from scipy.spatial.transform import Rotation
+
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # scipy's gimbal-lock notice
         return Rotation.from_matrix(R).as_euler("xyz")
