@@ -135,6 +135,7 @@ def test_same_seed_same_ground_truth(two_runs):
     def strip(s):
         d = json.loads(s)
         d.pop("health")  # 1 Hz reports of wall time, and the recorder names its bag
+        d.pop("cpu_s")  # CPU seconds per node: the machine's, not the run's
         return re.sub(
             r'"(wall_time_s|real_time_factor|sim_real_time_factor|p50|p95)": '
             r"[0-9.]+",
