@@ -14,6 +14,9 @@ import yaml
 
 MAX_BYTES = 16 * 1024 * 1024
 MAX_NODES = 1_000_000
+#: libyaml's parser where PyYAML was built with it (ten times faster: every node reads its
+#: scenario and parameters at start-up), the same safe constructor either way
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 class FileError(ValueError):
@@ -57,7 +60,7 @@ def parse_yaml(text: str | bytes, origin: str):
     if "\x00" in text:
         raise FileError(f"{origin}: not a text file")
     try:
-        d = yaml.safe_load(text)
+        d = yaml.load(text, Loader=_LOADER)  # noqa: S506 - a safe loader
     except yaml.YAMLError as e:
         raise FileError(f"{origin}: not valid YAML: {' '.join(str(e).split())}") from None
     except RecursionError:

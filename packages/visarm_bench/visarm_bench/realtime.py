@@ -1,0 +1,314 @@
+"""``visarm bench realtime``: how fast the graph runs on this machine, against its floors.
+
+Side by side in one run:
+
+* **lockstep** (``visarm run``, deterministic) of the scenario with 1 and 2 cameras (the
+  second a seeded camera on the shell around the arm): the simulator's real-time factor
+  (sim time / wall time from the first tick), the wall time with start-up and shutdown, the
+  CPU of every node, frames estimated, image-to-estimate latency (recorder receive times);
+* **real time** (``visarm up --record``, no lockstep) for a fixed wall time: the camera rate
+  delivered, the fraction of frames estimated, the latency p50 / p95;
+* **per-frame floors** in this process on rendered frames of the same scenario: the render,
+  ArUco detection alone, the tracker's detection with its edge fits, the estimator's core
+  (:class:`visarm_core.pipeline.FramePipeline`) — and what the nodes spend per frame (CPU
+  difference between a short and a long lockstep run, divided by the frames between them:
+  all of a node's work per frame, its messaging included).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from visarm_core.paths import config_dir
+
+from .report import write_report
+
+
+def _scenario(base: dict, cameras: int, seed: int) -> dict:
+    """The base scenario with ``cameras`` cameras (the base's first, then seeded shell ones)."""
+    from visarm_core.layout import shell_cameras
+    from visarm_core.model import RobotModel
+    from visarm_core.robots import get_robot
+    from visarm_core.scenario import as_dict
+
+    cams = list(base["cameras"][:cameras])
+    if len(cams) < cameras:
+        spec = get_robot(base["robot"])
+        q_home = np.radians(base.get("home_deg", spec.home_deg))
+        extra = shell_cameras(RobotModel(spec), q_home, cameras - len(cams), seed)
+        for i, c in enumerate(extra):
+            d = as_dict(c)
+            d.update(
+                {k: cams[0][k] for k in ("width", "height", "fov_deg", "rate_hz") if k in cams[0]}
+            )
+            d["pixel_noise_std"] = cams[0].get("pixel_noise_std", 0.0)
+            d["name"] = f"cam{len(cams)}"
+            cams.append(d)
+    return {**base, "cameras": cams, "name": f"{base['name']}_{cameras}cam"}
+
+
+def _visarm(*args: str) -> list[str]:
+    return [sys.executable, "-m", "visarm_bringup", *args]
+
+
+def lockstep_run(scen: Path, duration: float, out: Path) -> dict:
+    """One ``visarm run`` of ``duration`` [s]: its metrics."""
+    r = subprocess.run(
+        _visarm("run", str(scen), "--duration", str(duration), "--metrics", str(out), "--quiet"),
+        capture_output=True,
+        text=True,
+    )
+    if r.returncode != 0:
+        raise RuntimeError(
+            f"{scen.name}: visarm run failed:\n{r.stdout[-1500:]}{r.stderr[-1500:]}"
+        )
+    return json.loads(out.read_text())
+
+
+def realtime_run(scen: Path, wall_s: float, bag: Path) -> dict:
+    """``visarm up --record`` for ``wall_s`` [s] of wall time, then Ctrl-C: the bag's metrics."""
+    from visarm_bringup.metrics_io import metrics_from_bag
+    from visarm_core.scenario import load_scenario
+
+    p = subprocess.Popen(
+        _visarm("up", str(scen), "--record", str(bag), "--quiet"),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        time.sleep(wall_s)
+    finally:
+        p.send_signal(signal.SIGINT)
+        out = p.communicate(timeout=60)[0]
+    if not bag.is_file():
+        raise RuntimeError(f"{scen.name}: visarm up left no bag:\n{out[-1500:]}")
+    s = load_scenario(scen)
+    m = metrics_from_bag(bag, s)
+    return m
+
+
+def _p(xs, q) -> float | None:
+    return round(float(np.percentile(xs, q)), 2) if len(xs) else None
+
+
+def floors(scen_path: Path, frames: int) -> dict:
+    """Per-frame times [ms] (p50) in this process, on ``frames`` rendered frames of the
+    scenario's motion: render, noise, ArUco alone, the tracker's detect, the estimator core."""
+    import cv2
+
+    from visarm_core import markers as mk
+    from visarm_core.camera import PinholeCamera, PixelNoise
+    from visarm_core.pipeline import PipelineParams, View, pipeline_from_params
+    from visarm_core.scenario import load_scenario
+    from visarm_core.sim_world import World
+    from visarm_core.tracking import MarkerTracker
+    from visarm_core.trajectory import make_trajectory
+
+    s = load_scenario(scen_path)
+    traj = make_trajectory(s)
+    world = World(s, markers=True, renderer="auto")
+    cams = [PinholeCamera.from_scenario(c) for c in s.cameras]
+    noise = [
+        PixelNoise(c.pixel_noise_std, np.random.default_rng(i)) for i, c in enumerate(s.cameras)
+    ]
+    sizes = {m.id: m.size_m for m in s.markers}
+    Ks = [c.K_rendered(world.renderer_name) for c in cams]
+    trackers = [MarkerTracker(s.marker_dictionary, sizes, K) for K in Ks]
+    aruco = cv2.aruco.ArucoDetector(
+        mk.dictionary(s.marker_dictionary), cv2.aruco.DetectorParameters()
+    )
+    pipe = pipeline_from_params(s, PipelineParams())
+    t_render, t_noise, t_aruco, t_track, t_est = [], [], [], [], []
+    rate = s.cameras[0].rate_hz
+    try:
+        for k in range(frames):
+            t = k / rate
+            world.set_joint_positions(traj.sample(t)[0])
+            views = {}
+            for c, cam, nz, tr, K in zip(s.cameras, cams, noise, trackers, Ks):
+                t0 = time.perf_counter()
+                rgb = world.render(cam)
+                t1 = time.perf_counter()
+                img = nz(rgb)
+                t2 = time.perf_counter()
+                aruco.detectMarkers(cv2.cvtColor(img, cv2.COLOR_RGB2GRAY))
+                t3 = time.perf_counter()
+                det = tr.detect(img)
+                t4 = time.perf_counter()
+                t_render.append(t1 - t0)
+                t_noise.append(t2 - t1)
+                t_aruco.append(t3 - t2)
+                t_track.append(t4 - t3)
+                views[c.name] = View(K, {i: d.corners for i, d in det.items()})
+            t0 = time.perf_counter()
+            pipe.add_frame(t, views)
+            if k >= pipe.calib_frames:  # the calibration frames are not the steady state
+                t_est.append(time.perf_counter() - t0)
+    finally:
+        world.close()
+
+    def ms(xs):
+        return round(1000 * float(np.median(xs)), 2) if xs else None
+
+    return {
+        "renderer": world.renderer_name,
+        "frames": frames,
+        "render_ms": ms(t_render),
+        "noise_ms": ms(t_noise),
+        "aruco_ms": ms(t_aruco),
+        "tracker_detect_ms": ms(t_track),
+        "estimator_core_ms": ms(t_est),
+    }
+
+
+def run_realtime_bench(
+    quick: bool,
+    json_path: Path | None,
+    md_path: Path | None,
+    scenario: str = "default",
+    cameras: list = (1, 2),
+    duration_s: float = 10.0,
+    realtime_wall_s: float = 30.0,
+    seed: int = 11,
+) -> dict:
+    """The runs of the module docstring; ``quick``: shorter runs (4 s lockstep, 12 s real
+    time, 40 floor frames)."""
+    import yaml
+
+    long_s = 4.0 if quick else float(duration_s)
+    short_s = 1.0 if quick else 2.0
+    rt_wall = 12.0 if quick else float(realtime_wall_s)
+    base = yaml.safe_load((config_dir() / "scenarios" / f"{scenario}.yaml").read_text())
+    report = {"date": time.strftime("%Y-%m-%d %H:%M"), "quick": quick, "scenario": scenario}
+    report["machine"] = {"cpus": os.cpu_count()}
+    rows = []
+    t0 = time.monotonic()
+    with tempfile.TemporaryDirectory(prefix="visarm_bench_realtime_") as tmp:
+        tmp = Path(tmp)
+        for n in cameras:
+            scen = tmp / f"{scenario}_{n}cam.yaml"
+            scen.write_text(yaml.safe_dump(_scenario(base, int(n), seed)))
+            short = lockstep_run(scen, short_s, tmp / f"short_{n}.json")
+            long = lockstep_run(scen, long_s, tmp / f"long_{n}.json")
+            frames = long["estimation"]["frames"] - short["estimation"]["frames"]
+            per_frame = (
+                {
+                    node: round(
+                        1000 * (long["cpu_s"][node] - short["cpu_s"].get(node, 0.0)) / frames, 1
+                    )
+                    for node in long["cpu_s"]
+                }
+                if frames > 0
+                else {}
+            )
+            es = long["estimation"]
+            row = {
+                "cameras": int(n),
+                "lockstep": {
+                    "duration_s": long_s,
+                    "sim_real_time_factor": long["sim"]["sim_real_time_factor"],
+                    "wall_s": long["wall_time_s"],
+                    "wall_s_short_run": short["wall_time_s"],
+                    "cpu_s": long["cpu_s"],
+                    "node_cpu_ms_per_frame": per_frame,
+                    "frames": es["frames"],
+                    "frames_with_estimate": es["frames_with_estimate"],
+                    "latency_ms": es.get("latency_ms"),
+                },
+            }
+            print(
+                f"{n} camera(s), lockstep: RTF {row['lockstep']['sim_real_time_factor']} "
+                f"({long_s} s in {long['wall_time_s']} s with start-up), "
+                f"{es['frames_with_estimate']}/{es['frames']} frames estimated  "
+                f"({time.monotonic() - t0:.0f} s)",
+                flush=True,
+            )
+            rt = realtime_run(scen, rt_wall, tmp / f"rt_{n}.mcap")
+            rt_es = rt["estimation"]
+            row["realtime"] = {
+                "wall_s": rt_wall,
+                "camera_rate_hz": {c: v["rate_hz_measured"] for c, v in rt["cameras"].items()},
+                "frames": rt_es["frames"],
+                "frames_with_estimate": rt_es["frames_with_estimate"],
+                "fraction_estimated": round(rt_es["frames_with_estimate"] / rt_es["frames"], 3)
+                if rt_es["frames"]
+                else 0.0,
+                "latency_ms": rt_es.get("latency_ms"),
+            }
+            print(
+                f"{n} camera(s), real time: {row['realtime']['camera_rate_hz']} Hz, "
+                f"{row['realtime']['fraction_estimated']:.0%} of frames estimated  "
+                f"({time.monotonic() - t0:.0f} s)",
+                flush=True,
+            )
+            rows.append(row)
+        report["runs"] = rows
+        report["floors"] = floors(tmp / f"{scenario}_1cam.yaml", 40 if quick else 150)
+    return write_report(report, markdown(report), json_path, md_path)
+
+
+def markdown(r: dict) -> str:
+    """The report's tables."""
+    f = r["floors"]
+    lines = [
+        f"# visarm bench realtime ({r['date']}{', quick' if r['quick'] else ''})",
+        "",
+        f"Scenario `{r['scenario']}`, {r['machine']['cpus']} CPUs. Lockstep: `visarm run` "
+        "(deterministic); real time: `visarm up --record`, stopped after a fixed wall time.",
+        "",
+        "| cameras | lockstep RTF | wall with start-up [s] | frames estimated | latency p50 / p95 "
+        "[ms] | real-time camera rate [Hz] | real-time frames estimated | real-time latency "
+        "p50 / p95 [ms] |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for row in r["runs"]:
+        ls, rt = row["lockstep"], row["realtime"]
+        lat = ls["latency_ms"] or {}
+        rlat = rt["latency_ms"] or {}
+        lines.append(
+            f"| {row['cameras']} | {ls['sim_real_time_factor']} | {ls['wall_s']} "
+            f"({ls['duration_s']} s simulated) | {ls['frames_with_estimate']}/{ls['frames']} | "
+            f"{lat.get('p50')} / {lat.get('p95')} | "
+            + ", ".join(f"{v}" for v in rt["camera_rate_hz"].values())
+            + f" | {rt['fraction_estimated']:.1%} | {rlat.get('p50')} / {rlat.get('p95')} |"
+        )
+    lines += ["", "CPU per node [s] in the lockstep run (start-up included):", ""]
+    nodes = sorted(r["runs"][0]["lockstep"]["cpu_s"])
+    lines += [
+        "| cameras | " + " | ".join(nodes) + " |",
+        "|---" * (len(nodes) + 1) + "|",
+    ]
+    for row in r["runs"]:
+        c = row["lockstep"]["cpu_s"]
+        lines.append(
+            f"| {row['cameras']} | " + " | ".join(f"{c.get(n, 0):.1f}" for n in nodes) + " |"
+        )
+    lines += ["", "Per frame, node (all its work: messaging included) vs its floor:", ""]
+    pf = r["runs"][0]["lockstep"]["node_cpu_ms_per_frame"]
+
+    def ratio(a, b):
+        return f"{a / b:.1f}x" if a and b else "-"
+
+    trk, est, cam = pf.get("marker_tracker"), pf.get("state_estimator"), pf.get("camera_sim")
+    lines += [
+        "| stage | node CPU per frame [ms] | floor [ms] | ratio |",
+        "|---|---|---|---|",
+        f"| camera_sim | {cam} | render {f['render_ms']} + noise {f['noise_ms']} "
+        f"({f['renderer']}) | {ratio(cam, (f['render_ms'] or 0) + (f['noise_ms'] or 0))} |",
+        f"| marker_tracker | {trk} | ArUco alone {f['aruco_ms']} (detect with edge fits "
+        f"{f['tracker_detect_ms']}) | {ratio(trk, f['aruco_ms'])} |",
+        f"| state_estimator | {est} | core {f['estimator_core_ms']} | "
+        f"{ratio(est, f['estimator_core_ms'])} |",
+        "",
+    ]
+    return "\n".join(lines)
