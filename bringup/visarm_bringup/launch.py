@@ -52,6 +52,9 @@ def plan(
     """Per-node parameters of one bring-up."""
     names = [n["name"] for n in nodes]
     participants = [n["name"] for n in nodes if n.get("lockstep") and lockstep]
+    # in real time the simulator still waits for them (and the recorder) at the start only: a
+    # camera that renders its first frame after the home hold leaves the estimator uncalibrated
+    starters = [n["name"] for n in nodes if n.get("lockstep") or n["name"] == "recorder"]
     params = {}
     # who may move the arm: a key only the controller and the arm's node get (a file of the run
     # directory, owner-only), unless the params file names one (two machines, one graph)
@@ -73,7 +76,12 @@ def plan(
                 lockstep=lockstep,
                 end_action=end_action,
                 participants=participants or [""],
-                observers=[x for x in ("recorder",) if x in names and lockstep] or [""],
+                observers=(
+                    [x for x in ("recorder",) if x in names]
+                    if lockstep
+                    else [x for x in starters if x != "sim_hardware"]
+                )
+                or [""],
             )
         elif n["name"] == "controller":
             p.update(lockstep=n["name"] in participants, explorer="constraint_explorer" in names)

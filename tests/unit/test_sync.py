@@ -222,3 +222,29 @@ def test_no_frame_is_due_before_the_promised_time(rate):
         assert not (due and t < promised), (t, promised)
         promised = s.next_due_s()
     assert s.last == int(np.floor(ticks[-1] * rate + 1e-6))
+
+
+def test_ack_ahead_covers_the_ticks_between_frames_and_answers_repeats():
+    from visarm_core.sync import AckAhead
+
+    a, ms = AckAhead(), 1_000_000
+    assert a.after(0, 33 * ms) == 33 * ms - AckAhead.MARGIN_NS  # a frame at 0: done until 33 ms
+    assert a.after(10 * ms, 33 * ms) is None and a.after(20 * ms, 33 * ms) is None  # covered
+    assert a.after(20 * ms, 33 * ms) == 33 * ms - AckAhead.MARGIN_NS  # re-sent tick: again
+    assert a.after(30 * ms, 33 * ms) is None
+    assert a.after(40 * ms, 66 * ms) == 66 * ms - AckAhead.MARGIN_NS  # the next frame's tick
+    assert a.after(70 * ms, 50 * ms) == 70 * ms  # never behind the tick itself
+
+
+def test_the_start_waits_for_the_nodes_then_goes_without_them_naming_them():
+    from visarm_ros.codecs import ack_ready
+    from visarm_ros.lockstep import LockstepCoordinator
+
+    c = LockstepCoordinator(None, [], ["camera_sim", "recorder"])
+    assert c.may_start(timeout_s=60.0) == (False, [])
+    c.on_ack(ack_ready("camera_sim"))
+    go, events = c.may_start(timeout_s=0.0)  # real time, waited long enough: start, and say so
+    assert go and "recorder" in events[0][1] and "camera_sim" not in events[0][1]
+    c.on_ack(ack_ready("recorder"))
+    assert c.may_start(timeout_s=60.0) == (True, [])
+    assert LockstepCoordinator(None, ["a"]).may_start(None) == (False, [])  # lockstep: no timeout

@@ -19,7 +19,7 @@ from sensor_msgs.msg import CameraInfo, Image, JointState
 
 from visarm_core.camera import FrameSchedule, PinholeCamera, PixelNoise
 from visarm_core.sim_world import World
-from visarm_core.sync import FrameAssembler
+from visarm_core.sync import AckAhead, FrameAssembler
 from visarm_ros import topics
 from visarm_ros.codecs import diagnostics, joint_vector
 from visarm_ros.convert import (
@@ -63,7 +63,7 @@ class CameraSimNode(VisarmNode):
             )
         self.state = FrameAssembler(["arm"], ("joints", "base"))
         self.last_image_stamp = None
-        self.last_tick_ns = self.promised_ns = -1  # the newest tick, the newest acknowledged
+        self.ack = AckAhead()
         self.images_sent = 0  # cumulative, announced in lockstep acks
         self.render_s = 0.0
         subs = [
@@ -98,18 +98,10 @@ class CameraSimNode(VisarmNode):
             self.world.set_base_pose(T_from_pose(base.pose))
         for c in due:
             self.publish_frame(c, t, js.header.stamp)
-        # done until just before the next frame is due: the tracker and the estimator, waiting on
-        # this camera, are then done with the ticks between frames at once (not one hop each)
-        tick_ns = stamp_ns(js.header.stamp)
-        if self.last_tick_ns < tick_ns <= self.promised_ns:
-            self.last_tick_ns = tick_ns
-            return  # a tick the last acknowledgement covered
-        self.last_tick_ns = max(self.last_tick_ns, tick_ns)
-        next_ns = min(int(c["schedule"].next_due_s() * 1e9) for c in self.cams) - 1000
-        self.promised_ns = max(self.promised_ns, tick_ns, next_ns)
-        self.lockstep.done(
-            time_from_ns(self.promised_ns), self.last_image_stamp, outputs=self.images_sent
-        )
+        next_ns = min(int(c["schedule"].next_due_s() * 1e9) for c in self.cams)
+        upto = self.ack.after(stamp_ns(js.header.stamp), next_ns)  # done until the next frame
+        if upto is not None:
+            self.lockstep.done(time_from_ns(upto), self.last_image_stamp, self.images_sent)
 
     def publish_frame(self, c: dict, t: float, stamp) -> None:
         t0 = time.perf_counter()

@@ -44,12 +44,11 @@ class SimHardwareNode(VisarmNode):
         self.create_subscription(
             JointState, topics.JOINT_COMMANDS, self.on_command, topics.RELIABLE
         )
-        self.lockstep = None
-        if p.lockstep:
-            self.lockstep = LockstepCoordinator(
-                self, p.participants, p.observers, on_ack=self.advance
-            )
-            self.create_timer(p.resend_s, self.resend, clock=steady_clock())
+        coord = LockstepCoordinator(
+            self, p.participants if p.lockstep else [], p.observers, p.lockstep and self.advance
+        )
+        self.lockstep, self.start_gate = (coord, None) if p.lockstep else (None, coord)
+        self.create_timer(p.resend_s, self.resend, clock=steady_clock())
         period = self.sim.tick_dt / p.real_time_factor if p.real_time_factor > 0 else 0.0
         self.create_timer(period if not p.lockstep else 0.05, self.advance, clock=steady_clock())
         mode = "lockstep with " + ", ".join(p.participants) if p.lockstep else "free-running"
@@ -58,8 +57,7 @@ class SimHardwareNode(VisarmNode):
     def on_command(self, msg: JointState) -> None:
         """Authenticate, validate and apply a command; a refused one never moves the arm."""
         if self.authority is None or not command_signed(msg, self.authority):
-            # not the graph's controller: refused, counted, reported (and it does not count as
-            # the controller's answer to a tick either)
+            # not the graph's controller: refused, counted, reported (and no answer to a tick)
             self.log_events(self.sim.refuse_foreign())
             if self.sim.foreign == 1:  # then with the periodic diagnostics
                 self.publish_diagnostics()
@@ -88,7 +86,10 @@ class SimHardwareNode(VisarmNode):
         if self.finished.done():
             return
         if not self.started:
-            if self.lockstep is not None and not self.lockstep.all_ready():
+            gate = self.lockstep or self.start_gate
+            go, events = gate.may_start(None if self.lockstep else self.p.start_timeout_s)
+            self.log_events(events)
+            if not go:
                 return
             self.started = True
             self.sim.start()
@@ -127,12 +128,12 @@ class SimHardwareNode(VisarmNode):
         self.log_events(self.sim.progress())
 
     def resend(self) -> None:
-        """Re-publish the current tick (a lost message must not stall lockstep)."""
-        if self.started and not self.finished.done():
+        """Re-publish the tick (lockstep: a lost message must not stall); name who is late."""
+        if self.started and self.lockstep is not None and not self.finished.done():
             self.publish_state()
             self.pub_tick.publish(Clock(clock=to_time(self.arm.t)))
-        elif not self.started and self.lockstep is not None:
-            self.log_events(self.lockstep.overdue())
+        elif not self.started:
+            self.log_events((self.lockstep or self.start_gate).overdue())
 
     def publish_diagnostics(self) -> None:
         message, level, values = self.sim.status()

@@ -16,7 +16,17 @@ class SimHardwareParams(NodeParams, SimRunParams):
     participants: list = param(
         ["camera_sim", "controller"], "lockstep participants waited for every tick"
     )
-    observers: list = param([], "nodes that must be ready before the first tick (recorder)")
+    observers: list = param(
+        [],
+        "nodes that must be ready before the first tick (recorder; in real time, all of the"
+        " run's nodes: the clock starts once they are up)",
+    )
+    start_timeout_s: float = param(
+        30.0,
+        "start without the nodes not ready after this long (a warning names them)",
+        "s",
+        low=0.0,
+    )
     command_source: str = param("controller", "the node whose commands move the arm")
     command_key_file: str = param(
         "", "file holding the run's secret: commands not signed with it are refused (none: all)"

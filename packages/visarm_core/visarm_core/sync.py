@@ -82,3 +82,24 @@ class FaultCounter:
     def total(self) -> int:
         """Inputs dropped so far."""
         return sum(self.counts.values())
+
+
+class AckAhead:
+    """The stamps a lockstep source acknowledges (camera_sim): after each tick, done up to just
+    before its next output is due [ns] — one acknowledgement covers the ticks between outputs,
+    so the nodes downstream are done with them at once instead of one hop each."""
+
+    MARGIN_NS = 1000  # a promise stops this short of the next output's earliest time
+
+    def __init__(self):
+        self.last_tick_ns = self.promised_ns = -1
+
+    def after(self, tick_ns: int, next_due_ns: int) -> int | None:
+        """The stamp [ns] to acknowledge after ``tick_ns``, None when the last one covers it (a
+        repeated tick, re-sent by the simulator, is acknowledged again)."""
+        if self.last_tick_ns < tick_ns <= self.promised_ns:
+            self.last_tick_ns = tick_ns
+            return None
+        self.last_tick_ns = max(self.last_tick_ns, tick_ns)
+        self.promised_ns = max(self.promised_ns, tick_ns, next_due_ns - self.MARGIN_NS)
+        return self.promised_ns

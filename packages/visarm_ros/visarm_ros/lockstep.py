@@ -28,6 +28,7 @@ from __future__ import annotations
 import time
 
 from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import TimeReference
 
 from . import topics
@@ -45,7 +46,11 @@ def split_due(msgs: list, t: float) -> tuple[list, list]:
 
 
 class LockstepParticipant:
-    """The participant's side: announce readiness, acknowledge ticks."""
+    """The participant's side: announce readiness, acknowledge ticks.
+
+    Readiness is announced in real time too (``enabled`` False: no acknowledgements), until
+    the first tick: the simulator starts its clock once the nodes of the run are up.
+    """
 
     def __init__(
         self,
@@ -64,9 +69,17 @@ class LockstepParticipant:
             TimeReference, topics.ack_topic(self.name), topics.RELIABLE
         )
         self.started = False
-        self._timer = (
-            node.create_timer(0.2, self._announce, clock=steady_clock()) if enabled else None
+        self._timer = node.create_timer(0.2, self._announce, clock=steady_clock())
+        self._tick_sub = node.create_subscription(
+            Clock, topics.TICK, self._on_tick, topics.LATCHED
         )
+
+    def _on_tick(self, msg: Clock) -> None:
+        """The first tick: the run has started (then the subscription goes: 100 Hz)."""
+        self.started = True
+        if self._tick_sub is not None:
+            self.node.destroy_subscription(self._tick_sub)
+            self._tick_sub = None
 
     def _announce(self) -> None:
         if self.started:
@@ -141,6 +154,21 @@ class LockstepCoordinator:
     def missing(self) -> list[str]:
         """Participants not yet heard from."""
         return [p for p in self.participants + self.observers if p not in self.ready]
+
+    def may_start(self, timeout_s: float | None = None) -> tuple[bool, list[tuple[str, str]]]:
+        """Whether the first tick may go, and what to log: every node ready, or (``timeout_s``
+        [s] given: real time) waited that long — then with a warning naming the missing."""
+        if self.all_ready():
+            return True, []
+        if timeout_s is None or time.monotonic() - self._created < timeout_s:
+            return False, []
+        return True, [
+            (
+                "warn",
+                f"starting without {', '.join(self.missing())}: not up after "
+                f"start_timeout_s = {timeout_s:g} s",
+            )
+        ]
 
     def overdue(self, after_s: float = 5.0) -> list[tuple[str, str]]:
         """Once, ``after_s`` [s] of wall time after start: a warning naming the participants
