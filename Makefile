@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY      = $(VENV)/bin/python
 STAMP   = $(VENV)/.installed
 
-.PHONY: venv demo test test-unit test-integration lock clean
+.PHONY: venv demo test test-unit test-integration test-faults lock clean
 
 $(STAMP): requirements.lock pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV) || python3 -m venv $(VENV)
@@ -26,6 +26,10 @@ test-unit: $(STAMP)
 
 test-integration: $(STAMP)
 	$(PY) -m pytest tests/integration
+
+# The long fault matrix (kill -9 of every node at 5 moments); make test runs three of its cases.
+test-faults: $(STAMP)
+	VISARM_FAULTS_FULL=1 $(PY) -m pytest tests/faults/test_kill9.py
 
 # Re-resolve the pinned versions from pyproject.toml (needs the registry).
 lock:

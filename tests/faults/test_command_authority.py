@@ -1,6 +1,7 @@
 """Only the graph's own controller moves the arm: a process on the same domain streaming
 in-limit position commands, effort commands, forged signatures and altered replays of the
-controller's own commands during a real run (real DDS, separate processes) moves it 0 deg."""
+controller's own commands during a real run (real DDS, separate processes) — 200 streams,
+several hundred commands a second together — moves it 0 deg, and the run still completes."""
 
 from __future__ import annotations
 
@@ -27,12 +28,20 @@ NAMES = [f"lbr_iiwa_joint_{i}" for i in range(1, 8)]
 HOME = np.radians([0, 20, 0, -60, 0, 50, 0])
 
 
+STREAMS = 200  # foreign publishers, each its own stream (its own DDS writer and gid)
+BURST, PERIOD_S = 8, 0.002  # all of them together: a flood of several hundred per second
+
+
 def _intruder(domain: int, stop: threading.Event, sent: dict) -> None:
-    """Stream foreign commands of four kinds at ~200 Hz until ``stop``."""
+    """Stream foreign commands of four kinds from :data:`STREAMS` publishers, round robin,
+    :data:`BURST` every :data:`PERIOD_S` until ``stop``."""
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
     node = rclpy.create_node("intruder", context=ctx)
-    pub = node.create_publisher(JointState, topics.JOINT_COMMANDS, topics.RELIABLE)
+    pubs = [
+        node.create_publisher(JointState, topics.JOINT_COMMANDS, topics.RELIABLE)
+        for _ in range(STREAMS)
+    ]
     seen = []
 
     def replay(m):  # the controller's own command, altered, re-sent with its signature
@@ -43,27 +52,31 @@ def _intruder(domain: int, stop: threading.Event, sent: dict) -> None:
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     k = 0
+    sent["t0"] = time.monotonic()
     while not stop.is_set():
         ex.spin_once(timeout_sec=0.0)
-        time.sleep(0.005)
-        t = 0.01 * k
-        kind = k % 4
-        if kind == 0:  # in limits, 23 deg off on q1
-            msg = joint_state(NAMES, t, position=HOME + np.r_[0.4, np.zeros(6)])
-        elif kind == 1:  # zero torque: the arm would sag
-            msg = joint_state(NAMES, t, effort=np.zeros(7))
-        elif kind == 2:  # a forged signature
-            msg = joint_state(NAMES, t, position=HOME + 0.3, frame_id="cmd:" + "0" * 32)
-        elif seen:
-            msg = seen.pop(0)
-            msg.position = list(np.asarray(msg.position) + 0.3)
-        else:
-            msg = None
-        if msg is not None:
-            msg.header.stamp = to_time(1e3 + t)  # stamps far ahead: they must not end a tick
-            pub.publish(msg)
-            sent["n"] += 1
-        k += 1
+        time.sleep(PERIOD_S)
+        for _ in range(BURST):
+            t = 0.01 * k
+            kind = (k // STREAMS) % 4  # every stream sends every kind in turn
+            if kind == 0:  # in limits, 23 deg off on q1
+                msg = joint_state(NAMES, t, position=HOME + np.r_[0.4, np.zeros(6)])
+            elif kind == 1:  # zero torque: the arm would sag
+                msg = joint_state(NAMES, t, effort=np.zeros(7))
+            elif kind == 2:  # a forged signature
+                msg = joint_state(NAMES, t, position=HOME + 0.3, frame_id="cmd:" + "0" * 32)
+            elif seen:
+                msg = seen.pop(0)
+                msg.position = list(np.asarray(msg.position) + 0.3)
+            else:
+                msg = None
+            if msg is not None:
+                msg.header.stamp = to_time(1e3 + t)  # far ahead: they must not end a tick
+                pubs[k % STREAMS].publish(msg)
+                sent["n"] += 1
+                sent.setdefault("streams", set()).add(k % STREAMS)
+            k += 1
+    sent["s"] = time.monotonic() - sent["t0"]
     node.destroy_node()
     rclpy.shutdown(context=ctx)
 
@@ -108,8 +121,8 @@ def attacked(tmp_path_factory):
 def test_foreign_commands_are_refused_and_reported(attacked):
     r, m, _, sent = attacked
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
-    assert sent["n"] > 100
-    assert m["sim"]["foreign_commands"] > 100, m["sim"]
+    assert len(sent["streams"]) == STREAMS and sent["n"] / sent["s"] > 400, (sent["n"], sent["s"])
+    assert m["sim"]["foreign_commands"] > 1000, m["sim"]
     assert m["sim"]["accepted_commands"] == m["sim"]["ticks"]  # the controller's, one a tick
     assert m["sim"]["rejected_commands"] == 0
     assert "from another process REFUSED" in r.stdout

@@ -1,4 +1,5 @@
-"""A node killed with SIGKILL in the middle of a run (seeded random moments): ``visarm run``
+"""A node killed with SIGKILL in the middle of a run (seeded random moments; every node at 5
+moments with ``VISARM_FAULTS_FULL=1``, as ``make test-faults`` runs it): ``visarm run``
 names it, stops the rest, exits 1 and still writes the metrics of what was recorded, marked
 incomplete; the bag — cut short when the recorder is the one killed — gives back >= 99 % of what
 a record-by-record pass finds through ``visarm bag recover``, readable by the standard
@@ -12,6 +13,7 @@ import random
 import re
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -39,11 +41,26 @@ def _node_pid(module: str, run_dir: str, timeout_s: float = 60.0) -> int:
     raise AssertionError(f"no {module} process of {run_dir}")
 
 
-@pytest.mark.parametrize(
-    "node, seed",
-    [("state_estimator", 1), ("recorder", 2), ("sim_hardware", 3)],
-    ids=["state_estimator", "recorder", "sim_hardware"],
+NODES = (
+    "sim_hardware",
+    "camera_sim",
+    "marker_tracker",
+    "state_estimator",
+    "contact_detector",
+    "constraint_explorer",
+    "controller",
+    "recorder",
 )
+#: ``make test-faults`` (CI runs it too): every node at 5 seeded moments; ``make test``: three
+FULL = os.environ.get("VISARM_FAULTS_FULL") == "1"
+CASES = (
+    [(n, seed) for n in NODES for seed in range(1, 6)]
+    if FULL
+    else [("state_estimator", 1), ("recorder", 2), ("sim_hardware", 3)]
+)
+
+
+@pytest.mark.parametrize("node, seed", CASES, ids=[f"{n}-{s}" for n, s in CASES])
 def test_a_killed_node_loses_nothing_recorded(tmp_path, node, seed):
     bag, metrics = tmp_path / "run.mcap", tmp_path / "m.json"
     p = subprocess.Popen(
@@ -68,7 +85,7 @@ def test_a_killed_node_loses_nothing_recorded(tmp_path, node, seed):
             log.read_text() if log.exists() else ""
         ):
             time.sleep(0.2)
-        time.sleep(random.Random(seed).uniform(0.3, 1.5))
+        time.sleep(random.Random(f"{node}{seed}").uniform(0.2, 3.0))
         os.kill(pid, signal.SIGKILL)
         out, err = p.communicate(timeout=180)
     finally:
@@ -85,3 +102,12 @@ def test_a_killed_node_loses_nothing_recorded(tmp_path, node, seed):
     r = recover_into(bag, fixed)
     assert r.returncode == 0, r.stdout + r.stderr
     assert _standard(fixed) >= 0.99 * streamed, (_standard(fixed), streamed)
+    if node == "recorder" and not FULL:  # the bag as the kill left it: replayed as it is,
+        r = subprocess.run(  # its damage said (exit 2) after the readable part's results
+            [sys.executable, "-m", "visarm_bringup", "replay", bag],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        assert r.returncode == 2 and "frames estimated" in r.stdout, r.stdout + r.stderr
+        assert "replaying the readable part" in r.stderr and "Traceback" not in r.stderr
