@@ -94,7 +94,23 @@ def realtime_run(scen: Path, wall_s: float, bag: Path) -> dict:
         raise RuntimeError(f"{scen.name}: visarm up left no bag:\n{out[-1500:]}")
     s = load_scenario(scen)
     m = metrics_from_bag(bag, s)
+    m["frames_sent"] = _frames_sent(bag, [c.name for c in s.cameras])
     return m
+
+
+def _frames_sent(bag: Path, cams: list[str]) -> int:
+    """Frame times camera_sim rendered (its last diagnostics, at most a second old: the bag's
+    own image count misses what a busy recorder dropped, best effort)."""
+    from visarm_core.bag import read_bag
+    from visarm_ros import topics
+    from visarm_ros.codecs import decode_diagnostics
+
+    last = {}
+    for msg in read_bag(bag, [topics.DIAGNOSTICS]):
+        for name, _, _, values in decode_diagnostics(msg.msg):
+            if name == "camera_sim":
+                last = values
+    return max((int(last.get(f"{c}_frames", 0)) for c in cams), default=0)
 
 
 def _p(xs, q) -> float | None:
@@ -238,11 +254,13 @@ def run_realtime_bench(
             row["realtime"] = {
                 "wall_s": rt_wall,
                 "camera_rate_hz": {c: v["rate_hz_measured"] for c, v in rt["cameras"].items()},
-                "frames": rt_es["frames"],
+                "frames_recorded": rt_es["frames"],
+                "frames_sent": rt["frames_sent"],
                 "frames_with_estimate": rt_es["frames_with_estimate"],
-                "fraction_estimated": round(rt_es["frames_with_estimate"] / rt_es["frames"], 3)
-                if rt_es["frames"]
-                else 0.0,
+                # of the frame times rendered (the newest diagnostics: up to 1 s of frames short)
+                "fraction_estimated": round(
+                    min(1.0, rt_es["frames_with_estimate"] / max(rt["frames_sent"], 1)), 3
+                ),
                 "latency_ms": rt_es.get("latency_ms"),
             }
             print(
@@ -264,7 +282,9 @@ def markdown(r: dict) -> str:
         f"# visarm bench realtime ({r['date']}{', quick' if r['quick'] else ''})",
         "",
         f"Scenario `{r['scenario']}`, {r['machine']['cpus']} CPUs. Lockstep: `visarm run` "
-        "(deterministic); real time: `visarm up --record`, stopped after a fixed wall time.",
+        "(deterministic); real time: `visarm up --record`, stopped after a fixed wall time "
+        "(frames estimated: of the frame times camera_sim rendered, by its last diagnostics; "
+        "latency: recorder receive times, so a recorder that falls behind counts in it).",
         "",
         "| cameras | lockstep RTF | wall with start-up [s] | frames estimated | latency p50 / p95 "
         "[ms] | real-time camera rate [Hz] | real-time frames estimated | real-time latency "
