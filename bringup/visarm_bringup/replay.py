@@ -31,7 +31,7 @@ from visarm_core.sync import FrameAssembler
 from visarm_core.tracking import CameraTracker, TrackerParams
 from visarm_ros import topics
 from visarm_ros.codecs import decode_event, is_probing, joint_order, joint_vector, observable_of
-from visarm_ros.convert import from_time
+from visarm_ros.convert import from_time, rgb_from_image
 
 from .metrics_io import estimation_metrics
 from .params import ParamsError, load_params, node_params, parse_params
@@ -60,26 +60,6 @@ def _readable(bag, topics_):
         yield from read_bag(bag, topics_)
     except BagError as e:
         yield e
-
-
-def image_array(msg) -> np.ndarray:
-    """RGB array of a decoded sensor_msgs/Image (rgb8/bgr8/mono8) or CompressedImage."""
-    if hasattr(msg, "format"):  # CompressedImage
-        import cv2
-
-        img = cv2.imdecode(np.asarray(msg.data, np.uint8), cv2.IMREAD_COLOR)
-        if img is None:
-            raise ValueError("undecodable CompressedImage")
-        return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
-    ch = {"rgb8": 3, "bgr8": 3, "mono8": 1}.get(msg.encoding)
-    if ch is None:
-        raise ValueError(f"unsupported image encoding '{msg.encoding}'")
-    a = (
-        np.asarray(msg.data, np.uint8)
-        .reshape(msg.height, msg.step)[:, : msg.width * ch]
-        .reshape(msg.height, msg.width, ch)
-    )
-    return a[:, :, ::-1] if msg.encoding == "bgr8" else (np.repeat(a, 3, 2) if ch == 1 else a)
 
 
 #: the nodes whose parameters replay applies, and the definition of the ones each takes
@@ -188,7 +168,7 @@ class _Replay:
         cams = [c.name for c in s.cameras]
         self.img_topics = {}
         for n in cams:
-            for t in (topics.image_topic(n), f"/cameras/{n}/image_raw/compressed"):
+            for t in (topics.image_topic(n), topics.compressed_image_topic(n)):
                 if t in have:
                     self.img_topics[t] = n
         if not self.img_topics:
@@ -257,7 +237,7 @@ class _Replay:
         t0 = time.perf_counter()
         try:
             tracker = self.trackers[cam].for_intrinsics(info.k, info.d)
-            det = tracker.detect(image_array(img_msg))
+            det = tracker.detect(rgb_from_image(img_msg))
         except ValueError as err:
             print(f"replay: {cam} image at {_t(k):.3f} s skipped: {err}", file=sys.stderr)
             return

@@ -49,7 +49,7 @@ def _kinds():
         ("zero height", img(height=0), good_info),
         ("zero width", img(width=0), good_info),
         ("truncated", img(data=bytes(100)), good_info),
-        ("unknown encoding", img(encoding="yuv422"), good_info),
+        ("unknown encoding", img(encoding="nv21"), good_info),
         ("16-bit", img(encoding="16UC1"), good_info),
         ("step too small", img(step=10), good_info),
         ("8000x6000", img(width=8000, height=6000, step=24000), good_info),

@@ -1,6 +1,7 @@
 """marker_tracker — detects the configured ArUco markers in every camera.
 
-Per camera: ``image_raw`` + ``camera_info`` (sensor QoS, paired by stamp) in; ``marker_poses``,
+Per camera: ``image_raw`` (any ROS encoding; ``image_raw/compressed`` with ``image_transport``
+``compressed``) + ``camera_info`` (sensor QoS, paired by stamp) in; ``marker_poses``,
 ``marker_corners`` (one entry per configured marker, in the scenario's order; the encoding is
 :mod:`visarm_ros.codecs`'), the ``marker_camera_info`` the detections were computed with and,
 every ``annotate_every``-th frame while someone watches, ``image_annotated`` (detections, marker
@@ -35,7 +36,6 @@ _OUTPUTS = (  # per camera: (key, type, topic of the camera's name, QoS)
     ("annot", Image, topics.annotated_topic, topics.SENSOR),
     ("info", CameraInfo, topics.tracker_info_topic, topics.RELIABLE),
 )
-_INPUTS = (("info", CameraInfo, topics.camera_info_topic), ("image", Image, topics.image_topic))
 
 
 class MarkerTrackerNode(VisarmNode):
@@ -58,7 +58,7 @@ class MarkerTrackerNode(VisarmNode):
             self.pubs[n] = {k: self.create_publisher(t, f(n), q) for k, t, f, q in _OUTPUTS}
             subs += [
                 self.create_subscription(t, f(n), self._cb(n, k), topics.SENSOR)
-                for k, t, f in _INPUTS
+                for k, t, f in topics.camera_inputs(p.image_transport)
             ]
         self.estimate, self.extrinsics = None, {}
         self.create_subscription(
@@ -86,7 +86,7 @@ class MarkerTrackerNode(VisarmNode):
 
         return cb
 
-    def _handle(self, name: str, msg: Image, info: CameraInfo) -> None:
+    def _handle(self, name: str, msg, info: CameraInfo) -> None:
         try:
             self.process(name, msg, info)
         except Exception as e:  # one image must never stop the node
@@ -94,7 +94,7 @@ class MarkerTrackerNode(VisarmNode):
         if self.gate:
             self.gate.processed(self.gate.upstream[0])
 
-    def process(self, name: str, msg: Image, info: CameraInfo) -> None:
+    def process(self, name: str, msg, info: CameraInfo) -> None:
         t0 = time.perf_counter()
         tracker = self.trackers[name].for_intrinsics(info.k, info.d)
         rgb = rgb_from_image(msg, self.p.max_image_pixels)

@@ -17,6 +17,11 @@ class MarkerTrackerParams(NodeParams, TrackerParams):
         1, "annotated image every N frames (only while subscribed; 0: off)", low=0, dynamic=True
     )
     upstream: str = param("camera_sim", "the lockstep participant the images come from")
+    image_transport: str = param(
+        "raw",
+        "raw: <cam>/image_raw (Image); compressed: <cam>/image_raw/compressed (jpeg / png)",
+        choices=("raw", "compressed"),
+    )
     max_image_pixels: int = param(
         24_000_000, "larger images are dropped with a warning", "px", low=1, dynamic=True
     )

@@ -50,33 +50,22 @@ def image_from_rgb(rgb: np.ndarray, t: float, frame_id: str) -> Image:
     return msg
 
 
-def rgb_from_image(msg: Image, max_pixels: int | None = None) -> np.ndarray:
-    """H x W x 3 uint8 RGB array from an rgb8/bgr8/mono8 Image.
+def rgb_from_image(msg, max_pixels: int | None = None) -> np.ndarray:
+    """H x W x 3 uint8 RGB array of a ``sensor_msgs/Image`` (any encoding
+    :mod:`visarm_core.imaging` knows, row padding and byte order honoured) or
+    ``sensor_msgs/CompressedImage`` (jpeg, png).
 
     Raises:
-        ValueError: on an unsupported encoding, an empty image, one of more than
-        ``max_pixels`` pixels, or a size mismatch.
+        ValueError: naming the cause (an unsupported encoding, an empty image, one of more
+        than ``max_pixels`` pixels, a size mismatch, bytes that do not decode).
     """
-    ch = {"rgb8": 3, "bgr8": 3, "mono8": 1}.get(msg.encoding)
-    if ch is None:
-        raise ValueError(f"unsupported image encoding '{msg.encoding}'")
-    if msg.width < 1 or msg.height < 1:
-        raise ValueError(f"empty image ({msg.width}x{msg.height})")
-    if max_pixels is not None and msg.width * msg.height > max_pixels:
-        raise ValueError(
-            f"image {msg.width}x{msg.height} larger than max_image_pixels ({max_pixels})"
-        )
-    if msg.step < msg.width * ch or len(msg.data) < msg.step * msg.height:
-        raise ValueError(
-            f"image data ({len(msg.data)} B) too short for {msg.width}x{msg.height} {msg.encoding}"
-        )
-    a = np.frombuffer(bytes(msg.data), np.uint8).reshape(msg.height, msg.step)[:, : msg.width * ch]
-    a = a.reshape(msg.height, msg.width, ch)
-    if msg.encoding == "bgr8":
-        a = a[:, :, ::-1]
-    elif ch == 1:
-        a = np.repeat(a, 3, axis=2)
-    return np.ascontiguousarray(a)
+    from visarm_core.imaging import decode_compressed, decode_raw
+
+    if hasattr(msg, "format"):  # CompressedImage
+        return decode_compressed(msg.format, msg.data, max_pixels)
+    return decode_raw(
+        msg.encoding, msg.width, msg.height, msg.step, msg.data, bool(msg.is_bigendian), max_pixels
+    )
 
 
 def camera_info(K: np.ndarray, width: int, height: int, t: float, frame_id: str) -> CameraInfo:

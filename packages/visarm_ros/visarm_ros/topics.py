@@ -83,6 +83,24 @@ def image_topic(camera: str) -> str:
     return camera_topic(camera, "image_raw")
 
 
+def compressed_image_topic(camera: str) -> str:
+    """The same image compressed (CompressedImage; image_transport's ``<image>/compressed``)."""
+    return image_topic(camera) + "/compressed"
+
+
+def camera_inputs(transport: str = "raw") -> tuple:
+    """``(key, message type, topic of the camera's name)`` of what a tracker reads per camera:
+    its CameraInfo and its image (``raw``: Image; ``compressed``: CompressedImage)."""
+    from sensor_msgs.msg import CameraInfo, CompressedImage, Image
+
+    if transport == "compressed":
+        return (
+            ("info", CameraInfo, camera_info_topic),
+            ("image", CompressedImage, compressed_image_topic),
+        )
+    return (("info", CameraInfo, camera_info_topic), ("image", Image, image_topic))
+
+
 def camera_info_topic(camera: str) -> str:
     """CameraInfo published with each image."""
     return camera_topic(camera, "camera_info")
@@ -174,9 +192,18 @@ TOPICS: tuple[TopicSpec, ...] = (
         "/cameras/<cam>/image_raw",
         "sensor_msgs/msg/Image",
         "sensor",
-        "camera_sim",
-        "recorder (later: marker_tracker)",
-        "rgb8 image, stamped in sim time, frame_id <cam>_optical",
+        "camera_sim (or a camera driver)",
+        "marker_tracker, recorder",
+        "rgb8 from camera_sim; a driver's rgb/bgr(a) 8/16, mono 8/16, Bayer, UYVY/YUYV with any "
+        "row padding; frame_id <cam>_optical",
+    ),
+    TopicSpec(
+        "/cameras/<cam>/image_raw/compressed",
+        "sensor_msgs/msg/CompressedImage",
+        "sensor",
+        "a camera driver (image_transport)",
+        "marker_tracker (image_transport: compressed); record it with extra_topics",
+        "jpeg or png of the same image",
     ),
     TopicSpec(
         "/cameras/<cam>/camera_info",
@@ -373,11 +400,15 @@ BAG_QOS = {
 def recorded_topics(cameras: list[str], images: bool) -> list[tuple[str, str, str]]:
     """(topic, type, qos) of everything visarm records for a run with these ``cameras``
     (the raw images only with ``images``; never the operators' annotated view, published only
-    while someone watches it, nor the lockstep's own traffic)."""
+    while someone watches it, a driver's compressed stream, nor the lockstep's own traffic)."""
     out = []
     for t in TOPICS:
         if "<cam>" in t.name:
-            if "image_annotated" in t.name or (not images and "image_raw" in t.name):
+            if (
+                "image_annotated" in t.name
+                or t.name.endswith("/compressed")  # a driver's, not the simulator's
+                or (not images and "image_raw" in t.name)
+            ):
                 continue
             out += [(t.name.replace("<cam>", c), t.type, t.qos) for c in cameras]
         elif t.name != TICK and not t.name.startswith(ACK):
