@@ -282,3 +282,30 @@ def test_tf_message_bytes_equal_the_reference_serialiser(seed):
     assert mine == _rosbags_tf(tfs, stamp)
     msg = TS.deserialize_cdr(mine, "tf2_msgs/msg/TFMessage")
     assert [x.child_frame_id for x in msg.transforms] == [c for _, c, _ in tfs]
+
+
+def test_bags_carry_chunk_and_data_crcs_that_a_reader_checks(tmp_path):
+    """Written with CRCs (chunks and the data section); a flipped byte in a chunk is caught by
+    the standard reader when it validates them."""
+    from mcap.reader import make_reader
+    from mcap.records import DataEnd
+    from mcap.stream_reader import StreamReader
+
+    p = tmp_path / "crc.mcap"
+    w = BagWriter(p, "none", chunk_size=1024)
+    w.add_topic("/js", "sensor_msgs/msg/JointState")
+    for k in range(200):
+        w.write(
+            "/js", serialize_message(joint_state(["a", "b"], k / 100, [k, 1.0], [0.0, 2.0])), k
+        )
+    w.close()
+    ends = [r for r in StreamReader(open(p, "rb")).records if isinstance(r, DataEnd)]
+    assert ends and ends[0].data_section_crc != 0
+    assert sum(1 for _ in make_reader(open(p, "rb"), validate_crcs=True).iter_messages()) == 200
+    data = bytearray(p.read_bytes())
+    i = data.index(b"\x00\x00\x00\x00\x00\x00\xf0?")  # a 1.0 of the message data, in a chunk
+    data[i + 7] ^= 0x01
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    with pytest.raises(Exception, match="(?i)crc"):
+        list(make_reader(open(bad, "rb"), validate_crcs=True).iter_messages())

@@ -162,8 +162,11 @@ class BagWriter:
     def _open(self, path: Path) -> None:
         self._f = open(path, "wb")
         self.files.append(path)
-        self._w = Writer(
-            self._f, chunk_size=self._chunk, compression=self._comp[self._compression]
+        self._w = Writer(  # chunk and data-section CRCs: a reader can tell a damaged bag
+            self._f,
+            chunk_size=self._chunk,
+            compression=self._comp[self._compression],
+            enable_data_crcs=True,
         )
         self._w.start(profile="ros2", library="visarm")
         self._schemas: dict[str, int] = {}
@@ -450,7 +453,7 @@ def recover(src: str | Path, dst: str | Path) -> Recovered:
     except OSError as e:
         f.close()
         raise BagError(f"{dst}: cannot write the recovered bag: {e.strerror or e}") from None
-    w = Writer(out, compression=CompressionType.ZSTD)
+    w = Writer(out, compression=CompressionType.ZSTD, enable_data_crcs=True)
     w.start(profile="ros2", library="visarm recover")
     schemas, channels = {}, {}
     n = n_att = 0
