@@ -23,6 +23,7 @@ MODULES = {
     "controller": "visarm_controller",
     "recorder": "visarm_recorder",
     "marker_tracker": "visarm_marker_tracker",
+    "arm_bridge": "visarm_arm_bridge",
 }
 
 
@@ -45,7 +46,7 @@ class Graph:
         for name, extra in nodes.items():
             p = dict(base.get(name, {}))
             p.update(scenario=str(self.scen_file), use_sim_time=False)
-            if name in ("sim_hardware", "controller"):
+            if name in ("sim_hardware", "controller", "arm_bridge"):
                 p["command_key_file"] = str(key_file)
             p.update(extra)
             params[name] = p
