@@ -309,3 +309,29 @@ def test_bags_carry_chunk_and_data_crcs_that_a_reader_checks(tmp_path):
     bad.write_bytes(bytes(data))
     with pytest.raises(Exception, match="(?i)crc"):
         list(make_reader(open(bad, "rb"), validate_crcs=True).iter_messages())
+
+
+def test_a_crash_loses_at_most_the_chunk_duration_of_a_slow_stream(tmp_path):
+    """A slow stream (no images) fills a 1 MB chunk in minutes: the chunk is also closed once
+    ``chunk_s`` old, so a bag never closed (a kill) still holds all but the last moments."""
+    import shutil
+    import time
+
+    from mcap import records
+    from mcap.stream_reader import StreamReader
+
+    p = tmp_path / "slow.mcap"
+    w = BagWriter(p, "zstd", chunk_s=0.05)
+    w.add_topic("/js", "sensor_msgs/msg/JointState")
+    for k in range(12):
+        w.write("/js", serialize_message(joint_state(["a"], k / 100, [k], [0.0])), k)
+        time.sleep(0.03)
+    shutil.copy(p, tmp_path / "cut.mcap")  # the file as a kill -9 would leave it
+    n = 0
+    try:
+        for rec in StreamReader(open(tmp_path / "cut.mcap", "rb")).records:
+            n += isinstance(rec, records.Message)
+    except Exception:  # noqa: BLE001 - the open end of an unfinished file
+        pass
+    assert n >= 10, n  # all but what came in the last 0.05 s
+    w.close()

@@ -3,8 +3,9 @@
 Subscribes *raw* (serialized) so messages are stored byte for byte as they travelled; log time
 = receive time [ns, wall], publish time = header stamp. What is recorded:
 :func:`visarm_ros.topics.recorded_topics` of the scenario's cameras, plus ``extra_topics``. A
-crash loses at most the open chunk; ``split_size_mb`` / ``split_duration_s`` start new files
-(``name_001.mcap``...); ``max_size_mb`` stops recording cleanly with a message. Attachments:
+crash loses at most the open chunk (``chunk_size_bytes``, ``chunk_duration_s``);
+``split_size_mb`` / ``split_duration_s`` start new files (``name_001.mcap``...);
+``max_size_mb`` stops recording cleanly with a message. Attachments:
 ``scenario.yaml`` (the resolved scenario) and ``params.yaml`` (``params_file``, when given),
 which ``visarm replay`` applies. Core: :class:`visarm_core.bag.BagWriter`.
 """
@@ -58,6 +59,7 @@ class RecorderNode(VisarmNode):
                 int(p.chunk_size_bytes),
                 split_bytes=int(p.split_size_mb * 1e6),
                 split_s=float(p.split_duration_s),
+                chunk_s=float(p.chunk_duration_s),
             )
             for name, f in (("scenario.yaml", p.scenario), ("params.yaml", p.params_file)):
                 if f and Path(f).is_file():  # the run's files, for replay

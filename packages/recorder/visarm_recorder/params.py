@@ -17,6 +17,12 @@ class RecorderParams(NodeParams):
     compression: str = param("zstd", "chunk compression", choices=("zstd", "lz4", "none"))
     extra_topics: list = param([], "further topics, each 'name|type|qos'")
     chunk_size_bytes: int = param(1048576, "chunk size (a crash loses at most one)", low=1024)
+    chunk_duration_s: float = param(
+        1.0,
+        "a chunk is also closed once this old: a crash loses at most this much",
+        "s",
+        low=0.0,
+    )
     split_size_mb: float = param(0.0, "start a new file after this size (0: never)", "MB", low=0)
     split_duration_s: float = param(
         0.0, "start a new file after this long (0: never)", "s", low=0.0

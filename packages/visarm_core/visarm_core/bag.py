@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import struct
 import sys
+import time
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -105,6 +106,8 @@ class BagWriter:
         path: output ``.mcap`` file (parent folders are created).
         compression: ``zstd``, ``lz4`` or ``none``.
         chunk_size: bytes per chunk; a crash loses at most the open chunk.
+        chunk_s: a chunk is also closed once it is this old [s] of wall time (0: by size only),
+            so a slow stream (no images) loses at most that much to a crash.
         split_bytes / split_s: start a new file (``name_001.mcap``, ...) after this
             many bytes or seconds of log time (0 = never); every file is a
             complete bag with all schemas and channels.
@@ -117,6 +120,7 @@ class BagWriter:
         chunk_size: int = 4 * 1024 * 1024,
         split_bytes: int = 0,
         split_s: float = 0.0,
+        chunk_s: float = 0.0,
     ):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -129,6 +133,7 @@ class BagWriter:
             raise BagError(f"{path}: unknown compression '{compression}' (zstd, lz4, none)")
         self._compression, self._chunk = compression, chunk_size
         self.split_bytes, self.split_ns = int(split_bytes), int(split_s * 1e9)
+        self.chunk_s, self._chunk_t0 = float(chunk_s), None
         self.files: list[Path] = []
         self._topics: dict[str, tuple[str, str]] = {}
         self._attachments: list[tuple] = []
@@ -240,6 +245,13 @@ class BagWriter:
             publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,
             sequence=self._seq[topic],
         )
+        if self.chunk_s > 0:
+            now = time.monotonic()
+            if self._chunk_t0 is None:
+                self._chunk_t0 = now
+            elif now - self._chunk_t0 >= self.chunk_s:
+                self._w.flush()  # the open chunk to the file: what a crash can lose is bounded
+                self._chunk_t0 = None
 
     def attach(
         self, name: str, data: bytes, media_type: str = "application/yaml", log_time_ns: int = 0
