@@ -93,6 +93,8 @@ def plan(
                 images=images,
                 params_file=str(Path(scenario_path).parent / "params.yaml"),
             )
+            if "sim_hardware" in names:  # a simulated run: log times in sim time
+                p.setdefault("log_time", "sim")
         else:
             p["lockstep"] = n["name"] in participants
         params[n["name"]] = p

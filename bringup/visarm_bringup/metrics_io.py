@@ -24,6 +24,12 @@ from visarm_ros.codecs import decode_diagnostics, decode_event, health, joint_ve
 from visarm_ros.convert import from_time
 
 
+def receive_ns(m) -> int:
+    """The wall time [ns] the recorder received a message: its log time, or (a simulated run's
+    bag, log times in sim time) its publish time — the larger of the two either way."""
+    return max(m.log_time_ns, m.publish_time_ns)
+
+
 def metrics_from_bag(bag: Path, scenario: Scenario) -> dict:
     """The ``visarm run --metrics`` JSON of a recorded run."""
     spec = get_robot(scenario.robot)
@@ -55,11 +61,11 @@ def metrics_from_bag(bag: Path, scenario: Scenario) -> dict:
         elif m.topic in info_topics:
             stamps[info_topics[m.topic]].append(from_time(m.msg.header.stamp))
             key = (m.msg.header.stamp.sec, m.msg.header.stamp.nanosec)
-            frame_log.setdefault(key, m.log_time_ns)
+            frame_log.setdefault(key, receive_ns(m))
         elif m.topic == topics.ESTIMATE:
             key = (m.msg.header.stamp.sec, m.msg.header.stamp.nanosec)
             if key not in est:
-                est[key] = (joint_vector(m.msg, spec.joint_names), m.log_time_ns)
+                est[key] = (joint_vector(m.msg, spec.joint_names), receive_ns(m))
         elif m.topic == topics.GT_BASE:
             t_base.append(from_time(m.msg.header.stamp))
             p_base.append([m.msg.pose.position.x, m.msg.pose.position.y, m.msg.pose.position.z])

@@ -1,8 +1,8 @@
 """``visarm play BAG.mcap`` — republish a recording onto live topics (like ``ros2 bag play``).
 
 Messages go out byte for byte (CDR), in recorded order, paced by their
-sim-time stamps (the MCAP publish time = header stamp; unstamped messages go
-out with the stamped ones around them) divided by ``--rate``;
+sim time (a simulated run's log times; in a wall-clock bag the MCAP publish time = header
+stamp, unstamped messages going out with the stamped ones around them) divided by ``--rate``;
 ``/clock`` is republished from the bag, so nodes with ``use_sim_time``
 follow the recording. Options: ``--loop``, ``--start-offset S``,
 ``--topics a,b`` (filter), ``--remap old:=new``.
@@ -72,7 +72,9 @@ def play(
                 ):
                     if stop is not None and stop.is_set():
                         return n
-                    if message.publish_time != message.log_time:
+                    if message.log_time < message.publish_time:  # log time in sim time
+                        t_sim = message.log_time
+                    elif message.publish_time != message.log_time:  # a header stamp
                         t_sim = message.publish_time
                     if t_sim is None:
                         continue

@@ -16,6 +16,7 @@ import rclpy
 from visarm_bringup.supervisor import DomainLock
 from visarm_core.bag import read_bag
 from visarm_ros import topics
+from visarm_ros.convert import stamp_ns
 
 from .graph import ROOT, visarm
 
@@ -352,3 +353,15 @@ def test_the_bag_carries_the_transform_tree_of_both_arms(two_runs):
     assert np.allclose(resolve("true/" + ee), T_true, atol=1e-6)  # a fixed base here
     assert np.linalg.norm(resolve("estimate/" + ee)[:3, 3] - T_true[:3, 3]) < 0.01
     assert "cam0_optical" in edges
+
+
+def test_log_times_are_sim_time_so_a_player_paces_the_bag_like_the_run(two_runs):
+    """A simulated run's bag: log time = the sim stamp (the newest /clock when unstamped),
+    publish time = the wall receive time (what latency is measured on)."""
+    gt = list(read_bag(two_runs["tmp"] / "a.mcap", [topics.GT_JOINTS, topics.DIAGNOSTICS]))
+    assert gt and all(m.log_time_ns <= 5e9 and m.publish_time_ns > 1e18 for m in gt)
+    for m in gt:
+        if m.topic == topics.GT_JOINTS:
+            assert m.log_time_ns == stamp_ns(m.msg.header.stamp)
+    m = json.loads((two_runs["tmp"] / "a.json").read_text())
+    assert 0 < m["estimation"]["latency_ms"]["p50"] < 5000

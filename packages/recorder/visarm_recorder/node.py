@@ -1,7 +1,9 @@
 """recorder — records topics to MCAP (ROS 2 profile, CDR, zstd chunks).
 
 Subscribes *raw* (serialized) so messages are stored byte for byte as they travelled; log time
-= receive time [ns, wall], publish time = header stamp. What is recorded:
+= receive time [ns, wall], publish time = header stamp (``log_time: sim``, simulated runs: log
+time = the sim stamp, or the newest ``/clock`` for unstamped messages; publish time = the wall
+receive time). What is recorded:
 :func:`visarm_ros.topics.recorded_topics` of the scenario's cameras, plus ``extra_topics``. A
 crash loses at most the open chunk (``chunk_size_bytes``, ``chunk_duration_s``);
 ``split_size_mb`` / ``split_duration_s`` start new files (``name_001.mcap``...);
@@ -33,6 +35,7 @@ from visarm_ros.node_main import ConfigError, run
 from .params import RecorderParams
 
 _STAMPED = ("std_msgs/Header", "builtin_interfaces/Time")  # a message starting with a stamp
+_HOUR_NS = 3_600_000_000_000  # a stamp further ahead of the sim clock is a wall-clock one
 _TF_SOURCES = {  # recorded topics the /tf is derived from, and their types
     topics.GT_JOINTS: "sensor_msgs/msg/JointState",
     topics.ESTIMATE: "sensor_msgs/msg/JointState",
@@ -66,7 +69,7 @@ class RecorderNode(VisarmNode):
                     self.writer.attach(name, Path(f).read_bytes(), log_time_ns=time.time_ns())
         except (BagError, OSError) as e:  # a folder not writable, a full disk
             raise ConfigError(str(e)) from None
-        self.max_bytes = int(p.max_size_mb * 1e6)
+        self.max_bytes, self.sim_ns = int(p.max_size_mb * 1e6), None
         self.stopped, self.finished = False, Future()  # finished: 1 when a write failed
         self.status_source = self.writer.status
         cams = [c.name for c in self.scenario.cameras]
@@ -82,7 +85,7 @@ class RecorderNode(VisarmNode):
         # recorded topic's publisher is matched, so the first messages are not lost to discovery
         # what a 3D viewer needs: /tf (both arms), /tf_static (cameras), /robot_description
         self.tf = ArmTransforms(RobotModel(self.spec), self.scenario)
-        self.tf.start(self.writer, topics.BAG_QOS, time.time_ns())
+        self.tf.start(self.writer, topics.BAG_QOS, 0 if p.log_time == "sim" else time.time_ns())
         self.lockstep = LockstepParticipant(self, enabled=True, wait_for=subs, wait_timeout_s=10.0)
         self.create_subscription(
             Clock, topics.TICK, lambda m: setattr(self.lockstep, "started", True), topics.LATCHED
@@ -94,10 +97,17 @@ class RecorderNode(VisarmNode):
             if self.stopped:
                 return
             w, now = self.writer, time.time_ns()
+            stamp = header_stamp_ns(raw) if stamped else None
+            if topic == topics.CLOCK_TOPIC and stamp is not None:
+                self.sim_ns = stamp
+            log, pub = now, stamp
+            if self.p.log_time == "sim":  # its sim stamp, else the newest /clock (not the wall)
+                clock = self.sim_ns or 0
+                log, pub = (stamp if stamp and stamp < clock + _HOUR_NS else clock), now
             try:
-                w.write(topic, raw, now, header_stamp_ns(raw) if stamped else None)
+                w.write(topic, raw, log, pub)
                 if topic in _TF_SOURCES:
-                    self._write_tf(topic, raw, now)
+                    self._write_tf(topic, raw, log)
             except BagError as e:  # a full disk: stop with one line, the file kept as it is
                 self.stopped = True
                 self.get_logger().error(str(e))
@@ -113,8 +123,8 @@ class RecorderNode(VisarmNode):
 
         return cb
 
-    def _write_tf(self, topic: str, raw: bytes, now: int) -> None:
-        """The /tf of a ground-truth or estimated state (same stamp)."""
+    def _write_tf(self, topic: str, raw: bytes, log_ns: int) -> None:
+        """The /tf of a ground-truth or estimated state (same stamp, same log time)."""
         msg = deserialize_message(raw, topics.message_class(_TF_SOURCES[topic]))
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         if topic == topics.GT_BASE:
@@ -122,7 +132,7 @@ class RecorderNode(VisarmNode):
         else:
             prefix = TRUE if topic == topics.GT_JOINTS else ESTIMATE
             tfs = self.tf.arm(prefix, joint_vector(msg, self.names))
-        self.writer.write("/tf", tf_message(tfs, stamp), now, stamp)
+        self.writer.write("/tf", tf_message(tfs, stamp), log_ns, stamp)
 
     def close(self) -> None:
         if self.writer.failed is not None:

@@ -29,3 +29,10 @@ class RecorderParams(NodeParams):
     )
     max_size_mb: float = param(0.0, "stop recording at this size (0: no limit)", "MB", low=0.0)
     params_file: str = param("", "the run's params file, attached to the bag")
+    log_time: str = param(
+        "wall",
+        "message log times: wall (receive time; publish time = header stamp) or sim (the sim"
+        " stamp, else the newest /clock: a player paces the bag like the run; publish time ="
+        " receive time)",
+        choices=("wall", "sim"),
+    )
