@@ -67,7 +67,6 @@ class ArmBridgeNode(VisarmNode):
         )
         self.create_service(Trigger, "~/stop", self.on_stop)
         self.create_service(Trigger, "~/resume", self.on_resume)
-        self.foreign = 0
         self.create_timer(period, self.on_timer, clock=steady_clock())
         self.get_logger().info(
             f"{p.interface} commands to /{p.controller}/{leaf} at {p.rate_hz:g} Hz, "
@@ -77,23 +76,14 @@ class ArmBridgeNode(VisarmNode):
     def on_command(self, msg: JointState) -> None:
         """Authenticate, validate and take a command; a refused one never moves the arm."""
         if self.authority is None or not command_signed(msg, self.authority):
-            self.foreign += 1
-            if self.foreign == 1 or self.foreign % 1000 == 0:
-                self.get_logger().error(
-                    f"refused {self.foreign} command(s) not signed by this graph's controller"
-                )
+            self.log_events(self.bridge.guard.refuse_foreign())
             return
         sp = self.spec
         try:
-            mode, values = parse_joint_command(
-                msg, self.names, sp.lower, sp.upper, sp.torque_limit
-            )
-            self.log_events(self.bridge.accept(mode, values))
+            parsed = parse_joint_command(msg, self.names, sp.lower, sp.upper, sp.torque_limit)
         except ValueError as e:
-            self.bridge.guard.reject()
-            self.get_logger().warn(
-                f"rejected command #{self.bridge.guard.rejected}: {e}", throttle_duration_sec=1.0
-            )
+            parsed = e
+        self.log_events(self.bridge.command(parsed)[0])
 
     def on_timer(self) -> None:
         kind, values, events = self.bridge.tick(1.0 / self.p.rate_hz)
@@ -121,12 +111,6 @@ class ArmBridgeNode(VisarmNode):
         response.success, response.message = True, self.bridge.resume()
         self.get_logger().info(response.message)
         return response
-
-    def diagnostic_status(self):
-        level, message, values = self.bridge.status()
-        if self.foreign:
-            level, values = "error", {**values, "foreign_commands": self.foreign}
-        return level, message, values
 
 
 def main(argv=None) -> int:

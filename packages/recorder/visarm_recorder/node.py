@@ -20,7 +20,6 @@ from pathlib import Path
 
 from rclpy.serialization import deserialize_message
 from rclpy.task import Future
-from rosgraph_msgs.msg import Clock
 
 from visarm_core.bag import BagError, BagWriter, header_stamp_ns, msgdef, tf_message
 from visarm_core.model import RobotModel
@@ -86,10 +85,8 @@ class RecorderNode(VisarmNode):
         # what a 3D viewer needs: /tf (both arms), /tf_static (cameras), /robot_description
         self.tf = ArmTransforms(RobotModel(self.spec), self.scenario)
         self.tf.start(self.writer, topics.BAG_QOS, 0 if p.log_time == "sim" else time.time_ns())
+        # an observer: announces itself until the first tick (the participant sees it)
         self.lockstep = LockstepParticipant(self, enabled=True, wait_for=subs, wait_timeout_s=10.0)
-        self.create_subscription(
-            Clock, topics.TICK, lambda m: setattr(self.lockstep, "started", True), topics.LATCHED
-        )
         self.get_logger().info(f"recording {len(specs)} topics to {p.path}")
 
     def _cb(self, topic: str, stamped: bool):

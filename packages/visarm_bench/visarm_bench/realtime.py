@@ -45,7 +45,7 @@ def _scenario(base: dict, cameras: int, seed: int) -> dict:
         spec = get_robot(base["robot"])
         q_home = np.radians(base.get("home_deg", spec.home_deg))
         extra = shell_cameras(RobotModel(spec), q_home, cameras - len(cams), seed)
-        for i, c in enumerate(extra):
+        for c in extra:
             d = as_dict(c)
             d.update(
                 {k: cams[0][k] for k in ("width", "height", "fov_deg", "rate_hz") if k in cams[0]}
@@ -111,10 +111,6 @@ def _frames_sent(bag: Path, cams: list[str]) -> int:
             if name == "camera_sim":
                 last = values
     return max((int(last.get(f"{c}_frames", 0)) for c in cams), default=0)
-
-
-def _p(xs, q) -> float | None:
-    return round(float(np.percentile(xs, q)), 2) if len(xs) else None
 
 
 def floors(scen_path: Path, frames: int) -> dict:

@@ -97,6 +97,11 @@ class ArmBridge:
             self.arm.q_cmd = np.asarray(values, float).copy()  # the first: nothing to step from
         return self.guard.accept(mode, values)
 
+    def command(self, parsed: tuple[str, np.ndarray] | ValueError) -> tuple[list, bool]:
+        """A parsed command (or the ValueError that refused it): (events, accepted), as
+        :meth:`CommandWatchdog.command` counts and reports it."""
+        return self.guard.command(parsed, self.accept)
+
     def stop(self) -> str:
         """Latch a stop: hold now, refuse every command until :meth:`resume`."""
         self.stopped = True
@@ -124,6 +129,9 @@ class ArmBridge:
     def status(self) -> tuple[str, str, dict]:
         """``(level, message, values)`` for the diagnostics."""
         s = {**self.guard.status(), "stopped": self.stopped, "sent": self.sent}
+        s["foreign_commands"] = self.guard.foreign
+        if self.guard.foreign:
+            return "error", f"{self.guard.foreign} foreign command(s) refused", s
         if self.stopped:
             return "warn", "stopped (~/stop)", s
         if self.guard.accepted == 0:

@@ -310,9 +310,10 @@ class CommandWatchdog:
     ):
         self.arm, self.timeout_s, self.modes = arm, float(timeout_s), tuple(modes)
         self.step_limit = None if step_limit is None else np.asarray(step_limit, float)
-        self.accepted = self.rejected = self.limited = 0
+        self.accepted = self.rejected = self.limited = self.foreign = 0
         self.last_cmd_t = 0.0  # sim time of the last valid command [s]
         self.holding = True
+        self._last_reject_log = -1e9
 
     def accept(self, mode: str, values: np.ndarray) -> list[tuple[str, str]]:
         """Apply a validated command (``position`` [rad] or ``effort`` [N m]); its state changes
@@ -350,9 +351,42 @@ class CommandWatchdog:
             f"one command (the velocity limit allows {self.step_limit[j]:.4f}): limited to that"
         )
 
-    def reject(self) -> None:
-        """Count a refused command (the arm keeps what it was doing)."""
+    def command(
+        self, parsed: tuple[str, np.ndarray] | ValueError, accept=None
+    ) -> tuple[list, bool]:
+        """Apply a parsed command ``(mode, values)`` (with ``accept``, default :meth:`accept`),
+        or count it refused when parsing gave a ValueError or ``accept`` raised one (the arm
+        unmoved); (events, accepted)."""
+        try:
+            if isinstance(parsed, ValueError):
+                raise parsed
+            return (accept or self.accept)(*parsed), True
+        except ValueError as e:  # a malformed command, or a mode this arm does not take
+            return self.reject(e), False
+
+    def reject(self, reason: Exception | None = None) -> list[tuple[str, str]]:
+        """Count a refused command (the arm keeps what it was doing); one line a second at
+        most."""
         self.rejected += 1
+        now = time.monotonic()
+        if reason is None or now - self._last_reject_log <= 1.0:
+            return []
+        self._last_reject_log = now
+        return [("warn", f"rejected command #{self.rejected}: {reason}")]
+
+    def refuse_foreign(self) -> list[tuple[str, str]]:
+        """Count a command not from the graph's controller (the first, then every 1000th
+        reported: a flood is no amplifier)."""
+        self.foreign += 1
+        if self.foreign == 1 or self.foreign % 1000 == 0:
+            return [
+                (
+                    "error",
+                    f"refused {self.foreign} command(s) not signed by this graph's controller "
+                    "(another process on the domain?)",
+                )
+            ]
+        return []
 
     def status(self) -> dict:
         """What the diagnostics report of the command stream."""
@@ -417,9 +451,8 @@ class SimRun:
         )
         self.duration, self.tick_dt = float(scenario.duration_s), float(tick_dt)
         self.name, self.robot = scenario.name, scenario.robot
-        self.k = self.foreign = 0
+        self.k = 0
         self.wall0: float | None = None
-        self._last_reject_log = -1e9
 
     def start(self) -> None:
         """The first tick is out: wall time counts from now."""
@@ -441,14 +474,8 @@ class SimRun:
         return f"scenario '{self.name}' ({self.robot}, {self.duration} s)"
 
     def command(self, parsed: tuple[str, np.ndarray] | ValueError) -> tuple[list, bool]:
-        """Apply a parsed command ``(mode, values)``, or count it refused when parsing gave a
-        ValueError or the arm does not take the mode (the arm unmoved); (events, accepted)."""
-        try:
-            if isinstance(parsed, ValueError):
-                raise parsed
-            return self.accept(*parsed), True
-        except ValueError as e:  # a malformed command, or a mode this arm does not take
-            return self.reject(e), False
+        """:meth:`CommandWatchdog.command`: (events, accepted)."""
+        return self.guard.command(parsed)
 
     def accept(self, mode: str, values: np.ndarray) -> list[tuple[str, str]]:
         """Apply a validated command; ValueError for a mode this arm does not take."""
@@ -456,26 +483,16 @@ class SimRun:
 
     def reject(self, reason: Exception) -> list[tuple[str, str]]:
         """Count a refused command (the arm unmoved); one line a second at most."""
-        self.guard.reject()
-        now = time.monotonic()
-        if now - self._last_reject_log <= 1.0:
-            return []
-        self._last_reject_log = now
-        return [("warn", f"rejected command #{self.guard.rejected}: {reason}")]
+        return self.guard.reject(reason)
 
     def refuse_foreign(self) -> list[tuple[str, str]]:
-        """Count a command not from the graph's controller (the first, then every 1000th
-        reported: a flood is no amplifier)."""
-        self.foreign += 1
-        if self.foreign == 1 or self.foreign % 1000 == 0:
-            return [
-                (
-                    "error",
-                    f"refused {self.foreign} command(s) not signed by this graph's controller "
-                    "(another process on the domain?)",
-                )
-            ]
-        return []
+        """:meth:`CommandWatchdog.refuse_foreign`."""
+        return self.guard.refuse_foreign()
+
+    @property
+    def foreign(self) -> int:
+        """Commands refused as not the graph's controller's."""
+        return self.guard.foreign
 
     def real_time_factor(self) -> float:
         """Simulated seconds per wall second since the first tick."""
