@@ -11,7 +11,7 @@ from pathlib import Path
 
 from visarm_core.authority import write_key
 from visarm_core.files import FileError, read_yaml
-from visarm_core.scenario import Scenario, dump_scenario
+from visarm_core.scenario import Scenario, dump_scenario, sim_only_settings
 
 from .errors import UsageError
 from .params import load_params, node_params, write_params
@@ -20,8 +20,26 @@ from .supervisor import Supervisor, ros_environment
 NODESETS = Path(__file__).parent / "nodesets"
 
 
+KEYED = ("sim_hardware", "controller", "arm_bridge")  # who signs or checks the arm's commands
+
+
+def nodeset_path(name_or_file: str | None) -> Path:
+    """A shipped node set's file (``default``, ``hardware``, ``hardware_sim``) or the file
+    given."""
+    if not name_or_file:
+        return NODESETS / "default.yaml"
+    shipped = NODESETS / f"{name_or_file}.yaml"
+    if "/" not in name_or_file and not name_or_file.endswith(".yaml"):
+        if not shipped.is_file():
+            names = ", ".join(sorted(x.stem for x in NODESETS.glob("*.yaml")))
+            raise UsageError(f"no node set '{name_or_file}' (shipped: {names}; or give a file)")
+        return shipped
+    return Path(name_or_file)
+
+
 def load_nodeset(path: Path) -> list[dict]:
-    """Nodes of a node-set YAML (``nodes: [{name, module, lockstep, sim_time}]``)."""
+    """Nodes of a node-set YAML (``nodes: [{name, module, lockstep, sim_time, params}]``;
+    ``params``: parameters of that node in this node set, under the params file's)."""
     try:
         d = read_yaml(path, "node-set file") or {}
     except FileError as e:
@@ -34,10 +52,26 @@ def load_nodeset(path: Path) -> list[dict]:
     for i, n in enumerate(nodes):
         if not isinstance(n, dict) or not {"name", "module"} <= set(n):
             raise UsageError(f"{path}: nodes[{i}]: needs 'name' and 'module'")
-        unknown = set(n) - {"name", "module", "lockstep", "sim_time"}
+        unknown = set(n) - {"name", "module", "lockstep", "sim_time", "params"}
         if unknown:
             raise UsageError(f"{path}: nodes[{i}]: unknown key(s) {sorted(unknown)}")
+        if not isinstance(n.get("params", {}), dict):
+            raise UsageError(f"{path}: nodes[{i}].params: expected a mapping")
     return nodes
+
+
+def _node_params(base_params: dict, n: dict) -> dict:
+    """A node's parameters: the node set's for it, then the params file's (which win)."""
+    return {**n.get("params", {}), **node_params(base_params, n["name"])}
+
+
+def simulated_clock(nodes: list[dict], base_params: dict) -> bool:
+    """Whether the run's clock is the simulator's (sim_hardware in its ``visarm`` mode), not a
+    real arm's (no simulator, or sim_hardware as a ros2_control driver's stand-in)."""
+    sim = [n for n in nodes if n["name"] == "sim_hardware"]
+    return bool(sim) and (
+        _node_params(base_params, sim[0]).get("command_interface", "visarm") == "visarm"
+    )
 
 
 def plan(
@@ -51,6 +85,12 @@ def plan(
 ) -> dict:
     """Per-node parameters of one bring-up."""
     names = [n["name"] for n in nodes]
+    sim_clock = simulated_clock(nodes, base_params)
+    if lockstep and not sim_clock:
+        raise UsageError(
+            "lockstep needs the simulator as the clock (sim_hardware, command_interface visarm);"
+            " this node set runs on a real arm's clock: run it in real time (visarm up)"
+        )
     participants = [n["name"] for n in nodes if n.get("lockstep") and lockstep]
     # in real time the simulator still waits for them (and the recorder) at the start only: a
     # camera that renders its first frame after the home hold leaves the estimator uncalibrated
@@ -58,20 +98,23 @@ def plan(
     params = {}
     # who may move the arm: a key only the controller and the arm's node get (a file of the run
     # directory, owner-only), unless the params file names one (two machines, one graph)
-    given = {
-        node_params(base_params, x).get("command_key_file") for x in ("sim_hardware", "controller")
-    }
+    given = {node_params(base_params, x).get("command_key_file") for x in KEYED}
     key_file = next((k for k in given if k), None)
     if key_file is None:
         key_file = str(Path(scenario_path).parent / "command.key")
         write_key(key_file)
     for n in nodes:
-        p = node_params(base_params, n["name"])
-        if n["name"] in ("sim_hardware", "controller"):
+        p = _node_params(base_params, n)
+        if n["name"] in KEYED:
             p.setdefault("command_key_file", key_file)
         p["scenario"] = str(scenario_path)
-        p["use_sim_time"] = bool(n.get("sim_time", False))
-        if n["name"] == "sim_hardware":
+        # outside lockstep the nodes with a clock of their own (controller, explorer) follow
+        # the simulator's /clock; on a real arm everything is on the wall clock
+        own_clock = n["name"] in ("controller", "constraint_explorer")
+        p["use_sim_time"] = bool(n.get("sim_time", False)) or (
+            own_clock and sim_clock and not lockstep
+        )
+        if n["name"] == "sim_hardware" and sim_clock:
             p.update(
                 lockstep=lockstep,
                 end_action=end_action,
@@ -83,6 +126,8 @@ def plan(
                 )
                 or [""],
             )
+        elif n["name"] == "sim_hardware":
+            p.update(lockstep=False, end_action=end_action)
         elif n["name"] == "controller":
             p.update(lockstep=n["name"] in participants, explorer="constraint_explorer" in names)
         elif (
@@ -93,7 +138,7 @@ def plan(
                 images=images,
                 params_file=str(Path(scenario_path).parent / "params.yaml"),
             )
-            if "sim_hardware" in names:  # a simulated run: log times in sim time
+            if sim_clock:  # a simulated run: log times in sim time
                 p.setdefault("log_time", "sim")
         else:
             p["lockstep"] = n["name"] in participants
@@ -168,6 +213,15 @@ def prepare(
 ) -> Prepared:
     """Write the run's scenario and parameters (``overrides``: ``{node: {param: value}}`` over
     the params file) to a new run directory and claim a ROS domain."""
+    if not any(n["name"] == "sim_hardware" for n in nodes):
+        sim_only = sim_only_settings(scenario)
+        if sim_only:
+            raise UsageError(
+                f"scenario '{scenario.name}' sets what only a simulation has ("
+                + "; ".join(sim_only)
+                + "): a run on a real arm refuses it (remove them, or use a node set with "
+                "sim_hardware)"
+            )
     run_dir = Path(tempfile.mkdtemp(prefix=f"visarm_{verb}_{scenario.name}_"))
     scen_file = run_dir / "scenario.yaml"
     dump_scenario(scenario, scen_file)

@@ -34,7 +34,7 @@ def metrics_from_bag(bag: Path, scenario: Scenario) -> dict:
     """The ``visarm run --metrics`` JSON of a recorded run."""
     spec = get_robot(scenario.robot)
     cams = {c.name: c for c in scenario.cameras}
-    info_topics = {topics.camera_info_topic(n): n for n in cams}
+    info_topics = {topics.camera_info_topic(c): n for n, c in cams.items()}
     t_gt, q_gt, tau_gt, stamps, events, diag, n_cmd = (
         [],
         [],

@@ -69,6 +69,32 @@ class Graph:
         self.executor.add_node(self.node)
         self.sup = Supervisor(self.env, log_file=self.tmp / "nodes.log", quiet=True)
         self.names = list(nodes)
+        self.modules = dict(MODULES)
+
+    @classmethod
+    def from_nodeset(
+        cls, tmp: Path, scenario: dict, nodeset: str, overrides: dict | None = None
+    ) -> "Graph":
+        """The nodes of a shipped node set (or file) in real time, with the parameters the
+        bringup gives them (:func:`visarm_bringup.launch.plan`), ``overrides`` on top."""
+        from visarm_bringup.launch import KEYED, load_nodeset, nodeset_path, plan
+
+        g = cls(tmp, scenario, {})
+        nodes = load_nodeset(nodeset_path(nodeset))
+        base = load_params(None)
+        for name in KEYED:
+            base.setdefault(name, {})["command_key_file"] = str(g.tmp / "command.key")
+        params = plan(nodes, g.scen_file, base, False, "continue", g.tmp / "run.mcap", False)
+        for name, extra in (overrides or {}).items():
+            params[name].update(extra)
+        write_params(params, g.params_file)
+        g.names = [n["name"] for n in nodes]
+        g.modules.update({n["name"]: n["module"] for n in nodes})
+        return g
+
+    def child(self, name: str):
+        """The running process of node ``name`` (its ``proc``)."""
+        return next(c for c in self.sup.children if c.name == name)
 
     def start(self) -> None:
         for name in self.names:
@@ -77,7 +103,7 @@ class Graph:
                 [
                     sys.executable,
                     "-m",
-                    MODULES[name],
+                    self.modules[name],
                     "--ros-args",
                     "-r",
                     f"__node:={name}",

@@ -87,3 +87,39 @@ def test_torque_mode_hands_its_command_through():
     assert np.allclose(arb.q_last, home)  # where the arm was seen: an explorer starts there
     out = arb.tick(1.5)  # the estimate went stale: a position hold, said as a warning
     assert out.kind == "position" and [lv for lv, _ in out.events] == ["warn"]
+
+
+def test_task_start_waits_for_the_first_estimate_and_says_so():
+    from visarm_core.arbitration import TaskStart
+
+    ts = TaskStart(closed_loop=True, timeout_s=5.0)
+    assert ts.poll(1000.0, False) == (False, [])
+    go, events = ts.poll(1006.0, False)
+    assert not go and events[0][0] == "error" and "no estimate after 6 s" in events[0][1]
+    assert ts.poll(1007.0, False) == (False, [])  # told again only after another timeout
+    go, events = ts.poll(1008.5, True)
+    assert go and ts.epoch == 1008.5 and "after 8.5 s" in events[0][1]
+    assert ts.poll(1010.0, False) == (True, [])  # started for good
+    open_loop = TaskStart(closed_loop=False, timeout_s=5.0)
+    assert open_loop.poll(3.0, False)[0] and open_loop.epoch == 3.0
+
+
+def test_the_task_plays_from_its_start_on_a_wall_clock():
+    from visarm_core.trajectory import Delayed
+
+    s = validate_scenario(
+        {
+            "name": "t",
+            "robot": "planar3",
+            "duration_s": 10.0,
+            "trajectory": {"type": "sinusoid", "amplitude_deg": [10, 0, 0], "period_s": [4, 4, 4]},
+        }
+    )
+    model = RobotModel(get_robot("planar3"))
+    inner = make_trajectory(s, model)
+    home = np.radians(s.home_deg)
+    traj = Delayed(inner, 0.0, home)
+    assert np.array_equal(traj.sample(1.3)[0], inner.sample(1.3)[0])  # lockstep: unchanged
+    traj.start_at(1.8e9)
+    assert np.array_equal(traj.sample(1.8e9 - 1)[0], home)
+    assert np.allclose(traj.sample(1.8e9 + 1.5)[0], inner.sample(1.5)[0], atol=1e-6)

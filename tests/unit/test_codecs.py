@@ -204,3 +204,45 @@ def test_recorded_topics_and_extra_topic_specs():
     for bad in ("/a|std_msgs/msg/String", "/a|T|fast", "||reliable"):
         with pytest.raises(ValueError, match="extra_topics entry"):
             topics.parse_topic_specs([bad])
+
+
+@pytest.mark.parametrize("interface", ["position", "effort", "trajectory"])
+def test_ros2_control_command_round_trip_in_the_drivers_order(interface):
+    from visarm_ros.convert import parse_joint_command
+
+    order = ["j3", "j1", "j2"]
+    values = np.array([0.1, -0.2, 0.3])
+    topic, cls = codecs.ros2_control_topic("fwd", interface)
+    msg = codecs.ros2_control_command(interface, values, order, NAMES, 0.01)
+    assert isinstance(msg, cls)
+    assert topic == ("/fwd/joint_trajectory" if interface == "trajectory" else "/fwd/commands")
+    data = msg.points[0].positions if interface == "trajectory" else msg.data
+    assert list(data) == [0.3, 0.1, -0.2]  # j3, j1, j2
+    if interface == "trajectory":
+        assert msg.points[0].time_from_start.nanosec == 10_000_000
+    js = codecs.decode_ros2_control(msg, interface, order)
+    lim = np.full(3, 1.0)
+    mode, got = parse_joint_command(js, NAMES, -lim, lim, lim)
+    assert mode == ("effort" if interface == "effort" else "position")
+    assert np.allclose(got, values)
+
+
+def test_malformed_ros2_control_commands_are_value_errors():
+    from std_msgs.msg import Float64MultiArray
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    with pytest.raises(ValueError, match="2 values for 3 joints"):
+        codecs.decode_ros2_control(Float64MultiArray(data=[0.0, 1.0]), "position", NAMES)
+    two = JointTrajectory(joint_names=NAMES, points=[JointTrajectoryPoint()] * 2)
+    with pytest.raises(ValueError, match="2 points"):
+        codecs.decode_ros2_control(two, "trajectory", NAMES)
+
+
+def test_a_stamp_passed_on_keeps_its_nanoseconds():
+    from visarm_ros.convert import joint_state, stamp_ns, time_from_ns
+
+    wall = time_from_ns(1_797_346_239_296_584_961)  # float seconds cannot hold this one
+    assert stamp_ns(codecs.estimate(NAMES, wall, [0] * 3, [0] * 3, [1] * 3).header.stamp) == (
+        1_797_346_239_296_584_961
+    )
+    assert stamp_ns(joint_state(NAMES, 1.5).header.stamp) == 1_500_000_000

@@ -104,7 +104,9 @@ def test_brake_events_are_matched_by_the_joints_a_detection_implicates():
     assert contact_metrics(ev, det)["detected"] == 3
 
 
-def test_monitor_calibrates_then_detects_a_blocked_joint_once():
+@pytest.mark.parametrize("t0", [0.0, 1.8e9])  # a simulated run; a real arm's wall clock
+def test_monitor_calibrates_then_detects_a_blocked_joint_once(t0):
+    """The same from the task's start, whatever the clock's epoch (the first reference's)."""
     from visarm_core.contact import ContactMonitor
 
     rng = np.random.default_rng(3)
@@ -116,18 +118,18 @@ def test_monitor_calibrates_then_detects_a_blocked_joint_once():
     for k in range(400):
         t = k / 100
         q_des = np.array([0.3 * np.sin(t), 0.0])
-        mon.add_reference(t, q_des)
+        mon.add_reference(t0 + t, q_des)
         q = q_des + rng.normal(0, 1e-4, 2)
         if t >= 3.0:  # joint 1 blocked from 3 s on while the reference moves on
             q_block = q[0] if q_block is None else q_block
             q[0] = q_block
-        out = mon.update(t, q)
+        out = mon.update(t0 + t, q)
         if out.thresholds is not None:
             calibrated_at = t
         if out.event is not None:
             events.append(out.event)
     assert calibrated_at is not None and 2.0 <= calibrated_at < 2.1
-    assert len(events) == 1 and events[0]["first"] == 1 and 3.0 <= events[0]["t"] < 3.2
+    assert len(events) == 1 and events[0]["first"] == 1 and 3.0 <= events[0]["t"] - t0 < 3.2
 
 
 def test_monitor_rejects_unknown_parameters():

@@ -14,6 +14,7 @@ PIPELINE_SOURCES = [
         "contact_detector",
         "constraint_explorer",
         "controller",
+        "arm_bridge",
     )
     for p in (ROOT / "packages" / d).rglob("*.py")
 ]
@@ -30,6 +31,8 @@ CORE_PIPELINE = [
         "torque_control.py",
         "projected_dynamics.py",
         "optimal_control.py",
+        "arbitration.py",
+        "arm_bridge.py",
     )
 ]
 

@@ -422,3 +422,29 @@ def test_a_misread_plate_is_left_out_of_the_frame():
     assert np.degrees(np.abs(err)).max() < 0.05
     assert np.allclose(T_bad, results[None][3], atol=1e-6)  # the refinement never saw it
     assert results[None][1] == 0
+
+
+@pytest.mark.parametrize("t0", [0.0, 1.8e9])  # a simulated run; a real camera's wall clock
+def test_the_home_hold_counts_from_the_first_frame(t0):
+    from visarm_core.camera import PinholeCamera
+    from visarm_core.estimation import MarkerModel, project
+    from visarm_core.model import RobotModel
+    from visarm_core.pipeline import FramePipeline, View
+    from visarm_core.robots import deg_to_q, get_robot
+
+    s = validate_scenario({"name": "t", "robot": "iiwa", "duration_s": 10.0})
+    spec = get_robot("iiwa")
+    mm = MarkerModel(RobotModel(spec), s.markers)
+    cam = PinholeCamera.from_scenario(s.cameras[0])
+    T = np.linalg.inv(cam.T_world_cam)
+    ids = [m.id for m in s.markers]
+    P, _ = mm.corners_and_jacobian(deg_to_q(spec, s.home_deg), ids)
+    uv = project(cam.K, T, P)[0].reshape(len(ids), 4, 2)
+    home = View(cam.K, {i: c for i, c in zip(ids, uv)})
+    pipe = FramePipeline(s, calibration_frames=10)
+    for k in range(3):  # 3 home views before the home hold (0.5 s) ends ...
+        assert pipe.add_frame(t0 + k / 30, {"cam0": home}) is None
+    assert not pipe.calibrated
+    e = pipe.add_frame(t0 + 0.6, {"cam0": home})  # ... then the calibration is from them
+    assert pipe.calibrated and e is None
+    assert not [text for level, text in pipe.pop_log() if level == "error"]

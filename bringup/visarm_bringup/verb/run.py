@@ -12,7 +12,7 @@ from pathlib import Path
 
 from visarm_core.scenario import Scenario, load_scenario
 
-from ..launch import NODESETS, load_nodeset, prepare, start_nodes, teardown_hang
+from ..launch import load_nodeset, nodeset_path, prepare, start_nodes, teardown_hang
 from .check import view_warnings
 
 
@@ -37,7 +37,9 @@ def add_parser(sub) -> None:
         "--params", metavar="FILE", help="node parameter file (default config/params/default.yaml)"
     )
     p.add_argument(
-        "--nodeset", metavar="FILE", help="node-set file (default: bringup nodesets/default.yaml)"
+        "--nodeset",
+        metavar="NAME|FILE",
+        help="a shipped node set (default, hardware, hardware_sim) or a node-set file",
     )
     p.add_argument("--renderer", choices=("auto", "egl", "tiny"), help="camera renderer")
     p.add_argument("--timeout", type=float, help="wall-time limit [s]")
@@ -57,7 +59,7 @@ def main(a) -> int:
     if overrides:  # the file as written first: --duration / --seed never hide an invalid value
         load_scenario(a.scenario)
     scenario = load_scenario(a.scenario, overrides)
-    nodes = load_nodeset(Path(a.nodeset) if a.nodeset else NODESETS / "default.yaml")
+    nodes = load_nodeset(nodeset_path(a.nodeset))
     for w in view_warnings(scenario, a.scenario):
         print(f"warning: {w}", file=sys.stderr, flush=True)
     if a.record and Path(a.record).resolve().exists():

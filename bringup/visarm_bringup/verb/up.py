@@ -9,7 +9,7 @@ from visarm_core.paths import default_scenario
 from visarm_core.scenario import load_scenario
 
 from ..errors import UsageError
-from ..launch import NODESETS, load_nodeset, prepare, start_nodes
+from ..launch import load_nodeset, nodeset_path, prepare, start_nodes
 
 
 def add_parser(sub) -> None:
@@ -18,7 +18,12 @@ def add_parser(sub) -> None:
     p.add_argument("scenario", nargs="?")
     p.add_argument("--nodes", help="comma-separated subset, e.g. sim_hardware,camera_sim")
     p.add_argument("--params", metavar="FILE")
-    p.add_argument("--nodeset", metavar="FILE")
+    p.add_argument(
+        "--nodeset",
+        metavar="NAME|FILE",
+        help="a shipped node set (default; hardware: a real arm, no simulator; hardware_sim: "
+        "the hardware node set against a ros2_control stand-in) or a node-set file",
+    )
     p.add_argument("--record", metavar="BAG.mcap", help="also run the recorder")
     p.add_argument("--lockstep", action="store_true", help="lockstep instead of real time")
     p.add_argument("--quiet", action="store_true")
@@ -28,7 +33,7 @@ def add_parser(sub) -> None:
 def main(a) -> int:
     scen_path = Path(a.scenario) if a.scenario else default_scenario()
     scenario = load_scenario(scen_path)
-    nodes = load_nodeset(Path(a.nodeset) if a.nodeset else NODESETS / "default.yaml")
+    nodes = load_nodeset(nodeset_path(a.nodeset))
     if a.nodes:
         want = [x.strip() for x in a.nodes.split(",") if x.strip()]
         known = [n["name"] for n in nodes]

@@ -14,18 +14,15 @@ counted, logged and on ``/diagnostics``. Core: :mod:`visarm_core.arm_bridge`.
 
 from __future__ import annotations
 
-from builtin_interfaces.msg import Duration as DurationMsg
 from rclpy.duration import Duration
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from visarm_core.arm_bridge import ArmBridge
 from visarm_ros import topics
-from visarm_ros.codecs import command_signed
-from visarm_ros.convert import parse_joint_command, steady_clock
+from visarm_ros.codecs import command_signed, ros2_control_command, ros2_control_topic
+from visarm_ros.convert import steady_clock
 from visarm_ros.node_base import VisarmNode
 from visarm_ros.node_main import ConfigError, run
 
@@ -41,7 +38,6 @@ class ArmBridgeNode(VisarmNode):
         order = list(p.joint_order) or self.names
         if sorted(order) != sorted(self.names):
             raise ConfigError(f"joint_order {order} is not a permutation of {self.names}")
-        self.index = [self.names.index(n) for n in order]  # driver order <- model order
         self.order = order
         self.bridge = ArmBridge(self.spec, p)
         self.status_source = self.bridge.status
@@ -52,16 +48,8 @@ class ArmBridgeNode(VisarmNode):
             reliability=ReliabilityPolicy.RELIABLE,
             deadline=Duration(seconds=2 * period),
         )
-        self.trajectory = p.interface == "trajectory"
-        leaf, cls = (
-            ("joint_trajectory", JointTrajectory)
-            if self.trajectory
-            else (
-                "commands",
-                Float64MultiArray,
-            )
-        )
-        self.pub = self.create_publisher(cls, f"/{p.controller}/{leaf}", qos)
+        topic, cls = ros2_control_topic(p.controller, p.interface)
+        self.pub = self.create_publisher(cls, topic, qos)
         self.create_subscription(
             JointState, topics.JOINT_COMMANDS, self.on_command, topics.RELIABLE
         )
@@ -69,7 +57,7 @@ class ArmBridgeNode(VisarmNode):
         self.create_service(Trigger, "~/resume", self.on_resume)
         self.create_timer(period, self.on_timer, clock=steady_clock())
         self.get_logger().info(
-            f"{p.interface} commands to /{p.controller}/{leaf} at {p.rate_hz:g} Hz, "
+            f"{p.interface} commands to {topic} at {p.rate_hz:g} Hz, "
             f"watchdog {p.watchdog_timeout_s:g} s"
         )
 
@@ -78,28 +66,17 @@ class ArmBridgeNode(VisarmNode):
         if self.authority is None or not command_signed(msg, self.authority):
             self.log_events(self.bridge.guard.refuse_foreign())
             return
-        sp = self.spec
-        try:
-            parsed = parse_joint_command(msg, self.names, sp.lower, sp.upper, sp.torque_limit)
-        except ValueError as e:
-            parsed = e
-        self.log_events(self.bridge.command(parsed)[0])
+        self.log_events(self.bridge.command(self.parse_command(msg))[0])
 
     def on_timer(self) -> None:
         kind, values, events = self.bridge.tick(1.0 / self.p.rate_hz)
         self.log_events(events)
         if values is None:
             return  # nothing commanded yet: the driver keeps its own hold
-        data = [float(values[i]) for i in self.index]
-        if self.trajectory:
-            ns = int(1e9 / self.p.rate_hz)
-            point = JointTrajectoryPoint(
-                positions=data,
-                time_from_start=DurationMsg(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000),
-            )
-            self.pub.publish(JointTrajectory(joint_names=self.order, points=[point]))
-        else:
-            self.pub.publish(Float64MultiArray(data=data))
+        period = 1.0 / self.p.rate_hz
+        self.pub.publish(
+            ros2_control_command(self.p.interface, values, self.order, self.names, period)
+        )
 
     def on_stop(self, request, response):
         response.success, response.message = True, self.bridge.stop()

@@ -53,11 +53,9 @@ class CameraSimNode(VisarmNode):
                         c.pixel_noise_std, np.random.default_rng([self.scenario.seed, i])
                     ),
                     "frames": 0,
-                    "pub_img": self.create_publisher(
-                        Image, topics.image_topic(c.name), topics.SENSOR
-                    ),
+                    "pub_img": self.create_publisher(Image, topics.image_topic(c), topics.SENSOR),
                     "pub_info": self.create_publisher(
-                        CameraInfo, topics.camera_info_topic(c.name), topics.SENSOR
+                        CameraInfo, topics.camera_info_topic(c), topics.SENSOR
                     ),
                 }
             )
@@ -68,10 +66,10 @@ class CameraSimNode(VisarmNode):
         self.render_s = 0.0
         subs = [
             self.create_subscription(
-                JointState, topics.GT_JOINTS, self._cb("joints"), topics.RELIABLE
+                JointState, topics.GT_JOINTS, self._cb("joints"), self.stream_qos(topics.RELIABLE)
             ),
             self.create_subscription(
-                PoseStamped, topics.GT_BASE, self._cb("base"), topics.RELIABLE
+                PoseStamped, topics.GT_BASE, self._cb("base"), self.stream_qos(topics.RELIABLE)
             ),
         ]
         self.lockstep = self.participant(wait_for=subs)

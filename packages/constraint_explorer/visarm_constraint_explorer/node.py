@@ -10,14 +10,11 @@ runs joint space first), then publishes each estimate on ``/constraint_explorer/
 (layout: :func:`visarm_ros.convert.constraint_msg`) and hands control back; the controller then
 projects its commands onto the allowed motions.
 
-Command stream: for every tick ``t`` it publishes ``/constraint_explorer/command``
-stamped ``t`` right when the tick arrives (``position`` = the exploratory
-command while exploring, empty when idle; ``frame_id`` = ``explore:<n>`` /
-``idle:<n>`` with ``n`` constraints published so far), computed from what it
-knew at the end of the previous tick, so the controller can wait for it
-without a cycle. In lockstep it processes each tick's estimates and contact
-events once the estimator and the contact detector are done with the tick
-(deterministic). Estimates never come from ground truth.
+Command stream (:func:`visarm_ros.codecs.explorer_command`): for every tick ``t`` (outside
+lockstep: on its own timer at the controller's rate) ``/constraint_explorer/command`` stamped
+``t``, computed from what it knew at the end of the previous tick, so the controller can wait
+for it without a cycle. In lockstep it processes each tick's estimates and contact events once
+the estimator and the contact detector are done with the tick (deterministic).
 """
 
 from __future__ import annotations
@@ -34,7 +31,7 @@ from visarm_core.model import RobotModel
 from visarm_core.params import param
 from visarm_ros import topics
 from visarm_ros.codecs import decode_event, explorer_command, joint_vector
-from visarm_ros.convert import constraint_msg, from_time, stamp_ns
+from visarm_ros.convert import constraint_msg, from_time, stamp_ns, steady_clock
 from visarm_ros.lockstep import split_due
 from visarm_ros.node_base import NodeParams, VisarmNode
 from visarm_ros.node_main import log_at, run
@@ -66,7 +63,6 @@ class ConstraintExplorerNode(VisarmNode):
             Float64MultiArray, topics.EXPLORER_CONSTRAINT, topics.LATCHED
         )
         subs = [
-            self.create_subscription(Clock, topics.TICK, self.on_tick, topics.LATCHED),
             self.create_subscription(
                 JointState, topics.ESTIMATE, self.on_estimate, topics.RELIABLE
             ),
@@ -74,8 +70,13 @@ class ConstraintExplorerNode(VisarmNode):
                 String, topics.CONTACT_EVENTS, self.on_event, topics.RELIABLE
             ),
         ]
+        if self.p.lockstep:
+            subs.append(self.create_subscription(Clock, topics.TICK, self.on_tick, topics.LATCHED))
+        else:  # the controller's rate, on the node's clock (the controller's)
+            rate = self.scenario.controller.rate_hz
+            self.create_timer(1.0 / rate, self.on_timer, clock=steady_clock())
         self.create_service(Trigger, topics.EXPLORER_SERVICE, self.on_request)
-        self.lockstep = self.participant(wait_for=subs[:2])
+        self.lockstep = self.participant(wait_for=subs[:1] + subs[2:])
         self.gate = self.upstream_gate(self.p.upstream, self.on_tick_done)
         self.get_logger().info(
             f"space {x.space}, trigger on contact {x.on_contact}, "
@@ -114,6 +115,10 @@ class ConstraintExplorerNode(VisarmNode):
         self.pub_cmd.publish(cmd)
         if self.gate is None:
             self.lockstep.done(msg.clock, msg.clock)
+
+    def on_timer(self) -> None:
+        """Outside lockstep: the command for now, on the node's clock."""
+        self.on_tick(Clock(clock=self.get_clock().now().to_msg()))
 
     # ------------------------------------------------------------ per tick
     def on_tick_done(self, stamp) -> None:

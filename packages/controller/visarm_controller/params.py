@@ -14,4 +14,7 @@ class ControllerParams(NodeParams):
 
     upstream: str = param("state_estimator", "the lockstep participant the estimates come from")
     explorer: bool = param(False, "follow the constraint explorer (its node set has one)")
+    start_timeout_s: float = param(
+        30.0, "outside lockstep: report an error when no estimate came this long", "s", low=0.1
+    )
     command_key_file: str = param("", "file holding the run's secret its commands are signed with")

@@ -51,13 +51,13 @@ class MarkerTrackerNode(VisarmNode):
         kw = as_dict(p, tracking.TrackerParams)
         self.trackers, self.pairs, self.pubs, self.frames = {}, {}, {}, {}
         subs = []
-        for n in (c.name for c in sc.cameras):
+        for c, n in ((c, c.name) for c in sc.cameras):
             self.trackers[n] = tracking.CameraTracker(sc.marker_dictionary, self.sizes, **kw)
             self.pairs[n] = FrameAssembler([n], ("image", "info"), max_pending=p.max_unpaired)
             self.frames[n] = 0
             self.pubs[n] = {k: self.create_publisher(t, f(n), q) for k, t, f, q in _OUTPUTS}
             subs += [
-                self.create_subscription(t, f(n), self._cb(n, k), topics.SENSOR)
+                self.create_subscription(t, f(c), self._cb(n, k), self.stream_qos(topics.SENSOR))
                 for k, t, f in topics.camera_inputs(p.image_transport)
             ]
         self.estimate, self.extrinsics = None, {}

@@ -4,15 +4,23 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from visarm_core.arm_bridge import Ros2ControlParams
 from visarm_core.params import param
 from visarm_core.sim_arm import SimRunParams
 from visarm_ros.node_base import NodeParams
 
 
 @dataclass(frozen=True)
-class SimHardwareParams(NodeParams, SimRunParams):
-    """The node's parameters: the common ones, the simulated arm's and these."""
+class SimHardwareParams(NodeParams, SimRunParams, Ros2ControlParams):
+    """The node's parameters: the common ones, the simulated arm's, the ros2_control
+    interface's (``command_interface`` ros2_control) and these."""
 
+    command_interface: str = param(
+        "visarm",
+        "visarm: the graph's signed commands and ticks; ros2_control: a real driver's stand-in"
+        " (commands on the controller's topic, the wall clock, no ticks)",
+        choices=("visarm", "ros2_control"),
+    )
     participants: list = param(
         ["camera_sim", "controller"], "lockstep participants waited for every tick"
     )

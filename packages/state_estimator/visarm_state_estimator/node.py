@@ -63,7 +63,9 @@ class StateEstimatorNode(VisarmNode):
             PoseWithCovarianceStamped, topics.BASE_ESTIMATE, topics.RELIABLE
         )
         subs = [
-            self.create_subscription(kind, topic(n), self._cb(n, part), topics.RELIABLE)
+            self.create_subscription(
+                kind, topic(n), self._cb(n, part), self.stream_qos(topics.RELIABLE)
+            )
             for n in self.cam_names
             for kind, topic, part in _INPUTS
         ]
@@ -126,9 +128,9 @@ class StateEstimatorNode(VisarmNode):
                 save_extrinsics(self.p.extrinsics_file, self.pipe.T)
         if e is None:
             return
-        out = self.output(e, t, was_lost)
-        self.pub.publish(estimate(self.names, t, out.q, out.qd, out.observable))
-        self.pub_std.publish(estimate_std(self.names, t, out.q_std, out.qd_std, out.observable))
+        o = self.output(e, t, was_lost)
+        self.pub.publish(estimate(self.names, stamp, o.q, o.qd, o.observable))
+        self.pub_std.publish(estimate_std(self.names, stamp, o.q_std, o.qd_std, o.observable))
         if e.base is not None:
             self.pub_base.publish(base_estimate(e.base, e.base_std, stamp))
         self.outputs += 1

@@ -52,6 +52,42 @@ class TickCommand:
     events: list[tuple[str, str]] = field(default_factory=list)
 
 
+class TaskStart:
+    """When the task starts on the controller's own clock (outside lockstep): at once in open
+    loop; in a closed-loop mode at the first estimate — the cameras have calibrated at home and
+    the arm has not moved, since no command goes out before (the arm's driver holds it). While
+    it waits longer than ``timeout_s`` [s] an error says so every ``timeout_s``; the arm keeps
+    holding, it is never commanded blind.
+    """
+
+    def __init__(self, closed_loop: bool, timeout_s: float):
+        self.closed_loop, self.timeout_s = closed_loop, float(timeout_s)
+        self.epoch: float | None = None  # the task's time 0 on the controller's clock [s]
+        self._t_wait: float | None = None
+        self._told_at: float | None = None
+
+    def poll(self, t: float, have_estimate: bool) -> tuple[bool, list[tuple[str, str]]]:
+        """Whether the task runs at ``t`` [s] (the first True sets :attr:`epoch` = ``t``)."""
+        if self.epoch is not None:
+            return True, []
+        if self._t_wait is None:
+            self._t_wait = self._told_at = t
+        if have_estimate or not self.closed_loop:
+            self.epoch = t
+            waited = f" after {t - self._t_wait:.1f} s at home" if self.closed_loop else ""
+            return True, [("info", f"task started{waited}")]
+        if t - self._told_at >= self.timeout_s:
+            self._told_at = t
+            return False, [
+                (
+                    "error",
+                    f"no estimate after {t - self._t_wait:.0f} s: the arm is held, the task "
+                    "waits (are the cameras calibrated? see the state_estimator's diagnostics)",
+                )
+            ]
+        return False, []
+
+
 class CommandArbiter:
     """Task, explorer takeover, constraint projection, resume slew, step clip.
 

@@ -23,8 +23,9 @@ from .sim_arm import CommandWatchdog
 
 
 @dataclass(frozen=True)
-class ArmBridgeParams:
-    """The bridge's parameters (declared by the arm_bridge node)."""
+class Ros2ControlParams:
+    """Which ros2_control controller takes the arm's commands, and how (the bridge sends them
+    there; sim_hardware's ros2_control mode listens there as a real driver would)."""
 
     controller: str = param(
         "forward_position_controller", "the ros2_control controller the commands go to"
@@ -36,6 +37,12 @@ class ArmBridgeParams:
         choices=("position", "effort", "trajectory"),
     )
     joint_order: list = param([], "the driver's joint order (empty: the robot file's)")
+
+
+@dataclass(frozen=True)
+class ArmBridgeParams(Ros2ControlParams):
+    """The bridge's parameters (declared by the arm_bridge node)."""
+
     rate_hz: float = param(100.0, "how often the command is sent", "Hz", low=1.0, high=2000.0)
     watchdog_timeout_s: float = param(
         0.2, "no command this long: hold the last position (or zero effort)", "s", low=0.001

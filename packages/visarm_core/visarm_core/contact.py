@@ -235,13 +235,13 @@ class ContactMonitor:
     The expected motion is the reference through a first-order actuator lag (bandwidth
     ``actuator_bandwidth`` [1/s], the position servos'), so accelerating is not a contact.
     Thresholds come from a contact-free window of ``calibration_s`` starting
-    ``calibration_delay_s`` after ``home_hold_s`` (``k_contact`` / ``k_stop`` x the observed
-    spread per joint, floors ``residual_floor`` [rad/s] and ``sheer_floor_deg``), plus a
-    motion term: while the arm is expected to move at speed ``v = max_j |qd_exp_j|`` every
-    residual threshold rises by ``motion_margin * v`` and every sheer threshold by
-    ``motion_margin * v / actuator_bandwidth`` — fast motions excite servo-model and
-    estimation errors (estimator lag, cross-talk into other joints) the rest-time window
-    cannot show, while a blocked joint loses all of its commanded speed.
+    ``calibration_delay_s`` after ``home_hold_s`` from the first reference (``k_contact`` /
+    ``k_stop`` x the observed spread per joint, floors ``residual_floor`` [rad/s] and
+    ``sheer_floor_deg``), plus a motion term: while the arm is expected to move at speed
+    ``v = max_j |qd_exp_j|`` every residual threshold rises by ``motion_margin * v`` and every
+    sheer threshold by ``motion_margin * v / actuator_bandwidth`` — fast motions excite
+    servo-model and estimation errors (estimator lag, cross-talk into other joints) the
+    rest-time window cannot show, while a blocked joint loses all of its commanded speed.
 
     Joints the estimator flags unobservable (held at their last value) take no part in the tests,
     and for ``reacquire_s`` [s] after any joint's observability changes, or after estimates resume
@@ -266,7 +266,10 @@ class ContactMonitor:
         self.cal_s = ThresholdCalibrator(
             p["sheer_k"], 2 * p["sheer_k"], np.radians(p["sheer_floor_deg"])
         )
-        self.t_cal_start = float(home_hold_s) + p["calibration_delay_s"]
+        # the calibration window counts from the first reference (the task's start: 0 in a
+        # simulated run, the controller's start on a real arm's clock)
+        self._cal_after = float(home_hold_s) + p["calibration_delay_s"]
+        self.t_cal_start: float | None = None
         self.det: ContactDetector | None = None
         self.ref: list[tuple[float, np.ndarray]] = []  # (t, q_des), newest last
         self.q_exp, self.t_exp = None, None
@@ -276,6 +279,8 @@ class ContactMonitor:
     def add_reference(self, t: float, q_des: np.ndarray, probing: bool = False) -> None:
         """The controller's reference at ``t`` [s] (in time order); ``probing``: the constraint
         explorer drives it (its moves seek contact on purpose: residuals go on, no events)."""
+        if self.t_cal_start is None:
+            self.t_cal_start = float(t) + self._cal_after
         self.ref.append((float(t), np.asarray(q_des, float), bool(probing)))
         del self.ref[:-500]
 

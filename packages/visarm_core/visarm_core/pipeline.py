@@ -211,6 +211,7 @@ class FramePipeline:
         self.marker_std = marker_std
         self.refined_now = False  # True right after the extrinsics were refined (for publishing)
         self._home_views: dict[str, dict] = {}
+        self.t_first: float | None = None  # the first frame's time [s]: the home hold's start
         self._refine_buf: list = []
         self._K: dict[str, np.ndarray] = {}
         self.log: list[tuple[str, str]] = []  # (level, text) of events since pop_log()
@@ -256,7 +257,9 @@ class FramePipeline:
     def _calibrate(self, cam: str, view: View, t: float) -> None:
         hold = self.s.home_hold_s
         buf = self._buf[cam]
-        at_home = t < hold - 1e-9 or (hold == 0 and not buf)
+        # the home hold counts from the first frame (t = 0 in a simulated run; a real camera
+        # stamps its own clock's time)
+        at_home = t - self.t_first < hold - 1e-9 or (hold == 0 and not buf)
         if at_home:
             buf.append(view.corners)
         if at_home and len(buf) < self.calib_frames:
@@ -266,8 +269,8 @@ class FramePipeline:
                 self._told.add(cam)
                 self._say(
                     "error",
-                    f"{cam}: no view of the arm at home (before home_hold_s = "
-                    f"{hold} s); "
+                    f"{cam}: no view of the arm at home (within home_hold_s = "
+                    f"{hold} s of the first frame); "
                     "cannot calibrate this camera: it gives no estimates this run "
                     "(see "
                     "`visarm markers check` for what it sees)",
@@ -296,6 +299,8 @@ class FramePipeline:
     def add_frame(self, t: float, views: dict[str, View]) -> Estimate | None:
         """Estimate at image time ``t`` [s] from the cameras' views; None when there is none."""
         self.refined_now = False
+        if self.t_first is None:
+            self.t_first = float(t)
         obs = []
         for cam, v in views.items():
             if cam not in self.T:

@@ -193,6 +193,8 @@ def _value(spec: Key, where: str, v: Any, ctx: dict) -> Any:
     if spec.kind == "int":
         return _int(where, v, spec.low, spec.high)
     if spec.kind == "str":
+        if v == "" and not spec.required and spec.choices is None:  # optional, left empty
+            return v
         return _str(where, v, spec.choices)
     if spec.kind == "bool":
         if not isinstance(v, bool):
@@ -287,8 +289,18 @@ class CameraConfig(Section):
     rate_hz: float = key(30.0, "frame rate", "Hz", low=0, high=200, strict_low=True)
     pixel_noise_std: float = key(0.0, "Gaussian pixel noise 1-sigma (0-255 scale)", low=0)
     dropouts: list = key([], "windows with no image at all", kind="list", item=Window)
+    image_topic: str = key(
+        "", "the driver's image topic (default /cameras/<name>/image_raw)", kind="str"
+    )
+    camera_info_topic: str = key(
+        "", "the driver's CameraInfo topic (default /cameras/<name>/camera_info)", kind="str"
+    )
 
     def check(self, where, ctx):
+        for k in ("image_topic", "camera_info_topic"):
+            v = getattr(self, k)
+            if v and not re.fullmatch(r"/?[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*", v):
+                raise ScenarioError(f"{where}.{k}: '{v}' is not a ROS topic name")
         if not re.fullmatch(r"[a-z][a-z0-9_]*", self.name):
             raise ScenarioError(
                 f"{where}.name: '{self.name}' must match [a-z][a-z0-9_]* (it becomes a topic name)"
@@ -776,6 +788,25 @@ def validate_scenario(
         raise ScenarioError(f"{source}: {e.args[0]}") from None
     except RobotError as e:
         raise ScenarioError(f"{source}: robot: {e}") from None
+
+
+def sim_only_settings(s: Scenario) -> list[str]:
+    """What ``s`` sets that only a simulation has (the cell's environment: surfaces, brakes,
+    pushes, base motion; the cameras' pixel noise and dropouts), as ``key: value`` texts; empty
+    for a scenario a real cell can run (robot, cameras, markers, task)."""
+    out = []
+    env = s.environment
+    for k in ("surfaces", "brakes", "pushes"):
+        if getattr(env, k):
+            out.append(f"environment.{k}: {len(getattr(env, k))}")
+    if env.base_motion is not None:
+        out.append("environment.base_motion")
+    for i, c in enumerate(s.cameras):
+        if c.pixel_noise_std:
+            out.append(f"cameras[{i}].pixel_noise_std: {c.pixel_noise_std}")
+        if c.dropouts:
+            out.append(f"cameras[{i}].dropouts: {len(c.dropouts)}")
+    return out
 
 
 def load_scenario(path: str | Path, overrides: dict | None = None) -> Scenario:

@@ -181,6 +181,10 @@ class Delayed(Trajectory):
     def __init__(self, inner: Trajectory, t0: float, q0: np.ndarray):
         self.inner, self.t0, self.q0 = inner, float(t0), np.asarray(q0, float)
 
+    def start_at(self, t0: float) -> None:
+        """Play ``inner`` from ``t0`` [s] on (the task's start on a real arm's clock)."""
+        self.t0 = float(t0)
+
     def sample(self, t):
         if t < self.t0:
             return self.q0.copy(), np.zeros_like(self.q0)

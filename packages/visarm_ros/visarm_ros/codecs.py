@@ -145,7 +145,7 @@ def decode_explorer_command(msg: JointState, names) -> ExplorerCommand:
 REFERENCE, PROBING = "reference", "exploring"
 
 
-def reference(names, t: float, q, qd, probing: bool) -> JointState:
+def reference(names, t, q, qd, probing: bool) -> JointState:
     """The desired joint state at ``t`` [s] (``q`` [rad], ``qd`` [rad/s]); ``probing``: the
     explorer is moving the arm (contacts it makes are the ones it looks for)."""
     return joint_state(names, t, q, qd, frame_id=PROBING if probing else REFERENCE)
@@ -157,12 +157,13 @@ def is_probing(msg: JointState) -> bool:
 
 
 # ----------------------------------------------------------------- the state estimate
-def estimate(names, t: float, q, qd, observable) -> JointState:
-    """The estimate: ``q`` [rad], ``qd`` [rad/s], ``effort`` = 1 observable / 0 not (held)."""
+def estimate(names, t, q, qd, observable) -> JointState:
+    """The estimate at ``t`` [s] (or its image's stamp): ``q`` [rad], ``qd`` [rad/s],
+    ``effort`` = 1 observable / 0 not (held)."""
     return joint_state(names, t, q, qd, np.asarray(observable, float), frame_id="estimate")
 
 
-def estimate_std(names, t: float, q_std, qd_std, observable) -> JointState:
+def estimate_std(names, t, q_std, qd_std, observable) -> JointState:
     """The estimate's 1-sigma: ``position`` [rad], ``velocity`` [rad/s], ``effort`` as above."""
     return joint_state(names, t, q_std, qd_std, np.asarray(observable, float), frame_id="std")
 
@@ -370,6 +371,52 @@ def command_signed(msg: JointState, authority: CommandAuthority) -> bool:
     return authority.check(
         stamp_ns(msg.header.stamp), list(msg.name), msg.position, msg.effort, tag
     )
+
+
+# ----------------------------------------------------------------- ros2_control commands
+def ros2_control_topic(controller: str, interface: str) -> tuple[str, type]:
+    """The topic and message type a ros2_control controller takes commands on: ``interface``
+    position or effort: ``/<controller>/commands`` (forward_command_controller's
+    Float64MultiArray); trajectory: ``/<controller>/joint_trajectory`` (JointTrajectory)."""
+    from std_msgs.msg import Float64MultiArray
+    from trajectory_msgs.msg import JointTrajectory
+
+    if interface == "trajectory":
+        return f"/{controller}/joint_trajectory", JointTrajectory
+    return f"/{controller}/commands", Float64MultiArray
+
+
+def ros2_control_command(interface: str, values, order: list[str], names, period_s: float):
+    """``values`` (model order, ``names``) as the driver takes them, in its joint ``order``: a
+    Float64MultiArray, or a one-point JointTrajectory reached in ``period_s`` [s]."""
+    from std_msgs.msg import Float64MultiArray
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    data = [float(values[list(names).index(j)]) for j in order]
+    if interface != "trajectory":
+        return Float64MultiArray(data=data)
+    ns = int(round(period_s * 1e9))
+    point = JointTrajectoryPoint(positions=data)
+    point.time_from_start.sec, point.time_from_start.nanosec = divmod(ns, 1_000_000_000)
+    return JointTrajectory(joint_names=list(order), points=[point])
+
+
+def decode_ros2_control(msg, interface: str, order: list[str]) -> JointState:
+    """A driver's command as the equivalent unsigned JointState (``position`` or ``effort``,
+    joint names from ``order`` or the trajectory's), for :func:`parse_joint_command`'s checks;
+    ValueError when the message cannot be one (a trajectory without exactly one point)."""
+    kind = "effort" if interface == "effort" else "position"
+    if interface == "trajectory":
+        if len(msg.points) != 1:
+            raise ValueError(f"a trajectory of {len(msg.points)} points (this arm takes one)")
+        names, data = list(msg.joint_names), list(msg.points[0].positions)
+    else:
+        names, data = list(order), list(msg.data)
+        if len(data) != len(names):
+            raise ValueError(f"{len(data)} values for {len(names)} joints")
+    out = JointState(name=names)
+    setattr(out, kind, [float(x) for x in data])
+    return out
 
 
 def extrinsics(T: dict[str, np.ndarray], cameras: list[str]) -> PoseArray:

@@ -13,8 +13,12 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from visarm_core.transforms import T_from_pos_quat, pos_quat_from_T
 
 
-def to_time(t: float) -> Time:
-    """builtin_interfaces/Time from seconds (rounded to the nanosecond)."""
+def to_time(t: float | Time) -> Time:
+    """builtin_interfaces/Time from seconds (rounded to the nanosecond), or ``t`` itself when it
+    is one: a stamp passed on keeps every nanosecond (float seconds of a wall-clock stamp do
+    not: 1.8e9 s resolve to about 240 ns)."""
+    if isinstance(t, Time):
+        return t
     return time_from_ns(int(round(t * 1e9)))
 
 
@@ -82,9 +86,10 @@ def camera_info(K: np.ndarray, width: int, height: int, t: float, frame_id: str)
 
 
 def joint_state(
-    names, t: float, position=None, velocity=None, effort=None, frame_id: str = ""
+    names, t: float | Time, position=None, velocity=None, effort=None, frame_id: str = ""
 ) -> JointState:
-    """sensor_msgs/JointState from arrays (omitted fields stay empty)."""
+    """sensor_msgs/JointState from arrays (omitted fields stay empty), stamped ``t`` [s] or
+    with the stamp ``t``."""
     msg = JointState(name=list(names))
     msg.header.stamp, msg.header.frame_id = to_time(t), frame_id
     if position is not None:

@@ -49,7 +49,8 @@ class LockstepParticipant:
     """The participant's side: announce readiness, acknowledge ticks.
 
     Readiness is announced in real time too (``enabled`` False: no acknowledgements), until
-    the first tick: the simulator starts its clock once the nodes of the run are up.
+    the first tick: the simulator starts its clock once the nodes of the run are up. Only while
+    someone listens: on a real arm's clock nothing waits for it.
     """
 
     def __init__(
@@ -85,6 +86,8 @@ class LockstepParticipant:
         if self.started:
             self._timer.cancel()
             return
+        if self.pub.get_subscription_count() == 0:
+            return  # no simulator waits for it (yet, or at all: a real arm's run)
         missing = [s.topic_name for s in self.wait_for if s.get_publisher_count() == 0]
         if missing:
             if self.wait_timeout_s is None or time.monotonic() - self._t0 < self.wait_timeout_s:

@@ -92,6 +92,17 @@ class VisarmNode(Node):
             )
         return authority
 
+    def parse_command(self, msg):
+        """A command JointState checked against the robot (names, lengths, NaN / inf, joint
+        and torque limits): ``(mode, values)``, or the ValueError that refuses it."""
+        from .convert import parse_joint_command
+
+        sp = self.spec
+        try:
+            return parse_joint_command(msg, self.names, sp.lower, sp.upper, sp.torque_limit)
+        except ValueError as e:
+            return e
+
     def log_events(self, events) -> None:
         """Log the core's ``(level, text)`` events (level error|warn|info)."""
         for level, text in events:
@@ -105,6 +116,11 @@ class VisarmNode(Node):
         except ValueError as e:
             self.get_logger().warn(f"malformed {what} ignored: {e}", throttle_duration_sec=2.0)
             return None
+
+    def stream_qos(self, qos):
+        """An input stream's QoS: every message in lockstep (``qos``); in real time only the
+        newest (:func:`topics.newest`), so a node short of CPU drops frames, never lags."""
+        return qos if self.p.lockstep else topics.newest(qos)
 
     def participant(self, wait_for=(), **kw) -> LockstepParticipant:
         """This node's lockstep participant (disabled when not in lockstep)."""

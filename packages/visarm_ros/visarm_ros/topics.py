@@ -43,6 +43,18 @@ CLOCK = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.BEST_EFFORT
 )
 
+
+def newest(qos: QoSProfile) -> QoSProfile:
+    """``qos`` keeping only the newest message: a real-time input a slow node skips ahead on
+    instead of working through a backlog of stale ones."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=1,
+        reliability=qos.reliability,
+        durability=qos.durability,
+    )
+
+
 QOS = {"reliable": RELIABLE, "sensor": SENSOR, "latched": LATCHED, "clock": CLOCK}
 
 GROUND_TRUTH_PREFIX = "/sim/ground_truth/"
@@ -78,12 +90,18 @@ def camera_topic(camera: str, leaf: str) -> str:
     return f"/cameras/{camera}/{leaf}"
 
 
-def image_topic(camera: str) -> str:
-    """Raw image (Image, sensor QoS)."""
-    return camera_topic(camera, "image_raw")
+def _name(camera) -> str:
+    """A camera's name: ``camera`` itself, or its scenario entry's ``name``."""
+    return camera if isinstance(camera, str) else camera.name
 
 
-def compressed_image_topic(camera: str) -> str:
+def image_topic(camera) -> str:
+    """Raw image (Image, sensor QoS) of ``camera`` (a name, or a scenario camera: its
+    ``image_topic`` when it sets one, a real driver's)."""
+    return getattr(camera, "image_topic", "") or camera_topic(_name(camera), "image_raw")
+
+
+def compressed_image_topic(camera) -> str:
     """The same image compressed (CompressedImage; image_transport's ``<image>/compressed``)."""
     return image_topic(camera) + "/compressed"
 
@@ -101,9 +119,9 @@ def camera_inputs(transport: str = "raw") -> tuple:
     return (("info", CameraInfo, camera_info_topic), ("image", Image, image_topic))
 
 
-def camera_info_topic(camera: str) -> str:
-    """CameraInfo published with each image."""
-    return camera_topic(camera, "camera_info")
+def camera_info_topic(camera) -> str:
+    """CameraInfo published with each image (``camera`` as for :func:`image_topic`)."""
+    return getattr(camera, "camera_info_topic", "") or camera_topic(_name(camera), "camera_info")
 
 
 def marker_poses_topic(camera: str) -> str:

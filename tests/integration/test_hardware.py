@@ -1,0 +1,186 @@
+"""The hardware node set against stand-ins that know nothing of visarm, in real time: sim_hardware
+as a ros2_control driver (commands on /forward_position_controller/commands only, the wall
+clock, no tick anywhere) and camera_sim as the camera driver. The graph estimates and controls,
+detects a push, refuses a second commander, latches ~/stop, and holds the arm when its
+controller dies."""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+
+import numpy as np
+import pytest
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import CameraInfo, JointState
+from std_msgs.msg import Float64MultiArray, String
+from std_srvs.srv import Trigger
+
+from tests.integration.graph import Graph
+from visarm_ros import topics
+from visarm_ros.codecs import decode_event, joint_vector
+from visarm_ros.convert import joint_state, stamp_ns
+
+pytestmark = pytest.mark.integration
+NAMES = [f"lbr_iiwa_joint_{i}" for i in range(1, 8)]
+PUSH_S = 25.0  # [s] of the stand-in's clock: after the slowest start-up and calibration
+SCENARIO = {
+    "name": "hardware_sim",
+    "robot": "iiwa",
+    "duration_s": 300.0,
+    "seed": 4,
+    # a real camera's rate this 2-core machine renders next to everything else in real time
+    "cameras": [
+        {"name": "cam0", "position": [1.0, 1.5, 1.1], "look_at": [0.25, 0.0, 0.6], "rate_hz": 15}
+    ],
+    "trajectory": {
+        "type": "sinusoid",
+        "amplitude_deg": [10, 0, 0, 8, 0, 0, 0],
+        "period_s": [6, 8, 8, 5, 8, 8, 8],
+    },
+    # the pipeline's latency in real time here is 0.1-0.3 s (renderer, tracker, estimator and
+    # the simulator on two cores): estimates that old still steer
+    "controller": {"mode": "kinematic", "stale_timeout_s": 0.5},
+    "environment": {
+        "pushes": [
+            {
+                "time_s": PUSH_S,
+                "link": "lbr_iiwa_link_7",
+                "force_n": [0, 400, 0],
+                "duration_s": 0.2,
+            }
+        ]
+    },
+}
+
+
+class Seen:
+    """What the test node hears on the graph's topics."""
+
+    def __init__(self, g: Graph):
+        self.gt, self.est, self.frames, self.driver = {}, {}, [], []
+        self.gt_events, self.contacts, self.ticks = [], [], 0
+        n = g.node
+        n.create_subscription(JointState, topics.GT_JOINTS, self._gt, topics.RELIABLE)
+        n.create_subscription(JointState, topics.ESTIMATE, self._est, topics.RELIABLE)
+        n.create_subscription(
+            CameraInfo,
+            topics.camera_info_topic("cam0"),
+            lambda m: self.frames.append(stamp_ns(m.header.stamp)),
+            topics.SENSOR,
+        )
+        n.create_subscription(
+            Float64MultiArray,
+            "/forward_position_controller/commands",
+            lambda m: self.driver.append((time.monotonic(), np.asarray(m.data))),
+            10,
+        )
+        n.create_subscription(
+            String, topics.GT_EVENTS, lambda m: self.gt_events.append(decode_event(m)), 10
+        )
+        n.create_subscription(
+            String, topics.CONTACT_EVENTS, lambda m: self.contacts.append(decode_event(m)), 10
+        )
+        n.create_subscription(Clock, topics.TICK, self._tick, topics.LATCHED)
+        n.create_subscription(Clock, topics.CLOCK_TOPIC, self._tick, topics.CLOCK)
+
+    def _tick(self, _msg) -> None:
+        self.ticks += 1
+
+    def _gt(self, m: JointState) -> None:
+        self.gt[stamp_ns(m.header.stamp)] = (
+            joint_vector(m, NAMES),
+            joint_vector(m, NAMES, "velocity"),
+        )
+
+    def _est(self, m: JointState) -> None:
+        self.est[stamp_ns(m.header.stamp)] = joint_vector(m, NAMES)
+
+    def commands_since(self, t0: float) -> np.ndarray:
+        return np.array([d for t, d in self.driver if t >= t0])
+
+
+def _wait(g: Graph, seconds: float) -> None:
+    t_end = time.monotonic() + seconds
+    g.spin_until(lambda: time.monotonic() > t_end, seconds + 10)
+
+
+def _call(g: Graph, client) -> Trigger.Response:
+    g.spin_until(client.service_is_ready, 60, f"service {client.srv_name}")
+    f = client.call_async(Trigger.Request())
+    g.spin_until(f.done, 10, "the service's answer")
+    return f.result()
+
+
+def test_hardware_node_set_against_a_ros2_control_stand_in(tmp_path):
+    g = Graph.from_nodeset(tmp_path, SCENARIO, "hardware_sim")
+    g.names.remove("recorder")
+    seen = Seen(g)
+    foreign = g.node.create_publisher(JointState, topics.JOINT_COMMANDS, topics.RELIABLE)
+    stop = g.node.create_client(Trigger, "/arm_bridge/stop")
+    resume = g.node.create_client(Trigger, "/arm_bridge/resume")
+    g.start()
+    try:
+        g.spin_until(lambda: len(seen.est) >= 30, 180, "estimates")
+        first_est = min(seen.est)
+        g.spin_until(lambda: seen.gt_events, 120, "the push")
+        t_push = float(seen.gt_events[0]["t"])
+        _wait(g, 1.5)
+        # a push detected within a second of its start
+        hits = [c for c in seen.contacts if t_push - 0.05 <= float(c["t"]) <= t_push + 1.0]
+        assert hits, (t_push, seen.contacts)
+        # every frame since the first estimate estimated (real time on a loaded machine: most)
+        frames = [f for f in seen.frames if f >= first_est]
+        est = [f for f in frames if f in seen.est]
+        assert len(est) >= 0.8 * len(frames), (len(est), len(frames))
+        # accurate: against the stand-in's state of the same stamp
+        err = np.array([seen.est[k] - seen.gt[k][0] for k in est if k in seen.gt])
+        assert len(err) >= 0.8 * len(est)
+        rmse = np.degrees(np.sqrt(np.mean(err**2, axis=0)))
+        assert rmse.max() < 1.5, rmse
+        # the driver is commanded steadily (the bench measures the rate; here: the mechanism)
+        t0 = time.monotonic()
+        _wait(g, 2.0)
+        assert len(seen.commands_since(t0)) >= 0.5 * 100 * 2.0
+        # no simulator clock anywhere: no tick, no /clock
+        assert seen.ticks == 0
+
+        # a second commander: refused, the arm's commands never go its way
+        q_bad = np.radians([0, 20, 0, -60, 0, 50, 0]) + 0.5
+        t0 = time.monotonic()
+        for i in range(100):
+            foreign.publish(joint_state(NAMES, 1e9 + i * 0.01, position=q_bad))
+            g.executor.spin_once(timeout_sec=0.01)
+        _wait(g, 0.5)
+        sent = seen.commands_since(t0)
+        assert len(sent) and np.all(np.abs(sent - q_bad).min(axis=1) > 0.2)
+
+        # ~/stop latches: the commands freeze while the controller keeps sending, ~/resume
+        assert _call(g, stop).success
+        _wait(g, 0.3)
+        t0 = time.monotonic()
+        _wait(g, 1.0)
+        held = seen.commands_since(t0)
+        assert len(held) >= 20 and np.ptp(held, axis=0).max() < 1e-12
+        assert _call(g, resume).success
+        t0 = time.monotonic()
+        _wait(g, 1.0)
+        assert np.ptp(seen.commands_since(t0), axis=0).max() > 1e-4  # moving again
+
+        # the controller dies: the bridge holds its last target, the arm comes to rest
+        os.kill(g.child("controller").proc.pid, signal.SIGKILL)
+        g.child("controller").proc.wait(10)
+        t_kill = time.monotonic()
+        t_end = t_kill + 2.5
+        while time.monotonic() < t_end:
+            g.executor.spin_once(timeout_sec=0.02)
+        held = seen.commands_since(t_kill + 0.2 + 0.05)
+        assert len(held) >= 20 and np.ptp(held, axis=0).max() < 1e-12
+        newest = sorted(seen.gt)[-20:]
+        qd = np.array([seen.gt[k][1] for k in newest])
+        assert np.abs(qd).max() < 0.02, qd
+    finally:
+        codes = g.stop()
+    codes.pop("controller", None)
+    assert all(c == 0 for c in codes.values()), codes

@@ -1,0 +1,101 @@
+"""The bringup's node sets and per-node plan: shipped names or files, the hardware node sets on
+a real arm's clock, the refusals a hardware run makes."""
+
+from __future__ import annotations
+
+import pytest
+
+from visarm_bringup.errors import UsageError
+from visarm_bringup.launch import load_nodeset, nodeset_path, plan, prepare, simulated_clock
+from visarm_bringup.params import load_params
+from visarm_core.paths import config_dir
+from visarm_core.scenario import load_scenario, sim_only_settings, validate_scenario
+
+
+def _plan(name: str, tmp_path, lockstep: bool = False) -> dict:
+    nodes = load_nodeset(nodeset_path(name))
+    return plan(nodes, tmp_path / "s.yaml", load_params(None), lockstep, "continue", None, False)
+
+
+def test_shipped_node_sets_by_name_or_file(tmp_path):
+    assert nodeset_path(None).name == "default.yaml"
+    assert nodeset_path("hardware").name == "hardware.yaml"
+    f = tmp_path / "mine.yaml"
+    assert nodeset_path(str(f)) == f
+    with pytest.raises(UsageError, match="no node set 'hardwre'.*hardware, hardware_sim"):
+        nodeset_path("hardwre")
+
+
+def test_hardware_node_sets_run_on_a_real_arms_clock(tmp_path):
+    hw = _plan("hardware", tmp_path)
+    assert "sim_hardware" not in hw and "camera_sim" not in hw and "arm_bridge" in hw
+    assert all(not p["use_sim_time"] and not p.get("lockstep", False) for p in hw.values())
+    # the bridge and the controller share the run's key
+    assert hw["arm_bridge"]["command_key_file"] == hw["controller"]["command_key_file"]
+    sim = _plan("hardware_sim", tmp_path)
+    assert sim["sim_hardware"]["command_interface"] == "ros2_control"
+    assert not sim["sim_hardware"]["lockstep"]
+    assert not simulated_clock(load_nodeset(nodeset_path("hardware_sim")), {})
+    with pytest.raises(UsageError, match="lockstep needs the simulator as the clock"):
+        _plan("hardware_sim", tmp_path, lockstep=True)
+
+
+def test_simulated_real_time_gives_the_own_clock_nodes_sim_time(tmp_path):
+    rt = _plan("default", tmp_path)
+    assert rt["controller"]["use_sim_time"] and rt["constraint_explorer"]["use_sim_time"]
+    assert not rt["marker_tracker"]["use_sim_time"]
+    ls = _plan("default", tmp_path, lockstep=True)
+    assert not any(p["use_sim_time"] for p in ls.values())
+
+
+def test_a_hardware_run_refuses_what_only_a_simulation_has(tmp_path):
+    s = load_scenario(config_dir() / "scenarios" / "push.yaml")
+    assert sim_only_settings(s) == ["environment.pushes: 2"]
+    nodes = load_nodeset(nodeset_path("hardware"))
+    with pytest.raises(UsageError, match=r"only a simulation has \(environment.pushes: 2\)"):
+        prepare("up", s, nodes, None, None, False, "continue", False)
+    clean = validate_scenario({"name": "cell", "robot": "iiwa", "duration_s": 5.0})
+    assert sim_only_settings(clean) == []
+
+
+def test_a_camera_can_name_its_drivers_topics():
+    from visarm_ros import topics
+
+    s = validate_scenario(
+        {
+            "name": "cell",
+            "robot": "iiwa",
+            "duration_s": 5.0,
+            "cameras": [
+                {"name": "left", "position": [1, 1, 1], "look_at": [0, 0, 0.5]},
+                {
+                    "name": "right",
+                    "position": [1, -1, 1],
+                    "look_at": [0, 0, 0.5],
+                    "image_topic": "/right/color/image_raw",
+                    "camera_info_topic": "/right/color/camera_info",
+                },
+            ],
+        }
+    )
+    left, right = s.cameras
+    assert topics.image_topic(left) == topics.image_topic("left") == "/cameras/left/image_raw"
+    assert topics.image_topic(right) == "/right/color/image_raw"
+    assert topics.compressed_image_topic(right) == "/right/color/image_raw/compressed"
+    assert topics.camera_info_topic(right) == "/right/color/camera_info"
+    with pytest.raises(ValueError, match="image_topic: 'no spaces' is not a ROS topic name"):
+        validate_scenario(
+            {
+                "name": "cell",
+                "robot": "iiwa",
+                "duration_s": 5.0,
+                "cameras": [
+                    {
+                        "name": "c",
+                        "position": [1, 1, 1],
+                        "look_at": [0, 0, 0],
+                        "image_topic": "no spaces",
+                    }
+                ],
+            }
+        )
