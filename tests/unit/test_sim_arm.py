@@ -124,7 +124,7 @@ def test_same_inputs_same_trajectory():
 
 
 def test_the_watchdog_holds_when_commands_stop_and_releases_when_they_return():
-    from visarm_core.sim_arm import CommandWatchdog
+    from visarm_core.watchdog import CommandWatchdog
 
     arm = _arm(robot="planar3")
     w = CommandWatchdog(arm, timeout_s=0.05)

@@ -2,7 +2,7 @@
 
 The bridge stands between the graph's controller and a ros2_control-style driver
 (forward_command_controller, joint_trajectory_controller). It owns the safety that
-sim_hardware owns for the simulated arm — the same :class:`visarm_core.sim_arm.CommandWatchdog`
+sim_hardware owns for the simulated arm — the same :class:`visarm_core.watchdog.CommandWatchdog`
 (modes fixed by configuration, the per-command step limit, the hold when commands stop) on a
 :class:`BridgeArm`, the arm as the bridge knows it: an arm without encoders, so only what was
 last commanded. Holding means re-sending the last position target (position interface) or
@@ -19,7 +19,7 @@ import numpy as np
 
 from .params import param
 from .robots import RobotSpec
-from .sim_arm import CommandWatchdog
+from .watchdog import CommandWatchdog
 
 
 @dataclass(frozen=True)
