@@ -22,13 +22,17 @@ def test_nothing_is_sent_before_the_first_command_then_its_target():
     assert kind == "position" and np.array_equal(out, q)  # the first: nothing to step from
 
 
-def test_a_jump_is_limited_to_the_velocity_limit_per_period():
+def test_a_jump_is_limited_to_the_velocity_limit_per_period_and_a_huge_one_refused():
     b = _bridge()
     q0 = np.zeros(7)
     b.accept("position", q0)
-    events = b.accept("position", q0 + 1.0)
+    step = SPEC.velocity_limit / 100.0
+    events = b.accept("position", q0 + 3 * step)
     out = b.tick(0.01)[1]
-    assert np.allclose(out, q0 + SPEC.velocity_limit / 100.0) and "limited" in events[0][1]
+    assert np.allclose(out, q0 + step) and "limited" in events[0][1]
+    events, ok = b.command(("position", out + 1.0))  # 1 rad in one command: a fault
+    assert not ok and "refused" in events[0][1] and b.guard.rejected == 1
+    assert np.array_equal(b.tick(0.01)[1], out)  # unmoved
 
 
 def test_the_watchdog_holds_the_last_target_and_effort_goes_to_zero():

@@ -141,8 +141,11 @@ def link_surface(world, link: str, n_rays: int = 600, seed: int = 0) -> np.ndarr
 
 
 def _parent_axis(world, link: str) -> np.ndarray | None:
-    """The axis (link frame) of the joint that moves ``link`` (None for a fixed link)."""
+    """The axis (link frame) of the joint that moves ``link`` (None for a fixed link; the root
+    link's z axis, the one it stands on, for the root)."""
     idx = world.link_index[link]
+    if idx < 0:
+        return np.array([0.0, 0.0, 1.0])
     info = pb.getJointInfo(world.robot, idx, physicsClientId=world.cid)
     if info[2] == pb.JOINT_FIXED:
         return None
@@ -312,6 +315,31 @@ def candidates(
     for lk in links:
         out += link_candidates(world, lk, size_m, dict_name, ring, standoffs, tilts_deg)
     return out
+
+
+def base_plates(
+    world, count: int, size_m: float, dict_name: str, first_id: int, tilt_deg: float = 35.0
+) -> list[MarkerConfig]:
+    """``count`` plates in a ring around the robot's base link, tilted ``tilt_deg`` up toward
+    the arm (cameras look down at a cell), on the link's surface: what gives every camera its
+    extrinsic from any arm pose (a cold start). Ids from ``first_id``."""
+    link = world.spec.base_link
+    cands = link_candidates(
+        world,
+        link,
+        size_m,
+        dict_name,
+        ring=count,
+        standoffs=(0.015,),
+        tilts_deg=(tilt_deg, -tilt_deg),
+        axial_tilts_deg=(),
+    )
+    T_link = world.link_pose(link)
+    up = [c for c in cands if (T_link[:3, :3] @ c.T[:3, 2])[2] > 0]  # facing up
+    if not up:
+        raise ValueError(f"no room for a plate on the base link '{link}'")
+    picked = {c.angle: c for c in up}
+    return [c.as_marker(first_id + k) for k, c in enumerate(picked.values())][:count]
 
 
 def _fixed_to_root(world, link: str) -> bool:

@@ -81,6 +81,12 @@ class PipelineParams:
         choices=("auto", "always", "never"),
     )
     base_accel_std: float = param(2.0, "base acceleration noise", "m/s^2", low=1e-3)
+    cold_start: str = param(
+        "auto",
+        "extrinsics from base plates and the joints from one view, the arm anywhere (auto: when"
+        " the markers include a plate on the base or the cell; never: the home hold)",
+        choices=("auto", "never"),
+    )
 
 
 def marker_std_of(p: PipelineParams) -> tuple[float, float] | None:
@@ -114,6 +120,7 @@ def pipeline_from_params(
     return FramePipeline(
         scenario,
         p["method"],
+        cold_start=p["cold_start"] == "auto",
         calibration_frames=int(p["calibration_frames"]),
         reinit_px=float(p["reinit_px"]),
         outlier_px=float(p["outlier_px"]),
@@ -151,6 +158,10 @@ class FramePipeline:
             and the joints came out worse, 0.56 -> 0.61..0.87 deg). Its translation
             always; its rotation only with a marker on the base (without one a
             tilt of the base is indistinguishable from the shoulder joints).
+        cold_start: with plates on the base (or the cell) in the marker model, each camera's
+            extrinsic comes from them and the first joints from a global search on one view
+            (:mod:`visarm_core.cold_start`): the arm need not start at home. Without base plates
+            (or False) the home hold calibrates.
         est_kw: estimator options.
     """
 
@@ -166,6 +177,7 @@ class FramePipeline:
         refine_frames: int = 0,
         marker_std: tuple[float, float] | None = None,
         estimate_base: bool | None = False,
+        cold_start: bool = False,
         **est_kw,
     ):
         self.s = scenario
@@ -212,6 +224,13 @@ class FramePipeline:
         self.refined_now = False  # True right after the extrinsics were refined (for publishing)
         self._home_views: dict[str, dict] = {}
         self.t_first: float | None = None  # the first frame's time [s]: the home hold's start
+        from .cold_start import base_plate_ids
+
+        self.base_ids = base_plate_ids(self.mm, self.spec.base_link) if cold_start else []
+        self.cold = bool(self.base_ids) and not extrinsics  # the joints are not known yet
+        if self.cold:
+            self.refine_frames, self._refine_at = 0, set()  # no home views to anchor it
+        self._cold_reason = ""
         self._refine_buf: list = []
         self._K: dict[str, np.ndarray] = {}
         self.log: list[tuple[str, str]] = []  # (level, text) of events since pop_log()
@@ -237,7 +256,10 @@ class FramePipeline:
         if blind:
             return "error", f"cannot calibrate {', '.join(blind)} (no view at home)", values
         if not self.calibrated:
-            return "ok", "calibrating at home", values
+            how = "from the base plates" if self.base_ids else "at home"
+            return "ok", f"calibrating {how}", values
+        if self.cold:
+            return "warn", f"cold start: {self._cold_reason or 'searching'} (holding)", values
         if self.lost or e is None:
             return "warn", "estimate lost: holding", values
         if seen < self.spec.n:
@@ -255,6 +277,8 @@ class FramePipeline:
         return out
 
     def _calibrate(self, cam: str, view: View, t: float) -> None:
+        if self.base_ids:
+            return self._calibrate_from_base(cam, view)
         hold = self.s.home_hold_s
         buf = self._buf[cam]
         # the home hold counts from the first frame (t = 0 in a simulated run; a real camera
@@ -296,6 +320,39 @@ class FramePipeline:
         )
         buf.clear()
 
+    def _calibrate_from_base(self, cam: str, view: View) -> None:
+        """A camera's extrinsic from the base plates it sees (the arm anywhere)."""
+        from .cold_start import base_extrinsic
+
+        try:
+            T, rms, n = base_extrinsic(self.mm, self.spec.base_link, view.K, view.corners)
+        except ValueError as e:
+            if cam not in self._told:
+                self._told.add(cam)
+                self._say("warn", f"{cam}: {e}: waiting for a view of it")
+            return
+        self.T[cam], self._K[cam] = T, view.K
+        self._told.discard(cam)
+        self._say("info", f"{cam}: extrinsic from {n} base plate(s), reprojection {rms:.2f} px")
+
+    def _cold_start(self, obs: list[Observation], t: float) -> bool:
+        """The joints from this frame alone (global search); whether they are known now."""
+        from .cold_start import solve_joints
+
+        r = solve_joints(self.mm, obs, self.spec.lower, self.spec.upper, q_home=self.q_home)
+        if not r.converged:
+            if r.reason.split(":")[0] != self._cold_reason:
+                self._cold_reason = r.reason.split(":")[0]
+                self._say("warn", f"cold start at t={t:.3f} s: not converged ({r.reason})")
+            return False
+        self.q_last, self.cold = r.q, False
+        self._say(
+            "info",
+            f"cold start at t={t:.3f} s: joints found from one view "
+            f"({r.residual_px:.2f} px, {r.good_starts} of {r.starts} starts agree)",
+        )
+        return True
+
     def add_frame(self, t: float, views: dict[str, View]) -> Estimate | None:
         """Estimate at image time ``t`` [s] from the cameras' views; None when there is none."""
         self.refined_now = False
@@ -305,9 +362,12 @@ class FramePipeline:
         for cam, v in views.items():
             if cam not in self.T:
                 self._calibrate(cam, v, t)
-                continue
+                if not (self.base_ids and cam in self.T):  # base plates: this frame is usable
+                    continue
             obs.append(Observation(cam, v.K, self.T[cam], v.corners, v.poses, v.ambiguous))
         if not obs:
+            return None
+        if self.cold and not self._cold_start(obs, t):
             return None
         obs = self._without_outliers(obs, t)
         if self.lost:

@@ -11,6 +11,9 @@ import time
 
 import numpy as np
 
+#: a position command this many step limits away from the last target is refused, not limited
+REFUSE_STEPS = 10.0
+
 
 class CommandWatchdog:
     """What the arm does with its command stream, ROS-free: accepted commands move it, rejected
@@ -27,7 +30,9 @@ class CommandWatchdog:
         step_limit: the most a position command may move each joint's target from the last
             one [rad] (the velocity limits times the command period; None: no limit). A
             command jumping further is limited to it (as ros2_control's joint limiters clamp),
-            counted and reported; after effort commands the step counts from where the arm is.
+            counted and reported; one jumping more than :data:`REFUSE_STEPS` steps is not a
+            trajectory but a fault (a corrupted or foreign target): refused, the arm unmoved.
+            After effort commands the step counts from where the arm is.
     """
 
     def __init__(
@@ -68,6 +73,13 @@ class CommandWatchdog:
         """``q`` at most :attr:`step_limit` from the last position target (from the arm's
         position after effort commands), and the first and every 1000th limiting reported."""
         ref = self.arm.q_cmd if self.arm.mode == "position" else self.arm.state()[0]
+        jump = np.abs(q - ref) / self.step_limit
+        if jump.max() > REFUSE_STEPS:
+            j = int(np.argmax(jump))
+            raise ValueError(
+                f"q{j + 1} jumped {abs(q[j] - ref[j]):.3f} rad in one command, over "
+                f"{REFUSE_STEPS:g}x the velocity limit's step ({self.step_limit[j]:.4f}): refused"
+            )
         out = np.clip(q, ref - self.step_limit, ref + self.step_limit)
         if np.array_equal(out, q):
             return q, None

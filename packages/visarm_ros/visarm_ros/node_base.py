@@ -119,8 +119,8 @@ class VisarmNode(Node):
 
     def stream_qos(self, qos):
         """An input stream's QoS: every message in lockstep (``qos``); in real time only the
-        newest (:func:`topics.newest`), so a node short of CPU drops frames, never lags."""
-        return qos if self.p.lockstep else topics.newest(qos)
+        newest few (:func:`topics.shallow`), so a node short of CPU drops frames, never lags."""
+        return qos if self.p.lockstep else topics.shallow(qos)
 
     def participant(self, wait_for=(), **kw) -> LockstepParticipant:
         """This node's lockstep participant (disabled when not in lockstep)."""

@@ -44,12 +44,16 @@ CLOCK = QoSProfile(
 )
 
 
-def newest(qos: QoSProfile) -> QoSProfile:
-    """``qos`` keeping only the newest message: a real-time input a slow node skips ahead on
-    instead of working through a backlog of stale ones."""
+#: a real-time input's queue: a few messages (frames arriving together stay paired)
+SHALLOW_DEPTH = 3
+
+
+def shallow(qos: QoSProfile) -> QoSProfile:
+    """``qos`` keeping only the newest :data:`SHALLOW_DEPTH` messages: a real-time input a slow
+    node skips ahead on instead of working through a backlog of stale ones."""
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
-        depth=1,
+        depth=SHALLOW_DEPTH,
         reliability=qos.reliability,
         durability=qos.durability,
     )

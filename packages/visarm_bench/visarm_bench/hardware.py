@@ -1,0 +1,490 @@
+"""``visarm bench hardware``: visarm on a real arm's interface, against its targets.
+
+* **cold start** (in this process, real rendering and ArUco): the robot's default marker
+  layout plus a ring of plates on its base, one camera (the robot's default); ``poses`` seeded
+  random collision-free poses anywhere within the joint limits. Per pose the state_estimator's
+  pipeline (defaults, cold start on) gets frames of the still arm at the camera's rate; in real
+  time each attempt takes the newest frame, so the time to the first estimate is the CPU of the
+  attempts. Converged: an estimate within ``within_s`` of the first image and within 1 deg of
+  the truth on every joint; a wrong answer: an estimate further off.
+* **real time** (the hardware node set against the ros2_control stand-in, ``visarm up
+  --nodeset hardware_sim`` as the bringup starts it, this process listening on the run's
+  domain): frames estimated after the first estimate, the estimation error against the
+  stand-in's state of the same stamp next to the same scenario in lockstep (``visarm run``),
+  the commands reaching the bridge (its diagnostics' accepted count) against the controller's
+  ``rate_hz``.
+* **watchdog**: the controller is killed; how long after its last command the bridge's output
+  stops changing (the arm holds), against ``watchdog_timeout_s``.
+* **refused**: with the arm held, a fuzzed command set (NaN, inf, wrong lengths, out of
+  limits, huge jumps, all signed with the run's key; and valid-looking commands from a second,
+  unsigned publisher): how far the arm moved [deg].
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .report import write_report
+
+WATCHDOG_S = 0.2  # the arm_bridge's default watchdog_timeout_s
+
+
+# ---------------------------------------------------------------- cold start
+def collision_free_poses(world, count: int, seed: int, floor_m: float = 0.05) -> np.ndarray:
+    """``count`` seeded poses uniform within the joint limits with no link touching another
+    (not adjacent) and every link above ``floor_m`` [m]: where a real arm can be."""
+    import pybullet as pb
+
+    spec, rng, out = world.spec, np.random.default_rng(seed), []
+    links = sorted(i for i in world.link_index.values())
+    while len(out) < count:
+        q = rng.uniform(spec.lower, spec.upper)
+        world.set_joint_positions(q)
+        low = min(
+            pb.getAABB(world.robot, i, physicsClientId=world.cid)[0][2] for i in links if i >= 0
+        )
+        if low < floor_m:
+            continue
+        touching = any(
+            pb.getClosestPoints(world.robot, world.robot, 0.0, a, b, physicsClientId=world.cid)
+            for a in links
+            for b in links
+            if b > a + 1
+        )
+        if not touching:
+            out.append(q)
+    return np.array(out)
+
+
+def cold_start_bench(
+    robot: str, poses: int, seed: int, base_plates: int, within_s: float, noise: float
+) -> dict:
+    """The cold-start figures of the module docstring."""
+    from visarm_core.camera import PinholeCamera, PixelNoise
+    from visarm_core.layout import base_plates as ring
+    from visarm_core.pipeline import PipelineParams, View, pipeline_from_params
+    from visarm_core.scenario import validate_scenario
+    from visarm_core.sim_world import World
+    from visarm_core.tracking import MarkerTracker
+
+    s = validate_scenario({"name": "cold_start", "robot": robot, "duration_s": 60.0})
+    probe = World(s, markers=False)
+    first = max(m.id for m in s.markers) + 1
+    extra = ring(probe, base_plates, s.markers[0].size_m, s.marker_dictionary, first)
+    qs = collision_free_poses(probe, poses, seed)
+    probe.close()
+    s = s.replace(markers=list(s.markers) + extra)
+    world = World(s, markers=True, renderer="auto")
+    cam = PinholeCamera.from_scenario(s.cameras[0])
+    K = cam.K_rendered(world.renderer_name)
+    noisy = PixelNoise(noise, np.random.default_rng(seed))
+    rate = s.cameras[0].rate_hz
+    rows = []
+    try:
+        for k, q in enumerate(qs):
+            world.set_joint_positions(q)
+            tracker = MarkerTracker(s.marker_dictionary, {m.id: m.size_m for m in s.markers}, K)
+            pipe = pipeline_from_params(s, PipelineParams())
+            t_wall, e, frame = 0.0, None, 0
+            while t_wall <= within_s and e is None:
+                img = noisy(world.render(cam))
+                t0 = time.process_time()
+                det = tracker.detect(img)
+                views = {"cam0": View(K, {i: d.corners for i, d in det.items()})}
+                e = pipe.add_frame(frame / rate, views)
+                t_wall += max(time.process_time() - t0, 1.0 / rate)
+                frame = int(np.ceil(t_wall * rate))  # the newest frame when this one is done
+            err = float(np.degrees(np.abs(e.q - q)).max()) if e is not None else None
+            reasons = [t for lv, t in pipe.pop_log() if "cold start" in t]
+            rows.append(
+                {
+                    "pose": k,
+                    "q_deg": np.degrees(q).round(1).tolist(),
+                    "estimated": e is not None,
+                    "time_s": round(t_wall, 3),
+                    "max_error_deg": None if err is None else round(err, 3),
+                    "plates_seen": len(det),
+                    "why_not": None if e is not None else (reasons[-1] if reasons else "no view"),
+                }
+            )
+            print(
+                f"cold start pose {k + 1}/{len(qs)}: "
+                + (
+                    f"{err:.2f} deg in {t_wall:.2f} s"
+                    if err is not None
+                    else f"not converged ({rows[-1]['why_not']})"
+                ),
+                flush=True,
+            )
+    finally:
+        world.close()
+    ok = [r for r in rows if r["estimated"] and r["max_error_deg"] <= 1.0]
+    wrong = [r for r in rows if r["estimated"] and r["max_error_deg"] > 1.0]
+    times = [r["time_s"] for r in rows if r["estimated"]]
+    return {
+        "robot": robot,
+        "poses": len(rows),
+        "base_plates": len(extra),
+        "within_s": within_s,
+        "converged_pct": round(100.0 * len(ok) / max(len(rows), 1), 1),
+        "wrong_converged": len(wrong),
+        "time_s_p50": round(float(np.median(times)), 3) if times else None,
+        "time_s_max": round(float(np.max(times)), 3) if times else None,
+        "rows": rows,
+    }
+
+
+# ---------------------------------------------------------------- the live graph
+class Listener:
+    """What a node of this process hears of the run (its own ROS context)."""
+
+    def __init__(self, env: dict, names: list[str], driver_topic: str):
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.executors import SingleThreadedExecutor
+        from sensor_msgs.msg import CameraInfo, JointState
+        from std_msgs.msg import Float64MultiArray
+
+        from visarm_ros import topics
+        from visarm_ros.codecs import decode_diagnostics, joint_vector
+        from visarm_ros.convert import stamp_ns
+
+        for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION"):
+            os.environ[k] = env[k]
+        if "FASTRTPS_DEFAULT_PROFILES_FILE" in env:
+            os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = env["FASTRTPS_DEFAULT_PROFILES_FILE"]
+        self.rclpy, self.names = rclpy, names
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
+        self.node = rclpy.create_node("visarm_bench_hardware", context=self.ctx)
+        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.ex.add_node(self.node)
+        self.gt, self.est, self.frames, self.driver, self.cmds, self.accepted = (
+            {},
+            {},
+            [],
+            [],
+            [],
+            [],
+        )
+        n = self.node
+
+        def on_gt(m):
+            self.gt[stamp_ns(m.header.stamp)] = joint_vector(m, names)
+
+        def on_est(m):
+            self.est[stamp_ns(m.header.stamp)] = joint_vector(m, names)
+
+        def on_diag(m):
+            for name, _lvl, _msg, values in decode_diagnostics(m):
+                if name == "arm_bridge" and "accepted_commands" in values:
+                    self.accepted.append((time.monotonic(), int(values["accepted_commands"])))
+
+        n.create_subscription(JointState, topics.GT_JOINTS, on_gt, topics.RELIABLE)
+        n.create_subscription(JointState, topics.ESTIMATE, on_est, topics.RELIABLE)
+        n.create_subscription(
+            CameraInfo,
+            topics.camera_info_topic("cam0"),
+            lambda m: self.frames.append(stamp_ns(m.header.stamp)),
+            topics.SENSOR,
+        )
+        n.create_subscription(
+            Float64MultiArray,
+            driver_topic,
+            lambda m: self.driver.append((time.monotonic(), np.asarray(m.data))),
+            10,
+        )
+        n.create_subscription(
+            JointState,
+            topics.JOINT_COMMANDS,
+            lambda m: self.cmds.append(time.monotonic()),
+            topics.RELIABLE,
+        )
+        n.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_diag, topics.RELIABLE)
+
+    def spin(self, seconds: float, until=None, sup=None) -> bool:
+        """Spin ``seconds`` [s] of wall time (or until ``until()``); False when a node died."""
+        t_end = time.monotonic() + seconds
+        while time.monotonic() < t_end:
+            if until is not None and until():
+                return True
+            if sup is not None and sup.poll() is not None:
+                return False
+            self.ex.spin_once(timeout_sec=0.02)
+        return until is None
+
+    def close(self) -> None:
+        self.ex.shutdown()
+        self.node.destroy_node()
+        self.rclpy.shutdown(context=self.ctx)
+
+
+def _scenario(robot: str, camera_hz: float) -> dict:
+    """The real-time scenario: the robot's default cell and camera (at ``camera_hz``),
+    closed-loop kinematic control of a multi-joint sinusoid, a long duration (the stand-in runs
+    until stopped)."""
+    from visarm_core.scenario import as_dict, validate_scenario
+
+    d = {
+        "name": "hardware_bench",
+        "robot": robot,
+        "duration_s": 600.0,
+        "seed": 5,
+        "trajectory": {
+            "type": "sinusoid",
+            "amplitude_deg": [20, 10, 0, 15, 0, 0, 0],
+            "period_s": [8, 6, 8, 5, 8, 8, 8],
+        },
+        # the real-time pipeline's latency on this machine is 0.1-0.3 s: estimates that old
+        # still steer (the default 0.1 s holds the arm whenever the pipeline is late)
+        "controller": {"mode": "kinematic", "stale_timeout_s": 0.5},
+    }
+    cam = as_dict(validate_scenario(d).cameras[0])
+    d["cameras"] = [{**cam, "rate_hz": float(camera_hz)}]
+    return d
+
+
+def _rmse_worst(est: dict, gt: dict) -> float | None:
+    keys = [k for k in est if k in gt]
+    if not keys:
+        return None
+    e = np.array([est[k] - gt[k] for k in keys])
+    return float(np.degrees(np.sqrt(np.mean(e**2, axis=0))).max())
+
+
+def lockstep_reference(scen: Path, duration_s: float, out: Path) -> float | None:
+    """Worst joint estimation RMSE [deg] of the scenario in lockstep (``visarm run``)."""
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "visarm_bringup",
+            "run",
+            str(scen),
+            "--duration",
+            str(duration_s),
+            "--metrics",
+            str(out),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+    )
+    if r.returncode != 0:
+        raise RuntimeError(f"visarm run failed:\n{r.stdout[-1500:]}{r.stderr[-1500:]}")
+    rmse = json.loads(out.read_text())["estimation"]["joint_rmse_deg"]
+    return float(max(rmse)) if rmse else None
+
+
+def live_bench(robot: str, camera_hz: float, measure_s: float, tmp: Path) -> dict:
+    """The real-time, watchdog and refused figures of the module docstring."""
+    import yaml
+    from sensor_msgs.msg import JointState
+
+    from visarm_bringup.launch import load_nodeset, nodeset_path, prepare, start_nodes
+    from visarm_bringup.supervisor import Supervisor
+    from visarm_core.authority import load_authority
+    from visarm_core.robots import get_robot
+    from visarm_core.scenario import validate_scenario
+    from visarm_ros import topics
+    from visarm_ros.codecs import sign_command
+    from visarm_ros.convert import joint_state
+
+    d = _scenario(robot, camera_hz)
+    s = validate_scenario(d)
+    scen = tmp / "hardware_bench.yaml"
+    scen.write_text(yaml.safe_dump(d))
+    spec = get_robot(robot)
+    names = list(spec.joint_names)
+    nodes = [n for n in load_nodeset(nodeset_path("hardware_sim")) if n["name"] != "recorder"]
+    run = prepare("bench", s, nodes, None, None, False, "continue", False)
+    sup = Supervisor(run.env, quiet=True, log_file=run.run_dir / "nodes.log")
+    listener = Listener(run.env, names, "/forward_position_controller/commands")
+    authority = load_authority(str(run.scenario_file.parent / "command.key"))
+    out: dict = {"camera_hz": camera_hz, "logs": str(run.run_dir / "nodes.log")}
+    try:
+        start_nodes(sup, nodes, run.params_file)
+        if not listener.spin(240, lambda: len(listener.est) >= 30, sup):
+            raise RuntimeError(f"no estimates (logs: {run.run_dir / 'nodes.log'})")
+        first = min(listener.est)
+        acc0 = len(listener.accepted)
+        t0 = time.monotonic()
+        listener.spin(measure_s)
+        frames = [f for f in listener.frames if f >= first]
+        est = [f for f in frames if f in listener.est]
+        acc = listener.accepted[acc0:]
+        rate = (acc[-1][1] - acc[0][1]) / (acc[-1][0] - acc[0][0]) if len(acc) >= 2 else 0.0
+        out["realtime"] = {
+            "measured_s": measure_s,
+            "frames": len(frames),
+            "frames_estimated_pct": round(100.0 * len(est) / max(len(frames), 1), 1),
+            "worst_joint_rmse_deg": _rmse_worst(listener.est, listener.gt),
+            "commands_at_bridge_hz": round(rate, 1),
+            "commands_sent_hz": round(
+                len([t for t in listener.cmds if t >= t0]) / (time.monotonic() - t0), 1
+            ),
+            "command_rate_pct": round(100.0 * rate / s.controller.rate_hz, 1),
+        }
+        print(f"real time: {out['realtime']}", flush=True)
+        # the watchdog: the controller dies, the bridge holds its last target
+        ctl = next(c for c in sup.children if c.name == "controller")
+        os.kill(ctl.proc.pid, signal.SIGKILL)
+        ctl.proc.wait(10)
+        sup.children.remove(ctl)
+        t_kill = time.monotonic()
+        listener.spin(2.0)
+        last_cmd = max(t for t in listener.cmds if t <= t_kill + 0.5)
+        outs = [(t, q) for t, q in listener.driver if t >= last_cmd - 0.05]
+        changes = [t for (t, q), (_, p) in zip(outs[1:], outs[:-1]) if np.abs(q - p).max() > 0]
+        out["watchdog"] = {
+            "watchdog_timeout_s": WATCHDOG_S,
+            "hold_after_s": round(max(changes) - last_cmd, 3) if changes else 0.0,
+        }
+        print(f"watchdog: {out['watchdog']}", flush=True)
+        # refused: a fuzzed command set against the held arm
+        pub = listener.node.create_publisher(JointState, topics.JOINT_COMMANDS, 100)
+        listener.spin(1.0, lambda: pub.get_subscription_count() > 0)
+        k_fuzz = max(listener.gt)
+        q_held = listener.gt[k_fuzz].copy()
+        n = len(names)
+        fuzz = []
+        for k in range(20):
+            fuzz += [
+                ("nan", np.r_[np.nan, q_held[1:]], True),
+                ("inf", np.r_[q_held[:-1], np.inf], True),
+                ("wrong_length", q_held[: n - 1], True),
+                ("out_of_limits", spec.upper + 0.2, True),
+                ("huge_jump", q_held + 1.0, True),
+                ("second_publisher", q_held + 0.05, False),
+            ]
+        t_fuzz = time.monotonic()
+        sent = {}
+        for i, (kind, q, signed) in enumerate(fuzz):
+            stamp = 1e6 + i * 0.01
+            m = joint_state(names, stamp, position=q)
+            pub.publish(sign_command(m, authority) if signed else m)
+            sent[kind] = sent.get(kind, 0) + 1
+            listener.spin(0.01)
+        listener.spin(1.0)
+        gt_after = [q for k, q in listener.gt.items() if k > k_fuzz]
+        moved = max(float(np.degrees(np.abs(q - q_held)).max()) for q in gt_after)
+        drv = [q for t, q in listener.driver if t >= t_fuzz]
+        drv_moved = max((float(np.degrees(np.abs(q - drv[0])).max()) for q in drv), default=0.0)
+        out["refused"] = {
+            "commands": sent,
+            "motion_deg": round(max(moved, drv_moved), 4),
+            "arm_motion_deg": round(moved, 4),
+            "bridge_output_change_deg": round(drv_moved, 4),
+        }
+        print(f"refused: {out['refused']}", flush=True)
+    finally:
+        listener.close()
+        sup.stop_all()
+        if run.lock:
+            run.lock.release()
+    out["scenario_file"] = str(scen)
+    return out
+
+
+def run_hardware_bench(
+    quick: bool,
+    json_path: Path | None,
+    md_path: Path | None,
+    robot: str = "iiwa",
+    poses: int = 50,
+    seed: int = 0,
+    base_plates: int = 4,
+    within_s: float = 0.5,
+    pixel_noise: float = 2.0,
+    camera_hz: float = 30.0,
+    measure_s: float = 30.0,
+    lockstep_s: float = 10.0,
+) -> dict:
+    """The figures of the module docstring; ``quick``: 8 poses, 10 s of real time, 4 s of
+    lockstep."""
+    t0 = time.monotonic()
+    report = {
+        "date": time.strftime("%Y-%m-%d %H:%M"),
+        "quick": quick,
+        "machine": {"cpus": os.cpu_count()},
+    }
+    report["cold_start"] = cold_start_bench(
+        robot, 8 if quick else poses, seed, base_plates, within_s, pixel_noise
+    )
+    with tempfile.TemporaryDirectory(prefix="visarm_bench_hardware_") as tmp:
+        tmp = Path(tmp)
+        live = live_bench(robot, camera_hz, 10.0 if quick else measure_s, tmp)
+        ref = lockstep_reference(
+            Path(live.pop("scenario_file")), 4.0 if quick else lockstep_s, tmp / "lockstep.json"
+        )
+    rt = live["realtime"]
+    rt["lockstep_worst_joint_rmse_deg"] = ref
+    rt["worst_joint_ratio"] = (
+        round(rt["worst_joint_rmse_deg"] / ref, 2) if ref and rt["worst_joint_rmse_deg"] else None
+    )
+    report.update(live)
+    report["wall_s"] = round(time.monotonic() - t0, 1)
+    return write_report(report, markdown(report), json_path, md_path)
+
+
+def _why(text: str) -> str:
+    """The kind of a cold start's failure, for the summary."""
+    for needle, kind in (
+        ("ambiguous", "ambiguous (two poses fit the view)"),
+        ("not observable", "a joint not observable in the view"),
+        ("no fit", "no start reached a fit"),
+        ("base plate", "no base plate seen"),
+        ("marker", "too few plates seen"),
+    ):
+        if needle in text:
+            return kind
+    return "no estimate"
+
+
+def markdown(r: dict) -> str:
+    """The report's tables."""
+    cs, rt, wd, rf = r["cold_start"], r["realtime"], r["watchdog"], r["refused"]
+    why: dict = {}
+    for x in cs["rows"]:
+        if not x["estimated"]:
+            key = _why(x["why_not"] or "")
+            why[key] = why.get(key, 0) + 1
+    lines = [
+        f"# visarm bench hardware ({r['date']}{', quick' if r['quick'] else ''})",
+        "",
+        f"{r['machine']['cpus']} CPUs, {r['wall_s']} s.",
+        "",
+        "| figure | value | target |",
+        "|---|---|---|",
+        f"| cold start: converged within 1 deg, within {cs['within_s']} s | "
+        f"{cs['converged_pct']} % of {cs['poses']} poses | >= 95 % |",
+        f"| cold start: wrong answers reported as converged | {cs['wrong_converged']} | 0 |",
+        f"| cold start: time to the estimate p50 / max | {cs['time_s_p50']} / "
+        f"{cs['time_s_max']} s | <= {cs['within_s']} s |",
+        f"| real time ({r['camera_hz']:g} Hz camera): frames estimated | "
+        f"{rt['frames_estimated_pct']} % of {rt['frames']} | >= 98 % |",
+        f"| real time: worst joint RMSE / lockstep | {rt['worst_joint_rmse_deg']:.3f} / "
+        f"{rt['lockstep_worst_joint_rmse_deg']:.3f} deg = {rt['worst_joint_ratio']}x | <= 1.5x |",
+        f"| commands at the bridge | {rt['commands_at_bridge_hz']} Hz = "
+        f"{rt['command_rate_pct']} % of rate_hz | >= 95 % |",
+        f"| watchdog: hold after the last command | {wd['hold_after_s']} s | <= "
+        f"{wd['watchdog_timeout_s']} s + one tick |",
+        f"| refused commands: motion | {rf['motion_deg']} deg over "
+        f"{sum(rf['commands'].values())} | 0 |",
+        "",
+        f"Cold start: {cs['robot']}, the default layout plus {cs['base_plates']} base plates, "
+        "one camera, poses uniform within the limits (collision-free). Not converged: "
+        + (", ".join(f"{k}: {v}" for k, v in sorted(why.items())) or "none")
+        + ".",
+        "",
+    ]
+    return "\n".join(lines)

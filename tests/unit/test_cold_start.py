@@ -1,0 +1,104 @@
+"""Cold start (ROS-free): extrinsics from base plates, the joints from one view with no prior,
+and "not converged" — never a wrong answer — when the view cannot decide."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from visarm_core.camera import PinholeCamera
+from visarm_core.cold_start import base_extrinsic, flips, halton, solve_joints
+from visarm_core.estimation import MarkerModel, Observation, project
+from visarm_core.layout import base_plates
+from visarm_core.model import RobotModel
+from visarm_core.robots import get_robot
+from visarm_core.scenario import validate_scenario
+from visarm_core.sim_world import World
+
+SPEC = get_robot("iiwa")
+
+
+@pytest.fixture(scope="module")
+def cell():
+    s = validate_scenario({"name": "t", "robot": "iiwa", "duration_s": 1.0})
+    w = World(s, markers=False)
+    extra = base_plates(w, 4, 0.08, s.marker_dictionary, 40)
+    w.close()
+    s = s.replace(markers=list(s.markers) + extra)
+    mm = MarkerModel(RobotModel(SPEC), s.markers)
+    cam = PinholeCamera.from_scenario(s.cameras[0])
+    return s, mm, cam, np.linalg.inv(cam.T_world_cam), [m.id for m in extra]
+
+
+def _view(mm, cam, T, q, ids):
+    """Exact corners of the plates ``ids`` facing the camera."""
+    P, _ = mm.corners_and_jacobian(q, ids)
+    pc = (P @ T[:3, :3].T + T[:3, 3]).reshape(len(ids), 4, 3)
+    n = np.cross(pc[:, 1] - pc[:, 0], pc[:, 3] - pc[:, 0])
+    facing = np.sum(n * pc.mean(1), 1) < 0
+    uv = project(cam.K, T, P)[0].reshape(len(ids), 4, 2)
+    return {i: uv[k] for k, i in enumerate(ids) if facing[k] and np.all(pc[k, :, 2] > 0.1)}
+
+
+def test_base_plates_ring_the_base_and_give_the_extrinsic_at_any_pose(cell):
+    s, mm, cam, T, base = cell
+    assert len(base) == 4 and all(mm.depends[i] == 0 for i in base)
+    q = np.radians([60, -40, 30, 70, -20, 40, 10])
+    T_est, rms, n = base_extrinsic(mm, SPEC.base_link, cam.K, _view(mm, cam, T, q, mm.ids))
+    assert n >= 1 and rms < 0.1
+    assert np.abs(T_est - T).max() < 1e-6
+    with pytest.raises(ValueError, match="no base plate visible"):
+        base_extrinsic(mm, SPEC.base_link, cam.K, {})
+
+
+def test_joints_from_one_view_with_every_plate_seen(cell):
+    s, mm, cam, T, base = cell
+    q = np.radians([30, 35, -20, -70, 25, 60, -40])
+    P, _ = mm.corners_and_jacobian(q, mm.ids)  # every plate seen: a view that decides
+    corners = dict(zip(mm.ids, project(cam.K, T, P)[0].reshape(len(mm.ids), 4, 2)))
+    r = solve_joints(mm, [Observation("cam0", cam.K, T, corners)], SPEC.lower, SPEC.upper)
+    assert r.converged, r.reason
+    assert np.degrees(np.abs(r.q - q)).max() < 0.01
+
+
+def test_a_view_that_cannot_decide_is_not_converged(cell):
+    s, mm, cam, T, base = cell
+    q = np.radians([30, 35, -20, -70, 25, 60, -40])
+    wrist = [i for i in mm.ids if mm.depends[i] >= 6]  # only plates on links 6 and 7
+    P, _ = mm.corners_and_jacobian(q, wrist)
+    corners = dict(zip(wrist, project(cam.K, T, P)[0].reshape(len(wrist), 4, 2)))
+    r = solve_joints(mm, [Observation("cam0", cam.K, T, corners)], SPEC.lower, SPEC.upper)
+    assert not r.converged and r.reason != "converged"
+
+
+def test_kinematic_twins_keep_the_links_after_the_triple():
+    model = RobotModel(SPEC)
+    q = np.radians([10, 30, -20, -70, 25, 60, -40])
+    twins = flips(q, SPEC.lower, SPEC.upper)
+    assert twins and all(np.all((t >= SPEC.lower) & (t <= SPEC.upper)) for t in twins)
+    ee = model.ee_position(q)
+    # the iiwa's roll-pitch-roll triples: a flip leaves the end effector where it was
+    assert any(np.linalg.norm(model.ee_position(t) - ee) < 1e-9 for t in twins)
+
+
+def test_halton_points_fill_the_unit_cube():
+    h = halton(64, 7, seed=1)
+    assert h.shape == (64, 7) and h.min() >= 0 and h.max() < 1
+    assert np.all(np.abs(h.mean(0) - 0.5) < 0.1)
+
+
+def test_the_pipeline_starts_cold_away_from_home(cell):
+    from visarm_core.pipeline import PipelineParams, View, pipeline_from_params
+
+    s, mm, cam, T, base = cell
+    q = np.radians([30, 35, -20, -70, 25, 60, -40])  # nowhere near home
+    P, _ = mm.corners_and_jacobian(q, mm.ids)
+    view = View(cam.K, dict(zip(mm.ids, project(cam.K, T, P)[0].reshape(len(mm.ids), 4, 2))))
+    pipe = pipeline_from_params(s, PipelineParams())
+    e = pipe.add_frame(1.8e9, {"cam0": view})  # the first frame: extrinsic and joints
+    assert pipe.calibrated and e is not None
+    assert np.degrees(np.abs(e.q - q)).max() < 0.05
+    log = " ".join(t for _, t in pipe.pop_log())
+    assert "base plate" in log and "cold start" in log
+    home = pipeline_from_params(s, PipelineParams(cold_start="never"))
+    assert home.add_frame(0.0, {"cam0": view}) is None and not home.calibrated  # home hold
