@@ -121,7 +121,10 @@ def test_a_position_command_never_jumps_further_than_the_velocity_limit_allows()
     sim = _run(duration=1.0)
     v, dt = sim.arm.spec.velocity_limit, sim.tick_dt
     q0 = sim.arm.q_cmd.copy()
-    far = q0 + np.array([0.5, -0.3, 0.0])  # 30 deg in one tick: a broken or hostile driver
+    # 30 deg in one tick, over 10 steps of the velocity limit: a fault, refused
+    events, ok = sim.command(("position", q0 + np.array([0.5, -0.3, 0.0])))
+    assert not ok and "refused" in events[0][1] and np.array_equal(sim.arm.q_cmd, q0)
+    far = q0 + np.array([0.2, -0.15, 0.0])  # a few steps: limited
     events, ok = sim.command(("position", far))
     assert ok and events[0][0] == "warn" and "limited" in events[0][1], events
     assert np.all(np.abs(sim.arm.q_cmd - q0) <= v * dt + 2e-9)
@@ -134,8 +137,8 @@ def test_a_position_command_never_jumps_further_than_the_velocity_limit_allows()
         lines += sim.command(("position", far))[0]
         sim.step()
         assert np.all(np.abs(sim.arm.q_cmd - before) <= v * dt + 2e-9)
-    # q1's 0.5 rad at 0.03 rad a command: 16 limited, the 17th reaches the target
-    assert lines == [] and sim.status()[2]["limited_commands"] == 16
+    # q1's 0.2 rad at 0.03 rad a command: 6 limited, the 7th reaches the target
+    assert lines == [] and sim.status()[2]["limited_commands"] == 6
     assert np.allclose(sim.arm.q_cmd, far)
     near = sim.arm.q_cmd + 0.5 * v * dt
     assert sim.command(("position", near)) == ([], True)
