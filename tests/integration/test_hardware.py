@@ -12,15 +12,13 @@ import time
 
 import numpy as np
 import pytest
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import CameraInfo, JointState
-from std_msgs.msg import Float64MultiArray, String
+from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from tests.integration.graph import Graph
+from visarm_bench.hardware import Listener
 from visarm_ros import topics
-from visarm_ros.codecs import decode_event, joint_vector
-from visarm_ros.convert import joint_state, stamp_ns
+from visarm_ros.convert import joint_state
 
 pytestmark = pytest.mark.integration
 NAMES = [f"lbr_iiwa_joint_{i}" for i in range(1, 8)]
@@ -55,52 +53,6 @@ SCENARIO = {
 }
 
 
-class Seen:
-    """What the test node hears on the graph's topics."""
-
-    def __init__(self, g: Graph):
-        self.gt, self.est, self.frames, self.driver = {}, {}, [], []
-        self.gt_events, self.contacts, self.ticks = [], [], 0
-        n = g.node
-        n.create_subscription(JointState, topics.GT_JOINTS, self._gt, topics.RELIABLE)
-        n.create_subscription(JointState, topics.ESTIMATE, self._est, topics.RELIABLE)
-        n.create_subscription(
-            CameraInfo,
-            topics.camera_info_topic("cam0"),
-            lambda m: self.frames.append(stamp_ns(m.header.stamp)),
-            topics.SENSOR,
-        )
-        n.create_subscription(
-            Float64MultiArray,
-            "/forward_position_controller/commands",
-            lambda m: self.driver.append((time.monotonic(), np.asarray(m.data))),
-            10,
-        )
-        n.create_subscription(
-            String, topics.GT_EVENTS, lambda m: self.gt_events.append(decode_event(m)), 10
-        )
-        n.create_subscription(
-            String, topics.CONTACT_EVENTS, lambda m: self.contacts.append(decode_event(m)), 10
-        )
-        n.create_subscription(Clock, topics.TICK, self._tick, topics.LATCHED)
-        n.create_subscription(Clock, topics.CLOCK_TOPIC, self._tick, topics.CLOCK)
-
-    def _tick(self, _msg) -> None:
-        self.ticks += 1
-
-    def _gt(self, m: JointState) -> None:
-        self.gt[stamp_ns(m.header.stamp)] = (
-            joint_vector(m, NAMES),
-            joint_vector(m, NAMES, "velocity"),
-        )
-
-    def _est(self, m: JointState) -> None:
-        self.est[stamp_ns(m.header.stamp)] = joint_vector(m, NAMES)
-
-    def commands_since(self, t0: float) -> np.ndarray:
-        return np.array([d for t, d in self.driver if t >= t0])
-
-
 def _wait(g: Graph, seconds: float) -> None:
     t_end = time.monotonic() + seconds
     g.spin_until(lambda: time.monotonic() > t_end, seconds + 10)
@@ -116,7 +68,7 @@ def _call(g: Graph, client) -> Trigger.Response:
 def test_hardware_node_set_against_a_ros2_control_stand_in(tmp_path):
     g = Graph.from_nodeset(tmp_path, SCENARIO, "hardware_sim")
     g.names.remove("recorder")
-    seen = Seen(g)
+    seen = Listener(g.node, NAMES, "/forward_position_controller/commands")
     foreign = g.node.create_publisher(JointState, topics.JOINT_COMMANDS, topics.RELIABLE)
     stop = g.node.create_client(Trigger, "/arm_bridge/stop")
     resume = g.node.create_client(Trigger, "/arm_bridge/resume")
@@ -135,10 +87,8 @@ def test_hardware_node_set_against_a_ros2_control_stand_in(tmp_path):
         est = [f for f in frames if f in seen.est]
         assert len(est) >= 0.8 * len(frames), (len(est), len(frames))
         # accurate: against the stand-in's state of the same stamp
-        err = np.array([seen.est[k] - seen.gt[k][0] for k in est if k in seen.gt])
-        assert len(err) >= 0.8 * len(est)
-        rmse = np.degrees(np.sqrt(np.mean(err**2, axis=0)))
-        assert rmse.max() < 1.5, rmse
+        assert len([k for k in est if k in seen.gt]) >= 0.8 * len(est)
+        assert seen.worst_rmse_deg() < 1.5, seen.worst_rmse_deg()
         # the driver is commanded steadily (the bench measures the rate; here: the mechanism)
         t0 = time.monotonic()
         _wait(g, 2.0)

@@ -145,71 +145,95 @@ def cold_start_bench(
 
 # ---------------------------------------------------------------- the live graph
 class Listener:
-    """What a node of this process hears of the run (its own ROS context)."""
+    """What a node hears of a run on the hardware interface: the stand-in's state (``gt``:
+    stamp ns -> (q, qd)), estimates, frame stamps, the driver's commands, the graph's commands,
+    the bridge's accepted count, contact and ground-truth events, ticks (there should be none).
+    """
 
-    def __init__(self, env: dict, names: list[str], driver_topic: str):
-        import rclpy
+    def __init__(self, node, names: list[str], driver_topic: str):
         from diagnostic_msgs.msg import DiagnosticArray
-        from rclpy.executors import SingleThreadedExecutor
+        from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import CameraInfo, JointState
-        from std_msgs.msg import Float64MultiArray
+        from std_msgs.msg import Float64MultiArray, String
 
         from visarm_ros import topics
-        from visarm_ros.codecs import decode_diagnostics, joint_vector
+        from visarm_ros.codecs import decode_diagnostics, decode_event, joint_vector
         from visarm_ros.convert import stamp_ns
 
-        for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION"):
-            os.environ[k] = env[k]
-        if "FASTRTPS_DEFAULT_PROFILES_FILE" in env:
-            os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = env["FASTRTPS_DEFAULT_PROFILES_FILE"]
-        self.rclpy, self.names = rclpy, names
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
-        self.node = rclpy.create_node("visarm_bench_hardware", context=self.ctx)
-        self.ex = SingleThreadedExecutor(context=self.ctx)
-        self.ex.add_node(self.node)
-        self.gt, self.est, self.frames, self.driver, self.cmds, self.accepted = (
-            {},
-            {},
-            [],
-            [],
-            [],
-            [],
-        )
-        n = self.node
+        self.node, self.names = node, names
+        self.gt, self.est, self.frames, self.driver, self.cmds = {}, {}, [], [], []
+        self.accepted, self.gt_events, self.contacts, self.ticks = [], [], [], 0
 
         def on_gt(m):
-            self.gt[stamp_ns(m.header.stamp)] = joint_vector(m, names)
-
-        def on_est(m):
-            self.est[stamp_ns(m.header.stamp)] = joint_vector(m, names)
+            q, qd = joint_vector(m, names), joint_vector(m, names, "velocity")
+            self.gt[stamp_ns(m.header.stamp)] = (q, qd)
 
         def on_diag(m):
             for name, _lvl, _msg, values in decode_diagnostics(m):
                 if name == "arm_bridge" and "accepted_commands" in values:
                     self.accepted.append((time.monotonic(), int(values["accepted_commands"])))
 
-        n.create_subscription(JointState, topics.GT_JOINTS, on_gt, topics.RELIABLE)
-        n.create_subscription(JointState, topics.ESTIMATE, on_est, topics.RELIABLE)
-        n.create_subscription(
+        def on_tick(_m):
+            self.ticks += 1
+
+        def sub(cls, topic, cb, qos):
+            node.create_subscription(cls, topic, cb, qos)
+
+        sub(JointState, topics.GT_JOINTS, on_gt, topics.RELIABLE)
+        sub(
+            JointState,
+            topics.ESTIMATE,
+            lambda m: self.est.__setitem__(stamp_ns(m.header.stamp), joint_vector(m, names)),
+            topics.RELIABLE,
+        )
+        sub(
             CameraInfo,
             topics.camera_info_topic("cam0"),
             lambda m: self.frames.append(stamp_ns(m.header.stamp)),
             topics.SENSOR,
         )
-        n.create_subscription(
+        sub(
             Float64MultiArray,
             driver_topic,
             lambda m: self.driver.append((time.monotonic(), np.asarray(m.data))),
             10,
         )
-        n.create_subscription(
-            JointState,
-            topics.JOINT_COMMANDS,
-            lambda m: self.cmds.append(time.monotonic()),
-            topics.RELIABLE,
-        )
-        n.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_diag, topics.RELIABLE)
+        sub(JointState, topics.JOINT_COMMANDS, lambda m: self.cmds.append(time.monotonic()), 100)
+        sub(DiagnosticArray, topics.DIAGNOSTICS, on_diag, topics.RELIABLE)
+        sub(String, topics.GT_EVENTS, lambda m: self.gt_events.append(decode_event(m)), 10)
+        sub(String, topics.CONTACT_EVENTS, lambda m: self.contacts.append(decode_event(m)), 10)
+        sub(Clock, topics.TICK, on_tick, topics.LATCHED)
+        sub(Clock, topics.CLOCK_TOPIC, on_tick, topics.CLOCK)
+
+    def commands_since(self, t0: float) -> np.ndarray:
+        """The driver's commands received since ``t0`` (monotonic [s])."""
+        return np.array([d for t, d in self.driver if t >= t0])
+
+    def worst_rmse_deg(self) -> float | None:
+        """The estimates' worst joint RMSE [deg] against the state of the same stamp."""
+        keys = [k for k in self.est if k in self.gt]
+        if not keys:
+            return None
+        e = np.array([self.est[k] - self.gt[k][0] for k in keys])
+        return float(np.degrees(np.sqrt(np.mean(e**2, axis=0))).max())
+
+
+class BenchNode:
+    """This process's node on a run's domain (its own ROS context), spun by :meth:`spin`."""
+
+    def __init__(self, env: dict):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION"):
+            os.environ[k] = env[k]
+        if "FASTRTPS_DEFAULT_PROFILES_FILE" in env:
+            os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = env["FASTRTPS_DEFAULT_PROFILES_FILE"]
+        self.rclpy, self.ctx = rclpy, rclpy.Context()
+        rclpy.init(context=self.ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
+        self.node = rclpy.create_node("visarm_bench_hardware", context=self.ctx)
+        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.ex.add_node(self.node)
 
     def spin(self, seconds: float, until=None, sup=None) -> bool:
         """Spin ``seconds`` [s] of wall time (or until ``until()``); False when a node died."""
@@ -251,14 +275,6 @@ def _scenario(robot: str, camera_hz: float) -> dict:
     cam = as_dict(validate_scenario(d).cameras[0])
     d["cameras"] = [{**cam, "rate_hz": float(camera_hz)}]
     return d
-
-
-def _rmse_worst(est: dict, gt: dict) -> float | None:
-    keys = [k for k in est if k in gt]
-    if not keys:
-        return None
-    e = np.array([est[k] - gt[k] for k in keys])
-    return float(np.degrees(np.sqrt(np.mean(e**2, axis=0))).max())
 
 
 def lockstep_reference(scen: Path, duration_s: float, out: Path) -> float | None:
@@ -308,17 +324,18 @@ def live_bench(robot: str, camera_hz: float, measure_s: float, tmp: Path) -> dic
     nodes = [n for n in load_nodeset(nodeset_path("hardware_sim")) if n["name"] != "recorder"]
     run = prepare("bench", s, nodes, None, None, False, "continue", False)
     sup = Supervisor(run.env, quiet=True, log_file=run.run_dir / "nodes.log")
-    listener = Listener(run.env, names, "/forward_position_controller/commands")
+    bn = BenchNode(run.env)
+    listener = Listener(bn.node, names, "/forward_position_controller/commands")
     authority = load_authority(str(run.scenario_file.parent / "command.key"))
     out: dict = {"camera_hz": camera_hz, "logs": str(run.run_dir / "nodes.log")}
     try:
         start_nodes(sup, nodes, run.params_file)
-        if not listener.spin(240, lambda: len(listener.est) >= 30, sup):
+        if not bn.spin(240, lambda: len(listener.est) >= 30, sup):
             raise RuntimeError(f"no estimates (logs: {run.run_dir / 'nodes.log'})")
         first = min(listener.est)
         acc0 = len(listener.accepted)
         t0 = time.monotonic()
-        listener.spin(measure_s)
+        bn.spin(measure_s)
         frames = [f for f in listener.frames if f >= first]
         est = [f for f in frames if f in listener.est]
         acc = listener.accepted[acc0:]
@@ -327,7 +344,7 @@ def live_bench(robot: str, camera_hz: float, measure_s: float, tmp: Path) -> dic
             "measured_s": measure_s,
             "frames": len(frames),
             "frames_estimated_pct": round(100.0 * len(est) / max(len(frames), 1), 1),
-            "worst_joint_rmse_deg": _rmse_worst(listener.est, listener.gt),
+            "worst_joint_rmse_deg": listener.worst_rmse_deg(),
             "commands_at_bridge_hz": round(rate, 1),
             "commands_sent_hz": round(
                 len([t for t in listener.cmds if t >= t0]) / (time.monotonic() - t0), 1
@@ -341,7 +358,7 @@ def live_bench(robot: str, camera_hz: float, measure_s: float, tmp: Path) -> dic
         ctl.proc.wait(10)
         sup.children.remove(ctl)
         t_kill = time.monotonic()
-        listener.spin(2.0)
+        bn.spin(2.0)
         last_cmd = max(t for t in listener.cmds if t <= t_kill + 0.5)
         outs = [(t, q) for t, q in listener.driver if t >= last_cmd - 0.05]
         changes = [t for (t, q), (_, p) in zip(outs[1:], outs[:-1]) if np.abs(q - p).max() > 0]
@@ -351,10 +368,10 @@ def live_bench(robot: str, camera_hz: float, measure_s: float, tmp: Path) -> dic
         }
         print(f"watchdog: {out['watchdog']}", flush=True)
         # refused: a fuzzed command set against the held arm
-        pub = listener.node.create_publisher(JointState, topics.JOINT_COMMANDS, 100)
-        listener.spin(1.0, lambda: pub.get_subscription_count() > 0)
+        pub = bn.node.create_publisher(JointState, topics.JOINT_COMMANDS, 100)
+        bn.spin(1.0, lambda: pub.get_subscription_count() > 0)
         k_fuzz = max(listener.gt)
-        q_held = listener.gt[k_fuzz].copy()
+        q_held = listener.gt[k_fuzz][0].copy()
         n = len(names)
         fuzz = []
         for k in range(20):
@@ -373,9 +390,9 @@ def live_bench(robot: str, camera_hz: float, measure_s: float, tmp: Path) -> dic
             m = joint_state(names, stamp, position=q)
             pub.publish(sign_command(m, authority) if signed else m)
             sent[kind] = sent.get(kind, 0) + 1
-            listener.spin(0.01)
-        listener.spin(1.0)
-        gt_after = [q for k, q in listener.gt.items() if k > k_fuzz]
+            bn.spin(0.01)
+        bn.spin(1.0)
+        gt_after = [q for k, (q, _) in listener.gt.items() if k > k_fuzz]
         moved = max(float(np.degrees(np.abs(q - q_held)).max()) for q in gt_after)
         drv = [q for t, q in listener.driver if t >= t_fuzz]
         drv_moved = max((float(np.degrees(np.abs(q - drv[0])).max()) for q in drv), default=0.0)
@@ -387,7 +404,7 @@ def live_bench(robot: str, camera_hz: float, measure_s: float, tmp: Path) -> dic
         }
         print(f"refused: {out['refused']}", flush=True)
     finally:
-        listener.close()
+        bn.close()
         sup.stop_all()
         if run.lock:
             run.lock.release()

@@ -166,7 +166,7 @@ TOPICS: tuple[TopicSpec, ...] = (
         "rosgraph_msgs/msg/Clock",
         "clock",
         "sim_hardware",
-        "recorder, nodes run with use_sim_time (none by default)",
+        "recorder, nodes with use_sim_time (controller, explorer in real time)",
         "simulation time, one message per control tick",
     ),
     TopicSpec(
