@@ -210,10 +210,12 @@ def prepare(
     end_action: str,
     images: bool,
     overrides: dict | None = None,
+    real_arm: bool = False,
 ) -> Prepared:
     """Write the run's scenario and parameters (``overrides``: ``{node: {param: value}}`` over
-    the params file) to a new run directory and claim a ROS domain."""
-    if not any(n["name"] == "sim_hardware" for n in nodes):
+    the params file) to a new run directory and claim a ROS domain. ``real_arm``: the node set
+    has no simulator (a hardware run): a scenario with simulation-only settings is refused."""
+    if real_arm:
         sim_only = sim_only_settings(scenario)
         if sim_only:
             raise UsageError(

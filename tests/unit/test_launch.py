@@ -53,7 +53,7 @@ def test_a_hardware_run_refuses_what_only_a_simulation_has(tmp_path):
     assert sim_only_settings(s) == ["environment.pushes: 2"]
     nodes = load_nodeset(nodeset_path("hardware"))
     with pytest.raises(UsageError, match=r"only a simulation has \(environment.pushes: 2\)"):
-        prepare("up", s, nodes, None, None, False, "continue", False)
+        prepare("up", s, nodes, None, None, False, "continue", False, real_arm=True)
     clean = validate_scenario({"name": "cell", "robot": "iiwa", "duration_s": 5.0})
     assert sim_only_settings(clean) == []
 

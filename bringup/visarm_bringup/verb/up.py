@@ -34,6 +34,7 @@ def main(a) -> int:
     scen_path = Path(a.scenario) if a.scenario else default_scenario()
     scenario = load_scenario(scen_path)
     nodes = load_nodeset(nodeset_path(a.nodeset))
+    real_arm = not any(n["name"] == "sim_hardware" for n in nodes)  # the whole node set's
     if a.nodes:
         want = [x.strip() for x in a.nodes.split(",") if x.strip()]
         known = [n["name"] for n in nodes]
@@ -43,7 +44,17 @@ def main(a) -> int:
         nodes = [n for n in nodes if n["name"] in want]
     elif not a.record:
         nodes = [n for n in nodes if n["name"] != "recorder"]
-    run = prepare("up", scenario, nodes, a.params, a.record, a.lockstep, "continue", images=True)
+    run = prepare(
+        "up",
+        scenario,
+        nodes,
+        a.params,
+        a.record,
+        a.lockstep,
+        "continue",
+        images=True,
+        real_arm=real_arm,
+    )
     params_file, lock = run.params_file, run.lock
     stop, sup = run.supervise(
         f"visarm up: {', '.join(n['name'] for n in nodes)} on scenario '{scenario.name}' "
