@@ -7,7 +7,8 @@ from that single view by a global search (:func:`solve_joints`): Gauss-Newton on
 reprojection errors from many starts spread over the joint limits (a scrambled Halton set,
 home first), the best kept and refined. It reports *converged* only when the answer can be
 trusted: the corners fit within ``accept_px``, every joint is observable in this view, and no
-other start reached an equally good fit at a different pose (a view that cannot decide). A
+other start reached an equally good fit at a different pose (a view that cannot decide:
+:data:`AMBIGUOUS_RATIO`). A
 wrong answer reported as converged would move a heavy arm on a false belief; "not converged"
 makes the caller wait for a better view (or fall back to the home hold).
 """
@@ -19,6 +20,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from .estimation import MarkerModel, Observation, ReprojectionEstimator, calibrate_extrinsic
+
+#: another pose fitting within this factor of the best fit's corner RMS (plus
+#: :data:`AMBIGUOUS_PX`) fits as well: the view cannot decide. The best fit's RMS is the corner
+#: noise; a worse fit by more is a different pose the corners rule out (tens of corners)
+AMBIGUOUS_RATIO, AMBIGUOUS_PX = 1.25, 0.05
 
 #: links a plate fixed to the robot's base (or a fixed cell) may name
 BASE_LINKS = ("base", "world")
@@ -125,7 +131,7 @@ def solve_joints(
             continue
         other = e if refined else fine.estimate(obs, e.q)
         if (
-            other.residual_px <= max(accept_px, 1.5 * best.residual_px)
+            other.residual_px <= AMBIGUOUS_RATIO * best.residual_px + AMBIGUOUS_PX
             and np.abs(other.q - best.q).max() > distinct_rad
         ):
             j = int(np.argmax(np.abs(other.q - best.q)))
