@@ -31,7 +31,7 @@ from visarm_core.sync import FrameAssembler
 from visarm_core.tracking import CameraTracker, TrackerParams
 from visarm_ros import topics
 from visarm_ros.codecs import decode_event, is_probing, joint_order, joint_vector, observable_of
-from visarm_ros.convert import from_time, rgb_from_image
+from visarm_ros.convert import from_time, lens_of, rgb_from_image
 
 from .metrics_io import estimation_metrics
 from .params import ParamsError, load_params, node_params, parse_params
@@ -180,6 +180,7 @@ class _Replay:
         kw = {k: tp[k] for k in ("corner_offset_px", "corner_refinement")}
         sizes = {m.id: m.size_m for m in s.markers}
         self.trackers = {n: CameraTracker(s.marker_dictionary, sizes, **kw) for n in cams}
+        self.rectified = {c.name: c.rectified for c in s.cameras}
         self.pairs = {n: FrameAssembler([n], ("image", "info")) for n in cams}
         self.assembler = FrameAssembler(cams)
         self.stamps, self.gt, self.est, self.seen, self.cpu = set(), {}, {}, {}, []
@@ -236,7 +237,7 @@ class _Replay:
     def track(self, cam: str, k, img_msg, info) -> None:
         t0 = time.perf_counter()
         try:
-            tracker = self.trackers[cam].for_intrinsics(info.k, info.d)
+            tracker = self.trackers[cam].for_lens(lens_of(info, self.rectified.get(cam, False)))
             det = tracker.detect(rgb_from_image(img_msg))
         except ValueError as err:
             print(f"replay: {cam} image at {_t(k):.3f} s skipped: {err}", file=sys.stderr)

@@ -56,17 +56,27 @@ def test_frame_schedule_takes_each_frame_once_and_skips_dropouts():
 
 
 def test_camera_tracker_rebuilds_on_new_intrinsics_and_refuses_invalid_ones():
+    from sensor_msgs.msg import CameraInfo
+
+    from visarm_ros.convert import lens_of
+
+    def info(K, D=(0.0,) * 5, model="plumb_bob"):
+        return CameraInfo(width=640, height=480, k=K, d=list(D), distortion_model=model)
+
     ct = CameraTracker("DICT_4X4_50", {0: 0.05})
     K = [500.0, 0, 320, 0, 500.0, 240, 0, 0, 1]
-    t1 = ct.for_intrinsics(K, [])
-    assert ct.for_intrinsics(K, []) is t1  # unchanged: the same tracker (its flip memory kept)
+    t1 = ct.for_lens(lens_of(info(K)))
+    assert ct.for_lens(lens_of(info(K))) is t1  # unchanged: the same tracker (its flip memory)
     K2 = list(K)
     K2[0] = 600.0
-    assert ct.for_intrinsics(K2, []) is not t1
-    with pytest.raises(ValueError, match="invalid camera_info K"):
-        ct.for_intrinsics([0.0] * 9, [])
-    with pytest.raises(ValueError, match="invalid camera_info D"):
-        ct.for_intrinsics(K, [float("nan")] * 5)
+    assert ct.for_lens(lens_of(info(K2))) is not t1
+    assert ct.for_lens(lens_of(info(K2, (-0.2, 0, 0, 0, 0)))).lens is not None  # distorted
+    with pytest.raises(ValueError, match="invalid camera_info: camera_matrix"):
+        lens_of(info([0.0] * 9))
+    with pytest.raises(ValueError, match="distortion coefficients .* are not finite"):
+        lens_of(info(K, [float("nan")] * 5))
+    with pytest.raises(ValueError, match="unknown distortion_model 'kannala'"):
+        lens_of(info(K, (0.1, 0, 0, 0), "kannala"))
 
 
 def _run(mode="open_loop", duration=0.05):
@@ -121,10 +131,7 @@ def test_a_position_command_never_jumps_further_than_the_velocity_limit_allows()
     sim = _run(duration=1.0)
     v, dt = sim.arm.spec.velocity_limit, sim.tick_dt
     q0 = sim.arm.q_cmd.copy()
-    # 30 deg in one tick, over 10 steps of the velocity limit: a fault, refused
-    events, ok = sim.command(("position", q0 + np.array([0.5, -0.3, 0.0])))
-    assert not ok and "refused" in events[0][1] and np.array_equal(sim.arm.q_cmd, q0)
-    far = q0 + np.array([0.2, -0.15, 0.0])  # a few steps: limited
+    far = q0 + np.array([0.5, -0.3, 0.0])  # 30 deg in one tick: a broken or hostile driver
     events, ok = sim.command(("position", far))
     assert ok and events[0][0] == "warn" and "limited" in events[0][1], events
     assert np.all(np.abs(sim.arm.q_cmd - q0) <= v * dt + 2e-9)
@@ -137,8 +144,8 @@ def test_a_position_command_never_jumps_further_than_the_velocity_limit_allows()
         lines += sim.command(("position", far))[0]
         sim.step()
         assert np.all(np.abs(sim.arm.q_cmd - before) <= v * dt + 2e-9)
-    # q1's 0.2 rad at 0.03 rad a command: 6 limited, the 7th reaches the target
-    assert lines == [] and sim.status()[2]["limited_commands"] == 6
+    # q1's 0.5 rad at 0.03 rad a command: 16 limited, the 17th reaches the target
+    assert lines == [] and sim.status()[2]["limited_commands"] == 16
     assert np.allclose(sim.arm.q_cmd, far)
     near = sim.arm.q_cmd + 0.5 * v * dt
     assert sim.command(("position", near)) == ([], True)
@@ -251,3 +258,14 @@ def test_the_start_waits_for_the_nodes_then_goes_without_them_naming_them():
     c.on_ack(ack_ready("recorder"))
     assert c.may_start(timeout_s=60.0) == (True, [])
     assert LockstepCoordinator(None, ["a"]).may_start(None) == (False, [])  # lockstep: no timeout
+
+
+def test_a_huge_jump_is_refused_where_the_arm_says_so():
+    s = validate_scenario({"name": "t", "robot": "planar3", "duration_s": 1.0})
+    sim = SimRun(s, SimRunParams(tick_rate_hz=100.0, jump_refuse_steps=10.0))
+    q0 = sim.arm.q_cmd.copy()
+    events, ok = sim.command(("position", q0 + np.array([0.5, 0.0, 0.0])))  # 16 steps
+    assert not ok and "refused" in events[0][1] and np.array_equal(sim.arm.q_cmd, q0)
+    events, ok = sim.command(("position", q0 + np.array([0.2, 0.0, 0.0])))  # 7: limited
+    assert ok and "limited" in events[0][1]
+    sim.arm.close()

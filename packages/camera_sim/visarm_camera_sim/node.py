@@ -18,13 +18,14 @@ from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
 from visarm_core.camera import FrameSchedule, PinholeCamera, PixelNoise
+from visarm_core.lens import Lens, LensRender, scenario_lens
 from visarm_core.sim_world import World
 from visarm_core.sync import AckAhead, FrameAssembler
 from visarm_ros import topics
 from visarm_ros.codecs import diagnostics, joint_vector
 from visarm_ros.convert import (
     T_from_pose,
-    camera_info,
+    camera_info_of,
     from_time,
     image_from_rgb,
     stamp_ns,
@@ -44,10 +45,15 @@ class CameraSimNode(VisarmNode):
         self.world = World(self.scenario, markers=True, renderer=self.p.renderer)
         self.cams = []
         for i, c in enumerate(self.scenario.cameras):
+            cam, lens = PinholeCamera.from_scenario(c), scenario_lens(c)
             self.cams.append(
                 {
                     "name": c.name,
-                    "cam": PinholeCamera.from_scenario(c),
+                    "cam": cam,
+                    "lens": lens,  # a calibration file's: rendered through it
+                    "render": (
+                        LensRender(lens, cam.T_world_cam) if lens else lambda w, k=cam: w.render(k)
+                    ),
                     "schedule": FrameSchedule(c.rate_hz, c.dropouts),
                     "noise": PixelNoise(
                         c.pixel_noise_std, np.random.default_rng([self.scenario.seed, i])
@@ -104,11 +110,12 @@ class CameraSimNode(VisarmNode):
     def publish_frame(self, c: dict, t: float, stamp) -> None:
         t0 = time.perf_counter()
         cam, frame_id = c["cam"], f"{c['name']}_optical"
-        rgb = c["noise"](self.world.render(cam))
+        rgb = c["noise"](c["render"](self.world))
         img = image_from_rgb(rgb, t, frame_id)
-        info = camera_info(
-            cam.K_rendered(self.world.renderer_name), cam.width, cam.height, t, frame_id
+        lens = c["lens"] or Lens.pinhole(
+            cam.K_rendered(self.world.renderer_name), cam.width, cam.height
         )
+        info = camera_info_of(lens, t, frame_id)
         img.header.stamp = info.header.stamp = stamp
         c["pub_info"].publish(info)
         c["pub_img"].publish(img)

@@ -2,10 +2,10 @@
 
 Per camera: ``image_raw`` (any ROS encoding; ``image_raw/compressed`` with ``image_transport``
 ``compressed``) + ``camera_info`` (sensor QoS, paired by stamp) in; ``marker_poses``,
-``marker_corners`` (one entry per configured marker, in the scenario's order; the encoding is
-:mod:`visarm_ros.codecs`'), the ``marker_camera_info`` the detections were computed with and,
-every ``annotate_every``-th frame while someone watches, ``image_annotated`` (detections, marker
-axes, the estimated skeleton) out, stamped with the image's stamp (topic table:
+``marker_corners`` (one entry per configured marker, in the scenario's order, undistorted:
+:mod:`visarm_core.lens`), ``marker_camera_info`` (their ideal pinhole camera) and, every
+``annotate_every``-th frame while someone watches, ``image_annotated`` (detections, marker axes,
+the estimated skeleton) out, stamped with the image's stamp (topic table:
 :data:`visarm_ros.topics.TOPICS`). Core: :mod:`visarm_core.tracking`, :mod:`visarm_core.sync`.
 """
 
@@ -24,7 +24,7 @@ from visarm_core.params import as_dict
 from visarm_core.sync import FaultCounter, FrameAssembler
 from visarm_ros import topics
 from visarm_ros.codecs import decode_extrinsics, joint_vector, marker_corners, marker_poses
-from visarm_ros.convert import image_from_rgb, rgb_from_image, stamp_ns
+from visarm_ros.convert import ideal_info, image_from_rgb, lens_of, rgb_from_image, stamp_ns
 from visarm_ros.node_base import VisarmNode
 from visarm_ros.node_main import print_cpu_summary, run
 
@@ -49,8 +49,8 @@ class MarkerTrackerNode(VisarmNode):
         self.model = RobotModel(self.spec)
         self.mm = MarkerModel(self.model, sc.markers)
         kw = as_dict(p, tracking.TrackerParams)
-        self.trackers, self.pairs, self.pubs, self.frames = {}, {}, {}, {}
-        subs = []
+        self.trackers, self.pairs, self.pubs, self.frames, subs = {}, {}, {}, {}, []
+        self.rectified = {c.name: c.rectified for c in sc.cameras}
         for c, n in ((c, c.name) for c in sc.cameras):
             self.trackers[n] = tracking.CameraTracker(sc.marker_dictionary, self.sizes, **kw)
             self.pairs[n] = FrameAssembler([n], ("image", "info"), max_pending=p.max_unpaired)
@@ -96,13 +96,13 @@ class MarkerTrackerNode(VisarmNode):
 
     def process(self, name: str, msg, info: CameraInfo) -> None:
         t0 = time.perf_counter()
-        tracker = self.trackers[name].for_intrinsics(info.k, info.d)
+        tracker = self.trackers[name].for_lens(lens_of(info, self.rectified[name]))
         rgb = rgb_from_image(msg, self.p.max_image_pixels)
         det = tracker.detect(rgb, self.predicted(name))
         corners, self.seen[name] = {i: d.corners for i, d in det.items()}, len(det)
         poses = {i: d.T_cam_marker for i, d in det.items() if not d.ambiguous}
         pubs = self.pubs[name]
-        pubs["info"].publish(info)
+        pubs["info"].publish(ideal_info(info, tracker.K))  # the corners' pinhole camera
         pubs["corners"].publish(marker_corners(msg.header, self.ids, corners))
         pubs["poses"].publish(marker_poses(msg.header, self.ids, poses))
         self.outputs += 1

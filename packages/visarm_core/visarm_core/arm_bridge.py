@@ -50,6 +50,12 @@ class ArmBridgeParams(Ros2ControlParams):
     command_key_file: str = param(
         "", "file holding the run's secret: commands not signed with it are refused (none: all)"
     )
+    jump_refuse_steps: float = param(
+        10.0,
+        "a position target more than this many velocity-limit steps from the last is a fault:"
+        " refused (0: limited only)",
+        low=0.0,
+    )
 
 
 class BridgeArm:
@@ -92,7 +98,9 @@ class ArmBridge:
         self.p, self.arm = p, BridgeArm(spec.n)
         mode = "effort" if p.interface == "effort" else "position"
         step = np.asarray(spec.velocity_limit, float) / p.rate_hz if mode == "position" else None
-        self.guard = CommandWatchdog(self.arm, p.watchdog_timeout_s, (mode,), step)
+        self.guard = CommandWatchdog(
+            self.arm, p.watchdog_timeout_s, (mode,), step, p.jump_refuse_steps or None
+        )
         self.stopped, self.sent = False, 0
 
     def accept(self, mode: str, values: np.ndarray) -> list[tuple[str, str]]:

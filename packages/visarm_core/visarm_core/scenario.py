@@ -295,6 +295,15 @@ class CameraConfig(Section):
     camera_info_topic: str = key(
         "", "the driver's CameraInfo topic (default /cameras/<name>/camera_info)", kind="str"
     )
+    calibration_file: str = key(
+        "",
+        "a ROS camera calibration YAML (relative to the scenario): the lens the simulator renders"
+        " through; width, height and fov_deg come from it",
+        kind="str",
+    )
+    rectified: bool = key(
+        False, "its images are already rectified: corners taken as they are, in P", kind="bool"
+    )
 
     def check(self, where, ctx):
         for k in ("image_topic", "camera_info_topic"):
@@ -704,13 +713,40 @@ def _markers(source: str, v: Any, robot: str, base_dir: Path) -> list[MarkerConf
     return out
 
 
-def _cameras(source: str, v: Any, spec) -> list[CameraConfig]:
-    where = f"{source}: cameras"
-    cams = _list(
-        where,
-        v if v is not None else [_default_camera(spec)],
-        lambda w, c: read_section(CameraConfig, w, c),
+def _with_calibration(where: str, c: CameraConfig, base: Path) -> CameraConfig:
+    """``c`` with its calibration file's path absolute and its size and vertical field of view
+    from the file (an explicit different size is an error)."""
+    if not c.calibration_file:
+        return c
+    from .lens import LensError, load_calibration
+
+    p = Path(c.calibration_file).expanduser()
+    p = (p if p.is_absolute() else base / p).resolve()
+    try:
+        lens = load_calibration(p)
+    except LensError as e:
+        raise ScenarioError(f"{where}.calibration_file: {e}") from None
+    fy = float(lens.ideal_K[1, 1])
+    fov = math.degrees(2 * math.atan(0.5 * lens.height / fy))
+    return dataclasses.replace(
+        c, calibration_file=str(p), width=lens.width, height=lens.height, fov_deg=fov
     )
+
+
+def _cameras(source: str, v: Any, spec, base: Path) -> list[CameraConfig]:
+    where = f"{source}: cameras"
+    raw = v if v is not None else [_default_camera(spec)]
+    cams = _list(where, raw, lambda w, c: read_section(CameraConfig, w, c))
+    for i, (c, r) in enumerate(zip(cams, raw)):
+        if c.calibration_file:
+            given = {k: r[k] for k in ("width", "height") if isinstance(r, dict) and k in r}
+            cams[i] = _with_calibration(f"{where}[{i}]", c, base)
+            for k, val in given.items():
+                if val != getattr(cams[i], k):
+                    raise ScenarioError(
+                        f"{where}[{i}].{k}: {val} differs from the calibration file's "
+                        f"{getattr(cams[i], k)}"
+                    )
     if not cams:
         raise ScenarioError(f"{where}: at least one camera is required")
     if len(cams) > MAX_CAMERAS:
@@ -774,7 +810,7 @@ def validate_scenario(
             duration_s=duration,
             seed=val("seed", 0),
             home_deg=home,
-            cameras=_cameras(source, d.get("cameras"), spec),
+            cameras=_cameras(source, d.get("cameras"), spec, base_dir),
             markers=_markers(source, d.get("markers"), robot, base_dir),
             marker_dictionary=val("marker_dictionary", "DICT_4X4_50"),
             trajectory=trajectory,

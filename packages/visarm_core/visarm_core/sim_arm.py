@@ -301,6 +301,12 @@ class SimRunParams:
     )
     servo_gain: float = param(15.0, "position servo gain", "1/s", low=0.0)
     accel_limit: float = param(12.0, "servo acceleration limit", "rad/s^2", low=0.0)
+    jump_refuse_steps: float = param(
+        0.0,
+        "a position target more than this many velocity-limit steps from the last is a fault:"
+        " refused (0: limited only, as ros2_control's limiters clamp)",
+        low=0.0,
+    )
 
 
 class SimRun:
@@ -326,6 +332,7 @@ class SimRun:
             ("effort", "position") if torque else ("position",),
             # a tolerance of 1e-9 rad: the controller's own steps reach the limit exactly
             step_limit=self.arm.spec.velocity_limit * tick_dt + 1e-9,
+            refuse_steps=p.jump_refuse_steps or None,
         )
         self.duration, self.tick_dt = float(scenario.duration_s), float(tick_dt)
         self.name, self.robot = scenario.name, scenario.robot

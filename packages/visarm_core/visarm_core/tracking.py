@@ -208,6 +208,8 @@ class MarkerTracker:
         sizes: ``{marker_id: black-square side [m]}`` of the markers to track
             (other ids are ignored).
         K: 3x3 intrinsics [px]; dist: distortion coefficients (None = none).
+        lens: a :class:`visarm_core.lens.Lens` instead of ``K`` and ``dist``: the corners come
+            out undistorted, in its ideal pinhole camera (``self.K``), the poses from them.
         corner_refinement: ``edges`` (default: OpenCV's sub-pixel corners, then
             :func:`refine_corners_by_edges`) or ``subpix`` (OpenCV's only).
         corner_offset_px: edge-bias correction after the refinement: every corner
@@ -226,6 +228,7 @@ class MarkerTracker:
         dist=None,
         corner_offset_px: float = 0.0,
         corner_refinement: str = "edges",
+        lens=None,
     ):
         if corner_refinement not in self.REFINEMENTS:
             raise ValueError(
@@ -241,8 +244,9 @@ class MarkerTracker:
         params.cornerRefinementMinAccuracy = 0.01
         self.detector = cv2.aruco.ArucoDetector(dictionary(dict_name), params)
         self.sizes = dict(sizes)
-        self.K = np.asarray(K, float)
-        self.dist = np.zeros(5) if dist is None else np.asarray(dist, float)
+        self.lens = lens if lens is not None and (lens.distorted or lens.rectified) else None
+        self.K = np.asarray(K if lens is None else lens.ideal_K, float)
+        self.dist = np.zeros(5) if dist is None or lens is not None else np.asarray(dist, float)
         self.previous: dict[int, np.ndarray] = {}
         self.corner_offset = float(corner_offset_px)
 
@@ -278,6 +282,8 @@ class MarkerTracker:
                     img_pts[k] = img_pts[k] + self.corner_offset * (
                         e1 / np.linalg.norm(e1) + e2 / np.linalg.norm(e2)
                     )
+            if self.lens is not None:  # the lens's pixels -> its ideal pinhole camera's
+                img_pts = self.lens.undistort(img_pts)
             n, rvecs, tvecs, errs = cv2.solvePnPGeneric(
                 corners_local(self.sizes[i]),
                 img_pts,
@@ -311,30 +317,31 @@ class CameraTracker:
     def __init__(self, dict_name: str, sizes: dict[int, float], **kw):
         self.dict_name, self.sizes, self.kw = dict_name, dict(sizes), kw
         self.K: np.ndarray | None = None
-        self.dist: np.ndarray | None = None
+        self.lens = None
         self.tracker: MarkerTracker | None = None
 
-    def for_intrinsics(self, K, dist) -> MarkerTracker:
-        """The tracker for intrinsics ``K`` (9 numbers or 3x3 [px]) and distortion ``dist``
-        (empty: none); ValueError when they are invalid."""
-        K = np.asarray(K, float).reshape(3, 3)
-        d = np.asarray(dist, float) if dist is not None and len(dist) else None
-        if self.tracker is not None and np.allclose(K, self.K) and _same(d, self.dist):
+    def for_lens(self, lens) -> MarkerTracker:
+        """The tracker for a camera's :class:`visarm_core.lens.Lens` (rebuilt when it
+        changes)."""
+        if self.tracker is not None and _same_lens(lens, self.lens):
             return self.tracker
-        if not np.all(np.isfinite(K)) or K[0, 0] <= 0 or K[2, 2] != 1.0:
-            raise ValueError(f"invalid camera_info K {K.ravel().tolist()}")
-        if d is not None and not np.all(np.isfinite(d)):
-            raise ValueError(f"invalid camera_info D {d.tolist()}")
-        self.tracker = MarkerTracker(self.dict_name, self.sizes, K, d, **self.kw)
-        self.K, self.dist = K, d
+        self.tracker = MarkerTracker(self.dict_name, self.sizes, None, lens=lens, **self.kw)
+        self.lens, self.K = lens, self.tracker.K
         return self.tracker
 
 
-def _same(a, b) -> bool:
-    """Whether two distortion vectors (or None) are the same."""
-    if a is None or b is None:
-        return a is None and b is None
-    return a.shape == b.shape and bool(np.allclose(a, b))
+def _same_lens(a, b) -> bool:
+    """Whether two lenses are the same camera."""
+    if b is None:
+        return False
+    return (
+        a.model == b.model
+        and a.rectified == b.rectified
+        and a.D.shape == b.D.shape
+        and np.allclose(a.D, b.D)
+        and np.allclose(a.K, b.K)
+        and np.allclose(a.P, b.P)
+    )
 
 
 def skeleton_px(model, q: np.ndarray, T_cam_base: np.ndarray, K: np.ndarray) -> np.ndarray:

@@ -11,9 +11,6 @@ import time
 
 import numpy as np
 
-#: a position command this many step limits away from the last target is refused, not limited
-REFUSE_STEPS = 10.0
-
 
 class CommandWatchdog:
     """What the arm does with its command stream, ROS-free: accepted commands move it, rejected
@@ -30,9 +27,10 @@ class CommandWatchdog:
         step_limit: the most a position command may move each joint's target from the last
             one [rad] (the velocity limits times the command period; None: no limit). A
             command jumping further is limited to it (as ros2_control's joint limiters clamp),
-            counted and reported; one jumping more than :data:`REFUSE_STEPS` steps is not a
-            trajectory but a fault (a corrupted or foreign target): refused, the arm unmoved.
-            After effort commands the step counts from where the arm is.
+            counted and reported. After effort commands the step counts from where the arm is.
+        refuse_steps: a position command more than this many step limits away from the last
+            target is not a trajectory but a fault (a corrupted target): refused, the arm unmoved
+            (None: limited like any other).
     """
 
     def __init__(
@@ -41,8 +39,10 @@ class CommandWatchdog:
         timeout_s: float,
         modes: tuple[str, ...] = ("position",),
         step_limit: np.ndarray | None = None,
+        refuse_steps: float | None = None,
     ):
         self.arm, self.timeout_s, self.modes = arm, float(timeout_s), tuple(modes)
+        self.refuse_steps = refuse_steps
         self.step_limit = None if step_limit is None else np.asarray(step_limit, float)
         self.accepted = self.rejected = self.limited = self.foreign = 0
         self.last_cmd_t = 0.0  # sim time of the last valid command [s]
@@ -74,11 +74,12 @@ class CommandWatchdog:
         position after effort commands), and the first and every 1000th limiting reported."""
         ref = self.arm.q_cmd if self.arm.mode == "position" else self.arm.state()[0]
         jump = np.abs(q - ref) / self.step_limit
-        if jump.max() > REFUSE_STEPS:
+        if self.refuse_steps and jump.max() > self.refuse_steps:
             j = int(np.argmax(jump))
             raise ValueError(
                 f"q{j + 1} jumped {abs(q[j] - ref[j]):.3f} rad in one command, over "
-                f"{REFUSE_STEPS:g}x the velocity limit's step ({self.step_limit[j]:.4f}): refused"
+                f"{self.refuse_steps:g}x the velocity limit's step ({self.step_limit[j]:.4f}):"
+                " refused"
             )
         out = np.clip(q, ref - self.step_limit, ref + self.step_limit)
         if np.array_equal(out, q):

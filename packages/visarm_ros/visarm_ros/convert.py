@@ -73,16 +73,55 @@ def rgb_from_image(msg, max_pixels: int | None = None) -> np.ndarray:
 
 
 def camera_info(K: np.ndarray, width: int, height: int, t: float, frame_id: str) -> CameraInfo:
-    """CameraInfo with intrinsics ``K`` [px], no distortion, P = [K | 0]."""
+    """CameraInfo with intrinsics ``K`` [px], no distortion, P = [K | 0] (as given: unchecked)."""
     msg = CameraInfo(width=width, height=height, distortion_model="plumb_bob")
     msg.header.stamp, msg.header.frame_id = to_time(t), frame_id
     msg.k = [float(x) for x in np.asarray(K).reshape(-1)]
     msg.d = [0.0] * 5
     msg.r = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
-    P = np.zeros((3, 4))
-    P[:, :3] = K
-    msg.p = [float(x) for x in P.reshape(-1)]
+    msg.p = [float(x) for x in np.c_[np.asarray(K).reshape(3, 3), np.zeros(3)].reshape(-1)]
     return msg
+
+
+def camera_info_of(lens, t, frame_id: str) -> CameraInfo:
+    """CameraInfo of a :class:`visarm_core.lens.Lens` (K, distortion model and D, P; R = I)."""
+    msg = CameraInfo(width=lens.width, height=lens.height)
+    msg.distortion_model = lens.model or "plumb_bob"
+    msg.header.stamp, msg.header.frame_id = to_time(t), frame_id
+    msg.k = [float(x) for x in np.asarray(lens.K).reshape(-1)]
+    msg.d = [float(x) for x in lens.D] if lens.model else [0.0] * 5
+    msg.r = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    msg.p = [float(x) for x in np.asarray(lens.P).reshape(-1)]
+    return msg
+
+
+def ideal_info(msg: CameraInfo, K: np.ndarray) -> CameraInfo:
+    """``msg`` as the ideal pinhole camera ``K`` [px] (no distortion, P = [K | 0]), same
+    header and size: the camera the tracker's undistorted corners are in."""
+    out = camera_info(K, msg.width, msg.height, 0.0, msg.header.frame_id)
+    out.header = msg.header
+    return out
+
+
+def lens_of(msg: CameraInfo, rectified: bool = False):
+    """The :class:`visarm_core.lens.Lens` a CameraInfo describes (an empty P: [K | 0]; an empty
+    or all-zero D: no distortion); ValueError (LensError) naming what is wrong."""
+    from visarm_core.lens import Lens, LensError
+
+    if len(msg.k) != 9:
+        raise LensError(f"invalid camera_info: K has {len(msg.k)} numbers, not 9")
+    K = np.asarray(msg.k, float).reshape(3, 3)
+    P = np.asarray(msg.p, float).reshape(3, 4) if len(msg.p) == 12 else np.c_[K, np.zeros(3)]
+    if P[0, 0] == 0:
+        P = np.c_[K, np.zeros(3)]
+    D = np.asarray(msg.d, float)
+    model = msg.distortion_model if len(D) and np.any(D != 0) else ""
+    try:
+        return Lens(
+            int(msg.width), int(msg.height), K, model, D if model else np.zeros(0), P, rectified
+        )
+    except LensError as e:
+        raise LensError(f"invalid camera_info: {e}") from None
 
 
 def joint_state(
