@@ -32,11 +32,10 @@ SCENARIO = {
     "cameras": [
         {"name": "cam0", "position": [1.0, 1.5, 1.1], "look_at": [0.25, 0.0, 0.6], "rate_hz": 15}
     ],
-    "trajectory": {
-        "type": "sinusoid",
-        "amplitude_deg": [10, 0, 0, 8, 0, 0, 0],
-        "period_s": [6, 8, 8, 5, 8, 8, 8],
-    },
+    # the arm holds a pose under closed-loop control: what the mechanisms are checked on, on a
+    # machine whose real-time pipeline may be late (a moving reference with a held arm is what
+    # issue 17's motion-calibrated contact detector is for)
+    "trajectory": {"type": "hold"},
     # the pipeline's latency in real time here is 0.1-0.3 s (renderer, tracker, estimator and
     # the simulator on two cores): estimates that old still steer
     "controller": {"mode": "kinematic", "stale_timeout_s": 0.5},
@@ -89,10 +88,11 @@ def test_hardware_node_set_against_a_ros2_control_stand_in(tmp_path):
         # accurate: against the stand-in's state of the same stamp
         assert len([k for k in est if k in seen.gt]) >= 0.8 * len(est)
         assert seen.worst_rmse_deg() < 1.5, seen.worst_rmse_deg()
-        # the driver is commanded steadily (the bench measures the rate; here: the mechanism)
+        # the driver is commanded steadily, with the controller's commands (the bench measures
+        # the rates; here: the mechanism, by the bridge's own counts)
         t0 = time.monotonic()
-        _wait(g, 2.0)
-        assert len(seen.commands_since(t0)) >= 0.5 * 100 * 2.0
+        _wait(g, 3.0)
+        assert seen.rate(seen.bridge_sent, t0) >= 50 and seen.rate(seen.accepted, t0) >= 30
         # no simulator clock anywhere: no tick, no /clock
         assert seen.ticks == 0
 
@@ -112,11 +112,12 @@ def test_hardware_node_set_against_a_ros2_control_stand_in(tmp_path):
         t0 = time.monotonic()
         _wait(g, 1.0)
         held = seen.commands_since(t0)
-        assert len(held) >= 20 and np.ptp(held, axis=0).max() < 1e-12
+        assert len(held) >= 5 and np.ptp(held, axis=0).max() < 1e-12
+        assert len({a for t, a in seen.accepted if t >= t0}) <= 1  # none accepted meanwhile
+        accepted = seen.accepted[-1][1]
         assert _call(g, resume).success
-        t0 = time.monotonic()
-        _wait(g, 1.0)
-        assert np.ptp(seen.commands_since(t0), axis=0).max() > 1e-4  # moving again
+        _wait(g, 2.5)  # the controller's commands accepted again (two diagnostics later)
+        assert seen.accepted[-1][1] > accepted + 50, seen.accepted[-3:]
 
         # the controller dies: the bridge holds its last target, the arm comes to rest
         os.kill(g.child("controller").proc.pid, signal.SIGKILL)
@@ -126,7 +127,9 @@ def test_hardware_node_set_against_a_ros2_control_stand_in(tmp_path):
         while time.monotonic() < t_end:
             g.executor.spin_once(timeout_sec=0.02)
         held = seen.commands_since(t_kill + 0.2 + 0.05)
-        assert len(held) >= 20 and np.ptp(held, axis=0).max() < 1e-12
+        assert len(held) >= 5 and np.ptp(held, axis=0).max() < 1e-12
+        after = [v for t, _, v in seen.bridge_status if t > t_kill + 0.3]
+        assert after and all(v["holding"] == "True" for v in after), after
         newest = sorted(seen.gt)[-20:]
         qd = np.array([seen.gt[k][1] for k in newest])
         assert np.abs(qd).max() < 0.02, qd

@@ -163,15 +163,20 @@ class Listener:
         self.node, self.names = node, names
         self.gt, self.est, self.frames, self.driver, self.cmds = {}, {}, [], [], []
         self.accepted, self.gt_events, self.contacts, self.ticks = [], [], [], 0
+        self.bridge_status: list[tuple] = []  # (monotonic [s], message, values)
+        self.bridge_sent: list[tuple[float, int]] = []  # (monotonic [s], commands it sent)
 
         def on_gt(m):
             q, qd = joint_vector(m, names), joint_vector(m, names, "velocity")
             self.gt[stamp_ns(m.header.stamp)] = (q, qd)
 
         def on_diag(m):
-            for name, _lvl, _msg, values in decode_diagnostics(m):
+            for name, _lvl, msg, values in decode_diagnostics(m):
                 if name == "arm_bridge" and "accepted_commands" in values:
-                    self.accepted.append((time.monotonic(), int(values["accepted_commands"])))
+                    now = time.monotonic()
+                    self.accepted.append((now, int(values["accepted_commands"])))
+                    self.bridge_status.append((now, msg, values))
+                    self.bridge_sent.append((now, int(values.get("sent", 0))))
 
         def on_tick(_m):
             self.ticks += 1
@@ -204,6 +209,14 @@ class Listener:
         sub(String, topics.CONTACT_EVENTS, lambda m: self.contacts.append(decode_event(m)), 10)
         sub(Clock, topics.TICK, on_tick, topics.LATCHED)
         sub(Clock, topics.CLOCK_TOPIC, on_tick, topics.CLOCK)
+
+    @staticmethod
+    def rate(series: list[tuple[float, int]], since: float) -> float:
+        """The rate [1/s] a cumulative count of ``series`` grew at since ``since`` (monotonic)."""
+        pts = [(t, n) for t, n in series if t >= since]
+        if len(pts) < 2 or pts[-1][0] <= pts[0][0]:
+            return 0.0
+        return (pts[-1][1] - pts[0][1]) / (pts[-1][0] - pts[0][0])
 
     def commands_since(self, t0: float) -> np.ndarray:
         """The driver's commands received since ``t0`` (monotonic [s])."""
