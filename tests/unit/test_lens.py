@@ -147,3 +147,40 @@ def test_corners_tracked_through_a_lens_land_where_the_ideal_camera_sees_them(re
         err[name] = max(e)
     assert err["lens"] < 0.5, err  # sub-pixel in the ideal camera
     assert err["ignored"] > 2.0, err  # what a pinhole model would have believed
+
+
+def test_the_estimate_through_a_distorted_lens_is_as_exact_as_a_pinholes():
+    """Home views calibrate the camera, then a moved pose is estimated — all through a k1 =
+    -0.25 lens, rendered, tracked (corners undistorted into P) and estimated in P."""
+    from visarm_core.camera import PinholeCamera
+    from visarm_core.pipeline import PipelineParams, View, pipeline_from_params
+    from visarm_core.robots import deg_to_q, get_robot
+    from visarm_core.scenario import validate_scenario
+    from visarm_core.sim_world import World
+    from visarm_core.tracking import MarkerTracker
+
+    s = validate_scenario({"name": "l", "robot": "iiwa", "duration_s": 5.0})
+    spec = get_robot("iiwa")
+    lens = Lens(640, 480, K, "plumb_bob", np.array(D["plumb_bob"]), P)
+    world = World(s, markers=True, renderer="auto")
+    cam = PinholeCamera.from_scenario(s.cameras[0])
+    render = LensRender(lens, cam.T_world_cam)
+    tracker = MarkerTracker(
+        s.marker_dictionary, {m.id: m.size_m for m in s.markers}, None, lens=lens
+    )
+    pipe = pipeline_from_params(s, PipelineParams(refine_frames=0))
+    home = deg_to_q(spec, s.home_deg)
+    moved = home + np.radians([8, -5, 4, 6, -5, 7, 10])
+    e = None
+    try:
+        for k in range(24):  # 0.8 s at 30 Hz: home for the hold, then the moved pose
+            q = home if k / 30 < s.home_hold_s else moved
+            world.set_joint_positions(q)
+            det = tracker.detect(render(world))
+            e = pipe.add_frame(
+                k / 30, {"cam0": View(tracker.K, {i: d.corners for i, d in det.items()})}
+            )
+    finally:
+        world.close()
+    assert pipe.calibrated and e is not None
+    assert np.degrees(np.abs(e.q - moved)).max() < 0.5, np.degrees(e.q - moved)
