@@ -24,6 +24,7 @@ MODULES = {
     "recorder": "visarm_recorder",
     "marker_tracker": "visarm_marker_tracker",
     "arm_bridge": "visarm_arm_bridge",
+    "foxglove_bridge": "visarm_foxglove_bridge",
 }
 
 

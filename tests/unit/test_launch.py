@@ -99,3 +99,18 @@ def test_a_camera_can_name_its_drivers_topics():
                 ],
             }
         )
+
+
+def test_the_shipped_foxglove_layout_shows_what_the_bridge_serves():
+    import json
+
+    from visarm_core.live_view import COMMAND_TF, ESTIMATE_TF
+    from visarm_ros import topics
+
+    layout = json.loads((config_dir() / "foxglove" / "visarm.json").read_text())
+    served = {n for n, _, _ in topics.recorded_topics(["cam0"], True)}
+    served |= {ESTIMATE_TF, COMMAND_TF, "/robot_description"}
+    used = set(layout["configById"]["3D!visarm"]["topics"])
+    used.add(layout["configById"]["Image!cam0"]["imageMode"]["imageTopic"])
+    used |= {p["value"].split(".")[0] for p in layout["configById"]["Plot!joints"]["paths"]}
+    assert used and used <= served, used - served

@@ -11,4 +11,5 @@ nodes:
   - {name: contact_detector, module: visarm_contact_detector, lockstep: true, sim_time: false}
   - {name: constraint_explorer, module: visarm_constraint_explorer, lockstep: true, sim_time: false}
   - {name: controller,      module: visarm_controller,      lockstep: true,  sim_time: false}
+  - {name: foxglove_bridge, module: visarm_foxglove_bridge, lockstep: false, sim_time: false}
   - {name: recorder,        module: visarm_recorder,        lockstep: false, sim_time: false}

@@ -1,0 +1,1 @@
+"""foxglove_bridge node: the graph live in Foxglove over a WebSocket (see node.py)."""

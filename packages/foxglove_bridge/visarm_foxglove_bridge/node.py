@@ -1,0 +1,144 @@
+"""foxglove_bridge — the graph live in Foxglove (foxglove-sdk's WebSocket server).
+
+Serves every graph topic (:func:`visarm_ros.topics.recorded_topics`: estimates, contacts,
+constraints, commands, diagnostics, the images with ``images``...) byte for byte as it travels
+(CDR, its ``ros2msg`` schema), ``/robot_description`` (the URDF, re-sent every
+``urdf_every_s``) and the arm as ``foxglove.FrameTransforms``: the estimated arm under
+``estimate/`` and the commanded arm, a ghost, under ``command/``, with the cameras' optical
+frames (:mod:`visarm_core.live_view`). A topic is subscribed on the graph only while a viewer
+subscribes to it: without viewers the bridge costs nothing per message. ``host`` / ``port``
+(default ``127.0.0.1:8765``; a port already taken: a free one, said in the log).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import foxglove
+from foxglove.channels import FrameTransformsChannel
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+
+from visarm_core.bag import msgdef, string_message
+from visarm_core.live_view import COMMAND, COMMAND_TF, ESTIMATE_TF, arm_frames, frame_transforms
+from visarm_core.model import RobotModel
+from visarm_core.tf_tree import ESTIMATE, ArmTransforms
+from visarm_ros import topics
+from visarm_ros.codecs import joint_vector
+from visarm_ros.convert import stamp_ns, steady_clock
+from visarm_ros.node_base import VisarmNode
+from visarm_ros.node_main import run
+
+from .params import FoxgloveBridgeParams
+
+
+def _cdr_channel(topic: str, tname: str):
+    """A channel of ROS messages of type ``tname`` as they travel (CDR, ``ros2msg`` schema)."""
+    schema = foxglove.Schema(name=tname, encoding="ros2msg", data=msgdef(tname).encode())
+    return foxglove.Channel(topic, schema=schema, message_encoding="cdr")
+
+
+class _Wanted(foxglove.ServerListener):
+    """The topics viewers subscribe to (called from the server's thread)."""
+
+    def __init__(self):
+        self.lock, self.count = threading.Lock(), {}
+
+    def on_subscribe(self, client, channel) -> None:
+        with self.lock:
+            self.count[channel.topic] = self.count.get(channel.topic, 0) + 1
+
+    def on_unsubscribe(self, client, channel) -> None:
+        with self.lock:
+            self.count[channel.topic] = max(0, self.count.get(channel.topic, 0) - 1)
+
+    def topics(self) -> set[str]:
+        with self.lock:
+            return {t for t, n in self.count.items() if n > 0}
+
+
+class FoxgloveBridgeNode(VisarmNode):
+    """Graph topics -> Foxglove channels, plus the arm's transforms and its URDF."""
+
+    def __init__(self):
+        super().__init__("foxglove_bridge", FoxgloveBridgeParams)
+        p = self.p
+        self.wanted = _Wanted()
+        self.server = self._start_server(p.host, p.port)
+        self.tf = ArmTransforms(RobotModel(self.spec), self.scenario)
+        cams = [c.name for c in self.scenario.cameras]
+        self.specs = {n: (t, q) for n, t, q in topics.recorded_topics(cams, p.images)}
+        self.channels = {n: _cdr_channel(n, t) for n, (t, _) in self.specs.items()}
+        self.urdf = _cdr_channel("/robot_description", "std_msgs/msg/String")
+        self.urdf_cdr = string_message(open(self.spec.urdf).read())
+        self.arm_tf = {
+            ESTIMATE_TF: (FrameTransformsChannel(ESTIMATE_TF), ESTIMATE, topics.ESTIMATE),
+            COMMAND_TF: (FrameTransformsChannel(COMMAND_TF), COMMAND, topics.JOINT_COMMANDS),
+        }
+        self.subs: dict[str, object] = {}
+        self.create_timer(0.2, self.reconcile, clock=steady_clock())
+        self.create_timer(
+            p.urdf_every_s, lambda: self.urdf.log(self.urdf_cdr), clock=steady_clock()
+        )
+        self.status_source = lambda: (
+            "ok",
+            f"serving on ws://{p.host}:{self.server.port}",
+            {"port": self.server.port, "graph_topics_subscribed": len(self.subs)},
+        )
+
+    def _start_server(self, host: str, port: int):
+        try:
+            server = foxglove.start_server(
+                name="visarm", host=host, port=port, server_listener=self.wanted
+            )
+        except Exception as e:  # the port is taken (another graph's viewer): any free one
+            server = foxglove.start_server(
+                name="visarm", host=host, port=0, server_listener=self.wanted
+            )
+            self.get_logger().warn(f"port {port} not available ({e}): serving on {server.port}")
+        self.get_logger().info(f"Foxglove WebSocket on ws://{host}:{server.port}")
+        return server
+
+    def reconcile(self) -> None:
+        """Subscribe on the graph to what viewers want now, drop the rest (node thread)."""
+        want = set()
+        for topic in self.wanted.topics():
+            if topic in self.arm_tf:
+                want.add(self.arm_tf[topic][2])
+            elif topic in self.specs:
+                want.add(topic)
+        for topic in set(self.subs) - want:
+            self.destroy_subscription(self.subs.pop(topic))
+        for topic in want - set(self.subs):
+            tname, q = self.specs.get(topic, ("sensor_msgs/msg/JointState", "reliable"))
+            self.subs[topic] = self.create_subscription(
+                topics.message_class(tname), topic, self._forward(topic), topics.qos(q), raw=True
+            )
+
+    def _forward(self, topic: str):
+        def cb(data: bytes) -> None:
+            now = time.time_ns()
+            if topic in self.channels:
+                self.channels[topic].log(data, log_time=now)
+            for channel, prefix, source in self.arm_tf.values():
+                if source == topic and channel.has_sinks():
+                    self._log_arm(channel, prefix, data)
+
+        return cb
+
+    def _log_arm(self, channel, prefix: str, data: bytes) -> None:
+        m = deserialize_message(data, JointState)
+        try:
+            q = joint_vector(m, self.names)  # a command's positions, or an estimate's
+        except ValueError:
+            return  # an effort command (no positions): no ghost
+        channel.log(frame_transforms(arm_frames(self.tf, prefix, q), stamp_ns(m.header.stamp)))
+
+    def close(self) -> None:
+        self.server.stop()
+
+
+def main(argv=None) -> int:
+    """Entry point: ``python -m visarm_foxglove_bridge --ros-args -p scenario:=FILE``."""
+    return run(FoxgloveBridgeNode, argv)
