@@ -5,6 +5,7 @@ decodes an estimate (CDR) and the estimated arm's transforms (foxglove.FrameTran
 from __future__ import annotations
 
 import json
+import re
 import socket
 import struct
 import time
@@ -97,25 +98,38 @@ def _session(ws) -> None:
     assert est["encoding"] == "cdr" and est["schemaName"] == "sensor_msgs/msg/JointState"
     assert tf["schemaName"] == "foxglove.FrameTransforms"
     assert topics.DIAGNOSTICS in channels and topics.image_topic("cam0") in channels
-    subs = {1: topics.ESTIMATE, 2: ESTIMATE_TF, 3: "/robot_description"}
-    ws.send(
-        json.dumps(
-            {
-                "op": "subscribe",
-                "subscriptions": [
-                    {"id": k, "channelId": channels[t]["id"]} for k, t in subs.items()
-                ],
-            }
-        )
-    )
-    got = {}
+    got, ops, subs = {}, [], {}  # subscription id -> (topic, channel id)
     t_end = time.monotonic() + 120
+
+    def subscribe() -> None:
+        """(Re)subscribe to each wanted topic's current channel (a re-advertised one too)."""
+        new = [t for t in want if channels[t]["id"] not in {c for _, c in subs.values()}]
+        if not new:
+            return
+        sid = {t: len(subs) + 1 + k for k, t in enumerate(new)}
+        subs.update({sid[t]: (t, channels[t]["id"]) for t in new})
+        ws.send(
+            json.dumps(
+                {
+                    "op": "subscribe",
+                    "subscriptions": [{"id": sid[t], "channelId": channels[t]["id"]} for t in new],
+                }
+            )
+        )
+
+    subscribe()
     while len(got) < 3 and time.monotonic() < t_end:
         m = ws.recv(timeout=60)
         if isinstance(m, bytes) and m[0] == 1:
             sub = struct.unpack_from("<I", m, 1)[0]
-            got.setdefault(subs[sub], m[13:])
-    assert len(got) == 3, sorted(got)
+            got.setdefault(subs[sub][0], m[13:])
+        elif isinstance(m, str):
+            j = json.loads(m)
+            ops.append(j.get("message") or j["op"])
+            if j["op"] == "advertise":
+                channels.update({c["topic"]: c for c in j["channels"]})
+                subscribe()
+    assert len(got) == 3, (sorted(got), ops)
     js = deserialize_message(got[topics.ESTIMATE], JointState)
     assert len(js.name) == 7 and np.all(np.isfinite(js.position))
     frames = [_protobuf(t) for t in _protobuf(got[ESTIMATE_TF])[1]]
@@ -123,3 +137,14 @@ def _session(ws) -> None:
     assert ("world", "estimate/lbr_iiwa_link_0") in pairs, pairs
     assert any(c == "estimate/lbr_iiwa_link_7" for _, c in pairs), pairs
     assert b"<robot" in got["/robot_description"]
+    # the meshes the URDF names come from the bridge (a remote viewer cannot read our paths)
+    assert "assets" in info["capabilities"]
+    uri = re.search(rb'filename="(package://visarm_assets/[^"]+)"', got["/robot_description"])
+    ws.send(json.dumps({"op": "fetchAsset", "uri": uri.group(1).decode(), "requestId": 7}))
+    while True:
+        m = ws.recv(timeout=30)
+        if isinstance(m, bytes) and m[0] == 4:
+            break
+    req, status, n_err = struct.unpack_from("<IBI", m, 1)
+    assert (req, status) == (7, 0), m[10 : 10 + n_err]
+    assert len(m) - 10 - n_err > 1000  # the mesh file

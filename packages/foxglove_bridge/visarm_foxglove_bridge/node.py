@@ -1,13 +1,12 @@
 """foxglove_bridge — the graph live in Foxglove (foxglove-sdk's WebSocket server).
 
-Serves every graph topic (:func:`visarm_ros.topics.recorded_topics`: estimates, contacts,
-constraints, commands, diagnostics, the images with ``images``...) byte for byte as it travels
-(CDR, its ``ros2msg`` schema), ``/robot_description`` (the URDF, re-sent every
-``urdf_every_s``) and the arm as ``foxglove.FrameTransforms``: the estimated arm under
-``estimate/`` and the commanded arm, a ghost, under ``command/``, with the cameras' optical
-frames (:mod:`visarm_core.live_view`). A topic is subscribed on the graph only while a viewer
-subscribes to it: without viewers the bridge costs nothing per message. ``host`` / ``port``
-(default ``127.0.0.1:8765``; a port already taken: a free one, said in the log).
+Serves every graph topic (:func:`visarm_ros.topics.recorded_topics`) byte for byte as it
+travels (CDR, its ``ros2msg`` schema), ``/robot_description`` (the URDF, re-sent every
+``urdf_every_s``; its meshes fetched as assets) and the arm as ``foxglove.FrameTransforms``:
+the estimated arm under ``estimate/``, the commanded arm (a ghost) under ``command/``, with the
+cameras (:mod:`visarm_core.live_view`). A topic is subscribed on the graph only while a viewer
+subscribes to it (no viewer: no cost per message). ``host`` / ``port`` (``127.0.0.1:8765``; a
+port already taken: a free one, said in the log).
 """
 
 from __future__ import annotations
@@ -20,8 +19,8 @@ from foxglove.channels import FrameTransformsChannel
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
+from visarm_core import live_view as lv
 from visarm_core.bag import msgdef, string_message
-from visarm_core.live_view import COMMAND, COMMAND_TF, ESTIMATE_TF, arm_frames, frame_transforms
 from visarm_core.model import RobotModel
 from visarm_core.tf_tree import ESTIMATE, ArmTransforms
 from visarm_ros import topics
@@ -65,22 +64,25 @@ class FoxgloveBridgeNode(VisarmNode):
         super().__init__("foxglove_bridge", FoxgloveBridgeParams)
         p = self.p
         self.wanted = _Wanted()
-        self.server = self._start_server(p.host, p.port)
         self.tf = ArmTransforms(RobotModel(self.spec), self.scenario)
         cams = [c.name for c in self.scenario.cameras]
         self.specs = {n: (t, q) for n, t, q in topics.recorded_topics(cams, p.images)}
         self.channels = {n: _cdr_channel(n, t) for n, (t, _) in self.specs.items()}
         self.urdf = _cdr_channel("/robot_description", "std_msgs/msg/String")
-        self.urdf_cdr = string_message(open(self.spec.urdf).read())
-        self.arm_tf = {
-            ESTIMATE_TF: (FrameTransformsChannel(ESTIMATE_TF), ESTIMATE, topics.ESTIMATE),
-            COMMAND_TF: (FrameTransformsChannel(COMMAND_TF), COMMAND, topics.JOINT_COMMANDS),
+        urdf, self.assets = lv.served_urdf(open(self.spec.urdf).read())
+        self.urdf_cdr, self.subs = string_message(urdf), {}
+        self.arm_tf = {  # channel -> (its channel, frame prefix, the joints it shows)
+            t: (FrameTransformsChannel(t), prefix, source)
+            for t, prefix, source in (
+                (lv.ESTIMATE_TF, ESTIMATE, topics.ESTIMATE),
+                (lv.COMMAND_TF, lv.COMMAND, topics.JOINT_COMMANDS),
+            )
         }
-        self.subs: dict[str, object] = {}
+        # the server after every channel: one advertised later can race a viewer's subscription
+        self.server = self._start_server(p.host, p.port)
         self.create_timer(0.2, self.reconcile, clock=steady_clock())
-        self.create_timer(
-            p.urdf_every_s, lambda: self.urdf.log(self.urdf_cdr), clock=steady_clock()
-        )
+        resend = lambda: self.urdf.log(self.urdf_cdr)  # noqa: E731
+        self.create_timer(p.urdf_every_s, resend, clock=steady_clock())
         self.status_source = lambda: (
             "ok",
             f"serving on ws://{p.host}:{self.server.port}",
@@ -88,17 +90,19 @@ class FoxgloveBridgeNode(VisarmNode):
         )
 
     def _start_server(self, host: str, port: int):
+        kw = dict(name="visarm", host=host, server_listener=self.wanted, asset_handler=self.asset)
         try:
-            server = foxglove.start_server(
-                name="visarm", host=host, port=port, server_listener=self.wanted
-            )
+            server = foxglove.start_server(port=port, **kw)
         except Exception as e:  # the port is taken (another graph's viewer): any free one
-            server = foxglove.start_server(
-                name="visarm", host=host, port=0, server_listener=self.wanted
-            )
+            server = foxglove.start_server(port=0, **kw)
             self.get_logger().warn(f"port {port} not available ({e}): serving on {server.port}")
         self.get_logger().info(f"Foxglove WebSocket on ws://{host}:{server.port}")
         return server
+
+    def asset(self, uri: str) -> bytes | None:
+        """A mesh the URDF names, for a viewer (server thread); None: not one of them."""
+        path = self.assets.get(uri)
+        return path.read_bytes() if path is not None and path.is_file() else None
 
     def reconcile(self) -> None:
         """Subscribe on the graph to what viewers want now, drop the rest (node thread)."""
@@ -133,7 +137,9 @@ class FoxgloveBridgeNode(VisarmNode):
             q = joint_vector(m, self.names)  # a command's positions, or an estimate's
         except ValueError:
             return  # an effort command (no positions): no ghost
-        channel.log(frame_transforms(arm_frames(self.tf, prefix, q), stamp_ns(m.header.stamp)))
+        channel.log(
+            lv.frame_transforms(lv.arm_frames(self.tf, prefix, q), stamp_ns(m.header.stamp))
+        )
 
     def close(self) -> None:
         self.server.stop()

@@ -9,12 +9,16 @@ schema) and adds the arm as ``foxglove.FrameTransforms``: the estimated arm unde
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
+
 import numpy as np
 
 from .tf_tree import ESTIMATE, WORLD, ArmTransforms
 from .transforms import quat_from_R
 
 COMMAND = "command/"
+ASSETS = "package://visarm_assets/"  # the URIs a viewer fetches the robot's meshes by
 ESTIMATE_TF, COMMAND_TF = "/visarm/estimate_tf", "/visarm/command_tf"
 
 
@@ -45,3 +49,19 @@ def arm_frames(tf: ArmTransforms, prefix: str, q: np.ndarray) -> list:
     base = [(WORLD, prefix + tf.root, np.eye(4))]
     cams = [t for t in tf.static() if not t[1].startswith(ESTIMATE)]
     return base + cams + tf.arm(prefix, q)
+
+
+def served_urdf(urdf: str) -> tuple[str, dict[str, Path]]:
+    """The URDF with every mesh file it names rewritten to a URI a viewer can fetch from the
+    bridge (``package://visarm_assets/<k>/<file name>``: a remote viewer cannot read this
+    machine's paths), and ``{uri: path}`` of those files."""
+    files: dict[str, Path] = {}
+
+    def sub(m: re.Match) -> str:
+        path = Path(m.group(2))
+        uri = f"{ASSETS}{len(files)}/{path.name}"
+        files[uri] = path
+        return f'{m.group(1)}{uri}"'
+
+    text = re.sub(r'(filename=")(/[^"]+)"', sub, urdf)
+    return text, files
