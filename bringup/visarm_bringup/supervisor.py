@@ -258,6 +258,7 @@ class Supervisor:
                         "Traceback",
                         "progress:",
                         "scenario done",
+                        "Foxglove WebSocket on",  # the live view's address, to open
                     )
                 ):
                     print(f"[{c.name:<{max(width, 12)}}] {line}", file=self.out, flush=True)

@@ -41,6 +41,8 @@ def main(a) -> int:
         unknown = [w for w in want if w not in known]
         if unknown:
             raise UsageError(f"unknown node(s) {unknown} (node set has: {', '.join(known)})")
+        if a.record and "recorder" in known and "recorder" not in want:
+            want.append("recorder")  # --record is honoured with --nodes
         nodes = [n for n in nodes if n["name"] in want]
     elif not a.record:
         nodes = [n for n in nodes if n["name"] != "recorder"]

@@ -4,21 +4,19 @@ Keeps a kinematic PyBullet copy of the scene (robot, surfaces, textured
 ArUco plates), poses it from ``/sim/ground_truth/*`` at each tick (joints and
 base pose of the same stamp), and when a camera's frame is due publishes
 ``/cameras/<cam>/image_raw`` (rgb8, sensor-data QoS) and ``camera_info``,
-stamped with the sim time of the rendered state. Per-camera pixel noise
-(seeded) and dropout windows (no image at all) come from the scenario.
-Core: :mod:`visarm_core.sim_world`, :mod:`visarm_core.camera`.
+stamped with the sim time of the rendered state. Per camera from the scenario: the lens (a
+calibration file's), pixel noise, imaging defects and dropout windows, all seeded. Core:
+:mod:`visarm_core.sim_world`, :mod:`visarm_core.sim_camera`.
 """
 
 from __future__ import annotations
 
 import time
 
-import numpy as np
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
-from visarm_core.camera import FrameSchedule, PinholeCamera, PixelNoise
-from visarm_core.lens import Lens, LensRender, scenario_lens
+from visarm_core.sim_camera import SimCamera
 from visarm_core.sim_world import World
 from visarm_core.sync import AckAhead, FrameAssembler
 from visarm_ros import topics
@@ -45,26 +43,12 @@ class CameraSimNode(VisarmNode):
         self.world = World(self.scenario, markers=True, renderer=self.p.renderer)
         self.cams = []
         for i, c in enumerate(self.scenario.cameras):
-            cam, lens = PinholeCamera.from_scenario(c), scenario_lens(c)
-            self.cams.append(
-                {
-                    "name": c.name,
-                    "cam": cam,
-                    "lens": lens,  # a calibration file's: rendered through it
-                    "render": (
-                        LensRender(lens, cam.T_world_cam) if lens else lambda w, k=cam: w.render(k)
-                    ),
-                    "schedule": FrameSchedule(c.rate_hz, c.dropouts),
-                    "noise": PixelNoise(
-                        c.pixel_noise_std, np.random.default_rng([self.scenario.seed, i])
-                    ),
-                    "frames": 0,
-                    "pub_img": self.create_publisher(Image, topics.image_topic(c), topics.SENSOR),
-                    "pub_info": self.create_publisher(
-                        CameraInfo, topics.camera_info_topic(c), topics.SENSOR
-                    ),
-                }
+            sc = SimCamera(c, i, self.scenario.seed, self.world.renderer_name)
+            sc.pub_img = self.create_publisher(Image, topics.image_topic(c), topics.SENSOR)
+            sc.pub_info = self.create_publisher(
+                CameraInfo, topics.camera_info_topic(c), topics.SENSOR
             )
+            self.cams.append(sc)
         self.state = FrameAssembler(["arm"], ("joints", "base"))
         self.last_image_stamp = None
         self.ack = AckAhead()
@@ -96,30 +80,25 @@ class CameraSimNode(VisarmNode):
 
     def render(self, js: JointState, base: PoseStamped) -> None:
         t = from_time(js.header.stamp)
-        due = [c for c in self.cams if c["schedule"].due(t)]
+        due = [c for c in self.cams if c.takes(t)]
         if due:
             self.world.set_joint_positions(joint_vector(js, self.names))
             self.world.set_base_pose(T_from_pose(base.pose))
         for c in due:
             self.publish_frame(c, t, js.header.stamp)
-        next_ns = min(int(c["schedule"].next_due_s() * 1e9) for c in self.cams)
+        next_ns = min(int(c.schedule.next_due_s() * 1e9) for c in self.cams)
         upto = self.ack.after(stamp_ns(js.header.stamp), next_ns)  # done until the next frame
         if upto is not None:
             self.lockstep.done(time_from_ns(upto), self.last_image_stamp, self.images_sent)
 
-    def publish_frame(self, c: dict, t: float, stamp) -> None:
+    def publish_frame(self, c: SimCamera, t: float, stamp) -> None:
         t0 = time.perf_counter()
-        cam, frame_id = c["cam"], f"{c['name']}_optical"
-        rgb = c["noise"](c["render"](self.world))
-        img = image_from_rgb(rgb, t, frame_id)
-        lens = c["lens"] or Lens.pinhole(
-            cam.K_rendered(self.world.renderer_name), cam.width, cam.height
-        )
-        info = camera_info_of(lens, t, frame_id)
+        frame_id = f"{c.name}_optical"
+        img = image_from_rgb(c.image(self.world, t), t, frame_id)
+        info = camera_info_of(c.lens, t, frame_id)
         img.header.stamp = info.header.stamp = stamp
-        c["pub_info"].publish(info)
-        c["pub_img"].publish(img)
-        c["frames"] += 1
+        c.pub_info.publish(info)
+        c.pub_img.publish(img)
         self.images_sent += 1
         self.render_s += time.perf_counter() - t0
         self.last_image_stamp = stamp
@@ -131,7 +110,7 @@ class CameraSimNode(VisarmNode):
             "renderer": self.world.renderer_name,
             "mean_frame_ms": f"{1000 * self.render_s / max(1, self.images_sent):.1f}",
         }
-        values.update({f"{c['name']}_frames": c["frames"] for c in self.cams})
+        values.update({f"{c.name}_frames": c.frames for c in self.cams})
         self.pub_diag.publish(diagnostics("camera_sim", "rendering", values))
 
     def close(self) -> None:

@@ -276,6 +276,31 @@ _VEC3 = {"kind": "vec", "n": 3}
 
 
 @dataclass(frozen=True)
+class ImagingConfig(Section):
+    """What a real camera's images suffer (camera_sim applies it; seeded per camera and frame):
+    see :mod:`visarm_core.defects`."""
+
+    hot_pixels: int = key(
+        0, "saturated single pixels per frame (radiation specks)", low=0, high=100000
+    )
+    streaks: int = key(0, "bright streaks per frame (particle tracks)", low=0, high=1000)
+    streak_px: float = key(12.0, "a streak's length", "px", low=1, high=500)
+    gain: float = key(1.0, "intensity gain", low=0.05, high=20)
+    gamma: float = key(1.0, "gamma applied to the intensities", low=0.1, high=10)
+    illumination: float = key(
+        0.0, "illumination change amplitude (fraction, sinusoidal)", low=0, high=0.9
+    )
+    illumination_period_s: float = key(
+        10.0, "period of the illumination change", "s", low=0, strict_low=True, high=3600
+    )
+    smoke: int = key(0, "smoke or dust blobs drifting over the view", low=0, high=50)
+    smoke_opacity: float = key(0.5, "the blobs' opacity", low=0, high=1)
+    smoke_radius_px: float = key(60.0, "the blobs' radius", "px", low=1, high=2000)
+    jpeg_quality: int = key(0, "JPEG compression quality (0: none)", low=0, high=100)
+    drop_fraction: float = key(0.0, "frames lost at random", low=0, high=0.9)
+
+
+@dataclass(frozen=True)
 class CameraConfig(Section):
     """One camera: pose, intrinsics, rate, noise, dropouts."""
 
@@ -303,6 +328,12 @@ class CameraConfig(Section):
     )
     rectified: bool = key(
         False, "its images are already rectified: corners taken as they are, in P", kind="bool"
+    )
+    imaging: ImagingConfig = key(
+        None,
+        "imaging defects camera_sim renders (none: ideal)",
+        kind="section",
+        item=ImagingConfig,
     )
 
     def check(self, where, ctx):
@@ -842,6 +873,8 @@ def sim_only_settings(s: Scenario) -> list[str]:
             out.append(f"cameras[{i}].pixel_noise_std: {c.pixel_noise_std}")
         if c.dropouts:
             out.append(f"cameras[{i}].dropouts: {len(c.dropouts)}")
+        if c.imaging is not None and c.imaging != ImagingConfig():
+            out.append(f"cameras[{i}].imaging")
     return out
 
 
