@@ -33,6 +33,9 @@ CORE_PIPELINE = [
         "optimal_control.py",
         "arbitration.py",
         "arm_bridge.py",
+        "cold_start.py",
+        "lens.py",
+        "watchdog.py",
     )
 ]
 

@@ -8,7 +8,8 @@ import cv2
 import numpy as np
 import pytest
 
-from visarm_core.lens import MODELS, Lens, LensError, LensRender, load_calibration
+from visarm_core.lens import MODELS, Lens, LensError, load_calibration
+from visarm_core.sim_camera import LensRender
 
 K = np.array([[420.0, 0, 322.5], [0, 418.0, 238.0], [0, 0, 1]])
 P = np.c_[np.array([[400.0, 0, 320.0], [0, 400.0, 240.0], [0, 0, 1]]), np.zeros(3)]

@@ -19,7 +19,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from visarm_core.arm_bridge import ArmBridge
+from visarm_core.arm_bridge import ArmBridge, driver_order
 from visarm_ros import topics
 from visarm_ros.codecs import command_signed, ros2_control_command, ros2_control_topic
 from visarm_ros.convert import steady_clock
@@ -35,10 +35,10 @@ class ArmBridgeNode(VisarmNode):
     def __init__(self):
         super().__init__("arm_bridge", ArmBridgeNodeParams)
         p = self.p
-        order = list(p.joint_order) or self.names
-        if sorted(order) != sorted(self.names):
-            raise ConfigError(f"joint_order {order} is not a permutation of {self.names}")
-        self.order = order
+        try:
+            self.order = driver_order(p.joint_order, self.names)
+        except ValueError as e:
+            raise ConfigError(str(e)) from None
         self.bridge = ArmBridge(self.spec, p)
         self.status_source = self.bridge.status
         self.authority = self.command_authority(p.command_key_file, required=False)

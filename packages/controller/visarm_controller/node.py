@@ -124,11 +124,12 @@ class ControllerNode(VisarmNode):
         """Outside lockstep: this period's command on the node's clock, once the task runs."""
         stamp = self.get_clock().now().to_msg()
         t = from_time(stamp)
+        starting = self.start.epoch is None
         go, events = self.start.poll(t, self.have_estimate)
         self.log_events(events)
         if not go:
             return  # no command: the arm's driver holds it
-        if self.traj.t0 != self.start.epoch:
+        if starting:  # the task's time 0 is now
             self.traj.start_at(self.start.epoch)
         self.send(stamp, self.explorer.newest(t) if self.p.explorer else None)
 

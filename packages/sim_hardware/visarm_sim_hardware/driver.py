@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+from visarm_core.arm_bridge import driver_order
 from visarm_ros.codecs import decode_ros2_control, ros2_control_topic
 from visarm_ros.convert import steady_clock
 from visarm_ros.node_main import ConfigError
@@ -27,9 +28,10 @@ class DriverMode:
                 "command_interface ros2_control runs on the wall clock: set lockstep false"
             )
         self.node, self.p = node, p
-        self.order = list(p.joint_order) or node.names
-        if sorted(self.order) != sorted(node.names):
-            raise ConfigError(f"joint_order {self.order} is not a permutation of {node.names}")
+        try:
+            self.order = driver_order(p.joint_order, node.names)
+        except ValueError as e:
+            raise ConfigError(str(e)) from None
         self.topic, cls = ros2_control_topic(p.controller, p.interface)
         # what a driver's command subscription is: the newest command only
         qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)

@@ -39,6 +39,15 @@ class Ros2ControlParams:
     joint_order: list = param([], "the driver's joint order (empty: the robot file's)")
 
 
+def driver_order(joint_order, names) -> list[str]:
+    """The driver's joint order (``joint_order``, empty: the robot's ``names``); ValueError
+    when it is not a permutation of ``names``."""
+    order = list(joint_order) or list(names)
+    if sorted(order) != sorted(names):
+        raise ValueError(f"joint_order {order} is not a permutation of {list(names)}")
+    return order
+
+
 @dataclass(frozen=True)
 class ArmBridgeParams(Ros2ControlParams):
     """The bridge's parameters (declared by the arm_bridge node)."""

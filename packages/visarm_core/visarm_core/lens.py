@@ -13,8 +13,7 @@ calibration, the bundle adjustment — is then exact pinhole geometry in that ca
 that is already rectified (a driver's ``image_rect``, whose CameraInfo still carries the raw
 lens's D) is marked ``rectified`` in the scenario: its corners are taken as they are, in P.
 
-The simulator renders through the same model (:class:`LensRender`): an ideal pinhole canvas
-wide enough for every ray of the lens, remapped to the lens's pixels.
+The simulator renders through the same model (:class:`visarm_core.sim_camera.LensRender`).
 """
 
 from __future__ import annotations
@@ -159,53 +158,6 @@ def load_calibration(path: str | Path, rectified: bool = False) -> Lens:
         return Lens(w, h, K, model, np.asarray(D, float), P, rectified)
     except LensError as e:
         raise LensError(f"{p}: {e}") from None
-
-
-class LensRender:
-    """Renders what a camera with ``lens`` at pose ``T_world_cam`` sees: an ideal pinhole
-    canvas (square pixels, centred: what the renderer draws) covering every ray of the lens
-    (up to ``max_half_fov_deg`` off the axis), remapped to the lens's pixels (bilinear)."""
-
-    def __init__(self, lens: Lens, T_world_cam: np.ndarray, max_half_fov_deg: float = 75.0):
-        import cv2
-
-        from .camera import PinholeCamera
-
-        self.lens = lens
-        # a rectified stream's images are P's ideal pinhole images
-        geom = Lens.pinhole(lens.ideal_K, lens.width, lens.height) if lens.rectified else lens
-        u, v = np.meshgrid(np.arange(lens.width), np.arange(lens.height))
-        rays = geom.rays(np.c_[u.ravel(), v.ravel()])
-        lim = np.tan(np.radians(max_half_fov_deg))
-        rays = np.clip(rays, -lim, lim)
-        f = float(max(geom.K[0, 0], geom.K[1, 1]))  # the canvas keeps the lens's resolution
-        half_w = int(np.ceil(np.abs(rays[:, 0]).max() * f)) + 2
-        half_h = int(np.ceil(np.abs(rays[:, 1]).max() * f)) + 2
-        fov = float(np.degrees(2 * np.arctan((half_h + 0.5) / f)))
-        self.canvas = PinholeCamera(
-            "canvas", 2 * half_w + 1, 2 * half_h + 1, fov, np.asarray(T_world_cam, float)
-        )
-        self._rays = rays
-        self._maps: dict[str, tuple] = {}
-        self._cv2 = cv2
-
-    def maps(self, renderer: str):
-        """The remap tables for images of ``renderer`` (its pixel convention)."""
-        if renderer not in self._maps:
-            K = self.canvas.K_rendered(renderer)
-            m = self._rays * np.diag(K)[:2] + K[:2, 2]
-            shape = (self.lens.height, self.lens.width)
-            mx = m[:, 0].reshape(shape).astype(np.float32)
-            my = m[:, 1].reshape(shape).astype(np.float32)
-            self._maps[renderer] = self._cv2.convertMaps(mx, my, self._cv2.CV_16SC2)
-        return self._maps[renderer]
-
-    def __call__(self, world) -> np.ndarray:
-        """The lens's image (uint8 H x W x 3) of ``world`` (a
-        :class:`visarm_core.sim_world.World`)."""
-        img = world.render(self.canvas)
-        m1, m2 = self.maps(world.renderer_name)
-        return self._cv2.remap(img, m1, m2, self._cv2.INTER_LINEAR)
 
 
 def scenario_lens(cam) -> Lens | None:

@@ -332,6 +332,8 @@ class CameraTracker:
 
 def _same_lens(a, b) -> bool:
     """Whether two lenses are the same camera."""
+    if a is b:
+        return True
     if b is None:
         return False
     return (

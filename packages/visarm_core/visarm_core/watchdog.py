@@ -19,7 +19,7 @@ class CommandWatchdog:
 
     Args:
         arm: the arm it drives (``command_position``, ``command_effort``, ``hold``, ``state``,
-            ``t``, ``q_cmd``, ``mode``, ``step``: a :class:`visarm_core.sim_arm.SimArm` or the
+            ``t``, ``q_cmd``, ``mode``, ``step``: the simulated arm, or the
             bridge's :class:`visarm_core.arm_bridge.BridgeArm`); timeout_s: the watchdog
             timeout [s].
         modes: the control modes this arm takes (``position``, ``effort``): fixed by the

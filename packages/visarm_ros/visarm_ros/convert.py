@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -105,21 +106,27 @@ def ideal_info(msg: CameraInfo, K: np.ndarray) -> CameraInfo:
 
 def lens_of(msg: CameraInfo, rectified: bool = False):
     """The :class:`visarm_core.lens.Lens` a CameraInfo describes (an empty P: [K | 0]; an empty
-    or all-zero D: no distortion); ValueError (LensError) naming what is wrong."""
+    or all-zero D: no distortion); ValueError (LensError) naming what is wrong. The same
+    calibration gives the same object (a CameraInfo comes with every image)."""
+    key = (msg.width, msg.height, tuple(msg.k), tuple(msg.d), tuple(msg.p))
+    return _lens(key + (msg.distortion_model, bool(rectified)))
+
+
+@functools.lru_cache(maxsize=64)
+def _lens(key: tuple):
     from visarm_core.lens import Lens, LensError
 
-    if len(msg.k) != 9:
-        raise LensError(f"invalid camera_info: K has {len(msg.k)} numbers, not 9")
-    K = np.asarray(msg.k, float).reshape(3, 3)
-    P = np.asarray(msg.p, float).reshape(3, 4) if len(msg.p) == 12 else np.c_[K, np.zeros(3)]
+    width, height, k, d, p, model, rectified = key
+    if len(k) != 9:
+        raise LensError(f"invalid camera_info: K has {len(k)} numbers, not 9")
+    K = np.asarray(k, float).reshape(3, 3)
+    P = np.asarray(p, float).reshape(3, 4) if len(p) == 12 else np.c_[K, np.zeros(3)]
     if P[0, 0] == 0:
         P = np.c_[K, np.zeros(3)]
-    D = np.asarray(msg.d, float)
-    model = msg.distortion_model if len(D) and np.any(D != 0) else ""
+    D = np.asarray(d, float)
+    model = model if len(D) and np.any(D != 0) else ""
     try:
-        return Lens(
-            int(msg.width), int(msg.height), K, model, D if model else np.zeros(0), P, rectified
-        )
+        return Lens(int(width), int(height), K, model, D if model else np.zeros(0), P, rectified)
     except LensError as e:
         raise LensError(f"invalid camera_info: {e}") from None
 

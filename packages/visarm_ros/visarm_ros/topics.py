@@ -48,15 +48,20 @@ CLOCK = QoSProfile(
 SHALLOW_DEPTH = 3
 
 
-def shallow(qos: QoSProfile) -> QoSProfile:
-    """``qos`` keeping only the newest :data:`SHALLOW_DEPTH` messages: a real-time input a slow
-    node skips ahead on instead of working through a backlog of stale ones."""
+def with_depth(qos: QoSProfile, depth: int) -> QoSProfile:
+    """``qos``'s reliability and durability with a keep-last queue of ``depth`` messages."""
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
-        depth=SHALLOW_DEPTH,
+        depth=depth,
         reliability=qos.reliability,
         durability=qos.durability,
     )
+
+
+def shallow(qos: QoSProfile) -> QoSProfile:
+    """``qos`` keeping only the newest :data:`SHALLOW_DEPTH` messages: a real-time input a slow
+    node skips ahead on instead of working through a backlog of stale ones."""
+    return with_depth(qos, SHALLOW_DEPTH)
 
 
 QOS = {"reliable": RELIABLE, "sensor": SENSOR, "latched": LATCHED, "clock": CLOCK}
@@ -458,11 +463,4 @@ def recorder_qos(name: str) -> QoSProfile:
     """The QoS the recorder subscribes with: the publisher's policy, and for sensor streams a
     deeper local queue (bursts of images are not dropped on the recorder's side)."""
     qos = QOS[name]
-    if name != "sensor":
-        return qos
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=100,
-        reliability=qos.reliability,
-        durability=qos.durability,
-    )
+    return with_depth(qos, 100) if name == "sensor" else qos
