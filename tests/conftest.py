@@ -14,6 +14,16 @@ ROOT = Path(__file__).resolve().parents[1]
 # profile (1 MB images over shared memory) and discovery range as the nodes.
 os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", str(ROOT / "config" / "fastdds.xml"))
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+
+def pytest_sessionstart(session):
+    # the fault tests kill -9 nodes; their DDS segments (64 MB each) would otherwise stay in RAM
+    from visarm_ros.dds_shm import clean_stale
+
+    clean_stale()
+
+
+pytest_sessionfinish = pytest_sessionstart
 SCENARIOS = sorted((ROOT / "config" / "scenarios").glob("*.yaml"))
 
 

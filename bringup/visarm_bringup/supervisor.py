@@ -7,6 +7,8 @@
 * a private ``ROS_DOMAIN_ID`` per run (an exclusive lock under the temp
   folder) and ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` unless the caller
   set them: runs and tests on one machine never hear each other;
+* the shared memory of DDS participants that were killed is freed at start and stop
+  (:mod:`visarm_ros.dds_shm`);
 * a child that exits unexpectedly is named with its exit code and the rest
   are stopped (SIGINT, then SIGTERM, then SIGKILL).
 """
@@ -25,6 +27,8 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from visarm_ros import dds_shm
 
 _PR_SET_PDEATHSIG = 1
 
@@ -205,6 +209,14 @@ class Supervisor:
         self._log_file = open(log_file, "a") if log_file else None
         self.failed: list[tuple[str, int]] = []
         self._cpu_read = 0.0
+        self.clean_shm()
+
+    def clean_shm(self) -> None:
+        """Free the shared memory of DDS participants that were killed (by this supervisor's
+        last resort or anything else): left alone, it fills the machine's RAM."""
+        cleaned = dds_shm.clean_stale()
+        if cleaned.segments and not self.quiet:
+            print(f"[supervisor] {cleaned.summary()}", file=self.out, flush=True)
 
     def sample_cpu(self, every_s: float = 0.25) -> None:
         """Read every running child's CPU time (at most every ``every_s`` [s]; the watch loops
@@ -321,6 +333,7 @@ class Supervisor:
         if self._log_file:
             self._log_file.close()
             self._log_file = None
+        self.clean_shm()
         return {c.name: c.proc.returncode for c in self.children}
 
     def _stop(self, children: list, grace_s: float) -> None:
