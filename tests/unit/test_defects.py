@@ -80,3 +80,32 @@ def test_a_sim_camera_takes_and_renders_frames_with_its_defects():
         assert img.shape == (480, 640, 3) and img.dtype == np.uint8 and sc.frames == 1
     finally:
         world.close()
+
+
+def test_motion_blur_and_rolling_shutter_come_from_the_arms_past():
+    """A still arm looks the same with a long exposure and a rolling shutter; a moving one is
+    smeared, and more so the faster it moves; without the arm's past it is a clear error."""
+    from visarm_core.sim_camera import SimCamera
+    from visarm_core.sim_world import World
+
+    cam = {"name": "c", "position": [1.0, 1.5, 1.1], "look_at": [0.25, 0.0, 0.6], "rate_hz": 30}
+    cam.update(width=160, height=120, exposure_s=0.01, readout_s=0.02)
+    s = validate_scenario({"name": "x", "robot": "iiwa", "duration_s": 1, "cameras": [cam]})
+    world = World(s, markers=True, renderer="tiny")
+    q0 = np.radians(s.home_deg)
+    try:
+        sc = SimCamera(s.cameras[0], 0, s.seed, world.renderer_name)
+        assert sc.needs_history and sc.history_s == pytest.approx(0.03)
+        with pytest.raises(ValueError, match="the arm's past"):
+            sc.image(world, 0.5)
+        world.set_joint_positions(q0)
+        still = world.render(sc.cam)
+
+        def diff(speed):
+            img = sc.image(world, 0.5, lambda t: (q0 + speed * (t - 0.5), None))
+            return np.abs(img.astype(int) - still).mean()
+
+        assert diff(0.0) < 0.5
+        assert 0.5 < diff(1.0) < diff(4.0)
+    finally:
+        world.close()

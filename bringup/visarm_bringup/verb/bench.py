@@ -34,6 +34,11 @@ def add_parser(sub) -> None:
     )
     # shorthands for the placement experiments' arguments
     p.add_argument("--no-closed-loop", action="store_true", help="estimation: --set closed=false")
+    p.add_argument(
+        "--imaging",
+        metavar="PROFILE[,PROFILE]",
+        help="estimation: the imaging experiment's profiles (e.g. realistic; all: every one)",
+    )
     p.add_argument("--robots", help="placements: --set robots=[a,b]")
     p.add_argument("--placements", type=int, help="placements: --set placements=N")
     p.add_argument("--cameras", help="placements: --set cameras=[1,2]")
@@ -54,6 +59,8 @@ def overrides_of(a) -> dict:
             raise UsageError(f"--set {key}: '{value}' is not a YAML value") from None
     if a.no_closed_loop:
         out["closed"] = False
+    if a.imaging and a.imaging != "all":
+        out["sections"] = [x for x in a.imaging.split(",") if x]
     if a.robots:
         out["robots"] = [r for r in a.robots.split(",") if r]
     if a.placements is not None:
@@ -72,8 +79,13 @@ def main(a) -> int:
     """Load the experiment and run it."""
     from visarm_bench import experiments
 
+    what = a.what
+    if a.imaging:
+        if what not in ("estimation", "imaging"):
+            raise UsageError("--imaging goes with the estimation benchmark")
+        what = "imaging"
     try:
-        exp = experiments.load(a.what, overrides_of(a))
+        exp = experiments.load(what, overrides_of(a))
     except experiments.ExperimentError as e:
         raise UsageError(str(e)) from None
     try:

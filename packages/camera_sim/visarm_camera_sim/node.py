@@ -16,7 +16,7 @@ import time
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
-from visarm_core.sim_camera import SimCamera
+from visarm_core.sim_camera import PoseHistory, SimCamera
 from visarm_core.sim_world import World
 from visarm_core.sync import AckAhead, FrameAssembler
 from visarm_ros import topics
@@ -49,6 +49,7 @@ class CameraSimNode(VisarmNode):
                 CameraInfo, topics.camera_info_topic(c), topics.SENSOR
             )
             self.cams.append(sc)
+        self.history = PoseHistory(max([c.history_s for c in self.cams], default=0.0) + 0.05)
         self.state = FrameAssembler(["arm"], ("joints", "base"))
         self.last_image_stamp = None
         self.ack = AckAhead()
@@ -80,11 +81,13 @@ class CameraSimNode(VisarmNode):
 
     def render(self, js: JointState, base: PoseStamped) -> None:
         t = from_time(js.header.stamp)
+        q, T_base = joint_vector(js, self.names), T_from_pose(base.pose)
+        self.history.add(t, q, T_base)
         due = [c for c in self.cams if c.takes(t)]
-        if due:
-            self.world.set_joint_positions(joint_vector(js, self.names))
-            self.world.set_base_pose(T_from_pose(base.pose))
         for c in due:
+            if not c.needs_history:
+                self.world.set_joint_positions(q)
+                self.world.set_base_pose(T_base)
             self.publish_frame(c, t, js.header.stamp)
         next_ns = min(int(c.schedule.next_due_s() * 1e9) for c in self.cams)
         upto = self.ack.after(stamp_ns(js.header.stamp), next_ns)  # done until the next frame
@@ -94,7 +97,7 @@ class CameraSimNode(VisarmNode):
     def publish_frame(self, c: SimCamera, t: float, stamp) -> None:
         t0 = time.perf_counter()
         frame_id = f"{c.name}_optical"
-        img = image_from_rgb(c.image(self.world, t), t, frame_id)
+        img = image_from_rgb(c.image(self.world, t, self.history), t, frame_id)
         info = camera_info_of(c.lens, t, frame_id)
         img.header.stamp = info.header.stamp = stamp
         c.pub_info.publish(info)

@@ -21,13 +21,13 @@ from pathlib import Path
 
 import numpy as np
 
-from visarm_core.camera import PinholeCamera, PixelNoise
 from visarm_core.kinematic_control import KinematicController
 from visarm_core.model import RobotModel
 from visarm_core.pipeline import FramePipeline, PipelineParams, View, marker_std_of
 from visarm_core.robots import deg_to_q, get_robot
 from visarm_core.scenario import MarkerConfig, Scenario, as_dict, validate_scenario
 from visarm_core.sim_arm import base_motion_pose
+from visarm_core.sim_camera import SimCamera
 from visarm_core.sim_world import World
 from visarm_core.tracking import MarkerTracker
 from visarm_core.trajectory import make_trajectory
@@ -125,24 +125,31 @@ def frame_times(s: Scenario) -> np.ndarray:
 
 
 def render_and_track(s: Scenario, seed: int) -> dict:
-    """Frames of a scenario: true q, and per camera the tracker's corners and poses."""
+    """Frames of a scenario: true q, and per camera the tracker's corners and poses. Each camera
+    is camera_sim's (:class:`SimCamera`: lens, pixel noise seeded by ``seed``, imaging defects,
+    blur and rolling shutter from the trajectory's past); a frame it loses has no detections."""
     world = World(s, markers=True, renderer=RENDERER)
     traj = make_trajectory(s)
-    cams = [PinholeCamera.from_scenario(c) for c in s.cameras]
-    Ks = [c.K_rendered(world.renderer_name) for c in cams]
+    bm = s.environment.base_motion
+    cams = [SimCamera(c, i, seed, world.renderer_name) for i, c in enumerate(s.cameras)]
     sizes = {m.id: m.size_m for m in s.markers}
-    trackers = [MarkerTracker(s.marker_dictionary, sizes, K) for K in Ks]
-    rng = np.random.default_rng(seed)
-    noises = [PixelNoise(c.pixel_noise_std, rng) for c in s.cameras]
+    trackers = [MarkerTracker(s.marker_dictionary, sizes, None, lens=c.lens) for c in cams]
+
+    def pose_at(t):
+        return traj.sample(t)[0], (base_motion_pose(bm, t) if bm is not None else None)
+
     frames, track_ms = [], []
     for t in frame_times(s):
         q = traj.sample(t)[0]
         world.set_joint_positions(q)
-        if s.environment.base_motion is not None:
-            world.set_base_pose(base_motion_pose(s.environment.base_motion, t))
+        if bm is not None:
+            world.set_base_pose(base_motion_pose(bm, t))
         views = []
-        for cam, noise, tr in zip(cams, noises, trackers):
-            img = noise(world.render(cam))
+        for cam, tr in zip(cams, trackers):
+            if not cam.takes(t):
+                views.append(({}, {}, {}))
+                continue
+            img = cam.image(world, t, pose_at)
             t0 = time.perf_counter()
             det = tr.detect(img)
             track_ms.append(1000 * (time.perf_counter() - t0))
@@ -156,6 +163,7 @@ def render_and_track(s: Scenario, seed: int) -> dict:
         frames.append((t, q, views))
     renderer = world.renderer_name
     world.close()
+    Ks = [tr.K for tr in trackers]
     return {"frames": frames, "K": Ks, "track_ms": track_ms, "renderer": renderer}
 
 

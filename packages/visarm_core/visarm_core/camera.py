@@ -144,3 +144,44 @@ class FrameSchedule:
         """The earliest time [s] the next frame can be due (dropouts only remove frames):
         no frame comes before it."""
         return (self.last + 1 - 1e-6) / self.rate_hz
+
+
+@dataclass(frozen=True)
+class FrameTiming:
+    """When each row of a frame saw the world, relative to the frame's stamp: a rolling shutter
+    reads row ``r`` of ``height`` at ``-readout_s * (1 - r / (height - 1))`` (the stamp is the
+    last row's readout, V4L2's default) after exposing it for ``exposure_s`` [s]. Both 0: the
+    whole frame is the instant of its stamp."""
+
+    height: int
+    exposure_s: float = 0.0
+    readout_s: float = 0.0
+
+    @classmethod
+    def of(cls, c: CameraConfig) -> "FrameTiming":
+        return cls(int(c.height), float(c.exposure_s), float(c.readout_s))
+
+    @property
+    def span_s(self) -> float:
+        """How long before its stamp a frame starts seeing the world [s]."""
+        return self.readout_s + self.exposure_s
+
+    def row_dt(self, v) -> np.ndarray:
+        """Mid-exposure time [s] of image row(s) ``v`` [px] relative to the stamp (<= 0)."""
+        frac = np.clip(np.asarray(v, float) / max(self.height - 1, 1), 0.0, 1.0)
+        return -(self.readout_s * (1.0 - frac) + 0.5 * self.exposure_s)
+
+    def blend_weights(self, step_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """Sub-frame times [s] (relative to the stamp, ``step_s`` apart at most) and each
+        row's weights on them (height x N, rows summing to 1): a row's exposure window averaged
+        over the piecewise-linear interpolation of the sub-frames."""
+        n = 1 + max(1, int(math.ceil(self.span_s / step_s - 1e-9)))
+        times = np.linspace(-self.span_s, 0.0, n)
+        end = -self.readout_s * (1.0 - np.arange(self.height) / max(self.height - 1, 1))
+        taps = 16 if self.exposure_s > 0 else 1
+        offs = (np.arange(taps) + 0.5) / taps * self.exposure_s - self.exposure_s
+        tau = end[:, None] + (offs[None, :] if self.exposure_s > 0 else 0.0)  # rows x taps
+        h = times[1] - times[0]
+        hat = np.clip(1.0 - np.abs(tau[:, :, None] - times[None, None, :]) / h, 0.0, None)
+        w = hat.mean(1)
+        return times, w / w.sum(1, keepdims=True)

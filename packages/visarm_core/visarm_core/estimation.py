@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from .camera import FrameTiming
 from .markers import corners_local
 from .model import RobotModel
 from .scenario import MarkerConfig
@@ -43,6 +44,8 @@ class Observation:
         ambiguous: ``{marker_id: (T_a, T_b)}`` both planar-PnP solutions of markers
             whose flip the tracker could not resolve; the pose-based estimators
             pick the one closer to the kinematic prediction at the warm start.
+        timing: when each image row saw the world (a rolling shutter, an exposure); the
+            filtered estimator places each corner at its row's time (None: all at the stamp).
     """
 
     camera: str
@@ -51,6 +54,7 @@ class Observation:
     corners: dict[int, np.ndarray] = field(default_factory=dict)
     poses: dict[int, np.ndarray] = field(default_factory=dict)
     ambiguous: dict[int, tuple] = field(default_factory=dict)
+    timing: FrameTiming | None = None
 
 
 @dataclass
@@ -260,6 +264,21 @@ class Estimator(ABC):
             return np.zeros(0), np.zeros((0, ncol))
         return np.concatenate(rs), np.concatenate(Js)
 
+    def _row_dt(self, obs) -> np.ndarray | None:
+        """Each residual's time [s] relative to the stamp, in :meth:`_system`'s order (None:
+        every corner at the stamp). Rows of the (undistorted) corners stand for sensor rows."""
+        if not any(o.timing is not None and o.timing.span_s > 0 for o in obs):
+            return None
+        out = []
+        for o in obs:
+            ids = [i for i in o.corners if i in self.mm.link]
+            if not ids:
+                continue
+            v = np.concatenate([o.corners[i] for i in ids])[:, 1]
+            dt = o.timing.row_dt(v) if o.timing is not None else np.zeros(len(v))
+            out.append(np.repeat(dt, 2))
+        return np.concatenate(out) if out else None
+
     def reprojection_rms(self, obs, q) -> float:
         """RMS corner reprojection error [px] at ``q`` (the same figure for every estimator)."""
         r, _ = self._system(obs, q)
@@ -390,12 +409,17 @@ def _filtered_impl(self, obs, q0, t, n_markers):
         b6[list(self.base_dofs)] = x[n:m]
         return self._system(obs, x[:n], b6, self.base_dofs)
 
+    dt = self._row_dt(obs)
+
     def measurement(x):
         r, J = system(x)
-        a = np.abs(r)
-        w = np.where(a <= self.huber, 1.0, self.huber / np.maximum(a, 1e-12)) / s2
         H = np.zeros((len(r), 2 * m))
         H[:, :m] = J
+        if dt is not None:  # a corner seen dt before the stamp: h(q + qd dt), to first order
+            r = r + (J @ x[m:]) * dt
+            H[:, m:] = J * dt[:, None]
+        a = np.abs(r)
+        w = np.where(a <= self.huber, 1.0, self.huber / np.maximum(a, 1e-12)) / s2
         return r, J, w, H
 
     for _ in range(self.iterations):

@@ -14,6 +14,7 @@ from typing import Mapping
 import numpy as np
 import yaml
 
+from .camera import FrameTiming
 from .estimation import (
     Estimate,
     MarkerModel,
@@ -204,6 +205,7 @@ class FramePipeline:
         self.q_home = deg_to_q(self.spec, scenario.home_deg)
         self.q_last = self.q_home.copy()
         self.cams = [c.name for c in scenario.cameras]
+        self.timing = {c.name: FrameTiming.of(c) for c in scenario.cameras}
         self.T = dict(extrinsics or {})
         self.calib_frames, self.reinit_px = int(calibration_frames), float(reinit_px)
         self.outlier_px = float(outlier_px)
@@ -364,7 +366,11 @@ class FramePipeline:
                 self._calibrate(cam, v, t)
                 if not (self.base_ids and cam in self.T):  # base plates: this frame is usable
                     continue
-            obs.append(Observation(cam, v.K, self.T[cam], v.corners, v.poses, v.ambiguous))
+            obs.append(
+                Observation(
+                    cam, v.K, self.T[cam], v.corners, v.poses, v.ambiguous, self.timing.get(cam)
+                )
+            )
         if not obs:
             return None
         if self.cold and not self._cold_start(obs, t):

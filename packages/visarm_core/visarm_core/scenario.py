@@ -298,6 +298,21 @@ class ImagingConfig(Section):
     smoke_radius_px: float = key(60.0, "the blobs' radius", "px", low=1, high=2000)
     jpeg_quality: int = key(0, "JPEG compression quality (0: none)", low=0, high=100)
     drop_fraction: float = key(0.0, "frames lost at random", low=0, high=0.9)
+    stamp_jitter_s: float = key(
+        0.0,
+        "a frame is taken up to this long before its stamp (uniform, per frame: a driver that "
+        "stamps on arrival)",
+        "s",
+        low=0,
+        high=0.1,
+    )
+    subframe_s: float = key(
+        0.004,
+        "time between the sub-frame renders that make motion blur and rolling shutter",
+        "s",
+        low=0.0005,
+        high=0.05,
+    )
 
 
 @dataclass(frozen=True)
@@ -328,6 +343,17 @@ class CameraConfig(Section):
     )
     rectified: bool = key(
         False, "its images are already rectified: corners taken as they are, in P", kind="bool"
+    )
+    exposure_s: float = key(
+        0.0, "exposure time (motion blur; 0: an instant)", "s", low=0, high=0.1
+    )
+    readout_s: float = key(
+        0.0,
+        "rolling shutter: time from the first row's readout to the last's (0: global shutter). "
+        "A frame is stamped when its last row is read (V4L2's default)",
+        "s",
+        low=0,
+        high=0.1,
     )
     imaging: ImagingConfig = key(
         None,

@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .camera import FrameSchedule, PinholeCamera, PixelNoise
+from .camera import FrameSchedule, FrameTiming, PinholeCamera, PixelNoise
 from .defects import ImageDefects
 from .lens import Lens, scenario_lens
-from .scenario import CameraConfig
+from .scenario import CameraConfig, ImagingConfig
 
 
 class SimCamera:
@@ -30,21 +30,103 @@ class SimCamera:
         self.schedule = FrameSchedule(c.rate_hz, c.dropouts)
         self.noise = PixelNoise(c.pixel_noise_std, np.random.default_rng([seed, i]))
         self.defects = ImageDefects(c.imaging, seed, i) if c.imaging else None
+        self.timing = FrameTiming(self.lens.height, c.exposure_s, c.readout_s)
+        self.jitter_s = c.imaging.stamp_jitter_s if c.imaging else 0.0
+        step = c.imaging.subframe_s if c.imaging else ImagingConfig().subframe_s
+        self._blend = self.timing.blend_weights(step) if self.timing.span_s > 0 else None
+        self.seed, self.index = int(seed), int(i)
         self.frames = 0
+
+    @property
+    def needs_history(self) -> bool:
+        """Whether a frame shows the world before its stamp (blur, rolling shutter, jitter):
+        :meth:`image` then needs ``pose_at``."""
+        return self._blend is not None or self.jitter_s > 0
+
+    @property
+    def history_s(self) -> float:
+        """How far back before a stamp [s] :meth:`image` may ask ``pose_at`` for."""
+        return self.timing.span_s + self.jitter_s
 
     def takes(self, t: float) -> bool:
         """Whether a frame is taken at ``t`` [s] (due, and not lost to ``drop_fraction``)."""
         due = self.schedule.due(t)
         return due and not (self.defects is not None and self.defects.dropped(self.schedule.last))
 
-    def image(self, world, t: float) -> np.ndarray:
-        """The frame (uint8 H x W x 3) of ``world`` at ``t`` [s], as this camera delivers it."""
-        rgb = self.render(world) if self.render is not None else world.render(self.cam)
+    def _render(self, world) -> np.ndarray:
+        return self.render(world) if self.render is not None else world.render(self.cam)
+
+    def image(self, world, t: float, pose_at=None) -> np.ndarray:
+        """The frame (uint8 H x W x 3) stamped ``t`` [s], as this camera delivers it.
+
+        ``world`` is posed at ``t`` already, unless the frame shows earlier moments
+        (:attr:`needs_history`): then ``pose_at(t) -> (q [rad], T_world_base or None)`` gives
+        the arm at any time up to :attr:`history_s` before ``t``, and the world is posed from it
+        for each sub-frame (and left posed at the last)."""
+        if self.needs_history:
+            if pose_at is None:
+                raise ValueError(
+                    f"camera {self.name}: blur, rolling shutter or jitter need the arm's past"
+                )
+            rgb = self._exposed(world, t, pose_at)
+        else:
+            rgb = self._render(world)
         rgb = self.noise(rgb)
         if self.defects is not None:
             rgb = self.defects(rgb, t, self.schedule.last)
         self.frames += 1
         return rgb
+
+    def _exposed(self, world, t: float, pose_at) -> np.ndarray:
+        """Sub-frame renders blended row by row (:meth:`FrameTiming.blend_weights`), taken
+        up to ``stamp_jitter_s`` before the stamp (seeded per frame)."""
+        rng = np.random.default_rng([self.seed, self.index, max(self.schedule.last, 0), 3])
+        t_take = t - (rng.uniform(0.0, self.jitter_s) if self.jitter_s > 0 else 0.0)
+        times, w = self._blend if self._blend is not None else (np.zeros(1), None)
+        acc = None
+        for k, dt in enumerate(times):
+            if w is not None and not w[:, k].any():
+                continue
+            q, T_base = pose_at(t_take + dt)
+            world.set_joint_positions(q)
+            if T_base is not None:
+                world.set_base_pose(T_base)
+            img = self._render(world)
+            if w is None:
+                return img
+            part = img.astype(np.float32) * w[:, k, None, None].astype(np.float32)
+            acc = part if acc is None else acc + part
+        return np.clip(acc + 0.5, 0, 255).astype(np.uint8)
+
+
+class PoseHistory:
+    """The arm's recent states as they arrive (time [s], q [rad], T_world_base), for
+    :meth:`SimCamera.image`'s ``pose_at``: joints interpolated linearly between states, the base
+    pose of the state at or before (it moves slowly); times outside the kept ``keep_s`` are
+    clamped to the nearest state."""
+
+    def __init__(self, keep_s: float):
+        self.keep_s = float(keep_s)
+        self.t: list[float] = []
+        self.states: list[tuple[np.ndarray, np.ndarray | None]] = []
+
+    def add(self, t: float, q: np.ndarray, T_base: np.ndarray | None) -> None:
+        if self.t and t <= self.t[-1]:
+            return
+        self.t.append(float(t))
+        self.states.append((np.asarray(q, float), T_base))
+        while len(self.t) > 2 and self.t[1] < t - self.keep_s:
+            del self.t[0], self.states[0]
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray | None]:
+        k = int(np.searchsorted(self.t, t, side="right")) - 1
+        if k < 0:
+            return self.states[0]
+        if k >= len(self.t) - 1:
+            return self.states[-1]
+        a = (t - self.t[k]) / (self.t[k + 1] - self.t[k])
+        (q0, T0), (q1, _) = self.states[k], self.states[k + 1]
+        return q0 + a * (q1 - q0), T0
 
 
 class LensRender:
