@@ -14,6 +14,7 @@ from .camera import FrameSchedule, FrameTiming, PinholeCamera, PixelNoise
 from .defects import ImageDefects
 from .lens import Lens, scenario_lens
 from .scenario import CameraConfig, ImagingConfig
+from .sim_world import EGL_MAX_SIZE
 
 
 class SimCamera:
@@ -23,7 +24,8 @@ class SimCamera:
         self.name = c.name
         self.cam = PinholeCamera.from_scenario(c)
         lens = scenario_lens(c)
-        self.render = LensRender(lens, self.cam.T_world_cam) if lens else None
+        cap = EGL_MAX_SIZE if renderer == "egl" else None
+        self.render = LensRender(lens, self.cam.T_world_cam, max_size=cap) if lens else None
         self.lens = lens or Lens.pinhole(
             self.cam.K_rendered(renderer), self.cam.width, self.cam.height
         )
@@ -132,21 +134,39 @@ class PoseHistory:
 class LensRender:
     """Renders what a camera with ``lens`` at pose ``T_world_cam`` sees: an ideal pinhole
     canvas (square pixels, centred: what the renderer draws) covering every ray of the lens
-    (up to ``max_half_fov_deg`` off the axis), remapped to the lens's pixels (bilinear)."""
+    (up to ``max_half_fov_deg`` off the axis), remapped to the lens's pixels (bilinear).
 
-    def __init__(self, lens: Lens, T_world_cam: np.ndarray, max_half_fov_deg: float = 75.0):
+    Pixels outside the lens model's valid field (where a strong radial model folds back and no
+    ray projects to them) stay black. ``max_size`` (width, height) caps the canvas, its focal
+    length scaled down to fit: what a renderer draws exactly (:data:`sim_world.EGL_MAX_SIZE`)."""
+
+    def __init__(
+        self,
+        lens: Lens,
+        T_world_cam: np.ndarray,
+        max_half_fov_deg: float = 75.0,
+        max_size: tuple[int, int] | None = None,
+    ):
         import cv2
 
         self.lens = lens
         # a rectified stream's images are P's ideal pinhole images
         geom = Lens.pinhole(lens.ideal_K, lens.width, lens.height) if lens.rectified else lens
         u, v = np.meshgrid(np.arange(lens.width), np.arange(lens.height))
-        rays = geom.rays(np.c_[u.ravel(), v.ravel()])
+        uv = np.c_[u.ravel(), v.ravel()].astype(float)
+        rays = geom.rays(uv)
         lim = np.tan(np.radians(max_half_fov_deg))
-        rays = np.clip(rays, -lim, lim)
+        back = geom.project(np.c_[rays, np.ones(len(rays))])
+        self.valid = (np.abs(back - uv).max(1) < 0.05) & (np.abs(rays).max(1) <= lim)
+        if not self.valid.any():
+            raise ValueError("no pixel of the lens sees a ray within the renderer's field")
+        rays = np.where(self.valid[:, None], rays, 0.0)
         f = float(max(geom.K[0, 0], geom.K[1, 1]))  # the canvas keeps the lens's resolution
-        half_w = int(np.ceil(np.abs(rays[:, 0]).max() * f)) + 2
-        half_h = int(np.ceil(np.abs(rays[:, 1]).max() * f)) + 2
+        ext = np.abs(rays[self.valid]).max(0)
+        if max_size is not None:
+            f = min(f, (max_size[0] - 5) / (2 * ext[0]), (max_size[1] - 5) / (2 * ext[1]))
+        half_w = int(np.ceil(ext[0] * f)) + 2
+        half_h = int(np.ceil(ext[1] * f)) + 2
         fov = float(np.degrees(2 * np.arctan((half_h + 0.5) / f)))
         self.canvas = PinholeCamera(
             "canvas", 2 * half_w + 1, 2 * half_h + 1, fov, np.asarray(T_world_cam, float)
@@ -160,6 +180,7 @@ class LensRender:
         if renderer not in self._maps:
             K = self.canvas.K_rendered(renderer)
             m = self._rays * np.diag(K)[:2] + K[:2, 2]
+            m[~self.valid] = -10.0  # outside the canvas: black
             shape = (self.lens.height, self.lens.width)
             mx = m[:, 0].reshape(shape).astype(np.float32)
             my = m[:, 1].reshape(shape).astype(np.float32)

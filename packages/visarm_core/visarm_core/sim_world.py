@@ -55,6 +55,11 @@ def surface_pose(point, normal, thickness: float) -> np.ndarray:
     return T
 
 
+#: PyBullet's EGL renderer draws into a window of this size [px] and resamples a larger request
+#: (nearest pixel): no detail gained, and corners shifted by up to half a pixel (measured)
+EGL_MAX_SIZE = (1024, 768)
+
+
 class World:
     """A PyBullet client holding one scenario's robot and environment.
 
