@@ -118,9 +118,23 @@ def rendered():
     cam = PinholeCamera.from_scenario(s.cameras[0])
     q = deg_to_q(get_robot("iiwa"), s.home_deg)
     world.set_joint_positions(q)
-    img = LensRender(lens, cam.T_world_cam)(world)
+    img = LensRender.for_renderer(lens, cam.T_world_cam, world.renderer_name)(world)
     world.close()
     return s, lens, cam, q, img
+
+
+def test_the_lens_canvas_fits_the_renderer_and_blanks_the_folded_field():
+    from visarm_core.sim_world import EGL_MAX_SIZE
+
+    strong = Lens(640, 480, K, "plumb_bob", np.array([-0.25, 0, 0, 0, 0]), P)
+    for renderer in ("egl", "tiny"):
+        r = LensRender.for_renderer(strong, np.eye(4), renderer)
+        assert 0.5 < r.valid.mean() < 1.0  # k1 alone folds back in the image's corners
+        if renderer == "egl":
+            assert r.canvas.width <= EGL_MAX_SIZE[0] and r.canvas.height <= EGL_MAX_SIZE[1]
+    tiny = LensRender(strong, np.eye(4), max_size=(320, 240))
+    assert tiny.canvas.width <= 320 and tiny.canvas.height <= 240
+    assert LensRender(Lens(640, 480, K, "", np.zeros(0), P), np.eye(4)).valid.all()
 
 
 def test_corners_tracked_through_a_lens_land_where_the_ideal_camera_sees_them(rendered):
@@ -144,8 +158,10 @@ def test_corners_tracked_through_a_lens_land_where_the_ideal_camera_sees_them(re
         for i, d in det.items():
             pc = mm.corners_and_jacobian(q, [i])[0] @ T[:3, :3].T + T[:3, 3]
             ideal = (pc[:, :2] / pc[:, 2:]) * np.diag(P)[:2] + P[:2, 2]
-            e.append(np.abs(d.corners - ideal).max())
-        err[name] = max(e)
+            e.append(d.corners - ideal)
+        err[name] = np.abs(np.concatenate(e)).max()
+        if name == "lens":  # no shift either (a resampled canvas moved every corner 0.5 px)
+            assert np.abs(np.concatenate(e).mean(0)).max() < 0.1, np.concatenate(e).mean(0)
     assert err["lens"] < 0.5, err  # sub-pixel in the ideal camera
     assert err["ignored"] > 2.0, err  # what a pinhole model would have believed
 
@@ -165,7 +181,7 @@ def test_the_estimate_through_a_distorted_lens_is_as_exact_as_a_pinholes():
     lens = Lens(640, 480, K, "plumb_bob", np.array(D["plumb_bob"]), P)
     world = World(s, markers=True, renderer="auto")
     cam = PinholeCamera.from_scenario(s.cameras[0])
-    render = LensRender(lens, cam.T_world_cam)
+    render = LensRender.for_renderer(lens, cam.T_world_cam, world.renderer_name)
     tracker = MarkerTracker(
         s.marker_dictionary, {m.id: m.size_m for m in s.markers}, None, lens=lens
     )

@@ -24,8 +24,9 @@ class SimCamera:
         self.name = c.name
         self.cam = PinholeCamera.from_scenario(c)
         lens = scenario_lens(c)
-        cap = EGL_MAX_SIZE if renderer == "egl" else None
-        self.render = LensRender(lens, self.cam.T_world_cam, max_size=cap) if lens else None
+        self.render = (
+            LensRender.for_renderer(lens, self.cam.T_world_cam, renderer) if lens else None
+        )
         self.lens = lens or Lens.pinhole(
             self.cam.K_rendered(renderer), self.cam.width, self.cam.height
         )
@@ -164,7 +165,7 @@ class LensRender:
         f = float(max(geom.K[0, 0], geom.K[1, 1]))  # the canvas keeps the lens's resolution
         ext = np.abs(rays[self.valid]).max(0)
         if max_size is not None:
-            f = min(f, (max_size[0] - 5) / (2 * ext[0]), (max_size[1] - 5) / (2 * ext[1]))
+            f = min(f, (max_size[0] - 7) / (2 * ext[0]), (max_size[1] - 7) / (2 * ext[1]))
         half_w = int(np.ceil(ext[0] * f)) + 2
         half_h = int(np.ceil(ext[1] * f)) + 2
         fov = float(np.degrees(2 * np.arctan((half_h + 0.5) / f)))
@@ -174,6 +175,12 @@ class LensRender:
         self._rays = rays
         self._maps: dict[str, tuple] = {}
         self._cv2 = cv2
+
+    @classmethod
+    def for_renderer(cls, lens: Lens, T_world_cam: np.ndarray, renderer: str) -> "LensRender":
+        """The render through ``lens`` that ``renderer`` (a World's ``renderer_name``) draws
+        exactly."""
+        return cls(lens, T_world_cam, max_size=EGL_MAX_SIZE if renderer == "egl" else None)
 
     def maps(self, renderer: str):
         """The remap tables for images of ``renderer`` (its pixel convention)."""
