@@ -201,3 +201,16 @@ def test_the_estimate_through_a_distorted_lens_is_as_exact_as_a_pinholes():
         world.close()
     assert pipe.calibrated and e is not None
     assert np.degrees(np.abs(e.q - moved)).max() < 0.5, np.degrees(e.q - moved)
+
+
+def test_stretch_is_how_much_undistortion_magnifies_a_pixel():
+    strong = Lens(640, 480, K, "plumb_bob", np.array([-0.25, 0, 0, 0, 0]), P)
+    Kp = strong.ideal_K
+    centre, edge = Kp[:2, 2], Kp[:2, 2] + [0.9 * Kp[0, 0], 0.0]
+    s = strong.stretch(np.array([centre, edge]))
+    assert abs(s[0] - Kp[0, 0] / K[0, 0]) < 0.01  # at the axis: only P's scale over K's
+    # off the axis: the radial derivative of the undistortion, 1 / (1 - 3 * 0.25 * r^2)
+    r = 0.9
+    assert abs(s[1] - (Kp[0, 0] / K[0, 0]) / (1 - 0.75 * r**2)) < 0.05, s
+    flat = Lens.pinhole(K, 640, 480)
+    assert flat.stretch(np.array([centre, edge])).tolist() == [1.0, 1.0]

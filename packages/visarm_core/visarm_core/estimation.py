@@ -46,6 +46,8 @@ class Observation:
             pick the one closer to the kinematic prediction at the warm start.
         timing: when each image row saw the world (a rolling shutter, an exposure); the
             filtered estimator places each corner at its row's time (None: all at the stamp).
+        corner_std: ``{marker_id: 4}`` each corner's noise relative to the others' (a lens's
+            undistortion stretches some more than others; absent: 1).
     """
 
     camera: str
@@ -55,6 +57,7 @@ class Observation:
     poses: dict[int, np.ndarray] = field(default_factory=dict)
     ambiguous: dict[int, tuple] = field(default_factory=dict)
     timing: FrameTiming | None = None
+    corner_std: dict[int, np.ndarray] = field(default_factory=dict)
 
 
 @dataclass
@@ -247,6 +250,10 @@ class Estimator(ABC):
                     :, :, list(base_dofs)
                 ]
                 J = np.concatenate([J, Jb.reshape(-1, len(base_dofs))], 1)
+            if o.corner_std:
+                rel = np.concatenate([o.corner_std.get(i, np.ones(4)) for i in ids])
+                w = np.repeat(1.0 / rel, 2)
+                r, J = r * w, J * w[:, None]
             if self.view_weighting:
                 # corners of a marker seen edge-on are less precise: weight by |cos| of the viewing
                 # angle

@@ -102,6 +102,26 @@ class Lens:
         K = self.ideal_K
         return self.rays(uv) * np.diag(K)[:2] + K[:2, 2]
 
+    def stretch(self, ideal_uv: np.ndarray, h: float = 0.25) -> np.ndarray:
+        """How much undistortion magnifies a raw pixel's noise at each ideal corner (N x 2, in
+        :attr:`ideal_K`): the largest singular value of d(ideal)/d(raw) (1 for an undistorted
+        or rectified image; large where a strong radial model nears its fold)."""
+        uv = np.asarray(ideal_uv, float).reshape(-1, 2)
+        if not self.distorted:
+            return np.ones(len(uv))
+        K = self.ideal_K
+        rays = (uv - K[:2, 2]) / np.diag(K)[:2]
+        raw = self.project(np.c_[rays, np.ones(len(rays))])
+        base = self.undistort(raw)
+        J = np.stack(
+            [
+                (self.undistort(raw + [h, 0.0]) - base) / h,
+                (self.undistort(raw + [0.0, h]) - base) / h,
+            ],
+            axis=2,
+        )  # N x 2 x 2
+        return np.linalg.svd(J, compute_uv=False)[:, 0]
+
     def project(self, p_cam: np.ndarray) -> np.ndarray:
         """Raw pixels (N x 2) of camera-frame points (N x 3) [m], through the lens (OpenCV's
         projection of the model)."""

@@ -25,6 +25,7 @@ from .estimation import (
     project,
 )
 from .files import read_yaml
+from .lens import scenario_lens
 from .model import RobotModel
 from .params import as_dict, build, param
 from .robots import deg_to_q, get_robot
@@ -206,6 +207,8 @@ class FramePipeline:
         self.q_last = self.q_home.copy()
         self.cams = [c.name for c in scenario.cameras]
         self.timing = {c.name: FrameTiming.of(c) for c in scenario.cameras}
+        lenses = {c.name: scenario_lens(c) for c in scenario.cameras}
+        self.lenses = {k: v for k, v in lenses.items() if v is not None and v.distorted}
         self.T = dict(extrinsics or {})
         self.calib_frames, self.reinit_px = int(calibration_frames), float(reinit_px)
         self.outlier_px = float(outlier_px)
@@ -366,9 +369,20 @@ class FramePipeline:
                 self._calibrate(cam, v, t)
                 if not (self.base_ids and cam in self.T):  # base plates: this frame is usable
                     continue
+            lens = self.lenses.get(cam)
+            stretch = (
+                {i: lens.stretch(c) for i, c in v.corners.items()} if lens is not None else {}
+            )
             obs.append(
                 Observation(
-                    cam, v.K, self.T[cam], v.corners, v.poses, v.ambiguous, self.timing.get(cam)
+                    cam,
+                    v.K,
+                    self.T[cam],
+                    v.corners,
+                    v.poses,
+                    v.ambiguous,
+                    self.timing.get(cam),
+                    stretch,
                 )
             )
         if not obs:
