@@ -13,6 +13,7 @@ camera 0, all on the same detections, beside the ideal images.
 
 from __future__ import annotations
 
+import json
 import tempfile
 import time
 from pathlib import Path
@@ -154,6 +155,9 @@ def run_imaging_bench(
                 k: {"worst_joint_rmse_deg": sec[k]["reprojection"]["worst_joint_rmse_deg"]}
                 for k in ("1cam", "2cam")
             }
+            if json_path:  # what is done so far, kept if a long run is stopped
+                Path(json_path).parent.mkdir(parents=True, exist_ok=True)
+                Path(json_path).write_text(json.dumps(report, indent=1) + "\n")
     return write_report(report, markdown(report), json_path, md_path)
 
 
