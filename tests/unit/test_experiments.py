@@ -46,3 +46,31 @@ def test_bad_experiment_files_are_one_line(tmp_path, text, msg):
 def test_unknown_name_lists_the_shipped_ones():
     with pytest.raises(E.ExperimentError, match="shipped: advisor, constraints, contact"):
         E.load("bogus")
+
+
+def test_imaging_profiles_from_the_command_line(tmp_path):
+    """``visarm bench estimation --imaging NAME`` runs the imaging experiment's profiles; an
+    unknown one is named with the known ones; a profile becomes the cameras' keys."""
+    import argparse
+
+    from visarm_bench.imaging import camera_with, run_imaging_bench
+    from visarm_bringup.verb import bench
+
+    parser = argparse.ArgumentParser()
+    bench.add_parser(parser.add_subparsers())
+    a = parser.parse_args(["bench", "estimation", "--imaging", "realistic,blur"])
+    assert bench.overrides_of(a)["sections"] == ["realistic", "blur"]
+    exp = E.load("imaging", bench.overrides_of(a))
+    assert {"realistic", "blur", "distortion"} <= set(exp.args["profiles"])
+    with pytest.raises(ValueError, match="unknown imaging profile.*known: ideal"):
+        run_imaging_bench(True, None, None, exp.args["profiles"], ["nope"])
+    c = camera_with(
+        {"name": "cam0", "position": [1, 1, 1], "look_at": [0, 0, 0]},
+        exp.args["profiles"]["realistic"],
+        tmp_path,
+    )
+    assert c["readout_s"] == 0.02 and c["imaging"]["jpeg_quality"] == 85 and "k1" not in c
+    from visarm_core.lens import load_calibration
+
+    lens = load_calibration(c["calibration_file"])
+    assert lens.model == "plumb_bob" and lens.D[0] == -0.25 and lens.width == 640
