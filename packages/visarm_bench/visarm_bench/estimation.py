@@ -141,14 +141,15 @@ def render_and_track(s: Scenario, seed: int) -> dict:
     frames, track_ms = [], []
     for t in frame_times(s):
         q = traj.sample(t)[0]
-        world.set_joint_positions(q)
-        if bm is not None:
-            world.set_base_pose(base_motion_pose(bm, t))
         views = []
         for cam, tr in zip(cams, trackers):
             if not cam.takes(t):
                 views.append(({}, {}, {}))
                 continue
+            if not cam.needs_history:  # (a camera that does poses the world itself)
+                world.set_joint_positions(q)
+                if bm is not None:
+                    world.set_base_pose(base_motion_pose(bm, t))
             img = cam.image(world, t, pose_at)
             t0 = time.perf_counter()
             det = tr.detect(img)
