@@ -83,12 +83,8 @@ class CameraSimNode(VisarmNode):
         t = from_time(js.header.stamp)
         q, T_base = joint_vector(js, self.names), T_from_pose(base.pose)
         self.history.add(t, q, T_base)
-        due = [c for c in self.cams if c.takes(t)]
-        for c in due:
-            if not c.needs_history:
-                self.world.set_joint_positions(q)
-                self.world.set_base_pose(T_base)
-            self.publish_frame(c, t, js.header.stamp)
+        for c in [c for c in self.cams if c.takes(t)]:
+            self.publish_frame(c, t, js.header.stamp)  # the camera poses the world (history)
         next_ns = min(int(c.schedule.next_due_s() * 1e9) for c in self.cams)
         upto = self.ack.after(stamp_ns(js.header.stamp), next_ns)  # done until the next frame
         if upto is not None:

@@ -146,11 +146,7 @@ def render_and_track(s: Scenario, seed: int) -> dict:
             if not cam.takes(t):
                 views.append(({}, {}, {}))
                 continue
-            if not cam.needs_history:  # (a camera that does poses the world itself)
-                world.set_joint_positions(q)
-                if bm is not None:
-                    world.set_base_pose(base_motion_pose(bm, t))
-            img = cam.image(world, t, pose_at)
+            img = cam.image(world, t, pose_at)  # the camera poses the world
             t0 = time.perf_counter()
             det = tr.detect(img)
             track_ms.append(1000 * (time.perf_counter() - t0))

@@ -162,9 +162,10 @@ class Listener:
 
         self.node, self.names = node, names
         self.gt, self.est, self.frames, self.driver, self.cmds = {}, {}, [], [], []
-        self.accepted, self.gt_events, self.contacts, self.ticks = [], [], [], 0
-        self.bridge_status: list[tuple] = []  # (monotonic [s], message, values)
-        self.bridge_sent: list[tuple[float, int]] = []  # (monotonic [s], commands it sent)
+        self.gt_events, self.contacts, self.ticks = [], [], 0
+        self.bridge_status: list[
+            tuple
+        ] = []  # the bridge's diagnostics: (monotonic [s], msg, values)
 
         def on_gt(m):
             q, qd = joint_vector(m, names), joint_vector(m, names, "velocity")
@@ -173,10 +174,7 @@ class Listener:
         def on_diag(m):
             for name, _lvl, msg, values in decode_diagnostics(m):
                 if name == "arm_bridge" and "accepted_commands" in values:
-                    now = time.monotonic()
-                    self.accepted.append((now, int(values["accepted_commands"])))
-                    self.bridge_status.append((now, msg, values))
-                    self.bridge_sent.append((now, int(values.get("sent", 0))))
+                    self.bridge_status.append((time.monotonic(), msg, values))
 
         def on_tick(_m):
             self.ticks += 1
@@ -209,6 +207,20 @@ class Listener:
         sub(String, topics.CONTACT_EVENTS, lambda m: self.contacts.append(decode_event(m)), 10)
         sub(Clock, topics.TICK, on_tick, topics.LATCHED)
         sub(Clock, topics.CLOCK_TOPIC, on_tick, topics.CLOCK)
+
+    def bridge_count(self, key: str) -> list[tuple[float, int]]:
+        """A cumulative count of the bridge's diagnostics over time: (monotonic [s], count)."""
+        return [(t, int(v.get(key, 0))) for t, _, v in self.bridge_status]
+
+    @property
+    def accepted(self) -> list[tuple[float, int]]:
+        """The commands the bridge accepted (cumulative, over time)."""
+        return self.bridge_count("accepted_commands")
+
+    @property
+    def bridge_sent(self) -> list[tuple[float, int]]:
+        """The commands the bridge sent its driver (cumulative, over time)."""
+        return self.bridge_count("sent")
 
     @staticmethod
     def rate(series: list[tuple[float, int]], since: float) -> float:
@@ -346,13 +358,11 @@ def live_bench(robot: str, camera_hz: float, measure_s: float, tmp: Path) -> dic
         if not bn.spin(240, lambda: len(listener.est) >= 30, sup):
             raise RuntimeError(f"no estimates (logs: {run.run_dir / 'nodes.log'})")
         first = min(listener.est)
-        acc0 = len(listener.accepted)
         t0 = time.monotonic()
         bn.spin(measure_s)
         frames = [f for f in listener.frames if f >= first]
         est = [f for f in frames if f in listener.est]
-        acc = listener.accepted[acc0:]
-        rate = (acc[-1][1] - acc[0][1]) / (acc[-1][0] - acc[0][0]) if len(acc) >= 2 else 0.0
+        rate = Listener.rate(listener.accepted, t0)
         out["realtime"] = {
             "measured_s": measure_s,
             "frames": len(frames),

@@ -13,9 +13,9 @@ camera 0, all on the same detections, beside the ideal images.
 
 from __future__ import annotations
 
-import json
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -79,8 +79,6 @@ def camera_with(cam: dict, profile: dict, folder: Path) -> dict:
 
 def _one_camera(s, data):
     """The scenario and frames of camera 0 alone."""
-    from dataclasses import replace
-
     frames = [(t, q, views[:1]) for t, q, views in data["frames"]]
     return replace(s, cameras=s.cameras[:1]), {**data, "frames": frames, "K": data["K"][:1]}
 
@@ -155,9 +153,8 @@ def run_imaging_bench(
                 k: {"worst_joint_rmse_deg": sec[k]["reprojection"]["worst_joint_rmse_deg"]}
                 for k in ("1cam", "2cam")
             }
-            if json_path:  # what is done so far, kept if a long run is stopped
-                Path(json_path).parent.mkdir(parents=True, exist_ok=True)
-                Path(json_path).write_text(json.dumps(report, indent=1) + "\n")
+            # what is done so far, kept if a long run is stopped
+            write_report(report, markdown(report), json_path, md_path, echo=False)
     return write_report(report, markdown(report), json_path, md_path)
 
 

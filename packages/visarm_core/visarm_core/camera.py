@@ -178,9 +178,9 @@ class FrameTiming:
         n = 1 + max(1, int(math.ceil(self.span_s / step_s - 1e-9)))
         times = np.linspace(-self.span_s, 0.0, n)
         end = -self.readout_s * (1.0 - np.arange(self.height) / max(self.height - 1, 1))
-        taps = 16 if self.exposure_s > 0 else 1
+        taps = 16 if self.exposure_s > 0 else 1  # (no exposure: the one instant at the end)
         offs = (np.arange(taps) + 0.5) / taps * self.exposure_s - self.exposure_s
-        tau = end[:, None] + (offs[None, :] if self.exposure_s > 0 else 0.0)  # rows x taps
+        tau = end[:, None] + offs[None, :]  # rows x taps
         h = times[1] - times[0]
         hat = np.clip(1.0 - np.abs(tau[:, :, None] - times[None, None, :]) / h, 0.0, None)
         w = hat.mean(1)

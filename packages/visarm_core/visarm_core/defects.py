@@ -31,6 +31,16 @@ class ImageDefects:
         """Whether frame index ``frame`` is lost."""
         return self.cfg.drop_fraction > 0 and self._rng(frame, 0).random() < self.cfg.drop_fraction
 
+    @property
+    def delays(self) -> bool:
+        """Whether frames are taken before their stamps."""
+        return self.cfg.stamp_jitter_s > 0
+
+    def delay(self, frame: int) -> float:
+        """How long before its stamp frame index ``frame`` was taken [s] (``stamp_jitter_s``)."""
+        j = self.cfg.stamp_jitter_s
+        return float(self._rng(frame, 3).uniform(0.0, j)) if j > 0 else 0.0
+
     def __call__(self, rgb: np.ndarray, t: float, frame: int) -> np.ndarray:
         """Frame ``frame`` (uint8 H x W x 3) taken at ``t`` [s], as this camera delivers it."""
         c = self.cfg

@@ -370,9 +370,11 @@ class FramePipeline:
                 if not (self.base_ids and cam in self.T):  # base plates: this frame is usable
                     continue
             lens = self.lenses.get(cam)
-            stretch = (
-                {i: lens.stretch(c) for i, c in v.corners.items()} if lens is not None else {}
-            )
+            stretch = {}
+            if lens is not None and v.corners:  # one pass over every corner of the view
+                ids = list(v.corners)
+                per = lens.stretch(np.concatenate([v.corners[i] for i in ids])).reshape(-1, 4)
+                stretch = dict(zip(ids, per))
             obs.append(
                 Observation(
                     cam,

@@ -33,23 +33,22 @@ class SimCamera:
         self.schedule = FrameSchedule(c.rate_hz, c.dropouts)
         self.noise = PixelNoise(c.pixel_noise_std, np.random.default_rng([seed, i]))
         self.defects = ImageDefects(c.imaging, seed, i) if c.imaging else None
-        self.timing = FrameTiming(self.lens.height, c.exposure_s, c.readout_s)
-        self.jitter_s = c.imaging.stamp_jitter_s if c.imaging else 0.0
+        self.timing = FrameTiming.of(c)
         step = c.imaging.subframe_s if c.imaging else ImagingConfig().subframe_s
         self._blend = self.timing.blend_weights(step) if self.timing.span_s > 0 else None
-        self.seed, self.index = int(seed), int(i)
         self.frames = 0
 
     @property
     def needs_history(self) -> bool:
         """Whether a frame shows the world before its stamp (blur, rolling shutter, jitter):
         :meth:`image` then needs ``pose_at``."""
-        return self._blend is not None or self.jitter_s > 0
+        return self._blend is not None or (self.defects is not None and self.defects.delays)
 
     @property
     def history_s(self) -> float:
         """How far back before a stamp [s] :meth:`image` may ask ``pose_at`` for."""
-        return self.timing.span_s + self.jitter_s
+        jitter = self.defects.cfg.stamp_jitter_s if self.defects is not None else 0.0
+        return self.timing.span_s + jitter
 
     def takes(self, t: float) -> bool:
         """Whether a frame is taken at ``t`` [s] (due, and not lost to ``drop_fraction``)."""
@@ -62,16 +61,16 @@ class SimCamera:
     def image(self, world, t: float, pose_at=None) -> np.ndarray:
         """The frame (uint8 H x W x 3) stamped ``t`` [s], as this camera delivers it.
 
-        ``world`` is posed at ``t`` already, unless the frame shows earlier moments
-        (:attr:`needs_history`): then ``pose_at(t) -> (q [rad], T_world_base or None)`` gives
-        the arm at any time up to :attr:`history_s` before ``t``, and the world is posed from it
-        for each sub-frame (and left posed at the last)."""
-        if self.needs_history:
-            if pose_at is None:
-                raise ValueError(
-                    f"camera {self.name}: blur, rolling shutter or jitter need the arm's past"
-                )
+        With ``pose_at(t) -> (q [rad], T_world_base or None)``, the arm at any time up to
+        :attr:`history_s` before ``t``, the camera poses ``world`` itself, at ``t`` or at each
+        sub-frame (and leaves it posed at the last); without it, ``world`` is taken as posed at
+        ``t`` (a camera that :attr:`needs_history` then is a ValueError)."""
+        if pose_at is not None:
             rgb = self._exposed(world, t, pose_at)
+        elif self.needs_history:
+            raise ValueError(
+                f"camera {self.name}: blur, rolling shutter or jitter need the arm's past"
+            )
         else:
             rgb = self._render(world)
         rgb = self.noise(rgb)
@@ -81,24 +80,27 @@ class SimCamera:
         return rgb
 
     def _exposed(self, world, t: float, pose_at) -> np.ndarray:
-        """Sub-frame renders blended row by row (:meth:`FrameTiming.blend_weights`), taken
-        up to ``stamp_jitter_s`` before the stamp (seeded per frame)."""
-        rng = np.random.default_rng([self.seed, self.index, max(self.schedule.last, 0), 3])
-        t_take = t - (rng.uniform(0.0, self.jitter_s) if self.jitter_s > 0 else 0.0)
-        times, w = self._blend if self._blend is not None else (np.zeros(1), None)
-        acc = None
-        for k, dt in enumerate(times):
-            if w is not None and not w[:, k].any():
-                continue
-            q, T_base = pose_at(t_take + dt)
+        """The world posed from ``pose_at`` and rendered: once, at the moment the frame was
+        taken (up to ``stamp_jitter_s`` before its stamp), or as sub-frames blended row by row
+        (:meth:`FrameTiming.blend_weights`)."""
+        frame = max(self.schedule.last, 0)
+        t_take = t - (self.defects.delay(frame) if self.defects is not None else 0.0)
+
+        def render_at(tk: float) -> np.ndarray:
+            q, T_base = pose_at(tk)
             world.set_joint_positions(q)
             if T_base is not None:
                 world.set_base_pose(T_base)
-            img = self._render(world)
-            if w is None:
-                return img
-            part = img.astype(np.float32) * w[:, k, None, None].astype(np.float32)
-            acc = part if acc is None else acc + part
+            return self._render(world)
+
+        if self._blend is None:
+            return render_at(t_take)
+        times, w = self._blend
+        acc = np.zeros((self.lens.height, self.lens.width, 3), np.float32)
+        for k in np.flatnonzero(w.any(0)):
+            acc += render_at(t_take + times[k]).astype(np.float32) * w[:, k, None, None].astype(
+                np.float32
+            )
         return np.clip(acc + 0.5, 0, 255).astype(np.uint8)
 
 
