@@ -21,7 +21,12 @@ import numpy as np
 import yaml
 
 from visarm_core.bag import BagError, bag_attachment, bag_topics, read_bag
-from visarm_core.contact import ContactMonitor, ContactParams
+from visarm_core.contact import (
+    ContactMonitor,
+    ContactParams,
+    MotionThresholds,
+    learn_motion_thresholds,
+)
 from visarm_core.metrics import TRUE_EVENT_KINDS, contact_metrics
 from visarm_core.params import ParamError, build, defaults
 from visarm_core.pipeline import PipelineParams, View, pipeline_from_params
@@ -147,8 +152,10 @@ def replay(
     prm = params_of(bag, overrides)
     try:
         pipe = pipeline_from_params(s, prm["state_estimator"])
+        spec = get_robot(s.robot)
+        names = spec.joint_names
         monitor = ContactMonitor(
-            len(get_robot(s.robot).joint_names), s.home_hold_s, prm["contact_detector"]
+            len(names), s.home_hold_s, prm["contact_detector"], names, spec.velocity_limit
         )
     except ValueError as e:
         raise BagError(f"parameter {e}") from None
@@ -319,7 +326,13 @@ def contacts_from_bag(bag: Path, overrides: dict | None = None) -> tuple[dict, d
     prm = params_of(bag, overrides)
     names = list(get_robot(s.robot).joint_names)
     try:
-        monitor = ContactMonitor(len(names), s.home_hold_s, prm["contact_detector"])
+        monitor = ContactMonitor(
+            len(names),
+            s.home_hold_s,
+            prm["contact_detector"],
+            tuple(names),
+            get_robot(s.robot).velocity_limit,
+        )
     except ValueError as e:
         raise BagError(f"parameter {e}") from None
     est, seen, refs, true_events = {}, {}, [], []
@@ -341,13 +354,37 @@ def contacts_from_bag(bag: Path, overrides: dict | None = None) -> tuple[dict, d
     return contact_metrics(true_events, series["detections"]), series
 
 
+def motion_thresholds_from_bags(bags: list[Path], safety: float = 1.5) -> MotionThresholds:
+    """The cell's :class:`MotionThresholds` from contact-free recorded runs (their estimates and
+    references; no images needed), each replayed with no motion term; BagError when a bag cannot
+    serve (another robot than the first's, no rest window, a contact in it)."""
+    runs, robot = [], None
+    for bag in bags:
+        s = scenario_of(bag, None)
+        robot = robot or s.robot
+        if s.robot != robot:
+            raise BagError(f"{bag}: robot '{s.robot}', the other bags' is '{robot}'")
+        m, series = contacts_from_bag(bag, {"motion_margin": 0.0, "thresholds_file": ""})
+        if m["events_s"]:
+            raise BagError(f"{bag}: the run had contacts (at {m['events_s']} s): not contact-free")
+        if series["thresholds"] is None:
+            raise BagError(f"{bag}: the contact detector never calibrated (no rest window)")
+        runs.append((series["samples"], series["thresholds"]))
+    names = get_robot(robot).joint_names
+    meta = {"bags": [Path(b).name for b in bags], "safety": safety, "robot": robot}
+    try:
+        return learn_motion_thresholds(runs, safety, names, meta)
+    except ValueError as e:
+        raise BagError(str(e)) from None
+
+
 def run_contacts(monitor: ContactMonitor, est: dict, refs: list, seen: dict | None = None) -> dict:
     """The contact chain over the estimates in time order, each seeing the references up to its
     stamp (what the lockstep node sees); residual series, thresholds and detection times.
     ``seen``: the estimates' observability flags by stamp (missing: all observable)."""
     seen = seen or {}
     refs = sorted(refs, key=lambda r: r[0])
-    i, t_s, r_s, detections, th = 0, [], [], [], None
+    i, t_s, r_s, detections, th, both, samples = 0, [], [], [], None, None, []
     for k in sorted(est):
         t = _t(k)
         while i < len(refs) and refs[i][0] <= t + 1e-9:
@@ -358,11 +395,19 @@ def run_contacts(monitor: ContactMonitor, est: dict, refs: list, seen: dict | No
             continue
         t_s.append(t)
         r_s.append(out.r)
+        samples.append(out)
         if out.thresholds is not None:
-            th = out.thresholds[0].contact
+            th, both = out.thresholds[0].contact, out.thresholds
         if out.event is not None:
             detections.append(out.event)
-    return {"t": np.array(t_s), "r": np.array(r_s), "threshold": th, "detections": detections}
+    return {
+        "t": np.array(t_s),
+        "r": np.array(r_s),
+        "threshold": th,
+        "thresholds": both,
+        "samples": samples,
+        "detections": detections,
+    }
 
 
 def plot(series: dict, out_dir: Path) -> list[Path]:

@@ -222,7 +222,8 @@ def _dropout_events(params: dict) -> list:
 
 def test_monitor_restarts_after_an_estimate_gap():
     # without the restart, the arm held during a camera dropout reads as a contact when it returns
-    assert len(_dropout_events({"max_gap_s": float("inf"), "reacquire_s": 0.0})) >= 1
+    no_restart = {"max_gap_s": float("inf"), "reacquire_s": 0.0, "opposed": False, "confirm": 1}
+    assert len(_dropout_events(no_restart)) >= 1
     assert _dropout_events({}) == []
 
 
@@ -255,3 +256,145 @@ def test_monitor_leaves_blind_joints_out_of_the_tests():
         len(_blind_joint_events(flag_blind=False)) == 1
     )  # a frozen joint that is "seen" reads as blocked
     assert _blind_joint_events(flag_blind=True) == []
+
+
+def test_fit_motion_thresholds_covers_every_sample_with_the_least_rise():
+    from visarm_core.contact import fit_motion_thresholds, motion_features
+
+    rng = np.random.default_rng(11)
+    v = rng.uniform(-1, 1, (300, 2))
+    a = rng.uniform(-3, 3, (300, 2))
+    F = np.array([motion_features(vi, ai) for vi, ai in zip(v, a)])
+    excess = np.c_[0.05 * np.abs(v[:, 0]), 0.01 + 0.02 * np.abs(a[:, 1])]
+    excess *= rng.uniform(0.5, 1.0, excess.shape)
+    C = fit_motion_thresholds(F, excess, safety=1.0)
+    rise = np.einsum("mnk,nk->mn", F, C)
+    assert np.all(rise >= excess - 1e-9) and np.all(C >= 0)
+    # the generating terms are found (own speed for joint 1, constant + own accel for joint 2)
+    assert C[0, 1] == pytest.approx(0.05, rel=0.1) and C[0, [0, 2, 3, 4]].sum() < 0.01
+    assert C[1, 0] + 3 * C[1, 2] <= 0.0705
+    assert np.allclose(fit_motion_thresholds(F, excess, safety=1.5), 1.5 * C)
+    assert np.all(fit_motion_thresholds(F, np.zeros_like(excess)) == 0)
+
+
+def test_motion_thresholds_file_round_trip_and_clear_errors(tmp_path):
+    from visarm_core.contact import MotionThresholds
+
+    mt = MotionThresholds(np.full((2, 5), 0.1), np.full((2, 5), 0.001), ("a", "b"), {"seed": 1})
+    path = tmp_path / "th.yaml"
+    mt.save(path)
+    back = MotionThresholds.load(path, ("a", "b"))
+    assert np.allclose(back.residual, mt.residual) and back.meta == {"seed": 1}
+    r, s = back.rise(np.array([1.0, 0.0]), np.array([0.0, 2.0]))
+    assert r[0] == pytest.approx(0.1 * (1 + 1 + 0 + 1 + 2)) and s[1] == pytest.approx(0.006)
+    with pytest.raises(ValueError, match="learnt for joints"):
+        MotionThresholds.load(path, ("a", "c"))
+    bad = mt.as_dict()
+    bad["residual"][0][0] = -1
+    with pytest.raises(ValueError, match="non-negative"):
+        MotionThresholds.from_dict(bad)
+    (tmp_path / "x.yaml").write_text("format: something else\n")
+    with pytest.raises(ValueError, match=r"x\.yaml: not a thresholds file"):
+        MotionThresholds.load(tmp_path / "x.yaml")
+    with pytest.raises(ValueError, match="not found"):
+        MotionThresholds.load(tmp_path / "missing.yaml")
+
+
+def _spike_events(params: dict, kind: str) -> list:
+    """Holding still at 30 Hz; at 3 s joint 1's estimate errs: ``spike`` one frame 1 deg off,
+    ``push`` pushed 1 deg over 0.1 s and held."""
+    from visarm_core.contact import ContactMonitor
+
+    rng = np.random.default_rng(9)
+    mon = ContactMonitor(
+        2,
+        home_hold_s=0.5,
+        params={"calibration_s": 1.0, "calibration_delay_s": 0.5, "reacquire_s": 0.3, **params},
+        velocity_limit=np.array([1.0, 1.0]),
+    )
+    events = []
+    for k in range(180):
+        t = k / 30
+        mon.add_reference(t, np.zeros(2))
+        q = rng.normal(0, 2e-4, 2)
+        off = 0.0
+        if kind == "spike" and k == 90:
+            off = 1.0
+        if kind == "push" and k >= 90:
+            off = min((k - 89) / 3, 1.0)
+        q[0] += np.radians(off)
+        out = mon.update(t, q)
+        if out is not None and out.event is not None and not out.event["extends"]:
+            events.append(out.event)
+    return events
+
+
+def test_single_frame_spikes_and_snaps_are_not_contacts_but_a_push_is():
+    old = {"opposed": False, "confirm": 1, "jump_speed": 0.0}
+    assert len(_spike_events(old, "spike")) == 1  # the detector before: one frame was enough
+    assert _spike_events({}, "spike") == []  # two successive frames are needed now
+    ev = _spike_events({}, "push")
+    assert len(ev) == 1 and ev[0]["first"] == 1 and 3.0 < ev[0]["t"] < 3.2
+
+
+def test_opposed_rule_wants_the_residual_against_the_sheer_difference():
+    """A contact: the joint lags (sheer < 0) the motion it lost (r > 0), or is pushed (sheer > 0)
+    and reads as motion taken away (r < 0). An estimate snapping back to the truth after an error
+    moves with the error's sign removed: r and sheer of one sign."""
+    th = Thresholds(np.array([0.1]), np.array([1.0]))
+    for r, sheer, fires in ((0.3, -0.1, True), (-0.3, 0.1, True), (0.3, 0.1, False)):
+        det = ContactDetector(th, np.array([0.05]), "same_joint", opposed=True, confirm=2)
+        got = [det.update(k / 30, np.array([r]), np.array([sheer])) for k in range(3)]
+        assert (got[0] is None) and ((got[1] is not None) == fires)
+
+
+def test_an_estimate_faster_than_the_arm_mutes_new_contacts():
+    from visarm_core.contact import ContactMonitor
+
+    mon = ContactMonitor(
+        1,
+        0.5,
+        {"calibration_s": 1.0, "calibration_delay_s": 0.5, "reacquire_s": 0.3},
+        velocity_limit=np.array([1.0]),
+    )
+    rng, quiet = np.random.default_rng(2), []
+    for k in range(150):
+        t = k / 30
+        mon.add_reference(t, np.zeros(1))
+        q = rng.normal(0, 2e-4, 1) + (np.radians(5.0) if k >= 90 else 0.0)  # 2.6 rad/s jump
+        mon.update(t, q)
+        quiet.append(mon.quiet_until > t)
+    assert quiet[90] and quiet[95] and not quiet[89] and not quiet[110]
+
+
+def test_monitor_rises_with_the_learnt_motion_thresholds(tmp_path):
+    """A joint that lags its expected motion by 0.5 deg per 0.8 rad/s (a servo slower than
+    modelled) is a contact to the rest thresholds, not once the cell's motion thresholds (learnt:
+    own speed and acceleration terms) are loaded."""
+    from visarm_core.contact import ContactMonitor, MotionThresholds
+
+    lag_per_speed = np.radians(0.5) / 0.8  # [s]
+    res = np.array([[0.0, 0.0, 2 * lag_per_speed, 0.0, 0.0]])  # r = lag' = lag_per_speed x a
+    sheer = np.array([[0.0, 2 * lag_per_speed, 0.0, 0.0, 0.0]])
+    MotionThresholds(res, sheer, ("j",)).save(tmp_path / "th.yaml")
+
+    def events(extra):
+        mon = ContactMonitor(
+            1, 0.5, {"calibration_s": 1.0, "calibration_delay_s": 0.5, **extra}, ("j",)
+        )
+        rng, out, q_exp, dt = np.random.default_rng(4), [], 0.0, 1 / 30
+        for k in range(240):
+            t = k * dt
+            q_des = 0.8 * min(max(t - 3.0, 0.0), 3.0)
+            mon.add_reference(t, np.array([q_des]))
+            q_exp = (q_exp + 15 * dt * q_des) / (1 + 15 * dt)  # the monitor's expected motion
+            q = q_exp - lag_per_speed * 15 * (q_des - q_exp) + rng.normal(0, 2e-4)
+            r = mon.update(t, np.array([q]))
+            if r is not None and r.event is not None:
+                out.append(r.event)
+        return out
+
+    assert len(events({"motion_margin": 0.0})) >= 1
+    assert events({"thresholds_file": str(tmp_path / "th.yaml")}) == []
+    with pytest.raises(ValueError, match="learnt for joints"):
+        ContactMonitor(1, 0.5, {"thresholds_file": str(tmp_path / "th.yaml")}, ("other",))

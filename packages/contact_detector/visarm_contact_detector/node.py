@@ -51,7 +51,13 @@ class ContactDetectorNode(VisarmNode):
     def __init__(self):
         super().__init__("contact_detector", ContactDetectorParams)
         p = self.p
-        self.monitor = ContactMonitor(len(self.names), self.scenario.home_hold_s, p)
+        self.monitor = ContactMonitor(
+            len(self.names),
+            self.scenario.home_hold_s,
+            p,
+            tuple(self.names),
+            self.spec.velocity_limit,
+        )
         self.pub_state = self.create_publisher(Bool, topics.CONTACT_STATE, topics.RELIABLE)
         self.pub_res = self.create_publisher(JointState, topics.CONTACT_RESIDUAL, topics.RELIABLE)
         self.pub_ev = self.create_publisher(String, topics.CONTACT_EVENTS, topics.RELIABLE)

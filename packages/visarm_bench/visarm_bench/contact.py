@@ -44,9 +44,14 @@ VARIANTS = {
 
 
 def run_trial(
-    scenario: Path, seed: int | None, out_dir: Path, duration: float | None = None
+    scenario: Path,
+    seed: int | None,
+    out_dir: Path,
+    duration: float | None = None,
+    params: Path | None = None,
 ) -> tuple[dict, Path]:
-    """One live ``visarm run`` recorded without images: ``(metrics, bag)``."""
+    """One live ``visarm run`` recorded without images (``params``: a node parameter file):
+    ``(metrics, bag)``."""
     tag = f"{scenario.stem}_{seed if seed is not None else 'default'}"
     bag, mpath = out_dir / f"{tag}.mcap", out_dir / f"{tag}.json"
     cmd = [
@@ -66,6 +71,8 @@ def run_trial(
         cmd += ["--seed", str(seed)]
     if duration is not None:
         cmd += ["--duration", str(duration)]
+    if params is not None:
+        cmd += ["--params", str(params)]
     r = subprocess.run(cmd, capture_output=True, text=True)
     if r.returncode != 0:
         raise RuntimeError(

@@ -109,6 +109,12 @@ class ContactDetector:
         release: hysteresis — the contact ends when every residual is below ``release`` x its
         threshold.
         refractory_s: no new event within this time after a contact ended.
+        opposed: ``same_joint`` also asks the joint's residual and sheer difference to have
+            opposite signs — what a contact does (the velocity it takes away makes the joint lag
+            behind its expected motion, or a push moves it and the residual reads that as motion
+            taken away); an estimate snapping back to the truth after an error moves the other
+            way.
+        confirm: a contact starts once its test held on this many successive samples.
     """
 
     def __init__(
@@ -118,11 +124,17 @@ class ContactDetector:
         combine: str = "both",
         release: float = 0.5,
         refractory_s: float = 0.5,
+        opposed: bool = False,
+        confirm: int = 1,
     ):
         if combine not in COMBINE:
             raise ValueError(f"combine must be {', '.join(COMBINE)}, got '{combine}'")
         self.th, self.q_thresh, self.combine = thresholds, np.asarray(q_thresh, float), combine
         self.release, self.refractory = release, refractory_s
+        self.opposed, self.confirm = bool(opposed), max(int(confirm), 1)
+        self.held = np.zeros(
+            len(self.q_thresh), int
+        )  # successive samples the test held, per joint
         self.in_contact = False
         self.stop = False
         self.t_end = -np.inf
@@ -134,13 +146,16 @@ class ContactDetector:
         t: float,
         r: np.ndarray,
         sheer: np.ndarray,
-        margin_r: float = 0.0,
-        margin_sheer: float = 0.0,
+        margin_r: float | np.ndarray = 0.0,
+        margin_sheer: float | np.ndarray = 0.0,
+        lost: np.ndarray | None = None,
     ) -> dict | None:
         """Feed one sample; returns the new event (dict) when a contact starts, else None.
 
-        ``margin_r`` [rad/s] / ``margin_sheer`` [rad] raise every threshold for this sample (the
-        motion-dependent part of the expected error, see :class:`ContactMonitor`).
+        ``margin_r`` [rad/s] / ``margin_sheer`` [rad] (one for all joints, or one per joint) raise
+        the thresholds for this sample (the motion-dependent part of the expected error, see
+        :class:`ContactMonitor`). ``lost``: per joint, the evidence of a moving joint that lost
+        its motion (see :meth:`ContactMonitor.lost_motion`), which counts as the joint's test.
         While a contact lasts, a joint whose residual newly crosses its threshold is added to it
         and reported as an event with ``"extends": True`` (e.g. a second brake engaging during
         the first one's contact); such events are not new contacts.
@@ -148,12 +163,19 @@ class ContactDetector:
         th_c, th_s = self.th.contact + margin_r, self.th.stop + margin_r
         ar, asd = np.abs(r), np.abs(sheer)
         res_hi, sh_hi = ar > th_c, asd > self.q_thresh + margin_sheer
-        fire = {
-            "both": res_hi.any() and sh_hi.any(),
-            "same_joint": (res_hi & sh_hi).any(),
-            "residual": res_hi.any(),
-            "sheer": sh_hi.any(),
+        joint_hi = res_hi & sh_hi
+        if self.opposed:
+            joint_hi &= np.asarray(r) * np.asarray(sheer) < 0
+        if lost is not None:
+            joint_hi |= lost
+        hit = {
+            "both": np.full(len(ar), res_hi.any() and sh_hi.any()),
+            "same_joint": joint_hi,
+            "residual": np.full(len(ar), res_hi.any()),
+            "sheer": np.full(len(ar), sh_hi.any()),
         }[self.combine]
+        self.held = np.where(hit, self.held + 1, 0)
+        fire = bool((self.held >= self.confirm).any())
         if self.in_contact:
             self.stop = self.stop or bool((ar > th_s).any())
             # release on the residual alone: after a push the sheer difference can stay near its
@@ -174,6 +196,8 @@ class ContactDetector:
             self.in_contact = True
             self.stop = bool((ar > th_s).any())
             joints = np.argsort(-(ar / th_c))
+            if self.combine == "same_joint":  # first: the joint whose own test fired
+                joints = sorted(joints, key=lambda j: self.held[j] < self.confirm)
             ev = {
                 "t": t,
                 "joints": [int(j) for j in joints if res_hi[j]],
@@ -185,6 +209,160 @@ class ContactDetector:
             self.events.append(ev)
             return ev
         return None
+
+
+#: what a joint's thresholds rise with away from the rest window: a constant (the estimation
+#: error of poses other than home), its own expected speed [rad/s] and acceleration [rad/s^2],
+#: and the largest of every joint's (cross-talk: one joint's motion moves the others' estimates)
+MOTION_FEATURES = ("constant", "own_speed", "own_accel", "any_speed", "any_accel")
+THRESHOLDS_FORMAT = "visarm contact thresholds 1"
+
+
+def motion_features(v: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """Per joint, :data:`MOTION_FEATURES` of the expected velocity ``v`` [rad/s] and acceleration
+    ``a`` [rad/s^2]: an ``(n, 5)`` array."""
+    av, aa = np.abs(np.asarray(v, float)), np.abs(np.asarray(a, float))
+    n = len(av)
+    return np.stack([np.ones(n), av, aa, np.full(n, av.max()), np.full(n, aa.max())], axis=1)
+
+
+@dataclass
+class MotionThresholds:
+    """How much each joint's thresholds rise above its rest thresholds while the arm moves: a
+    non-negative coefficient per joint and :data:`MOTION_FEATURES` entry, for the residual
+    (``residual`` [rad/s per feature unit]) and the sheer difference (``sheer`` [rad per unit]).
+    Learnt once per cell from a contact-free calibration motion (:func:`fit_motion_thresholds`),
+    kept in a ``thresholds_file`` and reused by every run."""
+
+    residual: np.ndarray
+    sheer: np.ndarray
+    joint_names: tuple[str, ...] = ()
+    meta: dict | None = None
+
+    def rise(self, v: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per-joint rise of the residual [rad/s] and sheer [rad] thresholds at expected velocity
+        ``v`` [rad/s] and acceleration ``a`` [rad/s^2]."""
+        f = motion_features(v, a)
+        return (f * self.residual).sum(1), (f * self.sheer).sum(1)
+
+    def as_dict(self) -> dict:
+        return {
+            "format": THRESHOLDS_FORMAT,
+            "features": list(MOTION_FEATURES),
+            "joints": list(self.joint_names),
+            "residual": [[round(float(x), 6) for x in row] for row in self.residual],
+            "sheer": [[round(float(x), 7) for x in row] for row in self.sheer],
+            **({"calibration": self.meta} if self.meta else {}),
+        }
+
+    @classmethod
+    def from_dict(cls, d: Mapping, joint_names: tuple[str, ...] | None = None) -> MotionThresholds:
+        """Read :meth:`as_dict`'s form; ValueError (one line) when it is not that, or when it
+        was learnt for other joints than ``joint_names``."""
+        if not isinstance(d, Mapping) or d.get("format") != THRESHOLDS_FORMAT:
+            raise ValueError(f"not a thresholds file (format: '{THRESHOLDS_FORMAT}' expected)")
+        if list(d.get("features", [])) != list(MOTION_FEATURES):
+            raise ValueError(f"features {d.get('features')} differ from {list(MOTION_FEATURES)}")
+        names = tuple(d.get("joints") or ())
+        if joint_names is not None and names != tuple(joint_names):
+            raise ValueError(f"learnt for joints {list(names)}, this arm has {list(joint_names)}")
+        shape = (len(names), len(MOTION_FEATURES))
+        try:
+            r = np.array(d["residual"], float)
+            sh = np.array(d["sheer"], float)
+        except (KeyError, TypeError, ValueError) as e:
+            raise ValueError(f"residual / sheer coefficients unreadable ({e})") from None
+        for name, c in (("residual", r), ("sheer", sh)):
+            if c.shape != shape or not np.isfinite(c).all() or (c < 0).any():
+                raise ValueError(f"{name}: expected {shape} finite non-negative coefficients")
+        return cls(r, sh, names, d.get("calibration"))
+
+    def save(self, path) -> None:
+        from pathlib import Path
+
+        import yaml
+
+        Path(path).write_text(yaml.safe_dump(self.as_dict(), sort_keys=False))
+
+    @classmethod
+    def load(cls, path, joint_names: tuple[str, ...] | None = None) -> MotionThresholds:
+        """The thresholds file at ``path``; ValueError naming the file on any problem."""
+        from .files import read_yaml
+
+        try:
+            return cls.from_dict(read_yaml(path, "thresholds file"), joint_names)
+        except ValueError as e:  # FileError is one
+            raise ValueError(f"thresholds_file {path}: {e}") from None
+
+
+def fit_motion_thresholds(
+    features: np.ndarray, excess: np.ndarray, safety: float = 1.5
+) -> np.ndarray:
+    """The least rise that covers every sample: per joint ``j`` the non-negative ``c_j`` that
+    minimises the summed rise ``sum_i features[i, j] . c_j`` subject to
+    ``features[i, j] . c_j >= excess[i, j]`` (a linear programme), times ``safety``.
+
+    Args:
+        features: ``(m, n, 5)`` :func:`motion_features` of ``m`` contact-free samples.
+        excess: ``(m, n)`` how far each sample's ``|r|`` (or ``|sheer|``) exceeded the rest
+            threshold (0 where it did not).
+    Returns: ``(n, 5)`` coefficients.
+    """
+    from scipy.optimize import linprog
+
+    F, e = np.asarray(features, float), np.asarray(excess, float)
+    m, n, k = F.shape
+    out = np.zeros((n, k))
+    for j in range(n):
+        rows = e[:, j] > 0
+        if not rows.any():
+            continue
+        A = F[rows, j]
+        res = linprog(
+            F[:, j].sum(0) + 1e-9,
+            A_ub=-A,
+            b_ub=-e[rows, j],
+            bounds=[(0, None)] * k,
+            method="highs",
+        )
+        if not res.success:
+            raise ValueError(f"joint {j + 1}: the threshold fit failed ({res.message})")
+        out[j] = res.x
+    return safety * out
+
+
+def learn_motion_thresholds(
+    runs: list[tuple[list, tuple[Thresholds, Thresholds]]],
+    safety: float = 1.5,
+    joint_names: tuple[str, ...] = (),
+    meta: dict | None = None,
+) -> MotionThresholds:
+    """:class:`MotionThresholds` from contact-free runs: each the :class:`ContactSample` s of a
+    monitor with no motion term (``motion_margin`` 0, no ``thresholds_file``) and that run's rest
+    thresholds (residual, sheer). Every tested sample's excess over its run's rest threshold, on
+    each joint the estimator saw, is covered, times ``safety``."""
+    F, ex_r, ex_s = [], [], []
+    for samples, (th_r, th_s) in runs:
+        use = [s for s in samples if s.tested and s.v_exp is not None]
+        if not use:
+            continue
+        seen = np.array([s.observable for s in use], bool)
+        F.append(np.array([motion_features(s.v_exp, s.a_exp) for s in use]))
+        ex_r.append(np.maximum(np.abs([s.r for s in use]) - th_r.contact, 0.0) * seen)
+        ex_s.append(np.maximum(np.abs([s.sheer for s in use]) - th_s.contact, 0.0) * seen)
+    m = sum(len(f) for f in F)
+    if m < 30:
+        raise ValueError(
+            f"only {m} tested samples in the calibration motion (need 30: is it long enough, "
+            "and does the arm move after the rest window?)"
+        )
+    F = np.concatenate(F)
+    return MotionThresholds(
+        fit_motion_thresholds(F, np.concatenate(ex_r), safety),
+        fit_motion_thresholds(F, np.concatenate(ex_s), safety),
+        tuple(joint_names),
+        meta,
+    )
 
 
 @dataclass(frozen=True)
@@ -213,6 +391,30 @@ class ContactParams:
         0.3, "no new contact this long after observability changes", "s", low=0.0
     )
     max_gap_s: float = param(0.2, "an estimate gap longer than this restarts the residual", "s")
+    opposed: bool = param(
+        True, "same_joint: the joint's residual and sheer difference of opposite signs"
+    )
+    confirm: int = param(2, "successive samples the test must hold", low=1, high=30)
+    jump_speed: float = param(
+        1.5,
+        "an estimate moving faster than this x the velocity limit is an estimation jump: no new "
+        "contact for reacquire_s",
+        low=0.0,
+    )
+    lost_motion: float = param(
+        0.6,
+        "a joint moving faster than lost_min_speed that lost this fraction of its expected speed "
+        "(its residual), alone among the joints, is in contact whatever the thresholds (0: off)",
+        low=0.0,
+        high=1.0,
+    )
+    lost_min_speed: float = param(0.1, "least expected speed for the lost-motion test", "rad/s")
+    lost_dominance: float = param(
+        2.0, "lost motion: the joint's sheer difference at least this x every other joint's"
+    )
+    thresholds_file: str = param(
+        "", "the cell's motion thresholds (visarm contact calibrate); empty: motion_margin"
+    )
 
 
 @dataclass
@@ -227,6 +429,11 @@ class ContactSample:
     event: dict | None = None
     thresholds: tuple[Thresholds, Thresholds] | None = None
     in_contact: bool | None = None
+    v_exp: np.ndarray | None = None
+    a_exp: np.ndarray | None = None
+    observable: np.ndarray | None = None
+    probing: bool = False
+    tested: bool = False  # the detector tested it (calibrated; not probing, not re-acquiring)
 
 
 class ContactMonitor:
@@ -256,11 +463,29 @@ class ContactMonitor:
     Event joints are 1-based (``q1`` = 1) as published.
     """
 
-    def __init__(self, n: int, home_hold_s: float, params: ContactParams | Mapping | None = None):
+    def __init__(
+        self,
+        n: int,
+        home_hold_s: float,
+        params: ContactParams | Mapping | None = None,
+        joint_names: tuple[str, ...] | None = None,
+        velocity_limit: np.ndarray | None = None,
+    ):
         if not isinstance(params, ContactParams):
             params = build(ContactParams, params)
         self.params = params
         self.p = p = as_dict(params, ContactParams)
+        self.motion: MotionThresholds | None = None
+        if p["thresholds_file"]:
+            self.motion = MotionThresholds.load(p["thresholds_file"], joint_names)
+            if len(self.motion.residual) != n:
+                raise ValueError(
+                    f"thresholds_file {p['thresholds_file']}: {len(self.motion.residual)} "
+                    f"joints, this arm has {n}"
+                )
+        self.v_exp: np.ndarray | None = None
+        self.v_limit = None if velocity_limit is None else np.asarray(velocity_limit, float)
+        self.q_last: np.ndarray | None = None
         self.res = KinematicResidual(n, p["K"])
         self.cal_r = ThresholdCalibrator(p["k_contact"], p["k_stop"], p["residual_floor"])
         self.cal_s = ThresholdCalibrator(
@@ -290,6 +515,27 @@ class ContactMonitor:
                 return q, probing
         return None, False
 
+    def lost_motion(self, v: np.ndarray, r: np.ndarray, sheer: np.ndarray) -> np.ndarray:
+        """Per joint: it is expected to move faster than ``lost_min_speed`` [rad/s], its residual
+        says it lost at least ``lost_motion`` of that speed, it lags behind its expected motion
+        by more than its rest sheer threshold, and that lag is ``lost_dominance`` x every other
+        joint's sheer difference. What a brake or an obstacle does to a moving joint, and what
+        estimation errors rarely do: they move while the joint moves (a fraction of its speed)
+        or shift the motion onto a coupled joint (whose own sheer difference then grows)."""
+        p = self.p
+        if p["lost_motion"] <= 0 or self.det is None:
+            return np.zeros(len(v), bool)
+        sg = np.sign(v)
+        lag = -sheer * sg
+        a = np.abs(sheer)
+        others = np.array([np.max(np.delete(a, j)) if len(a) > 1 else 0.0 for j in range(len(a))])
+        return (
+            (np.abs(v) > p["lost_min_speed"])
+            & (r * sg > p["lost_motion"] * np.abs(v))
+            & (lag > self.det.q_thresh)
+            & (a > p["lost_dominance"] * others)
+        )
+
     def update(
         self, t: float, q: np.ndarray, observable: np.ndarray | None = None
     ) -> ContactSample | None:
@@ -303,11 +549,16 @@ class ContactMonitor:
         if self.seen is not None and (seen != self.seen).any():
             self.quiet_until = t + self.p["reacquire_s"]
         self.seen = seen
+        if self.v_limit is not None and self.q_last is not None and self.p["jump_speed"] > 0:
+            step = np.abs(q - self.q_last) * seen
+            if (step > self.p["jump_speed"] * self.v_limit * max(t - self.t_exp, 1e-3)).any():
+                self.quiet_until = t + self.p["reacquire_s"]  # faster than the arm can move
+        self.q_last = q
         if self.t_exp is not None and t - self.t_exp > self.p["max_gap_s"]:
             # estimates resume after a gap (camera dropout, markers lost): the arm was held or
             # moved unseen meanwhile; start the residual and the expected motion afresh from here
             self.res = KinematicResidual(len(q), self.p["K"])
-            self.q_exp = None
+            self.q_exp, self.v_exp = None, None
             self.quiet_until = t + self.p["reacquire_s"]
         a = self.p["actuator_bandwidth"]
         if self.q_exp is None:
@@ -315,8 +566,12 @@ class ContactMonitor:
         dt = max(t - self.t_exp, 0.0)
         self.q_exp = (self.q_exp + a * dt * q_des) / (1 + a * dt)
         self.t_exp = t
-        r = self.res.update(t, q, a * (q_des - self.q_exp))
-        out = ContactSample(t, r, q - self.q_exp)
+        v = a * (q_des - self.q_exp)
+        acc = (v - self.v_exp) / dt if self.v_exp is not None and dt > 0 else np.zeros_like(v)
+        self.v_exp = v
+        r = self.res.update(t, q, v)
+        out = ContactSample(t, r, q - self.q_exp, v_exp=v, a_exp=acc, observable=seen)
+        out.probing = probing
         if self.det is None:
             if t >= self.t_cal_start:
                 self.cal_r.add(r)
@@ -324,7 +579,12 @@ class ContactMonitor:
             if t >= self.t_cal_start + self.p["calibration_s"] and len(self.cal_r.samples) >= 5:
                 th, sh = self.cal_r.thresholds(), self.cal_s.thresholds()
                 self.det = ContactDetector(
-                    th, sh.contact, self.p["combine"], refractory_s=self.p["refractory_s"]
+                    th,
+                    sh.contact,
+                    self.p["combine"],
+                    refractory_s=self.p["refractory_s"],
+                    opposed=self.p["opposed"],
+                    confirm=self.p["confirm"],
                 )
                 out.thresholds = (th, sh)
             return out
@@ -333,9 +593,14 @@ class ContactMonitor:
         ):  # exploring: contacts are the point of the moves, not events;
             out.in_contact = self.det.in_contact  # re-acquiring: the estimate is re-converging
             return out
-        v = float(np.max(np.abs(a * (q_des - self.q_exp))))
-        m = self.p["motion_margin"] * v
-        ev = self.det.update(t, np.where(seen, r, 0.0), np.where(seen, out.sheer, 0.0), m, m / a)
+        if self.motion is not None:
+            m_r, m_s = self.motion.rise(v, acc)
+        else:
+            m_r = self.p["motion_margin"] * float(np.max(np.abs(v)))
+            m_s = m_r / a
+        out.tested = True
+        r, sheer = np.where(seen, r, 0.0), np.where(seen, out.sheer, 0.0)
+        ev = self.det.update(t, r, sheer, m_r, m_s, self.lost_motion(v, r, sheer))
         if ev is not None:
             ev = dict(ev, joints=[j + 1 for j in ev["joints"]], first=ev["first"] + 1)
         out.event, out.in_contact = ev, self.det.in_contact

@@ -1,0 +1,464 @@
+"""``visarm bench contact_motion`` — the contact detector over a library of seeded random motions.
+
+The bench's cell (the robot at home, one camera at 2 px pixel noise) is calibrated once as a
+user would (``visarm contact calibrate``: a contact-free random motion, the thresholds file
+learnt from it); every trial is then a live ``visarm run`` (all nodes as processes, lockstep)
+with that file, recorded without images. Its motions are drawn by
+:func:`visarm_core.motions.random_waypoints` (all joints, mixed speeds up to 60 % of the velocity
+limits, starts, stops, reversals; other seeds than the calibration's) after a rest at home. Side
+by side on the same recorded estimates, offline: the published detector (the residual test
+alone, thresholds from the rest window), ours without the thresholds file, and ours as it was
+before the sign / confirmation / jump tests.
+
+* ``free``: contact-free motions; false positives per minute of motion.
+* ``brakes``: a unilateral brake on each joint q1..qN in turn, at a seeded random angle the
+  motion passes while that joint moves; detected within 300 ms of the brake blocking, and on the
+  right joint (the detection's first joint).
+* ``pushes``: home held, pushes of graded force sideways and down on every link; the smallest
+  force detected per link (a sensitivity table) beside the true deflection it caused.
+* ``push_protocol``: ``push_protocol.yaml`` with seeds 1-5 (25 pushes), with the thresholds file.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from visarm_bringup.replay import contacts_from_bag
+from visarm_core.motions import REST_S, random_motion_scenario
+from visarm_core.robots import get_robot
+
+from .contact import run_trial
+from .report import write_report
+
+HOME_HOLD_S = 0.5
+CAMERA = {"name": "cam0", "position": [1.0, 1.5, 1.1], "look_at": [0.25, 0.0, 0.6]}
+BRAKE_WINDOW_S = 0.3
+#: offline detectors on the same estimates: name -> contact_detector overrides
+UNCALIBRATED = {"thresholds_file": ""}
+DETECTORS = {
+    "ours (replayed)": {},
+    "ours, no thresholds file": UNCALIBRATED,
+    "ours before (no sign, no confirm, no jump gate)": {
+        **UNCALIBRATED,
+        "opposed": False,
+        "confirm": 1,
+        "jump_speed": 0.0,
+    },
+    "published (residual, rest thresholds)": {
+        **UNCALIBRATED,
+        "combine": "residual",
+        "motion_margin": 0.0,
+        "confirm": 1,
+        "jump_speed": 0.0,
+    },
+}
+PUSH_FORCES_N = (100.0, 200.0, 400.0, 800.0, 1600.0)
+PUSH_DIRECTIONS = {"sideways": (0.0, 1.0, 0.0), "down": (0.0, 0.0, -1.0)}
+PUSH_EVERY_S = 2.5
+
+
+def motion_scenario(robot: str, seed: int, duration_s: float, name: str) -> dict:
+    """A contact-free scenario of the bench's cell: home, a rest, then a random motion."""
+    cell = {
+        "name": name,
+        "description": f"random motion, seed {seed}",
+        "robot": robot,
+        "home_hold_s": HOME_HOLD_S,
+        "cameras": [dict(CAMERA, rate_hz=30, pixel_noise_std=2.0)],
+    }
+    return random_motion_scenario(cell, seed, duration_s)
+
+
+def brake_for(s: dict, joint: int, rng: np.random.Generator) -> dict | None:
+    """A unilateral brake on ``joint`` (1-based) at an angle the motion passes while that joint
+    moves at least a third of its fastest, after the rest; None if it never does."""
+    t = np.asarray(s["trajectory"]["times_s"])
+    q = np.asarray(s["trajectory"]["joints_deg"])[:, joint - 1]
+    moves = [i for i in range(1, len(t) - 1) if t[i] >= REST_S and abs(q[i + 1] - q[i]) > 10.0]
+    if not moves:
+        return None
+    i = int(rng.choice(moves))
+    frac = float(rng.uniform(0.3, 0.7))  # mid-segment: the joint is at speed there
+    b = 3 * frac**2 - 2 * frac**3
+    angle = q[i] + b * (q[i + 1] - q[i])
+    side = "upper" if q[i + 1] > q[i] else "lower"
+    # engaged as that segment starts (the joint is on its free side then)
+    return {
+        "joint": joint,
+        "angle_deg": round(float(angle), 3),
+        "kind": "unilateral",
+        "side": side,
+        "from_s": round(HOME_HOLD_S + float(t[i]), 3),
+    }
+
+
+def cell(robot: str, name: str) -> dict:
+    """The bench's cell: the robot at its home, one camera at 2 px pixel noise."""
+    return {
+        "name": name,
+        "robot": robot,
+        "duration_s": 10.0,
+        "home_hold_s": HOME_HOLD_S,
+        "cameras": [dict(CAMERA, rate_hz=30, pixel_noise_std=2.0)],
+    }
+
+
+def push_scenario(robot: str, link: str, name: str) -> dict:
+    """Home held; pushes of every :data:`PUSH_FORCES_N` force in every direction on ``link``,
+    :data:`PUSH_EVERY_S` apart, after the rest window."""
+    pushes, t = [], HOME_HOLD_S + REST_S + 1.0
+    for f in PUSH_FORCES_N:
+        for d in PUSH_DIRECTIONS.values():
+            pushes.append(
+                {"time_s": t, "link": link, "force_n": [f * x for x in d], "duration_s": 0.3}
+            )
+            t += PUSH_EVERY_S
+    return {
+        **cell(robot, name),
+        "duration_s": t + 0.5,
+        "environment": {"pushes": pushes},
+    }
+
+
+def _params_with(thresholds: Path, out: Path) -> Path:
+    """The default node parameters with the contact detector's ``thresholds_file``."""
+    from visarm_bringup.params import load_params, write_params
+
+    prm = load_params(None)
+    prm.setdefault("contact_detector", {})["thresholds_file"] = str(thresholds)
+    write_params(prm, out)
+    return out
+
+
+def _fp_per_min(trials: list[dict], key: str) -> float:
+    minutes = sum(r["motion_s"] for r in trials) / 60.0
+    return round(sum(r[key]["false_positives"] for r in trials) / minutes, 3)
+
+
+def _offline(bag: Path) -> dict:
+    return {name: contacts_from_bag(bag, ov) for name, ov in DETECTORS.items()}
+
+
+def _brake_score(metrics: dict, series: dict, joint: int) -> dict:
+    blocks = [e for e in metrics["events"] if e["kind"] == "brake_blocking"]
+    if not blocks:
+        return {"blocked": False}
+    t_b = blocks[0]["t"]
+    starts = [d for d in series["detections"] if not d.get("extends")]
+    hit = next((d for d in starts if t_b - 1e-9 <= d["t"] <= t_b + BRAKE_WINDOW_S), None)
+    return {
+        "blocked": True,
+        "t_block_s": round(t_b, 3),
+        "detected": hit is not None,
+        "latency_ms": round(1000 * (hit["t"] - t_b), 1) if hit else None,
+        "first_joint": hit["first"] if hit else None,
+        "right_joint": bool(hit and hit["first"] == joint),
+        "false_before": sum(d["t"] < t_b - 1e-9 for d in starts),
+    }
+
+
+def _deflections(bag: Path, pushes: list[dict]) -> list[float]:
+    """Per push, the largest true joint deflection from its pose at the push's start [deg]
+    (ground truth, for the table only)."""
+    from visarm_core.bag import read_bag
+    from visarm_ros import topics
+    from visarm_ros.convert import from_time
+
+    gt = [
+        (from_time(m.msg.header.stamp), np.array(m.msg.position))
+        for m in read_bag(bag, [topics.GT_JOINTS])
+    ]
+    t = np.array([x[0] for x in gt])
+    q = np.array([x[1] for x in gt])
+    out = []
+    for p in pushes:
+        i0 = int(np.searchsorted(t, p["time_s"]))
+        w = (t >= p["time_s"]) & (t <= p["time_s"] + p["duration_s"] + 0.5)
+        out.append(round(float(np.degrees(np.abs(q[w] - q[i0]).max())), 3) if w.any() else 0.0)
+    return out
+
+
+def _push_rows(s: dict, metrics: dict, bag: Path, off: dict) -> list[dict]:
+    pushes = s["environment"]["pushes"]
+    defl = _deflections(bag, pushes)
+    rows = []
+    for p, d in zip(pushes, defl):
+        f = np.asarray(p["force_n"])
+        row = {
+            "force_n": round(float(np.linalg.norm(f)), 1),
+            "direction": next(
+                k for k, v in PUSH_DIRECTIONS.items() if np.allclose(f / np.linalg.norm(f), v)
+            ),
+            "deflection_deg": d,
+        }
+        for name, (_, series) in off.items():
+            starts = [x["t"] for x in series["detections"] if not x.get("extends")]
+            row[name] = any(p["time_s"] - 1e-9 <= t <= p["time_s"] + 0.5 for t in starts)
+        rows.append(row)
+    return rows
+
+
+def run_contact_motion_bench(
+    quick: bool,
+    json_path: Path | None,
+    md_path: Path | None,
+    robot: str = "iiwa",
+    calibration_s: float = 60.0,
+    calibration_seed: int = 1,
+    free_trials: int = 20,
+    free_s: float = 30.0,
+    brake_trials: int = 2,
+    push_protocol_seeds: list[int] | None = None,
+    seed: int = 9000,
+    sections: list[str] | None = None,
+    bags: str | None = None,
+) -> dict:
+    """The cell's calibration, then the sections (default all): ``free``, ``brakes``,
+    ``pushes`` (graded, every link), ``push_protocol``; ``bags``: a folder to keep the trials'
+    bags and scenarios in (default: a temporary one)."""
+    from visarm_bringup.replay import motion_thresholds_from_bags
+    from visarm_bringup.verb.contact import calibration_run, describe
+    from visarm_core.paths import config_dir
+
+    sections = sections or ["free", "brakes", "pushes", "push_protocol"]
+    seeds = list(push_protocol_seeds or [1, 2, 3, 4, 5])
+    if quick:
+        calibration_s, free_trials, free_s, brake_trials, seeds = 20.0, 1, 10.0, 1, [1]
+    spec = get_robot(robot)
+    t0 = time.monotonic()
+
+    def say(text: str) -> None:
+        print(f"{text} ({time.monotonic() - t0:.0f} s)", flush=True)
+
+    report = {"date": time.strftime("%Y-%m-%d %H:%M"), "quick": quick, "robot": robot}
+    with tempfile.TemporaryDirectory(prefix="visarm_bench_contact_motion_") as tmp:
+        tmp = Path(bags or tmp)
+        tmp.mkdir(parents=True, exist_ok=True)
+        cell_path = tmp / "cell.yaml"
+        cell_path.write_text(yaml.safe_dump(cell(robot, "contact_cell")))
+        cal_bag = calibration_run(cell_path, tmp, calibration_s, calibration_seed, quiet=True)
+        mt = motion_thresholds_from_bags([cal_bag])
+        th_path = tmp / "cell_thresholds.yaml"
+        mt.save(th_path)
+        params = _params_with(th_path, tmp / "params.yaml")
+        report["calibration"] = {
+            "motion_s": calibration_s,
+            "seed": calibration_seed,
+            "thresholds": mt.as_dict(),
+        }
+        say(f"calibrated: {calibration_s:g} s of motion (seed {calibration_seed})\n{describe(mt)}")
+        if "free" in sections:
+            rows = []
+            for i in range(free_trials):
+                s = motion_scenario(robot, seed + i, free_s, f"free_{seed + i}")
+                path = tmp / f"{s['name']}.yaml"
+                path.write_text(yaml.safe_dump(s))
+                m, bag = run_trial(path, None, tmp, params=params)
+                off = _offline(bag)
+                row = {"seed": seed + i, "motion_s": free_s, "live": m["contacts"]}
+                row.update({k: v[0] for k, v in off.items()})
+                row["detections"] = [
+                    {k: d[k] for k in ("t", "joints", "extends")}
+                    for d in off["ours (replayed)"][1]["detections"]
+                ]
+                rows.append(row)
+                say(
+                    f"free motion {i + 1}/{free_trials} (seed {seed + i}): live "
+                    f"{m['contacts']['false_positives']} false positives"
+                )
+            report["free"] = {
+                "trials": rows,
+                "minutes": round(sum(r["motion_s"] for r in rows) / 60, 2),
+                "fp_per_min": {k: _fp_per_min(rows, k) for k in ("live", *DETECTORS)},
+                "fp": {
+                    k: sum(r[k]["false_positives"] for r in rows) for k in ("live", *DETECTORS)
+                },
+            }
+        if "brakes" in sections:
+            rng = np.random.default_rng(seed + 500)
+            rows = []
+            for j in range(1, spec.n + 1):
+                for k in range(brake_trials):
+                    sd = seed + 1000 + 10 * j + k
+                    for extra in range(20):
+                        s = motion_scenario(robot, sd + 100 * extra, 8.0, f"brake_q{j}_{sd}")
+                        brake = brake_for(s, j, rng)
+                        if brake:
+                            break
+                    s["environment"] = {"brakes": [brake]}
+                    path = tmp / f"{s['name']}.yaml"
+                    path.write_text(yaml.safe_dump(s))
+                    m, bag = run_trial(path, None, tmp, params=params)
+                    row = {"joint": j, "seed": s["seed"], "brake": brake}
+                    row["live"] = m["contacts"]
+                    for name, (_, series) in _offline(bag).items():
+                        row[name] = _brake_score(m, series, j)
+                    rows.append(row)
+                    o = row["ours (replayed)"]
+                    say(
+                        f"brake q{j} trial {k + 1}: detected {o.get('detected')} "
+                        f"({o.get('latency_ms')} ms, first q{o.get('first_joint')})"
+                    )
+            report["brakes"] = {"trials": rows}
+        if "pushes" in sections:
+            rows = []
+            for link in spec.link_names:
+                s = push_scenario(robot, link, f"push_{link}")
+                path = tmp / f"{s['name']}.yaml"
+                path.write_text(yaml.safe_dump(s))
+                m, bag = run_trial(path, None, tmp, params=params)
+                rows.append({"link": link, "pushes": _push_rows(s, m, bag, _offline(bag))})
+                found = sum(p["ours (replayed)"] for p in rows[-1]["pushes"])
+                say(f"graded pushes on {link}: {found}/{len(s['environment']['pushes'])} detected")
+            report["pushes"] = {"links": rows}
+        if "push_protocol" in sections:
+            rows = []
+            src = config_dir() / "scenarios" / "push_protocol.yaml"
+            for sd in seeds:
+                m, bag = run_trial(src, sd, tmp, 25.0 if quick else None, params=params)
+                row = {"seed": sd, "live": m["contacts"]}
+                row.update({k: v[0] for k, v in _offline(bag).items()})
+                rows.append(row)
+                c = m["contacts"]
+                say(
+                    f"push protocol seed {sd}: {c['detected']}/{len(c['events_s'])} detected, "
+                    f"{c['false_positives']} false positives"
+                )
+            report["push_protocol"] = {"trials": rows}
+    return write_report(report, markdown(report), json_path, md_path)
+
+
+def _smallest(pushes: list[dict], name: str, direction: str) -> str:
+    hit = [p["force_n"] for p in pushes if p["direction"] == direction and p[name]]
+    return f"{min(hit):g}" if hit else "-"
+
+
+def summarize(r: dict) -> dict:
+    """The issue's figures: free-motion false positives, brakes detected within 300 ms and on the
+    right joint, push protocol totals."""
+    out = {}
+    if "free" in r:
+        out["free"] = {"minutes": r["free"]["minutes"], **r["free"]["fp"]}
+    if "brakes" in r:
+        rows = r["brakes"]["trials"]
+        out["brakes"] = {}
+        for name in DETECTORS:
+            b = [x[name] for x in rows if x[name]["blocked"]]
+            out["brakes"][name] = {
+                "blocked": len(b),
+                "trials": len(rows),
+                "detected_300ms": sum(x["detected"] for x in b),
+                "right_joint": sum(x["right_joint"] for x in b),
+                "false_before": sum(x["false_before"] for x in b),
+            }
+    if "push_protocol" in r:
+        rows = r["push_protocol"]["trials"]
+        out["push_protocol"] = {
+            name: {
+                "detected": sum(x[name]["detected"] for x in rows),
+                "events": sum(len(x[name]["events_s"]) for x in rows),
+                "false_positives": sum(x[name]["false_positives"] for x in rows),
+                "latency_ms_median": (
+                    round(float(np.median(lat)), 1)
+                    if (lat := [v for x in rows for v in x[name]["latencies_ms"]])
+                    else None
+                ),
+            }
+            for name in ("live", *DETECTORS)
+        }
+    return out
+
+
+def markdown(r: dict) -> str:
+    from visarm_bringup.verb.contact import describe
+    from visarm_core.contact import MotionThresholds
+
+    r["summary"] = s = summarize(r)
+    c = r["calibration"]
+    L = [
+        f"# visarm bench contact_motion ({r['date']}{', quick' if r['quick'] else ''})",
+        "",
+        f"Robot {r['robot']}, one camera at 2 px pixel noise, live node graph (every trial a "
+        "`visarm run`, lockstep); offline detectors replayed on the same recorded estimates. "
+        f"The cell calibrated once (`visarm contact calibrate`): {c['motion_s']:g} s of random "
+        f"motion, seed {c['seed']}; every live run uses that thresholds file.",
+        "",
+        "```",
+        describe(MotionThresholds.from_dict(c["thresholds"])),
+        "```",
+        "",
+    ]
+    if "free" in s:
+        f = s["free"]
+        L += [
+            f"## Free motion: {len(r['free']['trials'])} seeded random contact-free motions, "
+            f"{f['minutes']} min",
+            "",
+            "| detector | false positives | per minute |",
+            "|---|---|---|",
+        ]
+        L += [f"| {k} | {r['free']['fp'][k]} | {v} |" for k, v in r["free"]["fp_per_min"].items()]
+        L.append("")
+    if "brakes" in s:
+        L += [
+            "## Brakes on every joint during random motion",
+            "",
+            "| detector | blocked | detected <= 300 ms | right joint | false before the brake |",
+            "|---|---|---|---|---|",
+        ]
+        for name, b in s["brakes"].items():
+            L.append(
+                f"| {name} | {b['blocked']}/{b['trials']} | {b['detected_300ms']} | "
+                f"{b['right_joint']} | {b['false_before']} |"
+            )
+        L += [
+            "",
+            "| joint | angle [deg] | ours: latency [ms] | first joint |",
+            "|---|---|---|---|",
+        ]
+        for x in r["brakes"]["trials"]:
+            o = x["ours (replayed)"]
+            L.append(
+                f"| q{x['joint']} | {x['brake']['angle_deg']} | {o.get('latency_ms')} | "
+                f"q{o.get('first_joint')} |"
+            )
+        L.append("")
+    if "pushes" in r:
+        names = ("ours (replayed)", "published (residual, rest thresholds)")
+        L += [
+            "## Graded pushes on every link (home held; 0.3 s pushes of "
+            + ", ".join(f"{x:g}" for x in PUSH_FORCES_N)
+            + " N): the smallest force detected [N]",
+            "",
+            "| link | "
+            + " | ".join(f"{n}: {d}" for n in ("ours", "published") for d in PUSH_DIRECTIONS)
+            + " | largest deflection [deg] |",
+            "|---|" + "---|" * (2 * len(PUSH_DIRECTIONS) + 1),
+        ]
+        for x in r["pushes"]["links"]:
+            P = x["pushes"]
+            L.append(
+                f"| {x['link']} | "
+                + " | ".join(_smallest(P, n, d) for n in names for d in PUSH_DIRECTIONS)
+                + f" | {max(p['deflection_deg'] for p in P):.2f} |"
+            )
+        L += ["", "(-: none detected; a push the servos absorb does not move the arm.)", ""]
+    if "push_protocol" in s:
+        L += [
+            "## Push protocol (`push_protocol.yaml`, 5 pushes per seed)",
+            "",
+            "| detector | detected | false positives | median latency [ms] |",
+            "|---|---|---|---|",
+        ]
+        for name, t in s["push_protocol"].items():
+            L.append(
+                f"| {name} | {t['detected']}/{t['events']} | {t['false_positives']} | "
+                f"{t['latency_ms_median']} |"
+            )
+        L.append("")
+    return "\n".join(L)
