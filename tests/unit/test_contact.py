@@ -264,13 +264,14 @@ def test_fit_motion_thresholds_covers_every_sample_with_the_least_rise():
     rng = np.random.default_rng(11)
     v = rng.uniform(-1, 1, (300, 2))
     a = rng.uniform(-3, 3, (300, 2))
-    F = np.array([motion_features(vi, ai) for vi, ai in zip(v, a)])
-    excess = np.c_[0.05 * np.abs(v[:, 0]), 0.01 + 0.02 * np.abs(a[:, 1])]
+    away = rng.uniform(0, 1, 300)
+    F = np.array([motion_features(vi, ai, d) for vi, ai, d in zip(v, a, away)])
+    excess = np.c_[0.05 * np.abs(v[:, 0]), 0.01 * away + 0.02 * np.abs(a[:, 1])]
     excess *= rng.uniform(0.5, 1.0, excess.shape)
     C = fit_motion_thresholds(F, excess, safety=1.0)
     rise = np.einsum("mnk,nk->mn", F, C)
     assert np.all(rise >= excess - 1e-9) and np.all(C >= 0)
-    # the generating terms are found (own speed for joint 1, constant + own accel for joint 2)
+    # the generating terms are found (own speed for joint 1, distance + own accel for joint 2)
     assert C[0, 1] == pytest.approx(0.05, rel=0.1) and C[0, [0, 2, 3, 4]].sum() < 0.01
     assert C[1, 0] + 3 * C[1, 2] <= 0.0705
     assert np.allclose(fit_motion_thresholds(F, excess, safety=1.5), 1.5 * C)
@@ -285,8 +286,8 @@ def test_motion_thresholds_file_round_trip_and_clear_errors(tmp_path):
     mt.save(path)
     back = MotionThresholds.load(path, ("a", "b"))
     assert np.allclose(back.residual, mt.residual) and back.meta == {"seed": 1}
-    r, s = back.rise(np.array([1.0, 0.0]), np.array([0.0, 2.0]))
-    assert r[0] == pytest.approx(0.1 * (1 + 1 + 0 + 1 + 2)) and s[1] == pytest.approx(0.006)
+    r, s = back.rise(np.array([1.0, 0.0]), np.array([0.0, 2.0]), away=0.5)
+    assert r[0] == pytest.approx(0.1 * (0.5 + 1 + 0 + 1 + 2)) and s[1] == pytest.approx(0.0055)
     with pytest.raises(ValueError, match="learnt for joints"):
         MotionThresholds.load(path, ("a", "c"))
     bad = mt.as_dict()

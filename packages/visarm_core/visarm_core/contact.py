@@ -211,19 +211,22 @@ class ContactDetector:
         return None
 
 
-#: what a joint's thresholds rise with away from the rest window: a constant (the estimation
-#: error of poses other than home), its own expected speed [rad/s] and acceleration [rad/s^2],
-#: and the largest of every joint's (cross-talk: one joint's motion moves the others' estimates)
-MOTION_FEATURES = ("constant", "own_speed", "own_accel", "any_speed", "any_accel")
+#: what a joint's thresholds rise with beyond the rest window: how far the arm is from the rest
+#: pose (the largest joint distance [rad]: the rest thresholds were measured there, other poses
+#: see other plates), the joint's own expected speed [rad/s] and acceleration [rad/s^2], and the
+#: largest of every joint's (cross-talk: one joint's motion moves the others' estimates)
+MOTION_FEATURES = ("away", "own_speed", "own_accel", "any_speed", "any_accel")
 THRESHOLDS_FORMAT = "visarm contact thresholds 1"
 
 
-def motion_features(v: np.ndarray, a: np.ndarray) -> np.ndarray:
-    """Per joint, :data:`MOTION_FEATURES` of the expected velocity ``v`` [rad/s] and acceleration
-    ``a`` [rad/s^2]: an ``(n, 5)`` array."""
+def motion_features(v: np.ndarray, a: np.ndarray, away: float = 0.0) -> np.ndarray:
+    """Per joint, :data:`MOTION_FEATURES` of the expected velocity ``v`` [rad/s], acceleration
+    ``a`` [rad/s^2] and distance ``away`` [rad] from the rest pose: an ``(n, 5)`` array."""
     av, aa = np.abs(np.asarray(v, float)), np.abs(np.asarray(a, float))
     n = len(av)
-    return np.stack([np.ones(n), av, aa, np.full(n, av.max()), np.full(n, aa.max())], axis=1)
+    return np.stack(
+        [np.full(n, float(away)), av, aa, np.full(n, av.max()), np.full(n, aa.max())], axis=1
+    )
 
 
 @dataclass
@@ -239,10 +242,12 @@ class MotionThresholds:
     joint_names: tuple[str, ...] = ()
     meta: dict | None = None
 
-    def rise(self, v: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def rise(
+        self, v: np.ndarray, a: np.ndarray, away: float = 0.0
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Per-joint rise of the residual [rad/s] and sheer [rad] thresholds at expected velocity
-        ``v`` [rad/s] and acceleration ``a`` [rad/s^2]."""
-        f = motion_features(v, a)
+        ``v`` [rad/s] and acceleration ``a`` [rad/s^2], ``away`` [rad] from the rest pose."""
+        f = motion_features(v, a, away)
         return (f * self.residual).sum(1), (f * self.sheer).sum(1)
 
     def as_dict(self) -> dict:
@@ -314,7 +319,9 @@ def fit_motion_thresholds(
     m, n, k = F.shape
     out = np.zeros((n, k))
     for j in range(n):
-        rows = e[:, j] > 0
+        # a sample at the rest pose and at rest cannot be covered by a rise (the rest thresholds
+        # hold there): left out
+        rows = (e[:, j] > 0) & (F[:, j].sum(1) > 1e-3)
         if not rows.any():
             continue
         A = F[rows, j]
@@ -347,7 +354,7 @@ def learn_motion_thresholds(
         if not use:
             continue
         seen = np.array([s.observable for s in use], bool)
-        F.append(np.array([motion_features(s.v_exp, s.a_exp) for s in use]))
+        F.append(np.array([motion_features(s.v_exp, s.a_exp, s.away) for s in use]))
         ex_r.append(np.maximum(np.abs([s.r for s in use]) - th_r.contact, 0.0) * seen)
         ex_s.append(np.maximum(np.abs([s.sheer for s in use]) - th_s.contact, 0.0) * seen)
     m = sum(len(f) for f in F)
@@ -434,6 +441,7 @@ class ContactSample:
     observable: np.ndarray | None = None
     probing: bool = False
     tested: bool = False  # the detector tested it (calibrated; not probing, not re-acquiring)
+    away: float = 0.0  # [rad] the expected pose's largest joint distance from the rest pose
 
 
 class ContactMonitor:
@@ -486,6 +494,8 @@ class ContactMonitor:
         self.v_exp: np.ndarray | None = None
         self.v_limit = None if velocity_limit is None else np.asarray(velocity_limit, float)
         self.q_last: np.ndarray | None = None
+        self.cal_q: list[np.ndarray] = []  # the rest window's estimates ...
+        self.q_rest: np.ndarray | None = None  # ... and their mean: the rest pose
         self.res = KinematicResidual(n, p["K"])
         self.cal_r = ThresholdCalibrator(p["k_contact"], p["k_stop"], p["residual_floor"])
         self.cal_s = ThresholdCalibrator(
@@ -575,6 +585,7 @@ class ContactMonitor:
         if self.det is None:
             if t >= self.t_cal_start:
                 self.cal_r.add(r)
+                self.cal_q.append(q)
                 self.cal_s.add(out.sheer)
             if t >= self.t_cal_start + self.p["calibration_s"] and len(self.cal_r.samples) >= 5:
                 th, sh = self.cal_r.thresholds(), self.cal_s.thresholds()
@@ -587,18 +598,20 @@ class ContactMonitor:
                     confirm=self.p["confirm"],
                 )
                 out.thresholds = (th, sh)
+                self.q_rest = np.mean(self.cal_q, axis=0)
             return out
         if (
             probing or t < self.quiet_until
         ):  # exploring: contacts are the point of the moves, not events;
             out.in_contact = self.det.in_contact  # re-acquiring: the estimate is re-converging
             return out
+        out.tested = True
+        out.away = float(np.max(np.abs(self.q_exp - self.q_rest)))
         if self.motion is not None:
-            m_r, m_s = self.motion.rise(v, acc)
+            m_r, m_s = self.motion.rise(v, acc, out.away)
         else:
             m_r = self.p["motion_margin"] * float(np.max(np.abs(v)))
             m_s = m_r / a
-        out.tested = True
         r, sheer = np.where(seen, r, 0.0), np.where(seen, out.sheer, 0.0)
         ev = self.det.update(t, r, sheer, m_r, m_s, self.lost_motion(v, r, sheer))
         if ev is not None:
