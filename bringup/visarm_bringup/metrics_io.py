@@ -10,6 +10,7 @@ from visarm_core.bag import read_bag
 from visarm_core.metrics import (
     base_metrics,
     camera_metrics,
+    constraint_metrics,
     contact_metrics,
     control_metrics,
     rmse_deg,
@@ -21,7 +22,7 @@ from visarm_core.scenario import Scenario
 from visarm_core.trajectory import make_trajectory
 from visarm_ros import topics
 from visarm_ros.codecs import decode_diagnostics, decode_event, health, joint_vector
-from visarm_ros.convert import from_time
+from visarm_ros.convert import from_time, parse_constraint
 
 
 def receive_ns(m) -> int:
@@ -44,7 +45,7 @@ def metrics_from_bag(bag: Path, scenario: Scenario) -> dict:
         {},
         set(),
     )
-    est, frame_log, gt_by_key, detections, statuses = {}, {}, {}, [], []
+    est, frame_log, gt_by_key, detections, statuses, found = {}, {}, {}, [], [], []
     t_base, p_base, t_best, v_best = [], [], [], []
     for m in read_bag(bag):
         if m.topic == topics.GT_JOINTS:
@@ -79,6 +80,16 @@ def metrics_from_bag(bag: Path, scenario: Scenario) -> dict:
             events.append(decode_event(m.msg))
         elif m.topic == topics.CONTACT_EVENTS:
             detections.append(decode_event(m.msg))
+        elif m.topic == topics.EXPLORER_CONSTRAINT:
+            try:
+                space, kind, L, _ = parse_constraint(m.msg)
+            except ValueError:
+                continue
+            # a latched message may reach the recorder again: the same constraint once
+            if not found or (found[-1]["space"], found[-1]["L"]) != (space, L.tolist()):
+                found.append(
+                    {"t": m.log_time_ns * 1e-9, "space": space, "kind": kind, "L": L.tolist()}
+                )
         elif m.topic == topics.DIAGNOSTICS:
             for st in decode_diagnostics(m.msg):
                 statuses.append(st)
@@ -114,6 +125,7 @@ def metrics_from_bag(bag: Path, scenario: Scenario) -> dict:
         },
         "events": events,
         "contacts": contact_metrics(events, detections),
+        "constraints": constraint_metrics(found, events, scenario.environment.surfaces, spec.n),
         "health": health(statuses),
     }
 

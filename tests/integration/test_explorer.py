@@ -2,6 +2,7 @@
 commands, publishes the constraint of the brake's joint, and the task resumes under it."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -75,9 +76,23 @@ def test_published_constraint_is_the_brakes_joint(run):
     assert len(msgs[topics.EXPLORER_CONSTRAINT]) == 1
     space, kind, L, _ = parse_constraint(msgs[topics.EXPLORER_CONSTRAINT][0])
     assert space == "joint" and kind == "unilateral" and L.shape == (1, 7)
-    # q1 dominates and points to the allowed side (the brake lets q1 increase); measured: 0.79 (38
-    # deg off e1, the wrist estimates' cross-talk, see the constraints benchmark)
-    assert int(np.argmax(np.abs(L[0]))) == 0 and L[0, 0] > 0.7
+    # q1 and to the allowed side (the brake lets q1 increase): the contact implicated q1 alone,
+    # so the exploration moved it alone and the constraint lies in its subspace
+    assert int(np.argmax(np.abs(L[0]))) == 0 and L[0, 0] > 0.999
+
+
+def test_exploration_is_short_and_the_metrics_score_it(run):
+    """The contact implicates q1: the exploration moves q1 alone (seconds, not a minute), and
+    the run's metrics score the constraint against the brake."""
+    r, msgs = run
+    exploring = [_t(m) for m in msgs[topics.EXPLORER_COMMAND] if _command(m).q is not None]
+    assert exploring[-1] - exploring[0] <= 8.0
+    assert "joint-space exploration of q1: 2 moves" in r.stdout + r.stderr
+    m = json.loads((Path(r.args[r.args.index("--metrics") + 1])).read_text())
+    (c,) = m["constraints"]
+    assert c["space"] == "joint" and c["kind"] == "unilateral" and c["true"][0][0] == 1.0
+    assert c["sign_ok"] is True and c["subspace_error_deg"] <= 3.0
+    assert exploring[0] <= c["t_s"] <= exploring[-1] + 0.5
 
 
 def test_task_resumes_without_pushing_into_the_brake(run):

@@ -164,3 +164,94 @@ def test_exploration_session_triggers_explores_publishes_and_cools_down():
     assert ("info", "exploration done: control back to the controller") in log
     assert not sess.contact(t + 0.1, {"joints": [1]})  # cooling down
     assert sess.contact(t + s.exploration.repeat_after_s + 0.1, {}) == s.exploration.on_contact
+
+
+def _settings(**kw):
+    from visarm_core.scenario import validate_scenario
+
+    s = validate_scenario(
+        {"name": "t", "robot": "iiwa", "duration_s": 60.0, "exploration": {"space": "joint", **kw}}
+    )
+    return s.exploration
+
+
+def test_joint_moves_explore_the_implicated_joints_within_the_budget():
+    from visarm_core.exploration import exploration_config, joint_moves, moves_within
+
+    x = _settings()
+    dirs, joints = joint_moves(x, 7, [3])
+    assert joints == (3,) and np.allclose(dirs, [np.eye(7)[3], -np.eye(7)[3]])
+    dirs, joints = joint_moves(x, 7, [5, 1])
+    assert joints == (1, 5) and len(dirs) == 8 and np.allclose(dirs[0], np.eye(7)[5])
+    assert np.allclose(np.abs(dirs[4:]).sum(1), np.sqrt(2))  # the pair's mixes
+    # three implicated (more than max_implicated 2) is ambiguous: every joint, implicated first
+    dirs, joints = joint_moves(x, 7, [6, 2, 4])
+    assert (
+        joints is None
+        and np.allclose(dirs[0], np.eye(7)[6])
+        and np.allclose(dirs[2], np.eye(7)[2])
+    )
+    assert len(dirs) == moves_within(x, 14 + 28) == 24  # 30 s of 1.2 s moves
+    dirs, joints = joint_moves(_settings(implicated_only=False), 7, [3])
+    assert joints is None and np.allclose(dirs[0], np.eye(7)[3])
+    cart = exploration_config(_settings(max_s=6.3, cartesian_grid=8), 7, "cartesian")
+    assert len(cart.directions) == 5
+    assert np.max(cart.directions @ cart.directions.T - 2 * np.eye(5)) < 0.5  # spread out
+
+
+def test_a_brake_on_one_joint_is_explored_in_seconds_in_its_subspace():
+    """The session after a contact implicating q4: +-q4 only; the estimates carry other joints'
+    noise, the constraint stays on q4 (+e4: the brake blocks q4 going down)."""
+    from visarm_core.exploration import ExplorationSession
+    from visarm_core.model import RobotModel
+    from visarm_core.robots import get_robot
+
+    spec = get_robot("iiwa")
+    sess = ExplorationSession(RobotModel(spec), _settings(on_contact=True), start_delay_s=0.3)
+    q0 = np.radians(spec.home_deg)
+    rng = np.random.default_rng(1)
+    sess.observe(5.0, q0)
+    assert sess.contact(5.0, {"joints": [4, 2], "first": 4}) and sess.implicated == [3, 1]
+    sess = ExplorationSession(RobotModel(spec), _settings(on_contact=True), start_delay_s=0.3)
+    sess.observe(5.0, q0)
+    assert sess.contact(5.0, {"joints": [4], "first": 4})
+    t, found, log = 5.0, [], sess.advance(5.0)[1]
+    assert "of q4: 2 moves" in log[0][1]
+    while sess.explorer is not None and t < 30:
+        t = round(t + 0.01, 2)
+        q = sess.command(t)
+        q[3] = max(q[3], q0[3])  # the brake
+        sess.observe(t, q + rng.normal(0, np.radians(0.2), 7))
+        found += sess.advance(t)[0]
+    assert t - 5.0 <= 8.0 and len(found) == 1
+    L = found[0].L
+    assert found[0].kind == "unilateral" and L.shape == (1, 7) and L[0, 3] > 0.999
+    assert np.allclose(np.delete(L[0], 3), 0)
+
+
+def test_constraint_metrics_score_against_the_simulators_truth():
+    from visarm_core.metrics import constraint_metrics
+    from visarm_core.scenario import SurfaceConfig
+
+    events = [
+        {"t": 1.0, "kind": "brake_engaged", "joint": 2, "side": "upper"},
+        {"t": 2.0, "kind": "surface_contact", "surface": 1},
+    ]
+    L = np.zeros((1, 3))
+    L[0, 1] = -0.99
+    L[0, 0] = 0.14
+    surfaces = [
+        SurfaceConfig(point=[0, 0, 0], normal=[1, 0, 0]),
+        SurfaceConfig(point=[0, 0, 0], normal=[0, 0, 2]),
+    ]
+    found = [
+        {"t": 3.0, "space": "joint", "kind": "unilateral", "L": L},
+        {"t": 3.5, "space": "cartesian", "kind": "unilateral", "L": [[0, 0, -1]]},
+        {"t": 0.5, "space": "joint", "kind": "none", "L": np.zeros((0, 3))},
+    ]
+    m = constraint_metrics(found, events, surfaces, 3)
+    assert m[0]["true"] == [[0.0, -1.0, 0.0]] and m[0]["sign_ok"] is True
+    assert abs(m[0]["subspace_error_deg"] - np.degrees(np.arctan2(0.14, 0.99))) < 0.01
+    assert m[1]["true"] == [[0.0, 0.0, 1.0]] and m[1]["sign_ok"] is False  # sign reversed
+    assert m[1]["subspace_error_deg"] < 1e-6
+    assert m[2]["true"] is None and m[2]["subspace_error_deg"] is None and m[2]["t_s"] == 0.5

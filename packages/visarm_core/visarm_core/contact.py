@@ -200,7 +200,7 @@ class ContactDetector:
                 joints = sorted(joints, key=lambda j: self.held[j] < self.confirm)
             ev = {
                 "t": t,
-                "joints": [int(j) for j in joints if res_hi[j]],
+                "joints": [int(j) for j in joints if res_hi[j] or self.held[j] >= self.confirm],
                 "first": int(joints[0]),
                 "stop": self.stop,
                 "extends": False,

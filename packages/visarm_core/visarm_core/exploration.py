@@ -16,7 +16,7 @@ Units: q [rad], x [m], t [s].
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -40,6 +40,8 @@ class ExplorationConfig:
         directions: explicit unit directions (m x d); default :func:`joint_directions` /
             the 8 x 8 sphere of :func:`exploration_directions`.
         average: estimates averaged at each end of a move.
+        joints: joint space: the joints the moves span (None: all); the constraint is estimated
+            in their subspace (it cannot be identified outside it) and embedded back.
     """
 
     space: str = "cartesian"
@@ -49,25 +51,76 @@ class ExplorationConfig:
     rest_s: float = 0.25
     directions: np.ndarray | None = None
     average: int = 3
+    joints: tuple[int, ...] | None = None
 
 
-def exploration_config(x: ExplorationSettings, n: int, space: str) -> ExplorationConfig:
+def moves_within(x: ExplorationSettings, count: int) -> int:
+    """How many of ``count`` moves fit the budget ``x.max_s`` [s] (one rest, then each move's
+    out, settle, back and rest); at least 2."""
+    period = 2 * x.move_s + x.settle_s + x.rest_s
+    return max(2, min(count, int((x.max_s - x.rest_s + 1e-9) // period)))
+
+
+def spread_order(dirs: np.ndarray) -> np.ndarray:
+    """``dirs`` (unit rows) reordered so that every prefix is spread out: each next direction the
+    farthest (largest least angle) from those before, starting from the first."""
+    dirs = np.asarray(dirs, float)
+    order, left = [0], list(range(1, len(dirs)))
+    while left:
+        cos = dirs[left] @ dirs[order].T
+        k = int(np.argmin(cos.max(axis=1)))
+        order.append(left.pop(k))
+    return dirs[order]
+
+
+def joint_moves(x: ExplorationSettings, n: int, implicated: list[int] | None) -> tuple:
+    """Joint-space directions and the joints they span: +- each implicated joint (0-based, most
+    implicated first) and their pairwise mixes when few are (:attr:`implicated_only`, at most
+    ``max_implicated``); otherwise +- every joint, the implicated first, then the random mixed
+    ones. Truncated to the budget."""
+    eye = np.eye(n)
+    imp = [j for j in dict.fromkeys(implicated or []) if 0 <= j < n]
+    if x.implicated_only and 1 <= len(imp) <= x.max_implicated:
+        dirs = [s * eye[j] for j in imp for s in (1.0, -1.0)]
+        for a_i, a in enumerate(imp):
+            for b in imp[a_i + 1 :]:
+                for d in (eye[a] + eye[b], eye[a] - eye[b]):
+                    dirs += [d / np.sqrt(2), -d / np.sqrt(2)]
+        joints = tuple(sorted(imp))
+    else:
+        first = imp + [j for j in range(n) if j not in imp]
+        dirs = [s * eye[j] for j in first for s in (1.0, -1.0)]
+        dirs += list(joint_directions(n, int(x.joint_mixed_moves))[2 * n :])
+        joints = None
+    return np.array(dirs[: moves_within(x, len(dirs))]), joints
+
+
+def exploration_config(
+    x: ExplorationSettings, n: int, space: str, implicated: list[int] | None = None
+) -> ExplorationConfig:
     """The :class:`ExplorationConfig` of a scenario's ``exploration`` section ``x`` for one
-    ``space`` (``joint`` | ``cartesian``) of an ``n``-joint arm."""
+    ``space`` (``joint`` | ``cartesian``) of an ``n``-joint arm; ``implicated``: the joints
+    (0-based, most implicated first) of the contact that triggered it. Within the budget
+    ``x.max_s``: joint space explores the implicated joints (:func:`joint_moves`); Cartesian
+    space the grid's directions, spread-ordered first when they do not all fit."""
     timing = {"move_s": x.move_s, "settle_s": x.settle_s, "rest_s": x.rest_s}
     if space == "joint":
+        dirs, joints = joint_moves(x, n, implicated)
         return ExplorationConfig(
             space="joint",
             amplitude=float(np.radians(x.joint_amplitude_deg)),
             average=5,
-            directions=joint_directions(n, int(x.joint_mixed_moves)),
+            directions=dirs,
+            joints=joints,
             **timing,
         )
     g = int(x.cartesian_grid)
+    dirs = exploration_directions(3, g, g)
+    k = moves_within(x, len(dirs))
     return ExplorationConfig(
         space="cartesian",
         amplitude=x.cartesian_amplitude_m,
-        directions=exploration_directions(3, g, g),
+        directions=dirs if k == len(dirs) else spread_order(dirs)[:k],
         **timing,
     )
 
@@ -201,7 +254,13 @@ class Explorer:
             raise ValueError(f"only {len(cmd)} exploratory moves were observed")
         if self.cfg.space == "cartesian":
             kw.setdefault("moment", "observed")
-        return estimate_constraint(cmd, obs, **kw)
+        J = self.cfg.joints
+        if self.cfg.space == "cartesian" or J is None:
+            return estimate_constraint(cmd, obs, **kw)
+        est = estimate_constraint(cmd[:, J], obs[:, J], **kw)
+        L = np.zeros((est.L.shape[0], cmd.shape[1]))
+        L[:, J] = est.L
+        return replace(est, L=L)
 
 
 @dataclass
@@ -234,6 +293,7 @@ class ExplorationSession:
         self.requested = False
         self.cooldown_until = -np.inf
         self.n_published = 0
+        self.implicated: list[int] = []  # joints (0-based) of the triggering contact
 
     def observe(self, t: float, q: np.ndarray) -> None:
         """An estimate ``q`` [rad] at ``t`` [s]."""
@@ -255,6 +315,7 @@ class ExplorationSession:
             and t >= self.cooldown_until
         ):
             self.requested = True
+            self.implicated = [int(j) - 1 for j in event.get("joints") or []]
             return True
         return False
 
@@ -265,6 +326,7 @@ class ExplorationSession:
         if self.q_last is None:
             return False, "no estimate yet: cannot hold the arm"
         self.requested = True
+        self.implicated = []  # no contact to go by: every joint
         return True, f"exploration ({self.x.space}) starts at the next tick"
 
     def command(self, t: float) -> np.ndarray | None:
@@ -316,9 +378,12 @@ class ExplorationSession:
 
     def _start(self, t0: float, q_hold: np.ndarray) -> tuple[str, str]:
         space = self.todo.pop(0)
-        cfg = exploration_config(self.x, self.model.spec.n, space)
+        cfg = exploration_config(self.x, self.model.spec.n, space, self.implicated)
         self.explorer = Explorer(self.model, q_hold, t0, cfg)
+        span = (
+            f" of {', '.join(f'q{j + 1}' for j in cfg.joints)}" if cfg.joints is not None else ""
+        )
         return "info", (
-            f"{space}-space exploration: {len(self.explorer.moves)} moves, "
+            f"{space}-space exploration{span}: {len(self.explorer.moves)} moves, "
             f"{self.explorer.duration_s:.1f} s from t={t0:.2f} s"
         )

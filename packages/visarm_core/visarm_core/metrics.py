@@ -175,3 +175,67 @@ def contact_metrics(events: list[dict], detections: list, window_s: float = 0.5)
         "latency_ms_median": round(float(np.median(lat)), 1) if lat else None,
         "latencies_ms": [round(x, 1) for x in lat],
     }
+
+
+def true_constraints(space: str, t: float, events: list[dict], surfaces: list, n: int):
+    """The simulator's true constraint of ``space`` at ``t`` [s]: ``(kind, L)`` or None.
+
+    Joint space: one row per brake engaged before ``t`` (``brake_engaged`` events), ``+e_j`` for
+    a brake that blocks the lower side (the joint may move up: ``L dq >= 0``), ``-e_j`` for the
+    upper side, ``e_j`` locked both ways (bilateral). Cartesian: the outward normal of every
+    surface touched before ``t`` (``surface_contact``), or of every surface when none was.
+    """
+    if space == "joint":
+        rows, kinds = [], set()
+        for e in events:
+            if e.get("kind") == "brake_engaged" and e["t"] <= t + 1e-9:
+                row = np.zeros(n)
+                row[int(e["joint"]) - 1] = -1.0 if e.get("side") == "upper" else 1.0
+                rows.append(row)
+                kinds.add("bilateral" if e.get("side") == "lock" else "unilateral")
+        if not rows:
+            return None
+        return ("unilateral" if kinds == {"unilateral"} else "bilateral"), np.array(rows)
+    touched = sorted(
+        {
+            int(e["surface"])
+            for e in events
+            if e.get("kind") == "surface_contact" and e["t"] <= t + 1e-9
+        }
+    )
+    chosen = [surfaces[i] for i in touched] or list(surfaces)
+    if not chosen:
+        return None
+    L = np.array([np.asarray(s.normal, float) / np.linalg.norm(s.normal) for s in chosen])
+    return "unilateral", L
+
+
+def constraint_metrics(found: list[dict], events: list[dict], surfaces: list, n: int) -> list:
+    """Each constraint an exploration published (``found``: ``{t, space, kind, L}``) against the
+    simulator's truth at that time (:func:`true_constraints`): ``{space, kind, estimated, true,
+    true_kind, subspace_error_deg, sign_ok, t_s}`` (error and sign None when there is no truth or
+    no estimate; the sign only for unilateral constraints of as many rows as the truth)."""
+    from .constraints import sign_ok, subspace_error_deg
+
+    out = []
+    for f in found:
+        L = np.atleast_2d(np.asarray(f["L"], float))
+        truth = true_constraints(f["space"], f["t"], events, surfaces, n)
+        err = sign = None
+        if truth is not None and L.size:
+            err = round(float(subspace_error_deg(truth[1], L)), 3)
+            if f["kind"] == "unilateral" == truth[0] and L.shape == truth[1].shape:
+                sign = sign_ok(truth[1], L)
+        out.append(
+            {
+                "space": f["space"],
+                "kind": f["kind"],
+                "estimated": np.round(L, 4).tolist() if L.size else [],
+                "true": None if truth is None else np.round(truth[1], 4).tolist(),
+                "true_kind": None if truth is None else truth[0],
+                "subspace_error_deg": err,
+                "sign_ok": sign,
+                "t_s": round(float(f["t"]), 3),
+            }
+        )
+    return out

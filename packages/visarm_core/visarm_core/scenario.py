@@ -558,6 +558,17 @@ class ExplorationSettings(Section):
     repeat_after_s: float = key(
         2.0, "no new exploration this soon after one", "s", low=0, high=3600
     )
+    max_s: float = key(
+        30.0, "time budget of one space's exploration: the first moves that fit", "s",
+        low=1, high=3600,
+    )  # fmt: skip
+    implicated_only: bool = key(
+        True, "joint space: explore only the joints the contact implicated (when few)"
+    )
+    max_implicated: int = key(
+        2, "more joints implicated than this is ambiguous: every joint, implicated first",
+        low=1, high=64,
+    )  # fmt: skip
 
 
 @dataclass(frozen=True)
