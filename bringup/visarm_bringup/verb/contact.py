@@ -95,17 +95,21 @@ def calibration_run(
 
 
 def describe(mt) -> str:
-    """One line per joint: the rise of the residual [rad/s] and sheer [deg] thresholds at rest
-    away from home and at 1 rad/s."""
+    """One line per joint: how far the residual [rad/s] and sheer [deg] thresholds rise 0.5 rad
+    from the rest pose holding still, and moving there at 1 rad/s (that joint alone)."""
     from visarm_core.contact import motion_features
 
     n = len(mt.residual)
-    still = motion_features(np.zeros(n), np.zeros(n))
-    moving = motion_features(np.ones(n), np.zeros(n))
-    lines = ["joint  rise at rest / at 1 rad/s: residual [rad/s]  sheer [deg]"]
+    lines = [
+        "joint: rise 0.5 rad from rest, still / moving at 1 rad/s: residual [rad/s]  sheer [deg]"
+    ]
     for j in range(n):
-        r0, r1 = still[j] @ mt.residual[j], moving[j] @ mt.residual[j]
-        s0, s1 = np.degrees(still[j] @ mt.sheer[j]), np.degrees(moving[j] @ mt.sheer[j])
+        v = np.zeros(n)
+        still = motion_features(v, v, 0.5)[j]
+        v[j] = 1.0
+        moving = motion_features(v, np.zeros(n), 0.5)[j]
+        r0, r1 = still @ mt.residual[j], moving @ mt.residual[j]
+        s0, s1 = np.degrees(still @ mt.sheer[j]), np.degrees(moving @ mt.sheer[j])
         name = mt.joint_names[j] if mt.joint_names else f"q{j + 1}"
         lines.append(f"  {name}: {r0:.3f} / {r1:.3f}   {s0:.2f} / {s1:.2f}")
     return "\n".join(lines)

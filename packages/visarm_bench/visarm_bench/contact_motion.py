@@ -14,6 +14,8 @@ before the sign / confirmation / jump tests.
 * ``brakes``: a unilateral brake on each joint q1..qN in turn, at a seeded random angle the
   motion passes while that joint moves; detected within 300 ms of the brake blocking, and on the
   right joint (the detection's first joint).
+* ``explore``: the same brakes with the exploration on: how long it holds the arm, and the
+  constraint it publishes against the brake (``visarm run --metrics``'s ``constraints``).
 * ``pushes``: home held, pushes of graded force sideways and down on every link; the smallest
   force detected per link (a sensitivity table) beside the true deflection it caused.
 * ``push_protocol``: ``push_protocol.yaml`` with seeds 1-5 (25 pushes), with the thresholds file.
@@ -135,6 +137,47 @@ def _params_with(thresholds: Path, out: Path) -> Path:
     return out
 
 
+def _brake_scenario(robot: str, joint: int, seed: int, rng, name: str) -> dict:
+    """8 s of random motion with a brake on ``joint`` that the motion reaches (the first of up to
+    20 seeded motions whose ``joint`` moves far enough)."""
+    for extra in range(20):
+        s = motion_scenario(robot, seed + 100 * extra, 8.0, name)
+        brake = brake_for(s, joint, rng)
+        if brake:
+            s["environment"] = {"brakes": [brake]}
+            return s
+    raise RuntimeError(f"no motion of 20 moves q{joint} far enough for a brake")
+
+
+def _explore_row(joint: int, s: dict, metrics: dict, bag: Path) -> dict:
+    """One brake-and-explore trial: how long the exploration held the arm, the constraint it
+    published against the brake (the run's metrics), and whether the task resumed."""
+    from visarm_core.bag import read_bag
+    from visarm_ros import topics
+    from visarm_ros.codecs import decode_explorer_command
+    from visarm_ros.convert import from_time
+
+    names = get_robot(s["robot"]).joint_names
+    t = [
+        from_time(m.msg.header.stamp)
+        for m in read_bag(bag, [topics.EXPLORER_COMMAND])
+        if decode_explorer_command(m.msg, names).q is not None
+    ]
+    c = next((x for x in metrics["constraints"] if x["space"] == "joint"), None)
+    blocks = [e["t"] for e in metrics["events"] if e["kind"] == "brake_blocking"]
+    return {
+        "joint": joint,
+        "seed": s["seed"],
+        "brake": s["environment"]["brakes"][0],
+        "t_block_s": round(blocks[0], 3) if blocks else None,
+        "explored_from_s": round(t[0], 3) if t else None,
+        "exploration_s": round(t[-1] - t[0], 2) if t else None,
+        "constraint": c,
+        "error_deg": c["subspace_error_deg"] if c else None,
+        "sign_ok": c["sign_ok"] if c else None,
+    }
+
+
 def _fp_per_min(trials: list[dict], key: str) -> float:
     minutes = sum(r["motion_s"] for r in trials) / 60.0
     return round(sum(r[key]["false_positives"] for r in trials) / minutes, 3)
@@ -219,13 +262,14 @@ def run_contact_motion_bench(
     bags: str | None = None,
 ) -> dict:
     """The cell's calibration, then the sections (default all): ``free``, ``brakes``,
-    ``pushes`` (graded, every link), ``push_protocol``; ``bags``: a folder to keep the trials'
+    ``explore`` (a brake, then the joint-space exploration), ``pushes`` (graded, every link),
+    ``push_protocol``; ``bags``: a folder to keep the trials'
     bags and scenarios in (default: a temporary one)."""
     from visarm_bringup.replay import motion_thresholds_from_bags
     from visarm_bringup.verb.contact import calibration_run, describe
     from visarm_core.paths import config_dir
 
-    sections = sections or ["free", "brakes", "pushes", "push_protocol"]
+    sections = sections or ["free", "brakes", "explore", "pushes", "push_protocol"]
     seeds = list(push_protocol_seeds or [1, 2, 3, 4, 5])
     if quick:
         calibration_s, free_trials, free_s, brake_trials, seeds = 20.0, 1, 10.0, 1, [1]
@@ -285,12 +329,8 @@ def run_contact_motion_bench(
             for j in range(1, spec.n + 1):
                 for k in range(brake_trials):
                     sd = seed + 1000 + 10 * j + k
-                    for extra in range(20):
-                        s = motion_scenario(robot, sd + 100 * extra, 8.0, f"brake_q{j}_{sd}")
-                        brake = brake_for(s, j, rng)
-                        if brake:
-                            break
-                    s["environment"] = {"brakes": [brake]}
+                    s = _brake_scenario(robot, j, sd, rng, f"brake_q{j}_{sd}")
+                    brake = s["environment"]["brakes"][0]
                     path = tmp / f"{s['name']}.yaml"
                     path.write_text(yaml.safe_dump(s))
                     m, bag = run_trial(path, None, tmp, params=params)
@@ -305,6 +345,24 @@ def run_contact_motion_bench(
                         f"({o.get('latency_ms')} ms, first q{o.get('first_joint')})"
                     )
             report["brakes"] = {"trials": rows}
+        if "explore" in sections:
+            rng = np.random.default_rng(seed + 700)
+            rows = []
+            for j in range(1, spec.n + 1):
+                for k in range(brake_trials):
+                    sd = seed + 2000 + 10 * j + k
+                    s = _brake_scenario(robot, j, sd, rng, f"explore_q{j}_{sd}")
+                    s["exploration"] = {"on_contact": True, "space": "joint"}
+                    path = tmp / f"{s['name']}.yaml"
+                    path.write_text(yaml.safe_dump(s))
+                    m, bag = run_trial(path, None, tmp, params=params)
+                    rows.append(_explore_row(j, s, m, bag))
+                    e = rows[-1]
+                    say(
+                        f"explore q{j} trial {k + 1}: {e['exploration_s']} s, "
+                        f"error {e['error_deg']} deg, sign {e['sign_ok']}"
+                    )
+            report["explore"] = {"trials": rows}
         if "pushes" in sections:
             rows = []
             for link in spec.link_names:
@@ -356,6 +414,19 @@ def summarize(r: dict) -> dict:
                 "right_joint": sum(x["right_joint"] for x in b),
                 "false_before": sum(x["false_before"] for x in b),
             }
+    if "explore" in r:
+        rows = r["explore"]["trials"]
+        ok = [x for x in rows if x["error_deg"] is not None]
+        out["explore"] = {
+            "trials": len(rows),
+            "explored": sum(x["exploration_s"] is not None for x in rows),
+            "within_8s": sum(
+                x["exploration_s"] is not None and x["exploration_s"] <= 8 for x in rows
+            ),
+            "within_3deg_sign_ok": sum(x["error_deg"] <= 3 and bool(x["sign_ok"]) for x in ok),
+            "max_exploration_s": max((x["exploration_s"] or 0) for x in rows) if rows else None,
+            "max_error_deg": max((x["error_deg"] for x in ok), default=None),
+        }
     if "push_protocol" in r:
         rows = r["push_protocol"]["trials"]
         out["push_protocol"] = {
@@ -426,6 +497,24 @@ def markdown(r: dict) -> str:
             L.append(
                 f"| q{x['joint']} | {x['brake']['angle_deg']} | {o.get('latency_ms')} | "
                 f"q{o.get('first_joint')} |"
+            )
+        L.append("")
+    if "explore" in s:
+        e = s["explore"]
+        L += [
+            "## Brake, then joint-space exploration (on_contact, our detector live)",
+            "",
+            f"{e['explored']}/{e['trials']} explored; {e['within_8s']} within 8 s (longest "
+            f"{e['max_exploration_s']} s); {e['within_3deg_sign_ok']} constraints within 3 deg "
+            f"with the right sign (largest error {e['max_error_deg']} deg).",
+            "",
+            "| joint | brake at [deg] | exploration [s] | constraint error [deg] | sign |",
+            "|---|---|---|---|---|",
+        ]
+        for x in r["explore"]["trials"]:
+            L.append(
+                f"| q{x['joint']} | {x['brake']['angle_deg']} | {x['exploration_s']} | "
+                f"{x['error_deg']} | {x['sign_ok']} |"
             )
         L.append("")
     if "pushes" in r:
