@@ -50,6 +50,13 @@
     sheer_floor_deg: 0.2      # [deg] least sheer-difference threshold (was 0.5: push latency 140 -> 70-100 ms)
     reacquire_s: 0.3          # [s] no new contact this long after a joint comes into / goes out of view
     max_gap_s: 0.2            # [s] estimates resuming after a longer gap restart the residual (dropouts)
+    confirm: 2                # successive estimates a contact's test must hold (one-frame estimation spikes)
+    opposed: true             # residual and sheer difference of opposite signs (a contact; not a snap-back)
+    jump_speed: 1.5           # an estimate faster than this x the velocity limit is an estimation jump
+    lost_motion: 0.6          # a moving joint that lost this share of its speed, alone, is in contact
+    lost_min_speed: 0.1       # [rad/s] ... when expected to move at least this fast
+    lost_dominance: 2.0       # ... and its lag is this x every other joint's
+    thresholds_file: ""       # the cell's motion thresholds (visarm contact calibrate); "" = motion_margin
 /constraint_explorer:
   ros__parameters:
     start_delay_s: 0.3        # [s] hold before the first exploratory move
