@@ -279,6 +279,20 @@ def run_contact_motion_bench(
     def say(text: str) -> None:
         print(f"{text} ({time.monotonic() - t0:.0f} s)", flush=True)
 
+    def live(s: dict) -> tuple[dict, Path]:
+        """One live run of scenario ``s`` with the cell's thresholds: (metrics, bag)."""
+        path = tmp / f"{s['name']}.yaml"
+        path.write_text(yaml.safe_dump(s))
+        return run_trial(path, None, tmp, params=params)
+
+    def brake_trials_of(offset: int, name: str):
+        """Per joint and trial, a random motion with a brake on that joint."""
+        rng = np.random.default_rng(seed + offset)
+        for j in range(1, spec.n + 1):
+            for k in range(brake_trials):
+                sd = seed + 2 * offset + 10 * j + k
+                yield j, k, _brake_scenario(robot, j, sd, rng, f"{name}_q{j}_{sd}")
+
     report = {"date": time.strftime("%Y-%m-%d %H:%M"), "quick": quick, "robot": robot}
     with tempfile.TemporaryDirectory(prefix="visarm_bench_contact_motion_") as tmp:
         tmp = Path(bags or tmp)
@@ -299,10 +313,7 @@ def run_contact_motion_bench(
         if "free" in sections:
             rows = []
             for i in range(free_trials):
-                s = motion_scenario(robot, seed + i, free_s, f"free_{seed + i}")
-                path = tmp / f"{s['name']}.yaml"
-                path.write_text(yaml.safe_dump(s))
-                m, bag = run_trial(path, None, tmp, params=params)
+                m, bag = live(motion_scenario(robot, seed + i, free_s, f"free_{seed + i}"))
                 off = _offline(bag)
                 row = {"seed": seed + i, "motion_s": free_s, "live": m["contacts"]}
                 row.update({k: v[0] for k, v in off.items()})
@@ -324,52 +335,36 @@ def run_contact_motion_bench(
                 },
             }
         if "brakes" in sections:
-            rng = np.random.default_rng(seed + 500)
             rows = []
-            for j in range(1, spec.n + 1):
-                for k in range(brake_trials):
-                    sd = seed + 1000 + 10 * j + k
-                    s = _brake_scenario(robot, j, sd, rng, f"brake_q{j}_{sd}")
-                    brake = s["environment"]["brakes"][0]
-                    path = tmp / f"{s['name']}.yaml"
-                    path.write_text(yaml.safe_dump(s))
-                    m, bag = run_trial(path, None, tmp, params=params)
-                    row = {"joint": j, "seed": s["seed"], "brake": brake}
-                    row["live"] = m["contacts"]
-                    for name, (_, series) in _offline(bag).items():
-                        row[name] = _brake_score(m, series, j)
-                    rows.append(row)
-                    o = row["ours (replayed)"]
-                    say(
-                        f"brake q{j} trial {k + 1}: detected {o.get('detected')} "
-                        f"({o.get('latency_ms')} ms, first q{o.get('first_joint')})"
-                    )
+            for j, k, s in brake_trials_of(500, "brake"):
+                m, bag = live(s)
+                row = {"joint": j, "seed": s["seed"], "brake": s["environment"]["brakes"][0]}
+                row["live"] = m["contacts"]
+                for name, (_, series) in _offline(bag).items():
+                    row[name] = _brake_score(m, series, j)
+                rows.append(row)
+                o = row["ours (replayed)"]
+                say(
+                    f"brake q{j} trial {k + 1}: detected {o.get('detected')} "
+                    f"({o.get('latency_ms')} ms, first q{o.get('first_joint')})"
+                )
             report["brakes"] = {"trials": rows}
         if "explore" in sections:
-            rng = np.random.default_rng(seed + 700)
             rows = []
-            for j in range(1, spec.n + 1):
-                for k in range(brake_trials):
-                    sd = seed + 2000 + 10 * j + k
-                    s = _brake_scenario(robot, j, sd, rng, f"explore_q{j}_{sd}")
-                    s["exploration"] = {"on_contact": True, "space": "joint"}
-                    path = tmp / f"{s['name']}.yaml"
-                    path.write_text(yaml.safe_dump(s))
-                    m, bag = run_trial(path, None, tmp, params=params)
-                    rows.append(_explore_row(j, s, m, bag))
-                    e = rows[-1]
-                    say(
-                        f"explore q{j} trial {k + 1}: {e['exploration_s']} s, "
-                        f"error {e['error_deg']} deg, sign {e['sign_ok']}"
-                    )
+            for j, k, s in brake_trials_of(1000, "explore"):
+                s["exploration"] = {"on_contact": True, "space": "joint"}
+                m, bag = live(s)
+                rows.append(e := _explore_row(j, s, m, bag))
+                say(
+                    f"explore q{j} trial {k + 1}: {e['exploration_s']} s, "
+                    f"error {e['error_deg']} deg, sign {e['sign_ok']}"
+                )
             report["explore"] = {"trials": rows}
         if "pushes" in sections:
             rows = []
             for link in spec.link_names:
                 s = push_scenario(robot, link, f"push_{link}")
-                path = tmp / f"{s['name']}.yaml"
-                path.write_text(yaml.safe_dump(s))
-                m, bag = run_trial(path, None, tmp, params=params)
+                m, bag = live(s)
                 rows.append({"link": link, "pushes": _push_rows(s, m, bag, _offline(bag))})
                 found = sum(p["ours (replayed)"] for p in rows[-1]["pushes"])
                 say(f"graded pushes on {link}: {found}/{len(s['environment']['pushes'])} detected")
