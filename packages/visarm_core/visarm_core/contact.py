@@ -196,11 +196,12 @@ class ContactDetector:
             self.in_contact = True
             self.stop = bool((ar > th_s).any())
             joints = np.argsort(-(ar / th_c))
-            if self.combine == "same_joint":  # first: the joint whose own test fired
-                joints = sorted(joints, key=lambda j: self.held[j] < self.confirm)
+            # same_joint: the joints whose own test fired (the lost-motion test among them) first
+            own = (self.held >= self.confirm) & (self.combine == "same_joint")
+            joints = sorted(joints, key=lambda j: not own[j])
             ev = {
                 "t": t,
-                "joints": [int(j) for j in joints if res_hi[j] or self.held[j] >= self.confirm],
+                "joints": [int(j) for j in joints if res_hi[j] or own[j]],
                 "first": int(joints[0]),
                 "stop": self.stop,
                 "extends": False,
