@@ -163,6 +163,12 @@ def _explore_row(joint: int, s: dict, metrics: dict, bag: Path) -> dict:
         for m in read_bag(bag, [topics.EXPLORER_COMMAND])
         if decode_explorer_command(m.msg, names).q is not None
     ]
+    spans = []  # the explorations: runs of exploratory commands, split where they pause
+    for x in t:
+        if spans and x - spans[-1][1] <= 0.5:
+            spans[-1][1] = x
+        else:
+            spans.append([x, x])
     c = next((x for x in metrics["constraints"] if x["space"] == "joint"), None)
     blocks = [e["t"] for e in metrics["events"] if e["kind"] == "brake_blocking"]
     return {
@@ -170,8 +176,9 @@ def _explore_row(joint: int, s: dict, metrics: dict, bag: Path) -> dict:
         "seed": s["seed"],
         "brake": s["environment"]["brakes"][0],
         "t_block_s": round(blocks[0], 3) if blocks else None,
-        "explored_from_s": round(t[0], 3) if t else None,
-        "exploration_s": round(t[-1] - t[0], 2) if t else None,
+        "explored_from_s": round(spans[0][0], 3) if spans else None,
+        "exploration_s": round(spans[0][1] - spans[0][0], 2) if spans else None,
+        "explorations": len(spans),
         "constraint": c,
         "error_deg": c["subspace_error_deg"] if c else None,
         "sign_ok": c["sign_ok"] if c else None,

@@ -196,12 +196,13 @@ class ContactDetector:
             self.in_contact = True
             self.stop = bool((ar > th_s).any())
             joints = np.argsort(-(ar / th_c))
-            # same_joint: the joints whose own test fired (the lost-motion test among them) first
-            own = (self.held >= self.confirm) & (self.combine == "same_joint")
+            # the joints implicated: same_joint, those whose own test fired (the lost-motion test
+            # among them); else those over their residual threshold
+            own = self.held >= self.confirm if self.combine == "same_joint" else res_hi
             joints = sorted(joints, key=lambda j: not own[j])
             ev = {
                 "t": t,
-                "joints": [int(j) for j in joints if res_hi[j] or own[j]],
+                "joints": [int(j) for j in joints if own[j]],
                 "first": int(joints[0]),
                 "stop": self.stop,
                 "extends": False,
