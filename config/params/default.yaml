@@ -55,7 +55,7 @@
     jump_speed: 1.5           # an estimate faster than this x the velocity limit is an estimation jump
     lost_motion: 0.6          # a moving joint that lost this share of its speed, alone, is in contact
     lost_min_speed: 0.1       # [rad/s] ... when expected to move at least this fast
-    lost_dominance: 2.0       # ... and its lag is this x every other joint's
+    dominance: 2.0            # a contact's joint: its sheer difference this x every other's (not a coupled error)
     thresholds_file: ""       # the cell's motion thresholds (visarm contact calibrate); "" = motion_margin
 /constraint_explorer:
   ros__parameters:

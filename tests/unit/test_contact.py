@@ -399,3 +399,24 @@ def test_monitor_rises_with_the_learnt_motion_thresholds(tmp_path):
     assert events({"thresholds_file": str(tmp_path / "th.yaml")}) == []
     with pytest.raises(ValueError, match="learnt for joints"):
         ContactMonitor(1, 0.5, {"thresholds_file": str(tmp_path / "th.yaml")}, ("other",))
+
+
+def test_dominance_rule_ignores_coupled_errors_of_like_size():
+    """A contact displaces the joint it blocks or yields; estimation errors of a poorly observed
+    direction move two joints alike (q5 +2.9 deg with q7 -2.7 deg, measured)."""
+    th = Thresholds(np.array([0.01, 0.01, 0.01]), np.array([0.5, 0.5, 0.5]))
+    r, q = np.array([-0.3, 0.0, 0.28]), np.radians([3.0, 0.1, -2.7])
+    for dominance, fires in ((0.0, True), (2.0, False)):
+        det = ContactDetector(
+            th,
+            np.full(3, np.radians(0.2)),
+            "same_joint",
+            opposed=True,
+            confirm=2,
+            dominance=dominance,
+        )
+        got = [det.update(k / 30, r, q) for k in range(2)]
+        assert (got[1] is not None) == fires
+    det = ContactDetector(th, np.full(3, np.radians(0.2)), "same_joint", confirm=2, dominance=2.0)
+    q1 = np.radians([3.0, 0.1, -0.5])  # one joint displaced: a contact
+    assert [det.update(k / 30, r, q1) for k in range(2)][1]["joints"] == [0]

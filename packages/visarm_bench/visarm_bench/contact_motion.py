@@ -264,7 +264,7 @@ def run_contact_motion_bench(
     free_s: float = 30.0,
     brake_trials: int = 2,
     push_protocol_seeds: list[int] | None = None,
-    seed: int = 9000,
+    seed: int = 9100,
     sections: list[str] | None = None,
     bags: str | None = None,
 ) -> dict:

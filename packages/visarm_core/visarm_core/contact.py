@@ -115,6 +115,9 @@ class ContactDetector:
             taken away); an estimate snapping back to the truth after an error moves the other
             way.
         confirm: a contact starts once its test held on this many successive samples.
+        dominance: ``same_joint`` also asks the joint's sheer difference to be this many times
+            every other joint's (0: off): a contact moves the joint it blocks or yields;
+            estimation errors come in coupled pairs (q5 / q7, q1 / q3), of like size.
     """
 
     def __init__(
@@ -126,12 +129,14 @@ class ContactDetector:
         refractory_s: float = 0.5,
         opposed: bool = False,
         confirm: int = 1,
+        dominance: float = 0.0,
     ):
         if combine not in COMBINE:
             raise ValueError(f"combine must be {', '.join(COMBINE)}, got '{combine}'")
         self.th, self.q_thresh, self.combine = thresholds, np.asarray(q_thresh, float), combine
         self.release, self.refractory = release, refractory_s
         self.opposed, self.confirm = bool(opposed), max(int(confirm), 1)
+        self.dominance = float(dominance)
         self.held = np.zeros(
             len(self.q_thresh), int
         )  # successive samples the test held, per joint
@@ -168,6 +173,9 @@ class ContactDetector:
             joint_hi &= np.asarray(r) * np.asarray(sheer) < 0
         if lost is not None:
             joint_hi |= lost
+        if self.dominance > 0 and len(asd) > 1:
+            others = np.array([np.max(np.delete(asd, j)) for j in range(len(asd))])
+            joint_hi &= asd > self.dominance * others
         hit = {
             "both": np.full(len(ar), res_hi.any() and sh_hi.any()),
             "same_joint": joint_hi,
@@ -418,9 +426,10 @@ class ContactParams:
         high=1.0,
     )
     lost_min_speed: float = param(0.1, "least expected speed for the lost-motion test", "rad/s")
-    lost_dominance: float = param(
-        2.0, "lost motion: the joint's sheer difference at least this x every other joint's"
-    )
+    dominance: float = param(
+        2.0, "same_joint: the joint's sheer difference at least this x every other's (0: off)",
+        low=0.0,
+    )  # fmt: skip
     thresholds_file: str = param(
         "", "the cell's motion thresholds (visarm contact calibrate); empty: motion_margin"
     )
@@ -530,22 +539,18 @@ class ContactMonitor:
     def lost_motion(self, v: np.ndarray, r: np.ndarray, sheer: np.ndarray) -> np.ndarray:
         """Per joint: it is expected to move faster than ``lost_min_speed`` [rad/s], its residual
         says it lost at least ``lost_motion`` of that speed, it lags behind its expected motion
-        by more than its rest sheer threshold, and that lag is ``lost_dominance`` x every other
-        joint's sheer difference. What a brake or an obstacle does to a moving joint, and what
-        estimation errors rarely do: they move while the joint moves (a fraction of its speed)
-        or shift the motion onto a coupled joint (whose own sheer difference then grows)."""
+        by more than its rest sheer threshold (and the detector's ``dominance`` applies). What a
+        brake or an obstacle does to a moving joint, and what estimation errors rarely do: they
+        move while the joint moves (a fraction of its speed) or shift the motion onto a coupled
+        joint (whose own sheer difference then grows)."""
         p = self.p
         if p["lost_motion"] <= 0 or self.det is None:
             return np.zeros(len(v), bool)
         sg = np.sign(v)
-        lag = -sheer * sg
-        a = np.abs(sheer)
-        others = np.array([np.max(np.delete(a, j)) if len(a) > 1 else 0.0 for j in range(len(a))])
         return (
             (np.abs(v) > p["lost_min_speed"])
             & (r * sg > p["lost_motion"] * np.abs(v))
-            & (lag > self.det.q_thresh)
-            & (a > p["lost_dominance"] * others)
+            & (-sheer * sg > self.det.q_thresh)
         )
 
     def update(
@@ -598,6 +603,7 @@ class ContactMonitor:
                     refractory_s=self.p["refractory_s"],
                     opposed=self.p["opposed"],
                     confirm=self.p["confirm"],
+                    dominance=self.p["dominance"],
                 )
                 out.thresholds = (th, sh)
                 self.q_rest = np.mean(self.cal_q, axis=0)
