@@ -56,3 +56,14 @@ def test_random_motion_scenario_keeps_the_cell_and_drops_contacts():
     assert s["duration_s"] >= 0.5 + 2.5 + 10.0
     with pytest.raises(ValueError, match="speed_frac"):
         random_waypoints(get_robot("iiwa"), np.zeros(7), 1, RandomMotion(speed_frac=1.5))
+
+
+def test_a_calibration_motion_returns_home_to_start_again():
+    spec = get_robot("iiwa")
+    q0 = deg_to_q(spec, spec.home_deg)
+    t, q = random_waypoints(spec, q0, 1, RandomMotion(duration_s=40.0, home_every=4))
+    Q = np.radians(q)
+    at_home = [i for i in range(1, len(Q)) if np.allclose(Q[i], q0, atol=1e-6)]
+    assert len(at_home) >= 6  # arrivals and the rests after them
+    rests = [i for i in at_home if i + 1 < len(Q) and np.allclose(Q[i + 1], q0, atol=1e-6)]
+    assert rests and all(t[i + 1] - t[i] == pytest.approx(1.0, abs=1e-3) for i in rests)

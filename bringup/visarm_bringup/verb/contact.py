@@ -5,9 +5,11 @@ visarm contact calibrate --bags RUN1.mcap [RUN2.mcap ...] --out cell_thresholds.
 
 The first form runs the scenario's cell (its robot, home, cameras, markers; ``--params`` for the
 nodes) through a contact-free calibration motion: home, a rest (the detector's rest window), then
-a seeded random motion of every joint at mixed speeds up to ``--speed`` of the velocity limits,
-and fits how far the contact residual and the sheer difference stray above their rest
-thresholds with speed and acceleration (:func:`visarm_core.contact.learn_motion_thresholds`).
+a seeded random motion of every joint at mixed speeds up to ``--speed`` of the velocity limits
+(back home and at rest every 6 moves: starts from rest are a regime of their own), and fits how
+far the contact residual and the sheer difference stray above their rest thresholds with the
+distance from the rest pose, speed and acceleration
+(:func:`visarm_core.contact.learn_motion_thresholds`).
 The second fits the same from runs already recorded (``visarm run --record``; contact-free, with
 a rest at home first). Point the contact detector's ``thresholds_file`` at the result.
 """
@@ -70,7 +72,10 @@ def calibration_run(
         d = as_dict(load_scenario(scenario))
     except ScenarioError as e:
         raise UsageError(str(e)) from None
-    calib = random_motion_scenario(d, seed, duration_s, RandomMotion(speed_frac=speed))
+    # back home and at rest every 6 moves: the motion starts from rest again, several times
+    calib = random_motion_scenario(
+        d, seed, duration_s, RandomMotion(speed_frac=speed, home_every=6)
+    )
     calib["name"] = f"{d.get('name', Path(scenario).stem)}_contact_calibration"
     path = out_dir / f"{calib['name']}.yaml"
     path.write_text(yaml.safe_dump(calib, sort_keys=False))

@@ -7,4 +7,4 @@ args:
   free_trials: 20
   free_s: 30.0
   brake_trials: 2
-  seed: 9100
+  seed: 9200

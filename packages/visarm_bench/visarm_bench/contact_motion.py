@@ -264,7 +264,7 @@ def run_contact_motion_bench(
     free_s: float = 30.0,
     brake_trials: int = 2,
     push_protocol_seeds: list[int] | None = None,
-    seed: int = 9100,
+    seed: int = 9200,
     sections: list[str] | None = None,
     bags: str | None = None,
 ) -> dict:
@@ -285,6 +285,9 @@ def run_contact_motion_bench(
 
     def say(text: str) -> None:
         print(f"{text} ({time.monotonic() - t0:.0f} s)", flush=True)
+
+    def save() -> None:  # the results so far, after each section
+        write_report(report, markdown(report), json_path, md_path, echo=False)
 
     def live(s: dict) -> tuple[dict, Path]:
         """One live run of scenario ``s`` with the cell's thresholds: (metrics, bag)."""
@@ -341,6 +344,7 @@ def run_contact_motion_bench(
                     k: sum(r[k]["false_positives"] for r in rows) for k in ("live", *DETECTORS)
                 },
             }
+            save()
         if "brakes" in sections:
             rows = []
             for j, k, s in brake_trials_of(500, "brake"):
@@ -356,6 +360,7 @@ def run_contact_motion_bench(
                     f"({o.get('latency_ms')} ms, first q{o.get('first_joint')})"
                 )
             report["brakes"] = {"trials": rows}
+            save()
         if "explore" in sections:
             rows = []
             for j, k, s in brake_trials_of(1000, "explore"):
@@ -367,6 +372,7 @@ def run_contact_motion_bench(
                     f"error {e['error_deg']} deg, sign {e['sign_ok']}"
                 )
             report["explore"] = {"trials": rows}
+            save()
         if "pushes" in sections:
             rows = []
             for link in spec.link_names:
@@ -376,6 +382,7 @@ def run_contact_motion_bench(
                 found = sum(p["ours (replayed)"] for p in rows[-1]["pushes"])
                 say(f"graded pushes on {link}: {found}/{len(s['environment']['pushes'])} detected")
             report["pushes"] = {"links": rows}
+            save()
         if "push_protocol" in sections:
             rows = []
             src = config_dir() / "scenarios" / "push_protocol.yaml"

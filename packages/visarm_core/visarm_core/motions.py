@@ -37,6 +37,8 @@ class RandomMotion:
         dwell_p: chance that a segment holds still instead, ``dwell_s`` long [s].
         min_segment_s: no segment is shorter [s].
         min_height_m: least height of every link origin above the base plane [m].
+        home_every: after this many moves, back home and a ``home_rest_s`` [s] rest, so the
+            motion starts from rest at home again (0: never) — a calibration motion's starts.
     """
 
     duration_s: float = 30.0
@@ -48,6 +50,8 @@ class RandomMotion:
     dwell_s: tuple[float, float] = (0.2, 1.0)
     min_segment_s: float = 0.4
     min_height_m: float = 0.15
+    home_every: int = 0
+    home_rest_s: float = 1.0
 
 
 def _clear(model: RobotModel, links: tuple[str, ...], q: np.ndarray, h: float) -> bool:
@@ -77,8 +81,16 @@ def random_waypoints(
     # the first two links' origins sit on the base whatever the joints do
     links = tuple(spec.link_names[2:])
     times, joints = [0.0], [q_home.copy()]
-    q, t = q_home.copy(), 0.0
+    q, t, moves = q_home.copy(), 0.0, 0
     while t < m.duration_s:
+        if m.home_every and moves and moves % m.home_every == 0 and not np.allclose(q, q_home):
+            speed = vmax * rng.uniform(m.min_speed_frac, 1.0)
+            t += max(m.min_segment_s, float(np.max(CUBIC_PEAK * np.abs(q_home - q) / speed)))
+            q = q_home.copy()
+            times += [t, t + m.home_rest_s]
+            joints += [q.copy(), q.copy()]
+            t += m.home_rest_s
+            continue
         if rng.random() < m.dwell_p:
             t += float(rng.uniform(*m.dwell_s))
             times.append(t)
@@ -98,6 +110,7 @@ def random_waypoints(
         h = max(m.min_segment_s, float(np.max(CUBIC_PEAK * np.abs(target - q) / speed)))
         t += h
         q = target
+        moves += 1
         times.append(t)
         joints.append(q.copy())
     return [round(float(x), 4) for x in times], [
