@@ -73,6 +73,7 @@ def run_trial(
         cmd += ["--duration", str(duration)]
     if params is not None:
         cmd += ["--params", str(params)]
+    cmd += ["--timeout", "3600"]  # benches share the machine: a slow run is not a failed one
     r = subprocess.run(cmd, capture_output=True, text=True)
     if r.returncode != 0:
         raise RuntimeError(
