@@ -52,7 +52,8 @@
     max_gap_s: 0.2            # [s] estimates resuming after a longer gap restart the residual (dropouts)
     confirm: 2                # successive estimates a contact's test must hold (one-frame estimation spikes)
     opposed: true             # residual and sheer difference of opposite signs (a contact; not a snap-back)
-    jump_speed: 1.5           # an estimate faster than this x the velocity limit is an estimation jump
+    jump_speed: 0.0           # > 0: an estimate faster than this x the velocity limit is an estimation jump
+                              # (off: pushes that throw the arm 25-100 deg move it that fast, and were missed)
     lost_motion: 0.6          # a moving joint that lost this share of its speed, alone, is in contact
     lost_min_speed: 0.1       # [rad/s] ... when expected to move at least this fast
     dominance: 2.0            # a contact's joint: its sheer difference this x every other's (not a coupled error)

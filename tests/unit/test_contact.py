@@ -355,7 +355,7 @@ def test_an_estimate_faster_than_the_arm_mutes_new_contacts():
     mon = ContactMonitor(
         1,
         0.5,
-        {"calibration_s": 1.0, "calibration_delay_s": 0.5, "reacquire_s": 0.3},
+        {"calibration_s": 1.0, "calibration_delay_s": 0.5, "reacquire_s": 0.3, "jump_speed": 1.5},
         velocity_limit=np.array([1.0]),
     )
     rng, quiet = np.random.default_rng(2), []

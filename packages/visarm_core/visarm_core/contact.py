@@ -413,9 +413,9 @@ class ContactParams:
     )
     confirm: int = param(2, "successive samples the test must hold", low=1, high=30)
     jump_speed: float = param(
-        1.5,
+        0.0,
         "an estimate moving faster than this x the velocity limit is an estimation jump: no new "
-        "contact for reacquire_s",
+        "contact for reacquire_s (0: off; a push that throws the arm moves it that fast too)",
         low=0.0,
     )
     lost_motion: float = param(
