@@ -365,6 +365,7 @@ def run_contact_motion_bench(
             rows = []
             for j, k, s in brake_trials_of(1000, "explore"):
                 s["exploration"] = {"on_contact": True, "space": "joint"}
+                s["duration_s"] += 8.0  # time to explore after a brake late in the motion
                 m, bag = live(s)
                 rows.append(e := _explore_row(j, s, m, bag))
                 say(
