@@ -384,7 +384,7 @@ def run_contacts(monitor: ContactMonitor, est: dict, refs: list, seen: dict | No
     ``seen``: the estimates' observability flags by stamp (missing: all observable)."""
     seen = seen or {}
     refs = sorted(refs, key=lambda r: r[0])
-    i, t_s, r_s, detections, th, both, samples = 0, [], [], [], None, None, []
+    i, t_s, r_s, detections, both, samples = 0, [], [], [], None, []
     for k in sorted(est):
         t = _t(k)
         while i < len(refs) and refs[i][0] <= t + 1e-9:
@@ -397,13 +397,13 @@ def run_contacts(monitor: ContactMonitor, est: dict, refs: list, seen: dict | No
         r_s.append(out.r)
         samples.append(out)
         if out.thresholds is not None:
-            th, both = out.thresholds[0].contact, out.thresholds
+            both = out.thresholds
         if out.event is not None:
             detections.append(out.event)
     return {
         "t": np.array(t_s),
         "r": np.array(r_s),
-        "threshold": th,
+        "threshold": None if both is None else both[0].contact,  # the residual's, for plots
         "thresholds": both,
         "samples": samples,
         "detections": detections,

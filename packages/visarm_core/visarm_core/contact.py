@@ -174,7 +174,8 @@ class ContactDetector:
         if lost is not None:
             joint_hi |= lost
         if self.dominance > 0 and len(asd) > 1:
-            others = np.array([np.max(np.delete(asd, j)) for j in range(len(asd))])
+            first, second = np.argsort(asd)[[-1, -2]]  # every other joint's largest: the
+            others = np.where(np.arange(len(asd)) == first, asd[second], asd[first])  # runner-up
             joint_hi &= asd > self.dominance * others
         hit = {
             "both": np.full(len(ar), res_hi.any() and sh_hi.any()),

@@ -13,7 +13,7 @@ Units: angles [deg] in the waypoints (the scenario's), [rad] inside; time [s].
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -145,9 +145,7 @@ def random_motion_scenario(
     spec = get_robot(d["robot"])
     q_home = deg_to_q(spec, d.get("home_deg") or spec.home_deg)
     m = m or RandomMotion()
-    times, joints = random_waypoints(
-        spec, q_home, seed, RandomMotion(**{**m.__dict__, "duration_s": duration_s})
-    )
+    times, joints = random_waypoints(spec, q_home, seed, replace(m, duration_s=duration_s))
     env = {k: v for k, v in (d.get("environment") or {}).items() if k not in ("pushes", "brakes")}
     hold = float(d.get("home_hold_s", 0.5))
     out = {
