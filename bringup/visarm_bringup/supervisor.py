@@ -313,6 +313,17 @@ class Supervisor:
             stop.wait(0.1)
         return None
 
+    def dump_stacks(self, children: list | None = None) -> None:
+        """Every thread's stack of the running ``children`` (default all) into their logs
+        (faulthandler on SIGUSR1, no GIL needed: it answers even when Python is blocked)."""
+        for c in self.children if children is None else children:
+            if c.proc.poll() is None:
+                try:
+                    os.kill(c.proc.pid, signal.SIGUSR1)
+                except ProcessLookupError:
+                    pass
+        time.sleep(0.5)
+
     def stop_all(
         self, grace_s: float = 5.0, last: tuple[str, ...] = ("recorder",)
     ) -> dict[str, int]:
@@ -341,15 +352,8 @@ class Supervisor:
             alive = [c for c in children if c.proc.poll() is None]
             if not alive:
                 break
-            if (
-                sig == signal.SIGKILL
-            ):  # first the stacks of whatever blocks it (faulthandler, no GIL needed)
-                for c in alive:
-                    try:
-                        os.kill(c.proc.pid, signal.SIGUSR1)
-                    except ProcessLookupError:
-                        pass
-                time.sleep(0.5)
+            if sig == signal.SIGKILL:
+                self.dump_stacks(alive)
             for c in alive:
                 try:
                     os.killpg(c.proc.pid, sig)

@@ -155,8 +155,14 @@ class Graph:
 
 
 def visarm(*args, env=None, timeout=600):
-    """Run the visarm CLI as a subprocess; returns CompletedProcess (text)."""
+    """Run the visarm CLI as a subprocess; returns CompletedProcess (text). A ``run`` without a
+    ``--timeout`` gets one a minute inside ``timeout`` [s]: a hung run then fails with its own
+    diagnosis (who the simulator waited for, every node's stack), not a bare kill."""
     import subprocess
+
+    args = list(args)
+    if args and args[0] == "run" and "--timeout" not in args and timeout > 120:
+        args += ["--timeout", timeout - 60]
 
     return subprocess.run(
         [sys.executable, "-m", "visarm_bringup", *map(str, args)],

@@ -236,6 +236,17 @@ def test_every_shipped_scenario_runs(path, tmp_path):
         assert c["frames"] == c["frames_expected"]
 
 
+def test_a_run_out_of_time_says_what_the_nodes_did(tmp_path):
+    # 3 s of wall time cannot bring the graph up: the run stops with an error naming the log
+    # (the stacks of the nodes already up land there) and the nodes' last lines
+    r = visarm("run", SCEN / "sample.yaml", "--timeout", "3", timeout=120)
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert "did not finish within 3 s wall time" in r.stderr, r.stderr
+    log = Path(r.stderr.split("stack in ")[1].split(")")[0])
+    said = r.stderr.split("last lines:")[1].strip().splitlines()
+    assert log.is_file() and all(x.strip() in log.read_text() for x in said)
+
+
 def test_up_stops_on_sigint_without_orphans():
     p = subprocess.Popen(
         [

@@ -124,6 +124,22 @@ def test_coordinator_steps_once_everyone_is_done_and_the_command_is_in():
     assert c.ready_to_step(t1, "nobody", -1)
 
 
+def test_coordinator_names_who_a_stalled_tick_waits_for():
+    c = LockstepCoordinator(None, ["camera_sim", "controller"])
+    t1 = 10_000_000
+    c.on_ack(_done("camera_sim", 0.01))
+    assert c.stalled(t1, "controller", -1, after_s=10.0, now=0.0) == []
+    assert c.stalled(t1, "controller", -1, after_s=10.0, now=9.0) == []
+    (w,) = c.stalled(t1, "controller", -1, after_s=10.0, now=10.5)
+    assert w[0] == "warn" and "controller (no tick done yet)" in w[1] and "camera_sim" not in w[1]
+    assert c.stalled(t1, "controller", -1, after_s=10.0, now=15.0) == []  # not every resend
+    c.on_ack(_done("controller", 0.01, last=to_time(0.01)))
+    (w,) = c.stalled(t1, "controller", -1, after_s=10.0, now=21.0)
+    assert "command of controller stamped 0.010 s" in w[1] and "waited 21 s" in w[1]
+    assert c.stalled(t1, "controller", t1, after_s=10.0, now=40.0) == []  # nothing is late
+    assert c.stalled(2 * t1, "controller", t1, after_s=10.0, now=41.0) == []  # a new tick
+
+
 def test_extrinsics_codec_round_trip_and_count():
     T = {"a": np.eye(4), "b": np.eye(4)}
     T["b"][:3, 3] = [0.1, -0.2, 1.5]

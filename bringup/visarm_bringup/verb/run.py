@@ -110,8 +110,12 @@ def main(a) -> int:
             )
             code = 1
         elif rc is None:
+            said = log_tail(run_dir / "nodes.log")
+            sup.dump_stacks()  # what each node was doing, for the log
             print(
-                f"error: scenario did not finish within {timeout:.0f} s wall time", file=sys.stderr
+                f"error: scenario did not finish within {timeout:.0f} s wall time (every "
+                f"node's stack in {run_dir / 'nodes.log'}); the nodes' last lines:\n{said}",
+                file=sys.stderr,
             )
             code = 1
         elif rc != 0:
@@ -161,6 +165,15 @@ def main(a) -> int:
         Path(a.metrics).write_text(json.dumps(m, indent=2) + "\n")
     print(summary(m, bag if a.record else None, a.metrics), flush=True)
     return 0
+
+
+def log_tail(path: Path, lines: int = 60) -> str:
+    """The last ``lines`` lines of a log, indented (empty when there is none)."""
+    try:
+        text = path.read_text(errors="replace").splitlines()[-lines:]
+    except OSError:
+        return ""
+    return "\n".join("  " + t for t in text)
 
 
 def incomplete_metrics(bag: Path, scenario: Scenario, failed: dict, out: Path) -> None:

@@ -84,5 +84,9 @@ class GraphMode:
         if node.started and self.lockstep is not None and not node.finished.done():
             node.publish_state()
             node.pub_tick.publish(Clock(clock=node.stamp()))
+            tick_ns = stamp_ns(to_time(node.arm.t))
+            node.log_events(
+                self.lockstep.stalled(tick_ns, self.p.command_source, self.last_seen_ns)
+            )
         elif not node.started:
             node.log_events((self.lockstep or self.start_gate).overdue())

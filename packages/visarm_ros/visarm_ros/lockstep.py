@@ -125,6 +125,7 @@ class LockstepCoordinator:
         self._on_ack = on_ack
         self.rejected = 0
         self._created, self._warned = time.monotonic(), False
+        self._tick = (-1, 0.0, 0.0)  # the tick waited on [ns], since, last warned [monotonic s]
         if node is not None:
             for name in self.participants + self.observers:
                 node.create_subscription(
@@ -194,6 +195,42 @@ class LockstepCoordinator:
             return False
         want = self.output_ns.get(command_source, -1)
         return command_source not in self.done_ns or want < 0 or last_command_ns >= want
+
+    def stalled(
+        self,
+        tick_ns: int,
+        command_source: str,
+        last_command_ns: int,
+        after_s: float = 10.0,
+        now: float | None = None,
+    ) -> list[tuple[str, str]]:
+        """A warning when the simulator has waited ``after_s`` [s] of wall time on one tick
+        (then every ``after_s`` more), naming who it waits for: a run that hangs says why."""
+        now = time.monotonic() if now is None else now
+        if tick_ns != self._tick[0]:
+            self._tick = (tick_ns, now, now)
+            return []
+        _, since, warned = self._tick
+        if now - warned < after_s:
+            return []
+        self._tick = (tick_ns, since, now)
+        late = [
+            f"{p} (done up to {v * 1e-9:.3f} s)" if v >= 0 else f"{p} (no tick done yet)"
+            for p, v in self.done_ns.items()
+            if v < tick_ns
+        ]
+        want = self.output_ns.get(command_source, -1)
+        if not late and want >= 0 and last_command_ns < want:
+            late = [f"the command of {command_source} stamped {want * 1e-9:.3f} s"]
+        if not late:
+            return []
+        return [
+            (
+                "warn",
+                f"lockstep: tick {tick_ns * 1e-9:.3f} s waited {now - since:.0f} s for "
+                + ", ".join(late),
+            )
+        ]
 
 
 class UpstreamGate:
