@@ -47,7 +47,7 @@ def test_the_table_is_detected_and_explored(run):
     k = run["task"]["constraint"]
     assert k is not None and k["space"] == "cartesian" and k["kind"] == "unilateral"
     assert k["L"][0][2] > 0.95  # the table's normal, pointing up (free side)
-    assert k["error_deg"] < 10.0  # measured 4.0 deg
+    assert k["error_deg"] < 10.0  # measured 0.6 deg (12 moves in its 10 s budget)
 
 
 def test_the_circle_resumes_with_a_flat_side(run):
@@ -58,8 +58,7 @@ def test_the_circle_resumes_with_a_flat_side(run):
     )  # the task itself would push 3.5 cm into the table ...
     assert (
         t["command_depth_max_m"] < 0.015
-    )  # ... the adapted ones stop on the estimated surface (10.8 mm:
-    # the estimated plane is 4 deg off and anchored where the estimate saw the contact)
+    )  # ... the adapted ones stop on the estimated surface (measured 1.1 mm)
     assert (
         t["path_rms_m"] < 0.01
-    )  # and the arm traces the circle with a flat side (measured 3.8 mm)
+    )  # and the arm traces the circle with a flat side (measured 3.4 mm)
