@@ -3,14 +3,14 @@
 # 1.5-2.5 s) into a unilateral software brake at -1 deg (it blocks within
 # 50 ms of the motion start); the
 # contact detector fires, the constraint explorer takes over the commands,
-# explores joint space (+- each joint and 4 mixed moves of 5 deg) on the
+# explores the joint the contact implicates (+- q1, 5 deg, about 3 s) on the
 # camera estimates, publishes the constraint and hands back: the task
 # resumes with the brake's direction projected out (q1 no longer pushed into
-# the brake).
+# the brake) for the rest of the run.
 name: brake_explore
 description: iiwa, q1 into a brake, joint-space exploration, task resumed under the constraint
 robot: iiwa
-duration_s: 30.0
+duration_s: 12.0
 seed: 2
 home_deg: [0, 20, 0, -60, 0, 50, 0]
 trajectory:
