@@ -165,15 +165,16 @@ def test_flat_side_metrics():
     assert abs(m["path_max_m"] - 0.05) < 1e-3 and abs(m["command_depth_max_m"] - 0.05) < 1e-3
 
 
-def _holding_monitor_events(step_at: float, seen_from: float | None, n_steps: int = 400):
+def _holding_monitor_events(
+    step_at: float, seen_from: float | None, n_steps: int = 400, scope: str = "all"
+):
     """A hold (reference constant), estimates at 30 Hz with noise; joint 2's estimate steps by
     1 deg at ``step_at``; joint 1 is unobservable until ``seen_from``."""
     from visarm_core.contact import ContactMonitor
 
     rng = np.random.default_rng(5)
-    mon = ContactMonitor(
-        2, home_hold_s=0.5, params={"calibration_s": 1.0, "calibration_delay_s": 0.5}
-    )
+    prm = {"calibration_s": 1.0, "calibration_delay_s": 0.5, "reacquire_joints": scope}
+    mon = ContactMonitor(2, home_hold_s=0.5, params=prm)
     events = []
     for k in range(n_steps):
         t = k / 30
@@ -191,8 +192,54 @@ def _holding_monitor_events(step_at: float, seen_from: float | None, n_steps: in
 def test_monitor_ignores_the_reconvergence_when_a_joint_comes_into_view():
     # the same 1 deg step is a contact when nothing else happens ...
     assert len(_holding_monitor_events(step_at=5.0, seen_from=None)) == 1
-    # ... but not when it comes with joint 1 coming into view (the estimate re-converging)
+    # ... but not when it comes with joint 1 coming into view (the estimate re-converging), when
+    # re-acquiring mutes every joint or the joints distal of the changed one
     assert _holding_monitor_events(step_at=5.0, seen_from=5.0) == []
+    assert _holding_monitor_events(step_at=5.0, seen_from=5.0, scope="distal") == []
+    # muting the changed joint only leaves joint 2 watched (the default: a brake on a joint
+    # whose neighbours flicker in and out of view is seen; see the next test)
+    assert len(_holding_monitor_events(step_at=5.0, seen_from=5.0, scope="changed")) == 1
+
+
+def _flicker_brake_events(scope: str) -> list:
+    """Joint 1 moves at 0.2 rad/s through its servo and is blocked (at 0.19 rad, about 4 s)
+    while joint 2 (held) flickers in and out of view every 0.1 s from 3.8 s on."""
+    from visarm_core.contact import ContactMonitor
+
+    rng = np.random.default_rng(11)
+    prm = {"calibration_s": 1.0, "calibration_delay_s": 0.5, "reacquire_joints": scope}
+    mon = ContactMonitor(2, home_hold_s=0.5, params=prm)
+    events, q1, dt = [], 0.0, 1 / 300
+    for k in range(1800):
+        t = k * dt
+        q_des = np.array([0.2 * max(t - 3.0, 0.0), 0.0])
+        mon.add_reference(t, q_des)
+        q1 = min(q1 + dt * 15.0 * (q_des[0] - q1), 0.19)  # a servo; the brake blocks at 0.19 rad
+        if k % 10 == 0:  # 30 Hz estimates
+            q = np.array([q1, 0.0]) + rng.normal(0, 2e-4, 2)
+            seen = np.array([True, t < 3.8 or int(t * 10) % 2 == 0])
+            out = mon.update(t, q, seen)
+            if out is not None and out.event is not None and not out.event["extends"]:
+                events.append(out.event)
+    return events
+
+
+def test_a_brake_is_seen_while_another_joint_flickers():
+    ev = _flicker_brake_events("changed")
+    assert len(ev) == 1 and ev[0]["first"] == 1 and 4.0 < ev[0]["t"] < 4.3, ev
+    assert _flicker_brake_events("all") == []  # muting every joint hides it
+
+
+def test_an_unseen_joints_motion_competes_in_the_dominance_test():
+    # joint 1 is unseen and moves (its held estimate lags 3 deg); joint 2, seen, absorbs part
+    # of it (1 deg): the seen joint does not stand out, so no contact is declared on it
+    th = Thresholds(np.array([0.1, 0.1]), np.array([1.0, 1.0]))
+    det = ContactDetector(th, np.radians([0.2, 0.2]), "same_joint", opposed=True, dominance=2.0)
+    r, sheer = np.array([-0.5, -0.5]), np.radians([3.0, 1.0])
+    unseen = np.array([True, False])
+    assert det.update(0.0, r, sheer, mute=unseen) is None
+    ev = det.update(0.1, r, np.radians([0.0, 1.0]), mute=unseen)  # nothing else moves
+    assert ev is not None and ev["joints"] == [1]
 
 
 def _dropout_events(params: dict) -> list:
@@ -364,7 +411,7 @@ def test_an_estimate_faster_than_the_arm_mutes_new_contacts():
         mon.add_reference(t, np.zeros(1))
         q = rng.normal(0, 2e-4, 1) + (np.radians(5.0) if k >= 90 else 0.0)  # 2.6 rad/s jump
         mon.update(t, q)
-        quiet.append(mon.quiet_until > t)
+        quiet.append(bool((mon.quiet_until > t).any()))
     assert quiet[90] and quiet[95] and not quiet[89] and not quiet[110]
 
 

@@ -19,8 +19,9 @@ after ``home_hold_s``; the scenario must keep it contact-free) the thresholds
   time), and with ``"extends": true`` when a further joint joins an ongoing
   contact. Thresholds add ``motion_margin`` x the expected joint speed.
 
-The estimate's ``effort`` (1 observable / 0 not) keeps blind joints out of the tests, and
-changes of it, like estimates resuming after a gap, mute new contacts for ``reacquire_s``.
+The estimate's ``effort`` (1 observable / 0 not) keeps blind joints out of the tests; a change
+of it mutes the joints ``reacquire_joints`` names for ``reacquire_s``, estimates resuming after
+a gap every joint.
 """
 
 from __future__ import annotations

@@ -30,6 +30,7 @@ from .params import as_dict, build, param
 
 #: contact rules: both tests on any joints, both on the same joint, one test alone
 COMBINE = ("both", "same_joint", "residual", "sheer")
+REACQUIRE = ("changed", "distal", "all")
 
 
 class KinematicResidual:
@@ -154,6 +155,7 @@ class ContactDetector:
         margin_r: float | np.ndarray = 0.0,
         margin_sheer: float | np.ndarray = 0.0,
         lost: np.ndarray | None = None,
+        mute: np.ndarray | None = None,
     ) -> dict | None:
         """Feed one sample; returns the new event (dict) when a contact starts, else None.
 
@@ -163,7 +165,9 @@ class ContactDetector:
         its motion (see :meth:`ContactMonitor.lost_motion`), which counts as the joint's test.
         While a contact lasts, a joint whose residual newly crosses its threshold is added to it
         and reported as an event with ``"extends": True`` (e.g. a second brake engaging during
-        the first one's contact); such events are not new contacts.
+        the first one's contact); such events are not new contacts. ``mute``: per joint, tests
+        that may not fire now (a re-converging estimate); its values still count as every other
+        joint's in the dominance test.
         """
         th_c, th_s = self.th.contact + margin_r, self.th.stop + margin_r
         ar, asd = np.abs(r), np.abs(sheer)
@@ -177,6 +181,8 @@ class ContactDetector:
             first, second = np.argsort(asd)[[-1, -2]]  # every other joint's largest: the
             others = np.where(np.arange(len(asd)) == first, asd[second], asd[first])  # runner-up
             joint_hi &= asd > self.dominance * others
+        if mute is not None:
+            res_hi, sh_hi, joint_hi = res_hi & ~mute, sh_hi & ~mute, joint_hi & ~mute
         hit = {
             "both": np.full(len(ar), res_hi.any() and sh_hi.any()),
             "same_joint": joint_hi,
@@ -408,6 +414,12 @@ class ContactParams:
     reacquire_s: float = param(
         0.3, "no new contact this long after observability changes", "s", low=0.0
     )
+    reacquire_joints: str = param(
+        "changed",
+        "the joints whose tests re-acquiring mutes: those whose observability changed "
+        "(changed), those and every joint distal of them (distal), or every joint (all)",
+        choices=REACQUIRE,
+    )
     max_gap_s: float = param(0.2, "an estimate gap longer than this restarts the residual", "s")
     opposed: bool = param(
         True, "same_joint: the joint's residual and sheer difference of opposite signs"
@@ -471,11 +483,14 @@ class ContactMonitor:
     rest-time window cannot show, while a blocked joint loses all of its commanded speed.
 
     Joints the estimator flags unobservable (held at their last value) take no part in the tests,
-    and for ``reacquire_s`` [s] after any joint's observability changes, or after estimates resume
-    from a gap longer than ``max_gap_s`` [s] (which also restarts the residual), no new contact
-    is declared: a joint seen again makes the estimate re-converge, which moves it (and the
-    joints coupled with it) like a push would (measured: a 1.3 deg step on q7 when q5 came into
-    view, wave_q1).
+    and for ``reacquire_s`` [s] after a joint's observability changes the tests of the joints
+    ``reacquire_joints`` names cannot fire (after estimates resume from a gap longer than
+    ``max_gap_s`` [s], which also restarts the residual: every joint's): a joint seen again makes
+    the estimate re-converge, which moves it (and the joints coupled with it) like a push would
+    (measured: a 1.3 deg step on q7 when q5 came into view, wave_q1). The joints it pulls along
+    move less than it does, which the dominance test refuses; muting only the changed joint
+    keeps the others watched while a joint's view flickers (a brake on q3 went unseen for
+    300 ms while q4-q6 came in and out of view).
 
     Args:
         n: joints; home_hold_s: the scenario's home hold [s]; params: :class:`ContactParams`
@@ -521,7 +536,19 @@ class ContactMonitor:
         self.ref: list[tuple[float, np.ndarray]] = []  # (t, q_des), newest last
         self.q_exp, self.t_exp = None, None
         self.seen: np.ndarray | None = None  # observability of the previous estimate
-        self.quiet_until = -np.inf
+        self.quiet_until: np.ndarray | None = None  # per joint: re-acquiring until [s]
+
+    def _reacquire(self, t: float, changed: np.ndarray) -> None:
+        """Mute the tests of the joints ``reacquire_joints`` names for ``reacquire_s`` [s]
+        after ``changed`` (per joint: its observability changed, or its estimate jumped)."""
+        if not changed.any():
+            return
+        scope = self.p["reacquire_joints"]
+        if scope == "all":
+            changed = np.ones_like(changed)
+        elif scope == "distal":
+            changed = np.arange(len(changed)) >= int(np.argmax(changed))
+        self.quiet_until[changed] = t + self.p["reacquire_s"]
 
     def add_reference(self, t: float, q_des: np.ndarray, probing: bool = False) -> None:
         """The controller's reference at ``t`` [s] (in time order); ``probing``: the constraint
@@ -564,20 +591,23 @@ class ContactMonitor:
             return None
         q = np.asarray(q, float)
         seen = np.ones(len(q), bool) if observable is None else np.asarray(observable, bool)
-        if self.seen is not None and (seen != self.seen).any():
-            self.quiet_until = t + self.p["reacquire_s"]
+        if self.quiet_until is None:
+            self.quiet_until = np.full(len(q), -np.inf)
+        if self.seen is not None:
+            self._reacquire(t, seen != self.seen)
         self.seen = seen
         if self.v_limit is not None and self.q_last is not None and self.p["jump_speed"] > 0:
-            step = np.abs(q - self.q_last) * seen
-            if (step > self.p["jump_speed"] * self.v_limit * max(t - self.t_exp, 1e-3)).any():
-                self.quiet_until = t + self.p["reacquire_s"]  # faster than the arm can move
+            step = np.abs(q - self.q_last) * seen  # faster than the arm can move:
+            self._reacquire(
+                t, step > self.p["jump_speed"] * self.v_limit * max(t - self.t_exp, 1e-3)
+            )
         self.q_last = q
         if self.t_exp is not None and t - self.t_exp > self.p["max_gap_s"]:
             # estimates resume after a gap (camera dropout, markers lost): the arm was held or
             # moved unseen meanwhile; start the residual and the expected motion afresh from here
             self.res = KinematicResidual(len(q), self.p["K"])
             self.q_exp, self.v_exp = None, None
-            self.quiet_until = t + self.p["reacquire_s"]
+            self.quiet_until[:] = t + self.p["reacquire_s"]
         a = self.p["actuator_bandwidth"]
         if self.q_exp is None:
             self.q_exp, self.t_exp = q.copy(), t
@@ -609,10 +639,9 @@ class ContactMonitor:
                 out.thresholds = (th, sh)
                 self.q_rest = np.mean(self.cal_q, axis=0)
             return out
-        if (
-            probing or t < self.quiet_until
-        ):  # exploring: contacts are the point of the moves, not events;
-            out.in_contact = self.det.in_contact  # re-acquiring: the estimate is re-converging
+        mute = t < self.quiet_until  # re-acquiring: those joints' estimates re-converge
+        if probing or mute.all():  # exploring: contacts are the point of the moves, not events
+            out.in_contact = self.det.in_contact
             return out
         out.tested = True
         out.away = float(np.max(np.abs(self.q_exp - self.q_rest)))
@@ -621,8 +650,11 @@ class ContactMonitor:
         else:
             m_r = self.p["motion_margin"] * float(np.max(np.abs(v)))
             m_s = m_r / a
-        r, sheer = np.where(seen, r, 0.0), np.where(seen, out.sheer, 0.0)
-        ev = self.det.update(t, r, sheer, m_r, m_s, self.lost_motion(v, r, sheer))
+        # an unseen joint's own tests cannot fire (its estimate is held), but its sheer difference
+        # (the motion the estimator could not see) competes in the dominance test: the seen
+        # joints coupled with it absorb that motion (a 1.1 deg step on q4 while q3 was unseen)
+        r, sheer = out.r, out.sheer
+        ev = self.det.update(t, r, sheer, m_r, m_s, self.lost_motion(v, r, sheer), mute | ~seen)
         if ev is not None:
             ev = dict(ev, joints=[j + 1 for j in ev["joints"]], first=ev["first"] + 1)
         out.event, out.in_contact = ev, self.det.in_contact
