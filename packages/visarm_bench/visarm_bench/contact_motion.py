@@ -31,6 +31,7 @@ import numpy as np
 import yaml
 
 from visarm_bringup.replay import contacts_from_bag
+from visarm_core.contact import MotionThresholds
 from visarm_core.motions import REST_S, random_motion_scenario
 from visarm_core.robots import get_robot
 
@@ -267,11 +268,13 @@ def run_contact_motion_bench(
     seed: int = 9200,
     sections: list[str] | None = None,
     bags: str | None = None,
+    thresholds: str | None = None,
 ) -> dict:
     """The cell's calibration, then the sections (default all): ``free``, ``brakes``,
     ``explore`` (a brake, then the joint-space exploration), ``pushes`` (graded, every link),
-    ``push_protocol``; ``bags``: a folder to keep the trials'
-    bags and scenarios in (default: a temporary one)."""
+    ``push_protocol``; ``bags``: a folder to keep the trials' bags and scenarios in (default:
+    a temporary one); ``thresholds``: the cell's thresholds file from an earlier calibration
+    (its calibration run is then skipped)."""
     from visarm_bringup.replay import motion_thresholds_from_bags
     from visarm_bringup.verb.contact import calibration_run, describe
     from visarm_core.paths import config_dir
@@ -309,17 +312,21 @@ def run_contact_motion_bench(
         tmp.mkdir(parents=True, exist_ok=True)
         cell_path = tmp / "cell.yaml"
         cell_path.write_text(yaml.safe_dump(cell(robot, "contact_cell")))
-        cal_bag = calibration_run(cell_path, tmp, calibration_s, calibration_seed, quiet=True)
-        mt = motion_thresholds_from_bags([cal_bag])
         th_path = tmp / "cell_thresholds.yaml"
+        if thresholds:
+            mt = MotionThresholds.load(thresholds, spec.joint_names)
+            report["calibration"] = {"file": str(thresholds), **mt.meta}
+            say(f"the cell's thresholds from {thresholds}")
+            print(describe(mt), flush=True)
+        else:
+            cal_bag = calibration_run(cell_path, tmp, calibration_s, calibration_seed, quiet=True)
+            mt = motion_thresholds_from_bags([cal_bag])
+            report["calibration"] = {"motion_s": calibration_s, "seed": calibration_seed}
+            say(f"calibrated: {calibration_s:g} s of motion (seed {calibration_seed})")
+            print(describe(mt), flush=True)
         mt.save(th_path)
+        report["calibration"]["thresholds"] = mt.as_dict()
         params = _params_with(th_path, tmp / "params.yaml")
-        report["calibration"] = {
-            "motion_s": calibration_s,
-            "seed": calibration_seed,
-            "thresholds": mt.as_dict(),
-        }
-        say(f"calibrated: {calibration_s:g} s of motion (seed {calibration_seed})\n{describe(mt)}")
         if "free" in sections:
             rows = []
             for i in range(free_trials):
@@ -465,9 +472,13 @@ def markdown(r: dict) -> str:
         f"# visarm bench contact_motion ({r['date']}{', quick' if r['quick'] else ''})",
         "",
         f"Robot {r['robot']}, one camera at 2 px pixel noise, live node graph (every trial a "
-        "`visarm run`, lockstep); offline detectors replayed on the same recorded estimates. "
-        f"The cell calibrated once (`visarm contact calibrate`): {c['motion_s']:g} s of random "
-        f"motion, seed {c['seed']}; every live run uses that thresholds file.",
+        "`visarm run`, lockstep); offline detectors replayed on the same recorded estimates. "(
+            f"The cell's thresholds file of an earlier calibration (`{Path(c['file']).name}`, "
+            f"from {', '.join(c.get('bags', []))}); every live run uses it."
+            if "file" in c
+            else f"The cell calibrated once (`visarm contact calibrate`): {c['motion_s']:g} s of "
+            f"random motion, seed {c['seed']}; every live run uses that thresholds file."
+        ),
         "",
         "```",
         describe(MotionThresholds.from_dict(c["thresholds"])),
