@@ -472,7 +472,8 @@ def markdown(r: dict) -> str:
         f"# visarm bench contact_motion ({r['date']}{', quick' if r['quick'] else ''})",
         "",
         f"Robot {r['robot']}, one camera at 2 px pixel noise, live node graph (every trial a "
-        "`visarm run`, lockstep); offline detectors replayed on the same recorded estimates. "(
+        "`visarm run`, lockstep); offline detectors replayed on the same recorded estimates. "
+        + (
             f"The cell's thresholds file of an earlier calibration (`{Path(c['file']).name}`, "
             f"from {', '.join(c.get('bags', []))}); every live run uses it."
             if "file" in c

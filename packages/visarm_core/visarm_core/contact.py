@@ -364,10 +364,12 @@ def learn_motion_thresholds(
     """:class:`MotionThresholds` from contact-free runs: each the :class:`ContactSample` s of a
     monitor with no motion term (``motion_margin`` 0, no ``thresholds_file``) and that run's rest
     thresholds (residual, sheer). Every tested sample's excess over its run's rest threshold, on
-    each joint the estimator saw, is covered, times ``safety``."""
+    each joint the estimator saw, is covered, times ``safety`` — but for the samples while a
+    joint's view changes: the thresholds are the steady estimation error's; a re-converging
+    estimate is the dominance test's to refuse (covering it would blunt every joint)."""
     F, ex_r, ex_s = [], [], []
     for samples, (th_r, th_s) in runs:
-        use = [s for s in samples if s.tested and s.v_exp is not None]
+        use = [s for s in samples if s.tested and not s.reacquiring and s.v_exp is not None]
         if not use:
             continue
         seen = np.array([s.observable for s in use], bool)
@@ -464,7 +466,8 @@ class ContactSample:
     a_exp: np.ndarray | None = None
     observable: np.ndarray | None = None
     probing: bool = False
-    tested: bool = False  # the detector tested it (calibrated; not probing, not re-acquiring)
+    tested: bool = False  # the detector tested it (calibrated; not probing, not every joint muted)
+    reacquiring: bool = False  # some joint's view changed within reacquire_s (its test muted)
     away: float = 0.0  # [rad] the expected pose's largest joint distance from the rest pose
 
 
@@ -643,7 +646,7 @@ class ContactMonitor:
         if probing or mute.all():  # exploring: contacts are the point of the moves, not events
             out.in_contact = self.det.in_contact
             return out
-        out.tested = True
+        out.tested, out.reacquiring = True, bool(mute.any())
         out.away = float(np.max(np.abs(self.q_exp - self.q_rest)))
         if self.motion is not None:
             m_r, m_s = self.motion.rise(v, acc, out.away)
