@@ -15,7 +15,7 @@ from visarm_core.scenario import Scenario, dump_scenario, sim_only_settings
 
 from .errors import UsageError
 from .params import load_params, node_params, write_params
-from .supervisor import Supervisor, ros_environment
+from .supervisor import Supervisor, on_parent_death, ros_environment
 
 NODESETS = Path(__file__).parent / "nodesets"
 
@@ -243,3 +243,44 @@ def prepare(
     write_params(params, params_file)
     env, lock = ros_environment(check_domain=True)
     return Prepared(run_dir, scen_file, params_file, bag, env, lock)
+
+
+def _stop_with_parent() -> None:  # runs in the child before exec
+    """The run is interrupted (it stops its nodes) when the tool that started it dies: a killed
+    bench leaves no run behind, writing where the next one will."""
+    on_parent_death(signal.SIGINT)
+
+
+def record_run(
+    scenario: Path,
+    bag: Path,
+    metrics: Path | None = None,
+    seed: int | None = None,
+    duration_s: float | None = None,
+    params: Path | None = None,
+    timeout_s: float | None = None,
+) -> str:
+    """One ``visarm run`` of ``scenario`` in a child process, recorded to ``bag`` without images,
+    quiet (``metrics``: where its metrics JSON goes; ``params``: a node parameter file); what
+    tools built on runs (the benches, ``visarm contact calibrate``) call. Returns its output;
+    RuntimeError with the end of it when the run fails."""
+    import subprocess
+
+    cmd = [sys.executable, "-m", "visarm_bringup", "run", str(scenario), "--record", str(bag)]
+    cmd += ["--no-images", "--quiet"]
+    for flag, value in (
+        ("--metrics", metrics),
+        ("--seed", seed),
+        ("--duration", duration_s),
+        ("--params", params),
+        ("--timeout", timeout_s),
+    ):
+        if value is not None:
+            cmd += [flag, str(value)]
+    r = subprocess.run(cmd, capture_output=True, text=True, preexec_fn=_stop_with_parent)
+    if r.returncode != 0:
+        raise RuntimeError(
+            f"visarm run {Path(scenario).name} failed (exit {r.returncode}):\n"
+            f"{r.stdout[-2000:]}{r.stderr[-2000:]}"
+        )
+    return r.stdout

@@ -39,8 +39,14 @@ def _child_setup() -> None:  # runs in the child before exec
     # interpreter and the node's modules still load is then no KeyboardInterrupt traceback (the
     # supervisor's SIGTERM ends such a child silently)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    on_parent_death(signal.SIGKILL)
+
+
+def on_parent_death(sig: int) -> None:
+    """Have the kernel send this process ``sig`` when its parent dies (Linux; elsewhere a
+    no-op): nothing a killed supervisor started outlives it."""
     try:
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, sig)
     except OSError:
         pass
 

@@ -16,7 +16,6 @@ a rest at home first). Point the contact detector's ``thresholds_file`` at the r
 
 from __future__ import annotations
 
-import subprocess
 import sys
 import tempfile
 import time
@@ -26,6 +25,7 @@ import numpy as np
 import yaml
 
 from ..errors import UsageError
+from ..launch import record_run
 
 
 def add_parser(sub) -> None:
@@ -80,8 +80,6 @@ def calibration_run(
     path = out_dir / f"{calib['name']}.yaml"
     path.write_text(yaml.safe_dump(calib, sort_keys=False))
     bag = out_dir / f"{calib['name']}.mcap"
-    cmd = [sys.executable, "-m", "visarm_bringup", "run", str(path), "--record", str(bag)]
-    cmd += ["--no-images", "--quiet"] + (["--params", str(params)] if params else [])
     if not quiet:
         print(
             f"calibration motion: {duration_s:g} s of random motion (seed {seed}) after a rest "
@@ -89,11 +87,10 @@ def calibration_run(
             flush=True,
         )
     t0 = time.monotonic()
-    r = subprocess.run(cmd, capture_output=True, text=True)
-    if r.returncode != 0:
-        raise UsageError(
-            f"the calibration run failed (exit {r.returncode}):\n{(r.stdout + r.stderr)[-2000:]}"
-        )
+    try:
+        record_run(path, bag, params=params)
+    except RuntimeError as e:
+        raise UsageError(f"the calibration run failed: {e}") from None
     if not quiet:
         print(f"calibration run done in {time.monotonic() - t0:.0f} s", flush=True)
     return bag

@@ -20,8 +20,6 @@ joints (``both``) instead of on the same joint, and no motion term.
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -52,34 +50,12 @@ def run_trial(
 ) -> tuple[dict, Path]:
     """One live ``visarm run`` recorded without images (``params``: a node parameter file):
     ``(metrics, bag)``."""
+    from visarm_bringup.launch import record_run
+
     tag = f"{scenario.stem}_{seed if seed is not None else 'default'}"
     bag, mpath = out_dir / f"{tag}.mcap", out_dir / f"{tag}.json"
-    cmd = [
-        sys.executable,
-        "-m",
-        "visarm_bringup",
-        "run",
-        str(scenario),
-        "--record",
-        str(bag),
-        "--no-images",
-        "--metrics",
-        str(mpath),
-        "--quiet",
-    ]
-    if seed is not None:
-        cmd += ["--seed", str(seed)]
-    if duration is not None:
-        cmd += ["--duration", str(duration)]
-    if params is not None:
-        cmd += ["--params", str(params)]
-    cmd += ["--timeout", "3600"]  # benches share the machine: a slow run is not a failed one
-    r = subprocess.run(cmd, capture_output=True, text=True)
-    if r.returncode != 0:
-        raise RuntimeError(
-            f"{tag}: visarm run failed (exit "
-            f"{r.returncode}):\n{r.stdout[-2000:]}{r.stderr[-2000:]}"
-        )
+    # benches share the machine: a slow run is not a failed one
+    record_run(scenario, bag, mpath, seed, duration, params, timeout_s=3600)
     return json.loads(mpath.read_text()), bag
 
 
