@@ -115,17 +115,30 @@ class GraphLock:
 
 
 class DomainLock:
-    """Hold an exclusive lock on a free ``ROS_DOMAIN_ID`` (1..100) for this run."""
+    """Hold an exclusive lock on a free ``ROS_DOMAIN_ID`` (1..100) for this run: the one used
+    least recently (its lock file's time), so a domain is used again only after every other.
+    A run whose nodes were killed leaves its domain's shared-memory ports behind, with a mutex
+    perhaps held by the dead (Fast DDS's participants then hang on it); they are cleaned once no
+    process holds them (:mod:`visarm_ros.dds_shm`), long before the domain comes round again.
+    """
 
-    def __init__(self, preferred: int | None = None):
-        folder = Path(tempfile.gettempdir()) / "visarm_domains"
+    def __init__(self, preferred: int | None = None, folder: Path | None = None):
+        folder = folder or Path(tempfile.gettempdir()) / "visarm_domains"
         folder.mkdir(exist_ok=True)
         ids = list(range(1, 101))
-        random.Random(os.getpid() ^ time.monotonic_ns()).shuffle(ids)
+        random.Random(os.getpid() ^ time.monotonic_ns()).shuffle(ids)  # ties: never used
+
+        def used(i: int) -> float:
+            try:
+                return (folder / f"{i}.lock").stat().st_mtime
+            except OSError:
+                return 0.0
+
+        ids.sort(key=used)
         if preferred is not None:
             ids = [preferred] + ids
         for i in ids:
-            f = open(folder / f"{i}.lock", "w")
+            f = open(folder / f"{i}.lock", "w")  # opening for writing marks it used now
             try:
                 fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except OSError:

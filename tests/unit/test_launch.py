@@ -114,3 +114,23 @@ def test_the_shipped_foxglove_layout_shows_what_the_bridge_serves():
     used.add(layout["configById"]["Image!cam0"]["imageMode"]["imageTopic"])
     used |= {p["value"].split(".")[0] for p in layout["configById"]["Plot!joints"]["paths"]}
     assert used and used <= served, used - served
+
+
+def test_domains_are_used_least_recently_first(tmp_path):
+    import os
+
+    from visarm_bringup.supervisor import DomainLock
+
+    # every domain used once, 37 longest ago: it is the next one
+    for i in range(1, 101):
+        (tmp_path / f"{i}.lock").write_text("")
+        os.utime(tmp_path / f"{i}.lock", (1000.0 + i, 1000.0 + (0 if i == 37 else i)))
+    a = DomainLock(folder=tmp_path)
+    assert a.domain_id == 37
+    b = DomainLock(folder=tmp_path)  # 37 is held (and now the most recent): the next oldest
+    assert b.domain_id == 1
+    a.release()
+    b.release()
+    c = DomainLock(folder=tmp_path)
+    assert c.domain_id == 2  # 37 and 1 were just used: they come round last
+    c.release()
