@@ -49,7 +49,7 @@
     motion_margin: 0.25       # thresholds rise by this x the expected joint speed
     sheer_floor_deg: 0.2      # [deg] least sheer-difference threshold (was 0.5: push latency 140 -> 70-100 ms)
     reacquire_s: 0.3          # [s] no new contact this long after a joint comes into / goes out of view
-    reacquire_joints: changed # ... on that joint (changed), it and the joints distal of it (distal), every joint (all)
+    reacquire_joints: moved   # ... on it and the joints the change stepped over their threshold (moved), it alone (changed), it and the joints distal of it (distal), every joint (all)
     max_gap_s: 0.2            # [s] estimates resuming after a longer gap restart the residual (dropouts)
     confirm: 2                # successive estimates a contact's test must hold (one-frame estimation spikes)
     opposed: true             # residual and sheer difference of opposite signs (a contact; not a snap-back)

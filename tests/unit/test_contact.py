@@ -196,9 +196,12 @@ def test_monitor_ignores_the_reconvergence_when_a_joint_comes_into_view():
     # re-acquiring mutes every joint or the joints distal of the changed one
     assert _holding_monitor_events(step_at=5.0, seen_from=5.0) == []
     assert _holding_monitor_events(step_at=5.0, seen_from=5.0, scope="distal") == []
-    # muting the changed joint only leaves joint 2 watched (the default: a brake on a joint
-    # whose neighbours flicker in and out of view is seen; see the next test)
+    # or (the default) the changed one and those the change stepped over their threshold
+    assert _holding_monitor_events(step_at=5.0, seen_from=5.0, scope="moved") == []
+    # muting the changed joint only leaves joint 2 watched
     assert len(_holding_monitor_events(step_at=5.0, seen_from=5.0, scope="changed")) == 1
+    # the same step half a second later is no re-convergence, whatever the scope
+    assert len(_holding_monitor_events(step_at=5.5, seen_from=5.0, scope="moved")) == 1
 
 
 def _flicker_brake_events(scope: str) -> list:
@@ -225,8 +228,9 @@ def _flicker_brake_events(scope: str) -> list:
 
 
 def test_a_brake_is_seen_while_another_joint_flickers():
-    ev = _flicker_brake_events("changed")
-    assert len(ev) == 1 and ev[0]["first"] == 1 and 4.0 < ev[0]["t"] < 4.3, ev
+    for scope in ("moved", "changed"):
+        ev = _flicker_brake_events(scope)
+        assert len(ev) == 1 and ev[0]["first"] == 1 and 4.0 < ev[0]["t"] < 4.3, (scope, ev)
     assert _flicker_brake_events("all") == []  # muting every joint hides it
 
 
@@ -467,3 +471,14 @@ def test_dominance_rule_ignores_coupled_errors_of_like_size():
     det = ContactDetector(th, np.full(3, np.radians(0.2)), "same_joint", confirm=2, dominance=2.0)
     q1 = np.radians([3.0, 0.1, -0.5])  # one joint displaced: a contact
     assert [det.update(k / 30, r, q1) for k in range(2)][1]["joints"] == [0]
+
+
+def test_an_unseen_joints_residual_does_not_hold_a_contact():
+    th = Thresholds(np.array([0.1, 0.1]), np.array([1.0, 1.0]))
+    det = ContactDetector(th, np.radians([0.2, 0.2]), "same_joint", confirm=1)
+    push = np.array([-0.5, 0.0]), np.radians([1.0, 0.0])
+    assert det.update(0.0, *push) is not None and det.in_contact
+    # joint 1 is free again; joint 2 goes out of view while it moves (its residual grows)
+    unseen = np.array([False, True])
+    det.update(0.1, np.array([0.0, 0.8]), np.radians([0.0, 3.0]), mute=unseen)
+    assert not det.in_contact

@@ -30,7 +30,7 @@ from .params import as_dict, build, param
 
 #: contact rules: both tests on any joints, both on the same joint, one test alone
 COMBINE = ("both", "same_joint", "residual", "sheer")
-REACQUIRE = ("changed", "distal", "all")
+REACQUIRE = ("moved", "changed", "distal", "all")
 
 
 class KinematicResidual:
@@ -171,6 +171,8 @@ class ContactDetector:
         """
         th_c, th_s = self.th.contact + margin_r, self.th.stop + margin_r
         ar, asd = np.abs(r), np.abs(sheer)
+        if mute is not None:  # a muted joint's residual neither fires, extends nor holds a contact
+            ar = np.where(mute, 0.0, ar)
         res_hi, sh_hi = ar > th_c, asd > self.q_thresh + margin_sheer
         joint_hi = res_hi & sh_hi
         if self.opposed:
@@ -182,7 +184,7 @@ class ContactDetector:
             others = np.where(np.arange(len(asd)) == first, asd[second], asd[first])  # runner-up
             joint_hi &= asd > self.dominance * others
         if mute is not None:
-            res_hi, sh_hi, joint_hi = res_hi & ~mute, sh_hi & ~mute, joint_hi & ~mute
+            sh_hi, joint_hi = sh_hi & ~mute, joint_hi & ~mute
         hit = {
             "both": np.full(len(ar), res_hi.any() and sh_hi.any()),
             "same_joint": joint_hi,
@@ -417,8 +419,9 @@ class ContactParams:
         0.3, "no new contact this long after observability changes", "s", low=0.0
     )
     reacquire_joints: str = param(
-        "changed",
-        "the joints whose tests re-acquiring mutes: those whose observability changed "
+        "moved",
+        "the joints whose tests re-acquiring mutes: those whose observability changed and those "
+        "the change moved over their sheer threshold at once (moved), the changed alone "
         "(changed), those and every joint distal of them (distal), or every joint (all)",
         choices=REACQUIRE,
     )
@@ -490,10 +493,11 @@ class ContactMonitor:
     ``reacquire_joints`` names cannot fire (after estimates resume from a gap longer than
     ``max_gap_s`` [s], which also restarts the residual: every joint's): a joint seen again makes
     the estimate re-converge, which moves it (and the joints coupled with it) like a push would
-    (measured: a 1.3 deg step on q7 when q5 came into view, wave_q1). The joints it pulls along
-    move less than it does, which the dominance test refuses; muting only the changed joint
-    keeps the others watched while a joint's view flickers (a brake on q3 went unseen for
-    300 ms while q4-q6 came in and out of view).
+    (measured: a 1.3 deg step on q7 when q5 came into view, wave_q1). By default
+    (``moved``) the muted joints are the changed ones and those the change stepped over their
+    sheer threshold in that very estimate; the others stay watched while a joint's view
+    flickers (muting every joint, a brake on q3 went unseen for 300 ms while q4-q6 came in and
+    out of view), and a contact builds up over estimates rather than stepping with a change.
 
     Args:
         n: joints; home_hold_s: the scenario's home hold [s]; params: :class:`ContactParams`
@@ -540,6 +544,7 @@ class ContactMonitor:
         self.q_exp, self.t_exp = None, None
         self.seen: np.ndarray | None = None  # observability of the previous estimate
         self.quiet_until: np.ndarray | None = None  # per joint: re-acquiring until [s]
+        self.sheer_last: np.ndarray | None = None  # the previous tested estimate's
 
     def _reacquire(self, t: float, changed: np.ndarray) -> None:
         """Mute the tests of the joints ``reacquire_joints`` names for ``reacquire_s`` [s]
@@ -596,8 +601,8 @@ class ContactMonitor:
         seen = np.ones(len(q), bool) if observable is None else np.asarray(observable, bool)
         if self.quiet_until is None:
             self.quiet_until = np.full(len(q), -np.inf)
-        if self.seen is not None:
-            self._reacquire(t, seen != self.seen)
+        changed = np.zeros(len(q), bool) if self.seen is None else seen != self.seen
+        self._reacquire(t, changed)
         self.seen = seen
         if self.v_limit is not None and self.q_last is not None and self.p["jump_speed"] > 0:
             step = np.abs(q - self.q_last) * seen  # faster than the arm can move:
@@ -642,17 +647,23 @@ class ContactMonitor:
                 out.thresholds = (th, sh)
                 self.q_rest = np.mean(self.cal_q, axis=0)
             return out
-        mute = t < self.quiet_until  # re-acquiring: those joints' estimates re-converge
-        if probing or mute.all():  # exploring: contacts are the point of the moves, not events
-            out.in_contact = self.det.in_contact
-            return out
-        out.tested, out.reacquiring = True, bool(mute.any())
         out.away = float(np.max(np.abs(self.q_exp - self.q_rest)))
         if self.motion is not None:
             m_r, m_s = self.motion.rise(v, acc, out.away)
         else:
             m_r = self.p["motion_margin"] * float(np.max(np.abs(v)))
             m_s = m_r / a
+        if changed.any() and self.p["reacquire_joints"] == "moved" and self.sheer_last is not None:
+            # the estimate re-solved with other plates: a joint it moved at once by more than
+            # its threshold re-converges too (q7 stepped 1.3 deg as q5 went out of view)
+            step = np.abs(out.sheer - self.sheer_last) > self.det.q_thresh + m_s
+            self._reacquire(t, step & seen)
+        self.sheer_last = out.sheer
+        mute = t < self.quiet_until  # re-acquiring: those joints' estimates re-converge
+        if probing or mute.all():  # exploring: contacts are the point of the moves, not events
+            out.in_contact = self.det.in_contact
+            return out
+        out.tested, out.reacquiring = True, bool(mute.any())
         # an unseen joint's own tests cannot fire (its estimate is held), but its sheer difference
         # (the motion the estimator could not see) competes in the dominance test: the seen
         # joints coupled with it absorb that motion (a 1.1 deg step on q4 while q3 was unseen)
