@@ -47,13 +47,17 @@ def run_trial(
     out_dir: Path,
     duration: float | None = None,
     params: Path | None = None,
+    reuse: bool = False,
 ) -> tuple[dict, Path]:
     """One live ``visarm run`` recorded without images (``params``: a node parameter file):
-    ``(metrics, bag)``."""
+    ``(metrics, bag)``; ``reuse``: a trial whose bag and metrics ``out_dir`` holds already is
+    not run again (its recorded estimates re-scored by the offline detectors)."""
     from visarm_bringup.launch import record_run
 
     tag = f"{scenario.stem}_{seed if seed is not None else 'default'}"
     bag, mpath = out_dir / f"{tag}.mcap", out_dir / f"{tag}.json"
+    if reuse and bag.is_file() and mpath.is_file():
+        return json.loads(mpath.read_text()), bag
     # benches share the machine: a slow run is not a failed one
     record_run(scenario, bag, mpath, seed, duration, params, timeout_s=3600)
     return json.loads(mpath.read_text()), bag

@@ -269,12 +269,14 @@ def run_contact_motion_bench(
     sections: list[str] | None = None,
     bags: str | None = None,
     thresholds: str | None = None,
+    reuse: bool = False,
 ) -> dict:
     """The cell's calibration, then the sections (default all): ``free``, ``brakes``,
     ``explore`` (a brake, then the joint-space exploration), ``pushes`` (graded, every link),
     ``push_protocol``; ``bags``: a folder to keep the trials' bags and scenarios in (default:
     a temporary one); ``thresholds``: the cell's thresholds file from an earlier calibration
-    (its calibration run is then skipped)."""
+    (its calibration run is then skipped); ``reuse``: trials already in ``bags`` are not run
+    again, only re-scored (the offline detectors on their recorded estimates)."""
     from visarm_bringup.replay import motion_thresholds_from_bags
     from visarm_bringup.verb.contact import calibration_run, describe
     from visarm_core.paths import config_dir
@@ -296,7 +298,7 @@ def run_contact_motion_bench(
         """One live run of scenario ``s`` with the cell's thresholds: (metrics, bag)."""
         path = tmp / f"{s['name']}.yaml"
         path.write_text(yaml.safe_dump(s))
-        return run_trial(path, None, tmp, params=params)
+        return run_trial(path, None, tmp, params=params, reuse=reuse)
 
     def brake_trials_of(offset: int, name: str):
         """Per joint and trial, a random motion with a brake on that joint."""
@@ -395,7 +397,9 @@ def run_contact_motion_bench(
             rows = []
             src = config_dir() / "scenarios" / "push_protocol.yaml"
             for sd in seeds:
-                m, bag = run_trial(src, sd, tmp, 25.0 if quick else None, params=params)
+                m, bag = run_trial(
+                    src, sd, tmp, 25.0 if quick else None, params=params, reuse=reuse
+                )
                 row = {"seed": sd, "live": m["contacts"]}
                 row.update({k: v[0] for k, v in _offline(bag).items()})
                 rows.append(row)
