@@ -7,8 +7,9 @@ with that file, recorded without images. Its motions are drawn by
 :func:`visarm_core.motions.random_waypoints` (all joints, mixed speeds up to 60 % of the velocity
 limits, starts, stops, reversals; other seeds than the calibration's) after a rest at home. Side
 by side on the same recorded estimates, offline: the published detector (the residual test
-alone, thresholds from the rest window), ours without the thresholds file, and ours as it was
-before the sign / confirmation / jump tests.
+alone, thresholds from the rest window), ours muting every joint while a joint's view changes
+(``reacquire_joints: all``), ours without the thresholds file, and ours without the sign and
+confirmation tests.
 
 * ``free``: contact-free motions; false positives per minute of motion.
 * ``brakes``: a unilateral brake on each joint q1..qN in turn, at a seeded random angle the
@@ -45,6 +46,7 @@ BRAKE_WINDOW_S = 0.3
 UNCALIBRATED = {"thresholds_file": ""}
 DETECTORS = {
     "ours (replayed)": {},
+    "ours, re-acquiring mutes every joint": {"reacquire_joints": "all"},
     "ours, no thresholds file": UNCALIBRATED,
     "ours before (no sign, no confirm, no jump gate)": {
         **UNCALIBRATED,
