@@ -34,3 +34,30 @@ def test_teardown_hang_rules():
     assert not teardown_hang("recorder", -signal.SIGKILL)
     assert not teardown_hang("sim_hardware", -signal.SIGKILL)
     assert not teardown_hang("controller", 1)
+
+
+def test_a_half_built_executor_is_dropped_quietly_and_nothing_else():
+    import gc
+    import sys
+
+    from rclpy.executors import SingleThreadedExecutor
+
+    from visarm_ros.node_main import _quiet_half_built_executor
+
+    seen, old = [], sys.unraisablehook
+    sys.unraisablehook = _quiet_half_built_executor(seen.append)
+    try:
+        # what a Ctrl-C inside Executor.__init__ leaves: __del__ raises AttributeError
+        ex = SingleThreadedExecutor.__new__(SingleThreadedExecutor)
+        del ex
+
+        class Other:
+            def __del__(self):
+                raise ValueError("a real error")
+
+        o = Other()
+        del o
+        gc.collect()
+    finally:
+        sys.unraisablehook = old
+    assert [type(u.exc_value) for u in seen] == [ValueError]

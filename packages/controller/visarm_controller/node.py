@@ -10,9 +10,8 @@ ticks are the simulator's, and with ``explorer: true`` it waits each tick for
 scenario's ``controller.rate_hz`` on its ROS clock (a real arm's wall clock), starts the task at
 the first estimate (:class:`visarm_core.arbitration.TaskStart`) and follows the explorer's
 newest command while it is fresh. While the explorer explores its command is sent instead; the
-constraints it publishes are projected out of later command steps. Core:
-:class:`visarm_core.arbitration.CommandArbiter`, :mod:`visarm_core.kinematic_control`,
-:mod:`visarm_core.torque_control`.
+constraints it publishes are projected out of later command steps. Core: :class:`visarm_core.
+arbitration.CommandArbiter`, :mod:`visarm_core.kinematic_control`, :mod:`.torque_control`.
 """
 
 from __future__ import annotations
@@ -49,7 +48,7 @@ class ControllerNode(VisarmNode):
         self.traj = Delayed(make_trajectory(self.scenario, self.model), 0.0, home)
         self.arb = CommandArbiter(self.model, self.traj, cfg, home)
         self.start = TaskStart(self.arb.closed_loop, self.p.start_timeout_s)
-        self.last_tick, self.status_source = -1, self.arb.status
+        self.last_tick, self.last_cmd, self.status_source = -1, None, self.arb.status
         self.n_refs, self.have_estimate = 0, False  # references published (lockstep acks)
         self.pending = None  # tick waiting for the estimator / the explorer (lockstep)
         self.explorer = ExplorerLink(self, self.arb, cfg.stale_timeout_s)
@@ -100,7 +99,9 @@ class ControllerNode(VisarmNode):
 
     def on_tick(self, msg: Clock) -> None:
         ns = stamp_ns(msg.clock)
-        if ns <= self.last_tick:  # a re-sent tick: answer again, compute nothing new
+        if ns <= self.last_tick:  # a re-sent tick: answer again (the command too: a flood of
+            if ns == self.last_tick and self.last_cmd is not None:  # foreign ones may have
+                self.pub_cmd.publish(self.last_cmd)  # crowded it out), compute nothing new
             self.lockstep.done(msg.clock, msg.clock, outputs=self.n_refs)
             return
         self.pending = msg.clock
@@ -140,9 +141,8 @@ class ControllerNode(VisarmNode):
         self.log_events(out.events)
         self.pub_ref.publish(reference(self.names, stamp, out.q_des, out.qd_des, out.probing))
         self.n_refs += 1
-        self.pub_cmd.publish(
-            joint_command(self.names, stamp, out.kind, out.values, self.authority)
-        )
+        self.last_cmd = joint_command(self.names, stamp, out.kind, out.values, self.authority)
+        self.pub_cmd.publish(self.last_cmd)
 
 
 def main(argv=None) -> int:

@@ -47,7 +47,10 @@ class GraphMode:
             if node.sim.foreign == 1:  # then with the periodic diagnostics
                 node.publish_diagnostics()
             return
-        self.last_seen_ns = max(self.last_seen_ns, stamp_ns(msg.header.stamp))
+        ns = stamp_ns(msg.header.stamp)
+        if self.lockstep and ns <= self.last_seen_ns:
+            return  # the controller's re-send of a command already applied
+        self.last_seen_ns = max(self.last_seen_ns, ns)
         node.apply(node.parse_command(msg))
         if self.lockstep:
             self.advance()

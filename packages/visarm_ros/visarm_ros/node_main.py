@@ -76,10 +76,25 @@ def _drain(node: Node, timeout_s: float = 1.0) -> None:
         pass
 
 
+def _quiet_half_built_executor(hook):
+    """``sys.unraisablehook`` that drops what rclpy's ``Executor.__del__`` raises for an executor
+    whose ``__init__`` a Ctrl-C cut short (``AttributeError: ... '_sigint_gc'``, printed as a
+    traceback while the node stops quietly); anything else goes to ``hook``."""
+
+    def quiet(u) -> None:
+        if isinstance(u.exc_value, AttributeError) and "Executor.__del__" in repr(u.object):
+            return
+        hook(u)
+
+    return quiet
+
+
 def run(make_node: Callable[[], Node], argv: list[str] | None = None) -> int:
     """Create the node with ``make_node`` and spin it; return the exit code."""
     import faulthandler
     import signal
+
+    sys.unraisablehook = _quiet_half_built_executor(sys.unraisablehook)
 
     faulthandler.register(
         signal.SIGUSR1, all_threads=True
