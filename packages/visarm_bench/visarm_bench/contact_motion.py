@@ -266,6 +266,7 @@ def run_contact_motion_bench(
     free_trials: int = 20,
     free_s: float = 30.0,
     brake_trials: int = 2,
+    explore_trials: int | None = None,
     push_protocol_seeds: list[int] | None = None,
     seed: int = 9200,
     sections: list[str] | None = None,
@@ -276,7 +277,8 @@ def run_contact_motion_bench(
     """The cell's calibration, then the sections (default all): ``free``, ``brakes``,
     ``explore`` (a brake, then the joint-space exploration), ``pushes`` (graded, every link),
     ``push_protocol``; ``bags``: a folder to keep the trials' bags and scenarios in (default:
-    a temporary one); ``thresholds``: the cell's thresholds file from an earlier calibration
+    a temporary one); ``explore_trials``: per joint in ``explore`` (default ``brake_trials``);
+    ``thresholds``: the cell's thresholds file from an earlier calibration
     (its calibration run is then skipped); ``reuse``: trials already in ``bags`` are not run
     again, only re-scored (the offline detectors on their recorded estimates)."""
     from visarm_bringup.replay import motion_thresholds_from_bags
@@ -302,11 +304,11 @@ def run_contact_motion_bench(
         path.write_text(yaml.safe_dump(s))
         return run_trial(path, None, tmp, params=params, reuse=reuse)
 
-    def brake_trials_of(offset: int, name: str):
+    def brake_trials_of(offset: int, name: str, trials: int):
         """Per joint and trial, a random motion with a brake on that joint."""
         rng = np.random.default_rng(seed + offset)
         for j in range(1, spec.n + 1):
-            for k in range(brake_trials):
+            for k in range(trials):
                 sd = seed + 2 * offset + 10 * j + k
                 yield j, k, _brake_scenario(robot, j, sd, rng, f"{name}_q{j}_{sd}")
 
@@ -358,7 +360,7 @@ def run_contact_motion_bench(
             save()
         if "brakes" in sections:
             rows = []
-            for j, k, s in brake_trials_of(500, "brake"):
+            for j, k, s in brake_trials_of(500, "brake", brake_trials):
                 m, bag = live(s)
                 row = {"joint": j, "seed": s["seed"], "brake": s["environment"]["brakes"][0]}
                 row["live"] = m["contacts"]
@@ -374,7 +376,7 @@ def run_contact_motion_bench(
             save()
         if "explore" in sections:
             rows = []
-            for j, k, s in brake_trials_of(1000, "explore"):
+            for j, k, s in brake_trials_of(1000, "explore", explore_trials or brake_trials):
                 s["exploration"] = {"on_contact": True, "space": "joint"}
                 s["duration_s"] += 8.0  # time to explore after a brake late in the motion
                 m, bag = live(s)
