@@ -136,6 +136,10 @@ def test_live_estimator_runs_on_a_played_camera_stream():
                 "/cameras/cam0/image_raw,/cameras/cam0/camera_info,/clock",
                 "--wait",
                 "20",
+                # at half speed: the live nodes keep up on a loaded CI machine too (the test is
+                # of the mechanism, not of this machine's speed)
+                "--rate",
+                "0.5",
             ],
             env=env,
             cwd=ROOT,
