@@ -55,11 +55,15 @@ class GraphMode:
         if self.lockstep:
             self.advance()
 
+    def _tick_ns(self) -> int:
+        """The current tick's stamp [ns]."""
+        return stamp_ns(to_time(self.node.arm.t))
+
     def _ready_to_step(self) -> bool:
-        node = self.node
-        tick_ns, src = stamp_ns(to_time(node.arm.t)), self.p.command_source
+        src = self.p.command_source
         return self.lockstep is None or (
-            node.started and self.lockstep.ready_to_step(tick_ns, src, self.last_seen_ns)
+            self.node.started
+            and self.lockstep.ready_to_step(self._tick_ns(), src, self.last_seen_ns)
         )
 
     def advance(self) -> None:
@@ -87,9 +91,8 @@ class GraphMode:
         if node.started and self.lockstep is not None and not node.finished.done():
             node.publish_state()
             node.pub_tick.publish(Clock(clock=node.stamp()))
-            tick_ns = stamp_ns(to_time(node.arm.t))
             node.log_events(
-                self.lockstep.stalled(tick_ns, self.p.command_source, self.last_seen_ns)
+                self.lockstep.stalled(self._tick_ns(), self.p.command_source, self.last_seen_ns)
             )
         elif not node.started:
             node.log_events((self.lockstep or self.start_gate).overdue())

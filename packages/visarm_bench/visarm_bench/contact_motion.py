@@ -321,15 +321,14 @@ def run_contact_motion_bench(
         th_path = tmp / "cell_thresholds.yaml"
         if thresholds:
             mt = MotionThresholds.load(thresholds, spec.joint_names)
-            report["calibration"] = {"file": str(thresholds), **mt.meta}
+            report["calibration"] = {"file": str(thresholds), **(mt.meta or {})}
             say(f"the cell's thresholds from {thresholds}")
-            print(describe(mt), flush=True)
         else:
             cal_bag = calibration_run(cell_path, tmp, calibration_s, calibration_seed, quiet=True)
             mt = motion_thresholds_from_bags([cal_bag])
             report["calibration"] = {"motion_s": calibration_s, "seed": calibration_seed}
             say(f"calibrated: {calibration_s:g} s of motion (seed {calibration_seed})")
-            print(describe(mt), flush=True)
+        print(describe(mt), flush=True)
         mt.save(th_path)
         report["calibration"]["thresholds"] = mt.as_dict()
         params = _params_with(th_path, tmp / "params.yaml")
