@@ -3,6 +3,7 @@ the processes, the stop signal and how a node's exit is judged."""
 
 from __future__ import annotations
 
+import re
 import signal
 import sys
 import tempfile
@@ -21,6 +22,40 @@ NODESETS = Path(__file__).parent / "nodesets"
 
 
 KEYED = ("sim_hardware", "controller", "arm_bridge")  # who signs or checks the arm's commands
+
+
+def add_graph_arguments(p) -> None:
+    """The arguments ``visarm up`` and ``visarm run`` share: where the graph lives on DDS."""
+    p.add_argument(
+        "--namespace",
+        metavar="NS",
+        default="",
+        help="the graph's ROS namespace (every topic /NS/...): graphs under different "
+        "namespaces share a domain without crosstalk",
+    )
+    p.add_argument(
+        "--domain",
+        type=int,
+        metavar="N",
+        help="ROS_DOMAIN_ID to run on (default: ROS_DOMAIN_ID if set, else a private one)",
+    )
+
+
+_NAMESPACE = re.compile(r"(/[A-Za-z_][A-Za-z0-9_]*)+")
+
+
+def namespace_of(text: str) -> str:
+    """A ``--namespace`` as ROS takes it (``arm_left`` or ``/arm_left``: ``/arm_left``; ``""``:
+    the root namespace); UsageError for a name ROS would refuse."""
+    if not text or text == "/":
+        return ""
+    ns = "/" + text.strip("/")
+    if not _NAMESPACE.fullmatch(ns):
+        raise UsageError(
+            f"--namespace '{text}' is not a ROS namespace (names of letters, digits and _, not "
+            "starting with a digit, separated by /)"
+        )
+    return ns
 
 
 def nodeset_path(name_or_file: str | None) -> Path:
@@ -146,21 +181,15 @@ def plan(
     return params
 
 
-def start_nodes(sup: Supervisor, nodes: list[dict], params_file: Path) -> None:
+def start_nodes(
+    sup: Supervisor, nodes: list[dict], params_file: Path, namespace: str = ""
+) -> None:
+    """Start every node of ``nodes`` (in ``namespace``, ``/arm_left``; ``""``: the root one)."""
     for n in nodes:
-        sup.start(
-            n["name"],
-            [
-                sys.executable,
-                "-m",
-                n["module"],
-                "--ros-args",
-                "-r",
-                f"__node:={n['name']}",
-                "--params-file",
-                str(params_file),
-            ],
-        )
+        cmd = [sys.executable, "-m", n["module"], "--ros-args", "-r", f"__node:={n['name']}"]
+        if namespace:
+            cmd += ["-r", f"__ns:={namespace}"]
+        sup.start(n["name"], cmd + ["--params-file", str(params_file)])
 
 
 def teardown_hang(name: str, code: int) -> bool:
@@ -185,6 +214,7 @@ class Prepared:
     bag: Path
     env: dict
     lock: object
+    namespace: str = ""
 
     def supervise(self, banner: str, quiet: bool, tail: str = ""):
         """Print the bring-up's first line (``banner``, its domain id, its log folder and
@@ -192,8 +222,10 @@ class Prepared:
         ``nodes.log`` of the run directory)."""
         from .interrupt import install_signal_stop
 
+        where = f", namespace {self.namespace}" if self.namespace else ""
         print(
-            f"{banner}, ROS_DOMAIN_ID={self.env['ROS_DOMAIN_ID']}, logs in {self.run_dir}{tail}",
+            f"{banner}, ROS_DOMAIN_ID={self.env['ROS_DOMAIN_ID']}{where}, logs in {self.run_dir}"
+            f"{tail}",
             flush=True,
         )
         stop = install_signal_stop()
@@ -211,10 +243,15 @@ def prepare(
     images: bool,
     overrides: dict | None = None,
     real_arm: bool = False,
+    namespace: str = "",
+    domain: int | None = None,
 ) -> Prepared:
     """Write the run's scenario and parameters (``overrides``: ``{node: {param: value}}`` over
-    the params file) to a new run directory and claim a ROS domain. ``real_arm``: the node set
-    has no simulator (a hardware run): a scenario with simulation-only settings is refused."""
+    the params file) to a new run directory and claim a ROS domain (``domain``, else the
+    environment's, else a private one) for the graph in ``namespace`` (a ``--namespace``).
+    ``real_arm``: the node set has no simulator (a hardware run): a scenario with
+    simulation-only settings is refused."""
+    namespace = namespace_of(namespace)
     if real_arm:
         sim_only = sim_only_settings(scenario)
         if sim_only:
@@ -240,9 +277,9 @@ def prepare(
     for node, values in (overrides or {}).items():
         params.setdefault(node, {}).update(values)
     params_file = run_dir / "params.yaml"
-    write_params(params, params_file)
-    env, lock = ros_environment(check_domain=True)
-    return Prepared(run_dir, scen_file, params_file, bag, env, lock)
+    write_params(params, params_file, namespace)
+    env, lock = ros_environment(check_domain=True, domain=domain, namespace=namespace)
+    return Prepared(run_dir, scen_file, params_file, bag, env, lock, namespace)
 
 
 def _stop_with_parent() -> None:  # runs in the child before exec

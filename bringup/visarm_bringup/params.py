@@ -32,7 +32,11 @@ def _node_entries(d, origin: str) -> dict:
     for key, val in d.items():
         if not isinstance(val, dict) or "ros__parameters" not in val:
             raise ParamsError(f"{origin}: '{key}' must hold 'ros__parameters:'")
-        out[str(key).lstrip("/")] = dict(val["ros__parameters"] or {})
+        # a node's own name: a namespaced run's file (/arm_left/recorder) reads as any other
+        key = str(key)
+        out[key.lstrip("/") if key.lstrip("/") == ALL_NODES else key.rsplit("/", 1)[-1]] = dict(
+            val["ros__parameters"] or {}
+        )
     return out
 
 
@@ -56,9 +60,11 @@ def load_params(path: Path | None) -> dict:
     return _node_entries(d, str(path))
 
 
-def write_params(params: dict, path: Path) -> None:
-    """Write ``{node: {param: value}}`` as a ROS 2 params file."""
+def write_params(params: dict, path: Path, namespace: str = "") -> None:
+    """Write ``{node: {param: value}}`` as a ROS 2 params file for nodes in ``namespace``
+    (``/arm_left``; ``""``: the root namespace)."""
+    ns = namespace.rstrip("/")
     with open(path, "w") as f:
         yaml.safe_dump(
-            {f"/{k}": {"ros__parameters": v} for k, v in params.items()}, f, sort_keys=False
+            {f"{ns}/{k}": {"ros__parameters": v} for k, v in params.items()}, f, sort_keys=False
         )

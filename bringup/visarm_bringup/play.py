@@ -31,8 +31,10 @@ def play(
     stop=None,
     progress: bool = True,
     wait_s: float = 1.0,
+    namespace: str = "",
 ) -> int:
-    """Publish the bag's messages; returns the number published."""
+    """Publish the bag's messages (to a graph in ``namespace``, ``/arm_left``; ``""``: the root
+    one); returns the number published."""
     if rate <= 0:
         raise BagError(f"--rate must be > 0, got {rate}")
     have = bag_topics(bag)
@@ -44,13 +46,15 @@ def play(
             )
     sel = {t: ty for t, ty in have.items() if not only or t in only}
     remap = remap or {}
-    node = rclpy.create_node("visarm_play")
+    node = rclpy.create_node("visarm_play", namespace=namespace or "/")
     pubs = {}
     for t, ty in sel.items():
         try:
             spec = T.spec_of(t)
             pubs[t] = node.create_publisher(
-                T.message_class(ty), remap.get(t, t), T.qos(spec.qos) if spec else T.RELIABLE
+                T.message_class(ty),
+                T.in_namespace(remap.get(t, t)),
+                T.qos(spec.qos) if spec else T.RELIABLE,
             )
         except (ImportError, AttributeError):
             print(f"play: skipping {t}: unknown message type {ty}")

@@ -59,8 +59,9 @@ class DomainError(RuntimeError):
 GRAPH_NODES = ("sim_hardware", "controller", "camera_sim", "state_estimator", "marker_tracker")
 
 
-def other_graph(env: dict, wait_s: float = 1.5) -> list[str]:
-    """Visarm nodes already running on ``env``'s ``ROS_DOMAIN_ID`` (discovered for ``wait_s``)."""
+def other_graph(env: dict, wait_s: float = 1.5, namespace: str = "") -> list[str]:
+    """Visarm nodes already running on ``env``'s ``ROS_DOMAIN_ID`` in ``namespace`` (``""``: the
+    root one; discovered for ``wait_s``). Graphs under other namespaces do not collide."""
     import rclpy
 
     ctx = rclpy.Context()
@@ -74,7 +75,11 @@ def other_graph(env: dict, wait_s: float = 1.5) -> list[str]:
         t_end = time.monotonic() + wait_s
         found: set[str] = set()
         while time.monotonic() < t_end:
-            found |= {n for n in node.get_node_names() if n in GRAPH_NODES}
+            found |= {
+                n
+                for n, ns in node.get_node_names_and_namespaces()
+                if n in GRAPH_NODES and ns.rstrip("/") == namespace.rstrip("/")
+            }
             time.sleep(0.1)
         node.destroy_node()
         return sorted(found)
@@ -95,18 +100,19 @@ class GraphLock:
         self._f = f
 
     @classmethod
-    def take(cls, domain_id: int) -> "GraphLock":
+    def take(cls, domain_id: int, namespace: str = "") -> "GraphLock":
         folder = Path(tempfile.gettempdir()) / "visarm_domains"
         folder.mkdir(exist_ok=True)
-        f = open(folder / f"graph-{domain_id}.lock", "w")
+        f = open(folder / f"graph-{domain_id}{namespace.replace('/', '.')}.lock", "w")
         try:
             fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
             f.close()
             raise DomainError(
-                f"another visarm graph runs on ROS_DOMAIN_ID={domain_id} on this machine: its "
-                "controller would command this arm and ours its; unset ROS_DOMAIN_ID (a private "
-                "domain per run) or choose another"
+                f"another visarm graph runs on ROS_DOMAIN_ID={domain_id}{_in(namespace)} on this "
+                "machine: its controller would command this arm and ours its; unset "
+                "ROS_DOMAIN_ID (a private domain per run), choose another or give each graph "
+                "its own --namespace"
             ) from None
         return cls(f)
 
@@ -155,13 +161,23 @@ class DomainLock:
         self._f.close()
 
 
+def _in(namespace: str) -> str:
+    return f" in namespace {namespace}" if namespace else ""
+
+
 def ros_environment(
-    base: dict | None = None, check_domain: bool = False
+    base: dict | None = None,
+    check_domain: bool = False,
+    domain: int | None = None,
+    namespace: str = "",
 ) -> tuple[dict, DomainLock | GraphLock | None]:
-    """Environment for the nodes of one run (domain, discovery range, RMW); ``check_domain``:
-    with an explicit ``ROS_DOMAIN_ID``, refuse (DomainError) when another visarm graph runs
-    there."""
+    """Environment for the nodes of one run (domain, discovery range, RMW); ``domain``: this
+    ``ROS_DOMAIN_ID`` (else the environment's, else a private one); ``check_domain``: with an
+    explicit domain, refuse (DomainError) when another visarm graph runs there in the same
+    ``namespace`` (``/arm_left``; ``""``: the root one)."""
     env = dict(os.environ if base is None else base)
+    if domain is not None:
+        env["ROS_DOMAIN_ID"] = str(domain)
     lock = None
     if "ROS_DOMAIN_ID" not in env:
         lock = DomainLock()
@@ -169,14 +185,15 @@ def ros_environment(
     elif check_domain:
         # an explicit domain: a graph lock tells for this machine (deterministic), a short
         # discovery for other machines (best effort)
-        lock = GraphLock.take(int(env["ROS_DOMAIN_ID"]))
-        others = other_graph(env)
+        lock = GraphLock.take(int(env["ROS_DOMAIN_ID"]), namespace)
+        others = other_graph(env, namespace=namespace)
         if others:
             lock.release()
             raise DomainError(
-                f"another visarm graph runs on ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} (nodes: "
-                f"{', '.join(others)}): its controller would command this arm and ours its; "
-                "unset ROS_DOMAIN_ID (a private domain per run) or choose another"
+                f"another visarm graph runs on ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}"
+                f"{_in(namespace)} (nodes: {', '.join(others)}): its controller would command "
+                "this arm and ours its; unset ROS_DOMAIN_ID (a private domain per run), choose "
+                "another or give each graph its own --namespace"
             )
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")

@@ -231,7 +231,7 @@ def test_ros2_control_command_round_trip_in_the_drivers_order(interface):
     topic, cls = codecs.ros2_control_topic("fwd", interface)
     msg = codecs.ros2_control_command(interface, values, order, NAMES, 0.01)
     assert isinstance(msg, cls)
-    assert topic == ("/fwd/joint_trajectory" if interface == "trajectory" else "/fwd/commands")
+    assert topic == ("fwd/joint_trajectory" if interface == "trajectory" else "fwd/commands")
     data = msg.points[0].positions if interface == "trajectory" else msg.data
     assert list(data) == [0.3, 0.1, -0.2]  # j3, j1, j2
     if interface == "trajectory":

@@ -134,3 +134,51 @@ def test_domains_are_used_least_recently_first(tmp_path):
     c = DomainLock(folder=tmp_path)
     assert c.domain_id == 2  # 37 and 1 were just used: they come round last
     c.release()
+
+
+def test_a_namespace_is_taken_as_ros_takes_it_or_refused():
+    from visarm_bringup.launch import namespace_of
+
+    assert namespace_of("") == namespace_of("/") == ""
+    assert namespace_of("arm_left") == namespace_of("/arm_left/") == "/arm_left"
+    assert namespace_of("cell1/arm_left") == "/cell1/arm_left"
+    for bad in ("arm-left", "1arm", "arm left", "a//b"):
+        with pytest.raises(UsageError, match=f"--namespace '{bad}' is not a ROS namespace"):
+            namespace_of(bad)
+
+
+def test_graph_names_resolve_in_the_namespace_a_drivers_full_names_do_not():
+    from visarm_ros import codecs, topics
+
+    assert topics.in_namespace(topics.ESTIMATE) == "state_estimator/joint_states"
+    assert topics.in_namespace(topics.CLOCK_TOPIC) == "clock"  # rclpy's sim-time /clock too
+    assert topics.in_namespace(topics.ack_topic("controller")) == "sim/lockstep/ack/controller"
+    assert topics.in_namespace(topics.image_topic("cam0")) == "cameras/cam0/image_raw"
+    assert topics.in_namespace(topics.EXPLORER_SERVICE) == "constraint_explorer/explore"
+    assert topics.in_namespace("/right/color/image_raw") == "/right/color/image_raw"
+    assert topics.in_namespace("~/stop") == "~/stop"
+    # a ros2_control controller's topics: in the namespace, unless given in full
+    assert codecs.ros2_control_topic("fwd", "position")[0] == "fwd/commands"
+    assert codecs.ros2_control_topic("/cell/fwd", "position")[0] == "/cell/fwd/commands"
+
+
+def test_a_namespaced_runs_params_file_reads_back_per_node(tmp_path):
+    from visarm_bringup.params import load_params, write_params
+
+    f = tmp_path / "params.yaml"
+    write_params({"recorder": {"path": "a.mcap"}}, f, "/arm_left")
+    assert "/arm_left/recorder:" in f.read_text()
+    assert load_params(f) == {"recorder": {"path": "a.mcap"}}
+
+
+def test_one_graph_per_domain_and_namespace_on_this_machine():
+    from visarm_bringup.supervisor import DomainError, GraphLock
+
+    left = GraphLock.take(97, "/arm_left")
+    try:
+        right = GraphLock.take(97, "/arm_right")  # another namespace: no collision
+        right.release()
+        with pytest.raises(DomainError, match="ROS_DOMAIN_ID=97 in namespace /arm_left"):
+            GraphLock.take(97, "/arm_left")
+    finally:
+        left.release()

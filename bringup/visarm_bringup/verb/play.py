@@ -6,6 +6,7 @@ from pathlib import Path
 
 from ..errors import UsageError
 from ..interrupt import install_signal_stop
+from ..launch import add_graph_arguments, namespace_of
 from ..supervisor import ros_environment
 
 
@@ -25,6 +26,7 @@ def add_parser(sub) -> None:
         metavar="S",
         help="wait up to S seconds for every topic to have a subscriber before playing",
     )
+    add_graph_arguments(p)
     p.set_defaults(func=main)
 
 
@@ -41,7 +43,8 @@ def main(a) -> int:
             raise UsageError(f"--remap expects old:=new, got '{r}'")
         old, new = r.split(":=", 1)
         remap[old] = new
-    env, lock = ros_environment()
+    namespace = namespace_of(a.namespace)
+    env, lock = ros_environment(domain=a.domain)
     import os
 
     for k in (
@@ -52,7 +55,8 @@ def main(a) -> int:
     ):
         os.environ[k] = env[k]
     print(
-        f"visarm play: {a.bag} on ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} at rate {a.rate}",
+        f"visarm play: {a.bag} on ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}"
+        f"{f', namespace {namespace}' if namespace else ''} at rate {a.rate}",
         flush=True,
     )
     stop = install_signal_stop()
@@ -67,6 +71,7 @@ def main(a) -> int:
             remap,
             stop,
             wait_s=a.wait,
+            namespace=namespace,
         )
     except BagError as e:
         raise UsageError(str(e)) from None

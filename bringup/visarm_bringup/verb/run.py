@@ -12,7 +12,14 @@ from pathlib import Path
 
 from visarm_core.scenario import Scenario, load_scenario
 
-from ..launch import load_nodeset, nodeset_path, prepare, start_nodes, teardown_hang
+from ..launch import (
+    add_graph_arguments,
+    load_nodeset,
+    nodeset_path,
+    prepare,
+    start_nodes,
+    teardown_hang,
+)
 from .check import view_warnings
 
 
@@ -47,6 +54,7 @@ def add_parser(sub) -> None:
         "--drain", type=float, default=0.5, help="wait after the scenario ends before stopping [s]"
     )
     p.add_argument("--quiet", action="store_true", help="only warnings and errors from the nodes")
+    add_graph_arguments(p)
     p.set_defaults(func=main)
 
 
@@ -74,6 +82,8 @@ def main(a) -> int:
         end_action="exit",
         images=bool(a.record) and not a.no_images,
         overrides={"camera_sim": {"renderer": a.renderer}} if a.renderer else None,
+        namespace=a.namespace,
+        domain=a.domain,
     )
     run_dir, bag, params_file, lock = run.run_dir, run.bag, run.params_file, run.lock
     stop, sup = run.supervise(
@@ -84,7 +94,7 @@ def main(a) -> int:
     t0 = time.monotonic()
     code, failed = 0, None
     try:
-        start_nodes(sup, nodes, params_file)
+        start_nodes(sup, nodes, params_file, run.namespace)
         timeout = a.timeout if a.timeout else max(300.0, 30.0 * scenario.duration_s)
         rc = sup.wait_for_exit("sim_hardware", timeout=timeout, stop=stop)
         if rc is not None and teardown_hang("sim_hardware", rc):

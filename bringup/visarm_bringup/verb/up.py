@@ -9,7 +9,7 @@ from visarm_core.paths import default_scenario
 from visarm_core.scenario import load_scenario
 
 from ..errors import UsageError
-from ..launch import load_nodeset, nodeset_path, prepare, start_nodes
+from ..launch import add_graph_arguments, load_nodeset, nodeset_path, prepare, start_nodes
 
 
 def add_parser(sub) -> None:
@@ -27,6 +27,7 @@ def add_parser(sub) -> None:
     p.add_argument("--record", metavar="BAG.mcap", help="also run the recorder")
     p.add_argument("--lockstep", action="store_true", help="lockstep instead of real time")
     p.add_argument("--quiet", action="store_true")
+    add_graph_arguments(p)
     p.set_defaults(func=main)
 
 
@@ -56,6 +57,8 @@ def main(a) -> int:
         "continue",
         images=True,
         real_arm=real_arm,
+        namespace=a.namespace,
+        domain=a.domain,
     )
     params_file, lock = run.params_file, run.lock
     stop, sup = run.supervise(
@@ -66,7 +69,7 @@ def main(a) -> int:
     )
     code = 0
     try:
-        start_nodes(sup, nodes, params_file)
+        start_nodes(sup, nodes, params_file, run.namespace)
         dead = sup.wait_any(stop)
         if dead is not None:
             print(

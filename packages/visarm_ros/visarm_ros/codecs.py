@@ -376,14 +376,16 @@ def command_signed(msg: JointState, authority: CommandAuthority) -> bool:
 # ----------------------------------------------------------------- ros2_control commands
 def ros2_control_topic(controller: str, interface: str) -> tuple[str, type]:
     """The topic and message type a ros2_control controller takes commands on: ``interface``
-    position or effort: ``/<controller>/commands`` (forward_command_controller's
-    Float64MultiArray); trajectory: ``/<controller>/joint_trajectory`` (JointTrajectory)."""
+    position or effort: ``<controller>/commands`` (forward_command_controller's
+    Float64MultiArray); trajectory: ``<controller>/joint_trajectory`` (JointTrajectory). Relative
+    to the node's namespace, as a namespaced ros2_control's controllers are (``/<controller>``
+    in the root namespace; a ``controller`` given in full, ``/ns/name``, is kept)."""
     from std_msgs.msg import Float64MultiArray
     from trajectory_msgs.msg import JointTrajectory
 
     if interface == "trajectory":
-        return f"/{controller}/joint_trajectory", JointTrajectory
-    return f"/{controller}/commands", Float64MultiArray
+        return f"{controller}/joint_trajectory", JointTrajectory
+    return f"{controller}/commands", Float64MultiArray
 
 
 def ros2_control_command(interface: str, values, order: list[str], names, period_s: float):

@@ -51,6 +51,21 @@ class VisarmNode(Node):
             self.names = list(self.spec.joint_names)
         self.start_diagnostics()
 
+    # every name of the graph resolves in the node's namespace (topics.in_namespace): two
+    # graphs under two namespaces share a domain without crosstalk; rclpy's own /clock
+    # subscription (use_sim_time) goes through here too
+    def create_publisher(self, msg_type, topic, *args, **kw):
+        return super().create_publisher(msg_type, topics.in_namespace(topic), *args, **kw)
+
+    def create_subscription(self, msg_type, topic, *args, **kw):
+        return super().create_subscription(msg_type, topics.in_namespace(topic), *args, **kw)
+
+    def create_service(self, srv_type, name, *args, **kw):
+        return super().create_service(srv_type, topics.in_namespace(name), *args, **kw)
+
+    def create_client(self, srv_type, name, *args, **kw):
+        return super().create_client(srv_type, topics.in_namespace(name), *args, **kw)
+
     def start_diagnostics(self, period_s: float = 1.0) -> None:
         """Publish :meth:`diagnostic_status` on ``/diagnostics`` every ``period_s`` [s] of wall
         time (the steady clock: a lockstep run's slow sim time does not thin them out)."""

@@ -391,6 +391,17 @@ def spec_of(topic: str) -> TopicSpec | None:
     return None
 
 
+def in_namespace(name: str) -> str:
+    """``name`` as a node creates it, so a graph composes under a namespace: a name of the graph
+    (the topic table's, the explorer's service) loses its leading slash and resolves in the
+    node's namespace (``/state_estimator/joint_states`` is ``/arm_left/state_estimator/...``
+    under ``--namespace arm_left``, itself in the root namespace); any other name (a camera
+    driver's image topic or a ros2_control controller given in full) is kept as given."""
+    if name.startswith("/") and (name == EXPLORER_SERVICE or spec_of(name) is not None):
+        return name[1:]
+    return name
+
+
 def message_class(type_name: str):
     """Python message class of a ROS type name like ``sensor_msgs/msg/Image``."""
     pkg, _, name = type_name.split("/")
