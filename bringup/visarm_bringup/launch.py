@@ -39,6 +39,48 @@ def add_graph_arguments(p) -> None:
         metavar="N",
         help="ROS_DOMAIN_ID to run on (default: ROS_DOMAIN_ID if set, else a private one)",
     )
+    p.add_argument(
+        "--network",
+        choices=("local", "lan"),
+        default="local",
+        help="local: this machine only (default); lan: a graph split across machines of one "
+        "subnet (needs --domain, the same on every machine)",
+    )
+    p.add_argument(
+        "--key",
+        metavar="FILE",
+        help="the graph's command key file (created, owner-only, if missing): a graph split "
+        "across machines needs the same file on each (default: a new key per run)",
+    )
+    p.add_argument(
+        "--peers",
+        metavar="HOST,...",
+        help="with --network lan: the other machines' addresses, where multicast discovery "
+        "does not reach (ROS_STATIC_PEERS)",
+    )
+
+
+def local_nodes(nodes: list[dict], spec: str | None, record: bool) -> list[dict]:
+    """This machine's part of the node set: ``--nodes`` (``spec``, comma-separated; the
+    recorder joins it with ``--record``), else every node (the recorder only with ``record``).
+    UsageError naming an unknown node."""
+    if not spec:
+        return [n for n in nodes if n["name"] != "recorder" or record]
+    want = [x.strip() for x in spec.split(",") if x.strip()]
+    known = [n["name"] for n in nodes]
+    unknown = [w for w in want if w not in known]
+    if unknown:
+        raise UsageError(f"unknown node(s) {unknown} (node set has: {', '.join(known)})")
+    if record and "recorder" in known and "recorder" not in want:
+        want.append("recorder")  # --record is honoured with --nodes
+    return [n for n in nodes if n["name"] in want]
+
+
+def graph_of(nodes: list[dict], local: list[dict]) -> list[dict]:
+    """The whole graph of a bring-up whose machine runs ``local``: every node of the node set
+    (another machine runs the rest), the recorder only where this machine records."""
+    names = {n["name"] for n in local}
+    return [n for n in nodes if n["name"] != "recorder" or n["name"] in names]
 
 
 _NAMESPACE = re.compile(r"(/[A-Za-z_][A-Za-z0-9_]*)+")
@@ -117,9 +159,14 @@ def plan(
     end_action: str,
     bag: Path | None,
     images: bool,
+    local: list[str] | None = None,
+    key_file: str | None = None,
 ) -> dict:
-    """Per-node parameters of one bring-up."""
+    """Per-node parameters of one bring-up of the graph ``nodes``, of which this machine runs
+    ``local`` (names; default: all). The simulator waits for every participant of the graph,
+    wherever it runs. ``key_file``: the graph's command key (``--key``)."""
     names = [n["name"] for n in nodes]
+    local = names if local is None else list(local)
     sim_clock = simulated_clock(nodes, base_params)
     if lockstep and not sim_clock:
         raise UsageError(
@@ -134,11 +181,23 @@ def plan(
     # who may move the arm: a key only the controller and the arm's node get (a file of the run
     # directory, owner-only), unless the params file names one (two machines, one graph)
     given = {node_params(base_params, x).get("command_key_file") for x in KEYED}
-    key_file = next((k for k in given if k), None)
+    if key_file and not Path(key_file).exists():
+        write_key(key_file)  # --key: the first machine makes it, the others get a copy
+    key_file = key_file or next((k for k in given if k), None)
+    keyed = {x for x in KEYED if x in names}
+    if key_file is None and keyed & set(local) and keyed - set(local):
+        raise UsageError(
+            f"the graph is split across machines ({', '.join(sorted(keyed - set(local)))} on "
+            "another): the controller and the arm's node must share one command key: give "
+            "both machines --key FILE (the same file: it is created here if missing, copy it)"
+        )
     if key_file is None:
         key_file = str(Path(scenario_path).parent / "command.key")
         write_key(key_file)
+    split = set(local) != set(names)
     for n in nodes:
+        if n["name"] not in local:
+            continue
         p = _node_params(base_params, n)
         if n["name"] in KEYED:
             p.setdefault("command_key_file", key_file)
@@ -170,7 +229,9 @@ def plan(
         ):  # the bag keeps the run's parameters (params.yaml beside the scenario)
             p.update(
                 path=str(bag),
-                images=images,
+                # a split graph records images only beside its tracker: only marker corners
+                # cross the network
+                images=images and (not split or "marker_tracker" in local),
                 params_file=str(Path(scenario_path).parent / "params.yaml"),
             )
             if sim_clock:  # a simulated run: log times in sim time
@@ -245,13 +306,20 @@ def prepare(
     real_arm: bool = False,
     namespace: str = "",
     domain: int | None = None,
+    graph: list[dict] | None = None,
+    network: str = "local",
+    peers: str | None = None,
+    key_file: str | None = None,
 ) -> Prepared:
     """Write the run's scenario and parameters (``overrides``: ``{node: {param: value}}`` over
     the params file) to a new run directory and claim a ROS domain (``domain``, else the
     environment's, else a private one) for the graph in ``namespace`` (a ``--namespace``).
     ``real_arm``: the node set has no simulator (a hardware run): a scenario with
-    simulation-only settings is refused."""
+    simulation-only settings is refused. ``graph``: the whole graph when ``nodes`` is this
+    machine's part of it (``--nodes``); ``network``/``peers``/``key_file``: ``--network``,
+    ``--peers``, ``--key``."""
     namespace = namespace_of(namespace)
+    graph = nodes if graph is None else graph
     if real_arm:
         sim_only = sim_only_settings(scenario)
         if sim_only:
@@ -266,19 +334,28 @@ def prepare(
     dump_scenario(scenario, scen_file)
     bag = Path(record).resolve() if record else run_dir / f"{verb}.mcap"
     params = plan(
-        nodes,
+        graph,
         scen_file,
         load_params(Path(params_path) if params_path else None),
         lockstep=lockstep,
         end_action=end_action,
         bag=bag,
         images=images,
+        local=[n["name"] for n in nodes],
+        key_file=str(Path(key_file).resolve()) if key_file else None,
     )
     for node, values in (overrides or {}).items():
         params.setdefault(node, {}).update(values)
     params_file = run_dir / "params.yaml"
     write_params(params, params_file, namespace)
-    env, lock = ros_environment(check_domain=True, domain=domain, namespace=namespace)
+    env, lock = ros_environment(
+        check_domain=True,
+        domain=domain,
+        namespace=namespace,
+        network=network,
+        peers=[x.strip() for x in (peers or "").split(",") if x.strip()],
+        nodes=[n["name"] for n in nodes],
+    )
     return Prepared(run_dir, scen_file, params_file, bag, env, lock, namespace)
 
 

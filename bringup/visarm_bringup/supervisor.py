@@ -93,31 +93,37 @@ def other_graph(env: dict, wait_s: float = 1.5, namespace: str = "") -> list[str
 
 
 class GraphLock:
-    """The claim of a running graph on an explicit ``ROS_DOMAIN_ID`` on this machine (held for
-    the run; another graph asking for the same id is refused at once)."""
+    """The claim of a running graph's nodes on an explicit ``ROS_DOMAIN_ID`` on this machine
+    (held for the run; another graph asking for one of the same nodes in the same namespace is
+    refused at once; the two parts of one split graph take different nodes)."""
 
-    def __init__(self, f):
-        self._f = f
+    def __init__(self, files: list):
+        self._files = files
 
     @classmethod
-    def take(cls, domain_id: int, namespace: str = "") -> "GraphLock":
+    def take(cls, domain_id: int, namespace: str = "", nodes=GRAPH_NODES) -> "GraphLock":
         folder = Path(tempfile.gettempdir()) / "visarm_domains"
         folder.mkdir(exist_ok=True)
-        f = open(folder / f"graph-{domain_id}{namespace.replace('/', '.')}.lock", "w")
-        try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            f.close()
-            raise DomainError(
-                f"another visarm graph runs on ROS_DOMAIN_ID={domain_id}{_in(namespace)} on this "
-                "machine: its controller would command this arm and ours its; unset "
-                "ROS_DOMAIN_ID (a private domain per run), choose another or give each graph "
-                "its own --namespace"
-            ) from None
-        return cls(f)
+        files = []
+        for node in nodes:
+            f = open(folder / f"graph-{domain_id}{namespace.replace('/', '.')}-{node}.lock", "w")
+            try:
+                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                f.close()
+                cls(files).release()
+                raise DomainError(
+                    f"another visarm graph runs on ROS_DOMAIN_ID={domain_id}{_in(namespace)} on "
+                    f"this machine (its {node}): its controller would command this arm and ours "
+                    "its; unset ROS_DOMAIN_ID (a private domain per run), choose another or give "
+                    "each graph its own --namespace"
+                ) from None
+            files.append(f)
+        return cls(files)
 
     def release(self) -> None:
-        self._f.close()
+        for f in self._files:
+            f.close()
 
 
 class DomainLock:
@@ -170,14 +176,31 @@ def ros_environment(
     check_domain: bool = False,
     domain: int | None = None,
     namespace: str = "",
+    network: str = "local",
+    peers: list[str] | None = None,
+    nodes: list[str] | None = None,
 ) -> tuple[dict, DomainLock | GraphLock | None]:
     """Environment for the nodes of one run (domain, discovery range, RMW); ``domain``: this
     ``ROS_DOMAIN_ID`` (else the environment's, else a private one); ``check_domain``: with an
     explicit domain, refuse (DomainError) when another visarm graph runs there in the same
-    ``namespace`` (``/arm_left``; ``""``: the root one)."""
+    ``namespace`` (``/arm_left``; ``""``: the root one) as one of ``nodes`` (this machine's;
+    default: every graph node). ``network`` ``lan``: a graph split across the machines of a
+    subnet (an explicit domain required; discovery over the subnet, and unicast to ``peers``
+    where multicast does not reach)."""
     env = dict(os.environ if base is None else base)
     if domain is not None:
         env["ROS_DOMAIN_ID"] = str(domain)
+    if network == "lan":
+        if "ROS_DOMAIN_ID" not in env:
+            raise DomainError(
+                "--network lan needs --domain N (or ROS_DOMAIN_ID), the same on every machine "
+                "of the graph: a private domain is one nobody else joins"
+            )
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"
+        if peers:
+            env["ROS_STATIC_PEERS"] = ";".join(peers)
+    elif peers:
+        raise DomainError("--peers needs --network lan")
     lock = None
     if "ROS_DOMAIN_ID" not in env:
         lock = DomainLock()
@@ -185,8 +208,9 @@ def ros_environment(
     elif check_domain:
         # an explicit domain: a graph lock tells for this machine (deterministic), a short
         # discovery for other machines (best effort)
-        lock = GraphLock.take(int(env["ROS_DOMAIN_ID"]), namespace)
-        others = other_graph(env, namespace=namespace)
+        lock = GraphLock.take(int(env["ROS_DOMAIN_ID"]), namespace, nodes or GRAPH_NODES)
+        # the other machine's part of this graph is no collision: the same node twice is
+        others = [x for x in other_graph(env, namespace=namespace) if nodes is None or x in nodes]
         if others:
             lock.release()
             raise DomainError(

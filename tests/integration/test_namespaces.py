@@ -1,13 +1,18 @@
 """Names that compose: two graphs under two namespaces on one domain, at the same time, each
 give exactly the metrics of the same run alone on a domain of its own (no crosstalk: not one
-tick, frame, estimate or command of the other graph reaches them)."""
+tick, frame, estimate or command of the other graph reaches them); one graph split across two
+hosts (network namespaces) gives the metrics of the graph on one host."""
 
 from __future__ import annotations
 
 import json
 import os
+import shutil
+import signal
 import subprocess
 import sys
+
+import pytest
 
 from visarm_bringup.supervisor import DomainLock
 from visarm_core.bag import bag_topics
@@ -64,3 +69,100 @@ def test_two_namespaced_graphs_on_one_domain_run_as_if_alone(tmp_path):
         # the bag has the graph's own names: a namespaced run's bag is any run's bag
         assert bag_topics(tmp_path / f"{name}.mcap") == bag_topics(tmp_path / f"{name}_alone.mcap")
     assert m["left"]["estimation"] != m["right"]["estimation"]  # two different runs
+
+
+def _ip(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(["ip", *args], capture_output=True, text=True)
+
+
+@pytest.fixture
+def two_hosts():
+    """Two network namespaces joined by a veth pair (10.77.x.1 and .2/24, multicast routed):
+    two machines on one subnet, as far as DDS can tell. Skipped where namespaces cannot be
+    made (not root, no ``ip``)."""
+    if os.geteuid() != 0 or shutil.which("ip") is None:
+        pytest.skip("two network namespaces need root and iproute2's ip")
+    tag = os.getpid() % 200
+    hosts = [f"visarm_a{tag}", f"visarm_b{tag}"]
+    links = [f"vxa{tag}", f"vxb{tag}"]
+    if _ip("netns", "add", hosts[0]).returncode != 0:
+        pytest.skip("this machine does not allow network namespaces")
+    try:
+        for cmd in (
+            ["netns", "add", hosts[1]],
+            ["link", "add", links[0], "type", "veth", "peer", "name", links[1]],
+        ):
+            r = _ip(*cmd)
+            assert r.returncode == 0, r.stderr
+        for i, (host, link) in enumerate(zip(hosts, links)):
+            for cmd in (
+                ["link", "set", link, "netns", host],
+                ["-n", host, "addr", "add", f"10.77.{tag}.{i + 1}/24", "dev", link],
+                ["-n", host, "link", "set", "lo", "up"],
+                ["-n", host, "link", "set", link, "up"],
+                ["-n", host, "route", "add", "224.0.0.0/4", "dev", link],
+            ):
+                r = _ip(*cmd)
+                assert r.returncode == 0, (cmd, r.stderr)
+        yield hosts, links
+    finally:
+        for host in hosts:
+            _ip("netns", "del", host)
+
+
+def _rx_bytes(host: str, link: str) -> int:
+    out = _ip("-n", host, "-s", "-j", "link", "show", link).stdout
+    return int(json.loads(out)[0]["stats64"]["rx"]["bytes"])
+
+
+def test_a_graph_split_across_two_hosts_estimates_every_frame(two_hosts, tmp_path):
+    """The cameras and the tracker on one host, estimation and control on the other (in
+    lockstep: the simulator waits for the other host's nodes): the same estimates as the
+    graph on one host, with only marker corners, not images, on the wire."""
+    (a, b), (_, link_b) = two_hosts
+    env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
+    shared = DomainLock()
+    lan = ["--network", "lan", "--domain", shared.domain_id, "--key", tmp_path / "graph.key"]
+    scenario = ["config/scenarios/sample.yaml"]
+    far = ["state_estimator", "controller", "contact_detector", "constraint_explorer"]
+
+    def start(cmd: list, netns: str | None = None):
+        pre = ["ip", "netns", "exec", netns] if netns else []
+        return subprocess.Popen(
+            pre + [sys.executable, "-m", "visarm_bringup", *map(str, cmd)],
+            cwd=ROOT,
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
+
+    def run(tag: str, extra: list, netns: str | None = None):
+        cmd = ["run", *scenario, "--duration", 2, "--quiet", "--timeout", 300, "--no-images"]
+        cmd += ["--record", tmp_path / f"{tag}.mcap", "--metrics", tmp_path / f"{tag}.json"]
+        return start(cmd + extra, netns)
+
+    rx0 = _rx_bytes(b, link_b)
+    procs = {}
+    try:
+        procs["far"] = start(["up", *scenario, "--lockstep", "--nodes", ",".join(far), *lan], b)
+        procs["near"] = run(
+            "near", ["--nodes", "sim_hardware,camera_sim,marker_tracker", *lan], netns=a
+        )
+        procs["one_host"] = run("one_host", [])
+        out = {k: procs[k].communicate(timeout=400)[0] for k in ("near", "one_host")}
+        procs["far"].send_signal(signal.SIGINT)
+        out["far"] = procs["far"].communicate(timeout=60)[0]
+    finally:
+        for p in procs.values():
+            p.kill()
+        shared.release()
+    for k in ("near", "one_host"):
+        assert procs[k].returncode == 0, (k, out[k][-3000:], out["far"][-3000:])
+    near, one = (json.loads((tmp_path / f"{k}.json").read_text()) for k in ("near", "one_host"))
+    assert near["estimation"]["frames_with_estimate"] == one["estimation"]["frames_with_estimate"]
+    assert _deterministic(near) == _deterministic(one)
+    # 61 frames of 640 x 480 RGB did not cross; the marker corners, estimates, commands and
+    # lockstep acks of 2 s did
+    crossed = _rx_bytes(b, link_b) - rx0
+    assert 10_000 < crossed < 0.1 * 61 * 640 * 480 * 3, crossed

@@ -208,6 +208,8 @@ RUN_ELSEWHERE = {
     "kinematic_dropout": "test_estimation_graph.py",
     "wipe_table": "test_torque_control.py",
     "circle_table": "test_task_adaptation.py",
+    "sample": "test_namespaces.py",
+    "wave_q1": "test_namespaces.py",
 }
 
 

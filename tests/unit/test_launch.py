@@ -180,5 +180,13 @@ def test_one_graph_per_domain_and_namespace_on_this_machine():
         right.release()
         with pytest.raises(DomainError, match="ROS_DOMAIN_ID=97 in namespace /arm_left"):
             GraphLock.take(97, "/arm_left")
+        # the two parts of one graph split across two shells (--nodes): no collision, but
+        # the same node twice is
+        part = GraphLock.take(98, "", ["marker_tracker"])
+        GraphLock.take(98, "", ["state_estimator"]).release()
+        with pytest.raises(DomainError, match="its marker_tracker"):
+            GraphLock.take(98, "", ["state_estimator", "marker_tracker"])
+        GraphLock.take(98, "", ["state_estimator"]).release()  # the failed claim let go
+        part.release()
     finally:
         left.release()

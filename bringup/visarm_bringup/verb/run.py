@@ -12,9 +12,12 @@ from pathlib import Path
 
 from visarm_core.scenario import Scenario, load_scenario
 
+from ..errors import UsageError
 from ..launch import (
     add_graph_arguments,
+    graph_of,
     load_nodeset,
+    local_nodes,
     nodeset_path,
     prepare,
     start_nodes,
@@ -48,6 +51,11 @@ def add_parser(sub) -> None:
         metavar="NAME|FILE",
         help="a shipped node set (default, hardware, hardware_sim) or a node-set file",
     )
+    p.add_argument(
+        "--nodes",
+        help="this machine's part of the graph (the rest on others: --network lan), e.g. "
+        "sim_hardware,camera_sim,marker_tracker; it must have sim_hardware (the recorder joins)",
+    )
     p.add_argument("--renderer", choices=("auto", "egl", "tiny"), help="camera renderer")
     p.add_argument("--timeout", type=float, help="wall-time limit [s]")
     p.add_argument(
@@ -67,7 +75,13 @@ def main(a) -> int:
     if overrides:  # the file as written first: --duration / --seed never hide an invalid value
         load_scenario(a.scenario)
     scenario = load_scenario(a.scenario, overrides)
-    nodes = load_nodeset(nodeset_path(a.nodeset))
+    nodeset = load_nodeset(nodeset_path(a.nodeset))
+    nodes = local_nodes(nodeset, a.nodes, record=True)  # the metrics come from the bag
+    if not any(n["name"] == "sim_hardware" for n in nodes):
+        raise UsageError(
+            "visarm run runs the scenario to the simulator's end: its --nodes must include "
+            "sim_hardware (run the rest of the graph with visarm up --lockstep elsewhere)"
+        )
     for w in view_warnings(scenario, a.scenario):
         print(f"warning: {w}", file=sys.stderr, flush=True)
     if a.record and Path(a.record).resolve().exists():
@@ -84,6 +98,10 @@ def main(a) -> int:
         overrides={"camera_sim": {"renderer": a.renderer}} if a.renderer else None,
         namespace=a.namespace,
         domain=a.domain,
+        graph=graph_of(nodeset, nodes),
+        network=a.network,
+        peers=a.peers,
+        key_file=a.key,
     )
     run_dir, bag, params_file, lock = run.run_dir, run.bag, run.params_file, run.lock
     stop, sup = run.supervise(

@@ -8,8 +8,15 @@ from pathlib import Path
 from visarm_core.paths import default_scenario
 from visarm_core.scenario import load_scenario
 
-from ..errors import UsageError
-from ..launch import add_graph_arguments, load_nodeset, nodeset_path, prepare, start_nodes
+from ..launch import (
+    add_graph_arguments,
+    graph_of,
+    load_nodeset,
+    local_nodes,
+    nodeset_path,
+    prepare,
+    start_nodes,
+)
 
 
 def add_parser(sub) -> None:
@@ -34,19 +41,9 @@ def add_parser(sub) -> None:
 def main(a) -> int:
     scen_path = Path(a.scenario) if a.scenario else default_scenario()
     scenario = load_scenario(scen_path)
-    nodes = load_nodeset(nodeset_path(a.nodeset))
-    real_arm = not any(n["name"] == "sim_hardware" for n in nodes)  # the whole node set's
-    if a.nodes:
-        want = [x.strip() for x in a.nodes.split(",") if x.strip()]
-        known = [n["name"] for n in nodes]
-        unknown = [w for w in want if w not in known]
-        if unknown:
-            raise UsageError(f"unknown node(s) {unknown} (node set has: {', '.join(known)})")
-        if a.record and "recorder" in known and "recorder" not in want:
-            want.append("recorder")  # --record is honoured with --nodes
-        nodes = [n for n in nodes if n["name"] in want]
-    elif not a.record:
-        nodes = [n for n in nodes if n["name"] != "recorder"]
+    nodeset = load_nodeset(nodeset_path(a.nodeset))
+    real_arm = not any(n["name"] == "sim_hardware" for n in nodeset)  # the whole node set's
+    nodes = local_nodes(nodeset, a.nodes, bool(a.record))
     run = prepare(
         "up",
         scenario,
@@ -59,6 +56,10 @@ def main(a) -> int:
         real_arm=real_arm,
         namespace=a.namespace,
         domain=a.domain,
+        graph=graph_of(nodeset, nodes),
+        network=a.network,
+        peers=a.peers,
+        key_file=a.key,
     )
     params_file, lock = run.params_file, run.lock
     stop, sup = run.supervise(
