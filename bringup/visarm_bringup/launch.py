@@ -7,6 +7,7 @@ import re
 import signal
 import sys
 import tempfile
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -186,10 +187,12 @@ def plan(
     key_file = key_file or next((k for k in given if k), None)
     keyed = {x for x in KEYED if x in names}
     if key_file is None and keyed & set(local) and keyed - set(local):
-        raise UsageError(
-            f"the graph is split across machines ({', '.join(sorted(keyed - set(local)))} on "
-            "another): the controller and the arm's node must share one command key: give "
-            "both machines --key FILE (the same file: it is created here if missing, copy it)"
+        print(
+            f"warning: the graph is split ({', '.join(sorted(keyed - set(local)))} runs "
+            "elsewhere) with no shared command key: the arm will refuse every command; give "
+            "each part --key FILE (the same file: created here if missing, copy it)",
+            file=sys.stderr,
+            flush=True,
         )
     if key_file is None:
         key_file = str(Path(scenario_path).parent / "command.key")
@@ -276,6 +279,7 @@ class Prepared:
     env: dict
     lock: object
     namespace: str = ""
+    remote: tuple = ()  # the graph's nodes another machine runs (--nodes)
 
     def supervise(self, banner: str, quiet: bool, tail: str = ""):
         """Print the bring-up's first line (``banner``, its domain id, its log folder and
@@ -290,7 +294,51 @@ class Prepared:
             flush=True,
         )
         stop = install_signal_stop()
+        if self.remote:
+            self._watch_remote()
         return stop, Supervisor(self.env, quiet=quiet, log_file=self.run_dir / "nodes.log")
+
+    def _watch_remote(self, after_s: float = 20.0) -> None:
+        """A split graph that cannot meet its other part must not wait in silence: say where
+        the rest must run, and warn once when it is still not heard ``after_s`` [s] in."""
+        import threading
+
+        from .supervisor import other_graph
+
+        domain = self.env["ROS_DOMAIN_ID"]
+        lan = self.env.get("ROS_AUTOMATIC_DISCOVERY_RANGE") == "SUBNET"
+        print(
+            f"the rest of the graph ({', '.join(self.remote)}) runs elsewhere: "
+            + (
+                f"start it on the other machine(s) with --network lan --domain {domain}, the same "
+                "--key file" + (f" and --namespace {self.namespace}" if self.namespace else "")
+                if lan
+                else f"on this machine with --domain {domain} (other machines: --network lan)"
+            ),
+            flush=True,
+        )
+
+        def watch() -> None:
+            time.sleep(after_s)
+            try:
+                found = other_graph(self.env, 3.0, self.namespace, self.remote)
+            except Exception:  # a probe that cannot start says nothing rather than stop a run
+                return
+            missing = [n for n in self.remote if n not in found]
+            if missing:
+                print(
+                    f"warning: after {after_s:g} s, no sign of {', '.join(missing)} on "
+                    f"ROS_DOMAIN_ID={domain}: not started, another --domain or --namespace, "
+                    + (
+                        "or discovery blocked (a firewall; multicast not routed: --peers HOST)"
+                        if lan
+                        else "or on another machine (--network lan on every machine)"
+                    ),
+                    file=sys.stderr,
+                    flush=True,
+                )
+
+        threading.Thread(target=watch, daemon=True, name="remote-watch").start()
 
 
 def prepare(
@@ -356,7 +404,9 @@ def prepare(
         peers=[x.strip() for x in (peers or "").split(",") if x.strip()],
         nodes=[n["name"] for n in nodes],
     )
-    return Prepared(run_dir, scen_file, params_file, bag, env, lock, namespace)
+    local = {n["name"] for n in nodes}
+    remote = tuple(n["name"] for n in graph if n["name"] not in local)
+    return Prepared(run_dir, scen_file, params_file, bag, env, lock, namespace, remote)
 
 
 def _stop_with_parent() -> None:  # runs in the child before exec

@@ -59,16 +59,21 @@ class DomainError(RuntimeError):
 GRAPH_NODES = ("sim_hardware", "controller", "camera_sim", "state_estimator", "marker_tracker")
 
 
-def other_graph(env: dict, wait_s: float = 1.5, namespace: str = "") -> list[str]:
-    """Visarm nodes already running on ``env``'s ``ROS_DOMAIN_ID`` in ``namespace`` (``""``: the
-    root one; discovered for ``wait_s``). Graphs under other namespaces do not collide."""
+def other_graph(
+    env: dict, wait_s: float = 1.5, namespace: str = "", names=GRAPH_NODES
+) -> list[str]:
+    """Nodes of ``names`` (default: a visarm graph's) running on ``env``'s ``ROS_DOMAIN_ID`` in
+    ``namespace`` (``""``: the root one; discovered for ``wait_s`` as ``env``'s nodes discover:
+    its range, static peers and profile). Graphs under other namespaces do not collide."""
     import rclpy
 
     ctx = rclpy.Context()
-    old = {k: os.environ.get(k) for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE",)}
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = env.get(
-        "ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"
-    )
+    keys = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS", "FASTRTPS_DEFAULT_PROFILES_FILE")
+    old = {k: os.environ.get(k) for k in keys}
+    for k in keys:
+        if k in env:
+            os.environ[k] = env[k]
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     try:
         rclpy.init(context=ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
         node = rclpy.create_node("visarm_domain_probe", context=ctx)
@@ -78,7 +83,7 @@ def other_graph(env: dict, wait_s: float = 1.5, namespace: str = "") -> list[str
             found |= {
                 n
                 for n, ns in node.get_node_names_and_namespaces()
-                if n in GRAPH_NODES and ns.rstrip("/") == namespace.rstrip("/")
+                if n in names and ns.rstrip("/") == namespace.rstrip("/")
             }
             time.sleep(0.1)
         node.destroy_node()
