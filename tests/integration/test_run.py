@@ -43,7 +43,8 @@ def _gt(bag):
 
 @pytest.fixture(scope="module")
 def two_runs(tmp_path_factory):
-    """The push scenario twice with the same seed; the graph is inspected during the first."""
+    """The push scenario twice with the same seed, at the same time (each on its own domain: the
+    same result on a busy machine); the graph is inspected during the first."""
     tmp = tmp_path_factory.mktemp("runs")
     lock = DomainLock()
     env = {
@@ -66,6 +67,14 @@ def two_runs(tmp_path_factory):
     p1 = subprocess.Popen(
         cmd + ["--record", str(tmp / "a.mcap"), "--metrics", str(tmp / "a.json")],
         env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        cwd=ROOT,
+    )
+    p2 = subprocess.Popen(  # a private domain of its own
+        cmd + ["--record", str(tmp / "b.mcap"), "--metrics", str(tmp / "b.json")],
+        env={k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"},
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
@@ -97,11 +106,11 @@ def two_runs(tmp_path_factory):
         rclpy.shutdown(context=ctx)
     out1 = p1.communicate(timeout=300)[0]
     lock.release()
-    r2 = visarm(*cmd[3:], "--record", tmp / "b.mcap", "--metrics", tmp / "b.json")
+    out2 = p2.communicate(timeout=300)[0]
     return {
         "tmp": tmp,
-        "rc": (p1.returncode, r2.returncode),
-        "out": (out1, r2.stdout + r2.stderr),
+        "rc": (p1.returncode, p2.returncode),
+        "out": (out1, out2),
         "graph": graph,
     }
 
