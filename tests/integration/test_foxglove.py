@@ -17,7 +17,7 @@ from sensor_msgs.msg import JointState
 from websockets.sync.client import connect
 
 from tests.integration.graph import Graph
-from visarm_core.live_view import ESTIMATE_TF
+from visarm_core.live_view import ESTIMATE_TF, JOINTS, SCENE
 from visarm_ros import topics
 
 pytestmark = pytest.mark.integration
@@ -89,7 +89,7 @@ def _session(ws) -> None:
     info = json.loads(ws.recv(timeout=10))
     assert info["op"] == "serverInfo" and info["name"] == "visarm"
     channels = {}
-    want = (topics.ESTIMATE, ESTIMATE_TF, "/robot_description")
+    want = (topics.ESTIMATE, ESTIMATE_TF, "/robot_description", JOINTS, SCENE)
     while not all(t in channels for t in want):
         m = ws.recv(timeout=30)
         if isinstance(m, str) and json.loads(m)["op"] == "advertise":
@@ -118,7 +118,7 @@ def _session(ws) -> None:
         )
 
     subscribe()
-    while len(got) < 3 and time.monotonic() < t_end:
+    while len(got) < len(want) and time.monotonic() < t_end:
         m = ws.recv(timeout=60)
         if isinstance(m, bytes) and m[0] == 1:
             sub = struct.unpack_from("<I", m, 1)[0]
@@ -129,7 +129,7 @@ def _session(ws) -> None:
             if j["op"] == "advertise":
                 channels.update({c["topic"]: c for c in j["channels"]})
                 subscribe()
-    assert len(got) == 3, (sorted(got), ops)
+    assert len(got) == len(want), (sorted(got), ops)
     js = deserialize_message(got[topics.ESTIMATE], JointState)
     assert len(js.name) == 7 and np.all(np.isfinite(js.position))
     frames = [_protobuf(t) for t in _protobuf(got[ESTIMATE_TF])[1]]
@@ -137,6 +137,15 @@ def _session(ws) -> None:
     assert ("world", "estimate/lbr_iiwa_link_0") in pairs, pairs
     assert any(c == "estimate/lbr_iiwa_link_7" for _, c in pairs), pairs
     assert b"<robot" in got["/robot_description"]
+    # the scene beside the arm: the marker plates on the estimated links (SceneUpdate.entities
+    # = 2; SceneEntity.frame_id = 2, .id = 3)
+    ents = [_protobuf(e) for e in _protobuf(got[SCENE])[2]]
+    plates = {e[3][0].decode(): e[2][0].decode() for e in ents}
+    assert any(i.startswith("plate/") for i in plates), plates
+    assert all(f.startswith("estimate/lbr_iiwa_link_") for f in plates.values()), plates
+    # the joints, plot-ready, with their 1-sigma bands
+    j = json.loads(got[JOINTS])["joints"]
+    assert len(j) == 7 and j["q2"]["lower"] < j["q2"]["deg"] < j["q2"]["upper"], j
     # the meshes the URDF names come from the bridge (a remote viewer cannot read our paths)
     assert "assets" in info["capabilities"]
     uri = re.search(rb'filename="(package://visarm_assets/[^"]+)"', got["/robot_description"])

@@ -104,16 +104,23 @@ def test_a_camera_can_name_its_drivers_topics():
 def test_the_shipped_foxglove_layout_shows_what_the_bridge_serves():
     import json
 
-    from visarm_core.live_view import COMMAND_TF, ESTIMATE_TF
+    from visarm_core import live_view as lv
     from visarm_ros import topics
 
     layout = json.loads((config_dir() / "foxglove" / "visarm.json").read_text())
     served = {n for n, _, _ in topics.recorded_topics(["cam0"], True)}
-    served |= {ESTIMATE_TF, COMMAND_TF, "/robot_description"}
-    used = set(layout["configById"]["3D!visarm"]["topics"])
-    used.add(layout["configById"]["Image!cam0"]["imageMode"]["imageTopic"])
-    used |= {p["value"].split(".")[0] for p in layout["configById"]["Plot!joints"]["paths"]}
-    assert used and used <= served, used - served
+    served |= {lv.ESTIMATE_TF, lv.COMMAND_TF, lv.SCENE, lv.JOINTS, "/robot_description"}
+    used = lv.layout_topics(layout)
+    assert {topics.DIAGNOSTICS, lv.SCENE, lv.JOINTS, topics.image_topic("cam0")} <= used
+    assert used <= served, used - served
+    plotted = [p["value"] for k in ("Plot!joints", "Plot!sigma")
+               for p in layout["configById"][k]["paths"]]  # fmt: skip
+    # every plotted field of the joints channel is one the bridge writes
+    bands = lv.joint_bands([0.1] * 7, [0.01] * 7, 0.0)
+    for p in plotted:
+        if p.startswith(lv.JOINTS):
+            _, _, q, field = p.split(".")
+            assert field in bands["joints"][q], p
 
 
 def test_domains_are_used_least_recently_first(tmp_path):
@@ -190,3 +197,60 @@ def test_one_graph_per_domain_and_namespace_on_this_machine():
         part.release()
     finally:
         left.release()
+
+
+def test_a_split_graph_waits_for_its_other_part_and_keeps_images_beside_the_tracker(
+    tmp_path, capsys
+):
+    from visarm_bringup.launch import graph_of, local_nodes
+
+    nodeset = load_nodeset(nodeset_path("default"))
+    near = local_nodes(nodeset, "sim_hardware,camera_sim,marker_tracker", record=True)
+    assert [n["name"] for n in near][-1] == "recorder"  # --record is honoured with --nodes
+    with pytest.raises(UsageError, match=r"unknown node\(s\) \['tracker'\]"):
+        local_nodes(nodeset, "sim_hardware,tracker", record=False)
+    graph = graph_of(nodeset, near)
+    key = tmp_path / "graph.key"
+    p = plan(
+        graph,
+        tmp_path / "s.yaml",
+        load_params(None),
+        True,
+        "exit",
+        tmp_path / "b.mcap",
+        True,
+        local=[n["name"] for n in near],
+        key_file=str(key),
+    )
+    assert set(p) == {"sim_hardware", "camera_sim", "marker_tracker", "recorder"}
+    # the simulator waits for the other machine's participants too
+    assert {"state_estimator", "controller"} <= set(p["sim_hardware"]["participants"])
+    assert p["sim_hardware"]["command_key_file"] == str(key) and key.is_file()
+    assert p["recorder"]["images"]  # the tracker is here
+    far = local_nodes(nodeset, "state_estimator,controller", record=True)
+    p = plan(
+        graph_of(nodeset, far),
+        tmp_path / "s.yaml",
+        load_params(None),
+        True,
+        "exit",
+        tmp_path / "b.mcap",
+        True,
+        local=[n["name"] for n in far],
+    )
+    assert not p["recorder"]["images"]  # only marker corners cross the network
+    assert "no shared command key: the arm will refuse every command" in capsys.readouterr().err
+
+
+def test_lan_needs_a_fixed_domain_and_peers_need_lan():
+    from visarm_bringup.supervisor import DomainError, ros_environment
+
+    base = {k: v for k, v in __import__("os").environ.items() if k != "ROS_DOMAIN_ID"}
+    with pytest.raises(DomainError, match="--network lan needs --domain N"):
+        ros_environment(base, network="lan")
+    with pytest.raises(DomainError, match="--peers needs --network lan"):
+        ros_environment(base, domain=5, peers=["10.0.0.2"])
+    env, lock = ros_environment(base, domain=5, network="lan", peers=["10.0.0.2", "cell-b"])
+    assert lock is None and env["ROS_DOMAIN_ID"] == "5"
+    assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET"
+    assert env["ROS_STATIC_PEERS"] == "10.0.0.2;cell-b"

@@ -2,11 +2,13 @@
 
 Serves every graph topic (:func:`visarm_ros.topics.recorded_topics`) byte for byte as it
 travels (CDR, its ``ros2msg`` schema), ``/robot_description`` (the URDF, re-sent every
-``urdf_every_s``; its meshes fetched as assets) and the arm as ``foxglove.FrameTransforms``:
-the estimated arm under ``estimate/``, the commanded arm (a ghost) under ``command/``, with the
-cameras (:mod:`visarm_core.live_view`). A topic is subscribed on the graph only while a viewer
-subscribes to it (no viewer: no cost per message). ``host`` / ``port`` (``127.0.0.1:8765``; a
-port already taken: a free one, said in the log).
+``urdf_every_s``; its meshes fetched as assets), and what it derives for Foxglove's panels
+(:mod:`.scene`): the estimated arm under ``estimate/`` and the commanded arm (a ghost) under
+``command/`` as ``foxglove.FrameTransforms`` with the cameras, the scene beside the arm
+(``/visarm/scene``: marker plates, contacts, constraints) and the joints with their 1-sigma
+bands (``/visarm/joints``). A topic is subscribed on the graph only while a viewer subscribes to
+it or to what is drawn from it (no viewer: no cost per message). ``host`` / ``port``
+(``127.0.0.1:8765``; a port already taken: a free one, said in the log).
 """
 
 from __future__ import annotations
@@ -15,21 +17,16 @@ import threading
 import time
 
 import foxglove
-from foxglove.channels import FrameTransformsChannel
-from rclpy.serialization import deserialize_message
-from sensor_msgs.msg import JointState
 
 from visarm_core import live_view as lv
 from visarm_core.bag import msgdef, string_message
-from visarm_core.model import RobotModel
-from visarm_core.tf_tree import ESTIMATE, ArmTransforms
 from visarm_ros import topics
-from visarm_ros.codecs import joint_vector
-from visarm_ros.convert import stamp_ns, steady_clock
+from visarm_ros.convert import steady_clock
 from visarm_ros.node_base import VisarmNode
 from visarm_ros.node_main import run
 
 from .params import FoxgloveBridgeParams
+from .scene import LiveChannels
 
 
 def _cdr_channel(topic: str, tname: str):
@@ -64,25 +61,17 @@ class FoxgloveBridgeNode(VisarmNode):
         super().__init__("foxglove_bridge", FoxgloveBridgeParams)
         p = self.p
         self.wanted = _Wanted()
-        self.tf = ArmTransforms(RobotModel(self.spec), self.scenario)
+        self.live = LiveChannels(self.spec, self.scenario)
         cams = [c.name for c in self.scenario.cameras]
         self.specs = {n: (t, q) for n, t, q in topics.recorded_topics(cams, p.images)}
         self.channels = {n: _cdr_channel(n, t) for n, (t, _) in self.specs.items()}
         self.urdf = _cdr_channel("/robot_description", "std_msgs/msg/String")
         urdf, self.assets = lv.served_urdf(open(self.spec.urdf).read())
-        self.urdf_cdr, self.subs = string_message(urdf), {}
-        self.arm_tf = {  # channel -> (its channel, frame prefix, the joints it shows)
-            t: (FrameTransformsChannel(t), prefix, source)
-            for t, prefix, source in (
-                (lv.ESTIMATE_TF, ESTIMATE, topics.ESTIMATE),
-                (lv.COMMAND_TF, lv.COMMAND, topics.JOINT_COMMANDS),
-            )
-        }
+        self.urdf_cdr, self.subs, self.scene_shown = string_message(urdf), {}, False
         # the server after every channel: one advertised later can race a viewer's subscription
         self.server = self._start_server(p.host, p.port)
         self.create_timer(0.2, self.reconcile, clock=steady_clock())
-        resend = lambda: self.urdf.log(self.urdf_cdr)  # noqa: E731
-        self.create_timer(p.urdf_every_s, resend, clock=steady_clock())
+        self.create_timer(p.urdf_every_s, self.resend, clock=steady_clock())
         self.status_source = lambda: (
             "ok",
             f"serving on ws://{p.host}:{self.server.port}",
@@ -104,42 +93,37 @@ class FoxgloveBridgeNode(VisarmNode):
         path = self.assets.get(uri)
         return path.read_bytes() if path is not None and path.is_file() else None
 
+    def resend(self) -> None:
+        """What a viewer joining late needs once: the URDF, the marker plates."""
+        self.urdf.log(self.urdf_cdr)
+        self.live.plates()
+
     def reconcile(self) -> None:
         """Subscribe on the graph to what viewers want now, drop the rest (node thread)."""
-        want = set()
-        for topic in self.wanted.topics():
-            if topic in self.arm_tf:
-                want.add(self.arm_tf[topic][2])
-            elif topic in self.specs:
-                want.add(topic)
+        wanted, want = self.wanted.topics(), set()
+        for topic in wanted:  # a graph topic, or a derived channel's sources (in the table)
+            want |= self.live.sources.get(topic, {topic} & set(self.specs))
+        if lv.SCENE in wanted and not self.scene_shown:
+            self.live.plates()  # at once for a new viewer, then with the URDF
+        self.scene_shown = lv.SCENE in wanted
         for topic in set(self.subs) - want:
             self.destroy_subscription(self.subs.pop(topic))
         for topic in want - set(self.subs):
-            tname, q = self.specs.get(topic, ("sensor_msgs/msg/JointState", "reliable"))
+            tname, q = self.specs[topic]
             self.subs[topic] = self.create_subscription(
                 topics.message_class(tname), topic, self._forward(topic), topics.qos(q), raw=True
             )
 
     def _forward(self, topic: str):
+        derived = any(topic in src for src in self.live.sources.values())
+
         def cb(data: bytes) -> None:
-            now = time.time_ns()
             if topic in self.channels:
-                self.channels[topic].log(data, log_time=now)
-            for channel, prefix, source in self.arm_tf.values():
-                if source == topic and channel.has_sinks():
-                    self._log_arm(channel, prefix, data)
+                self.channels[topic].log(data, log_time=time.time_ns())
+            if derived:
+                self.live.on_graph(topic, data)
 
         return cb
-
-    def _log_arm(self, channel, prefix: str, data: bytes) -> None:
-        m = deserialize_message(data, JointState)
-        try:
-            q = joint_vector(m, self.names)  # a command's positions, or an estimate's
-        except ValueError:
-            return  # an effort command (no positions): no ghost
-        channel.log(
-            lv.frame_transforms(lv.arm_frames(self.tf, prefix, q), stamp_ns(m.header.stamp))
-        )
 
     def close(self) -> None:
         self.server.stop()

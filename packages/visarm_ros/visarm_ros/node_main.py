@@ -89,11 +89,36 @@ def _quiet_half_built_executor(hook):
     return quiet
 
 
+def _profiler():
+    """A started ``cProfile.Profile`` when ``VISARM_PROFILE_DIR`` names a folder (where each
+    node writes ``<node>.prof`` as it stops: what a speed-up starts from), else None."""
+    import os
+
+    if not os.environ.get("VISARM_PROFILE_DIR"):
+        return None
+    import cProfile
+
+    prof = cProfile.Profile()
+    prof.enable()
+    return prof
+
+
+def _write_profile(prof, node: Node | None) -> None:
+    import os
+    from pathlib import Path
+
+    prof.disable()
+    folder = Path(os.environ["VISARM_PROFILE_DIR"])
+    folder.mkdir(parents=True, exist_ok=True)
+    prof.dump_stats(folder / f"{node.get_name() if node else os.getpid()}.prof")
+
+
 def run(make_node: Callable[[], Node], argv: list[str] | None = None) -> int:
     """Create the node with ``make_node`` and spin it; return the exit code."""
     import faulthandler
     import signal
 
+    prof = _profiler()
     sys.unraisablehook = _quiet_half_built_executor(sys.unraisablehook)
 
     faulthandler.register(
@@ -133,6 +158,8 @@ def run(make_node: Callable[[], Node], argv: list[str] | None = None) -> int:
             if close:
                 # The node's own results (a bag's summary, CPU statistics) are written here.
                 close()
+            if prof is not None:
+                _write_profile(prof, node)
             _drain(node)
             sys.stdout.flush()
             _teardown_watchdog()  # from here on only the middleware's teardown is left
