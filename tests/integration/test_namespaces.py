@@ -30,15 +30,10 @@ def _deterministic(metrics: dict) -> dict:
     return out
 
 
-def test_two_namespaced_graphs_on_one_domain_run_as_if_alone(tmp_path):
+def _runs(tmp_path, runs: dict) -> dict:
+    """``visarm run`` of each ``{name: (scenario, extra arguments)}`` at the same time (2 s, no
+    images): ``{name: metrics}``, after every run succeeded."""
     env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
-    shared = DomainLock()  # a domain no other run on this machine takes meanwhile
-    runs = {  # name: (scenario, extra arguments)
-        "left": ("sample", ["--namespace", "arm_left", "--domain", shared.domain_id]),
-        "right": ("wave_q1", ["--namespace", "/arm_right", "--domain", shared.domain_id]),
-        "left_alone": ("sample", []),
-        "right_alone": ("wave_q1", []),
-    }
     procs = {}
     try:
         for name, (scenario, extra) in runs.items():
@@ -58,11 +53,37 @@ def test_two_namespaced_graphs_on_one_domain_run_as_if_alone(tmp_path):
     finally:
         for p in procs.values():
             p.kill()
-        shared.release()
     for name, p in procs.items():
         assert p.returncode == 0, (name, out[name][-3000:])
-    assert f"ROS_DOMAIN_ID={shared.domain_id}, namespace /arm_left" in out["left"]
-    m = {name: json.loads((tmp_path / f"{name}.json").read_text()) for name in runs}
+    return {
+        name: (json.loads((tmp_path / f"{name}.json").read_text()), out[name]) for name in runs
+    }
+
+
+@pytest.fixture(scope="module")
+def alone(tmp_path_factory):
+    """The sample scenario on one host, alone on a private domain: what the others must give."""
+    tmp = tmp_path_factory.mktemp("alone")
+    return {"metrics": _runs(tmp, {"alone": ("sample", [])})["alone"][0], "tmp": tmp}
+
+
+def test_two_namespaced_graphs_on_one_domain_run_as_if_alone(tmp_path, alone):
+    shared = DomainLock()  # a domain no other run on this machine takes meanwhile
+    try:
+        r = _runs(
+            tmp_path,
+            {
+                "left": ("sample", ["--namespace", "arm_left", "--domain", shared.domain_id]),
+                "right": ("wave_q1", ["--namespace", "/arm_right", "--domain", shared.domain_id]),
+                "right_alone": ("wave_q1", []),
+            },
+        )
+    finally:
+        shared.release()
+    assert f"ROS_DOMAIN_ID={shared.domain_id}, namespace /arm_left" in r["left"][1]
+    m = {name: v[0] for name, v in r.items()}
+    m["left_alone"] = alone["metrics"]
+    (tmp_path / "left_alone.mcap").symlink_to(alone["tmp"] / "alone.mcap")
     for name in ("left", "right"):
         assert m[name]["sim"]["foreign_commands"] == 0
         assert _deterministic(m[name]) == _deterministic(m[f"{name}_alone"]), name
@@ -115,10 +136,10 @@ def _rx_bytes(host: str, link: str) -> int:
     return int(json.loads(out)[0]["stats64"]["rx"]["bytes"])
 
 
-def test_a_graph_split_across_two_hosts_estimates_every_frame(two_hosts, tmp_path):
+def test_a_graph_split_across_two_hosts_estimates_every_frame(two_hosts, tmp_path, alone):
     """The cameras and the tracker on one host, estimation and control on the other (in
-    lockstep: the simulator waits for the other host's nodes): the same estimates as the
-    graph on one host, with only marker corners, not images, on the wire."""
+    lockstep: the simulator waits for the other host's nodes): the metrics of the graph on one
+    host (``alone``), with only marker corners, not images, on the wire."""
     (a, b), (_, link_b) = two_hosts
     env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
     shared = DomainLock()
@@ -137,29 +158,23 @@ def test_a_graph_split_across_two_hosts_estimates_every_frame(two_hosts, tmp_pat
             text=True,
         )
 
-    def run(tag: str, extra: list, netns: str | None = None):
-        cmd = ["run", *scenario, "--duration", 2, "--quiet", "--timeout", 300, "--no-images"]
-        cmd += ["--record", tmp_path / f"{tag}.mcap", "--metrics", tmp_path / f"{tag}.json"]
-        return start(cmd + extra, netns)
-
     rx0 = _rx_bytes(b, link_b)
     procs = {}
     try:
         procs["far"] = start(["up", *scenario, "--lockstep", "--nodes", ",".join(far), *lan], b)
-        procs["near"] = run(
-            "near", ["--nodes", "sim_hardware,camera_sim,marker_tracker", *lan], netns=a
-        )
-        procs["one_host"] = run("one_host", [])
-        out = {k: procs[k].communicate(timeout=400)[0] for k in ("near", "one_host")}
+        near = ["run", *scenario, "--duration", 2, "--quiet", "--timeout", 300, "--no-images"]
+        near += ["--record", tmp_path / "near.mcap", "--metrics", tmp_path / "near.json"]
+        near += ["--nodes", "sim_hardware,camera_sim,marker_tracker", *lan]
+        procs["near"] = start(near, a)
+        out = {"near": procs["near"].communicate(timeout=400)[0]}
         procs["far"].send_signal(signal.SIGINT)
         out["far"] = procs["far"].communicate(timeout=60)[0]
     finally:
         for p in procs.values():
             p.kill()
         shared.release()
-    for k in ("near", "one_host"):
-        assert procs[k].returncode == 0, (k, out[k][-3000:], out["far"][-3000:])
-    near, one = (json.loads((tmp_path / f"{k}.json").read_text()) for k in ("near", "one_host"))
+    assert procs["near"].returncode == 0, (out["near"][-3000:], out["far"][-3000:])
+    near, one = json.loads((tmp_path / "near.json").read_text()), alone["metrics"]
     assert near["estimation"]["frames_with_estimate"] == one["estimation"]["frames_with_estimate"]
     assert _deterministic(near) == _deterministic(one)
     # 61 frames of 640 x 480 RGB did not cross; the marker corners, estimates, commands and

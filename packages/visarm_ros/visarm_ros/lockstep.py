@@ -102,10 +102,14 @@ class LockstepParticipant:
 
         ``outputs``: cumulative number of data messages published so far, for
         downstream participants that must have received them (see :class:`UpstreamGate`).
+        Outside lockstep (not ``enabled``) nothing is acknowledged, and readiness is still
+        announced until the simulator's first tick: a node on a timer of its own (the
+        explorer's command stream) would otherwise never say it is up, and a real-time start
+        waited ``start_timeout_s`` for it.
         """
-        self.started = True
         if not self.enabled:
             return
+        self.started = True
         self.pub.publish(ack_done(self.name, tick_stamp, last_output_stamp, outputs))
 
 

@@ -1,0 +1,44 @@
+"""Readiness before the first tick: a node outside lockstep still tells the simulator it is up
+(the real-time start waits for every node), even when a timer of its own drives it."""
+
+from __future__ import annotations
+
+import time
+
+import rclpy
+from builtin_interfaces.msg import Time
+from rclpy.executors import SingleThreadedExecutor
+from sensor_msgs.msg import TimeReference
+
+from visarm_bringup.supervisor import DomainLock
+from visarm_ros import topics
+from visarm_ros.codecs import decode_ack
+from visarm_ros.lockstep import LockstepParticipant
+
+
+def test_a_node_on_its_own_timer_still_announces_it_is_up():
+    ctx, lock = rclpy.Context(), DomainLock()
+    rclpy.init(context=ctx, domain_id=lock.domain_id)
+    try:
+        node = rclpy.create_node("explorer_like", context=ctx)
+        sim = rclpy.create_node("sim_like", context=ctx)
+        heard = []
+        sim.create_subscription(
+            TimeReference,
+            topics.ack_topic("explorer_like"),
+            lambda m: heard.append(decode_ack(m).kind),
+            topics.RELIABLE,
+        )
+        part = LockstepParticipant(node, enabled=False)
+        # outside lockstep the node's own timer runs its per-tick work from the start
+        node.create_timer(0.01, lambda: part.done(Time(sec=0), Time(sec=0)))
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        ex.add_node(sim)
+        t_end = time.monotonic() + 10
+        while not heard and time.monotonic() < t_end:
+            ex.spin_once(timeout_sec=0.05)
+        assert heard and set(heard) == {"ready"}, heard  # announced; no tick acknowledged
+    finally:
+        rclpy.try_shutdown(context=ctx)
+        lock.release()
