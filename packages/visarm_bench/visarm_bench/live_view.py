@@ -178,7 +178,10 @@ def latency_run(scen: Path, wall_s: float, tmp: Path, layout: set[str]) -> dict:
     both = sorted(set(dds) & set(ws))
     lat = np.array([(ws[s] - dds[s]) * 1e-6 for s in both])
     if not len(lat):
-        raise RuntimeError(f"no estimate reached both the viewer and DDS:\n{out[-2000:]}")
+        raise RuntimeError(
+            f"no estimate reached both the viewer ({len(ws)}; its messages: {viewer.count}) "
+            f"and DDS ({len(dds)}):\n{out[-2000:]}"
+        )
     return {
         "wall_s": wall_s,
         "estimates_dds": len(dds),
@@ -234,8 +237,11 @@ def run_live_view_bench(
     scenario: str = "default",
     duration_s: float = 10.0,
     realtime_wall_s: float = 30.0,
+    repeats: int = 3,
 ) -> dict:
-    """The runs of the module docstring; ``quick``: 4 s lockstep, 12 s real time."""
+    """The runs of the module docstring, the CPU cases ``repeats`` times in turn (their median:
+    a run's CPU varies by a few % with the machine); ``quick``: 4 s lockstep, 12 s real time,
+    once."""
     from visarm_core.live_view import layout_topics
 
     layout = layout_topics(json.loads((config_dir() / "foxglove" / "visarm.json").read_text()))
@@ -248,14 +254,22 @@ def run_live_view_bench(
     t0 = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="visarm_bench_live_") as tmp:
         tmp = Path(tmp)
+        cases = ("no bridge", "bridge, no viewer", "bridge and viewer")
+        runs = {c: [] for c in cases}
+        for _ in range(1 if quick else int(repeats)):
+            for case in cases:
+                runs[case].append(cpu_run(scen, duration, tmp, case, layout))
+                print(
+                    f"lockstep {duration} s, {case}: graph CPU {runs[case][-1]['graph_cpu_s']} s"
+                    f"  ({time.monotonic() - t0:.0f} s)",
+                    flush=True,
+                )
         cpu = []
-        for case in ("no bridge", "bridge, no viewer", "bridge and viewer"):
-            cpu.append(cpu_run(scen, duration, tmp, case, layout))
-            print(
-                f"lockstep {duration} s, {case}: graph CPU {cpu[-1]['graph_cpu_s']} s  "
-                f"({time.monotonic() - t0:.0f} s)",
-                flush=True,
-            )
+        for case in cases:
+            by = sorted(runs[case], key=lambda r: r["graph_cpu_s"])
+            med = dict(by[len(by) // 2])
+            med["graph_cpu_s_all"] = [r["graph_cpu_s"] for r in runs[case]]
+            cpu.append(med)
         base = cpu[0]["graph_cpu_s"]
         for c in cpu:
             c["increase_pct"] = round(100 * (c["graph_cpu_s"] - base) / base, 1)
@@ -290,12 +304,15 @@ def markdown(r: dict) -> str:
         "",
         f"## CPU: lockstep (`visarm run`, {cpu['duration_s']} s simulated, start-up included)",
         "",
-        "| case | graph CPU [s] | increase | foxglove_bridge [s] | target |",
-        "|---|---|---|---|---|",
+        "Median of the runs (every run's figure beside it).",
+        "",
+        "| case | graph CPU [s] | runs [s] | increase | foxglove_bridge [s] | target |",
+        "|---|---|---|---|---|---|",
     ]
     for c in cpu["runs"]:
         lines.append(
-            f"| {c['case']} | {c['graph_cpu_s']} | {c['increase_pct']} % | "
-            f"{c['cpu_s'].get('foxglove_bridge', '-')} | <= 10 % |"
+            f"| {c['case']} | {c['graph_cpu_s']} | "
+            + ", ".join(f"{x:g}" for x in c["graph_cpu_s_all"])
+            + f" | {c['increase_pct']} % | {c['cpu_s'].get('foxglove_bridge', '-')} | <= 10 % |"
         )
     return "\n".join(lines) + "\n"
