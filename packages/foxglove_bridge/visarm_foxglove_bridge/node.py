@@ -61,7 +61,7 @@ class FoxgloveBridgeNode(VisarmNode):
         super().__init__("foxglove_bridge", FoxgloveBridgeParams)
         p = self.p
         self.wanted = _Wanted()
-        self.live = LiveChannels(self.spec, self.scenario)
+        self.live = LiveChannels(self.spec, self.scenario, p.tf_rate_hz)
         cams = [c.name for c in self.scenario.cameras]
         self.specs = {n: (t, q) for n, t, q in topics.recorded_topics(cams, p.images)}
         self.channels = {n: _cdr_channel(n, t) for n, (t, _) in self.specs.items()}

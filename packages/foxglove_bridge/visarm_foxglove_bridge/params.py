@@ -17,6 +17,13 @@ class FoxgloveBridgeParams(NodeParams):
         8765, "the WebSocket server's port (taken: a free one, said in the log)", low=0, high=65535
     )
     images: bool = param(True, "serve the camera images too")
+    tf_rate_hz: float = param(
+        30.0,
+        "the arms' transforms are sent at most this often each (by their stamps; a 100 Hz "
+        "command stream drawn at 100 Hz costs the bridge more than the images)",
+        "Hz",
+        low=1.0,
+    )
     urdf_every_s: float = param(
         2.0, "the robot description is re-sent this often (a late viewer gets it)", "s", low=0.1
     )

@@ -22,7 +22,7 @@ from visarm_ros.convert import parse_constraint, stamp_ns
 class LiveChannels:
     """The derived channels, and the graph topics each one is drawn from."""
 
-    def __init__(self, spec, scenario):
+    def __init__(self, spec, scenario, tf_rate_hz: float = 30.0):
         self.spec, self.scenario, self.names = spec, scenario, list(spec.joint_names)
         self.tf = ArmTransforms(RobotModel(spec), scenario)
         self.arm = {  # channel -> (its channel, frame prefix)
@@ -37,6 +37,7 @@ class LiveChannels:
             lv.SCENE: {topics.ESTIMATE, topics.CONTACT_EVENTS, topics.EXPLORER_CONSTRAINT},
             lv.JOINTS: {topics.ESTIMATE, topics.ESTIMATE_STD},
         }
+        self.tf_period_ns, self.tf_sent = int(1e9 / tf_rate_hz), {}  # channel -> last stamp
         self.q = None  # the newest estimate [rad]
         self.q_at, self.std = {}, {}  # estimates and their 1-sigma [rad] by stamp [ns]
 
@@ -69,10 +70,12 @@ class LiveChannels:
             self.std[stamp] = v
             self._bands(stamp)
             return
-        channel, prefix = self.arm[
-            lv.COMMAND_TF if topic == topics.JOINT_COMMANDS else lv.ESTIMATE_TF
-        ]
-        if channel.has_sinks():  # a command's positions, or an estimate's
+        which = lv.COMMAND_TF if topic == topics.JOINT_COMMANDS else lv.ESTIMATE_TF
+        channel, prefix = self.arm[which]
+        last = self.tf_sent.get(which)
+        due = last is None or not 0 <= stamp - last < self.tf_period_ns  # (or time went back)
+        if channel.has_sinks() and due:  # a command's positions, or an estimate's
+            self.tf_sent[which] = stamp
             channel.log(lv.frame_transforms(lv.arm_frames(self.tf, prefix, v), stamp))
         if topic == topics.ESTIMATE:
             self.q = v
