@@ -10,7 +10,9 @@ Side by side in one run, on the scenario as shipped:
   estimates each saw;
 * **CPU** (lockstep, ``visarm run``, deterministic work): the graph's CPU [s] (every node,
   start-up included) without the bridge, with it and no viewer, and with it and the viewer on
-  the layout's channels; the bridge's cost is the increase over the graph without it.
+  the layout's channels; the bridge's cost is the increase over the graph without it, and —
+  steadier, as this machine's speed varies by 10-20 % from run to run — its own CPU as a share
+  of the rest of the graph in the same run.
 """
 
 from __future__ import annotations
@@ -230,6 +232,12 @@ def cpu_run(scen: Path, duration: float, tmp: Path, case: str, layout: set[str])
     }
 
 
+def _bridge_share(cpu_s: dict) -> float:
+    """The bridge's own CPU as a share [%] of the rest of the graph's in the same run."""
+    rest = sum(v for k, v in cpu_s.items() if k != "foxglove_bridge")
+    return round(100 * cpu_s.get("foxglove_bridge", 0.0) / rest, 1)
+
+
 def run_live_view_bench(
     quick: bool,
     json_path: Path | None,
@@ -269,6 +277,9 @@ def run_live_view_bench(
             by = sorted(runs[case], key=lambda r: r["graph_cpu_s"])
             med = dict(by[len(by) // 2])
             med["graph_cpu_s_all"] = [r["graph_cpu_s"] for r in runs[case]]
+            share = [_bridge_share(r["cpu_s"]) for r in runs[case]]
+            med["bridge_share_pct_all"] = share
+            med["bridge_share_pct"] = float(np.median(share)) if case != "no bridge" else None
             cpu.append(med)
         base = cpu[0]["graph_cpu_s"]
         for c in cpu:
@@ -304,15 +315,19 @@ def markdown(r: dict) -> str:
         "",
         f"## CPU: lockstep (`visarm run`, {cpu['duration_s']} s simulated, start-up included)",
         "",
-        "Median of the runs (every run's figure beside it).",
+        "Median of the runs (every run's figure beside it). The bridge's share: its own CPU over"
+        " the rest of the graph's in the same run (steady where the machine's speed is not).",
         "",
-        "| case | graph CPU [s] | runs [s] | increase | foxglove_bridge [s] | target |",
-        "|---|---|---|---|---|---|",
+        "| case | graph CPU [s] | runs [s] | increase | bridge's share | runs | target |",
+        "|---|---|---|---|---|---|---|",
     ]
     for c in cpu["runs"]:
+        share = "-" if c["bridge_share_pct"] is None else f"{c['bridge_share_pct']:g} %"
         lines.append(
             f"| {c['case']} | {c['graph_cpu_s']} | "
             + ", ".join(f"{x:g}" for x in c["graph_cpu_s_all"])
-            + f" | {c['increase_pct']} % | {c['cpu_s'].get('foxglove_bridge', '-')} | <= 10 % |"
+            + f" | {c['increase_pct']} % | {share} | "
+            + ", ".join(f"{x:g}" for x in c["bridge_share_pct_all"])
+            + " | <= 10 % |"
         )
     return "\n".join(lines) + "\n"
