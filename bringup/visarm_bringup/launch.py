@@ -61,6 +61,19 @@ def add_graph_arguments(p) -> None:
     )
 
 
+def graph_options(a, nodeset: list[dict], nodes: list[dict]) -> dict:
+    """:func:`prepare`'s arguments from :func:`add_graph_arguments`' (``a``) for the machine
+    running ``nodes`` of ``nodeset``."""
+    return dict(
+        namespace=a.namespace,
+        domain=a.domain,
+        graph=graph_of(nodeset, nodes),
+        network=a.network,
+        peers=a.peers,
+        key_file=a.key,
+    )
+
+
 def local_nodes(nodes: list[dict], spec: str | None, record: bool) -> list[dict]:
     """This machine's part of the node set: ``--nodes`` (``spec``, comma-separated; the
     recorder joins it with ``--record``), else every node (the recorder only with ``record``).

@@ -209,35 +209,29 @@ def test_a_split_graph_waits_for_its_other_part_and_keeps_images_beside_the_trac
     assert [n["name"] for n in near][-1] == "recorder"  # --record is honoured with --nodes
     with pytest.raises(UsageError, match=r"unknown node\(s\) \['tracker'\]"):
         local_nodes(nodeset, "sim_hardware,tracker", record=False)
-    graph = graph_of(nodeset, near)
+
+    def split(local, **kw):
+        return plan(
+            graph_of(nodeset, local),
+            tmp_path / "s.yaml",
+            load_params(None),
+            True,
+            "exit",
+            tmp_path / "b.mcap",
+            True,
+            local=[n["name"] for n in local],
+            **kw,
+        )
+
     key = tmp_path / "graph.key"
-    p = plan(
-        graph,
-        tmp_path / "s.yaml",
-        load_params(None),
-        True,
-        "exit",
-        tmp_path / "b.mcap",
-        True,
-        local=[n["name"] for n in near],
-        key_file=str(key),
-    )
+    p = split(near, key_file=str(key))
     assert set(p) == {"sim_hardware", "camera_sim", "marker_tracker", "recorder"}
     # the simulator waits for the other machine's participants too
     assert {"state_estimator", "controller"} <= set(p["sim_hardware"]["participants"])
     assert p["sim_hardware"]["command_key_file"] == str(key) and key.is_file()
     assert p["recorder"]["images"]  # the tracker is here
     far = local_nodes(nodeset, "state_estimator,controller", record=True)
-    p = plan(
-        graph_of(nodeset, far),
-        tmp_path / "s.yaml",
-        load_params(None),
-        True,
-        "exit",
-        tmp_path / "b.mcap",
-        True,
-        local=[n["name"] for n in far],
-    )
+    p = split(far)
     assert not p["recorder"]["images"]  # only marker corners cross the network
     assert "no shared command key: the arm will refuse every command" in capsys.readouterr().err
 

@@ -15,7 +15,7 @@ from visarm_core.scenario import Scenario, load_scenario
 from ..errors import UsageError
 from ..launch import (
     add_graph_arguments,
-    graph_of,
+    graph_options,
     load_nodeset,
     local_nodes,
     nodeset_path,
@@ -96,12 +96,7 @@ def main(a) -> int:
         end_action="exit",
         images=bool(a.record) and not a.no_images,
         overrides={"camera_sim": {"renderer": a.renderer}} if a.renderer else None,
-        namespace=a.namespace,
-        domain=a.domain,
-        graph=graph_of(nodeset, nodes),
-        network=a.network,
-        peers=a.peers,
-        key_file=a.key,
+        **graph_options(a, nodeset, nodes),
     )
     run_dir, bag, params_file, lock = run.run_dir, run.bag, run.params_file, run.lock
     stop, sup = run.supervise(

@@ -10,7 +10,7 @@ from visarm_core.scenario import load_scenario
 
 from ..launch import (
     add_graph_arguments,
-    graph_of,
+    graph_options,
     load_nodeset,
     local_nodes,
     nodeset_path,
@@ -54,12 +54,7 @@ def main(a) -> int:
         "continue",
         images=True,
         real_arm=real_arm,
-        namespace=a.namespace,
-        domain=a.domain,
-        graph=graph_of(nodeset, nodes),
-        network=a.network,
-        peers=a.peers,
-        key_file=a.key,
+        **graph_options(a, nodeset, nodes),
     )
     params_file, lock = run.params_file, run.lock
     stop, sup = run.supervise(

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import json
 import os
-import signal
 import socket
 import struct
 import subprocess
@@ -33,6 +32,7 @@ import numpy as np
 
 from visarm_core.paths import config_dir
 
+from .realtime import up_for
 from .report import write_report
 
 SUBPROTOCOL = "foxglove.sdk.v1"
@@ -160,18 +160,9 @@ def latency_run(scen: Path, wall_s: float, tmp: Path, layout: set[str]) -> dict:
     spin = threading.Thread(target=ex.spin, daemon=True)
     spin.start()
     viewer = Viewer(port, layout | {topics.ESTIMATE}, on_ws)
-    p = subprocess.Popen(
-        _visarm("up", scen, "--params", _params_file(tmp, port), "--quiet"),
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
     try:
-        time.sleep(wall_s)
+        out = up_for([scen, "--params", _params_file(tmp, port), "--quiet"], wall_s, env)
     finally:
-        p.send_signal(signal.SIGINT)
-        out = p.communicate(timeout=60)[0]
         viewer.close()
         ex.shutdown()
         node.destroy_node()

@@ -74,13 +74,11 @@ def lockstep_run(scen: Path, duration: float, out: Path) -> dict:
     return json.loads(out.read_text())
 
 
-def realtime_run(scen: Path, wall_s: float, bag: Path) -> dict:
-    """``visarm up --record`` for ``wall_s`` [s] of wall time, then Ctrl-C: the bag's metrics."""
-    from visarm_bringup.metrics_io import metrics_from_bag
-    from visarm_core.scenario import load_scenario
-
+def up_for(args: list, wall_s: float, env: dict | None = None) -> str:
+    """``visarm up ARGS`` for ``wall_s`` [s] of wall time, then Ctrl-C: its output."""
     p = subprocess.Popen(
-        _visarm("up", str(scen), "--record", str(bag), "--quiet"),
+        _visarm("up", *map(str, args)),
+        env=env,
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
@@ -90,6 +88,15 @@ def realtime_run(scen: Path, wall_s: float, bag: Path) -> dict:
     finally:
         p.send_signal(signal.SIGINT)
         out = p.communicate(timeout=60)[0]
+    return out
+
+
+def realtime_run(scen: Path, wall_s: float, bag: Path) -> dict:
+    """``visarm up --record`` for ``wall_s`` [s] of wall time, then Ctrl-C: the bag's metrics."""
+    from visarm_bringup.metrics_io import metrics_from_bag
+    from visarm_core.scenario import load_scenario
+
+    out = up_for([scen, "--record", bag, "--quiet"], wall_s)
     if not bag.is_file():
         raise RuntimeError(f"{scen.name}: visarm up left no bag:\n{out[-1500:]}")
     s = load_scenario(scen)
