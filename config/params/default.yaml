@@ -51,6 +51,7 @@
     reacquire_s: 0.3          # [s] no new contact this long after a joint comes into / goes out of view
     reacquire_joints: moved   # ... on it and the joints the change stepped over their threshold (moved), it alone (changed), it and the joints distal of it (distal), every joint (all)
     max_gap_s: 0.2            # [s] estimates resuming after a longer gap restart the residual (dropouts)
+    gap_intervals: 3.0        # ... and than this many typical estimate intervals (slow cameras)
     confirm: 2                # successive estimates a contact's test must hold (one-frame estimation spikes)
     opposed: true             # residual and sheer difference of opposite signs (a contact; not a snap-back)
     jump_speed: 0.0           # > 0: an estimate faster than this x the velocity limit is an estimation jump

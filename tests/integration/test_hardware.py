@@ -28,9 +28,10 @@ SCENARIO = {
     "robot": "iiwa",
     "duration_s": 300.0,
     "seed": 4,
-    # a real camera's rate this 2-core machine renders next to everything else in real time
+    # a real camera's rate this 2-core machine renders next to everything else in real time (at
+    # 15 Hz the renderer gave 9-11 frames a second, every node in real time on two cores)
     "cameras": [
-        {"name": "cam0", "position": [1.0, 1.5, 1.1], "look_at": [0.25, 0.0, 0.6], "rate_hz": 15}
+        {"name": "cam0", "position": [1.0, 1.5, 1.1], "look_at": [0.25, 0.0, 0.6], "rate_hz": 10}
     ],
     # the arm holds a pose under closed-loop control: what the mechanisms are checked on, on a
     # machine whose real-time pipeline may be late (a moving reference with a held arm is what

@@ -278,6 +278,25 @@ def test_monitor_restarts_after_an_estimate_gap():
     assert _dropout_events({}) == []
 
 
+def test_a_slow_cameras_frame_period_is_not_a_dropout():
+    # 4 Hz estimates (longer apart than max_gap_s) and one 1.5 s dropout: the residual restarts
+    # once, at the dropout; 30 Hz estimates and a 0.3 s dropout (max_gap_s decides): once too
+    from visarm_core.contact import ContactMonitor
+
+    def restarts(times) -> int:
+        mon = ContactMonitor(1, home_hold_s=0.5)
+        mon.add_reference(0.0, np.zeros(1))
+        n = 0
+        for t in times:
+            before = mon.res
+            mon.update(t, np.zeros(1))
+            n += mon.res is not before
+        return n
+
+    assert restarts([*np.arange(0.0, 3.0, 0.25), *np.arange(4.5, 6.0, 0.25)]) == 1
+    assert restarts([*np.arange(0.0, 3.0, 1 / 30), *np.arange(3.3, 4.0, 1 / 30)]) == 1
+
+
 def _blind_joint_events(flag_blind: bool) -> list:
     """Joint 1's reference moves from 3 s on while its estimate stays frozen (the estimator holds a
     joint it cannot see), flagged unobservable or not."""

@@ -11,10 +11,11 @@ runs joint space first), then publishes each estimate on ``/constraint_explorer/
 projects its commands onto the allowed motions.
 
 Command stream (:func:`visarm_ros.codecs.explorer_command`): for every tick ``t`` (outside
-lockstep: on its own timer at the controller's rate) ``/constraint_explorer/command`` stamped
-``t``, computed from what it knew at the end of the previous tick, so the controller can wait
-for it without a cycle. In lockstep it processes each tick's estimates and contact events once
-the estimator and the contact detector are done with the tick (deterministic).
+lockstep: while exploring, on a timer at the controller's rate, then one idle command)
+``/constraint_explorer/command`` stamped ``t``, computed from what it knew at the end of the
+previous tick, so the controller can wait for it without a cycle. In lockstep it processes each
+tick's estimates and contact events once the estimator and the contact detector are done with
+the tick (deterministic).
 """
 
 from __future__ import annotations
@@ -70,11 +71,13 @@ class ConstraintExplorerNode(VisarmNode):
                 String, topics.CONTACT_EVENTS, self.on_event, topics.RELIABLE
             ),
         ]
+        self.timer = None
         if self.p.lockstep:
             subs.append(self.create_subscription(Clock, topics.TICK, self.on_tick, topics.LATCHED))
-        else:  # the controller's rate, on the node's clock (the controller's)
+        else:  # the controller's rate, on the node's clock (the controller's), while exploring
             rate = self.scenario.controller.rate_hz
-            self.create_timer(1.0 / rate, self.on_timer, clock=steady_clock())
+            self.timer = self.create_timer(1.0 / rate, self.on_timer, clock=steady_clock())
+            self.timer.cancel()  # idle: no command is the task's command (a wake saved per tick)
         self.create_service(Trigger, topics.EXPLORER_SERVICE, self.on_request)
         self.lockstep = self.participant(wait_for=subs[:1] + subs[2:])
         self.gate = self.upstream_gate(self.p.upstream, self.on_tick_done)
@@ -117,8 +120,11 @@ class ConstraintExplorerNode(VisarmNode):
             self.lockstep.done(msg.clock, msg.clock)
 
     def on_timer(self) -> None:
-        """Outside lockstep: the command for now, on the node's clock."""
+        """Outside lockstep: the command for now, on the node's clock; after the hand-back's
+        idle command the timer sleeps until the next exploration."""
         self.on_tick(Clock(clock=self.get_clock().now().to_msg()))
+        if self.session.explorer is None:
+            self.timer.cancel()
 
     # ------------------------------------------------------------ per tick
     def on_tick_done(self, stamp) -> None:
@@ -141,6 +147,8 @@ class ConstraintExplorerNode(VisarmNode):
                 self.pub_constraint.publish(constraint_msg(c.space, c.kind, c.L, c.confidence))
             for level, text in log:
                 log_at(self.get_logger(), level, text)
+            if self.timer and self.timer.is_canceled() and self.session.explorer is not None:
+                self.timer.reset()
         if self.gate is not None:
             self.lockstep.done(stamp, stamp)
 

@@ -425,7 +425,15 @@ class ContactParams:
         "(changed), those and every joint distal of them (distal), or every joint (all)",
         choices=REACQUIRE,
     )
-    max_gap_s: float = param(0.2, "an estimate gap longer than this restarts the residual", "s")
+    max_gap_s: float = param(
+        0.2, "an estimate gap longer than this (and than gap_intervals) restarts the residual", "s"
+    )
+    gap_intervals: float = param(
+        3.0,
+        "an estimate gap is also longer than this many typical estimate intervals (the running "
+        "median of the last 30): a slower camera's frame period is not a dropout",
+        low=1.0,
+    )
     opposed: bool = param(
         True, "same_joint: the joint's residual and sheer difference of opposite signs"
     )
@@ -491,7 +499,8 @@ class ContactMonitor:
     Joints the estimator flags unobservable (held at their last value) take no part in the tests,
     and for ``reacquire_s`` [s] after a joint's observability changes the tests of the joints
     ``reacquire_joints`` names cannot fire (after estimates resume from a gap longer than
-    ``max_gap_s`` [s], which also restarts the residual: every joint's): a joint seen again makes
+    ``max_gap_s`` [s] and ``gap_intervals`` typical intervals, which also restarts the
+    residual: every joint's): a joint seen again makes
     the estimate re-converge, which moves it (and the joints coupled with it) like a push would
     (measured: a 1.3 deg step on q7 when q5 came into view, wave_q1). By default
     (``moved``) the muted joints are the changed ones and those the change stepped over their
@@ -545,6 +554,7 @@ class ContactMonitor:
         self.seen: np.ndarray | None = None  # observability of the previous estimate
         self.quiet_until: np.ndarray | None = None  # per joint: re-acquiring until [s]
         self.sheer_last: np.ndarray | None = None  # the previous tested estimate's
+        self.intervals: list[float] = []  # [s] between the last estimates
 
     def _reacquire(self, t: float, changed: np.ndarray) -> None:
         """Mute the tests of the joints ``reacquire_joints`` names for ``reacquire_s`` [s]
@@ -557,6 +567,17 @@ class ContactMonitor:
         elif scope == "distal":
             changed = np.arange(len(changed)) >= int(np.argmax(changed))
         self.quiet_until[changed] = t + self.p["reacquire_s"]
+
+    def _gap(self, dt: float) -> bool:
+        """Whether ``dt`` [s] since the previous estimate is a gap (a dropout); the first
+        interval is not (nothing to tell a camera's period from yet)."""
+        if not self.intervals:
+            self.intervals.append(dt)
+            return False
+        typical = float(np.median(self.intervals))
+        self.intervals.append(dt)
+        del self.intervals[:-30]
+        return dt > max(self.p["max_gap_s"], self.p["gap_intervals"] * typical)
 
     def add_reference(self, t: float, q_des: np.ndarray, probing: bool = False) -> None:
         """The controller's reference at ``t`` [s] (in time order); ``probing``: the constraint
@@ -610,7 +631,7 @@ class ContactMonitor:
                 t, step > self.p["jump_speed"] * self.v_limit * max(t - self.t_exp, 1e-3)
             )
         self.q_last = q
-        if self.t_exp is not None and t - self.t_exp > self.p["max_gap_s"]:
+        if self.t_exp is not None and self._gap(t - self.t_exp):
             # estimates resume after a gap (camera dropout, markers lost): the arm was held or
             # moved unseen meanwhile; start the residual and the expected motion afresh from here
             self.res = KinematicResidual(len(q), self.p["K"])
