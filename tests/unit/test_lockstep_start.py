@@ -42,3 +42,43 @@ def test_a_node_on_its_own_timer_still_announces_it_is_up():
     finally:
         rclpy.try_shutdown(context=ctx)
         lock.release()
+
+
+def test_readiness_waits_past_the_timeout_for_a_running_nodes_publisher():
+    """An observer (the recorder) waits for every recorded topic's publisher; after its timeout
+    it stops waiting for topics no running node publishes, not for a running node's."""
+    from sensor_msgs.msg import JointState
+
+    ctx, lock = rclpy.Context(), DomainLock()
+    rclpy.init(context=ctx, domain_id=lock.domain_id)
+    try:
+        node = rclpy.create_node("recorder_like", context=ctx)
+        sim = rclpy.create_node("sim_like", context=ctx)
+        heard = []
+        sim.create_subscription(
+            TimeReference, topics.ack_topic("recorder_like"), heard.append, topics.RELIABLE
+        )
+        sub = node.create_subscription(JointState, topics.ESTIMATE, lambda m: None, 10)
+        part = LockstepParticipant(node, enabled=True, wait_for=[sub], wait_timeout_s=0.0)
+        ex = SingleThreadedExecutor(context=ctx)
+        for n in (node, sim):
+            ex.add_node(n)
+
+        def spin(seconds: float) -> None:
+            t_end = time.monotonic() + seconds
+            while time.monotonic() < t_end:
+                ex.spin_once(timeout_sec=0.05)
+
+        estimator = rclpy.create_node("state_estimator", context=ctx)  # up, its publisher late
+        spin(2.0)
+        assert part._coming([sub.topic_name]) and not heard
+        pub = estimator.create_publisher(JointState, topics.ESTIMATE, 10)
+        spin(2.0)
+        assert heard  # ready once the publisher is matched
+        estimator.destroy_publisher(pub)
+        estimator.destroy_node()
+        spin(1.0)
+        assert not part._coming([sub.topic_name])  # nobody to wait for: ready after the timeout
+    finally:
+        rclpy.try_shutdown(context=ctx)
+        lock.release()

@@ -25,6 +25,7 @@ each process runs.
 
 from __future__ import annotations
 
+import re
 import time
 
 from rclpy.node import Node
@@ -34,6 +35,8 @@ from sensor_msgs.msg import TimeReference
 from . import topics
 from .codecs import ACK_DONE, ack_done, ack_ready, decode_ack
 from .convert import from_time, steady_clock
+
+COMING_TIMEOUT_S = 60.0  # [s] the longest wait for a running node's publisher, after the timeout
 
 
 def split_due(msgs: list, t: float) -> tuple[list, list]:
@@ -62,7 +65,10 @@ class LockstepParticipant:
         wait_timeout_s: float | None = None,
     ):
         """``wait_for``: subscriptions that must see a publisher before announcing readiness;
-        after ``wait_timeout_s`` (if given) readiness is announced anyway, with a warning."""
+        after ``wait_timeout_s`` (if given) readiness is announced anyway, with a warning, unless
+        a missing topic's publishing node (the topic table's) is up: it advertises every topic
+        it publishes at start-up, so its publisher is coming (on a loaded machine, discovery
+        takes longer; waited for up to :data:`COMING_TIMEOUT_S` more)."""
         self.node, self.enabled, self.wait_for = node, enabled, list(wait_for)
         self.wait_timeout_s, self._t0 = wait_timeout_s, time.monotonic()
         self.name = name or node.get_name()
@@ -90,12 +96,25 @@ class LockstepParticipant:
             return  # no simulator waits for it (yet, or at all: a real arm's run)
         missing = [s.topic_name for s in self.wait_for if s.get_publisher_count() == 0]
         if missing:
-            if self.wait_timeout_s is None or time.monotonic() - self._t0 < self.wait_timeout_s:
+            waited = time.monotonic() - self._t0
+            if self.wait_timeout_s is None or waited < self.wait_timeout_s:
+                return
+            if waited < self.wait_timeout_s + COMING_TIMEOUT_S and self._coming(missing):
                 return
             if not getattr(self, "_warned", False):
                 self._warned = True
                 self.node.get_logger().warn(f"no publisher yet on {missing}; ready anyway")
         self.pub.publish(ack_ready(self.name))
+
+    def _coming(self, missing: list[str]) -> bool:
+        """Whether a node that publishes one of the ``missing`` topics is up."""
+        ns = self.node.get_namespace()
+        up = {n for n, n_ns in self.node.get_node_names_and_namespaces() if n_ns == ns}
+        for name in missing:
+            spec = topics.spec_of(name[len(ns) :] if ns != "/" and name.startswith(ns) else name)
+            if spec is not None and up & set(re.findall(r"[a-z_]+", spec.publisher)):
+                return True
+        return False
 
     def done(self, tick_stamp, last_output_stamp=None, outputs: int | None = None) -> None:
         """Acknowledge the tick stamped ``tick_stamp`` (a builtin Time).
