@@ -9,12 +9,12 @@ import time
 from pathlib import Path
 
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 
 from visarm_bringup.params import load_params, write_params
 from visarm_bringup.supervisor import Supervisor, ros_environment
 from visarm_core.authority import load_authority, write_key
 from visarm_core.scenario import dump_scenario, validate_scenario
+from visarm_ros.executor import LeanExecutor
 
 ROOT = Path(__file__).resolve().parents[2]
 MODULES = {
@@ -66,7 +66,7 @@ class Graph:
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx, domain_id=self.domain)
         self.node = rclpy.create_node(test_node, context=self.ctx)
-        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.executor = LeanExecutor(context=self.ctx)
         self.executor.add_node(self.node)
         self.sup = Supervisor(self.env, log_file=self.tmp / "nodes.log", quiet=True)
         self.names = list(nodes)

@@ -248,7 +248,8 @@ class BenchNode:
 
     def __init__(self, env: dict):
         import rclpy
-        from rclpy.executors import SingleThreadedExecutor
+
+        from visarm_ros.executor import LeanExecutor
 
         for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION"):
             os.environ[k] = env[k]
@@ -257,7 +258,7 @@ class BenchNode:
         self.rclpy, self.ctx = rclpy, rclpy.Context()
         rclpy.init(context=self.ctx, domain_id=int(env["ROS_DOMAIN_ID"]))
         self.node = rclpy.create_node("visarm_bench_hardware", context=self.ctx)
-        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.ex = LeanExecutor(context=self.ctx)
         self.ex.add_node(self.node)
 
     def spin(self, seconds: float, until=None, sup=None) -> bool:

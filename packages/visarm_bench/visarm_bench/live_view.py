@@ -128,13 +128,13 @@ def latency_run(scen: Path, wall_s: float, tmp: Path, layout: set[str]) -> dict:
     """``visarm up`` for ``wall_s`` [s] with the viewer on ``layout`` and a DDS subscriber to
     the estimate beside it: per estimate, viewer minus DDS receive time."""
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import JointState
 
     from visarm_bringup.supervisor import DomainLock
     from visarm_ros import topics
     from visarm_ros.convert import stamp_ns
+    from visarm_ros.executor import LeanExecutor
 
     port, lock = free_port(), DomainLock()
     env = {**os.environ, "ROS_DOMAIN_ID": str(lock.domain_id)}
@@ -155,7 +155,7 @@ def latency_run(scen: Path, wall_s: float, tmp: Path, layout: set[str]) -> dict:
         lambda m: dds.setdefault(stamp_ns(m.header.stamp), time.time_ns()),
         topics.RELIABLE,
     )
-    ex = SingleThreadedExecutor(context=ctx)
+    ex = LeanExecutor(context=ctx)
     ex.add_node(node)
     spin = threading.Thread(target=ex.spin, daemon=True)
     spin.start()

@@ -113,6 +113,20 @@ def _write_profile(prof, node: Node | None) -> None:
     prof.dump_stats(folder / f"{node.get_name() if node else os.getpid()}.prof")
 
 
+def make_executor():
+    """The executor a node spins in: :class:`visarm_ros.executor.LeanExecutor` (rclpy's own
+    single-threaded executor with ``VISARM_EXECUTOR=rclpy``, to compare)."""
+    import os
+
+    if os.environ.get("VISARM_EXECUTOR") == "rclpy":
+        from rclpy.executors import SingleThreadedExecutor
+
+        return SingleThreadedExecutor()
+    from .executor import LeanExecutor
+
+    return LeanExecutor()
+
+
 def run(make_node: Callable[[], Node], argv: list[str] | None = None) -> int:
     """Create the node with ``make_node`` and spin it; return the exit code."""
     import faulthandler
@@ -140,12 +154,14 @@ def run(make_node: Callable[[], Node], argv: list[str] | None = None) -> int:
             if not rclpy.ok():  # Ctrl-C while the node was being built: a quiet stop
                 return code
             raise
+        executor = make_executor()
+        executor.add_node(node)
         finished = getattr(node, "finished", None)
         if finished is not None:
-            rclpy.spin_until_future_complete(node, finished)
+            executor.spin_until_future_complete(finished)
             code = int(finished.result() or 0) if finished.done() else 0
             return code
-        rclpy.spin(node)
+        executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:

@@ -1,0 +1,262 @@
+"""The nodes' executor: rclpy's single-threaded executor with a wait that costs less.
+
+rclpy's ``Executor._wait_for_ready_callbacks`` (rclpy 7.1, Jazzy) rebuilds the whole wait set
+for every wait: it gathers every entity of every node through generators and callback-group
+checks, enters each handle's context on an ``ExitStack``, allocates a new ``rcl`` wait set,
+and after every callback its handler triggers the executor's guard condition, so each callback
+costs a second, empty wait. Profiled on this machine, that Python work was about 0.8 ms per
+callback of an idle node (the ``rmw_wait`` itself about 0.1 ms), and a lockstep tick is some
+25 callbacks across the graph.
+
+:class:`LeanExecutor` keeps rclpy's semantics for a single thread (tasks and futures,
+waitables such as QoS event handlers, guard conditions, timers, services and clients, the
+timeout, shutdown) and changes how the wait is prepared: the entities are gathered again only
+when a node's set of entities changed (compared by identity), the ``rcl`` wait set is kept
+and refilled while the counts are the same, handles are used without entering their contexts
+(nothing else runs while this thread waits: the contexts guard against another thread
+destroying an entity mid-wait), and a handler does not wake the executor after its callback
+(there is no other thread to wake). Two checks are made cheaper where a single thread allows:
+an entity's callback group is asked only while a task is in progress (else none can be busy),
+and QoS event handlers (rclpy gives every publisher and subscription some: a node of the graph
+has 20-40) join the wait at most every :data:`EVENT_POLL_S` (an event stays ready until taken:
+an incompatible QoS is reported as before, up to that much later, at the node's next wake).
+The structure follows rclpy's function (Apache-2.0).
+"""
+
+from __future__ import annotations
+
+import time
+
+from rclpy.event_handler import EventHandler
+from rclpy.exceptions import InvalidHandle
+from rclpy.executors import (
+    ConditionReachedException,
+    ExternalShutdownException,
+    ShutdownException,
+    SingleThreadedExecutor,
+    TimeoutException,
+)
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.task import Task
+from rclpy.timer import Timer
+from rclpy.utilities import timeout_sec_to_nsec
+from rclpy.waitable import NumberOfEntities
+
+EVENT_POLL_S = 0.5  # [s] the QoS event handlers' polling period
+
+
+class _Entities:
+    """One gathering of the nodes' entities, with the wait set sized for them."""
+
+    def __init__(self, executor: LeanExecutor, nodes: list):
+        self.subs, self.timers, self.clients, self.services = [], [], [], []
+        self.guards, self.events, self.waitables = [], [], []
+        self.per_node = []  # (node, its waitables, [(kind, entity, handle pointer)] in order)
+        for node in nodes:
+            ordered = []
+            for kind, entities in (
+                ("timer", node._timers),
+                ("subscription", node._subscriptions),
+                ("guard", node._guards),
+                ("client", node._clients),
+                ("service", node._services),
+            ):
+                ordered += [
+                    (kind, x, None if kind == "guard" else x.handle.pointer) for x in entities
+                ]
+            waitables = list(node.waitables)
+            self.per_node.append((node, waitables, ordered))
+            self.subs += [(x, x.handle) for x in node._subscriptions]
+            self.timers += [(x, x.handle) for x in node._timers]
+            self.clients += [(x, x.handle) for x in node._clients]
+            self.services += [(x, x.handle) for x in node._services]
+            self.guards += node._guards
+            self.events += [w for w in waitables if isinstance(w, EventHandler)]
+            self.waitables += [w for w in waitables if not isinstance(w, EventHandler)]
+        count = NumberOfEntities(
+            len(self.subs),
+            len(self.guards) + 2,  # the executor's own guard and its SIGINT guard
+            len(self.timers) + 1,  # room for a spin_once timeout's timer
+            len(self.clients),
+            len(self.services),
+        )
+        for w in self.events + self.waitables:
+            count += w.get_num_entities()
+        self.wait_set = _rclpy.WaitSet(
+            count.num_subscriptions,
+            count.num_guard_conditions,
+            count.num_timers,
+            count.num_clients,
+            count.num_services,
+            count.num_events,
+            executor._context.handle,
+        )
+
+
+def _not_in_hand(entity) -> bool:
+    """The entity's ready work is not already taken in hand by a handler."""
+    return not entity._executor_event
+
+
+def _key(nodes: list) -> tuple:
+    """Every entity of ``nodes`` (compared by identity): a change means gathering them again."""
+    return tuple(
+        (
+            node,
+            tuple(node._subscriptions),
+            tuple(node._timers),
+            tuple(node._clients),
+            tuple(node._services),
+            tuple(node._guards),
+            tuple(node._Node__waitables),
+        )
+        for node in nodes
+    )
+
+
+class LeanExecutor(SingleThreadedExecutor):
+    """rclpy's :class:`SingleThreadedExecutor` with a cheaper wait (module docstring)."""
+
+    def __init__(self, *, context=None):
+        super().__init__(context=context)
+        self._lean_key: tuple | None = None
+        self._lean: _Entities | None = None
+        self._events_due = 0.0  # [s] monotonic: the QoS event handlers' next turn
+        self._take = {
+            "timer": self._take_timer,
+            "subscription": self._take_subscription,
+            "guard": self._take_guard_condition,
+            "client": self._take_client,
+            "service": self._take_service,
+        }
+
+    def _make_handler(self, entity, node, take_from_wait_list) -> Task:
+        entity._executor_event = True
+
+        async def handler(entity, is_shutdown):
+            if is_shutdown or not entity.callback_group.beginning_execution(entity):
+                entity._executor_event = False
+                return
+            call_coroutine = take_from_wait_list(entity)
+            entity._executor_event = False
+            try:
+                if call_coroutine is not None:
+                    await call_coroutine()
+            finally:
+                entity.callback_group.ending_execution(entity)
+
+        task = Task(handler, (entity, self._is_shutdown), executor=self)
+        with self._tasks_lock:
+            self._tasks.append((task, entity, node))
+        return task
+
+    def _gathered(self, nodes: list) -> _Entities:
+        key = _key(nodes)
+        if key != self._lean_key:
+            self._lean_key, self._lean = key, _Entities(self, nodes)
+        return self._lean
+
+    def _wait_for_ready_callbacks(self, timeout_sec=None, nodes=None, condition=lambda: False):
+        timeout_timer = None
+        timeout_nsec = timeout_sec_to_nsec(getattr(timeout_sec, "timeout", timeout_sec))
+        if timeout_nsec > 0:
+            timeout_timer = Timer(None, None, timeout_nsec, self._clock, context=self._context)
+
+        yielded_work = False
+        while not yielded_work and not self._is_shutdown and not condition():
+            nodes_to_use = self.get_nodes() if nodes is None else nodes
+            with self._tasks_lock:
+                tasks = list(self._tasks)
+            if tasks:
+                for task, entity, node in reversed(tasks):
+                    if (
+                        not task.executing()
+                        and not task.done()
+                        and (node is None or node in nodes_to_use)
+                    ):
+                        yielded_work = True
+                        yield task, entity, node
+                with self._tasks_lock:
+                    self._tasks = [
+                        t for t in self._tasks if not t[0].done() and not t[0].cancelled()
+                    ]
+
+            e = self._gathered(nodes_to_use)
+            # a callback group can be busy only with a task in progress (an async callback)
+            ok = self.can_execute if self._tasks else _not_in_hand
+            ws = e.wait_set
+            ws.clear_entities()
+            for x, h in e.subs:
+                if ok(x):
+                    ws.add_subscription(h)
+            for x, h in e.clients:
+                if ok(x):
+                    ws.add_client(h)
+            for x, h in e.services:
+                if ok(x):
+                    ws.add_service(h)
+            for x, h in e.timers:
+                if ok(x):
+                    ws.add_timer(h)
+            if timeout_timer is not None:
+                ws.add_timer(timeout_timer.handle)
+            guards = [self._guard, self._sigint_gc]
+            for gc in e.guards:
+                if ok(gc):
+                    if gc._executor_triggered:  # triggered but not handled: again
+                        gc.trigger()
+                    guards.append(gc)
+            for gc in guards:
+                ws.add_guard_condition(gc.handle)
+            now = time.monotonic()
+            waitables = [w for w in e.waitables if ok(w)]
+            if now >= self._events_due:
+                self._events_due = now + EVENT_POLL_S
+                waitables += [w for w in e.events if ok(w)]
+            for w in waitables:
+                try:
+                    w.add_to_wait_set(ws)
+                except InvalidHandle:
+                    pass
+
+            ws.wait(timeout_nsec)
+            if self._is_shutdown:
+                raise ShutdownException()
+            if not self._context.ok():
+                raise ExternalShutdownException()
+
+            ready = {
+                kind: set(ws.get_ready_entities(kind))
+                for kind in ("subscription", "guard_condition", "timer", "client", "service")
+            }
+            for gc in guards:
+                if gc.handle.pointer in ready["guard_condition"]:
+                    gc._executor_triggered = True
+            waiting = set(map(id, waitables))
+            for node, node_waitables, _ in e.per_node:
+                for w in node_waitables:
+                    if id(w) in waiting and w.is_ready(ws) and w.callback_group.can_execute(w):
+                        yielded_work = True
+                        yield self._make_handler(w, node, self._take_waitable), w, node
+
+            for node, _, ordered in e.per_node:
+                for kind, x, pointer in ordered:
+                    if kind == "guard":
+                        if not x._executor_triggered:
+                            continue
+                    elif pointer not in ready[kind]:
+                        continue
+                    elif kind == "timer" and not x.handle.is_timer_ready():
+                        continue  # rcl reports cancelled timers too
+                    if x.callback_group.can_execute(x):
+                        yielded_work = True
+                        yield self._make_handler(x, node, self._take[kind]), x, node
+
+            if timeout_nsec == 0 or (
+                timeout_timer is not None and timeout_timer.handle.pointer in ready["timer"]
+            ):
+                raise TimeoutException()
+        if self._is_shutdown:
+            raise ShutdownException()
+        if condition():
+            raise ConditionReachedException()
