@@ -1,21 +1,17 @@
 """constraint_explorer — explores a contact and publishes the constraint it finds.
 
-Settings: the scenario's ``exploration`` section (``on_contact``, ``space``,
-amplitudes, move timing). On a detected contact (``/contact/events``, when
-``exploration.on_contact``) or on request (``std_srvs/Trigger`` service
-``/constraint_explorer/explore``) it takes over the command stream: from the last estimate it
-holds the arm and runs the exploratory moves of :class:`visarm_core.exploration.Explorer` in
-joint space and/or Cartesian space (``space``: ``both`` | ``joint`` | ``cartesian``; ``both``
-runs joint space first), then publishes each estimate on ``/constraint_explorer/constraint``
-(layout: :func:`visarm_ros.convert.constraint_msg`) and hands control back; the controller then
-projects its commands onto the allowed motions.
-
-Command stream (:func:`visarm_ros.codecs.explorer_command`): for every tick ``t`` (outside
-lockstep: while exploring, on a timer at the controller's rate, then one idle command)
-``/constraint_explorer/command`` stamped ``t``, computed from what it knew at the end of the
-previous tick, so the controller can wait for it without a cycle. In lockstep it processes each
-tick's estimates and contact events once the estimator and the contact detector are done with
-the tick (deterministic).
+Settings: the scenario's ``exploration``. On a contact (``/contact/events``, with
+``on_contact``) or a request (``std_srvs/Trigger`` ``/constraint_explorer/explore``) it takes
+over the command stream, holds the arm at the last estimate and runs the moves of
+:class:`visarm_core.exploration.Explorer` (``space``: ``joint``, ``cartesian`` or ``both``,
+joint first), publishes each estimate on ``/constraint_explorer/constraint``
+(:func:`visarm_ros.convert.constraint_msg`) and hands back: the controller then projects its
+commands onto the allowed motions. Its command stream
+(:func:`visarm_ros.codecs.explorer_command`), ``/constraint_explorer/command`` stamped ``t``
+for every tick ``t`` (outside lockstep: on a timer while exploring, then one idle command), is
+computed from what it knew at the end of the previous tick, so the controller can wait for it
+without a cycle; in lockstep it takes each tick's estimates and events once the estimator and
+the contact detector are done with the tick (deterministic).
 """
 
 from __future__ import annotations
@@ -81,10 +77,7 @@ class ConstraintExplorerNode(VisarmNode):
         self.create_service(Trigger, topics.EXPLORER_SERVICE, self.on_request)
         self.lockstep = self.participant(wait_for=subs[:1] + subs[2:])
         self.gate = self.upstream_gate(self.p.upstream, self.on_tick_done)
-        self.get_logger().info(
-            f"space {x.space}, trigger on contact {x.on_contact}, "
-            f"service {topics.EXPLORER_SERVICE}"
-        )
+        self.get_logger().info(f"space {x.space}, explores on contact {x.on_contact}")
 
     # ------------------------------------------------------------ inputs
     def on_estimate(self, msg: JointState) -> None:
@@ -120,8 +113,7 @@ class ConstraintExplorerNode(VisarmNode):
             self.lockstep.done(msg.clock, msg.clock)
 
     def on_timer(self) -> None:
-        """Outside lockstep: the command for now, on the node's clock; after the hand-back's
-        idle command the timer sleeps until the next exploration."""
+        """Outside lockstep: the command for now (after the hand-back's, the timer sleeps)."""
         self.on_tick(Clock(clock=self.get_clock().now().to_msg()))
         if self.session.explorer is None:
             self.timer.cancel()
