@@ -90,10 +90,12 @@ class RecorderNode(VisarmNode):
         self.get_logger().info(f"recording {len(specs)} topics to {p.path}")
 
     def _cb(self, topic: str, stamped: bool):
-        def cb(raw: bytes) -> None:
+        def cb(raw: bytes, info: dict) -> None:
             if self.stopped:
                 return
-            w, now = self.writer, time.time_ns()
+            # received: when the middleware got it (wall clock), not when this callback runs
+            # (behind a backlog of images, long after: latencies measured on it went negative)
+            w, now = self.writer, info.get("received_timestamp") or time.time_ns()
             stamp = header_stamp_ns(raw) if stamped else None
             if topic == topics.CLOCK_TOPIC and stamp is not None:
                 self.sim_ns = stamp
