@@ -6,6 +6,8 @@ positions [m], angles [rad], Jacobians ``LOCAL_WORLD_ALIGNED``.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 
@@ -101,14 +103,20 @@ class RobotModel:
         """
         q = np.asarray(q0, float).copy()
         q_rest = q.copy() if q_rest is None else np.asarray(q_rest, float)
-        frame = frame or self.spec.ee_link
+        fid = self.frame_id(frame or self.spec.ee_link)
+        target = np.asarray(target, float)
+        i3, damp, eye_n = np.eye(3), damping * np.eye(3), np.eye(self.n)
+        lower, upper = self.spec.lower, self.spec.upper
+        model, data, solve = self.model, self.data, np.linalg.solve
         for _ in range(iters):
-            err = np.asarray(target, float) - self.frame_pose(q, frame)[:3, 3]
-            if np.linalg.norm(err) < tol:
+            # one forward kinematics per step: the frame's position and its Jacobian at q
+            pin.computeJointJacobians(model, data, q)
+            pin.updateFramePlacements(model, data)
+            err = target - data.oMf[fid].translation
+            if math.sqrt(err @ err) < tol:
                 break
-            J = self.frame_jacobian(q, frame)[:3]
-            JJt = J @ J.T + damping * np.eye(3)
-            Jp = J.T @ np.linalg.solve(JJt, np.eye(3))
-            dq = Jp @ err + 0.1 * (np.eye(self.n) - Jp @ J) @ (q_rest - q)
-            q = np.clip(q + dq, self.spec.lower, self.spec.upper)
+            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
+            Jp = J.T @ solve(J @ J.T + damp, i3)
+            dq = Jp @ err + 0.1 * (eye_n - Jp @ J) @ (q_rest - q)
+            q = np.minimum(np.maximum(q + dq, lower), upper)
         return q
