@@ -6,6 +6,7 @@ through these at start-up, and importing ``scipy.spatial`` alone costs each proc
 
 from __future__ import annotations
 
+import math
 import warnings
 
 import numpy as np
@@ -46,25 +47,27 @@ def R_from_quat(quat_xyzw) -> np.ndarray:
 
 def quat_from_R(R) -> np.ndarray:
     """Unit quaternion (x, y, z, w), w >= 0, of a rotation matrix (Shepperd's method: the
-    largest of the four diagonal combinations, so no division by a small number)."""
-    m = np.asarray(R, float)
-    tr = np.trace(m)
-    cands = [tr, m[0, 0], m[1, 1], m[2, 2]]
-    i = int(np.argmax(cands))
+    largest of the four diagonal combinations, so no division by a small number). In Python
+    floats: the recorder and the live view convert every link's rotation at 100 Hz."""
+    m = np.asarray(R, float)[:3, :3].tolist()
+    tr = m[0][0] + m[1][1] + m[2][2]
+    cands = [tr, m[0][0], m[1][1], m[2][2]]
+    i = cands.index(max(cands))
     if i == 0:
-        w = np.sqrt(1.0 + tr) / 2
-        q = [(m[2, 1] - m[1, 2]) / (4 * w), (m[0, 2] - m[2, 0]) / (4 * w)]
-        q = np.array([*q, (m[1, 0] - m[0, 1]) / (4 * w), w])
+        w = math.sqrt(1.0 + tr) / 2
+        q = [(m[2][1] - m[1][2]) / (4 * w), (m[0][2] - m[2][0]) / (4 * w)]
+        q = [*q, (m[1][0] - m[0][1]) / (4 * w), w]
     else:
         a, b, c = [(0, 1, 2), (1, 2, 0), (2, 0, 1)][i - 1]
-        s = np.sqrt(max(1.0 + m[a, a] - m[b, b] - m[c, c], 0.0)) * 2
-        q = np.zeros(4)
+        s = math.sqrt(max(1.0 + m[a][a] - m[b][b] - m[c][c], 0.0)) * 2
+        q = [0.0] * 4
         q[a] = s / 4
-        q[b] = (m[b, a] + m[a, b]) / s
-        q[c] = (m[c, a] + m[a, c]) / s
-        q[3] = (m[c, b] - m[b, c]) / s
-    q /= np.linalg.norm(q)
-    return -q if q[3] < 0 else q
+        q[b] = (m[b][a] + m[a][b]) / s
+        q[c] = (m[c][a] + m[a][c]) / s
+        q[3] = (m[c][b] - m[b][c]) / s
+    n = math.sqrt(sum(x * x for x in q))
+    sign = -1.0 if q[3] < 0 else 1.0
+    return np.array([sign * x / n for x in q])
 
 
 def T_from_pos_quat(pos, quat_xyzw) -> np.ndarray:

@@ -97,8 +97,9 @@ def _profiler():
     if not os.environ.get("VISARM_PROFILE_DIR"):
         return None
     import cProfile
+    import time
 
-    prof = cProfile.Profile()
+    prof = cProfile.Profile(time.process_time)  # CPU, not wall: where the CPU goes
     prof.enable()
     return prof
 
