@@ -46,14 +46,17 @@ EVENT_POLL_S = 0.5  # [s] the QoS event handlers' polling period
 
 
 class _Entities:
-    """One gathering of the nodes' entities, with the wait set sized for them."""
+    """One gathering of the nodes' entities, with the wait set sized for them, and where each
+    sits in the order rclpy hands out ready work (per node: timers, subscriptions, guard
+    conditions, clients, services)."""
 
     def __init__(self, executor: LeanExecutor, nodes: list):
         self.subs, self.timers, self.clients, self.services = [], [], [], []
         self.guards, self.events, self.waitables = [], [], []
-        self.per_node = []  # (node, its waitables, [(kind, entity, handle pointer)] in order)
+        self.order = []  # (kind, entity, node) in rclpy's order
+        self.position = {}  # handle pointer -> index in order (guards: their own list)
+        self.guard_positions = []  # (index in order, guard condition)
         for node in nodes:
-            ordered = []
             for kind, entities in (
                 ("timer", node._timers),
                 ("subscription", node._subscriptions),
@@ -61,18 +64,19 @@ class _Entities:
                 ("client", node._clients),
                 ("service", node._services),
             ):
-                ordered += [
-                    (kind, x, None if kind == "guard" else x.handle.pointer) for x in entities
-                ]
-            waitables = list(node.waitables)
-            self.per_node.append((node, waitables, ordered))
+                for x in entities:
+                    if kind == "guard":
+                        self.guard_positions.append((len(self.order), x))
+                    else:
+                        self.position[x.handle.pointer] = len(self.order)
+                    self.order.append((kind, x, node))
+            for w in node.waitables:
+                (self.events if isinstance(w, EventHandler) else self.waitables).append((w, node))
             self.subs += [(x, x.handle) for x in node._subscriptions]
             self.timers += [(x, x.handle) for x in node._timers]
             self.clients += [(x, x.handle) for x in node._clients]
             self.services += [(x, x.handle) for x in node._services]
             self.guards += node._guards
-            self.events += [w for w in waitables if isinstance(w, EventHandler)]
-            self.waitables += [w for w in waitables if not isinstance(w, EventHandler)]
         count = NumberOfEntities(
             len(self.subs),
             len(self.guards) + 2,  # the executor's own guard and its SIGINT guard
@@ -80,7 +84,7 @@ class _Entities:
             len(self.clients),
             len(self.services),
         )
-        for w in self.events + self.waitables:
+        for w, _ in self.events + self.waitables:
             count += w.get_num_entities()
         self.wait_set = _rclpy.WaitSet(
             count.num_subscriptions,
@@ -209,11 +213,11 @@ class LeanExecutor(SingleThreadedExecutor):
             for gc in guards:
                 ws.add_guard_condition(gc.handle)
             now = time.monotonic()
-            waitables = [w for w in e.waitables if ok(w)]
+            waitables = [(w, n) for w, n in e.waitables if ok(w)]
             if now >= self._events_due:
                 self._events_due = now + EVENT_POLL_S
-                waitables += [w for w in e.events if ok(w)]
-            for w in waitables:
+                waitables += [(w, n) for w, n in e.events if ok(w)]
+            for w, _ in waitables:
                 try:
                     w.add_to_wait_set(ws)
                 except InvalidHandle:
@@ -225,35 +229,35 @@ class LeanExecutor(SingleThreadedExecutor):
             if not self._context.ok():
                 raise ExternalShutdownException()
 
-            ready = {
-                kind: set(ws.get_ready_entities(kind))
-                for kind in ("subscription", "guard_condition", "timer", "client", "service")
-            }
+            ready_timers = ws.get_ready_entities("timer")
+            guards_ready = ws.get_ready_entities("guard_condition")
             for gc in guards:
-                if gc.handle.pointer in ready["guard_condition"]:
+                if gc.handle.pointer in guards_ready:
                     gc._executor_triggered = True
-            waiting = set(map(id, waitables))
-            for node, node_waitables, _ in e.per_node:
-                for w in node_waitables:
-                    if id(w) in waiting and w.is_ready(ws) and w.callback_group.can_execute(w):
-                        yielded_work = True
-                        yield self._make_handler(w, node, self._take_waitable), w, node
+            for w, node in waitables:
+                if w.is_ready(ws) and w.callback_group.can_execute(w):
+                    yielded_work = True
+                    yield self._make_handler(w, node, self._take_waitable), w, node
 
-            for node, _, ordered in e.per_node:
-                for kind, x, pointer in ordered:
-                    if kind == "guard":
-                        if not x._executor_triggered:
-                            continue
-                    elif pointer not in ready[kind]:
-                        continue
-                    elif kind == "timer" and not x.handle.is_timer_ready():
-                        continue  # rcl reports cancelled timers too
-                    if x.callback_group.can_execute(x):
-                        yielded_work = True
-                        yield self._make_handler(x, node, self._take[kind]), x, node
+            # the ready entities in rclpy's order, found from their handles (not by a scan)
+            position = e.position
+            ready = [
+                position[ptr]
+                for kind in ("timer", "subscription", "client", "service")
+                for ptr in (ready_timers if kind == "timer" else ws.get_ready_entities(kind))
+                if ptr in position
+            ]
+            ready += [i for i, gc in e.guard_positions if gc._executor_triggered]
+            for i in sorted(ready):
+                kind, x, node = e.order[i]
+                if kind == "timer" and not x.handle.is_timer_ready():
+                    continue  # rcl reports cancelled timers too
+                if x.callback_group.can_execute(x):
+                    yielded_work = True
+                    yield self._make_handler(x, node, self._take[kind]), x, node
 
             if timeout_nsec == 0 or (
-                timeout_timer is not None and timeout_timer.handle.pointer in ready["timer"]
+                timeout_timer is not None and timeout_timer.handle.pointer in ready_timers
             ):
                 raise TimeoutException()
         if self._is_shutdown:
