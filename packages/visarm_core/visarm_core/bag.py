@@ -17,8 +17,9 @@ from pathlib import Path
 from typing import Iterator
 
 import numpy as np
-from mcap.reader import NonSeekingReader, make_reader
-from mcap.writer import CompressionType, Writer
+
+# mcap is imported where a bag is read or written: a node that only packs CDR (tf_message,
+# header_stamp_ns, qos_metadata) does not pay its import (about 0.13 s of start-up)
 
 
 class BagError(RuntimeError):
@@ -122,6 +123,8 @@ class BagWriter:
         split_s: float = 0.0,
         chunk_s: float = 0.0,
     ):
+        from mcap.writer import CompressionType
+
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._comp = {
@@ -165,6 +168,8 @@ class BagWriter:
             raise self.failed from None
 
     def _open(self, path: Path) -> None:
+        from mcap.writer import Writer
+
         self._f = open(path, "wb")
         self.files.append(path)
         self._w = Writer(  # chunk and data-section CRCs: a reader can tell a damaged bag
@@ -310,6 +315,8 @@ def _stream_messages(f, topics=None):
 
 
 def _summary(f):
+    from mcap.reader import make_reader
+
     try:
         return make_reader(f).get_summary()
     except Exception:  # noqa: BLE001 - a damaged summary section: treat as missing
@@ -339,6 +346,8 @@ def bag_topics(path: str | Path) -> dict[str, str]:
 
 def bag_attachment(path: str | Path, name: str) -> bytes | None:
     """The data of the attachment called ``name``, or None."""
+    from mcap.reader import NonSeekingReader, make_reader
+
     with _open(path) as f:
         reader = make_reader(f) if _summary(f) is not None else None
         f.seek(0)
@@ -368,6 +377,8 @@ def read_bag(path: str | Path, topics: list[str] | None = None) -> Iterator[BagM
     Raises:
         BagError: missing file, not MCAP, or corrupt data (after the readable part).
     """
+    from mcap.reader import make_reader
+
     ts = _typestore()
     n = 0
     with _open(path) as f:
@@ -458,6 +469,7 @@ def recover(src: str | Path, dst: str | Path) -> Recovered:
     """
     from mcap import records as R
     from mcap.stream_reader import StreamReader
+    from mcap.writer import CompressionType, Writer
 
     f = _open(src)
     try:
