@@ -571,12 +571,8 @@ class ContactMonitor:
     def _gap(self, dt: float) -> bool:
         """Whether ``dt`` [s] since the previous estimate is a gap (a dropout); the first
         interval is not (nothing to tell a camera's period from yet)."""
-        if not self.intervals:
-            self.intervals.append(dt)
-            return False
-        typical = float(np.median(self.intervals))
-        self.intervals.append(dt)
-        del self.intervals[:-30]
+        typical = float(np.median(self.intervals)) if self.intervals else np.inf
+        self.intervals = [*self.intervals[-29:], dt]
         return dt > max(self.p["max_gap_s"], self.p["gap_intervals"] * typical)
 
     def add_reference(self, t: float, q_des: np.ndarray, probing: bool = False) -> None:

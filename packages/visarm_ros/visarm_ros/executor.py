@@ -26,6 +26,7 @@ The structure follows rclpy's function (Apache-2.0).
 from __future__ import annotations
 
 import time
+from collections import Counter
 
 from rclpy.event_handler import EventHandler
 from rclpy.exceptions import InvalidHandle
@@ -51,7 +52,6 @@ class _Entities:
     conditions, clients, services)."""
 
     def __init__(self, executor: LeanExecutor, nodes: list):
-        self.subs, self.timers, self.clients, self.services = [], [], [], []
         self.guards, self.events, self.waitables = [], [], []
         self.order = []  # (kind, entity, node) in rclpy's order
         self.position = {}  # handle pointer -> index in order (guards: their own list)
@@ -72,17 +72,16 @@ class _Entities:
                     self.order.append((kind, x, node))
             for w in node.waitables:
                 (self.events if isinstance(w, EventHandler) else self.waitables).append((w, node))
-            self.subs += [(x, x.handle) for x in node._subscriptions]
-            self.timers += [(x, x.handle) for x in node._timers]
-            self.clients += [(x, x.handle) for x in node._clients]
-            self.services += [(x, x.handle) for x in node._services]
             self.guards += node._guards
+        # (kind, entity, handle) of every subscription, client, service and timer
+        self.handles = [(k, x, x.handle) for k, x, _ in self.order if k != "guard"]
+        n = Counter(k for k, _, _ in self.handles)
         count = NumberOfEntities(
-            len(self.subs),
+            n["subscription"],
             len(self.guards) + 2,  # the executor's own guard and its SIGINT guard
-            len(self.timers) + 1,  # room for a spin_once timeout's timer
-            len(self.clients),
-            len(self.services),
+            n["timer"] + 1,  # room for a spin_once timeout's timer
+            n["client"],
+            n["service"],
         )
         for w, _ in self.events + self.waitables:
             count += w.get_num_entities()
@@ -95,6 +94,13 @@ class _Entities:
             count.num_events,
             executor._context.handle,
         )
+        ws = self.wait_set
+        self.add = {
+            "subscription": ws.add_subscription,
+            "client": ws.add_client,
+            "service": ws.add_service,
+            "timer": ws.add_timer,
+        }
 
 
 def _not_in_hand(entity) -> bool:
@@ -190,18 +196,9 @@ class LeanExecutor(SingleThreadedExecutor):
             ok = self.can_execute if self._tasks else _not_in_hand
             ws = e.wait_set
             ws.clear_entities()
-            for x, h in e.subs:
+            for kind, x, h in e.handles:
                 if ok(x):
-                    ws.add_subscription(h)
-            for x, h in e.clients:
-                if ok(x):
-                    ws.add_client(h)
-            for x, h in e.services:
-                if ok(x):
-                    ws.add_service(h)
-            for x, h in e.timers:
-                if ok(x):
-                    ws.add_timer(h)
+                    e.add[kind](h)
             if timeout_timer is not None:
                 ws.add_timer(timeout_timer.handle)
             guards = [self._guard, self._sigint_gc]
