@@ -113,13 +113,15 @@ class Graph:
                 ],
             )
 
-    def spin_until(self, pred, timeout: float, what: str = "condition") -> None:
-        """Spin the test node until ``pred()`` or fail after ``timeout`` wall seconds."""
+    def spin_until(self, pred, timeout: float, what="condition") -> None:
+        """Spin the test node until ``pred()`` or fail after ``timeout`` wall seconds; ``what``
+        names the condition (a callable: called for the failure's message, e.g. a census)."""
         t_end = time.monotonic() + timeout
         while not pred():
             if time.monotonic() > t_end:
+                said = what() if callable(what) else what
                 raise AssertionError(
-                    f"timed out after {timeout} s waiting for {what}; logs:\n{self.logs()[-3000:]}"
+                    f"timed out after {timeout} s waiting for {said}; logs:\n{self.logs()[-3000:]}"
                 )
             dead = self.sup.poll()
             if dead is not None and dead.proc.returncode != 0:

@@ -74,9 +74,9 @@ def test_hardware_node_set_against_a_ros2_control_stand_in(tmp_path):
     resume = g.node.create_client(Trigger, "/arm_bridge/resume")
     g.start()
     try:
-        g.spin_until(lambda: len(seen.est) >= 30, 180, "estimates")
+        g.spin_until(lambda: len(seen.est) >= 30, 180, lambda: f"estimates\n{seen.census()}")
         first_est = min(seen.est)
-        g.spin_until(lambda: seen.gt_events, 120, "the push")
+        g.spin_until(lambda: seen.gt_events, 120, lambda: f"the push\n{seen.census()}")
         t_push = float(seen.gt_events[0]["t"])
         _wait(g, 1.5)
         # a push detected within a second of its start

@@ -194,8 +194,8 @@ def test_bundle_adjustment_recovers_marker_placements(setup):
         model.spec.lower,
         model.spec.upper,
     )
-    _, q_plain, _ = refine_extrinsics(*args)
-    Tr, q_cal, D = refine_extrinsics(*args, marker_std=(0.003, np.radians(2.0)))
+    _, q_plain, _, _ = refine_extrinsics(*args)
+    Tr, q_cal, D, _ = refine_extrinsics(*args, marker_std=(0.003, np.radians(2.0)))
     assert all(
         np.array_equal(mm_bad.T_link_marker[i], before[i]) for i in mm_bad.ids
     )  # the model is not modified
@@ -416,6 +416,11 @@ def test_a_misread_plate_is_left_out_of_the_frame():
             q = q_home + np.radians(0.5 * max(k - 1, 0))
             e = pipe.add_frame(k / 30, {"cam0": view(q, bad if k == 3 else None)})
         assert pipe.refined_now or any("refined" in m for _, m in pipe.log)
+        # 6 frames in, the first 2 calibrated on: 4 estimates (the diagnostics' counts)
+        assert {k: pipe.status()[2][k] for k in ("frames", "estimates")} == {
+            "frames": 6,
+            "estimates": 4,
+        }
         results[bad] = (e.q - q, pipe.outliers, pipe.pop_log(), pipe.mm.T_link_marker[ids[3]])
     err, n_out, log, T_bad = results[ids[3]]
     assert n_out == 1 and sum("left out of the frame" in text for _, text in log) == 1, log
@@ -448,3 +453,144 @@ def test_the_home_hold_counts_from_the_first_frame(t0):
     e = pipe.add_frame(t0 + 0.6, {"cam0": home})  # ... then the calibration is from them
     assert pipe.calibrated and e is None
     assert not [text for level, text in pipe.pop_log() if level == "error"]
+
+
+def test_length_jacobian_and_offsets_match_finite_differences(setup):
+    s, _, _, _, _ = setup
+    from visarm_core.robots import get_robot
+
+    model = RobotModel(get_robot("iiwa"))
+    mm = MarkerModel(model, s.markers)
+    rng = np.random.default_rng(11)
+    q = rng.uniform(model.spec.lower * 0.5, model.spec.upper * 0.5)
+    P, JP = mm.corners_and_jacobian(q, mm.ids)
+    JL = mm.length_jacobian(mm.ids)
+    h, zero = 1e-6, np.zeros(model.n)
+    for j in range(model.n):
+        e = np.zeros(model.n)
+        e[j] = h
+        model.set_correction(zero, e)
+        Pl, _ = mm.corners_and_jacobian(q, mm.ids)
+        model.set_correction(e, zero)
+        Po, _ = mm.corners_and_jacobian(q, mm.ids)
+        np.testing.assert_allclose(JL[:, :, j], (Pl - P) / h, atol=1e-7)
+        np.testing.assert_allclose(JP[:, :, j], (Po - P) / h, atol=2e-6)  # one-sided
+    model.set_correction(zero, zero)
+
+
+@pytest.mark.parametrize("robot", ["iiwa", "panda"])
+def test_a_model_error_urdf_is_the_corrected_model(robot):
+    """The simulated arm's URDF with model error (camera_sim, sim_hardware) and the estimator's
+    calibrated model agree exactly: what the calibration estimates is what the sim injects."""
+    import pinocchio as pin
+
+    from visarm_core.robots import get_robot, model_error_urdf
+
+    spec = get_robot(robot)
+    me = model_error_urdf(spec, 0.003, np.radians(1.0), seed=5)
+    assert np.allclose(np.abs(me.offsets), np.radians(1.0))
+    assert set(np.round(np.abs(me.lengths), 6)) <= {0.0, 0.003} and np.any(me.lengths)
+    sim = pin.buildModelFromUrdf(str(me.urdf))
+    ds = sim.createData()
+    model = RobotModel(spec)
+    model.set_correction(me.offsets, me.lengths)
+    rng = np.random.default_rng(2)
+    for _ in range(3):
+        q = rng.uniform(spec.lower, spec.upper)
+        pin.forwardKinematics(model.model, model.data, q)
+        pin.forwardKinematics(sim, ds, q)
+        for i in range(1, sim.njoints):
+            assert np.allclose(model.data.oMi[i].homogeneous, ds.oMi[i].homogeneous, atol=1e-12)
+    again = model_error_urdf(spec, 0.003, np.radians(1.0), seed=5)  # seeded: the same arm
+    assert again.urdf == me.urdf and np.array_equal(again.offsets, me.offsets)
+
+
+def test_bundle_adjustment_calibrates_joint_offsets_and_link_lengths(setup):
+    """The arm is 1 deg off at every joint zero and 3 mm off in every origin's length (the
+    issue's model error): the home views and 30 moving frames recover what they can observe to
+    <= 0.2 deg and <= 1 mm, and say which they cannot (q1's offset is the camera's yaw about the
+    base, with no plate on the base)."""
+    s, _, _, cam, T = setup
+    from visarm_core.robots import get_robot, model_error_urdf
+
+    spec = get_robot("iiwa")
+    me = model_error_urdf(spec, 0.003, np.radians(1.0), seed=3)
+    true = RobotModel(spec)
+    true.set_correction(me.offsets, me.lengths)
+    mm_true, mm = MarkerModel(true, s.markers), MarkerModel(RobotModel(spec), s.markers)
+    rng = np.random.default_rng(9)
+    q_home = np.radians(s.home_deg)
+    home = synth(mm_true, cam, T, q_home, noise=0.1, rng=rng).corners
+    qs = [
+        q_home + np.radians(20) * np.sin(2 * np.pi * k / 30 + np.arange(7)) for k in range(1, 31)
+    ]
+    frames = [
+        (q + np.radians(0.5), {"cam0": synth(mm_true, cam, T, q, noise=0.1, rng=rng).corners})
+        for q in qs
+    ]
+    T0, _ = calibrate_extrinsic(mm, q_home, cam.K, home)
+    args = ({"cam0": T0}, {"cam0": cam.K}, {"cam0": home}, q_home, frames, spec.lower, spec.upper)
+    plain = refine_extrinsics(mm, *args)
+    cal = refine_extrinsics(mm, *args, model_std=(np.radians(3.0), 0.01))
+    assert plain.model is None and np.all(mm.model.offsets == 0)  # the model is not modified
+    err = lambda qq: np.degrees(np.abs(np.array(qq) - np.array(qs)).max())  # noqa: E731
+    # measured: 0.08 deg worst with the model calibrated, 1.65 deg without
+    assert err(cal.qs) < 0.2 and err(plain.qs) > 1.0, (err(cal.qs), err(plain.qs))
+    ok_o, ok_l = cal.model.identified(np.radians(0.1), 0.0005)
+    assert not ok_o[0] and ok_o[1:].all(), cal.model.offset_std  # q1: the camera's yaw
+    assert not ok_l[0] and ok_l[1:].all(), cal.model.length_std  # q1's: the camera's height
+    d_o = np.degrees(np.abs(cal.model.offsets - me.offsets))
+    d_l = 1000 * np.abs(cal.model.lengths - me.lengths)
+    # measured: offsets within 0.021 deg, lengths within 0.09 mm
+    assert d_o[ok_o].max() <= 0.2 and d_l[ok_l].max() <= 1.0, (d_o, d_l)
+
+
+def test_the_simulated_arm_carries_the_model_error_and_the_pipeline_calibrates_it(setup):
+    """environment.model_error: the simulator's arm (PyBullet, what camera_sim renders) is the
+    corrected model, sim-only; the estimator's pipeline, fed that arm's corners, calibrates it
+    in its refinement, says so, and estimates with it."""
+    from visarm_core.pipeline import FramePipeline, View
+    from visarm_core.robots import get_robot
+    from visarm_core.scenario import sim_only_settings
+    from visarm_core.sim_world import World
+
+    s0, _, _, cam, T = setup
+    s = validate_scenario(
+        {
+            "name": "t",
+            "robot": "iiwa",
+            "duration_s": 10.0,
+            "seed": 3,
+            "environment": {"model_error": {"link_length_mm": 3.0, "joint_offset_deg": 1.0}},
+        }
+    )
+    assert "environment.model_error" in sim_only_settings(s)
+    world = World(s)
+    me = world.model_error
+    spec = get_robot("iiwa")
+    true = RobotModel(spec)
+    true.set_correction(me.offsets, me.lengths)
+    q = np.radians([10, 30, -20, -70, 15, 40, 5])
+    world.set_joint_positions(q)
+    for link in spec.link_names:
+        assert np.allclose(world.link_pose(link), true.frame_pose(q, link), atol=1e-6), link
+    world.close()
+    mm_true = MarkerModel(true, s.markers)
+    rng = np.random.default_rng(4)
+    q_home = np.radians(s.home_deg)
+    pipe = FramePipeline(
+        s, calibration_frames=2, refine_frames=30, model_std=(np.radians(2.0), 0.005)
+    )
+    errs = []
+    for k in range(40):  # 2 home views, then a motion of every joint
+        ph = 2 * np.pi * max(k - 1, 0) / 40 + np.arange(7)
+        q = q_home + np.radians(15) * (np.sin(ph) - np.sin(np.arange(7)))
+        obs = synth(mm_true, cam, T, q, noise=0.1, rng=rng)
+        e = pipe.add_frame(k / 30, {"cam0": View(cam.K, obs.corners)})
+        if e is not None and k > 32:
+            errs.append(np.degrees(np.abs(e.q - q)).max())
+    log = [text for _, text in pipe.pop_log()]
+    line = next(t for t in log if t.startswith("arm model calibrated"))
+    assert "q2 zero" in line and "not identified" in line and "q1 zero (+-" in line, line
+    assert np.allclose(pipe.mm.model.offsets, pipe.model_fit.offsets)  # estimating with it
+    assert max(errs) < 0.3, errs  # measured 0.14 deg

@@ -176,6 +176,7 @@ def test_statuses_say_what_is_wrong():
     level, message, values = tracking_status({"a": 5}, 3)
     assert level == "warn" and "3 image(s) dropped" in message and values["images_dropped"] == 3
     assert tracking_status({"a": 5, "b": 4}, 0)[:2] == ("ok", "tracking")
+    assert tracking_status({"a": 5}, 0, 12)[2]["images_tracked"] == 12
 
 
 def test_diagnostics_decode_and_sum_up_per_node():

@@ -44,8 +44,7 @@ class MarkerTrackerNode(VisarmNode):
     def __init__(self):
         super().__init__("marker_tracker", MarkerTrackerParams)
         p, sc = self.p, self.scenario
-        self.ids = [m.id for m in sc.markers]
-        self.sizes = {m.id: m.size_m for m in sc.markers}
+        self.ids, self.sizes = [m.id for m in sc.markers], {m.id: m.size_m for m in sc.markers}
         self.model = RobotModel(self.spec)
         self.mm = MarkerModel(self.model, sc.markers)
         kw = as_dict(p, tracking.TrackerParams)
@@ -67,7 +66,8 @@ class MarkerTrackerNode(VisarmNode):
         self.create_subscription(PoseArray, topics.EXTRINSICS, self.on_extrinsics, topics.LATCHED)
         self.outputs, self.cpu_ms, self.seen = 0, [], dict.fromkeys(self.pairs)
         self.faults = FaultCounter(self.get_logger().warn, "image")
-        self.status_source = lambda: tracking.tracking_status(self.seen, self.faults.total)
+        status = tracking.tracking_status
+        self.status_source = lambda: status(self.seen, self.faults.total, self.outputs)
         # ready only once the camera streams are matched (no frame lost to discovery)
         self.lockstep = self.participant(wait_for=subs)
         self.gate = self.upstream_gate([p.upstream], self.on_tick_done)

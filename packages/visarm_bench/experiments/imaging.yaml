@@ -13,7 +13,8 @@ args:
     jpeg: {jpeg_quality: 85}
     drops: {drop_fraction: 0.05}
     jitter: {stamp_jitter_s: 0.005}
-    # the issue's combined profile (its 3 mm / 1 deg model error is not simulated yet)
+    model_error: {link_length_mm: 3.0, joint_offset_deg: 1.0}
+    # the issue's combined profile
     realistic:
       k1: -0.25
       exposure_s: 0.008
@@ -24,3 +25,5 @@ args:
       illumination_period_s: 3.0
       drop_fraction: 0.05
       jpeg_quality: 85
+      link_length_mm: 3.0
+      joint_offset_deg: 1.0

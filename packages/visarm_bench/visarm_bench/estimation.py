@@ -23,7 +23,13 @@ import numpy as np
 
 from visarm_core.kinematic_control import KinematicController
 from visarm_core.model import RobotModel
-from visarm_core.pipeline import FramePipeline, PipelineParams, View, marker_std_of
+from visarm_core.pipeline import (
+    FramePipeline,
+    PipelineParams,
+    View,
+    marker_std_of,
+    model_std_of,
+)
 from visarm_core.robots import deg_to_q, get_robot
 from visarm_core.scenario import MarkerConfig, Scenario, as_dict, validate_scenario
 from visarm_core.sim_arm import base_motion_pose
@@ -82,6 +88,7 @@ def scenario_for(
     robot: str = "iiwa",
     home=None,
     markers: list[dict] | None = None,
+    model_error: dict | None = None,
 ) -> Scenario:
     cams = [
         dict(c, rate_hz=30, pixel_noise_std=LEVELS[level]["pixel_noise_std"])
@@ -102,7 +109,7 @@ def scenario_for(
                 "amplitude_deg": tr["amplitude_deg"],
                 "period_s": tr["period_s"],
             },
-            "environment": {"base_motion": base_motion},
+            "environment": {"base_motion": base_motion, "model_error": model_error},
             **({"markers": markers} if markers is not None else {}),
         }
     )
@@ -179,6 +186,7 @@ def estimate_all(
             calibration_frames=CALIB_FRAMES,
             refine_frames=REFINE_FRAMES if ours else 0,
             marker_std=marker_std_of(PipelineParams()) if ours else None,
+            model_std=model_std_of(PipelineParams()) if ours else None,
             estimate_base=estimate_base and ours,
             **(OURS_KW if ours else BASELINE_KW),
         )

@@ -163,6 +163,7 @@ class Listener:
         self.node, self.names = node, names
         self.gt, self.est, self.frames, self.driver, self.cmds = {}, {}, [], [], []
         self.gt_events, self.contacts, self.ticks = [], [], 0
+        self.diag: dict[str, tuple] = {}  # node -> its latest diagnostics (level, msg, values)
         self.bridge_status: list[
             tuple
         ] = []  # the bridge's diagnostics: (monotonic [s], msg, values)
@@ -172,7 +173,8 @@ class Listener:
             self.gt[stamp_ns(m.header.stamp)] = (q, qd)
 
         def on_diag(m):
-            for name, _lvl, msg, values in decode_diagnostics(m):
+            for name, lvl, msg, values in decode_diagnostics(m):
+                self.diag[name] = (lvl, msg, values)
                 if name == "arm_bridge" and "accepted_commands" in values:
                     self.bridge_status.append((time.monotonic(), msg, values))
 
@@ -207,6 +209,17 @@ class Listener:
         sub(String, topics.CONTACT_EVENTS, lambda m: self.contacts.append(decode_event(m)), 10)
         sub(Clock, topics.TICK, on_tick, topics.LATCHED)
         sub(Clock, topics.CLOCK_TOPIC, on_tick, topics.CLOCK)
+
+    def census(self) -> str:
+        """What was heard so far, for a failure's message: the counts, and every node's latest
+        diagnostics (where a stalled pipeline stalled)."""
+        lines = [
+            f"heard: {len(self.frames)} frames, {len(self.est)} estimates, {len(self.gt)} "
+            f"states, {len(self.cmds)} commands, {len(self.driver)} driver commands"
+        ]
+        for name, (lvl, msg, values) in sorted(self.diag.items()):
+            lines.append(f"  {name}: {lvl} {msg} {values}")
+        return "\n".join(lines)
 
     def bridge_count(self, key: str) -> list[tuple[float, int]]:
         """A cumulative count of the bridge's diagnostics over time: (monotonic [s], count)."""

@@ -3,8 +3,10 @@ what real cameras deliver.
 
 Each profile of the experiment (``experiments/imaging.yaml``) is a set of camera keys:
 ``k1`` (plumb_bob radial distortion, rendered through a calibration file written for the run),
-``exposure_s`` and ``readout_s`` (motion blur, rolling shutter) and any key of the cameras'
-``imaging:`` block (specks, illumination, smoke, JPEG, dropped frames, stamp jitter). The 14
+``exposure_s`` and ``readout_s`` (motion blur, rolling shutter), any key of the cameras'
+``imaging:`` block (specks, illumination, smoke, JPEG, dropped frames, stamp jitter), and
+``link_length_mm`` / ``joint_offset_deg`` (the simulated arm's model error, which the
+estimator's bundle adjustment calibrates). The 14
 estimation trajectories are rendered once per profile with the bench's two cameras (camera_sim's
 :class:`SimCamera`, real PyBullet and OpenCV), pixel noise and a 2 mm marker-model error as the
 ``noisy`` level; our estimator runs on camera 0 alone and on both, the published baselines on
@@ -34,6 +36,10 @@ from .estimation import (
 from .report import write_report
 
 CAMERA_KEYS = ("exposure_s", "readout_s")
+MODEL_KEYS = (
+    "link_length_mm",
+    "joint_offset_deg",
+)  # the simulated arm's (environment.model_error)
 
 
 def write_calibration(path: Path, width: int, height: int, fov_deg: float, k1: float) -> Path:
@@ -58,9 +64,16 @@ def write_calibration(path: Path, width: int, height: int, fov_deg: float, k1: f
     return path
 
 
+def model_error_of(profile: dict) -> dict | None:
+    """The scenario's ``environment.model_error`` of a profile (None: the arm is its URDF)."""
+    me = {k: profile[k] for k in MODEL_KEYS if k in profile}
+    return me or None
+
+
 def camera_with(cam: dict, profile: dict, folder: Path) -> dict:
     """The bench camera ``cam`` (a scenario camera mapping) as ``profile`` makes it."""
-    c, imaging = dict(cam), dict(profile)
+    c = dict(cam)
+    imaging = {k: v for k, v in profile.items() if k not in MODEL_KEYS}
     k1 = float(imaging.pop("k1", 0.0))
     for k in CAMERA_KEYS:
         if k in imaging:
@@ -91,7 +104,9 @@ def profile_suite(name: str, profile: dict, quick: bool, folder: Path, baselines
     rows, track_ms, est_ms, t0 = [], [], [], time.monotonic()
     cams = [camera_with(c, profile, folder) for c in CAMERAS]
     for i, tr in enumerate(trajectories(duration, quick)):
-        s2 = scenario_for(tr, duration, 2, "noisy", cameras=cams)
+        s2 = scenario_for(
+            tr, duration, 2, "noisy", cameras=cams, model_error=model_error_of(profile)
+        )
         data = render_and_track(s2, seed=100 + i)
         track_ms += data["track_ms"]
         mm = perturbed_markers(s2.markers, lv["marker_error_m"], seed=200 + i)

@@ -14,7 +14,13 @@ import numpy as np
 
 from visarm_core.camera import PinholeCamera, PixelNoise
 from visarm_core.estimation import Estimate
-from visarm_core.pipeline import FramePipeline, PipelineParams, View, marker_std_of
+from visarm_core.pipeline import (
+    FramePipeline,
+    PipelineParams,
+    View,
+    marker_std_of,
+    model_std_of,
+)
 from visarm_core.sim_arm import SimArm
 from visarm_core.sim_world import World
 from visarm_core.tracking import MarkerTracker
@@ -48,6 +54,7 @@ class VisionLoop:
             calibration_frames=CALIB_FRAMES,
             refine_frames=REFINE_FRAMES,
             marker_std=marker_std_of(PipelineParams()),
+            model_std=model_std_of(PipelineParams()),
             **OURS_KW,
         )
         self.noise = PixelNoise(s.cameras[0].pixel_noise_std, np.random.default_rng(seed))

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -150,6 +151,23 @@ class MarkerModel:
             P.append(p)
             J.append(Jp)
         return np.concatenate(P), np.concatenate(J)
+
+    def length_jacobian(self, ids) -> np.ndarray:
+        """d(corner points)/d(origin lengths) (4k x 3 x n, :meth:`RobotModel.set_correction`'s
+        lengths) at the pose of the last :meth:`corners_and_jacobian` call: lengthening joint
+        ``j``'s origin moves every link after it along the origin's direction. (The zero
+        offsets' Jacobian is that call's: an offset turns a joint as its angle does.)"""
+        rm = self.model
+        m, d = rm.model, rm.data
+        out = np.zeros((4 * len(ids), 3, self.n))
+        for r, i in enumerate(ids):
+            jid = self.depends[i]
+            for k in range(self.n):
+                if k + 1 in m.supports[jid] and jid > 0:
+                    out[4 * r : 4 * r + 4, :, k] = (
+                        d.oMi[m.parents[k + 1]].rotation @ (rm.directions[k])
+                    )
+        return out
 
 
 def project(
@@ -729,6 +747,39 @@ class VelocityFilter:
         return self.q.copy(), self.qd.copy()
 
 
+@dataclass(frozen=True)
+class ModelFit:
+    """The arm's model as a bundle adjustment calibrated it: per joint, the zero offset [rad]
+    and origin length error [m] (:meth:`RobotModel.set_correction`), each one's posterior
+    standard deviation (NaN: a parameter the arm does not have, as a prismatic joint's offset
+    or an origin without a translation's length), and the priors' widths (a posterior about as
+    wide as its prior: the data did not tell that parameter, see :meth:`identified`)."""
+
+    offsets: np.ndarray
+    lengths: np.ndarray
+    offset_std: np.ndarray
+    length_std: np.ndarray
+    prior_offset: float
+    prior_length: float
+
+    def identified(self, offset_tol: float, length_tol: float) -> tuple[np.ndarray, np.ndarray]:
+        """Which offsets and lengths the data determined to within ``offset_tol`` [rad] and
+        ``length_tol`` [m] (1 sigma), and narrower than half their prior."""
+        return (
+            (self.offset_std <= offset_tol) & (self.offset_std < 0.5 * self.prior_offset),
+            (self.length_std <= length_tol) & (self.length_std < 0.5 * self.prior_length),
+        )
+
+
+class Refinement(NamedTuple):
+    """:func:`refine_extrinsics`'s result."""
+
+    T: dict[str, np.ndarray]
+    qs: list[np.ndarray]
+    D_m: dict[int, np.ndarray]
+    model: ModelFit | None
+
+
 def refine_extrinsics(
     mm: MarkerModel,
     T0: dict[str, np.ndarray],
@@ -743,7 +794,8 @@ def refine_extrinsics(
     pixel_std: float = 1.0,
     base_dofs=(),
     base_std: tuple[float, float] = (0.02, np.radians(2.0)),
-) -> tuple[dict[str, np.ndarray], list[np.ndarray], dict[int, np.ndarray]]:
+    model_std: tuple[float, float] | None = None,
+) -> Refinement:
     """Bundle adjustment of the camera extrinsics (and the marker placements) over the home views
     and a few moving frames.
 
@@ -754,10 +806,16 @@ def refine_extrinsics(
     arm moves). The home views have their known ``q_home`` (the anchor). With
     ``base_dofs`` (a moving base, see :meth:`Estimator._system`) every moving
     frame also gets a base displacement, prior ``base_std`` ([m], [rad]).
+    With ``model_std = (sigma_offset [rad], sigma_length [m])`` the arm's model is
+    calibrated too: every joint's zero offset and origin length
+    (:meth:`RobotModel.set_correction`; Gaussian priors of those widths around the nominal
+    model). The home views, at their known joint reading, are what tells a zero offset from
+    the joint's angle; the moving frames tell the lengths.
     ``frames``: ``[(q_guess, {camera: {marker_id: 4x2 corners}})]``.
-    Returns the refined ``{camera: T_cam_base}``, the refined q of each frame
-    and ``{marker_id: T_delta}`` (``T_link_marker <- T_link_marker @ T_delta``;
-    identities without ``marker_std``). ``mm`` is not modified.
+    Returns the refined ``{camera: T_cam_base}``, the refined q of each frame,
+    ``{marker_id: T_delta}`` (``T_link_marker <- T_link_marker @ T_delta``;
+    identities without ``marker_std``) and the model's :class:`ModelFit` (None without
+    ``model_std``). ``mm`` is not modified.
     """
     cams = list(T0)
     n, nc, nf = mm.n, len(cams), len(frames)
@@ -765,7 +823,10 @@ def refine_extrinsics(
     col_m = {i: 6 * nc + n * nf + 6 * k for k, i in enumerate(mids)}
     nb = len(base_dofs)
     col_b = 6 * nc + n * nf + 6 * len(mids)
-    nx = col_b + nb * nf
+    col_o = col_b + nb * nf  # the model's zero offsets (n), then its origin lengths (n)
+    nx = col_o + (2 * n if model_std is not None else 0)
+    rm = mm.model
+    entry = (rm.offsets.copy(), rm.lengths.copy())
     bs = [np.zeros(6) for _ in range(nf)]
     T = {c: T0[c].copy() for c in cams}
     qs = [np.asarray(q, float).copy() for q, _ in frames]
@@ -780,7 +841,17 @@ def refine_extrinsics(
     for k in range(nf):
         for j, i in enumerate(base_dofs):
             prior[col_b + nb * k + j] = (pixel_std / base_std[0 if i < 3 else 1]) ** 2
-    xm = np.zeros(nx)  # accumulated marker and base corrections (for the prior)
+    xm = np.zeros(nx)  # accumulated marker, base and model corrections (for the prior)
+    if model_std is not None:
+        # parameters a joint does not have (a prismatic joint's offset, an origin without a
+        # translation's length) are pinned at 0 by a prior of 1 um / 1 urad
+        has_o, has_l = (
+            np.linalg.norm(rm.axes, axis=1) > 0,
+            np.linalg.norm(rm.directions, axis=1) > 0,
+        )
+        prior[col_o : col_o + n] = np.where(has_o, (pixel_std / model_std[0]) ** 2, 1e12)
+        prior[col_o + n :] = np.where(has_l, (pixel_std / model_std[1]) ** 2, 1e12)
+        xm[col_o : col_o + n], xm[col_o + n :] = entry
     all_frames = [(q_home, home_views, None)] + [(qs[k], v, k) for k, (_, v) in enumerate(frames)]
     try:
         for _ in range(iterations):
@@ -823,11 +894,17 @@ def refine_extrinsics(
                         J[8 * j : 8 * j + 8, col_m[i] : col_m[i] + 6] = np.concatenate(
                             [dv, dw], 2
                         ).reshape(8, 6)
+                    if model_std is not None:
+                        J[:, col_o : col_o + n] = np.einsum("kij,kjn->kin", D, JP).reshape(-1, n)
+                        J[:, col_o + n :] = np.einsum(
+                            "kij,kjn->kin", D, mm.length_jacobian(ids)
+                        ).reshape(-1, n)
                     rows.append(J)
                     res.append(r)
             J, r = np.concatenate(rows), np.concatenate(res)
             w = np.where(np.abs(r) <= 2.0, 1.0, 2.0 / np.maximum(np.abs(r), 1e-12))
-            H = (J.T * w) @ J + np.diag(prior) + 1e-6 * np.eye(nx)
+            info = (J.T * w) @ J  # the corners' information, for a 1 px noise (pixel_std)
+            H = info + np.diag(prior) + 1e-6 * np.eye(nx)
             dx = -np.linalg.solve(H, (J.T * w) @ r + prior * xm)
             for ci, c in enumerate(cams):
                 T[c] = apply_pose_step(T[c], dx[6 * ci : 6 * ci + 6])
@@ -841,8 +918,24 @@ def refine_extrinsics(
                 xi = xm[col_m[i] : col_m[i] + 6]
                 D_m[i] = np.eye(4)
                 D_m[i][:3, :3], D_m[i][:3, 3] = pin.exp3(xi[3:]), xi[:3]
+            if model_std is not None:
+                xm[col_o:] += dx[col_o:]
+                rm.set_correction(xm[col_o : col_o + n], xm[col_o + n :])
             if np.linalg.norm(dx) < 1e-9:
                 break
+        fit = None
+        if model_std is not None:
+            # the posterior's spread: the corners' information of the last linearisation at the
+            # noise their residuals show (not the 1 px the weights assume), plus the priors
+            dof = max(len(r) - nx, 1)
+            s2 = max(float((w * r**2).sum()) / dof, 1e-4)
+            cov = np.linalg.inv(info / s2 + np.diag(prior) / pixel_std**2 + 1e-6 * np.eye(nx))
+            sd = np.sqrt(np.clip(np.diag(cov)[col_o:], 0.0, None))
+            sd[~np.concatenate([has_o, has_l])] = np.nan  # parameters the arm does not have
+            fit = ModelFit(
+                rm.offsets.copy(), rm.lengths.copy(), sd[:n], sd[n:], model_std[0], model_std[1]
+            )
     finally:
         mm.T_link_marker.update(base_T)
-    return T, qs, D_m
+        rm.set_correction(*entry)
+    return Refinement(T, qs, D_m, fit)

@@ -25,6 +25,34 @@ class RobotModel:
         if tuple(names) != spec.joint_names:
             raise ValueError(f"URDF joints {names} differ from the registry's {spec.joint_names}")
         self.n = self.model.nq
+        self._nominal = [pin.SE3(m) for m in self.model.jointPlacements]
+        self.offsets, self.lengths = np.zeros(self.n), np.zeros(self.n)
+        # per actuated joint: its axis in its own frame (revolute; zero for prismatic) and the
+        # unit direction of its origin's translation in the parent's frame (zero: none)
+        self.axes, self.directions = np.zeros((self.n, 3)), np.zeros((self.n, 3))
+        for k in range(self.n):
+            jm = self.model.joints[k + 1]
+            if spec.joint_types and spec.joint_types[k] == "revolute":
+                q = pin.neutral(self.model)
+                q[jm.idx_q] = 1e-3
+                M = jm.createData()
+                jm.calc(M, q)
+                self.axes[k] = pin.log3(M.M.rotation) / 1e-3
+            t = self._nominal[k + 1].translation
+            if np.linalg.norm(t) > 1e-6:
+                self.directions[k] = t / np.linalg.norm(t)
+
+    def set_correction(self, offsets: np.ndarray, lengths: np.ndarray) -> None:
+        """Calibrate the model: joint zero offsets [rad] and origin length errors [m] per
+        actuated joint (:class:`visarm_core.robots.ModelError`'s meaning: a joint read as ``q``
+        sits at ``q + offset`` of the nominal model), from the nominal URDF."""
+        self.offsets = np.where(np.linalg.norm(self.axes, axis=1) > 0, offsets, 0.0)
+        self.lengths = np.where(np.linalg.norm(self.directions, axis=1) > 0, lengths, 0.0)
+        for k in range(self.n):
+            M = self._nominal[k + 1]
+            R = M.rotation @ pin.exp3(self.axes[k] * self.offsets[k])
+            t = M.translation + self.directions[k] * self.lengths[k]
+            self.model.jointPlacements[k + 1] = pin.SE3(R, t)
 
     def frame_id(self, frame: str) -> int:
         """Pinocchio id of a frame (link or joint name); ValueError if unknown."""

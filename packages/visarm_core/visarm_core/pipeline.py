@@ -77,6 +77,15 @@ class PipelineParams:
     marker_std_deg: float = param(
         3.0, "marker placement prior, rotation (<= 0: no refinement)", "deg"
     )
+    model_offset_std_deg: float = param(
+        2.0,
+        "the arm model's calibration: prior of each joint's zero offset (<= 0: the URDF is "
+        "trusted, no model calibration)",
+        "deg",
+    )
+    model_length_std_mm: float = param(
+        5.0, "the arm model's calibration: prior of each link length's error", "mm", low=1e-3
+    )
     estimate_base: str = param(
         "auto",
         "estimate the base's translation (auto: base motion and >= 2 cameras)",
@@ -96,6 +105,19 @@ def marker_std_of(p: PipelineParams) -> tuple[float, float] | None:
     (``marker_std_mm`` / ``marker_std_deg``; either <= 0 turns the placement refinement off)."""
     mm_, deg = p.marker_std_mm, p.marker_std_deg
     return (mm_ / 1000, float(np.radians(deg))) if mm_ > 0 and deg > 0 else None
+
+
+def model_std_of(p: PipelineParams) -> tuple[float, float] | None:
+    """The arm-model calibration's priors ``(sigma_offset [rad], sigma_length [m])`` of
+    state_estimator parameters (None: ``model_offset_std_deg`` <= 0, no model calibration)."""
+    if p.model_offset_std_deg <= 0:
+        return None
+    return float(np.radians(p.model_offset_std_deg)), p.model_length_std_mm / 1000
+
+
+#: what the model calibration's report calls identified: a 1-sigma posterior this narrow
+#: (the issue's targets are 0.2 deg and 1 mm) and narrower than half its prior
+IDENTIFIED_OFFSET_RAD, IDENTIFIED_LENGTH_M = float(np.radians(0.1)), 0.0005
 
 
 def pipeline_from_params(
@@ -129,11 +151,34 @@ def pipeline_from_params(
         extrinsics=extrinsics,
         refine_frames=int(p["refine_frames"]) if ours else 0,
         marker_std=marker_std_of(params) if ours else None,
+        model_std=model_std_of(params) if ours else None,
         estimate_base={"auto": None if ours else False, "always": True, "never": False}[
             p["estimate_base"]
         ],
         **kw,
     )
+
+
+def model_report(fit, frames: int) -> str:
+    """One line on the arm model's calibration (an :class:`estimation.ModelFit`): the errors
+    found where the views identified them, and what they could not tell."""
+    ok_o, ok_l = fit.identified(IDENTIFIED_OFFSET_RAD, IDENTIFIED_LENGTH_M)
+    found = [
+        f"q{j + 1} zero {np.degrees(fit.offsets[j]):+.2f} deg" for j in np.flatnonzero(ok_o)
+    ] + [f"q{j + 1} origin {1000 * fit.lengths[j]:+.1f} mm" for j in np.flatnonzero(ok_l)]
+    weak = [
+        f"q{j + 1} zero (+-{np.degrees(fit.offset_std[j]):.2f} deg)"
+        for j in np.flatnonzero(~ok_o & ~np.isnan(fit.offset_std))
+    ] + [
+        f"q{j + 1} origin (+-{1000 * fit.length_std[j]:.1f} mm)"
+        for j in np.flatnonzero(~ok_l & ~np.isnan(fit.length_std))
+    ]
+    text = f"arm model calibrated over the home views and {frames} moving frames: " + (
+        ", ".join(found) if found else "nothing identified"
+    )
+    if weak:
+        text += "; not identified in these views (kept near the URDF's): " + ", ".join(weak)
+    return text
 
 
 class FramePipeline:
@@ -153,6 +198,11 @@ class FramePipeline:
         marker_std: ``(sigma_t [m], sigma_r [rad])`` prior of the marker-placement
             error: the bundle adjustment also corrects every marker's placement
             on its link (None = trust the marker model).
+        model_std: ``(sigma_offset [rad], sigma_length [m])`` prior of the arm model's
+            errors: the bundle adjustment also calibrates every joint's zero offset and
+            origin length (:meth:`RobotModel.set_correction`), and the estimates from then on
+            use the calibrated model; its report names what the views could not identify
+            (None = trust the URDF).
         estimate_base: estimate the base's displacement from its calibrated pose
             (``reprojection`` only; None = when the scenario declares base
             motion, i.e. the arm stands on a moving platform, and has two or more
@@ -180,6 +230,7 @@ class FramePipeline:
         marker_std: tuple[float, float] | None = None,
         estimate_base: bool | None = False,
         cold_start: bool = False,
+        model_std: tuple[float, float] | None = None,
         **est_kw,
     ):
         self.s = scenario
@@ -213,6 +264,7 @@ class FramePipeline:
         self.calib_frames, self.reinit_px = int(calibration_frames), float(reinit_px)
         self.outlier_px = float(outlier_px)
         self.outliers = 0  # plate views left out (see _without_outliers)
+        self.frames_in = self.estimates_out = 0  # frames given to add_frame, estimates returned
         self._told_outlier: set = set()
         self._buf: dict[str, list] = {n: [] for n in self.cams}
         self.lost = False
@@ -225,7 +277,8 @@ class FramePipeline:
             if self.refine_frames
             else set()
         )
-        self.marker_std = marker_std
+        self.marker_std, self.model_std = marker_std, model_std
+        self.model_fit = None  # the arm model's calibration (estimation.ModelFit), once made
         self.refined_now = False  # True right after the extrinsics were refined (for publishing)
         self._home_views: dict[str, dict] = {}
         self.t_first: float | None = None  # the first frame's time [s]: the home hold's start
@@ -256,6 +309,8 @@ class FramePipeline:
             "joints_seen": f"{seen}/{self.spec.n}",
             "reprojection_px": f"{e.residual_px:.2f}" if e is not None else "",
             "plates_left_out": self.outliers,
+            "frames": self.frames_in,
+            "estimates": self.estimates_out,
         }
         blind = sorted(self._told)
         if blind:
@@ -361,6 +416,7 @@ class FramePipeline:
     def add_frame(self, t: float, views: dict[str, View]) -> Estimate | None:
         """Estimate at image time ``t`` [s] from the cameras' views; None when there is none."""
         self.refined_now = False
+        self.frames_in += 1
         if self.t_first is None:
             self.t_first = float(t)
         obs = []
@@ -404,6 +460,8 @@ class FramePipeline:
             self.lost = True
             return None
         if not np.all(np.isfinite(e.q)):
+            if not self.lost:
+                self._say("warn", f"estimate lost at t={t:.3f} s: the solution is not finite")
             self.lost = True
             return None
         if e.residual_px > self.reinit_px:  # inconsistent with the images: never published (hold)
@@ -432,12 +490,13 @@ class FramePipeline:
             self._refine_buf.append((e.q, {o.camera: o.corners for o in obs}))  # outliers out
             if len(self._refine_buf) in self._refine_at:
                 self._refine()
+        self.estimates_out += 1
         return e
 
     def _refine(self) -> None:
         from .estimation import refine_extrinsics
 
-        T, qs, D_m = refine_extrinsics(
+        T, qs, D_m, fit = refine_extrinsics(
             self.mm,
             self.T,
             self._K,
@@ -448,12 +507,17 @@ class FramePipeline:
             self.spec.upper,
             marker_std=self.marker_std,
             base_dofs=self.base_dofs,
+            model_std=self.model_std,
         )
         if self.marker_std is not None:
             for i, D in D_m.items():
                 self.mm.T_link_marker[i] = self.mm.T_link_marker[i] @ D
             shift = max(1000 * float(np.linalg.norm(D[:3, 3])) for D in D_m.values())
             self._say("info", f"marker placements refined (largest shift {shift:.1f} mm)")
+        if fit is not None:
+            self.model_fit = fit
+            self.mm.model.set_correction(fit.offsets, fit.lengths)
+            self._say("info", model_report(fit, len(self._refine_buf)))
         moved = {c: float(1000 * np.linalg.norm(T[c][:3, 3] - self.T[c][:3, 3])) for c in T}
         self.T = T
         self.refined_now = True

@@ -358,6 +358,60 @@ def q_to_deg(spec: RobotSpec, q) -> np.ndarray:
     return np.asarray(q, float) / joint_scale(spec)
 
 
+@dataclass(frozen=True)
+class ModelError:
+    """A simulated arm's errors from its URDF (:func:`model_error_urdf`): the arm's own URDF,
+    and per actuated joint the zero offset [rad] (the link turned that much at a joint reading
+    of 0) and the error of the origin's length [m] (0 where the origin has no translation)."""
+
+    urdf: Path
+    offsets: np.ndarray
+    lengths: np.ndarray
+
+
+def model_error_urdf(
+    spec: RobotSpec, link_length_m: float, joint_offset_rad: float, seed: int
+) -> ModelError:
+    """``spec``'s URDF with every actuated joint's origin ``T`` made ``T(xyz + e u) R(axis,
+    d)``: ``u`` the unit direction of its translation, ``e = +-link_length_m``, ``d =
+    +-joint_offset_rad`` about the joint's axis (revolute joints), the signs drawn from ``seed``.
+    A joint read as ``q`` then sits at ``q + d`` of the nominal model, each link ``e`` longer
+    or shorter."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng([int(seed), 0x6D6F64])  # "mod": its own stream of the seed
+    tree = ET.parse(spec.urdf)
+    joints = {j.get("name"): j for j in tree.getroot().findall("joint")}
+    offsets, lengths = np.zeros(spec.n), np.zeros(spec.n)
+    for k, name in enumerate(spec.joint_names):
+        e = joints[name]
+        sign_len, sign_off = rng.choice([-1.0, 1.0], size=2)
+        o = e.find("origin")
+        if o is None:
+            o = ET.SubElement(e, "origin")
+        xyz = np.array([float(x) for x in o.get("xyz", "0 0 0").split()])
+        rpy = [float(x) for x in o.get("rpy", "0 0 0").split()]
+        T = make_T(xyz, rpy)
+        norm = float(np.linalg.norm(xyz))
+        if norm > 1e-6 and link_length_m:
+            lengths[k] = sign_len * link_length_m
+            T[:3, 3] = xyz * (1.0 + lengths[k] / norm)
+        if spec.joint_types[k] == "revolute" and joint_offset_rad:
+            ax_e = e.find("axis")
+            axis = np.array(
+                [float(x) for x in (ax_e.get("xyz") if ax_e is not None else "1 0 0").split()]
+            )
+            offsets[k] = sign_off * joint_offset_rad
+            T[:3, :3] = (
+                T[:3, :3]
+                @ Rotation.from_rotvec(axis / np.linalg.norm(axis) * offsets[k]).as_matrix()
+            )
+        o.set("xyz", " ".join(repr(float(x)) for x in T[:3, 3]))
+        o.set("rpy", " ".join(repr(float(x)) for x in rpy_from_R(T[:3, :3])))
+    text = '<?xml version="1.0"?>\n' + ET.tostring(tree.getroot(), encoding="unicode") + "\n"
+    return ModelError(_write_cached(f"{spec.name}-model-error", text), offsets, lengths)
+
+
 def _write_cached(name: str, text: str) -> Path:
     """The resolved URDF under ``$XDG_CACHE_HOME/visarm/robots`` (content-addressed, written
     atomically)."""

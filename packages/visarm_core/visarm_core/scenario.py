@@ -2,7 +2,7 @@
 
 A scenario (YAML in ``config/scenarios/``) configures a whole run: robot,
 home pose, cameras, markers, reference trajectory, controller and the
-simulated environment (surfaces, brakes, pushes, base motion). The field
+simulated environment (surfaces, brakes, pushes, base motion, model error). The field
 names are a contract; see README "Scenario format".
 
 ``load_scenario(path)`` returns a :class:`Scenario`: frozen dataclasses (one per section) with
@@ -639,6 +639,18 @@ class BaseMotionConfig(Section):
 
 
 @dataclass(frozen=True)
+class ModelErrorConfig(Section):
+    """How the simulated arm differs from its URDF, the model every other component uses (a
+    real arm's machining, assembly and zero-setting errors): each actuated joint's origin
+    lengthened or shortened by ``link_length_mm`` along itself (joints whose origin has a
+    translation), each revolute joint's zero turned by ``joint_offset_deg``, each sign drawn
+    from the run's seed (:func:`visarm_core.robots.model_error_urdf`)."""
+
+    link_length_mm: float = key(0.0, "every link length's error", "mm", low=0, high=50)
+    joint_offset_deg: float = key(0.0, "every joint zero's error", "deg", low=0, high=10)
+
+
+@dataclass(frozen=True)
 class EnvironmentConfig(Section):
     """What the simulated cell holds besides the arm."""
 
@@ -647,6 +659,9 @@ class EnvironmentConfig(Section):
     pushes: list = key([], "external pushes", kind="list", item=PushConfig)
     base_motion: BaseMotionConfig | None = key(
         None, "base shaking (none: a fixed base)", kind="section", item=BaseMotionConfig
+    )
+    model_error: ModelErrorConfig | None = key(
+        None, "the simulated arm's errors from its URDF", kind="section", item=ModelErrorConfig
     )
 
 
@@ -685,7 +700,7 @@ class Scenario(Section):
     )
     environment: EnvironmentConfig = key(
         None,
-        "surfaces, brakes, pushes, base motion",
+        "surfaces, brakes, pushes, base motion, model error",
         kind="section",
         item=EnvironmentConfig,
     )
@@ -896,8 +911,8 @@ def validate_scenario(
 
 def sim_only_settings(s: Scenario) -> list[str]:
     """What ``s`` sets that only a simulation has (the cell's environment: surfaces, brakes,
-    pushes, base motion; the cameras' pixel noise and dropouts), as ``key: value`` texts; empty
-    for a scenario a real cell can run (robot, cameras, markers, task)."""
+    pushes, base motion, model error; the cameras' pixel noise and dropouts), as ``key: value``
+    texts; empty for a scenario a real cell can run (robot, cameras, markers, task)."""
     out = []
     env = s.environment
     for k in ("surfaces", "brakes", "pushes"):
@@ -905,6 +920,8 @@ def sim_only_settings(s: Scenario) -> list[str]:
             out.append(f"environment.{k}: {len(getattr(env, k))}")
     if env.base_motion is not None:
         out.append("environment.base_motion")
+    if env.model_error is not None:
+        out.append("environment.model_error")
     for i, c in enumerate(s.cameras):
         if c.pixel_noise_std:
             out.append(f"cameras[{i}].pixel_noise_std: {c.pixel_noise_std}")

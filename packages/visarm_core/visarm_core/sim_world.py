@@ -20,7 +20,7 @@ import pybullet as pb
 
 from . import markers as mk
 from .camera import PinholeCamera
-from .robots import deg_to_q, get_robot
+from .robots import deg_to_q, get_robot, model_error_urdf
 from .scenario import Scenario, SurfaceConfig
 from .transforms import T_from_pos_quat, make_T, pos_quat_from_T
 
@@ -94,8 +94,17 @@ class World:
             self.renderer_name = "tiny"
         pb.setGravity(0, 0, -9.81, physicsClientId=self.cid)
         pb.setTimeStep(time_step, physicsClientId=self.cid)
+        me = scenario.environment.model_error
+        # the simulated arm's own URDF: the nominal one, or with the scenario's model error
+        self.model_error = (
+            model_error_urdf(
+                self.spec, 1e-3 * me.link_length_mm, np.radians(me.joint_offset_deg), scenario.seed
+            )
+            if me is not None
+            else None
+        )
         self.robot = pb.loadURDF(
-            str(self.spec.urdf),
+            str(self.model_error.urdf if self.model_error else self.spec.urdf),
             useFixedBase=True,
             physicsClientId=self.cid,
             flags=pb.URDF_USE_INERTIA_FROM_FILE,

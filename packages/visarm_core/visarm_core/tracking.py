@@ -371,12 +371,15 @@ def annotate(
     return img
 
 
-def tracking_status(seen: dict[str, int | None], dropped: int) -> tuple[str, str, dict]:
+def tracking_status(
+    seen: dict[str, int | None], dropped: int, tracked: int = 0
+) -> tuple[str, str, dict]:
     """``(level ok|warn, message, values)`` of the tracker for the diagnostics: ``seen`` the
     markers each camera's last image showed (None: no image yet), ``dropped`` the images that
-    could not be used; warn while a camera shows fewer than 2 markers or images were dropped."""
+    could not be used, ``tracked`` those that were; warn while a camera shows fewer than 2
+    markers or images were dropped."""
     values = {f"{c}_markers": "" if n is None else n for c, n in seen.items()}
-    values["images_dropped"] = dropped
+    values["images_dropped"], values["images_tracked"] = dropped, tracked
     few = [c for c, n in seen.items() if n is not None and n < 2]
     if few:
         return "warn", f"{', '.join(few)}: fewer than 2 markers in view", values
