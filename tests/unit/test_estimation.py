@@ -384,6 +384,33 @@ def test_estimate_output_filters_or_passes_the_kalman_velocity(tmp_path):
         load_extrinsics(f, ["cam0"])
 
 
+def test_the_arm_models_calibration_is_saved_with_the_extrinsics(tmp_path):
+    """extrinsics_file carries the arm model's calibration: a later run (no home views, so no
+    refinement) estimates with it; an unusable one is a clear error."""
+    from visarm_core.estimation import ModelFit
+    from visarm_core.pipeline import FramePipeline, load_calibration, save_extrinsics
+
+    s = validate_scenario({"name": "t", "robot": "iiwa", "duration_s": 1.0})
+    f = tmp_path / "ext.yaml"
+    T = {"cam0": np.eye(4)}
+    save_extrinsics(f, T)
+    assert load_calibration(f, ["cam0"], 7)[1] is None  # none saved
+    off, ln = np.radians(np.linspace(-1, 1, 7)), np.linspace(-0.003, 0.003, 7)
+    fit = ModelFit(off, ln, np.zeros(7), np.zeros(7), 0.03, 0.005)
+    save_extrinsics(f, T, fit)
+    T2, arm = load_calibration(f, ["cam0"], 7)
+    assert (
+        np.allclose(T2["cam0"], np.eye(4)) and np.allclose(arm[0], off) and np.allclose(arm[1], ln)
+    )
+    pipe = FramePipeline(s, extrinsics=T2, arm_model=arm)
+    assert np.allclose(pipe.mm.model.offsets, off) and np.allclose(pipe.mm.model.lengths, ln)
+    with pytest.raises(ValueError, match="expected 6 finite values"):  # another arm
+        load_calibration(f, ["cam0"], 6)
+    f.write_text(f.read_text().replace("origin_lengths_mm", "lengths"))
+    with pytest.raises(ValueError, match="arm_model: unreadable"):
+        load_calibration(f, ["cam0"], 7)
+
+
 def test_a_misread_plate_is_left_out_of_the_frame():
     """A marker id read on the wrong plate (its corners far from where the other plates put it)
     does not move the estimate, nor reach the refinement; the first time is logged."""

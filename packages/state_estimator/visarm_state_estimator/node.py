@@ -20,7 +20,7 @@ from sensor_msgs.msg import CameraInfo, JointState
 
 from visarm_core.pipeline import (
     EstimateOutput,
-    load_extrinsics,
+    load_calibration,
     pipeline_from_params,
     save_extrinsics,
 )
@@ -48,7 +48,7 @@ class StateEstimatorNode(VisarmNode):
         p = self.p
         self.marker_ids = [m.id for m in self.scenario.markers]
         self.cam_names = [c.name for c in self.scenario.cameras]
-        self.pipe = pipeline_from_params(self.scenario, p, self._load_extrinsics())
+        self.pipe = pipeline_from_params(self.scenario, p, *self._load_extrinsics())
         self.was_calibrated, self.status_source = self.pipe.calibrated, self.pipe.status
         self.output = EstimateOutput(self.spec.n, p.alpha, p.beta)
         self.frames = FrameAssembler(self.cam_names, tuple(part for _, _, part in _INPUTS))
@@ -77,17 +77,17 @@ class StateEstimatorNode(VisarmNode):
             f"method {p.method}, {len(self.marker_ids)} markers, {len(self.cam_names)} camera(s)"
         )
 
-    def _load_extrinsics(self) -> dict[str, np.ndarray]:
+    def _load_extrinsics(self) -> tuple[dict[str, np.ndarray], tuple | None]:
+        path = self.p.extrinsics_file
         try:
-            out = load_extrinsics(self.p.extrinsics_file, self.cam_names)
+            out, arm = load_calibration(path, self.cam_names, self.spec.n)
         except ValueError as e:  # FileError too: one line, and the node calibrates anew
             self.get_logger().warn(f"extrinsics not loaded: {e}")
-            return {}
+            return {}, None
         if out:
-            self.get_logger().info(
-                f"extrinsics of {sorted(out)} loaded from {self.p.extrinsics_file}"
-            )
-        return out
+            with_arm = ", with the arm model's calibration" if arm is not None else ""
+            self.get_logger().info(f"extrinsics of {sorted(out)}{with_arm} loaded from {path}")
+        return out, arm
 
     def _cb(self, cam: str, kind: str):
         def cb(msg) -> None:
@@ -125,7 +125,7 @@ class StateEstimatorNode(VisarmNode):
             self.was_calibrated = True
             self.pub_ext.publish(extrinsics(self.pipe.T, self.cam_names))
             if self.p.extrinsics_file:
-                save_extrinsics(self.p.extrinsics_file, self.pipe.T)
+                save_extrinsics(self.p.extrinsics_file, self.pipe.T, self.pipe.model_fit)
         if e is None:
             return
         o = self.output(e, t, was_lost)

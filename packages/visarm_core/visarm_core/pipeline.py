@@ -121,10 +121,14 @@ IDENTIFIED_OFFSET_RAD, IDENTIFIED_LENGTH_M = float(np.radians(0.1)), 0.0005
 
 
 def pipeline_from_params(
-    scenario: Scenario, params: PipelineParams | Mapping, extrinsics: dict | None = None
+    scenario: Scenario,
+    params: PipelineParams | Mapping,
+    extrinsics: dict | None = None,
+    arm_model: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> "FramePipeline":
     """The :class:`FramePipeline` of state_estimator parameters (a mapping: other keys ignored,
-    missing ones the defaults; ParamError on a bad value)."""
+    missing ones the defaults; ParamError on a bad value), with saved extrinsics and arm model
+    calibration (:func:`load_calibration`) if any."""
     if not isinstance(params, PipelineParams):
         params = build(PipelineParams, params, strict=False)
     p = as_dict(params, PipelineParams)
@@ -149,6 +153,7 @@ def pipeline_from_params(
         reinit_px=float(p["reinit_px"]),
         outlier_px=float(p["outlier_px"]),
         extrinsics=extrinsics,
+        arm_model=arm_model,
         refine_frames=int(p["refine_frames"]) if ours else 0,
         marker_std=marker_std_of(params) if ours else None,
         model_std=model_std_of(params) if ours else None,
@@ -192,6 +197,8 @@ class FramePipeline:
         reinit_px: after a loss, a reprojection error above this triggers a
             multi-start search.
         extrinsics: known ``{camera: T_cam_base}`` (skips calibration).
+        arm_model: a known calibration of the arm's model, ``(zero offsets [rad], origin
+            lengths [m])`` (:meth:`RobotModel.set_correction`), saved with the extrinsics.
         refine_frames: after calibration, bundle-adjust the extrinsics over the
             home views and the first moving frames, after 10, 20, 40, ... and
             finally this many of them (0 = off).
@@ -231,6 +238,7 @@ class FramePipeline:
         estimate_base: bool | None = False,
         cold_start: bool = False,
         model_std: tuple[float, float] | None = None,
+        arm_model: tuple[np.ndarray, np.ndarray] | None = None,
         **est_kw,
     ):
         self.s = scenario
@@ -238,6 +246,8 @@ class FramePipeline:
         self.mm = MarkerModel(
             RobotModel(self.spec), markers if markers is not None else scenario.markers
         )
+        if arm_model is not None:
+            self.mm.model.set_correction(*arm_model)
         if (
             estimate_base is None
         ):  # one camera sees the base translation too weakly (bench: worse joints)
@@ -634,6 +644,10 @@ class EstimateOutput:
         return PublishedEstimate(q, qd, std, std * self.beta * 30, e.observable)
 
 
+#: the key of an extrinsics file holding the arm model's calibration (not a camera name)
+ARM_MODEL_KEY = "arm_model"
+
+
 def load_extrinsics(path: str | Path, cameras: list[str]) -> dict[str, np.ndarray]:
     """The saved camera extrinsics ``{camera: cT_0 (4x4)}`` of ``cameras`` found in ``path``
     (none when the file does not exist yet); FileError / ValueError when it is unusable."""
@@ -645,6 +659,36 @@ def load_extrinsics(path: str | Path, cameras: list[str]) -> dict[str, np.ndarra
     return {n: np.array(d[n], float).reshape(4, 4) for n in cameras if n in d}
 
 
-def save_extrinsics(path: str | Path, T: dict[str, np.ndarray]) -> None:
-    """Save ``{camera: cT_0}`` for a later run (``extrinsics_file``)."""
-    Path(path).write_text(yaml.safe_dump({n: M.round(9).tolist() for n, M in T.items()}))
+def load_calibration(
+    path: str | Path, cameras: list[str], n: int
+) -> tuple[dict[str, np.ndarray], tuple[np.ndarray, np.ndarray] | None]:
+    """:func:`load_extrinsics`, and the arm model's calibration saved with them: ``(zero
+    offsets [rad], origin lengths [m])`` of the ``n`` joints, or None (none saved, or no
+    extrinsics); ValueError naming the file when it is unusable."""
+    T = load_extrinsics(path, cameras)
+    d = read_yaml(path, "extrinsics file") if T else None
+    m = d.get(ARM_MODEL_KEY) if isinstance(d, dict) else None
+    if not m:
+        return T, None
+    try:
+        out = tuple(
+            np.asarray(m[k], float) * scale
+            for k, scale in (("joint_zero_offsets_deg", np.pi / 180), ("origin_lengths_mm", 1e-3))
+        )
+    except (KeyError, TypeError, ValueError) as e:
+        raise ValueError(f"{path}: {ARM_MODEL_KEY}: unreadable ({e})") from None
+    if any(v.shape != (n,) or not np.all(np.isfinite(v)) for v in out):
+        raise ValueError(f"{path}: {ARM_MODEL_KEY}: expected {n} finite values per key")
+    return T, out
+
+
+def save_extrinsics(path: str | Path, T: dict[str, np.ndarray], model=None) -> None:
+    """Save ``{camera: cT_0}`` for a later run (``extrinsics_file``), with the arm model's
+    calibration (an :class:`estimation.ModelFit`) when there is one."""
+    d = {n: M.round(9).tolist() for n, M in T.items()}
+    if model is not None:
+        d[ARM_MODEL_KEY] = {
+            "joint_zero_offsets_deg": np.degrees(model.offsets).round(6).tolist(),
+            "origin_lengths_mm": (1000 * model.lengths).round(6).tolist(),
+        }
+    Path(path).write_text(yaml.safe_dump(d))
