@@ -620,4 +620,5 @@ def test_the_simulated_arm_carries_the_model_error_and_the_pipeline_calibrates_i
     line = next(t for t in log if t.startswith("arm model calibrated"))
     assert "q2 zero" in line and "not identified" in line and "q1 zero (+-" in line, line
     assert np.allclose(pipe.mm.model.offsets, pipe.model_fit.offsets)  # estimating with it
+    assert pipe.status()[2]["arm_model"] == "6/7 zero offsets, 6/7 origin lengths identified"
     assert max(errs) < 0.3, errs  # measured 0.14 deg

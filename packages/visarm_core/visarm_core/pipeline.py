@@ -322,6 +322,14 @@ class FramePipeline:
             "frames": self.frames_in,
             "estimates": self.estimates_out,
         }
+        if self.model_fit is not None:
+            f = self.model_fit
+            ok_o, ok_l = f.identified(IDENTIFIED_OFFSET_RAD, IDENTIFIED_LENGTH_M)
+            values["arm_model"] = (
+                f"{int(ok_o.sum())}/{int((~np.isnan(f.offset_std)).sum())} zero offsets, "
+                f"{int(ok_l.sum())}/{int((~np.isnan(f.length_std)).sum())} origin lengths "
+                "identified"
+            )
         blind = sorted(self._told)
         if blind:
             return "error", f"cannot calibrate {', '.join(blind)} (no view at home)", values
