@@ -24,6 +24,8 @@ import numpy as np
 from visarm_core.kinematic_control import KinematicController
 from visarm_core.model import RobotModel
 from visarm_core.pipeline import (
+    IDENTIFIED_LENGTH_M,
+    IDENTIFIED_OFFSET_RAD,
     FramePipeline,
     PipelineParams,
     View,
@@ -165,10 +167,16 @@ def render_and_track(s: Scenario, seed: int) -> dict:
                 )
             )
         frames.append((t, q, views))
-    renderer = world.renderer_name
+    renderer, truth = world.renderer_name, world.model_error
     world.close()
     Ks = [tr.K for tr in trackers]
-    return {"frames": frames, "K": Ks, "track_ms": track_ms, "renderer": renderer}
+    return {
+        "frames": frames,
+        "K": Ks,
+        "track_ms": track_ms,
+        "renderer": renderer,
+        "model_error": truth,  # what the simulated arm's URDF injected (None: the nominal one)
+    }
 
 
 def estimate_all(
@@ -233,7 +241,29 @@ def estimate_all(
             out[name]["base_rmse_mm"] = round(
                 1000 * float(np.sqrt(np.mean(np.sum(np.square(base_errs), 1)))), 3
             )
+        if ours and pipe.model_fit is not None and data.get("model_error") is not None:
+            out[name]["model_calibration"] = calibration_errors(
+                pipe.model_fit, data["model_error"]
+            )
     return out
+
+
+def calibration_errors(fit, truth) -> dict:
+    """How far the estimator's arm-model calibration (a ModelFit) is from what the simulated
+    arm injected (a ModelError), per joint, and which parameters its report calls identified."""
+    ok_o, ok_l = fit.identified(IDENTIFIED_OFFSET_RAD, IDENTIFIED_LENGTH_M)
+    d_o = np.degrees(np.abs(fit.offsets - truth.offsets))
+    d_l = 1000 * np.abs(fit.lengths - truth.lengths)
+    return {
+        "offset_error_deg": d_o.round(3).tolist(),
+        "length_error_mm": d_l.round(3).tolist(),
+        "offset_std_deg": np.degrees(fit.offset_std).round(3).tolist(),
+        "length_std_mm": (1000 * fit.length_std).round(3).tolist(),
+        "offset_identified": ok_o.tolist(),
+        "length_identified": ok_l.tolist(),
+        "worst_identified_offset_deg": round(float(d_o[ok_o].max()), 3) if ok_o.any() else None,
+        "worst_identified_length_mm": round(float(d_l[ok_l].max()), 3) if ok_l.any() else None,
+    }
 
 
 def placement_suite(

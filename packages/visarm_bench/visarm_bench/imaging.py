@@ -137,6 +137,18 @@ def profile_suite(name: str, profile: dict, quick: bool, folder: Path, baselines
                 "per_joint_worst_deg": worst.round(3).tolist(),
                 "estimated_frac": round(frames / max(expected, 1), 4),
             }
+    for key in ("1cam", "2cam"):  # the arm model's calibration against what was injected
+        cal = [r[key]["reprojection"].get("model_calibration") for r in rows]
+        cal = [c for c in cal if c]
+        if cal:
+            worst = lambda k: max((c[k] for c in cal if c[k] is not None), default=None)  # noqa: E731
+            out[key]["calibration"] = {
+                "worst_identified_offset_deg": worst("worst_identified_offset_deg"),
+                "worst_identified_length_mm": worst("worst_identified_length_mm"),
+                "offsets_identified": sum(sum(c["offset_identified"]) for c in cal),
+                "lengths_identified": sum(sum(c["length_identified"]) for c in cal),
+                "runs": len(cal),
+            }
     out["tracker_ms_p50"] = round(float(np.median(track_ms)), 2) if track_ms else None
     out["estimator_ms_p50"] = round(float(np.median(est_ms)), 2) if est_ms else None
     return out
@@ -196,4 +208,26 @@ def markdown(rep: dict) -> str:
             f"{w(one, 'chained')} | {100 * one['reprojection']['estimated_frac']:.1f} % | "
             f"{sec['tracker_ms_p50']} | {sec['estimator_ms_p50']} | {keys} |"
         )
+    cal = [
+        (n, k, sec[k]["calibration"])
+        for n, sec in rep["profiles"].items()
+        for k in ("1cam", "2cam")
+        if "calibration" in sec.get(k, {})
+    ]
+    if cal:
+        L += [
+            "",
+            "The arm model's calibration against the injected model error (worst over the runs, "
+            "of the parameters the estimator's report called identified):",
+            "",
+            "| profile | cameras | zero offsets identified | worst offset error [deg] | "
+            "origin lengths identified | worst length error [mm] |",
+            "|---|---|---|---|---|---|",
+        ]
+        for n, k, c in cal:
+            L.append(
+                f"| {n} | {k} | {c['offsets_identified']} of {c['runs']} runs | "
+                f"{c['worst_identified_offset_deg']} | {c['lengths_identified']} | "
+                f"{c['worst_identified_length_mm']} |"
+            )
     return "\n".join(L) + "\n"
