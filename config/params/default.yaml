@@ -37,7 +37,8 @@
     refine_frames: 30         # bundle-adjust the extrinsics over home views + 30 moving frames (0 = off)
     marker_std_mm: 5.0        # [mm] ... and the marker placements, with this prior (0 = trust the marker model)
     marker_std_deg: 3.0       # [deg] placement rotation prior (0 = off)
-    model_offset_std_deg: 2.0 # [deg] ... and the arm model: joint zero offset prior (0 = trust the URDF)
+    model_offset_std_deg: 0.0 # [deg] > 0: also calibrate the arm model, joint zero offset prior (2 suits
+                              # zeros set by hand; 0 = trust the URDF: the default, see README)
     model_length_std_mm: 5.0  # [mm] link (joint origin) length prior
     estimate_base: auto       # auto (scenario declares base motion, 2+ cameras) | always | never
     base_accel_std: 2.0       # [m/s^2] base acceleration noise (a shaking platform)

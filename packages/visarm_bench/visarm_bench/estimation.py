@@ -180,9 +180,15 @@ def render_and_track(s: Scenario, seed: int) -> dict:
 
 
 def estimate_all(
-    s: Scenario, data: dict, markers_model: list, methods, estimate_base: bool = False
+    s: Scenario,
+    data: dict,
+    markers_model: list,
+    methods,
+    estimate_base: bool = False,
+    model_std: tuple[float, float] | None = model_std_of(PipelineParams()),
 ) -> dict:
-    """Every method on the same detections, through the same FramePipeline as the live node."""
+    """Every method on the same detections, through the same FramePipeline as the live node
+    (ours with the node's defaults; ``model_std``: the arm model's calibration priors)."""
     out = {}
     bm = s.environment.base_motion
     for name in methods:
@@ -194,7 +200,7 @@ def estimate_all(
             calibration_frames=CALIB_FRAMES,
             refine_frames=REFINE_FRAMES if ours else 0,
             marker_std=marker_std_of(PipelineParams()) if ours else None,
-            model_std=model_std_of(PipelineParams()) if ours else None,
+            model_std=model_std if ours else None,
             estimate_base=estimate_base and ours,
             **(OURS_KW if ours else BASELINE_KW),
         )

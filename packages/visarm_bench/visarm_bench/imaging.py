@@ -36,10 +36,10 @@ from .estimation import (
 from .report import write_report
 
 CAMERA_KEYS = ("exposure_s", "readout_s")
-MODEL_KEYS = (
-    "link_length_mm",
-    "joint_offset_deg",
-)  # the simulated arm's (environment.model_error)
+#: the simulated arm's model error (environment.model_error)
+MODEL_KEYS = ("link_length_mm", "joint_offset_deg")
+#: the estimator's arm-model calibration in profiles with a model error (README: 2 deg, 5 mm)
+ARM_MODEL_STD = (float(np.radians(2.0)), 0.005)
 
 
 def write_calibration(path: Path, width: int, height: int, fov_deg: float, k1: float) -> Path:
@@ -111,8 +111,10 @@ def profile_suite(name: str, profile: dict, quick: bool, folder: Path, baselines
         track_ms += data["track_ms"]
         mm = perturbed_markers(s2.markers, lv["marker_error_m"], seed=200 + i)
         s1, d1 = _one_camera(s2, data)
-        r1 = estimate_all(s1, d1, mm, METHODS if baselines else ("reprojection",))
-        r2 = estimate_all(s2, data, mm, ("reprojection",))
+        # an arm that is not its URDF: ours calibrates its model (off by default)
+        ms = ARM_MODEL_STD if model_error_of(profile) else None
+        r1 = estimate_all(s1, d1, mm, METHODS if baselines else ("reprojection",), model_std=ms)
+        r2 = estimate_all(s2, data, mm, ("reprojection",), model_std=ms)
         est_ms.append(r1["reprojection"]["cpu_ms"]["p50"])
         rows.append({"trajectory": tr["name"], "1cam": r1, "2cam": r2})
         w1 = np.nanmax(r1["reprojection"]["joint_rmse_deg"])

@@ -78,9 +78,9 @@ class PipelineParams:
         3.0, "marker placement prior, rotation (<= 0: no refinement)", "deg"
     )
     model_offset_std_deg: float = param(
-        2.0,
+        0.0,
         "the arm model's calibration: prior of each joint's zero offset (<= 0: the URDF is "
-        "trusted, no model calibration)",
+        "trusted, no model calibration; 2 suits an arm whose zeros are set by hand)",
         "deg",
     )
     model_length_std_mm: float = param(
