@@ -14,6 +14,7 @@ args:
     drops: {drop_fraction: 0.05}
     jitter: {stamp_jitter_s: 0.005}
     model_error: {link_length_mm: 3.0, joint_offset_deg: 1.0}
+    model_error_uncalibrated: {link_length_mm: 3.0, joint_offset_deg: 1.0, calibrate_model: false}
     # the issue's combined profile
     realistic:
       k1: -0.25

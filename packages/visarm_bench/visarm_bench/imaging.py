@@ -6,7 +6,7 @@ Each profile of the experiment (``experiments/imaging.yaml``) is a set of camera
 ``exposure_s`` and ``readout_s`` (motion blur, rolling shutter), any key of the cameras'
 ``imaging:`` block (specks, illumination, smoke, JPEG, dropped frames, stamp jitter), and
 ``link_length_mm`` / ``joint_offset_deg`` (the simulated arm's model error, which the
-estimator's bundle adjustment calibrates). The 14
+estimator's bundle adjustment then calibrates, unless ``calibrate_model: false``). The 14
 estimation trajectories are rendered once per profile with the bench's two cameras (camera_sim's
 :class:`SimCamera`, real PyBullet and OpenCV), pixel noise and a 2 mm marker-model error as the
 ``noisy`` level; our estimator runs on camera 0 alone and on both, the published baselines on
@@ -38,6 +38,8 @@ from .report import write_report
 CAMERA_KEYS = ("exposure_s", "readout_s")
 #: the simulated arm's model error (environment.model_error)
 MODEL_KEYS = ("link_length_mm", "joint_offset_deg")
+#: a profile key, not a camera's: false keeps the estimator's URDF despite a model error
+CALIBRATE_KEY = "calibrate_model"
 #: the estimator's arm-model calibration in profiles with a model error (README: 2 deg, 5 mm)
 ARM_MODEL_STD = (float(np.radians(2.0)), 0.005)
 
@@ -73,7 +75,7 @@ def model_error_of(profile: dict) -> dict | None:
 def camera_with(cam: dict, profile: dict, folder: Path) -> dict:
     """The bench camera ``cam`` (a scenario camera mapping) as ``profile`` makes it."""
     c = dict(cam)
-    imaging = {k: v for k, v in profile.items() if k not in MODEL_KEYS}
+    imaging = {k: v for k, v in profile.items() if k not in (*MODEL_KEYS, CALIBRATE_KEY)}
     k1 = float(imaging.pop("k1", 0.0))
     for k in CAMERA_KEYS:
         if k in imaging:
@@ -112,7 +114,8 @@ def profile_suite(name: str, profile: dict, quick: bool, folder: Path, baselines
         mm = perturbed_markers(s2.markers, lv["marker_error_m"], seed=200 + i)
         s1, d1 = _one_camera(s2, data)
         # an arm that is not its URDF: ours calibrates its model (off by default)
-        ms = ARM_MODEL_STD if model_error_of(profile) else None
+        calibrate = model_error_of(profile) and profile.get(CALIBRATE_KEY, True)
+        ms = ARM_MODEL_STD if calibrate else None
         r1 = estimate_all(s1, d1, mm, METHODS if baselines else ("reprojection",), model_std=ms)
         r2 = estimate_all(s2, data, mm, ("reprojection",), model_std=ms)
         est_ms.append(r1["reprojection"]["cpu_ms"]["p50"])
