@@ -42,6 +42,18 @@ def synth(mm, cam, T_cam_base, q, noise=0.0, rng=None):
     return Observation("cam0", cam.K, T_cam_base, corners, poses)
 
 
+def home_and_moving_views(mm, cam, T_cam_base, q_home, amplitude_rad, rng):
+    """A bundle adjustment's input from ``mm``'s arm: the home view's corners, 30 moving poses
+    (every joint on a sinusoid of ``amplitude_rad``) and their frames (guesses 0.5 deg off)."""
+    home = synth(mm, cam, T_cam_base, q_home, noise=0.1, rng=rng).corners
+    qs = [q_home + amplitude_rad * np.sin(2 * np.pi * k / 30 + np.arange(7)) for k in range(1, 31)]
+    frames = [
+        (q + np.radians(0.5), {"cam0": synth(mm, cam, T_cam_base, q, noise=0.1, rng=rng).corners})
+        for q in qs
+    ]
+    return home, qs, frames
+
+
 def test_corner_jacobian_matches_finite_differences(setup):
     s, model, mm, cam, T = setup
     rng = np.random.default_rng(4)
@@ -174,14 +186,7 @@ def test_bundle_adjustment_recovers_marker_placements(setup):
     ]
     mm_bad = MarkerModel(model, bad)
     q_home = np.radians(s.home_deg)
-    home = synth(mm, cam, T, q_home, noise=0.1, rng=rng).corners
-    qs = [
-        q_home + np.radians(15) * np.sin(2 * np.pi * k / 30 + np.arange(7)) for k in range(1, 31)
-    ]
-    frames = [
-        (q + np.radians(0.5), {"cam0": synth(mm, cam, T, q, noise=0.1, rng=rng).corners})
-        for q in qs
-    ]
+    home, qs, frames = home_and_moving_views(mm, cam, T, q_home, np.radians(15), rng)
     T0, _ = calibrate_extrinsic(mm_bad, q_home, cam.K, home)
     before = {i: mm_bad.T_link_marker[i].copy() for i in mm_bad.ids}
     args = (
@@ -547,14 +552,7 @@ def test_bundle_adjustment_calibrates_joint_offsets_and_link_lengths(setup):
     mm_true, mm = MarkerModel(true, s.markers), MarkerModel(RobotModel(spec), s.markers)
     rng = np.random.default_rng(9)
     q_home = np.radians(s.home_deg)
-    home = synth(mm_true, cam, T, q_home, noise=0.1, rng=rng).corners
-    qs = [
-        q_home + np.radians(20) * np.sin(2 * np.pi * k / 30 + np.arange(7)) for k in range(1, 31)
-    ]
-    frames = [
-        (q + np.radians(0.5), {"cam0": synth(mm_true, cam, T, q, noise=0.1, rng=rng).corners})
-        for q in qs
-    ]
+    home, qs, frames = home_and_moving_views(mm_true, cam, T, q_home, np.radians(20), rng)
     T0, _ = calibrate_extrinsic(mm, q_home, cam.K, home)
     args = ({"cam0": T0}, {"cam0": cam.K}, {"cam0": home}, q_home, frames, spec.lower, spec.upper)
     plain = refine_extrinsics(mm, *args)

@@ -108,6 +108,12 @@ class MarkerModel:
             fid = self._fid[m.id]
             jid = model.model.frames[fid].parentJoint if fid is not None else 0
             self.depends[m.id] = jid  # joint index 1..n (0 = base)
+        # per joint index: which actuated joints move a link on it (its supports; none: base)
+        sup = model.model.supports
+        self._moved_by = [
+            np.array([jid > 0 and k + 1 in sup[jid] for k in range(self.n)], float)
+            for jid in range(model.model.njoints)
+        ]
 
     def _update(self, q, jacobians: bool) -> None:
         if jacobians:
@@ -159,14 +165,13 @@ class MarkerModel:
         offsets' Jacobian is that call's: an offset turns a joint as its angle does.)"""
         rm = self.model
         m, d = rm.model, rm.data
+        # each origin's direction in the base frame (its parent joint's rotation), once
+        cols = np.stack(
+            [d.oMi[m.parents[k + 1]].rotation @ rm.directions[k] for k in range(self.n)], 1
+        )
         out = np.zeros((4 * len(ids), 3, self.n))
         for r, i in enumerate(ids):
-            jid = self.depends[i]
-            for k in range(self.n):
-                if k + 1 in m.supports[jid] and jid > 0:
-                    out[4 * r : 4 * r + 4, :, k] = (
-                        d.oMi[m.parents[k + 1]].rotation @ (rm.directions[k])
-                    )
+            out[4 * r : 4 * r + 4] = cols * self._moved_by[self.depends[i]]
         return out
 
 
@@ -845,10 +850,7 @@ def refine_extrinsics(
     if model_std is not None:
         # parameters a joint does not have (a prismatic joint's offset, an origin without a
         # translation's length) are pinned at 0 by a prior of 1 um / 1 urad
-        has_o, has_l = (
-            np.linalg.norm(rm.axes, axis=1) > 0,
-            np.linalg.norm(rm.directions, axis=1) > 0,
-        )
+        has_o, has_l = rm.has_offset, rm.has_length
         prior[col_o : col_o + n] = np.where(has_o, (pixel_std / model_std[0]) ** 2, 1e12)
         prior[col_o + n :] = np.where(has_l, (pixel_std / model_std[1]) ** 2, 1e12)
         xm[col_o : col_o + n], xm[col_o + n :] = entry

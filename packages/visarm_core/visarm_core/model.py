@@ -41,13 +41,16 @@ class RobotModel:
             t = self._nominal[k + 1].translation
             if np.linalg.norm(t) > 1e-6:
                 self.directions[k] = t / np.linalg.norm(t)
+        # which joints have a zero offset (revolute) and an origin length (a translation)
+        self.has_offset = np.linalg.norm(self.axes, axis=1) > 0
+        self.has_length = np.linalg.norm(self.directions, axis=1) > 0
 
     def set_correction(self, offsets: np.ndarray, lengths: np.ndarray) -> None:
         """Calibrate the model: joint zero offsets [rad] and origin length errors [m] per
         actuated joint (:class:`visarm_core.robots.ModelError`'s meaning: a joint read as ``q``
         sits at ``q + offset`` of the nominal model), from the nominal URDF."""
-        self.offsets = np.where(np.linalg.norm(self.axes, axis=1) > 0, offsets, 0.0)
-        self.lengths = np.where(np.linalg.norm(self.directions, axis=1) > 0, lengths, 0.0)
+        self.offsets = np.where(self.has_offset, offsets, 0.0)
+        self.lengths = np.where(self.has_length, lengths, 0.0)
         for k in range(self.n):
             M = self._nominal[k + 1]
             R = M.rotation @ pin.exp3(self.axes[k] * self.offsets[k])
