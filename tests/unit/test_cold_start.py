@@ -102,3 +102,45 @@ def test_the_pipeline_starts_cold_away_from_home(cell):
     assert "base plate" in log and "cold start" in log
     home = pipeline_from_params(s, PipelineParams(cold_start="never"))
     assert home.add_frame(0.0, {"cam0": view}) is None and not home.calibrated  # home hold
+
+
+def test_twin_triples_are_the_roll_pitch_roll_triples():
+    """The iiwa's shoulder, elbow and wrist are roll-pitch-roll triples (their flips keep every
+    later link in place); the Panda's elbow and wrist are offset (only its shoulder is one); a
+    planar arm has none. The deciders of a triple are the plates on the links it moves."""
+    from visarm_core.cold_start import twin_deciders, twin_triples
+
+    model = RobotModel(SPEC)
+    assert twin_triples(model) == [0, 2, 4]
+    assert twin_triples(RobotModel(get_robot("panda"))) == [0]
+    assert twin_triples(RobotModel(get_robot("planar3"))) == []
+    s = validate_scenario({"name": "t", "robot": "iiwa", "duration_s": 1.0})
+    mm = MarkerModel(model, s.markers)
+    dec = twin_deciders(mm, [0, 2, 4])
+    links = [{s.markers[k].link for k in np.flatnonzero(row)} for row in dec]
+    assert links == [
+        {"lbr_iiwa_link_1", "lbr_iiwa_link_2"},
+        {"lbr_iiwa_link_3", "lbr_iiwa_link_4"},
+        {"lbr_iiwa_link_5", "lbr_iiwa_link_6"},
+    ]
+
+
+def test_seeds_from_a_plate_pose_put_its_link_where_the_view_says(cell):
+    """The plate seen furthest down the arm gives its link's pose by PnP; the seeds are joint
+    configurations that put that link there (one of them, with exact corners, to the mm)."""
+    from visarm_core.cold_start import link_pose_seeds
+
+    s, mm, cam, T, base = cell
+    q = np.radians([-60, 50, 40, -80, 30, -45, 70])
+    corners = _view(mm, cam, T, q, mm.ids)
+    obs = [Observation("cam0", cam.K, T, corners)]
+    seeds = link_pose_seeds(mm, obs, SPEC.lower, SPEC.upper)
+    deepest = max((i for i in corners if mm.depends[i] > 0), key=lambda i: mm.depends[i])
+    link = mm.link[deepest]
+    model = RobotModel(SPEC)
+    truth = model.frame_pose(q, link)
+    err = [np.linalg.norm(model.frame_pose(x, link)[:3, 3] - truth[:3, 3]) for x in seeds]
+    assert len(seeds) >= 2 and min(err) < 1e-3, err
+    assert np.all((seeds >= SPEC.lower) & (seeds <= SPEC.upper))
+    only_base = [Observation("cam0", cam.K, T, {i: corners[i] for i in base if i in corners})]
+    assert link_pose_seeds(mm, only_base, SPEC.lower, SPEC.upper).shape == (0, SPEC.n)

@@ -162,3 +162,28 @@ def test_markers_print_and_check(tmp_path):
     )
     assert (tmp_path / "l_cam0_home.png").stat().st_size > 1000
     assert main(["markers", "check", str(tmp_path / "missing.yaml"), "--scenario", str(scen)]) == 2
+
+
+def test_twin_plates_decide_the_kinematic_twins(iiwa_world):
+    """A view with plates only on the flange cannot tell the iiwa from its roll-pitch-roll
+    twins (``decided_frac`` 0); the greedy's twin plates (``decide_from``) raise the share of
+    views that can, which the sigma objective alone does not aim at."""
+    w = iiwa_world
+    spec = w.spec
+    model = RobotModel(spec)
+    poses = L.random_poses(spec, spec.home_deg, 3, 20, 0)
+    cams = L.shell_cameras(model, poses[0], 6, 0, poses=poses)
+    plates = [
+        c
+        for link in ("lbr_iiwa_link_1", "lbr_iiwa_link_3", "lbr_iiwa_link_5", "lbr_iiwa_link_7")
+        for c in L.link_candidates(w, link, 0.08, "DICT_4X4_50")
+    ]
+    table = L.InfoTable(w, plates, cams, poses)
+    flange = [k for k, c in enumerate(plates) if c.link == "lbr_iiwa_link_7"]
+    assert np.all(table.predict(flange).decided_frac == 0)
+    plain = L.greedy(table, plates, 6)[-1]
+    table.blocked[:] = False  # the greedy marks the views its plates hide: start again
+    twins = L.greedy(table, plates, 6, decide_from=3)[-1]
+    assert plain[:3] == twins[:3]  # the first plates are the accuracy's
+    d_plain, d_twins = (table.predict(c).decided_frac.mean() for c in (plain, twins))
+    assert d_twins > d_plain and d_twins >= 0.5, (d_plain, d_twins)

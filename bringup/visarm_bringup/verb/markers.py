@@ -33,6 +33,21 @@ def add_parser(sub) -> None:
     )
     s.add_argument("--count", type=int, default=16, help="plates to choose (default 16)")
     s.add_argument("--out", required=True, metavar="L.yaml", help="layout file to write")
+    s.add_argument(
+        "--twin-plates",
+        type=int,
+        default=0,
+        metavar="M",
+        help="of the --count plates, the last M chosen also for views that tell the arm from "
+        "its kinematic twins (roll-pitch-roll flips: what a cold start from one view needs; "
+        "default 0)",
+    )
+    s.add_argument(
+        "--extend",
+        metavar="L0.yaml",
+        help="keep this layout's plates (ids, poses: already mounted) and add plates to it "
+        "up to --count",
+    )
     _view_args(s)
     s.add_argument(
         "--size",
@@ -133,6 +148,25 @@ def _views(a, s):
     return cams, poses, mode
 
 
+def _kept_plates(a, spec) -> list:
+    """The plates of ``--extend`` (none without it), checked against ``--count``."""
+    from visarm_core.scenario import load_markers_file
+
+    if not a.extend:
+        return []
+    path = Path(a.extend)
+    if not path.is_file():
+        raise UsageError(f"{path}: layout file not found (--extend)")
+    kept = load_markers_file(path, spec.marker_links)
+    if len(kept) > a.count:
+        raise UsageError(f"--extend {path} has {len(kept)} plates, more than --count {a.count}")
+    if a.twin_plates > a.count - len(kept):
+        raise UsageError(
+            f"--twin-plates {a.twin_plates}: only {a.count - len(kept)} plates are added"
+        )
+    return kept
+
+
 def cmd_suggest(a) -> int:
     from visarm_core import layout as L
     from visarm_core.layout import format_sigma
@@ -144,13 +178,16 @@ def cmd_suggest(a) -> int:
         raise UsageError(f"--count must be in 1..250, got {a.count}")
     if not 0.01 <= a.size <= 0.5:
         raise UsageError(f"--size must be in 0.01..0.5 m, got {a.size}")
+    if not 0 <= a.twin_plates <= a.count:
+        raise UsageError(f"--twin-plates must be in 0..--count ({a.count}), got {a.twin_plates}")
     s = _scenario(a, a.robot)
     spec = get_robot(s.robot)
     cams, poses, mode = _views(a, s)
     t0 = time.monotonic()
     world = World(s)
     try:
-        plates = L.candidates(world, a.size, s.marker_dictionary)
+        kept = _kept_plates(a, spec)
+        plates = L.layout_candidates(kept) + L.candidates(world, a.size, s.marker_dictionary)
         if not plates:
             raise UsageError(
                 f"robot '{spec.name}': no link has collision geometry to put plates on"
@@ -165,11 +202,14 @@ def cmd_suggest(a) -> int:
     finally:
         world.close()
     top = a.count + 2
-    steps = L.greedy(
+    keep = list(range(len(kept)))
+    steps = [keep[: k + 1] for k in keep] + L.greedy(
         table,
         plates,
         top,
+        keep=keep,
         dict_name=s.marker_dictionary,
+        decide_from=a.count - a.twin_plates if a.twin_plates else None,
         progress=lambda k, f, c: (
             print(f"  plate {k:3d}: {c.link}", flush=True) if k % 4 == 0 else None
         ),
@@ -182,7 +222,7 @@ def cmd_suggest(a) -> int:
     )
     print(
         "  plates  " + " ".join(f"{'q' + str(j + 1):>6}" for j in range(spec.n)) + "  cameras "
-        "<= 1 deg"
+        "<= 1 deg  twins decided"
     )
     for k in range(max(1, a.count - 2), top + 1):
         if k > len(steps):
@@ -190,10 +230,17 @@ def cmd_suggest(a) -> int:
         pr = table.predict(steps[k - 1])
         ok = float(np.mean(np.degrees(pr.sigma.max(1)) <= 1.0))
         mark = " <- written" if k == min(a.count, len(steps)) else ""
-        print(f"  {k:6d}  {format_sigma(spec, pr.worst())}  {100 * ok:5.1f} %{mark}")
+        print(
+            f"  {k:6d}  {format_sigma(spec, pr.worst())}  {100 * ok:5.1f} %  "
+            f"{100 * pr.decided_frac.mean():10.1f} %{mark}"
+        )
     chosen = steps[min(a.count, len(steps)) - 1]
     pr = table.predict(chosen)
-    markers = [plates[k].as_marker(i) for i, k in enumerate(chosen)]
+    ids = [m.id for m in kept]
+    ids += list(range(max(ids, default=-1) + 1, max(ids, default=-1) + 1 + len(chosen) - len(ids)))
+    markers = kept + [
+        plates[k].as_marker(i) for i, k in zip(ids[len(kept) :], chosen[len(kept) :])
+    ]
     cmd = " ".join(
         ["visarm markers suggest", a.robot]
         + (["--scenario", a.scenario] if a.scenario else [])
@@ -202,6 +249,10 @@ def cmd_suggest(a) -> int:
             str(a.count),
             "--out",
             a.out,
+        ]
+        + (["--twin-plates", str(a.twin_plates)] if a.twin_plates else [])
+        + (["--extend", a.extend] if a.extend else [])
+        + [
             "--cameras",
             mode,
             "--shell-count",
@@ -217,7 +268,8 @@ def cmd_suggest(a) -> int:
         f"{mode} camera(s), "
         f"{len(poses)} poses): `{cmd}`\n"
         "# Predicted per-joint 1-sigma [deg], worst camera: "
-        f"{format_sigma(spec, pr.worst()).strip()}\n"
+        f"{format_sigma(spec, pr.worst()).strip()}; views telling the arm from its kinematic "
+        f"twins: {100 * pr.decided_frac.mean():.0f} %\n"
         "# Plates stand off the link's collision geometry; print them with `visarm markers "
         "print`.\n"
     )
@@ -257,13 +309,13 @@ def cmd_check(a) -> int:
         f"{len(poses)} poses"
     )
     print(
-        "  camera   home plates  frames >= 2 plates  "
+        "  camera   home plates  frames >= 2 plates  twins decided  "
         + " ".join(f"{'q' + str(j + 1):>6}" for j in range(spec.n))
     )
     for c, name in enumerate(pred.cameras):
         print(
             f"  {name:<8} {pred.home_visible[c]:11d}  {100 * pred.visible_frac[c]:17.0f} %  "
-            f"{format_sigma(spec, pred.sigma[c])}"
+            f"{100 * pred.decided_frac[c]:12.0f} %  {format_sigma(spec, pred.sigma[c])}"
         )
     print(f"  worst                                   {format_sigma(spec, pred.worst())}")
     problems = L.view_problems(s, pred, a.scenario)

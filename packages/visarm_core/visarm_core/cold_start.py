@@ -26,6 +26,17 @@ from .estimation import MarkerModel, Observation, ReprojectionEstimator, calibra
 #: noise; a worse fit by more is a different pose the corners rule out (tens of corners)
 AMBIGUOUS_RATIO, AMBIGUOUS_PX = 1.25, 0.05
 
+#: the global search's successive halving: every start gets ``QUICK_ITERATIONS`` Gauss-Newton
+#: steps, the best ``KEEP_SHARE`` of them (at least ``KEEP_MIN``) ``COARSE_ITERATIONS`` more
+QUICK_ITERATIONS, COARSE_ITERATIONS, KEEP_SHARE, KEEP_MIN = 3, 7, 0.25, 8
+
+#: rounds of twin checks (a twin that fits better than the best has twins of its own)
+TWIN_ROUNDS = 3
+
+#: :func:`link_pose_seeds`: starts per plate pose, Gauss-Newton steps, and how close [m, rad]
+#: to the plate's pose a seed must end
+IK_STARTS, IK_ITERATIONS, IK_TOL_M, IK_TOL_RAD = 12, 25, 0.01, 0.05
+
 #: links a plate fixed to the robot's base (or a fixed cell) may name
 BASE_LINKS = ("base", "world")
 
@@ -98,23 +109,45 @@ def solve_joints(
     ``distinct_rad``: two fits this far apart on some joint are different poses.
     """
     lower, upper = np.asarray(lower, float), np.asarray(upper, float)
-    coarse = ReprojectionEstimator(mm, lower, upper, iterations=10, prior_std=10.0, huber_px=4.0)
-    fine = ReprojectionEstimator(mm, lower, upper, iterations=30, prior_std=10.0)
+
+    def gn(iterations: int, **kw) -> ReprojectionEstimator:
+        return ReprojectionEstimator(mm, lower, upper, iterations=iterations, prior_std=10.0, **kw)
+
+    quick, coarse = gn(QUICK_ITERATIONS, huber_px=4.0), gn(COARSE_ITERATIONS, huber_px=4.0)
+    fine = gn(30)
     pts = lower + halton(starts, mm.n, seed) * (upper - lower)
     if q_home is not None:
         pts = np.vstack([q_home, pts[:-1]])
     try:
-        fits = [coarse.estimate(obs, q0) for q0 in pts]
+        fits = sorted((quick.estimate(obs, q0) for q0 in pts), key=lambda e: e.residual_px)
     except ValueError as err:  # too few plates: no start will do better
         return ColdStartResult(np.asarray(pts[0]), False, np.inf, str(err), 0, 0)
+    # successive halving: a start in the right basin has its corners near after a few steps,
+    # so only the best share goes on (the twins below are checked whatever the starts found);
+    # the seeds from the plates' poses go on in any case
+    keep = max(KEEP_MIN, int(np.ceil(KEEP_SHARE * len(fits))))
+    seeds = link_pose_seeds(mm, obs, lower, upper, seed=seed)
+    fits = [coarse.estimate(obs, q0) for q0 in list(seeds) + [e.q for e in fits[:keep]]] + fits[
+        keep:
+    ]
     fits.sort(key=lambda e: e.residual_px)
+    pts = np.vstack([seeds, pts])
     best = fine.estimate(obs, fits[0].q)
     # the kinematic twins of the best fit: a flip of a roll-pitch-roll triple moves the links
     # between, not the ones after; unseen links between, the view cannot tell them apart
-    twins = [fine.estimate(obs, q) for q in flips(best.q, lower, upper)]
-    for e in twins:
-        if e.residual_px < best.residual_px - 1e-6 and np.abs(e.q - best.q).max() > distinct_rad:
-            best = e  # a better minimum the starts missed
+    twins: list = []
+    for _ in range(TWIN_ROUNDS):  # a better twin found: its own twins are checked in turn
+        new = [fine.estimate(obs, q) for q in flips(best.q, lower, upper)]
+        twins += new
+        better = [
+            e
+            for e in new
+            if e.residual_px < best.residual_px - 1e-6
+            and np.abs(e.q - best.q).max() > distinct_rad
+        ]
+        if not better:
+            break
+        best = min(better, key=lambda e: e.residual_px)  # a better minimum the starts missed
     good = [(e, False) for e in fits if e.residual_px <= accept_px]
     good += [(e, True) for e in twins if e.residual_px <= accept_px]
 
@@ -141,6 +174,92 @@ def solve_joints(
                 f"px, q{j + 1} {np.degrees(best.q[j]):.1f} vs {np.degrees(other.q[j]):.1f} deg)",
             )
     return result(True, "converged")
+
+
+def link_pose_seeds(
+    mm: MarkerModel, obs: list[Observation], lower: np.ndarray, upper: np.ndarray, seed: int = 0
+) -> np.ndarray:
+    """Starts for the global search from the plates' own poses: the plate seen on the link
+    furthest down the arm (the largest one in the image there) gives that link's pose in the
+    base frame by planar PnP (both of its solutions), and inverse kinematics of that pose from
+    ``IK_STARTS`` starts gives joint configurations that put it there — spread over the arm's
+    self-motion and its twins, which the other plates' corners then tell apart. Empty when no
+    plate on a moving link is seen. (Random starts alone rarely land in the basin of a pose far
+    from all of them.)"""
+    import cv2
+    import pinocchio as pin
+
+    pick = None  # ((depends, area), [T_base_link], frame id)
+    for o in obs:
+        for i, uv in o.corners.items():
+            if i not in mm.link or mm.depends[i] == 0:
+                continue
+            key = (mm.depends[i], abs(cv2.contourArea(np.asarray(uv, np.float32))))
+            if pick is not None and key <= pick[0]:
+                continue
+            ok, rvecs, tvecs, _ = cv2.solvePnPGeneric(
+                np.asarray(mm.corners_marker[i], np.float64),
+                np.asarray(uv, np.float64),
+                np.asarray(o.K, np.float64),
+                None,
+                flags=cv2.SOLVEPNP_IPPE,
+            )
+            if not ok:
+                continue
+            Ts = []
+            for rv, tv in zip(rvecs, tvecs):
+                T = np.eye(4)
+                T[:3, :3], T[:3, 3] = cv2.Rodrigues(rv)[0], np.ravel(tv)
+                Ts.append(np.linalg.inv(o.T_cam_base) @ T @ np.linalg.inv(mm.T_link_marker[i]))
+            pick = (key, Ts, mm._fid[i])
+    if pick is None:
+        return np.zeros((0, mm.n))
+    model, data, fid = mm.model.model, mm.model.data, pick[2]
+    starts = lower + halton(IK_STARTS, mm.n, seed + 1) * (upper - lower)
+    out = []
+    for T in pick[1]:
+        target = pin.SE3(T[:3, :3], T[:3, 3])
+        for q in starts:
+            for _ in range(IK_ITERATIONS):  # damped least squares on the link's pose error
+                pin.framesForwardKinematics(model, data, q)
+                err = pin.log6(data.oMf[fid].actInv(target)).vector
+                J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL)
+                dq = J.T @ np.linalg.solve(J @ J.T + 1e-4 * np.eye(6), err)
+                q = np.clip(q + dq, lower, upper)
+            pin.framesForwardKinematics(model, data, q)
+            err = pin.log6(data.oMf[fid].actInv(target)).vector
+            if np.linalg.norm(err[:3]) < IK_TOL_M and np.linalg.norm(err[3:]) < IK_TOL_RAD:
+                out.append(q)
+    return np.array(out).reshape(-1, mm.n)
+
+
+def twin_triples(model, tol: float = 1e-6, seed: int = 0) -> list[int]:
+    """The roll-pitch-roll triples of a :class:`~visarm_core.model.RobotModel`: each ``i``
+    (0-based) whose flip ``(q_i + pi, -q_{i+1}, q_{i+2} + pi)`` leaves the child link of joint
+    ``i + 2`` (and so every link after it) where it was, to ``tol`` [m, and rotation entries],
+    at a generic pose. Only a plate on the child link of joint ``i`` or ``i + 1`` tells such a
+    pose from its twin (:func:`twin_deciders`)."""
+    spec, n = model.spec, model.n
+    q = np.random.default_rng(seed).uniform(-1.0, 1.0, n)  # generic: no joint at zero
+    out = []
+    for i in range(n - 2):
+        if any(spec.joint_types[j] != "revolute" for j in (i, i + 1, i + 2)):
+            continue
+        x = q.copy()
+        x[i], x[i + 1], x[i + 2] = x[i] + np.pi, -x[i + 1], x[i + 2] + np.pi
+        a, b = (model.frame_pose(v, spec.link_names[i + 2]) for v in (q, x))
+        if np.abs(a - b).max() < tol:
+            out.append(i)
+    return out
+
+
+def twin_deciders(mm: MarkerModel, triples: list[int]) -> np.ndarray:
+    """Triples x plates (``mm.ids`` order): the plates whose view decides each twin (those on
+    the child links of joints ``i`` and ``i + 1``; ``mm.depends`` counts joints from 1)."""
+    dep = np.array([mm.depends[m] for m in mm.ids])
+    return np.array([(dep == i + 1) | (dep == i + 2) for i in triples], bool).reshape(
+        len(triples), len(mm.ids)
+    )
 
 
 def _wrap_into(x: float, lo: float, hi: float) -> float | None:

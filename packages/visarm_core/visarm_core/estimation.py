@@ -138,6 +138,7 @@ class MarkerModel:
         """Corner points in the base frame (4k x 3) and d(points)/dq (4k x 3 x n)."""
         self._update(np.asarray(q, float), True)
         P, J = [], []
+        frames: dict[int, tuple] = {}  # per link frame, once: its Jacobian and origin
         for i in ids:
             T = self.link_pose(i) @ self.T_link_marker[i]
             p = self.corners_marker[i] @ T[:3, :3].T + T[:3, 3]
@@ -145,15 +146,22 @@ class MarkerModel:
             if fid is None:
                 Jp = np.zeros((4, 3, self.n))
             else:
-                Jl = pin.getFrameJacobian(
-                    self.model.model, self.model.data, fid, pin.LOCAL_WORLD_ALIGNED
-                )
-                o = self.model.data.oMf[fid].translation
+                if fid not in frames:
+                    frames[fid] = (
+                        pin.getFrameJacobian(
+                            self.model.model, self.model.data, fid, pin.LOCAL_WORLD_ALIGNED
+                        ),
+                        self.model.data.oMf[fid].translation,
+                    )
+                Jl, o = frames[fid]
                 d = p - o  # 4 x 3
-                # dp/dq = Jv + w x d = Jv - [d]x Jw
-                Jp = Jl[None, :3, :] + np.cross(
-                    Jl[None, 3:, :].transpose(0, 2, 1), d[:, None, :]
-                ).transpose(0, 2, 1)
+                # dp/dq = Jv + w x d, the cross product written out (np.cross costs more than
+                # the rest of this loop)
+                w, dx, dy, dz = Jl[3:], d[:, 0:1], d[:, 1:2], d[:, 2:3]
+                Jp = np.empty((4, 3, self.n))
+                Jp[:, 0] = Jl[0] + w[1] * dz - w[2] * dy
+                Jp[:, 1] = Jl[1] + w[2] * dx - w[0] * dz
+                Jp[:, 2] = Jl[2] + w[0] * dy - w[1] * dx
             P.append(p)
             J.append(Jp)
         return np.concatenate(P), np.concatenate(J)

@@ -34,6 +34,7 @@ import pybullet as pb
 
 from . import markers as mk
 from .camera import PinholeCamera
+from .cold_start import twin_deciders, twin_triples
 from .estimation import MarkerModel, camera_pose_jacobian, project, skew_rows
 from .model import RobotModel
 from .robots import deg_to_q, q_to_deg
@@ -102,6 +103,9 @@ class Prediction:
     home_visible: np.ndarray  # cameras: plates each camera sees at home
     visible_frac: np.ndarray  # cameras: fraction of poses with >= 2 plates seen
     cameras: list[str] = field(default_factory=list)
+    #: cameras: fraction of poses where the view tells every kinematic twin from the pose (a
+    #: plate seen on a link a roll-pitch-roll flip moves; what a cold start needs)
+    decided_frac: np.ndarray | None = None
 
     def worst(self) -> np.ndarray:
         """Per joint, the worst camera's sigma."""
@@ -483,6 +487,7 @@ class InfoTable:
         n, K_, C, P = spec.n, len(plates), len(cameras), len(poses)
         mm = MarkerModel(model, [c.as_marker(k, digits=None) for k, c in enumerate(plates)])
         ids = list(range(K_))
+        self.deciders = twin_deciders(mm, twin_triples(model))  # twins x plates
         self.cams = [PinholeCamera.from_scenario(c) for c in cameras]
         self.names = [c.name for c in cameras]
         self.seen = np.zeros((C, P, K_), bool)
@@ -784,20 +789,29 @@ class InfoTable:
         filtered = self._filtered(noise) + bias
         var = np.where(seen, filtered, held)
         sigma = np.sqrt(var.mean(1))
-        vis = self.seen & ~self.blocked
-        nseen = vis[:, :, chosen].sum(2) if chosen else np.zeros(self.seen.shape[:2], int)
+        vis = (self.seen & ~self.blocked)[:, :, chosen]
+        nseen = vis.sum(2)
+        # per twin, a deciding plate seen
+        decided = np.einsum("cpk,tk->cpt", vis, self.deciders[:, chosen]) > 0
         if len(sigma) != len(nseen):  # all cameras together
-            nseen = nseen.sum(0, keepdims=True)
-        return Prediction(sigma, nseen[:, 0], (nseen >= 2).mean(1), list(self.names))
+            nseen, decided = nseen.sum(0, keepdims=True), decided.any(0, keepdims=True)
+        return Prediction(
+            sigma, nseen[:, 0], (nseen >= 2).mean(1), list(self.names), decided.all(2).mean(1)
+        )
 
 
-def objective(pred: Prediction, min_home: int = 3, power: float = 2.0) -> float:
+def objective(
+    pred: Prediction, min_home: int = 3, power: float = 2.0, twins: bool = False
+) -> float:
     """Soft maximum over cameras and joints of the predicted sigma [rad], plus a penalty per
-    missing home plate (a camera calibrates from the plates it sees at home)."""
+    missing home plate (a camera calibrates from the plates it sees at home), per view with
+    fewer than 2 plates and, with ``twins``, per view that cannot tell the arm from a kinematic
+    twin (a cold start there cannot decide)."""
     s = pred.sigma
     soft = float(np.mean(s**power) ** (1 / power))
     short = np.clip(min_home - pred.home_visible, 0, None).sum()
-    return soft + 0.1 * float(short) + 0.05 * float(np.sum(1 - pred.visible_frac))
+    undecided = float(np.sum(1 - pred.decided_frac)) if twins else 0.0
+    return soft + 0.1 * float(short) + 0.05 * (float(np.sum(1 - pred.visible_frac)) + undecided)
 
 
 def greedy(
@@ -808,8 +822,11 @@ def greedy(
     progress=None,
     dict_name: str = "DICT_4X4_50",
     shortlist: int = 12,
+    decide_from: int | None = None,
 ) -> list[list[int]]:
-    """Greedy selection: the plate that lowers :func:`objective` most, ``count`` times.
+    """Greedy selection: the plate that lowers :func:`objective` most, ``count`` times; the
+    plates after the first ``decide_from`` (None: none) also for the views that tell every
+    kinematic twin apart (a cold start's plates: they would cost the first ones accuracy).
 
     Plates that would overlap a chosen one (:func:`plates_overlap`) are out. A plate can hide
     chosen ones from some cameras: the ``shortlist`` best by their own information are scored
@@ -833,8 +850,14 @@ def greedy(
         free = [k for k in range(len(plates)) if k not in chosen and k not in banned]
         if not free:
             break
+        twins = decide_from is not None and len(chosen) >= decide_from
         first = sorted(
-            (objective(table._pred(H + table.info(k), chosen + [k], B + table.bias([k]))), k)
+            (
+                objective(
+                    table._pred(H + table.info(k), chosen + [k], B + table.bias([k])), twins=twins
+                ),
+                k,
+            )
             for k in free
         )
         best, best_f = None, np.inf
@@ -845,7 +868,7 @@ def greedy(
                 Hk = Hk - np.einsum("cpj,cpjab->cpab", hid, table.A[:, :, chosen])
                 G = table.G[:, :, chosen] * hid[..., None, None]
                 Bk = Bk - np.einsum("cpkia,a,cpkja->cpij", G, table.placement_var, G)
-            f = objective(table._pred(Hk, chosen + [k], Bk))
+            f = objective(table._pred(Hk, chosen + [k], Bk), twins=twins)
             if f < best_f:
                 best, best_f = k, f
         hidden = table.block(best)  # it may hide plates chosen before
