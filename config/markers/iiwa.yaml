@@ -1,8 +1,6 @@
-# Marker layout for robot 'iiwa' (38 plates, 64 shell camera(s), 16 poses): `visarm markers suggest iiwa --count 38 --out config/markers/iiwa.yaml --twin-plates 8 --extend config/markers/iiwa.yaml --cameras shell --shell-count 64 --poses 16 --spread-deg 25.0 --size 0.08 --seed 0`
-# Predicted per-joint 1-sigma [deg], worst camera: 0.372  0.154  0.382  0.283  0.393  8.848 12.041; views telling the arm from its kinematic twins: 96 %
+# Marker layout for robot 'iiwa' (30 plates, 64 shell camera(s), 16 poses): `visarm markers suggest iiwa --count 30 --out config/markers/iiwa.yaml --cameras shell --shell-count 64 --poses 16 --spread-deg 25.0 --size 0.08 --seed 0`
+# Predicted per-joint 1-sigma [deg], worst camera: 0.354  0.164  0.392  0.263  0.336  1.734  2.942
 # Plates stand off the link's collision geometry; print them with `visarm markers print`.
-# Plates 0-29 are the previous 30-plate layout, kept as mounted (`--extend` read it); 30-37 were added
-# so that a camera anywhere tells the arm from its roll-pitch-roll twins (a cold start needs that).
 markers:
 - id: 0
   link: lbr_iiwa_link_7
@@ -154,43 +152,3 @@ markers:
   size_m: 0.08
   xyz: [-0.0113, 0.23, -0.2572]
   rpy: [-3.0993, -0.4702, 1.5316]
-- id: 30
-  link: lbr_iiwa_link_3
-  size_m: 0.08
-  xyz: [-0.0057, -0.1844, 0.214]
-  rpy: [0.2022, 1.1624, -1.3511]
-- id: 31
-  link: lbr_iiwa_link_2
-  size_m: 0.08
-  xyz: [-0.0027, 0.4334, 0.2135]
-  rpy: [0.0435, 1.1176, 1.6442]
-- id: 32
-  link: lbr_iiwa_link_4
-  size_m: 0.08
-  xyz: [-0.1497, -0.0948, -0.0469]
-  rpy: [2.0577, -0.7674, -1.0691]
-- id: 33
-  link: lbr_iiwa_link_3
-  size_m: 0.08
-  xyz: [0.1693, -0.1679, 0.049]
-  rpy: [-2.4323, 1.2283, 3.0149]
-- id: 34
-  link: lbr_iiwa_link_1
-  size_m: 0.08
-  xyz: [0.1909, 0.1447, 0.2041]
-  rpy: [-0.2646, -0.0394, -2.3092]
-- id: 35
-  link: lbr_iiwa_link_6
-  size_m: 0.08
-  xyz: [0.1774, -0.1763, 0.0081]
-  rpy: [0.0, -0.3491, 2.3562]
-- id: 36
-  link: lbr_iiwa_link_4
-  size_m: 0.08
-  xyz: [-0.1777, 0.1563, 0.1897]
-  rpy: [1.7689, -0.8127, -3.1096]
-- id: 37
-  link: lbr_iiwa_link_1
-  size_m: 0.08
-  xyz: [0.2509, -0.0344, 0.1243]
-  rpy: [-1.514, -1.1674, -1.6325]
