@@ -236,11 +236,8 @@ def cmd_suggest(a) -> int:
         )
     chosen = steps[min(a.count, len(steps)) - 1]
     pr = table.predict(chosen)
-    ids = [m.id for m in kept]
-    ids += list(range(max(ids, default=-1) + 1, max(ids, default=-1) + 1 + len(chosen) - len(ids)))
-    markers = kept + [
-        plates[k].as_marker(i) for i, k in zip(ids[len(kept) :], chosen[len(kept) :])
-    ]
+    first = max((m.id for m in kept), default=-1) + 1  # added plates: ids after the kept ones
+    markers = kept + [plates[k].as_marker(first + j) for j, k in enumerate(chosen[len(kept) :])]
     cmd = " ".join(
         ["visarm markers suggest", a.robot]
         + (["--scenario", a.scenario] if a.scenario else [])

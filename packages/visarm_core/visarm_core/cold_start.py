@@ -131,7 +131,7 @@ def solve_joints(
         keep:
     ]
     fits.sort(key=lambda e: e.residual_px)
-    pts = np.vstack([seeds, pts])
+    tried = len(seeds) + len(pts)
     best = fine.estimate(obs, fits[0].q)
     # the kinematic twins of the best fit: a flip of a roll-pitch-roll triple moves the links
     # between, not the ones after; unseen links between, the view cannot tell them apart
@@ -152,7 +152,7 @@ def solve_joints(
     good += [(e, True) for e in twins if e.residual_px <= accept_px]
 
     def result(ok: bool, reason: str) -> ColdStartResult:
-        return ColdStartResult(best.q, ok, best.residual_px, reason, len(pts), len(good))
+        return ColdStartResult(best.q, ok, best.residual_px, reason, tried, len(good))
 
     if best.residual_px > accept_px:
         return result(False, f"no fit within {accept_px} px (best {best.residual_px:.1f} px)")
