@@ -11,6 +11,7 @@ from visarm_core.estimation import (
     Observation,
     VelocityFilter,
     calibrate_extrinsic,
+    hold_blind,
     make_estimator,
     project,
     refine_extrinsics,
@@ -131,21 +132,57 @@ def test_unobservable_joints_are_flagged_and_kept(setup):
     s, model, mm, cam, T = setup
     q_home = np.radians(s.home_deg)
     obs = synth(mm, cam, T, q_home + np.radians([0, 0, 0, 0, 0, 0, 10]))
-    obs.corners = {i: obs.corners[i] for i in (0, 1)}  # nothing beyond link 4 seen
+    upper = ("lbr_iiwa_link_5", "lbr_iiwa_link_6", "lbr_iiwa_link_7")
+    obs.corners = {i: c for i, c in obs.corners.items() if mm.link[i] not in upper}
     e = make_estimator("reprojection", mm, model.spec.lower, model.spec.upper).estimate(
         [obs], q_home
     )
     assert not e.observable[6] and e.q[6] == q_home[6] and np.isinf(e.std[6])
 
 
+def test_hold_blind_keeps_only_the_directions_it_cannot_tell():
+    """Two joints whose sum is known to 0.1 deg and their difference to 30 deg, a third known:
+    the sum and the third follow the new values, the difference keeps the old one."""
+    c = np.sqrt(0.5)
+    R = np.array([[c, c, 0], [c, -c, 0], [0, 0, 1]])  # columns: sum, difference, third
+    cov = R @ np.diag(np.radians([0.1, 30.0, 0.1]) ** 2) @ R.T
+    q0, q = np.zeros(3), np.radians([4.0, 0.0, 1.0])  # moved: the sum by 4, the third by 1
+    held, qd = hold_blind(q, q0, cov, np.radians(5.0), qd=np.radians([2.0, 0.0, 1.0]))
+    np.testing.assert_allclose(np.degrees(held), [2.0, 2.0, 1.0], atol=1e-9)
+    np.testing.assert_allclose(np.degrees(qd), [1.0, 1.0, 1.0], atol=1e-9)
+    # nothing known of a joint: exactly its previous value and no velocity
+    cov = np.diag(np.radians([0.1, 0.1, 1e4]) ** 2)
+    q0 = np.radians([3.0, 2.0, 1.0])
+    held, qd = hold_blind(q, q0, cov, np.radians(5.0), qd=np.ones(3))
+    assert held[2] == q0[2] and qd[2] == 0.0 and held[0] == q[0] and qd[0] == 1.0
+
+
+def test_aligned_axes_are_tracked_together_when_neither_is_told_apart(setup):
+    """q2 = 0 aligns the iiwa's q1 and q3 axes; with the plates of links 1-3 out of view each is
+    blind but their sum is seen: a turn of q1 moves the estimated sum with it (holding both joints
+    froze the sum)."""
+    s, model, mm, cam, T = setup
+    q0 = np.radians(s.home_deg) * np.r_[1, 0, 1, 1, 1, 1, 1]
+    est = make_estimator("reprojection", mm, model.spec.lower, model.spec.upper)
+    q = q0 + np.radians([6.0, 0, 0, 0, 0, 0, 0])
+    obs = synth(mm, cam, T, q)
+    early = ("lbr_iiwa_link_1", "lbr_iiwa_link_2", "lbr_iiwa_link_3")
+    obs.corners = {i: c for i, c in obs.corners.items() if mm.link[i] not in early}
+    e = est.estimate([obs], q0)
+    assert not e.observable[0] and not e.observable[2]
+    assert abs(np.degrees(e.q[0] + e.q[2] - q0[0] - q0[2]) - 6.0) < 0.05
+    np.testing.assert_allclose(e.q[3:], q[3:], atol=np.radians(0.05))
+
+
 def test_filtered_estimator_holds_a_joint_it_stops_seeing(setup):
-    """q7 moving at 20 deg/s, then its marker hidden: q7 keeps its last value at zero velocity (the
-    constant-velocity model would extrapolate it)."""
+    """q7 moving at 20 deg/s, then its plates hidden for 1.5 s: flagged blind at once; the motion
+    model carries it only while the filter is sure of it within ``max_std``, then it keeps its
+    value at zero velocity (the constant-velocity model alone would extrapolate it for ever)."""
     s, model, mm, cam, T = setup
     est = make_estimator("reprojection", mm, model.spec.lower, model.spec.upper, accel_std=0.5)
     q0 = np.radians(s.home_deg)
-    q_prev = q0
-    for k in range(40):
+    q_prev, held = q0, []
+    for k in range(75):
         t = k / 30
         q = q0 + np.r_[np.zeros(6), np.radians(20.0) * t]
         obs = synth(mm, cam, T, q)
@@ -154,13 +191,14 @@ def test_filtered_estimator_holds_a_joint_it_stops_seeing(setup):
         e = est.estimate([obs], q_prev, t)
         if k == 29:
             assert e.observable[6] and abs(e.qd[6] - np.radians(20.0)) < np.radians(2.0)
-            q7_last = e.q[6]
         if k >= 30:
-            assert (
-                not e.observable[6] and e.q[6] == q7_last and e.qd[6] == 0.0 and np.isinf(e.std[6])
-            )
+            assert not e.observable[6] and np.isinf(e.std[6])
             assert np.allclose(e.q[:6], q[:6], atol=np.radians(0.2))  # the others still tracked
+            held.append(e.qd[6] == 0.0 and e.q[6] == q_prev[6])
+            # while carried, the model's constant velocity is the truth's
+            assert e.qd[6] == 0.0 or abs(e.q[6] - q[6]) < np.radians(0.5)
         q_prev = e.q
+    assert all(held[-15:]) and not all(held)  # held at the end, after a carried stretch
 
 
 def test_extrinsic_calibration_from_home(setup):

@@ -68,7 +68,9 @@ class Estimate:
     Attributes:
         q: joint angles [rad].
         std: per-joint 1-sigma uncertainty [rad] (``inf`` where not observable).
-        observable: per-joint flag; an unobservable joint keeps its previous value.
+        observable: per-joint flag (``False``: the joint's 1-sigma from this view exceeds the
+            estimator's ``max_std``); what the estimator cannot tell of such joints keeps its
+            previous value (:func:`hold_blind`).
         residual_px: RMS corner reprojection error at ``q`` [px].
         markers: number of markers used.
     """
@@ -323,6 +325,41 @@ class Estimator(ABC):
         return float(np.sqrt(np.mean(r**2))) if len(r) else 0.0
 
 
+def hold_blind(
+    q: np.ndarray,
+    q0: np.ndarray,
+    cov: np.ndarray,
+    max_std: float,
+    qd: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """Keep what the estimator cannot tell at its previous value, and track the rest.
+
+    Only the directions of ``cov`` (the joints' covariance [rad^2]: of one view, or the
+    filter's posterior) with a 1-sigma above ``max_std`` [rad] keep ``q0`` [rad] and lose their
+    velocity ``qd`` [rad/s]. Holding every joint with too large a 1-sigma would also drop what
+    is known of them: two aligned axes (the iiwa's q1 and q3 with q2 near 0) are each uncertain
+    while their sum is sharp, and holding both froze the sum while the arm turned. A joint of
+    which nothing is known is held exactly.
+
+    Returns:
+        (q, qd): the joint angles [rad] and velocities [rad/s] (None when none given).
+    """
+    blind = np.flatnonzero(np.sqrt(np.clip(np.diag(cov), 0, None)) > max_std)
+    if not len(blind):
+        return q, qd
+    w, V = np.linalg.eigh(cov[np.ix_(blind, blind)])
+    B = V[:, np.sqrt(np.clip(w, 0, None)) > max_std]  # the directions not known
+    keep = np.eye(len(blind)) - B @ B.T  # the part of a change in the blind joints that is known
+    if B.shape[1] == len(blind):
+        keep[:] = 0.0  # nothing known of them: exactly the previous values
+    q = np.array(q, float)
+    q[blind] = q0[blind] + keep @ (q[blind] - q0[blind])
+    if qd is not None:
+        qd = np.array(qd, float)
+        qd[blind] = keep @ qd[blind]
+    return q, qd
+
+
 class ReprojectionEstimator(Estimator):
     """Robust Gauss-Newton on corner reprojection errors (ours).
 
@@ -331,7 +368,11 @@ class ReprojectionEstimator(Estimator):
         huber_px: Huber threshold [px].
         pixel_std: assumed corner noise [px] for the uncertainty.
         prior_std: weak prior toward ``q0`` [rad] that keeps unobservable joints still.
-        max_std: joints with a larger 1-sigma [rad] are flagged unobservable.
+        max_std: joints with a larger 1-sigma [rad] from the view alone are flagged
+            unobservable. What the estimator cannot tell within it keeps ``q0``
+            (:func:`hold_blind`): memoryless, what the view cannot tell; filtered, what neither
+            the view nor the constant-velocity model tells (the filter's own 1-sigma), so a
+            weakly seen joint keeps what the views and its motion told of it.
         min_markers: fewer markers seen (all cameras) => no estimate.
         accel_std: with a time ``t`` given to :meth:`estimate`, the update is an
             iterated Kalman update of a constant-velocity model with this
@@ -413,7 +454,7 @@ class ReprojectionEstimator(Estimator):
         cov = np.linalg.inv(Hd + eps * np.eye(self.mm.n)) * self.pixel_std**2
         std = np.sqrt(np.clip(np.diag(cov), 0, None))
         observable = std <= self.max_std
-        q = np.where(observable, q, q0)
+        q = hold_blind(q, q0, cov, self.max_std)[0]
         std = np.where(observable, std, np.inf)
         return Estimate(q, std, observable, float(np.sqrt(np.mean(r**2))), n_markers)
 
@@ -479,16 +520,18 @@ def _filtered_impl(self, obs, q0, t, n_markers):
     # observability from this frame alone (the motion model must not hide a blind joint)
     Hd = J.T @ J
     eps = 1e-9 * max(float(np.max(np.diag(Hd))), 1e-12)
-    frame_std = (
-        np.sqrt(np.clip(np.diag(np.linalg.inv(Hd + eps * np.eye(m))), 0, None)) * self.pixel_std
-    )
-    observable = frame_std[:n] <= self.max_std
-    if (
-        not observable.all()
-    ):  # a joint this view cannot see keeps its previous value: hold, never extrapolate
-        blind = np.flatnonzero(~observable)
-        x[blind] = np.clip(np.asarray(q0, float), self.lower, self.upper)[blind]
-        x[m + blind] = 0.0
+    frame_std = np.sqrt(np.clip(np.diag(np.linalg.inv(Hd + eps * np.eye(m)))[:n], 0, None))
+    observable = frame_std * self.pixel_std <= self.max_std
+    if not observable.all():
+        # what this view does not tell follows the motion model while the filter is sure of it
+        # within max_std; beyond, it keeps its value at zero velocity: hold, never run away
+        x[:n], x[m : m + n] = hold_blind(
+            x[:n],
+            np.clip(np.asarray(q0, float), self.lower, self.upper),
+            P[:n, :n],
+            self.max_std,
+            x[m : m + n],
+        )
         self.filter.x = x
     q_std = np.where(observable, std[:n], np.inf)
     base = base_std = None
