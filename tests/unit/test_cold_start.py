@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from visarm_core.camera import PinholeCamera
-from visarm_core.cold_start import base_extrinsic, flips, halton, solve_joints
+from visarm_core.cold_start import base_extrinsic, flips, halton, solve_joints, twin_triples
 from visarm_core.estimation import MarkerModel, Observation, project
 from visarm_core.layout import base_plates
 from visarm_core.model import RobotModel
@@ -79,6 +79,15 @@ def test_kinematic_twins_keep_the_links_after_the_triple():
     ee = model.ee_position(q)
     # the iiwa's roll-pitch-roll triples: a flip leaves the end effector where it was
     assert any(np.linalg.norm(model.ee_position(t) - ee) < 1e-9 for t in twins)
+    # only the true triples: every such twin keeps the end effector, and fewer are tried
+    q = np.radians([10, -70, -20, 80, 25, 60, -40])  # q2, q4 + 180 within their limits
+    real, every = (
+        flips(q, SPEC.lower, SPEC.upper, twin_triples(model)),
+        flips(q, SPEC.lower, SPEC.upper),
+    )
+    ee = model.ee_position(q)
+    assert real and len(real) < len(every)
+    assert all(np.linalg.norm(model.ee_position(t) - ee) < 1e-9 for t in real)
 
 
 def test_halton_points_fill_the_unit_cube():

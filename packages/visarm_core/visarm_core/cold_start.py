@@ -136,8 +136,9 @@ def solve_joints(
     # the kinematic twins of the best fit: a flip of a roll-pitch-roll triple moves the links
     # between, not the ones after; unseen links between, the view cannot tell them apart
     twins: list = []
+    triples = twin_triples(mm.model)  # a few forward kinematics
     for _ in range(TWIN_ROUNDS):  # a better twin found: its own twins are checked in turn
-        new = [fine.estimate(obs, q) for q in flips(best.q, lower, upper)]
+        new = [fine.estimate(obs, q) for q in flips(best.q, lower, upper, triples)]
         twins += new
         better = [
             e
@@ -271,15 +272,18 @@ def _wrap_into(x: float, lo: float, hi: float) -> float | None:
     return None
 
 
-def flips(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> list[np.ndarray]:
+def flips(
+    q: np.ndarray, lower: np.ndarray, upper: np.ndarray, triples: list[int] | None = None
+) -> list[np.ndarray]:
     """The poses a roll-pitch-roll flip of ``q`` reaches within the limits: for joints
     ``(i, i+1, i+2)``, ``(q_i + pi, -q_{i+1}, q_{i+2} + pi)`` (the links from ``i + 2`` on stay
     where they were when the axes of ``i`` and ``i + 2`` meet on that of ``i + 1``, as on the
-    iiwa, the Panda, most 6- and 7-axis arms), singly and in pairs. For arms without that
-    structure the twins simply fit worse."""
+    iiwa, the Panda, most 6- and 7-axis arms), singly and in pairs; ``triples``: the ``i`` to
+    flip (:func:`twin_triples`; None: every one, whose twins on an arm without that structure
+    simply fit worse)."""
     n = len(q)
     singles = []
-    for i in range(n - 2):
+    for i in range(n - 2) if triples is None else triples:
         a = _wrap_into(q[i] + np.pi, lower[i], upper[i])
         c = _wrap_into(q[i + 2] + np.pi, lower[i + 2], upper[i + 2])
         if a is None or c is None or not lower[i + 1] <= -q[i + 1] <= upper[i + 1]:
