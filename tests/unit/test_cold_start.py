@@ -22,7 +22,7 @@ SPEC = get_robot("iiwa")
 def cell():
     s = validate_scenario({"name": "t", "robot": "iiwa", "duration_s": 1.0})
     w = World(s, markers=False)
-    extra = base_plates(w, 4, 0.08, s.marker_dictionary, 40)
+    extra = base_plates(w, 4, 0.08, s.marker_dictionary, max(m.id for m in s.markers) + 1)
     w.close()
     s = s.replace(markers=list(s.markers) + extra)
     mm = MarkerModel(RobotModel(SPEC), s.markers)
@@ -35,7 +35,7 @@ def _view(mm, cam, T, q, ids):
     P, _ = mm.corners_and_jacobian(q, ids)
     pc = (P @ T[:3, :3].T + T[:3, 3]).reshape(len(ids), 4, 3)
     n = np.cross(pc[:, 1] - pc[:, 0], pc[:, 3] - pc[:, 0])
-    facing = np.sum(n * pc.mean(1), 1) < 0
+    facing = np.sum(n * pc.mean(1), 1) > 0  # n = -z of the plate: its face toward the camera
     uv = project(cam.K, T, P)[0].reshape(len(ids), 4, 2)
     return {i: uv[k] for k, i in enumerate(ids) if facing[k] and np.all(pc[k, :, 2] > 0.1)}
 
@@ -49,6 +49,31 @@ def test_base_plates_ring_the_base_and_give_the_extrinsic_at_any_pose(cell):
     assert np.abs(T_est - T).max() < 1e-6
     with pytest.raises(ValueError, match="no base plate visible"):
         base_extrinsic(mm, SPEC.base_link, cam.K, {})
+
+
+def test_floor_plates_ring_the_base_facing_up_and_out_and_give_the_extrinsic():
+    """The floor ring: plates on the base's plane, clear of its footprint, facing up and away
+    from the arm; from them alone (the arm anywhere) the camera's extrinsic."""
+    from visarm_core.layout import floor_plates
+    from visarm_core.transforms import make_T
+
+    s = validate_scenario({"name": "t", "robot": "iiwa", "duration_s": 1.0})
+    w = World(s, markers=False)
+    ring = floor_plates(w, 6, 0.12, 60)
+    w.close()
+    assert [m.id for m in ring] == list(range(60, 66)) and {m.link for m in ring} == {"base"}
+    for m in ring:
+        T = make_T(m.xyz, m.rpy)
+        radial = T[:2, 3] / np.linalg.norm(T[:2, 3])
+        assert abs(T[2, 3] - 0.01) < 1e-9 and 0.2 < np.linalg.norm(T[:2, 3]) < 0.6
+        assert T[2, 2] > 0.9 and T[:2, 2] @ radial > 0.2  # up, leaning away from the arm
+    s = s.replace(markers=list(s.markers) + ring)
+    mm = MarkerModel(RobotModel(SPEC), s.markers)
+    cam = PinholeCamera.from_scenario(s.cameras[0])
+    T = np.linalg.inv(cam.T_world_cam)
+    view = _view(mm, cam, T, np.zeros(7), [m.id for m in ring])
+    T_est, rms, n = base_extrinsic(mm, SPEC.base_link, cam.K, view)
+    assert n >= 3 and rms < 0.1 and np.abs(T_est - T).max() < 1e-6
 
 
 def test_joints_from_one_view_with_every_plate_seen(cell):

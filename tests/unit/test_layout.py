@@ -164,6 +164,24 @@ def test_markers_print_and_check(tmp_path):
     assert main(["markers", "check", str(tmp_path / "missing.yaml"), "--scenario", str(scen)]) == 2
 
 
+def test_markers_suggest_adds_floor_plates_for_a_cold_start(tmp_path):
+    """``--floor-plates``: the arm's plates, then a ring on the floor (link base) with the next
+    ids; the written layout loads as a scenario's markers and recalls how it was made."""
+    from visarm_bringup.cli import main
+
+    out = tmp_path / "l.yaml"
+    args = ["markers", "suggest", "planar3", "--count", "3", "--out", str(out)]
+    assert main(args + ["--shell-count", "4", "--poses", "2", "--floor-plates", "4"]) == 0
+    s = validate_scenario(
+        {"name": "f", "robot": "planar3", "duration_s": 1.0, "markers": str(out)}
+    )
+    assert [m.id for m in s.markers] == list(range(7))
+    assert [m.link for m in s.markers[3:]] == ["base"] * 4
+    assert {m.size_m for m in s.markers[3:]} == {0.12}
+    assert "--floor-plates 4" in out.read_text().splitlines()[0]
+    assert main(args + ["--floor-plates", "40"]) == 2
+
+
 def test_twin_plates_decide_the_kinematic_twins(iiwa_world):
     """A view with plates only on the flange cannot tell the iiwa from its roll-pitch-roll
     twins (``decided_frac`` 0); the greedy's twin plates (``decide_from``) raise the share of

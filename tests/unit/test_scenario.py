@@ -112,6 +112,10 @@ def test_unknown_key_names_key_and_file(tmp_path):
             {"markers": [{"id": 1, "link": "lbr_iiwa_link_2", "size_m": 0.08}] * 2},
             "duplicate marker ids",
         ),
+        (
+            {"markers": [{"id": 50, "link": "lbr_iiwa_link_2", "size_m": 0.08}]},
+            r"id 50 is not in marker_dictionary DICT_4X4_50 \(ids 0-49\)",
+        ),
         ({"duration_s": float("nan")}, "finite number"),
     ],
 )

@@ -8,6 +8,7 @@ visarm markers print L.yaml --out plates.pdf
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 import time
 from pathlib import Path
@@ -47,6 +48,20 @@ def add_parser(sub) -> None:
         metavar="L0.yaml",
         help="keep this layout's plates (ids, poses: already mounted) and add plates to it "
         "up to --count",
+    )
+    s.add_argument(
+        "--floor-plates",
+        type=int,
+        default=0,
+        metavar="F",
+        help="also F plates on the floor around the base (link base: each camera's extrinsic "
+        "at any arm pose, what a cold start needs; default 0)",
+    )
+    s.add_argument(
+        "--floor-size",
+        type=float,
+        default=0.12,
+        help="black-square side of each floor plate [m] (default 0.12: the floor has room)",
     )
     _view_args(s)
     s.add_argument(
@@ -171,7 +186,7 @@ def cmd_suggest(a) -> int:
     from visarm_core import layout as L
     from visarm_core.layout import format_sigma
     from visarm_core.robots import get_robot
-    from visarm_core.scenario import as_dict
+    from visarm_core.scenario import as_dict, dictionary_size
     from visarm_core.sim_world import World
 
     if a.count < 1 or a.count > 250:
@@ -180,6 +195,8 @@ def cmd_suggest(a) -> int:
         raise UsageError(f"--size must be in 0.01..0.5 m, got {a.size}")
     if not 0 <= a.twin_plates <= a.count:
         raise UsageError(f"--twin-plates must be in 0..--count ({a.count}), got {a.twin_plates}")
+    if not 0 <= a.floor_plates <= 32 or not 0.01 <= a.floor_size <= 0.5:
+        raise UsageError("--floor-plates must be in 0..32 and --floor-size in 0.01..0.5 m")
     s = _scenario(a, a.robot)
     spec = get_robot(s.robot)
     cams, poses, mode = _views(a, s)
@@ -199,6 +216,7 @@ def cmd_suggest(a) -> int:
             flush=True,
         )
         table = L.InfoTable(world, plates, cams, poses, dict_name=s.marker_dictionary)
+        floor = L.floor_plates(world, a.floor_plates, a.floor_size, 0) if a.floor_plates else []
     finally:
         world.close()
     top = a.count + 2
@@ -238,6 +256,8 @@ def cmd_suggest(a) -> int:
     pr = table.predict(chosen)
     first = max((m.id for m in kept), default=-1) + 1  # added plates: ids after the kept ones
     markers = kept + [plates[k].as_marker(first + j) for j, k in enumerate(chosen[len(kept) :])]
+    nxt = max((m.id for m in markers), default=-1) + 1
+    markers += [dataclasses.replace(m, id=nxt + k) for k, m in enumerate(floor)]
     cmd = " ".join(
         ["visarm markers suggest", a.robot]
         + (["--scenario", a.scenario] if a.scenario else [])
@@ -258,6 +278,11 @@ def cmd_suggest(a) -> int:
             str(a.poses),
         ]
         + (["--spread-deg", str(a.spread_deg)] if a.spread_deg is not None else [])
+        + (
+            ["--floor-plates", str(a.floor_plates), "--floor-size", str(a.floor_size)]
+            if a.floor_plates
+            else []
+        )
         + ["--size", str(a.size), "--seed", str(a.seed)]
     )
     header = (
@@ -278,7 +303,16 @@ def cmd_suggest(a) -> int:
             {"markers": [as_dict(m) for m in markers]}, sort_keys=False, default_flow_style=None
         )
     )
-    print(f"layout: {out} ({len(markers)} plates)")
+    print(
+        f"layout: {out} ({len(markers)} plates{f', {len(floor)} on the floor' if floor else ''})"
+    )
+    size = dictionary_size(s.marker_dictionary)
+    if max(m.id for m in markers) >= size:
+        print(
+            f"note: ids up to {max(m.id for m in markers)} need a dictionary of more than {size} "
+            "markers: give the scenario marker_dictionary: DICT_4X4_100",
+            file=sys.stderr,
+        )
     return 0
 
 

@@ -70,9 +70,12 @@ def trajectories(duration: float, quick: bool, n: int = 7) -> list[dict]:
         amp = [0.0] * n
         for j in joints:
             amp[int(j)] = float(rng.uniform(8, 20))
+        name = "multi" + "".join(str(int(j) + 1) for j in sorted(joints))
+        while name in {t["name"] for t in out}:  # results are keyed by name: two draws alike
+            name += "b"
         out.append(
             {
-                "name": "multi" + "".join(str(int(j) + 1) for j in sorted(joints)),
+                "name": name,
                 "amplitude_deg": amp,
                 "period_s": duration,
             }

@@ -1,7 +1,9 @@
 """``visarm bench hardware``: visarm on a real arm's interface, against its targets.
 
 * **cold start** (in this process, real rendering and ArUco): the robot's default marker
-  layout plus a ring of plates on its base, one camera (the robot's default); ``poses`` seeded
+  layout (and, beside it, each of ``layouts``) plus a ring of plates on the floor around the
+  base (``layout.floor_plates``, ``base_plate_size_m`` each), one camera (the robot's default);
+  ``poses`` seeded
   random collision-free poses anywhere within the joint limits. Per pose the state_estimator's
   pipeline (defaults, cold start on) gets frames of the still arm at the camera's rate; in real
   time each attempt takes the newest frame, so the time to the first estimate is the CPU of the
@@ -66,23 +68,37 @@ def collision_free_poses(world, count: int, seed: int, floor_m: float = 0.05) ->
 
 
 def cold_start_bench(
-    robot: str, poses: int, seed: int, base_plates: int, within_s: float, noise: float
+    robot: str,
+    poses: int,
+    seed: int,
+    base_plates: int,
+    within_s: float,
+    noise: float,
+    base_plate_size_m: float = 0.12,
+    markers: str | None = None,
 ) -> dict:
-    """The cold-start figures of the module docstring."""
+    """The cold-start figures of the module docstring; ``markers``: a layout file (relative to
+    the repository) instead of the robot's default."""
     from visarm_core.camera import PinholeCamera, PixelNoise
-    from visarm_core.layout import base_plates as ring
+    from visarm_core.layout import floor_plates
+    from visarm_core.paths import config_dir
     from visarm_core.pipeline import PipelineParams, View, pipeline_from_params
-    from visarm_core.scenario import validate_scenario
+    from visarm_core.scenario import dictionary_size, validate_scenario
     from visarm_core.sim_world import World
     from visarm_core.tracking import MarkerTracker
 
-    s = validate_scenario({"name": "cold_start", "robot": robot, "duration_s": 60.0})
+    d = {"name": "cold_start", "robot": robot, "duration_s": 60.0}
+    if markers:  # its ids may pass 50: DICT_4X4_100's first 50 are DICT_4X4_50's
+        d.update(markers=str(markers), marker_dictionary="DICT_4X4_100")
+    s = validate_scenario(d, base_dir=config_dir().parent)  # a layout relative to the repo
     probe = World(s, markers=False)
     first = max(m.id for m in s.markers) + 1
-    extra = ring(probe, base_plates, s.markers[0].size_m, s.marker_dictionary, first)
+    extra = floor_plates(probe, base_plates, base_plate_size_m, first)
     qs = collision_free_poses(probe, poses, seed)
     probe.close()
     s = s.replace(markers=list(s.markers) + extra)
+    if first + len(extra) > dictionary_size(s.marker_dictionary):
+        s = s.replace(marker_dictionary="DICT_4X4_100")  # its first 50 are DICT_4X4_50's
     world = World(s, markers=True, renderer="auto")
     cam = PinholeCamera.from_scenario(s.cameras[0])
     K = cam.K_rendered(world.renderer_name)
@@ -92,6 +108,7 @@ def cold_start_bench(
     try:
         for k, q in enumerate(qs):
             world.set_joint_positions(q)
+            noisy.rng = np.random.default_rng([seed, k])  # a pose's frames: not the earlier's
             tracker = MarkerTracker(s.marker_dictionary, {m.id: m.size_m for m in s.markers}, K)
             pipe = pipeline_from_params(s, PipelineParams())
             t_wall, e, frame = 0.0, None, 0
@@ -127,13 +144,18 @@ def cold_start_bench(
             )
     finally:
         world.close()
-    ok = [r for r in rows if r["estimated"] and r["max_error_deg"] <= 1.0]
+    ok = [
+        r for r in rows if r["estimated"] and r["max_error_deg"] <= 1.0 and r["time_s"] <= within_s
+    ]
     wrong = [r for r in rows if r["estimated"] and r["max_error_deg"] > 1.0]
     times = [r["time_s"] for r in rows if r["estimated"]]
     return {
         "robot": robot,
+        "layout": str(markers) if markers else "default",
+        "plates": len(s.markers) - len(extra),
         "poses": len(rows),
         "base_plates": len(extra),
+        "base_plate_size_m": base_plate_size_m,
         "within_s": within_s,
         "converged_pct": round(100.0 * len(ok) / max(len(rows), 1), 1),
         "wrong_converged": len(wrong),
@@ -457,6 +479,8 @@ def run_hardware_bench(
     poses: int = 50,
     seed: int = 0,
     base_plates: int = 4,
+    base_plate_size_m: float = 0.12,
+    layouts: tuple = (),
     within_s: float = 0.5,
     pixel_noise: float = 2.0,
     camera_hz: float = 30.0,
@@ -464,16 +488,17 @@ def run_hardware_bench(
     lockstep_s: float = 10.0,
 ) -> dict:
     """The figures of the module docstring; ``quick``: 8 poses, 10 s of real time, 4 s of
-    lockstep."""
+    lockstep; ``layouts``: layout files whose cold start is measured beside the default's."""
     t0 = time.monotonic()
     report = {
         "date": time.strftime("%Y-%m-%d %H:%M"),
         "quick": quick,
         "machine": {"cpus": os.cpu_count()},
     }
-    report["cold_start"] = cold_start_bench(
-        robot, 8 if quick else poses, seed, base_plates, within_s, pixel_noise
-    )
+    n = 8 if quick else poses
+    args = (robot, n, seed, base_plates, within_s, pixel_noise, base_plate_size_m)
+    report["cold_start"] = cold_start_bench(*args)
+    report["cold_start_layouts"] = [cold_start_bench(*args, markers=m) for m in layouts]
     with tempfile.TemporaryDirectory(prefix="visarm_bench_hardware_") as tmp:
         tmp = Path(tmp)
         live = live_bench(robot, camera_hz, 10.0 if quick else measure_s, tmp)
@@ -504,14 +529,19 @@ def _why(text: str) -> str:
     return "no estimate"
 
 
-def markdown(r: dict) -> str:
-    """The report's tables."""
-    cs, rt, wd, rf = r["cold_start"], r["realtime"], r["watchdog"], r["refused"]
+def _not_converged(cs: dict) -> str:
+    """Why the cold starts that gave no estimate gave none, counted."""
     why: dict = {}
     for x in cs["rows"]:
         if not x["estimated"]:
             key = _why(x["why_not"] or "")
             why[key] = why.get(key, 0) + 1
+    return ", ".join(f"{k}: {v}" for k, v in sorted(why.items())) or "none"
+
+
+def markdown(r: dict) -> str:
+    """The report's tables."""
+    cs, rt, wd, rf = r["cold_start"], r["realtime"], r["watchdog"], r["refused"]
     lines = [
         f"# visarm bench hardware ({r['date']}{', quick' if r['quick'] else ''})",
         "",
@@ -535,10 +565,23 @@ def markdown(r: dict) -> str:
         f"| refused commands: motion | {rf['motion_deg']} deg over "
         f"{sum(rf['commands'].values())} | 0 |",
         "",
-        f"Cold start: {cs['robot']}, the default layout plus {cs['base_plates']} base plates, "
-        "one camera, poses uniform within the limits (collision-free). Not converged: "
-        + (", ".join(f"{k}: {v}" for k, v in sorted(why.items())) or "none")
-        + ".",
+        f"Cold start: {cs['robot']}, the default layout ({cs.get('plates', '?')} plates) plus "
+        f"{cs['base_plates']} plates of {cs.get('base_plate_size_m', '?')} m on the floor "
+        "around the base, one camera, poses uniform within the limits (collision-free). Not "
+        f"converged: {_not_converged(cs)}.",
         "",
     ]
+    if r.get("cold_start_layouts"):
+        lines += [
+            "The same cold start with other layouts:",
+            "",
+            "| layout | plates | converged | wrong | time p50 / max [s] | not converged |",
+            "|---|---|---|---|---|---|",
+        ]
+        lines += [
+            f"| {c['layout']} | {c['plates']} | {c['converged_pct']} % | {c['wrong_converged']} "
+            f"| {c['time_s_p50']} / {c['time_s_max']} | {_not_converged(c)} |"
+            for c in r["cold_start_layouts"]
+        ]
+        lines.append("")
     return "\n".join(lines)

@@ -346,6 +346,47 @@ def base_plates(
     return [c.as_marker(first_id + k) for k, c in enumerate(picked.values())][:count]
 
 
+def floor_plates(
+    world,
+    count: int,
+    size_m: float,
+    first_id: int,
+    tilt_deg: float = 20.0,
+    radius_m: float | None = None,
+) -> list[MarkerConfig]:
+    """``count`` plates (link ``base``) in a ring on the plane the robot's base stands on (z = 0
+    of its base frame: the cell's floor or the pedestal), ``radius_m`` [m] from the base's axis
+    (None: clear of the base's footprint by 1.5 plate sides), each tilted ``tilt_deg`` [deg] up
+    away from the arm. The arm's own links hide the plates on its base from many views at many
+    poses; the floor around it stays in view of any camera looking at the arm, so this is the
+    ring that gives every camera its extrinsic at any pose (a cold start). Ids from
+    ``first_id``."""
+    if radius_m is None:
+        lo, hi = (np.asarray(v) for v in pb.getAABB(world.robot, -1, physicsClientId=world.cid))
+        T = world.link_pose("base")
+        ext = np.abs(lo - T[:3, 3]).max(), np.abs(hi - T[:3, 3]).max()
+        radius_m = float(np.hypot(max(ext), max(ext)) + 1.5 * size_m)
+    t = np.radians(tilt_deg)
+    out = []
+    for k in range(count):
+        a = 2 * np.pi * (k + 0.5) / count
+        n = np.array([np.cos(a) * np.sin(t), np.sin(a) * np.sin(t), np.cos(t)])
+        x = np.array([-np.sin(a), np.cos(a), 0.0])  # along the ring
+        R = np.column_stack([x, np.cross(n, x), n])
+        out.append(
+            MarkerConfig(
+                id=first_id + k,
+                link="base",
+                size_m=round(float(size_m), 4),
+                xyz=[
+                    round(float(v), 4) for v in (radius_m * np.cos(a), radius_m * np.sin(a), 0.01)
+                ],
+                rpy=[round(float(v), 4) for v in rpy_from_R(R)],
+            )
+        )
+    return out
+
+
 def _fixed_to_root(world, link: str) -> bool:
     """A link that does not move with any joint (fixed to the base)."""
     q0 = np.array(

@@ -51,6 +51,14 @@ MARKER_DICTIONARIES = (
     "DICT_ARUCO_ORIGINAL",
 )
 
+
+def dictionary_size(name: str) -> int:
+    """How many marker ids the ArUco dictionary ``name`` (one of :data:`MARKER_DICTIONARIES`)
+    holds: ``DICT_4X4_100`` 100, ``DICT_ARUCO_ORIGINAL`` 1024."""
+    tail = name.rsplit("_", 1)[-1]
+    return int(tail) if tail.isdigit() else 1024
+
+
 #: physical bounds of what a scenario may ask (documented in the README's scenario format)
 MAX_PUSH_N = 5000.0  # [N] a push (a hydraulic arm's payload class; more throws any arm)
 MAX_PUSH_S = 10.0  # [s]
@@ -887,6 +895,15 @@ def validate_scenario(
         def section(k, cls):
             return read_section(cls, f"{source}: {k}", d.get(k), ctx)
 
+        markers = _markers(source, d.get("markers"), robot, base_dir)
+        dict_name = val("marker_dictionary", "DICT_4X4_50")
+        size = dictionary_size(dict_name)
+        if markers and max(m.id for m in markers) >= size:
+            raise ScenarioError(
+                f"{source}: markers: id {max(m.id for m in markers)} is not in "
+                f"marker_dictionary {dict_name} (ids 0-{size - 1}); choose a larger one, e.g. "
+                "DICT_4X4_100"
+            )
         return Scenario(
             name=val("name"),
             robot=robot,
@@ -894,8 +911,8 @@ def validate_scenario(
             seed=val("seed", 0),
             home_deg=home,
             cameras=_cameras(source, d.get("cameras"), spec, base_dir),
-            markers=_markers(source, d.get("markers"), robot, base_dir),
-            marker_dictionary=val("marker_dictionary", "DICT_4X4_50"),
+            markers=markers,
+            marker_dictionary=dict_name,
             trajectory=trajectory,
             controller=section("controller", ControllerConfig),
             environment=section("environment", EnvironmentConfig),
