@@ -7,7 +7,14 @@ import numpy as np
 import pytest
 
 from visarm_core.camera import PinholeCamera
-from visarm_core.cold_start import base_extrinsic, flips, halton, solve_joints, twin_triples
+from visarm_core.cold_start import (
+    base_extrinsic,
+    base_plate_ids,
+    flips,
+    halton,
+    solve_joints,
+    twin_triples,
+)
 from visarm_core.estimation import MarkerModel, Observation, project
 from visarm_core.layout import base_plates
 from visarm_core.model import RobotModel
@@ -74,6 +81,26 @@ def test_floor_plates_ring_the_base_facing_up_and_out_and_give_the_extrinsic():
     view = _view(mm, cam, T, np.zeros(7), [m.id for m in ring])
     T_est, rms, n = base_extrinsic(mm, SPEC.base_link, cam.K, view)
     assert n >= 3 and rms < 0.1 and np.abs(T_est - T).max() < 1e-6
+
+
+def test_the_shipped_cold_start_layout_carries_its_floor_ring():
+    """``iiwa_cold_start.yaml``: the twins' layout kept as mounted (ids and poses), plates added,
+    a floor ring of its own; its ids need the 100-marker dictionary, and without it the
+    scenario says so."""
+    from visarm_core.paths import config_dir
+    from visarm_core.scenario import ScenarioError
+
+    d = {"name": "t", "robot": "iiwa", "duration_s": 1.0}
+    path = str(config_dir() / "markers" / "iiwa_cold_start.yaml")
+    cold = validate_scenario({**d, "markers": path, "marker_dictionary": "DICT_4X4_100"})
+    twins = validate_scenario({**d, "markers": str(config_dir() / "markers" / "iiwa_twins.yaml")})
+    assert cold.markers[: len(twins.markers)] == twins.markers
+    base = [m for m in cold.markers if m.link == "base"]
+    assert len(base) == 6 and len(cold.markers) == 54
+    mm = MarkerModel(RobotModel(SPEC), cold.markers)
+    assert sorted(base_plate_ids(mm, SPEC.base_link)) == [m.id for m in base]
+    with pytest.raises(ScenarioError, match="DICT_4X4_100"):
+        validate_scenario({**d, "markers": path})
 
 
 def test_joints_from_one_view_with_every_plate_seen(cell):

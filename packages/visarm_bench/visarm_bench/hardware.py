@@ -2,7 +2,8 @@
 
 * **cold start** (in this process, real rendering and ArUco): the robot's default marker
   layout (and, beside it, each of ``layouts``) plus a ring of plates on the floor around the
-  base (``layout.floor_plates``, ``base_plate_size_m`` each), one camera (the robot's default);
+  base (``layout.floor_plates``, ``base_plate_size_m`` each; none for a layout that carries
+  its own), one camera (the robot's default);
   ``poses`` seeded
   random collision-free poses anywhere within the joint limits. Per pose the state_estimator's
   pipeline (defaults, cold start on) gets frames of the still arm at the camera's rate; in real
@@ -93,7 +94,9 @@ def cold_start_bench(
     s = validate_scenario(d, base_dir=config_dir().parent)  # a layout relative to the repo
     probe = World(s, markers=False)
     first = max(m.id for m in s.markers) + 1
-    extra = floor_plates(probe, base_plates, base_plate_size_m, first)
+    fixed = {"base", "world", probe.spec.base_link}
+    carries = any(m.link in fixed for m in s.markers)  # a layout with its own base plates
+    extra = [] if carries else floor_plates(probe, base_plates, base_plate_size_m, first)
     qs = collision_free_poses(probe, poses, seed)
     probe.close()
     s = s.replace(markers=list(s.markers) + extra)
@@ -152,9 +155,9 @@ def cold_start_bench(
     return {
         "robot": robot,
         "layout": str(markers) if markers else "default",
-        "plates": len(s.markers) - len(extra),
+        "plates": sum(m.link not in fixed for m in s.markers),
         "poses": len(rows),
-        "base_plates": len(extra),
+        "base_plates": sum(m.link in fixed for m in s.markers),
         "base_plate_size_m": base_plate_size_m,
         "within_s": within_s,
         "converged_pct": round(100.0 * len(ok) / max(len(rows), 1), 1),
@@ -575,11 +578,13 @@ def markdown(r: dict) -> str:
         lines += [
             "The same cold start with other layouts:",
             "",
-            "| layout | plates | converged | wrong | time p50 / max [s] | not converged |",
-            "|---|---|---|---|---|---|",
+            "| layout | plates | base plates | converged | wrong | time p50 / max [s] | not "
+            "converged |",
+            "|---|---|---|---|---|---|---|",
         ]
         lines += [
-            f"| {c['layout']} | {c['plates']} | {c['converged_pct']} % | {c['wrong_converged']} "
+            f"| {c['layout']} | {c['plates']} | {c['base_plates']} | {c['converged_pct']} % | "
+            f"{c['wrong_converged']} "
             f"| {c['time_s_p50']} / {c['time_s_max']} | {_not_converged(c)} |"
             for c in r["cold_start_layouts"]
         ]
