@@ -120,6 +120,24 @@ def test_edge_fit_corners_are_subpixel_exact(noise):
     assert not ok[0] and np.array_equal(out, tiny)
 
 
+def test_the_edge_fits_closed_form_eigenvector_is_eighs():
+    """The line normal of an edge fit: the smallest eigenvector of a 2 x 2 scatter, in closed
+    form, is numpy's eigh's up to sign (seeded random, thin and round scatters, exact
+    degenerate ones)."""
+    from visarm_core.tracking import _smallest_eigenvector
+
+    rng = np.random.default_rng(11)
+    A = rng.normal(size=(500, 2, 2)) * rng.uniform(1e-3, 10, (500, 1, 1))
+    C = A @ np.swapaxes(A, 1, 2)
+    C[:5] = [np.diag([2.0, 1.0]), np.diag([1.0, 2.0]), np.diag([0.0, 3.0]), np.eye(2), 0 * C[0]]
+    v = _smallest_eigenvector(C[:, 0, 0], C[:, 0, 1], C[:, 1, 1])
+    ref = np.linalg.eigh(C)[1][..., 0]
+    assert np.allclose(np.linalg.norm(v, axis=1), 1.0)
+    distinct = np.abs(np.diff(np.linalg.eigvalsh(C), axis=1))[:, 0] > 1e-9
+    assert np.allclose(np.abs(np.sum(v * ref, 1))[distinct], 1.0, atol=1e-9)
+    assert np.array_equal(v[3], [1.0, 0.0]) and np.array_equal(v[4], [1.0, 0.0])
+
+
 def test_bad_corner_refinement_is_a_clear_error():
     from visarm_core.tracking import MarkerTracker
 

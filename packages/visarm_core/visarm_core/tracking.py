@@ -55,6 +55,19 @@ def rotation_angle(Ra: np.ndarray, Rb: np.ndarray) -> float:
     return float(np.arccos(np.clip(c, -1.0, 1.0)))
 
 
+def _smallest_eigenvector(sxx: np.ndarray, sxy: np.ndarray, syy: np.ndarray) -> np.ndarray:
+    """Unit eigenvectors (... x 2) of the smallest eigenvalue of the symmetric 2 x 2 matrices
+    ``[[sxx, sxy], [sxy, syy]]`` in closed form (``np.linalg.eigh`` costs more than the rest of
+    an edge fit on a handful of markers); the sign is arbitrary, as eigh's. A multiple of the
+    identity (no direction): ``(1, 0)``."""
+    lam = (sxx + syy) / 2 - np.hypot((sxx - syy) / 2, sxy)
+    v1 = np.stack([sxy, lam - sxx], -1)
+    v2 = np.stack([lam - syy, sxy], -1)
+    n1, n2 = np.hypot(v1[..., 0], v1[..., 1]), np.hypot(v2[..., 0], v2[..., 1])
+    v, n = np.where((n1 >= n2)[..., None], v1, v2), np.maximum(n1, n2)
+    return np.where((n > 1e-12)[..., None], v / np.maximum(n, 1e-300)[..., None], [1.0, 0.0])
+
+
 def refine_corners_by_edges(
     gray: np.ndarray, quads: np.ndarray, passes: int = 2
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -112,21 +125,20 @@ def refine_corners_by_edges(
         grad = np.clip(np.diff(prof, axis=-1), 0, None)
         w = grad.sum(-1)  # M x 4 x S
         mid = (sp[..., :-1] + sp[..., 1:]) / 2
-        off = np.einsum("mksp,mkp->mks", grad, mid) / np.maximum(w, 1e-9)
-        E = (
-            a[:, :, None]
-            + sa[None, None, :, None] * d[:, :, None]
-            + off[..., None] * nrm[:, :, None]
-        )
+        off = (grad @ mid[..., None])[..., 0] / np.maximum(w, 1e-9)
+        # the edge points, x and y apart (M x 4 x S each): small arrays, few numpy calls
+        ex = a[:, :, 0, None] + sa * d[:, :, 0, None] + off * nrm[:, :, 0, None]
+        ey = a[:, :, 1, None] + sa * d[:, :, 1, None] + off * nrm[:, :, 1, None]
         keep = w > 0.05 * np.maximum(w.max(-1, keepdims=True), 1e-9)
         for _ in range(2):
             ww = w * keep
             wsum = np.maximum(ww.sum(-1), 1e-9)
-            mu = np.einsum("mks,mksc->mkc", ww, E) / wsum[..., None]
-            X = E - mu[:, :, None]
-            C = np.einsum("mks,mksi,mksj->mkij", ww, X, X)
-            n_line = np.linalg.eigh(C)[1][..., 0]  # M x 4 x 2, normal = smallest eigenvector
-            res = np.abs(np.einsum("mksc,mkc->mks", X, n_line))
+            mx, my = (ww * ex).sum(-1) / wsum, (ww * ey).sum(-1) / wsum
+            X, Y = ex - mx[..., None], ey - my[..., None]
+            n_line = _smallest_eigenvector(
+                (ww * X * X).sum(-1), (ww * X * Y).sum(-1), (ww * Y * Y).sum(-1)
+            )  # M x 4 x 2: the line's normal
+            res = np.abs(X * n_line[..., 0, None] + Y * n_line[..., 1, None])
             cnt = np.maximum(keep.sum(-1), 1)
             srt = np.sort(np.where(keep, res, np.inf), axis=-1)
             mad = (
@@ -134,7 +146,7 @@ def refine_corners_by_edges(
             )  # (lower) median
             keep = keep & (res <= 3.0 * 1.4826 * mad[..., None] + 0.05)
         ok &= np.all(keep.sum(-1) >= 4, axis=1)
-        c = np.einsum("mkc,mkc->mk", n_line, mu)
+        c = n_line[..., 0] * mx + n_line[..., 1] * my
         A = np.stack([np.roll(n_line, 1, axis=1), n_line], 2)  # corner k: lines k-1 and k
         rhs = np.stack([np.roll(c, 1, axis=1), c], 2)
         det = np.abs(np.linalg.det(A))
