@@ -109,19 +109,20 @@ def refine_corners_by_edges(
         h = np.clip(0.1 * length, 1.0, 3.0)  # 0.6 of a cell: the 4x4 square is 6 cells wide
         sa = np.linspace(0.12, 0.88, int(np.clip(length.max(), 8, 64)))
         sp = sp_unit * h[..., None]  # M x 4 x P
-        P = (
-            a[:, :, None, None]
-            + sa[None, None, :, None, None] * d[:, :, None, None]
-            + sp[:, :, None, :, None] * nrm[:, :, None, None]
-        )  # M x 4 x S x P x 2
         S, Np = len(sa), len(sp_unit)
-        prof = cv2.remap(
-            g,
-            P[..., 0].reshape(-1, Np).astype(np.float32),
-            P[..., 1].reshape(-1, Np).astype(np.float32),
-            cv2.INTER_LINEAR,
-            borderMode=cv2.BORDER_REPLICATE,
-        ).reshape(M, 4, S, Np)
+        # the profiles' sample points, x and y apart (M x 4 x S x P each)
+        px, py = (
+            (
+                a[:, :, c, None, None]
+                + sa[:, None] * d[:, :, c, None, None]
+                + sp[:, :, None, :] * nrm[:, :, c, None, None]
+            )
+            .reshape(-1, Np)
+            .astype(np.float32)
+            for c in (0, 1)
+        )
+        prof = cv2.remap(g, px, py, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        prof = prof.reshape(M, 4, S, Np)
         grad = np.clip(np.diff(prof, axis=-1), 0, None)
         w = grad.sum(-1)  # M x 4 x S
         mid = (sp[..., :-1] + sp[..., 1:]) / 2
@@ -147,12 +148,13 @@ def refine_corners_by_edges(
             keep = keep & (res <= 3.0 * 1.4826 * mad[..., None] + 0.05)
         ok &= np.all(keep.sum(-1) >= 4, axis=1)
         c = n_line[..., 0] * mx + n_line[..., 1] * my
-        A = np.stack([np.roll(n_line, 1, axis=1), n_line], 2)  # corner k: lines k-1 and k
-        rhs = np.stack([np.roll(c, 1, axis=1), c], 2)
-        det = np.abs(np.linalg.det(A))
-        ok &= np.all(det > 1e-3, axis=1)
-        A[det <= 1e-3] = np.eye(2)
-        out = np.linalg.solve(A, rhs[..., None])[..., 0]
+        # corner k: lines k-1 and k meet (Cramer's rule on the 2 x 2 system)
+        (ax, ay), cp = np.moveaxis(np.roll(n_line, 1, axis=1), -1, 0), np.roll(c, 1, axis=1)
+        bx, by = n_line[..., 0], n_line[..., 1]
+        det = ax * by - ay * bx
+        ok &= np.all(np.abs(det) > 1e-3, axis=1)
+        det = np.where(np.abs(det) > 1e-3, det, 1.0)
+        out = np.stack([(cp * by - ay * c) / det, (ax * c - cp * bx) / det], -1)
         ok &= np.all(np.linalg.norm(out - pts, axis=2) <= 3.0, axis=1) & np.all(
             np.isfinite(out), axis=(1, 2)
         )
