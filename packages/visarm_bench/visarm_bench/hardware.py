@@ -533,12 +533,16 @@ def _why(text: str) -> str:
 
 
 def _not_converged(cs: dict) -> str:
-    """Why the cold starts that gave no estimate gave none, counted."""
+    """Why the cold starts that did not converge did not, counted."""
     why: dict = {}
     for x in cs["rows"]:
         if not x["estimated"]:
             key = _why(x["why_not"] or "")
-            why[key] = why.get(key, 0) + 1
+        elif x["time_s"] > cs["within_s"] and x["max_error_deg"] <= 1.0:
+            key = f"an estimate after {cs['within_s']} s"
+        else:
+            continue
+        why[key] = why.get(key, 0) + 1
     return ", ".join(f"{k}: {v}" for k, v in sorted(why.items())) or "none"
 
 
