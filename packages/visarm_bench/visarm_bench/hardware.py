@@ -81,6 +81,7 @@ def cold_start_bench(
     """The cold-start figures of the module docstring; ``markers``: a layout file (relative to
     the repository) instead of the robot's default."""
     from visarm_core.camera import PinholeCamera, PixelNoise
+    from visarm_core.cold_start import BASE_LINKS
     from visarm_core.layout import floor_plates
     from visarm_core.paths import config_dir
     from visarm_core.pipeline import PipelineParams, View, pipeline_from_params
@@ -94,7 +95,7 @@ def cold_start_bench(
     s = validate_scenario(d, base_dir=config_dir().parent)  # a layout relative to the repo
     probe = World(s, markers=False)
     first = max(m.id for m in s.markers) + 1
-    fixed = {"base", "world", probe.spec.base_link}
+    fixed = set(BASE_LINKS) | {probe.spec.base_link}
     carries = any(m.link in fixed for m in s.markers)  # a layout with its own base plates
     extra = [] if carries else floor_plates(probe, base_plates, base_plate_size_m, first)
     qs = collision_free_poses(probe, poses, seed)

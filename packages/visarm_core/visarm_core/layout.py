@@ -356,7 +356,8 @@ def floor_plates(
 ) -> list[MarkerConfig]:
     """``count`` plates (link ``base``) in a ring on the plane the robot's base stands on (z = 0
     of its base frame: the cell's floor or the pedestal), ``radius_m`` [m] from the base's axis
-    (None: clear of the base's footprint by 1.5 plate sides), each tilted ``tilt_deg`` [deg] up
+    (None: the diagonal of the base's largest half-extent, its height included, plus 1.5 plate
+    sides: clear of its footprint), each tilted ``tilt_deg`` [deg] up
     away from the arm. The arm's own links hide the plates on its base from many views at many
     poses; the floor around it stays in view of any camera looking at the arm, so this is the
     ring that gives every camera its extrinsic at any pose (a cold start). Ids from

@@ -897,10 +897,10 @@ def validate_scenario(
 
         markers = _markers(source, d.get("markers"), robot, base_dir)
         dict_name = val("marker_dictionary", "DICT_4X4_50")
-        size = dictionary_size(dict_name)
-        if markers and max(m.id for m in markers) >= size:
+        size, top = dictionary_size(dict_name), max((m.id for m in markers), default=-1)
+        if top >= size:
             raise ScenarioError(
-                f"{source}: markers: id {max(m.id for m in markers)} is not in "
+                f"{source}: markers: id {top} is not in "
                 f"marker_dictionary {dict_name} (ids 0-{size - 1}); choose a larger one, e.g. "
                 "DICT_4X4_100"
             )
