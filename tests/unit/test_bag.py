@@ -335,3 +335,32 @@ def test_a_crash_loses_at_most_the_chunk_duration_of_a_slow_stream(tmp_path):
         pass
     assert n >= 10, n  # all but what came in the last 0.05 s
     w.close()
+
+
+def test_zstd_chunks_are_compressed_at_the_writers_level(tmp_path):
+    """Chunks are zstd at :data:`visarm_core.bag.ZSTD_LEVEL` (mcap's own writer would use level
+    3: 5x the CPU for a 640 x 480 frame); bags still decode everywhere."""
+    import zstandard
+    from mcap.records import Chunk
+    from mcap.stream_reader import StreamReader
+
+    from visarm_core.bag import ZSTD_LEVEL
+
+    p = tmp_path / "level.mcap"
+    w = BagWriter(p, "zstd", chunk_size=256 * 1024)
+    w.add_topic("/img", "sensor_msgs/msg/Image")
+    y, x = np.mgrid[0:240, 0:320]  # a gradient with pixel noise: levels 1 and 3 differ on it
+    noise = np.random.default_rng(3).integers(0, 6, (240, 320, 3), dtype=np.uint8)
+    rgb = ((x + y) // 4 % 200).astype(np.uint8)[..., None] + noise
+    for i in range(4):
+        w.write("/img", serialize_message(image_from_rgb(rgb, i * 0.1, "cam")), 1000 + i)
+    w.close()
+    chunks = [
+        r for r in StreamReader(open(p, "rb"), emit_chunks=True).records if isinstance(r, Chunk)
+    ]
+    assert chunks and all(c.compression == "zstd" for c in chunks)
+    for c in chunks:
+        raw = zstandard.decompress(c.data, c.uncompressed_size)
+        ours = zstandard.ZstdCompressor(level=ZSTD_LEVEL).compress(raw)
+        assert c.data == ours and c.data != zstandard.compress(raw)
+    assert len(list(read_bag(p))) == 4

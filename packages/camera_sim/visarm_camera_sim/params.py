@@ -12,6 +12,11 @@ from visarm_ros.node_base import NodeParams
 class CameraSimParams(NodeParams):
     """The node's parameters: the common ones and the renderer."""
 
+    # llvmpipe's second thread: 5 ms more CPU a frame, 1.5-5 ms less wall, and the render is
+    # on lockstep's critical path (the tick waits for the frame)
+    native_threads: int = param(
+        0, "worker threads for native libraries (Mesa's llvmpipe); 0: theirs", low=0
+    )
     renderer: str = param(
         "auto", "PyBullet renderer (auto: EGL when it loads)", choices=("auto", "egl", "tiny")
     )

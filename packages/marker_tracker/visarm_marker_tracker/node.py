@@ -95,7 +95,7 @@ class MarkerTrackerNode(VisarmNode):
             self.gate.processed(self.gate.upstream[0])
 
     def process(self, name: str, msg, info: CameraInfo) -> None:
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         tracker = self.trackers[name].for_lens(lens_of(info, self.rectified[name]))
         rgb = rgb_from_image(msg, self.p.max_image_pixels)
         det = tracker.detect(rgb, self.predicted(name))
@@ -106,7 +106,7 @@ class MarkerTrackerNode(VisarmNode):
         pubs["corners"].publish(marker_corners(msg.header, self.ids, corners))
         pubs["poses"].publish(marker_poses(msg.header, self.ids, poses))
         self.outputs += 1
-        self.cpu_ms.append(1000 * (time.perf_counter() - t0))
+        self.cpu_ms.append(1000 * (time.process_time() - t0))
         self.frames[name] += 1
         every = self.p.annotate_every
         if every > 0 and self.frames[name] % every == 0 and pubs["annot"].get_subscription_count():

@@ -108,7 +108,7 @@ class StateEstimatorNode(VisarmNode):
             self.process(frame)
 
     def process(self, frame: dict) -> None:
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         views = {}
         for cam, m in frame.items():
             try:
@@ -134,7 +134,7 @@ class StateEstimatorNode(VisarmNode):
         if e.base is not None:
             self.pub_base.publish(base_estimate(e.base, e.base_std, stamp))
         self.outputs += 1
-        self.cpu_ms.append(1000 * (time.perf_counter() - t0))
+        self.cpu_ms.append(1000 * (time.process_time() - t0))
 
     def on_tick_done(self, stamp) -> None:
         if stamp is not None:

@@ -8,7 +8,7 @@ Side by side in one run:
   CPU of every node, frames estimated, image-to-estimate latency (recorder receive times);
 * **real time** (``visarm up --record``, no lockstep) for a fixed wall time: the camera rate
   delivered, the fraction of frames estimated, the latency p50 / p95;
-* **per-frame floors** in this process on rendered frames of the same scenario: the render,
+* **per-frame floors** (CPU) in this process on rendered frames of the same scenario: the render,
   ArUco detection alone, the tracker's detection with its edge fits, the estimator's core
   (:class:`visarm_core.pipeline.FramePipeline`) — and what the nodes spend per frame (CPU
   difference between a short and a long lockstep run, divided by the frames between them:
@@ -121,8 +121,9 @@ def _frames_sent(bag: Path, cams: list[str]) -> int:
 
 
 def floors(scen_path: Path, frames: int) -> dict:
-    """Per-frame times [ms] (p50) in this process, on ``frames`` rendered frames of the
-    scenario's motion: render, noise, ArUco alone, the tracker's detect, the estimator core."""
+    """Per-frame CPU [ms] (p50) in this process, on ``frames`` rendered frames of the
+    scenario's motion: render, noise, ArUco alone, the tracker's detect, the estimator core
+    (and the wall time of render, noise and ArUco, for reference)."""
     import cv2
 
     from visarm_core import markers as mk
@@ -147,33 +148,42 @@ def floors(scen_path: Path, frames: int) -> dict:
         mk.dictionary(s.marker_dictionary), cv2.aruco.DetectorParameters()
     )
     pipe = pipeline_from_params(s, PipelineParams())
-    t_render, t_noise, t_aruco, t_track, t_est = [], [], [], [], []
+    # CPU (every thread of this process), as the nodes' figures are; OpenCV with the threads the
+    # tracker node gives it, the render with llvmpipe's default threads (camera_sim's default)
+    from visarm_marker_tracker.params import MarkerTrackerParams
+
+    cv_threads = cv2.getNumThreads()
+    cv2.setNumThreads(MarkerTrackerParams().native_threads or cv_threads)
+    t_render, t_noise, t_aruco, t_track, t_est, wall = [], [], [], [], [], []
     rate = s.cameras[0].rate_hz
+    clock = time.process_time
     try:
         for k in range(frames):
             t = k / rate
             world.set_joint_positions(traj.sample(t)[0])
             views = {}
             for c, cam, nz, tr, K in zip(s.cameras, cams, noise, trackers, Ks):
-                t0 = time.perf_counter()
+                w0, t0 = time.perf_counter(), clock()
                 rgb = world.render(cam)
-                t1 = time.perf_counter()
+                t1 = clock()
                 img = nz(rgb)
-                t2 = time.perf_counter()
+                t2 = clock()
                 aruco.detectMarkers(cv2.cvtColor(img, cv2.COLOR_RGB2GRAY))
-                t3 = time.perf_counter()
+                w3, t3 = time.perf_counter(), clock()
                 det = tr.detect(img)
-                t4 = time.perf_counter()
+                t4 = clock()
                 t_render.append(t1 - t0)
                 t_noise.append(t2 - t1)
                 t_aruco.append(t3 - t2)
                 t_track.append(t4 - t3)
+                wall.append(w3 - w0)
                 views[c.name] = View(K, {i: d.corners for i, d in det.items()})
-            t0 = time.perf_counter()
+            t0 = clock()
             pipe.add_frame(t, views)
             if k >= pipe.calib_frames:  # the calibration frames are not the steady state
-                t_est.append(time.perf_counter() - t0)
+                t_est.append(clock() - t0)
     finally:
+        cv2.setNumThreads(cv_threads)
         world.close()
 
     def ms(xs):
@@ -187,6 +197,8 @@ def floors(scen_path: Path, frames: int) -> dict:
         "aruco_ms": ms(t_aruco),
         "tracker_detect_ms": ms(t_track),
         "estimator_core_ms": ms(t_est),
+        "render_noise_aruco_wall_ms": ms(wall),
+        "opencv_threads": MarkerTrackerParams().native_threads or cv_threads,
     }
 
 
@@ -324,7 +336,7 @@ def markdown(r: dict) -> str:
 
     trk, est, cam = pf.get("marker_tracker"), pf.get("state_estimator"), pf.get("camera_sim")
     lines += [
-        "| stage | node CPU per frame [ms] | floor [ms] | ratio |",
+        "| stage | node CPU per frame [ms] | floor: CPU in one process [ms] | ratio |",
         "|---|---|---|---|",
         f"| camera_sim | {cam} | render {f['render_ms']} + noise {f['noise_ms']} "
         f"({f['renderer']}) | {ratio(cam, (f['render_ms'] or 0) + (f['noise_ms'] or 0))} |",

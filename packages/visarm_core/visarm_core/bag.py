@@ -26,6 +26,31 @@ class BagError(RuntimeError):
     """A bag cannot be read or written; the message names the file and the problem."""
 
 
+ZSTD_LEVEL = 1  # measured on a noisy 640 x 480 frame: 1.8 ms, ratio 1.80; level 3: 9.7, 1.83
+
+
+class _Zstd:
+    """What ``mcap.writer`` calls as ``zstandard.compress`` for a chunk, at :data:`ZSTD_LEVEL`.
+
+    mcap's writer compresses at zstandard's default level (3) and has no option for another:
+    5x the CPU for 2 % smaller bags, which a recorder beside the graph cannot spare."""
+
+    def __init__(self, zstandard_module):
+        self._z = zstandard_module
+
+    def compress(self, data: bytes) -> bytes:
+        return self._z.ZstdCompressor(level=ZSTD_LEVEL).compress(data)
+
+
+def _mcap_writer():
+    """``mcap.writer`` with its chunks compressed at :data:`ZSTD_LEVEL`."""
+    import mcap.writer as mw
+
+    if mw.zstandard is not None and not isinstance(mw.zstandard, _Zstd):
+        mw.zstandard = _Zstd(mw.zstandard)
+    return mw
+
+
 @lru_cache(maxsize=None)
 def _typestore():
     from rosbags.typesys import Stores, get_typestore
@@ -123,7 +148,7 @@ class BagWriter:
         split_s: float = 0.0,
         chunk_s: float = 0.0,
     ):
-        from mcap.writer import CompressionType
+        CompressionType = _mcap_writer().CompressionType
 
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -168,15 +193,15 @@ class BagWriter:
             raise self.failed from None
 
     def _open(self, path: Path) -> None:
-        from mcap.writer import Writer
-
         self._f = open(path, "wb")
         self.files.append(path)
-        self._w = Writer(  # chunk and data-section CRCs: a reader can tell a damaged bag
-            self._f,
-            chunk_size=self._chunk,
-            compression=self._comp[self._compression],
-            enable_data_crcs=True,
+        self._w = (
+            _mcap_writer().Writer(  # chunk and data-section CRCs: a reader can tell a damaged bag
+                self._f,
+                chunk_size=self._chunk,
+                compression=self._comp[self._compression],
+                enable_data_crcs=True,
+            )
         )
         self._w.start(profile="ros2", library="visarm")
         self._schemas: dict[str, int] = {}
@@ -469,15 +494,15 @@ def recover(src: str | Path, dst: str | Path) -> Recovered:
     """
     from mcap import records as R
     from mcap.stream_reader import StreamReader
-    from mcap.writer import CompressionType, Writer
 
+    mw = _mcap_writer()
     f = _open(src)
     try:
         out = open(dst, "wb")
     except OSError as e:
         f.close()
         raise BagError(f"{dst}: cannot write the recovered bag: {e.strerror or e}") from None
-    w = Writer(out, compression=CompressionType.ZSTD, enable_data_crcs=True)
+    w = mw.Writer(out, compression=mw.CompressionType.ZSTD, enable_data_crcs=True)
     w.start(profile="ros2", library="visarm recover")
     schemas, channels = {}, {}
     n = n_att = 0

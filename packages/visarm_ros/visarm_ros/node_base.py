@@ -21,7 +21,7 @@ from . import topics
 from .codecs import diagnostics
 from .convert import steady_clock
 from .lockstep import LockstepParticipant, UpstreamGate
-from .node_main import ConfigError, log_at
+from .node_main import ConfigError, limit_native_threads, log_at
 from .params import declare_params
 
 
@@ -31,6 +31,9 @@ class NodeParams:
 
     scenario: str = param("", "path of the run's scenario YAML (required)")
     lockstep: bool = param(True, "advance with the simulator's ticks (deterministic runs)")
+    native_threads: int = param(
+        1, "worker threads for native libraries (OpenCV, Mesa's llvmpipe); 0: theirs", low=0
+    )
 
 
 class VisarmNode(Node):
@@ -40,6 +43,7 @@ class VisarmNode(Node):
     def __init__(self, name: str, params_cls: type = NodeParams, needs_scenario: bool = True):
         super().__init__(name)
         self.p = declare_params(self, params_cls, self.on_params_changed)
+        limit_native_threads(self.p.native_threads)
         self.scenario = self.spec = None
         self.names: list[str] = []
         self.status_source = None  # the core's status() for the diagnostics

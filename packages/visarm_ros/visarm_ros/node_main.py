@@ -34,7 +34,8 @@ def log_at(logger, level: str, text: str) -> None:
 
 
 def print_cpu_summary(label: str, samples_ms: list[float], unit: str = "frames") -> None:
-    """One line of per-frame CPU statistics at shutdown (printed: the ROS logger may be gone)."""
+    """One line of per-frame CPU statistics at shutdown (printed: the ROS logger may be gone);
+    samples: :func:`time.process_time` deltas [ms] (the process's threads, OpenCV's too)."""
     if samples_ms:
         import numpy as np
 
@@ -43,6 +44,28 @@ def print_cpu_summary(label: str, samples_ms: list[float], unit: str = "frames")
             f"[INFO] {label}: {len(a)} {unit}, CPU per frame p50 {np.median(a):.2f} ms, "
             f"p95 {np.percentile(a, 95):.2f} ms"
         )
+
+
+# what each native library reads its worker-thread count from (Mesa's llvmpipe renderer reads
+# it when the GL context is made; OpenCV when it loads, else set at once below)
+NATIVE_THREAD_VARS = ("LP_NUM_THREADS", "OPENCV_FOR_THREADS_NUM")
+
+
+def limit_native_threads(n: int) -> None:
+    """Let this process's native libraries (OpenCV, Mesa's llvmpipe) use at most ``n`` worker
+    threads; ``n`` = 0 leaves their defaults (one per core). Every node of a graph already
+    keeps a core busy, so a library's extra threads add CPU more than they save time:
+    measured here, ArUco detection with OpenCV's 2 threads took 4.9 ms of CPU a frame for
+    2.5 ms of wall, with 1 thread 3.4 ms for 3.4 ms; an llvmpipe render 37.5 ms of CPU for
+    30.7 ms of wall, with 1 thread 32.0 for 32.2."""
+    if n <= 0:
+        return
+    import os
+
+    for var in NATIVE_THREAD_VARS:
+        os.environ[var] = str(n)
+    if "cv2" in sys.modules:
+        sys.modules["cv2"].setNumThreads(n)
 
 
 TEARDOWN_S = 4.0  # [s] the DDS teardown gets this long before the kernel ends the process
