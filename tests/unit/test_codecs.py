@@ -190,6 +190,63 @@ def test_marker_detections_round_trip():
         codecs.decode_marker_corners(codecs.marker_corners(h, ids, {}), ids[:2])
 
 
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("frame_id", ["", "c", "cam0_optical", "camera_with_a_longer_name"])
+def test_marker_detections_cdr_is_what_rclpy_serialises(seed, frame_id):
+    """The packed CDR of corners and poses deserialises with rclpy to the same values, and
+    rclpy's serialisation of those messages decodes to the same detections (every string
+    length: the alignment after the frame id differs)."""
+    from geometry_msgs.msg import PolygonStamped, PoseArray
+    from rclpy.serialization import deserialize_message, serialize_message
+    from std_msgs.msg import Header
+
+    from visarm_core.transforms import T_from_pos_quat
+
+    rng = np.random.default_rng(seed)
+    ids = sorted(rng.choice(50, 6, replace=False).tolist())
+    seen = ids[::2]
+    corners = {i: rng.uniform(0, 640, (4, 2)).astype(np.float32).astype(float) for i in seen}
+    poses = {i: T_from_pos_quat(rng.normal(size=3), rng.normal(size=4)) for i in seen[1:]}
+    h = Header(frame_id=frame_id)
+    h.stamp.sec, h.stamp.nanosec = int(rng.integers(0, 2**31)), int(rng.integers(0, 10**9))
+    cdr_c, cdr_p = codecs.marker_corners(h, ids, corners), codecs.marker_poses(h, ids, poses)
+    msg_c, msg_p = (
+        deserialize_message(cdr_c, PolygonStamped),
+        deserialize_message(cdr_p, PoseArray),
+    )
+    for m in (msg_c, msg_p):
+        assert (m.header.frame_id, m.header.stamp.sec) == (frame_id, h.stamp.sec)
+        assert m.header.stamp.nanosec == h.stamp.nanosec
+    assert codecs.header_stamp(cdr_c) == h.stamp == codecs.header_stamp(cdr_p)
+    pts = msg_c.polygon.points
+    assert len(pts) == 4 * len(ids) and len(msg_p.poses) == len(ids)
+    for k, i in enumerate(ids):
+        zs = {p.z for p in pts[4 * k : 4 * k + 4]}
+        assert zs == ({float(i)} if i in corners else {-1.0})
+    for via in (msg_c, serialize_message(msg_c), cdr_c):  # object, rclpy's bytes, ours
+        got = codecs.decode_marker_corners(via, ids)
+        assert sorted(got) == seen and all(np.allclose(got[i], corners[i]) for i in seen)
+    for via in (msg_p, serialize_message(msg_p), cdr_p):
+        got = codecs.decode_marker_poses(via, ids)
+        assert sorted(got) == seen[1:] and all(np.allclose(got[i], poses[i]) for i in seen[1:])
+
+
+def test_malformed_marker_detections_are_value_errors():
+    from std_msgs.msg import Header
+
+    ids = [1, 2]
+    good = codecs.marker_corners(Header(frame_id="cam0"), ids, {1: np.zeros((4, 2))})
+    for bad in (b"", b"\x01\x02", good[:-5], b"\x07\x07\x00\x00" + good[4:], good[:12]):
+        with pytest.raises(ValueError):
+            codecs.decode_marker_corners(bad, ids)
+    with pytest.raises(ValueError):
+        codecs.header_stamp(b"\0\x01\0\0\x01")
+    poses = codecs.marker_poses(Header(), ids, {})
+    with pytest.raises(ValueError, match="expected 3"):
+        codecs.decode_marker_poses(poses, ids + [5])
+    assert codecs.decode_marker_poses(poses, ids) == {}
+
+
 def test_event_codec_round_trip_and_malformed_events():
     from std_msgs.msg import String
 

@@ -1,7 +1,7 @@
 """state_estimator — joint angles and velocities of the encoderless arm from the cameras.
 
-Subscribes to every camera's ``marker_corners``, ``marker_poses`` and camera info (the
-tracker's outputs); the frames of one image time, assembled, go through
+Subscribes to every camera's ``marker_corners``, ``marker_poses`` (as CDR) and camera info
+(the tracker's outputs); the frames of one image time, assembled, go through
 :class:`visarm_core.pipeline.FramePipeline` (the extrinsic calibration at home, saved to / loaded
 from ``extrinsics_file``; per-frame estimation, parameter ``method``; loss and recovery). Publishes
 ``/state_estimator/joint_states`` (q [rad], qd [rad/s], effort = 1 observable / 0 held; stamped
@@ -18,25 +18,19 @@ import numpy as np
 from geometry_msgs.msg import PolygonStamped, PoseArray, PoseWithCovarianceStamped
 from sensor_msgs.msg import CameraInfo, JointState
 
-from visarm_core.pipeline import (
-    EstimateOutput,
-    load_calibration,
-    pipeline_from_params,
-    save_extrinsics,
-)
+from visarm_core import pipeline
 from visarm_core.sync import FaultCounter, FrameAssembler
-from visarm_ros import topics
-from visarm_ros.codecs import base_estimate, estimate, estimate_std, extrinsics, tracker_view
+from visarm_ros import codecs, topics
 from visarm_ros.convert import from_time, stamp_ns
 from visarm_ros.node_base import VisarmNode
 from visarm_ros.node_main import print_cpu_summary, run
 
 from .params import StateEstimatorParams
 
-_INPUTS = (  # (type, topic of the camera's name, part of a frame)
-    (PolygonStamped, topics.marker_corners_topic, "corners"),
-    (PoseArray, topics.marker_poses_topic, "poses"),
-    (CameraInfo, topics.tracker_info_topic, "info"),
+_INPUTS = (  # (type, topic of the camera's name, part of a frame, as CDR: see codecs)
+    (PolygonStamped, topics.marker_corners_topic, "corners", True),
+    (PoseArray, topics.marker_poses_topic, "poses", True),
+    (CameraInfo, topics.tracker_info_topic, "info", False),
 )
 
 
@@ -48,10 +42,10 @@ class StateEstimatorNode(VisarmNode):
         p = self.p
         self.marker_ids = [m.id for m in self.scenario.markers]
         self.cam_names = [c.name for c in self.scenario.cameras]
-        self.pipe = pipeline_from_params(self.scenario, p, *self._load_extrinsics())
+        self.pipe = pipeline.pipeline_from_params(self.scenario, p, *self._load_extrinsics())
         self.was_calibrated, self.status_source = self.pipe.calibrated, self.pipe.status
-        self.output = EstimateOutput(self.spec.n, p.alpha, p.beta)
-        self.frames = FrameAssembler(self.cam_names, tuple(part for _, _, part in _INPUTS))
+        self.output = pipeline.EstimateOutput(self.spec.n, p.alpha, p.beta)
+        self.frames = FrameAssembler(self.cam_names, tuple(part for _, _, part, _ in _INPUTS))
         self.faults = FaultCounter(self.get_logger().warn, "marker message")
         self.outputs, self.cpu_ms = 0, []
         self.pub = self.create_publisher(JointState, topics.ESTIMATE, topics.RELIABLE)
@@ -64,15 +58,15 @@ class StateEstimatorNode(VisarmNode):
         )
         subs = [
             self.create_subscription(
-                kind, topic(n), self._cb(n, part), self.stream_qos(topics.RELIABLE)
+                kind, topic(n), self._cb(n, part), self.stream_qos(topics.RELIABLE), raw=raw
             )
             for n in self.cam_names
-            for kind, topic, part in _INPUTS
+            for kind, topic, part, raw in _INPUTS
         ]
         self.lockstep = self.participant(wait_for=subs)
         self.gate = self.upstream_gate([p.upstream], self.on_tick_done)
         if self.pipe.calibrated:
-            self.pub_ext.publish(extrinsics(self.pipe.T, self.cam_names))
+            self.pub_ext.publish(codecs.extrinsics(self.pipe.T, self.cam_names))
         self.get_logger().info(
             f"method {p.method}, {len(self.marker_ids)} markers, {len(self.cam_names)} camera(s)"
         )
@@ -80,7 +74,7 @@ class StateEstimatorNode(VisarmNode):
     def _load_extrinsics(self) -> tuple[dict[str, np.ndarray], tuple | None]:
         path = self.p.extrinsics_file
         try:
-            out, arm = load_calibration(path, self.cam_names, self.spec.n)
+            out, arm = pipeline.load_calibration(path, self.cam_names, self.spec.n)
         except ValueError as e:  # FileError too: one line, and the node calibrates anew
             self.get_logger().warn(f"extrinsics not loaded: {e}")
             return {}, None
@@ -91,7 +85,11 @@ class StateEstimatorNode(VisarmNode):
 
     def _cb(self, cam: str, kind: str):
         def cb(msg) -> None:
-            key = stamp_ns(msg.header.stamp)
+            try:
+                key = stamp_ns(codecs.header_stamp(msg))
+            except ValueError as e:
+                self.faults.dropped(cam, e)
+                return
             if self.frames.add(key, cam, kind, msg):  # one tracker output is in
                 if self.gate:
                     self.gate.processed(self.gate.upstream[0])
@@ -112,27 +110,27 @@ class StateEstimatorNode(VisarmNode):
         views = {}
         for cam, m in frame.items():
             try:
-                views[cam] = tracker_view(m["info"], m["corners"], m["poses"], self.marker_ids)
+                views[cam] = codecs.tracker_view(m, self.marker_ids)
             except ValueError as e:
                 self.faults.dropped(cam, e)
         if not views:
             return
-        stamp = next(iter(frame.values()))["corners"].header.stamp
+        stamp = codecs.header_stamp(next(iter(frame.values()))["info"])
         t, was_lost = from_time(stamp), self.pipe.lost
         e = self.pipe.add_frame(t, views)
         self.log_events(self.pipe.pop_log())
         if self.pipe.refined_now or (self.pipe.calibrated and not self.was_calibrated):
             self.was_calibrated = True
-            self.pub_ext.publish(extrinsics(self.pipe.T, self.cam_names))
+            self.pub_ext.publish(codecs.extrinsics(self.pipe.T, self.cam_names))
             if self.p.extrinsics_file:
-                save_extrinsics(self.p.extrinsics_file, self.pipe.T, self.pipe.model_fit)
+                pipeline.save_extrinsics(self.p.extrinsics_file, self.pipe.T, self.pipe.model_fit)
         if e is None:
             return
-        o = self.output(e, t, was_lost)
-        self.pub.publish(estimate(self.names, stamp, o.q, o.qd, o.observable))
-        self.pub_std.publish(estimate_std(self.names, stamp, o.q_std, o.qd_std, o.observable))
+        o, names = self.output(e, t, was_lost), self.names
+        self.pub.publish(codecs.estimate(names, stamp, o.q, o.qd, o.observable))
+        self.pub_std.publish(codecs.estimate_std(names, stamp, o.q_std, o.qd_std, o.observable))
         if e.base is not None:
-            self.pub_base.publish(base_estimate(e.base, e.base_std, stamp))
+            self.pub_base.publish(codecs.base_estimate(e.base, e.base_std, stamp))
         self.outputs += 1
         self.cpu_ms.append(1000 * (time.process_time() - t0))
 

@@ -64,13 +64,6 @@ def msgdef(type_name: str) -> str:
     return text
 
 
-def _cdr_string(out: bytearray, text: str) -> None:
-    """Append a CDR string (4-aligned length including the NUL, the bytes, the NUL)."""
-    data = text.encode() + b"\0"
-    out += b"\0" * (-len(out) % 4)
-    out += struct.pack("<I", len(data)) + data
-
-
 def tf_message(transforms, stamp_ns: int) -> bytes:
     """CDR of a ``tf2_msgs/msg/TFMessage`` of ``(parent, child, T_parent_child 4x4)``
     transforms at ``stamp_ns`` [ns] (no tf2 Python package needed).
@@ -81,18 +74,18 @@ def tf_message(transforms, stamp_ns: int) -> bytes:
     """
     transforms = list(transforms)
     sec, nsec = int(stamp_ns // 1_000_000_000), int(stamp_ns % 1_000_000_000)
+    from . import cdr
     from .transforms import quat_from_R
 
     quats = [quat_from_R(np.asarray(T, float)[:3, :3]) for _, _, T in transforms]
     body = bytearray(struct.pack("<I", len(transforms)))
     for (parent, child, T), quat in zip(transforms, quats):
-        body += b"\0" * (-len(body) % 4)
-        body += struct.pack("<iI", sec, nsec)
-        _cdr_string(body, parent)
-        _cdr_string(body, child)
-        body += b"\0" * (-len(body) % 8)
+        cdr.pad(body, 4)
+        body += cdr.header(sec, nsec, parent)
+        cdr.put_string(body, child)
+        cdr.pad(body, 8)
         body += struct.pack("<7d", *np.asarray(T, float)[:3, 3], *quat)
-    return b"\0\x01\0\0" + bytes(body)
+    return cdr.LE + bytes(body)
 
 
 def string_message(text: str) -> bytes:

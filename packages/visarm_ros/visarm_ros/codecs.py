@@ -16,10 +16,11 @@ from dataclasses import dataclass
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Point32, PolygonStamped, Pose, PoseArray, PoseWithCovarianceStamped
+from geometry_msgs.msg import PoseArray, PoseWithCovarianceStamped
 from sensor_msgs.msg import JointState, TimeReference
 from std_msgs.msg import String
 
+from visarm_core import cdr
 from visarm_core.authority import CommandAuthority
 from visarm_core.estimation import base_transform
 from visarm_core.pipeline import View
@@ -197,74 +198,93 @@ def decode_estimate(msg: JointState, names, velocity: bool = False) -> Estimate:
 
 
 # ----------------------------------------------------------------- marker detections
-def marker_corners(
-    header, marker_ids: list[int], corners: dict[int, np.ndarray]
-) -> PolygonStamped:
-    """Every configured marker's 4 corners [px] (top-left, top-right, bottom-right,
-    bottom-left) as points ``x, y``, ``z`` = the marker id, or ``(0, 0, -1)`` when not seen."""
-    poly = PolygonStamped(header=header)
-    for mid in marker_ids:
+# The tracker's two messages per frame travel as CDR packed here (bytes: a publisher sends them
+# as they are, a raw subscription hands them over as they came): 30 markers' corners and poses
+# are 150 nested message objects each way in rclpy, their CDR two arrays.
+def _cdr_of(msg) -> bytes:
+    """The CDR of a message: bytes as they are, a message object serialised."""
+    if isinstance(msg, (bytes, bytearray, memoryview)):
+        return bytes(msg)
+    from rclpy.serialization import serialize_message
+
+    return serialize_message(msg)
+
+
+def header_stamp(msg) -> Time:
+    """The header stamp of a message with a header, as an object or as CDR (ValueError when
+    the bytes are not such a message)."""
+    if not isinstance(msg, (bytes, bytearray, memoryview)):
+        return msg.header.stamp
+    sec, nsec, _ = cdr.Reader(msg).header()
+    return Time(sec=sec, nanosec=nsec)
+
+
+def marker_corners(header, marker_ids: list[int], corners: dict[int, np.ndarray]) -> bytes:
+    """CDR of a ``PolygonStamped``: every configured marker's 4 corners [px] (top-left,
+    top-right, bottom-right, bottom-left) as points ``x, y``, ``z`` = the marker id, or
+    ``(0, 0, -1)`` when not seen; ``header``: the image's."""
+    pts = np.zeros((len(marker_ids), 4, 3), np.float32)
+    pts[:, :, 2] = -1.0
+    for k, mid in enumerate(marker_ids):
         c = corners.get(mid)
-        for k in range(4):
-            if c is None:
-                poly.polygon.points.append(Point32(x=0.0, y=0.0, z=-1.0))
-            else:
-                poly.polygon.points.append(
-                    Point32(x=float(c[k, 0]), y=float(c[k, 1]), z=float(mid))
-                )
-    return poly
+        if c is not None:
+            pts[k, :, :2], pts[k, :, 2] = c, mid
+    body = cdr.header(header.stamp.sec, header.stamp.nanosec, header.frame_id)
+    cdr.put_array(body, pts.reshape(-1, 3), "<f4", 4)
+    return cdr.LE + bytes(body)
 
 
-def decode_marker_corners(msg: PolygonStamped, marker_ids: list[int]) -> dict[int, np.ndarray]:
-    """``{id: 4x2}`` [px] of the markers seen in a :func:`marker_corners` message."""
-    pts = msg.polygon.points
+def decode_marker_corners(msg, marker_ids: list[int]) -> dict[int, np.ndarray]:
+    """``{id: 4x2}`` [px] of the markers seen in a :func:`marker_corners` message (CDR or
+    object)."""
+    r = cdr.Reader(_cdr_of(msg))
+    r.header()
+    pts = r.array("f4", 3, 4)
     if len(pts) != 4 * len(marker_ids):
         raise ValueError(f"marker_corners has {len(pts)} points, expected {4 * len(marker_ids)}")
-    out = {}
+    pts = pts.reshape(len(marker_ids), 4, 3).astype(float)
+    ids = np.asarray(marker_ids, float)
+    seen = np.all(np.round(pts[:, :, 2]) == ids[:, None], axis=1)
+    seen &= np.all(np.isfinite(pts[:, :, :2]), axis=(1, 2))
+    return {marker_ids[k]: pts[k, :, :2] for k in np.flatnonzero(seen)}
+
+
+def marker_poses(header, marker_ids: list[int], poses: dict[int, np.ndarray]) -> bytes:
+    """CDR of a ``PoseArray``: every configured marker's ``T_cam_marker``; all zeros (the
+    quaternion not a rotation) where it was not seen or its pose is ambiguous."""
+    from visarm_core.transforms import pos_quat_from_T
+
+    rows = np.zeros((len(marker_ids), 7))
     for k, mid in enumerate(marker_ids):
-        p = pts[4 * k : 4 * k + 4]
-        if all(int(round(x.z)) == mid for x in p):
-            c = np.array([[x.x, x.y] for x in p], float)
-            if np.all(np.isfinite(c)):
-                out[mid] = c
-    return out
+        if (T := poses.get(mid)) is not None:
+            rows[k, :3], rows[k, 3:] = pos_quat_from_T(T)
+    body = cdr.header(header.stamp.sec, header.stamp.nanosec, header.frame_id)
+    cdr.put_array(body, rows, "<f8", 8)
+    return cdr.LE + bytes(body)
 
 
-def marker_poses(header, marker_ids: list[int], poses: dict[int, np.ndarray]) -> PoseArray:
-    """Every configured marker's ``T_cam_marker``; the all-zero quaternion (not a rotation)
-    where it was not seen or its pose is ambiguous."""
-    msg = PoseArray(header=header)
-    for mid in marker_ids:
-        T = poses.get(mid)
-        if T is not None:
-            msg.poses.append(pose_from_T(T))
-        else:
-            p = Pose()
-            p.orientation.w = 0.0
-            msg.poses.append(p)
-    return msg
-
-
-def decode_marker_poses(msg: PoseArray, marker_ids: list[int]) -> dict[int, np.ndarray]:
+def decode_marker_poses(msg, marker_ids: list[int]) -> dict[int, np.ndarray]:
     """``{id: T_cam_marker}`` of the valid poses (unit quaternion) of a :func:`marker_poses`
-    message."""
-    if len(msg.poses) != len(marker_ids):
-        raise ValueError(f"marker_poses has {len(msg.poses)} poses, expected {len(marker_ids)}")
-    out = {}
-    for mid, p in zip(marker_ids, msg.poses):
-        o = p.orientation
-        if abs(math.sqrt(o.x**2 + o.y**2 + o.z**2 + o.w**2) - 1.0) < 1e-3:
-            out[mid] = T_from_pose(p)
-    return out
+    message (CDR or object)."""
+    from visarm_core.transforms import T_from_pos_quat
+
+    r = cdr.Reader(_cdr_of(msg))
+    r.header()
+    rows = r.array("f8", 7, 8)
+    if len(rows) != len(marker_ids):
+        raise ValueError(f"marker_poses has {len(rows)} poses, expected {len(marker_ids)}")
+    unit = np.abs(np.linalg.norm(rows[:, 3:], axis=1) - 1.0) < 1e-3
+    unit &= np.all(np.isfinite(rows[:, :3]), axis=1)
+    return {marker_ids[k]: T_from_pos_quat(rows[k, :3], rows[k, 3:]) for k in np.flatnonzero(unit)}
 
 
-def tracker_view(info, corners: PolygonStamped, poses: PoseArray, marker_ids: list[int]) -> View:
-    """One camera's tracker output (camera info, corners, poses of one image) as the pipeline's
-    :class:`visarm_core.pipeline.View`; ValueError when a message is malformed."""
-    K = np.array(info.k, float).reshape(3, 3)
-    return View(
-        K, decode_marker_corners(corners, marker_ids), decode_marker_poses(poses, marker_ids)
-    )
+def tracker_view(parts: dict, marker_ids: list[int]) -> View:
+    """One camera's tracker output of one image (``parts``: its ``info``, ``corners`` and
+    ``poses`` messages) as the pipeline's :class:`visarm_core.pipeline.View`; ValueError when a
+    message is malformed."""
+    K = np.array(parts["info"].k, float).reshape(3, 3)
+    corners = decode_marker_corners(parts["corners"], marker_ids)
+    return View(K, corners, decode_marker_poses(parts["poses"], marker_ids))
 
 
 # ----------------------------------------------------------------- the base estimate
