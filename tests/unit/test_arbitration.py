@@ -123,3 +123,26 @@ def test_the_task_plays_from_its_start_on_a_wall_clock():
     traj.start_at(1.8e9)
     assert np.array_equal(traj.sample(1.8e9 - 1)[0], home)
     assert np.allclose(traj.sample(1.8e9 + 1.5)[0], inner.sample(1.5)[0], atol=1e-6)
+
+
+@pytest.mark.parametrize("mode", ["kinematic", "projected_id"])
+def test_a_modelled_latency_uses_each_estimate_from_its_stamp_plus_the_latency(mode):
+    """With ``latency_s`` an estimate given early is in force from the tick at its stamp +
+    latency, never before: the commands equal an arbiter's that is given each estimate just
+    before that tick."""
+    a, home = _arbiter(mode)
+    delayed = CommandArbiter(a.model, a.traj, a.cfg, home, latency_s=0.04)
+    rng = np.random.default_rng(5)
+    ests = [
+        (0.1 * k, home + rng.normal(0, 0.02, home.size), rng.normal(0, 0.1, home.size))
+        for k in range(1, 6)
+    ]
+    for t, q, qd in ests:  # all of them at once, long before they are due
+        delayed.set_estimate(t, q, qd)
+    for k in range(70):
+        t = round(0.01 * k, 6)
+        for te, q, qd in ests:
+            if abs(te + 0.04 - t) < 1e-9:
+                a.set_estimate(te, q, qd)
+        got, want = delayed.tick(t), a.tick(t)
+        assert got.kind == want.kind and np.array_equal(got.values, want.values), t

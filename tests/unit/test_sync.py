@@ -270,3 +270,23 @@ def test_a_huge_jump_is_refused_where_the_arm_says_so():
     events, ok = sim.command(("position", q0 + np.array([0.2, 0.0, 0.0])))  # 7: limited
     assert ok and "limited" in events[0][1]
     sim.arm.close()
+
+
+def test_due_buffer_hands_items_out_from_their_stamp_plus_the_latency_in_stamp_order():
+    from visarm_core.sync import DueBuffer
+
+    b = DueBuffer(0.04)
+    for t, x in ((0.10, "b"), (0.0, "a"), (0.10, "b2"), (0.2, "c")):
+        b.add(t, x)
+    assert b.due(0.039) == [] and b.newest(0.039) is None
+    assert b.due(0.04) == ["a"]  # due exactly at stamp + latency (whole nanoseconds)
+    assert b.due(0.139) == [] and b.due(0.14) == ["b", "b2"]  # equal stamps: arrival order
+    n = DueBuffer(0.04)
+    for t, x in ((0.10, "b"), (0.0, "a"), (0.2, "c")):
+        n.add(t, x)
+    assert n.newest(0.039) is None and n.newest(0.2) == "b"  # the newest due, kept
+    assert n.newest(0.239) == "b" and n.newest(0.24) == "c" and n.newest(10.0) == "c"
+    assert DueBuffer().due(0.2) == [] and DueBuffer().newest(0.0) is None
+    zero = DueBuffer(0.0)
+    zero.add(0.3, "x")
+    assert zero.due(0.3 - 1e-6) == [] and zero.due(0.3) == ["x"]

@@ -85,8 +85,9 @@ class CameraSimNode(VisarmNode):
         self.history.add(t, q, T_base)
         for c in [c for c in self.cams if c.takes(t)]:
             self.publish_frame(c, t, js.header.stamp)  # the camera poses the world (history)
+        # done until the next frame is due (+ the modelled latency: it renders meanwhile)
         next_ns = min(int(c.schedule.next_due_s() * 1e9) for c in self.cams)
-        upto = self.ack.after(stamp_ns(js.header.stamp), next_ns)  # done until the next frame
+        upto = self.ack.after(stamp_ns(js.header.stamp), next_ns + round(self.latency_s * 1e9))
         if upto is not None:
             self.lockstep.done(time_from_ns(upto), self.last_image_stamp, self.images_sent)
 

@@ -26,10 +26,10 @@ from std_srvs.srv import Trigger
 from visarm_core.exploration import ExplorationSession
 from visarm_core.model import RobotModel
 from visarm_core.params import param
+from visarm_core.sync import DueBuffer
 from visarm_ros import topics
 from visarm_ros.codecs import decode_event, explorer_command, joint_vector
 from visarm_ros.convert import constraint_msg, from_time, stamp_ns, steady_clock
-from visarm_ros.lockstep import split_due
 from visarm_ros.node_base import NodeParams, VisarmNode
 from visarm_ros.node_main import log_at, run
 
@@ -52,7 +52,7 @@ class ConstraintExplorerNode(VisarmNode):
         x = self.scenario.exploration
         self.session = ExplorationSession(RobotModel(self.spec), x, self.p.start_delay_s)
         self.status_source = self.session.status
-        self.pending_est: list[JointState] = []
+        self.pending_est = DueBuffer(self.latency_s)  # each estimate due at its stamp + latency
         self.pending_ev: list[tuple[float, dict]] = []
         self.last_cmd_tick = -1
         self.pub_cmd = self.create_publisher(JointState, topics.EXPLORER_COMMAND, topics.RELIABLE)
@@ -81,7 +81,7 @@ class ConstraintExplorerNode(VisarmNode):
 
     # ------------------------------------------------------------ inputs
     def on_estimate(self, msg: JointState) -> None:
-        self.pending_est.append(msg)
+        self.pending_est.add(from_time(msg.header.stamp), msg)
         if self.gate:
             self.gate.processed("state_estimator")
         else:
@@ -122,7 +122,7 @@ class ConstraintExplorerNode(VisarmNode):
     def on_tick_done(self, stamp) -> None:
         if stamp is not None:
             t = from_time(stamp)
-            ready, self.pending_est = split_due(self.pending_est, t)
+            ready = self.pending_est.due(t)
             for m in ready:
                 q = self.decoded(lambda m: joint_vector(m, self.names), m, "estimate")
                 if q is not None:

@@ -33,10 +33,10 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, String
 
 from visarm_core.contact import ContactMonitor, ContactParams
+from visarm_core.sync import DueBuffer
 from visarm_ros import topics
 from visarm_ros.codecs import decode_estimate, event, is_probing, joint_vector
 from visarm_ros.convert import from_time, joint_state
-from visarm_ros.lockstep import split_due
 from visarm_ros.node_base import NodeParams, VisarmNode
 from visarm_ros.node_main import run
 
@@ -73,7 +73,7 @@ class ContactDetectorNode(VisarmNode):
         # lockstep: process every estimate of a tick once the estimator and the controller
         # (reference) are done with it, so results do not depend on message arrival order or
         # machine load
-        self.pending_est: list[JointState] = []
+        self.pending_est = DueBuffer(self.latency_s)  # each estimate due at its stamp + latency
         self.n_events = 0
         self.status_source = lambda: ("ok", "watching", {"contacts_detected": self.n_events})
         self.lockstep = self.participant(wait_for=subs)
@@ -94,13 +94,13 @@ class ContactDetectorNode(VisarmNode):
         if self.gate is None:
             self.process(msg)
             return
-        self.pending_est.append(msg)
+        self.pending_est.add(from_time(msg.header.stamp), msg)
         self.gate.processed("state_estimator")
 
     def on_tick_done(self, stamp) -> None:
         if stamp is not None:
             t = from_time(stamp)
-            ready, self.pending_est = split_due(self.pending_est, t)
+            ready = self.pending_est.due(t)
             for m in ready:
                 self.process(m)
         self.lockstep.done(

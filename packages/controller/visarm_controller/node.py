@@ -46,7 +46,7 @@ class ControllerNode(VisarmNode):
         home = deg_to_q(self.spec, self.scenario.home_deg)
         # t0 = 0: the task's time is the tick time (lockstep); else set at the task's start
         self.traj = Delayed(make_trajectory(self.scenario, self.model), 0.0, home)
-        self.arb = CommandArbiter(self.model, self.traj, cfg, home)
+        self.arb = CommandArbiter(self.model, self.traj, cfg, home, self.latency_s)
         self.start = TaskStart(self.arb.closed_loop, self.p.start_timeout_s)
         self.last_tick, self.last_cmd, self.status_source = -1, None, self.arb.status
         self.n_refs, self.have_estimate = 0, False  # references published (lockstep acks)

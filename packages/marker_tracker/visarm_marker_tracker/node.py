@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
 from geometry_msgs.msg import PolygonStamped, PoseArray
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
@@ -21,10 +20,9 @@ from visarm_core import tracking
 from visarm_core.estimation import MarkerModel
 from visarm_core.model import RobotModel
 from visarm_core.params import as_dict
-from visarm_core.sync import FaultCounter, FrameAssembler
-from visarm_ros import topics
+from visarm_core.sync import DueBuffer, FaultCounter, FrameAssembler
+from visarm_ros import convert, topics
 from visarm_ros.codecs import decode_extrinsics, joint_vector, marker_corners, marker_poses
-from visarm_ros.convert import ideal_info, image_from_rgb, lens_of, rgb_from_image, stamp_ns
 from visarm_ros.node_base import VisarmNode
 from visarm_ros.node_main import print_cpu_summary, run
 
@@ -59,10 +57,8 @@ class MarkerTrackerNode(VisarmNode):
                 self.create_subscription(t, f(c), self._cb(n, k), self.stream_qos(topics.SENSOR))
                 for k, t, f in topics.camera_inputs(p.image_transport)
             ]
-        self.estimate, self.extrinsics = None, {}
-        self.create_subscription(
-            JointState, topics.ESTIMATE, lambda m: setattr(self, "estimate", m), topics.RELIABLE
-        )
+        self.estimates, self.extrinsics = DueBuffer(self.latency_s), {}  # the arm, for flips
+        self.create_subscription(JointState, topics.ESTIMATE, self.on_estimate, topics.RELIABLE)
         self.create_subscription(PoseArray, topics.EXTRINSICS, self.on_extrinsics, topics.LATCHED)
         self.outputs, self.cpu_ms, self.seen = 0, [], dict.fromkeys(self.pairs)
         self.faults = FaultCounter(self.get_logger().warn, "image")
@@ -79,7 +75,7 @@ class MarkerTrackerNode(VisarmNode):
     def _cb(self, name: str, part: str):
         def cb(msg) -> None:
             """An image is processed with the CameraInfo of the same stamp (exact time)."""
-            key = stamp_ns(msg.header.stamp)
+            key = convert.stamp_ns(msg.header.stamp)
             if self.pairs[name].add(key, name, part, msg):
                 for _, frame in self.pairs[name].ready(key):
                     self._handle(name, frame[name]["image"], frame[name]["info"])
@@ -96,13 +92,14 @@ class MarkerTrackerNode(VisarmNode):
 
     def process(self, name: str, msg, info: CameraInfo) -> None:
         t0 = time.process_time()
-        tracker = self.trackers[name].for_lens(lens_of(info, self.rectified[name]))
-        rgb = rgb_from_image(msg, self.p.max_image_pixels)
-        det = tracker.detect(rgb, self.predicted(name))
+        tracker = self.trackers[name].for_lens(convert.lens_of(info, self.rectified[name]))
+        rgb = convert.rgb_from_image(msg, self.p.max_image_pixels)
+        t = convert.from_time(msg.header.stamp)
+        det = tracker.detect(rgb, self.predicted(name, t))
         corners, self.seen[name] = {i: d.corners for i, d in det.items()}, len(det)
         poses = {i: d.T_cam_marker for i, d in det.items() if not d.ambiguous}
         pubs = self.pubs[name]
-        pubs["info"].publish(ideal_info(info, tracker.K))  # the corners' pinhole camera
+        pubs["info"].publish(convert.ideal_info(info, tracker.K))  # the corners' pinhole camera
         pubs["corners"].publish(marker_corners(msg.header, self.ids, corners))
         pubs["poses"].publish(marker_poses(msg.header, self.ids, poses))
         self.outputs += 1
@@ -110,18 +107,17 @@ class MarkerTrackerNode(VisarmNode):
         self.frames[name] += 1
         every = self.p.annotate_every
         if every > 0 and self.frames[name] % every == 0 and pubs["annot"].get_subscription_count():
-            pubs["annot"].publish(self.annotate(name, rgb, det, msg, tracker.K))
+            pubs["annot"].publish(self.annotate(name, rgb, det, msg, tracker.K, t))
 
-    def q_estimate(self) -> np.ndarray | None:
-        """The latest estimate's joint angles [rad] (None before one or when malformed)."""
-        try:
-            return None if self.estimate is None else joint_vector(self.estimate, self.names)
-        except ValueError:
-            return None
+    def on_estimate(self, msg: JointState) -> None:
+        q = self.decoded(lambda m: joint_vector(m, self.names), msg, "estimate")
+        if q is not None:
+            self.estimates.add(convert.from_time(msg.header.stamp), q)
 
-    def predicted(self, name: str) -> dict | None:
-        """Marker poses the latest estimate predicts in this camera (flip resolution)."""
-        T, q = self.extrinsics.get(name), self.q_estimate()
+    def predicted(self, name: str, t: float) -> dict | None:
+        """Marker poses the newest estimate due at image time ``t`` [s] predicts in this camera
+        (flip resolution)."""
+        T, q = self.extrinsics.get(name), self.estimates.newest(t)
         if T is None or q is None:
             return None
         return {i: T @ T_bm for i, T_bm in self.mm.marker_poses(q).items()}
@@ -130,11 +126,11 @@ class MarkerTrackerNode(VisarmNode):
         T = self.decoded(lambda m: decode_extrinsics(m, list(self.pairs)), msg, "extrinsics")
         self.extrinsics = T if T is not None else self.extrinsics
 
-    def annotate(self, name, rgb, det, msg, K) -> Image:
+    def annotate(self, name, rgb, det, msg, K, t: float) -> Image:
         """The operator's view: detections, marker axes, the estimated skeleton."""
-        T, q = self.extrinsics.get(name), self.q_estimate()
+        T, q = self.extrinsics.get(name), self.estimates.newest(t)
         skeleton = None if T is None or q is None else tracking.skeleton_px(self.model, q, T, K)
-        out = image_from_rgb(tracking.annotate(rgb, det, K, self.sizes, skeleton), 0.0, "")
+        out = convert.image_from_rgb(tracking.annotate(rgb, det, K, self.sizes, skeleton), 0.0, "")
         out.header = msg.header
         return out
 

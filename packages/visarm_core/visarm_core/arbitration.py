@@ -24,6 +24,7 @@ from .constraints import project_step
 from .kinematic_control import KinematicController
 from .model import RobotModel
 from .scenario import ControllerConfig
+from .sync import DueBuffer
 from .torque_control import TORQUE_MODES, TorqueController
 
 GAP_RECOVERY = {"joint": np.radians(0.1), "cartesian": 0.001}  # [rad], [m] per tick
@@ -93,10 +94,19 @@ class CommandArbiter:
 
     Args:
         model: the arm; traj: the task's reference (``sample(t) -> (q, qd)``); cfg: the
-        scenario's ``controller`` section (``mode``, ``rate_hz``, ...); q_home: the home [rad].
+        scenario's ``controller`` section (``mode``, ``rate_hz``, ...); q_home: the home [rad];
+        latency_s: lockstep's modelled pipeline latency [s]: an estimate at image time ``t``
+        is used from the tick at ``t + latency_s`` (0: as soon as it is set).
     """
 
-    def __init__(self, model: RobotModel, traj, cfg: ControllerConfig, q_home: np.ndarray):
+    def __init__(
+        self,
+        model: RobotModel,
+        traj,
+        cfg: ControllerConfig,
+        q_home: np.ndarray,
+        latency_s: float = 0.0,
+    ):
         self.model, self.spec, self.traj = model, model.spec, traj
         self.mode, self.cfg = cfg.mode, cfg
         self.dt = 1.0 / cfg.rate_hz
@@ -106,6 +116,7 @@ class CommandArbiter:
             TorqueController(model, traj, cfg, self.q_last) if self.mode in TORQUE_MODES else None
         )
         self.constraints: list[tuple] = []  # (space, kind, L, a point on the surface)
+        self.estimates = DueBuffer(latency_s) if latency_s > 0 else None
         self.exploring = False
         self.resume_until = -1.0  # [s]
 
@@ -142,8 +153,12 @@ class CommandArbiter:
         return "ok", "tracking on the estimates", values
 
     def set_estimate(self, t: float, q, qd, observable=None) -> None:
-        """The newest estimate at image time ``t`` [s] (q [rad], qd [rad/s])."""
-        (self.torque or self.kin).set_estimate(t, q, qd, observable)
+        """The newest estimate at image time ``t`` [s] (q [rad], qd [rad/s]); with a latency,
+        in force from the tick at ``t + latency_s``."""
+        if self.estimates is not None:
+            self.estimates.add(t, (t, q, qd, observable))
+        else:
+            (self.torque or self.kin).set_estimate(t, q, qd, observable)
 
     def add_constraint(self, space: str, kind: str, L: np.ndarray) -> None:
         """A constraint found by the explorer; its surface is where the arm is now (the explorer
@@ -156,6 +171,8 @@ class CommandArbiter:
     def tick(self, t: float, q_explore: np.ndarray | None = None) -> TickCommand:
         """The command for tick ``t`` [s]; ``q_explore`` [rad]: the explorer's, while it
         explores (None: the task's)."""
+        for e in self.estimates.due(t) if self.estimates is not None else ():
+            (self.torque or self.kin).set_estimate(*e)
         q_des, qd_des = self.traj.sample(t)
         if q_explore is not None:
             events = []

@@ -4,7 +4,8 @@
 state and a base pose, each camera's tracker outputs) and hands them out complete, in time
 order: the camera simulator, the marker tracker, the state estimator and ``visarm replay`` all
 pair with it. :class:`FaultCounter` counts what one input could not be used for, per cause,
-and reports each cause once.
+and reports each cause once. :class:`DueBuffer` holds stamped inputs until lockstep's modelled
+pipeline latency has passed.
 """
 
 from __future__ import annotations
@@ -103,3 +104,42 @@ class AckAhead:
         self.last_tick_ns = max(self.last_tick_ns, tick_ns)
         self.promised_ns = max(self.promised_ns, tick_ns, next_due_ns - self.MARGIN_NS)
         return self.promised_ns
+
+
+class DueBuffer:
+    """Stamped items held until they are due: what is stamped ``t`` [s] is handed out from
+    ``t + latency_s``, never before, even when it came early.
+
+    Lockstep's modelled pipeline latency (``environment.pipeline_latency_s``): the estimate of
+    the image taken at ``t`` is used from ``t + latency``, so rendering, tracking and estimating
+    overlap the simulation while every result stays the same on an idle or a busy machine. With
+    a latency of 0 an item is due at its own stamp.
+    """
+
+    EPS = 1e-9  # [s] stamps are whole nanoseconds
+
+    def __init__(self, latency_s: float = 0.0):
+        self.latency_s = float(latency_s)
+        self._items: list[tuple[float, object]] = []
+        self._newest = None
+
+    def add(self, t: float, item) -> None:
+        """Hold ``item`` stamped ``t`` [s]."""
+        self._items.append((t, item))
+
+    def due(self, now: float) -> list:
+        """The items due at ``now`` [s] (stamp + latency <= now), in stamp order (arrival order
+        among equal stamps), and no longer held."""
+        cut = now - self.latency_s + self.EPS
+        ready = sorted((x for x in self._items if x[0] <= cut), key=lambda x: x[0])
+        if ready:
+            self._items = [x for x in self._items if x[0] > cut]
+        return [item for _, item in ready]
+
+    def newest(self, now: float):
+        """The newest item due at ``now`` [s] (kept until a newer one is due; None before
+        any)."""
+        ready = self.due(now)
+        if ready:
+            self._newest = ready[-1]
+        return self._newest

@@ -34,18 +34,9 @@ from sensor_msgs.msg import TimeReference
 
 from . import topics
 from .codecs import ACK_DONE, ack_done, ack_ready, decode_ack
-from .convert import from_time, steady_clock
+from .convert import steady_clock
 
 COMING_TIMEOUT_S = 60.0  # [s] the longest wait for a running node's publisher, after the timeout
-
-
-def split_due(msgs: list, t: float) -> tuple[list, list]:
-    """Stamped messages due at tick ``t`` [s] (stamp <= t, in stamp order) and the rest."""
-    due = sorted(
-        (m for m in msgs if from_time(m.header.stamp) <= t + 1e-9),
-        key=lambda m: from_time(m.header.stamp),
-    )
-    return due, [m for m in msgs if from_time(m.header.stamp) > t + 1e-9]
 
 
 class LockstepParticipant:

@@ -136,6 +136,15 @@ class VisarmNode(Node):
             self.get_logger().warn(f"malformed {what} ignored: {e}", throttle_duration_sec=2.0)
             return None
 
+    @property
+    def latency_s(self) -> float:
+        """Lockstep's modelled pipeline latency [s] (the scenario's
+        ``environment.pipeline_latency_s``): an estimate stamped t is used from t + this; 0
+        outside lockstep, where the latency is the real one."""
+        if not self.p.lockstep or self.scenario is None:
+            return 0.0
+        return self.scenario.environment.pipeline_latency_s
+
     def stream_qos(self, qos):
         """An input stream's QoS: every message in lockstep (``qos``); in real time only the
         newest few (:func:`topics.shallow`), so a node short of CPU drops frames, never lags."""
