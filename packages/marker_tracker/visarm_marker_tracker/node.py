@@ -45,10 +45,17 @@ class MarkerTrackerNode(VisarmNode):
         self.ids, self.sizes = [m.id for m in sc.markers], {m.id: m.size_m for m in sc.markers}
         self.model = RobotModel(self.spec)
         self.mm = MarkerModel(self.model, sc.markers)
-        kw = as_dict(p, tracking.TrackerParams)
+        # the arm as estimated, for flips: per camera, what was due by its previous image (in
+        # lockstep the estimator is done with it by then, latency or not); subscribed before the
+        # images, so that a wait finding both ready hands out the estimate first
+        self.estimates = {c.name: DueBuffer(self.latency_s) for c in sc.cameras}
+        self.prev_t, self.extrinsics = dict.fromkeys(self.estimates), {}
+        self.create_subscription(JointState, topics.ESTIMATE, self.on_estimate, topics.RELIABLE)
+        self.create_subscription(PoseArray, topics.EXTRINSICS, self.on_extrinsics, topics.LATCHED)
         self.trackers, self.pairs, self.pubs, self.frames, subs = {}, {}, {}, {}, []
         self.rectified = {c.name: c.rectified for c in sc.cameras}
         for c, n in ((c, c.name) for c in sc.cameras):
+            kw = as_dict(p, tracking.TrackerParams)
             self.trackers[n] = tracking.CameraTracker(sc.marker_dictionary, self.sizes, **kw)
             self.pairs[n] = FrameAssembler([n], ("image", "info"), max_pending=p.max_unpaired)
             self.frames[n] = 0
@@ -57,9 +64,6 @@ class MarkerTrackerNode(VisarmNode):
                 self.create_subscription(t, f(c), self._cb(n, k), self.stream_qos(topics.SENSOR))
                 for k, t, f in topics.camera_inputs(p.image_transport)
             ]
-        self.estimates, self.extrinsics = DueBuffer(self.latency_s), {}  # the arm, for flips
-        self.create_subscription(JointState, topics.ESTIMATE, self.on_estimate, topics.RELIABLE)
-        self.create_subscription(PoseArray, topics.EXTRINSICS, self.on_extrinsics, topics.LATCHED)
         self.outputs, self.cpu_ms, self.seen = 0, [], dict.fromkeys(self.pairs)
         self.faults = FaultCounter(self.get_logger().warn, "image")
         status = tracking.tracking_status
@@ -94,8 +98,9 @@ class MarkerTrackerNode(VisarmNode):
         t0 = time.process_time()
         tracker = self.trackers[name].for_lens(convert.lens_of(info, self.rectified[name]))
         rgb = convert.rgb_from_image(msg, self.p.max_image_pixels)
-        t = convert.from_time(msg.header.stamp)
-        det = tracker.detect(rgb, self.predicted(name, t))
+        t, prev = convert.from_time(msg.header.stamp), self.prev_t[name]
+        q, self.prev_t[name] = None if prev is None else self.estimates[name].newest(prev), t
+        det = tracker.detect(rgb, self.predicted(name, q))
         corners, self.seen[name] = {i: d.corners for i, d in det.items()}, len(det)
         poses = {i: d.T_cam_marker for i, d in det.items() if not d.ambiguous}
         pubs = self.pubs[name]
@@ -107,17 +112,16 @@ class MarkerTrackerNode(VisarmNode):
         self.frames[name] += 1
         every = self.p.annotate_every
         if every > 0 and self.frames[name] % every == 0 and pubs["annot"].get_subscription_count():
-            pubs["annot"].publish(self.annotate(name, rgb, det, msg, tracker.K, t))
+            pubs["annot"].publish(self.annotate(name, rgb, det, msg, tracker.K, q))
 
     def on_estimate(self, msg: JointState) -> None:
         q = self.decoded(lambda m: joint_vector(m, self.names), msg, "estimate")
-        if q is not None:
-            self.estimates.add(convert.from_time(msg.header.stamp), q)
+        for buf in self.estimates.values() if q is not None else ():
+            buf.add(convert.from_time(msg.header.stamp), q)
 
-    def predicted(self, name: str, t: float) -> dict | None:
-        """Marker poses the newest estimate due at image time ``t`` [s] predicts in this camera
-        (flip resolution)."""
-        T, q = self.extrinsics.get(name), self.estimates.newest(t)
+    def predicted(self, name: str, q) -> dict | None:
+        """Marker poses the estimate ``q`` [rad] predicts in this camera (flip resolution)."""
+        T = self.extrinsics.get(name)
         if T is None or q is None:
             return None
         return {i: T @ T_bm for i, T_bm in self.mm.marker_poses(q).items()}
@@ -126,9 +130,9 @@ class MarkerTrackerNode(VisarmNode):
         T = self.decoded(lambda m: decode_extrinsics(m, list(self.pairs)), msg, "extrinsics")
         self.extrinsics = T if T is not None else self.extrinsics
 
-    def annotate(self, name, rgb, det, msg, K, t: float) -> Image:
+    def annotate(self, name, rgb, det, msg, K, q) -> Image:
         """The operator's view: detections, marker axes, the estimated skeleton."""
-        T, q = self.extrinsics.get(name), self.estimates.newest(t)
+        T = self.extrinsics.get(name)
         skeleton = None if T is None or q is None else tracking.skeleton_px(self.model, q, T, K)
         out = convert.image_from_rgb(tracking.annotate(rgb, det, K, self.sizes, skeleton), 0.0, "")
         out.header = msg.header
