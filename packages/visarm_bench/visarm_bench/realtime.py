@@ -6,6 +6,8 @@ Side by side in one run:
   second a seeded camera on the shell around the arm): the simulator's real-time factor
   (sim time / wall time from the first tick), the wall time with start-up and shutdown, the
   CPU of every node, frames estimated, image-to-estimate latency (recorder receive times);
+  beside it the same run with no modelled pipeline latency (``environment.pipeline_latency_s``
+  0: render, tracking and estimation on the tick's critical path), the baseline;
 * **real time** (``visarm up --record``, no lockstep) for a fixed wall time: the camera rate
   delivered, the fraction of frames estimated, the latency p50 / p95;
 * **per-frame floors** (CPU) in this process on rendered frames of the same scenario: the render,
@@ -216,6 +218,8 @@ def run_realtime_bench(
     time, 40 floor frames)."""
     import yaml
 
+    from visarm_core.scenario import load_scenario
+
     long_s = 4.0 if quick else float(duration_s)
     short_s = 1.0 if quick else 2.0
     rt_wall = 12.0 if quick else float(realtime_wall_s)
@@ -231,6 +235,11 @@ def run_realtime_bench(
             scen.write_text(yaml.safe_dump(_scenario(base, int(n), seed)))
             short = lockstep_run(scen, short_s, tmp / f"short_{n}.json")
             long = lockstep_run(scen, long_s, tmp / f"long_{n}.json")
+            # the baseline beside it: the pipeline on the tick's critical path (no latency)
+            flat = dict(_scenario(base, int(n), seed))
+            flat["environment"] = {**(flat.get("environment") or {}), "pipeline_latency_s": 0.0}
+            (tmp / f"flat_{n}.yaml").write_text(yaml.safe_dump(flat))
+            zero = lockstep_run(tmp / f"flat_{n}.yaml", long_s, tmp / f"zero_{n}.json")
             frames = long["estimation"]["frames"] - short["estimation"]["frames"]
             per_frame = (
                 {
@@ -248,6 +257,9 @@ def run_realtime_bench(
                 "lockstep": {
                     "duration_s": long_s,
                     "sim_real_time_factor": long["sim"]["sim_real_time_factor"],
+                    "pipeline_latency_s": load_scenario(scen).environment.pipeline_latency_s,
+                    "sim_real_time_factor_no_latency": zero["sim"]["sim_real_time_factor"],
+                    "wall_s_no_latency": zero["wall_time_s"],
                     "wall_s": long["wall_time_s"],
                     "wall_s_short_run": short["wall_time_s"],
                     "cpu_s": long["cpu_s"],
@@ -259,6 +271,7 @@ def run_realtime_bench(
             }
             print(
                 f"{n} camera(s), lockstep: RTF {row['lockstep']['sim_real_time_factor']} "
+                f"(no latency: {row['lockstep']['sim_real_time_factor_no_latency']}) "
                 f"({long_s} s in {long['wall_time_s']} s with start-up), "
                 f"{es['frames_with_estimate']}/{es['frames']} frames estimated  "
                 f"({time.monotonic() - t0:.0f} s)",
@@ -297,21 +310,25 @@ def markdown(r: dict) -> str:
         f"# visarm bench realtime ({r['date']}{', quick' if r['quick'] else ''})",
         "",
         f"Scenario `{r['scenario']}`, {r['machine']['cpus']} CPUs. Lockstep: `visarm run` "
-        "(deterministic); real time: `visarm up --record`, stopped after a fixed wall time "
-        "(frames estimated: of the frame times camera_sim rendered, by its last diagnostics; "
-        "latency: recorder receive times, so a recorder that falls behind counts in it).",
+        "(deterministic; beside it the same with `pipeline_latency_s: 0`, the pipeline on "
+        "the tick's critical path); real time: `visarm up --record`, stopped after a fixed "
+        "wall time (frames estimated: of the frame times camera_sim rendered, by its last "
+        "diagnostics; latency: recorder receive times, so a recorder that falls behind counts "
+        "in it).",
         "",
-        "| cameras | lockstep RTF | wall with start-up [s] | frames estimated | latency p50 / p95 "
-        "[ms] | real-time camera rate [Hz] | real-time frames estimated | real-time latency "
-        "p50 / p95 [ms] |",
-        "|---|---|---|---|---|---|---|---|",
+        "| cameras | lockstep RTF | the same with no pipeline latency | wall with start-up [s] | "
+        "frames estimated | latency p50 / p95 [ms] | real-time camera rate [Hz] | real-time "
+        "frames estimated | real-time latency p50 / p95 [ms] |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for row in r["runs"]:
         ls, rt = row["lockstep"], row["realtime"]
         lat = ls["latency_ms"] or {}
         rlat = rt["latency_ms"] or {}
         lines.append(
-            f"| {row['cameras']} | {ls['sim_real_time_factor']} | {ls['wall_s']} "
+            f"| {row['cameras']} | {ls['sim_real_time_factor']} "
+            f"(latency {ls.get('pipeline_latency_s')} s) | "
+            f"{ls.get('sim_real_time_factor_no_latency', '-')} | {ls['wall_s']} "
             f"({ls['duration_s']} s simulated) | {ls['frames_with_estimate']}/{ls['frames']} | "
             f"{lat.get('p50')} / {lat.get('p95')} | "
             + ", ".join(f"{v}" for v in rt["camera_rate_hz"].values())

@@ -672,7 +672,7 @@ class EnvironmentConfig(Section):
         None, "the simulated arm's errors from its URDF", kind="section", item=ModelErrorConfig
     )
     pipeline_latency_s: float = key(
-        0.0,
+        0.04,
         "lockstep: the estimate of an image taken at t is used from t + this (a camera "
         "system's latency), rendering, tracking and estimating overlapping the simulation "
         "meanwhile; 0: at t, the three on the tick's critical path",
@@ -937,8 +937,7 @@ def validate_scenario(
 
 def sim_only_settings(s: Scenario) -> list[str]:
     """What ``s`` sets that only a simulation has (the cell's environment: surfaces, brakes,
-    pushes, base motion, model error, pipeline latency; the cameras' pixel noise and dropouts),
-    as ``key: value``
+    pushes, base motion, model error; the cameras' pixel noise and dropouts), as ``key: value``
     texts; empty for a scenario a real cell can run (robot, cameras, markers, task)."""
     out = []
     env = s.environment
@@ -949,8 +948,6 @@ def sim_only_settings(s: Scenario) -> list[str]:
         out.append("environment.base_motion")
     if env.model_error is not None:
         out.append("environment.model_error")
-    if env.pipeline_latency_s:
-        out.append(f"environment.pipeline_latency_s: {env.pipeline_latency_s}")
     for i, c in enumerate(s.cameras):
         if c.pixel_noise_std:
             out.append(f"cameras[{i}].pixel_noise_std: {c.pixel_noise_std}")
