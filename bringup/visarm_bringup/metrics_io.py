@@ -97,14 +97,14 @@ def metrics_from_bag(bag: Path, scenario: Scenario) -> dict:
                     diag = st[3]
     # a modelled pipeline latency: what an image of the run's last latency_s gives is due only
     # after the end, and whether the graph made it before it stopped depends on the machine
-    end = scenario.duration_s - scenario.environment.pipeline_latency_s + 1e-9
-    if end < scenario.duration_s:
-        stamps = {n: [t for t in v if t <= end] for n, v in stamps.items()}
-        frame_log = {k: v for k, v in frame_log.items() if k[0] + k[1] * 1e-9 <= end}
-        est = {k: v for k, v in est.items() if k[0] + k[1] * 1e-9 <= end}
-        detections = [d for d in detections if float(d.get("t", 0.0)) <= end]
-        keep = [i for i, t in enumerate(t_best) if t <= end]
-        t_best, v_best = [t_best[i] for i in keep], [v_best[i] for i in keep]
+    end = scenario.duration_s - scenario.environment.pipeline_latency_s
+    cut = end + 1e-9
+    stamps = {n: [t for t in v if t <= cut] for n, v in stamps.items()}
+    frame_log = {k: v for k, v in frame_log.items() if k[0] + k[1] * 1e-9 <= cut}
+    est = {k: v for k, v in est.items() if k[0] + k[1] * 1e-9 <= cut}
+    detections = [d for d in detections if float(d.get("t", 0.0)) <= cut]
+    kept = [(t, v) for t, v in zip(t_best, v_best) if t <= cut]
+    t_best, v_best = [t for t, _ in kept], [v for _, v in kept]
     model = RobotModel(spec)
     traj = make_trajectory(scenario, model)
     t_gt, q_gt = np.asarray(t_gt), np.asarray(q_gt)
@@ -122,8 +122,7 @@ def metrics_from_bag(bag: Path, scenario: Scenario) -> dict:
             else {}
         ),
         "cameras": {
-            n: camera_metrics(stamps[n], c.rate_hz, min(end, scenario.duration_s), c.dropouts)
-            for n, c in cams.items()
+            n: camera_metrics(stamps[n], c.rate_hz, end, c.dropouts) for n, c in cams.items()
         },
         "sim": {
             "ticks": int(len(t_gt)),

@@ -87,7 +87,7 @@ class CameraSimNode(VisarmNode):
             self.publish_frame(c, t, js.header.stamp)  # the camera poses the world (history)
         # done until the next frame is due (+ the modelled latency: it renders meanwhile)
         next_ns = min(int(c.schedule.next_due_s() * 1e9) for c in self.cams)
-        upto = self.ack.after(stamp_ns(js.header.stamp), next_ns + round(self.latency_s * 1e9))
+        upto = self.ack.after(stamp_ns(js.header.stamp), next_ns + self.latency_ns)
         if upto is not None:
             self.lockstep.done(time_from_ns(upto), self.last_image_stamp, self.images_sent)
 

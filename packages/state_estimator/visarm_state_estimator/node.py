@@ -136,7 +136,7 @@ class StateEstimatorNode(VisarmNode):
 
     def on_tick_done(self, stamp) -> None:
         if stamp is not None:
-            self.flush(stamp_ns(stamp) - round(self.latency_s * 1e9))  # the frames due by it
+            self.flush(stamp_ns(stamp) - self.latency_ns)  # the frames due by it
         self.lockstep.done(stamp, None, outputs=self.outputs)
 
     def close(self) -> None:

@@ -155,7 +155,8 @@ def floors(scen_path: Path, frames: int) -> dict:
     from visarm_marker_tracker.params import MarkerTrackerParams
 
     cv_threads = cv2.getNumThreads()
-    cv2.setNumThreads(MarkerTrackerParams().native_threads or cv_threads)
+    tracker_threads = MarkerTrackerParams().native_threads or cv_threads
+    cv2.setNumThreads(tracker_threads)
     t_render, t_noise, t_aruco, t_track, t_est, wall = [], [], [], [], [], []
     rate = s.cameras[0].rate_hz
     clock = time.process_time
@@ -200,7 +201,7 @@ def floors(scen_path: Path, frames: int) -> dict:
         "tracker_detect_ms": ms(t_track),
         "estimator_core_ms": ms(t_est),
         "render_noise_aruco_wall_ms": ms(wall),
-        "opencv_threads": MarkerTrackerParams().native_threads or cv_threads,
+        "opencv_threads": tracker_threads,
     }
 
 
@@ -232,12 +233,15 @@ def run_realtime_bench(
         tmp = Path(tmp)
         for n in cameras:
             scen = tmp / f"{scenario}_{n}cam.yaml"
-            scen.write_text(yaml.safe_dump(_scenario(base, int(n), seed)))
+            sc = _scenario(base, int(n), seed)
+            scen.write_text(yaml.safe_dump(sc))
             short = lockstep_run(scen, short_s, tmp / f"short_{n}.json")
             long = lockstep_run(scen, long_s, tmp / f"long_{n}.json")
             # the baseline beside it: the pipeline on the tick's critical path (no latency)
-            flat = dict(_scenario(base, int(n), seed))
-            flat["environment"] = {**(flat.get("environment") or {}), "pipeline_latency_s": 0.0}
+            flat = {
+                **sc,
+                "environment": {**(sc.get("environment") or {}), "pipeline_latency_s": 0},
+            }
             (tmp / f"flat_{n}.yaml").write_text(yaml.safe_dump(flat))
             zero = lockstep_run(tmp / f"flat_{n}.yaml", long_s, tmp / f"zero_{n}.json")
             frames = long["estimation"]["frames"] - short["estimation"]["frames"]

@@ -145,6 +145,11 @@ class VisarmNode(Node):
             return 0.0
         return self.scenario.environment.pipeline_latency_s
 
+    @property
+    def latency_ns(self) -> int:
+        """:attr:`latency_s` in whole nanoseconds (stamps and lockstep promises)."""
+        return round(self.latency_s * 1e9)
+
     def stream_qos(self, qos):
         """An input stream's QoS: every message in lockstep (``qos``); in real time only the
         newest few (:func:`topics.shallow`), so a node short of CPU drops frames, never lags."""
