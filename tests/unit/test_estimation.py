@@ -251,6 +251,51 @@ def test_bundle_adjustment_recovers_marker_placements(setup):
     assert np.linalg.norm(Tr["cam0"][:3, 3] - T[:3, 3]) < 3e-3  # plain: 4.9 mm, measured 2.0 mm
 
 
+def test_every_placement_refinement_is_centred_on_the_layout(setup):
+    """The pipeline refines the placements after 10, 20 and 30 moving frames; each refinement's
+    prior is centred on the layout, as the arm model's is: the placements it ends with are one
+    refinement's from the layout over all the frames, not corrections stacked on the earlier
+    ones' (each would then be held back by the prior alone)."""
+    from visarm_bench.estimation import perturbed_markers
+    from visarm_core.pipeline import FramePipeline, View
+
+    s, model, mm, cam, T = setup
+    rng = np.random.default_rng(5)
+    bad = perturbed_markers(s.markers, 0.002, seed=4)  # the model; mm's are the true placements
+    std = (0.005, np.radians(3.0))
+    pipe = FramePipeline(s, markers=bad, calibration_frames=2, refine_frames=30, marker_std=std)
+    layout = {i: T_.copy() for i, T_ in pipe.mm.T_link_marker.items()}
+    q_home = np.radians(s.home_deg)
+    for k in range(34):  # 2 home views, then every joint moving
+        q = q_home + np.radians(12) * (
+            np.sin(2 * np.pi * max(k - 1, 0) / 40 + np.arange(7)) - np.sin(np.arange(7))
+        )
+        obs = synth(mm, cam, T, q, noise=0.1, rng=rng)
+        pipe.add_frame(k / 30, {"cam0": View(cam.K, obs.corners)})
+    log = [t for _, t in pipe.pop_log()]
+    assert sum(t.startswith("marker placements refined") for t in log) == 3, log
+    # the last refinement again, from the layout, on what the pipeline had: the same placements
+    ref = MarkerModel(model, bad)
+    _, _, D, _ = refine_extrinsics(
+        ref,
+        pipe.T,  # where the pipeline's refinements left the camera: the start, not the answer
+        pipe._K,
+        pipe._home_views,
+        q_home,
+        pipe._refine_buf,
+        model.spec.lower,
+        model.spec.upper,
+        marker_std=std,
+    )
+    moved = [
+        np.linalg.norm((layout[i] @ D[i])[:3, 3] - pipe.mm.T_link_marker[i][:3, 3])
+        for i in ref.ids
+    ]
+    assert max(moved) < 1e-6, max(moved)  # the same answer (stacked: 0.3 mm off)
+    shift = [np.linalg.norm(pipe.mm.T_link_marker[i][:3, 3] - layout[i][:3, 3]) for i in ref.ids]
+    assert max(shift) > 5e-4  # and the placements did move
+
+
 def test_base_displacement_is_estimated_not_blamed_on_the_joints(setup):
     """A shaking base (5 mm at 2 Hz), two cameras: with the base translation in the filter state
     the joints stay right. (Without a marker on the base its tilt is the shoulder joints'

@@ -26,6 +26,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -157,7 +158,7 @@ def floors(scen_path: Path, frames: int) -> dict:
     cv_threads = cv2.getNumThreads()
     tracker_threads = MarkerTrackerParams().native_threads or cv_threads
     cv2.setNumThreads(tracker_threads)
-    t_render, t_noise, t_aruco, t_track, t_est, wall = [], [], [], [], [], []
+    t_render, t_noise, t_aruco, t_track, t_est, wall, t_fixed = [], [], [], [], [], [], []
     rate = s.cameras[0].rate_hz
     clock = time.process_time
     try:
@@ -185,6 +186,16 @@ def floors(scen_path: Path, frames: int) -> dict:
             pipe.add_frame(t, views)
             if k >= pipe.calib_frames:  # the calibration frames are not the steady state
                 t_est.append(clock() - t0)
+        # the renderer's cost per image whatever its size: the same view at 16 x 12 px, where
+        # rasterising costs next to nothing (PyBullet's EGL path and llvmpipe per call)
+        tiny = [
+            PinholeCamera.from_scenario(replace(c, width=16, height=12)) for c in s.cameras[:1]
+        ]
+        for k in range(min(frames, 20)):
+            world.set_joint_positions(traj.sample(k / rate)[0])
+            t0 = clock()
+            world.render(tiny[0])
+            t_fixed.append(clock() - t0)
     finally:
         cv2.setNumThreads(cv_threads)
         world.close()
@@ -196,6 +207,8 @@ def floors(scen_path: Path, frames: int) -> dict:
         "renderer": world.renderer_name,
         "frames": frames,
         "render_ms": ms(t_render),
+        "render_fixed_ms": ms(t_fixed),
+        "rate_hz": rate,
         "noise_ms": ms(t_noise),
         "aruco_ms": ms(t_aruco),
         "tracker_detect_ms": ms(t_track),
@@ -367,4 +380,16 @@ def markdown(r: dict) -> str:
         f"{ratio(est, f['estimator_core_ms'])} |",
         "",
     ]
+    if f.get("render_ms") and f.get("rate_hz"):
+        per_s = f["render_ms"] * f["rate_hz"] / 1000  # CPU-s of rendering per simulated second
+        cpus = r["machine"]["cpus"]
+        lines += [
+            f"Rendering alone: {f['render_ms']} ms CPU an image, {f.get('render_fixed_ms')} ms "
+            "of it whatever the image's size (the same view at 16 x 12 px: PyBullet's EGL path "
+            f"and llvmpipe per call). A camera at {f['rate_hz']:g} Hz takes {per_s:.2f} CPU-s of "
+            f"rendering per simulated second, so on {cpus} CPUs lockstep cannot pass an RTF of "
+            f"{cpus / per_s:.2f} with one camera and {cpus / (2 * per_s):.2f} with two, were "
+            "every other node free.",
+            "",
+        ]
     return "\n".join(lines)

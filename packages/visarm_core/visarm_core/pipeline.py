@@ -246,6 +246,7 @@ class FramePipeline:
         self.mm = MarkerModel(
             RobotModel(self.spec), markers if markers is not None else scenario.markers
         )
+        self._layout_placements = dict(self.mm.T_link_marker)  # the refinement's prior mean
         if arm_model is not None:
             self.mm.model.set_correction(*arm_model)
         if (
@@ -514,6 +515,10 @@ class FramePipeline:
     def _refine(self) -> None:
         from .estimation import refine_extrinsics
 
+        # each refinement starts from the layout's placements, where the prior is centred (as
+        # the arm model's is): one started from the last one's result would centre the prior
+        # there, and the 10, 20, 30 frame refinements' corrections would add up unchecked
+        self.mm.T_link_marker.update(self._layout_placements)
         T, qs, D_m, fit = refine_extrinsics(
             self.mm,
             self.T,
@@ -529,7 +534,7 @@ class FramePipeline:
         )
         if self.marker_std is not None:
             for i, D in D_m.items():
-                self.mm.T_link_marker[i] = self.mm.T_link_marker[i] @ D
+                self.mm.T_link_marker[i] = self._layout_placements[i] @ D
             shift = max(1000 * float(np.linalg.norm(D[:3, 3])) for D in D_m.values())
             self._say("info", f"marker placements refined (largest shift {shift:.1f} mm)")
         if fit is not None:
