@@ -139,34 +139,31 @@ class MarkerModel:
     def corners_and_jacobian(self, q: np.ndarray, ids) -> tuple[np.ndarray, np.ndarray]:
         """Corner points in the base frame (4k x 3) and d(points)/dq (4k x 3 x n)."""
         self._update(np.asarray(q, float), True)
-        P, J = [], []
-        frames: dict[int, tuple] = {}  # per link frame, once: its Jacobian and origin
-        for i in ids:
-            T = self.link_pose(i) @ self.T_link_marker[i]
-            p = self.corners_marker[i] @ T[:3, :3].T + T[:3, 3]
-            fid = self._fid[i]
-            if fid is None:
-                Jp = np.zeros((4, 3, self.n))
-            else:
-                if fid not in frames:
-                    frames[fid] = (
-                        pin.getFrameJacobian(
-                            self.model.model, self.model.data, fid, pin.LOCAL_WORLD_ALIGNED
-                        ),
-                        self.model.data.oMf[fid].translation,
-                    )
-                Jl, o = frames[fid]
-                d = p - o  # 4 x 3
-                # dp/dq = Jv + w x d, the cross product written out (np.cross costs more than
-                # the rest of this loop)
-                w, dx, dy, dz = Jl[3:], d[:, 0:1], d[:, 1:2], d[:, 2:3]
-                Jp = np.empty((4, 3, self.n))
-                Jp[:, 0] = Jl[0] + w[1] * dz - w[2] * dy
-                Jp[:, 1] = Jl[1] + w[2] * dx - w[0] * dz
-                Jp[:, 2] = Jl[2] + w[0] * dy - w[1] * dx
-            P.append(p)
-            J.append(Jp)
-        return np.concatenate(P), np.concatenate(J)
+        ids = list(ids)
+        n, k = self.n, len(ids)
+        if not k:
+            return np.zeros((0, 3)), np.zeros((0, 3, n))
+        # every plate at once (a loop over plates cost more than the rest of a Gauss-Newton step)
+        T = np.array([self.link_pose(i) for i in ids]) @ np.array(
+            [self.T_link_marker[i] for i in ids]
+        )
+        c = np.array([self.corners_marker[i] for i in ids])  # k x 4 x 3, in the plate's frame
+        P = np.einsum("kij,kcj->kci", T[:, :3, :3], c) + T[:, None, :3, 3]
+        J = np.zeros((k, 4, 3, n))
+        rows: dict[int, list[int]] = {}  # per link frame, the plates on it
+        for r, i in enumerate(ids):
+            if self._fid[i] is not None:
+                rows.setdefault(self._fid[i], []).append(r)
+        data = self.model.data
+        for fid, rs in rows.items():
+            Jl = pin.getFrameJacobian(self.model.model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+            d = P[rs] - data.oMf[fid].translation  # r x 4 x 3
+            # dp/dq = Jv + w x d, the cross product written out (np.cross costs more)
+            w, dx, dy, dz = Jl[3:], d[..., 0:1], d[..., 1:2], d[..., 2:3]
+            J[rs, :, 0] = Jl[0] + w[1] * dz - w[2] * dy
+            J[rs, :, 1] = Jl[1] + w[2] * dx - w[0] * dz
+            J[rs, :, 2] = Jl[2] + w[0] * dy - w[1] * dx
+        return P.reshape(-1, 3), J.reshape(-1, 3, n)
 
     def length_jacobian(self, ids) -> np.ndarray:
         """d(corner points)/d(origin lengths) (4k x 3 x n, :meth:`RobotModel.set_correction`'s
