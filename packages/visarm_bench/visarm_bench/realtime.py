@@ -188,13 +188,11 @@ def floors(scen_path: Path, frames: int) -> dict:
                 t_est.append(clock() - t0)
         # the renderer's cost per image whatever its size: the same view at 16 x 12 px, where
         # rasterising costs next to nothing (PyBullet's EGL path and llvmpipe per call)
-        tiny = [
-            PinholeCamera.from_scenario(replace(c, width=16, height=12)) for c in s.cameras[:1]
-        ]
+        tiny = PinholeCamera.from_scenario(replace(s.cameras[0], width=16, height=12))
         for k in range(min(frames, 20)):
             world.set_joint_positions(traj.sample(k / rate)[0])
             t0 = clock()
-            world.render(tiny[0])
+            world.render(tiny)
             t_fixed.append(clock() - t0)
     finally:
         cv2.setNumThreads(cv_threads)
