@@ -181,3 +181,33 @@ def test_pixel_noise_is_gaussian_seeded_and_new_each_frame():
     assert PixelNoise(0.0, np.random.default_rng(7))(img) is img
     dark = PixelNoise(50.0, np.random.default_rng(1))(np.zeros_like(img))
     assert dark.dtype == np.uint8 and dark.min() == 0 and dark.max() > 100  # saturated, no wrap
+
+
+def test_the_egl_render_has_no_shadow_pass_as_asked():
+    """render() asks for no shadows; the EGL plugin's shadow-map flag is found and cleared, so
+    switching it back on changes the image (shadows), and off again restores it exactly."""
+    import pkgutil
+
+    from visarm_core import egl_plugin
+
+    loader = pkgutil.get_loader("eglRenderer")
+    assert loader is not None, "PyBullet's EGL plugin ships with the pybullet wheel"
+    path = loader.get_filename()
+    assert egl_plugin.elf_symbol(path, egl_plugin.SYMBOL)[1] == 1  # a bool in the file
+    assert egl_plugin.elf_symbol(path, b"no_such_symbol_anywhere") is None
+    s = load_scenario(SCENARIOS[0].parent / "default.yaml")
+    w = World(s, markers=True, renderer="egl")
+    try:
+        cam = PinholeCamera.from_scenario(s.cameras[0])
+        assert w.egl_shadows_off and egl_plugin.shadow_pass(path) is False
+        plain = w.render(cam)
+        assert egl_plugin.set_shadow_pass(path, True) and egl_plugin.shadow_pass(path)
+        shaded = w.render(cam)
+        assert egl_plugin.set_shadow_pass(path, False)
+        again = w.render(cam)
+    finally:
+        egl_plugin.set_shadow_pass(path, False)
+        w.close()
+    changed = np.abs(shaded.astype(int) - plain.astype(int)).max(axis=2) > 10
+    assert 1e-4 < changed.mean() < 0.1, changed.mean()  # the arm's shadows, nothing else
+    assert np.array_equal(plain, again)

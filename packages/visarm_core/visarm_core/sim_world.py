@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pybullet as pb
 
+from . import egl_plugin
 from . import markers as mk
 from .camera import PinholeCamera
 from .robots import deg_to_q, get_robot, model_error_urdf
@@ -85,6 +86,7 @@ class World:
         self.spec = get_robot(scenario.robot)
         self.cid = pb.connect(pb.DIRECT)
         self.renderer_name = "none"
+        self.egl_shadows_off = False
         self._renders = 0
         self._asset_tmp: tempfile.TemporaryDirectory | None = None
         self._pb_renderer = pb.ER_TINY_RENDERER
@@ -137,6 +139,9 @@ class World:
                 )
         if plugin >= 0:
             self.renderer_name, self._pb_renderer = "egl", pb.ER_BULLET_HARDWARE_OPENGL
+            # render() asks for no shadows, which the plugin ignores: its shadow-map pass is
+            # most of a frame's cost (egl_plugin); False here if that switch was not found
+            self.egl_shadows_off = egl_plugin.set_shadow_pass(loader.get_filename(), False)
         elif required:
             raise RuntimeError("the PyBullet EGL renderer plugin did not load")
         else:
