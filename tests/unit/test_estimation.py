@@ -296,6 +296,52 @@ def test_every_placement_refinement_is_centred_on_the_layout(setup):
     assert max(shift) > 5e-4  # and the placements did move
 
 
+def test_a_background_refinement_estimates_on_and_lands_where_the_inline_one_does(setup):
+    """Real time: the refinement runs on a worker thread while the frames are estimated with the
+    old calibration; once done, it is applied to the next frame. Same frames: the extrinsics and
+    placements end where the inline (lockstep) refinement puts them, and no frame goes without
+    an estimate meanwhile."""
+    from visarm_bench.estimation import perturbed_markers
+    from visarm_core.pipeline import FramePipeline, View
+
+    s, model, mm, cam, T = setup
+    bad = perturbed_markers(s.markers, 0.002, seed=4)
+    std = (0.005, np.radians(3.0))
+    q_home = np.radians(s.home_deg)
+    pipes = {
+        bg: FramePipeline(
+            s,
+            markers=bad,
+            calibration_frames=2,
+            refine_frames=20,
+            marker_std=std,
+            background_refine=bg,
+        )
+        for bg in (False, True)
+    }
+    rng = np.random.default_rng(7)
+    frames = []
+    for k in range(40):
+        q = q_home + np.radians(10) * (
+            np.sin(2 * np.pi * max(k - 1, 0) / 40 + np.arange(7)) - np.sin(np.arange(7))
+        )
+        frames.append(synth(mm, cam, T, q, noise=0.1, rng=rng).corners)
+    estimates = {bg: 0 for bg in pipes}
+    for k, corners in enumerate(frames):
+        for bg, pipe in pipes.items():
+            estimates[bg] += pipe.add_frame(k / 30, {"cam0": View(cam.K, corners)}) is not None
+            if bg:
+                pipe.poll_refinement(wait=True)  # done before the next frame (as in lockstep)
+    inline, background = pipes[False], pipes[True]
+    assert estimates[True] == estimates[False] == 40 - 2  # the home views calibrate
+    log = [t for _, t in background.pop_log()]
+    assert sum(t.startswith("extrinsics refined") for t in log) == 2, log  # 10 and 20 frames
+    assert np.abs(background.T["cam0"] - inline.T["cam0"]).max() < 1e-4
+    for i in inline.mm.ids:
+        d = background.mm.T_link_marker[i][:3, 3] - inline.mm.T_link_marker[i][:3, 3]
+        assert np.linalg.norm(d) < 1e-4, (i, d)
+
+
 def test_base_displacement_is_estimated_not_blamed_on_the_joints(setup):
     """A shaking base (5 mm at 2 Hz), two cameras: with the base translation in the filter state
     the joints stay right. (Without a marker on the base its tilt is the shoulder joints'

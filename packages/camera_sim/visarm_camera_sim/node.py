@@ -54,7 +54,7 @@ class CameraSimNode(VisarmNode):
         self.last_image_stamp = None
         self.ack = AckAhead()
         self.images_sent = 0  # cumulative, announced in lockstep acks
-        self.render_s = 0.0
+        self.render_s, self.next_diag_t = 0.0, 1.0
         subs = [
             self.create_subscription(
                 JointState, topics.GT_JOINTS, self._cb("joints"), self.stream_qos(topics.RELIABLE)
@@ -102,7 +102,8 @@ class CameraSimNode(VisarmNode):
         self.images_sent += 1
         self.render_s += time.perf_counter() - t0
         self.last_image_stamp = stamp
-        if self.images_sent % 100 == 0:
+        if t >= self.next_diag_t:  # once a second: the frame counts a bench reads
+            self.next_diag_t = t + 1.0
             self.publish_diagnostics()
 
     def publish_diagnostics(self) -> None:

@@ -42,7 +42,9 @@ class StateEstimatorNode(VisarmNode):
         p = self.p
         self.marker_ids = [m.id for m in self.scenario.markers]
         self.cam_names = [c.name for c in self.scenario.cameras]
-        self.pipe = pipeline.pipeline_from_params(self.scenario, p, *self._load_extrinsics())
+        self.pipe = pipeline.pipeline_from_params(
+            self.scenario, p, *self._load_extrinsics(), background_refine=not p.lockstep
+        )  # in real time a refinement runs beside the frames, not holding them up
         self.was_calibrated, self.status_source = self.pipe.calibrated, self.pipe.status
         self.output = pipeline.EstimateOutput(self.spec.n, p.alpha, p.beta)
         self.frames = FrameAssembler(self.cam_names, tuple(part for _, _, part, _ in _INPUTS))

@@ -95,22 +95,34 @@ def up_for(args: list, wall_s: float, env: dict | None = None) -> str:
 
 
 def realtime_run(scen: Path, wall_s: float, bag: Path) -> dict:
-    """``visarm up --record`` for ``wall_s`` [s] of wall time, then Ctrl-C: the bag's metrics."""
+    """``visarm up --record`` for ``wall_s`` [s] of wall time, then Ctrl-C: the bag's metrics.
+
+    The scenario runs for ``wall_s`` so that the bag's metrics (cut at its duration) and
+    camera_sim's frame count cover the same frames: the run never reaches its end in that time.
+    """
+    import yaml
+
     from visarm_bringup.metrics_io import metrics_from_bag
     from visarm_core.scenario import load_scenario
 
-    out = up_for([scen, "--record", bag, "--quiet"], wall_s)
+    long = bag.with_suffix(".yaml")
+    long.write_text(yaml.safe_dump({**yaml.safe_load(scen.read_text()), "duration_s": wall_s}))
+    out = up_for([long, "--record", bag, "--quiet"], wall_s)
     if not bag.is_file():
         raise RuntimeError(f"{scen.name}: visarm up left no bag:\n{out[-1500:]}")
-    s = load_scenario(scen)
+    s = load_scenario(long)
     m = metrics_from_bag(bag, s)
-    m["frames_sent"] = _frames_sent(bag, [c.name for c in s.cameras])
+    # the frames rendered: camera_sim's count (its last diagnostics) or, if more, those recorded
+    m["frames_sent"] = max(
+        _frames_sent(bag, [c.name for c in s.cameras]),
+        max((v["frames"] for v in m["cameras"].values()), default=0),
+    )
     return m
 
 
 def _frames_sent(bag: Path, cams: list[str]) -> int:
-    """Frame times camera_sim rendered (its last diagnostics, at most a second old: the bag's
-    own image count misses what a busy recorder dropped, best effort)."""
+    """Frame times camera_sim rendered (its last diagnostics, at most a second of frames old:
+    the bag's own image count misses what a busy recorder dropped)."""
     from visarm_core.bag import read_bag
     from visarm_ros import topics
     from visarm_ros.codecs import decode_diagnostics

@@ -125,10 +125,12 @@ def pipeline_from_params(
     params: PipelineParams | Mapping,
     extrinsics: dict | None = None,
     arm_model: tuple[np.ndarray, np.ndarray] | None = None,
+    background_refine: bool = False,
 ) -> "FramePipeline":
     """The :class:`FramePipeline` of state_estimator parameters (a mapping: other keys ignored,
     missing ones the defaults; ParamError on a bad value), with saved extrinsics and arm model
-    calibration (:func:`load_calibration`) if any."""
+    calibration (:func:`load_calibration`) if any; ``background_refine``: see there (real
+    time)."""
     if not isinstance(params, PipelineParams):
         params = build(PipelineParams, params, strict=False)
     p = as_dict(params, PipelineParams)
@@ -154,6 +156,7 @@ def pipeline_from_params(
         outlier_px=float(p["outlier_px"]),
         extrinsics=extrinsics,
         arm_model=arm_model,
+        background_refine=background_refine,
         refine_frames=int(p["refine_frames"]) if ours else 0,
         marker_std=marker_std_of(params) if ours else None,
         model_std=model_std_of(params) if ours else None,
@@ -221,6 +224,10 @@ class FramePipeline:
             extrinsic comes from them and the first joints from a global search on one view
             (:mod:`visarm_core.cold_start`): the arm need not start at home. Without base plates
             (or False) the home hold calibrates.
+        background_refine: run each refinement on a worker thread and apply its result to
+            the first frame after it is done, so that estimates go on meanwhile (real time: a
+            30-frame refinement took about 1 s of wall in the graph, 30 frames dropped); False
+            (lockstep, benchmarks): at once, between two frames, deterministically.
         est_kw: estimator options.
     """
 
@@ -239,13 +246,13 @@ class FramePipeline:
         cold_start: bool = False,
         model_std: tuple[float, float] | None = None,
         arm_model: tuple[np.ndarray, np.ndarray] | None = None,
+        background_refine: bool = False,
         **est_kw,
     ):
         self.s = scenario
         self.spec = get_robot(scenario.robot)
-        self.mm = MarkerModel(
-            RobotModel(self.spec), markers if markers is not None else scenario.markers
-        )
+        self._markers = markers if markers is not None else scenario.markers
+        self.mm = MarkerModel(RobotModel(self.spec), self._markers)
         self._layout_placements = dict(self.mm.T_link_marker)  # the refinement's prior mean
         if arm_model is not None:
             self.mm.model.set_correction(*arm_model)
@@ -301,6 +308,10 @@ class FramePipeline:
             self.refine_frames, self._refine_at = 0, set()  # no home views to anchor it
         self._cold_reason = ""
         self._refine_buf: list = []
+        self.background_refine = bool(background_refine)
+        self._refine_job = None  # the future of the refinement running in background
+        self._refine_due = False  # a refinement point passed while another one was running
+        self._refine_pool = None  # its worker thread, made at the first refinement
         self._K: dict[str, np.ndarray] = {}
         self.log: list[tuple[str, str]] = []  # (level, text) of events since pop_log()
         self._told: set[str] = set()  # cameras whose calibration failure was reported
@@ -435,6 +446,7 @@ class FramePipeline:
     def add_frame(self, t: float, views: dict[str, View]) -> Estimate | None:
         """Estimate at image time ``t`` [s] from the cameras' views; None when there is none."""
         self.refined_now = False
+        self.poll_refinement()
         self.frames_in += 1
         if self.t_first is None:
             self.t_first = float(t)
@@ -507,31 +519,63 @@ class FramePipeline:
             and self.calibrated
         ):
             self._refine_buf.append((e.q, {o.camera: o.corners for o in obs}))  # outliers out
-            if len(self._refine_buf) in self._refine_at:
-                self._refine()
+            self._refine_due |= len(self._refine_buf) in self._refine_at
+        if self._refine_due and self._refine_job is None:
+            self._refine_due = False
+            self._refine()
         self.estimates_out += 1
         return e
 
     def _refine(self) -> None:
+        """Bundle-adjust over the home views and the moving frames so far (in background with
+        :attr:`background_refine`: the result is applied by :meth:`poll_refinement`)."""
         from .estimation import refine_extrinsics
 
         # each refinement starts from the layout's placements, where the prior is centred (as
         # the arm model's is): one started from the last one's result would centre the prior
         # there, and the 10, 20, 30 frame refinements' corrections would add up unchecked
-        self.mm.T_link_marker.update(self._layout_placements)
-        T, qs, D_m, fit = refine_extrinsics(
-            self.mm,
-            self.T,
-            self._K,
-            self._home_views,
+        args = (
+            dict(self.T),
+            dict(self._K),
+            dict(self._home_views),
             self.q_home,
-            self._refine_buf,
+            list(self._refine_buf),
             self.spec.lower,
             self.spec.upper,
-            marker_std=self.marker_std,
-            base_dofs=self.base_dofs,
-            model_std=self.model_std,
         )
+        kw = {"marker_std": self.marker_std, "base_dofs": self.base_dofs}
+        kw["model_std"] = self.model_std
+        if not self.background_refine:
+            self.mm.T_link_marker.update(self._layout_placements)
+            self._apply_refinement(refine_extrinsics(self.mm, *args, **kw), True)
+            return
+        from concurrent.futures import ThreadPoolExecutor
+
+        if self._refine_pool is None:
+            self._refine_pool = ThreadPoolExecutor(1, thread_name_prefix="visarm_refine")
+        # the worker's own marker model (Pinocchio data are not shared between threads): the
+        # estimator's arm-model correction, the layout's placements
+        mm = MarkerModel(RobotModel(self.spec), self._markers)
+        mm.model.set_correction(self.mm.model.offsets.copy(), self.mm.model.lengths.copy())
+        self._refine_job = self._refine_pool.submit(refine_extrinsics, mm, *args, **kw)
+
+    def poll_refinement(self, wait: bool = False) -> None:
+        """Apply a background refinement's result if it is done (``wait``: once it is)."""
+        if self._refine_job is None or not (wait or self._refine_job.done()):
+            return
+        job, self._refine_job = self._refine_job, None
+        try:
+            result = job.result()
+        except Exception as e:  # noqa: BLE001 - the estimates go on with the old calibration
+            self._say("warn", f"extrinsics refinement failed ({type(e).__name__}: {e})")
+            return
+        self._apply_refinement(result, False)
+
+    def _apply_refinement(self, result, now: bool) -> None:
+        """Use a refinement's extrinsics, placements and arm model from the next frame on
+        (``now``: it was made over the frames up to this one, whose refined q it continues
+        from; else the estimate goes on from the newest one)."""
+        T, qs, D_m, fit = result
         if self.marker_std is not None:
             for i, D in D_m.items():
                 self.mm.T_link_marker[i] = self._layout_placements[i] @ D
@@ -540,16 +584,17 @@ class FramePipeline:
         if fit is not None:
             self.model_fit = fit
             self.mm.model.set_correction(fit.offsets, fit.lengths)
-            self._say("info", model_report(fit, len(self._refine_buf)))
+            self._say("info", model_report(fit, len(qs)))
         moved = {c: float(1000 * np.linalg.norm(T[c][:3, 3] - self.T[c][:3, 3])) for c in T}
         self.T = T
         self.refined_now = True
-        self.q_last = qs[-1]
+        if now:
+            self.q_last = qs[-1]
         self.est.reset()
         self._say(
             "info",
             "extrinsics refined over the home views and "
-            f"{len(self._refine_buf)} moving frames (moved "
+            f"{len(qs)} moving frames (moved "
             + ", ".join(f"{c} {d:.1f} mm" for c, d in moved.items())
             + ")",
         )
