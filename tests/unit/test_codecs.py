@@ -319,3 +319,31 @@ def test_a_stamp_passed_on_keeps_its_nanoseconds():
         1_797_346_239_296_584_961
     )
     assert stamp_ns(joint_state(NAMES, 1.5).header.stamp) == 1_500_000_000
+
+
+@pytest.mark.parametrize("frame_id", ["", "c", "abcd", "cam0_optical"])
+def test_the_image_cdr_is_an_image_rclpy_reads_and_reads_back(frame_id):
+    """camera_sim's CDR Image: rclpy deserialises it to the same fields and pixels (every
+    header length, hence every padding); the tracker's reading of rclpy's own bytes and of ours
+    gives the same pixels; bytes that are no Image are a ValueError."""
+    from rclpy.serialization import deserialize_message, serialize_message
+    from sensor_msgs.msg import Image
+
+    from visarm_ros.convert import image_from_rgb, rgb_from_image
+
+    rgb = np.random.default_rng(3).integers(0, 256, (7, 5, 3), dtype=np.uint8)
+    data = codecs.image(rgb, to_time(2.5), frame_id)
+    m = deserialize_message(data, Image)
+    assert (m.height, m.width, m.encoding, m.step, m.is_bigendian) == (7, 5, "rgb8", 15, 0)
+    assert (m.header.stamp.sec, m.header.stamp.nanosec, m.header.frame_id) == (2, 5e8, frame_id)
+    assert np.array_equal(np.frombuffer(m.data, np.uint8).reshape(7, 5, 3), rgb)
+    theirs = serialize_message(image_from_rgb(rgb, 2.5, frame_id))
+    for raw in (data, theirs):
+        view = codecs.decode_image(raw)
+        assert view.header.frame_id == frame_id and codecs.header_stamp(raw) == to_time(2.5)
+        assert np.array_equal(rgb_from_image(view), rgb)
+    assert codecs.decode_image(m) is m  # an object passes through
+    with pytest.raises(ValueError):
+        codecs.decode_image(data[: len(data) // 3])  # cut short
+    with pytest.raises(ValueError):
+        codecs.decode_image(b"\x07" + data[1:])  # not CDR

@@ -19,13 +19,12 @@ from sensor_msgs.msg import CameraInfo, Image, JointState
 from visarm_core.sim_camera import PoseHistory, SimCamera
 from visarm_core.sim_world import World
 from visarm_core.sync import AckAhead, FrameAssembler
-from visarm_ros import topics
+from visarm_ros import codecs, topics
 from visarm_ros.codecs import diagnostics, joint_vector
 from visarm_ros.convert import (
     T_from_pose,
     camera_info_of,
     from_time,
-    image_from_rgb,
     stamp_ns,
     time_from_ns,
 )
@@ -94,11 +93,10 @@ class CameraSimNode(VisarmNode):
     def publish_frame(self, c: SimCamera, t: float, stamp) -> None:
         t0 = time.perf_counter()
         frame_id = f"{c.name}_optical"
-        img = image_from_rgb(c.image(self.world, t, self.history), t, frame_id)
         info = camera_info_of(c.lens, t, frame_id)
-        img.header.stamp = info.header.stamp = stamp
+        info.header.stamp = stamp
         c.pub_info.publish(info)
-        c.pub_img.publish(img)
+        c.pub_img.publish(codecs.image(c.image(self.world, t, self.history), stamp, frame_id))
         self.images_sent += 1
         self.render_s += time.perf_counter() - t0
         self.last_image_stamp = stamp

@@ -1,12 +1,10 @@
 """marker_tracker — detects the configured ArUco markers in every camera.
 
-Per camera: ``image_raw`` (any ROS encoding; ``image_raw/compressed`` with ``image_transport``
-``compressed``) + ``camera_info`` (sensor QoS, paired by stamp) in; ``marker_poses``,
-``marker_corners`` (one entry per configured marker, in the scenario's order, undistorted:
-:mod:`visarm_core.lens`), ``marker_camera_info`` (their ideal pinhole camera) and, every
-``annotate_every``-th frame while someone watches, ``image_annotated`` (detections, marker axes,
-the estimated skeleton) out, stamped with the image's stamp (topic table:
-:data:`visarm_ros.topics.TOPICS`). Core: :mod:`visarm_core.tracking`, :mod:`visarm_core.sync`.
+Per camera in: ``image_raw`` (any ROS encoding, read as CDR; ``image_raw/compressed`` with
+``image_transport`` ``compressed``) + ``camera_info`` (sensor QoS, paired by stamp). Out, with the
+image's stamp: ``marker_poses``, ``marker_corners`` (every configured marker in the scenario's
+order, undistorted: :mod:`visarm_core.lens`), ``marker_camera_info`` (their pinhole camera), every
+``annotate_every``-th frame while watched ``image_annotated`` (:data:`visarm_ros.topics.TOPICS`).
 """
 
 from __future__ import annotations
@@ -21,7 +19,7 @@ from visarm_core.estimation import MarkerModel
 from visarm_core.model import RobotModel
 from visarm_core.params import as_dict
 from visarm_core.sync import DueBuffer, FaultCounter, FrameAssembler
-from visarm_ros import convert, topics
+from visarm_ros import codecs, convert, topics
 from visarm_ros.codecs import decode_extrinsics, joint_vector, marker_corners, marker_poses
 from visarm_ros.node_base import VisarmNode
 from visarm_ros.node_main import print_cpu_summary, run
@@ -60,8 +58,9 @@ class MarkerTrackerNode(VisarmNode):
             self.pairs[n] = FrameAssembler([n], ("image", "info"), max_pending=p.max_unpaired)
             self.frames[n] = 0
             self.pubs[n] = {k: self.create_publisher(t, f(n), q) for k, t, f, q in _OUTPUTS}
-            subs += [
-                self.create_subscription(t, f(c), self._cb(n, k), self.stream_qos(topics.SENSOR))
+            qos = self.stream_qos(topics.SENSOR)
+            subs += [  # a raw Image as CDR (codecs.decode_image)
+                self.create_subscription(t, f(c), self._cb(n, k), qos, raw=t is Image)
                 for k, t, f in topics.camera_inputs(p.image_transport)
             ]
         self.outputs, self.cpu_ms, self.seen = 0, [], dict.fromkeys(self.pairs)
@@ -71,15 +70,16 @@ class MarkerTrackerNode(VisarmNode):
         # ready only once the camera streams are matched (no frame lost to discovery)
         self.lockstep = self.participant(wait_for=subs)
         self.gate = self.upstream_gate([p.upstream], self.on_tick_done)
-        self.get_logger().info(
-            f"tracking {len(self.ids)} markers ({sc.marker_dictionary}) "
-            f"in {len(self.pairs)} camera(s)"
-        )
+        n, d = len(self.pairs), sc.marker_dictionary
+        self.get_logger().info(f"tracking {len(self.ids)} markers ({d}) in {n} camera(s)")
 
     def _cb(self, name: str, part: str):
         def cb(msg) -> None:
             """An image is processed with the CameraInfo of the same stamp (exact time)."""
-            key = convert.stamp_ns(msg.header.stamp)
+            try:
+                key = convert.stamp_ns(codecs.header_stamp(msg))
+            except ValueError as e:  # no Image's bytes: in lockstep the gate's watchdog goes on
+                return self.faults.dropped(name, e)
             if self.pairs[name].add(key, name, part, msg):
                 for _, frame in self.pairs[name].ready(key):
                     self._handle(name, frame[name]["image"], frame[name]["info"])
@@ -97,6 +97,7 @@ class MarkerTrackerNode(VisarmNode):
     def process(self, name: str, msg, info: CameraInfo) -> None:
         t0 = time.process_time()
         tracker = self.trackers[name].for_lens(convert.lens_of(info, self.rectified[name]))
+        msg = codecs.decode_image(msg)
         rgb = convert.rgb_from_image(msg, self.p.max_image_pixels)
         t, prev = convert.from_time(msg.header.stamp), self.prev_t[name]
         q, self.prev_t[name] = None if prev is None else self.estimates[name].newest(prev), t
@@ -121,8 +122,7 @@ class MarkerTrackerNode(VisarmNode):
 
     def predicted(self, name: str, q) -> dict | None:
         """Marker poses the estimate ``q`` [rad] predicts in this camera (flip resolution)."""
-        T = self.extrinsics.get(name)
-        if T is None or q is None:
+        if (T := self.extrinsics.get(name)) is None or q is None:
             return None
         return {i: T @ T_bm for i, T_bm in self.mm.marker_poses(q).items()}
 

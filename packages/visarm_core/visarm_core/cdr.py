@@ -67,15 +67,27 @@ class Reader:
     def u32(self) -> int:
         return struct.unpack_from(self.endian + "I", self.data, self._take(4, 4))[0]
 
-    def header(self) -> tuple[int, int, str]:
-        """``(sec, nanosec, frame_id)`` of a ``std_msgs/Header``."""
-        at = self._take(8, 4)
-        sec, nsec = struct.unpack_from(self.endian + "iI", self.data, at)
+    def u8(self) -> int:
+        return self.data[self._take(1, 1)]
+
+    def string(self) -> str:
+        """A CDR string (its length counts the terminating NUL)."""
         n = self.u32()
         raw = bytes(self.data[self._take(n, 1) : self.pos])
         if n == 0 or raw[-1] != 0:
             raise ValueError("CDR string without its terminating NUL")
-        return sec, nsec, raw[:-1].decode(errors="replace")
+        return raw[:-1].decode(errors="replace")
+
+    def header(self) -> tuple[int, int, str]:
+        """``(sec, nanosec, frame_id)`` of a ``std_msgs/Header``."""
+        at = self._take(8, 4)
+        sec, nsec = struct.unpack_from(self.endian + "iI", self.data, at)
+        return sec, nsec, self.string()
+
+    def octets(self) -> memoryview:
+        """A ``uint8[]`` sequence, as a view of the message's bytes (not copied)."""
+        n = self.u32()
+        return self.data[self._take(n, 1) : self.pos]
 
     def array(self, kind: str, width: int, align: int) -> np.ndarray:
         """A sequence of rows of ``width`` numbers of ``kind`` (``f4``, ``f8``): ``n x width``."""

@@ -79,7 +79,7 @@ def decode_raw(
         )
     if encoding in ("yuv422", "yuv422_yuy2", "yuyv") and width % 2:
         raise ValueError(f"{encoding} image of odd width {width}")
-    buf = np.frombuffer(bytes(data), np.uint8)
+    buf = np.frombuffer(data if isinstance(data, (bytes, memoryview)) else bytes(data), np.uint8)
     rows = np.lib.stride_tricks.as_strided(buf, (height, row), (step, 1))
     if nbytes == 2:
         a = rows.copy().view(">u2" if bigendian else "<u2").reshape(height, width, ch)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import struct
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,7 +19,7 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseArray, PoseWithCovarianceStamped
 from sensor_msgs.msg import JointState, TimeReference
-from std_msgs.msg import String
+from std_msgs.msg import Header, String
 
 from visarm_core import cdr
 from visarm_core.authority import CommandAuthority
@@ -208,6 +209,48 @@ def _cdr_of(msg) -> bytes:
     from rclpy.serialization import serialize_message
 
     return serialize_message(msg)
+
+
+# ----------------------------------------------------------------- camera images
+# camera_sim's images travel as CDR packed here and the tracker reads them as CDR: a 640 x 480
+# rgb8 Image object costs 1.6 ms to fill and 0.6 ms to deserialise in rclpy, its CDR one copy.
+@dataclass(frozen=True)
+class ImageView:
+    """A ``sensor_msgs/Image`` read from its CDR: its fields, ``data`` a view of the bytes."""
+
+    header: Header
+    height: int
+    width: int
+    encoding: str
+    is_bigendian: int
+    step: int
+    data: memoryview
+
+
+def image(rgb: np.ndarray, stamp: Time, frame_id: str) -> bytes:
+    """CDR of an rgb8 ``sensor_msgs/Image`` of an H x W x 3 uint8 array."""
+    h, w = rgb.shape[:2]
+    body = cdr.header(stamp.sec, stamp.nanosec, frame_id)
+    cdr.pad(body, 4)
+    body += struct.pack("<II", h, w)
+    cdr.put_string(body, "rgb8")
+    body += b"\0"  # is_bigendian
+    cdr.pad(body, 4)
+    body += struct.pack("<II", 3 * w, 3 * w * h)  # step, then the data's length
+    return b"".join((cdr.LE, body, np.ascontiguousarray(rgb, np.uint8).data))
+
+
+def decode_image(msg):
+    """An Image as CDR (a raw subscription's bytes) -> :class:`ImageView`; an object (an Image
+    or a CompressedImage) as it is. ValueError when the bytes are not an Image."""
+    if not isinstance(msg, (bytes, bytearray, memoryview)):
+        return msg
+    r = cdr.Reader(msg)
+    sec, nsec, frame_id = r.header()
+    height, width, encoding = r.u32(), r.u32(), r.string()
+    bigendian, step = r.u8(), r.u32()
+    stamp = Header(stamp=Time(sec=sec, nanosec=nsec), frame_id=frame_id)
+    return ImageView(stamp, height, width, encoding, bigendian, step, r.octets())
 
 
 def header_stamp(msg) -> Time:
