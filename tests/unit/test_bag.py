@@ -364,3 +364,24 @@ def test_zstd_chunks_are_compressed_at_the_writers_level(tmp_path):
         ours = zstandard.ZstdCompressor(level=ZSTD_LEVEL).compress(raw)
         assert c.data == ours and c.data != zstandard.compress(raw)
     assert len(list(read_bag(p))) == 4
+
+
+def test_the_transforms_of_a_state_are_thinned_to_the_rate_a_viewer_needs():
+    """Ground truth at the 100 Hz tick, /tf at 30 Hz: the first stamp of each 1/30 s per
+    source (so 30 a second, on the camera's frame stamps), every one at rate 0 or unstamped."""
+    from visarm_core.model import RobotModel
+    from visarm_core.robots import get_robot
+    from visarm_core.scenario import validate_scenario
+    from visarm_core.tf_tree import ArmTransforms
+
+    s = validate_scenario({"name": "tf", "robot": "iiwa", "duration_s": 1.0})
+    tf = ArmTransforms(RobotModel(get_robot("iiwa")), s, rate_hz=30.0)
+    ticks = [10_000_000 * k for k in range(100)]  # 1 s of ticks [ns]
+    kept = [t for t in ticks if tf.due("truth", t)]
+    assert len(kept) == 30 and kept[:4] == [0, 40_000_000, 70_000_000, 100_000_000]
+    frames = [round(1e9 * np.ceil(100 * k / 30 - 1e-9) / 100) for k in range(30)]
+    assert kept == frames  # the ticks the camera renders at
+    assert all(tf.due("other", t) for t in frames)  # per source
+    assert not tf.due("truth", kept[-1]) and tf.due("truth", None)
+    every = ArmTransforms(RobotModel(get_robot("iiwa")), s)
+    assert all(every.due("truth", t) for t in ticks)

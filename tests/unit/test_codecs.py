@@ -347,3 +347,11 @@ def test_the_image_cdr_is_an_image_rclpy_reads_and_reads_back(frame_id):
         codecs.decode_image(data[: len(data) // 3])  # cut short
     with pytest.raises(ValueError):
         codecs.decode_image(b"\x07" + data[1:])  # not CDR
+
+
+def test_an_estimate_after_a_recalibration_says_so():
+    names = [f"j{i}" for i in range(3)]
+    for flag in (False, True):
+        m = codecs.estimate(names, to_time(1.0), np.zeros(3), np.zeros(3), [1, 1, 0], flag)
+        e = codecs.decode_estimate(m, names)
+        assert e.recalibrated is flag and e.observable.tolist() == [True, True, False]

@@ -501,3 +501,31 @@ def test_an_unseen_joints_residual_does_not_hold_a_contact():
     unseen = np.array([False, True])
     det.update(0.1, np.array([0.0, 0.8]), np.radians([0.0, 3.0]), mute=unseen)
     assert not det.in_contact
+
+
+def test_a_recalibration_step_is_not_a_contact():
+    """The estimator refines its calibration once the arm moves (extrinsics, placements: the
+    estimate may step by a degree) and flags the first estimate after it. The arm at rest, its
+    estimate stepping 1 deg on q3 and the controller bringing it back at the actuator's
+    bandwidth: unflagged that is a contact at once; flagged, the residual and the expected
+    motion start afresh there (as after a gap) and nothing fires."""
+    from visarm_core.contact import ContactMonitor
+
+    def events(flag: bool) -> list:
+        rng = np.random.default_rng(2)
+        m = ContactMonitor(7, 0.5, None)
+        a, out_events = m.p["actuator_bandwidth"], []
+        for k in range(30 * 6):  # 6 s at 30 Hz; thresholds from the rest window first
+            t = k / 30
+            m.add_reference(t, np.zeros(7))
+            q = rng.normal(0, np.radians(0.02), 7)
+            if k >= 120:  # t = 4 s
+                q[2] += np.radians(1.0) * np.exp(-a * (t - 4.0))
+            out = m.update(t, q, None, recalibrated=flag and k == 120)
+            if out is not None and out.event is not None:
+                out_events.append((t, out.event["joints"]))
+        return out_events
+
+    unflagged = events(False)
+    assert unflagged and unflagged[0][1] == [3] and abs(unflagged[0][0] - 4.0) < 0.1
+    assert events(True) == []

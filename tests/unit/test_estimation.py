@@ -326,12 +326,15 @@ def test_a_background_refinement_estimates_on_and_lands_where_the_inline_one_doe
             np.sin(2 * np.pi * max(k - 1, 0) / 40 + np.arange(7)) - np.sin(np.arange(7))
         )
         frames.append(synth(mm, cam, T, q, noise=0.1, rng=rng).corners)
-    estimates = {bg: 0 for bg in pipes}
+    estimates, fresh = {bg: 0 for bg in pipes}, {bg: [] for bg in pipes}
     for k, corners in enumerate(frames):
         for bg, pipe in pipes.items():
             estimates[bg] += pipe.add_frame(k / 30, {"cam0": View(cam.K, corners)}) is not None
+            if pipe.recalibrated_now:  # the first estimate with the refined calibration
+                fresh[bg].append(k)
             if bg:
                 pipe.poll_refinement(wait=True)  # done before the next frame (as in lockstep)
+    assert fresh[True] == fresh[False] and len(fresh[True]) == 2, fresh
     inline, background = pipes[False], pipes[True]
     assert estimates[True] == estimates[False] == 40 - 2  # the home views calibrate
     log = [t for _, t in background.pop_log()]

@@ -21,7 +21,9 @@ after ``home_hold_s``; the scenario must keep it contact-free) the thresholds
 
 The estimate's ``effort`` (1 observable / 0 not) keeps blind joints out of the tests; a change
 of it mutes the joints ``reacquire_joints`` names for ``reacquire_s``, estimates resuming after
-a gap every joint.
+a gap every joint. The first estimate after the estimator refined its calibration (its
+``frame_id``, see :func:`visarm_ros.codecs.estimate`) counts as one after a gap, and during the
+rest window restarts it ``calibration_delay_s`` later (the controller moves the arm meanwhile).
 """
 
 from __future__ import annotations
@@ -112,7 +114,7 @@ class ContactDetectorNode(VisarmNode):
         if e is None:
             return
         t = e.t
-        out = self.monitor.update(t, e.q, e.observable)
+        out = self.monitor.update(t, e.q, e.observable, e.recalibrated)
         if out is None:
             return
         res = joint_state(self.names, t, out.r, out.sheer, frame_id="contact_residual")

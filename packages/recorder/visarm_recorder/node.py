@@ -83,7 +83,7 @@ class RecorderNode(VisarmNode):
         # announce readiness to the simulator (an observer: waited for at start only) once every
         # recorded topic's publisher is matched, so the first messages are not lost to discovery
         # what a 3D viewer needs: /tf (both arms), /tf_static (cameras), /robot_description
-        self.tf = ArmTransforms(RobotModel(self.spec), self.scenario)
+        self.tf = ArmTransforms(RobotModel(self.spec), self.scenario, p.tf_rate_hz)
         self.tf.start(self.writer, topics.BAG_QOS, 0 if p.log_time == "sim" else time.time_ns())
         # an observer: announces itself until the first tick (the participant sees it)
         self.lockstep = LockstepParticipant(self, enabled=True, wait_for=subs, wait_timeout_s=10.0)
@@ -105,7 +105,7 @@ class RecorderNode(VisarmNode):
                 log, pub = (stamp if stamp and stamp < clock + _HOUR_NS else clock), now
             try:
                 w.write(topic, raw, log, pub)
-                if topic in _TF_SOURCES:
+                if topic in _TF_SOURCES and self.tf.due(topic, stamp):
                     self._write_tf(topic, raw, log)
             except BagError as e:  # a full disk: stop with one line, the file kept as it is
                 self.stopped = True

@@ -29,6 +29,9 @@ class RecorderParams(NodeParams):
     )
     max_size_mb: float = param(0.0, "stop recording at this size (0: no limit)", "MB", low=0.0)
     params_file: str = param("", "the run's params file, attached to the bag")
+    tf_rate_hz: float = param(
+        30.0, "each arm's /tf (true, estimated) at most this often (0: every state)", "Hz", low=0
+    )
     log_time: str = param(
         "wall",
         "message log times: wall (receive time; publish time = header stamp) or sim (the sim"

@@ -39,9 +39,8 @@ class StateEstimatorNode(VisarmNode):
 
     def __init__(self):
         super().__init__("state_estimator", StateEstimatorParams)
-        p = self.p
-        self.marker_ids = [m.id for m in self.scenario.markers]
-        self.cam_names = [c.name for c in self.scenario.cameras]
+        p, sc = self.p, self.scenario
+        self.marker_ids, self.cam_names = [m.id for m in sc.markers], [c.name for c in sc.cameras]
         self.pipe = pipeline.pipeline_from_params(
             self.scenario, p, *self._load_extrinsics(), background_refine=not p.lockstep
         )  # in real time a refinement runs beside the frames, not holding them up
@@ -128,8 +127,9 @@ class StateEstimatorNode(VisarmNode):
                 pipeline.save_extrinsics(self.p.extrinsics_file, self.pipe.T, self.pipe.model_fit)
         if e is None:
             return
-        o, names = self.output(e, t, was_lost), self.names
-        self.pub.publish(codecs.estimate(names, stamp, o.q, o.qd, o.observable))
+        fresh = self.pipe.recalibrated_now  # a step now may be the calibration's, not motion
+        o, names = self.output(e, t, was_lost or fresh), self.names
+        self.pub.publish(codecs.estimate(names, stamp, o.q, o.qd, o.observable, fresh))
         self.pub_std.publish(codecs.estimate_std(names, stamp, o.q_std, o.qd_std, o.observable))
         if e.base is not None:
             self.pub_base.publish(codecs.base_estimate(e.base, e.base_std, stamp))

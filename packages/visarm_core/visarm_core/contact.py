@@ -537,13 +537,10 @@ class ContactMonitor:
         self.v_exp: np.ndarray | None = None
         self.v_limit = None if velocity_limit is None else np.asarray(velocity_limit, float)
         self.q_last: np.ndarray | None = None
-        self.cal_q: list[np.ndarray] = []  # the rest window's estimates ...
+        self.cal_q: list[np.ndarray] = []  # the rest window's estimates (_new_calibrators) ...
         self.q_rest: np.ndarray | None = None  # ... and their mean: the rest pose
         self.res = KinematicResidual(n, p["K"])
-        self.cal_r = ThresholdCalibrator(p["k_contact"], p["k_stop"], p["residual_floor"])
-        self.cal_s = ThresholdCalibrator(
-            p["sheer_k"], 2 * p["sheer_k"], np.radians(p["sheer_floor_deg"])
-        )
+        self._new_calibrators()
         # the calibration window counts from the first reference (the task's start: 0 in a
         # simulated run, the controller's start on a real arm's clock)
         self._cal_after = float(home_hold_s) + p["calibration_delay_s"]
@@ -555,6 +552,15 @@ class ContactMonitor:
         self.quiet_until: np.ndarray | None = None  # per joint: re-acquiring until [s]
         self.sheer_last: np.ndarray | None = None  # the previous tested estimate's
         self.intervals: list[float] = []  # [s] between the last estimates
+
+    def _new_calibrators(self) -> None:
+        """The rest window's statistics, empty: residuals, sheer differences, poses."""
+        p = self.p
+        self.cal_r = ThresholdCalibrator(p["k_contact"], p["k_stop"], p["residual_floor"])
+        self.cal_s = ThresholdCalibrator(
+            p["sheer_k"], 2 * p["sheer_k"], np.radians(p["sheer_floor_deg"])
+        )
+        self.cal_q = []
 
     def _reacquire(self, t: float, changed: np.ndarray) -> None:
         """Mute the tests of the joints ``reacquire_joints`` names for ``reacquire_s`` [s]
@@ -607,10 +613,16 @@ class ContactMonitor:
         )
 
     def update(
-        self, t: float, q: np.ndarray, observable: np.ndarray | None = None
+        self,
+        t: float,
+        q: np.ndarray,
+        observable: np.ndarray | None = None,
+        recalibrated: bool = False,
     ) -> ContactSample | None:
         """One estimate ``q`` [rad] at ``t`` [s] (``observable``: the estimator's per-joint flags,
-        None = all); None while no reference at or before ``t`` is known."""
+        None = all; ``recalibrated``: the first since the estimator refined its calibration,
+        handled as estimates resuming after a gap: its step is not the arm's motion); None while
+        no reference at or before ``t`` is known."""
         q_des, probing = self._reference_at(t)
         if q_des is None:
             return None
@@ -627,7 +639,12 @@ class ContactMonitor:
                 t, step > self.p["jump_speed"] * self.v_limit * max(t - self.t_exp, 1e-3)
             )
         self.q_last = q
-        if self.t_exp is not None and self._gap(t - self.t_exp):
+        if recalibrated and self.det is None and self.t_cal_start is not None:
+            # the rest window began under the old calibration, and the controller now moves
+            # the arm to where the refined estimate says the reference is: wait that out anew
+            self.t_cal_start = max(self.t_cal_start, t + self.p["calibration_delay_s"])
+            self._new_calibrators()
+        if self.t_exp is not None and (self._gap(t - self.t_exp) or recalibrated):
             # estimates resume after a gap (camera dropout, markers lost): the arm was held or
             # moved unseen meanwhile; start the residual and the expected motion afresh from here
             self.res = KinematicResidual(len(q), self.p["K"])

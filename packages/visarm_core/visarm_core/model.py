@@ -94,10 +94,8 @@ class RobotModel:
         if not hasattr(self, "_tree"):
             self._tree = self.link_tree()
         pin.framesForwardKinematics(self.model, self.data, np.asarray(q, float))
-        pose = {}
-        for link in {x for edge in self._tree for x in edge}:
-            pose[link] = self.data.oMf[self.frame_id(link)].homogeneous
-        return [(a, b, np.linalg.inv(pose[a]) @ pose[b]) for a, b in self._tree]
+        oMf, fid = self.data.oMf, self.frame_id
+        return [(a, b, oMf[fid(a)].actInv(oMf[fid(b)]).homogeneous) for a, b in self._tree]
 
     def frame_pose(self, q: np.ndarray, frame: str) -> np.ndarray:
         """4x4 homogeneous pose of ``frame`` in the base frame at ``q`` [rad]."""

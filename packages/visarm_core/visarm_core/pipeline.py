@@ -298,6 +298,8 @@ class FramePipeline:
         self.marker_std, self.model_std = marker_std, model_std
         self.model_fit = None  # the arm model's calibration (estimation.ModelFit), once made
         self.refined_now = False  # True right after the extrinsics were refined (for publishing)
+        # True when this frame's estimate is the first with a refined calibration (it may step)
+        self.recalibrated_now, self._recalibrated = False, False
         self._home_views: dict[str, dict] = {}
         self.t_first: float | None = None  # the first frame's time [s]: the home hold's start
         from .cold_start import base_plate_ids
@@ -447,6 +449,7 @@ class FramePipeline:
         """Estimate at image time ``t`` [s] from the cameras' views; None when there is none."""
         self.refined_now = False
         self.poll_refinement()
+        self.recalibrated_now, self._recalibrated = self._recalibrated, False
         self.frames_in += 1
         if self.t_first is None:
             self.t_first = float(t)
@@ -587,7 +590,7 @@ class FramePipeline:
             self._say("info", model_report(fit, len(qs)))
         moved = {c: float(1000 * np.linalg.norm(T[c][:3, 3] - self.T[c][:3, 3])) for c in T}
         self.T = T
-        self.refined_now = True
+        self.refined_now = self._recalibrated = True
         if now:
             self.q_last = qs[-1]
         self.est.reset()

@@ -28,8 +28,9 @@ TF_TOPICS = (
 class ArmTransforms:
     """The run's transform tree (see the module docstring)."""
 
-    def __init__(self, model: RobotModel, scenario: Scenario):
-        self.model = model
+    def __init__(self, model: RobotModel, scenario: Scenario, rate_hz: float = 0.0):
+        """``rate_hz``: the most transforms a second of a source that asks :meth:`due`."""
+        self.model, self.rate_hz, self._bin = model, float(rate_hz), {}
         tree = model.link_tree()
         children = {c for _, c in tree}
         roots = [p for p, _ in tree if p not in children]
@@ -38,6 +39,19 @@ class ArmTransforms:
             (c.name + "_optical", PinholeCamera.from_scenario(c).T_world_cam)
             for c in scenario.cameras
         ]
+
+    def due(self, source: str, stamp_ns: int | None) -> bool:
+        """Whether the transforms of ``source`` stamped ``stamp_ns`` [ns] are wanted: the first
+        of each ``1 / rate_hz`` of its stamps (ground truth comes at the tick rate, 100 Hz, and
+        writing its /tf was most of the recorder's work; the estimates at the camera rate); all
+        with ``rate_hz`` 0 or no stamp."""
+        if self.rate_hz <= 0 or stamp_ns is None:
+            return True
+        k = int(stamp_ns * 1e-9 * self.rate_hz + 1e-6)
+        if k <= self._bin.get(source, -1):
+            return False
+        self._bin[source] = k
+        return True
 
     def static(self) -> list[tuple[str, str, np.ndarray]]:
         """``/tf_static``: the estimate's base and the cameras in ``world``."""

@@ -159,10 +159,16 @@ def is_probing(msg: JointState) -> bool:
 
 
 # ----------------------------------------------------------------- the state estimate
-def estimate(names, t, q, qd, observable) -> JointState:
+ESTIMATE, RECALIBRATED = "estimate", "estimate_recalibrated"
+
+
+def estimate(names, t, q, qd, observable, recalibrated: bool = False) -> JointState:
     """The estimate at ``t`` [s] (or its image's stamp): ``q`` [rad], ``qd`` [rad/s],
-    ``effort`` = 1 observable / 0 not (held)."""
-    return joint_state(names, t, q, qd, np.asarray(observable, float), frame_id="estimate")
+    ``effort`` = 1 observable / 0 not (held); ``recalibrated``: the first estimate since the
+    estimator refined its calibration (extrinsics, placements, arm model): a step from the one
+    before may be that, not motion."""
+    frame = RECALIBRATED if recalibrated else ESTIMATE
+    return joint_state(names, t, q, qd, np.asarray(observable, float), frame_id=frame)
 
 
 def estimate_std(names, t, q_std, qd_std, observable) -> JointState:
@@ -187,6 +193,7 @@ class Estimate:
     q: np.ndarray
     qd: np.ndarray | None
     observable: np.ndarray | None
+    recalibrated: bool = False
 
 
 def decode_estimate(msg: JointState, names, velocity: bool = False) -> Estimate:
@@ -195,7 +202,8 @@ def decode_estimate(msg: JointState, names, velocity: bool = False) -> Estimate:
     order = joint_order(msg.name, names)
     q = joint_vector(msg, names, order=order)
     qd = joint_vector(msg, names, "velocity", order) if len(msg.velocity) or velocity else None
-    return Estimate(from_time(msg.header.stamp), q, qd, observable_of(msg, order))
+    flags = observable_of(msg, order)
+    return Estimate(from_time(msg.header.stamp), q, qd, flags, msg.header.frame_id == RECALIBRATED)
 
 
 # ----------------------------------------------------------------- marker detections
