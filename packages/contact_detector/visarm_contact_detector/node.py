@@ -22,7 +22,7 @@ after ``home_hold_s``; the scenario must keep it contact-free) the thresholds
 The estimate's ``effort`` (1 observable / 0 not) keeps blind joints out of the tests; a change
 of it mutes the joints ``reacquire_joints`` names for ``reacquire_s``, estimates resuming after
 a gap every joint. The first estimate after the estimator refined its calibration (its
-``frame_id``, see :func:`visarm_ros.codecs.estimate`) counts as one after a gap, and during the
+``frame_id``, see :func:`visarm_ros.codecs.estimate`) counts as one after a gap, and inside the
 rest window restarts it ``calibration_delay_s`` later (the controller moves the arm meanwhile).
 """
 

@@ -639,10 +639,12 @@ class ContactMonitor:
                 t, step > self.p["jump_speed"] * self.v_limit * max(t - self.t_exp, 1e-3)
             )
         self.q_last = q
-        if recalibrated and self.det is None and self.t_cal_start is not None:
-            # the rest window began under the old calibration, and the controller now moves
-            # the arm to where the refined estimate says the reference is: wait that out anew
-            self.t_cal_start = max(self.t_cal_start, t + self.p["calibration_delay_s"])
+        opened = self.t_cal_start is not None and t >= self.t_cal_start
+        if recalibrated and self.det is None and opened:
+            # inside the rest window: its samples so far are of the old calibration, and a
+            # closed-loop controller now moves the arm to where the refined estimate puts the
+            # reference; the window starts again once that settled, as after the home hold
+            self.t_cal_start = t + self.p["calibration_delay_s"]
             self._new_calibrators()
         if self.t_exp is not None and (self._gap(t - self.t_exp) or recalibrated):
             # estimates resume after a gap (camera dropout, markers lost): the arm was held or
