@@ -42,7 +42,7 @@ class StateEstimatorNode(VisarmNode):
         p, sc = self.p, self.scenario
         self.marker_ids, self.cam_names = [m.id for m in sc.markers], [c.name for c in sc.cameras]
         self.pipe = pipeline.pipeline_from_params(
-            self.scenario, p, *self._load_extrinsics(), background_refine=not p.lockstep
+            sc, p, *self._load_extrinsics(), background_refine=not p.lockstep
         )  # in real time a refinement runs beside the frames, not holding them up
         self.was_calibrated, self.status_source = self.pipe.calibrated, self.pipe.status
         self.output = pipeline.EstimateOutput(self.spec.n, p.alpha, p.beta)

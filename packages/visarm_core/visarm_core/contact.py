@@ -537,10 +537,9 @@ class ContactMonitor:
         self.v_exp: np.ndarray | None = None
         self.v_limit = None if velocity_limit is None else np.asarray(velocity_limit, float)
         self.q_last: np.ndarray | None = None
-        self.cal_q: list[np.ndarray] = []  # the rest window's estimates (_new_calibrators) ...
         self.q_rest: np.ndarray | None = None  # ... and their mean: the rest pose
         self.res = KinematicResidual(n, p["K"])
-        self._new_calibrators()
+        self._new_calibrators()  # the rest window's statistics and estimates (cal_q) ...
         # the calibration window counts from the first reference (the task's start: 0 in a
         # simulated run, the controller's start on a real arm's clock)
         self._cal_after = float(home_hold_s) + p["calibration_delay_s"]
@@ -560,7 +559,7 @@ class ContactMonitor:
         self.cal_s = ThresholdCalibrator(
             p["sheer_k"], 2 * p["sheer_k"], np.radians(p["sheer_floor_deg"])
         )
-        self.cal_q = []
+        self.cal_q: list[np.ndarray] = []
 
     def _reacquire(self, t: float, changed: np.ndarray) -> None:
         """Mute the tests of the joints ``reacquire_joints`` names for ``reacquire_s`` [s]

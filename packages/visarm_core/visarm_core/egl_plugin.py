@@ -30,7 +30,10 @@ def elf_symbol(path: str | Path, name: bytes) -> tuple[int, int] | None:
 
     None when the file is not ELF64 LE, has no symbol table, or lacks the symbol.
     """
-    data = Path(path).read_bytes()
+    return _symbol(Path(path).read_bytes(), name)
+
+
+def _symbol(data: bytes, name: bytes) -> tuple[int, int] | None:
     if data[:4] != b"\x7fELF" or data[4] != 2 or data[5] != 1:
         return None
     (shoff,) = struct.unpack_from("<Q", data, 0x28)
@@ -50,9 +53,9 @@ def elf_symbol(path: str | Path, name: bytes) -> tuple[int, int] | None:
     return None
 
 
-def _lowest_load_vaddr(path: str | Path) -> int:
-    """The lowest ``PT_LOAD`` virtual address of an ELF64 LE file (0 for shared objects)."""
-    data = Path(path).read_bytes()
+def _lowest_load_vaddr(data: bytes) -> int:
+    """The lowest ``PT_LOAD`` virtual address of an ELF64 LE file's bytes (0 for shared
+    objects)."""
     (phoff,) = struct.unpack_from("<Q", data, 0x20)
     phentsize, phnum = struct.unpack_from("<HH", data, 0x36)
     vaddrs = [
@@ -79,7 +82,9 @@ def _mappings(path: str | Path) -> list[tuple[int, int, str, int]]:
 @functools.lru_cache(maxsize=4)
 def _file_layout(real_path: str) -> tuple[tuple[int, int] | None, int]:
     """The flag's symbol and the file's lowest load address (the file is read once)."""
-    return elf_symbol(real_path, SYMBOL), _lowest_load_vaddr(real_path)
+    data = Path(real_path).read_bytes()
+    sym = _symbol(data, SYMBOL)
+    return sym, _lowest_load_vaddr(data) if sym is not None else 0
 
 
 def _flag(path: str | Path) -> ctypes.c_uint8 | None:

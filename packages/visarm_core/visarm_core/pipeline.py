@@ -313,7 +313,7 @@ class FramePipeline:
         self.background_refine = bool(background_refine)
         self._refine_job = None  # the future of the refinement running in background
         self._refine_due = False  # a refinement point passed while another one was running
-        self._refine_pool = None  # its worker thread, made at the first refinement
+        self._refine_pool = self._refine_mm = None  # its worker thread and marker model
         self._K: dict[str, np.ndarray] = {}
         self.log: list[tuple[str, str]] = []  # (level, text) of events since pop_log()
         self._told: set[str] = set()  # cameras whose calibration failure was reported
@@ -554,12 +554,14 @@ class FramePipeline:
             return
         from concurrent.futures import ThreadPoolExecutor
 
-        if self._refine_pool is None:
+        if self._refine_pool is None:  # the worker and its own marker model, made once
             self._refine_pool = ThreadPoolExecutor(1, thread_name_prefix="visarm_refine")
-        # the worker's own marker model (Pinocchio data are not shared between threads): the
-        # estimator's arm-model correction, the layout's placements
-        mm = MarkerModel(RobotModel(self.spec), self._markers)
+            self._refine_mm = MarkerModel(RobotModel(self.spec), self._markers)
+        # Pinocchio data are not shared between threads; one job at a time, so the worker's
+        # model is idle here: the estimator's arm-model correction, the layout's placements
+        mm = self._refine_mm
         mm.model.set_correction(self.mm.model.offsets.copy(), self.mm.model.lengths.copy())
+        mm.T_link_marker.update(self._layout_placements)
         self._refine_job = self._refine_pool.submit(refine_extrinsics, mm, *args, **kw)
 
     def poll_refinement(self, wait: bool = False) -> None:
