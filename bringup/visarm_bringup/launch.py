@@ -129,8 +129,9 @@ def nodeset_path(name_or_file: str | None) -> Path:
 
 
 def load_nodeset(path: Path) -> list[dict]:
-    """Nodes of a node-set YAML (``nodes: [{name, module, lockstep, sim_time, params}]``;
-    ``params``: parameters of that node in this node set, under the params file's)."""
+    """Nodes of a node-set YAML (``nodes: [{name, module, lockstep, sim_time, params,
+    process}]``; ``params``: parameters of that node in this node set, under the params file's;
+    ``process``: nodes naming the same one run in one OS process, see :func:`processes`)."""
     try:
         d = read_yaml(path, "node-set file") or {}
     except FileError as e:
@@ -143,12 +144,45 @@ def load_nodeset(path: Path) -> list[dict]:
     for i, n in enumerate(nodes):
         if not isinstance(n, dict) or not {"name", "module"} <= set(n):
             raise UsageError(f"{path}: nodes[{i}]: needs 'name' and 'module'")
-        unknown = set(n) - {"name", "module", "lockstep", "sim_time", "params"}
+        unknown = set(n) - {"name", "module", "lockstep", "sim_time", "params", "process"}
         if unknown:
             raise UsageError(f"{path}: nodes[{i}]: unknown key(s) {sorted(unknown)}")
         if not isinstance(n.get("params", {}), dict):
             raise UsageError(f"{path}: nodes[{i}].params: expected a mapping")
+        proc = n.get("process", n["name"])
+        if not isinstance(proc, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", proc):
+            raise UsageError(f"{path}: nodes[{i}].process: expected a name, got {proc!r}")
+    names = [n["name"] for n in nodes]
+    for n in nodes:
+        proc = n.get("process")
+        if proc is not None and proc != n["name"] and proc in names:
+            raise UsageError(
+                f"{path}: node '{n['name']}': process '{proc}' is the name of another node"
+            )
     return nodes
+
+
+def processes(nodes: list[dict]) -> list[tuple[str, list[dict]]]:
+    """The OS processes of ``nodes``: ``(name, its nodes)`` in the order their first node
+    appears. A node without ``process:`` has one of its own, named after it; the nodes naming
+    the same ``process:`` share one (``visarm_ros.container``: one executor, messages between
+    them stay in the process). With ``--nodes``, a machine groups the part it runs; a group
+    left with one node there is that node's own process, named after it."""
+    out: dict[str, list[dict]] = {}
+    for n in nodes:
+        out.setdefault(n.get("process", n["name"]), []).append(n)
+    return [(ms[0]["name"] if len(ms) == 1 else p, ms) for p, ms in out.items()]
+
+
+def stopped_last(nodes: list[dict]) -> tuple[str, ...]:
+    """The processes the supervisor stops once the others have exited: the recorder's (it
+    records what the others publish on their way out)."""
+    return tuple(p for p, ms in processes(nodes) if any(m["name"] == "recorder" for m in ms))
+
+
+def process_of(nodes: list[dict], name: str) -> str:
+    """The name of the process that runs node ``name``."""
+    return next(p for p, members in processes(nodes) if name in [m["name"] for m in members])
 
 
 def _node_params(base_params: dict, n: dict) -> dict:
@@ -261,15 +295,21 @@ def plan(
 def start_nodes(
     sup: Supervisor, nodes: list[dict], params_file: Path, namespace: str = ""
 ) -> None:
-    """Start every node of ``nodes`` (in ``namespace``, ``/arm_left``; ``""``: the root one)."""
-    for n in nodes:
-        cmd = [sys.executable, "-m", n["module"], "--ros-args", "-r", f"__node:={n['name']}"]
+    """Start every node of ``nodes`` (in ``namespace``, ``/arm_left``; ``""``: the root one),
+    one process per :func:`processes` entry (the supervisor's child of that name)."""
+    for proc, members in processes(nodes):
+        if len(members) == 1:
+            n = members[0]
+            cmd = [sys.executable, "-m", n["module"], "--ros-args", "-r", f"__node:={n['name']}"]
+        else:  # a node keeps its own name in a shared process (the container checks it)
+            cmd = [sys.executable, "-m", "visarm_ros.container", *(m["module"] for m in members)]
+            cmd += ["--names", ",".join(m["name"] for m in members), "--ros-args"]
         if namespace:
             cmd += ["-r", f"__ns:={namespace}"]
-        sup.start(n["name"], cmd + ["--params-file", str(params_file)])
+        sup.start(proc, cmd + ["--params-file", str(params_file)])
 
 
-def teardown_hang(name: str, code: int) -> bool:
+def teardown_hang(name: str, code: int, members: list[str] | None = None) -> bool:
     """Did ``name`` hang only after its work was done? -SIGALRM: its teardown watchdog ended it
     (armed once its outputs are written, see visarm_ros.node_main) — any node. -SIGKILL while
     the supervisor stopped a *completed* run: a pipeline node that ignored SIGINT and SIGTERM;
@@ -277,7 +317,16 @@ def teardown_hang(name: str, code: int) -> bool:
     simulator: it ends by itself)."""
     if code == -signal.SIGALRM:
         return True
-    return name not in ("recorder", "sim_hardware") and code == -signal.SIGKILL
+    return not {"recorder", "sim_hardware"} & set(members or [name]) and code == -signal.SIGKILL
+
+
+def describe(nodes: list[dict], proc: str) -> str:
+    """How a message names process ``proc``: ``node 'controller'``, or for a shared process
+    ``process 'sim' (nodes sim_hardware, controller)``."""
+    members = dict(processes(nodes)).get(proc, [])
+    if len(members) == 1 and members[0]["name"] == proc:
+        return f"node '{proc}'"
+    return f"process '{proc}' (nodes {', '.join(m['name'] for m in members)})"
 
 
 @dataclass

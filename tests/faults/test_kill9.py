@@ -21,6 +21,7 @@ import pytest
 
 from tests.conftest import ROOT
 from tests.faults.test_bag_recover import _standard, _streamed, recorded_run, recover_into
+from visarm_bringup.launch import describe, load_nodeset, nodeset_path, process_of, processes
 
 
 def _node_pid(module: str, run_dir: str, timeout_s: float = 60.0) -> int:
@@ -92,10 +93,16 @@ def test_a_killed_node_loses_nothing_recorded(tmp_path, node, seed):
         if p.poll() is None:
             p.kill()
     assert p.returncode == 1, (out, err)
-    assert f"node '{node}' exited with code -9" in err, err
+    # a node that shares a process (the node set's process:) dies with it: the run names that
+    nodes = load_nodeset(nodeset_path(None))
+    proc = process_of(nodes, node)
+    assert f"{describe(nodes, proc)} exited with code -9" in err, err
     assert "Traceback" not in err, err
     got = json.loads(metrics.read_text())
-    assert got["incomplete"] and got["failed_node"] == {"node": node, "exit_code": -9}, got
+    want = {"node": proc, "exit_code": -9}
+    if proc != node:
+        want["nodes"] = [m["name"] for m in dict(processes(nodes))[proc]]
+    assert got["incomplete"] and got["failed_node"] == want, got
     streamed = _streamed(bag)
     assert streamed > 100
     fixed = tmp_path / "fixed.mcap"

@@ -15,12 +15,16 @@ from visarm_core.scenario import Scenario, load_scenario
 from ..errors import UsageError
 from ..launch import (
     add_graph_arguments,
+    describe,
     graph_options,
     load_nodeset,
     local_nodes,
     nodeset_path,
     prepare,
+    process_of,
+    processes,
     start_nodes,
+    stopped_last,
     teardown_hang,
 )
 from .check import view_warnings
@@ -106,14 +110,16 @@ def main(a) -> int:
     )
     t0 = time.monotonic()
     code, failed = 0, None
+    sim = process_of(nodes, "sim_hardware")
+    members = {p: [m["name"] for m in ms] for p, ms in processes(nodes)}
     try:
         start_nodes(sup, nodes, params_file, run.namespace)
         timeout = a.timeout if a.timeout else max(300.0, 30.0 * scenario.duration_s)
-        rc = sup.wait_for_exit("sim_hardware", timeout=timeout, stop=stop)
-        if rc is not None and teardown_hang("sim_hardware", rc):
+        rc = sup.wait_for_exit(sim, timeout=timeout, stop=stop)
+        if rc is not None and teardown_hang(sim, rc, members[sim]):
             print(
-                "warning: sim_hardware's DDS teardown hung after the scenario ended; its "
-                "watchdog ended it",
+                f"warning: {describe(nodes, sim)}: its DDS teardown hung after the scenario "
+                "ended; its watchdog ended it",
                 file=sys.stderr,
             )
             rc = 0
@@ -125,9 +131,11 @@ def main(a) -> int:
         elif rc is None and sup.failed:
             name, c = sup.failed[0]
             failed = {"node": name, "exit_code": c}
+            if members[name] != [name]:
+                failed["nodes"] = members[name]
             print(
-                f"error: node '{name}' exited with code {c} before the scenario ended (log: "
-                f"{run_dir / 'nodes.log'})",
+                f"error: {describe(nodes, name)} exited with code {c} before the scenario "
+                f"ended (log: {run_dir / 'nodes.log'})",
                 file=sys.stderr,
                 flush=True,
             )
@@ -142,21 +150,21 @@ def main(a) -> int:
             )
             code = 1
         elif rc != 0:
-            failed = {"node": "sim_hardware", "exit_code": rc}
-            print(f"error: node 'sim_hardware' exited with code {rc}", file=sys.stderr)
+            failed = {"node": sim, "exit_code": rc}
+            if members[sim] != [sim]:
+                failed["nodes"] = members[sim]
+            print(f"error: {describe(nodes, sim)} exited with code {rc}", file=sys.stderr)
             code = 1
     finally:
-        codes = sup.stop_all()
+        codes = sup.stop_all(last=stopped_last(nodes))
         if lock:
             lock.release()
     wall = time.monotonic() - t0
     bad = {
-        n: c
-        for n, c in codes.items()
-        if c not in (0, None) and not (code and n != "sim_hardware" and c < 0)
+        n: c for n, c in codes.items() if c not in (0, None) and not (code and n != sim and c < 0)
     }
     if code == 0:
-        hung = {n: c for n, c in bad.items() if teardown_hang(n, c)}
+        hung = {n: c for n, c in bad.items() if teardown_hang(n, c, members[n])}
         for n, c in hung.items():
             how = "its teardown watchdog ended it" if c == -signal.SIGALRM else "killed"
             print(
@@ -182,7 +190,7 @@ def main(a) -> int:
     m = metrics_from_bag(bag, scenario)
     m["wall_time_s"] = round(wall, 2)
     m["real_time_factor"] = round(scenario.duration_s / wall, 3)
-    m["cpu_s"] = sup.cpu_seconds()  # per node, start-up included
+    m["cpu_s"] = sup.cpu_seconds()  # per process (a node's or a shared one), start-up included
     if a.metrics:
         Path(a.metrics).parent.mkdir(parents=True, exist_ok=True)
         Path(a.metrics).write_text(json.dumps(m, indent=2) + "\n")
@@ -290,7 +298,7 @@ def summary(m: dict, bag, metrics_path) -> str:
         lines.append(f"  health {name:<19} {h['level']:<5} {h['message']}{reports}")
     if m.get("cpu_s"):
         lines.append(
-            f"  CPU [s] per node ({sum(m['cpu_s'].values()):.1f} in all, start-up included): "
+            f"  CPU [s] per process ({sum(m['cpu_s'].values()):.1f} in all, start-up included): "
             + ", ".join(f"{n} {v:.1f}" for n, v in sorted(m["cpu_s"].items(), key=lambda x: -x[1]))
         )
     if bag:

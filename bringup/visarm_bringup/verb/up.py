@@ -10,12 +10,14 @@ from visarm_core.scenario import load_scenario
 
 from ..launch import (
     add_graph_arguments,
+    describe,
     graph_options,
     load_nodeset,
     local_nodes,
     nodeset_path,
     prepare,
     start_nodes,
+    stopped_last,
 )
 
 
@@ -69,14 +71,14 @@ def main(a) -> int:
         dead = sup.wait_any(stop)
         if dead is not None:
             print(
-                f"error: node '{dead.name}' exited with code {dead.proc.returncode}; stopping "
-                "the rest",
+                f"error: {describe(nodes, dead.name)} exited with code {dead.proc.returncode}; "
+                "stopping the rest",
                 file=sys.stderr,
                 flush=True,
             )
             code = 1
     finally:
-        sup.stop_all()
+        sup.stop_all(last=stopped_last(nodes))
         if lock:
             lock.release()
     print("visarm up: all nodes stopped", flush=True)

@@ -153,6 +153,14 @@ def make_executor():
 
 def run(make_node: Callable[[], Node], argv: list[str] | None = None) -> int:
     """Create the node with ``make_node`` and spin it; return the exit code."""
+    return run_nodes([make_node], argv)
+
+
+def run_nodes(makers: list[Callable[[], Node]], argv: list[str] | None = None) -> int:
+    """Create a node with each of ``makers`` and spin them in one executor (one process, as a
+    ROS 2 component container holds several); return the exit code. The process ends when a
+    node's own ``finished`` future completes (sim_hardware's at the end of a scenario), on
+    Ctrl-C or an external shutdown; every node is then closed, in order."""
     import faulthandler
     import signal
 
@@ -162,14 +170,15 @@ def run(make_node: Callable[[], Node], argv: list[str] | None = None) -> int:
     faulthandler.register(
         signal.SIGUSR1, all_threads=True
     )  # the supervisor asks for stacks before SIGKILL
-    node = None
+    nodes: list[Node] = []
     code = 0
     rclpy.init(
         args=argv if argv is not None else sys.argv
     )  # Jazzy's init is not a context manager
     try:
         try:
-            node = make_node()
+            for make_node in makers:
+                nodes.append(make_node())
         except (ScenarioError, ConfigError, FileNotFoundError) as e:
             print(f"error: {e}", file=sys.stderr)
             code = 2
@@ -179,8 +188,11 @@ def run(make_node: Callable[[], Node], argv: list[str] | None = None) -> int:
                 return code
             raise
         executor = make_executor()
-        executor.add_node(node)
-        finished = getattr(node, "finished", None)
+        for node in nodes:
+            executor.add_node(node)
+        finished = next(
+            (f for f in (getattr(n, "finished", None) for n in nodes) if f is not None), None
+        )
         if finished is not None:
             executor.spin_until_future_complete(finished)
             code = int(finished.result() or 0) if finished.done() else 0
@@ -193,16 +205,19 @@ def run(make_node: Callable[[], Node], argv: list[str] | None = None) -> int:
             raise
         # a callback ran into the shutdown (Ctrl-C, the supervisor's stop): a quiet stop
     finally:
-        if node is not None:
+        for node in nodes:
             close = getattr(node, "close", None)
             if close:
                 # The node's own results (a bag's summary, CPU statistics) are written here.
                 close()
-            if prof is not None:
-                _write_profile(prof, node)
+        if prof is not None:
+            _write_profile(prof, nodes[0] if nodes else None)
+        for node in nodes:
             _drain(node)
-            sys.stdout.flush()
+        sys.stdout.flush()
+        if nodes:
             _teardown_watchdog()  # from here on only the middleware's teardown is left
+        for node in nodes:
             node.destroy_node()  # releases the DDS participant's shared-memory segments
         rclpy.try_shutdown()
     return code
