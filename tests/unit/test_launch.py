@@ -4,9 +4,21 @@ a real arm's clock, the refusals a hardware run makes."""
 from __future__ import annotations
 
 import pytest
+import yaml
 
 from visarm_bringup.errors import UsageError
-from visarm_bringup.launch import load_nodeset, nodeset_path, plan, prepare, simulated_clock
+from visarm_bringup.launch import (
+    describe,
+    load_nodeset,
+    local_nodes,
+    nodeset_path,
+    plan,
+    prepare,
+    process_of,
+    processes,
+    simulated_clock,
+    stopped_last,
+)
 from visarm_bringup.params import load_params
 from visarm_core.paths import config_dir
 from visarm_core.scenario import load_scenario, sim_only_settings, validate_scenario
@@ -24,6 +36,55 @@ def test_shipped_node_sets_by_name_or_file(tmp_path):
     assert nodeset_path(str(f)) == f
     with pytest.raises(UsageError, match="no node set 'hardwre'.*hardware, hardware_sim"):
         nodeset_path("hardwre")
+
+
+def test_nodes_naming_one_process_share_it_and_a_machine_groups_its_part(tmp_path):
+    nodes = load_nodeset(nodeset_path("default"))
+    procs = dict(processes(nodes))
+    assert [m["name"] for m in procs["loop"]] == [
+        "sim_hardware",
+        "contact_detector",
+        "constraint_explorer",
+        "controller",
+    ]
+    assert [m["name"] for m in procs["vision"]] == ["marker_tracker", "state_estimator"]
+    assert [m["name"] for m in procs["camera_sim"]] == ["camera_sim"]  # no process: its own
+    assert process_of(nodes, "controller") == "loop" and stopped_last(nodes) == ("recorder",)
+    assert describe(nodes, "recorder") == "node 'recorder'"
+    assert describe(nodes, "vision") == "process 'vision' (nodes marker_tracker, state_estimator)"
+    # one machine's part: a group left with one node there is that node's own process
+    part = local_nodes(nodes, "sim_hardware,camera_sim,marker_tracker", record=False)
+    assert [p for p, _ in processes(part)] == ["sim_hardware", "camera_sim", "marker_tracker"]
+    # the parameters stay per node (the params file's entry of each name)
+    assert {"controller", "sim_hardware"} <= set(_plan("default", tmp_path))
+
+
+@pytest.mark.parametrize(
+    "entry, message",
+    [
+        ({"name": "a", "module": "m", "process": "b c"}, r"nodes\[0\].process: expected a name"),
+        ({"name": "a", "module": "m", "process": 3}, r"nodes\[0\].process: expected a name"),
+        ({"name": "a", "module": "m", "process": "b"}, "process 'b' is the name of another node"),
+    ],
+)
+def test_a_bad_process_in_a_node_set_is_one_clear_error(tmp_path, entry, message):
+    f = tmp_path / "n.yaml"
+    f.write_text(yaml.safe_dump({"nodes": [entry, {"name": "b", "module": "m"}]}))
+    with pytest.raises(UsageError, match=message):
+        load_nodeset(f)
+
+
+def test_the_container_finds_each_packages_node_class_and_refuses_bad_arguments(capsys):
+    from visarm_controller.node import ControllerNode
+    from visarm_ros.container import main, node_class
+
+    assert node_class("visarm_controller") is ControllerNode
+    with pytest.raises(ImportError):
+        node_class("visarm_no_such_node")
+    assert main(["--ros-args"]) == 2
+    assert main(["visarm_controller", "visarm_recorder", "--names", "controller"]) == 2
+    assert main(["visarm_no_such_node", "--ros-args"]) == 2
+    assert "visarm_no_such_node" in capsys.readouterr().err
 
 
 def test_hardware_node_sets_run_on_a_real_arms_clock(tmp_path):

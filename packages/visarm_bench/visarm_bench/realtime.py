@@ -63,10 +63,28 @@ def _visarm(*args: str) -> list[str]:
     return [sys.executable, "-m", "visarm_bringup", *args]
 
 
-def lockstep_run(scen: Path, duration: float, out: Path) -> dict:
-    """One ``visarm run`` of ``duration`` [s]: its metrics."""
+def separate_nodeset(out: Path) -> Path:
+    """The default node set with every node in a process of its own (``process:`` dropped):
+    what each node costs, and the graph before its nodes shared processes."""
+    import yaml
+
+    from visarm_bringup.launch import load_nodeset, nodeset_path
+
+    nodes = [
+        {k: v for k, v in n.items() if k != "process"} for n in load_nodeset(nodeset_path(None))
+    ]
+    out.write_text(yaml.safe_dump({"nodes": nodes}))
+    return out
+
+
+def lockstep_run(scen: Path, duration: float, out: Path, nodeset: Path | None = None) -> dict:
+    """One ``visarm run`` of ``duration`` [s] (the default node set, or ``nodeset``): its
+    metrics."""
+    more = ["--nodeset", str(nodeset)] if nodeset else []
     r = subprocess.run(
-        _visarm("run", str(scen), "--duration", str(duration), "--metrics", str(out), "--quiet"),
+        _visarm(
+            "run", str(scen), "--duration", str(duration), "--metrics", str(out), "--quiet", *more
+        ),
         capture_output=True,
         text=True,
     )
@@ -258,8 +276,11 @@ def run_realtime_bench(
             scen = tmp / f"{scenario}_{n}cam.yaml"
             sc = _scenario(base, int(n), seed)
             scen.write_text(yaml.safe_dump(sc))
-            short = lockstep_run(scen, short_s, tmp / f"short_{n}.json")
-            long = lockstep_run(scen, long_s, tmp / f"long_{n}.json")
+            # each node's CPU from runs with every node alone; the default node set's beside it
+            alone = separate_nodeset(tmp / "separate.yaml")
+            short = lockstep_run(scen, short_s, tmp / f"short_{n}.json", alone)
+            long = lockstep_run(scen, long_s, tmp / f"long_{n}.json", alone)
+            shared = lockstep_run(scen, long_s, tmp / f"shared_{n}.json")
             # the baseline beside it: the pipeline on the tick's critical path (no latency)
             flat = {
                 **sc,
@@ -278,16 +299,20 @@ def run_realtime_bench(
                 if frames > 0
                 else {}
             )
-            es = long["estimation"]
+            es = shared["estimation"]
             row = {
                 "cameras": int(n),
                 "lockstep": {
                     "duration_s": long_s,
-                    "sim_real_time_factor": long["sim"]["sim_real_time_factor"],
+                    "sim_real_time_factor": shared["sim"]["sim_real_time_factor"],
+                    "wall_s": shared["wall_time_s"],
+                    "cpu_s_processes": shared["cpu_s"],
+                    # every node in a process of its own (the node set before process: groups)
+                    "sim_real_time_factor_separate": long["sim"]["sim_real_time_factor"],
+                    "wall_s_separate": long["wall_time_s"],
                     "pipeline_latency_s": load_scenario(scen).environment.pipeline_latency_s,
                     "sim_real_time_factor_no_latency": zero["sim"]["sim_real_time_factor"],
                     "wall_s_no_latency": zero["wall_time_s"],
-                    "wall_s": long["wall_time_s"],
                     "wall_s_short_run": short["wall_time_s"],
                     "cpu_s": long["cpu_s"],
                     "node_cpu_ms_per_frame": per_frame,
@@ -299,7 +324,7 @@ def run_realtime_bench(
             print(
                 f"{n} camera(s), lockstep: RTF {row['lockstep']['sim_real_time_factor']} "
                 f"(no latency: {row['lockstep']['sim_real_time_factor_no_latency']}) "
-                f"({long_s} s in {long['wall_time_s']} s with start-up), "
+                f"({long_s} s in {shared['wall_time_s']} s with start-up), "
                 f"{es['frames_with_estimate']}/{es['frames']} frames estimated  "
                 f"({time.monotonic() - t0:.0f} s)",
                 flush=True,
@@ -343,10 +368,11 @@ def markdown(r: dict) -> str:
         "diagnostics; latency: recorder receive times, so a recorder that falls behind counts "
         "in it).",
         "",
-        "| cameras | lockstep RTF | the same with no pipeline latency | wall with start-up [s] | "
-        "frames estimated | latency p50 / p95 [ms] | real-time camera rate [Hz] | real-time "
-        "frames estimated | real-time latency p50 / p95 [ms] |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| cameras | lockstep RTF | every node its own process | the same with no pipeline "
+        "latency | wall with start-up [s] | frames estimated | latency p50 / p95 [ms] | "
+        "real-time camera rate [Hz] | real-time frames estimated | real-time latency p50 / p95 "
+        "[ms] |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in r["runs"]:
         ls, rt = row["lockstep"], row["realtime"]
@@ -355,13 +381,27 @@ def markdown(r: dict) -> str:
         lines.append(
             f"| {row['cameras']} | {ls['sim_real_time_factor']} "
             f"(latency {ls.get('pipeline_latency_s')} s) | "
+            f"{ls.get('sim_real_time_factor_separate', '-')} | "
             f"{ls.get('sim_real_time_factor_no_latency', '-')} | {ls['wall_s']} "
             f"({ls['duration_s']} s simulated) | {ls['frames_with_estimate']}/{ls['frames']} | "
             f"{lat.get('p50')} / {lat.get('p95')} | "
             + ", ".join(f"{v}" for v in rt["camera_rate_hz"].values())
             + f" | {rt['fraction_estimated']:.1%} | {rlat.get('p50')} / {rlat.get('p95')} |"
         )
-    lines += ["", "CPU per node [s] in the lockstep run (start-up included):", ""]
+    lines += [
+        "",
+        "CPU per node [s] in the lockstep run with every node its own process (start-up "
+        "included; the default node set's processes: "
+        + "; ".join(
+            ", ".join(
+                f"{k} {v:.1f}" for k, v in row["lockstep"].get("cpu_s_processes", {}).items()
+            )
+            + f" ({row['cameras']} camera(s))"
+            for row in r["runs"]
+        )
+        + "):",
+        "",
+    ]
     nodes = sorted(r["runs"][0]["lockstep"]["cpu_s"])
     lines += [
         "| cameras | " + " | ".join(nodes) + " |",
