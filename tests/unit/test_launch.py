@@ -47,14 +47,17 @@ def test_nodes_naming_one_process_share_it_and_a_machine_groups_its_part(tmp_pat
         "constraint_explorer",
         "controller",
     ]
-    assert [m["name"] for m in procs["vision"]] == ["marker_tracker", "state_estimator"]
     assert [m["name"] for m in procs["camera_sim"]] == ["camera_sim"]  # no process: its own
     assert process_of(nodes, "controller") == "loop" and stopped_last(nodes) == ("recorder",)
     assert describe(nodes, "recorder") == "node 'recorder'"
-    assert describe(nodes, "vision") == "process 'vision' (nodes marker_tracker, state_estimator)"
+    assert describe(nodes, "loop") == (
+        "process 'loop' (nodes sim_hardware, contact_detector, constraint_explorer, controller)"
+    )
     # one machine's part: a group left with one node there is that node's own process
     part = local_nodes(nodes, "sim_hardware,camera_sim,marker_tracker", record=False)
     assert [p for p, _ in processes(part)] == ["sim_hardware", "camera_sim", "marker_tracker"]
+    far = local_nodes(nodes, "state_estimator,controller,contact_detector", record=False)
+    assert [p for p, _ in processes(far)] == ["state_estimator", "loop"]
     # the parameters stay per node (the params file's entry of each name)
     assert {"controller", "sim_hardware"} <= set(_plan("default", tmp_path))
 

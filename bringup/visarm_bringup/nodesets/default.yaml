@@ -6,16 +6,18 @@
 # process: nodes naming the same process share one OS process (visarm_ros.container:
 # one executor; a message between them stays in the process), a node without it
 # has its own. "loop" holds the simulator and the nodes that answer each of its
-# ticks, "vision" the tracker and the estimator of each frame: measured on this
-# 2-core machine, the same 10 s lockstep run took about a fifth less wall time and
-# a quarter less CPU than with every node alone (the estimates bit for bit the
-# same). A node that shares a process keeps its own name; give it a process of
-# its own (delete its process:) to rename it or to kill it alone.
+# ticks: a tick and its answers stay in one process (README, "Nodes sharing a
+# process": less wall time and CPU in lockstep, more frames estimated in real
+# time, the estimates bit for bit the same). The tracker and the estimator stay
+# apart: together they get one process's share of a short CPU, and real time
+# with two cameras estimated fewer frames. A node that shares a process keeps its
+# own name; give it a process of its own (delete its process:) to rename it or to
+# kill it alone.
 nodes:
   - {name: sim_hardware,    module: visarm_sim_hardware,    lockstep: false, sim_time: false, process: loop}
   - {name: camera_sim,      module: visarm_camera_sim,      lockstep: true,  sim_time: false}
-  - {name: marker_tracker,  module: visarm_marker_tracker,  lockstep: true,  sim_time: false, process: vision}
-  - {name: state_estimator, module: visarm_state_estimator, lockstep: true,  sim_time: false, process: vision}
+  - {name: marker_tracker,  module: visarm_marker_tracker,  lockstep: true,  sim_time: false}
+  - {name: state_estimator, module: visarm_state_estimator, lockstep: true,  sim_time: false}
   - {name: contact_detector, module: visarm_contact_detector, lockstep: true, sim_time: false, process: loop}
   - {name: constraint_explorer, module: visarm_constraint_explorer, lockstep: true, sim_time: false, process: loop}
   - {name: controller,      module: visarm_controller,      lockstep: true,  sim_time: false, process: loop}

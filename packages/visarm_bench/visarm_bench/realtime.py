@@ -112,8 +112,9 @@ def up_for(args: list, wall_s: float, env: dict | None = None) -> str:
     return out
 
 
-def realtime_run(scen: Path, wall_s: float, bag: Path) -> dict:
-    """``visarm up --record`` for ``wall_s`` [s] of wall time, then Ctrl-C: the bag's metrics.
+def realtime_run(scen: Path, wall_s: float, bag: Path, nodeset: Path | None = None) -> dict:
+    """``visarm up --record`` (the default node set, or ``nodeset``) for ``wall_s`` [s] of wall
+    time, then Ctrl-C: the bag's metrics.
 
     The scenario runs for ``wall_s`` so that the bag's metrics (cut at its duration) and
     camera_sim's frame count cover the same frames: the run never reaches its end in that time.
@@ -125,7 +126,8 @@ def realtime_run(scen: Path, wall_s: float, bag: Path) -> dict:
 
     long = bag.with_suffix(".yaml")
     long.write_text(yaml.safe_dump({**yaml.safe_load(scen.read_text()), "duration_s": wall_s}))
-    out = up_for([long, "--record", bag, "--quiet"], wall_s)
+    more = ["--nodeset", nodeset] if nodeset else []
+    out = up_for([long, "--record", bag, "--quiet", *more], wall_s)
     if not bag.is_file():
         raise RuntimeError(f"{scen.name}: visarm up left no bag:\n{out[-1500:]}")
     s = load_scenario(long)
