@@ -333,6 +333,20 @@ def run_realtime_bench(
             )
             rt = realtime_run(scen, rt_wall, tmp / f"rt_{n}.mcap")
             rt_es = rt["estimation"]
+            alone_rt = realtime_run(scen, rt_wall, tmp / f"rt_alone_{n}.mcap", alone)
+            row["realtime_separate"] = {
+                "camera_rate_hz": {
+                    c: v["rate_hz_measured"] for c, v in alone_rt["cameras"].items()
+                },
+                "fraction_estimated": round(
+                    min(
+                        1.0,
+                        alone_rt["estimation"]["frames_with_estimate"]
+                        / max(alone_rt["frames_sent"], 1),
+                    ),
+                    3,
+                ),
+            }
             row["realtime"] = {
                 "wall_s": rt_wall,
                 "camera_rate_hz": {c: v["rate_hz_measured"] for c, v in rt["cameras"].items()},
@@ -372,9 +386,9 @@ def markdown(r: dict) -> str:
         "",
         "| cameras | lockstep RTF | every node its own process | the same with no pipeline "
         "latency | wall with start-up [s] | frames estimated | latency p50 / p95 [ms] | "
-        "real-time camera rate [Hz] | real-time frames estimated | real-time latency p50 / p95 "
-        "[ms] |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "real-time camera rate [Hz] | real-time frames estimated | every node its own process "
+        "| real-time latency p50 / p95 [ms] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in r["runs"]:
         ls, rt = row["lockstep"], row["realtime"]
@@ -388,7 +402,13 @@ def markdown(r: dict) -> str:
             f"({ls['duration_s']} s simulated) | {ls['frames_with_estimate']}/{ls['frames']} | "
             f"{lat.get('p50')} / {lat.get('p95')} | "
             + ", ".join(f"{v}" for v in rt["camera_rate_hz"].values())
-            + f" | {rt['fraction_estimated']:.1%} | {rlat.get('p50')} / {rlat.get('p95')} |"
+            + f" | {rt['fraction_estimated']:.1%} | "
+            + (
+                f"{row['realtime_separate']['fraction_estimated']:.1%}"
+                if row.get("realtime_separate")
+                else "-"
+            )
+            + f" | {rlat.get('p50')} / {rlat.get('p95')} |"
         )
     lines += [
         "",
