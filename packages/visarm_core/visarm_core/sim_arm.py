@@ -141,6 +141,8 @@ class SimArm:
             self.world.set_base_pose(base_motion_pose(self._base, t))
 
     def _update_brakes(self) -> None:
+        if not self._brakes:  # no joint state to read each physics step (10 a tick)
+            return
         q = self.state()[0]
         for b in self._brakes:
             j = b["joint"] - 1
