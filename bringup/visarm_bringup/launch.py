@@ -17,7 +17,14 @@ from visarm_core.scenario import Scenario, dump_scenario, sim_only_settings
 
 from .errors import UsageError
 from .params import load_params, node_params, write_params
-from .supervisor import Supervisor, on_parent_death, ros_environment
+from .supervisor import (
+    LOG_FORMAT,
+    LOG_FORMAT_VAR,
+    SHARED_LOG_FORMAT,
+    Supervisor,
+    on_parent_death,
+    ros_environment,
+)
 
 NODESETS = Path(__file__).parent / "nodesets"
 
@@ -298,15 +305,18 @@ def start_nodes(
     """Start every node of ``nodes`` (in ``namespace``, ``/arm_left``; ``""``: the root one),
     one process per :func:`processes` entry (the supervisor's child of that name)."""
     for proc, members in processes(nodes):
+        env = None
         if len(members) == 1:
             n = members[0]
             cmd = [sys.executable, "-m", n["module"], "--ros-args", "-r", f"__node:={n['name']}"]
         else:  # a node keeps its own name in a shared process (the container checks it)
             cmd = [sys.executable, "-m", "visarm_ros.container", *(m["module"] for m in members)]
             cmd += ["--names", ",".join(m["name"] for m in members), "--ros-args"]
+            if sup.env.get(LOG_FORMAT_VAR) == LOG_FORMAT:  # not a format the user chose
+                env = {LOG_FORMAT_VAR: SHARED_LOG_FORMAT}
         if namespace:
             cmd += ["-r", f"__ns:={namespace}"]
-        sup.start(proc, cmd + ["--params-file", str(params_file)])
+        sup.start(proc, cmd + ["--params-file", str(params_file)], env)
 
 
 def teardown_hang(name: str, code: int, members: list[str] | None = None) -> bool:

@@ -233,8 +233,14 @@ def ros_environment(
             config_dir() / "fastdds.xml"
         )  # 1 MB images over SHM
     env["PYTHONUNBUFFERED"] = "1"
-    env.setdefault("RCUTILS_CONSOLE_OUTPUT_FORMAT", "[{severity}] {message}")
+    env.setdefault(LOG_FORMAT_VAR, LOG_FORMAT)
     return env, lock
+
+
+#: what a node's log lines look like: the supervisor prefixes each with its process's name, and
+#: a process several nodes share (a node set's ``process:``) names the node that spoke too
+LOG_FORMAT_VAR = "RCUTILS_CONSOLE_OUTPUT_FORMAT"
+LOG_FORMAT, SHARED_LOG_FORMAT = "[{severity}] {message}", "[{severity}] [{name}] {message}"
 
 
 def process_cpu_s(pid: int) -> float | None:
@@ -299,12 +305,13 @@ class Supervisor:
         """CPU time [s] each child used (start-up included), as last read."""
         return {c.name: round(c.cpu_s, 2) for c in self.children}
 
-    def start(self, name: str, cmd: list[str]) -> Child:
-        """Start one child; its output is printed as ``[name] line``."""
+    def start(self, name: str, cmd: list[str], env: dict | None = None) -> Child:
+        """Start one child (``env``: variables set for it alone); its output is printed as
+        ``[name] line``."""
         c = Child(name, cmd)
         c.proc = subprocess.Popen(
             cmd,
-            env=self.env,
+            env={**self.env, **env} if env else self.env,
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL,

@@ -112,6 +112,12 @@ def main(a) -> int:
     code, failed = 0, None
     sim = process_of(nodes, "sim_hardware")
     members = {p: [m["name"] for m in ms] for p, ms in processes(nodes)}
+
+    def failure(proc: str, exit_code: int) -> dict:
+        """The metrics' ``failed_node``: the process, and its nodes when it holds several."""
+        f = {"node": proc, "exit_code": exit_code}
+        return f if members[proc] == [proc] else {**f, "nodes": members[proc]}
+
     try:
         start_nodes(sup, nodes, params_file, run.namespace)
         timeout = a.timeout if a.timeout else max(300.0, 30.0 * scenario.duration_s)
@@ -130,9 +136,7 @@ def main(a) -> int:
             code = 130
         elif rc is None and sup.failed:
             name, c = sup.failed[0]
-            failed = {"node": name, "exit_code": c}
-            if members[name] != [name]:
-                failed["nodes"] = members[name]
+            failed = failure(name, c)
             print(
                 f"error: {describe(nodes, name)} exited with code {c} before the scenario "
                 f"ended (log: {run_dir / 'nodes.log'})",
@@ -150,9 +154,7 @@ def main(a) -> int:
             )
             code = 1
         elif rc != 0:
-            failed = {"node": sim, "exit_code": rc}
-            if members[sim] != [sim]:
-                failed["nodes"] = members[sim]
+            failed = failure(sim, rc)
             print(f"error: {describe(nodes, sim)} exited with code {rc}", file=sys.stderr)
             code = 1
     finally:

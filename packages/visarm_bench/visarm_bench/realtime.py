@@ -274,12 +274,12 @@ def run_realtime_bench(
     t0 = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="visarm_bench_realtime_") as tmp:
         tmp = Path(tmp)
+        alone = separate_nodeset(tmp / "separate.yaml")
         for n in cameras:
             scen = tmp / f"{scenario}_{n}cam.yaml"
             sc = _scenario(base, int(n), seed)
             scen.write_text(yaml.safe_dump(sc))
             # each node's CPU from runs with every node alone; the default node set's beside it
-            alone = separate_nodeset(tmp / "separate.yaml")
             short = lockstep_run(scen, short_s, tmp / f"short_{n}.json", alone)
             long = lockstep_run(scen, long_s, tmp / f"long_{n}.json", alone)
             shared = lockstep_run(scen, long_s, tmp / f"shared_{n}.json")

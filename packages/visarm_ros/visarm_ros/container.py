@@ -16,7 +16,6 @@ In one process a node keeps its own name: ``-r __node:=`` would rename every nod
 from __future__ import annotations
 
 import importlib
-import os
 import sys
 
 from rclpy.node import Node
@@ -74,9 +73,6 @@ def main(argv: list[str] | None = None) -> int:
 
         return make
 
-    if os.environ.get("RCUTILS_CONSOLE_OUTPUT_FORMAT", "").startswith("[{severity}] {message}"):
-        # the bringup prefixes a line with its process's name: say which node of it spoke
-        os.environ["RCUTILS_CONSOLE_OUTPUT_FORMAT"] = "[{severity}] [{name}] {message}"
     makers = [
         named(c, p, None if names is None else names[k])
         for k, (c, p) in enumerate(zip(classes, args))
