@@ -93,10 +93,13 @@ class CameraSimNode(VisarmNode):
     def publish_frame(self, c: SimCamera, t: float, stamp) -> None:
         t0 = time.perf_counter()
         frame_id = f"{c.name}_optical"
+        image = codecs.image(c.image(self.world, t, self.history), stamp, frame_id)
         info = camera_info_of(c.lens, t, frame_id)
         info.header.stamp = stamp
+        # image, then its info, as image_transport's CameraPublisher sends them: the info's
+        # receive time is the frame's arrival, not the start of its rendering
+        c.pub_img.publish(image)
         c.pub_info.publish(info)
-        c.pub_img.publish(codecs.image(c.image(self.world, t, self.history), stamp, frame_id))
         self.images_sent += 1
         self.render_s += time.perf_counter() - t0
         self.last_image_stamp = stamp

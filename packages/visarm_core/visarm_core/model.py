@@ -17,6 +17,9 @@ from .robots import RobotSpec
 class RobotModel:
     """Pinocchio model of a :class:`RobotSpec` (no geometry, no meshes)."""
 
+    #: :meth:`ik_position` stops where, within this [m], its error no longer shrinks
+    STALL_M = 1e-5
+
     def __init__(self, spec: RobotSpec):
         self.spec = spec
         self.model = pin.buildModelFromUrdf(str(spec.urdf))
@@ -128,7 +131,10 @@ class RobotModel:
         """Joint angles putting the end-effector origin (or ``frame``'s) at ``target`` [m].
 
         Damped least squares from ``q0`` with a null-space pull toward
-        ``q_rest`` (default ``q0``), clipped to the joint limits.
+        ``q_rest`` (default ``q0``), clipped to the joint limits. It stops at ``tol`` [m], or
+        once within ``STALL_M`` the error stops shrinking: against a joint limit the clipped
+        null-space pull leaves a floor just above ``tol``, where the remaining iterations
+        (most of a circle's points) change nothing.
         """
         q = np.asarray(q0, float).copy()
         q_rest = q.copy() if q_rest is None else np.asarray(q_rest, float)
@@ -137,13 +143,16 @@ class RobotModel:
         i3, damp, eye_n = np.eye(3), damping * np.eye(3), np.eye(self.n)
         lower, upper = self.spec.lower, self.spec.upper
         model, data, solve = self.model, self.data, np.linalg.solve
+        last = math.inf
         for _ in range(iters):
             # one forward kinematics per step: the frame's position and its Jacobian at q
             pin.computeJointJacobians(model, data, q)
             pin.updateFramePlacements(model, data)
             err = target - data.oMf[fid].translation
-            if math.sqrt(err @ err) < tol:
+            e = math.sqrt(err @ err)
+            if e < tol or (e < self.STALL_M and e > 0.999 * last):
                 break
+            last = e
             J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
             Jp = J.T @ solve(J @ J.T + damp, i3)
             dq = Jp @ err + 0.1 * (eye_n - Jp @ J) @ (q_rest - q)
