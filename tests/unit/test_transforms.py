@@ -1,6 +1,8 @@
 """The numpy rotation helpers agree with scipy's Rotation (seeded random rotations, and the
 near-180-degree and identity cases Shepperd's method branches on)."""
 
+import warnings
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -12,6 +14,7 @@ from visarm_core.transforms import (
     make_T,
     pos_quat_from_T,
     quat_from_R,
+    rpy_from_R,
 )
 
 
@@ -41,6 +44,19 @@ def test_rpy_matches_scipy_fixed_axis_xyz(seed):
         assert np.allclose(
             R_from_rpy(rpy), Rotation.from_euler("xyz", rpy).as_matrix(), atol=1e-12
         )
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_rpy_from_R_inverts_R_from_rpy_and_matches_scipy(seed):
+    for R in _rotations(seed) + [R_from_rpy([0.3, p, -1.1]) for p in (np.pi / 2, -np.pi / 2)]:
+        rpy = rpy_from_R(R)
+        assert np.allclose(R_from_rpy(rpy), R, atol=1e-9)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # scipy's gimbal-lock notice
+            ref = Rotation.from_matrix(R).as_euler("xyz")
+        assert np.allclose(R_from_rpy(ref), R_from_rpy(rpy), atol=1e-9)
+        if abs(abs(rpy[1]) - np.pi / 2) > 1e-6:  # away from gimbal lock the angles are unique
+            assert np.abs(np.angle(np.exp(1j * (rpy - ref)))).max() < 1e-9
 
 
 def test_transform_helpers_invert_each_other():

@@ -7,7 +7,6 @@ through these at start-up, and importing ``scipy.spatial`` alone costs each proc
 from __future__ import annotations
 
 import math
-import warnings
 
 import numpy as np
 
@@ -84,13 +83,16 @@ def pos_quat_from_T(T) -> tuple[np.ndarray, np.ndarray]:
 
 
 def rpy_from_R(R) -> np.ndarray:
-    """URDF roll-pitch-yaw [rad] of a rotation matrix (at pitch +-90 deg, where roll and yaw are
-    one angle, the yaw is 0: still the same rotation)."""
-    from scipy.spatial.transform import Rotation
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)  # scipy's gimbal-lock notice
-        return Rotation.from_matrix(R).as_euler("xyz")
+    """URDF roll-pitch-yaw [rad] of a rotation matrix, ``R = Rz(yaw) Ry(pitch) Rx(roll)`` (at
+    pitch +-90 deg, where roll and yaw are one angle, the yaw is 0: still the same rotation;
+    scipy's fixed-axis ``xyz`` the same way)."""
+    R = np.asarray(R, float)
+    c = math.hypot(R[0, 0], R[1, 0])  # |cos(pitch)|
+    pitch = math.atan2(-R[2, 0], c)
+    if c > 1e-9:
+        return np.array([math.atan2(R[2, 1], R[2, 2]), pitch, math.atan2(R[1, 0], R[0, 0])])
+    # Ry(+-90) Rx(roll): R[0, 1] = +-sin(roll), R[1, 1] = cos(roll)
+    return np.array([math.atan2(math.copysign(1.0, pitch) * R[0, 1], R[1, 1]), pitch, 0.0])
 
 
 def look_at(position, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
