@@ -133,7 +133,7 @@ def test_live_estimator_runs_on_a_played_camera_stream():
                 "play",
                 str(ROOT / "bags/sample.mcap"),
                 "--topics",
-                "/cameras/cam0/image_raw,/cameras/cam0/camera_info,/clock",
+                "/cameras/cam0/image_raw,/cameras/cam0/camera_info",
                 "--wait",
                 "20",
                 # at half speed: the live nodes keep up on a loaded CI machine too (the test is
