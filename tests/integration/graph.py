@@ -74,14 +74,22 @@ class Graph:
 
     @classmethod
     def from_nodeset(
-        cls, tmp: Path, scenario: dict, nodeset: str, overrides: dict | None = None
+        cls,
+        tmp: Path,
+        scenario: dict,
+        nodeset: str,
+        overrides: dict | None = None,
+        without: tuple[str, ...] = (),
     ) -> "Graph":
-        """The nodes of a shipped node set (or file) in real time, with the parameters the
-        bringup gives them (:func:`visarm_bringup.launch.plan`), ``overrides`` on top."""
+        """The nodes of a shipped node set (or file) in real time, but those named in
+        ``without``, with the parameters the bringup gives them
+        (:func:`visarm_bringup.launch.plan`), ``overrides`` on top. A node left out is left out
+        of the plan too: the simulator waits at its start for every node planned (up to its
+        ``start_timeout_s``)."""
         from visarm_bringup.launch import KEYED, load_nodeset, nodeset_path, plan
 
         g = cls(tmp, scenario, {})
-        nodes = load_nodeset(nodeset_path(nodeset))
+        nodes = [n for n in load_nodeset(nodeset_path(nodeset)) if n["name"] not in without]
         base = load_params(None)
         for name in KEYED:
             base.setdefault(name, {})["command_key_file"] = str(g.tmp / "command.key")

@@ -64,8 +64,9 @@ def _protobuf(data: bytes) -> dict[int, list]:
 
 def test_a_websocket_client_sees_the_estimate_and_the_arm(tmp_path):
     port = _free_port()
-    g = Graph.from_nodeset(tmp_path, SCENARIO, "default", {"foxglove_bridge": {"port": port}})
-    g.names = [n for n in g.names if n != "recorder"]
+    g = Graph.from_nodeset(
+        tmp_path, SCENARIO, "default", {"foxglove_bridge": {"port": port}}, without=("recorder",)
+    )
     g.start()
     try:
         t_end = time.monotonic() + 90
