@@ -10,7 +10,8 @@ Side by side in one run:
   0: render, tracking and estimation on the tick's critical path), the baseline;
 * **real time** (``visarm up --record``, no lockstep) for a fixed wall time: the camera rate
   delivered, the fraction of frames estimated, the latency p50 / p95;
-* **per-frame floors** (CPU) in this process on rendered frames of the same scenario: the render,
+* **per-frame floors** (CPU) in this process on rendered frames of the same scenario, right
+  after the one-camera runs the nodes' per-frame CPU comes from: the render,
   ArUco detection alone, the tracker's detection with its edge fits, the estimator's core
   (:class:`visarm_core.pipeline.FramePipeline`) — and what the nodes spend per frame (CPU
   difference between a short and a long lockstep run, divided by the frames between them:
@@ -282,6 +283,10 @@ def run_realtime_bench(
             # each node's CPU from runs with every node alone; the default node set's beside it
             short = lockstep_run(scen, short_s, tmp / f"short_{n}.json", alone)
             long = lockstep_run(scen, long_s, tmp / f"long_{n}.json", alone)
+            if int(n) == 1:
+                # the floors right after the runs each node's per-frame CPU comes from: the
+                # machine's speed moved by half between the start and the end of one bench
+                report["floors"] = floors(scen, 40 if quick else 150)
             shared = lockstep_run(scen, long_s, tmp / f"shared_{n}.json")
             # the baseline beside it: the pipeline on the tick's critical path (no latency)
             flat = {
@@ -367,7 +372,10 @@ def run_realtime_bench(
             )
             rows.append(row)
         report["runs"] = rows
-        report["floors"] = floors(tmp / f"{scenario}_1cam.yaml", 40 if quick else 150)
+        if "floors" not in report:  # no one-camera run: the floors on its scenario, at the end
+            scen = tmp / f"{scenario}_1cam.yaml"
+            scen.write_text(yaml.safe_dump(_scenario(base, 1, seed)))
+            report["floors"] = floors(scen, 40 if quick else 150)
     return write_report(report, markdown(report), json_path, md_path)
 
 
@@ -434,7 +442,12 @@ def markdown(r: dict) -> str:
         lines.append(
             f"| {row['cameras']} | " + " | ".join(f"{c.get(n, 0):.1f}" for n in nodes) + " |"
         )
-    lines += ["", "Per frame, node (all its work: messaging included) vs its floor:", ""]
+    lines += [
+        "",
+        "Per frame, node (all its work: messaging included) vs its floor (measured right after "
+        "the runs the nodes' figures come from):",
+        "",
+    ]
     pf = r["runs"][0]["lockstep"]["node_cpu_ms_per_frame"]
 
     def ratio(a, b):
