@@ -234,7 +234,18 @@ def ros_environment(
         )  # 1 MB images over SHM
     env["PYTHONUNBUFFERED"] = "1"
     env.setdefault(LOG_FORMAT_VAR, LOG_FORMAT)
+    for k, v in MALLOC_ENV.items():
+        env.setdefault(k, v)
     return env, lock
+
+
+#: glibc malloc for nodes that pass ~1 MB images: above 128 KB (the default mmap threshold, and
+#: its adaptive rise is undone by heap trimming) every image buffer is a fresh mmap, paged in
+#: and zeroed by the kernel, and unmapped when freed. Kept on the heap and reused, receiving a
+#: 640 x 480 rgb8 image cost a bare subscriber 2.0-2.2 instead of 4.2-4.6 ms of CPU, and the
+#: default 10 s lockstep run 27.4 / 27.2 instead of 31.5 / 28.6 CPU-s (two interleaved pairs,
+#: the estimates the same). A process's heap may then keep up to the trim threshold unused.
+MALLOC_ENV = {"MALLOC_MMAP_THRESHOLD_": str(16 << 20), "MALLOC_TRIM_THRESHOLD_": str(64 << 20)}
 
 
 #: what a node's log lines look like: the supervisor prefixes each with its process's name, and

@@ -312,3 +312,14 @@ def test_lan_needs_a_fixed_domain_and_peers_need_lan():
     assert lock is None and env["ROS_DOMAIN_ID"] == "5"
     assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET"
     assert env["ROS_STATIC_PEERS"] == "10.0.0.2;cell-b"
+
+
+def test_nodes_keep_image_buffers_on_the_heap_unless_told_otherwise():
+    from visarm_bringup.supervisor import ros_environment
+
+    base = {k: v for k, v in __import__("os").environ.items() if not k.startswith("MALLOC_")}
+    env, _ = ros_environment({**base, "ROS_DOMAIN_ID": "7"})
+    assert int(env["MALLOC_MMAP_THRESHOLD_"]) >= 4 << 20  # a 640 x 480 x 3 image and more
+    assert int(env["MALLOC_TRIM_THRESHOLD_"]) >= int(env["MALLOC_MMAP_THRESHOLD_"])
+    env, _ = ros_environment({**base, "ROS_DOMAIN_ID": "7", "MALLOC_MMAP_THRESHOLD_": "65536"})
+    assert env["MALLOC_MMAP_THRESHOLD_"] == "65536"  # the user's choice wins
