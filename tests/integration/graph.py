@@ -79,17 +79,17 @@ class Graph:
         scenario: dict,
         nodeset: str,
         overrides: dict | None = None,
-        without: tuple[str, ...] = (),
+        record: bool = False,
     ) -> "Graph":
-        """The nodes of a shipped node set (or file) in real time, but those named in
-        ``without``, with the parameters the bringup gives them
-        (:func:`visarm_bringup.launch.plan`), ``overrides`` on top. A node left out is left out
-        of the plan too: the simulator waits at its start for every node planned (up to its
-        ``start_timeout_s``)."""
-        from visarm_bringup.launch import KEYED, load_nodeset, nodeset_path, plan
+        """The nodes of a shipped node set (or file) in real time, as ``visarm up`` picks them
+        (:func:`visarm_bringup.launch.local_nodes`: the recorder only with ``record``), with the
+        parameters the bringup gives them (:func:`visarm_bringup.launch.plan`), ``overrides``
+        on top. The recorder left out is left out of the plan too: the simulator waits at its
+        start for every node planned (up to its ``start_timeout_s``)."""
+        from visarm_bringup.launch import KEYED, load_nodeset, local_nodes, nodeset_path, plan
 
         g = cls(tmp, scenario, {})
-        nodes = [n for n in load_nodeset(nodeset_path(nodeset)) if n["name"] not in without]
+        nodes = local_nodes(load_nodeset(nodeset_path(nodeset)), None, record)
         base = load_params(None)
         for name in KEYED:
             base.setdefault(name, {})["command_key_file"] = str(g.tmp / "command.key")

@@ -64,9 +64,7 @@ def _protobuf(data: bytes) -> dict[int, list]:
 
 def test_a_websocket_client_sees_the_estimate_and_the_arm(tmp_path):
     port = _free_port()
-    g = Graph.from_nodeset(
-        tmp_path, SCENARIO, "default", {"foxglove_bridge": {"port": port}}, without=("recorder",)
-    )
+    g = Graph.from_nodeset(tmp_path, SCENARIO, "default", {"foxglove_bridge": {"port": port}})
     g.start()
     try:
         t_end = time.monotonic() + 90

@@ -66,7 +66,7 @@ def _call(g: Graph, client) -> Trigger.Response:
 
 
 def test_hardware_node_set_against_a_ros2_control_stand_in(tmp_path):
-    g = Graph.from_nodeset(tmp_path, SCENARIO, "hardware_sim", without=("recorder",))
+    g = Graph.from_nodeset(tmp_path, SCENARIO, "hardware_sim")
     seen = Listener(g.node, NAMES, "/forward_position_controller/commands")
     foreign = g.node.create_publisher(JointState, topics.JOINT_COMMANDS, topics.RELIABLE)
     stop = g.node.create_client(Trigger, "/arm_bridge/stop")
