@@ -276,6 +276,14 @@ def run_realtime_bench(
     with tempfile.TemporaryDirectory(prefix="visarm_bench_realtime_") as tmp:
         tmp = Path(tmp)
         alone = separate_nodeset(tmp / "separate.yaml")
+
+        def one_camera_floors() -> None:
+            """The floors on the one-camera scenario (the loop's file when it ran one)."""
+            path = tmp / f"{scenario}_1cam.yaml"
+            if not path.exists():
+                path.write_text(yaml.safe_dump(_scenario(base, 1, seed)))
+            report["floors"] = floors(path, 40 if quick else 150)
+
         for n in cameras:
             scen = tmp / f"{scenario}_{n}cam.yaml"
             sc = _scenario(base, int(n), seed)
@@ -286,7 +294,7 @@ def run_realtime_bench(
             if int(n) == 1:
                 # the floors right after the runs each node's per-frame CPU comes from: the
                 # machine's speed moved by half between the start and the end of one bench
-                report["floors"] = floors(scen, 40 if quick else 150)
+                one_camera_floors()
             shared = lockstep_run(scen, long_s, tmp / f"shared_{n}.json")
             # the baseline beside it: the pipeline on the tick's critical path (no latency)
             flat = {
@@ -373,9 +381,7 @@ def run_realtime_bench(
             rows.append(row)
         report["runs"] = rows
         if "floors" not in report:  # no one-camera run: the floors on its scenario, at the end
-            scen = tmp / f"{scenario}_1cam.yaml"
-            scen.write_text(yaml.safe_dump(_scenario(base, 1, seed)))
-            report["floors"] = floors(scen, 40 if quick else 150)
+            one_camera_floors()
     return write_report(report, markdown(report), json_path, md_path)
 
 
