@@ -385,3 +385,32 @@ def test_the_transforms_of_a_state_are_thinned_to_the_rate_a_viewer_needs():
     assert not tf.due("truth", kept[-1]) and tf.due("truth", None)
     every = ArmTransforms(RobotModel(get_robot("iiwa")), s)
     assert all(every.due("truth", t) for t in ticks)
+
+
+def test_shipped_msgdefs_are_rosbags_and_cover_what_the_graph_records():
+    """``msgdefs.json`` (what the recorder and the viewer bridge read instead of building
+    rosbags' store at start) equals the store's definitions, and holds every type the graph
+    records or serves; regenerate it with ``generate_msgdefs`` when rosbags changes."""
+    import json
+
+    from visarm_core.bag import MSGDEFS_FILE, generate_msgdefs, msgdef
+    from visarm_core.tf_tree import TF_TOPICS
+    from visarm_ros import topics
+
+    shipped = json.loads(MSGDEFS_FILE.read_text())
+    assert shipped == generate_msgdefs(shipped)
+    wanted = {t for _, t, _ in topics.recorded_topics(["cam0", "cam1"], True)}
+    wanted |= {t for _, t, _ in topics.recorded_topics(["cam0"], False)}
+    wanted |= {t for _, t, _ in TF_TOPICS}
+    assert wanted <= set(shipped), wanted - set(shipped)
+    # a type outside the file comes from the store
+    assert msgdef("geometry_msgs/msg/Twist").startswith("geometry_msgs/Vector3 linear")
+
+
+@pytest.mark.parametrize("text", ["", "a", "ab", "abc", "abcd", "<robot name='x'>\n</robot>" * 9])
+def test_string_message_bytes_equal_the_reference_serialiser(text):
+    from visarm_core.bag import string_message
+
+    ref = serialize_message(TS.types["std_msgs/msg/String"](data=text))
+    assert string_message(text) == ref
+    assert TS.deserialize_cdr(string_message(text), "std_msgs/msg/String").data == text

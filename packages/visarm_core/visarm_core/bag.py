@@ -8,6 +8,7 @@ time = header stamp.
 
 from __future__ import annotations
 
+import json
 import struct
 import sys
 import time
@@ -58,10 +59,29 @@ def _typestore():
     return get_typestore(Stores.ROS2_JAZZY)
 
 
+#: ``ros2msg`` definitions of the types the graph records and serves, exactly as rosbags'
+#: Jazzy store generates them (tests/unit/test_bag.py holds the file equal to it): building that
+#: store cost the recorder, the viewer bridge and the CLI about 0.2 CPU-s each at every start
+MSGDEFS_FILE = Path(__file__).with_name("msgdefs.json")
+
+
+@lru_cache(maxsize=None)
+def _shipped_msgdefs() -> dict[str, str]:
+    return json.loads(MSGDEFS_FILE.read_text())
+
+
+def generate_msgdefs(type_names) -> dict[str, str]:
+    """``{type: ros2msg text}`` of ``type_names`` from rosbags' Jazzy store (what
+    :data:`MSGDEFS_FILE` holds, sorted by type)."""
+    ts = _typestore()
+    return {t: ts.generate_msgdef(t, ros_version=2)[0] for t in sorted(set(type_names))}
+
+
 def msgdef(type_name: str) -> str:
-    """Full ``ros2msg`` definition text (with dependencies) of e.g. ``sensor_msgs/msg/Image``."""
-    text, _ = _typestore().generate_msgdef(type_name, ros_version=2)
-    return text
+    """Full ``ros2msg`` definition text (with dependencies) of e.g. ``sensor_msgs/msg/Image``
+    (:data:`MSGDEFS_FILE`'s, else rosbags' store's)."""
+    text = _shipped_msgdefs().get(type_name)
+    return text if text is not None else generate_msgdefs([type_name])[type_name]
 
 
 def tf_message(transforms, stamp_ns: int) -> bytes:
@@ -89,11 +109,13 @@ def tf_message(transforms, stamp_ns: int) -> bytes:
 
 
 def string_message(text: str) -> bytes:
-    """CDR of a ``std_msgs/msg/String`` (``/robot_description``)."""
-    ts = _typestore()
-    return bytes(
-        ts.serialize_cdr(ts.types["std_msgs/msg/String"](data=text), "std_msgs/msg/String")
-    )
+    """CDR of a ``std_msgs/msg/String`` (``/robot_description``), packed directly as
+    :func:`tf_message` is (a unit test holds it equal to rosbags' serialiser)."""
+    from . import cdr
+
+    body = bytearray()
+    cdr.put_string(body, text)
+    return cdr.LE + bytes(body)
 
 
 _INF = "    sec: 2147483647\n    nsec: 4294967295\n"
