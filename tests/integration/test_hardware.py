@@ -22,8 +22,7 @@ from visarm_ros.convert import joint_state
 
 pytestmark = pytest.mark.integration
 NAMES = [f"lbr_iiwa_joint_{i}" for i in range(1, 8)]
-PUSH_S = 25.0  # [s] of the stand-in's clock: after the slowest start-up, calibration and the
-# checks that run before it (about 9 s of wall time)
+PUSH_S = 25.0  # [s] of the stand-in's clock: after the slowest start-up and calibration
 SCENARIO = {
     "name": "hardware_sim",
     "robot": "iiwa",
@@ -76,7 +75,19 @@ def test_hardware_node_set_against_a_ros2_control_stand_in(tmp_path):
     try:
         g.spin_until(lambda: len(seen.est) >= 30, 180, lambda: f"estimates\n{seen.census()}")
         first_est = min(seen.est)
-        # the checks that need no push run while the stand-in's clock goes to it (PUSH_S)
+        g.spin_until(lambda: seen.gt_events, 120, lambda: f"the push\n{seen.census()}")
+        t_push = float(seen.gt_events[0]["t"])
+        _wait(g, 1.5)
+        # a push detected within a second of its start
+        hits = [c for c in seen.contacts if t_push - 0.05 <= float(c["t"]) <= t_push + 1.0]
+        assert hits, (t_push, seen.contacts)
+        # every frame since the first estimate estimated (real time on a loaded machine: most)
+        frames = [f for f in seen.frames if f >= first_est]
+        est = [f for f in frames if f in seen.est]
+        assert len(est) >= 0.8 * len(frames), (len(est), len(frames))
+        # accurate: against the stand-in's state of the same stamp
+        assert len([k for k in est if k in seen.gt]) >= 0.8 * len(est)
+        assert seen.worst_rmse_deg() < 1.5, seen.worst_rmse_deg()
         # the driver is commanded steadily, with the controller's commands (the bench measures
         # the rates; here: the mechanism, by the bridge's own counts)
         t0 = time.monotonic()
@@ -107,21 +118,6 @@ def test_hardware_node_set_against_a_ros2_control_stand_in(tmp_path):
         assert _call(g, resume).success
         _wait(g, 2.5)  # the controller's commands accepted again (two diagnostics later)
         assert seen.accepted[-1][1] > accepted + 50, seen.accepted[-3:]
-        assert not seen.gt_events, "the push came before the checks that precede it ended"
-
-        g.spin_until(lambda: seen.gt_events, 120, lambda: f"the push\n{seen.census()}")
-        t_push = float(seen.gt_events[0]["t"])
-        _wait(g, 1.5)
-        # a push detected within a second of its start
-        hits = [c for c in seen.contacts if t_push - 0.05 <= float(c["t"]) <= t_push + 1.0]
-        assert hits, (t_push, seen.contacts)
-        # every frame since the first estimate estimated (real time on a loaded machine: most)
-        frames = [f for f in seen.frames if f >= first_est]
-        est = [f for f in frames if f in seen.est]
-        assert len(est) >= 0.8 * len(frames), (len(est), len(frames))
-        # accurate: against the stand-in's state of the same stamp
-        assert len([k for k in est if k in seen.gt]) >= 0.8 * len(est)
-        assert seen.worst_rmse_deg() < 1.5, seen.worst_rmse_deg()
 
         # the controller dies: the bridge holds its last target, the arm comes to rest
         os.kill(g.child("controller").proc.pid, signal.SIGKILL)
