@@ -3,6 +3,8 @@ a real arm's clock, the refusals a hardware run makes."""
 
 from __future__ import annotations
 
+import os
+
 import pytest
 import yaml
 
@@ -317,7 +319,7 @@ def test_lan_needs_a_fixed_domain_and_peers_need_lan():
 def test_nodes_keep_image_buffers_on_the_heap_unless_told_otherwise():
     from visarm_bringup.supervisor import ros_environment
 
-    base = {k: v for k, v in __import__("os").environ.items() if not k.startswith("MALLOC_")}
+    base = {k: v for k, v in os.environ.items() if not k.startswith("MALLOC_")}
     env, _ = ros_environment({**base, "ROS_DOMAIN_ID": "7"})
     assert int(env["MALLOC_MMAP_THRESHOLD_"]) >= 4 << 20  # a 640 x 480 x 3 image and more
     assert int(env["MALLOC_TRIM_THRESHOLD_"]) >= int(env["MALLOC_MMAP_THRESHOLD_"])
