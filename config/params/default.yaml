@@ -23,6 +23,7 @@
     annotate_every: 1         # annotated image every N frames (only while subscribed); 0 = off
     corner_refinement: edges  # edges (line fits to the square's edges) | subpix (OpenCV's corners only)
     corner_offset_px: 0.0     # [px] outward corner correction (0.2 suits subpix: its corners sit inward)
+    roi: true                 # detect in the box the estimate's plates span (whole image: without one, every 30th)
 /state_estimator:
   ros__parameters:
     method: reprojection      # reprojection | full | chained

@@ -120,22 +120,23 @@ def test_edge_fit_corners_are_subpixel_exact(noise):
     assert not ok[0] and np.array_equal(out, tiny)
 
 
-def test_the_edge_fits_closed_form_eigenvector_is_eighs():
-    """The line normal of an edge fit: the smallest eigenvector of a 2 x 2 scatter, in closed
-    form, is numpy's eigh's up to sign (seeded random, thin and round scatters, exact
-    degenerate ones)."""
-    from visarm_core.tracking import _smallest_eigenvector
+def test_the_edge_fits_closed_form_line_direction_is_eighs():
+    """The line direction of an edge fit, the square root of sum(w z^2) of its centred points
+    as complex numbers, is the principal eigenvector of their 2 x 2 scatter by numpy's eigh, up
+    to sign (seeded random, thin and round scatters, exact degenerate ones)."""
+    from visarm_core.tracking import principal_direction
 
     rng = np.random.default_rng(11)
     A = rng.normal(size=(500, 2, 2)) * rng.uniform(1e-3, 10, (500, 1, 1))
     C = A @ np.swapaxes(A, 1, 2)
     C[:5] = [np.diag([2.0, 1.0]), np.diag([1.0, 2.0]), np.diag([0.0, 3.0]), np.eye(2), 0 * C[0]]
-    v = _smallest_eigenvector(C[:, 0, 0], C[:, 0, 1], C[:, 1, 1])
-    ref = np.linalg.eigh(C)[1][..., 0]
-    assert np.allclose(np.linalg.norm(v, axis=1), 1.0)
+    u = principal_direction((C[:, 0, 0] - C[:, 1, 1]) + 2j * C[:, 0, 1])
+    v = np.stack([u.real, u.imag], 1)
+    ref = np.linalg.eigh(C)[1][..., 1]
+    assert np.allclose(np.abs(u), 1.0)
     distinct = np.abs(np.diff(np.linalg.eigvalsh(C), axis=1))[:, 0] > 1e-9
     assert np.allclose(np.abs(np.sum(v * ref, 1))[distinct], 1.0, atol=1e-9)
-    assert np.array_equal(v[3], [1.0, 0.0]) and np.array_equal(v[4], [1.0, 0.0])
+    assert u[3] == 1j and u[4] == 1j
 
 
 def test_bad_corner_refinement_is_a_clear_error():
@@ -211,3 +212,62 @@ def test_the_egl_render_has_no_shadow_pass_as_asked():
     changed = np.abs(shaded.astype(int) - plain.astype(int)).max(axis=2) > 10
     assert 1e-4 < changed.mean() < 0.1, changed.mean()  # the arm's shadows, nothing else
     assert np.array_equal(plain, again)
+
+
+def test_detection_in_the_predicted_box_finds_what_the_whole_image_shows():
+    """With a prediction the tracker detects in the box the predicted plates span: over a
+    seeded motion of the default scenario it finds the markers the whole image shows, at the
+    same corners (the detector's borderline candidates aside), in a box smaller than the image.
+    A prediction that misses the arm falls back to the whole image at once, and every
+    ROI_WHOLE_EVERY-th image is whole."""
+    from visarm_core.estimation import MarkerModel
+    from visarm_core.model import RobotModel
+    from visarm_core.robots import get_robot
+    from visarm_core.tracking import MarkerTracker, predicted_box
+    from visarm_core.trajectory import make_trajectory
+
+    s = load_scenario(next(p for p in SCENARIOS if p.name == "default.yaml"))
+    world = World(s, markers=True, renderer="auto")
+    cam = PinholeCamera.from_scenario(s.cameras[0])
+    K = cam.K_rendered(world.renderer_name)
+    sizes = {m.id: m.size_m for m in s.markers}
+    mm = MarkerModel(RobotModel(get_robot(s.robot)), s.markers)
+    T_cb = np.linalg.inv(cam.T_world_cam)  # the iiwa's base is the world's origin
+    traj = make_trajectory(s)
+    t = np.arange(0.0, 4.0, 0.1)
+    try:
+        imgs, qs = [], []
+        for tk in t:
+            qs.append(traj.sample(tk)[0])
+            world.set_joint_positions(qs[-1])
+            imgs.append(world.render(cam))
+    finally:
+        world.close()
+    whole = MarkerTracker(s.marker_dictionary, sizes, K, roi=False)
+    boxed = MarkerTracker(s.marker_dictionary, sizes, K)
+    same, diffs, fractions = 0, [], []
+    for k, img in enumerate(imgs):
+        # the estimate of 0.1 s before: what the node has (the motion moves the plates)
+        pred = {i: T_cb @ T for i, T in mm.marker_poses(qs[max(k - 1, 0)]).items()}
+        a, b = whole.detect(img, pred), boxed.detect(img, pred)
+        box = predicted_box(pred, sizes, K, img.shape[:2], 16.0)
+        fractions.append((box[2] - box[0]) * (box[3] - box[1]) / (640 * 480))
+        same += set(a) == set(b)
+        diffs += [np.abs(a[i].corners - b[i].corners).max() for i in set(a) & set(b)]
+    assert boxed.roi_frames >= len(imgs) - 2, (boxed.roi_frames, boxed.full_frames)
+    assert max(fractions) < 0.5, max(fractions)
+    assert same >= 0.9 * len(imgs), same
+    assert np.median(diffs) < 1e-3 and np.percentile(diffs, 90) < 0.05, np.percentile(diffs, 90)
+
+    # a prediction far from the arm (the plates 2 m to its side): the whole image at once
+    lost = MarkerTracker(s.marker_dictionary, sizes, K)
+    shift = np.eye(4)
+    shift[0, 3] = 2.0
+    far = {i: shift @ T for i, T in pred.items()}
+    assert set(lost.detect(imgs[-1], far)) == set(whole.detect(imgs[-1])) != set()
+    assert (lost.roi_frames, lost.full_frames) == (0, 1)
+    # a box every image but each ROI_WHOLE_EVERY-th
+    n = MarkerTracker.ROI_WHOLE_EVERY
+    for _ in range(2 * n):
+        lost.detect(imgs[-1], pred)
+    assert lost.full_frames == 1 + 2, (lost.roi_frames, lost.full_frames)

@@ -55,17 +55,23 @@ def rotation_angle(Ra: np.ndarray, Rb: np.ndarray) -> float:
     return float(np.arccos(np.clip(c, -1.0, 1.0)))
 
 
-def _smallest_eigenvector(sxx: np.ndarray, sxy: np.ndarray, syy: np.ndarray) -> np.ndarray:
-    """Unit eigenvectors (... x 2) of the smallest eigenvalue of the symmetric 2 x 2 matrices
-    ``[[sxx, sxy], [sxy, syy]]`` in closed form (``np.linalg.eigh`` costs more than the rest of
-    an edge fit on a handful of markers); the sign is arbitrary, as eigh's. A multiple of the
-    identity (no direction): ``(1, 0)``."""
-    lam = (sxx + syy) / 2 - np.hypot((sxx - syy) / 2, sxy)
-    v1 = np.stack([sxy, lam - sxx], -1)
-    v2 = np.stack([lam - syy, sxy], -1)
-    n1, n2 = np.hypot(v1[..., 0], v1[..., 1]), np.hypot(v2[..., 0], v2[..., 1])
-    v, n = np.where((n1 >= n2)[..., None], v1, v2), np.maximum(n1, n2)
-    return np.where((n > 1e-12)[..., None], v / np.maximum(n, 1e-300)[..., None], [1.0, 0.0])
+_SP_UNIT = np.linspace(-1.0, 1.0, 13)  # a profile's samples across an edge, in units of h
+_MID_UNIT = (_SP_UNIT[:-1] + _SP_UNIT[1:]) / 2  # where its differences sit
+_NEXT, _PREV = [1, 2, 3, 0], [3, 0, 1, 2]  # around a quad
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The z-component of the cross product of 2-vectors held as complex numbers."""
+    return (a.conj() * b).imag
+
+
+def principal_direction(s2: np.ndarray) -> np.ndarray:
+    """Unit directions (complex) of the weighted total-least-squares lines whose centred
+    points ``z`` give ``s2 = sum(w z^2)`` (= Sxx - Syy + 2i Sxy: twice the principal axis's
+    angle, so its square root is the axis up to sign, the sign arbitrary). No direction (an
+    isotropic scatter): ``1j``."""
+    r = np.abs(s2)
+    return np.where(r > 1e-12, np.sqrt(s2 / np.maximum(r, 1e-300)), 1j)
 
 
 def refine_corners_by_edges(
@@ -88,78 +94,116 @@ def refine_corners_by_edges(
     noise sigma 2 included. All markers are fitted in one vectorised pass.
     Returns ``(corners M x 4 x 2, ok M)``; where ``ok`` is False (sides under
     8 px, degenerate lines, or a fit that left the quad by > 3 px) the
-    detector's corners are returned unchanged.
+    detector's corners are returned unchanged. The points are complex numbers ``x + iy``
+    (half the numpy calls of x and y apart, and each call's overhead is most of this
+    function's cost on a handful of markers).
     """
     g = gray if gray.dtype == np.float32 else gray.astype(np.float32)
     q0 = np.asarray(quads, float).reshape(-1, 4, 2)
     M = len(q0)
-    pts, ok = q0.copy(), np.ones(M, bool)
+    ok = np.ones(M, bool)
     if M == 0:
-        return pts, ok
-    sp_unit = np.linspace(-1.0, 1.0, 13)
+        return q0.copy(), ok
+    z0 = q0[..., 0] + 1j * q0[..., 1]  # M x 4
+    pts, Np, rows = z0, len(_SP_UNIT), np.arange(4 * M)
     for _ in range(passes):
         a = pts
-        d = np.roll(pts, -1, axis=1) - a  # M x 4 x 2
-        length = np.linalg.norm(d, axis=2)
-        ok &= np.all(length >= 8.0, axis=1)
+        d = a[:, _NEXT] - a  # M x 4: the edges
+        length = np.abs(d)
+        ok &= (length >= 8.0).all(1)
         length = np.maximum(length, 1e-9)
-        nrm = np.stack([d[..., 1], -d[..., 0]], -1) / length[..., None]
-        outward = np.sum(nrm * (a + d / 2 - pts.mean(1, keepdims=True)), -1) >= 0
-        nrm = np.where(outward[..., None], nrm, -nrm)
-        h = np.clip(0.1 * length, 1.0, 3.0)  # 0.6 of a cell: the 4x4 square is 6 cells wide
-        sa = np.linspace(0.12, 0.88, int(np.clip(length.max(), 8, 64)))
-        sp = sp_unit * h[..., None]  # M x 4 x P
-        S, Np = len(sa), len(sp_unit)
-        # the profiles' sample points, x and y apart (M x 4 x S x P each)
-        px, py = (
-            (
-                a[:, :, c, None, None]
-                + sa[:, None] * d[:, :, c, None, None]
-                + sp[:, :, None, :] * nrm[:, :, c, None, None]
-            )
-            .reshape(-1, Np)
-            .astype(np.float32)
-            for c in (0, 1)
-        )
-        prof = cv2.remap(g, px, py, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-        prof = prof.reshape(M, 4, S, Np)
-        grad = np.clip(np.diff(prof, axis=-1), 0, None)
+        nrm = -1j * d / length  # the edge's normal, (dy, -dx) / |d|, turned outward:
+        nrm = np.where((nrm.conj() * (a + d / 2 - a.mean(1, keepdims=True))).real >= 0, nrm, -nrm)
+        h = np.minimum(np.maximum(0.1 * length, 1.0), 3.0)  # 0.6 of a cell (6 cells a side)
+        S = int(min(max(length.max(), 8), 64))
+        sa = 0.12 + (0.76 / (S - 1)) * np.arange(S)  # the middle 76 % of each edge
+        base = a[..., None] + sa * d[..., None]  # M x 4 x S: the points along each edge
+        hn = h * nrm
+        zs = (base[..., None] + _SP_UNIT * hn[..., None, None]).reshape(-1, Np)
+        prof = cv2.remap(
+            g,
+            zs.real.astype(np.float32),
+            zs.imag.astype(np.float32),
+            cv2.INTER_LINEAR,
+            borderMode=cv2.BORDER_REPLICATE,
+        ).reshape(M, 4, S, Np)
+        grad = np.maximum(prof[..., 1:] - prof[..., :-1], 0)
         w = grad.sum(-1)  # M x 4 x S
-        mid = (sp[..., :-1] + sp[..., 1:]) / 2
-        off = (grad @ mid[..., None])[..., 0] / np.maximum(w, 1e-9)
-        # the edge points, x and y apart (M x 4 x S each): small arrays, few numpy calls
-        ex = a[:, :, 0, None] + sa * d[:, :, 0, None] + off * nrm[:, :, 0, None]
-        ey = a[:, :, 1, None] + sa * d[:, :, 1, None] + off * nrm[:, :, 1, None]
+        off = (grad @ _MID_UNIT) / np.maximum(w, 1e-9)  # [h] the step's centroid
+        e = base + off * hn[..., None]  # M x 4 x S: the edge points
         keep = w > 0.05 * np.maximum(w.max(-1, keepdims=True), 1e-9)
         for _ in range(2):
             ww = w * keep
-            wsum = np.maximum(ww.sum(-1), 1e-9)
-            mx, my = (ww * ex).sum(-1) / wsum, (ww * ey).sum(-1) / wsum
-            X, Y = ex - mx[..., None], ey - my[..., None]
-            n_line = _smallest_eigenvector(
-                (ww * X * X).sum(-1), (ww * X * Y).sum(-1), (ww * Y * Y).sum(-1)
-            )  # M x 4 x 2: the line's normal
-            res = np.abs(X * n_line[..., 0, None] + Y * n_line[..., 1, None])
+            m = (ww * e).sum(-1) / np.maximum(ww.sum(-1), 1e-9)  # M x 4: weighted centroids
+            zc = e - m[..., None]
+            u = principal_direction((ww * zc * zc).sum(-1))  # M x 4: the lines' directions
+            res = np.abs(_cross(u[..., None], zc))
             cnt = np.maximum(keep.sum(-1), 1)
-            srt = np.sort(np.where(keep, res, np.inf), axis=-1)
-            mad = (
-                np.take_along_axis(srt, ((cnt - 1) // 2)[..., None], -1)[..., 0] + 1e-3
-            )  # (lower) median
-            keep = keep & (res <= 3.0 * 1.4826 * mad[..., None] + 0.05)
-        ok &= np.all(keep.sum(-1) >= 4, axis=1)
-        c = n_line[..., 0] * mx + n_line[..., 1] * my
-        # corner k: lines k-1 and k meet (Cramer's rule on the 2 x 2 system)
-        (ax, ay), cp = np.moveaxis(np.roll(n_line, 1, axis=1), -1, 0), np.roll(c, 1, axis=1)
-        bx, by = n_line[..., 0], n_line[..., 1]
-        det = ax * by - ay * bx
-        ok &= np.all(np.abs(det) > 1e-3, axis=1)
-        det = np.where(np.abs(det) > 1e-3, det, 1.0)
-        out = np.stack([(cp * by - ay * c) / det, (ax * c - cp * bx) / det], -1)
-        ok &= np.all(np.linalg.norm(out - pts, axis=2) <= 3.0, axis=1) & np.all(
-            np.isfinite(out), axis=(1, 2)
-        )
-        pts = np.where(ok[:, None, None], out, q0)
-    return pts, ok
+            srt = np.sort(np.where(keep, res, np.inf), axis=-1).reshape(-1, S)
+            mad = srt[rows, ((cnt - 1) // 2).ravel()].reshape(M, 4) + 1e-3  # (lower) median
+            keep &= res <= 3.0 * 1.4826 * mad[..., None] + 0.05
+        ok &= (keep.sum(-1) >= 4).all(1)
+        # corner k: lines k-1 and k meet
+        mp, up = m[:, _PREV], u[:, _PREV]
+        det = _cross(up, u)
+        big = np.abs(det) > 1e-3
+        ok &= big.all(1)
+        out = mp + (_cross(m - mp, u) / np.where(big, det, 1.0)) * up
+        ok &= (np.abs(out - pts) <= 3.0).all(1) & np.isfinite(out).all(1)
+        pts = np.where(ok[:, None], out, z0)
+    return np.stack([pts.real, pts.imag], -1), ok
+
+
+def predicted_box(
+    predicted: dict[int, np.ndarray],
+    sizes: dict[int, float],
+    K: np.ndarray,
+    shape: tuple[int, int],
+    margin_px: float,
+    lens=None,
+    seen: np.ndarray | None = None,
+    max_fraction: float = 0.6,
+) -> tuple[int, int, int, int] | None:
+    """The pixel box ``(x0, y0, x1, y1)`` (end exclusive) holding the corners of every
+    ``predicted`` plate (``{id: T_cam_marker}`` [m]; ids not in ``sizes`` ignored) and the
+    quads ``seen`` in the last image (M x 4 x 2 [px]), grown by ``margin_px`` plus the largest
+    side [px] and clipped to the image (``shape``: rows, columns). Through ``lens`` (its
+    ``project``) when given, else the pinhole ``K``; of the predicted plates only those that
+    face the camera. None where a box does not pay or cannot be trusted: no plate, a plate
+    within 5 cm of the camera plane or behind it, or a box over ``max_fraction`` of the image."""
+    ids = [i for i in predicted if i in sizes]
+    if not ids:
+        return None
+    T = np.stack([predicted[i] for i in ids])  # N x 4 x 4
+    half = np.array([sizes[i] for i in ids]) / 2
+    # the corners (corners_local's, every plate at once): centre +- half a side along x and y
+    sx, sy = np.array([-1.0, 1.0, 1.0, -1.0]), np.array([1.0, 1.0, -1.0, -1.0])
+    ex, ey = T[:, :3, 0] * half[:, None], T[:, :3, 1] * half[:, None]
+    p = T[:, None, :3, 3] + sx[:, None] * ex[:, None] + sy[:, None] * ey[:, None]  # N x 4 x 3
+    if not np.all(p[..., 2] > 0.05):
+        return None
+    # a plate turned away from the camera cannot be seen: only those facing it count
+    facing = np.einsum("ni,ni->n", T[:, :3, 2], T[:, :3, 3]) < 0
+    p = p[facing]
+    if not len(p):
+        uv = np.zeros((0, 4, 2))
+    elif lens is not None:
+        uv = lens.project(p.reshape(-1, 3)).reshape(-1, 4, 2)
+    else:
+        uv = (p[..., :2] / p[..., 2:3]) * np.diag(K)[:2] + np.asarray(K)[:2, 2]
+    if seen is not None and len(seen):
+        uv = np.concatenate([uv, np.asarray(seen, float).reshape(-1, 4, 2)])
+    if not len(uv) or not np.all(np.isfinite(uv)):
+        return None
+    side = np.linalg.norm(uv - np.roll(uv, 1, axis=1), axis=2).max()
+    grow = margin_px + side
+    (x0, y0), (x1, y1) = uv.reshape(-1, 2).min(0) - grow, uv.reshape(-1, 2).max(0) + grow
+    h, w = shape
+    x0, y0 = int(max(np.floor(x0), 0)), int(max(np.floor(y0), 0))
+    x1, y1 = int(min(np.ceil(x1), w)), int(min(np.ceil(y1), h))
+    if x1 - x0 < 8 or y1 - y0 < 8 or (x1 - x0) * (y1 - y0) > max_fraction * w * h:
+        return None
+    return x0, y0, x1, y1
 
 
 def choose_flip(
@@ -212,6 +256,17 @@ class TrackerParams:
     corner_offset_px: float = param(
         0.0, "outward corner correction (0.2 suits subpix)", "px", low=-2.0, high=2.0
     )
+    roi: bool = param(
+        True,
+        "detect only in the box the predicted plates span (the whole image without a "
+        "prediction, or when a plate is missed or touches the box's edge)",
+    )
+    roi_margin_px: float = param(
+        16.0,
+        "the box's margin beyond the predicted plates, besides their largest side",
+        "px",
+        low=0.0,
+    )
 
 
 class MarkerTracker:
@@ -230,7 +285,15 @@ class MarkerTracker:
             is moved this far [px] outward along both of its edges (OpenCV's
             sub-pixel L-corner is biased inward by about 0.2 px on our renders;
             the edge fit is not, so use 0 with ``edges``).
+        roi, roi_margin_px: with a prediction, detect in :func:`predicted_box` only (the
+            detector's perimeter limits scaled to the box, so that it finds what it finds in
+            the whole image; the box holds the last image's markers too); the whole image when
+            the box shows fewer than 2 markers or one within ``ROI_GUARD_PX`` of its edge
+            inside the image, and every ``ROI_WHOLE_EVERY``-th image with a box.
     """
+
+    ROI_GUARD_PX = 8.0  # [px] a quad this near the box's inner edge may be cut: the whole image
+    ROI_WHOLE_EVERY = 30  # every this many images the whole one (a plate the box left out)
 
     REFINEMENTS = ("edges", "subpix")
 
@@ -243,6 +306,8 @@ class MarkerTracker:
         corner_offset_px: float = 0.0,
         corner_refinement: str = "edges",
         lens=None,
+        roi: bool = True,
+        roi_margin_px: float = 16.0,
     ):
         if corner_refinement not in self.REFINEMENTS:
             raise ValueError(
@@ -257,12 +322,67 @@ class MarkerTracker:
         params.cornerRefinementMaxIterations = 50
         params.cornerRefinementMinAccuracy = 0.01
         self.detector = cv2.aruco.ArucoDetector(dictionary(dict_name), params)
+        self.params, self.perimeter = (
+            params,
+            (
+                params.minMarkerPerimeterRate,
+                params.maxMarkerPerimeterRate,
+            ),
+        )
+        self.roi, self.roi_margin = bool(roi), float(roi_margin_px)
+        self.last_quads = np.zeros((0, 4, 2))  # [px] the last image's markers, raw
+        self.full_frames = self.roi_frames = 0  # images detected whole / in a box
+        self._boxed = 0  # images in a box since the last whole one
         self.sizes = dict(sizes)
         self.lens = lens if lens is not None and (lens.distorted or lens.rectified) else None
         self.K = np.asarray(K if lens is None else lens.ideal_K, float)
         self.dist = np.zeros(5) if dist is None or lens is not None else np.asarray(dist, float)
         self.previous: dict[int, np.ndarray] = {}
         self.corner_offset = float(corner_offset_px)
+
+    def _found(self, gray: np.ndarray, box) -> dict[int, np.ndarray] | None:
+        """``{id: 4 x 2 corners [px]}`` of the configured markers in ``gray`` (refined), or in
+        the ``box`` of it: None when the box's result cannot stand for the whole image's (fewer
+        than 2 markers, a quad at the box's inner edge)."""
+        x0, y0 = (0, 0) if box is None else box[:2]
+        sub = gray if box is None else gray[box[1] : box[3], box[0] : box[2]]
+        if box is not None:  # the perimeter limits are relative to the image's larger side
+            scale = max(gray.shape) / max(sub.shape)
+            self.params.minMarkerPerimeterRate = self.perimeter[0] * scale
+            self.params.maxMarkerPerimeterRate = self.perimeter[1] * scale
+            self.detector.setDetectorParameters(self.params)
+        try:
+            corners, ids, _ = self.detector.detectMarkers(sub)
+        finally:
+            if box is not None:
+                self.params.minMarkerPerimeterRate, self.params.maxMarkerPerimeterRate = (
+                    self.perimeter
+                )
+                self.detector.setDetectorParameters(self.params)
+        found: dict[int, np.ndarray] = {}
+        for c, i in zip(corners, () if ids is None else ids.ravel()):
+            if int(i) in self.sizes and int(i) not in found:
+                found[int(i)] = c.reshape(4, 2).astype(np.float64)
+        if box is not None:
+            if len(found) < 2:  # a prediction that missed the arm must not hide it for good
+                return None
+            h, w = gray.shape
+            g = self.ROI_GUARD_PX
+            for q in found.values():
+                (a, b), (c, d) = q.min(0), q.max(0)
+                if (
+                    (x0 > 0 and a < g)
+                    or (y0 > 0 and b < g)
+                    or (box[2] < w and c > sub.shape[1] - 1 - g)
+                    or (box[3] < h and d > sub.shape[0] - 1 - g)
+                ):
+                    return None
+        if self.edges and found:
+            fitted, _ = refine_corners_by_edges(sub, np.array(list(found.values())))
+            found = dict(zip(found, fitted))
+        if box is not None:
+            found = {i: q + (x0, y0) for i, q in found.items()}
+        return found
 
     def detect(
         self, image: np.ndarray, predicted: dict[int, np.ndarray] | None = None
@@ -275,18 +395,23 @@ class MarkerTracker:
         if predicted:
             self.previous = {**self.previous, **predicted}
         gray = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) if image.ndim == 3 else image
-        corners, ids, _ = self.detector.detectMarkers(gray)
+        box = None
+        if self.roi and predicted and self._boxed < self.ROI_WHOLE_EVERY - 1:
+            lens = self.lens if self.lens is not None and self.lens.distorted else None
+            box = predicted_box(
+                predicted, self.sizes, self.K, gray.shape, self.roi_margin, lens, self.last_quads
+            )
+        found = self._found(gray, box) if box is not None else None
+        if found is None:
+            found = self._found(gray, None)
+            self.full_frames, self._boxed = self.full_frames + 1, 0
+        else:
+            self.roi_frames, self._boxed = self.roi_frames + 1, self._boxed + 1
+        self.last_quads = np.array(list(found.values())).reshape(-1, 4, 2)
         out: dict[int, Detection] = {}
-        if ids is None:
+        if not found:
             self.previous = {}
             return out
-        found = {}
-        for c, i in zip(corners, ids.ravel()):
-            if int(i) in self.sizes and int(i) not in found:
-                found[int(i)] = c.reshape(4, 2).astype(np.float64)
-        if self.edges and found:
-            fitted, _ = refine_corners_by_edges(gray, np.array(list(found.values())))
-            found = dict(zip(found, fitted))
         for i, img_pts in found.items():
             if self.corner_offset:
                 # detector edge bias: move each corner outward along both adjacent edges
