@@ -10,6 +10,7 @@ as such (``Detection.ambiguous``), never silently emitted as certain.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
@@ -50,9 +51,10 @@ def _T(rvec, tvec) -> np.ndarray:
 
 
 def rotation_angle(Ra: np.ndarray, Rb: np.ndarray) -> float:
-    """Angle [rad] of the rotation between two rotation matrices."""
-    c = (np.trace(Ra.T @ Rb) - 1) / 2
-    return float(np.arccos(np.clip(c, -1.0, 1.0)))
+    """Angle [rad] of the rotation between two rotation matrices (trace(Ra^T Rb) is the sum of
+    their elementwise product; scalar math: this runs twice per marker and image)."""
+    c = (float(np.multiply(Ra, Rb).sum()) - 1) / 2
+    return math.acos(min(max(c, -1.0), 1.0))
 
 
 _SP_UNIT = np.linspace(-1.0, 1.0, 13)  # a profile's samples across an edge, in units of h
