@@ -355,3 +355,31 @@ def test_an_estimate_after_a_recalibration_says_so():
         m = codecs.estimate(names, to_time(1.0), np.zeros(3), np.zeros(3), [1, 1, 0], flag)
         e = codecs.decode_estimate(m, names)
         assert e.recalibrated is flag and e.observable.tolist() == [True, True, False]
+
+
+@pytest.mark.parametrize("frame_id", ["", "cam0_optical", "a_longer_frame_name"])
+@pytest.mark.parametrize("d", [[], [0.1, -0.2, 0.001, 0.002, 0.05], [0.1] * 8])
+def test_camera_info_k_from_its_cdr_and_a_restamped_copy(frame_id, d):
+    """K read from a CameraInfo's CDR (rclpy's serialisation, every frame_id length and
+    distortion length: the alignment before K) is the object's; a restamped copy is the same
+    message with the new stamp, as rclpy reads it; what is not such CDR is a ValueError."""
+    from rclpy.serialization import deserialize_message, serialize_message
+    from sensor_msgs.msg import CameraInfo
+
+    from visarm_core import cdr
+
+    msg = CameraInfo(width=640, height=480, distortion_model="plumb_bob", d=d)
+    msg.header.frame_id, msg.header.stamp = frame_id, Time(sec=3, nanosec=7)
+    msg.k = [500.0, 0.0, 319.5, 0.0, 501.0, 239.5, 0.0, 0.0, 1.0]
+    raw = serialize_message(msg)
+    assert np.array_equal(codecs.camera_info_K(raw), np.array(msg.k).reshape(3, 3))
+    assert np.array_equal(codecs.camera_info_K(msg), codecs.camera_info_K(raw))
+    again = deserialize_message(cdr.restamped(raw, 12, 345), CameraInfo)
+    assert (again.header.stamp.sec, again.header.stamp.nanosec) == (12, 345)
+    msg.header.stamp = Time(sec=12, nanosec=345)
+    assert serialize_message(again) == serialize_message(msg)
+    for bad in (raw[:40], b"\1\2\3\4" + raw[4:]):
+        with pytest.raises(ValueError):
+            codecs.camera_info_K(bad)
+    with pytest.raises(ValueError):
+        cdr.restamped(b"\0\0\0\0" + raw[4:], 1, 2)

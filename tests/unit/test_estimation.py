@@ -752,3 +752,25 @@ def test_the_simulated_arm_carries_the_model_error_and_the_pipeline_calibrates_i
     assert np.allclose(pipe.mm.model.offsets, pipe.model_fit.offsets)  # estimating with it
     assert pipe.status()[2]["arm_model"] == "6/7 zero offsets, 6/7 origin lengths identified"
     assert max(errs) < 0.3, errs  # measured 0.14 deg
+
+
+def test_marker_poses_are_each_links_pose_times_its_placement(setup):
+    """The stacked marker poses equal link pose @ placement plate by plate (seeded poses), for
+    any subset and order of ids, after a placement is changed in place (the bundle adjustment
+    does) and for a plate on the base."""
+    from visarm_core.transforms import make_T
+
+    s, model, _, _, _ = setup
+    base_plate = replace(s.markers[0], id=49, link="base")
+    mm = MarkerModel(model, list(s.markers) + [base_plate])
+    rng = np.random.default_rng(21)
+    for k in range(5):
+        q = rng.uniform(-1.5, 1.5, model.n)
+        ids = list(mm.ids) if k < 3 else list(rng.permutation(mm.ids)[:7])
+        if k == 2:  # a refined placement
+            mm.T_link_marker[ids[0]] = mm.T_link_marker[ids[0]] @ make_T([0.01, 0, 0], [0, 0, 1])
+        got = mm.marker_poses(q, ids)
+        mm._update(q, False)
+        for i in ids:
+            assert np.allclose(got[i], mm.link_pose(i) @ mm.T_link_marker[i], atol=1e-14), i
+    assert np.allclose(mm.marker_poses(q, [49])[49], mm.T_link_marker[49])

@@ -12,9 +12,10 @@ from __future__ import annotations
 import time
 
 from geometry_msgs.msg import PolygonStamped, PoseArray
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
-from visarm_core import tracking
+from visarm_core import cdr, tracking
 from visarm_core.estimation import MarkerModel
 from visarm_core.model import RobotModel
 from visarm_core.params import as_dict
@@ -52,6 +53,7 @@ class MarkerTrackerNode(VisarmNode):
         self.create_subscription(PoseArray, topics.EXTRINSICS, self.on_extrinsics, topics.LATCHED)
         self.trackers, self.pairs, self.pubs, self.frames, subs = {}, {}, {}, {}, []
         self.rectified = {c.name: c.rectified for c in sc.cameras}
+        self.info_cdr: dict[str, tuple] = {}  # per camera: (its lens's key, ideal info's CDR)
         for c, n in ((c, c.name) for c in sc.cameras):
             kw = as_dict(p, tracking.TrackerParams)
             self.trackers[n] = tracking.CameraTracker(sc.marker_dictionary, self.sizes, **kw)
@@ -105,7 +107,7 @@ class MarkerTrackerNode(VisarmNode):
         corners, self.seen[name] = {i: d.corners for i, d in det.items()}, len(det)
         poses = {i: d.T_cam_marker for i, d in det.items() if not d.ambiguous}
         pubs = self.pubs[name]
-        pubs["info"].publish(convert.ideal_info(info, tracker.K))  # the corners' pinhole camera
+        pubs["info"].publish(self.ideal_info(name, info, tracker))  # the corners' camera
         pubs["corners"].publish(marker_corners(msg.header, self.ids, corners))
         pubs["poses"].publish(marker_poses(msg.header, self.ids, poses))
         self.outputs += 1
@@ -114,6 +116,17 @@ class MarkerTrackerNode(VisarmNode):
         every = self.p.annotate_every
         if every > 0 and self.frames[name] % every == 0 and pubs["annot"].get_subscription_count():
             pubs["annot"].publish(self.annotate(name, rgb, det, msg, tracker.K, q))
+
+    def ideal_info(self, name: str, info: CameraInfo, tracker) -> bytes:
+        """The CameraInfo of the pinhole camera the corners are in, as CDR: serialised once per
+        camera and lens, then only its stamp changes (an object cost a tenth of this node's
+        CPU to build and publish at every image)."""
+        key = (tracker, info.header.frame_id, info.width, info.height)
+        if self.info_cdr.get(name, (None,))[0] != key:
+            ideal = serialize_message(convert.ideal_info(info, tracker.K))
+            self.info_cdr[name] = (key, ideal)
+        stamp = info.header.stamp
+        return cdr.restamped(self.info_cdr[name][1], stamp.sec, stamp.nanosec)
 
     def on_estimate(self, msg: JointState) -> None:
         q = self.decoded(lambda m: joint_vector(m, self.names), msg, "estimate")
@@ -124,7 +137,7 @@ class MarkerTrackerNode(VisarmNode):
         """Marker poses the estimate ``q`` [rad] predicts in this camera (flip resolution)."""
         if (T := self.extrinsics.get(name)) is None or q is None:
             return None
-        return {i: T @ T_bm for i, T_bm in self.mm.marker_poses(q).items()}
+        return dict(zip(self.mm.ids, T @ self.mm.marker_pose_array(q)))
 
     def on_extrinsics(self, msg: PoseArray) -> None:
         T = self.decoded(lambda m: decode_extrinsics(m, list(self.pairs)), msg, "extrinsics")

@@ -30,7 +30,7 @@ from .params import StateEstimatorParams
 _INPUTS = (  # (type, topic of the camera's name, part of a frame, as CDR: see codecs)
     (PolygonStamped, topics.marker_corners_topic, "corners", True),
     (PoseArray, topics.marker_poses_topic, "poses", True),
-    (CameraInfo, topics.tracker_info_topic, "info", False),
+    (CameraInfo, topics.tracker_info_topic, "info", True),
 )
 
 

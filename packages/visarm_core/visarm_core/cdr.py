@@ -36,6 +36,15 @@ def header(sec: int, nanosec: int, frame_id: str) -> bytearray:
     return buf
 
 
+def restamped(message: bytes, sec: int, nanosec: int) -> bytes:
+    """A little-endian CDR message whose first field is a ``std_msgs/Header``, with that
+    header's stamp replaced (what a publisher that sends the same message at every image
+    changes). ValueError when it is not such CDR."""
+    if len(message) < 12 or message[:4] != LE:
+        raise ValueError("not a little-endian CDR message with a header")
+    return b"".join((LE, struct.pack("<iI", sec, nanosec), memoryview(message)[12:]))
+
+
 def put_array(buf: bytearray, values: np.ndarray, dtype: str, align: int) -> None:
     """Append a sequence: 4-aligned uint32 length (``len(values)``, its first axis), then the
     elements ``dtype`` (e.g. ``<f4``), aligned to ``align`` when there are any."""
@@ -88,6 +97,13 @@ class Reader:
         """A ``uint8[]`` sequence, as a view of the message's bytes (not copied)."""
         n = self.u32()
         return self.data[self._take(n, 1) : self.pos]
+
+    def fixed(self, kind: str, count: int) -> np.ndarray:
+        """A fixed-size array of ``count`` numbers of ``kind`` (no length before it), aligned
+        to its element size."""
+        dtype = np.dtype(self.endian + kind)
+        at = self._take(count * dtype.itemsize, dtype.itemsize)
+        return np.frombuffer(self.data, dtype, count, at).astype(dtype.newbyteorder("="))
 
     def array(self, kind: str, width: int, align: int) -> np.ndarray:
         """A sequence of rows of ``width`` numbers of ``kind`` (``f4``, ``f8``): ``n x width``."""

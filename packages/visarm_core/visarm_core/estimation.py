@@ -104,6 +104,7 @@ class MarkerModel:
         self.corners_marker = {m.id: corners_local(m.size_m) for m in markers}
         self.size = {m.id: m.size_m for m in markers}
         self._fid = {m.id: (model.frame_id(m.link) if m.link != "base" else None) for m in markers}
+        self._stacked = None  # marker_pose_array's frames and rows for the last ids
         # joints that move each marker (a link depends on the joints up to its parent joint)
         self.depends = {}
         for m in markers:
@@ -129,12 +130,28 @@ class MarkerModel:
         return np.eye(4) if fid is None else self.model.data.oMf[fid].homogeneous
 
     def marker_poses(self, q: np.ndarray, ids=None) -> dict[int, np.ndarray]:
-        """``{id: T_base_marker}`` at ``q``."""
+        """``{id: T_base_marker}`` at ``q`` [rad] (``ids``: default every marker)."""
+        ids = self.ids if ids is None else list(ids)
+        return dict(zip(ids, self.marker_pose_array(q, ids)))
+
+    def marker_pose_array(self, q: np.ndarray, ids=None) -> np.ndarray:
+        """``T_base_marker`` of ``ids`` (default every marker) at ``q`` [rad], k x 4 x 4 [m]:
+        each link's pose read once and one stacked product (the tracker predicts every plate
+        at every image)."""
         self._update(np.asarray(q, float), False)
-        return {
-            i: self.link_pose(i) @ self.T_link_marker[i]
-            for i in (ids if ids is not None else self.ids)
-        }
+        ids = self.ids if ids is None else list(ids)
+        key = tuple(ids)
+        if self._stacked is None or self._stacked[0] != key:
+            frames = sorted({f for f in (self._fid[i] for i in ids) if f is not None})
+            row = {f: k + 1 for k, f in enumerate(frames)}  # 0: the base (identity)
+            index = np.array([row.get(self._fid[i], 0) for i in ids], int)
+            self._stacked = (key, frames, index)
+        _, frames, index = self._stacked
+        oMf = self.model.data.oMf
+        H = np.array([np.eye(4)] + [oMf[f].homogeneous for f in frames])
+        # the placements as they are now (the bundle adjustment refines them in place)
+        tlm = np.array([self.T_link_marker[i] for i in ids]).reshape(-1, 4, 4)
+        return H[index] @ tlm
 
     def corners_and_jacobian(self, q: np.ndarray, ids) -> tuple[np.ndarray, np.ndarray]:
         """Corner points in the base frame (4k x 3) and d(points)/dq (4k x 3 x n)."""

@@ -329,11 +329,25 @@ def decode_marker_poses(msg, marker_ids: list[int]) -> dict[int, np.ndarray]:
     return {marker_ids[k]: T_from_pos_quat(rows[k, :3], rows[k, 3:]) for k in np.flatnonzero(unit)}
 
 
+def camera_info_K(msg) -> np.ndarray:
+    """The 3 x 3 intrinsics ``k`` [px] of a ``sensor_msgs/CameraInfo``, an object or its CDR
+    (a raw subscription's: the fields before ``k`` read past); ValueError when malformed."""
+    if not isinstance(msg, (bytes, bytearray, memoryview)):
+        if len(msg.k) != 9:
+            raise ValueError(f"camera_info: K has {len(msg.k)} numbers, not 9")
+        return np.array(msg.k, float).reshape(3, 3)
+    r = cdr.Reader(msg)
+    r.header()
+    r.u32(), r.u32(), r.string()  # height, width, distortion_model
+    r.array("f8", 1, 8)  # d
+    return r.fixed("f8", 9).reshape(3, 3)
+
+
 def tracker_view(parts: dict, marker_ids: list[int]) -> View:
     """One camera's tracker output of one image (``parts``: its ``info``, ``corners`` and
-    ``poses`` messages) as the pipeline's :class:`visarm_core.pipeline.View`; ValueError when a
-    message is malformed."""
-    K = np.array(parts["info"].k, float).reshape(3, 3)
+    ``poses`` messages, objects or CDR) as the pipeline's :class:`visarm_core.pipeline.View`;
+    ValueError when a message is malformed."""
+    K = camera_info_K(parts["info"])
     corners = decode_marker_corners(parts["corners"], marker_ids)
     return View(K, corners, decode_marker_poses(parts["poses"], marker_ids))
 
