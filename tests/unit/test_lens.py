@@ -137,6 +137,28 @@ def test_the_lens_canvas_fits_the_renderer_and_blanks_the_folded_field():
     assert LensRender(Lens(640, 480, K, "", np.zeros(0), P), np.eye(4)).valid.all()
 
 
+def test_the_predicted_box_through_a_lens_holds_what_the_whole_image_shows(rendered):
+    """With a prediction, the tracker's box comes from the plates projected through the lens
+    (not its ideal pinhole camera): the markers and corners the whole distorted image gives."""
+    from visarm_core.estimation import MarkerModel
+    from visarm_core.model import RobotModel
+    from visarm_core.robots import get_robot
+    from visarm_core.tracking import MarkerTracker
+
+    s, lens, cam, q, img = rendered
+    mm = MarkerModel(RobotModel(get_robot("iiwa")), s.markers)
+    T = np.linalg.inv(cam.T_world_cam)
+    pred = {i: T @ T_bm for i, T_bm in mm.marker_poses(q).items()}
+    sizes = {m.id: m.size_m for m in s.markers}
+    whole = MarkerTracker(s.marker_dictionary, sizes, None, lens=lens, roi=False).detect(img)
+    tracker = MarkerTracker(s.marker_dictionary, sizes, None, lens=lens)
+    boxed = tracker.detect(img, pred)
+    assert tracker.roi_frames == 1 and len(whole) >= 4
+    assert set(boxed) == set(whole)
+    diff = max(np.abs(boxed[i].corners - whole[i].corners).max() for i in whole)
+    assert diff < 1e-3, diff
+
+
 def test_corners_tracked_through_a_lens_land_where_the_ideal_camera_sees_them(rendered):
     from visarm_core.estimation import MarkerModel
     from visarm_core.model import RobotModel
