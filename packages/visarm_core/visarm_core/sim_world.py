@@ -235,9 +235,23 @@ class World:
         return self.link_pose(link) @ T
 
     def update_markers(self) -> None:
-        """Move the marker plates onto their links (call after changing the state)."""
+        """Move the marker plates onto their links (call after changing the state): each
+        link's pose read once (one forward-kinematics pass for all of them), not once per plate
+        (30 plates' reads were a sixth of camera_sim's CPU)."""
+        links = {link for link, _ in self.T_link_marker.values()}
+        moving = sorted({self.link_index[k] for k in links} - {-1})
+        states = (
+            pb.getLinkStates(
+                self.robot, moving, computeForwardKinematics=True, physicsClientId=self.cid
+            )
+            if moving
+            else []
+        )
+        T_link = {-1: self.T_world_base}
+        T_link.update((i, T_from_pos_quat(st[4], st[5])) for i, st in zip(moving, states))
         for mid, body in self.marker_bodies.items():
-            pos, quat = pos_quat_from_T(self.marker_pose(mid))
+            link, T = self.T_link_marker[mid]
+            pos, quat = pos_quat_from_T(T_link[self.link_index[link]] @ T)
             pb.resetBasePositionAndOrientation(
                 body, pos.tolist(), quat.tolist(), physicsClientId=self.cid
             )
