@@ -32,6 +32,7 @@ class GraphMode:
         )
         self.lockstep, self.start_gate = (coord, None) if p.lockstep else (None, coord)
         self.last_seen_ns = -1  # the stamp of the last command, valid or not
+        self._resend_tick = -1  # the tick the last resend timer found [ns]
         node.create_timer(p.resend_s, self.resend, clock=steady_clock())
         period = node.sim.tick_dt / p.real_time_factor if p.real_time_factor > 0 else 0.0
         node.create_timer(period if not p.lockstep else 0.05, self.advance, clock=steady_clock())
@@ -86,13 +87,16 @@ class GraphMode:
                 return
 
     def resend(self) -> None:
-        """Re-publish the tick (lockstep: a lost message must not stall); name who is late."""
+        """Re-publish a tick that has waited since the last call (every ``resend_s``: lockstep
+        must not stall on a lost message), not one the run has just moved to; name who is
+        late."""
         node = self.node
         if node.started and self.lockstep is not None and not node.finished.done():
-            node.publish_state()
-            node.pub_tick.publish(Clock(clock=node.stamp()))
-            node.log_events(
-                self.lockstep.stalled(self._tick_ns(), self.p.command_source, self.last_seen_ns)
-            )
+            tick = self._tick_ns()
+            if tick == self._resend_tick:
+                node.publish_state()
+                node.pub_tick.publish(Clock(clock=node.stamp()))
+            self._resend_tick = tick
+            node.log_events(self.lockstep.stalled(tick, self.p.command_source, self.last_seen_ns))
         elif not node.started:
             node.log_events((self.lockstep or self.start_gate).overdue())

@@ -17,10 +17,10 @@ Protocol (topics in :mod:`visarm_ros.topics`):
    ticks between frames at once, not one hop each).
 4. When all ``done`` for ``t_k`` are in, the simulator steps to ``t_{k+1}``.
 
-Lost messages cannot stall the run: the simulator re-publishes the current
-tick every ``resend_s`` of wall time and participants answer repeated
-ticks again. Results depend only on the scenario and seed, not on how fast
-each process runs.
+Lost messages cannot stall the run: the simulator re-publishes a tick still
+not done after ``resend_s`` of wall time (then every ``resend_s``) and
+participants answer repeated ticks again. Results depend only on the
+scenario and seed, not on how fast each process runs.
 """
 
 from __future__ import annotations
