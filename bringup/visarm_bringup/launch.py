@@ -216,10 +216,12 @@ def plan(
     images: bool,
     local: list[str] | None = None,
     key_file: str | None = None,
+    tf: bool = True,
 ) -> dict:
     """Per-node parameters of one bring-up of the graph ``nodes``, of which this machine runs
     ``local`` (names; default: all). The simulator waits for every participant of the graph,
-    wherever it runs. ``key_file``: the graph's command key (``--key``)."""
+    wherever it runs. ``key_file``: the graph's command key (``--key``); ``tf``: the bag gets
+    each arm's /tf."""
     names = [n["name"] for n in nodes]
     local = names if local is None else list(local)
     sim_clock = simulated_clock(nodes, base_params)
@@ -289,6 +291,7 @@ def plan(
                 # a split graph records images only beside its tracker: only marker corners
                 # cross the network
                 images=images and (not split or "marker_tracker" in local),
+                tf=tf,
                 params_file=str(Path(scenario_path).parent / "params.yaml"),
             )
             if sim_clock:  # a simulated run: log times in sim time
@@ -461,6 +464,7 @@ def prepare(
         end_action=end_action,
         bag=bag,
         images=images,
+        tf=bool(record),  # a bag asked for; the run's own (its metrics) needs no /tf
         local=[n["name"] for n in nodes],
         key_file=str(Path(key_file).resolve()) if key_file else None,
     )

@@ -325,3 +325,15 @@ def test_nodes_keep_image_buffers_on_the_heap_unless_told_otherwise():
     assert int(env["MALLOC_TRIM_THRESHOLD_"]) >= int(env["MALLOC_MMAP_THRESHOLD_"])
     env, _ = ros_environment({**base, "ROS_DOMAIN_ID": "7", "MALLOC_MMAP_THRESHOLD_": "65536"})
     assert env["MALLOC_MMAP_THRESHOLD_"] == "65536"  # the user's choice wins
+
+
+def test_the_recorder_writes_tf_only_into_a_bag_asked_for(tmp_path):
+    """plan gives the recorder /tf by default; a run's own metrics bag (prepare without a
+    --record) goes without it: the metrics read none, and it was a quarter of the recorder's
+    CPU."""
+    from visarm_bringup.launch import load_nodeset, nodeset_path, plan
+
+    nodes = load_nodeset(nodeset_path("default"))
+    args = (nodes, tmp_path / "s.yaml", load_params(None), True, "exit", tmp_path / "b.mcap")
+    assert plan(*args, False)["recorder"]["tf"] is True
+    assert plan(*args, False, tf=False)["recorder"]["tf"] is False

@@ -105,7 +105,7 @@ class RecorderNode(VisarmNode):
                 log, pub = (stamp if stamp and stamp < clock + _HOUR_NS else clock), now
             try:
                 w.write(topic, raw, log, pub)
-                if topic in _TF_SOURCES and self.tf.due(topic, stamp):
+                if self.p.tf and topic in _TF_SOURCES and self.tf.due(topic, stamp):
                     self._write_tf(topic, raw, log)
             except BagError as e:  # a full disk: stop with one line, the file kept as it is
                 self.stopped = True

@@ -32,6 +32,7 @@ class RecorderParams(NodeParams):
     tf_rate_hz: float = param(
         30.0, "each arm's /tf (true, estimated) at most this often (0: every state)", "Hz", low=0
     )
+    tf: bool = param(True, "write each arm's /tf (a 3D viewer's; visarm run's metrics need none)")
     log_time: str = param(
         "wall",
         "message log times: wall (receive time; publish time = header stamp) or sim (the sim"
