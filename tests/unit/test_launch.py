@@ -328,7 +328,7 @@ def test_nodes_keep_image_buffers_on_the_heap_unless_told_otherwise():
 
 
 def test_the_recorder_writes_tf_only_into_a_bag_asked_for(tmp_path):
-    """plan gives the recorder /tf by default; a run's own metrics bag (prepare without a
+    """The plan gives the recorder /tf by default; a run's own metrics bag (prepare without a
     --record) goes without it: the metrics read none, and it was a quarter of the recorder's
     CPU."""
     from visarm_bringup.launch import load_nodeset, nodeset_path, plan
