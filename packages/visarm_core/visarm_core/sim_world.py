@@ -124,6 +124,7 @@ class World:
         self.T_world_base = np.eye(4)
         self.surfaces = [self._add_surface(s) for s in scenario.environment.surfaces]
         self.marker_bodies: dict[int, int] = {}
+        self._plate_links: list[int] = []  # the moving links that carry plates
         if markers:
             self._add_markers(asset_dir)
         self.set_joint_positions(deg_to_q(self.spec, scenario.home_deg))
@@ -181,6 +182,10 @@ class World:
             pb.changeVisualShape(body, -1, rgbaColor=[1, 1, 1, 1], physicsClientId=self.cid)
             self.marker_bodies[m.id] = body
             self.T_link_marker[m.id] = (m.link, make_T(m.xyz, m.rpy))
+        # update_markers reads these links' poses at every render
+        self._plate_links = sorted(
+            {self.link_index[link] for link, _ in self.T_link_marker.values()} - {-1}
+        )
 
     # ------------------------------------------------------------ state
     def set_joint_positions(self, q: np.ndarray, qd: np.ndarray | None = None) -> None:
@@ -238,8 +243,7 @@ class World:
         """Move the marker plates onto their links (call after changing the state): each
         link's pose read once (one forward-kinematics pass for all of them), not once per plate
         (30 plates' reads were a sixth of camera_sim's CPU)."""
-        links = {link for link, _ in self.T_link_marker.values()}
-        moving = sorted({self.link_index[k] for k in links} - {-1})
+        moving = self._plate_links
         states = (
             pb.getLinkStates(
                 self.robot, moving, computeForwardKinematics=True, physicsClientId=self.cid
