@@ -234,7 +234,7 @@ def ros_environment(
         )  # 1 MB images over SHM
     env["PYTHONUNBUFFERED"] = "1"
     env.setdefault(LOG_FORMAT_VAR, LOG_FORMAT)
-    for k, v in MALLOC_ENV.items():
+    for k, v in {**MALLOC_ENV, **BLAS_ENV}.items():
         env.setdefault(k, v)
     return env, lock
 
@@ -246,6 +246,16 @@ def ros_environment(
 #: default 10 s lockstep run 27.4 / 27.2 instead of 31.5 / 28.6 CPU-s (two interleaved pairs,
 #: the estimates the same). A process's heap may then keep up to the trim threshold unused.
 MALLOC_ENV = {"MALLOC_MMAP_THRESHOLD_": str(16 << 20), "MALLOC_TRIM_THRESHOLD_": str(64 << 20)}
+
+#: numpy's OpenBLAS on one thread in every node (read when numpy loads, so it must be in the
+#: process's environment; the nodes' ``native_threads`` comes too late for it). Left to itself it
+#: starts a worker per core and splits the products above its size threshold (the estimator's
+#: bundle adjustments) between them, on a graph whose processes already keep both cores busy:
+#: the worker then spins for CPU the other nodes needed. Measured on the default 10 s lockstep
+#: run, two interleaved pairs: 34.1 / 33.3 -> 31.0 / 30.1 CPU-s in all (the estimator 5.3 / 4.9
+#: -> 4.3 / 4.1), the estimates and contacts the same; the 30-frame refinement alone took 0.28 s
+#: of wall either way, 0.70 -> 0.28 CPU-s.
+BLAS_ENV = {"OPENBLAS_NUM_THREADS": "1"}
 
 
 #: what a node's log lines look like: the supervisor prefixes each with its process's name, and

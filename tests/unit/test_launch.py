@@ -327,6 +327,16 @@ def test_nodes_keep_image_buffers_on_the_heap_unless_told_otherwise():
     assert env["MALLOC_MMAP_THRESHOLD_"] == "65536"  # the user's choice wins
 
 
+def test_nodes_run_numpys_blas_on_one_thread_unless_told_otherwise():
+    from visarm_bringup.supervisor import ros_environment
+
+    base = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    env, _ = ros_environment({**base, "ROS_DOMAIN_ID": "7"})
+    assert env["OPENBLAS_NUM_THREADS"] == "1"
+    env, _ = ros_environment({**base, "ROS_DOMAIN_ID": "7", "OPENBLAS_NUM_THREADS": "2"})
+    assert env["OPENBLAS_NUM_THREADS"] == "2"  # the user's choice wins
+
+
 def test_the_recorder_writes_tf_only_into_a_bag_asked_for(tmp_path):
     """The plan gives the recorder /tf by default; a run's own metrics bag (prepare without a
     --record) goes without it: the metrics read none, and it was a quarter of the recorder's
