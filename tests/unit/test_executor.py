@@ -14,7 +14,7 @@ from std_msgs.msg import Int32
 from std_srvs.srv import Trigger
 
 from visarm_bringup.supervisor import DomainLock
-from visarm_ros.executor import LeanExecutor
+from visarm_ros.executor import EVENT_POLL_S, LeanExecutor
 
 
 def _scenario(executor_cls) -> list:
@@ -107,3 +107,43 @@ def test_the_lean_executor_does_what_rclpys_does(reference):
     assert reference[0] == ("received", [0, 1, 2, 3, 4], list(range(8))), reference
     assert all(v for _, v in reference[1:3] + reference[4:5] + reference[6:]), reference
     assert _scenario(LeanExecutor) == reference
+
+
+def test_a_coalescing_executor_does_the_same(reference):
+    """Waking at most every 20 ms changes no callback of the scripted run."""
+    assert _scenario(lambda context: LeanExecutor(context=context, coalesce_s=0.02)) == reference
+
+
+def test_a_coalescing_executor_takes_a_burst_in_one_turn_in_order():
+    """What queued up for a subscription is taken in one turn, in order, none lost; without
+    coalescing a turn takes one message (rclpy's way)."""
+    ctx, lock = rclpy.Context(), DomainLock()
+    rclpy.init(context=ctx, domain_id=lock.domain_id)
+    try:
+        node = rclpy.create_node("coalesce_a", context=ctx)
+        for coalesce_s, per_turn in ((0.02, 30), (0.0, 1)):
+            got: list[int] = []
+            topic = f"/coalesce/x{per_turn}"
+            node.create_subscription(Int32, topic, lambda m, got=got: got.append(m.data), 50)
+            pub = node.create_publisher(Int32, topic, 50)
+            ex = LeanExecutor(context=ctx, coalesce_s=coalesce_s)
+            ex.add_node(node)
+            t_end = time.monotonic() + 5.0
+            while pub.get_subscription_count() < 1 and time.monotonic() < t_end:
+                ex.spin_once(timeout_sec=0.05)
+            t_idle = time.monotonic() + 2 * EVENT_POLL_S  # the match's QoS events handled
+            while time.monotonic() < t_idle:
+                ex.spin_once(timeout_sec=0.05)
+            for i in range(30):
+                pub.publish(Int32(data=i))
+            time.sleep(0.2)  # all 30 in the subscription's queue
+            ex.spin_once(timeout_sec=1.0)
+            assert got == list(range(per_turn)), (coalesce_s, got)
+            while len(got) < 30 and time.monotonic() < t_end + 5.0:
+                ex.spin_once(timeout_sec=0.05)
+            assert got == list(range(30))
+            ex.remove_node(node)
+            ex.shutdown()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+        lock.release()

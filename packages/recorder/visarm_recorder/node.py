@@ -80,6 +80,8 @@ class RecorderNode(VisarmNode):
             cls = topics.message_class(tname)
             cb = self._cb(name, stamped)
             subs.append(self.create_subscription(cls, name, cb, topics.recorder_qos(q), raw=True))
+        self.record_subs = subs
+        self.coalesce_s = p.wake_period_s  # the executor's (visarm_ros.executor.LeanExecutor)
         # announce readiness to the simulator (an observer: waited for at start only) once every
         # recorded topic's publisher is matched, so the first messages are not lost to discovery
         # what a 3D viewer needs: /tf (both arms), /tf_static (cameras), /robot_description
@@ -133,9 +135,27 @@ class RecorderNode(VisarmNode):
             tfs = self.tf.arm(prefix, joint_vector(msg, self.names))
         self.writer.write("/tf", tf_message(tfs, stamp), log_ns, stamp)
 
+    def take_pending(self) -> int:
+        """Write what the middleware holds that was not taken yet (the recorder takes in turns
+        of ``wake_period_s``, and a stop may come between two); returns how many."""
+        n = 0
+        for sub in self.record_subs:
+            try:
+                while not self.stopped:
+                    with sub.handle:
+                        taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                    if taken is None:
+                        break
+                    sub.callback(*taken)
+                    n += 1
+            except Exception:  # noqa: BLE001 - the middleware already gone: nothing to take
+                continue
+        return n
+
     def close(self) -> None:
         if self.writer.failed is not None:
             return  # said when it happened
+        self.take_pending()
         try:
             self.writer.close()
         except BagError as e:  # the summary did not fit: the chunks before it are recoverable

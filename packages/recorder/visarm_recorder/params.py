@@ -33,6 +33,14 @@ class RecorderParams(NodeParams):
         30.0, "each arm's /tf (true, estimated) at most this often (0: every state)", "Hz", low=0
     )
     tf: bool = param(True, "write each arm's /tf (a 3D viewer's; visarm run's metrics need none)")
+    wake_period_s: float = param(
+        0.02,
+        "take what arrived at most this often, all of it in one turn (a wake for every message"
+        " cost more than writing it); 0: at once. Log times are receive times either way",
+        "s",
+        low=0.0,
+        high=0.5,
+    )
     log_time: str = param(
         "wall",
         "message log times: wall (receive time; publish time = header stamp) or sim (the sim"

@@ -127,8 +127,14 @@ def _key(nodes: list) -> tuple:
 class LeanExecutor(SingleThreadedExecutor):
     """rclpy's :class:`SingleThreadedExecutor` with a cheaper wait (module docstring)."""
 
-    def __init__(self, *, context=None):
+    def __init__(self, *, context=None, coalesce_s: float = 0.0):
+        """``coalesce_s`` [s] > 0: wake at most this often, and take everything a subscription
+        holds in one turn (what arrives meanwhile waits in the middleware's queue): for a node
+        that only stores what it receives, where each wake per message costs more than the
+        message itself (the recorder); 0: wake for every message, as rclpy does."""
         super().__init__(context=context)
+        self.coalesce_s = float(coalesce_s)
+        self._woke = 0.0  # [s] monotonic: the last wake, for coalesce_s
         self._lean_key: tuple | None = None
         self._lean: _Entities | None = None
         self._events_due = 0.0  # [s] monotonic: the QoS event handlers' next turn
@@ -149,9 +155,12 @@ class LeanExecutor(SingleThreadedExecutor):
                 return
             call_coroutine = take_from_wait_list(entity)
             entity._executor_event = False
+            again = self.coalesce_s > 0 and take_from_wait_list == self._take_subscription
             try:
-                if call_coroutine is not None:
+                while call_coroutine is not None:
                     await call_coroutine()
+                    # coalescing: the rest of the subscription's queue in the same turn
+                    call_coroutine = take_from_wait_list(entity) if again else None
             finally:
                 entity.callback_group.ending_execution(entity)
 
@@ -220,7 +229,14 @@ class LeanExecutor(SingleThreadedExecutor):
                 except InvalidHandle:
                     pass
 
+            if self.coalesce_s > 0:
+                pause = self._woke + self.coalesce_s - time.monotonic()
+                if timeout_nsec >= 0:
+                    pause = min(pause, timeout_nsec * 1e-9)
+                if pause > 0:
+                    time.sleep(pause)
             ws.wait(timeout_nsec)
+            self._woke = time.monotonic()
             if self._is_shutdown:
                 raise ShutdownException()
             if not self._context.ok():

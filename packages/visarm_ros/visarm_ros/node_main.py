@@ -137,9 +137,10 @@ def _write_profile(prof, node: Node | None) -> None:
     prof.dump_stats(folder / f"{node.get_name() if node else os.getpid()}.prof")
 
 
-def make_executor():
+def make_executor(coalesce_s: float = 0.0):
     """The executor a node spins in: :class:`visarm_ros.executor.LeanExecutor` (rclpy's own
-    single-threaded executor with ``VISARM_EXECUTOR=rclpy``, to compare)."""
+    single-threaded executor with ``VISARM_EXECUTOR=rclpy``, to compare); ``coalesce_s``:
+    the LeanExecutor's."""
     import os
 
     if os.environ.get("VISARM_EXECUTOR") == "rclpy":
@@ -148,7 +149,7 @@ def make_executor():
         return SingleThreadedExecutor()
     from .executor import LeanExecutor
 
-    return LeanExecutor()
+    return LeanExecutor(coalesce_s=coalesce_s)
 
 
 def run(make_node: Callable[[], Node], argv: list[str] | None = None) -> int:
@@ -187,7 +188,9 @@ def run_nodes(makers: list[Callable[[], Node]], argv: list[str] | None = None) -
             if not rclpy.ok():  # Ctrl-C while the node was being built: a quiet stop
                 return code
             raise
-        executor = make_executor()
+        # nodes that may wait for their messages (``coalesce_s``) do so only in a process of
+        # their own kind: one that must answer at once keeps every node of its process prompt
+        executor = make_executor(min(getattr(n, "coalesce_s", 0.0) for n in nodes))
         for node in nodes:
             executor.add_node(node)
         finished = next(
