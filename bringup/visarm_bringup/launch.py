@@ -135,10 +135,12 @@ def nodeset_path(name_or_file: str | None) -> Path:
     return Path(name_or_file)
 
 
-def load_nodeset(path: Path) -> list[dict]:
+def load_nodeset(path: Path, lockstep: bool = False) -> list[dict]:
     """Nodes of a node-set YAML (``nodes: [{name, module, lockstep, sim_time, params,
-    process}]``; ``params``: parameters of that node in this node set, under the params file's;
-    ``process``: nodes naming the same one run in one OS process, see :func:`processes`)."""
+    process, lockstep_process}]``; ``params``: parameters of that node in this node set, under
+    the params file's; ``process``: nodes naming the same one run in one OS process, see
+    :func:`processes`; ``lockstep_process``: the node's process instead in a ``lockstep`` run,
+    where the protocol orders the work anyway and fewer processes cost less)."""
     try:
         d = read_yaml(path, "node-set file") or {}
     except FileError as e:
@@ -151,22 +153,32 @@ def load_nodeset(path: Path) -> list[dict]:
     for i, n in enumerate(nodes):
         if not isinstance(n, dict) or not {"name", "module"} <= set(n):
             raise UsageError(f"{path}: nodes[{i}]: needs 'name' and 'module'")
-        unknown = set(n) - {"name", "module", "lockstep", "sim_time", "params", "process"}
+        unknown = set(n) - {"name", "module", "lockstep", "sim_time", "params", *_PROCESS_KEYS}
         if unknown:
             raise UsageError(f"{path}: nodes[{i}]: unknown key(s) {sorted(unknown)}")
         if not isinstance(n.get("params", {}), dict):
             raise UsageError(f"{path}: nodes[{i}].params: expected a mapping")
-        proc = n.get("process", n["name"])
-        if not isinstance(proc, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", proc):
-            raise UsageError(f"{path}: nodes[{i}].process: expected a name, got {proc!r}")
+        for key in _PROCESS_KEYS:
+            proc = n.get(key, n["name"])
+            if not isinstance(proc, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", proc):
+                raise UsageError(f"{path}: nodes[{i}].{key}: expected a name, got {proc!r}")
     names = [n["name"] for n in nodes]
     for n in nodes:
-        proc = n.get("process")
-        if proc is not None and proc != n["name"] and proc in names:
-            raise UsageError(
-                f"{path}: node '{n['name']}': process '{proc}' is the name of another node"
-            )
-    return nodes
+        for key in _PROCESS_KEYS:
+            proc = n.get(key)
+            if proc is not None and proc != n["name"] and proc in names:
+                raise UsageError(
+                    f"{path}: node '{n['name']}': {key} '{proc}' is the name of another node"
+                )
+    chosen = [
+        {k: v for k, v in n.items() if k != "lockstep_process"}
+        | ({"process": n["lockstep_process"]} if lockstep and "lockstep_process" in n else {})
+        for n in nodes
+    ]
+    return chosen
+
+
+_PROCESS_KEYS = ("process", "lockstep_process")
 
 
 def processes(nodes: list[dict]) -> list[tuple[str, list[dict]]]:

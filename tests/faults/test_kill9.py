@@ -94,7 +94,7 @@ def test_a_killed_node_loses_nothing_recorded(tmp_path, node, seed):
             p.kill()
     assert p.returncode == 1, (out, err)
     # a node that shares a process (the node set's process:) dies with it: the run names that
-    nodes = load_nodeset(nodeset_path(None))
+    nodes = load_nodeset(nodeset_path(None), lockstep=True)  # as visarm run groups them
     proc = process_of(nodes, node)
     assert f"{describe(nodes, proc)} exited with code -9" in err, err
     assert "Traceback" not in err, err

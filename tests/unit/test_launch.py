@@ -64,12 +64,23 @@ def test_nodes_naming_one_process_share_it_and_a_machine_groups_its_part(tmp_pat
     assert {"controller", "sim_hardware"} <= set(_plan("default", tmp_path))
 
 
+def test_a_lockstep_run_groups_the_tracker_with_the_estimator_and_real_time_does_not():
+    real_time = dict(processes(load_nodeset(nodeset_path("default"))))
+    assert "vision" not in real_time and "marker_tracker" in real_time
+    lockstep = load_nodeset(nodeset_path("default"), lockstep=True)
+    procs = dict(processes(lockstep))
+    assert [m["name"] for m in procs["vision"]] == ["marker_tracker", "state_estimator"]
+    assert "loop" in procs and all("lockstep_process" not in n for n in lockstep)
+
+
 @pytest.mark.parametrize(
     "entry, message",
     [
         ({"name": "a", "module": "m", "process": "b c"}, r"nodes\[0\].process: expected a name"),
         ({"name": "a", "module": "m", "process": 3}, r"nodes\[0\].process: expected a name"),
         ({"name": "a", "module": "m", "process": "b"}, "process 'b' is the name of another node"),
+        ({"name": "a", "module": "m", "lockstep_process": 3}, r"\.lockstep_process: expected a"),
+        ({"name": "a", "module": "m", "lockstep_process": "b"}, "lockstep_process 'b' is the"),
     ],
 )
 def test_a_bad_process_in_a_node_set_is_one_clear_error(tmp_path, entry, message):

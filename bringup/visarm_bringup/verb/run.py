@@ -79,7 +79,7 @@ def main(a) -> int:
     if overrides:  # the file as written first: --duration / --seed never hide an invalid value
         load_scenario(a.scenario)
     scenario = load_scenario(a.scenario, overrides)
-    nodeset = load_nodeset(nodeset_path(a.nodeset))
+    nodeset = load_nodeset(nodeset_path(a.nodeset), lockstep=True)
     nodes = local_nodes(nodeset, a.nodes, record=True)  # the metrics come from the bag
     if not any(n["name"] == "sim_hardware" for n in nodes):
         raise UsageError(

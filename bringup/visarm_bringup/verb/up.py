@@ -43,7 +43,7 @@ def add_parser(sub) -> None:
 def main(a) -> int:
     scen_path = Path(a.scenario) if a.scenario else default_scenario()
     scenario = load_scenario(scen_path)
-    nodeset = load_nodeset(nodeset_path(a.nodeset))
+    nodeset = load_nodeset(nodeset_path(a.nodeset), lockstep=a.lockstep)
     real_arm = not any(n["name"] == "sim_hardware" for n in nodeset)  # the whole node set's
     nodes = local_nodes(nodeset, a.nodes, bool(a.record))
     run = prepare(
