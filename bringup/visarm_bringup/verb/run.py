@@ -62,8 +62,11 @@ def add_parser(sub) -> None:
     )
     p.add_argument("--renderer", choices=("auto", "egl", "tiny"), help="camera renderer")
     p.add_argument("--timeout", type=float, help="wall-time limit [s]")
+    # in lockstep every node is done with the last tick when the simulator ends; what is left
+    # is in flight to the recorder, which writes what is queued for it as it stops (0.0 gave
+    # the same metrics as 0.5 on the default, wipe_table and push_protocol scenarios)
     p.add_argument(
-        "--drain", type=float, default=0.5, help="wait after the scenario ends before stopping [s]"
+        "--drain", type=float, default=0.1, help="wait after the scenario ends before stopping [s]"
     )
     p.add_argument("--quiet", action="store_true", help="only warnings and errors from the nodes")
     add_graph_arguments(p)
