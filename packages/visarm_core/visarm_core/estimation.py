@@ -924,7 +924,11 @@ def refine_extrinsics(
         for _ in range(iterations):
             for i in mm.ids:
                 mm.T_link_marker[i] = base_T[i] @ D_m[i]
-            rows, res = [], []
+            # the normal equations summed block by block over each block's non-zero columns (a
+            # frame touches its camera, its joints, its plates: a tenth of the unknowns); the
+            # product of the whole Jacobian was a third of a refinement's time
+            info, g = np.zeros((nx, nx)), np.zeros(nx)
+            n_res, wr2 = 0, 0.0
             for q, views, k in all_frames:
                 qq = q if k is None else qs[k]
                 for ci, c in enumerate(cams):
@@ -966,13 +970,14 @@ def refine_extrinsics(
                         J[:, col_o + n :] = np.einsum(
                             "kij,kjn->kin", D, mm.length_jacobian(ids)
                         ).reshape(-1, n)
-                    rows.append(J)
-                    res.append(r)
-            J, r = np.concatenate(rows), np.concatenate(res)
-            w = np.where(np.abs(r) <= 2.0, 1.0, 2.0 / np.maximum(np.abs(r), 1e-12))
-            info = (J.T * w) @ J  # the corners' information, for a 1 px noise (pixel_std)
+                    w = np.where(np.abs(r) <= 2.0, 1.0, 2.0 / np.maximum(np.abs(r), 1e-12))
+                    nz = np.flatnonzero(J.any(0))
+                    Jw = J[:, nz].T * w
+                    info[np.ix_(nz, nz)] += Jw @ J[:, nz]  # the corners' information (1 px)
+                    g[nz] += Jw @ r
+                    n_res, wr2 = n_res + len(r), wr2 + float((w * r**2).sum())
             H = info + np.diag(prior) + 1e-6 * np.eye(nx)
-            dx = -np.linalg.solve(H, (J.T * w) @ r + prior * xm)
+            dx = -np.linalg.solve(H, g + prior * xm)
             for ci, c in enumerate(cams):
                 T[c] = apply_pose_step(T[c], dx[6 * ci : 6 * ci + 6])
             for k in range(nf):
@@ -994,8 +999,8 @@ def refine_extrinsics(
         if model_std is not None:
             # the posterior's spread: the corners' information of the last linearisation at the
             # noise their residuals show (not the 1 px the weights assume), plus the priors
-            dof = max(len(r) - nx, 1)
-            s2 = max(float((w * r**2).sum()) / dof, 1e-4)
+            dof = max(n_res - nx, 1)
+            s2 = max(wr2 / dof, 1e-4)
             cov = np.linalg.inv(info / s2 + np.diag(prior) / pixel_std**2 + 1e-6 * np.eye(nx))
             sd = np.sqrt(np.clip(np.diag(cov)[col_o:], 0.0, None))
             sd[~np.concatenate([has_o, has_l])] = np.nan  # parameters the arm does not have
