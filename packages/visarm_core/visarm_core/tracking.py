@@ -271,6 +271,18 @@ class TrackerParams:
     )
 
 
+def _detector_params() -> cv2.aruco.DetectorParameters:
+    """The tracker's ArUco detector parameters: sub-pixel corners (OpenCV's
+    ``DetectorParameters`` has no copy, so each detector gets its own from here)."""
+    params = cv2.aruco.DetectorParameters()
+    params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+    params.cornerRefinementWinSize = 5
+    params.relativeCornerRefinmentWinSize = 0.5
+    params.cornerRefinementMaxIterations = 50
+    params.cornerRefinementMinAccuracy = 0.01
+    return params
+
+
 class MarkerTracker:
     """Detect the configured markers in an image and estimate their poses.
 
@@ -317,20 +329,13 @@ class MarkerTracker:
                 f"got '{corner_refinement}'"
             )
         self.edges = corner_refinement == "edges"
-        params = cv2.aruco.DetectorParameters()
-        params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
-        params.cornerRefinementWinSize = 5
-        params.relativeCornerRefinmentWinSize = 0.5
-        params.cornerRefinementMaxIterations = 50
-        params.cornerRefinementMinAccuracy = 0.01
+        params = _detector_params()
         self.detector = cv2.aruco.ArucoDetector(dictionary(dict_name), params)
-        self.params, self.perimeter = (
-            params,
-            (
-                params.minMarkerPerimeterRate,
-                params.maxMarkerPerimeterRate,
-            ),
-        )
+        # a box's own detector: the perimeter limits are relative to the image's larger side,
+        # so each box scales them (the whole image's detector keeps its own)
+        self.box_params = _detector_params()
+        self.box_detector = cv2.aruco.ArucoDetector(dictionary(dict_name), self.box_params)
+        self.perimeter = (params.minMarkerPerimeterRate, params.maxMarkerPerimeterRate)
         self.roi, self.roi_margin = bool(roi), float(roi_margin_px)
         self.last_quads = np.zeros((0, 4, 2))  # [px] the last image's markers, raw
         self.full_frames = self.roi_frames = 0  # images detected whole / in a box
@@ -348,19 +353,14 @@ class MarkerTracker:
         than 2 markers, a quad at the box's inner edge)."""
         x0, y0 = (0, 0) if box is None else box[:2]
         sub = gray if box is None else gray[box[1] : box[3], box[0] : box[2]]
-        if box is not None:  # the perimeter limits are relative to the image's larger side
+        detector = self.detector
+        if box is not None:
             scale = max(gray.shape) / max(sub.shape)
-            self.params.minMarkerPerimeterRate = self.perimeter[0] * scale
-            self.params.maxMarkerPerimeterRate = self.perimeter[1] * scale
-            self.detector.setDetectorParameters(self.params)
-        try:
-            corners, ids, _ = self.detector.detectMarkers(sub)
-        finally:
-            if box is not None:
-                self.params.minMarkerPerimeterRate, self.params.maxMarkerPerimeterRate = (
-                    self.perimeter
-                )
-                self.detector.setDetectorParameters(self.params)
+            self.box_params.minMarkerPerimeterRate = self.perimeter[0] * scale
+            self.box_params.maxMarkerPerimeterRate = self.perimeter[1] * scale
+            self.box_detector.setDetectorParameters(self.box_params)
+            detector = self.box_detector
+        corners, ids, _ = detector.detectMarkers(sub)
         found: dict[int, np.ndarray] = {}
         for c, i in zip(corners, () if ids is None else ids.ravel()):
             if int(i) in self.sizes and int(i) not in found:
