@@ -177,11 +177,9 @@ def predicted_box(
     if not ids:
         return None
     T = np.stack([predicted[i] for i in ids])  # N x 4 x 4
-    half = np.array([sizes[i] for i in ids]) / 2
-    # the corners (corners_local's, every plate at once): centre +- half a side along x and y
-    sx, sy = np.array([-1.0, 1.0, 1.0, -1.0]), np.array([1.0, 1.0, -1.0, -1.0])
-    ex, ey = T[:, :3, 0] * half[:, None], T[:, :3, 1] * half[:, None]
-    p = T[:, None, :3, 3] + sx[:, None] * ex[:, None] + sy[:, None] * ey[:, None]  # N x 4 x 3
+    # every plate's corners at once: the unit plate's, scaled to each plate's side
+    c = corners_local(1.0)[None] * np.array([sizes[i] for i in ids])[:, None, None]
+    p = np.einsum("nij,ncj->nci", T[:, :3, :3], c) + T[:, None, :3, 3]  # N x 4 x 3
     if not np.all(p[..., 2] > 0.05):
         return None
     # a plate turned away from the camera cannot be seen: only those facing it count
