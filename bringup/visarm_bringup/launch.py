@@ -170,12 +170,11 @@ def load_nodeset(path: Path, lockstep: bool = False) -> list[dict]:
                 raise UsageError(
                     f"{path}: node '{n['name']}': {key} '{proc}' is the name of another node"
                 )
-    chosen = [
+    return [
         {k: v for k, v in n.items() if k != "lockstep_process"}
         | ({"process": n["lockstep_process"]} if lockstep and "lockstep_process" in n else {})
         for n in nodes
     ]
-    return chosen
 
 
 _PROCESS_KEYS = ("process", "lockstep_process")

@@ -135,10 +135,9 @@ class RecorderNode(VisarmNode):
             tfs = self.tf.arm(prefix, joint_vector(msg, self.names))
         self.writer.write("/tf", tf_message(tfs, stamp), log_ns, stamp)
 
-    def take_pending(self) -> int:
+    def take_pending(self) -> None:
         """Write what the middleware holds that was not taken yet (the recorder takes in turns
-        of ``wake_period_s``, and a stop may come between two); returns how many."""
-        n = 0
+        of ``wake_period_s``, and a stop may come between two)."""
         for sub in self.record_subs:
             try:
                 while not self.stopped:
@@ -147,10 +146,8 @@ class RecorderNode(VisarmNode):
                     if taken is None:
                         break
                     sub.callback(*taken)
-                    n += 1
             except Exception:  # noqa: BLE001 - the middleware already gone: nothing to take
                 continue
-        return n
 
     def close(self) -> None:
         if self.writer.failed is not None:

@@ -972,8 +972,9 @@ def refine_extrinsics(
                         ).reshape(-1, n)
                     w = np.where(np.abs(r) <= 2.0, 1.0, 2.0 / np.maximum(np.abs(r), 1e-12))
                     nz = np.flatnonzero(J.any(0))
-                    Jw = J[:, nz].T * w
-                    info[np.ix_(nz, nz)] += Jw @ J[:, nz]  # the corners' information (1 px)
+                    Jn = J[:, nz]
+                    Jw = Jn.T * w
+                    info[np.ix_(nz, nz)] += Jw @ Jn  # the corners' information (1 px)
                     g[nz] += Jw @ r
                     n_res, wr2 = n_res + len(r), wr2 + float((w * r**2).sum())
             H = info + np.diag(prior) + 1e-6 * np.eye(nx)
