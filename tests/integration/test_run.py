@@ -30,6 +30,7 @@ PIPELINE = (
     "constraint_explorer",
     "controller",
 )
+GT = (topics.GT_JOINTS, topics.GT_BASE, topics.GT_EVENTS)
 
 
 def _gt(bag):
@@ -84,23 +85,31 @@ def two_runs(tmp_path_factory):
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=lock.domain_id)
     node = rclpy.create_node("visarm_test", context=ctx)
+
+    def snapshot():
+        g = {t: {i.node_name for i in node.get_subscriptions_info_by_topic(t)} for t in GT}
+        for pn in PIPELINE:
+            g[pn] = sorted(n for n, _ in node.get_subscriber_names_and_types_by_node(pn, "/"))
+        return g
+
     try:
+        # Discovery announces a node before its endpoints, one endpoint at a time: the graph is
+        # taken once every node is known, each pipeline node shows subscriptions, and two looks
+        # half a second apart agree.
         t_end = time.monotonic() + 120
+        last = None
         while time.monotonic() < t_end and p1.poll() is None:
-            names = {i.node_name for i in node.get_subscriptions_info_by_topic(topics.GT_JOINTS)}
             nodes = set(node.get_node_names())
-            if {"camera_sim", "recorder", "sim_hardware", *PIPELINE} <= nodes and {
-                "camera_sim",
-                "recorder",
-            } <= names:
-                for t in (topics.GT_JOINTS, topics.GT_BASE, topics.GT_EVENTS):
-                    graph[t] = {i.node_name for i in node.get_subscriptions_info_by_topic(t)}
-                for pn in PIPELINE:
-                    graph[pn] = [
-                        n for n, _ in node.get_subscriber_names_and_types_by_node(pn, "/")
-                    ]
-                break
-            time.sleep(0.1)
+            if {"camera_sim", "recorder", "sim_hardware", *PIPELINE} <= nodes:
+                g = snapshot()
+                complete = {"camera_sim", "recorder"} <= g[topics.GT_JOINTS] and all(
+                    g[pn] for pn in PIPELINE
+                )
+                if complete and g == last:
+                    graph = g
+                    break
+                last = g if complete else None
+            time.sleep(0.5)
     finally:
         node.destroy_node()
         rclpy.shutdown(context=ctx)
