@@ -6,6 +6,12 @@ STAMP   = $(VENV)/.installed
 
 .PHONY: venv demo test test-unit test-integration test-faults lock clean
 
+# Every node is a process of its own, started anew for each run: with PYTHONDONTWRITEBYTECODE set
+# (as on this machine and in many images) each one compiled the project's sources again, about
+# 0.2 CPU-s a process. compileall writes the bytecode whatever that variable says, and refreshes
+# only what changed.
+COMPILE = $(PY) -m compileall -q packages bringup tests > /dev/null
+
 $(STAMP): requirements.lock pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV) || python3 -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
@@ -16,19 +22,24 @@ $(STAMP): requirements.lock pyproject.toml
 venv: $(STAMP)
 
 demo: $(STAMP)
+	$(COMPILE)
 	$(VENV)/bin/visarm run config/scenarios/default.yaml --record bags/demo.mcap --metrics demo_metrics.json --quiet
 
 test: $(STAMP)
+	$(COMPILE)
 	$(PY) -m pytest tests
 
 test-unit: $(STAMP)
+	$(COMPILE)
 	$(PY) -m pytest tests/unit
 
 test-integration: $(STAMP)
+	$(COMPILE)
 	$(PY) -m pytest tests/integration
 
 # The long fault matrix (kill -9 of every node at 5 moments); make test runs three of its cases.
 test-faults: $(STAMP)
+	$(COMPILE)
 	VISARM_FAULTS_FULL=1 $(PY) -m pytest tests/faults/test_kill9.py
 
 # Re-resolve the pinned versions from pyproject.toml (needs the registry).

@@ -8,5 +8,7 @@ COPY packages packages
 COPY bringup bringup
 COPY config config
 RUN pip install --no-cache-dir --no-deps -e .
+# an editable install compiles nothing: each node process would compile the sources at its start
+RUN python -m compileall -q packages bringup
 ENV ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 CMD ["visarm", "run", "config/scenarios/default.yaml", "--metrics", "/tmp/metrics.json"]
