@@ -7,9 +7,9 @@ STAMP   = $(VENV)/.installed
 .PHONY: venv demo test test-unit test-integration test-faults lock clean
 
 # Every node is a process of its own, started anew for each run: with PYTHONDONTWRITEBYTECODE set
-# (as on this machine and in many images) each one compiled the project's sources again, about
-# 0.2 CPU-s a process. compileall writes the bytecode whatever that variable says, and refreshes
-# only what changed.
+# (as on this machine and in many images) each one compiled the project's sources again
+# (importing the loop's and the vision's nodes: 0.87 CPU-s, 0.78 from bytecode). compileall
+# writes the bytecode whatever that variable says, and refreshes only what changed.
 COMPILE = $(PY) -m compileall -q packages bringup tests > /dev/null
 
 $(STAMP): requirements.lock pyproject.toml

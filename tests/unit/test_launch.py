@@ -3,7 +3,10 @@ a real arm's clock, the refusals a hardware run makes."""
 
 from __future__ import annotations
 
+import json
 import os
+import subprocess
+import sys
 
 import pytest
 import yaml
@@ -346,6 +349,24 @@ def test_nodes_run_numpys_blas_on_one_thread_unless_told_otherwise():
     assert env["OPENBLAS_NUM_THREADS"] == "1"
     env, _ = ros_environment({**base, "ROS_DOMAIN_ID": "7", "OPENBLAS_NUM_THREADS": "2"})
     assert env["OPENBLAS_NUM_THREADS"] == "2"  # the user's choice wins
+
+
+def test_a_node_started_alone_runs_blas_on_its_native_threads():
+    """Without the supervisor's environment (a node started on its own) the node's
+    ``native_threads`` reaches the OpenBLAS numpy and scipy each bundle, already loaded."""
+    code = (
+        "import json, numpy, scipy.linalg; "
+        "from visarm_ros.node_main import limit_native_threads, openblas_threads; "
+        "a = openblas_threads(); limit_native_threads(1); "
+        "print(json.dumps([a, openblas_threads()]))"
+    )
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "2"}
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+    ).stdout
+    before, after = json.loads(out.strip().splitlines()[-1])
+    assert len(before) == 2 and set(before) == {2}, before  # numpy's and scipy's, as started
+    assert after == [1, 1], after
 
 
 def test_the_recorder_writes_tf_only_into_a_bag_asked_for(tmp_path):

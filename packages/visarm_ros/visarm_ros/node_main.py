@@ -52,12 +52,13 @@ NATIVE_THREAD_VARS = ("LP_NUM_THREADS", "OPENCV_FOR_THREADS_NUM")
 
 
 def limit_native_threads(n: int) -> None:
-    """Let this process's native libraries (OpenCV, Mesa's llvmpipe) use at most ``n`` worker
-    threads; ``n`` = 0 leaves their defaults (one per core). Every node of a graph already
-    keeps a core busy, so a library's extra threads add CPU more than they save time:
-    measured here, ArUco detection with OpenCV's 2 threads took 4.9 ms of CPU a frame for
-    2.5 ms of wall, with 1 thread 3.4 ms for 3.4 ms; an llvmpipe render 37.5 ms of CPU for
-    30.7 ms of wall, with 1 thread 32.0 for 32.2."""
+    """Let this process's native libraries (OpenCV, Mesa's llvmpipe, the OpenBLAS of numpy and
+    of scipy) use at most ``n`` worker threads; ``n`` = 0 leaves their defaults (one per core).
+    Every node of a graph already keeps a core busy, so a library's extra threads add CPU more
+    than they save time: measured here, ArUco detection with OpenCV's 2 threads took 4.9 ms of
+    CPU a frame for 2.5 ms of wall, with 1 thread 3.4 ms for 3.4 ms; an llvmpipe render 37.5 ms
+    of CPU for 30.7 ms of wall, with 1 thread 32.0 for 32.2 (OpenBLAS: the supervisor's
+    ``BLAS_ENV``; this reaches a node started without the supervisor too)."""
     if n <= 0:
         return
     import os
@@ -66,6 +67,50 @@ def limit_native_threads(n: int) -> None:
         os.environ[var] = str(n)
     if "cv2" in sys.modules:
         sys.modules["cv2"].setNumThreads(n)
+    for set_threads, _ in _openblas_calls():
+        set_threads(n)
+
+
+#: how OpenBLAS builds name their entry points: numpy's and scipy's wheels bundle theirs
+PREFIXES = ("scipy_openblas", "openblas")
+
+
+def openblas_threads() -> list[int]:
+    """The thread count of every OpenBLAS loaded in this process (numpy and scipy each bundle
+    one)."""
+    return [int(get()) for _, get in _openblas_calls()]
+
+
+def _openblas_calls() -> list[tuple]:
+    """``(set_num_threads, get_num_threads)`` of every OpenBLAS loaded in this process. Its
+    thread count is read from ``OPENBLAS_NUM_THREADS`` when numpy loads, before a node's
+    parameters exist; a bundled copy names its entry points with a prefix (``scipy_``) and the
+    64-bit-integer one a suffix (``64_``)."""
+    import ctypes
+
+    try:
+        with open("/proc/self/maps") as f:
+            paths = sorted({ln.split()[-1] for ln in f if "openblas" in ln.rsplit("/", 1)[-1]})
+    except OSError:  # not Linux: the environment variable alone
+        return []
+    out = []
+    for path in paths:
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        names = [
+            (f"{p}_set_num_threads{x}", f"{p}_get_num_threads{x}")
+            for p in PREFIXES
+            for x in ("64_", "")
+        ]
+        for set_name, get_name in names:
+            set_, get = getattr(lib, set_name, None), getattr(lib, get_name, None)
+            if set_ is not None and get is not None:
+                set_.argtypes, set_.restype, get.restype = [ctypes.c_int], None, ctypes.c_int
+                out.append((set_, get))
+                break
+    return out
 
 
 TEARDOWN_S = 4.0  # [s] the DDS teardown gets this long before the kernel ends the process
