@@ -247,8 +247,9 @@ def ros_environment(
 #: the estimates the same). A process's heap may then keep up to the trim threshold unused.
 MALLOC_ENV = {"MALLOC_MMAP_THRESHOLD_": str(16 << 20), "MALLOC_TRIM_THRESHOLD_": str(64 << 20)}
 
-#: numpy's OpenBLAS on one thread in every node (read when numpy loads, so it must be in the
-#: process's environment; the nodes' ``native_threads`` comes too late for it). Left to itself it
+#: numpy's OpenBLAS on one thread in every node (read when numpy loads, before any of the node's
+#: code; a node started alone gets its ``native_threads`` through OpenBLAS's own entry points
+#: instead, ``node_main.limit_native_threads``). Left to itself it
 #: starts a worker per core and splits the products above its size threshold (the estimator's
 #: bundle adjustments) between them, on a graph whose processes already keep both cores busy:
 #: the worker then spins for CPU the other nodes needed. Measured on the default 10 s lockstep
