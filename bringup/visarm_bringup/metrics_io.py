@@ -47,7 +47,21 @@ def metrics_from_bag(bag: Path, scenario: Scenario) -> dict:
     )
     est, frame_log, gt_by_key, detections, statuses, found = {}, {}, {}, [], [], []
     t_base, p_base, t_best, v_best = [], [], [], []
-    for m in read_bag(bag):
+    read = [
+        topics.GT_JOINTS,
+        *info_topics,
+        topics.ESTIMATE,
+        topics.GT_BASE,
+        topics.BASE_ESTIMATE,
+        topics.JOINT_COMMANDS,
+        topics.GT_EVENTS,
+        topics.CONTACT_EVENTS,
+        topics.EXPLORER_CONSTRAINT,
+        topics.DIAGNOSTICS,
+    ]
+    # only these decoded: the images, the tracker's outputs, /tf and the command streams were
+    # two thirds of the messages and most of the time (a 10 s run's bag: 1.68 CPU-s in all)
+    for m in read_bag(bag, read):
         if m.topic == topics.GT_JOINTS:
             if t_gt and from_time(m.msg.header.stamp) <= t_gt[-1]:
                 continue  # re-sent state (lockstep resend): same stamp, same content
