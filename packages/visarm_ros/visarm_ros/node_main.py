@@ -71,8 +71,13 @@ def limit_native_threads(n: int) -> None:
         set_threads(n)
 
 
-#: how OpenBLAS builds name their entry points: numpy's and scipy's wheels bundle theirs
-PREFIXES = ("scipy_openblas", "openblas")
+#: ``(set, get)`` thread-count entry points by the names OpenBLAS builds give them: numpy's and
+#: scipy's wheels bundle theirs with a prefix, the 64-bit-integer one with a suffix
+_OPENBLAS_NAMES = [
+    (f"{p}_set_num_threads{x}", f"{p}_get_num_threads{x}")
+    for p in ("scipy_openblas", "openblas")
+    for x in ("64_", "")
+]
 
 
 def openblas_threads() -> list[int]:
@@ -84,8 +89,7 @@ def openblas_threads() -> list[int]:
 def _openblas_calls() -> list[tuple]:
     """``(set_num_threads, get_num_threads)`` of every OpenBLAS loaded in this process. Its
     thread count is read from ``OPENBLAS_NUM_THREADS`` when numpy loads, before a node's
-    parameters exist; a bundled copy names its entry points with a prefix (``scipy_``) and the
-    64-bit-integer one a suffix (``64_``)."""
+    parameters exist."""
     import ctypes
 
     try:
@@ -99,12 +103,7 @@ def _openblas_calls() -> list[tuple]:
             lib = ctypes.CDLL(path)
         except OSError:
             continue
-        names = [
-            (f"{p}_set_num_threads{x}", f"{p}_get_num_threads{x}")
-            for p in PREFIXES
-            for x in ("64_", "")
-        ]
-        for set_name, get_name in names:
+        for set_name, get_name in _OPENBLAS_NAMES:
             set_, get = getattr(lib, set_name, None), getattr(lib, get_name, None)
             if set_ is not None and get is not None:
                 set_.argtypes, set_.restype, get.restype = [ctypes.c_int], None, ctypes.c_int
