@@ -774,3 +774,83 @@ def test_marker_poses_are_each_links_pose_times_its_placement(setup):
         for i in ids:
             assert np.allclose(got[i], mm.link_pose(i) @ mm.T_link_marker[i], atol=1e-14), i
     assert np.allclose(mm.marker_poses(q, [49])[49], mm.T_link_marker[49])
+
+
+def test_placement_covariance_matches_finite_differences(setup):
+    """Each plate's corner covariance ``I + G S G^T / pixel_std^2`` (translation, then rotation
+    prior alone): ``G`` checked against the corners of the plate moved by small pose steps about
+    its centre, plate by plate, at a seeded pose."""
+    s, model, mm, cam, T = setup
+    rng = np.random.default_rng(11)
+    q = np.radians(s.home_deg) + rng.normal(0, 0.2, 7)
+    obs = synth(mm, cam, T, q)
+    ids = list(obs.corners)[:5]
+    obs = replace(obs, corners={i: obs.corners[i] for i in ids})
+    est = make_estimator("reprojection", mm, model.spec.lower, model.spec.upper, pixel_std=0.7)
+    assert est._system([obs], q, blocks=True)[2] is None  # no prior: independent corners
+    P, _ = mm.corners_and_jacobian(q, ids)
+    h = 1e-6
+    for std, axes in (((0.01, 0.0), range(3)), ((0.0, 0.02), range(3, 6))):
+        est.placement_std = std
+        L = est._system([obs], q, blocks=True)[2]
+        for p in range(len(ids)):
+            c = P[4 * p : 4 * p + 4]
+            expect = np.zeros((8, 8))
+            for k in axes:
+                xi = np.eye(6)[k] * h
+                moved = c + xi[:3] + np.cross(xi[3:], c - c.mean(0))
+                g = ((project(cam.K, T, moved)[0] - project(cam.K, T, c)[0]) / h).reshape(-1)
+                expect += np.outer(g, g) * max(std) ** 2 / 0.7**2
+            C = L[p] @ L[p].T - np.eye(8)
+            assert np.allclose(C, expect, rtol=1e-4, atol=1e-6 * np.abs(expect).max())
+
+
+def test_placement_uncertainty_never_adds_information(setup):
+    """With the plates' placement in the measurement's covariance the estimate is as exact on
+    exact corners, and its 1-sigma is never below the independent corners' (seeded pose)."""
+    s, model, mm, cam, T = setup
+    rng = np.random.default_rng(12)
+    q = np.radians(s.home_deg) + rng.normal(0, 0.15, 7)
+    obs = synth(mm, cam, T, q)
+    lo, hi = model.spec.lower, model.spec.upper
+    plain = make_estimator("reprojection", mm, lo, hi).estimate([obs], q + 0.01)
+    placed = make_estimator(
+        "reprojection", mm, lo, hi, placement_std=(0.005, np.radians(3.0))
+    ).estimate([obs], q + 0.01)
+    assert np.abs(placed.q - q).max() < 1e-4 and np.abs(plain.q - q).max() < 1e-4
+    assert np.all(placed.std >= plain.std - 1e-12) and np.any(placed.std > 1.2 * plain.std)
+
+
+def test_a_short_loss_of_view_coasts_the_filter_a_long_one_restarts_it(setup):
+    """A frame with too few plates keeps the joint filter (velocity and covariance): the next
+    frame is predicted through the gap. A gap longer than ``coast_s`` restarts it."""
+    from visarm_core.pipeline import FramePipeline, View
+
+    s, model, mm, cam, T = setup
+    q_home = np.radians(s.home_deg)
+
+    def view(q, few=False):
+        corners = synth(mm, cam, T, q).corners
+        if few:
+            corners = dict(list(corners.items())[:1])
+        return View(cam.K, corners)
+
+    for gap, kept in ((1, True), (30, False)):
+        pipe = FramePipeline(s, calibration_frames=2, accel_std=3.0, coast_s=0.5)
+        k = 0
+        for k in range(8):  # home views, then q1 turning at 10 deg/s
+            pipe.add_frame(
+                k / 30, {"cam0": view(q_home + np.radians(10.0 * k / 30) * np.eye(7)[0])}
+            )
+        filt = pipe.est.filter
+        for j in range(gap):
+            k += 1
+            assert pipe.add_frame(k / 30, {"cam0": view(q_home, few=True)}) is None
+        k += 1
+        e = pipe.add_frame(
+            k / 30, {"cam0": view(q_home + np.radians(10.0 * k / 30) * np.eye(7)[0])}
+        )
+        assert e is not None
+        assert (pipe.est.filter is filt) == kept
+        if kept:  # the velocity carried through the gap
+            assert abs(e.qd[0] - np.radians(10.0)) < np.radians(2.0)

@@ -19,6 +19,7 @@ from .estimation import (
     Estimate,
     MarkerModel,
     Observation,
+    TooFewMarkers,
     VelocityFilter,
     calibrate_extrinsic,
     make_estimator,
@@ -71,11 +72,25 @@ class PipelineParams:
         low=0.0,
     )
     calibration_frames: int = param(10, "home views averaged for each camera's extrinsic", low=1)
+    coast_s: float = param(
+        0.5,
+        "a loss of view (too few markers seen) this short keeps the joint filter, which predicts "
+        "through it; a longer one, or an estimate inconsistent with the images, restarts it "
+        "(0: every loss restarts it)",
+        "s",
+        low=0.0,
+    )
     marker_std_mm: float = param(
-        5.0, "marker placement prior, translation (<= 0: no refinement)", "mm"
+        5.0,
+        "marker placement prior, translation: the refinement's and each plate's corner "
+        "covariance (<= 0: the placements trusted, no refinement)",
+        "mm",
     )
     marker_std_deg: float = param(
-        3.0, "marker placement prior, rotation (<= 0: no refinement)", "deg"
+        3.0,
+        "marker placement prior, rotation: the refinement's and each plate's corner covariance "
+        "(<= 0: the placements trusted, no refinement)",
+        "deg",
     )
     model_offset_std_deg: float = param(
         0.0,
@@ -154,6 +169,7 @@ def pipeline_from_params(
         calibration_frames=int(p["calibration_frames"]),
         reinit_px=float(p["reinit_px"]),
         outlier_px=float(p["outlier_px"]),
+        coast_s=float(p["coast_s"]),
         extrinsics=extrinsics,
         arm_model=arm_model,
         background_refine=background_refine,
@@ -199,6 +215,11 @@ class FramePipeline:
         calibration_frames: home views averaged per camera for ``cT_0``.
         reinit_px: after a loss, a reprojection error above this triggers a
             multi-start search.
+        coast_s: a loss of view (too few markers) at most this long [s] since the last estimate
+            keeps the estimator's filter, which predicts through the gap: restarting it at a
+            one-frame gap let the next few-plate view alone decide the joints it sees weakly
+            (placement 17 of the bench: 2 deg steps on q1 and q3). A longer gap, or a loss from
+            an estimate that contradicts the images, restarts it from the last estimate.
         extrinsics: known ``{camera: T_cam_base}`` (skips calibration).
         arm_model: a known calibration of the arm's model, ``(zero offsets [rad], origin
             lengths [m])`` (:meth:`RobotModel.set_correction`), saved with the extrinsics.
@@ -207,7 +228,8 @@ class FramePipeline:
             finally this many of them (0 = off).
         marker_std: ``(sigma_t [m], sigma_r [rad])`` prior of the marker-placement
             error: the bundle adjustment also corrects every marker's placement
-            on its link (None = trust the marker model).
+            on its link, and the ``reprojection`` estimator's update counts it in each plate's
+            corner covariance (its ``placement_std``) (None = trust the marker model).
         model_std: ``(sigma_offset [rad], sigma_length [m])`` prior of the arm model's
             errors: the bundle adjustment also calibrates every joint's zero offset and
             origin length (:meth:`RobotModel.set_correction`), and the estimates from then on
@@ -240,6 +262,7 @@ class FramePipeline:
         reinit_px: float = 5.0,
         outlier_px: float = 25.0,
         extrinsics: dict[str, np.ndarray] | None = None,
+        coast_s: float = 0.5,
         refine_frames: int = 0,
         marker_std: tuple[float, float] | None = None,
         estimate_base: bool | None = False,
@@ -271,6 +294,8 @@ class FramePipeline:
             on_base = any(link == "base" for link in self.mm.link.values())
             self.base_dofs = (0, 1, 2, 3, 4, 5) if on_base else (0, 1, 2)
             est_kw["base_dofs"] = self.base_dofs
+        if method == "reprojection" and marker_std is not None:
+            est_kw.setdefault("placement_std", marker_std)  # the plates' prior, in the update
         self.est = make_estimator(method, self.mm, self.spec.lower, self.spec.upper, **est_kw)
         self.q_home = deg_to_q(self.spec, scenario.home_deg)
         self.q_last = self.q_home.copy()
@@ -280,7 +305,9 @@ class FramePipeline:
         self.lenses = {k: v for k, v in lenses.items() if v is not None and v.distorted}
         self.T = dict(extrinsics or {})
         self.calib_frames, self.reinit_px = int(calibration_frames), float(reinit_px)
-        self.outlier_px = float(outlier_px)
+        self.outlier_px, self.coast_s = float(outlier_px), float(coast_s)
+        self._t_estimate: float | None = None  # the newest estimate's time [s]
+        self._coasting = False  # lost for too few markers: the filter may predict through it
         self.outliers = 0  # plate views left out (see _without_outliers)
         self.frames_in = self.estimates_out = 0  # frames given to add_frame, estimates returned
         self._told_outlier: set = set()
@@ -482,8 +509,13 @@ class FramePipeline:
         if self.cold and not self._cold_start(obs, t):
             return None
         obs = self._without_outliers(obs, t)
-        if self.lost:
+        if self.lost and not (
+            self._coasting
+            and self._t_estimate is not None
+            and t - self._t_estimate <= self.coast_s
+        ):
             self.est.reset()
+            self._coasting = False
         try:
             e = self.est.estimate(obs, self.q_last, t)
             if e.residual_px > self.reinit_px:
@@ -491,12 +523,14 @@ class FramePipeline:
         except ValueError as err:
             if not self.lost:
                 self._say("warn", f"estimate lost at t={t:.3f} s: {err}")
+                # too little of the arm in view: the filter's state is sound, it may coast
+                self._coasting = isinstance(err, TooFewMarkers)
             self.lost = True
             return None
         if not np.all(np.isfinite(e.q)):
             if not self.lost:
                 self._say("warn", f"estimate lost at t={t:.3f} s: the solution is not finite")
-            self.lost = True
+            self.lost, self._coasting = True, False
             return None
         if e.residual_px > self.reinit_px:  # inconsistent with the images: never published (hold)
             if not self.lost:
@@ -506,14 +540,14 @@ class FramePipeline:
                     f"{e.residual_px:.1f} px "
                     f"> reinit_px {self.reinit_px} even after a multi-start search",
                 )
-            self.lost = True
+            self.lost, self._coasting = True, False
             return None
         if self.lost:
             self._say(
                 "info", f"estimate recovered at t={t:.3f} s (reprojection {e.residual_px:.2f} px)"
             )
-        self.lost = False
-        self.q_last, self.last = e.q, e
+        self.lost = self._coasting = False
+        self.q_last, self.last, self._t_estimate = e.q, e, float(t)
         # the refinement is anchored by the home views (none with extrinsics given)
         if (
             self.refine_frames
