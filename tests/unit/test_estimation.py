@@ -801,7 +801,7 @@ def test_placement_covariance_matches_finite_differences(setup):
                 moved = c + xi[:3] + np.cross(xi[3:], c - c.mean(0))
                 g = ((project(cam.K, T, moved)[0] - project(cam.K, T, c)[0]) / h).reshape(-1)
                 expect += np.outer(g, g) * max(std) ** 2 / 0.7**2
-            C = L[p] @ L[p].T - np.eye(8)
+            C = np.linalg.inv(L[p].T @ L[p]) - np.eye(8)  # L: the inverse factor
             assert np.allclose(C, expect, rtol=1e-4, atol=1e-6 * np.abs(expect).max())
 
 

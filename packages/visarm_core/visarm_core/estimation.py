@@ -279,8 +279,8 @@ class Estimator(ABC):
         With a ``base`` displacement (6, see :func:`base_transform`) the corners are moved by it
         and the Jacobian has a column per entry of ``base_dofs`` (indices into ``(v, w)``) after
         the joints: a left perturbation ``dp = dv + dw x p``. With ``blocks`` also each plate's
-        placement covariance factor (:meth:`_placement_factors`, None without
-        ``placement_std``): ``(r, J, L)``.
+        placement covariance's inverse factor (:meth:`_placement_factors`, None without
+        ``placement_std``): ``(r, J, Li)``.
         """
         rs, Js, Ls = [], [], []
         ncol = self.mm.n + len(base_dofs)
@@ -332,11 +332,11 @@ class Estimator(ABC):
     pixel_std = 1.0
 
     def _placement_factors(self, wrow, P, D) -> np.ndarray:
-        """Each plate's Cholesky factor (plates x 8 x 8) of its corners' covariance in units of
-        ``pixel_std^2``: ``I + W G S G^T W / pixel_std^2``. The corners of a plate share its
-        placement error on the link (``placement_std``: translation [m], rotation [rad],
-        isotropic), a bias that no number of its corners averages away; ``G``: d(corners [px])
-        / d(plate pose) (a left perturbation about the plate's centre), ``W``: the rows'
+        """Each plate's inverse Cholesky factor (plates x 8 x 8) of its corners' covariance in
+        units of ``pixel_std^2``: ``I + W G S G^T W / pixel_std^2``. The corners of a plate
+        share its placement error on the link (``placement_std``: translation [m], rotation
+        [rad], isotropic), a bias that no number of its corners averages away; ``G``: d(corners
+        [px]) / d(plate pose) (a left perturbation about the plate's centre), ``W``: the rows'
         weights ``wrow``, ``P``: the corners [m] in the base frame, ``D``: d(uv)/d(P)."""
         npl = len(wrow) // 8
         rel = P.reshape(npl, 4, 3) - P.reshape(npl, 4, 3).mean(1, keepdims=True)
@@ -346,15 +346,15 @@ class Estimator(ABC):
         G = np.einsum("kij,kjl->kil", D, G).reshape(npl, 8, 6) * wrow.reshape(npl, 8, 1)
         st, sr = self.placement_std
         S = np.r_[np.full(3, st**2), np.full(3, sr**2)] / self.pixel_std**2
-        return np.linalg.cholesky(np.eye(8) + np.einsum("pil,l,pjl->pij", G, S, G))
+        return np.linalg.inv(np.linalg.cholesky(np.eye(8) + np.einsum("pil,l,pjl->pij", G, S, G)))
 
     @staticmethod
-    def _whiten(L: np.ndarray | None, x: np.ndarray) -> np.ndarray:
+    def _whiten(Li: np.ndarray | None, x: np.ndarray) -> np.ndarray:
         """``x`` (rows, or rows x columns, in :meth:`_system`'s order) multiplied plate by plate
-        by the inverse of its factor ``L`` (:meth:`_placement_factors`; None: unchanged)."""
-        if L is None:
+        by its inverse factor ``Li`` (:meth:`_placement_factors`; None: unchanged)."""
+        if Li is None:
             return x
-        return np.linalg.solve(L, x.reshape(len(L), 8, -1)).reshape(x.shape)
+        return np.einsum("pij,pjk->pik", Li, x.reshape(len(Li), 8, -1)).reshape(x.shape)
 
     def _row_dt(self, obs) -> np.ndarray | None:
         """Each residual's time [s] relative to the stamp, in :meth:`_system`'s order (None:
@@ -501,9 +501,10 @@ class ReprojectionEstimator(Estimator):
         q = q0.copy()
         prior = self.prior_w * self.pixel_std**2
         wh = self._whiten
+        Li = self._system(obs, q, blocks=True)[2]  # the covariance at the prior, kept
         for _ in range(self.iterations):
-            r, J, L = self._system(obs, q, blocks=True)
-            r, J = wh(L, r), wh(L, J)
+            r, J = self._system(obs, q)
+            r, J = wh(Li, r), wh(Li, J)
             a = np.abs(r)
             w = np.where(a <= self.huber, 1.0, self.huber / np.maximum(a, 1e-12))
             JtW = J.T * w
@@ -513,8 +514,8 @@ class ReprojectionEstimator(Estimator):
             q = np.clip(q + dq, self.lower, self.upper)
             if np.linalg.norm(dq) < self.tol:
                 break
-        r, J, L = self._system(obs, q, blocks=True)
-        J = wh(L, J)
+        r, J = self._system(obs, q)
+        J = wh(Li, J)
         Hd = J.T @ J
         eps = 1e-9 * max(float(np.max(np.diag(Hd))), 1e-12)  # unseen directions -> huge variance
         cov = np.linalg.inv(Hd + eps * np.eye(self.mm.n)) * self.pixel_std**2
@@ -547,25 +548,31 @@ def _filtered_impl(self, obs, q0, t, n_markers):
     x = x_pred.copy()
     s2 = self.pixel_std**2
 
-    def system(x):
+    def system(x, blocks=False):
         if not nb:
-            return self._system(obs, x[:n], blocks=True)
+            return self._system(obs, x[:n], blocks=blocks)
         b6 = np.zeros(6)
         b6[list(self.base_dofs)] = x[n:m]
-        return self._system(obs, x[:n], b6, self.base_dofs, blocks=True)
+        return self._system(obs, x[:n], b6, self.base_dofs, blocks=blocks)
 
     dt = self._row_dt(obs)
-    wh = self._whiten
+    # the plates' placement covariance at the prediction, kept over the iterations
+    Li = system(x, blocks=True)[2]
 
     def measurement(x):
         """Residuals [px], then whitened by the plates' placement (the update's): r, J, W, H."""
-        r_px, J, L = system(x)
+        r_px, J = system(x)
         H = np.zeros((len(r_px), 2 * m))
         H[:, :m] = J
         if dt is not None:  # a corner seen dt before the stamp: h(q + qd dt), to first order
             r_px = r_px + (J @ x[m:]) * dt
             H[:, m:] = J * dt[:, None]
-        r, J, H = wh(L, r_px), wh(L, J), wh(L, H)
+        if Li is not None:
+            rH = self._whiten(Li, np.column_stack([r_px, H]))
+            r, H = rH[:, 0], rH[:, 1:]
+            J = H[:, :m]
+        else:
+            r = r_px
         a = np.abs(r)
         w = np.where(a <= self.huber, 1.0, self.huber / np.maximum(a, 1e-12)) / s2
         return r, J, w, H, r_px
