@@ -82,15 +82,21 @@ class PipelineParams:
     )
     marker_std_mm: float = param(
         5.0,
-        "marker placement prior, translation: the refinement's and each plate's corner "
-        "covariance (<= 0: the placements trusted, no refinement)",
+        "marker placement prior, translation: the refinement's (and with placement_in_update "
+        "each plate's corner covariance; <= 0: the placements trusted, no refinement)",
         "mm",
     )
     marker_std_deg: float = param(
         3.0,
-        "marker placement prior, rotation: the refinement's and each plate's corner covariance "
-        "(<= 0: the placements trusted, no refinement)",
+        "marker placement prior, rotation: the refinement's (and with placement_in_update "
+        "each plate's corner covariance; <= 0: the placements trusted, no refinement)",
         "deg",
+    )
+    placement_in_update: bool = param(
+        False,
+        "count the marker placement prior in each plate's corner covariance in every update: "
+        "weakly seen joints follow the motion model, not a biased view (realistic images, one "
+        "camera: 3.55 -> 1.80 deg worst joint), but the estimate answers a push or a step later",
     )
     model_offset_std_deg: float = param(
         0.0,
@@ -170,6 +176,7 @@ def pipeline_from_params(
         reinit_px=float(p["reinit_px"]),
         outlier_px=float(p["outlier_px"]),
         coast_s=float(p["coast_s"]),
+        placement_in_update=bool(p["placement_in_update"]),
         extrinsics=extrinsics,
         arm_model=arm_model,
         background_refine=background_refine,
@@ -228,8 +235,12 @@ class FramePipeline:
             finally this many of them (0 = off).
         marker_std: ``(sigma_t [m], sigma_r [rad])`` prior of the marker-placement
             error: the bundle adjustment also corrects every marker's placement
-            on its link, and the ``reprojection`` estimator's update counts it in each plate's
-            corner covariance (its ``placement_std``) (None = trust the marker model).
+            on its link (None = trust the marker model).
+        placement_in_update: the ``reprojection`` estimator's update also counts
+            ``marker_std`` in each plate's corner covariance (its ``placement_std``): more
+            accurate where a view tells a joint only through one or two plates, slower to
+            answer a push or a step (the bias is treated as fresh noise in every frame, so each
+            frame tells less): off by default.
         model_std: ``(sigma_offset [rad], sigma_length [m])`` prior of the arm model's
             errors: the bundle adjustment also calibrates every joint's zero offset and
             origin length (:meth:`RobotModel.set_correction`), and the estimates from then on
@@ -263,6 +274,7 @@ class FramePipeline:
         outlier_px: float = 25.0,
         extrinsics: dict[str, np.ndarray] | None = None,
         coast_s: float = 0.5,
+        placement_in_update: bool = False,
         refine_frames: int = 0,
         marker_std: tuple[float, float] | None = None,
         estimate_base: bool | None = False,
@@ -294,7 +306,7 @@ class FramePipeline:
             on_base = any(link == "base" for link in self.mm.link.values())
             self.base_dofs = (0, 1, 2, 3, 4, 5) if on_base else (0, 1, 2)
             est_kw["base_dofs"] = self.base_dofs
-        if method == "reprojection" and marker_std is not None:
+        if placement_in_update and method == "reprojection" and marker_std is not None:
             est_kw.setdefault("placement_std", marker_std)  # the plates' prior, in the update
         self.est = make_estimator(method, self.mm, self.spec.lower, self.spec.upper, **est_kw)
         self.q_home = deg_to_q(self.spec, scenario.home_deg)
