@@ -854,3 +854,16 @@ def test_a_short_loss_of_view_coasts_the_filter_a_long_one_restarts_it(setup):
         assert (pipe.est.filter is filt) == kept
         if kept:  # the velocity carried through the gap
             assert abs(e.qd[0] - np.radians(10.0)) < np.radians(2.0)
+
+
+def test_placement_in_update_is_an_option_of_the_pipeline(setup):
+    """Off by default (the estimate answers a step later with it); on, the estimator's update
+    takes the refinement's placement prior."""
+    from visarm_core.pipeline import PipelineParams, pipeline_from_params
+
+    s = setup[0]
+    assert pipeline_from_params(s, PipelineParams()).est.placement_std is None
+    on = pipeline_from_params(s, {"placement_in_update": True}).est.placement_std
+    assert np.allclose(on, (0.005, np.radians(3.0)))
+    off = {"placement_in_update": True, "marker_std_mm": 0.0}
+    assert pipeline_from_params(s, off).est.placement_std is None  # the placements trusted
