@@ -261,6 +261,8 @@ class Estimator(ABC):
     name = "abstract"
 
     view_weighting = False
+    placement_std: tuple[float, float] | None = None  # see ReprojectionEstimator
+    pixel_std = 1.0  # [px] the corners' 1-sigma
 
     def __init__(self, mm: MarkerModel, lower: np.ndarray, upper: np.ndarray):
         self.mm, self.lower, self.upper = mm, np.asarray(lower, float), np.asarray(upper, float)
@@ -327,9 +329,6 @@ class Estimator(ABC):
         else:
             r, J = np.concatenate(rs), np.concatenate(Js)
         return (r, J, L) if blocks else (r, J)
-
-    placement_std: tuple[float, float] | None = None
-    pixel_std = 1.0
 
     def _placement_factors(self, wrow, P, D) -> np.ndarray:
         """Each plate's inverse Cholesky factor (plates x 8 x 8) of its corners' covariance in
@@ -445,6 +444,8 @@ class ReprojectionEstimator(Estimator):
             joint seen through a single plate) is not overrated: the filter trusts its motion
             model there instead of following a biased view. Benchmarks: the realistic profile's
             worst joint 3.8 -> 1.8 deg with one camera (the shoulder singularity of ``q2``).
+            Each frame then tells less, also of a change: a step or a push is followed a few
+            frames later (the pipeline's ``placement_in_update``, off by default).
     """
 
     name = "reprojection"
@@ -501,7 +502,8 @@ class ReprojectionEstimator(Estimator):
         q = q0.copy()
         prior = self.prior_w * self.pixel_std**2
         wh = self._whiten
-        Li = self._system(obs, q, blocks=True)[2]  # the covariance at the prior, kept
+        # the plates' placement covariance at the prior, kept over the iterations
+        Li = self._system(obs, q, blocks=True)[2] if self.placement_std is not None else None
         for _ in range(self.iterations):
             r, J = self._system(obs, q)
             r, J = wh(Li, r), wh(Li, J)
@@ -557,10 +559,11 @@ def _filtered_impl(self, obs, q0, t, n_markers):
 
     dt = self._row_dt(obs)
     # the plates' placement covariance at the prediction, kept over the iterations
-    Li = system(x, blocks=True)[2]
+    Li = system(x, blocks=True)[2] if self.placement_std is not None else None
 
     def measurement(x):
-        """Residuals [px], then whitened by the plates' placement (the update's): r, J, W, H."""
+        """``(r, J, w, H, r_px)``: the residuals whitened by the plates' placement (``Li``;
+        the update's), their Jacobians, Huber weights / pixel_std^2, and the residuals [px]."""
         r_px, J = system(x)
         H = np.zeros((len(r_px), 2 * m))
         H[:, :m] = J

@@ -225,8 +225,9 @@ class FramePipeline:
         coast_s: a loss of view (too few markers) at most this long [s] since the last estimate
             keeps the estimator's filter, which predicts through the gap: restarting it at a
             one-frame gap let the next few-plate view alone decide the joints it sees weakly
-            (placement 17 of the bench: 2 deg steps on q1 and q3). A longer gap, or a loss from
-            an estimate that contradicts the images, restarts it from the last estimate.
+            (placement 17 of the bench: 2 deg steps on q1 and q3 at each such gap; its figure
+            barely moved, the drift between the gaps remains). A longer gap, or a loss from an
+            estimate that contradicts the images, restarts it from the last estimate.
         extrinsics: known ``{camera: T_cam_base}`` (skips calibration).
         arm_model: a known calibration of the arm's model, ``(zero offsets [rad], origin
             lengths [m])`` (:meth:`RobotModel.set_correction`), saved with the extrinsics.
