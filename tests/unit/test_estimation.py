@@ -843,7 +843,7 @@ def test_a_short_loss_of_view_coasts_the_filter_a_long_one_restarts_it(setup):
                 k / 30, {"cam0": view(q_home + np.radians(10.0 * k / 30) * np.eye(7)[0])}
             )
         filt = pipe.est.filter
-        for j in range(gap):
+        for _ in range(gap):
             k += 1
             assert pipe.add_frame(k / 30, {"cam0": view(q_home, few=True)}) is None
         k += 1

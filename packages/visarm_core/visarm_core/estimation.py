@@ -237,6 +237,14 @@ def skew_rows(P: np.ndarray) -> np.ndarray:
     return S - S.transpose(0, 2, 1)
 
 
+def point_step_jacobian(D: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """d(uv)/d(xi) (N x 2 x 6) of points ``P`` (N x 3) moved by a small pose step ``xi = (v, w)``,
+    ``dp = v + w x p``, given their d(uv)/d(p) ``D`` (N x 2 x 3): ``[D, -D [p]x]``. ``P`` and
+    ``D`` in the frame the step is taken in (a plate's own corners and ``D R`` for a step of the
+    plate; base-frame points about a centre for a step about it)."""
+    return np.concatenate([D, -np.einsum("kij,kjl->kil", D, skew_rows(P))], 2)
+
+
 def base_transform(b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Rotation and translation of a base displacement ``b = (v [m], w [rad])``: ``p -> exp(w) p +
     v``."""
@@ -300,9 +308,7 @@ class Estimator(ABC):
             J = np.einsum("kij,kjn->kin", D, JP).reshape(-1, self.mm.n)
             wrow = np.ones(len(r))
             if len(base_dofs):
-                Jb = np.concatenate([D, -np.einsum("kij,kjl->kil", D, skew_rows(P))], 2)[
-                    :, :, list(base_dofs)
-                ]
+                Jb = point_step_jacobian(D, P)[:, :, list(base_dofs)]
                 J = np.concatenate([J, Jb.reshape(-1, len(base_dofs))], 1)
             if o.corner_std:
                 rel = np.concatenate([o.corner_std.get(i, np.ones(4)) for i in ids])
@@ -339,10 +345,7 @@ class Estimator(ABC):
         weights ``wrow``, ``P``: the corners [m] in the base frame, ``D``: d(uv)/d(P)."""
         npl = len(wrow) // 8
         rel = P.reshape(npl, 4, 3) - P.reshape(npl, 4, 3).mean(1, keepdims=True)
-        G = np.zeros((npl * 4, 3, 6))
-        G[:, :, :3] = np.eye(3)
-        G[:, :, 3:] = -skew_rows(rel.reshape(-1, 3))
-        G = np.einsum("kij,kjl->kil", D, G).reshape(npl, 8, 6) * wrow.reshape(npl, 8, 1)
+        G = point_step_jacobian(D, rel.reshape(-1, 3)).reshape(npl, 8, 6) * wrow.reshape(npl, 8, 1)
         st, sr = self.placement_std
         S = np.r_[np.full(3, st**2), np.full(3, sr**2)] / self.pixel_std**2
         return np.linalg.inv(np.linalg.cholesky(np.eye(8) + np.einsum("pil,l,pjl->pij", G, S, G)))
@@ -1014,9 +1017,7 @@ def refine_extrinsics(
                             "kij,kjn->kin", D, JP
                         ).reshape(-1, n)
                     if k is not None and nb:
-                        Jb = np.concatenate(
-                            [Db, -np.einsum("kij,kjl->kil", Db, skew_rows(Pb))], 2
-                        )[:, :, list(base_dofs)]
+                        Jb = point_step_jacobian(Db, Pb)[:, :, list(base_dofs)]
                         J[:, col_b + nb * k : col_b + nb * (k + 1)] = Jb.reshape(-1, nb)
                     for j, i in enumerate(ids):
                         if i not in col_m:
@@ -1026,9 +1027,8 @@ def refine_extrinsics(
                         cl = mm.corners_marker[i]
                         Dj = D[4 * j : 4 * j + 4]  # 4 x 2 x 3 d(uv)/d(p_base)
                         dv = np.einsum("kij,jl->kil", Dj, R)
-                        dw = -np.einsum("kij,kjl->kil", dv, skew_rows(cl))
-                        J[8 * j : 8 * j + 8, col_m[i] : col_m[i] + 6] = np.concatenate(
-                            [dv, dw], 2
+                        J[8 * j : 8 * j + 8, col_m[i] : col_m[i] + 6] = point_step_jacobian(
+                            dv, cl
                         ).reshape(8, 6)
                     if model_std is not None:
                         J[:, col_o : col_o + n] = np.einsum("kij,kjn->kin", D, JP).reshape(-1, n)

@@ -35,7 +35,7 @@ import pybullet as pb
 from . import markers as mk
 from .camera import PinholeCamera
 from .cold_start import twin_deciders, twin_triples
-from .estimation import MarkerModel, camera_pose_jacobian, project, skew_rows
+from .estimation import MarkerModel, camera_pose_jacobian, point_step_jacobian, project
 from .model import RobotModel
 from .robots import deg_to_q, q_to_deg
 from .scenario import CameraConfig, MarkerConfig, Scenario
@@ -603,8 +603,7 @@ class InfoTable:
                     R = poses_m[k][:3, :3]
                     cl = mm.corners_marker[k]
                     dv = np.einsum("kij,jl->kil", D[sl], R)  # 4 x 2 x 3
-                    dw = -np.einsum("kij,kjl->kil", dv, skew_rows(cl))
-                    Jm = np.concatenate([dv, dw], 2).reshape(8, 6)
+                    Jm = point_step_jacobian(dv, cl).reshape(8, 6)
                     self.A[c, p, k] = J.T @ J / sig**2
                     self.G[c, p, k] = J.T @ Jm / sig**2
                     if self.jac is not None:

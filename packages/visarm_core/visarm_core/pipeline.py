@@ -319,8 +319,9 @@ class FramePipeline:
         self.T = dict(extrinsics or {})
         self.calib_frames, self.reinit_px = int(calibration_frames), float(reinit_px)
         self.outlier_px, self.coast_s = float(outlier_px), float(coast_s)
-        self._t_estimate: float | None = None  # the newest estimate's time [s]
-        self._coasting = False  # lost for too few markers: the filter may predict through it
+        # [s] until when a loss of view keeps the filter (the last estimate's time + coast_s;
+        # -inf after a loss the images contradict, or before any estimate)
+        self._coast_until = -np.inf
         self.outliers = 0  # plate views left out (see _without_outliers)
         self.frames_in = self.estimates_out = 0  # frames given to add_frame, estimates returned
         self._told_outlier: set = set()
@@ -522,13 +523,8 @@ class FramePipeline:
         if self.cold and not self._cold_start(obs, t):
             return None
         obs = self._without_outliers(obs, t)
-        if self.lost and not (
-            self._coasting
-            and self._t_estimate is not None
-            and t - self._t_estimate <= self.coast_s
-        ):
+        if self.lost and t > self._coast_until:
             self.est.reset()
-            self._coasting = False
         try:
             e = self.est.estimate(obs, self.q_last, t)
             if e.residual_px > self.reinit_px:
@@ -536,14 +532,14 @@ class FramePipeline:
         except ValueError as err:
             if not self.lost:
                 self._say("warn", f"estimate lost at t={t:.3f} s: {err}")
-                # too little of the arm in view: the filter's state is sound, it may coast
-                self._coasting = isinstance(err, TooFewMarkers)
+            if not isinstance(err, TooFewMarkers):  # only too little in view leaves it sound
+                self._coast_until = -np.inf
             self.lost = True
             return None
         if not np.all(np.isfinite(e.q)):
             if not self.lost:
                 self._say("warn", f"estimate lost at t={t:.3f} s: the solution is not finite")
-            self.lost, self._coasting = True, False
+            self.lost, self._coast_until = True, -np.inf
             return None
         if e.residual_px > self.reinit_px:  # inconsistent with the images: never published (hold)
             if not self.lost:
@@ -553,14 +549,14 @@ class FramePipeline:
                     f"{e.residual_px:.1f} px "
                     f"> reinit_px {self.reinit_px} even after a multi-start search",
                 )
-            self.lost, self._coasting = True, False
+            self.lost, self._coast_until = True, -np.inf
             return None
         if self.lost:
             self._say(
                 "info", f"estimate recovered at t={t:.3f} s (reprojection {e.residual_px:.2f} px)"
             )
-        self.lost = self._coasting = False
-        self.q_last, self.last, self._t_estimate = e.q, e, float(t)
+        self.lost, self._coast_until = False, float(t) + self.coast_s
+        self.q_last, self.last = e.q, e
         # the refinement is anchored by the home views (none with extrinsics given)
         if (
             self.refine_frames
