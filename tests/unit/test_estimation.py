@@ -237,8 +237,15 @@ def test_bundle_adjustment_recovers_marker_placements(setup):
         model.spec.lower,
         model.spec.upper,
     )
-    _, q_plain, _, _ = refine_extrinsics(*args)
-    Tr, q_cal, D, _ = refine_extrinsics(*args, marker_std=(0.003, np.radians(2.0)))
+    _, q_plain, _, _, none = refine_extrinsics(*args)
+    Tr, q_cal, D, _, cov = refine_extrinsics(*args, marker_std=(0.003, np.radians(2.0)))
+    # each placement's posterior: a covariance, never wider than the prior, narrower where seen
+    assert none == {} and set(cov) == set(mm_bad.ids)
+    prior = np.r_[np.full(3, 0.003**2), np.full(3, np.radians(2.0) ** 2)]
+    for i, c in cov.items():
+        assert np.allclose(c, c.T) and np.linalg.eigvalsh(c).min() > 0
+        assert np.all(np.diag(c) <= prior * (1 + 1e-6))
+    assert np.median([np.diag(c)[:3].sum() / prior[:3].sum() for c in cov.values()]) < 0.5
     assert all(
         np.array_equal(mm_bad.T_link_marker[i], before[i]) for i in mm_bad.ids
     )  # the model is not modified
@@ -276,7 +283,7 @@ def test_every_placement_refinement_is_centred_on_the_layout(setup):
     assert sum(t.startswith("marker placements refined") for t in log) == 3, log
     # the last refinement again, from the layout, on what the pipeline had: the same placements
     ref = MarkerModel(model, bad)
-    _, _, D, _ = refine_extrinsics(
+    _, _, D, _, _ = refine_extrinsics(
         ref,
         pipe.T,  # where the pipeline's refinements left the camera: the start, not the answer
         pipe._K,
@@ -776,10 +783,10 @@ def test_marker_poses_are_each_links_pose_times_its_placement(setup):
     assert np.allclose(mm.marker_poses(q, [49])[49], mm.T_link_marker[49])
 
 
-def test_placement_covariance_matches_finite_differences(setup):
-    """Each plate's corner covariance ``I + G S G^T / pixel_std^2`` (translation, then rotation
-    prior alone): ``G`` checked against the corners of the plate moved by small pose steps about
-    its centre, plate by plate, at a seeded pose."""
+def test_placement_jacobian_matches_finite_differences(setup):
+    """Each plate's placement Jacobian ``G`` (a pose step in the plate's own axes, about its
+    centre) against the corners of the plate moved by small such steps, plate by plate, at a
+    seeded pose; the memoryless update's corner covariance is ``I + G S G^T / pixel_std^2``."""
     s, model, mm, cam, T = setup
     rng = np.random.default_rng(11)
     q = np.radians(s.home_deg) + rng.normal(0, 0.2, 7)
@@ -788,21 +795,109 @@ def test_placement_covariance_matches_finite_differences(setup):
     obs = replace(obs, corners={i: obs.corners[i] for i in ids})
     est = make_estimator("reprojection", mm, model.spec.lower, model.spec.upper, pixel_std=0.7)
     assert est._system([obs], q, blocks=True)[2] is None  # no prior: independent corners
+    est.placement_std = (0.01, 0.02)
+    _, _, G, got_ids = est._system([obs], q, blocks=True)
+    assert got_ids == ids
     P, _ = mm.corners_and_jacobian(q, ids)
     h = 1e-6
-    for std, axes in (((0.01, 0.0), range(3)), ((0.0, 0.02), range(3, 6))):
-        est.placement_std = std
-        L = est._system([obs], q, blocks=True)[2]
-        for p in range(len(ids)):
-            c = P[4 * p : 4 * p + 4]
-            expect = np.zeros((8, 8))
-            for k in axes:
-                xi = np.eye(6)[k] * h
-                moved = c + xi[:3] + np.cross(xi[3:], c - c.mean(0))
-                g = ((project(cam.K, T, moved)[0] - project(cam.K, T, c)[0]) / h).reshape(-1)
-                expect += np.outer(g, g) * max(std) ** 2 / 0.7**2
-            C = np.linalg.inv(L[p].T @ L[p]) - np.eye(8)  # L: the inverse factor
-            assert np.allclose(C, expect, rtol=1e-4, atol=1e-6 * np.abs(expect).max())
+    for p in range(len(ids)):
+        c = P[4 * p : 4 * p + 4]
+        e1 = (c[1] - c[0]) / np.linalg.norm(c[1] - c[0])
+        e2 = c[0] - c[3] - np.dot(c[0] - c[3], e1) * e1
+        e2 /= np.linalg.norm(e2)
+        R = np.column_stack([e1, e2, np.cross(e1, e2)])  # the plate's axes in the base frame
+        for k in range(6):
+            xi = np.eye(6)[k] * h
+            moved = c + R @ xi[:3] + np.cross(R @ xi[3:], c - c.mean(0))
+            g = ((project(cam.K, T, moved)[0] - project(cam.K, T, c)[0]) / h).reshape(-1)
+            np.testing.assert_allclose(G[p][:, k], g, rtol=1e-4, atol=1e-4 * np.abs(g).max())
+    S = np.r_[np.full(3, 0.01**2), np.full(3, 0.02**2)] / 0.7**2
+    L = est._placement_factors(G, ids)
+    for p in range(len(ids)):
+        expect = np.eye(8) + G[p] @ np.diag(S) @ G[p].T
+        np.testing.assert_allclose(np.linalg.inv(L[p].T @ L[p]), expect, rtol=1e-8)
+
+
+def test_consider_update_equals_the_dense_kalman_update():
+    """The consider update (Woodbury, plate by plate) against the covariance form written out
+    with the full innovation covariance, at seeded random inputs: gain, posterior covariance and
+    cross-covariance, with a plate seen in two views (one error) and one not seen (its
+    cross-covariance moved only through the state's gain)."""
+    from visarm_core.estimation import JointFilter
+
+    rng = np.random.default_rng(5)
+    sd = np.r_[np.full(3, 0.005), np.full(3, np.radians(3.0))]
+    S = {}  # a covariance per plate, correlated terms too
+    for i in range(10, 16):
+        A = rng.normal(size=(6, 6)) * 0.3 + np.eye(6)
+        S[i] = (A @ A.T) * np.outer(sd, sd)
+    f = JointFilter(7, 3.0, np.zeros(7), 0.0)
+    f.consider_block(np.zeros((6, 8, 6)), list(S), np.eye(14), np.array(list(S.values())))
+    f.C = rng.normal(size=f.C.shape) * 1e-5
+    A = rng.normal(size=(14, 14))
+    P = A @ A.T * 1e-4 + np.eye(14) * 1e-6
+    ids = [12, 10, 14, 12, 11]  # 12 in two views, 13 and 15 unseen
+    G = rng.normal(size=(len(ids), 8, 6)) * 100
+    F = np.eye(14) + np.diag(np.full(7, 0.03), 7)
+    cu = f.consider_block(G, ids, F, np.array([S[i] for i in ids]))
+    C = F @ f.C
+    H = rng.normal(size=(8 * len(ids), 14)) * 100
+    w = rng.uniform(1.0, 4.0, 8 * len(ids))
+    Gd = np.zeros((len(H), C.shape[1]))  # every plate's columns, dense
+    for p, i in enumerate(ids):
+        k = f.plate_col[i]
+        Gd[8 * p : 8 * p + 8, 6 * k : 6 * k + 6] = G[p]
+    Sd = np.zeros((C.shape[1], C.shape[1]))
+    for i, k in f.plate_col.items():
+        Sd[6 * k : 6 * k + 6, 6 * k : 6 * k + 6] = S[i]
+    PHt = P @ H.T + C @ Gd.T
+    M = H @ P @ H.T + H @ C @ Gd.T + Gd @ C.T @ H.T + Gd @ Sd @ Gd.T + np.diag(1 / w)
+    K = np.linalg.solve(M, PHt.T).T
+    got_K = cu.gain(P, H, w)
+    got_P = cu.update(P, H, w)
+    assert np.abs(got_K - K).max() < 1e-9 * np.abs(K).max()
+    assert np.abs(got_P - (P - K @ PHt.T)).max() < 1e-9 * np.abs(P).max()
+    C_post = C - K @ (H @ C + Gd @ Sd)
+    assert np.abs(f.C - C_post).max() < 1e-9 * np.abs(C_post).max()
+
+
+def test_consider_filter_answers_a_step_and_states_its_bias(setup):
+    """Plates misplaced on their links (seeded, 4 mm / 2 deg), a third of them seen, corners
+    of the true plates with 0.3 px noise: the filter with the placements as consider states
+    follows a step of every joint within two frames, is more accurate than the one that trusts
+    the placements, and its 1-sigma is honest about the bias they leave (the error within
+    3 sigma), where the trusting one's is four times too sure."""
+    from visarm_core.transforms import make_T
+
+    s, model, mm, cam, T = setup
+    rng = np.random.default_rng(8)
+    true_mm = MarkerModel(model, s.markers)
+    for i in true_mm.ids:
+        d = rng.normal(size=6)
+        true_mm.T_link_marker[i] = true_mm.T_link_marker[i] @ make_T(
+            0.004 * d[:3] / np.linalg.norm(d[:3]), np.radians(2.0) * d[3:] / np.linalg.norm(d[3:])
+        )
+    q0 = np.radians(s.home_deg)
+    step = q0 + np.radians([6.0, -5.0, 4.0, 6.0, -5.0, 7.0, 8.0])
+    lo, hi = model.spec.lower, model.spec.upper
+    out = {}
+    for name, kw in (("trusted", {}), ("consider", {"placement_std": (0.005, np.radians(3.0))})):
+        est = make_estimator("reprojection", mm, lo, hi, accel_std=3.0, **kw)
+        q, errs, ratio = q0.copy(), [], []
+        for k in range(40):
+            q_true = q0 if k < 10 else step
+            obs = synth(true_mm, cam, T, q_true, noise=0.3, rng=np.random.default_rng(k))
+            obs = replace(obs, corners={i: c for i, c in obs.corners.items() if i % 3 == 0})
+            e = est.estimate([obs], q, t=k / 30)
+            q = e.q
+            errs.append(np.degrees(np.abs(e.q - q_true)).max())
+            ratio.append(np.max(np.abs(e.q - q_true) / e.std))
+        out[name] = np.array(errs), np.array(ratio)
+    errs, ratio = out["consider"]
+    assert max(errs[12:]) < 1.5, errs  # the step (frame 10) followed within two frames
+    assert np.mean(errs[20:]) < np.mean(out["trusted"][0][20:])
+    assert max(ratio[20:]) < 3.0, ratio
+    assert np.median(out["trusted"][1][20:]) > 3.0  # sure of a biased answer
 
 
 def test_placement_uncertainty_never_adds_information(setup):
@@ -857,13 +952,17 @@ def test_a_short_loss_of_view_coasts_the_filter_a_long_one_restarts_it(setup):
 
 
 def test_placement_in_update_is_an_option_of_the_pipeline(setup):
-    """Off by default (the estimate answers a step later with it); on, the estimator's update
-    takes the refinement's placement prior."""
+    """Off by default (a push in test_run was detected a frame later with it: see the README);
+    on, the estimator's update takes the refinement's placement prior, and a refinement's
+    posterior placement covariances replace it."""
     from visarm_core.pipeline import PipelineParams, pipeline_from_params
 
     s = setup[0]
     assert pipeline_from_params(s, PipelineParams()).est.placement_std is None
-    on = pipeline_from_params(s, {"placement_in_update": True}).est.placement_std
-    assert np.allclose(on, (0.005, np.radians(3.0)))
+    on = pipeline_from_params(s, {"placement_in_update": True}).est
+    assert np.allclose(on.placement_std, (0.005, np.radians(3.0)))
+    assert on._placement_cov([s.markers[0].id])[0] == pytest.approx(
+        np.diag(np.r_[np.full(3, 0.005**2), np.full(3, np.radians(3.0) ** 2)])
+    )
     off = {"placement_in_update": True, "marker_std_mm": 0.0}
     assert pipeline_from_params(s, off).est.placement_std is None  # the placements trusted

@@ -28,7 +28,10 @@ from visarm_core.tracking import MarkerTracker
 CALIB_FRAMES = 10
 REFINE_FRAMES = 30
 #: our estimator as the state_estimator node runs it by default
-OURS_KW = {k: getattr(PipelineParams(), k) for k in ("accel_std", "pixel_std", "view_weighting")}
+OURS_KW = {
+    k: getattr(PipelineParams(), k)
+    for k in ("accel_std", "pixel_std", "view_weighting", "placement_in_update")
+}
 RENDERER = "auto"  # EGL when the plugin loads (sharper marker edges), else TinyRenderer
 
 

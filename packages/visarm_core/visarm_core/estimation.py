@@ -270,6 +270,8 @@ class Estimator(ABC):
 
     view_weighting = False
     placement_std: tuple[float, float] | None = None  # see ReprojectionEstimator
+    # {marker id: 6 x 6} the placements' covariance after a refinement (see _placement_cov)
+    placement_cov: dict = {}
     pixel_std = 1.0  # [px] the corners' 1-sigma
 
     def __init__(self, mm: MarkerModel, lower: np.ndarray, upper: np.ndarray):
@@ -289,10 +291,10 @@ class Estimator(ABC):
         With a ``base`` displacement (6, see :func:`base_transform`) the corners are moved by it
         and the Jacobian has a column per entry of ``base_dofs`` (indices into ``(v, w)``) after
         the joints: a left perturbation ``dp = dv + dw x p``. With ``blocks`` also each plate's
-        placement covariance's inverse factor (:meth:`_placement_factors`, None without
-        ``placement_std``): ``(r, J, Li)``.
+        placement Jacobian and its id, one per 8 rows (:meth:`_placement_jacobian`; None without
+        ``placement_std``): ``(r, J, G, ids)``.
         """
-        rs, Js, Ls = [], [], []
+        rs, Js, Gs, plate_ids = [], [], [], []
         ncol = self.mm.n + len(base_dofs)
         for o in obs:
             ids = [i for i in o.corners if i in self.mm.link]
@@ -326,29 +328,53 @@ class Estimator(ABC):
                 w = np.repeat(np.clip(cos, 0.05, 1.0), 8)
                 r, J, wrow = r * w, J * w[:, None], wrow * w
             if blocks and self.placement_std is not None:
-                Ls.append(self._placement_factors(wrow, P, D))
+                Gs.append(self._placement_jacobian(wrow, P, D))
+                plate_ids += ids
             rs.append(r)
             Js.append(J)
-        L = np.concatenate(Ls) if Ls else None
+        G = np.concatenate(Gs) if Gs else None
         if not rs:
             r, J = np.zeros(0), np.zeros((0, ncol))
         else:
             r, J = np.concatenate(rs), np.concatenate(Js)
-        return (r, J, L) if blocks else (r, J)
+        return (r, J, G, plate_ids) if blocks else (r, J)
 
-    def _placement_factors(self, wrow, P, D) -> np.ndarray:
-        """Each plate's inverse Cholesky factor (plates x 8 x 8) of its corners' covariance in
-        units of ``pixel_std^2``: ``I + W G S G^T W / pixel_std^2``. The corners of a plate
-        share its placement error on the link (``placement_std``: translation [m], rotation
-        [rad], isotropic), a bias that no number of its corners averages away; ``G``: d(corners
-        [px]) / d(plate pose) (a left perturbation about the plate's centre), ``W``: the rows'
-        weights ``wrow``, ``P``: the corners [m] in the base frame, ``D``: d(uv)/d(P)."""
+    @staticmethod
+    def _placement_jacobian(wrow, P, D) -> np.ndarray:
+        """d(corner rows [px]) / d(plate pose) (plates x 8 x 6) for a step ``(v [m], w [rad])`` of
+        each plate in its own marker frame (its axes from its corners, about its centre: the
+        coordinates of the refinement's placement steps, the same whatever the arm's pose),
+        weighted like the rows (``wrow``); ``P``: the corners [m] in the base frame (OpenCV
+        order, :func:`markers.corners_local`), ``D``: d(uv)/d(P)."""
         npl = len(wrow) // 8
-        rel = P.reshape(npl, 4, 3) - P.reshape(npl, 4, 3).mean(1, keepdims=True)
-        G = point_step_jacobian(D, rel.reshape(-1, 3)).reshape(npl, 8, 6) * wrow.reshape(npl, 8, 1)
+        C = P.reshape(npl, 4, 3)
+        rel = C - C.mean(1, keepdims=True)
+        e1 = C[:, 1] - C[:, 0]  # top-left -> top-right: the marker's x
+        e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+        e2 = C[:, 0] - C[:, 3]  # bottom-left -> top-left: its y
+        e2 -= np.sum(e2 * e1, 1, keepdims=True) * e1
+        e2 /= np.linalg.norm(e2, axis=1, keepdims=True)
+        R = np.stack([e1, e2, np.cross(e1, e2)], 2)  # plate -> base, per plate
+        G = point_step_jacobian(D, rel.reshape(-1, 3)).reshape(npl, 8, 2, 3)
+        G = np.einsum("pkab,pbc->pkac", G, R).reshape(npl, 8, 6)
+        return G * wrow.reshape(npl, 8, 1)
+
+    def _placement_cov(self, ids) -> np.ndarray:
+        """Each plate's placement covariance (plates x 6 x 6) [m^2, rad^2] in its marker frame:
+        the refinement's posterior (:attr:`placement_cov`) where there is one, else the prior
+        ``placement_std`` (translation [m], rotation [rad], isotropic)."""
         st, sr = self.placement_std
-        S = np.r_[np.full(3, st**2), np.full(3, sr**2)] / self.pixel_std**2
-        return np.linalg.inv(np.linalg.cholesky(np.eye(8) + np.einsum("pil,l,pjl->pij", G, S, G)))
+        prior = np.diag(np.r_[np.full(3, st**2), np.full(3, sr**2)])
+        return np.array([self.placement_cov.get(i, prior) for i in ids]).reshape(-1, 6, 6)
+
+    def _placement_factors(self, G: np.ndarray, ids) -> np.ndarray:
+        """Each plate's inverse Cholesky factor (plates x 8 x 8) of its corners' covariance in
+        units of ``pixel_std^2``: ``I + G S G^T / pixel_std^2`` (``G``:
+        :meth:`_placement_jacobian` of the plates ``ids``, ``S``: :meth:`_placement_cov`). The
+        corners of a plate share its placement error on the link, a bias that no number of its
+        corners averages away."""
+        GSG = G @ self._placement_cov(ids) @ G.transpose(0, 2, 1) / self.pixel_std**2
+        return np.linalg.inv(np.linalg.cholesky(np.eye(8) + GSG))
 
     @staticmethod
     def _whiten(Li: np.ndarray | None, x: np.ndarray) -> np.ndarray:
@@ -441,14 +467,13 @@ class ReprojectionEstimator(Estimator):
         base_revert_s: the base displacement decays toward the calibrated pose with this time
             constant [s] (a shaking platform moves about a fixed mean; ``inf``: a drifting one).
         placement_std: ``(sigma_t [m], sigma_r [rad])`` of each plate's placement on its link
-            in the measurement's covariance (None: exact placements, independent corners). A
-            plate's 8 corner coordinates then share its placement error, so what the view tells
-            only through the fine detail of one or two plates (an axis near a singularity, a
-            joint seen through a single plate) is not overrated: the filter trusts its motion
-            model there instead of following a biased view. Benchmarks: the realistic profile's
-            worst joint 3.8 -> 1.8 deg with one camera (the shoulder singularity of ``q2``).
-            Each frame then tells less, also of a change: a step or a push is followed a few
-            frames later (the pipeline's ``placement_in_update``, off by default).
+            (None: exact placements, independent corners). A plate's 8 corner coordinates
+            share its placement error, a constant bias no number of its corners averages away.
+            Filtered, the errors are Schmidt consider states (:class:`ConsiderUpdate`): the
+            filter carries their cross-covariance with its state, so a view that tells a joint
+            only through the fine detail of one or two plates (an axis near a singularity) is
+            not overrated while a change is followed at once. Memoryless, each plate's rows are
+            whitened by its corners' covariance (:meth:`_placement_factors`).
     """
 
     name = "reprojection"
@@ -482,6 +507,7 @@ class ReprojectionEstimator(Estimator):
             raise ValueError("base estimation needs the filtered estimator (accel_std > 0)")
         self.base_accel_std = tuple(float(a) for a in base_accel_std)
         self.base_revert_s = float(base_revert_s)
+        self.placement_cov = {}
         self.filter: JointFilter | None = None
         self.iterations, self.huber, self.pixel_std = iterations, huber_px, pixel_std
         self.prior_w, self.max_std, self.min_markers, self.tol = (
@@ -506,7 +532,11 @@ class ReprojectionEstimator(Estimator):
         prior = self.prior_w * self.pixel_std**2
         wh = self._whiten
         # the plates' placement covariance at the prior, kept over the iterations
-        Li = self._system(obs, q, blocks=True)[2] if self.placement_std is not None else None
+        Li = (
+            self._placement_factors(*self._system(obs, q, blocks=True)[2:])
+            if self.placement_std is not None
+            else None
+        )
         for _ in range(self.iterations):
             r, J = self._system(obs, q)
             r, J = wh(Li, r), wh(Li, J)
@@ -548,7 +578,7 @@ def _filtered_impl(self, obs, q0, t, n_markers):
             self.filter.P[2 * m - nb + k, 2 * m - nb + k] = (
                 0.05**2 if i < 3 else np.radians(5.0) ** 2
             )
-    x_pred, P_pred = self.filter.predict(t)
+    x_pred, P_pred, F = self.filter.predict(t, transition=True)
     Pinv = np.linalg.inv(P_pred)
     x = x_pred.copy()
     s2 = self.pixel_std**2
@@ -561,41 +591,47 @@ def _filtered_impl(self, obs, q0, t, n_markers):
         return self._system(obs, x[:n], b6, self.base_dofs, blocks=blocks)
 
     dt = self._row_dt(obs)
-    # the plates' placement covariance at the prediction, kept over the iterations
-    Li = system(x, blocks=True)[2] if self.placement_std is not None else None
+    # the plates' placement errors as consider states, their Jacobians at the prediction kept
+    # over the iterations
+    consider = None
+    at_pred = system(x, blocks=self.placement_std is not None)  # the first iteration's system
+    if self.placement_std is not None:
+        at_pred, (G, plate_ids) = at_pred[:2], at_pred[2:]
+        S = self._placement_cov(plate_ids)
+        consider = self.filter.consider_block(G, plate_ids, F, S)
 
-    def measurement(x):
-        """``(r, J, w, H, r_px)``: the residuals whitened by the plates' placement (``Li``;
-        the update's), their Jacobians, Huber weights / pixel_std^2, and the residuals [px]."""
-        r_px, J = system(x)
-        H = np.zeros((len(r_px), 2 * m))
+    def measurement(x, rJ=None):
+        """``(r, J, w, H)``: the residuals [px], their Jacobians (joints; state), Huber weights
+        / pixel_std^2 (of ``system(x)``, or of its result ``rJ``)."""
+        r, J = system(x) if rJ is None else rJ
+        H = np.zeros((len(r), 2 * m))
         H[:, :m] = J
         if dt is not None:  # a corner seen dt before the stamp: h(q + qd dt), to first order
-            r_px = r_px + (J @ x[m:]) * dt
+            r = r + (J @ x[m:]) * dt
             H[:, m:] = J * dt[:, None]
-        if Li is not None:
-            rH = self._whiten(Li, np.column_stack([r_px, H]))
-            r, H = rH[:, 0], rH[:, 1:]
-            J = H[:, :m]
-        else:
-            r = r_px
         a = np.abs(r)
         w = np.where(a <= self.huber, 1.0, self.huber / np.maximum(a, 1e-12)) / s2
-        return r, J, w, H, r_px
+        return r, J, w, H
 
-    for _ in range(self.iterations):
-        r, J, w, H, _ = measurement(x)
-        HtW = H.T * w
-        A = Pinv + HtW @ H
-        # x_{i+1} = x_pred + A^-1 H^T W (z - h(x_i) - H (x_pred - x_i)), with z - h = -r
-        x_new = x_pred + np.linalg.solve(A, HtW @ (-r - H @ (x_pred - x)))
+    for it in range(self.iterations):
+        r, J, w, H = measurement(x, at_pred if it == 0 else None)
+        # x_{i+1} = x_pred + K (z - h(x_i) - H (x_pred - x_i)), with z - h = -r
+        if consider is None:  # information form: K = A^-1 H^T W
+            HtW = H.T * w
+            gain_of = np.linalg.solve(Pinv + HtW @ H, HtW @ (-r - H @ (x_pred - x)))
+        else:
+            gain_of = consider.gain(P_pred, H, w) @ (-r - H @ (x_pred - x))
+        x_new = x_pred + gain_of
         x_new[:n] = np.clip(x_new[:n], self.lower, self.upper)
         done = np.linalg.norm(x_new - x) < self.tol
         x = x_new
         if done:
             break
-    r, J, w, H, r_px = measurement(x)
-    P = np.linalg.inv(Pinv + (H.T * w) @ H)
+    r, J, w, H = measurement(x)
+    if consider is None:
+        P = np.linalg.inv(Pinv + (H.T * w) @ H)
+    else:
+        P = consider.update(P_pred, H, w)
     P = (P + P.T) / 2
     self.filter.x, self.filter.P, self.filter.t = x, P, t
     std = np.sqrt(np.clip(np.diag(P)[:m], 0, None))
@@ -624,7 +660,7 @@ def _filtered_impl(self, obs, q0, t, n_markers):
         x[:n].copy(),
         q_std,
         observable,
-        float(np.sqrt(np.mean(r_px**2))),
+        float(np.sqrt(np.mean(r**2))),
         n_markers,
         qd=x[m : m + n].copy(),
         base=base,
@@ -734,6 +770,93 @@ class ChainedEstimator(FullEstimator):
         return self._finish(obs, q, len(seen))
 
 
+class ConsiderUpdate:
+    """One frame's Kalman update with the plates' placement errors as Schmidt consider states.
+
+    A plate's placement error on its link is a constant bias of all its corners in every frame:
+    as noise of each frame (:meth:`Estimator._placement_factors`) it made every frame tell less,
+    also of a change, so the estimate answered a step late. As a consider state its
+    cross-covariance ``C`` with the filter's state is carried over the frames (the errors are
+    never estimated and their covariance stays the prior): what a plate told before and tells
+    now shares its bias, so a change is seen at once while the absolute pose keeps the bias's
+    uncertainty. With ``M = H P H^T + H C G^T + G C^T H^T + G S G^T + R`` the innovation's
+    covariance, ``K = (P H^T + C G^T) M^-1``, ``P+ = P - K M K^T``, ``C+ = C - K (H C + G S)``.
+
+    ``M`` has a row per corner coordinate: it is never formed. ``B = R + G S G^T`` is inverted
+    plate by plate (Woodbury, a 6 x 6 system per plate: a plate seen by two cameras is one
+    error), and ``M = B + U O U^T`` with ``U = [H, G C^T]``, ``O = [[P, I], [I, 0]]``; then
+    ``K = [(O^-1 + U^T B^-1 U)^-1]_top U^T B^-1``, a system of twice the state's size.
+
+    Args:
+        filt: the filter (its ``plate_col``, see :meth:`JointFilter.consider_block`), given
+            the posterior ``C`` by :meth:`update`; C: the predicted cross-covariance.
+        G: the frame's placement Jacobians (views x 8 x 6) [px / (m, rad)], rows as the
+            measurement's; plate_ids: their plates' ids; S: their placement covariances
+            (views x 6 x 6) [m^2, rad^2].
+    """
+
+    def __init__(
+        self, filt: JointFilter, C: np.ndarray, G: np.ndarray, plate_ids: list, S: np.ndarray
+    ):
+        self.filt, self.C, self.G = filt, C, np.asarray(G, float)
+        cols = np.asarray([filt.plate_col[i] for i in plate_ids], int)
+        uniq, self.inv = np.unique(cols, return_inverse=True)  # view -> its plate's error
+        self.nu = len(uniq)
+        self.GT = self.G.transpose(0, 2, 1)
+        self._w = self._Di = None  # the Huber weights of the plates' 6 x 6 inverses
+        self.idx = (6 * uniq[:, None] + np.arange(6)).reshape(-1)
+        first = np.unique(self.inv, return_index=True)[1]
+        self.S = np.asarray(S, float)[first]  # (plates seen x 6 x 6)
+        # the state's cross-covariance with the errors seen, per view: (views, 6, state)
+        self.Cv = C[:, self.idx].reshape(len(C), self.nu, 6).transpose(1, 2, 0)[self.inv]
+
+    def _per_plate(self, X: np.ndarray) -> np.ndarray:
+        """``G^T X`` (plates seen x 6 x columns) of rows ``X``, the views of a plate summed."""
+        g = self.GT @ X.reshape(len(self.G), 8, -1)
+        if self.nu == len(g):  # each plate in one view
+            out = np.empty_like(g)
+            out[self.inv] = g
+            return out
+        out = np.zeros((self.nu,) + g.shape[1:])
+        np.add.at(out, self.inv, g)
+        return out
+
+    def _solve(self, P: np.ndarray, H: np.ndarray, w: np.ndarray):
+        """``(Zt, Ub, Y)``: the top rows of ``(O^-1 + Y)^-1``, ``B^-1 U`` and ``Y = U^T B^-1 U``
+        for the measurement ``H`` with noise ``1 / w`` [px^2]."""
+        ns = len(P)
+        U = np.concatenate([H, (self.G @ self.Cv).reshape(len(H), ns)], 1)
+        WU = w[:, None] * U
+        if self._w is None or not np.array_equal(w, self._w):  # new Huber weights
+            D = self._per_plate(w[:, None] * self.G.reshape(len(H), 6))
+            D += np.linalg.inv(self.S)
+            self._w, self._Di = w.copy(), np.linalg.inv(D)
+        sol = (self._Di @ self._per_plate(WU))[self.inv]
+        Ub = WU - w[:, None] * (self.G @ sol).reshape(len(H), -1)
+        Y = U.T @ Ub
+        Oi = np.zeros((2 * ns, 2 * ns))
+        Oi[:ns, ns:] = Oi[ns:, :ns] = np.eye(ns)
+        Oi[ns:, ns:] = -P
+        Zt = np.linalg.solve(Oi + Y, np.eye(2 * ns)[:, :ns]).T  # (O^-1 + Y) is symmetric
+        return Zt, Ub, Y
+
+    def gain(self, P: np.ndarray, H: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """The Kalman gain (state x rows) at the prior covariance ``P``."""
+        Zt, Ub, _ = self._solve(P, H, w)
+        return Zt @ Ub.T
+
+    def update(self, P: np.ndarray, H: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """The posterior covariance; the filter's ``C`` updated with it."""
+        Zt, Ub, Y = self._solve(P, H, w)
+        ns = len(P)
+        # K (H C + G S) = Zt (Ub^T H C + Ub^T G S), the second on the seen errors' columns
+        KN = Zt @ (Ub.T @ H) @ self.C
+        GS = self._per_plate(Ub).transpose(0, 2, 1) @ self.S  # Ub^T G S, plate by plate
+        KN[:, self.idx] += Zt @ GS.transpose(1, 0, 2).reshape(2 * ns, -1)
+        self.filt.C = self.C - KN
+        return P - Zt @ Y @ np.r_[P, np.eye(ns)]
+
+
 class JointFilter:
     """Constant-velocity Kalman state ``x = [q, qd]`` for the iterated update of
     :class:`ReprojectionEstimator` (white-noise acceleration model).
@@ -764,9 +887,13 @@ class JointFilter:
         self.x = np.concatenate([np.asarray(q0, float), np.zeros(n)])
         self.P = np.diag(np.r_[np.full(n, q_std0**2), np.full(n, qd_std0**2)])
         self.t = t0
+        # consider states (see consider_block): cross-covariance with the plates' placement
+        # errors (2n x 6 per plate) and each plate's column block; the errors' own covariance
+        self.C: np.ndarray | None = None
+        self.plate_col: dict = {}
 
-    def predict(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """Prior mean and covariance at time ``t`` [s]."""
+    def predict(self, t: float, transition: bool = False):
+        """Prior mean and covariance at time ``t`` [s] (and the transition matrix ``F``)."""
         dt = max(t - self.t, 0.0)
         n = self.n
         F = np.eye(2 * n)
@@ -785,7 +912,25 @@ class JointFilter:
             qa * dt**2 / 2,
             qa * dt,
         )
+        if transition:
+            return F @ self.x, F @ self.P @ F.T + Q, F
         return F @ self.x, F @ self.P @ F.T + Q
+
+    def consider_block(
+        self, G: np.ndarray, plate_ids: list, F: np.ndarray, S: np.ndarray
+    ) -> ConsiderUpdate:
+        """The update's view of the plates' placement errors (Schmidt's consider states) for a
+        frame with placement Jacobians ``G`` (views x 8 x 6) [px / (m, rad)] of ``plate_ids``
+        and their placement covariances ``S`` (views x 6 x 6) [m^2, rad^2]: the
+        cross-covariance of the state with every plate seen so far is carried from frame to
+        frame (predicted with ``F``), the errors themselves are never estimated."""
+        if self.C is None:
+            self.C = np.zeros((2 * self.n, 0))
+        for i in plate_ids:
+            if i not in self.plate_col:
+                self.plate_col[i] = self.C.shape[1] // 6
+                self.C = np.concatenate([self.C, np.zeros((2 * self.n, 6))], 1)
+        return ConsiderUpdate(self, F @ self.C, G, plate_ids, S)
 
 
 ESTIMATORS = {
@@ -916,6 +1061,9 @@ class Refinement(NamedTuple):
     qs: list[np.ndarray]
     D_m: dict[int, np.ndarray]
     model: ModelFit | None
+    # {marker_id: 6 x 6}: the placement's posterior covariance [m^2, rad^2] (a step in the
+    # marker's own frame, as ``D_m``); empty without ``marker_std``
+    placement_cov: dict[int, np.ndarray]
 
 
 def refine_extrinsics(
@@ -952,8 +1100,8 @@ def refine_extrinsics(
     ``frames``: ``[(q_guess, {camera: {marker_id: 4x2 corners}})]``.
     Returns the refined ``{camera: T_cam_base}``, the refined q of each frame,
     ``{marker_id: T_delta}`` (``T_link_marker <- T_link_marker @ T_delta``;
-    identities without ``marker_std``) and the model's :class:`ModelFit` (None without
-    ``model_std``). ``mm`` is not modified.
+    identities without ``marker_std``), the model's :class:`ModelFit` (None without
+    ``model_std``) and each placement's posterior covariance. ``mm`` is not modified.
     """
     cams = list(T0)
     n, nc, nf = mm.n, len(cams), len(frames)
@@ -1061,13 +1209,17 @@ def refine_extrinsics(
                 rm.set_correction(xm[col_o : col_o + n], xm[col_o + n :])
             if np.linalg.norm(dx) < 1e-9:
                 break
-        fit = None
-        if model_std is not None:
+        fit, placement_cov = None, {}
+        if model_std is not None or mids:
             # the posterior's spread: the corners' information of the last linearisation at the
             # noise their residuals show (not the 1 px the weights assume), plus the priors
             dof = max(n_res - nx, 1)
             s2 = max(wr2 / dof, 1e-4)
             cov = np.linalg.inv(info / s2 + np.diag(prior) / pixel_std**2 + 1e-6 * np.eye(nx))
+            placement_cov = {
+                i: cov[col_m[i] : col_m[i] + 6, col_m[i] : col_m[i] + 6] for i in mids
+            }
+        if model_std is not None:
             sd = np.sqrt(np.clip(np.diag(cov)[col_o:], 0.0, None))
             sd[~np.concatenate([has_o, has_l])] = np.nan  # parameters the arm does not have
             fit = ModelFit(
@@ -1076,4 +1228,4 @@ def refine_extrinsics(
     finally:
         mm.T_link_marker.update(base_T)
         rm.set_correction(*entry)
-    return Refinement(T, qs, D_m, fit)
+    return Refinement(T, qs, D_m, fit, placement_cov)

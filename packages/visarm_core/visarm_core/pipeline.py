@@ -94,9 +94,10 @@ class PipelineParams:
     )
     placement_in_update: bool = param(
         False,
-        "count the marker placement prior in each plate's corner covariance in every update: "
-        "weakly seen joints follow the motion model, not a biased view (realistic images, one "
-        "camera: 3.55 -> 1.80 deg worst joint), but the estimate answers a push or a step later",
+        "count the marker placement prior in the joint filter's update: each plate's placement "
+        "error as a constant bias of its corners (a consider state), so weakly seen joints "
+        "follow the motion model, not a biased view, and the 1-sigma is honest about it "
+        "(off: the placements trusted in the update, the default: see the README)",
     )
     model_offset_std_deg: float = param(
         0.0,
@@ -238,10 +239,10 @@ class FramePipeline:
             error: the bundle adjustment also corrects every marker's placement
             on its link (None = trust the marker model).
         placement_in_update: the ``reprojection`` estimator's update also counts
-            ``marker_std`` in each plate's corner covariance (its ``placement_std``): more
-            accurate where a view tells a joint only through one or two plates, slower to
-            answer a push or a step (the bias is treated as fresh noise in every frame, so each
-            frame tells less): off by default.
+            ``marker_std`` (its ``placement_std``): each plate's placement error is a constant
+            bias of its corners, carried by the filter as a consider state
+            (:class:`estimation.ConsiderUpdate`): more accurate where a view tells a joint only
+            through one or two plates, as quick to answer a step.
         model_std: ``(sigma_offset [rad], sigma_length [m])`` prior of the arm model's
             errors: the bundle adjustment also calibrates every joint's zero offset and
             origin length (:meth:`RobotModel.set_correction`), and the estimates from then on
@@ -623,10 +624,11 @@ class FramePipeline:
         """Use a refinement's extrinsics, placements and arm model from the next frame on
         (``now``: it was made over the frames up to this one, whose refined q it continues
         from; else the estimate goes on from the newest one)."""
-        T, qs, D_m, fit = result
+        T, qs, D_m, fit, placement_cov = result
         if self.marker_std is not None:
             for i, D in D_m.items():
                 self.mm.T_link_marker[i] = self._layout_placements[i] @ D
+            self.est.placement_cov = dict(placement_cov)  # what the refinement left unknown
             shift = max(1000 * float(np.linalg.norm(D[:3, 3])) for D in D_m.values())
             self._say("info", f"marker placements refined (largest shift {shift:.1f} mm)")
         if fit is not None:
