@@ -774,13 +774,14 @@ class ConsiderUpdate:
     """One frame's Kalman update with the plates' placement errors as Schmidt consider states.
 
     A plate's placement error on its link is a constant bias of all its corners in every frame:
-    as noise of each frame (:meth:`Estimator._placement_factors`) it made every frame tell less,
-    also of a change, so the estimate answered a step late. As a consider state its
-    cross-covariance ``C`` with the filter's state is carried over the frames (the errors are
-    never estimated and their covariance stays the prior): what a plate told before and tells
-    now shares its bias, so a change is seen at once while the absolute pose keeps the bias's
-    uncertainty. With ``M = H P H^T + H C G^T + G C^T H^T + G S G^T + R`` the innovation's
-    covariance, ``K = (P H^T + C G^T) M^-1``, ``P+ = P - K M K^T``, ``C+ = C - K (H C + G S)``.
+    as fresh noise of each frame (the memoryless update's :meth:`Estimator._placement_factors`)
+    it would make every frame tell less, also of a change, and a step be followed late. As a
+    consider state its cross-covariance ``C`` with the filter's state is carried over the
+    frames (the errors are never estimated and their covariance ``S`` stays as given): what a
+    plate told before and tells now shares its bias, so a change is seen at once while the
+    absolute pose keeps the bias's uncertainty. With ``M = H P H^T + H C G^T + G C^T H^T +
+    G S G^T + R`` the innovation's covariance, ``K = (P H^T + C G^T) M^-1``,
+    ``P+ = P - K M K^T``, ``C+ = C - K (H C + G S)``.
 
     ``M`` has a row per corner coordinate: it is never formed. ``B = R + G S G^T`` is inverted
     plate by plate (Woodbury, a 6 x 6 system per plate: a plate seen by two cameras is one
