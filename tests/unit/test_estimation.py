@@ -238,7 +238,9 @@ def test_bundle_adjustment_recovers_marker_placements(setup):
         model.spec.upper,
     )
     _, q_plain, _, _, none = refine_extrinsics(*args)
-    Tr, q_cal, D, _, cov = refine_extrinsics(*args, marker_std=(0.003, np.radians(2.0)))
+    Tr, q_cal, D, _, cov = refine_extrinsics(
+        *args, marker_std=(0.003, np.radians(2.0)), placement_cov=True
+    )
     # each placement's posterior: a covariance, never wider than the prior, narrower where seen
     assert none == {} and set(cov) == set(mm_bad.ids)
     prior = np.r_[np.full(3, 0.003**2), np.full(3, np.radians(2.0) ** 2)]

@@ -532,13 +532,11 @@ class ReprojectionEstimator(Estimator):
         prior = self.prior_w * self.pixel_std**2
         wh = self._whiten
         # the plates' placement covariance at the prior, kept over the iterations
-        Li = (
-            self._placement_factors(*self._system(obs, q, blocks=True)[2:])
-            if self.placement_std is not None
-            else None
-        )
-        for _ in range(self.iterations):
-            r, J = self._system(obs, q)
+        at_prior, Li = self._system(obs, q, blocks=self.placement_std is not None), None
+        if self.placement_std is not None:
+            at_prior, Li = at_prior[:2], self._placement_factors(*at_prior[2:])
+        for it in range(self.iterations):
+            r, J = self._system(obs, q) if it else at_prior
             r, J = wh(Li, r), wh(Li, J)
             a = np.abs(r)
             w = np.where(a <= self.huber, 1.0, self.huber / np.maximum(a, 1e-12))
@@ -578,8 +576,7 @@ def _filtered_impl(self, obs, q0, t, n_markers):
             self.filter.P[2 * m - nb + k, 2 * m - nb + k] = (
                 0.05**2 if i < 3 else np.radians(5.0) ** 2
             )
-    x_pred, P_pred, F = self.filter.predict(t, transition=True)
-    Pinv = np.linalg.inv(P_pred)
+    x_pred, P_pred, F = self.filter.predict(t)
     x = x_pred.copy()
     s2 = self.pixel_std**2
 
@@ -593,12 +590,14 @@ def _filtered_impl(self, obs, q0, t, n_markers):
     dt = self._row_dt(obs)
     # the plates' placement errors as consider states, their Jacobians at the prediction kept
     # over the iterations
-    consider = None
+    consider = Pinv = None
     at_pred = system(x, blocks=self.placement_std is not None)  # the first iteration's system
     if self.placement_std is not None:
         at_pred, (G, plate_ids) = at_pred[:2], at_pred[2:]
         S = self._placement_cov(plate_ids)
         consider = self.filter.consider_block(G, plate_ids, F, S)
+    else:  # the information form's prior
+        Pinv = np.linalg.inv(P_pred)
 
     def measurement(x, rJ=None):
         """``(r, J, w, H)``: the residuals [px], their Jacobians (joints; state), Huber weights
@@ -808,6 +807,7 @@ class ConsiderUpdate:
         self.idx = (6 * uniq[:, None] + np.arange(6)).reshape(-1)
         first = np.unique(self.inv, return_index=True)[1]
         self.S = np.asarray(S, float)[first]  # (plates seen x 6 x 6)
+        self.S_inv = np.linalg.inv(self.S)
         # the state's cross-covariance with the errors seen, per view: (views, 6, state)
         self.Cv = C[:, self.idx].reshape(len(C), self.nu, 6).transpose(1, 2, 0)[self.inv]
 
@@ -830,7 +830,7 @@ class ConsiderUpdate:
         WU = w[:, None] * U
         if self._w is None or not np.array_equal(w, self._w):  # new Huber weights
             D = self._per_plate(w[:, None] * self.G.reshape(len(H), 6))
-            D += np.linalg.inv(self.S)
+            D += self.S_inv
             self._w, self._Di = w.copy(), np.linalg.inv(D)
         sol = (self._Di @ self._per_plate(WU))[self.inv]
         Ub = WU - w[:, None] * (self.G @ sol).reshape(len(H), -1)
@@ -893,8 +893,8 @@ class JointFilter:
         self.C: np.ndarray | None = None
         self.plate_col: dict = {}
 
-    def predict(self, t: float, transition: bool = False):
-        """Prior mean and covariance at time ``t`` [s] (and the transition matrix ``F``)."""
+    def predict(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Prior mean and covariance at time ``t`` [s], and the transition matrix ``F``."""
         dt = max(t - self.t, 0.0)
         n = self.n
         F = np.eye(2 * n)
@@ -913,9 +913,7 @@ class JointFilter:
             qa * dt**2 / 2,
             qa * dt,
         )
-        if transition:
-            return F @ self.x, F @ self.P @ F.T + Q, F
-        return F @ self.x, F @ self.P @ F.T + Q
+        return F @ self.x, F @ self.P @ F.T + Q, F
 
     def consider_block(
         self, G: np.ndarray, plate_ids: list, F: np.ndarray, S: np.ndarray
@@ -925,12 +923,11 @@ class JointFilter:
         and their placement covariances ``S`` (views x 6 x 6) [m^2, rad^2]: the
         cross-covariance of the state with every plate seen so far is carried from frame to
         frame (predicted with ``F``), the errors themselves are never estimated."""
-        if self.C is None:
-            self.C = np.zeros((2 * self.n, 0))
-        for i in plate_ids:
-            if i not in self.plate_col:
-                self.plate_col[i] = self.C.shape[1] // 6
-                self.C = np.concatenate([self.C, np.zeros((2 * self.n, 6))], 1)
+        new = list(dict.fromkeys(i for i in plate_ids if i not in self.plate_col))
+        for i in new:
+            self.plate_col[i] = len(self.plate_col)
+        C = np.zeros((2 * self.n, 0)) if self.C is None else self.C
+        self.C = np.concatenate([C, np.zeros((2 * self.n, 6 * len(new)))], 1)
         return ConsiderUpdate(self, F @ self.C, G, plate_ids, S)
 
 
@@ -1063,7 +1060,7 @@ class Refinement(NamedTuple):
     D_m: dict[int, np.ndarray]
     model: ModelFit | None
     # {marker_id: 6 x 6}: the placement's posterior covariance [m^2, rad^2] (a step in the
-    # marker's own frame, as ``D_m``); empty without ``marker_std``
+    # marker's own frame, as ``D_m``); empty unless asked for (and without ``marker_std``)
     placement_cov: dict[int, np.ndarray]
 
 
@@ -1082,6 +1079,7 @@ def refine_extrinsics(
     base_dofs=(),
     base_std: tuple[float, float] = (0.02, np.radians(2.0)),
     model_std: tuple[float, float] | None = None,
+    placement_cov: bool = False,
 ) -> Refinement:
     """Bundle adjustment of the camera extrinsics (and the marker placements) over the home views
     and a few moving frames.
@@ -1102,7 +1100,8 @@ def refine_extrinsics(
     Returns the refined ``{camera: T_cam_base}``, the refined q of each frame,
     ``{marker_id: T_delta}`` (``T_link_marker <- T_link_marker @ T_delta``;
     identities without ``marker_std``), the model's :class:`ModelFit` (None without
-    ``model_std``) and each placement's posterior covariance. ``mm`` is not modified.
+    ``model_std``) and, with ``placement_cov`` (and ``marker_std``), each placement's posterior
+    covariance (else an empty dict: a dense inverse of every unknown). ``mm`` is not modified.
     """
     cams = list(T0)
     n, nc, nf = mm.n, len(cams), len(frames)
@@ -1210,16 +1209,17 @@ def refine_extrinsics(
                 rm.set_correction(xm[col_o : col_o + n], xm[col_o + n :])
             if np.linalg.norm(dx) < 1e-9:
                 break
-        fit, placement_cov = None, {}
-        if model_std is not None or mids:
+        fit, posterior = None, {}
+        if model_std is not None or (placement_cov and mids):
             # the posterior's spread: the corners' information of the last linearisation at the
             # noise their residuals show (not the 1 px the weights assume), plus the priors
             dof = max(n_res - nx, 1)
             s2 = max(wr2 / dof, 1e-4)
             cov = np.linalg.inv(info / s2 + np.diag(prior) / pixel_std**2 + 1e-6 * np.eye(nx))
-            placement_cov = {
-                i: cov[col_m[i] : col_m[i] + 6, col_m[i] : col_m[i] + 6] for i in mids
-            }
+            if placement_cov:
+                posterior = {
+                    i: cov[col_m[i] : col_m[i] + 6, col_m[i] : col_m[i] + 6] for i in mids
+                }
         if model_std is not None:
             sd = np.sqrt(np.clip(np.diag(cov)[col_o:], 0.0, None))
             sd[~np.concatenate([has_o, has_l])] = np.nan  # parameters the arm does not have
@@ -1229,4 +1229,4 @@ def refine_extrinsics(
     finally:
         mm.T_link_marker.update(base_T)
         rm.set_correction(*entry)
-    return Refinement(T, qs, D_m, fit, placement_cov)
+    return Refinement(T, qs, D_m, fit, posterior)

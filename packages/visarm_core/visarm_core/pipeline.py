@@ -592,6 +592,7 @@ class FramePipeline:
         )
         kw = {"marker_std": self.marker_std, "base_dofs": self.base_dofs}
         kw["model_std"] = self.model_std
+        kw["placement_cov"] = self.est.placement_std is not None  # the update's, when it counts
         if not self.background_refine:
             self.mm.T_link_marker.update(self._layout_placements)
             self._apply_refinement(refine_extrinsics(self.mm, *args, **kw), True)
