@@ -132,6 +132,9 @@ def test_runs_exit_zero_with_summary(two_runs):
     for n in ("sim_hardware", "camera_sim", "recorder", *PIPELINE):
         assert n in health and f"health {n}" in two_runs["out"][0], (n, health)
     assert health["sim_hardware"]["level"] == "ok" and health["recorder"]["error"] == 0
+    for n in ("marker_tracker", "state_estimator"):  # their CPU per frame (bench realtime's)
+        v = health[n]["values"]
+        assert float(v["process_cpu_ms_p50"]) > 0 and float(v["callback_cpu_ms_p50"]) > 0, v
 
 
 def test_no_pipeline_node_subscribes_to_ground_truth(two_runs):

@@ -205,3 +205,24 @@ def test_seeds_from_a_plate_pose_put_its_link_where_the_view_says(cell):
     assert np.all((seeds >= SPEC.lower) & (seeds <= SPEC.upper))
     only_base = [Observation("cam0", cam.K, T, {i: corners[i] for i in base if i in corners})]
     assert link_pose_seeds(mm, only_base, SPEC.lower, SPEC.upper).shape == (0, SPEC.n)
+
+
+def test_seeds_chained_down_the_arm_fix_every_joint_before_each_seen_link(cell):
+    """Each seen link's plate pose fixes the joints before it in turn: with exact corners one
+    chained seed is the pose itself, elbow included (the deepest link's pose alone leaves a
+    redundant arm's self-motion free)."""
+    from visarm_core.cold_start import CHAIN_KEEP, chain_seeds
+
+    s, mm, cam, T, base = cell
+    q = np.radians([-60, 50, 40, -80, 30, -45, 70])
+    corners = _view(mm, cam, T, q, mm.ids)
+    assert len({mm.depends[i] for i in corners} - {0}) >= 3  # several links seen
+    obs = [Observation("cam0", cam.K, T, corners)]
+    seeds = chain_seeds(mm, obs, SPEC.lower, SPEC.upper)
+    assert 1 <= len(seeds) <= CHAIN_KEEP
+    assert np.all((seeds >= SPEC.lower) & (seeds <= SPEC.upper))
+    deepest = max(mm.depends[i] for i in corners)
+    err = np.degrees(np.abs(seeds[:, :deepest] - q[:deepest])).max(1)
+    assert err.min() < 0.5, err
+    only_base = [Observation("cam0", cam.K, T, {i: corners[i] for i in base if i in corners})]
+    assert chain_seeds(mm, only_base, SPEC.lower, SPEC.upper).shape == (0, SPEC.n)

@@ -193,6 +193,7 @@ def test_diagnostics_decode_and_sum_up_per_node():
     assert h["ctl"] == {
         "level": "ok",
         "message": "tracking on the estimates",
+        "values": {"mode": "kinematic"},
         "warn": 1,
         "error": 0,
     }
@@ -290,3 +291,28 @@ def test_due_buffer_hands_items_out_from_their_stamp_plus_the_latency_in_stamp_o
     zero = DueBuffer(0.0)
     zero.add(0.3, "x")
     assert zero.due(0.3 - 1e-6) == [] and zero.due(0.3) == ["x"]
+
+
+def test_frame_cpu_times_the_callback_and_the_whole_process_per_frame():
+    import time
+
+    from visarm_core.frame_cpu import FrameCpu
+
+    def spin(s: float) -> None:  # CPU work, not sleep: process_time counts only CPU
+        t = time.process_time()
+        while time.process_time() - t < s:
+            pass
+
+    cpu = FrameCpu(window=3)
+    assert cpu.stats() == {"frames": 0} and cpu.summary("x") == "x: 0 frames"
+    for _ in range(4):
+        spin(0.004)  # between frames: what the messaging would cost
+        cpu.start()
+        spin(0.002)  # the frame's own work
+        cpu.done()
+    s = cpu.stats()
+    assert s["frames"] == 3  # the window: the newest frames
+    assert 2.0 <= s["callback_cpu_ms_p50"] < 4.0
+    # from one frame's end to the next's: the frame and what came between
+    assert 6.0 <= s["process_cpu_ms_p50"] < 9.0 and s["process_cpu_ms_mean"] >= 6.0
+    assert "the whole process per frame p50" in cpu.summary("tracker")

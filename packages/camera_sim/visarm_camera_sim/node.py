@@ -92,6 +92,7 @@ class CameraSimNode(VisarmNode):
 
     def publish_frame(self, c: SimCamera, t: float, stamp) -> None:
         t0 = time.perf_counter()
+        self.frame_cpu.start()
         frame_id = f"{c.name}_optical"
         image = codecs.image(c.image(self.world, t, self.history), stamp, frame_id)
         info = camera_info_of(c.lens, t, frame_id)
@@ -101,6 +102,7 @@ class CameraSimNode(VisarmNode):
         c.pub_img.publish(image)
         c.pub_info.publish(info)
         self.images_sent += 1
+        self.frame_cpu.done()
         self.render_s += time.perf_counter() - t0
         self.last_image_stamp = stamp
         if t >= self.next_diag_t:  # once a second: the frame counts a bench reads
@@ -113,6 +115,7 @@ class CameraSimNode(VisarmNode):
             "mean_frame_ms": f"{1000 * self.render_s / max(1, self.images_sent):.1f}",
         }
         values.update({f"{c.name}_frames": c.frames for c in self.cams})
+        values.update(self.frame_cpu.stats())
         self.pub_diag.publish(diagnostics("camera_sim", "rendering", values))
 
     def close(self) -> None:

@@ -9,8 +9,6 @@ order, undistorted: :mod:`visarm_core.lens`), ``marker_camera_info`` (their pinh
 
 from __future__ import annotations
 
-import time
-
 from geometry_msgs.msg import PolygonStamped, PoseArray
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import CameraInfo, Image, JointState
@@ -65,7 +63,7 @@ class MarkerTrackerNode(VisarmNode):
                 self.create_subscription(t, f(c), self._cb(n, k), qos, raw=t is Image)
                 for k, t, f in topics.camera_inputs(p.image_transport)
             ]
-        self.outputs, self.cpu_ms, self.seen = 0, [], dict.fromkeys(self.pairs)
+        self.outputs, self.seen = 0, dict.fromkeys(self.pairs)
         self.faults = FaultCounter(self.get_logger().warn, "image")
         status = tracking.tracking_status
         self.status_source = lambda: status(self.seen, self.faults.total, self.outputs)
@@ -97,7 +95,7 @@ class MarkerTrackerNode(VisarmNode):
             self.gate.processed(self.gate.upstream[0])
 
     def process(self, name: str, msg, info: CameraInfo) -> None:
-        t0 = time.process_time()
+        self.frame_cpu.start()
         tracker = self.trackers[name].for_lens(convert.lens_of(info, self.rectified[name]))
         msg = codecs.decode_image(msg)
         rgb = convert.rgb_from_image(msg, self.p.max_image_pixels)
@@ -111,7 +109,7 @@ class MarkerTrackerNode(VisarmNode):
         pubs["corners"].publish(marker_corners(msg.header, self.ids, corners))
         pubs["poses"].publish(marker_poses(msg.header, self.ids, poses))
         self.outputs += 1
-        self.cpu_ms.append(1000 * (time.process_time() - t0))
+        self.frame_cpu.done()
         self.frames[name] += 1
         every = self.p.annotate_every
         if every > 0 and self.frames[name] % every == 0 and pubs["annot"].get_subscription_count():
@@ -155,7 +153,7 @@ class MarkerTrackerNode(VisarmNode):
         self.lockstep.done(stamp, None, outputs=self.outputs)
 
     def close(self) -> None:
-        print_cpu_summary("marker_tracker", self.cpu_ms)
+        print_cpu_summary("marker_tracker", self.frame_cpu)
 
 
 def main(argv=None) -> int:

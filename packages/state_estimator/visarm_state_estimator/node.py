@@ -12,8 +12,6 @@ platform, ``base_pose``. Nothing here reads ground truth.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 from geometry_msgs.msg import PolygonStamped, PoseArray, PoseWithCovarianceStamped
 from sensor_msgs.msg import CameraInfo, JointState
@@ -48,7 +46,7 @@ class StateEstimatorNode(VisarmNode):
         self.output = pipeline.EstimateOutput(self.spec.n, p.alpha, p.beta)
         self.frames = FrameAssembler(self.cam_names, tuple(part for _, _, part, _ in _INPUTS))
         self.faults = FaultCounter(self.get_logger().warn, "marker message")
-        self.outputs, self.cpu_ms = 0, []
+        self.outputs = 0
         self.pub = self.create_publisher(JointState, topics.ESTIMATE, topics.RELIABLE)
         self.pub_std = self.create_publisher(JointState, topics.ESTIMATE_STD, topics.RELIABLE)
         self.pub_ext = self.create_publisher(PoseArray, topics.EXTRINSICS, topics.LATCHED)
@@ -107,7 +105,7 @@ class StateEstimatorNode(VisarmNode):
             self.process(frame)
 
     def process(self, frame: dict) -> None:
-        t0 = time.process_time()
+        self.frame_cpu.start()
         views = {}
         for cam, m in frame.items():
             try:
@@ -134,7 +132,7 @@ class StateEstimatorNode(VisarmNode):
         if e.base is not None:
             self.pub_base.publish(codecs.base_estimate(e.base, e.base_std, stamp))
         self.outputs += 1
-        self.cpu_ms.append(1000 * (time.process_time() - t0))
+        self.frame_cpu.done()
 
     def on_tick_done(self, stamp) -> None:
         if stamp is not None:
@@ -142,7 +140,7 @@ class StateEstimatorNode(VisarmNode):
         self.lockstep.done(stamp, None, outputs=self.outputs)
 
     def close(self) -> None:
-        print_cpu_summary(f"state_estimator ({self.p.method})", self.cpu_ms, "estimates")
+        print_cpu_summary(f"state_estimator ({self.p.method})", self.frame_cpu, "estimates")
 
 
 def main(argv=None) -> int:

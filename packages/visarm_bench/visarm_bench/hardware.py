@@ -13,7 +13,8 @@
 * **real time** (the hardware node set against the ros2_control stand-in, ``visarm up
   --nodeset hardware_sim`` as the bringup starts it, this process listening on the run's
   domain): frames estimated after the first estimate, the estimation error against the
-  stand-in's state of the same stamp next to the same scenario in lockstep (``visarm run``),
+  stand-in's state of the same stamp next to the same scenario in lockstep (``visarm run``, as
+  far into the scenario as the real-time estimates went: the same stretch of the motion),
   the commands reaching the bridge (its diagnostics' accepted count) against the controller's
   ``rate_hz``.
 * **watchdog**: the controller is killed; how long after its last command the bridge's output
@@ -408,6 +409,10 @@ def live_bench(robot: str, camera_hz: float, measure_s: float, tmp: Path) -> dic
             "frames": len(frames),
             "frames_estimated_pct": round(100.0 * len(est) / max(len(frames), 1), 1),
             "worst_joint_rmse_deg": listener.worst_rmse_deg(),
+            # the scenario's time [s] of the newest estimate (stamps are on the wall clock's
+            # epoch: from the first state heard, the start within discovery's delay):
+            # lockstep's reference runs as far, the same stretch of the motion
+            "estimated_until_s": round((max(listener.est) - min(listener.gt)) * 1e-9, 3),
             "commands_at_bridge_hz": round(rate, 1),
             "commands_sent_hz": round(
                 len([t for t in listener.cmds if t >= t0]) / (time.monotonic() - t0), 1
@@ -506,11 +511,14 @@ def run_hardware_bench(
     with tempfile.TemporaryDirectory(prefix="visarm_bench_hardware_") as tmp:
         tmp = Path(tmp)
         live = live_bench(robot, camera_hz, 10.0 if quick else measure_s, tmp)
-        ref = lockstep_reference(
-            Path(live.pop("scenario_file")), 4.0 if quick else lockstep_s, tmp / "lockstep.json"
-        )
+        # the same scenario in lockstep up to the same time: the motion the real-time
+        # estimates saw, not only its start (the error differs along the motion)
+        until = live["realtime"]["estimated_until_s"]
+        ref_s = max(4.0 if quick else lockstep_s, float(np.ceil(until)))
+        ref = lockstep_reference(Path(live.pop("scenario_file")), ref_s, tmp / "lockstep.json")
     rt = live["realtime"]
     rt["lockstep_worst_joint_rmse_deg"] = ref
+    rt["lockstep_s"] = ref_s
     rt["worst_joint_ratio"] = (
         round(rt["worst_joint_rmse_deg"] / ref, 2) if ref and rt["worst_joint_rmse_deg"] else None
     )
@@ -564,7 +572,8 @@ def markdown(r: dict) -> str:
         f"{cs['time_s_max']} s | <= {cs['within_s']} s |",
         f"| real time ({r['camera_hz']:g} Hz camera): frames estimated | "
         f"{rt['frames_estimated_pct']} % of {rt['frames']} | >= 98 % |",
-        f"| real time: worst joint RMSE / lockstep | {rt['worst_joint_rmse_deg']:.3f} / "
+        f"| real time: worst joint RMSE / lockstep (the first {rt.get('lockstep_s', '?')} s of "
+        f"the scenario) | {rt['worst_joint_rmse_deg']:.3f} / "
         f"{rt['lockstep_worst_joint_rmse_deg']:.3f} deg = {rt['worst_joint_ratio']}x | <= 1.5x |",
         f"| commands at the bridge | {rt['commands_at_bridge_hz']} Hz = "
         f"{rt['command_rate_pct']} % of rate_hz | >= 95 % |",

@@ -15,7 +15,8 @@ Side by side in one run:
   ArUco detection alone, the tracker's detection with its edge fits, the estimator's core
   (:class:`visarm_core.pipeline.FramePipeline`) — and what the nodes spend per frame (CPU
   difference between a short and a long lockstep run, divided by the frames between them:
-  all of a node's work per frame, its messaging included).
+  all of a node's work per frame, its messaging included; and its p50, each frame's cost to
+  the node's whole process, :mod:`visarm_core.frame_cpu`).
 """
 
 from __future__ import annotations
@@ -314,6 +315,13 @@ def run_realtime_bench(
                 if frames > 0
                 else {}
             )
+            # the p50 of each frame's cost to its node's whole process (FrameCpu, in the long
+            # run's last diagnostics): a refinement's long frame weighs on the mean only
+            p50 = {
+                node: float(h["values"]["process_cpu_ms_p50"])
+                for node, h in long.get("health", {}).items()
+                if "process_cpu_ms_p50" in h.get("values", {})
+            }
             es = shared["estimation"]
             row = {
                 "cameras": int(n),
@@ -331,6 +339,7 @@ def run_realtime_bench(
                     "wall_s_short_run": short["wall_time_s"],
                     "cpu_s": long["cpu_s"],
                     "node_cpu_ms_per_frame": per_frame,
+                    "node_cpu_ms_per_frame_p50": p50,
                     "frames": es["frames"],
                     "frames_with_estimate": es["frames_with_estimate"],
                     "latency_ms": es.get("latency_ms"),
@@ -455,20 +464,39 @@ def markdown(r: dict) -> str:
         "",
     ]
     pf = r["runs"][0]["lockstep"]["node_cpu_ms_per_frame"]
+    p50 = r["runs"][0]["lockstep"].get("node_cpu_ms_per_frame_p50", {})
 
     def ratio(a, b):
         return f"{a / b:.1f}x" if a and b else "-"
 
-    trk, est, cam = pf.get("marker_tracker"), pf.get("state_estimator"), pf.get("camera_sim")
+    floors = {
+        "camera_sim": (
+            (f["render_ms"] or 0) + (f["noise_ms"] or 0),
+            f"render {f['render_ms']} + noise {f['noise_ms']} ({f['renderer']})",
+        ),
+        "marker_tracker": (
+            f["aruco_ms"],
+            f"ArUco alone {f['aruco_ms']} (detect with edge fits {f['tracker_detect_ms']})",
+        ),
+        "state_estimator": (f["estimator_core_ms"], f"core {f['estimator_core_ms']}"),
+    }
     lines += [
-        "| stage | node CPU per frame [ms] | floor: CPU in one process [ms] | ratio |",
-        "|---|---|---|---|",
-        f"| camera_sim | {cam} | render {f['render_ms']} + noise {f['noise_ms']} "
-        f"({f['renderer']}) | {ratio(cam, (f['render_ms'] or 0) + (f['noise_ms'] or 0))} |",
-        f"| marker_tracker | {trk} | ArUco alone {f['aruco_ms']} (detect with edge fits "
-        f"{f['tracker_detect_ms']}) | {ratio(trk, f['aruco_ms'])} |",
-        f"| state_estimator | {est} | core {f['estimator_core_ms']} | "
-        f"{ratio(est, f['estimator_core_ms'])} |",
+        "| stage | node CPU per frame p50 [ms] | mean [ms] | floor: CPU p50 in one process "
+        "[ms] | ratio (p50) | ratio (mean) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for node, (floor, what) in floors.items():
+        a, m = p50.get(node), pf.get(node)
+        lines.append(
+            f"| {node} | {a if a is not None else '-'} | {m} | {what} | {ratio(a, floor)} | "
+            f"{ratio(m, floor)} |"
+        )
+    lines += [
+        "",
+        "p50: of each frame's CPU to its node's whole process, from the end of one frame to the "
+        "end of the next (every thread: messaging, lockstep's ticks; `visarm_core.frame_cpu`), "
+        "in the long run; mean: the CPU difference between the long and the short run over the "
+        "frames between them (an extrinsic refinement's long frames included).",
         "",
     ]
     if f.get("render_ms") and f.get("rate_hz"):

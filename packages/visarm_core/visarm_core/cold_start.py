@@ -4,8 +4,10 @@ An arm without encoders cannot promise to be at its home pose when the system st
 fixed to the base (``link: base``, the robot's base link, or ``world`` for a fixed base) gives
 each camera's extrinsic from its PnP pose alone (:func:`base_extrinsic`); then the joints come
 from that single view by a global search (:func:`solve_joints`): Gauss-Newton on the corner
-reprojection errors from many starts spread over the joint limits (a scrambled Halton set,
-home first), the best kept and refined. It reports *converged* only when the answer can be
+reprojection errors from many starts — a scrambled Halton set over the joint limits (home
+first), and seeds from the plates' own PnP poses: inverse kinematics of the most distal link's
+(:func:`link_pose_seeds`) and of each seen link's in turn down the arm (:func:`chain_seeds`) —
+the best kept and refined. It reports *converged* only when the answer can be
 trusted: the corners fit within ``accept_px``, every joint is observable in this view, and no
 other start reached an equally good fit at a different pose (a view that cannot decide:
 :data:`AMBIGUOUS_RATIO`). A
@@ -36,6 +38,11 @@ TWIN_ROUNDS = 3
 #: :func:`link_pose_seeds`: starts per plate pose, Gauss-Newton steps, and how close [m, rad]
 #: to the plate's pose a seed must end
 IK_STARTS, IK_ITERATIONS, IK_TOL_M, IK_TOL_RAD = 12, 25, 0.01, 0.05
+
+#: :func:`chain_seeds`: starts per link and partial pose, steps, the partial poses kept per link
+#: and how close [m, rad] to the plate's pose each link must come (a plate's PnP pose is good to
+#: millimetres when it is the right one of its two; the joints fixed before it add their error)
+CHAIN_STARTS, CHAIN_ITERATIONS, CHAIN_KEEP, CHAIN_TOL_M, CHAIN_TOL_RAD = 6, 15, 4, 0.03, 0.15
 
 #: links a plate fixed to the robot's base (or a fixed cell) may name
 BASE_LINKS = ("base", "world")
@@ -97,7 +104,7 @@ def solve_joints(
     lower: np.ndarray,
     upper: np.ndarray,
     q_home: np.ndarray | None = None,
-    starts: int = 48,
+    starts: int = 32,
     accept_px: float = 2.0,
     distinct_rad: float = np.radians(3.0),
     seed: int = 0,
@@ -105,7 +112,8 @@ def solve_joints(
     """The joints from one frame's observations with no prior (see the module docstring).
 
     ``starts``: starting poses tried (home first when given, then a Halton set over the
-    limits); ``accept_px``: the corner RMS [px] a converged fit stays within;
+    limits), besides the seeds from the plates' own poses (:func:`link_pose_seeds`,
+    :func:`chain_seeds`); ``accept_px``: the corner RMS [px] a converged fit stays within;
     ``distinct_rad``: two fits this far apart on some joint are different poses.
     """
     lower, upper = np.asarray(lower, float), np.asarray(upper, float)
@@ -126,7 +134,12 @@ def solve_joints(
     # so only the best share goes on (the twins below are checked whatever the starts found);
     # the seeds from the plates' poses go on in any case
     keep = max(KEEP_MIN, int(np.ceil(KEEP_SHARE * len(fits))))
-    seeds = link_pose_seeds(mm, obs, lower, upper, seed=seed)
+    seeds = np.vstack(
+        [
+            link_pose_seeds(mm, obs, lower, upper, seed=seed),
+            chain_seeds(mm, obs, lower, upper, seed=seed),
+        ]
+    )
     fits = [coarse.estimate(obs, q0) for q0 in list(seeds) + [e.q for e in fits[:keep]]] + fits[
         keep:
     ]
@@ -177,26 +190,19 @@ def solve_joints(
     return result(True, "converged")
 
 
-def link_pose_seeds(
-    mm: MarkerModel, obs: list[Observation], lower: np.ndarray, upper: np.ndarray, seed: int = 0
-) -> np.ndarray:
-    """Starts for the global search from the plates' own poses: the plate seen on the link
-    furthest down the arm (the largest one in the image there) gives that link's pose in the
-    base frame by planar PnP (both of its solutions), and inverse kinematics of that pose from
-    ``IK_STARTS`` starts gives joint configurations that put it there — spread over the arm's
-    self-motion and its twins, which the other plates' corners then tell apart. Empty when no
-    plate on a moving link is seen. (Random starts alone rarely land in the basin of a pose far
-    from all of them.)"""
+def plate_link_poses(mm: MarkerModel, obs: list[Observation]) -> dict[int, tuple]:
+    """Per number of joints moving a link (``mm.depends``), the largest plate seen on such a link
+    (the biggest in its image: the best planar PnP): ``{depends: (area [px^2], [T_base_link
+    of both PnP solutions], the link's frame id)}``; base plates left out."""
     import cv2
-    import pinocchio as pin
 
-    pick = None  # ((depends, area), [T_base_link], frame id)
+    out: dict[int, tuple] = {}
     for o in obs:
         for i, uv in o.corners.items():
             if i not in mm.link or mm.depends[i] == 0:
                 continue
-            key = (mm.depends[i], abs(cv2.contourArea(np.asarray(uv, np.float32))))
-            if pick is not None and key <= pick[0]:
+            d, area = mm.depends[i], abs(cv2.contourArea(np.asarray(uv, np.float32)))
+            if d in out and out[d][0] >= area:
                 continue
             ok, rvecs, tvecs, _ = cv2.solvePnPGeneric(
                 np.asarray(mm.corners_marker[i], np.float64),
@@ -212,26 +218,91 @@ def link_pose_seeds(
                 T = np.eye(4)
                 T[:3, :3], T[:3, 3] = cv2.Rodrigues(rv)[0], np.ravel(tv)
                 Ts.append(np.linalg.inv(o.T_cam_base) @ T @ np.linalg.inv(mm.T_link_marker[i]))
-            pick = (key, Ts, mm._fid[i])
-    if pick is None:
+            out[d] = (area, Ts, mm._fid[i])
+    return out
+
+
+def _reach(mm: MarkerModel, q, fid, T, cols, iterations, lower, upper):
+    """Damped least squares moving the joints ``cols`` of ``q`` [rad] (within the limits) to
+    put frame ``fid`` at ``T`` (4x4, base frame): ``(q, position error [m], rotation error
+    [rad])``."""
+    import pinocchio as pin
+
+    model, data = mm.model.model, mm.model.data
+    target, q = pin.SE3(T[:3, :3], T[:3, 3]), np.array(q, float)
+    for _ in range(iterations):
+        pin.framesForwardKinematics(model, data, q)
+        err = pin.log6(data.oMf[fid].actInv(target)).vector
+        J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL)[:, cols]
+        dq = np.linalg.solve(J.T @ J + 1e-4 * np.eye(len(cols)), J.T @ err)
+        q[cols] = np.clip(q[cols] + dq, lower[cols], upper[cols])
+    pin.framesForwardKinematics(model, data, q)
+    err = pin.log6(data.oMf[fid].actInv(target)).vector
+    return q, float(np.linalg.norm(err[:3])), float(np.linalg.norm(err[3:]))
+
+
+def link_pose_seeds(
+    mm: MarkerModel, obs: list[Observation], lower: np.ndarray, upper: np.ndarray, seed: int = 0
+) -> np.ndarray:
+    """Starts for the global search from the plates' own poses: the plate seen on the link
+    furthest down the arm (the largest one in the image there) gives that link's pose in the
+    base frame by planar PnP (both of its solutions), and inverse kinematics of that pose from
+    ``IK_STARTS`` starts gives joint configurations that put it there — spread over the arm's
+    self-motion and its twins, which the other plates' corners then tell apart. Empty when no
+    plate on a moving link is seen. (Random starts alone rarely land in the basin of a pose far
+    from all of them.)"""
+    levels = plate_link_poses(mm, obs)
+    if not levels:
         return np.zeros((0, mm.n))
-    model, data, fid = mm.model.model, mm.model.data, pick[2]
-    starts = lower + halton(IK_STARTS, mm.n, seed + 1) * (upper - lower)
+    _, Ts, fid = levels[max(levels)]
+    cols = np.arange(mm.n)
     out = []
-    for T in pick[1]:
-        target = pin.SE3(T[:3, :3], T[:3, 3])
-        for q in starts:
-            for _ in range(IK_ITERATIONS):  # damped least squares on the link's pose error
-                pin.framesForwardKinematics(model, data, q)
-                err = pin.log6(data.oMf[fid].actInv(target)).vector
-                J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL)
-                dq = J.T @ np.linalg.solve(J @ J.T + 1e-4 * np.eye(6), err)
-                q = np.clip(q + dq, lower, upper)
-            pin.framesForwardKinematics(model, data, q)
-            err = pin.log6(data.oMf[fid].actInv(target)).vector
-            if np.linalg.norm(err[:3]) < IK_TOL_M and np.linalg.norm(err[3:]) < IK_TOL_RAD:
+    for T in Ts:
+        for q in lower + halton(IK_STARTS, mm.n, seed + 1) * (upper - lower):
+            q, e_m, e_rad = _reach(mm, q, fid, T, cols, IK_ITERATIONS, lower, upper)
+            if e_m < IK_TOL_M and e_rad < IK_TOL_RAD:
                 out.append(q)
     return np.array(out).reshape(-1, mm.n)
+
+
+def chain_seeds(
+    mm: MarkerModel,
+    obs: list[Observation],
+    lower: np.ndarray,
+    upper: np.ndarray,
+    seed: int = 0,
+    distinct_rad: float = np.radians(5.0),
+) -> np.ndarray:
+    """Starts for the global search from the plates' poses chained down the arm: the joints up
+    to the first link with a plate seen are solved for that link's pose (both PnP solutions,
+    ``CHAIN_STARTS`` starts each), the best ``CHAIN_KEEP`` distinct solutions kept; from each,
+    the joints up to the next link with a plate for that link's pose; and so on down the arm.
+    Each link's plate fixes the joints before it, the elbow of a redundant arm included, which
+    the most distal plate alone (:func:`link_pose_seeds`) leaves free. A link whose plate no
+    partial pose reaches (the wrong one of its two PnP solutions, a plate misread) is passed
+    over. Empty when no plate on a moving link is seen."""
+    levels = plate_link_poses(mm, obs)
+    parts, done = [np.clip(np.zeros(mm.n), lower, upper)], 0
+    for d in sorted(levels):
+        _, Ts, fid = levels[d]
+        cols = np.arange(done, d)
+        x0s = lower[cols] + halton(CHAIN_STARTS, len(cols), seed + d) * (upper - lower)[cols]
+        found = []
+        for q0, T, x0 in ((q0, T, x0) for q0 in parts for T in Ts for x0 in x0s):
+            q = q0.copy()
+            q[cols] = x0
+            q, e_m, e_rad = _reach(mm, q, fid, T, cols, CHAIN_ITERATIONS, lower, upper)
+            if e_m < CHAIN_TOL_M and e_rad < CHAIN_TOL_RAD:
+                found.append((e_m + 0.1 * e_rad, q))  # 1 cm ~ 0.1 rad
+        kept: list[np.ndarray] = []
+        for _, q in sorted(found, key=lambda f: f[0]):
+            if all(np.abs(q[:d] - k[:d]).max() > distinct_rad for k in kept):
+                kept.append(q)
+            if len(kept) == CHAIN_KEEP:
+                break
+        if kept:
+            parts, done = kept, d
+    return np.array(parts) if done else np.zeros((0, mm.n))
 
 
 def twin_triples(model, tol: float = 1e-6, seed: int = 0) -> list[int]:

@@ -414,12 +414,13 @@ def decode_diagnostics(msg: DiagnosticArray) -> list[tuple[str, str, str, dict]]
 
 
 def health(statuses) -> dict:
-    """Per node, from its ``(name, level, message, values)`` statuses in order: the last level
-    and message, and how many reports were warn / error (``visarm run``'s health summary)."""
+    """Per node, from its ``(name, level, message, values)`` statuses in order: the last level,
+    message and values, and how many reports were warn / error (``visarm run``'s health
+    summary)."""
     out: dict = {}
-    for name, level, message, _ in statuses:
+    for name, level, message, values in statuses:
         h = out.setdefault(name, {"level": level, "message": message, "warn": 0, "error": 0})
-        h["level"], h["message"] = level, message
+        h["level"], h["message"], h["values"] = level, message, dict(values)
         if level in ("warn", "error"):
             h[level] += 1
     return out

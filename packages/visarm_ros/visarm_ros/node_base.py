@@ -13,6 +13,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 
 from visarm_core.authority import load_authority
+from visarm_core.frame_cpu import FrameCpu
 from visarm_core.params import param
 from visarm_core.robots import get_robot
 from visarm_core.scenario import load_scenario
@@ -47,6 +48,7 @@ class VisarmNode(Node):
         self.scenario = self.spec = None
         self.names: list[str] = []
         self.status_source = None  # the core's status() for the diagnostics
+        self.frame_cpu = FrameCpu()  # a node with frames times them (in its diagnostics)
         if needs_scenario:
             if not self.p.scenario:
                 raise ConfigError("parameter 'scenario' (path of a scenario YAML) is required")
@@ -78,8 +80,14 @@ class VisarmNode(Node):
 
     def diagnostic_status(self) -> tuple[str, str, dict]:
         """``(level ok|warn|error, message, values)`` of this node now: its core's
-        ``status_source()`` (set by the node), else just running."""
-        return self.status_source() if self.status_source else ("ok", "running", {})
+        ``status_source()`` (set by the node), else just running; with its frames' CPU
+        (:class:`~visarm_core.frame_cpu.FrameCpu`) once it has timed one."""
+        level, message, values = (
+            self.status_source() if self.status_source else ("ok", "running", {})
+        )
+        if self.frame_cpu.callback_ms:
+            values = {**values, **self.frame_cpu.stats()}
+        return level, message, values
 
     def publish_diagnostics(self) -> None:
         level, message, values = self.diagnostic_status()

@@ -33,17 +33,11 @@ def log_at(logger, level: str, text: str) -> None:
         logger.info(text)
 
 
-def print_cpu_summary(label: str, samples_ms: list[float], unit: str = "frames") -> None:
-    """One line of per-frame CPU statistics at shutdown (printed: the ROS logger may be gone);
-    samples: :func:`time.process_time` deltas [ms] (the process's threads, OpenCV's too)."""
-    if samples_ms:
-        import numpy as np
-
-        a = np.asarray(samples_ms)
-        print(
-            f"[INFO] {label}: {len(a)} {unit}, CPU per frame p50 {np.median(a):.2f} ms, "
-            f"p95 {np.percentile(a, 95):.2f} ms"
-        )
+def print_cpu_summary(label: str, cpu, unit: str = "frames") -> None:
+    """One line of a node's :class:`visarm_core.frame_cpu.FrameCpu` statistics at shutdown
+    (printed: the ROS logger may be gone)."""
+    if cpu.callback_ms:
+        print(f"[INFO] {cpu.summary(label, unit)}")
 
 
 # what each native library reads its worker-thread count from (Mesa's llvmpipe renderer reads
