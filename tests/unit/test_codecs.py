@@ -383,3 +383,35 @@ def test_camera_info_k_from_its_cdr_and_a_restamped_copy(frame_id, d):
             codecs.camera_info_K(bad)
     with pytest.raises(ValueError):
         cdr.restamped(b"\0\0\0\0" + raw[4:], 1, 2)
+
+
+def test_a_tracker_view_decodes_the_poses_only_for_an_estimator_that_reads_them():
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import CameraInfo
+    from std_msgs.msg import Header
+
+    from visarm_core.estimation import MarkerModel, make_estimator
+    from visarm_core.model import RobotModel
+    from visarm_core.robots import get_robot
+
+    ids, c = [3, 9], np.array([[1.0, 2.0], [3.0, 2.0], [3.0, 4.0], [1.0, 4.0]])
+    T9 = np.eye(4)
+    T9[:3, 3] = [0.1, 0.2, 1.5]
+    info = CameraInfo(width=640, height=480)
+    info.k = [500.0, 0.0, 319.5, 0.0, 501.0, 239.5, 0.0, 0.0, 1.0]
+    parts = {
+        "info": serialize_message(info),
+        "corners": codecs.marker_corners(Header(), ids, {3: c, 9: c}),
+        "poses": codecs.marker_poses(Header(), ids, {9: T9}),
+    }
+    full = codecs.tracker_view(parts, ids)
+    assert sorted(full.corners) == [3, 9] and np.allclose(full.poses[9], T9)
+    lean = codecs.tracker_view(parts, ids, poses=False)
+    assert sorted(lean.corners) == [3, 9] and lean.poses == {}
+    assert np.array_equal(lean.K, full.K)
+    # the estimator says which it needs: corners alone for ours, the poses for the baselines
+    spec = get_robot("planar3")
+    mm = MarkerModel(RobotModel(spec), [])
+    assert not make_estimator("reprojection", mm, spec.lower, spec.upper).uses_poses
+    assert make_estimator("full", mm, spec.lower, spec.upper).uses_poses
+    assert make_estimator("chained", mm, spec.lower, spec.upper).uses_poses

@@ -109,7 +109,7 @@ class StateEstimatorNode(VisarmNode):
         views = {}
         for cam, m in frame.items():
             try:
-                views[cam] = codecs.tracker_view(m, self.marker_ids)
+                views[cam] = codecs.tracker_view(m, self.marker_ids, self.pipe.est.uses_poses)
             except ValueError as e:
                 self.faults.dropped(cam, e)
         if not views:

@@ -14,7 +14,9 @@
   --nodeset hardware_sim`` as the bringup starts it, this process listening on the run's
   domain): frames estimated after the first estimate, the estimation error against the
   stand-in's state of the same stamp next to the same scenario in lockstep (``visarm run``, as
-  far into the scenario as the real-time estimates went: the same stretch of the motion),
+  far into the scenario as the real-time estimates went: the same stretch of the motion; the
+  real-time run, its watchdog and its refused commands ``live_runs`` times, each figure the
+  worst over the runs, every run's beside it: real time is not deterministic),
   the commands reaching the bridge (its diagnostics' accepted count) against the controller's
   ``rate_hz``.
 * **watchdog**: the controller is killed; how long after its last command the bridge's output
@@ -432,7 +434,7 @@ def live_bench(robot: str, camera_hz: float, measure_s: float, tmp: Path) -> dic
         changes = [t for (t, q), (_, p) in zip(outs[1:], outs[:-1]) if np.abs(q - p).max() > 0]
         out["watchdog"] = {
             "watchdog_timeout_s": WATCHDOG_S,
-            "hold_after_s": round(max(changes) - last_cmd, 3) if changes else 0.0,
+            "hold_after_s": round(max(max(changes) - last_cmd, 0.0), 3) if changes else 0.0,
         }
         print(f"watchdog: {out['watchdog']}", flush=True)
         # refused: a fuzzed command set against the held arm
@@ -495,9 +497,12 @@ def run_hardware_bench(
     camera_hz: float = 30.0,
     measure_s: float = 30.0,
     lockstep_s: float = 10.0,
+    live_runs: int = 3,
 ) -> dict:
-    """The figures of the module docstring; ``quick``: 8 poses, 10 s of real time, 4 s of
-    lockstep; ``layouts``: layout files whose cold start is measured beside the default's."""
+    """The figures of the module docstring; ``quick``: 8 poses, one real-time run of 10 s, 4 s
+    of lockstep; ``layouts``: layout files whose cold start is measured beside the default's;
+    ``live_runs``: real-time runs (each with its watchdog and refused commands), the worst of
+    them reported (a real-time run is not deterministic: its figures spread from run to run)."""
     t0 = time.monotonic()
     report = {
         "date": time.strftime("%Y-%m-%d %H:%M"),
@@ -508,23 +513,58 @@ def run_hardware_bench(
     args = (robot, n, seed, base_plates, within_s, pixel_noise, base_plate_size_m)
     report["cold_start"] = cold_start_bench(*args)
     report["cold_start_layouts"] = [cold_start_bench(*args, markers=m) for m in layouts]
+    runs, refs = [], {}
     with tempfile.TemporaryDirectory(prefix="visarm_bench_hardware_") as tmp:
         tmp = Path(tmp)
-        live = live_bench(robot, camera_hz, 10.0 if quick else measure_s, tmp)
-        # the same scenario in lockstep up to the same time: the motion the real-time
-        # estimates saw, not only its start (the error differs along the motion)
-        until = live["realtime"]["estimated_until_s"]
-        ref_s = max(4.0 if quick else lockstep_s, float(np.ceil(until)))
-        ref = lockstep_reference(Path(live.pop("scenario_file")), ref_s, tmp / "lockstep.json")
-    rt = live["realtime"]
-    rt["lockstep_worst_joint_rmse_deg"] = ref
-    rt["lockstep_s"] = ref_s
-    rt["worst_joint_ratio"] = (
-        round(rt["worst_joint_rmse_deg"] / ref, 2) if ref and rt["worst_joint_rmse_deg"] else None
-    )
-    report.update(live)
+        for k in range(1 if quick else live_runs):
+            (tmp / str(k)).mkdir()
+            live = live_bench(robot, camera_hz, 10.0 if quick else measure_s, tmp / str(k))
+            # the same scenario in lockstep up to the same time: the motion the real-time
+            # estimates saw, not only its start (the error differs along the motion)
+            rt = live["realtime"]
+            ref_s = max(4.0 if quick else lockstep_s, float(np.ceil(rt["estimated_until_s"])))
+            if ref_s not in refs:  # deterministic: one run per span
+                refs[ref_s] = lockstep_reference(
+                    Path(live["scenario_file"]), ref_s, tmp / f"lockstep_{ref_s:g}.json"
+                )
+            ref = refs[ref_s]
+            rt["lockstep_worst_joint_rmse_deg"], rt["lockstep_s"] = ref, ref_s
+            rt["worst_joint_ratio"] = (
+                round(rt["worst_joint_rmse_deg"] / ref, 2)
+                if ref and rt["worst_joint_rmse_deg"]
+                else None
+            )
+            print(f"real-time run {k + 1}: ratio {rt['worst_joint_ratio']}x", flush=True)
+            runs.append(live)
+    report.update(worst_of(runs))
     report["wall_s"] = round(time.monotonic() - t0, 1)
     return write_report(report, markdown(report), json_path, md_path)
+
+
+def worst_of(runs: list[dict]) -> dict:
+    """The live runs' figures, each the worst over the runs (the fewest frames estimated and
+    commands, the largest error ratio, hold and motion), with every run's beside them
+    (``runs``) and the ratio's median."""
+    rts = [r["realtime"] for r in runs]
+    ratios = [x["worst_joint_ratio"] for x in rts if x["worst_joint_ratio"] is not None]
+    worst = max(rts, key=lambda x: x["worst_joint_ratio"] or float("inf"))
+    realtime = {
+        **worst,
+        "frames_estimated_pct": min(x["frames_estimated_pct"] for x in rts),
+        "command_rate_pct": min(x["command_rate_pct"] for x in rts),
+        "commands_at_bridge_hz": min(x["commands_at_bridge_hz"] for x in rts),
+        "worst_joint_ratio_median": float(np.median(ratios)) if ratios else None,
+        "runs": rts,
+    }
+    watchdog = max((r["watchdog"] for r in runs), key=lambda w: w["hold_after_s"])
+    refused = max((r["refused"] for r in runs), key=lambda f: f["motion_deg"])
+    return {
+        "camera_hz": runs[0]["camera_hz"],
+        "realtime": realtime,
+        "watchdog": {**watchdog, "runs": [r["watchdog"]["hold_after_s"] for r in runs]},
+        "refused": {**refused, "runs": [r["refused"]["motion_deg"] for r in runs]},
+        "logs": [r["logs"] for r in runs],
+    }
 
 
 def _why(text: str) -> str:
@@ -558,6 +598,14 @@ def _not_converged(cs: dict) -> str:
 def markdown(r: dict) -> str:
     """The report's tables."""
     cs, rt, wd, rf = r["cold_start"], r["realtime"], r["watchdog"], r["refused"]
+    each = rt.get("runs", [])
+    n_runs = f", the worst of {len(each)} runs" if len(each) > 1 else ""
+    ratios = ", ".join(f"{x['worst_joint_ratio']}x" for x in each)
+    spread = (
+        f" (every run: {ratios}; median {rt['worst_joint_ratio_median']}x)"
+        if len(each) > 1
+        else ""
+    )
     lines = [
         f"# visarm bench hardware ({r['date']}{', quick' if r['quick'] else ''})",
         "",
@@ -570,16 +618,17 @@ def markdown(r: dict) -> str:
         f"| cold start: wrong answers reported as converged | {cs['wrong_converged']} | 0 |",
         f"| cold start: time to the estimate p50 / max | {cs['time_s_p50']} / "
         f"{cs['time_s_max']} s | <= {cs['within_s']} s |",
-        f"| real time ({r['camera_hz']:g} Hz camera): frames estimated | "
-        f"{rt['frames_estimated_pct']} % of {rt['frames']} | >= 98 % |",
+        f"| real time ({r['camera_hz']:g} Hz camera): frames estimated{n_runs} | "
+        f"{rt['frames_estimated_pct']} % (of {rt['frames']} in the worst-ratio run) | >= 98 % |",
         f"| real time: worst joint RMSE / lockstep (the first {rt.get('lockstep_s', '?')} s of "
-        f"the scenario) | {rt['worst_joint_rmse_deg']:.3f} / "
-        f"{rt['lockstep_worst_joint_rmse_deg']:.3f} deg = {rt['worst_joint_ratio']}x | <= 1.5x |",
-        f"| commands at the bridge | {rt['commands_at_bridge_hz']} Hz = "
+        f"the scenario){n_runs} | {rt['worst_joint_rmse_deg']:.3f} / "
+        f"{rt['lockstep_worst_joint_rmse_deg']:.3f} deg = {rt['worst_joint_ratio']}x{spread} "
+        "| <= 1.5x |",
+        f"| commands at the bridge{n_runs} | {rt['commands_at_bridge_hz']} Hz = "
         f"{rt['command_rate_pct']} % of rate_hz | >= 95 % |",
-        f"| watchdog: hold after the last command | {wd['hold_after_s']} s | <= "
+        f"| watchdog: hold after the last command{n_runs} | {wd['hold_after_s']} s | <= "
         f"{wd['watchdog_timeout_s']} s + one tick |",
-        f"| refused commands: motion | {rf['motion_deg']} deg over "
+        f"| refused commands: motion{n_runs} | {rf['motion_deg']} deg over "
         f"{sum(rf['commands'].values())} | 0 |",
         "",
         f"Cold start: {cs['robot']}, the default layout ({cs.get('plates', '?')} plates) plus "

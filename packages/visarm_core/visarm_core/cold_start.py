@@ -134,10 +134,11 @@ def solve_joints(
     # so only the best share goes on (the twins below are checked whatever the starts found);
     # the seeds from the plates' poses go on in any case
     keep = max(KEEP_MIN, int(np.ceil(KEEP_SHARE * len(fits))))
+    levels = plate_link_poses(mm, obs)
     seeds = np.vstack(
         [
-            link_pose_seeds(mm, obs, lower, upper, seed=seed),
-            chain_seeds(mm, obs, lower, upper, seed=seed),
+            link_pose_seeds(mm, obs, lower, upper, seed=seed, levels=levels),
+            chain_seeds(mm, obs, lower, upper, seed=seed, levels=levels),
         ]
     )
     fits = [coarse.estimate(obs, q0) for q0 in list(seeds) + [e.q for e in fits[:keep]]] + fits[
@@ -242,7 +243,12 @@ def _reach(mm: MarkerModel, q, fid, T, cols, iterations, lower, upper):
 
 
 def link_pose_seeds(
-    mm: MarkerModel, obs: list[Observation], lower: np.ndarray, upper: np.ndarray, seed: int = 0
+    mm: MarkerModel,
+    obs: list[Observation],
+    lower: np.ndarray,
+    upper: np.ndarray,
+    seed: int = 0,
+    levels: dict | None = None,
 ) -> np.ndarray:
     """Starts for the global search from the plates' own poses: the plate seen on the link
     furthest down the arm (the largest one in the image there) gives that link's pose in the
@@ -250,8 +256,8 @@ def link_pose_seeds(
     ``IK_STARTS`` starts gives joint configurations that put it there — spread over the arm's
     self-motion and its twins, which the other plates' corners then tell apart. Empty when no
     plate on a moving link is seen. (Random starts alone rarely land in the basin of a pose far
-    from all of them.)"""
-    levels = plate_link_poses(mm, obs)
+    from all of them.) ``levels``: :func:`plate_link_poses` of ``obs``, if already known."""
+    levels = plate_link_poses(mm, obs) if levels is None else levels
     if not levels:
         return np.zeros((0, mm.n))
     _, Ts, fid = levels[max(levels)]
@@ -272,6 +278,7 @@ def chain_seeds(
     upper: np.ndarray,
     seed: int = 0,
     distinct_rad: float = np.radians(5.0),
+    levels: dict | None = None,
 ) -> np.ndarray:
     """Starts for the global search from the plates' poses chained down the arm: the joints up
     to the first link with a plate seen are solved for that link's pose (both PnP solutions,
@@ -280,8 +287,9 @@ def chain_seeds(
     Each link's plate fixes the joints before it, the elbow of a redundant arm included, which
     the most distal plate alone (:func:`link_pose_seeds`) leaves free. A link whose plate no
     partial pose reaches (the wrong one of its two PnP solutions, a plate misread) is passed
-    over. Empty when no plate on a moving link is seen."""
-    levels = plate_link_poses(mm, obs)
+    over. Empty when no plate on a moving link is seen. ``levels``: as for
+    :func:`link_pose_seeds`."""
+    levels = plate_link_poses(mm, obs) if levels is None else levels
     parts, done = [np.clip(np.zeros(mm.n), lower, upper)], 0
     for d in sorted(levels):
         _, Ts, fid = levels[d]

@@ -267,6 +267,9 @@ class Estimator(ABC):
     """Joint angles from one frame's observations, warm-started at ``q0``."""
 
     name = "abstract"
+    uses_poses = (
+        False  # whether it reads the plates' PnP poses (Observation.poses), not only corners
+    )
 
     view_weighting = False
     placement_std: tuple[float, float] | None = None  # see ReprojectionEstimator
@@ -684,6 +687,7 @@ class FullEstimator(Estimator):
     """Published baseline: COBYLA over all joints on the marker-pose cost."""
 
     name = "full"
+    uses_poses = True
 
     def __init__(
         self, mm, lower, upper, maxiter: int = 400, rhobeg: float = 0.05, min_markers: int = 2

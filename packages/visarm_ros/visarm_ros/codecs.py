@@ -343,13 +343,14 @@ def camera_info_K(msg) -> np.ndarray:
     return r.fixed("f8", 9).reshape(3, 3)
 
 
-def tracker_view(parts: dict, marker_ids: list[int]) -> View:
+def tracker_view(parts: dict, marker_ids: list[int], poses: bool = True) -> View:
     """One camera's tracker output of one image (``parts``: its ``info``, ``corners`` and
     ``poses`` messages, objects or CDR) as the pipeline's :class:`visarm_core.pipeline.View`;
-    ValueError when a message is malformed."""
+    ``poses`` False: the plates' poses left undecoded (an estimator on corners alone); ValueError
+    when a message is malformed."""
     K = camera_info_K(parts["info"])
     corners = decode_marker_corners(parts["corners"], marker_ids)
-    return View(K, corners, decode_marker_poses(parts["poses"], marker_ids))
+    return View(K, corners, decode_marker_poses(parts["poses"], marker_ids) if poses else {})
 
 
 # ----------------------------------------------------------------- the base estimate
