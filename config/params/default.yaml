@@ -36,6 +36,8 @@
                               # and overshot 2-4 mm on every stop: explored planes 1.9 -> 0.3 deg)
     view_weighting: true      # weight corners by the cosine of the marker viewing angle
     refine_frames: 30         # bundle-adjust the extrinsics over home views + 30 moving frames (0 = off)
+    refine_spaced_frames: 30  # ... then this many more, poses apart, and a refinement over all (0 = none)
+    refine_spacing_deg: 4.0   # [deg] ... each moved this far on some joint from the one before
     marker_std_mm: 5.0        # [mm] ... and the marker placements, with this prior (0 = trust the marker model)
     marker_std_deg: 3.0       # [deg] placement rotation prior (0 = off)
     model_offset_std_deg: 0.0 # [deg] > 0: also calibrate the arm model, joint zero offset prior (2 suits

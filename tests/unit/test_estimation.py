@@ -602,6 +602,57 @@ def test_a_misread_plate_is_left_out_of_the_frame():
     assert results[None][1] == 0
 
 
+def test_the_refinements_spaced_frames_wait_for_the_arm_to_move():
+    """After its first ``refine_frames`` (consecutive) the refinement takes frames only once the
+    arm has moved ``refine_spacing_deg`` since the last it took, and refines once more over all
+    of them when they are in: a still arm adds none."""
+    from visarm_core.camera import PinholeCamera
+    from visarm_core.estimation import MarkerModel, project
+    from visarm_core.model import RobotModel
+    from visarm_core.pipeline import FramePipeline, View
+    from visarm_core.robots import deg_to_q, get_robot
+
+    s = validate_scenario({"name": "t", "robot": "iiwa", "duration_s": 10.0})
+    spec = get_robot("iiwa")
+    mm = MarkerModel(RobotModel(spec), s.markers)
+    cam = PinholeCamera.from_scenario(s.cameras[0])
+    T = np.linalg.inv(cam.T_world_cam)
+    q_home, ids = deg_to_q(spec, s.home_deg), [m.id for m in s.markers]
+
+    def view(q):
+        P, _ = mm.corners_and_jacobian(q, ids)
+        return View(cam.K, dict(zip(ids, project(cam.K, T, P)[0].reshape(len(ids), 4, 2))))
+
+    pipe = FramePipeline(
+        s, calibration_frames=2, refine_frames=3, refine_spaced_frames=2, refine_spacing_deg=2.0
+    )
+    k = 0
+
+    def frames(qs):
+        nonlocal k
+        refined = []
+        for q in qs:
+            pipe.add_frame(k / 30, {"cam0": view(q)})
+            refined.append(pipe.refined_now)
+            k += 1
+        return refined
+
+    frames([q_home] * 2)  # the calibration
+    assert any(frames([q_home] * 3))  # the first 3 consecutive, the arm still: refined
+    assert len(pipe._refine_buf) == 3
+    frames([q_home] * 10)  # still: no spaced frame joins
+    assert len(pipe._refine_buf) == 3
+    step = np.zeros(spec.n)
+    step[1] = np.radians(1.0)
+    assert not any(frames([q_home + step]))  # 1 deg: not yet
+    assert not any(frames([q_home + 2.5 * step]))  # 2.5 deg from the last that joined: joins
+    assert len(pipe._refine_buf) == 4
+    assert any(frames([q_home + 5 * step]))  # the last spaced frame: refined over all 5
+    assert len(pipe._refine_buf) == 5
+    frames([q_home + 10 * step])  # full: no more
+    assert len(pipe._refine_buf) == 5
+
+
 @pytest.mark.parametrize("t0", [0.0, 1.8e9])  # a simulated run; a real camera's wall clock
 def test_the_home_hold_counts_from_the_first_frame(t0):
     from visarm_core.camera import PinholeCamera

@@ -30,7 +30,14 @@ REFINE_FRAMES = 30
 #: our estimator as the state_estimator node runs it by default
 OURS_KW = {
     k: getattr(PipelineParams(), k)
-    for k in ("accel_std", "pixel_std", "view_weighting", "placement_in_update")
+    for k in (
+        "accel_std",
+        "pixel_std",
+        "view_weighting",
+        "placement_in_update",
+        "refine_spaced_frames",
+        "refine_spacing_deg",
+    )
 }
 RENDERER = "auto"  # EGL when the plugin loads (sharper marker edges), else TinyRenderer
 

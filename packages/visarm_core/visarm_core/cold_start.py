@@ -231,14 +231,16 @@ def _reach(mm: MarkerModel, q, fid, T, cols, iterations, lower, upper):
 
     model, data = mm.model.model, mm.model.data
     target, q = pin.SE3(T[:3, :3], T[:3, 3]), np.array(q, float)
-    for _ in range(iterations):
-        pin.framesForwardKinematics(model, data, q)
-        err = pin.log6(data.oMf[fid].actInv(target)).vector
-        J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL)[:, cols]
-        dq = np.linalg.solve(J.T @ J + 1e-4 * np.eye(len(cols)), J.T @ err)
-        q[cols] = np.clip(q[cols] + dq, lower[cols], upper[cols])
-    pin.framesForwardKinematics(model, data, q)
-    err = pin.log6(data.oMf[fid].actInv(target)).vector
+    damping = 1e-4 * np.eye(len(cols))
+    for k in range(iterations + 1):
+        pin.computeJointJacobians(model, data, q)  # the joints' placements and Jacobians
+        err = pin.log6(pin.updateFramePlacement(model, data, fid).actInv(target)).vector
+        J = pin.getFrameJacobian(model, data, fid, pin.LOCAL)[:, cols]
+        if k == iterations or err @ err < 1e-14:  # there (or out of steps)
+            break
+        q[cols] = np.clip(
+            q[cols] + np.linalg.solve(J.T @ J + damping, J.T @ err), lower[cols], upper[cols]
+        )
     return q, float(np.linalg.norm(err[:3])), float(np.linalg.norm(err[3:]))
 
 

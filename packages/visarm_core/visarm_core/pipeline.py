@@ -61,6 +61,18 @@ class PipelineParams:
     )
     view_weighting: bool = param(True, "weight corners by viewing angle and plate size")
     refine_frames: int = param(30, "moving frames of the extrinsics/marker refinement", low=0)
+    refine_spaced_frames: int = param(
+        30,
+        "moving frames added to the refinement after its refine_frames, each refine_spacing_deg "
+        "from the last (poses apart, not one second of one motion); 0: none",
+        low=0,
+    )
+    refine_spacing_deg: float = param(
+        4.0,
+        "how far the arm moves on some joint between two of the refinement's spaced frames",
+        "deg",
+        low=0.0,
+    )
     reinit_px: float = param(
         5.0, "reprojection error that triggers a multi-start search", "px", low=0.0
     )
@@ -182,6 +194,8 @@ def pipeline_from_params(
         arm_model=arm_model,
         background_refine=background_refine,
         refine_frames=int(p["refine_frames"]) if ours else 0,
+        refine_spaced_frames=int(p["refine_spaced_frames"]) if ours else 0,
+        refine_spacing_deg=float(p["refine_spacing_deg"]),
         marker_std=marker_std_of(params) if ours else None,
         model_std=model_std_of(params) if ours else None,
         estimate_base={"auto": None if ours else False, "always": True, "never": False}[
@@ -235,6 +249,11 @@ class FramePipeline:
         refine_frames: after calibration, bundle-adjust the extrinsics over the
             home views and the first moving frames, after 10, 20, 40, ... and
             finally this many of them (0 = off).
+        refine_spaced_frames: after those, this many more, each once the estimate has moved
+            ``refine_spacing_deg`` [deg] on some joint since the last that joined, and a
+            refinement over them all when they are in: the adjustment then sees the arm in poses
+            that differ (the first ``refine_frames`` are a second of one motion). Only the
+            spaced frames wait for motion: the first refinements come as early as before.
         marker_std: ``(sigma_t [m], sigma_r [rad])`` prior of the marker-placement
             error: the bundle adjustment also corrects every marker's placement
             on its link (None = trust the marker model).
@@ -278,6 +297,8 @@ class FramePipeline:
         coast_s: float = 0.5,
         placement_in_update: bool = False,
         refine_frames: int = 0,
+        refine_spaced_frames: int = 0,
+        refine_spacing_deg: float = 4.0,
         marker_std: tuple[float, float] | None = None,
         estimate_base: bool | None = False,
         cold_start: bool = False,
@@ -330,10 +351,13 @@ class FramePipeline:
         self.lost = False
         self.last: Estimate | None = None  # the newest estimate
         self.refine_frames = int(refine_frames)
+        self.refine_spaced = int(refine_spaced_frames) if self.refine_frames else 0
+        self.refine_spacing = np.radians(float(refine_spacing_deg))
         # refine early (the estimates of the frames before a refinement carry the uncorrected
         # model), then again on more frames: after 10, 20, 40, ... up to refine_frames
         self._refine_at = (
             {min(self.refine_frames, 10 * 2**k) for k in range(12)}
+            | ({self.refine_frames + self.refine_spaced} if self.refine_spaced else set())
             if self.refine_frames
             else set()
         )
@@ -562,8 +586,12 @@ class FramePipeline:
         if (
             self.refine_frames
             and self._K
-            and len(self._refine_buf) < self.refine_frames
+            and len(self._refine_buf) < self.refine_frames + self.refine_spaced
             and self.calibrated
+            and (  # the first refine_frames consecutive, the spaced ones poses apart
+                len(self._refine_buf) < self.refine_frames
+                or np.abs(e.q - self._refine_buf[-1][0]).max() >= self.refine_spacing
+            )
         ):
             self._refine_buf.append((e.q, {o.camera: o.corners for o in obs}))  # outliers out
             self._refine_due |= len(self._refine_buf) in self._refine_at
