@@ -197,14 +197,15 @@ def plate_link_poses(mm: MarkerModel, obs: list[Observation]) -> dict[int, tuple
     of both PnP solutions], the link's frame id)}``; base plates left out."""
     import cv2
 
-    out: dict[int, tuple] = {}
+    by_depth: dict[int, list] = {}  # the plates seen on moving links, per depth
     for o in obs:
         for i, uv in o.corners.items():
-            if i not in mm.link or mm.depends[i] == 0:
-                continue
-            d, area = mm.depends[i], abs(cv2.contourArea(np.asarray(uv, np.float32)))
-            if d in out and out[d][0] >= area:
-                continue
+            if i in mm.link and mm.depends[i] > 0:
+                area = abs(cv2.contourArea(np.asarray(uv, np.float32)))
+                by_depth.setdefault(mm.depends[i], []).append((area, i, uv, o))
+    out: dict[int, tuple] = {}
+    for d, seen in by_depth.items():
+        for area, i, uv, o in sorted(seen, key=lambda s: -s[0]):  # the largest a PnP solves
             ok, rvecs, tvecs, _ = cv2.solvePnPGeneric(
                 np.asarray(mm.corners_marker[i], np.float64),
                 np.asarray(uv, np.float64),
@@ -220,6 +221,7 @@ def plate_link_poses(mm: MarkerModel, obs: list[Observation]) -> dict[int, tuple
                 T[:3, :3], T[:3, 3] = cv2.Rodrigues(rv)[0], np.ravel(tv)
                 Ts.append(np.linalg.inv(o.T_cam_base) @ T @ np.linalg.inv(mm.T_link_marker[i]))
             out[d] = (area, Ts, mm._fid[i])
+            break
     return out
 
 
@@ -263,10 +265,10 @@ def link_pose_seeds(
     if not levels:
         return np.zeros((0, mm.n))
     _, Ts, fid = levels[max(levels)]
-    cols = np.arange(mm.n)
+    cols, starts = np.arange(mm.n), lower + halton(IK_STARTS, mm.n, seed + 1) * (upper - lower)
     out = []
     for T in Ts:
-        for q in lower + halton(IK_STARTS, mm.n, seed + 1) * (upper - lower):
+        for q in starts:
             q, e_m, e_rad = _reach(mm, q, fid, T, cols, IK_ITERATIONS, lower, upper)
             if e_m < IK_TOL_M and e_rad < IK_TOL_RAD:
                 out.append(q)

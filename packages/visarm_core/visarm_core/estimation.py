@@ -267,9 +267,8 @@ class Estimator(ABC):
     """Joint angles from one frame's observations, warm-started at ``q0``."""
 
     name = "abstract"
-    uses_poses = (
-        False  # whether it reads the plates' PnP poses (Observation.poses), not only corners
-    )
+    #: whether it reads the plates' PnP poses (``Observation.poses``), not only their corners
+    uses_poses = False
 
     view_weighting = False
     placement_std: tuple[float, float] | None = None  # see ReprojectionEstimator
