@@ -120,6 +120,32 @@ def test_edge_fit_corners_are_subpixel_exact(noise):
     assert not ok[0] and np.array_equal(out, tiny)
 
 
+def test_edge_fit_corners_of_an_oblique_blurred_plate_stay_subpixel():
+    """A plate seen at about 65 deg (squashed to 0.4 across one side) and blurred by 0.7 px (a
+    render's texture filtering, a lens's defocus): each edge's profile spans 0.6 of a cell
+    across it, where the cell is measured along the edge's normal. Sized by the edge's own
+    length the profiles reached the data cells and the link beyond the quiet zone, and their
+    blurred steps pulled the corners 0.06-0.09 px RMS here (seeded, 2 px pixel noise)."""
+    from visarm_core.tracking import MarkerTracker
+
+    rng = np.random.default_rng(5)
+    errs = []
+    for _ in range(40):
+        c0 = rng.uniform(55, 65, 2)
+        a, side = rng.uniform(0, np.pi / 2), rng.uniform(30, 40)
+        R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+        sq = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) * [1.0, 0.4] * side / 2
+        true = c0 + sq @ R.T + rng.normal(0, 0.3, (4, 2))
+        img = cv2.GaussianBlur(_synthetic_marker(true).astype(np.float32), (0, 0), 0.7)
+        img = np.clip(img + 2.0 * rng.standard_normal(img.shape), 0, 255).astype(np.uint8)
+        det = MarkerTracker("DICT_4X4_50", {3: 0.08}, np.eye(3)).detect(img)
+        if 3 in det:
+            errs.append(np.linalg.norm(det[3].corners - true, axis=1))
+    assert len(errs) >= 35
+    rms = float(np.sqrt(np.mean(np.square(errs))))
+    assert rms < 0.045, rms
+
+
 def test_the_edge_fits_closed_form_line_direction_is_eighs():
     """The line direction of an edge fit, the square root of sum(w z^2) of its centred points
     as complex numbers, is the principal eigenvector of their 2 x 2 scatter by numpy's eigh, up

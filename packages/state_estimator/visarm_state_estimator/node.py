@@ -1,12 +1,12 @@
 """state_estimator — joint angles and velocities of the encoderless arm from the cameras.
 
-Subscribes to every camera's ``marker_corners``, ``marker_poses`` (as CDR) and camera info
-(the tracker's outputs); the frames of one image time, assembled, go through
-:class:`visarm_core.pipeline.FramePipeline` (the extrinsic calibration at home, saved to / loaded
-from ``extrinsics_file``; per-frame estimation, parameter ``method``; loss and recovery). Publishes
-``/state_estimator/joint_states`` (q [rad], qd [rad/s], effort = 1 observable / 0 held; stamped
-with the image time; never NaN; nothing when too few markers are seen: consumers judge
-freshness by the stamp), ``joint_std`` (1-sigma), ``extrinsics`` (latched) and, on a moving
+Subscribes to every camera's ``marker_corners``, camera info and, for a method that reads them,
+``marker_poses`` (as CDR; the tracker's outputs); the frames of one image time, assembled, go
+through :class:`visarm_core.pipeline.FramePipeline` (the extrinsic calibration at home, saved to /
+loaded from ``extrinsics_file``; per-frame estimation, parameter ``method``; loss and recovery).
+Publishes ``/state_estimator/joint_states`` (q [rad], qd [rad/s], effort = 1 observable / 0
+held; stamped with the image time; never NaN; nothing when too few markers are seen: consumers
+judge freshness by the stamp), ``joint_std`` (1-sigma), ``extrinsics`` (latched) and, on a moving
 platform, ``base_pose``. Nothing here reads ground truth.
 """
 
@@ -44,7 +44,9 @@ class StateEstimatorNode(VisarmNode):
         )  # in real time a refinement runs beside the frames, not holding them up
         self.was_calibrated, self.status_source = self.pipe.calibrated, self.pipe.status
         self.output = pipeline.EstimateOutput(self.spec.n, p.alpha, p.beta)
-        self.frames = FrameAssembler(self.cam_names, tuple(part for _, _, part, _ in _INPUTS))
+        # the plates' poses only for a method that reads them: a message less to receive a frame
+        inputs = [i for i in _INPUTS if i[2] != "poses" or self.pipe.est.uses_poses]
+        self.frames = FrameAssembler(self.cam_names, tuple(part for _, _, part, _ in inputs))
         self.faults = FaultCounter(self.get_logger().warn, "marker message")
         self.outputs = 0
         self.pub = self.create_publisher(JointState, topics.ESTIMATE, topics.RELIABLE)
@@ -60,7 +62,7 @@ class StateEstimatorNode(VisarmNode):
                 kind, topic(n), self._cb(n, part), self.stream_qos(topics.RELIABLE), raw=raw
             )
             for n in self.cam_names
-            for kind, topic, part, raw in _INPUTS
+            for kind, topic, part, raw in inputs
         ]
         self.lockstep = self.participant(wait_for=subs)
         self.gate = self.upstream_gate([p.upstream], self.on_tick_done)

@@ -59,7 +59,12 @@ def rotation_angle(Ra: np.ndarray, Rb: np.ndarray) -> float:
 
 _SP_UNIT = np.linspace(-1.0, 1.0, 13)  # a profile's samples across an edge, in units of h
 _MID_UNIT = (_SP_UNIT[:-1] + _SP_UNIT[1:]) / 2  # where its differences sit
-_NEXT, _PREV = [1, 2, 3, 0], [3, 0, 1, 2]  # around a quad
+#: [px] the shortest side an edge fit takes on. A plate seen at 65-72 deg has sides of 4-8 px
+#: across: its fitted corners were 0.24-0.28 px off (median) where the detector's own sub-pixel
+#: ones, used below 8 px before, were 0.6-1.3 px off (EGL renders, 2 px pixel noise), and such
+#: plates are often the only ones on the links near the base
+MIN_SIDE_PX = 4.0
+_NEXT, _PREV, _OPP = [1, 2, 3, 0], [3, 0, 1, 2], [2, 3, 0, 1]  # around a quad
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -95,7 +100,7 @@ def refine_corners_by_edges(
     fell 0.35 -> 0.03 px RMS (EGL) and 0.67 -> 0.36 px (TinyRenderer), pixel
     noise sigma 2 included. All markers are fitted in one vectorised pass.
     Returns ``(corners M x 4 x 2, ok M)``; where ``ok`` is False (sides under
-    8 px, degenerate lines, or a fit that left the quad by > 3 px) the
+    MIN_SIDE_PX, degenerate lines, or a fit that left the quad by > 3 px) the
     detector's corners are returned unchanged. The points are complex numbers ``x + iy``
     (half the numpy calls of x and y apart, and each call's overhead is most of this
     function's cost on a handful of markers).
@@ -112,11 +117,16 @@ def refine_corners_by_edges(
         a = pts
         d = a[:, _NEXT] - a  # M x 4: the edges
         length = np.abs(d)
-        ok &= (length >= 8.0).all(1)
+        ok &= (length >= MIN_SIDE_PX).all(1)
         length = np.maximum(length, 1e-9)
         nrm = -1j * d / length  # the edge's normal, (dy, -dx) / |d|, turned outward:
         nrm = np.where((nrm.conj() * (a + d / 2 - a.mean(1, keepdims=True))).real >= 0, nrm, -nrm)
-        h = np.minimum(np.maximum(0.1 * length, 1.0), 3.0)  # 0.6 of a cell (6 cells a side)
+        # 0.6 of a cell (6 cells a side) across the edge: the square's extent along the edge's
+        # normal (the opposite edge's middle from its line), not the edge's own length, which
+        # on an oblique plate is several cells across it (the profile then reached the link
+        # and the data cells, and blurred, their steps pulled the edge's)
+        across = np.abs(_cross(d / length, (a + d / 2)[:, _OPP] - a))
+        h = np.minimum(np.maximum(0.1 * across, 1.0), 3.0)
         S = int(min(max(length.max(), 8), 64))
         sa = 0.12 + (0.76 / (S - 1)) * np.arange(S)  # the middle 76 % of each edge
         base = a[..., None] + sa * d[..., None]  # M x 4 x S: the points along each edge

@@ -20,11 +20,17 @@ an entity's callback group is asked only while a task is in progress (else none 
 and QoS event handlers (rclpy gives every publisher and subscription some: a node of the graph
 has 20-40) join the wait at most every :data:`EVENT_POLL_S` (an event stays ready until taken:
 an incompatible QoS is reported as before, up to that much later, at the node's next wake).
+A timer's or a subscription's plain (not ``async``) callback runs from a :class:`_Direct`
+handler, not a :class:`rclpy.task.Task`: rclpy wraps each such call in a task, a coroutine and
+``await_or_execute``'s check of the callback, about a third of the Python work of a message
+received, for a call that can never suspend. Taken, called and its exception raised from
+``spin_once`` as before; an ``async`` callback still goes through a task.
 The structure follows rclpy's function (Apache-2.0).
 """
 
 from __future__ import annotations
 
+import inspect
 import time
 from collections import Counter
 
@@ -38,6 +44,7 @@ from rclpy.executors import (
     TimeoutException,
 )
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.subscription import Subscription
 from rclpy.task import Task
 from rclpy.timer import Timer
 from rclpy.utilities import timeout_sec_to_nsec
@@ -103,6 +110,77 @@ class _Entities:
         }
 
 
+class _Direct:
+    """The handler of one timer's or subscription's plain callback (see the module docstring):
+    what the executor calls to take the entity's ready work and run its callback, with the
+    parts of :class:`rclpy.task.Task` that ``spin_once`` reads."""
+
+    __slots__ = ("entity", "take", "is_shutdown", "_exception", "_done")
+
+    def __init__(self, entity, take, is_shutdown: bool):
+        self.entity, self.take, self.is_shutdown = entity, take, is_shutdown
+        self._exception: BaseException | None = None
+        self._done = False
+
+    def __call__(self) -> None:
+        entity = self.entity
+        group = entity.callback_group
+        if self.is_shutdown or not group.beginning_execution(entity):
+            entity._executor_event, self._done = False, True
+            return
+        try:
+            args = self.take(entity)
+            entity._executor_event = False
+            if args is not None:
+                entity.callback(*args)
+        except Exception as e:  # raised from spin_once, as a task's
+            self._exception = e
+        finally:
+            entity._executor_event = False
+            group.ending_execution(entity)
+            self._done = True
+
+    def exception(self) -> BaseException | None:
+        return self._exception
+
+    def result(self) -> None:
+        if self._exception is not None:
+            raise self._exception
+
+    def done(self) -> bool:
+        return self._done
+
+    def executing(self) -> bool:
+        return False
+
+
+def _timer_args(timer) -> tuple | None:
+    """Call the timer (rcl's bookkeeping): its callback takes no arguments."""
+    try:
+        with timer.handle:
+            timer.handle.call_timer()
+    except InvalidHandle:  # destroyed meanwhile
+        return None
+    return ()
+
+
+def _subscription_args(sub) -> tuple | None:
+    """Take one message: the callback's arguments, None if there is none (or it is gone)."""
+    try:
+        with sub.handle:
+            msg_info = sub.handle.take_message(sub.msg_type, sub.raw)
+    except InvalidHandle:
+        return None
+    if msg_info is None:
+        return None
+    if sub._callback_type is Subscription.CallbackType.MessageOnly:
+        return (msg_info[0],)
+    return msg_info
+
+
+_DIRECT_TAKE = {"timer": _timer_args, "subscription": _subscription_args}
+
+
 def _not_in_hand(entity) -> bool:
     """The entity's ready work is not already taken in hand by a handler."""
     return not entity._executor_event
@@ -145,6 +223,19 @@ class LeanExecutor(SingleThreadedExecutor):
             "client": self._take_client,
             "service": self._take_service,
         }
+
+    def _handler(self, kind: str, entity, node):
+        """The handler of a ready entity: :class:`_Direct` for a plain timer or subscription
+        callback (not coalescing), a task otherwise."""
+        take = _DIRECT_TAKE.get(kind)
+        if (
+            take is not None
+            and not self.coalesce_s
+            and not inspect.iscoroutinefunction(entity.callback)
+        ):
+            entity._executor_event = True
+            return _Direct(entity, take, self._is_shutdown)
+        return self._make_handler(entity, node, self._take[kind])
 
     def _make_handler(self, entity, node, take_from_wait_list) -> Task:
         entity._executor_event = True
@@ -267,7 +358,7 @@ class LeanExecutor(SingleThreadedExecutor):
                     continue  # rcl reports cancelled timers too
                 if x.callback_group.can_execute(x):
                     yielded_work = True
-                    yield self._make_handler(x, node, self._take[kind]), x, node
+                    yield self._handler(kind, x, node), x, node
 
             if timeout_nsec == 0 or (
                 timeout_timer is not None and timeout_timer.handle.pointer in ready_timers

@@ -245,7 +245,7 @@ TOPICS: tuple[TopicSpec, ...] = (
         "geometry_msgs/msg/PoseArray",
         "reliable",
         "marker_tracker",
-        "state_estimator, recorder",
+        "state_estimator (methods full, chained), recorder",
         "one pose per configured marker (scenario order); zero quaternion = not seen",
     ),
     TopicSpec(
