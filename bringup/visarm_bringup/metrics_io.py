@@ -109,10 +109,7 @@ def metrics_from_bag(bag: Path, scenario: Scenario) -> dict:
                 statuses.append(st)
                 if st[0] == "sim_hardware":
                     diag = st[3]
-    # a modelled pipeline latency: what an image of the run's last latency_s gives is due only
-    # after the end, and whether the graph made it before it stopped depends on the machine
-    end = scenario.duration_s - scenario.environment.pipeline_latency_s
-    cut = end + 1e-9
+    cut = scored_until(scenario)
     stamps = {n: [t for t in v if t <= cut] for n, v in stamps.items()}
     frame_log = {k: v for k, v in frame_log.items() if k[0] + k[1] * 1e-9 <= cut}
     est = {k: v for k, v in est.items() if k[0] + k[1] * 1e-9 <= cut}
@@ -136,7 +133,8 @@ def metrics_from_bag(bag: Path, scenario: Scenario) -> dict:
             else {}
         ),
         "cameras": {
-            n: camera_metrics(stamps[n], c.rate_hz, end, c.dropouts) for n, c in cams.items()
+            n: camera_metrics(stamps[n], c.rate_hz, cut - 1e-9, c.dropouts)
+            for n, c in cams.items()
         },
         "sim": {
             "ticks": int(len(t_gt)),
@@ -179,6 +177,13 @@ def lost_spans(frame_keys, est_keys, t_start: float = 0.0) -> dict:
         "longest_gap_s": round(best * dt, 3),
         "longest_gap_from_s": None if best_from is None else round(best_from, 3),
     }
+
+
+def scored_until(scenario) -> float:
+    """The last image time [s] a run's metrics count (live and replayed alike). With a modelled
+    pipeline latency what an image of the run's last ``pipeline_latency_s`` gives is due only
+    after the end, and whether the graph made it before it stopped depends on the machine."""
+    return scenario.duration_s - scenario.environment.pipeline_latency_s + 1e-9
 
 
 def estimation_metrics(est: dict, frame_log: dict, gt: dict, t_start: float = 0.0) -> dict:

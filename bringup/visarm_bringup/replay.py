@@ -38,7 +38,7 @@ from visarm_ros import topics
 from visarm_ros.codecs import decode_event, is_probing, joint_order, joint_vector, observable_of
 from visarm_ros.convert import from_time, lens_of, rgb_from_image
 
-from .metrics_io import estimation_metrics
+from .metrics_io import estimation_metrics, scored_until
 from .params import ParamsError, load_params, node_params, parse_params
 
 
@@ -279,12 +279,16 @@ class _Replay:
                 self.est[k], self.seen[k] = e.q, e.observable
 
     def results(self, monitor) -> tuple[dict, dict]:
-        """``(metrics, series)`` of what was read."""
-        est, gt, cpu, prm = self.est, self.gt, self.cpu, self.prm
+        """``(metrics, series)`` of what was read, up to the image time the live run's metrics
+        count (:func:`~visarm_bringup.metrics_io.scored_until`)."""
+        cut = scored_until(self.s)
+        est = {k: q for k, q in self.est.items() if _t(k) <= cut}
+        stamps = [k for k in self.stamps if _t(k) <= cut]
+        gt, cpu, prm = self.gt, self.cpu, self.prm
         contact = run_contacts(monitor, est, self.refs, self.seen)
         keys = sorted(k for k in est if k in gt)
         e = estimation_metrics(
-            {k: (q, None) for k, q in est.items()}, {k: None for k in self.stamps}, gt
+            {k: (q, None) for k, q in est.items()}, {k: None for k in stamps}, gt
         )
         e["estimator_cpu_ms"] = {}
         if cpu:

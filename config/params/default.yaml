@@ -31,7 +31,9 @@
     extrinsics_file: ""       # save/load cT_0 here to reuse it across runs
     iterations: 6             # Gauss-Newton iterations per frame
     huber_px: 2.0
-    pixel_std: 1.0            # [px] assumed corner noise (filter weight, uncertainty)
+    pixel_std: 0.5            # [px] corner noise fresh in every frame (filter weight, uncertainty)
+    placement_in_update: true # each plate's placement error a shared bias of its corners in the
+                              # update (consider states; off: the placements trusted)
     accel_std: 3.0            # [rad/s^2] constant-velocity model acceleration noise (0.5 lagged
                               # and overshot 2-4 mm on every stop: explored planes 1.9 -> 0.3 deg)
     view_weighting: true      # weight corners by the cosine of the marker viewing angle

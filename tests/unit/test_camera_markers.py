@@ -146,6 +146,32 @@ def test_edge_fit_corners_of_an_oblique_blurred_plate_stay_subpixel():
     assert rms < 0.045, rms
 
 
+def test_edge_fit_corrects_a_detector_corner_off_along_an_acute_corners_bisector():
+    """A plate seen obliquely is a parallelogram whose edges meet at 25 deg, where the detector's
+    corner is least sure along its edges: 4.5 px along one is 1.9 px from the other. The fit
+    finds the true corner and must not refuse it as a fit gone astray: a 3 px limit on the
+    corner's move refused it and gave back the detector's (in a run, a one-frame jump of the
+    estimate; seeded turns and scales, 2 px noise)."""
+    from visarm_core.tracking import refine_corners_by_edges
+
+    rng = np.random.default_rng(7)
+    for _ in range(8):
+        # a parallelogram like the iiwa's flange plate seen from in front: sides (59, 31) and
+        # (50, 2.5) px, 25 deg apart, turned and scaled a little
+        a = rng.uniform(-0.3, 0.3)
+        R = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]) * rng.uniform(0.9, 1.1)
+        e1, e2 = R @ [59.0, 31.0], R @ [-50.0, -2.5]
+        true = np.array([90.0, 45.0]) - (e1 + e2) / 2 + np.array([[0, 0], e1, e1 + e2, e2])
+        img = _synthetic_marker(true, size=(180, 110), noise=2.0, seed=int(rng.integers(1000)))
+        k = int(rng.integers(4))  # corners of 25 or 155 deg
+        along = true[(k + 1) % 4] - true[k]
+        quad = true.copy()
+        quad[k] += 4.5 * along / np.linalg.norm(along)  # the detector's, off along an edge
+        out, ok = refine_corners_by_edges(img, quad[None])
+        assert ok[0]
+        assert np.abs(out[0] - true).max() < 0.3, np.abs(out[0] - true).max()
+
+
 def test_the_edge_fits_closed_form_line_direction_is_eighs():
     """The line direction of an edge fit, the square root of sum(w z^2) of its centred points
     as complex numbers, is the principal eigenvector of their 2 x 2 scatter by numpy's eigh, up

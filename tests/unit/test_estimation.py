@@ -1005,14 +1005,14 @@ def test_a_short_loss_of_view_coasts_the_filter_a_long_one_restarts_it(setup):
 
 
 def test_placement_in_update_is_an_option_of_the_pipeline(setup):
-    """Off by default (a push in test_run was detected a frame later with it: see the README);
-    on, the estimator's update takes the refinement's placement prior, and a refinement's
-    posterior placement covariances replace it."""
+    """On by default (since 2026-12-25, with ``pixel_std`` 0.5: see the README): the estimator's
+    update takes the refinement's placement prior, and a refinement's posterior placement
+    covariances replace it; off, the placements are trusted in the update."""
     from visarm_core.pipeline import PipelineParams, pipeline_from_params
 
     s = setup[0]
-    assert pipeline_from_params(s, PipelineParams()).est.placement_std is None
-    on = pipeline_from_params(s, {"placement_in_update": True}).est
+    assert pipeline_from_params(s, {"placement_in_update": False}).est.placement_std is None
+    on = pipeline_from_params(s, PipelineParams()).est
     assert np.allclose(on.placement_std, (0.005, np.radians(3.0)))
     assert on._placement_cov([s.markers[0].id])[0] == pytest.approx(
         np.diag(np.r_[np.full(3, 0.005**2), np.full(3, np.radians(3.0) ** 2)])

@@ -119,3 +119,38 @@ def test_params_file_wildcard_entries_reach_every_node():
     p = parse_params(text, "test")
     assert node_params(p, "contact_detector") == {"lockstep": False, "K": 8.0}
     assert node_params(p, "controller") == {"lockstep": False, "K": 5.0}
+
+
+def test_the_shipped_params_file_states_each_nodes_typed_defaults():
+    """``config/params/default.yaml`` lists a node's parameters for the user to see and edit; a
+    value there that differs from the node's typed definition would silently override a
+    changed default in every launched run (the estimator's ``pixel_std`` did, while the
+    benches, built from the definition, measured the new one)."""
+    import dataclasses
+    import importlib
+    import inspect
+
+    from visarm_bringup.params import load_params
+    from visarm_core.paths import config_dir
+    from visarm_ros.node_base import NodeParams
+
+    shipped = load_params(config_dir() / "params" / "default.yaml")
+    assert shipped
+    for node, values in shipped.items():
+        found = []
+        for mod in ("params", "node"):
+            try:
+                m = importlib.import_module(f"visarm_{node}.{mod}")
+            except ModuleNotFoundError:
+                continue
+            found += [
+                c
+                for _, c in inspect.getmembers(m, inspect.isclass)
+                if dataclasses.is_dataclass(c) and issubclass(c, NodeParams)
+            ]
+        leaves = {c for c in found if not any(o is not c and issubclass(o, c) for o in found)}
+        assert len(leaves) == 1, (node, leaves)
+        typed = defaults(leaves.pop())
+        for k, v in values.items():
+            assert k in typed, f"{node}: {k} is not a parameter"
+            assert v == typed[k], f"{node}.{k}: the file says {v!r}, the definition {typed[k]!r}"

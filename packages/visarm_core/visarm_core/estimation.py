@@ -1067,6 +1067,11 @@ class Refinement(NamedTuple):
     placement_cov: dict[int, np.ndarray]
 
 
+#: [px] the corner 1-sigma the bundle adjustment weighs every corner with (its priors are
+#: relative to it); the joint filter's own ``pixel_std`` is apart
+REFINE_PIXEL_STD = 1.0
+
+
 def refine_extrinsics(
     mm: MarkerModel,
     T0: dict[str, np.ndarray],
@@ -1078,7 +1083,7 @@ def refine_extrinsics(
     upper,
     iterations: int = 8,
     marker_std: tuple[float, float] | None = None,
-    pixel_std: float = 1.0,
+    pixel_std: float = REFINE_PIXEL_STD,
     base_dofs=(),
     base_std: tuple[float, float] = (0.02, np.radians(2.0)),
     model_std: tuple[float, float] | None = None,

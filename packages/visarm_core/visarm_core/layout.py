@@ -35,7 +35,13 @@ import pybullet as pb
 from . import markers as mk
 from .camera import PinholeCamera
 from .cold_start import twin_deciders, twin_triples
-from .estimation import MarkerModel, camera_pose_jacobian, point_step_jacobian, project
+from .estimation import (
+    REFINE_PIXEL_STD,
+    MarkerModel,
+    camera_pose_jacobian,
+    point_step_jacobian,
+    project,
+)
 from .model import RobotModel
 from .robots import deg_to_q, q_to_deg
 from .scenario import CameraConfig, MarkerConfig, Scenario
@@ -714,9 +720,17 @@ class InfoTable:
                 for k, (Jq, Je, Jm, sig) in self.jac[c][p].items():
                     if k not in col or not self.seen[c, p, k]:
                         continue
-                    Hq += Jq.T @ Jq / sig**2
-                    M[:, 6 * ci : 6 * ci + 6] += Jq.T @ Je / sig**2
-                    M[:, col[k] : col[k] + 6] += Jq.T @ Jm / sig**2
+                    # the estimator's weight of the plate's corners: with placement_in_update
+                    # its placement error, what the calibration left of it, shared by its 8
+                    # coordinates (a plate the others contradict counts less), else 1 / sig^2
+                    W = np.eye(len(Jq)) / sig**2
+                    if pp.placement_in_update:
+                        m = slice(col[k], col[k] + 6)
+                        W = np.linalg.inv(sig**2 * np.eye(len(Jq)) + Jm @ E[m, m] @ Jm.T)
+                    JqW = Jq.T @ W
+                    Hq += JqW @ Jq
+                    M[:, 6 * ci : 6 * ci + 6] += JqW @ Je
+                    M[:, col[k] : col[k] + 6] += JqW @ Jm
             M = np.linalg.solve(Hq, M)
             out[p] = np.einsum("ij,jk,ik->i", M, E, M)
         return out
@@ -769,7 +783,7 @@ class InfoTable:
         prior = np.zeros(dim)
         sd0 = np.r_[np.full(3, pp.marker_std_mm / 1000), np.full(3, np.radians(pp.marker_std_deg))]
         for k in chosen:
-            prior[col[k] : col[k] + 6] = (pp.pixel_std / sd0) ** 2
+            prior[col[k] : col[k] + 6] = (REFINE_PIXEL_STD / sd0) ** 2
         S = np.linalg.pinv(Hc + np.diag(prior))
         # error = S (J^T noise - prior * mounting error): its covariance
         return (S @ (N + np.diag(prior**2 * true)) @ S)[:nem, :nem]

@@ -55,7 +55,13 @@ class PipelineParams:
     min_markers: int = param(2, "fewest markers seen for an estimate", low=1)
     iterations: int = param(6, "iterated Kalman update iterations per frame", low=1)
     huber_px: float = param(2.0, "Huber threshold of the reprojection residual", "px", low=0.01)
-    pixel_std: float = param(1.0, "corner measurement 1-sigma", "px", low=1e-3)
+    pixel_std: float = param(
+        0.5,
+        "corner measurement 1-sigma, the noise fresh in every frame (each plate's placement "
+        "error apart, with placement_in_update)",
+        "px",
+        low=1e-3,
+    )
     accel_std: float = param(
         3.0, "constant-velocity model acceleration noise", "rad/s^2", low=1e-3
     )
@@ -105,11 +111,11 @@ class PipelineParams:
         "deg",
     )
     placement_in_update: bool = param(
-        False,
+        True,
         "count the marker placement prior in the joint filter's update: each plate's placement "
         "error as a constant bias of its corners (a consider state), so weakly seen joints "
         "follow the motion model, not a biased view, and the 1-sigma is honest about it "
-        "(off: the placements trusted in the update, the default: see the README)",
+        "(off: the placements trusted in the update)",
     )
     model_offset_std_deg: float = param(
         0.0,

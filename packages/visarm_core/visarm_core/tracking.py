@@ -64,6 +64,11 @@ _MID_UNIT = (_SP_UNIT[:-1] + _SP_UNIT[1:]) / 2  # where its differences sit
 #: ones, used below 8 px before, were 0.6-1.3 px off (EGL renders, 2 px pixel noise), and such
 #: plates are often the only ones on the links near the base
 MIN_SIDE_PX = 4.0
+#: [px] how far across its edges the fit may move a corner from the detector's (further: a
+#: fit to some other edge, refused); along a corner's bisector that allows 1 / sin of its angle
+#: as much, at most 1 / MIN_SIN_CORNER
+CORNER_MOVE_PX = 3.0
+MIN_SIN_CORNER = 0.25
 _NEXT, _PREV, _OPP = [1, 2, 3, 0], [3, 0, 1, 2], [2, 3, 0, 1]  # around a quad
 
 
@@ -100,8 +105,9 @@ def refine_corners_by_edges(
     fell 0.35 -> 0.03 px RMS (EGL) and 0.67 -> 0.36 px (TinyRenderer), pixel
     noise sigma 2 included. All markers are fitted in one vectorised pass.
     Returns ``(corners M x 4 x 2, ok M)``; where ``ok`` is False (sides under
-    MIN_SIDE_PX, degenerate lines, or a fit that left the quad by > 3 px) the
-    detector's corners are returned unchanged. The points are complex numbers ``x + iy``
+    MIN_SIDE_PX, degenerate lines, or a fit that moved a corner more than CORNER_MOVE_PX
+    across its edges) the detector's corners are returned unchanged. The points are complex
+    numbers ``x + iy``
     (half the numpy calls of x and y apart, and each call's overhead is most of this
     function's cost on a handful of markers).
     """
@@ -161,7 +167,12 @@ def refine_corners_by_edges(
         big = np.abs(det) > 1e-3
         ok &= big.all(1)
         out = mp + (_cross(m - mp, u) / np.where(big, det, 1.0)) * up
-        ok &= (np.abs(out - pts) <= 3.0).all(1) & np.isfinite(out).all(1)
+        # the fit may move a corner 3 px across its edges; along the bisector of a corner of
+        # angle theta that is 3 / sin(theta) (an oblique plate's acute and obtuse corners,
+        # where the detector's own corner is least sure: one 4.6 px off at 25 deg was refused
+        # and came out as the detector's, a one-frame jump of the estimate)
+        tol = CORNER_MOVE_PX / np.maximum(np.abs(det), MIN_SIN_CORNER)
+        ok &= (np.abs(out - pts) <= tol).all(1) & np.isfinite(out).all(1)
         pts = np.where(ok[:, None], out, z0)
     return np.stack([pts.real, pts.imag], -1), ok
 
