@@ -161,6 +161,11 @@ def test_the_pipeline_starts_cold_away_from_home(cell):
     assert np.degrees(np.abs(e.q - q)).max() < 0.05
     log = " ".join(t for _, t in pipe.pop_log())
     assert "base plate" in log and "cold start" in log
+    # that first estimate is the search's own verified fit, and the filter goes on from it (its
+    # first update would count the placement prior, wide before any refinement, and move off)
+    seen = [Observation("cam0", cam.K, pipe.T["cam0"], view.corners)]
+    fit = solve_joints(pipe.mm, seen, SPEC.lower, SPEC.upper, q_home=pipe.q_home)
+    assert np.array_equal(e.q, fit.q) and np.array_equal(pipe.est.filter.x[: len(q)], fit.q)
     home = pipeline_from_params(s, PipelineParams(cold_start="never"))
     assert home.add_frame(0.0, {"cam0": view}) is None and not home.calibrated  # home hold
 

@@ -551,6 +551,7 @@ class FramePipeline:
             )
         if not obs:
             return None
+        searched = self.cold  # the joints of this frame come from the cold start's search
         if self.cold and not self._cold_start(obs, t):
             return None
         obs = self._without_outliers(obs, t)
@@ -558,6 +559,12 @@ class FramePipeline:
             self.est.reset()
         try:
             e = self.est.estimate(obs, self.q_last, t)
+            if searched and getattr(self.est, "filter", None) is not None:
+                # the search's verified fit, not the filter's first update: that update counts
+                # the placement prior (5 mm / 3 deg: no refinement before a cold start) and moved
+                # off the fit (the twins' layout, pose 30 of the bench: 0.36 -> 1.57 deg)
+                e = replace(e, q=self.q_last.copy())
+                self.est.filter.x[: len(e.q)] = e.q
             if e.residual_px > self.reinit_px:
                 e = self._global_search(obs, e)
         except ValueError as err:
