@@ -723,10 +723,11 @@ class InfoTable:
                     # the estimator's weight of the plate's corners: with placement_in_update
                     # its placement error, what the calibration left of it, shared by its 8
                     # coordinates (a plate the others contradict counts less), else 1 / sig^2
-                    W = np.eye(len(Jq)) / sig**2
                     if pp.placement_in_update:
                         m = slice(col[k], col[k] + 6)
                         W = np.linalg.inv(sig**2 * np.eye(len(Jq)) + Jm @ E[m, m] @ Jm.T)
+                    else:
+                        W = np.eye(len(Jq)) / sig**2
                     JqW = Jq.T @ W
                     Hq += JqW @ Jq
                     M[:, 6 * ci : 6 * ci + 6] += JqW @ Je

@@ -30,9 +30,9 @@ The structure follows rclpy's function (Apache-2.0).
 
 from __future__ import annotations
 
-import inspect
 import time
 from collections import Counter
+from inspect import iscoroutinefunction
 
 from rclpy.event_handler import EventHandler
 from rclpy.exceptions import InvalidHandle
@@ -82,6 +82,13 @@ class _Entities:
             self.guards += node._guards
         # (kind, entity, handle) of every subscription, client, service and timer
         self.handles = [(k, x, x.handle) for k, x, _ in self.order if k != "guard"]
+        # the timers and subscriptions whose callback is plain (not async): asked once per
+        # gathering, not at every callback (inspect's check was 5 % of a message's Python work)
+        self.plain = {
+            id(x)
+            for k, x, _ in self.order
+            if k in _DIRECT_TAKE and not iscoroutinefunction(x.callback)
+        }
         n = Counter(k for k, _, _ in self.handles)
         count = NumberOfEntities(
             n["subscription"],
@@ -224,17 +231,12 @@ class LeanExecutor(SingleThreadedExecutor):
             "service": self._take_service,
         }
 
-    def _handler(self, kind: str, entity, node):
-        """The handler of a ready entity: :class:`_Direct` for a plain timer or subscription
-        callback (not coalescing), a task otherwise."""
-        take = _DIRECT_TAKE.get(kind)
-        if (
-            take is not None
-            and not self.coalesce_s
-            and not inspect.iscoroutinefunction(entity.callback)
-        ):
+    def _handler(self, kind: str, entity, node, plain: bool):
+        """The handler of a ready entity: :class:`_Direct` for a ``plain`` (not async) timer or
+        subscription callback (not coalescing), a task otherwise."""
+        if plain and not self.coalesce_s:
             entity._executor_event = True
-            return _Direct(entity, take, self._is_shutdown)
+            return _Direct(entity, _DIRECT_TAKE[kind], self._is_shutdown)
         return self._make_handler(entity, node, self._take[kind])
 
     def _make_handler(self, entity, node, take_from_wait_list) -> Task:
@@ -358,7 +360,7 @@ class LeanExecutor(SingleThreadedExecutor):
                     continue  # rcl reports cancelled timers too
                 if x.callback_group.can_execute(x):
                     yielded_work = True
-                    yield self._handler(kind, x, node), x, node
+                    yield self._handler(kind, x, node, id(x) in e.plain), x, node
 
             if timeout_nsec == 0 or (
                 timeout_timer is not None and timeout_timer.handle.pointer in ready_timers
