@@ -374,6 +374,7 @@ def test_camera_info_k_from_its_cdr_and_a_restamped_copy(frame_id, d):
     raw = serialize_message(msg)
     assert np.array_equal(codecs.camera_info_K(raw), np.array(msg.k).reshape(3, 3))
     assert np.array_equal(codecs.camera_info_K(msg), codecs.camera_info_K(raw))
+    assert codecs.camera_info_size(raw) == codecs.camera_info_size(msg) == (640, 480)
     again = deserialize_message(cdr.restamped(raw, 12, 345), CameraInfo)
     assert (again.header.stamp.sec, again.header.stamp.nanosec) == (12, 345)
     msg.header.stamp = Time(sec=12, nanosec=345)
@@ -408,7 +409,7 @@ def test_a_tracker_view_decodes_the_poses_only_for_an_estimator_that_reads_them(
     assert sorted(full.corners) == [3, 9] and np.allclose(full.poses[9], T9)
     lean = codecs.tracker_view(parts, ids, poses=False)
     assert sorted(lean.corners) == [3, 9] and lean.poses == {}
-    assert np.array_equal(lean.K, full.K)
+    assert np.array_equal(lean.K, full.K) and full.size == (640, 480)
     # the estimator says which it needs: corners alone for ours, the poses for the baselines
     spec = get_robot("planar3")
     mm = MarkerModel(RobotModel(spec), [])

@@ -8,11 +8,14 @@ import pytest
 
 from visarm_core.camera import PinholeCamera
 from visarm_core.cold_start import (
+    ArmGeometry,
     base_extrinsic,
     base_plate_ids,
+    expected_plates,
     flips,
     halton,
     solve_joints,
+    twin_closure,
     twin_triples,
 )
 from visarm_core.estimation import MarkerModel, Observation, project
@@ -121,6 +124,93 @@ def test_a_view_that_cannot_decide_is_not_converged(cell):
     corners = dict(zip(wrist, project(cam.K, T, P)[0].reshape(len(wrist), 4, 2)))
     r = solve_joints(mm, [Observation("cam0", cam.K, T, corners)], SPEC.lower, SPEC.upper)
     assert not r.converged and r.reason != "converged"
+
+
+def _elbow_twin_hidden(mm, cam, T, geometry, rng):
+    """A seeded pose whose view fits its elbow twin (``q3 + pi, -q4, q5 + pi``) exactly (no
+    plate of links 3 and 4 in it, none of them plain to see at the pose), while the twin would
+    show one of them plainly: ``(q, its view as an Observation)``."""
+    deciders = {i for i in mm.ids if mm.depends[i] in (3, 4)}
+    for _ in range(300):
+        q = rng.uniform(SPEC.lower, SPEC.upper) * 0.9
+        x = q.copy()
+        x[2], x[3], x[4] = q[2] - np.sign(q[2]) * np.pi, -q[3], q[4] - np.sign(q[4]) * np.pi
+        view = {i: c for i, c in _view(mm, cam, T, q, mm.ids).items() if i not in deciders}
+        o = Observation("cam0", cam.K, T, view, size=(cam.width, cam.height))
+        plain = expected_plates(mm, geometry, o, q)
+        if (
+            len(view) >= 8
+            and not plain - set(view)
+            and expected_plates(mm, geometry, o, x) & (deciders)
+        ):
+            return q, o
+    raise AssertionError("no such pose in 300 draws")
+
+
+def test_a_twin_that_would_show_plates_the_view_lacks_is_ruled_out(cell):
+    s, mm, cam, T, base = cell
+    geometry = ArmGeometry(mm)
+    q, o = _elbow_twin_hidden(mm, cam, T, geometry, np.random.default_rng(0))
+    # the corners alone cannot tell the pose from its twin
+    r = solve_joints(mm, [o], SPEC.lower, SPEC.upper)
+    assert not r.converged and r.reason.startswith("ambiguous"), r.reason
+    # what the view does not show can: the twin would show a plate of link 3 or 4 plainly
+    r = solve_joints(mm, [o], SPEC.lower, SPEC.upper, geometry=geometry)
+    assert r.converged and r.ruled_out >= 1, r.reason
+    assert np.degrees(np.abs(r.q - q)).max() < 0.01
+    # a plate every candidate would show, missing from the view, decides nothing: not converged
+    lost = max(expected_plates(mm, geometry, o, q) & set(base_plate_ids(mm, SPEC.base_link)))
+    o.corners = {i: c for i, c in o.corners.items() if i != lost}
+    r = solve_joints(mm, [o], SPEC.lower, SPEC.upper, geometry=geometry)
+    assert not r.converged and r.reason.startswith("ambiguous"), r.reason
+
+
+def test_the_plates_named_plain_to_see_are_detected_in_real_renders():
+    """:func:`expected_plates` against the real renderer and detector (noisy): every plate it
+    names at a pose is detected there (the plates around them, the arm's links in the way, the
+    image border and the size taken into account) — and it names some."""
+    from visarm_core.camera import PixelNoise
+    from visarm_core.layout import floor_plates
+    from visarm_core.scenario import dictionary_size
+    from visarm_core.tracking import MarkerTracker
+
+    s = validate_scenario({"name": "t", "robot": "iiwa", "duration_s": 1.0})
+    probe = World(s, markers=False)
+    extra = floor_plates(probe, 6, 0.12, max(m.id for m in s.markers) + 1)
+    probe.close()
+    s = s.replace(markers=list(s.markers) + extra)
+    if max(m.id for m in s.markers) >= dictionary_size(s.marker_dictionary):
+        s = s.replace(marker_dictionary="DICT_4X4_100")
+    world = World(s, markers=True, renderer="auto")
+    cam = PinholeCamera.from_scenario(s.cameras[0])
+    K = cam.K_rendered(world.renderer_name)
+    mm = MarkerModel(RobotModel(SPEC), s.markers)
+    geometry, T = ArmGeometry(mm), np.linalg.inv(cam.T_world_cam)
+    tracker = MarkerTracker(s.marker_dictionary, {m.id: m.size_m for m in s.markers}, K)
+    rng, named = np.random.default_rng(3), 0
+    try:
+        for k in range(12):
+            q = rng.uniform(SPEC.lower, SPEC.upper) * 0.8
+            world.set_joint_positions(q)
+            seen = tracker.detect(PixelNoise(2.0, np.random.default_rng(k))(world.render(cam)))
+            o = Observation("cam0", K, T, {}, size=(cam.width, cam.height))
+            plain = expected_plates(mm, geometry, o, q)
+            assert plain <= set(seen), (k, sorted(plain - set(seen)))
+            named += len(plain - set(base_plate_ids(mm, SPEC.base_link)))
+    finally:
+        world.close()
+    assert named >= 3  # plates on the arm among them, not only the floor's
+
+
+def test_the_twin_closure_reaches_twins_of_twins():
+    model = RobotModel(SPEC)
+    q = np.radians([10, 30, -20, -70, 25, 60, -40])
+    once = flips(q, SPEC.lower, SPEC.upper, twin_triples(model))
+    every = twin_closure([q], SPEC.lower, SPEC.upper, twin_triples(model), np.radians(3.0))
+    assert len(every) > len(once)
+    ee = model.ee_position(q)
+    assert all(np.linalg.norm(model.ee_position(t) - ee) < 1e-9 for t in every)
+    assert all(np.all((t >= SPEC.lower) & (t <= SPEC.upper)) for t in every)
 
 
 def test_kinematic_twins_keep_the_links_after_the_triple():

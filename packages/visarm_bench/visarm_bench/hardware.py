@@ -123,7 +123,8 @@ def cold_start_bench(
                 img = noisy(world.render(cam))
                 t0 = time.process_time()
                 det = tracker.detect(img)
-                views = {"cam0": View(K, {i: d.corners for i, d in det.items()})}
+                corners = {i: d.corners for i, d in det.items()}
+                views = {"cam0": View(K, corners, size=(cam.width, cam.height))}
                 e = pipe.add_frame(frame / rate, views)
                 t_wall += max(time.process_time() - t0, 1.0 / rate)
                 frame = int(np.ceil(t_wall * rate))  # the newest frame when this one is done
@@ -138,6 +139,8 @@ def cold_start_bench(
                     "max_error_deg": None if err is None else round(err, 3),
                     "plates_seen": len(det),
                     "why_not": None if e is not None else (reasons[-1] if reasons else "no view"),
+                    # decided by plates a twin fitting as well would show but the view lacks
+                    "ruled_out": any("ruled out" in t for t in reasons),
                 }
             )
             print(
@@ -166,6 +169,7 @@ def cold_start_bench(
         "within_s": within_s,
         "converged_pct": round(100.0 * len(ok) / max(len(rows), 1), 1),
         "wrong_converged": len(wrong),
+        "decided_by_absence": sum(r["ruled_out"] for r in ok),
         "time_s_p50": round(float(np.median(times)), 3) if times else None,
         "time_s_max": round(float(np.max(times)), 3) if times else None,
         "rows": rows,
@@ -633,7 +637,9 @@ def markdown(r: dict) -> str:
         "",
         f"Cold start: {cs['robot']}, the default layout ({cs.get('plates', '?')} plates) plus "
         f"{cs['base_plates']} plates of {cs.get('base_plate_size_m', '?')} m on the floor "
-        "around the base, one camera, poses uniform within the limits (collision-free). Not "
+        "around the base, one camera, poses uniform within the limits (collision-free). "
+        f"Decided by the plates a twin fitting as well would show but the view lacks: "
+        f"{cs.get('decided_by_absence', '?')} of the converged. Not "
         f"converged: {_not_converged(cs)}.",
         "",
     ]
@@ -641,13 +647,13 @@ def markdown(r: dict) -> str:
         lines += [
             "The same cold start with other layouts:",
             "",
-            "| layout | plates | base plates | converged | wrong | time p50 / max [s] | not "
-            "converged |",
-            "|---|---|---|---|---|---|---|",
+            "| layout | plates | base plates | converged | of them decided by absent plates | "
+            "wrong | time p50 / max [s] | not converged |",
+            "|---|---|---|---|---|---|---|---|",
         ]
         lines += [
             f"| {c['layout']} | {c['plates']} | {c['base_plates']} | {c['converged_pct']} % | "
-            f"{c['wrong_converged']} "
+            f"{c.get('decided_by_absence', '?')} | {c['wrong_converged']} "
             f"| {c['time_s_p50']} / {c['time_s_max']} | {_not_converged(c)} |"
             for c in r["cold_start_layouts"]
         ]

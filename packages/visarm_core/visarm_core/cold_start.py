@@ -10,7 +10,11 @@ first), and seeds from the plates' own PnP poses: inverse kinematics of the most
 the best kept and refined. It reports *converged* only when the answer can be
 trusted: the corners fit within ``accept_px``, every joint is observable in this view, and no
 other start reached an equally good fit at a different pose (a view that cannot decide:
-:data:`AMBIGUOUS_RATIO`). A
+:data:`AMBIGUOUS_RATIO`) — unless what the view does *not* show rules all but one of them out:
+a pose at which the camera would see a plate plainly (:func:`expected_plates`: in frame,
+facing it, large, no link of the arm's own geometry in the way, :class:`ArmGeometry`) that
+it did not see is not the arm's. (Kinematic twins fit the same corners; their undecided links
+turn their plates towards the camera in one twin and away in the other.) A
 wrong answer reported as converged would move a heavy arm on a false belief; "not converged"
 makes the caller wait for a better view (or fall back to the home hold).
 """
@@ -47,6 +51,17 @@ CHAIN_STARTS, CHAIN_ITERATIONS, CHAIN_KEEP, CHAIN_TOL_M, CHAIN_TOL_RAD = 6, 15, 
 #: links a plate fixed to the robot's base (or a fixed cell) may name
 BASE_LINKS = ("base", "world")
 
+#: :func:`expected_plates`, a plate the camera cannot miss: facing it within this angle [deg],
+#: every side at least this long [px] (several times the detector's least), this share of the
+#: image width clear of its border, and no link within this radius [m] of the lines of sight
+#: to its centre and its corners (drawn in by ``EXPECT_INSET``), which stop this short [m] of
+#: the plate (its own link's surface beneath it)
+EXPECT_ANGLE_DEG, EXPECT_SIDE_PX, EXPECT_BORDER, EXPECT_RAY_M = 50.0, 12.0, 0.03, 0.005
+EXPECT_INSET, EXPECT_STOP_M = 0.8, 0.01
+#: a plate's outline in the image, its quiet zone and a mounting board, out to this many times
+#: its black square's side: no other plate may overlap it
+EXPECT_PLATE_SCALE = 1.35
+
 
 def base_plate_ids(mm: MarkerModel, base_link: str) -> list[int]:
     """Ids of the plates that do not move with any joint (on ``base``, ``world`` or the robot's
@@ -70,8 +85,9 @@ def base_extrinsic(
 @dataclass
 class ColdStartResult:
     """One view's global search: ``q`` [rad] (the best fit, trusted only when ``converged``),
-    its ``residual_px``, ``reason`` (why not converged, or "converged"), the starts tried and
-    how many reached a fit within ``accept_px``."""
+    its ``residual_px``, ``reason`` (why not converged, or "converged"), the starts tried,
+    how many reached a fit within ``accept_px``, and how many other poses fitting as well the
+    view ruled out by the plates they would show (:func:`expected_plates`)."""
 
     q: np.ndarray
     converged: bool
@@ -79,6 +95,158 @@ class ColdStartResult:
     reason: str
     starts: int
     good_starts: int
+    ruled_out: int = 0
+
+
+class ArmGeometry:
+    """The arm's own shape, its URDF's visual meshes (Pinocchio and coal): which lines of sight
+    its links block at a pose. Only the arm: a tool, a cable or the cell's furniture in the way
+    is not in it."""
+
+    def __init__(self, mm: MarkerModel):
+        import coal
+        import pinocchio as pin
+
+        self._pin, self._coal, self.mm = pin, coal, mm
+        rm = mm.model
+        self.geom = pin.buildGeomFromUrdf(
+            rm.model, str(rm.spec.urdf), pin.VISUAL, package_dirs=[str(rm.spec.urdf.parent)]
+        )
+        self.data = self.geom.createData()
+        self._req, self._res = coal.CollisionRequest(), coal.CollisionResult()
+
+    @classmethod
+    def load(cls, mm: MarkerModel) -> tuple[ArmGeometry | None, str]:
+        """``(geometry, "")``, or ``(None, why)`` when the URDF's meshes do not load (then no
+        view rules a pose out by what it does not show)."""
+        try:
+            return cls(mm), ""
+        except Exception as err:  # a mesh format or path coal cannot read: degrade, say why
+            return None, f"{type(err).__name__}: {err}"
+
+    def blocked(self, q: np.ndarray, eye: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """Per point (k x 3, base frame [m]): whether a link at ``q`` [rad] comes within
+        :data:`EXPECT_RAY_M` of the segment from ``eye`` [m] to it (stopped
+        :data:`EXPECT_STOP_M` short)."""
+        pin, coal = self._pin, self._coal
+        rm = self.mm.model
+        pin.updateGeometryPlacements(rm.model, rm.data, self.geom, self.data, np.asarray(q, float))
+        links = [
+            (o.geometry, coal.Transform3s(M.rotation, M.translation))
+            for o, M in zip(self.geom.geometryObjects, self.data.oMg)
+        ]
+        out = np.zeros(len(points), bool)
+        for k, p in enumerate(np.asarray(points, float)):
+            d = p - eye
+            length = float(np.linalg.norm(d)) - EXPECT_STOP_M
+            if length <= 0:
+                continue
+            z = d / np.linalg.norm(d)
+            x = np.cross(z, [0.0, 0.0, 1.0] if abs(z[2]) < 0.9 else [1.0, 0.0, 0.0])
+            x /= np.linalg.norm(x)
+            R = np.column_stack([x, np.cross(z, x), z])
+            ray = coal.Capsule(EXPECT_RAY_M, length)  # radius, length; centred on its middle
+            tf = coal.Transform3s(R, eye + z * length / 2)
+            for g, M in links:
+                self._res.clear()
+                if coal.collide(ray, tf, g, M, self._req, self._res):
+                    out[k] = True
+                    break
+        return out
+
+
+def image_size(o: Observation) -> tuple[float, float]:
+    """``(width, height)`` [px] of an observation's image: its own, or twice the principal
+    point's when it does not say."""
+    if o.size is not None:
+        return float(o.size[0]), float(o.size[1])
+    return 2.0 * float(o.K[0, 2]), 2.0 * float(o.K[1, 2])
+
+
+def expected_plates(
+    mm: MarkerModel, geometry: ArmGeometry, o: Observation, q: np.ndarray, ids=None
+) -> set[int]:
+    """The plates among ``ids`` (default: every plate) that camera ``o`` would plainly see
+    with the arm at ``q`` [rad]: facing it within :data:`EXPECT_ANGLE_DEG`, every side at
+    least :data:`EXPECT_SIDE_PX`, clear of the image border and of the arm's own links
+    (:class:`ArmGeometry`). Conservative: a plate it names the detector does not miss."""
+    from .estimation import project
+
+    ids = list(mm.ids if ids is None else ids)
+    if not ids:
+        return set()
+    P, _ = mm.corners_and_jacobian(q, ids)
+    R, t = o.T_cam_base[:3, :3], o.T_cam_base[:3, 3]
+    pc = (P @ R.T + t).reshape(len(ids), 4, 3)
+    centre = pc.mean(1)
+    normal = np.cross(pc[:, 1] - pc[:, 0], pc[:, 3] - pc[:, 0])  # away from the printed face
+    cos = np.sum(normal * centre, 1) / (
+        np.linalg.norm(normal, axis=1) * np.linalg.norm(centre, axis=1) + 1e-12
+    )
+    w, h = image_size(o)
+    m = EXPECT_BORDER * w
+    out = set()
+    front = np.all(pc[..., 2] > 0.05, 1) & (cos >= np.cos(np.radians(EXPECT_ANGLE_DEG)))
+    if not front.any():
+        return out
+    uv = project(o.K, o.T_cam_base, P)[0].reshape(len(ids), 4, 2)
+    side = np.linalg.norm(uv - np.roll(uv, -1, axis=1), axis=2).min(1)
+    inside = np.all((uv[..., 0] >= m) & (uv[..., 0] <= w - m), 1)
+    inside &= np.all((uv[..., 1] >= m) & (uv[..., 1] <= h - m), 1)
+    keep = np.flatnonzero(front & inside & (side >= EXPECT_SIDE_PX))
+    if not len(keep):
+        return out
+    eye = -R.T @ t  # the camera's centre in the base frame
+    Pb = P.reshape(len(ids), 4, 3)[keep]
+    mid = Pb.mean(1, keepdims=True)
+    pts = np.concatenate([mid, mid + EXPECT_INSET * (Pb - mid)], 1)  # k x 5 x 3
+    hidden = _crowded(mm, o, q, [ids[k] for k in keep])
+    rest = np.flatnonzero(~hidden)
+    if len(rest):
+        flat = pts[rest].reshape(-1, 3)
+        hidden[rest] = geometry.blocked(q, eye, flat).reshape(len(rest), 5).any(1)
+    return {ids[k] for k, hid in zip(keep, hidden) if not hid}
+
+
+def _crowded(mm: MarkerModel, o: Observation, q: np.ndarray, owners: list[int]) -> np.ndarray:
+    """Per plate ``owners[k]``: whether another plate in front of camera ``o`` at ``q`` [rad]
+    overlaps it in the image, each out to :data:`EXPECT_PLATE_SCALE` of its side (in front of
+    it, it hides it; behind it, touching its quiet zone, the detector loses its outline)."""
+    import cv2
+
+    from .estimation import project
+
+    scale = np.array([EXPECT_PLATE_SCALE * mm.size[i] / 2 for i in mm.ids])
+    T = mm.marker_pose_array(q)  # every plate, mm.ids order
+    unit = np.array([[-1.0, 1.0], [1.0, 1.0], [1.0, -1.0], [-1.0, -1.0]])
+    P = T[:, None, :3, 3] + np.einsum("jia,ca->jci", T[:, :3, :2], unit) * scale[:, None, None]
+    z = (P.reshape(-1, 3) @ o.T_cam_base[:3, :3].T + o.T_cam_base[:3, 3])[:, 2]
+    front = np.all(z.reshape(-1, 4) > 0.05, 1)
+    uv = project(o.K, o.T_cam_base, P.reshape(-1, 3))[0].reshape(-1, 4, 2).astype(np.float32)
+    lo, hi = uv.min(1), uv.max(1)
+    index = {i: k for k, i in enumerate(mm.ids)}
+    out = np.zeros(len(owners), bool)
+    for r, i in enumerate(owners):
+        a = index[i]
+        near = front & np.all(lo <= hi[a], 1) & np.all(hi >= lo[a], 1)  # the boxes meet
+        near[a] = False
+        for b in np.flatnonzero(near):
+            area, _ = cv2.intersectConvexConvex(uv[a], uv[b])
+            if area > 0.0:
+                out[r] = True
+                break
+    return out
+
+
+def unseen_expected(
+    mm: MarkerModel, geometry: ArmGeometry, obs: list[Observation], q: np.ndarray
+) -> int:
+    """How many plates the cameras would plainly see at ``q`` (:func:`expected_plates`) but
+    did not detect."""
+    return sum(
+        len(expected_plates(mm, geometry, o, q, [i for i in mm.ids if i not in o.corners]))
+        for o in obs
+    )
 
 
 def halton(n: int, d: int, seed: int = 0) -> np.ndarray:
@@ -108,13 +276,16 @@ def solve_joints(
     accept_px: float = 2.0,
     distinct_rad: float = np.radians(3.0),
     seed: int = 0,
+    geometry: ArmGeometry | None = None,
 ) -> ColdStartResult:
     """The joints from one frame's observations with no prior (see the module docstring).
 
     ``starts``: starting poses tried (home first when given, then a Halton set over the
     limits), besides the seeds from the plates' own poses (:func:`link_pose_seeds`,
     :func:`chain_seeds`); ``accept_px``: the corner RMS [px] a converged fit stays within;
-    ``distinct_rad``: two fits this far apart on some joint are different poses.
+    ``distinct_rad``: two fits this far apart on some joint are different poses;
+    ``geometry``: the arm's shape, with which the plates a pose would show but the view does
+    not rule it out (None: equally good fits stay ambiguous).
     """
     lower, upper = np.asarray(lower, float), np.asarray(upper, float)
 
@@ -166,28 +337,46 @@ def solve_joints(
     good = [(e, False) for e in fits if e.residual_px <= accept_px]
     good += [(e, True) for e in twins if e.residual_px <= accept_px]
 
+    ruled_out = 0
+
     def result(ok: bool, reason: str) -> ColdStartResult:
-        return ColdStartResult(best.q, ok, best.residual_px, reason, tried, len(good))
+        return ColdStartResult(best.q, ok, best.residual_px, reason, tried, len(good), ruled_out)
 
     if best.residual_px > accept_px:
         return result(False, f"no fit within {accept_px} px (best {best.residual_px:.1f} px)")
     if not best.observable.all():
         hidden = [f"q{j + 1}" for j in np.flatnonzero(~best.observable)]
         return result(False, f"{', '.join(hidden)} not observable in this view")
-    for e, refined in good:  # another equally good fit elsewhere: the view cannot decide
-        if np.abs(e.q - best.q).max() <= distinct_rad:
+    rivals: list = []  # the other poses fitting as well, one per pose
+    for e, refined in good:
+        if any(np.abs(e.q - r.q).max() <= distinct_rad for r in [best] + rivals):
             continue
         other = e if refined else fine.estimate(obs, e.q)
         if (
             other.residual_px <= AMBIGUOUS_RATIO * best.residual_px + AMBIGUOUS_PX
             and np.abs(other.q - best.q).max() > distinct_rad
+            and all(np.abs(other.q - r.q).max() > distinct_rad for r in rivals)
         ):
-            j = int(np.argmax(np.abs(other.q - best.q)))
-            return result(
-                False,
-                f"ambiguous: two poses fit ({best.residual_px:.2f} and {other.residual_px:.2f} "
-                f"px, q{j + 1} {np.degrees(best.q[j]):.1f} vs {np.degrees(other.q[j]):.1f} deg)",
-            )
+            rivals.append(other)
+    if rivals and geometry is not None:  # what the view does not show may decide
+        poses = [best] + rivals  # and every twin of theirs: one left out might be the arm
+        for x in twin_closure([p.q for p in poses], lower, upper, triples, distinct_rad):
+            e = fine.estimate(obs, x)
+            if e.residual_px <= AMBIGUOUS_RATIO * best.residual_px + AMBIGUOUS_PX and all(
+                np.abs(e.q - p.q).max() > distinct_rad for p in poses
+            ):
+                poses.append(e)
+        clean = [p for p in poses if unseen_expected(mm, geometry, obs, p.q) == 0]
+        if len(clean) == 1 and clean[0].observable.all():
+            best, rivals, ruled_out = clean[0], [], len(poses) - 1
+    if rivals:
+        other = rivals[0]
+        j = int(np.argmax(np.abs(other.q - best.q)))
+        return result(
+            False,
+            f"ambiguous: two poses fit ({best.residual_px:.2f} and {other.residual_px:.2f} "
+            f"px, q{j + 1} {np.degrees(best.q[j]):.1f} vs {np.degrees(other.q[j]):.1f} deg)",
+        )
     return result(True, "converged")
 
 
@@ -344,6 +533,30 @@ def twin_deciders(mm: MarkerModel, triples: list[int]) -> np.ndarray:
     return np.array([(dep == i + 1) | (dep == i + 2) for i in triples], bool).reshape(
         len(triples), len(mm.ids)
     )
+
+
+def twin_closure(
+    qs: list[np.ndarray],
+    lower: np.ndarray,
+    upper: np.ndarray,
+    triples: list[int] | None,
+    distinct_rad: float,
+    limit: int = 64,
+) -> list[np.ndarray]:
+    """The poses :func:`flips` reaches from ``qs`` [rad], flip after flip (two triples sharing
+    a joint make twins no single flip reaches), each more than ``distinct_rad`` from the others
+    and from ``qs``; at most ``limit``."""
+    seen, out, frontier = [np.asarray(q, float) for q in qs], [], list(qs)
+    while frontier and len(out) < limit:
+        new = []
+        for q in frontier:
+            for x in flips(q, lower, upper, triples):
+                if all(np.abs(x - y).max() > distinct_rad for y in seen):
+                    seen.append(x)
+                    new.append(x)
+        out += new
+        frontier = new
+    return out[:limit]
 
 
 def _wrap_into(x: float, lo: float, hi: float) -> float | None:

@@ -49,6 +49,7 @@ class Observation:
             filtered estimator places each corner at its row's time (None: all at the stamp).
         corner_std: ``{marker_id: 4}`` each corner's noise relative to the others' (a lens's
             undistortion stretches some more than others; absent: 1).
+        size: the image's ``(width, height)`` [px], None when not known.
     """
 
     camera: str
@@ -59,6 +60,7 @@ class Observation:
     ambiguous: dict[int, tuple] = field(default_factory=dict)
     timing: FrameTiming | None = None
     corner_std: dict[int, np.ndarray] = field(default_factory=dict)
+    size: tuple[int, int] | None = None
 
 
 @dataclass

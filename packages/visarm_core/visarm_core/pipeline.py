@@ -36,12 +36,13 @@ from .scenario import MarkerConfig, Scenario
 @dataclass
 class View:
     """One camera's detections in one frame: intrinsics [px], corners, unambiguous poses, flip
-    candidates."""
+    candidates, the image's ``(width, height)`` [px] (None: not known)."""
 
     K: np.ndarray
     corners: dict[int, np.ndarray]
     poses: dict[int, np.ndarray] = field(default_factory=dict)
     ambiguous: dict[int, tuple] = field(default_factory=dict)
+    size: tuple[int, int] | None = None
 
 
 @dataclass(frozen=True)
@@ -378,16 +379,27 @@ class FramePipeline:
 
         self.base_ids = base_plate_ids(self.mm, self.spec.base_link) if cold_start else []
         self.cold = bool(self.base_ids) and not extrinsics  # the joints are not known yet
+        self.arm_geometry = None  # the arm's shape for the cold start (ArmGeometry)
+        self._cold_reason = ""
+        self.log: list[tuple[str, str]] = []  # (level, text) of events since pop_log()
         if self.cold:
             self.refine_frames, self._refine_at = 0, set()  # no home views to anchor it
-        self._cold_reason = ""
+            from .cold_start import ArmGeometry
+
+            # loaded before the first image: its meshes take 0.1-0.6 s
+            self.arm_geometry, why = ArmGeometry.load(self.mm)
+            if self.arm_geometry is None:
+                self._say(
+                    "warn",
+                    f"cold start without the arm's geometry ({why}): a view that two poses "
+                    "fit stays undecided",
+                )
         self._refine_buf: list = []
         self.background_refine = bool(background_refine)
         self._refine_job = None  # the future of the refinement running in background
         self._refine_due = False  # a refinement point passed while another one was running
         self._refine_pool = self._refine_mm = None  # its worker thread and marker model
         self._K: dict[str, np.ndarray] = {}
-        self.log: list[tuple[str, str]] = []  # (level, text) of events since pop_log()
         self._told: set[str] = set()  # cameras whose calibration failure was reported
 
     @property
@@ -503,7 +515,14 @@ class FramePipeline:
         """The joints from this frame alone (global search); whether they are known now."""
         from .cold_start import solve_joints
 
-        r = solve_joints(self.mm, obs, self.spec.lower, self.spec.upper, q_home=self.q_home)
+        r = solve_joints(
+            self.mm,
+            obs,
+            self.spec.lower,
+            self.spec.upper,
+            q_home=self.q_home,
+            geometry=self.arm_geometry,
+        )
         if not r.converged:
             if r.reason.split(":")[0] != self._cold_reason:
                 self._cold_reason = r.reason.split(":")[0]
@@ -513,7 +532,14 @@ class FramePipeline:
         self._say(
             "info",
             f"cold start at t={t:.3f} s: joints found from one view "
-            f"({r.residual_px:.2f} px, {r.good_starts} of {r.starts} starts agree)",
+            f"({r.residual_px:.2f} px, {r.good_starts} of {r.starts} starts agree"
+            + (
+                f"; {r.ruled_out} other pose(s) fitting as well ruled out: plates they would "
+                "show plainly are not seen"
+                if r.ruled_out
+                else ""
+            )
+            + ")",
         )
         return True
 
@@ -547,6 +573,7 @@ class FramePipeline:
                     v.ambiguous,
                     self.timing.get(cam),
                     stretch,
+                    v.size,
                 )
             )
         if not obs:

@@ -343,14 +343,26 @@ def camera_info_K(msg) -> np.ndarray:
     return r.fixed("f8", 9).reshape(3, 3)
 
 
+def camera_info_size(msg) -> tuple[int, int]:
+    """The image's ``(width, height)`` [px] of a ``sensor_msgs/CameraInfo``, an object or its
+    CDR; ValueError when malformed."""
+    if not isinstance(msg, (bytes, bytearray, memoryview)):
+        return int(msg.width), int(msg.height)
+    r = cdr.Reader(msg)
+    r.header()
+    height, width = r.u32(), r.u32()
+    return int(width), int(height)
+
+
 def tracker_view(parts: dict, marker_ids: list[int], poses: bool = True) -> View:
     """One camera's tracker output of one image (``parts``: its ``info``, ``corners`` and
     ``poses`` messages, objects or CDR) as the pipeline's :class:`visarm_core.pipeline.View`;
     ``poses`` False: the plates' poses left undecoded (an estimator on corners alone); ValueError
     when a message is malformed."""
-    K = camera_info_K(parts["info"])
+    K, size = camera_info_K(parts["info"]), camera_info_size(parts["info"])
     corners = decode_marker_corners(parts["corners"], marker_ids)
-    return View(K, corners, decode_marker_poses(parts["poses"], marker_ids) if poses else {})
+    marker_poses = decode_marker_poses(parts["poses"], marker_ids) if poses else {}
+    return View(K, corners, marker_poses, size=size if all(size) else None)
 
 
 # ----------------------------------------------------------------- the base estimate
