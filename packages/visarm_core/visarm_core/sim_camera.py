@@ -137,7 +137,11 @@ class PoseHistory:
 class LensRender:
     """Renders what a camera with ``lens`` at pose ``T_world_cam`` sees: an ideal pinhole
     canvas (square pixels, centred: what the renderer draws) covering every ray of the lens
-    (up to ``max_half_fov_deg`` off the axis), remapped to the lens's pixels (bilinear).
+    (up to ``max_half_fov_deg`` off the axis), remapped to the lens's pixels (bicubic: a
+    bilinear remap blurs by up to half a pixel wherever a lens pixel falls between the canvas's,
+    which no lens does: on the estimation bench's ``q2`` trajectory with k1 = -0.25, clean
+    images, 736 detections bilinear, 788 bicubic, 835 without the lens; the small oblique plates
+    of links 1 and 2 that decide q1 from q3 there 0 / 7 / 10 times; noisy, q3 1.39 / 0.76 deg).
 
     Pixels outside the lens model's valid field (where a strong radial model folds back and no
     ray projects to them) stay black. ``max_size`` (width, height) caps the canvas, its focal
@@ -201,4 +205,4 @@ class LensRender:
         :class:`visarm_core.sim_world.World`)."""
         img = world.render(self.canvas)
         m1, m2 = self.maps(world.renderer_name)
-        return self._cv2.remap(img, m1, m2, self._cv2.INTER_LINEAR)
+        return self._cv2.remap(img, m1, m2, self._cv2.INTER_CUBIC)
