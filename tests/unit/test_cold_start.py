@@ -116,6 +116,21 @@ def test_joints_from_one_view_with_every_plate_seen(cell):
     assert np.degrees(np.abs(r.q - q)).max() < 0.01
 
 
+def test_an_answer_the_view_pins_down_loosely_is_not_converged(cell, monkeypatch):
+    import visarm_core.cold_start as cold_start
+
+    s, mm, cam, T, base = cell
+    q = np.radians([30, 35, -20, -70, 25, 60, -40])
+    P, _ = mm.corners_and_jacobian(q, mm.ids)
+    o = Observation("cam0", cam.K, T, dict(zip(mm.ids, project(cam.K, T, P)[0].reshape(-1, 4, 2))))
+    r = solve_joints(mm, [o], SPEC.lower, SPEC.upper)
+    assert r.converged, r.reason
+    # the same fit, with every joint asked to be known from the view better than it is
+    monkeypatch.setattr(cold_start, "CONVERGED_STD_DEG", 1e-3)
+    r = solve_joints(mm, [o], SPEC.lower, SPEC.upper)
+    assert not r.converged and "known only to" in r.reason, r.reason
+
+
 def test_a_view_that_cannot_decide_is_not_converged(cell):
     s, mm, cam, T, base = cell
     q = np.radians([30, 35, -20, -70, 25, 60, -40])

@@ -45,14 +45,31 @@ WATCHDOG_S = 0.2  # the arm_bridge's default watchdog_timeout_s
 
 
 # ---------------------------------------------------------------- cold start
-def collision_free_poses(world, count: int, seed: int, floor_m: float = 0.05) -> np.ndarray:
+def collision_free_poses(
+    world, count: int, seed: int, floor_m: float = 0.05, max_draws: int = 100_000
+) -> np.ndarray:
     """``count`` seeded poses uniform within the joint limits with no link touching another
-    (not adjacent) and every link above ``floor_m`` [m]: where a real arm can be."""
+    and every link above ``floor_m`` [m]: where a real arm can be. Links adjacent in the
+    URDF's order, or touching already at home (a Panda's hand, its intermediate flange and its
+    fingers: siblings and fixed links, not neighbours in the order), may touch. ValueError
+    after ``max_draws`` draws without ``count`` such poses."""
     import pybullet as pb
+
+    from visarm_core.robots import deg_to_q
 
     spec, rng, out = world.spec, np.random.default_rng(seed), []
     links = sorted(i for i in world.link_index.values())
-    while len(out) < count:
+
+    def touch(a: int, b: int) -> bool:
+        return bool(
+            pb.getClosestPoints(world.robot, world.robot, 0.0, a, b, physicsClientId=world.cid)
+        )
+
+    world.set_joint_positions(deg_to_q(spec, spec.home_deg))
+    pairs = [(a, b) for a in links for b in links if b > a + 1 and not touch(a, b)]
+    for _ in range(max_draws):
+        if len(out) == count:
+            break
         q = rng.uniform(spec.lower, spec.upper)
         world.set_joint_positions(q)
         low = min(
@@ -60,14 +77,13 @@ def collision_free_poses(world, count: int, seed: int, floor_m: float = 0.05) ->
         )
         if low < floor_m:
             continue
-        touching = any(
-            pb.getClosestPoints(world.robot, world.robot, 0.0, a, b, physicsClientId=world.cid)
-            for a in links
-            for b in links
-            if b > a + 1
-        )
-        if not touching:
+        if not any(touch(a, b) for a, b in pairs):
             out.append(q)
+    if len(out) < count:
+        raise ValueError(
+            f"{spec.name}: {len(out)} collision-free poses above {floor_m} m in {max_draws} "
+            f"draws, {count} asked"
+        )
     return np.array(out)
 
 
@@ -576,6 +592,7 @@ def _why(text: str) -> str:
     for needle, kind in (
         ("ambiguous", "ambiguous (two poses fit the view)"),
         ("not observable", "a joint not observable in the view"),
+        ("known only to", "a joint known too loosely from the view"),
         ("no fit", "no start reached a fit"),
         ("base plate", "no base plate seen"),
         ("marker", "too few plates seen"),

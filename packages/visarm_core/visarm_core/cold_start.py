@@ -7,16 +7,16 @@ from that single view by a global search (:func:`solve_joints`): Gauss-Newton on
 reprojection errors from many starts — a scrambled Halton set over the joint limits (home
 first), and seeds from the plates' own PnP poses: inverse kinematics of the most distal link's
 (:func:`link_pose_seeds`) and of each seen link's in turn down the arm (:func:`chain_seeds`) —
-the best kept and refined. It reports *converged* only when the answer can be
-trusted: the corners fit within ``accept_px``, every joint is observable in this view, and no
-other start reached an equally good fit at a different pose (a view that cannot decide:
-:data:`AMBIGUOUS_RATIO`) — unless what the view does *not* show rules all but one of them out:
-a pose at which the camera would see a plate plainly (:func:`expected_plates`: in frame,
-facing it, large, no link of the arm's own geometry in the way, :class:`ArmGeometry`) that
-it did not see is not the arm's. (Kinematic twins fit the same corners; their undecided links
-turn their plates towards the camera in one twin and away in the other.) A
-wrong answer reported as converged would move a heavy arm on a false belief; "not converged"
-makes the caller wait for a better view (or fall back to the home hold).
+the best kept and refined. It reports *converged* only when the answer can be trusted: the
+corners fit within ``accept_px``, every joint is observable in this view (and known to
+:data:`CONVERGED_STD_DEG` from it), and no other start reached an equally good fit at a
+different pose (a view that cannot decide: :data:`AMBIGUOUS_RATIO`) — unless what the view does
+*not* show rules all but one of them out: a pose at which the camera would see a plate plainly
+(:func:`expected_plates`: in frame, facing it, large, no link of the arm's own geometry in the
+way, :class:`ArmGeometry`) that it did not see is not the arm's. (Kinematic twins fit the same
+corners; their undecided links turn their plates towards the camera in one twin and away in the
+other.) A wrong answer reported as converged would move a heavy arm on a false belief; "not
+converged" makes the caller wait for a better view (or fall back to the home hold).
 """
 
 from __future__ import annotations
@@ -31,6 +31,12 @@ from .estimation import MarkerModel, Observation, ReprojectionEstimator, calibra
 #: :data:`AMBIGUOUS_PX`) fits as well: the view cannot decide. The best fit's RMS is the corner
 #: noise; a worse fit by more is a different pose the corners rule out (tens of corners)
 AMBIGUOUS_RATIO, AMBIGUOUS_PX = 1.25, 0.05
+
+#: a converged answer's every joint known to this 1-sigma [deg] from the view alone (its
+#: corners at 1 px): a fit that the view pins down more loosely can be degrees off and still
+#: fit (the Panda's stretched elbow: 1.3-2.1 deg off at 1.8-4.5 deg, against 1.2 or less for
+#: the answers within 1 deg that the bench's 50 iiwa poses gave)
+CONVERGED_STD_DEG = 1.5
 
 #: the global search's successive halving: every start gets ``QUICK_ITERATIONS`` Gauss-Newton
 #: steps, the best ``KEEP_SHARE`` of them (at least ``KEEP_MIN``) ``COARSE_ITERATIONS`` more
@@ -369,6 +375,13 @@ def solve_joints(
         clean = [p for p in poses if unseen_expected(mm, geometry, obs, p.q) == 0]
         if len(clean) == 1 and clean[0].observable.all():
             best, rivals, ruled_out = clean[0], [], len(poses) - 1
+    if not rivals and (best.std > np.radians(CONVERGED_STD_DEG)).any():
+        j = int(np.argmax(best.std))
+        return result(
+            False,
+            f"q{j + 1} known only to {np.degrees(best.std[j]):.1f} deg (1-sigma at 1 px) in "
+            f"this view; converged needs {CONVERGED_STD_DEG} deg",
+        )
     if rivals:
         other = rivals[0]
         j = int(np.argmax(np.abs(other.q - best.q)))
