@@ -374,7 +374,7 @@ def test_camera_info_k_from_its_cdr_and_a_restamped_copy(frame_id, d):
     raw = serialize_message(msg)
     assert np.array_equal(codecs.camera_info_K(raw), np.array(msg.k).reshape(3, 3))
     assert np.array_equal(codecs.camera_info_K(msg), codecs.camera_info_K(raw))
-    assert codecs.camera_info_size(raw) == codecs.camera_info_size(msg) == (640, 480)
+    assert codecs.camera_info_K_size(raw)[1] == codecs.camera_info_K_size(msg)[1] == (640, 480)
     again = deserialize_message(cdr.restamped(raw, 12, 345), CameraInfo)
     assert (again.header.stamp.sec, again.header.stamp.nanosec) == (12, 345)
     msg.header.stamp = Time(sec=12, nanosec=345)

@@ -181,59 +181,63 @@ def expected_plates(
     ids = list(mm.ids if ids is None else ids)
     if not ids:
         return set()
-    P, _ = mm.corners_and_jacobian(q, ids)
+    every = _plate_corners(mm, q)  # every plate once: its neighbours are needed too
+    row = {i: k for k, i in enumerate(mm.ids)}
+    Pb = every[[row[i] for i in ids]]  # plates x 4 x 3, base frame
     R, t = o.T_cam_base[:3, :3], o.T_cam_base[:3, 3]
-    pc = (P @ R.T + t).reshape(len(ids), 4, 3)
+    pc = Pb @ R.T + t
     centre = pc.mean(1)
     normal = np.cross(pc[:, 1] - pc[:, 0], pc[:, 3] - pc[:, 0])  # away from the printed face
     cos = np.sum(normal * centre, 1) / (
         np.linalg.norm(normal, axis=1) * np.linalg.norm(centre, axis=1) + 1e-12
     )
-    w, h = image_size(o)
-    m = EXPECT_BORDER * w
-    out = set()
     front = np.all(pc[..., 2] > 0.05, 1) & (cos >= np.cos(np.radians(EXPECT_ANGLE_DEG)))
     if not front.any():
-        return out
-    uv = project(o.K, o.T_cam_base, P)[0].reshape(len(ids), 4, 2)
+        return set()
+    w, h = image_size(o)
+    m = EXPECT_BORDER * w
+    uv = project(o.K, o.T_cam_base, Pb.reshape(-1, 3))[0].reshape(len(ids), 4, 2)
     side = np.linalg.norm(uv - np.roll(uv, -1, axis=1), axis=2).min(1)
     inside = np.all((uv[..., 0] >= m) & (uv[..., 0] <= w - m), 1)
     inside &= np.all((uv[..., 1] >= m) & (uv[..., 1] <= h - m), 1)
     keep = np.flatnonzero(front & inside & (side >= EXPECT_SIDE_PX))
     if not len(keep):
-        return out
-    eye = -R.T @ t  # the camera's centre in the base frame
-    Pb = P.reshape(len(ids), 4, 3)[keep]
-    mid = Pb.mean(1, keepdims=True)
-    pts = np.concatenate([mid, mid + EXPECT_INSET * (Pb - mid)], 1)  # k x 5 x 3
-    hidden = _crowded(mm, o, q, [ids[k] for k in keep])
+        return set()
+    hidden = _crowded(mm, o, every, [row[ids[k]] for k in keep])
     rest = np.flatnonzero(~hidden)
     if len(rest):
-        flat = pts[rest].reshape(-1, 3)
-        hidden[rest] = geometry.blocked(q, eye, flat).reshape(len(rest), 5).any(1)
+        mid = Pb[keep[rest]].mean(1, keepdims=True)
+        pts = np.concatenate([mid, mid + EXPECT_INSET * (Pb[keep[rest]] - mid)], 1)  # k x 5 x 3
+        eye = -R.T @ t  # the camera's centre in the base frame
+        hidden[rest] = geometry.blocked(q, eye, pts.reshape(-1, 3)).reshape(len(rest), 5).any(1)
     return {ids[k] for k, hid in zip(keep, hidden) if not hid}
 
 
-def _crowded(mm: MarkerModel, o: Observation, q: np.ndarray, owners: list[int]) -> np.ndarray:
-    """Per plate ``owners[k]``: whether another plate in front of camera ``o`` at ``q`` [rad]
-    overlaps it in the image, each out to :data:`EXPECT_PLATE_SCALE` of its side (in front of
-    it, it hides it; behind it, touching its quiet zone, the detector loses its outline)."""
+def _plate_corners(mm: MarkerModel, q: np.ndarray) -> np.ndarray:
+    """Every plate's black-square corners at ``q`` [rad] (``mm.ids`` order x 4 x 3, base frame
+    [m]), without the Jacobians of :meth:`MarkerModel.corners_and_jacobian`."""
+    T = mm.marker_pose_array(q)
+    c = np.array([mm.corners_marker[i] for i in mm.ids])  # plates x 4 x 3, in each plate
+    return np.einsum("kij,kcj->kci", T[:, :3, :3], c) + T[:, None, :3, 3]
+
+
+def _crowded(mm: MarkerModel, o: Observation, corners: np.ndarray, rows: list[int]) -> np.ndarray:
+    """Per plate ``rows[k]`` (of ``corners``, :func:`_plate_corners`): whether another plate in
+    front of camera ``o`` overlaps it in the image, each out to :data:`EXPECT_PLATE_SCALE` of its
+    side (in front of it, it hides it; behind it, touching its quiet zone, the detector loses
+    its outline)."""
     import cv2
 
     from .estimation import project
 
-    scale = np.array([EXPECT_PLATE_SCALE * mm.size[i] / 2 for i in mm.ids])
-    T = mm.marker_pose_array(q)  # every plate, mm.ids order
-    unit = np.array([[-1.0, 1.0], [1.0, 1.0], [1.0, -1.0], [-1.0, -1.0]])
-    P = T[:, None, :3, 3] + np.einsum("jia,ca->jci", T[:, :3, :2], unit) * scale[:, None, None]
-    z = (P.reshape(-1, 3) @ o.T_cam_base[:3, :3].T + o.T_cam_base[:3, 3])[:, 2]
+    mid = corners.mean(1, keepdims=True)
+    P = (mid + EXPECT_PLATE_SCALE * (corners - mid)).reshape(-1, 3)  # the outlines
+    z = P @ o.T_cam_base[2, :3] + o.T_cam_base[2, 3]
     front = np.all(z.reshape(-1, 4) > 0.05, 1)
-    uv = project(o.K, o.T_cam_base, P.reshape(-1, 3))[0].reshape(-1, 4, 2).astype(np.float32)
+    uv = project(o.K, o.T_cam_base, P)[0].reshape(-1, 4, 2).astype(np.float32)
     lo, hi = uv.min(1), uv.max(1)
-    index = {i: k for k, i in enumerate(mm.ids)}
-    out = np.zeros(len(owners), bool)
-    for r, i in enumerate(owners):
-        a = index[i]
+    out = np.zeros(len(rows), bool)
+    for r, a in enumerate(rows):
         near = front & np.all(lo <= hi[a], 1) & np.all(hi >= lo[a], 1)  # the boxes meet
         near[a] = False
         for b in np.flatnonzero(near):
@@ -353,24 +357,25 @@ def solve_joints(
     if not best.observable.all():
         hidden = [f"q{j + 1}" for j in np.flatnonzero(~best.observable)]
         return result(False, f"{', '.join(hidden)} not observable in this view")
+
+    def as_good(e) -> bool:  # fits as well as the best
+        return e.residual_px <= AMBIGUOUS_RATIO * best.residual_px + AMBIGUOUS_PX
+
+    def is_new(q, poses) -> bool:  # a pose none of ``poses`` is
+        return _distinct(q, [p.q for p in poses], distinct_rad)
+
     rivals: list = []  # the other poses fitting as well, one per pose
     for e, refined in good:
-        if any(np.abs(e.q - r.q).max() <= distinct_rad for r in [best] + rivals):
+        if not is_new(e.q, [best] + rivals):
             continue
         other = e if refined else fine.estimate(obs, e.q)
-        if (
-            other.residual_px <= AMBIGUOUS_RATIO * best.residual_px + AMBIGUOUS_PX
-            and np.abs(other.q - best.q).max() > distinct_rad
-            and all(np.abs(other.q - r.q).max() > distinct_rad for r in rivals)
-        ):
+        if as_good(other) and is_new(other.q, [best] + rivals):
             rivals.append(other)
     if rivals and geometry is not None:  # what the view does not show may decide
         poses = [best] + rivals  # and every twin of theirs: one left out might be the arm
         for x in twin_closure([p.q for p in poses], lower, upper, triples, distinct_rad):
             e = fine.estimate(obs, x)
-            if e.residual_px <= AMBIGUOUS_RATIO * best.residual_px + AMBIGUOUS_PX and all(
-                np.abs(e.q - p.q).max() > distinct_rad for p in poses
-            ):
+            if as_good(e) and is_new(e.q, poses):
                 poses.append(e)
         clean = [p for p in poses if unseen_expected(mm, geometry, obs, p.q) == 0]
         if len(clean) == 1 and clean[0].observable.all():
@@ -564,12 +569,18 @@ def twin_closure(
         new = []
         for q in frontier:
             for x in flips(q, lower, upper, triples):
-                if all(np.abs(x - y).max() > distinct_rad for y in seen):
+                if _distinct(x, seen, distinct_rad):
                     seen.append(x)
                     new.append(x)
         out += new
         frontier = new
     return out[:limit]
+
+
+def _distinct(q: np.ndarray, others, distinct_rad: float) -> bool:
+    """Whether ``q`` [rad] is more than ``distinct_rad`` from each of ``others`` on some
+    joint: a different pose."""
+    return all(np.abs(q - y).max() > distinct_rad for y in others)
 
 
 def _wrap_into(x: float, lo: float, hi: float) -> float | None:

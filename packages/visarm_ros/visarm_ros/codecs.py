@@ -332,26 +332,22 @@ def decode_marker_poses(msg, marker_ids: list[int]) -> dict[int, np.ndarray]:
 def camera_info_K(msg) -> np.ndarray:
     """The 3 x 3 intrinsics ``k`` [px] of a ``sensor_msgs/CameraInfo``, an object or its CDR
     (a raw subscription's: the fields before ``k`` read past); ValueError when malformed."""
+    return camera_info_K_size(msg)[0]
+
+
+def camera_info_K_size(msg) -> tuple[np.ndarray, tuple[int, int]]:
+    """``(K, (width, height))`` of a ``sensor_msgs/CameraInfo`` in one read (see
+    :func:`camera_info_K`)."""
     if not isinstance(msg, (bytes, bytearray, memoryview)):
         if len(msg.k) != 9:
             raise ValueError(f"camera_info: K has {len(msg.k)} numbers, not 9")
-        return np.array(msg.k, float).reshape(3, 3)
-    r = cdr.Reader(msg)
-    r.header()
-    r.u32(), r.u32(), r.string()  # height, width, distortion_model
-    r.array("f8", 1, 8)  # d
-    return r.fixed("f8", 9).reshape(3, 3)
-
-
-def camera_info_size(msg) -> tuple[int, int]:
-    """The image's ``(width, height)`` [px] of a ``sensor_msgs/CameraInfo``, an object or its
-    CDR; ValueError when malformed."""
-    if not isinstance(msg, (bytes, bytearray, memoryview)):
-        return int(msg.width), int(msg.height)
+        return np.array(msg.k, float).reshape(3, 3), (int(msg.width), int(msg.height))
     r = cdr.Reader(msg)
     r.header()
     height, width = r.u32(), r.u32()
-    return int(width), int(height)
+    r.string()  # distortion_model
+    r.array("f8", 1, 8)  # d
+    return r.fixed("f8", 9).reshape(3, 3), (int(width), int(height))
 
 
 def tracker_view(parts: dict, marker_ids: list[int], poses: bool = True) -> View:
@@ -359,7 +355,7 @@ def tracker_view(parts: dict, marker_ids: list[int], poses: bool = True) -> View
     ``poses`` messages, objects or CDR) as the pipeline's :class:`visarm_core.pipeline.View`;
     ``poses`` False: the plates' poses left undecoded (an estimator on corners alone); ValueError
     when a message is malformed."""
-    K, size = camera_info_K(parts["info"]), camera_info_size(parts["info"])
+    K, size = camera_info_K_size(parts["info"])
     corners = decode_marker_corners(parts["corners"], marker_ids)
     marker_poses = decode_marker_poses(parts["poses"], marker_ids) if poses else {}
     return View(K, corners, marker_poses, size=size if all(size) else None)
